@@ -1,0 +1,107 @@
+"""One error base class for everything scaractl reports to a user.
+
+* :class:`ProgramError`: the program is wrong (syntax, names, units, ranges,
+  reachability, limits). It carries one or more :class:`Diagnostic` s, each with a
+  source span. Exit code 2.
+* :class:`FileAccessError`: a file could not be read or written. Exit code 3.
+* :class:`ScaraError` itself: anything else the library refuses to do. Exit code 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+EXIT_OK = 0
+EXIT_OTHER = 1
+EXIT_PROGRAM = 2
+EXIT_FILE = 3
+
+
+@dataclass(frozen=True)
+class Span:
+    """A range of source text: 1-based line and column, end column exclusive."""
+
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    @classmethod
+    def point(cls, line: int, column: int, width: int = 1) -> "Span":
+        return cls(line, column, line, column + max(width, 1))
+
+
+class ScaraError(Exception):
+    """Base of every error scaractl raises on purpose."""
+
+    exit_code = EXIT_OTHER
+
+
+class FileAccessError(ScaraError):
+    """A file could not be read or written."""
+
+    exit_code = EXIT_FILE
+
+
+class PlanningError(ScaraError):
+    """The planner could not honour a request (never a user's typo: a limit)."""
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One message about one place of a program."""
+
+    message: str
+    span: Span | None
+    hint: str | None = None
+    severity: str = "error"
+
+    def render(self, path: str | Path | None, source: str | None) -> str:
+        """``file:line:col: error: message``, the source line and a caret under the span."""
+        where = str(path) if path is not None else "<program>"
+        if self.span is None:
+            return f"{where}: {self.severity}: {self.message}" + (
+                f"\n  hint: {self.hint}" if self.hint else ""
+            )
+        out = [f"{where}:{self.span.line}:{self.span.column}: {self.severity}: {self.message}"]
+        lines = source.splitlines() if source is not None else []
+        if 0 < self.span.line <= len(lines):
+            text = lines[self.span.line - 1].expandtabs(1)
+            start = self.span.column - 1
+            end = self.span.end_column - 1 if self.span.end_line == self.span.line else len(text)
+            width = max(1, min(end, max(len(text), start + 1)) - start)
+            out.append("  " + text)
+            out.append("  " + " " * start + "^" * width)
+        if self.hint:
+            out.append(f"  hint: {self.hint}")
+        return "\n".join(out)
+
+
+@dataclass
+class ProgramError(ScaraError):
+    """The program is wrong: one or more diagnostics, each naming a source span."""
+
+    diagnostics: list[Diagnostic]
+    path: str | Path | None = None
+    source: str | None = field(default=None, repr=False)
+    exit_code = EXIT_PROGRAM
+
+    def __post_init__(self) -> None:
+        super().__init__(self.render())
+
+    @classmethod
+    def at(cls, span: Span | None, message: str, hint: str | None = None, **kw) -> "ProgramError":
+        return cls([Diagnostic(message, span, hint)], **kw)
+
+    def located(self, path: str | Path | None, source: str | None) -> "ProgramError":
+        """The same error, told which file and text it is about."""
+        return ProgramError(self.diagnostics, path if path is not None else self.path,
+                            source if source is not None else self.source)
+
+    def render(self) -> str:
+        return "\n".join(d.render(self.path, self.source) for d in self.diagnostics)
+
+    def __str__(self) -> str:
+        return self.render()

@@ -1,0 +1,1 @@
+"""The SCARA arm: its configuration, forward and inverse kinematics, joint limits."""

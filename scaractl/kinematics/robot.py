@@ -1,0 +1,125 @@
+"""The arm's configuration: link lengths, Z stroke, joint limits, home pose, defaults.
+
+Read from a TOML file (``--robot FILE``); the built-in default is the seed paper's arm,
+``scaractl/robots/paper_scara.toml``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from scaractl.errors import FileAccessError, ScaraError
+
+JOINTS = ("j1", "j2", "j3", "j4")
+JOINT_UNITS = ("deg", "deg", "mm", "deg")
+
+
+class RobotConfigError(ScaraError):
+    """A robot file is wrong: names the file, the key, the value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A 4-axis SCARA arm. Joint vectors are ``(j1 [deg], j2 [deg], j3 [mm], j4 [deg])``."""
+
+    name: str
+    l1: float                      # upper arm [mm]
+    l2: float                      # forearm [mm]
+    z_stroke: float                # [mm]
+    z_offset: float                # z of the flange at j3 = 0 [mm]
+    joint_min: tuple[float, ...]
+    joint_max: tuple[float, ...]
+    joint_speed: tuple[float, ...]  # [deg/s | mm/s]
+    joint_accel: tuple[float, ...]  # [deg/s^2 | mm/s^2]
+    joint_jerk: tuple[float, ...]   # [deg/s^3 | mm/s^3]
+    home: tuple[float, ...]         # joints
+    speed: float                    # default feed [mm/s]
+    accel: float                    # default Cartesian acceleration [mm/s^2]
+    decel: float                    # default Cartesian deceleration [mm/s^2]
+    jerk: float                     # default Cartesian jerk [mm/s^3]
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Inner and outer radius of the planar workspace [mm]."""
+        return abs(self.l1 - self.l2), self.l1 + self.l2
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.asarray(self.joint_min)
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.asarray(self.joint_max)
+
+
+def default_robot() -> Robot:
+    """The seed paper's arm (L1 250 mm, L2 150 mm, Z stroke 150 mm)."""
+    text = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text("utf-8")
+    return _from_toml(text, "<built-in paper_scara.toml>")
+
+
+def load_robot(path: str | Path | None) -> Robot:
+    """The robot of ``path``, or the default robot for ``None``."""
+    if path is None:
+        return default_robot()
+    try:
+        text = Path(path).read_text("utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise FileAccessError(f"cannot read robot file {path}: {error}") from None
+    return _from_toml(text, str(path))
+
+
+def _from_toml(text: str, where: str) -> Robot:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise RobotConfigError(f"{where}: not valid TOML: {error}") from None
+
+    def number(section: str, key: str, positive: bool = True, default=None) -> float:
+        value = data.get(section, {}).get(key, default)
+        if value is None:
+            raise RobotConfigError(f"{where}: missing [{section}] {key}")
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value!r} is not a finite number")
+        if positive and value <= 0:
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must be > 0")
+        return float(value)
+
+    def vector(section: str, key: str, positive: bool = False) -> tuple[float, ...]:
+        value = data.get(section, {}).get(key)
+        if (not isinstance(value, list) or len(value) != 4
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and math.isfinite(v) for v in value)):
+            raise RobotConfigError(
+                f"{where}: [{section}] {key} must be 4 finite numbers (j1, j2, j3, j4), got {value!r}")
+        if positive and any(v <= 0 for v in value):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must all be > 0")
+        return tuple(float(v) for v in value)
+
+    lo, hi = vector("joints", "min"), vector("joints", "max")
+    for name, a, b in zip(JOINTS, lo, hi):
+        if a >= b:
+            raise RobotConfigError(f"{where}: joint {name} min {a} must be below max {b}")
+    robot = Robot(
+        name=str(data.get("name", Path(where).stem)),
+        l1=number("links", "l1"), l2=number("links", "l2"),
+        z_stroke=number("z", "stroke"), z_offset=number("z", "offset", positive=False, default=0.0),
+        joint_min=lo, joint_max=hi,
+        joint_speed=vector("joints", "speed", True), joint_accel=vector("joints", "accel", True),
+        joint_jerk=vector("joints", "jerk", True),
+        home=vector("home", "joints"),
+        speed=number("cartesian", "speed"), accel=number("cartesian", "accel"),
+        decel=number("cartesian", "decel"), jerk=number("cartesian", "jerk"),
+    )
+    if robot.l1 == robot.l2:
+        raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")
+    for name, value, a, b in zip(JOINTS, robot.home, lo, hi):
+        if not a <= value <= b:
+            raise RobotConfigError(f"{where}: home {name} = {value} is outside its limits [{a}, {b}]")
+    return robot

@@ -1,0 +1,64 @@
+"""The robot language front end: text -> AST -> checked moves.
+
+>>> from scaractl.lang import compile_program
+>>> program = compile_program("MOVL (300, 0, 50, 0) V=30")
+>>> program.moves[0].feed
+30.0
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Span
+from scaractl.kinematics.robot import Robot, default_robot
+from scaractl.lang.moves import FeedChange, Move, Pose, Program
+from scaractl.lang.parser import parse
+from scaractl.lang.semantics import resolve
+
+__all__ = ["FeedChange", "Move", "Pose", "Program", "compile_program", "decode", "load_program",
+           "parse", "resolve"]
+
+
+def decode(data: bytes) -> str:
+    """Program bytes -> text. Binary files and bytes that are not UTF-8 are program errors."""
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        col = nul - (data.rfind(b"\n", 0, nul) + 1) + 1
+        raise ProgramError.at(Span.point(line, col), "this is a binary file, not a program",
+                              "program files are UTF-8 text, one statement per line")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        bad = error.start
+        line = data.count(b"\n", 0, bad) + 1
+        col = len(data[data.rfind(b"\n", 0, bad) + 1: bad].decode("utf-8", "replace")) + 1
+        raise ProgramError.at(Span.point(line, col),
+                              f"byte 0x{data[bad]:02x} is not UTF-8 text",
+                              "save the program as UTF-8") from None
+    return text.removeprefix("\ufeff")
+
+
+def compile_program(text: str, robot: Robot | None = None, path: str | Path | None = None) -> Program:
+    """Text -> checked :class:`Program`. Errors carry the file name and source for rendering."""
+    try:
+        program = resolve(parse(text), robot or default_robot())
+    except ProgramError as error:
+        raise error.located(path, text) from None
+    from dataclasses import replace
+
+    return replace(program, path=str(path) if path is not None else None, source=text)
+
+
+def load_program(path: str | Path, robot: Robot | None = None) -> Program:
+    """Read and check the program file at ``path``."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as error:
+        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    try:
+        text = decode(data)
+    except ProgramError as error:
+        raise error.located(path, None) from None
+    return compile_program(text, robot, path)

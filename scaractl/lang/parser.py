@@ -1,0 +1,237 @@
+"""Text -> :class:`~scaractl.lang.ast.ProgramAst`, with syntax errors named by kind.
+
+The grammar (``scaractl/grammar/scaractl.lark``) is loaded once. A program is parsed
+whole; when that fails, every line is parsed on its own so that all independent syntax
+errors are reported, not only the first.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import math
+import re
+from importlib import resources
+
+from lark import Lark, Token, Transformer, Tree, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
+
+from scaractl.errors import Diagnostic, ProgramError, Span
+from scaractl.lang import ast
+from scaractl.lang.units import ALL_UNITS, split_quantity
+
+STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
+              "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT")
+OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
+TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
+_NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
+MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
+
+
+@functools.lru_cache(maxsize=1)
+def grammar() -> Lark:
+    """The language's LALR parser, built once per process."""
+    text = resources.files("scaractl").joinpath("grammar/scaractl.lark").read_text("utf-8")
+    return Lark(text, parser="lalr", propagate_positions=True, start=["program", "line"],
+                maybe_placeholders=False)
+
+
+def parse(text: str) -> ast.ProgramAst:
+    """Parse a whole program. Raises :class:`ProgramError` listing every syntax error."""
+    source = text if text.endswith("\n") else text + "\n"
+    try:
+        tree = grammar().parse(source, start="program")
+    except UnexpectedInput:
+        pass
+    else:
+        return ast.ProgramAst(tuple(_Builder(0).transform(tree).children))
+    diagnostics, statements = [], []
+    for number, line in enumerate(source.splitlines(), start=1):
+        try:
+            tree = grammar().parse(line + "\n", start="line")
+        except UnexpectedInput as error:
+            diagnostics.append(_diagnose(error, line, number))
+            continue
+        statements.extend(_Builder(number - 1).transform(tree).children)
+    if not diagnostics:  # pragma: no cover - the whole parse and the line parses agree
+        return ast.ProgramAst(tuple(statements))
+    raise ProgramError(diagnostics)
+
+
+class _Builder(Transformer):
+    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses."""
+
+    def __init__(self, offset: int) -> None:
+        super().__init__()
+        self.offset = offset
+
+    def _span(self, meta) -> Span:
+        return Span(meta.line + self.offset, meta.column, meta.end_line + self.offset,
+                    meta.end_column)
+
+    def _tspan(self, tok: Token) -> Span:
+        return Span(tok.line + self.offset, tok.column, tok.end_line + self.offset,
+                    tok.end_column)
+
+    def quantity(self, children):
+        (tok,) = children
+        number, unit = split_quantity(str(tok))
+        return ast.Quantity(float(number), unit, str(tok), self._tspan(tok))
+
+    def word(self, children):
+        (tok,) = children
+        return ast.Word(str(tok), self._tspan(tok))
+
+    def point_ref(self, children):
+        (tok,) = children
+        return ast.PointRef(str(tok), self._tspan(tok))
+
+    @v_args(meta=True)
+    def tuple(self, meta, children):
+        return tuple(children), self._span(meta)
+
+    @v_args(meta=True)
+    def cartesian(self, meta, children):
+        (values, _), = children
+        return ast.CartesianLiteral(values, self._span(meta))
+
+    @v_args(meta=True)
+    def joints(self, meta, children):
+        _, (values, _) = children
+        return ast.JointLiteral(values, self._span(meta))
+
+    @v_args(meta=True)
+    def option(self, meta, children):
+        name, value = children
+        return ast.Option(str(name).upper(), value, self._span(meta))
+
+    def _setting(self, meta, children):
+        keyword, value, *rest = children
+        at = rest[1] if rest else None
+        return ast.Setting(str(keyword).upper(), value, self._span(meta), at)
+
+    cycle = profile = accel = decel = jerk = speed = jspeed = hand = zone = start_pose = (
+        v_args(meta=True)(_setting))
+
+    @v_args(meta=True)
+    def point_def(self, meta, children):
+        name, target = children
+        return ast.PointDef(str(name), target, self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def _motion(self, meta, children):
+        keyword, *rest = children
+        targets = tuple(c for c in rest if not isinstance(c, ast.Option))
+        options = tuple(c for c in rest if isinstance(c, ast.Option))
+        return ast.Motion(str(keyword).upper(), targets, options, self._span(meta))
+
+    movj = movl = movc = spline = _motion
+
+    @v_args(meta=True)
+    def wait(self, meta, children):
+        keyword, duration = children
+        return ast.Motion("WAIT", (), (), self._span(meta), duration=duration)
+
+    def program(self, children):
+        return Tree("program", children)
+
+    line = program
+
+
+# -- syntax errors, named by kind ------------------------------------------------------------
+
+def _suggest(word: str, choices) -> str | None:
+    match = difflib.get_close_matches(word.upper(), list(choices), n=1, cutoff=0.6)
+    return f"did you mean {match[0]}?" if match else None
+
+
+def _first_word(line: str) -> tuple[str, int] | None:
+    m = re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)", line)
+    return (m.group(1), m.start(1) + 1) if m else None
+
+
+def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
+    """What the parser wanted, in the words of the statement being written."""
+    if inside_point and expected & {"RPAR", "COMMA"}:
+        return "',' or ')'"
+    if "QUANTITY" in expected and not expected & {"NAME", "LPAR", "J"}:
+        return "a number"
+    if expected & {"NAME", "LPAR", "J"}:
+        return TARGET_FORMS
+    if statement in MOTIONS:
+        return "an option (" + ", ".join(o + "=" for o in OPTIONS) + ") or the end of the line"
+    if statement == "SPEED":
+        return "'AT t' or the end of the line"
+    return "the end of the line"
+
+
+def _describe(tok: Token) -> str:
+    if tok.type == "_NL":
+        return "end of line"
+    if tok.type == "QUANTITY":
+        return f"number {str(tok)!r}"
+    if tok.type == "NAME":
+        return f"name {str(tok)!r}"
+    return f"{str(tok)!r}"
+
+
+def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
+    """One syntax error of one line, as a named kind of mistake."""
+    first = _first_word(line)
+    statement = first[0].upper() if first else None
+    if isinstance(error, UnexpectedCharacters):
+        col = error.column
+        char = line[col - 1] if 0 < col <= len(line) else "?"
+        before = line[: col - 1]
+        if _NUMBER_BEFORE.search(before) and (char.isalpha() or char in "/^"):
+            return _unit_error(line, number, col)
+        hint = "comments start with # or ;" if char in "/'\"" else None
+        return Diagnostic(f"unexpected character {char!r}", Span.point(number, col), hint)
+
+    assert isinstance(error, UnexpectedToken)
+    tok, expected = error.token, set(error.expected)
+    col = tok.column if isinstance(tok.column, int) else len(line) + 1
+    width = max(len(str(tok)), 1) if tok.type != "_NL" else 1
+    span = Span.point(number, col, width)
+    inside_point = line[: col - 1].count("(") > line[: col - 1].count(")")
+
+    if tok.type == "NAME" and str(tok).lower() in ("inf", "infinity", "nan") and "QUANTITY" in expected:
+        return Diagnostic(f"non-finite number {str(tok)!r}", span, "write a finite number")
+    if tok.type == "NAME" and _NUMBER_BEFORE.search(line[: col - 1]):
+        return _unit_error(line, number, col)
+    if first and statement not in STATEMENTS and col > first[1] and "EQUAL" in expected:
+        # A first word that is no keyword and is not followed by '=': an unknown statement.
+        return Diagnostic(f"unknown statement {first[0]!r}",
+                          Span.point(number, first[1], len(first[0])),
+                          _suggest(first[0], STATEMENTS)
+                          or "statements: " + ", ".join(STATEMENTS))
+    if tok.type == "NAME" and line[tok.end_column - 1:].lstrip().startswith("=") and (
+            expected & set(OPTIONS)):
+        return Diagnostic(f"unknown option {str(tok)!r} for {statement}", span,
+                          _suggest(str(tok), OPTIONS)
+                          or "options: " + ", ".join(o + "=" for o in OPTIONS))
+    if tok.type == "_NL":
+        if inside_point:
+            return Diagnostic("missing ')' to close the point", span)
+        if statement == "MOVC" and expected & {"NAME", "LPAR", "J"}:
+            return Diagnostic("MOVC needs a via point and an end point", span,
+                              f"each one {TARGET_FORMS}")
+        if statement == "SPLINE" and expected & {"NAME", "LPAR", "J"}:
+            return Diagnostic("SPLINE needs at least one point to pass through", span)
+        if statement:
+            return Diagnostic(f"missing argument: {statement} needs {_what(expected, statement, inside_point)}", span)
+    if tok.type == "QUANTITY" and "EQUAL" in expected:
+        return Diagnostic(f"missing '=' before {str(tok)!r}", span,
+                          "options are written NAME=value, as in V=30")
+    if tok.type == "RPAR" and "QUANTITY" in expected:
+        return Diagnostic("missing value in the point", span)
+    if tok.type == "COMMA" and "QUANTITY" in expected:
+        return Diagnostic("missing value before ','", span)
+    return Diagnostic(f"unexpected {_describe(tok)}; expected {_what(expected, statement, inside_point)}", span)
+
+
+def _unit_error(line: str, number: int, col: int) -> Diagnostic:
+    m = re.match(r"[^\s,()=;#]+", line[col - 1:])
+    text = m.group(0) if m else line[col - 1: col]
+    return Diagnostic(f"unknown unit {text!r}", Span.point(number, col, len(text)),
+                      "units: " + ", ".join(ALL_UNITS))
