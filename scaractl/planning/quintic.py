@@ -1,0 +1,171 @@
+"""The seed paper's quintic acceleration zones (paper sections 1.1-1.2, eq. 4-12, corrected).
+
+Every speed change is a zone in which the path position is a quintic polynomial of zone
+time. From rest acceleration (a0 = 0) the zone lasts T = 2 |dv| / (k A) and is
+h = T (v0 + v1) / 2 long; its velocity is the cubic smoothstep, its peak acceleration
+0.75 k A and its peak jerk 1.5 (k A)^2 / |dv|. A zone that starts inside another (a feed
+change mid-zone, a0 != 0) keeps the acceleration continuous: see :func:`start_zone`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scaractl.planning.section import Limits
+from scaractl.planning.trapezoid import Piece, cruise
+
+
+def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: float = 0.0,
+                 s0: float = 0.0) -> np.ndarray:
+    """Paper eq. 4 with its printing errors fixed: S(t) = F + E t + D t^2 + C t^3 + B t^4 + A t^5.
+
+    Boundary conditions S(0) = s0, S'(0) = v0, S''(0) = a0, S(T) = s0 + h, S'(T) = v1,
+    S''(T) = a1. Returns ascending coefficients ``[F, E, D, C, B, A]``.
+    """
+    A = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)
+    B = (-30 * h + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
+    C = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
+    return np.array([s0, v0, a0 / 2.0, C, B, A])
+
+
+def zone_duration(v0: float, v1: float, lim: Limits) -> float:
+    """Paper eq. 5, 8, 9: T = 2 |v1 - v0| / (k A), A the limit of the change's direction [s]."""
+    ka = lim.k1 * lim.accel if v1 > v0 else lim.k2 * lim.decel
+    return 2.0 * abs(v1 - v0) / ka
+
+
+def zone(s0: float, v0: float, v1: float, lim: Limits) -> Piece:
+    """A zone from rest acceleration: v0 -> v1 in T = 2|dv|/(kA), h = T (v0 + v1) / 2."""
+    T = zone_duration(v0, v1, lim)
+    return T, coefficients(T * (v0 + v1) / 2.0, T, v0, v1, s0=s0)
+
+
+def _start_zone_profile(v0: float, a0: float, v1: float, T: np.ndarray, tau: np.ndarray):
+    """Speed, acceleration and end jerks of a zone with cubic velocity, for durations ``T``.
+
+    The velocity is the cubic Hermite from (v0, a0) to (v1, 0); its length is
+    h = T ((v0 + v1) / 2 + a0 T / 12), for which eq. 4 gives A = 0.
+    """
+    dv = v1 - v0
+    Tc = T[:, None]
+    v = v0 + dv * (3 * tau**2 - 2 * tau**3) + a0 * Tc * (tau - 2 * tau**2 + tau**3)
+    a = 6 * dv / Tc * (tau - tau**2) + a0 * (1 - tau) * (1 - 3 * tau)
+    j0 = (6 * dv / T - 4 * a0) / T
+    j1 = (-6 * dv / T + 2 * a0) / T
+    return v, a, np.maximum(np.abs(j0), np.abs(j1))
+
+
+_TAU = np.linspace(0.0, 1.0, 65)
+
+
+def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
+               jerk_ref: float) -> Piece | None:
+    """A zone from (v0, a0 != 0) to (v1, 0): the general quintic of a feed change mid-zone.
+
+    The duration is the paper's T = 2 |dv| / (k A) or longer: the shortest for which the
+    acceleration stays within [-DECEL, ACCEL], the speed never drops below 0, and the jerk
+    stays below both the zone's own nominal peak and ``jerk_ref`` (the jerk of the zone
+    that was interrupted). ``None`` if no duration can satisfy the limits.
+    """
+    dv = v1 - v0
+    speeding_up = dv > 0 or (dv == 0 and a0 < 0)
+    ka = lim.k1 * lim.accel if speeding_up else lim.k2 * lim.decel
+    t_paper = 2.0 * abs(dv) / ka
+    t_unwind = abs(a0) / jerk_ref if jerk_ref > 0 else 0.0
+    lo = max(t_paper, 1e-3 * t_unwind, 1e-9)
+    T = np.geomspace(lo, max(lo, t_paper, t_unwind) * 1e3, 600)
+    v, a, j = _start_zone_profile(v0, a0, v1, T, _TAU)
+    ok = (a.max(axis=1) <= lim.accel * (1 + 1e-9)) & (a.min(axis=1) >= -lim.decel * (1 + 1e-9))
+    ok &= v.min(axis=1) >= -1e-9
+    if not ok.any():
+        return None
+    j_allowed = max(1.5 * ka * ka / abs(dv) if dv else 0.0, jerk_ref)
+    best = np.flatnonzero(ok & (j <= j_allowed * (1 + 1e-9)))
+    i = best[0] if best.size else np.flatnonzero(ok)[np.argmin(j[ok])]
+    Ti = float(T[i])
+    h = Ti * ((v0 + v1) / 2.0 + a0 * Ti / 12.0)
+    return Ti, coefficients(h, Ti, v0, v1, a0, 0.0, s0)
+
+
+def _snap(v: float, *targets: float) -> float:
+    """``v``, or the target it equals up to rounding (a zone of ~0 s would divide by ~0)."""
+    for target in targets:
+        if abs(v - target) <= 1e-12 * max(1.0, abs(target)):
+            return target
+    return v
+
+
+class Quintic:
+    name = "quintic"
+
+    @staticmethod
+    def distance(v0: float, v1: float, lim: Limits) -> float:
+        """Paper eq. 6, 7: zone length |v1^2 - v0^2| / (k A) [mm]."""
+        ka = lim.k1 * lim.accel if v1 > v0 else lim.k2 * lim.decel
+        return abs(v1 * v1 - v0 * v0) / ka
+
+    @staticmethod
+    def max_entry(v_exit: float, length: float, lim: Limits) -> float:
+        return math.sqrt(v_exit * v_exit + lim.k2 * lim.decel * length)
+
+    @staticmethod
+    def max_exit(v_entry: float, length: float, lim: Limits) -> float:
+        return math.sqrt(v_entry * v_entry + lim.k1 * lim.accel * length)
+
+    @staticmethod
+    def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
+        """Paper eq. 11 solved: Vx^2 = (k1A k2D L + k2D v0^2 + k1A v1^2) / (k1A + k2D)."""
+        a, d = lim.k1 * lim.accel, lim.k2 * lim.decel
+        vx2 = (a * d * length + d * v0 * v0 + a * v1 * v1) / (a + d)
+        return min(feed, math.sqrt(max(vx2, 0.0)))
+
+    def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
+             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+        """Zone to the peak speed, cruise, zone to ``v1``; ``None`` if ``length`` is too short."""
+        if abs(a0) > 1e-12:
+            return self._plan_from_zone(length, v0, a0, feed, v1, lim, s0, jerk_ref or 0.0)
+        vp = _snap(self.peak(length, v0, feed, v1, lim), v0, v1)
+        return self._assemble(length, zone(s0, v0, vp, lim) if vp != v0 else None, vp, v1, lim, s0)
+
+    def _assemble(self, length, first: Piece | None, vp, v1, lim, s0) -> list[Piece] | None:
+        h1 = float(first[1] @ first[0] ** np.arange(6)) - s0 if first else 0.0
+        h3 = abs(vp * vp - v1 * v1) / (lim.k1 * lim.accel if v1 > vp else lim.k2 * lim.decel)
+        lc = length - h1 - h3
+        if lc < -1e-9 * max(1.0, length):
+            return None
+        lc = max(lc, 0.0)
+        pieces = [first] if first else []
+        if lc > 0:
+            if vp <= 0:
+                return None
+            pieces.append(cruise(s0 + h1, vp, lc / vp))
+        if vp != v1:
+            pieces.append(zone(s0 + h1 + lc, vp, v1, lim))
+        return pieces
+
+    def _plan_from_zone(self, length, v0, a0, feed, v1, lim, s0, jerk_ref):
+        """From inside a zone: pick the highest peak speed whose zones fit the length."""
+        def attempt(vp):
+            vp = _snap(vp, v1, v1)
+            first = start_zone(s0, v0, a0, vp, lim, jerk_ref)
+            return None if first is None else self._assemble(length, first, vp, v1, lim, s0)
+
+        grid = np.linspace(0.0, feed, 49)[::-1]
+        for k, vp in enumerate(grid):
+            plan = attempt(float(vp))
+            if plan is None:
+                continue
+            if k == 0:
+                return plan
+            lo, hi = float(vp), float(grid[k - 1])   # lo fits, hi does not
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                trial = attempt(mid)
+                if trial is None:
+                    hi = mid
+                else:
+                    lo, plan = mid, trial
+            return plan
+        return None

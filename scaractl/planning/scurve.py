@@ -1,0 +1,84 @@
+"""The jerk-limited time-optimal profile, planned by the ruckig library on the path parameter.
+
+Ruckig (Berscheid & Kroeger, RSS 2021) gives the time-optimal motion under speed,
+acceleration and jerk limits from any state. Its seven phases (plus a brake pre-phase when
+the start violates the limits) are constant-jerk pieces, turned here into polynomials.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ruckig
+
+from scaractl.planning.section import Limits
+from scaractl.planning.trapezoid import Piece
+
+
+class SCurve:
+    name = "scurve"
+
+    @staticmethod
+    def distance(v0: float, v1: float, lim: Limits) -> float:
+        """Shortest length of a jerk-limited speed change v0 -> v1 with a = 0 at both ends."""
+        a = lim.accel if v1 > v0 else lim.decel
+        j = lim.jerk
+        dv = abs(v1 - v0)
+        if dv >= a * a / j:
+            return (v0 + v1) / 2.0 * (dv / a + a / j)
+        return (v0 + v1) * math.sqrt(dv / j)
+
+    def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
+        """The other speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
+        lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
+        law = ((lambda v: self.distance(v_known, v, lim)) if upward
+               else (lambda v: self.distance(v, v_known, lim)))
+        if length <= 0:
+            return v_known
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if law(mid) <= length:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def max_entry(self, v_exit: float, length: float, lim: Limits) -> float:
+        return self._invert(v_exit, length * (1 - 1e-9), lim, upward=False)
+
+    def max_exit(self, v_entry: float, length: float, lim: Limits) -> float:
+        return self._invert(v_entry, length * (1 - 1e-9), lim, upward=True)
+
+    @staticmethod
+    def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
+        return feed
+
+    def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
+             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+        """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
+        if length <= 0 and v0 == v1 and a0 == 0:
+            return []
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [length], [v1], [0.0]
+        inp.max_velocity, inp.min_velocity = [max(feed, v1)], [0.0]
+        inp.max_acceleration, inp.min_acceleration = [lim.accel], [-lim.decel]
+        inp.max_jerk = [lim.jerk]
+        trajectory = ruckig.Trajectory(1)
+        try:
+            result = ruckig.Ruckig(1).calculate(inp, trajectory)
+        except RuntimeError:
+            return None
+        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+            return None
+        prof = trajectory.profiles[0][0]
+        pieces: list[Piece] = []
+        phases = []
+        if prof.brake.duration > 0:
+            phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
+        phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
+        for T, j, a, v, p in phases:
+            if T > 0:
+                pieces.append((T, np.array([s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0])))
+        return pieces

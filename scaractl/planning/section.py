@@ -1,0 +1,51 @@
+"""What the planner plans: speed sections (one per path piece) and their limits."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of one section. Units follow the section's length unit (mm for paths).
+
+    ``accel`` / ``decel`` [mm/s^2] bound speeding up / slowing down; ``jerk`` [mm/s^3] is the
+    S-curve's limit; ``k1`` / ``k2`` are the paper's tuning factors of the quintic zones
+    (zone duration T = 2 |dv| / (k A)).
+    """
+
+    accel: float
+    decel: float
+    jerk: float
+    k1: float = 1.0
+    k2: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("accel", "decel", "jerk", "k1", "k2"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"limit {name} must be a finite number > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class SpeedSection:
+    """A stretch of path planned as one speed profile.
+
+    ``length`` [mm] (joint moves: progress 0..1), ``feed`` the requested speed [mm/s],
+    ``speed_cap`` what the geometry allows inside the section (curvature) [mm/s];
+    ``follows_feed_changes``: the feed is modal and ``SPEED v AT t`` changes it;
+    ``dwell`` [s]: a standstill (WAIT), with ``length`` 0.
+    """
+
+    length: float
+    feed: float
+    limits: Limits
+    profile: str = "quintic"
+    follows_feed_changes: bool = False
+    speed_cap: float = math.inf
+    dwell: float = 0.0
+
+    def cruise(self, feed: float | None = None) -> float:
+        """The speed this section may cruise at under ``feed`` [mm/s]."""
+        return min(self.feed if feed is None else feed, self.speed_cap)

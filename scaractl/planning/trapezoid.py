@@ -1,0 +1,79 @@
+"""The trapezoid: constant acceleration, cruise, constant deceleration (triangular when short).
+
+Acceleration jumps at every phase switch, so its jerk is unbounded; sampled every Ts the
+jump shows as A / Ts (the paper's baseline).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scaractl.planning.section import Limits
+
+Piece = tuple[float, np.ndarray]
+
+
+def ramp(s0: float, v0: float, acc: float, T: float) -> Piece:
+    """Constant acceleration ``acc`` for ``T`` seconds from (s0, v0)."""
+    return T, np.array([s0, v0, acc / 2.0, 0.0, 0.0, 0.0])
+
+
+def cruise(s0: float, v: float, T: float) -> Piece:
+    return T, np.array([s0, v, 0.0, 0.0, 0.0, 0.0])
+
+
+class Trapezoid:
+    name = "trapezoid"
+
+    @staticmethod
+    def distance(v0: float, v1: float, lim: Limits) -> float:
+        """Path length of a speed change v0 -> v1 [mm]."""
+        a = lim.accel if v1 > v0 else lim.decel
+        return abs(v1 * v1 - v0 * v0) / (2.0 * a)
+
+    @staticmethod
+    def max_entry(v_exit: float, length: float, lim: Limits) -> float:
+        """Highest entry speed that can still brake to ``v_exit`` within ``length``."""
+        return math.sqrt(v_exit * v_exit + 2.0 * lim.decel * length)
+
+    @staticmethod
+    def max_exit(v_entry: float, length: float, lim: Limits) -> float:
+        """Highest exit speed reachable by accelerating from ``v_entry`` within ``length``."""
+        return math.sqrt(v_entry * v_entry + 2.0 * lim.accel * length)
+
+    @staticmethod
+    def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
+        """Cruise speed: the feed, or the lowered peak of a move too short to reach it."""
+        a, d = lim.accel, lim.decel
+        vx2 = (2.0 * a * d * length + d * v0 * v0 + a * v1 * v1) / (a + d)
+        return min(feed, math.sqrt(max(vx2, 0.0)))
+
+    def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
+             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+        """Pieces from (s0, v0) to (s0 + length, v1); ``None`` if the length cannot honour it.
+
+        ``a0`` is ignored: a trapezoid's acceleration may jump.
+        """
+        vp = self.peak(length, v0, feed, v1, lim)
+        pieces: list[Piece] = []
+        acc1 = lim.accel if vp > v0 else -lim.decel
+        t1 = abs(vp - v0) / abs(acc1)
+        h1 = (v0 + vp) / 2.0 * t1
+        acc3 = -lim.decel if v1 < vp else lim.accel
+        t3 = abs(v1 - vp) / abs(acc3)
+        h3 = (vp + v1) / 2.0 * t3
+        lc = length - h1 - h3
+        if lc < -1e-9 * max(1.0, length):
+            return None
+        lc = max(lc, 0.0)
+        if t1 > 0:
+            pieces.append(ramp(s0, v0, acc1, t1))
+        if lc > 0:
+            if vp <= 0:
+                return None
+            pieces.append(cruise(s0 + h1, vp, lc / vp))
+        if t3 > 0:
+            pieces.append(ramp(s0 + h1 + lc, vp, acc3, t3))
+        return pieces
