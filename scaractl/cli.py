@@ -14,11 +14,14 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from scaractl.errors import EXIT_OTHER, ScaraError
-from scaractl.kinematics.robot import load_robot
+from scaractl.errors import EXIT_OTHER, ProgramError, ScaraError
+from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, load_robot
 from scaractl.lang import Program, load_program
+from scaractl.lang.moves import PROFILES
+from scaractl.lang.units import TIME, split_quantity
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Robot programs to SCARA joint streams: check, run, compare, view, bench.")
@@ -57,7 +60,7 @@ def moves_table(program: Program) -> Table:
     table = Table(title=f"{program.path or 'program'}", title_justify="left")
     for name, justify in (("line", "right"), ("kind", "left"), ("target", "left"),
                           ("feed [mm/s]", "right"), ("zone [mm]", "right"), ("profile", "left")):
-        table.add_column(name, justify=justify)
+        table.add_column(escape(name), justify=justify)
     for move in program.moves:
         if move.kind == "WAIT":
             feed, target = "", f"{move.duration:g} s"
@@ -71,12 +74,38 @@ def moves_table(program: Program) -> Table:
     return table
 
 
+def parse_cycle(text: str | None) -> float | None:
+    """``--cycle 2ms`` -> 0.002 [s]; a bare number is in seconds."""
+    if text is None:
+        return None
+    number, unit = split_quantity(text)
+    try:
+        value = float(number) * TIME.factors[unit or "s"]
+    except (ValueError, KeyError):
+        raise ScaraError(f"--cycle {text!r}: expected a time such as 2ms or 0.004s") from None
+    if not (0 < value <= 1.0):
+        raise ScaraError(f"--cycle {text!r} must be in (0, 1] s")
+    return value
+
+
+def parse_profile(text: str | None) -> str | None:
+    if text is None:
+        return None
+    if text.lower() not in PROFILES:
+        raise ScaraError(f"--profile {text!r}: expected one of {', '.join(PROFILES)}")
+    return text.lower()
+
+
 @app.command()
 @reports_errors
 def check(program: Path = typer.Argument(..., help="Program file (.scr)."),
           robot: Optional[Path] = RobotOpt) -> None:
-    """Parse and check a program; print its moves."""
-    prog = load_program(program, load_robot(robot))
+    """Parse and check a program (syntax, names, units, reach, joint limits); print its moves."""
+    from scaractl.pipeline import run_program
+
+    arm = load_robot(robot)
+    prog = load_program(program, arm)
+    result = run_program(prog, arm)
     out.print(moves_table(prog))
     kinds = {}
     for m in prog.moves:
@@ -84,7 +113,54 @@ def check(program: Path = typer.Argument(..., help="Program file (.scr)."),
     parts = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no motion"
     changes = f", {len(prog.feed_changes)} timed feed change(s)" if prog.feed_changes else ""
     out.print(f"{program}: ok: {len(prog.moves)} moves ({parts}){changes}, "
-              f"cycle {prog.cycle * 1e3:g} ms")
+              f"cycle {prog.cycle * 1e3:g} ms, motion {result.duration:.3f} s")
+
+
+@app.command()
+@reports_errors
+def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
+        output: Optional[Path] = typer.Option(None, "-o", "--output",
+                                              help="Write the stream: .csv, .npz or .parquet."),
+        profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
+        cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+        robot: Optional[Path] = RobotOpt,
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON.")) -> None:
+    """Plan a program and sample its joint stream; write it with -o."""
+    from scaractl.pipeline import run_program
+
+    arm = load_robot(robot)
+    prog = load_program(program, arm)
+    result = run_program(prog, arm, parse_profile(profile), parse_cycle(cycle), output,
+                         progress=None if as_json else err)
+    summary = result.summary()
+    if as_json:
+        out.print_json(json.dumps(summary))
+        return
+    out.print(summary_table(summary))
+    if output is not None:
+        out.print(f"wrote {summary['samples']} rows to {output}")
+
+
+def summary_table(summary: dict) -> Table:
+    table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
+                        f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows = [("moves", f"{summary['moves']}"), ("segments (path pieces)", f"{summary['segments']}"),
+            ("duration [s]", f"{summary['duration_s']:.4f}"), ("samples", f"{summary['samples']}"),
+            ("path speed peak [mm/s]", f"{summary['path_speed_peak']:.4f}"),
+            ("path acceleration peak [mm/s^2]", f"{summary['path_accel_peak']:.4f}"),
+            ("path jerk peak, analytic [mm/s^3]", _num(summary["path_jerk_peak_analytic"])),
+            ("path jerk peak, sampled [mm/s^3]", f"{summary['path_jerk_peak']:.4f}")]
+    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_speed_peak"]):
+        rows.append((f"{name} speed peak [{unit}/s]", f"{value:.3f}"))
+    for name, value in rows:
+        table.add_row(escape(name), value)
+    return table
+
+
+def _num(value) -> str:
+    return "unbounded" if value is None else f"{value:.4f}"
 
 
 def main() -> None:  # pragma: no cover - the console script

@@ -1,0 +1,128 @@
+"""Writers of the sampled stream: CSV, NPZ, Parquet, chosen by the file's extension.
+
+Every writer consumes the stream chunk by chunk (memory bounded whatever the length) and
+writes atomically: into a temporary file beside the target, renamed over it only when the
+whole stream is written. A failed run leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import zipfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from scaractl.errors import FileAccessError, ScaraError
+from scaractl.stream import COLUMNS, UNITS
+
+FORMATS = (".csv", ".npz", ".parquet")
+
+
+def _schema() -> pa.Schema:
+    fields = [pa.field(c, pa.int64() if c in ("segment", "line") else pa.float64(),
+                       metadata={"unit": UNITS[c]}) for c in COLUMNS]
+    return pa.schema(fields, metadata={"units": ",".join(f"{c}={UNITS[c]}" for c in COLUMNS)})
+
+
+def _table(columns: dict[str, np.ndarray]) -> pa.Table:
+    return pa.Table.from_arrays([pa.array(columns[c]) for c in COLUMNS], schema=_schema())
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path``; renamed to it on success, removed on any error."""
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+    except OSError as error:
+        raise FileAccessError(f"cannot write {path}: {error.strerror or error}") from None
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    except OSError as error:
+        tmp_path.unlink(missing_ok=True)
+        raise FileAccessError(f"cannot write {path}: {error.strerror or error}") from None
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+def check_format(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise ScaraError(f"cannot tell the format of {path}: use one of {', '.join(FORMATS)}")
+    return suffix
+
+
+def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
+                 rows: int | None = None) -> int:
+    """Write column chunks to ``path`` (format by extension). Returns the number of rows.
+
+    ``rows``: the total row count, needed in advance by the NPZ writer.
+    """
+    path = Path(path)
+    suffix = check_format(path)
+    with atomic_path(path) as tmp:
+        if suffix == ".csv":
+            return _write_csv(chunks, tmp)
+        if suffix == ".parquet":
+            return _write_parquet(chunks, tmp)
+        return _write_npz(chunks, tmp, rows)
+
+
+def _write_csv(chunks, tmp: Path) -> int:
+    """The contract's header line, unquoted, then the rows (pyarrow's vectorized writer)."""
+    n = 0
+    with open(tmp, "wb") as f:
+        f.write((",".join(COLUMNS) + "\n").encode())
+        options = pacsv.WriteOptions(include_header=False, quoting_style="none")
+        with pacsv.CSVWriter(f, _schema(), write_options=options) as writer:
+            for cols in chunks:
+                writer.write_table(_table(cols))
+                n += len(cols["t"])
+    return n
+
+
+def _write_parquet(chunks, tmp: Path) -> int:
+    n = 0
+    with pq.ParquetWriter(str(tmp), _schema(), compression="zstd") as writer:
+        for cols in chunks:
+            writer.write_table(_table(cols))
+            n += len(cols["t"])
+    return n
+
+
+def _write_npz(chunks, tmp: Path, rows: int | None) -> int:
+    """One .npy per column, filled through memory maps, then zipped (memory bounded)."""
+    with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=".npz.") as work:
+        maps, n = {}, 0
+        for cols in chunks:
+            if not maps:
+                total = rows if rows is not None else None
+                if total is None:
+                    raise ValueError("the NPZ writer needs the row count in advance")
+                maps = {c: np.lib.format.open_memmap(os.path.join(work, c + ".npy"), mode="w+",
+                                                     dtype=cols[c].dtype, shape=(total,))
+                        for c in COLUMNS}
+            k = len(cols["t"])
+            for c in COLUMNS:
+                maps[c][n:n + k] = cols[c]
+            n += k
+        for m in maps.values():
+            m.flush()
+        del maps
+        units = np.array([f"{c}={UNITS[c]}" for c in COLUMNS])
+        np.save(os.path.join(work, "units.npy"), units)
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as z:
+            for c in (*COLUMNS, "units"):
+                z.write(os.path.join(work, c + ".npy"), arcname=c + ".npy")
+    return n

@@ -1,0 +1,39 @@
+"""Straight lines."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class Line:
+    """The straight line from ``start`` to ``end`` (3-vectors [mm])."""
+
+    start: np.ndarray
+    end: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+    @property
+    def direction(self) -> np.ndarray:
+        return (self.end - self.start) / self.length
+
+    def point(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        return self.start + s[..., None] * self.direction
+
+    def tangent(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        return np.broadcast_to(self.direction, s.shape + (3,)).copy()
+
+    def curvature(self, s) -> np.ndarray:
+        return np.zeros(np.shape(s))
+
+    def trimmed(self, head: float, tail: float) -> "Line":
+        """The same line without its first ``head`` and last ``tail`` millimetres."""
+        d = self.direction
+        return Line(self.start + head * d, self.end - tail * d)

@@ -1,0 +1,89 @@
+"""Splines through listed points, mapped by arc length so the feed is the real speed.
+
+The curve is scipy's C2 cubic spline (not-a-knot ends) in the cumulative chord length u.
+Arc length s(u) is integrated by 8-point Gauss-Legendre on 32 sub-intervals per span, and
+the inverse u(s) is a cubic Hermite in s with slopes du/ds = 1 / |C'(u)|, refined by one
+Newton step; the arc-length error is far below 1 um (tests measure it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
+
+from scaractl.geometry import GeometryError
+
+_SUB = 32
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+class Spline:
+    """A C2 cubic spline through ``points`` (K, 3) [mm], evaluated by arc length."""
+
+    def __init__(self, points) -> None:
+        pts = np.asarray(points, dtype=float)
+        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if len(pts) < 2 or np.any(chords < 1e-9):
+            raise GeometryError("spline points repeat: consecutive points must differ")
+        self.points = pts
+        u = np.concatenate([[0.0], np.cumsum(chords)])
+        self.curve = CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural")
+        self.d1 = self.curve.derivative(1)
+        self.d2 = self.curve.derivative(2)
+        # arc-length table
+        uu = np.concatenate([np.linspace(u[k], u[k + 1], _SUB + 1)[:-1] for k in range(len(u) - 1)]
+                            + [u[-1:]])
+        self._u = uu
+        self._s = np.concatenate([[0.0], np.cumsum(self._integral(uu[:-1], uu[1:]))])
+        speed = np.linalg.norm(self.d1(uu), axis=1)
+        self._inverse = CubicHermiteSpline(self._s, uu, 1.0 / speed)
+
+    def _integral(self, a, b) -> np.ndarray:
+        """Arc length from ``a`` to ``b`` (arrays of u) by 8-point Gauss-Legendre."""
+        half = (b - a) / 2.0
+        x = (a + b)[:, None] / 2.0 + half[:, None] * _GL_X
+        speed = np.linalg.norm(self.d1(x.ravel()), axis=1).reshape(x.shape)
+        return half * (speed @ _GL_W)
+
+    @property
+    def length(self) -> float:
+        return float(self._s[-1])
+
+    def parameter(self, s) -> np.ndarray:
+        """The curve parameter u at arc lengths ``s`` [mm]."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        flat = s.ravel()
+        u = self._inverse(flat)
+        k = np.clip(np.searchsorted(self._s, flat, side="right") - 1, 0, len(self._s) - 2)
+        err = self._s[k] + self._integral(self._u[k], u) - flat
+        u = u - err / np.linalg.norm(self.d1(u), axis=1)
+        return u.reshape(s.shape)
+
+    def arc_length(self, u) -> np.ndarray:
+        """Arc length at curve parameters ``u`` (the exact map, for tests)."""
+        u = np.asarray(u, dtype=float).ravel()
+        k = np.clip(np.searchsorted(self._u, u, side="right") - 1, 0, len(self._u) - 2)
+        return self._s[k] + self._integral(self._u[k], u)
+
+    def point(self, s) -> np.ndarray:
+        return self.curve(self.parameter(s))
+
+    def tangent(self, s) -> np.ndarray:
+        d = self.d1(self.parameter(s))
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def curvature(self, s) -> np.ndarray:
+        u = self.parameter(s)
+        d1, d2 = self.d1(u), self.d2(u)
+        n = np.linalg.norm(d1, axis=-1)
+        return np.linalg.norm(np.cross(d1, d2), axis=-1) / n**3
+
+    def max_curvature(self) -> float:
+        """The largest curvature along the whole spline [1/mm] (dense sampling of u)."""
+        d1, d2 = self.d1(self._u), self.d2(self._u)
+        n = np.linalg.norm(d1, axis=-1)
+        mid = (self._u[:-1] + self._u[1:]) / 2
+        m1, m2 = self.d1(mid), self.d2(mid)
+        k1 = np.linalg.norm(np.cross(d1, d2), axis=-1) / n**3
+        k2 = np.linalg.norm(np.cross(m1, m2), axis=-1) / np.linalg.norm(m1, axis=-1) ** 3
+        return float(max(k1.max(), k2.max()))

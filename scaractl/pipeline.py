@@ -1,0 +1,98 @@
+"""The main job as one library call: a checked program -> trajectory -> stream -> file.
+
+:func:`run_program` is what ``scaractl run`` and ``scaractl check`` call; it can be used
+without the command line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from scaractl.analysis import StreamStats
+from scaractl.export import check_format, write_stream
+from scaractl.kinematics.robot import Robot
+from scaractl.lang.moves import Program
+from scaractl.stream import Sampler
+from scaractl.trajectory import Trajectory, build
+
+#: Show a progress bar from this many rows on.
+PROGRESS_ROWS = 2_000_000
+
+
+@dataclass
+class RunResult:
+    trajectory: Trajectory
+    stats: StreamStats
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.duration
+
+    def summary(self) -> dict:
+        """The run's summary: the contract's keys (``duration_s``, ``samples``, ``cycle_s``,
+        ``segments``) and the peaks, in the CSV's units."""
+        traj, st = self.trajectory, self.stats
+        profiles = sorted({m.profile for m in traj.program.moves}) or ["quintic"]
+        jerk = traj.plan.profile.jerk_bound()
+        return {
+            "program": traj.program.path or "<program>",
+            "profile": ",".join(profiles),
+            "cycle_s": traj.cycle,
+            "duration_s": traj.duration,
+            "samples": st.samples,
+            "moves": len(traj.program.moves),
+            "segments": len(traj.pieces),
+            "path_speed_peak": st.path_speed,
+            "path_accel_peak": st.path_accel,
+            "path_jerk_peak": st.path_jerk_sampled,
+            "path_jerk_peak_analytic": None if math.isinf(jerk) else jerk,
+            "joint_speed_peak": [float(v) for v in st.joint_speed],
+        }
+
+
+def run_program(program: Program, robot: Robot, profile: str | None = None,
+                cycle: float | None = None, output: str | Path | None = None,
+                progress=None) -> RunResult:
+    """Plan and sample ``program``; write the stream to ``output`` if given.
+
+    Joint speed and acceleration limits are checked on every row; a violation raises
+    :class:`~scaractl.errors.ProgramError` and, with ``output``, leaves no file behind.
+    ``progress``: a Rich console to draw a progress bar on for long programs.
+    """
+    if output is not None:
+        check_format(Path(output))
+    traj = build(program, robot, profile, cycle)
+    sampler = Sampler(traj)
+    stats = StreamStats(traj.cycle)
+
+    def columns():
+        bar = _progress(progress, sampler.count)
+        try:
+            for chunk in sampler:
+                stats.add(chunk)
+                if bar is not None:
+                    bar[0].advance(bar[1], len(chunk))
+                yield chunk.columns
+        finally:
+            if bar is not None:
+                bar[0].stop()
+
+    if output is None:
+        for _ in columns():
+            pass
+    else:
+        write_stream(columns(), output, rows=sampler.count)
+    return RunResult(traj, stats)
+
+
+def _progress(console, total: int):
+    if console is None or total < PROGRESS_ROWS or not console.is_terminal:
+        return None
+    from rich.progress import Progress
+
+    bar = Progress(console=console, transient=True)
+    task = bar.add_task("sampling", total=total)
+    bar.start()
+    return bar, task

@@ -1,0 +1,300 @@
+"""Moves -> path pieces + junction caps + speed plan: everything the stream samples.
+
+Each speed section of the plan moves one path piece: a line, an arc (a MOVC, or a ZONE
+blend), a spline, a joint-space move (MOVJ, progress 0..1) or a standstill (WAIT).
+Reachability and joint limits are checked here on every piece, before any sampling.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from scaractl.errors import Diagnostic, ProgramError, Span
+from scaractl.geometry import Arc, GeometryError, Line, Spline, fillet
+from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
+from scaractl.kinematics.scara import forward, hand_of, inverse
+from scaractl.lang.moves import Move, Pose, Program
+from scaractl.planning.plan import Plan, TimedFeed, plan_motion
+from scaractl.planning.section import Limits, SpeedSection
+
+#: Tangent directions closer than this pass a junction without stopping [rad] (0.1 deg).
+TANGENT_TOLERANCE = math.radians(0.1)
+#: Spacing of the reachability check along Cartesian pieces [mm].
+CHECK_SPACING = 0.5
+
+LINE, ARC, SPLINE, JOINT = 0, 1, 2, 3
+
+
+@dataclass(frozen=True, eq=False)
+class PathPiece:
+    """The geometry of one speed section.
+
+    Cartesian pieces: ``curve`` and the tool yaw ``phi0`` -> ``phi1`` [deg], linear in s.
+    Joint pieces (MOVJ, WAIT): joints ``q0 + dq * u`` for progress u in [0, 1].
+    ``move``: index of the program's move; ``s_offset``: where along that move it starts.
+    """
+
+    kind: int
+    move: int
+    curve: Line | Arc | Spline | None = None
+    phi0: float = 0.0
+    phi1: float = 0.0
+    q0: np.ndarray | None = None
+    dq: np.ndarray | None = None
+    s_offset: float = 0.0
+    hand: str = "lefty"
+    j1_start: float = 0.0
+
+    @property
+    def length(self) -> float:
+        return self.curve.length if self.curve is not None else 1.0
+
+    @property
+    def cartesian(self) -> bool:
+        return self.kind != JOINT
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A program made ready to sample: pieces, their speed plan, the start pose."""
+
+    program: Program
+    robot: Robot
+    pieces: tuple[PathPiece, ...]
+    plan: Plan
+    start: np.ndarray        # joints at t = 0
+    cycle: float             # [s]
+
+    @property
+    def duration(self) -> float:
+        return self.plan.duration
+
+
+def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None):
+    return ProgramError([Diagnostic(message, span or move.span, hint)])
+
+
+def _fmt(values) -> str:
+    return "(" + ", ".join(f"{v:.3f}" for v in values) + ")"
+
+
+class _Builder:
+    def __init__(self, program: Program, robot: Robot) -> None:
+        self.program, self.robot = program, robot
+
+    def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
+        if pose.is_joint:
+            q = np.asarray(pose.values, dtype=float)
+        else:
+            q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref)
+            if not ok[0]:
+                inner, outer = self.robot.reach
+                r = math.hypot(*pose.values[:2])
+                raise ProgramError([Diagnostic(
+                    f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
+                    f"the arm reaches {inner:g}..{outer:g} mm", pose.span or (move.span if move else None))])
+            q = q[0]
+        self.check_limits(q[None], pose.span or (move.span if move else None), [pose.values])
+        return q
+
+    def check_limits(self, q: np.ndarray, span: Span | None, poses) -> None:
+        lo, hi = self.robot.lower, self.robot.upper
+        bad = (q < lo - 1e-9) | (q > hi + 1e-9)
+        if bad.any():
+            row, col = np.argwhere(bad)[0]
+            limit = lo[col] if q[row, col] < lo[col] else hi[col]
+            unit = JOINT_UNITS[col]
+            raise ProgramError([Diagnostic(
+                f"joint {JOINTS[col]} = {q[row, col]:.3f} {unit} is beyond its limit {limit:g} {unit} "
+                f"at {_fmt(np.asarray(poses)[min(row, len(poses) - 1)][:3])}", span,
+                "try the other HAND, or a point the arm can reach within its joint limits")])
+
+    def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
+        prog, robot = self.program, self.robot
+        start_hand = prog.moves[0].hand if prog.moves and prog.moves[0].hand else "lefty"
+        q = self.joints_of(prog.start, start_hand, robot.home[0], None)
+        self.start = q
+        pieces: list[PathPiece] = []
+        diagnostics: list[Diagnostic] = []
+        for index, move in enumerate(prog.moves):
+            try:
+                q = self.add_move(index, move, q, pieces)
+            except ProgramError as error:
+                diagnostics += error.diagnostics
+                try:   # go on from the move's target, to report later mistakes too
+                    q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
+                except (ProgramError, TypeError, AttributeError):
+                    break
+        if diagnostics:
+            raise ProgramError(diagnostics)
+        pieces = self.blend(pieces)
+        sections = [self.section(p) for p in pieces]
+        caps = self.caps(pieces, sections)
+        return pieces, sections, caps
+
+    def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+        robot = self.robot
+        hand = hand_of(q)
+        if move.kind == "WAIT":
+            pieces.append(PathPiece(JOINT, index, q0=q, dq=np.zeros(4), hand=hand))
+            return q
+        if move.kind == "MOVJ":
+            target = self.joints_of(move.target, move.hand or hand, q[0], move)
+            dq = target - q
+            if np.any(np.abs(dq) > 1e-12):
+                pieces.append(PathPiece(JOINT, index, q0=q, dq=dq, hand=hand))
+            return target
+        if move.hand and move.hand != hand:
+            raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
+                         "a Cartesian move keeps the hand; change it with a MOVJ")
+        here = forward(robot, q)
+        poses = [forward(robot, np.asarray(p.values)) if p.is_joint else np.asarray(p.values)
+                 for p in move.targets]
+        try:
+            if move.kind == "MOVL":
+                curve = Line(here[:3], poses[0][:3])
+                if curve.length < 1e-9:
+                    if abs(poses[0][3] - here[3]) > 1e-9:
+                        raise _error(move, "MOVL does not move the tool, only turns it",
+                                     "turn the tool in place with MOVJ")
+                    return q
+            elif move.kind == "MOVC":
+                curve = Arc.through(here[:3], poses[0][:3], poses[1][:3])
+            else:
+                curve = Spline([here[:3]] + [p[:3] for p in poses])
+        except GeometryError as error:
+            raise _error(move, str(error)) from None
+        piece = PathPiece(LINE if move.kind == "MOVL" else ARC if move.kind == "MOVC" else SPLINE,
+                          index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0])
+        q_end = self.check_piece(piece, move)
+        pieces.append(piece)
+        return q_end
+
+    def check_piece(self, piece: PathPiece, move: Move) -> np.ndarray:
+        """IK along the piece, every CHECK_SPACING mm: reach and joint limits. Returns the end joints."""
+        n = max(16, int(math.ceil(piece.length / CHECK_SPACING)) + 1)
+        s = np.linspace(0.0, piece.length, n)
+        poses = np.column_stack([piece.curve.point(s),
+                                 piece.phi0 + (piece.phi1 - piece.phi0) * s / piece.length])
+        q, ok = inverse(self.robot, poses, piece.hand, piece.j1_start)
+        if not ok.all():
+            first = poses[np.flatnonzero(~ok)[0]]
+            inner, outer = self.robot.reach
+            raise _error(move, f"{move.kind} leaves the arm's reach at {_fmt(first[:3])}: "
+                         f"r = {math.hypot(first[0], first[1]):.3f} mm, the arm reaches "
+                         f"{inner:g}..{outer:g} mm")
+        self.check_limits(q, move.span, poses)
+        return q[-1]
+
+    def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
+        """Round line-line corners where the first move's ZONE is > 0."""
+        moves = self.program.moves
+        out = list(pieces)
+        trims = [[0.0, 0.0] for _ in out]
+        corners = []
+        for k in range(len(out) - 1):
+            a, b = out[k], out[k + 1]
+            zone = moves[a.move].zone
+            if not (zone > 0 and a.kind == LINE and b.kind == LINE and a.move != b.move):
+                continue
+            if _angle(a.curve.direction, b.curve.direction) <= TANGENT_TOLERANCE:
+                continue
+            try:
+                arc, trim = fillet(a.curve.end, a.curve.direction, b.curve.direction, zone)
+            except GeometryError as error:
+                raise _error(moves[a.move], str(error)) from None
+            trims[k][1] = trim
+            trims[k + 1][0] = trim
+            corners.append((k, arc, trim))
+        for k, p in enumerate(out):
+            head, tail = trims[k]
+            if head + tail > p.length + 1e-9:
+                m = moves[p.move] if tail else moves[out[k - 1].move]
+                raise _error(m, f"ZONE {m.zone:g} mm needs {head + tail:.3f} mm of the "
+                             f"{p.length:.3f} mm line of line {moves[p.move].line} to round its corners",
+                             "use a smaller ZONE")
+        result = []
+        blends = {k: (arc, trim) for k, arc, trim in corners}
+        for k, p in enumerate(out):
+            head, tail = trims[k]
+            if head or tail:
+                L = p.length
+                slope = (p.phi1 - p.phi0) / L
+                line = p.curve.trimmed(head, tail)
+                p = replace(p, curve=line, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
+                            s_offset=p.s_offset + head)
+            result.append(p)
+            if k in blends:
+                arc, trim = blends[k]
+                nxt = out[k + 1]
+                nslope = (nxt.phi1 - nxt.phi0) / nxt.length
+                blend = PathPiece(ARC, p.move, arc, p.phi1, nxt.phi0 + nslope * trim,
+                                  s_offset=p.s_offset + p.length, hand=p.hand)
+                self.check_piece(blend, moves[p.move])
+                result.append(blend)
+        return result
+
+    def section(self, p: PathPiece) -> SpeedSection:
+        move = self.program.moves[p.move]
+        if move.kind == "WAIT":
+            return SpeedSection(0.0, 1.0, Limits(1.0, 1.0, 1.0), move.profile, dwell=move.duration)
+        if p.kind == JOINT:
+            r = self.robot
+            d = np.abs(p.dq)
+            moving = d > 1e-12
+            v = np.min(move.joint_speed * np.asarray(r.joint_speed)[moving] / d[moving])
+            a = np.min(np.asarray(r.joint_accel)[moving] / d[moving])
+            j = np.min(np.asarray(r.joint_jerk)[moving] / d[moving])
+            return SpeedSection(1.0, float(v), Limits(float(a), float(a), float(j)), move.profile)
+        cap = math.inf
+        if p.kind == ARC:
+            cap = math.sqrt(move.accel * p.curve.radius)
+        elif p.kind == SPLINE:
+            kmax = p.curve.max_curvature()
+            cap = math.sqrt(move.accel / kmax) if kmax > 0 else math.inf
+        return SpeedSection(p.length, move.feed, Limits(move.accel, move.decel, move.jerk),
+                            move.profile, move.feed_is_modal, cap)
+
+    def caps(self, pieces, sections) -> np.ndarray:
+        caps = np.zeros(len(pieces) + 1)
+        for k in range(1, len(pieces)):
+            a, b = pieces[k - 1], pieces[k]
+            if not (a.cartesian and b.cartesian):
+                continue
+            if self.program.moves[a.move].kind == "WAIT" or self.program.moves[b.move].kind == "WAIT":
+                continue
+            ta = a.curve.tangent(np.array([a.length]))[0]
+            tb = b.curve.tangent(np.array([0.0]))[0]
+            if _angle(ta, tb) > TANGENT_TOLERANCE:
+                continue
+            if abs((a.phi1 - a.phi0) / a.length - (b.phi1 - b.phi0) / b.length) > 1e-9:
+                continue   # the tool's yaw rate would jump: stop (docs/motion.md)
+            cap = min(sections[k - 1].cruise(), sections[k].cruise())
+            for piece, sec, s in ((a, sections[k - 1], a.length), (b, sections[k], 0.0)):
+                kappa = float(piece.curve.curvature(np.array([s]))[0])
+                if kappa > 0:
+                    cap = min(cap, math.sqrt(sec.limits.accel / kappa))
+            caps[k] = cap
+        return caps
+
+
+def _angle(u, v) -> float:
+    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), float(np.dot(u, v))))
+
+
+def build(program: Program, robot: Robot | None = None, profile: str | None = None,
+          cycle: float | None = None) -> Trajectory:
+    """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings."""
+    robot = robot or default_robot()
+    program = program.with_overrides(profile, cycle)
+    builder = _Builder(program, robot)
+    try:
+        pieces, sections, caps = builder.build()
+    except ProgramError as error:
+        raise error.located(program.path, program.source) from None
+    changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
+    plan = plan_motion(sections, caps, changes)
+    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle)
