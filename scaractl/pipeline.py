@@ -10,12 +10,14 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from scaractl.analysis import StreamStats
 from scaractl.export import check_format, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.stream import Sampler
-from scaractl.trajectory import Trajectory, build
+from scaractl.trajectory import JOINT, Trajectory, build
 
 #: Show a progress bar from this many rows on.
 PROGRESS_ROWS = 2_000_000
@@ -35,7 +37,9 @@ class RunResult:
         ``segments``) and the peaks, in the CSV's units."""
         traj, st = self.trajectory, self.stats
         profiles = sorted({m.profile for m in traj.program.moves}) or ["quintic"]
-        jerk = traj.plan.profile.jerk_bound()
+        prof = traj.plan.profile
+        cartesian = np.array([traj.pieces[k].kind != JOINT for k in prof.section], dtype=bool)
+        jerk = prof.jerk_bound(cartesian) if cartesian.any() else 0.0
         return {
             "program": traj.program.path or "<program>",
             "profile": ",".join(profiles),

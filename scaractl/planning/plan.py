@@ -94,7 +94,7 @@ class _Planner:
                 nxt = min(caps[j], entry, feeds[j - 1])
         return exit_cap
 
-    def plan_from(self, feeds, i, s_loc, v0, a0, jerk_ref, head=None):
+    def plan_from(self, feeds, i, s_loc, v0, a0, jerk_ref, head=None, ceiling=0.0):
         """Pieces ``(section, T, coeffs)`` from a state inside section ``i`` to the end."""
         secs = self.sections
         out = []
@@ -116,8 +116,14 @@ class _Planner:
             length = length_i if j == i else sec.length
             start_a = a0 if j == i else 0.0
             v_out = min(exit_cap[j], law.max_exit(v_in, length, sec.limits))
-            pieces = law.plan(length, v_in, start_a, feeds[j], v_out, sec.limits,
-                              s0=s_loc if j == i else 0.0, jerk_ref=jerk_ref)
+            # a late feed change may leave too little room to brake to it: brake as hard as the
+            # limits allow, and the next section goes on braking (caps were met by the old plan)
+            lowest = law.min_exit(v_in, length, sec.limits) if start_a == 0 else 0.0
+            if lowest > v_out * (1 + 1e-9) + 1e-9:
+                v_out = lowest
+            pieces = law.plan(length, v_in, start_a, max(feeds[j], v_out), v_out, sec.limits,
+                              s0=s_loc if j == i else 0.0, jerk_ref=jerk_ref,
+                              ceiling=ceiling if j == i else 0.0)
             if pieces is None:
                 if j == i:
                     return None
@@ -154,8 +160,9 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
                 else s.cruise() for s in sections]
 
     i, s_loc, v, a, jref, head, fallback, t_now = 0, 0.0, 0.0, 0.0, 0.0, None, None, 0.0
+    ceiling = 0.0
     for change in changes + [None]:
-        tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, head)
+        tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, head, ceiling)
         if tentative is None:   # the remaining length cannot honour the change: keep the old plan
             if fallback is None:
                 raise PlanningError("the motion cannot be planned from rest under its limits")
@@ -167,15 +174,14 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
         t = t_now
         cut = None
         for k, (j, T, c) in enumerate(tentative):
-            if t + T <= te:
-                committed.append((j, T, c))
-                t += T
-                continue
-            cut = k
+            if t + T > te:
+                cut = k
+                break
+            t += T
+        if cut is None:     # this change and all later ones come after the end of motion
+            committed += tentative
             break
-        if cut is None:     # the change comes after the end of motion
-            override = change.feed
-            continue
+        committed += tentative[:cut]
         j, T, c = tentative[cut]
         tau = te - t
         if tau > 0:
@@ -187,6 +193,7 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
         jref = _piece_jerk(c, T)
         i, t_now = j, te
         head = None if (sec.follows_feed_changes and sec.dwell == 0) else fallback
+        ceiling = feeds_now()[j]          # the feed in force before the change
         override = change.feed
 
     T = np.array([p[1] for p in committed])

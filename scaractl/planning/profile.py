@@ -75,11 +75,16 @@ class Profile:
         ts = np.array([t])
         return tuple(float(self(ts, k)[0]) for k in range(4))
 
-    def jerk_bound(self, tol: float = 1e-6) -> float:
-        """max |jerk| over the plan [mm/s^3]; ``inf`` where the acceleration jumps."""
+    def jerk_bound(self, pieces: np.ndarray | None = None, tol: float = 1e-6) -> float:
+        """max |jerk| over the plan [mm/s^3]; ``inf`` where the acceleration jumps.
+
+        ``pieces``: a boolean mask of the pieces to consider (default all).
+        """
         if len(self.coeffs) == 0:
             return 0.0
         T = np.diff(self.breaks)
+        if pieces is not None:
+            T = np.where(pieces, T, 0.0)
         acc = derivative_coefficients(self.coeffs, 2)
         a_start = acc[:, 0]
         a_end = horner(acc, T)

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from scaractl.planning.section import Limits
-from scaractl.planning.trapezoid import Piece, cruise
+from scaractl.planning.trapezoid import Piece, _root_of_rest, cruise
 
 
 def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: float = 0.0,
@@ -61,11 +61,12 @@ _TAU = np.linspace(0.0, 1.0, 65)
 
 
 def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
-               jerk_ref: float) -> Piece | None:
+               jerk_ref: float, ceiling: float = 0.0) -> Piece | None:
     """A zone from (v0, a0 != 0) to (v1, 0): the general quintic of a feed change mid-zone.
 
     The duration is the paper's T = 2 |dv| / (k A) or longer: the shortest for which the
-    acceleration stays within [-DECEL, ACCEL], the speed never drops below 0, and the jerk
+    acceleration stays within [-DECEL, ACCEL], the speed stays within [0, max(v0, v1,
+    ``ceiling``)] (``ceiling``: the feed in force before the change), and the jerk
     stays below both the zone's own nominal peak and ``jerk_ref`` (the jerk of the zone
     that was interrupted). ``None`` if no duration can satisfy the limits.
     """
@@ -79,6 +80,7 @@ def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
     v, a, j = _start_zone_profile(v0, a0, v1, T, _TAU)
     ok = (a.max(axis=1) <= lim.accel * (1 + 1e-9)) & (a.min(axis=1) >= -lim.decel * (1 + 1e-9))
     ok &= v.min(axis=1) >= -1e-9
+    ok &= v.max(axis=1) <= max(v0, v1, ceiling) * (1 + 1e-9) + 1e-9
     if not ok.any():
         return None
     j_allowed = max(1.5 * ka * ka / abs(dv) if dv else 0.0, jerk_ref)
@@ -92,7 +94,7 @@ def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
 def _snap(v: float, *targets: float) -> float:
     """``v``, or the target it equals up to rounding (a zone of ~0 s would divide by ~0)."""
     for target in targets:
-        if abs(v - target) <= 1e-12 * max(1.0, abs(target)):
+        if abs(v - target) <= 1e-9 * max(1.0, abs(target)):
             return target
     return v
 
@@ -115,6 +117,10 @@ class Quintic:
         return math.sqrt(v_entry * v_entry + lim.k1 * lim.accel * length)
 
     @staticmethod
+    def min_exit(v_entry: float, length: float, lim: Limits) -> float:
+        return _root_of_rest(v_entry * v_entry, lim.k2 * lim.decel * length)
+
+    @staticmethod
     def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
         """Paper eq. 11 solved: Vx^2 = (k1A k2D L + k2D v0^2 + k1A v1^2) / (k1A + k2D)."""
         a, d = lim.k1 * lim.accel, lim.k2 * lim.decel
@@ -122,18 +128,19 @@ class Quintic:
         return min(feed, math.sqrt(max(vx2, 0.0)))
 
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
-             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+             s0: float = 0.0, jerk_ref: float | None = None, ceiling: float = 0.0) -> list[Piece] | None:
         """Zone to the peak speed, cruise, zone to ``v1``; ``None`` if ``length`` is too short."""
-        if abs(a0) > 1e-12:
-            return self._plan_from_zone(length, v0, a0, feed, v1, lim, s0, jerk_ref or 0.0)
+        if abs(a0) > 1e-9 * lim.accel:
+            return self._plan_from_zone(length, v0, a0, feed, v1, lim, s0, jerk_ref or 0.0, ceiling)
         vp = _snap(self.peak(length, v0, feed, v1, lim), v0, v1)
-        return self._assemble(length, zone(s0, v0, vp, lim) if vp != v0 else None, vp, v1, lim, s0)
+        first = zone(s0, v0, vp, lim) if _snap(vp, v0) != v0 else None
+        return self._assemble(length, first, vp, v1, lim, s0)
 
     def _assemble(self, length, first: Piece | None, vp, v1, lim, s0) -> list[Piece] | None:
         h1 = float(first[1] @ first[0] ** np.arange(6)) - s0 if first else 0.0
         h3 = abs(vp * vp - v1 * v1) / (lim.k1 * lim.accel if v1 > vp else lim.k2 * lim.decel)
         lc = length - h1 - h3
-        if lc < -1e-9 * max(1.0, length):
+        if lc < -1e-12 * max(1.0, length):
             return None
         lc = max(lc, 0.0)
         pieces = [first] if first else []
@@ -141,15 +148,15 @@ class Quintic:
             if vp <= 0:
                 return None
             pieces.append(cruise(s0 + h1, vp, lc / vp))
-        if vp != v1:
+        if _snap(vp, v1) != v1:     # speeds equal up to rounding need no zone
             pieces.append(zone(s0 + h1 + lc, vp, v1, lim))
         return pieces
 
-    def _plan_from_zone(self, length, v0, a0, feed, v1, lim, s0, jerk_ref):
+    def _plan_from_zone(self, length, v0, a0, feed, v1, lim, s0, jerk_ref, ceiling):
         """From inside a zone: pick the highest peak speed whose zones fit the length."""
         def attempt(vp):
             vp = _snap(vp, v1, v1)
-            first = start_zone(s0, v0, a0, vp, lim, jerk_ref)
+            first = start_zone(s0, v0, a0, vp, lim, jerk_ref, ceiling)
             return None if first is None else self._assemble(length, first, vp, v1, lim, s0)
 
         grid = np.linspace(0.0, feed, 49)[::-1]

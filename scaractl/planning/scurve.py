@@ -30,7 +30,7 @@ class SCurve:
         return (v0 + v1) * math.sqrt(dv / j)
 
     def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
-        """The other speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
+        """The higher speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
         lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
         law = ((lambda v: self.distance(v_known, v, lim)) if upward
                else (lambda v: self.distance(v, v_known, lim)))
@@ -50,12 +50,26 @@ class SCurve:
     def max_exit(self, v_entry: float, length: float, lim: Limits) -> float:
         return self._invert(v_entry, length * (1 - 1e-9), lim, upward=True)
 
+    def min_exit(self, v_entry: float, length: float, lim: Limits) -> float:
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``."""
+        if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
+            return 0.0
+        lo, hi = 0.0, v_entry
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if self.distance(v_entry, mid, lim) <= length * (1 - 1e-9):
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
     @staticmethod
     def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
         return feed
 
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
-             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+             s0: float = 0.0, jerk_ref: float | None = None,
+             ceiling: float = 0.0) -> list[Piece] | None:
         """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
         if length <= 0 and v0 == v1 and a0 == 0:
             return []

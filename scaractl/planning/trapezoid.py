@@ -24,6 +24,12 @@ def cruise(s0: float, v: float, T: float) -> Piece:
     return T, np.array([s0, v, 0.0, 0.0, 0.0, 0.0])
 
 
+def _root_of_rest(v2: float, braking: float) -> float:
+    """sqrt(v2 - braking), 0 where the difference is rounding (sqrt would magnify it)."""
+    rest = v2 - braking
+    return math.sqrt(rest) if rest > 1e-9 * v2 else 0.0
+
+
 class Trapezoid:
     name = "trapezoid"
 
@@ -44,6 +50,11 @@ class Trapezoid:
         return math.sqrt(v_entry * v_entry + 2.0 * lim.accel * length)
 
     @staticmethod
+    def min_exit(v_entry: float, length: float, lim: Limits) -> float:
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``."""
+        return _root_of_rest(v_entry * v_entry, 2.0 * lim.decel * length)
+
+    @staticmethod
     def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
         """Cruise speed: the feed, or the lowered peak of a move too short to reach it."""
         a, d = lim.accel, lim.decel
@@ -51,7 +62,8 @@ class Trapezoid:
         return min(feed, math.sqrt(max(vx2, 0.0)))
 
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
-             s0: float = 0.0, jerk_ref: float | None = None) -> list[Piece] | None:
+             s0: float = 0.0, jerk_ref: float | None = None,
+             ceiling: float = 0.0) -> list[Piece] | None:
         """Pieces from (s0, v0) to (s0 + length, v1); ``None`` if the length cannot honour it.
 
         ``a0`` is ignored: a trapezoid's acceleration may jump.
@@ -65,7 +77,7 @@ class Trapezoid:
         t3 = abs(v1 - vp) / abs(acc3)
         h3 = (vp + v1) / 2.0 * t3
         lc = length - h1 - h3
-        if lc < -1e-9 * max(1.0, length):
+        if lc < -1e-12 * max(1.0, length):
             return None
         lc = max(lc, 0.0)
         if t1 > 0:

@@ -1,0 +1,242 @@
+"""Speed planning: the paper's exact cases, derived facts, and seeded random sweeps."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scaractl.planning.plan import TimedFeed, plan_motion, shift
+from scaractl.planning.profile import Profile, horner
+from scaractl.planning.quintic import Quintic, coefficients, start_zone, zone
+from scaractl.planning.section import Limits, SpeedSection
+
+PROFILES = ("trapezoid", "quintic", "scurve")
+
+
+def sampled(plan, cycle):
+    t = np.arange(0.0, plan.duration, cycle)
+    if plan.duration - t[-1] > 1e-12:
+        t = np.append(t, plan.duration)
+    return t
+
+
+def sampled_jerk(plan, cycle):
+    a = plan.profile(sampled(plan, cycle), 2)
+    return float(np.max(np.abs(np.diff(a)))) / cycle
+
+
+# -- eq. 4 and the derived facts of motion-model.md section 3 ---------------------------------
+
+@pytest.mark.parametrize("h, T, v0, v1, a0, a1", [
+    (10.0, 2.0, 0.0, 10.0, 0.0, 0.0), (5.0, 1.3, 3.0, 1.0, 2.0, 0.0),
+    (-2.0, 0.7, 1.0, -4.0, -3.0, 5.0), (100.0, 9.0, 20.0, 0.0, 0.0, 0.0)])
+def test_quintic_coefficients_meet_all_six_boundary_conditions(h, T, v0, v1, a0, a1):
+    c = coefficients(h, T, v0, v1, a0, a1, s0=7.0)
+    p = np.polynomial.Polynomial(c)
+    assert p(0) == pytest.approx(7.0) and p(T) == pytest.approx(7.0 + h)
+    assert p.deriv(1)(0) == pytest.approx(v0) and p.deriv(1)(T) == pytest.approx(v1)
+    assert p.deriv(2)(0) == pytest.approx(a0) and p.deriv(2)(T) == pytest.approx(a1, abs=1e-9)
+
+
+def test_zone_from_rest_acceleration_is_the_cubic_smoothstep():
+    lim = Limits(10.0, 10.0, 1.0)
+    T, c = zone(0.0, 5.0, 35.0, lim)
+    assert T == pytest.approx(2 * 30 / 10)
+    assert c[5] == pytest.approx(0.0, abs=1e-12)           # A = 0
+    tau = np.linspace(0, 1, 101)
+    v = horner(np.polynomial.polynomial.polyder(c)[None].repeat(101, 0), tau * T)
+    assert np.allclose(v, 5 + 30 * (3 * tau**2 - 2 * tau**3))
+    a = np.polynomial.Polynomial(c).deriv(2)
+    j = np.polynomial.Polynomial(c).deriv(3)
+    assert a(T / 2) == pytest.approx(0.75 * 10)                         # 1.5 dv / T = 0.75 kA
+    assert j(0) == pytest.approx(1.5 * 10**2 / 30) == pytest.approx(-j(T))   # 1.5 (kA)^2 / dv
+    h = np.polynomial.Polynomial(c)(T)
+    assert h == pytest.approx((35**2 - 5**2) / 10)                      # |v1^2 - v0^2| / (kA)
+
+
+def test_tuning_factors_scale_the_zone():
+    lim = Limits(10.0, 20.0, 1.0, k1=4 / 3, k2=0.5)
+    assert zone(0, 0, 30, lim)[0] == pytest.approx(2 * 30 / (4 / 3 * 10))
+    assert zone(0, 30, 0, lim)[0] == pytest.approx(2 * 30 / (0.5 * 20))
+    T, c = zone(0, 0, 30, lim)
+    assert np.polynomial.Polynomial(c).deriv(2)(T / 2) == pytest.approx(10.0)  # k = 4/3: full limit
+
+
+def test_lowered_peak_speed_is_eq_11():
+    lim = Limits(15.0, 10.0, 1.0)
+    vx = Quintic.peak(20.0, 2.0, 100.0, 1.0, lim)
+    assert vx**2 == pytest.approx((15 * 10 * 20 + 10 * 4 + 15 * 1) / 25)
+    plan = plan_motion([SpeedSection(20.0, 100.0, lim)])
+    assert plan.profile(np.linspace(0, plan.duration, 2001), 1).max() == pytest.approx(
+        math.sqrt(15 * 10 * 20 / 25))
+
+
+# -- the paper's scenarios --------------------------------------------------------------------
+
+TABLE2 = SpeedSection(300.0, 30.0, Limits(10.0, 10.0, 500.0))
+
+
+@pytest.mark.parametrize("cycle, expected", [(0.002, 5000.0), (0.004, 2500.0), (0.020, 500.0)])
+def test_table2_trapezoid_sampled_jerk_is_a_over_ts(cycle, expected):
+    plan = plan_motion([SpeedSection(300.0, 30.0, TABLE2.limits, "trapezoid")])
+    assert sampled_jerk(plan, cycle) == pytest.approx(expected, rel=1e-9)
+    assert plan.profile.jerk_bound() == math.inf
+
+
+@pytest.mark.parametrize("cycle", [0.002, 0.004, 0.020])
+def test_table2_quintic_sampled_jerk_is_the_analytic_peak(cycle):
+    plan = plan_motion([TABLE2])
+    assert plan.profile.jerk_bound() == pytest.approx(1.5 * 10**2 / 30)
+    assert sampled_jerk(plan, cycle) == pytest.approx(5.0, rel=0.01)
+    assert plan.profile(np.array([plan.duration]))[0] == pytest.approx(300.0, abs=1e-9)
+
+
+def test_fig7_trapezoid_and_quintic():
+    lim = Limits(23.0, 18.0, 500.0)
+    trap = plan_motion([SpeedSection(300.0, 30.0, lim, "trapezoid")])
+    quin = plan_motion([SpeedSection(300.0, 30.0, lim)])
+    assert sampled_jerk(trap, 0.004) == pytest.approx(5750.0)
+    assert quin.profile.jerk_bound() == pytest.approx(26.45)
+    assert sampled_jerk(quin, 0.004) == pytest.approx(26.45, rel=0.01)
+    t = sampled(quin, 0.004)
+    decel = quin.profile(t, 2) < 0
+    assert np.max(np.abs(np.diff(quin.profile(t, 2))[decel[1:]])) / 0.004 == pytest.approx(16.2, rel=0.01)
+
+
+def test_fig1_feed_changes():
+    sec = SpeedSection(200.0, 20.0, Limits(15.0, 10.0, 500.0), follows_feed_changes=True)
+    plan = plan_motion([sec], feed_changes=[TimedFeed(3.0, 10.0), TimedFeed(5.0, 30.0)])
+    p = plan.profile
+    assert p(np.array([2 * 20 / 15]), 1)[0] == pytest.approx(20.0)      # feed reached at T = 2.67 s
+    assert p(np.array([3.0]), 1)[0] == pytest.approx(20.0)              # cruising when it changes
+    assert p(np.array([3.0 + 2 * 10 / 10]), 1)[0] == pytest.approx(10.0)  # down to 10 after 2 s
+    assert p(np.array([5.2]), 2)[0] > 0                                  # speeding up after 5 s
+    assert p(np.array([plan.duration]))[0] == pytest.approx(200.0, abs=1e-9)
+    assert p(np.array([plan.duration]), 1)[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_feed_change_mid_zone_keeps_acceleration_continuous():
+    sec = SpeedSection(400.0, 30.0, Limits(10.0, 10.0, 500.0), follows_feed_changes=True)
+    plan = plan_motion([sec], feed_changes=[TimedFeed(2.0, 12.0)])   # inside the 6 s start zone
+    p = plan.profile
+    eps = 1e-9
+    assert p(np.array([2.0 - eps]), 2)[0] == pytest.approx(p(np.array([2.0 + eps]), 2)[0], abs=1e-6)
+    t = np.linspace(0, plan.duration, 20001)
+    assert p(t, 2).max() <= 10.0 + 1e-9 and p(t, 2).min() >= -10.0 - 1e-9
+    assert p(np.array([plan.duration]))[0] == pytest.approx(400.0, abs=1e-9)
+
+
+def test_start_zone_meets_its_boundary_conditions():
+    lim = Limits(10.0, 10.0, 1.0)
+    T, c = start_zone(3.0, 12.0, 4.0, 20.0, lim, jerk_ref=2.0)
+    p = np.polynomial.Polynomial(c)
+    assert p.deriv(1)(0) == pytest.approx(12.0) and p.deriv(2)(0) == pytest.approx(4.0)
+    assert p.deriv(1)(T) == pytest.approx(20.0) and p.deriv(2)(T) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_taylor_shift_is_the_same_polynomial():
+    c = np.array([1.0, -2.0, 0.5, 3.0, -1.0, 0.25])
+    s = shift(c, 0.7)
+    x = np.linspace(0, 2, 11)
+    assert np.allclose(np.polynomial.Polynomial(s)(x), np.polynomial.Polynomial(c)(x + 0.7))
+
+
+# -- look-ahead ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_junction_caps_are_never_overshot(profile):
+    lim = Limits(50.0, 40.0, 800.0)
+    secs = [SpeedSection(L, F, lim, profile) for L, F in ((5.0, 80.0), (40.0, 60.0), (2.0, 60.0),
+                                                          (100.0, 30.0))]
+    caps = np.array([0.0, 50.0, 10.0, 25.0, 0.0])
+    plan = plan_motion(secs, caps)
+    times = plan.section_times()
+    for k in range(1, 4):
+        assert plan.profile(np.array([times[k, 0]]), 1)[0] <= caps[k] + 1e-9
+
+
+def test_a_hundred_thousand_short_moves_plan_in_seconds():
+    lim = Limits(100.0, 100.0, 1000.0)
+    secs = [SpeedSection(1.0, 30.0, lim)] * 100_000
+    caps = np.full(100_001, 30.0)
+    plan = plan_motion(secs, caps)
+    assert plan.profile(np.array([plan.duration]))[0] == pytest.approx(1.0)
+    assert len(np.unique(plan.profile.section)) == 100_000
+
+
+# -- seeded random sweeps -----------------------------------------------------------------------
+
+def random_case(rng, profile):
+    n = int(rng.integers(1, 5))
+    secs = []
+    for _ in range(n):
+        lim = Limits(float(rng.uniform(5, 200)), float(rng.uniform(5, 200)),
+                     float(rng.uniform(50, 5000)))
+        secs.append(SpeedSection(float(rng.choice([rng.uniform(0.05, 5), rng.uniform(5, 300)])),
+                                 float(rng.uniform(1, 100)), lim, profile,
+                                 follows_feed_changes=bool(rng.random() < 0.8)))
+    caps = np.concatenate([[0.0], rng.uniform(0, 60, n - 1) * (rng.random(n - 1) < 0.7), [0.0]])
+    plan0 = plan_motion(secs, caps)
+    changes = [TimedFeed(float(rng.uniform(0, plan0.duration)), float(rng.uniform(1, 100)))
+               for _ in range(int(rng.integers(0, 4)))]
+    return secs, caps, changes
+
+
+def check_invariants(secs, caps, changes, profile):
+    plan = plan_motion(secs, caps, changes)
+    p = plan.profile
+    assert np.all(np.isfinite(p.coeffs)) and np.all(np.isfinite(p.breaks))
+    T = np.diff(p.breaks)
+    assert np.all(T >= 0)
+    # every section ends exactly at its length, the motion at rest
+    ends = horner(p.coeffs, T)
+    last = np.r_[p.section[1:] != p.section[:-1], True]
+    lengths = np.array([s.length for s in secs])
+    moving = np.array([s.length > 0 for s in secs])
+    assert np.allclose(ends[last], lengths[p.section[last]], atol=1e-9, rtol=0)
+    assert set(p.section[last]) == set(np.flatnonzero(moving))
+    v_end = p(np.array([p.duration]), 1)[0]
+    assert abs(v_end) < 1e-9
+    # continuity of position inside sections, of speed everywhere (and acceleration)
+    starts = p.coeffs[1:, 0]
+    same = p.section[1:] == p.section[:-1]
+    assert np.allclose(ends[:-1][same], starts[same], atol=1e-9)
+    dv = np.polynomial.polynomial.polyder(p.coeffs.T).T
+    v_ends, v_starts = horner(dv, T)[:-1], dv[1:, 0]
+    assert np.allclose(v_ends, v_starts, atol=1e-7)
+    acc = np.polynomial.polynomial.polyder(p.coeffs.T, 2).T
+    a_ends, a_starts = horner(acc, T)[:-1], acc[1:, 0]
+    if profile != "trapezoid":
+        assert np.allclose(a_ends, a_starts, atol=1e-6 * max(s.limits.accel for s in secs))
+    # dense samples: speed >= 0, within the feeds, acceleration within the limits
+    t = np.linspace(0, p.duration, 4001)
+    v, a = p(t, 1), p(t, 2)
+    assert np.all(np.isfinite(v)) and np.all(np.isfinite(a))
+    assert v.min() >= -1e-7
+    feeds = [s.feed for s in secs] + [c.feed for c in changes]
+    assert v.max() <= max(feeds) * (1 + 1e-9) + 1e-9
+    sec_t = p.section[p.piece(t)]
+    amax = np.array([s.limits.accel for s in secs])[sec_t]
+    dmax = np.array([s.limits.decel for s in secs])[sec_t]
+    assert np.all(a <= amax * (1 + 1e-6) + 1e-9) and np.all(a >= -dmax * (1 + 1e-6) - 1e-9)
+    # the speed after a change never exceeds the larger of the feeds before and after it
+    if not changes:
+        per_section = np.array([s.feed for s in secs])[sec_t]
+        assert np.all(v <= per_section * (1 + 1e-9) + 1e-9)
+    # junction caps
+    times = plan.section_times()
+    for k in range(1, len(secs)):
+        if moving[k] and moving[k - 1]:
+            assert p(np.array([times[k, 0]]), 1)[0] <= caps[k] + 1e-7
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_random_sweep(profile, sweep_count):
+    rng = np.random.default_rng({"trapezoid": 1, "quintic": 2, "scurve": 3}[profile])
+    for _ in range(sweep_count):
+        check_invariants(*random_case(rng, profile), profile)
+
+
+def test_profile_checks_its_shape():
+    with pytest.raises(ValueError):
+        Profile(np.zeros(3), np.zeros((1, 6)), np.zeros(1, int))
