@@ -82,7 +82,7 @@ class SCurve:
         trajectory = ruckig.Trajectory(1)
         try:
             result = ruckig.Ruckig(1).calculate(inp, trajectory)
-        except RuntimeError:
+        except (RuntimeError, ruckig.RuckigError):
             return None
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             return None

@@ -1,0 +1,76 @@
+"""The command line: output, exit codes, atomic files."""
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+from typer.testing import CliRunner
+
+from scaractl.cli import app
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+
+
+def test_check_prints_the_moves_and_a_summary():
+    result = runner.invoke(app, ["check", str(ROOT / "programs/pick_and_place.scr")])
+    assert result.exit_code == 0, result.output
+    assert "MOVJ" in result.output and "ok: 9 moves" in result.output
+
+
+def test_wrong_program_exits_2_with_the_diagnostic(tmp_path):
+    bad = tmp_path / "bad.scr"
+    bad.write_text("P1 = (300, 0, 50, 0)\nMOVL P9 V=30\n")
+    result = runner.invoke(app, ["check", str(bad)])
+    assert result.exit_code == 2
+    assert f"{bad}:2:6: error: unknown point 'P9' (defined: P1)" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_missing_file_exits_3():
+    result = runner.invoke(app, ["check", "no/such/file.scr"])
+    assert result.exit_code == 3
+
+
+def test_run_writes_csv_npz_parquet_with_the_contract_columns(tmp_path):
+    program = str(ROOT / "programs/paper_table2.scr")
+    header = "t,j1,j2,j3,j4,x,y,z,phi,s,v,a,jerk,segment,line"
+    for ext in ("csv", "npz", "parquet"):
+        out = tmp_path / f"o.{ext}"
+        result = runner.invoke(app, ["run", program, "-o", str(out), "--cycle", "4ms"])
+        assert result.exit_code == 0, result.output
+        if ext == "csv":
+            lines = out.read_text().splitlines()
+            assert lines[0] == header and len(lines) == 1 + 16 / 0.004 + 1
+        elif ext == "npz":
+            data = np.load(out)
+            assert data["t"][-1] == 16.0 and data["s"][-1] == 300.0 or abs(data["s"][-1] - 300) < 1e-9
+        else:
+            assert pq.read_table(out).column_names == header.split(",")
+    assert not list(tmp_path.glob(".*part"))
+
+
+def test_run_json_summary_has_the_contract_keys():
+    result = runner.invoke(app, ["run", str(ROOT / "programs/paper_table2.scr"), "--json",
+                                 "--profile", "trapezoid", "--cycle", "2ms"])
+    assert result.exit_code == 0, result.output
+    import json
+    summary = json.loads(result.output)
+    assert {"duration_s", "samples", "cycle_s", "segments"} <= set(summary)
+    assert summary["path_jerk_peak"] == 5000.0 and summary["path_jerk_peak_analytic"] is None
+
+
+def test_failed_run_leaves_no_file(tmp_path):
+    bad = tmp_path / "far.scr"
+    bad.write_text("ACCEL 50000\nDECEL 50000\nSTART (399.8, -12, 50, 0)\nMOVL (399.8, 12, 50, 0) V=5000\n")
+    out = tmp_path / "o.csv"
+    result = runner.invoke(app, ["run", str(bad), "-o", str(out)])
+    assert result.exit_code == 2
+    assert not out.exists() and not list(tmp_path.glob(".o.csv*"))
+
+
+def test_bad_options_exit_1():
+    program = str(ROOT / "programs/paper_table2.scr")
+    assert runner.invoke(app, ["run", program, "--profile", "bang"]).exit_code == 1
+    assert runner.invoke(app, ["run", program, "--cycle", "0ms"]).exit_code == 1
+    assert runner.invoke(app, ["run", program, "-o", "x.txt"]).exit_code == 1

@@ -1,0 +1,178 @@
+"""Paths, kinematics and the sampled stream of whole programs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scaractl.errors import ProgramError
+from scaractl.geometry import Arc, GeometryError, Spline
+from scaractl.kinematics.robot import default_robot
+from scaractl.kinematics.scara import forward, inverse
+from scaractl.lang import compile_program, load_program
+from scaractl.stream import sample_all, sample_count
+from scaractl.trajectory import build
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOT = default_robot()
+
+
+def stream(text, **kw):
+    traj = build(compile_program(text, path="t.scr"), **kw)
+    return traj, sample_all(traj)
+
+
+def joints(cols):
+    return np.column_stack([cols[c] for c in ("j1", "j2", "j3", "j4")])
+
+
+def poses(cols):
+    return np.column_stack([cols[c] for c in ("x", "y", "z", "phi")])
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "programs").glob("*.scr")), ids=lambda p: p.name)
+def test_shipped_programs_stream_with_exact_kinematics(path):
+    traj = build(load_program(path))
+    cols = sample_all(traj)
+    q, p = joints(cols), poses(cols)
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(p))
+    assert np.abs(forward(ROBOT, q) - p).max() < 1e-9
+    assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9)
+    t = cols["t"]
+    assert t[0] == 0 and t[-1] == traj.duration
+    assert np.allclose(np.diff(t)[:-1], traj.cycle)
+    assert len(t) == sample_count(traj.duration, traj.cycle)
+    assert np.abs(np.diff(q, axis=0)).max() < 5.0          # no jumps (j4 and j1 continuous)
+
+
+def test_samples_lie_on_the_programmed_line_and_arc():
+    _, cols = stream("ACCEL 100\nSPEED 30\nSTART (200, -100, 50, 0)\nMOVL (300, -100, 50, 0)\n"
+                     "MOVC (335.355339059, -85.355339059, 50, 0) (350, -50, 50, 0)\n")
+    p = poses(cols)
+    line = cols["segment"] == 0
+    assert np.abs(p[line, 1] + 100).max() < 1e-9 and np.abs(p[line, 2] - 50).max() < 1e-9
+    arc = cols["segment"] == 1
+    r = np.hypot(p[arc, 0] - 300, p[arc, 1] + 50)
+    assert np.abs(r - 50).max() < 1e-6
+    assert np.abs(p[-1, :3] - [350, -50, 50]).max() < 1e-9
+
+
+def test_line_into_tangent_arc_keeps_its_speed():
+    traj, cols = stream("ACCEL 100\nSPEED 30\nSTART (200, -100, 50, 0)\nMOVL (300, -100, 50, 0)\n"
+                        "MOVC (335.355339059, -85.355339059, 50, 0) (350, -50, 50, 0)\n")
+    k = np.flatnonzero(np.diff(cols["segment"]))[0]
+    assert cols["v"][k] == pytest.approx(30.0) and cols["v"][k + 1] == pytest.approx(30.0)
+
+
+def test_corner_stops_at_zone_0_and_is_rounded_at_zone_5():
+    text = "ACCEL 100\nSPEED 30\nSTART (300, -50, 50, 0)\nMOVL (300, 50, 50, 0) ZONE={z}\nMOVL (200, 50, 50, 0)\n"
+    traj0, sharp = stream(text.format(z=0))
+    junction = traj0.plan.section_times()[1, 0]
+    assert traj0.plan.profile(np.array([junction]), 1)[0] == pytest.approx(0.0, abs=1e-9)
+    corner = np.argmin(np.hypot(sharp["x"] - 300, sharp["y"] - 50))
+    assert sharp["v"][corner] < 1e-3
+    traj, round_ = stream(text.format(z=5))
+    d = np.hypot(round_["x"] - 300, round_["y"] - 50).min()
+    assert d == pytest.approx(5 * (np.sqrt(2) - 1), abs=1e-3)     # fillet passes r(sqrt2 - 1) off
+    near = np.hypot(round_["x"] - 300, round_["y"] - 50) < 8
+    assert round_["v"][near].min() > 20                              # blend cap sqrt(100 * 5)
+    assert len(traj.pieces) == 3
+
+
+def test_line_that_leaves_the_workspace_is_rejected_with_its_line():
+    with pytest.raises(ProgramError) as info:
+        build(compile_program("START (300, -200, 50, 0)\nSPEED 30\nMOVL (300, 200, 50, 0)\n"
+                              "MOVL (-50, 30, 50, 0)\n", path="t.scr"))
+    d = info.value.diagnostics[0]
+    assert d.span.line == 4 and "leaves the arm's reach" in d.message
+
+
+def test_unreachable_target_names_its_position():
+    with pytest.raises(ProgramError) as info:
+        build(compile_program("P1 = (500, 0, 50, 0)\nMOVJ P1\n", path="t.scr"))
+    d = info.value.diagnostics[0]
+    assert (d.span.line, d.span.column) == (2, 6) and "out of reach: r = 500.000 mm" in d.message
+
+
+def test_degenerate_arcs_are_errors():
+    for via in ("(300, 0, 50, 0)", "(350, 0, 50, 0)"):
+        with pytest.raises(ProgramError) as info:
+            build(compile_program(f"START (300, 0, 50, 0)\nMOVC {via} (380, 0, 50, 0)\n", path="t.scr"))
+        assert info.value.diagnostics[0].span.line == 2
+    with pytest.raises(GeometryError):
+        Arc.through([0, 0, 0], [1, 1, 1], [2, 2, 2])
+
+
+def test_joint_speed_near_the_stretched_arm_is_reported():
+    with pytest.raises(ProgramError) as info:
+        traj = build(compile_program("ACCEL 50000\nDECEL 50000\nSTART (399.8, -12, 50, 0)\n"
+                                     "MOVL (399.8, 12, 50, 0) V=5000\n", path="t.scr"))
+        sample_all(traj)
+    assert "exceeds its limit" in info.value.diagnostics[0].message
+    assert info.value.diagnostics[0].span.line == 4
+
+
+def test_spline_passes_through_its_points_with_arc_length_below_a_micrometre():
+    pts = np.array([[250, 0, 50], [300, 50, 50], [250, 120, 60], [200, 150, 50]], float)
+    sp = Spline(pts)
+    s = np.linspace(0, sp.length, 20001)
+    assert np.abs(sp.arc_length(sp.parameter(s)) - s).max() < 1e-6
+    dense = sp.curve(np.linspace(0, sp._u[-1], 400001))
+    assert np.linalg.norm(np.diff(dense, axis=0), axis=1).sum() == pytest.approx(sp.length, abs=1e-6)
+    _, cols = stream("SPEED 20\nSTART (250, 0, 50, 0)\nSPLINE (300, 50, 50, 0) (250, 120, 60, 0) (200, 150, 50, 0)\n")
+    p = poses(cols)[:, :3]
+    for point in pts[1:]:
+        assert np.linalg.norm(p - point, axis=1).min() < 20 * 0.002
+
+
+def test_ik_keeps_the_hand_and_inverts_fk():
+    rng = np.random.default_rng(5)
+    q = np.column_stack([rng.uniform(-130, 130, 500), rng.uniform(5, 140, 500),
+                         rng.uniform(0, 150, 500), rng.uniform(-300, 300, 500)])
+    for sign, hand in ((1, "lefty"), (-1, "righty")):
+        qq = q * [1, sign, 1, 1]
+        back, ok = inverse(ROBOT, forward(ROBOT, qq), hand)
+        assert ok.all()
+        assert np.all(np.sign(back[:, 1]) == sign)
+        fk, want = forward(ROBOT, back), forward(ROBOT, qq)
+        assert np.abs(fk[:, :3] - want[:, :3]).max() < 1e-9
+        assert np.abs(fk[:, 3] - want[:, 3]).max() < 1e-9   # phi as written, j4 follows it
+
+
+def random_program(rng):
+    lines = ["ACCEL 200", "DECEL 150", f"SPEED {rng.uniform(10, 60):.3f}",
+             f"PROFILE {rng.choice(['quintic', 'trapezoid', 'scurve'])}", "JERK 3000",
+             "START (280, 0, 50, 0)"]
+    for _ in range(int(rng.integers(1, 6))):
+        r, th = rng.uniform(180, 360), rng.uniform(-60, 60)
+        x, y, z = r * np.cos(np.radians(th)), r * np.sin(np.radians(th)), rng.uniform(10, 140)
+        kind = rng.choice(["MOVL", "MOVJ", "WAIT"])
+        if kind == "WAIT":
+            lines.append(f"WAIT {rng.uniform(0, 0.3):.3f}")
+        else:
+            lines.append(f"{kind} ({x:.3f}, {y:.3f}, {z:.3f}, {rng.uniform(-30, 30):.3f})"
+                         + (f" ZONE={rng.uniform(0, 3):.2f}" if kind == "MOVL" else ""))
+    return "\n".join(lines) + "\n"
+
+
+def test_random_programs(sweep_count):
+    rng = np.random.default_rng(7)
+    done = 0
+    for _ in range(max(20, sweep_count // 40)):
+        text = random_program(rng)
+        try:
+            traj = build(compile_program(text, path="r.scr"))
+            cols = sample_all(traj)
+        except ProgramError as error:    # a random path may leave the reach: must say where
+            assert error.diagnostics[0].span is not None
+            continue
+        done += 1
+        q, p = joints(cols), poses(cols)
+        assert np.all(np.isfinite(q))
+        assert np.abs(forward(ROBOT, q) - p).max() < 1e-9
+        assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9)
+        dt = np.diff(cols["t"])
+        speed = np.abs(np.diff(q, axis=0)) / dt[:, None]
+        assert np.all(speed <= np.asarray(ROBOT.joint_speed) * 1.05 + 1e-6)   # continuity
+        assert cols["v"][-1] == pytest.approx(0, abs=1e-9)
+    assert done > 0
