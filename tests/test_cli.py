@@ -44,7 +44,7 @@ def test_run_writes_csv_npz_parquet_with_the_contract_columns(tmp_path):
             assert lines[0] == header and len(lines) == 1 + 16 / 0.004 + 1
         elif ext == "npz":
             data = np.load(out)
-            assert data["t"][-1] == 16.0 and data["s"][-1] == 300.0 or abs(data["s"][-1] - 300) < 1e-9
+            assert data["t"][-1] == 16.0 and abs(data["s"][-1] - 300.0) < 1e-9
         else:
             assert pq.read_table(out).column_names == header.split(",")
     assert not list(tmp_path.glob(".*part"))
