@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Span
+from scaractl.errors import FileAccessError, ProgramError, Span
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang.moves import FeedChange, Move, Pose, Program
 from scaractl.lang.parser import parse

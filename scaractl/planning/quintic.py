@@ -155,7 +155,7 @@ class Quintic:
     def _plan_from_zone(self, length, v0, a0, feed, v1, lim, s0, jerk_ref, ceiling):
         """From inside a zone: pick the highest peak speed whose zones fit the length."""
         def attempt(vp):
-            vp = _snap(vp, v1, v1)
+            vp = _snap(vp, v1)
             first = start_zone(s0, v0, a0, vp, lim, jerk_ref, ceiling)
             return None if first is None else self._assemble(length, first, vp, v1, lim, s0)
 
