@@ -248,15 +248,16 @@ class _Builder:
             v = np.min(move.joint_speed * np.asarray(r.joint_speed)[moving] / d[moving])
             a = np.min(np.asarray(r.joint_accel)[moving] / d[moving])
             j = np.min(np.asarray(r.joint_jerk)[moving] / d[moving])
-            return SpeedSection(1.0, float(v), Limits(float(a), float(a), float(j)), move.profile)
+            return SpeedSection(1.0, float(v), Limits(float(a), float(a), float(j), r.k1, r.k2),
+                                move.profile)
         cap = math.inf
         if p.kind == ARC:
             cap = math.sqrt(move.accel * p.curve.radius)
         elif p.kind == SPLINE:
             kmax = p.curve.max_curvature()
             cap = math.sqrt(move.accel / kmax) if kmax > 0 else math.inf
-        return SpeedSection(p.length, move.feed, Limits(move.accel, move.decel, move.jerk),
-                            move.profile, move.feed_is_modal, cap)
+        limits = Limits(move.accel, move.decel, move.jerk, self.robot.k1, self.robot.k2)
+        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, cap)
 
     def caps(self, pieces, sections) -> np.ndarray:
         caps = np.zeros(len(pieces) + 1)

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from scaractl.planning.plan import TimedFeed, plan_motion, shift
-from scaractl.planning.profile import Profile, horner
-from scaractl.planning.quintic import Quintic, coefficients, start_zone, zone
+from scaractl.planning.profile import Profile, derivative_coefficients, horner
+from scaractl.planning.quintic import (Quintic, _start_zone_extremes, coefficients, start_zone,
+                                      zone)
 from scaractl.planning.section import Limits, SpeedSection
 
 PROFILES = ("trapezoid", "quintic", "scurve")
@@ -134,6 +135,29 @@ def test_start_zone_meets_its_boundary_conditions():
     assert p.deriv(1)(T) == pytest.approx(20.0) and p.deriv(2)(T) == pytest.approx(0.0, abs=1e-9)
 
 
+def test_start_zone_extremes_are_exact():
+    """The limits of a mid-zone start are checked at the exact extremes, not on a grid."""
+    rng = np.random.default_rng(7)
+    tau = np.linspace(0.0, 1.0, 20001)
+    for _ in range(300):
+        v0, v1 = rng.uniform(0, 100, 2)
+        a0 = float(rng.uniform(-200, 200))
+        T = rng.uniform(0.01, 5.0, 3)
+        v_min, v_max, a_min, a_max, j_max = _start_zone_extremes(v0, a0, v1, T)
+        for k, Tk in enumerate(T):
+            h = Tk * ((v0 + v1) / 2 + a0 * Tk / 12)
+            c = coefficients(h, Tk, v0, v1, a0)
+            v, a, j = (horner(np.broadcast_to(derivative_coefficients(c, m), (tau.size, 6 - m)),
+                              tau * Tk) for m in (1, 2, 3))
+            scale = abs(v0) + abs(v1) + abs(a0) * Tk
+            assert v_min[k] == pytest.approx(v.min(), abs=1e-6 * scale)
+            assert v_max[k] == pytest.approx(v.max(), abs=1e-6 * scale)
+            assert a_min[k] <= a.min() + 1e-9 * scale and a_max[k] >= a.max() - 1e-9 * scale
+            assert a_min[k] == pytest.approx(a.min(), abs=1e-6 * scale / Tk)
+            assert a_max[k] == pytest.approx(a.max(), abs=1e-6 * scale / Tk)
+            assert j_max[k] == pytest.approx(np.abs(j).max(), rel=1e-9)
+
+
 def test_taylor_shift_is_the_same_polynomial():
     c = np.array([1.0, -2.0, 0.5, 3.0, -1.0, 0.25])
     s = shift(c, 0.7)
@@ -239,10 +263,8 @@ def test_random_sweep(profile, sweep_count):
 
 
 @pytest.mark.parametrize("profile", PROFILES)
-@pytest.mark.xfail(strict=False, reason="known open edge cases of issue 3: a feed change arriving "
-                   "inside a zone a few mm before a junction (about 1 case in 1000 for quintic "
-                   "and scurve): see the issue's note")
 def test_random_sweep_with_feed_changes(profile, sweep_count):
+    """Up to three feed changes at random times, anywhere: in zones, cruises, before junctions."""
     rng = np.random.default_rng({"trapezoid": 11, "quintic": 12, "scurve": 13}[profile])
     for _ in range(sweep_count):
         check_invariants(*random_case(rng, profile), profile)

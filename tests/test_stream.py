@@ -7,7 +7,7 @@ import pytest
 
 from scaractl.errors import ProgramError
 from scaractl.geometry import Arc, GeometryError, Spline
-from scaractl.kinematics.robot import default_robot
+from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
 from scaractl.kinematics.scara import forward, inverse
 from scaractl.lang import compile_program, load_program
 from scaractl.stream import sample_all, sample_count
@@ -123,6 +123,27 @@ def test_spline_passes_through_its_points_with_arc_length_below_a_micrometre():
     p = poses(cols)[:, :3]
     for point in pts[1:]:
         assert np.linalg.norm(p - point, axis=1).min() < 20 * 0.002
+
+
+def robot_file(tmp_path, text):
+    base = (ROOT / "scaractl/robots/paper_scara.toml").read_text()
+    path = tmp_path / "robot.toml"
+    path.write_text(base.split("[quintic]")[0] + text)
+    return path
+
+
+def test_quintic_tuning_factors_come_from_the_robot_file(tmp_path):
+    """k1 = k2 = 0.5 doubles the zones: 2 s each for 0 -> 50 mm/s at 100 mm/s^2, 50 mm long."""
+    robot = load_robot(robot_file(tmp_path, "[quintic]\nk1 = 0.5\nk2 = 0.5\n"))
+    program = compile_program("SPEED 50\nACCEL 100\nDECEL 100\nSTART (200, 0, 0, 0)\n"
+                              "MOVL (200, 300, 0, 0)\n", path="t.scr")
+    assert build(program, robot=robot).duration == pytest.approx(2 + 200 / 50 + 2, rel=1e-12)
+    assert build(program).duration == pytest.approx(1 + 250 / 50 + 1, rel=1e-12)
+
+
+def test_tuning_factor_above_four_thirds_is_refused(tmp_path):
+    with pytest.raises(RobotConfigError, match=r"\[quintic\] k1 = 1.5 .* 0 < k1 <= 4/3"):
+        load_robot(robot_file(tmp_path, "[quintic]\nk1 = 1.5\n"))
 
 
 def test_ik_keeps_the_hand_and_inverts_fk():

@@ -43,6 +43,8 @@ class Robot:
     accel: float                    # default Cartesian acceleration [mm/s^2]
     decel: float                    # default Cartesian deceleration [mm/s^2]
     jerk: float                     # default Cartesian jerk [mm/s^3]
+    k1: float = 1.0                 # quintic zone tuning factor, speeding up (paper eq. 5)
+    k2: float = 1.0                 # quintic zone tuning factor, slowing down (paper eq. 8)
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -116,9 +118,15 @@ def _from_toml(text: str, where: str) -> Robot:
         home=vector("home", "joints"),
         speed=number("cartesian", "speed"), accel=number("cartesian", "accel"),
         decel=number("cartesian", "decel"), jerk=number("cartesian", "jerk"),
+        k1=number("quintic", "k1", default=1.0), k2=number("quintic", "k2", default=1.0),
     )
     if robot.l1 == robot.l2:
         raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")
+    for key in ("k1", "k2"):
+        if getattr(robot, key) > 4 / 3:
+            raise RobotConfigError(
+                f"{where}: [quintic] {key} = {getattr(robot, key)} would take a zone's peak "
+                f"acceleration (0.75 k A) over its limit; allowed: 0 < {key} <= 4/3")
     for name, value, a, b in zip(JOINTS, robot.home, lo, hi):
         if not a <= value <= b:
             raise RobotConfigError(f"{where}: home {name} = {value} is outside its limits [{a}, {b}]")

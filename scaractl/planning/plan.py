@@ -104,9 +104,21 @@ class _Planner:
         for j in range(i, self.n):
             sec = secs[j]
             if j == i and head is not None:
-                out += [(j, T, c) for T, c in head]
+                # the section keeps its plan, unless that now runs too fast into what follows
                 T, c = head[-1]
                 v_in = float(horner(derivative_coefficients(c, 1)[None], np.array([T]))[0])
+                pieces = None
+                if v_in > exit_cap[j] * (1 + 1e-9) + 1e-9:
+                    law = LAWS[sec.profile]
+                    v_out = max(exit_cap[j], law.min_exit(v0, length_i, sec.limits)
+                                if a0 == 0 else 0.0)
+                    pieces = law.plan(length_i, v0, a0, feeds[j], v_out, sec.limits, s0=s_loc,
+                                      jerk_ref=jerk_ref, ceiling=ceiling)
+                if pieces is None:
+                    out += [(j, T, c) for T, c in head]
+                else:
+                    out += [(j, T, c) for T, c in pieces]
+                    v_in = v_out
                 continue
             if sec.dwell > 0 or sec.length == 0:
                 if sec.dwell > 0:

@@ -42,22 +42,29 @@ def zone(s0: float, v0: float, v1: float, lim: Limits) -> Piece:
     return T, coefficients(T * (v0 + v1) / 2.0, T, v0, v1, s0=s0)
 
 
-def _start_zone_profile(v0: float, a0: float, v1: float, T: np.ndarray, tau: np.ndarray):
-    """Speed, acceleration and end jerks of a zone with cubic velocity, for durations ``T``.
+def _start_zone_extremes(v0: float, a0: float, v1: float, T: np.ndarray):
+    """Exact speed and acceleration ranges and peak jerk of a cubic-velocity zone, per duration.
 
-    The velocity is the cubic Hermite from (v0, a0) to (v1, 0); its length is
-    h = T ((v0 + v1) / 2 + a0 T / 12), for which eq. 4 gives A = 0.
+    The velocity is the cubic Hermite from (v0, a0) to (v1, 0) over ``T``; its length is
+    h = T ((v0 + v1) / 2 + a0 T / 12), for which eq. 4 gives A = 0. In zone time tau = t / T
+    the acceleration is the quadratic a0 + q1 tau + q2 tau^2, so its extremes lie at the ends or
+    at its vertex and the speed's at the ends or at its roots: all evaluated exactly.
+    Returns ``(v_min, v_max, a_min, a_max, j_max)``, each shaped like ``T``.
     """
     dv = v1 - v0
-    Tc = T[:, None]
-    v = v0 + dv * (3 * tau**2 - 2 * tau**3) + a0 * Tc * (tau - 2 * tau**2 + tau**3)
-    a = 6 * dv / Tc * (tau - tau**2) + a0 * (1 - tau) * (1 - 3 * tau)
-    j0 = (6 * dv / T - 4 * a0) / T
-    j1 = (-6 * dv / T + 2 * a0) / T
-    return v, a, np.maximum(np.abs(j0), np.abs(j1))
-
-
-_TAU = np.linspace(0.0, 1.0, 65)
+    q1 = 6 * dv / T - 4 * a0
+    q2 = 3 * a0 - 6 * dv / T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = np.where(q2 != 0, -q1 / (2 * q2), 0.0)
+        disc = np.sqrt(np.maximum(q1 * q1 - 4 * q2 * a0, 0.0))
+        roots = np.where(q2 != 0, (-q1 + np.array([[-1.0], [1.0]]) * disc) / (2 * q2),
+                         np.where(q1 != 0, -a0 / q1, 0.0))
+    tau = np.clip(np.nan_to_num(np.vstack([np.zeros_like(T), np.ones_like(T), vertex, roots])),
+                  0.0, 1.0)
+    v = v0 + dv * (3 * tau**2 - 2 * tau**3) + a0 * T * (tau - 2 * tau**2 + tau**3)
+    a = a0 + q1 * tau + q2 * tau**2
+    j_max = np.maximum(np.abs(q1), np.abs(q1 + 2 * q2)) / T
+    return v.min(axis=0), v.max(axis=0), a.min(axis=0), a.max(axis=0), j_max
 
 
 def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
@@ -77,10 +84,10 @@ def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
     t_unwind = abs(a0) / jerk_ref if jerk_ref > 0 else 0.0
     lo = max(t_paper, 1e-3 * t_unwind, 1e-9)
     T = np.geomspace(lo, max(lo, t_paper, t_unwind) * 1e3, 600)
-    v, a, j = _start_zone_profile(v0, a0, v1, T, _TAU)
-    ok = (a.max(axis=1) <= lim.accel * (1 + 1e-9)) & (a.min(axis=1) >= -lim.decel * (1 + 1e-9))
-    ok &= v.min(axis=1) >= -1e-9
-    ok &= v.max(axis=1) <= max(v0, v1, ceiling) * (1 + 1e-9) + 1e-9
+    v_min, v_max, a_min, a_max, j = _start_zone_extremes(v0, a0, v1, T)
+    ok = (a_max <= lim.accel * (1 + 1e-9)) & (a_min >= -lim.decel * (1 + 1e-9))
+    ok &= v_min >= -1e-9
+    ok &= v_max <= max(v0, v1, ceiling) * (1 + 1e-9) + 1e-9
     if not ok.any():
         return None
     j_allowed = max(1.5 * ka * ka / abs(dv) if dv else 0.0, jerk_ref)

@@ -76,23 +76,53 @@ class SCurve:
         inp = ruckig.InputParameter(1)
         inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
         inp.target_position, inp.target_velocity, inp.target_acceleration = [length], [v1], [0.0]
-        inp.max_velocity, inp.min_velocity = [max(feed, v1)], [0.0]
+        inp.min_velocity = [0.0]
         inp.max_acceleration, inp.min_acceleration = [lim.accel], [-lim.decel]
         inp.max_jerk = [lim.jerk]
-        trajectory = ruckig.Trajectory(1)
-        try:
-            result = ruckig.Ruckig(1).calculate(inp, trajectory)
-        except (RuntimeError, ruckig.RuckigError):
-            return None
-        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        # entering above the feed (a change came too late to brake before the junction), the
+        # feed is first approached with ruckig's brake phase; if that does not fit, brake along
+        trajectory = None
+        for top in dict.fromkeys((max(feed, v1), max(feed, v1, v0))):
+            inp.max_velocity = [top]
+            trajectory = _calculate(inp)
+            if trajectory is not None:
+                break
+        if trajectory is None:
             return None
         prof = trajectory.profiles[0][0]
-        pieces: list[Piece] = []
         phases = []
         if prof.brake.duration > 0:
             phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
         phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
-        for T, j, a, v, p in phases:
-            if T > 0:
-                pieces.append((T, np.array([s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0])))
-        return pieces
+        phases = _land_exactly([ph for ph in phases if ph[0] > 0], length, lim)
+        return [(T, np.array([s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0])) for T, j, a, v, p in phases]
+
+
+def _land_exactly(phases: list[tuple], length: float, lim: Limits) -> list[tuple]:
+    """Ruckig's phases ``(T, j, a, v, p)`` corrected to end at exactly ``length``.
+
+    Ruckig lands within about 1e-8 of its target. The error is taken up by lengthening or
+    shortening a cruise phase, which keeps every limit and every continuity exact; a profile
+    without a cruise (which then peaks below the feed) is scaled by ``length / end`` instead.
+    """
+    if not phases:
+        return phases
+    T, j, a, v, p = phases[-1]
+    error = length - (p + v * T + a * T * T / 2.0 + j * T**3 / 6.0)
+    if error == 0.0:
+        return phases
+    for k, (T, j, a, v, p) in enumerate(phases):
+        if j == 0 and abs(a) <= 1e-12 * lim.accel and v > 0 and T + error / v > 0:
+            head = phases[:k] + [(T + error / v, j, a, v, p)]
+            return head + [(T2, j2, a2, v2, p2 + error) for T2, j2, a2, v2, p2 in phases[k + 1:]]
+    f = length / (length - error)
+    return [(T, j * f, a * f, v * f, p * f) for T, j, a, v, p in phases]
+
+
+def _calculate(inp: ruckig.InputParameter) -> ruckig.Trajectory | None:
+    trajectory = ruckig.Trajectory(1)
+    try:
+        result = ruckig.Ruckig(1).calculate(inp, trajectory)
+    except (RuntimeError, ruckig.RuckigError):
+        return None
+    return trajectory if result in (ruckig.Result.Working, ruckig.Result.Finished) else None
