@@ -8,12 +8,31 @@ import numpy as np
 
 from scaractl.stream import Chunk
 
+_TCP = ("x", "y", "z")
+_JOINTS = ("j1", "j2", "j3", "j4")
+
+
+def sampled_jerk(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Jerk of sampled positions ``values`` (N, k) at times ``t`` (N,): rows N - 3.
+
+    Six times the third divided difference: on a uniform grid exactly the paper's third
+    difference over Ts^3, and still right for the last, shorter step of a stream.
+    """
+    d = values
+    for order in (1, 2, 3):
+        d = np.diff(d, axis=0) / (t[order:] - t[:-order])[:, None]
+    return 6.0 * d
+
 
 @dataclass
 class StreamStats:
-    """Peaks of a stream. Path quantities in mm, s; joint quantities per joint (j3 in mm).
+    """Peaks of a stream. Path quantities in mm and s; joint quantities per joint
+    (j1, j2, j4 in deg, j3 in mm).
 
-    ``path_jerk_sampled``: max |a[k] - a[k-1]| / Ts, the paper's method.
+    ``path_jerk``: max |S'''| of the plan at the samples (the analytic bound of the whole
+    plan is :meth:`Profile.jerk_bound`); ``path_jerk_sampled``: max |a[k] - a[k-1]| / Ts, the
+    paper's method; ``tcp_jerk``: norm of the third difference of the sampled x, y, z over
+    Ts^3; ``joint_jerk``: the same per joint coordinate.
     """
 
     cycle: float
@@ -23,8 +42,11 @@ class StreamStats:
     path_accel: float = 0.0
     path_jerk: float = 0.0
     path_jerk_sampled: float = 0.0
+    tcp_jerk: float = 0.0
     joint_speed: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    joint_jerk: np.ndarray = field(default_factory=lambda: np.zeros(4))
     _last_a: float | None = None
+    _tail: np.ndarray | None = None        # the last 3 rows of (t, x, y, z, j1..j4)
 
     def add(self, chunk: Chunk) -> None:
         c = chunk.columns
@@ -45,3 +67,12 @@ class StreamStats:
                                          float(np.max(np.abs(np.diff(a)))) / self.cycle)
         self._last_a = float(path_a[-1])
         self.joint_speed = np.maximum(self.joint_speed, np.max(np.abs(chunk.joint_speed), axis=0))
+
+        rows = np.column_stack([c[k] for k in ("t", *_TCP, *_JOINTS)])
+        if self._tail is not None:
+            rows = np.concatenate([self._tail, rows])
+        if len(rows) > 3:
+            jerk = sampled_jerk(rows[:, 0], rows[:, 1:])
+            self.tcp_jerk = max(self.tcp_jerk, float(np.max(np.linalg.norm(jerk[:, :3], axis=1))))
+            self.joint_jerk = np.maximum(self.joint_jerk, np.max(np.abs(jerk[:, 3:]), axis=0))
+        self._tail = rows[-3:]

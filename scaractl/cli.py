@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
@@ -141,6 +142,84 @@ def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
         out.print(f"wrote {summary['samples']} rows to {output}")
 
 
+@app.command(context_settings={"allow_interspersed_args": True})
+@reports_errors
+def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFILE_B [...] [PROGRAM]",
+                                             help="Two or more profiles, then optionally a program "
+                                                  "(default: the paper's Table 2 scenario)."),
+            cycle: Optional[list[str]] = typer.Option(
+                None, "--cycle", help="Cycle time(s): repeat, or comma-separate (2ms,4ms,20ms)."),
+            robot: Optional[Path] = RobotOpt,
+            as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
+    """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
+    from scaractl.compare import compare_profiles
+
+    profiles, program = parse_compare_args(args)
+    cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
+    arm = load_robot(robot)
+    prog = load_program(program, arm) if program is not None else None
+    report = compare_profiles(profiles, prog, arm, cycles or None)
+    if as_json:
+        out.print_json(json.dumps(report.as_json()))
+        return
+    for table in comparison_tables(report):
+        out.print(table)
+
+
+def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
+    """``trapezoid vs quintic [PROGRAM]`` -> (profiles, program)."""
+    words = [a for a in args if a.lower() != "vs"]
+    program = None
+    if words and words[-1].lower() not in PROFILES:
+        program = Path(words.pop())
+    unknown = [w for w in words if w.lower() not in PROFILES]
+    if unknown:
+        raise ScaraError(f"compare: {unknown[0]!r} is not a profile (expected "
+                         f"{', '.join(PROFILES)}; a program comes last)")
+    profiles = list(dict.fromkeys(w.lower() for w in words))
+    if len(profiles) < 2:
+        raise ScaraError(f"compare needs two or more different profiles, got {len(profiles)}: "
+                         "e.g. scaractl compare trapezoid vs quintic")
+    return profiles, program
+
+
+def comparison_tables(report) -> list[Table]:
+    """The path table, each figure with its change against the first profile beneath it,
+    and the joint table."""
+    path = Table(title=f"{report.program}: {' vs '.join(report.profiles)}", title_justify="left",
+                 caption=f"beneath a figure: its change against {report.profiles[0]} at the "
+                         "same cycle time", caption_justify="left", box=box.SIMPLE_HEAD)
+    for name in ("profile", "cycle\n[ms]", "duration\n[s]", "path jerk\nsampled\n[mm/s^3]",
+                 "path jerk\nanalytic\n[mm/s^3]", "TCP jerk\n\n[mm/s^3]", "path\naccel\n[mm/s^2]",
+                 "path\nspeed\n[mm/s]"):
+        path.add_column(escape(name), justify="left" if name == "profile" else "right",
+                        min_width=9 if name == "profile" else None)
+    joint_tables = []
+    for what, suffix in (("jerk", "/s^3"), ("speed", "/s")):
+        table = Table(title=f"joint {what} peaks" + (" (third difference of the samples / Ts^3)"
+                                                     if what == "jerk" else ""),
+                      title_justify="left", box=box.SIMPLE_HEAD)
+        table.add_column("profile", min_width=9)
+        table.add_column("cycle\n[ms]", justify="right")
+        for name, unit in zip(JOINTS, JOINT_UNITS):
+            table.add_column(escape(f"{name}\n[{unit}{suffix}]"), justify="right")
+        joint_tables.append(table)
+    for run in report.runs:
+        change = run["change_vs_first_pct"] if run["profile"] != report.profiles[0] else {}
+
+        def cell(key, spec=".4g"):
+            text = _num(run[key], spec)
+            return text if change.get(key) is None else f"{text}\n[dim]{change[key]:+.1f} %[/dim]"
+
+        ms = f"{run['cycle_s'] * 1e3:g}"
+        path.add_row(run["profile"], ms, cell("duration_s", ".3f"), cell("path_jerk_peak"),
+                     cell("path_jerk_peak_analytic"), cell("tcp_jerk_peak"),
+                     f"{run['path_accel_peak']:.4g}", f"{run['path_speed_peak']:.4g}")
+        for table, key in zip(joint_tables, ("joint_jerk_peak", "joint_speed_peak")):
+            table.add_row(run["profile"], ms, *(f"{v:.4g}" for v in run[key]))
+    return [path, *joint_tables]
+
+
 def summary_table(summary: dict) -> Table:
     table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
                         f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")
@@ -159,8 +238,8 @@ def summary_table(summary: dict) -> Table:
     return table
 
 
-def _num(value) -> str:
-    return "unbounded" if value is None else f"{value:.4f}"
+def _num(value, spec: str = ".4f") -> str:
+    return "unbounded" if value is None else format(value, spec)
 
 
 def main() -> None:  # pragma: no cover - the console script

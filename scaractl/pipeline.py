@@ -52,6 +52,8 @@ class RunResult:
             "path_accel_peak": st.path_accel,
             "path_jerk_peak": st.path_jerk_sampled,
             "path_jerk_peak_analytic": None if math.isinf(jerk) else jerk,
+            "tcp_jerk_peak": st.tcp_jerk,
+            "joint_jerk_peak": [float(v) for v in st.joint_jerk],
             "joint_speed_peak": [float(v) for v in st.joint_speed],
         }
 
