@@ -220,6 +220,69 @@ def comparison_tables(report) -> list[Table]:
     return [path, *joint_tables]
 
 
+@app.command()
+@reports_errors
+def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
+         compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B",
+                                                help="Overlay these profiles (the first drives the arm)."),
+         save: Optional[Path] = typer.Option(None, "--save", help="Write the recording to FILE.rrd."),
+         web: bool = typer.Option(False, "--web", help="Serve the web viewer on localhost."),
+         port: int = typer.Option(9090, "--port", help="Web viewer port (with --web)."),
+         profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
+         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+         robot: Optional[Path] = RobotOpt) -> None:
+    """Show a program in Rerun: the arm moving, its path, joints and profiles in time.
+
+    With a display the native viewer opens; with none the recording is saved (PROGRAM.rrd
+    unless --save names a file) and the command says how to open it.
+    """
+    from scaractl import viewer
+    from scaractl.export import atomic_path
+    from scaractl.trajectory import build
+
+    arm = load_robot(robot)
+    prog = load_program(program, arm)
+    if compare_ is not None:
+        profiles = [parse_profile(p.strip()) for p in compare_.split(",") if p.strip()]
+        if not profiles:
+            raise ScaraError("--compare: expected profiles such as trapezoid,quintic")
+    else:
+        profiles = [parse_profile(profile) or None]
+    dt = parse_cycle(cycle)
+    trajectories = {}
+    for p in dict.fromkeys(profiles):
+        traj = build(prog, arm, p, dt)
+        trajectories[traj.profile] = traj
+    target = save
+    if target is None and not web and not viewer.has_display():
+        target = Path(program.with_suffix(".rrd").name)
+    if target is not None:
+        if target.suffix != ".rrd":
+            raise ScaraError(f"--save {target}: a recording file ends in .rrd")
+        with atomic_path(target) as tmp:
+            rows = viewer.save(trajectories, tmp)
+        out.print(f"wrote {target}: " + ", ".join(f"{p} {n} rows" for p, n in rows.items()))
+        if save is None:
+            out.print(f"no display here: open it with `rerun {target}`, or serve it with "
+                      f"`scaractl view {program} --web`", soft_wrap=True)
+    if web:
+        address, rows = viewer.serve_web(trajectories, port, grpc_port=port + 1)
+        out.print(f"serving the web viewer at {address}  (Ctrl-C to stop)", soft_wrap=True)
+        _wait_for_interrupt()
+    elif target is None:
+        viewer.spawn(trajectories)
+
+
+def _wait_for_interrupt() -> None:
+    import time
+
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        out.print("stopped")
+
+
 def summary_table(summary: dict) -> Table:
     table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
                         f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")

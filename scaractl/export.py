@@ -45,6 +45,9 @@ def atomic_path(path: Path) -> Iterator[Path]:
         raise FileAccessError(f"cannot write {path}: {error.strerror or error}") from None
     os.close(fd)
     tmp_path = Path(tmp)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp_path, 0o666 & ~umask)      # mkstemp's 0600 would stay on the output
     try:
         yield tmp_path
         os.replace(tmp_path, path)

@@ -36,13 +36,12 @@ class RunResult:
         """The run's summary: the contract's keys (``duration_s``, ``samples``, ``cycle_s``,
         ``segments``) and the peaks, in the CSV's units."""
         traj, st = self.trajectory, self.stats
-        profiles = sorted({m.profile for m in traj.program.moves}) or ["quintic"]
         prof = traj.plan.profile
         cartesian = np.array([traj.pieces[k].kind != JOINT for k in prof.section], dtype=bool)
         jerk = prof.jerk_bound(cartesian) if cartesian.any() else 0.0
         return {
             "program": traj.program.path or "<program>",
-            "profile": ",".join(profiles),
+            "profile": traj.profile,
             "cycle_s": traj.cycle,
             "duration_s": traj.duration,
             "samples": st.samples,

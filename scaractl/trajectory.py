@@ -72,6 +72,11 @@ class Trajectory:
     def duration(self) -> float:
         return self.plan.duration
 
+    @property
+    def profile(self) -> str:
+        """The profile of the moves ("quintic"; "quintic+trapezoid" when a program mixes them)."""
+        return "+".join(sorted({m.profile for m in self.program.moves})) or "quintic"
+
 
 def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None):
     return ProgramError([Diagnostic(message, span or move.span, hint)])

@@ -227,7 +227,9 @@ def check_invariants(secs, caps, changes, profile):
     assert np.allclose(ends[:-1][same], starts[same], atol=1e-9)
     dv = np.polynomial.polynomial.polyder(p.coeffs.T).T
     v_ends, v_starts = horner(dv, T)[:-1], dv[1:, 0]
-    assert np.allclose(v_ends, v_starts, atol=1e-7)
+    # 1e-6 mm/s: ruckig's brake phase (a start that would undershoot speed 0) meets its main
+    # profile to a few 1e-7 mm/s in rare cases (seen once in 10 000 scurve cases)
+    assert np.allclose(v_ends, v_starts, atol=1e-6)
     acc = np.polynomial.polynomial.polyder(p.coeffs.T, 2).T
     a_ends, a_starts = horner(acc, T)[:-1], acc[1:, 0]
     if profile != "trapezoid":

@@ -1,0 +1,201 @@
+"""The Rerun view of a program: the arm moving, its path, and the profiles in time.
+
+The only module that imports rerun. Everything is logged with columns (``send_columns``),
+one row per cycle of the stream, chunk by chunk, so a long program logs in seconds and in
+bounded memory. Entities:
+
+- ``/world/arm/...``: the arm as a transform tree (base, j1 + upper arm, j2 + forearm,
+  j3 / j4 + Z shaft and tool), driven by the first profile's joint stream;
+- ``/world/path``: the programmed path; ``/world/trail/<profile>``: the tool's sampled trail;
+  ``/world/tcp``: the tool point in time;
+- ``/joints/<j>/<profile>``: joint positions [deg, j3 mm];
+- ``/profiles/<pos|vel|acc|jerk>/<profile>``: path position, speed, acceleration, jerk.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
+from scaractl.kinematics.scara import forward
+from scaractl.stream import Sampler
+from scaractl.trajectory import JOINT, Trajectory
+
+APP_ID = "scaractl"
+TIMELINE = "time"
+#: Path quantities: entity name, stream column, unit.
+QUANTITIES = (("pos", "s", "mm"), ("vel", "v", "mm/s"), ("acc", "a", "mm/s^2"),
+              ("jerk", "jerk", "mm/s^3"))
+COLORS = ((230, 85, 60), (50, 130, 220), (60, 170, 90), (200, 150, 40), (150, 90, 200))
+#: At most this many points in a drawn trail (it is a picture; the plots keep every row).
+TRAIL_POINTS = 20_000
+#: Height of the link plane above the flange's highest position [mm].
+SHAFT_HEAD = 50.0
+
+
+def has_display() -> bool:
+    """Whether a native viewer can open here (spawning one without a display hangs ~11 s)."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def blueprint(profiles) -> rrb.Blueprint:
+    """The 3D arm beside the path plots; the joint positions beneath."""
+    plots = [rrb.TimeSeriesView(origin=f"/profiles/{q}", name=f"path {name} [{unit}]")
+             for (q, _, unit), name in zip(QUANTITIES, ("position", "speed", "acceleration", "jerk"))]
+    joints = [rrb.TimeSeriesView(origin=f"/joints/{j}", name=f"{j} [{u}]")
+              for j, u in zip(JOINTS, JOINT_UNITS)]
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(rrb.Spatial3DView(origin="/world", name="arm and path"),
+                           rrb.Vertical(*plots), column_shares=[3, 2]),
+            rrb.Horizontal(*joints),
+            row_shares=[3, 1]),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=True,
+    )
+
+
+def record(trajectories: Mapping[str, Trajectory], rec: rr.RecordingStream) -> dict[str, int]:
+    """Log ``trajectories`` (profile -> trajectory; the first drives the arm) into ``rec``.
+
+    Returns the rows logged per profile: one per cycle of its stream.
+    """
+    profiles = list(trajectories)
+    first = trajectories[profiles[0]]
+    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_arm_geometry(first, rec)
+    _log_path(first, rec)
+    rows = {}
+    for k, (profile, traj) in enumerate(trajectories.items()):
+        color = COLORS[k % len(COLORS)]
+        for q, _, unit in QUANTITIES:
+            rec.log(f"/profiles/{q}/{profile}",
+                    rr.SeriesLines(names=[f"{profile} [{unit}]"], colors=[color]), static=True)
+        for j, unit in zip(JOINTS, JOINT_UNITS):
+            rec.log(f"/joints/{j}/{profile}",
+                    rr.SeriesLines(names=[f"{profile} [{unit}]"], colors=[color]), static=True)
+        sampler = Sampler(traj, check_limits=False)
+        stride = max(1, sampler.count // TRAIL_POINTS)
+        trail = []
+        count = 0
+        for chunk in sampler:
+            c = chunk.columns
+            index = [rr.TimeColumn(TIMELINE, duration=c["t"])]
+            for q, column, _ in QUANTITIES:
+                rec.send_columns(f"/profiles/{q}/{profile}", index,
+                                 rr.Scalars.columns(scalars=c[column]))
+            for j in JOINTS:
+                rec.send_columns(f"/joints/{j}/{profile}", index, rr.Scalars.columns(scalars=c[j]))
+            xyz = np.column_stack([c["x"], c["y"], c["z"]])
+            trail.append(xyz[(count + np.arange(len(xyz))) % stride == 0])
+            if k == 0:
+                _send_arm(traj, c, index, rec)
+                rec.send_columns("/world/tcp", index, rr.Points3D.columns(positions=xyz))
+            count += len(xyz)
+        trail.append(xyz[-1:])
+        rec.log(f"/world/trail/{profile}",
+                rr.LineStrips3D([np.concatenate(trail)], colors=[color], radii=[0.6],
+                                labels=[profile]), static=True)
+        rows[profile] = count
+    return rows
+
+
+def _rot_z(deg: np.ndarray) -> np.ndarray:
+    """Quaternions (x, y, z, w) of rotations about +z by ``deg``."""
+    half = np.radians(deg) / 2.0
+    zero = np.zeros_like(half)
+    return np.column_stack([zero, zero, np.sin(half), np.cos(half)])
+
+
+def _link_plane(traj: Trajectory) -> float:
+    r = traj.robot
+    return r.z_offset + r.z_stroke + SHAFT_HEAD
+
+
+def _log_arm_geometry(traj: Trajectory, rec: rr.RecordingStream) -> None:
+    """The static parts: each link under the joint that moves it (capsules lie along +x)."""
+    r, h = traj.robot, _link_plane(traj)
+    along_x = rr.Quaternion(xyzw=[0.0, np.sqrt(0.5), 0.0, np.sqrt(0.5)])
+    rec.log("/world/arm", rr.Transform3D(translation=[0.0, 0.0, h]), static=True)
+    rec.log("/world/arm/base", rr.Capsules3D(lengths=[h], radii=[25.0], translations=[[0, 0, -h]],
+                                             colors=[(90, 90, 100)]), static=True)
+    rec.log("/world/arm/j1/upper", rr.Capsules3D(lengths=[r.l1], radii=[18.0], quaternions=[along_x],
+                                                 colors=[(240, 160, 40)]), static=True)
+    rec.log("/world/arm/j1/elbow", rr.Transform3D(translation=[r.l1, 0.0, 0.0]), static=True)
+    rec.log("/world/arm/j1/elbow/j2/fore", rr.Capsules3D(lengths=[r.l2], radii=[14.0],
+                                                         quaternions=[along_x],
+                                                         colors=[(240, 190, 80)]), static=True)
+    rec.log("/world/arm/j1/elbow/j2/wrist", rr.Transform3D(translation=[r.l2, 0.0, 0.0]),
+            static=True)
+    shaft = "/world/arm/j1/elbow/j2/wrist/j3"
+    rec.log(f"{shaft}/shaft", rr.Capsules3D(lengths=[r.z_stroke + SHAFT_HEAD], radii=[6.0],
+                                            colors=[(180, 180, 190)]), static=True)
+    rec.log(f"{shaft}/tool", rr.Arrows3D(vectors=[[30.0, 0.0, 0.0]], colors=[(220, 40, 40)],
+                                         labels=["tool (phi)"]), static=True)
+
+
+def _send_arm(traj: Trajectory, c: dict, index, rec: rr.RecordingStream) -> None:
+    """The joints' motion: j1 and j2 rotate about z; j3 lowers the shaft and j4 turns it."""
+    n = len(c["t"])
+    rec.send_columns("/world/arm/j1", index, rr.Transform3D.columns(quaternion=_rot_z(c["j1"])))
+    rec.send_columns("/world/arm/j1/elbow/j2", index,
+                     rr.Transform3D.columns(quaternion=_rot_z(c["j2"])))
+    down = traj.robot.z_offset + c["j3"] - _link_plane(traj)
+    rec.send_columns("/world/arm/j1/elbow/j2/wrist/j3", index, rr.Transform3D.columns(
+        translation=np.column_stack([np.zeros(n), np.zeros(n), down]),
+        quaternion=_rot_z(c["j4"])))
+
+
+def _log_path(traj: Trajectory, rec: rr.RecordingStream) -> None:
+    """The programmed geometry: lines, arcs and splines; joint moves through FK."""
+    strips = []
+    for piece in traj.pieces:
+        if piece.kind == JOINT:
+            if np.any(piece.dq != 0):
+                u = np.linspace(0.0, 1.0, 64)[:, None]
+                strips.append(forward(traj.robot, piece.q0 + piece.dq * u)[:, :3])
+            continue
+        n = int(np.clip(piece.length, 2, 2000))
+        strips.append(piece.curve.point(np.linspace(0.0, piece.length, n)))
+    if strips:
+        rec.log("/world/path", rr.LineStrips3D(strips, colors=[(120, 120, 120)], radii=[0.4]),
+                static=True)
+
+
+def save(trajectories: Mapping[str, Trajectory], path: Path) -> dict[str, int]:
+    """Write the recording to ``path`` (.rrd)."""
+    rec = rr.RecordingStream(APP_ID)
+    rec.save(path, default_blueprint=blueprint(list(trajectories)))
+    try:
+        return record(trajectories, rec)
+    finally:
+        rec.flush()
+        rec.disconnect()
+
+
+def spawn(trajectories: Mapping[str, Trajectory]) -> dict[str, int]:
+    """Open the native viewer with the recording (needs a display)."""
+    rec = rr.RecordingStream(APP_ID)
+    rec.spawn(default_blueprint=blueprint(list(trajectories)))
+    rows = record(trajectories, rec)
+    rec.flush()
+    return rows
+
+
+def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int):
+    """Serve the recording to the web viewer on localhost; returns (address, rows)."""
+    rec = rr.RecordingStream(APP_ID)
+    url = rec.serve_grpc(grpc_port=grpc_port, default_blueprint=blueprint(list(trajectories)))
+    rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=url)
+    rows = record(trajectories, rec)
+    rec.flush()
+    return f"http://127.0.0.1:{port}/?url={url}", rows

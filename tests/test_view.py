@@ -1,0 +1,168 @@
+"""`scaractl view`: the Rerun recording read back."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from typer.testing import CliRunner
+
+from scaractl.cli import app
+from scaractl.kinematics.robot import default_robot
+from scaractl.lang import load_program
+from scaractl.stream import sample_all
+from scaractl.trajectory import build
+
+rrchunk = pytest.importorskip("rerun.chunk")
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAM = ROOT / "programs/pick_and_place.scr"
+runner = CliRunner()
+
+
+def read(path, content, component):
+    """entity path -> {component column -> numpy array} of the non-static rows."""
+    chunks = rrchunk.RrdReader(str(path)).stream().filter(
+        content=content, components=component).to_chunks()
+    out = {}
+    for chunk in chunks:
+        table = pa.Table.from_batches([chunk.to_record_batch()])
+        entity = out.setdefault(str(chunk.entity_path), {})
+        for name in table.column_names:
+            column = table.column(name)
+            if name == "time":      # durations in ns
+                column = column.cast(pa.int64())
+            elif ":" not in name:
+                continue
+            entity.setdefault(name, []).extend(column.to_pylist())
+    return out
+
+
+def quat_rotate(q, v):
+    """Rotate vectors v (N, 3) by unit quaternions q (N, 4) as (x, y, z, w)."""
+    u, w = q[:, :3], q[:, 3:]
+    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("view") / "pp.rrd"
+    result = runner.invoke(app, ["view", str(PROGRAM), "--compare", "trapezoid,quintic",
+                                 "--save", str(path)])
+    assert result.exit_code == 0, result.output
+    assert "trapezoid" in result.output and "quintic" in result.output
+    return path
+
+
+def streams():
+    program = load_program(PROGRAM)
+    return {p: sample_all(build(program, profile=p)) for p in ("trapezoid", "quintic")}
+
+
+def test_plots_have_one_row_per_cycle_for_each_profile(recording):
+    cols = streams()
+    for quantity, column in (("pos", "s"), ("vel", "v"), ("acc", "a"), ("jerk", "jerk")):
+        data = read(recording, f"/profiles/{quantity}/**", "Scalars:scalars")
+        assert set(data) == {f"/profiles/{quantity}/trapezoid", f"/profiles/{quantity}/quintic"}
+        for profile, stream in cols.items():
+            rows = data[f"/profiles/{quantity}/{profile}"]
+            values = np.array([v[0] for v in rows["Scalars:scalars"]])
+            assert len(values) == len(stream["t"])
+            assert np.allclose(values, stream[column], atol=1e-9)
+            assert np.allclose(np.array(rows["time"]) * 1e-9, stream["t"], atol=1e-9)
+    joints = read(recording, "/joints/**", "Scalars:scalars")
+    assert len(joints) == 8
+
+
+def test_the_transform_tree_puts_the_tool_on_the_stream(recording):
+    stream = streams()["trapezoid"]
+    robot = default_robot()
+
+    def transforms(entity, component):
+        data = read(recording, entity, f"Transform3D:{component}")[entity]
+        return np.array([v[0] for v in data[f"Transform3D:{component}"]], dtype=float)
+
+    q1 = transforms("/world/arm/j1", "quaternion")
+    q2 = transforms("/world/arm/j1/elbow/j2", "quaternion")
+    down = transforms("/world/arm/j1/elbow/j2/wrist/j3", "translation")
+    n = len(stream["t"])
+    assert len(q1) == len(q2) == len(down) == n
+    base = robot.z_offset + robot.z_stroke + 50.0
+    wrist = quat_rotate(q1, np.tile([robot.l1, 0, 0], (n, 1)) +
+                        quat_rotate(q2, np.tile([robot.l2, 0, 0], (n, 1)) + down))
+    tool = wrist + [0, 0, base]
+    xyz = np.column_stack([stream["x"], stream["y"], stream["z"]])
+    assert np.abs(tool - xyz).max() < 1e-3          # the rerun columns are float32
+
+
+def test_path_trails_and_geometry_are_logged(recording):
+    static = rrchunk.RrdReader(str(recording)).stream().filter(is_static=True).to_chunks()
+    entities = {str(c.entity_path) for c in static}
+    assert {"/world/path", "/world/trail/trapezoid", "/world/trail/quintic", "/world/arm/base",
+            "/world/arm/j1/upper", "/world/arm/j1/elbow/j2/fore",
+            "/world/arm/j1/elbow/j2/wrist/j3/shaft"} <= entities
+
+
+def test_rerun_verifies_the_file(recording):
+    rerun = Path(sys.executable).with_name("rerun")
+    done = subprocess.run([str(rerun), "rrd", "verify", str(recording)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
+def test_without_a_display_it_saves_and_says_how_to_open(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["view", str(ROOT / "programs/paper_table2.scr"), "--cycle", "20ms"])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "paper_table2.rrd").is_file()
+    assert "rerun paper_table2.rrd" in result.output
+
+
+def test_view_errors_leave_no_file(tmp_path):
+    bad = tmp_path / "bad.scr"
+    bad.write_text("MOVL (900, 0, 0, 0)\n")
+    out = tmp_path / "o.rrd"
+    result = runner.invoke(app, ["view", str(bad), "--save", str(out)])
+    assert result.exit_code == 2 and "bad.scr:1:" in result.output
+    result = runner.invoke(app, ["view", str(PROGRAM), "--save", str(tmp_path / "o.txt")])
+    assert result.exit_code == 1 and "ends in .rrd" in result.output
+    result = runner.invoke(app, ["view", str(PROGRAM), "--compare", "quintic,bogus",
+                                 "--save", str(out)])
+    assert result.exit_code == 1 and "'bogus'" in result.output
+    assert os.listdir(tmp_path) == ["bad.scr"]
+
+
+def free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_web_serves_the_viewer_on_localhost_and_stops_on_ctrl_c():
+    import signal
+    import time
+    import urllib.request
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "view",
+                             str(ROOT / "programs/paper_table2.scr"), "--web", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = proc.stdout.readline()
+        deadline = time.monotonic() + 60
+        while "serving" not in line and time.monotonic() < deadline:
+            line += proc.stdout.readline()
+        assert f"http://127.0.0.1:{port}/" in line.replace("\n", "")
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as response:
+            assert response.status == 200
+    finally:
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "stopped" in rest
