@@ -8,15 +8,17 @@ Joint speeds and accelerations are checked against the robot's limits as rows ar
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from itertools import islice
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
-from scaractl.kinematics.scara import forward, inverse, joint_rates
-from scaractl.planning.profile import derivative_coefficients, horner
+from scaractl.kinematics.scara import HAND_SIGN, forward
 from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory
 
 #: Columns of the stream, in the contract's order, with their units.
@@ -26,6 +28,9 @@ UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
          "segment": "", "line": ""}
 CHUNK = 1 << 16
+#: Threads that compute chunks at once.
+WORKERS = 2
+_DEG = 180.0 / np.pi
 
 
 def sample_times(duration: float, cycle: float, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -48,7 +53,8 @@ def sample_count(duration: float, cycle: float) -> int:
 
 @dataclass
 class _Tables:
-    """The pieces packed into arrays, for gathers by section index."""
+    """The pieces packed into arrays, one row per coordinate and one column per piece, so
+    that a gather by section index gives contiguous rows (``p0[:, sec]`` is (3, N))."""
 
     kind: np.ndarray
     move: np.ndarray
@@ -56,34 +62,34 @@ class _Tables:
     s_offset: np.ndarray
     phi0: np.ndarray
     phi_slope: np.ndarray
-    p0: np.ndarray
-    e1: np.ndarray
-    e2: np.ndarray
+    hand: np.ndarray          # +1 lefty, -1 righty
+    p0: np.ndarray            # (3, n): line start | arc centre
+    e1: np.ndarray            # (3, n): line direction | arc start direction
+    e2: np.ndarray            # (3, n): arc's second axis
     radius: np.ndarray
-    q0: np.ndarray
-    dq: np.ndarray
-    lefty: np.ndarray
+    q0: np.ndarray            # (4, n): joint moves
+    dq: np.ndarray            # (4, n)
     splines: dict = field(default_factory=dict)
 
     @classmethod
     def of(cls, traj: Trajectory) -> "_Tables":
         n = len(traj.pieces)
-        t = cls(np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), np.zeros(n), np.zeros(n),
-                np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.ones(n),
-                np.zeros((n, 4)), np.zeros((n, 4)), np.zeros(n, bool))
+        t = cls(np.zeros(n, np.int8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n),
+                np.zeros(n), np.zeros(n), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
+                np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)))
         moves = traj.program.moves
         for k, p in enumerate(traj.pieces):
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
-            t.lefty[k] = p.hand == "lefty"
+            t.hand[k] = HAND_SIGN[p.hand]
             if p.kind == JOINT:
-                t.q0[k], t.dq[k] = p.q0, p.dq
+                t.q0[:, k], t.dq[:, k] = p.q0, p.dq
                 continue
             t.phi0[k], t.phi_slope[k] = p.phi0, (p.phi1 - p.phi0) / p.length
             c = p.curve
             if p.kind == LINE:
-                t.p0[k], t.e1[k] = c.start, c.direction
+                t.p0[:, k], t.e1[:, k] = c.start, c.direction
             elif p.kind == ARC:
-                t.p0[k], t.e1[k], t.e2[k], t.radius[k] = c.center, c.e1, c.e2, c.radius
+                t.p0[:, k], t.e1[:, k], t.e2[:, k], t.radius[k] = c.center, c.e1, c.e2, c.radius
             else:
                 t.splines[k] = c
         return t
@@ -95,15 +101,37 @@ class Chunk:
     the rows of Cartesian moves (whose s, v, a, jerk are path quantities in mm)."""
 
     columns: dict[str, np.ndarray]
-    joint_speed: np.ndarray
+    rates: tuple[np.ndarray, ...]       # the four joint speeds, one array each
     cartesian: np.ndarray
 
     def __len__(self) -> int:
         return len(self.columns["t"])
 
+    @property
+    def joint_speed(self) -> np.ndarray:
+        """(N, 4) [deg/s, deg/s, mm/s, deg/s]."""
+        return np.column_stack(self.rates)
+
+
+def evaluate(c: np.ndarray, tau: np.ndarray):
+    """Position, speed, acceleration and jerk of quintics ``c`` (6, N) at local times ``tau``."""
+    c0, c1, c2, c3, c4, c5 = c
+    t5 = c5 * tau
+    jerk = (60.0 * t5 + 24.0 * c4) * tau + 6.0 * c3
+    a = ((20.0 * t5 + 12.0 * c4) * tau + 6.0 * c3) * tau + 2.0 * c2
+    v = (((5.0 * t5 + 4.0 * c4) * tau + 3.0 * c3) * tau + 2.0 * c2) * tau + c1
+    s = ((((t5 + c4) * tau + c3) * tau + c2) * tau + c1) * tau + c0
+    return s, v, a, jerk
+
 
 class Sampler:
-    """Samples a :class:`Trajectory` chunk by chunk; checks the joint speed and acceleration limits."""
+    """Samples a :class:`Trajectory` chunk by chunk; checks the joint speed and acceleration limits.
+
+    Every quantity of a chunk is a handful of whole-array operations: the profile by Horner
+    on gathered coefficients, the path by the pieces' closed forms (splines per piece, on
+    their contiguous rows), and the planar IK with its Jacobian in closed form (one arccos
+    and two arctan2 per row; the rest is algebra).
+    """
 
     def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> None:
         self.traj = traj
@@ -111,118 +139,212 @@ class Sampler:
         self.check_limits = check_limits
         self.tables = _Tables.of(traj)
         self.count = sample_count(traj.duration, traj.cycle) if traj.pieces else 1
-        prof = traj.plan.profile
-        self._derivs = [derivative_coefficients(prof.coeffs, k) for k in range(4)]
+        self._coeffs = np.ascontiguousarray(traj.plan.profile.coeffs.T)     # (6, pieces)
 
     def __iter__(self) -> Iterator[Chunk]:
+        """The chunks in order. Two worker threads compute successive chunks at once (numpy
+        releases the GIL in its loops); j1 continuity and the limit checks run in order."""
         prev_j1 = float(self.traj.start[0])
         prev_rate = None
-        for begin in range(0, self.count, self.chunk):
-            t = sample_times(self.traj.duration, self.traj.cycle, begin, begin + self.chunk) \
-                if self.traj.pieces else np.zeros(1)
-            chunk = self.rows(t, prev_j1)
-            if self.check_limits:
-                self._check(chunk, prev_rate)
-            prev_j1 = float(chunk.columns["j1"][-1])
-            prev_rate = chunk.joint_speed[-1]
-            yield chunk
+        begins = iter(range(0, self.count, self.chunk))
+        with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+            pending = deque(pool.submit(self._chunk_at, b) for b in islice(begins, WORKERS))
+            while pending:
+                chunk = pending.popleft().result()
+                for b in islice(begins, 1):
+                    pending.append(pool.submit(self._chunk_at, b))
+                _continue_j1(chunk, prev_j1)
+                if self.check_limits:
+                    self._check(chunk, prev_rate)
+                prev_j1 = float(chunk.columns["j1"][-1])
+                prev_rate = [r[-1] for r in chunk.rates]
+                yield chunk
 
-    def rows(self, t: np.ndarray, j1_before: float) -> Chunk:
-        traj, tab = self.traj, self.tables
+    def _chunk_at(self, begin: int) -> Chunk:
+        if not self.traj.pieces:
+            return self.rows(np.zeros(1))
+        return self.rows(sample_times(self.traj.duration, self.traj.cycle, begin,
+                                      begin + self.chunk))
+
+    def rows(self, t: np.ndarray) -> Chunk:
+        """The rows at times ``t`` (sorted) [s]; j1 as IK gives it, in (-180, 180] deg."""
+        traj, tab, robot = self.traj, self.tables, self.traj.robot
         n = len(t)
         if not traj.pieces:
             q = np.tile(traj.start, (n, 1))
-            pose = forward(traj.robot, q)
-            cols = _columns(t, q, pose, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-                            np.zeros(n, int), np.zeros(n, int))
-            return Chunk(cols, np.zeros((n, 4)), np.zeros(n, bool))
+            pose = forward(robot, q)
+            zeros = np.zeros(n)
+            cols = _columns(t, q.T, pose.T, zeros, zeros, zeros, zeros,
+                            np.zeros(n, np.int64), np.zeros(n, np.int64))
+            return Chunk(cols, (zeros,) * 4, np.zeros(n, bool))
+        # the rows fall into runs of polynomial pieces (t is sorted): per-piece quantities are
+        # repeated over their runs instead of gathered row by row
         prof = traj.plan.profile
-        piece = prof.piece(t)
-        tau = t - prof.breaks[piece]
-        s, v, a, jerk = (horner(d[piece], tau) for d in self._derivs)
-        sec = prof.section[piece]
-        kind = tab.kind[sec]
-        q = np.empty((n, 4))
-        rates = np.empty((n, 4))
-        pose = np.empty((n, 4))
+        breaks, last = prof.breaks, len(prof.coeffs) - 1
+        p0 = min(int(np.searchsorted(breaks, t[0], side="right")) - 1, last)
+        p1 = min(int(np.searchsorted(breaks, t[-1], side="right")) - 1, last)
+        starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1], side="left")
+        counts = np.diff(np.concatenate([[0], starts, [n]]))
+        psec = prof.section[p0:p1 + 1]
+        tau = t - np.repeat(breaks[p0:p1 + 1], counts)
+        s, v, a, jerk = evaluate(np.repeat(self._coeffs[:, p0:p1 + 1], counts, axis=1), tau)
+        sec = np.repeat(psec, counts)
+        kind = np.repeat(tab.kind[psec], counts)
+        cart = kind != JOINT
+        edges = np.flatnonzero(cart[1:] != cart[:-1]) + 1
+        if edges.size == 0:              # the usual chunk: all joint or all Cartesian rows
+            q, pose, rates = (self._cartesian_rows(sec, kind, s, v) if cart[0]
+                              else self._joint_rows(sec, s, v))
+        else:
+            q, pose, rates = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
+            bounds = np.concatenate([[0], edges, [n]])
+            for lo, hi in zip(bounds[:-1], bounds[1:]):
+                part = (self._cartesian_rows(sec[lo:hi], kind[lo:hi], s[lo:hi], v[lo:hi])
+                        if cart[lo] else self._joint_rows(sec[lo:hi], s[lo:hi], v[lo:hi]))
+                for whole, values in zip((q, pose, rates), part):
+                    for row, value in zip(whole, values):
+                        row[lo:hi] = value
+        s_move = s + np.repeat(np.where(tab.kind[psec] != JOINT, tab.s_offset[psec], 0.0), counts)
+        cols = _columns(t, q, pose, s_move, v, a, jerk, np.repeat(tab.move[psec], counts),
+                        np.repeat(tab.line[psec], counts))
+        return Chunk(cols, tuple(rates), cart)
 
-        jm = kind == JOINT
-        if jm.any():
-            i = sec[jm]
-            u = s[jm, None]
-            q[jm] = tab.q0[i] + tab.dq[i] * u
-            rates[jm] = tab.dq[i] * v[jm, None]
-            pose[jm] = forward(traj.robot, q[jm])
-        cm = ~jm
-        if cm.any():
-            tangent = np.empty((n, 3))
-            for code in (LINE, ARC):
-                m = kind == code
-                if not m.any():
-                    continue
-                i, sl = sec[m], s[m, None]
-                if code == LINE:
-                    pose[m, :3] = tab.p0[i] + tab.e1[i] * sl
-                    tangent[m] = tab.e1[i]
-                else:
-                    th = sl / tab.radius[i, None]
-                    c, si = np.cos(th), np.sin(th)
-                    pose[m, :3] = tab.p0[i] + tab.radius[i, None] * (c * tab.e1[i] + si * tab.e2[i])
-                    tangent[m] = -si * tab.e1[i] + c * tab.e2[i]
-            for k in np.unique(sec[kind == SPLINE]):
-                m = sec == k
-                spline = tab.splines[int(k)]
-                pose[m, :3] = spline.point(s[m])
-                tangent[m] = spline.tangent(s[m])
-            pose[cm, 3] = tab.phi0[sec[cm]] + tab.phi_slope[sec[cm]] * s[cm]
-            for lefty, hand in ((True, "lefty"), (False, "righty")):
-                m = cm & (tab.lefty[sec] == lefty)
-                if m.any():
-                    q[m], _ = inverse(traj.robot, pose[m], hand, tol=1e-6)
-            pose_rate = np.column_stack([tangent[cm] * v[cm, None],
-                                         tab.phi_slope[sec[cm]] * v[cm]])
-            # j1 continuity: unwrap along the rows, anchored on the row before the chunk
-            j1 = np.radians(np.concatenate([[j1_before], q[:, 0]]))
-            j1 = np.degrees(np.unwrap(j1))[1:]
-            q[cm, 3] += q[cm, 0] - j1[cm]
-            q[:, 0] = j1
-            rates[cm] = joint_rates(traj.robot, q[cm], pose_rate)
-        s_move = np.where(jm, s, tab.s_offset[sec] + s)
-        cols = _columns(t, q, pose, s_move, v, a, jerk, tab.move[sec], tab.line[sec])
-        return Chunk(cols, rates, cm & (tab.kind[sec] != JOINT))
+    def _joint_rows(self, sec, u, du):
+        """Joint moves: q = q0 + dq u, rates dq u'; the pose by FK. Each a 4-tuple of rows."""
+        tab, robot = self.tables, self.traj.robot
+        dq = np.take(tab.dq, sec, axis=1)
+        q = np.take(tab.q0, sec, axis=1) + dq * u
+        rates = dq * du
+        q1, q12 = q[0] / _DEG, (q[0] + q[1]) / _DEG
+        pose = (robot.l1 * np.cos(q1) + robot.l2 * np.cos(q12),
+                robot.l1 * np.sin(q1) + robot.l2 * np.sin(q12),
+                robot.z_offset + q[2], q[0] + q[1] + q[3])
+        return tuple(q), pose, tuple(rates)
+
+    def _path_rows(self, sec, kind, s):
+        """Points and unit tangents (3, N) of lines, arcs and splines at path lengths ``s``."""
+        tab = self.tables
+        if kind[0] == kind[-1] and np.all(kind == kind[0]):
+            groups = [(int(kind[0]), slice(None))]
+        else:
+            groups = [(code, np.flatnonzero(kind == code)) for code in (LINE, ARC, SPLINE)]
+        one = len(groups) == 1
+        if not one:
+            xyz, tangent = np.empty((3, len(s))), np.empty((3, len(s)))
+        for code, rows in groups:
+            if not one and rows.size == 0:
+                continue
+            i, sl = sec[rows], s[rows]
+            if code == LINE:
+                e1 = np.take(tab.e1, i, axis=1)
+                part = np.take(tab.p0, i, axis=1) + e1 * sl, e1
+            elif code == ARC:
+                r = np.take(tab.radius, i)
+                th = sl / r
+                c, si = np.cos(th), np.sin(th)
+                e1, e2 = np.take(tab.e1, i, axis=1), np.take(tab.e2, i, axis=1)
+                part = np.take(tab.p0, i, axis=1) + r * (c * e1 + si * e2), c * e2 - si * e1
+            else:
+                # rows of one section are contiguous (time order): one evaluation per spline
+                part = np.empty((3, len(i))), np.empty((3, len(i)))
+                for k in np.unique(i):
+                    lo, hi = np.searchsorted(i, [k, k + 1])
+                    points, tangents = tab.splines[int(k)].frame(sl[lo:hi])
+                    part[0][:, lo:hi], part[1][:, lo:hi] = points.T, tangents.T
+            if one:
+                return part
+            xyz[:, rows], tangent[:, rows] = part
+        return xyz, tangent
+
+    def _cartesian_rows(self, sec, kind, s, v):
+        """Pose and pose rate on the path, then the planar IK and its Jacobian in closed form:
+        cos j1 and sin j1 by algebra from x, y and the elbow, so one arctan2 and one arccos
+        per row. Each result a 4-tuple of rows."""
+        tab, robot = self.tables, self.traj.robot
+        (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s)
+        slope = np.take(tab.phi_slope, sec)
+        phi = np.take(tab.phi0, sec) + slope * s
+        l1, l2 = robot.l1, robot.l2
+        r2 = x * x + y * y
+        c2 = (r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2)
+        if c2.max() > 1.0 + 1e-9 or c2.min() < -1.0 - 1e-9:   # off the reach between checks
+            self._reach_error(sec, np.stack([x, y, z]), np.abs(c2) > 1.0 + 1e-9)
+        np.clip(c2, -1.0, 1.0, out=c2)
+        hand = np.take(tab.hand, sec)
+        s2 = hand * np.sqrt(1.0 - c2 * c2)
+        k1, k2 = l1 + l2 * c2, l2 * s2
+        cos1, sin1 = (k1 * x + k2 * y) / r2, (k1 * y - k2 * x) / r2
+        q1 = np.arctan2(sin1, cos1) * _DEG
+        q2 = hand * np.arccos(c2) * _DEG
+        # joint rates: w2 = -(x x' + y y') / det, w1 = (x x' + y y' - l1 (cos1 x' + sin1 y')) / det
+        xd, yd = tx * v, ty * v
+        radial = x * xd + y * yd
+        with np.errstate(divide="ignore", invalid="ignore"):
+            det = (l1 * l2 / _DEG) * s2
+            w1 = (radial - l1 * (cos1 * xd + sin1 * yd)) / det
+            w2 = -radial / det
+        q = (q1, q2, z - robot.z_offset, phi - q1 - q2)
+        return q, (x, y, z, phi), (w1, w2, tz * v, slope * v - w1 - w2)
 
     def _check(self, chunk: Chunk, prev_rate) -> None:
+        """Joint speeds and accelerations (difference of speeds over the step) within limits."""
         robot = self.traj.robot
-        rate = chunk.joint_speed
-        over = np.abs(rate) > np.asarray(robot.joint_speed) * (1 + 1e-9)
-        if over.any():
-            self._limit_error(chunk, over, np.abs(rate), robot.joint_speed, "speed", "/s")
-        before = rate[:1] if prev_rate is None else prev_rate[None]
-        dt = np.diff(chunk.columns["t"], prepend=chunk.columns["t"][0] - self.traj.cycle)
-        acc = np.abs(np.diff(rate, axis=0, prepend=before)) / np.maximum(dt, 1e-12)[:, None]
-        over = acc > np.asarray(robot.joint_accel) * (1 + 1e-6)
-        if over.any():
-            self._limit_error(chunk, over, acc, robot.joint_accel, "acceleration", "/s^2")
+        t = chunk.columns["t"]
+        for j, rate in enumerate(chunk.rates):
+            vmax, amax = robot.joint_speed[j] * (1 + 1e-9), robot.joint_accel[j] * (1 + 1e-6)
+            if rate.max() > vmax or rate.min() < -vmax:
+                self._limit_error(chunk, j, np.abs(rate), robot.joint_speed[j], "speed", "/s")
+            step = np.diff(rate, prepend=rate[0] if prev_rate is None else prev_rate[j])
+            # every step is one cycle, except perhaps the last (the end of motion)
+            if step.max() > amax * self.traj.cycle or step.min() < -amax * self.traj.cycle or (
+                    len(t) > 1 and abs(step[-1]) > amax * (t[-1] - t[-2])):
+                dt = np.maximum(np.diff(t, prepend=t[0] - self.traj.cycle), 1e-12)
+                self._limit_error(chunk, j, np.abs(step) / dt, robot.joint_accel[j],
+                                  "acceleration", "/s^2")
 
-    def _limit_error(self, chunk, over, value, limit, what, suffix) -> None:
-        row, j = np.argwhere(over)[0]
+    def _reach_error(self, sec, xyz, outside) -> None:
+        row = int(np.argmax(outside))
+        move = self.traj.program.moves[int(self.tables.move[sec[row]])]
+        inner, outer = self.traj.robot.reach
+        raise ProgramError([Diagnostic(
+            f"the path leaves the arm's reach ({inner:g} to {outer:g} mm from the base) at "
+            f"({', '.join(f'{c:.3f}' for c in xyz[:, row])})", move.span)],
+            self.traj.program.path, self.traj.program.source)
+
+    def _limit_error(self, chunk, j, value, limit, what, suffix) -> None:
+        over = value > limit * (1 + (1e-9 if what == "speed" else 1e-6))
+        row = int(np.argmax(over))
         cols = chunk.columns
         move = self.traj.program.moves[int(cols["segment"][row])]
         unit = JOINT_UNITS[j] + suffix
         where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
         raise ProgramError([Diagnostic(
-            f"joint {JOINTS[j]} {what} {value[row, j]:.1f} {unit} exceeds its limit "
-            f"{limit[j]:g} {unit} at t = {cols['t'][row]:.4f} s, ({where})", move.span,
+            f"joint {JOINTS[j]} {what} {value[row]:.1f} {unit} exceeds its limit "
+            f"{limit:g} {unit} at t = {cols['t'][row]:.4f} s, ({where})", move.span,
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)
 
 
+def _continue_j1(chunk: Chunk, j1_before: float) -> None:
+    """j1 without 360-degree jumps, in place: IK angles are moved by whole turns next to the
+    row before (the chunk's first row next to ``j1_before``); j4 takes the opposite turn, so
+    phi stays."""
+    cols = chunk.columns
+    step = np.diff(cols["j1"], prepend=j1_before)
+    if np.abs(step).max(initial=0.0) <= 180.0:
+        return
+    turns = 360.0 * np.round(step / 360.0)
+    shift = -np.cumsum(np.where(chunk.cartesian, turns, 0.0))
+    cols["j1"] = cols["j1"] + shift
+    cols["j4"] = cols["j4"] - shift
+
+
 def _columns(t, q, pose, s, v, a, jerk, segment, line) -> dict[str, np.ndarray]:
-    return {"t": t, "j1": q[:, 0], "j2": q[:, 1], "j3": q[:, 2], "j4": q[:, 3],
-            "x": pose[:, 0], "y": pose[:, 1], "z": pose[:, 2], "phi": pose[:, 3],
-            "s": s, "v": v, "a": a, "jerk": jerk,
-            "segment": segment.astype(np.int64), "line": line.astype(np.int64)}
+    """The contract's columns from joints ``q`` and poses ``pose`` (4 rows each)."""
+    return {"t": t, "j1": q[0], "j2": q[1], "j3": q[2], "j4": q[3],
+            "x": pose[0], "y": pose[1], "z": pose[2], "phi": pose[3],
+            "s": s, "v": v, "a": a, "jerk": jerk, "segment": segment, "line": line}
 
 
 def sample(traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> Iterator[Chunk]:

@@ -106,6 +106,12 @@ class _Builder:
         return q
 
     def check_limits(self, q: np.ndarray, span: Span | None, poses) -> None:
+        if len(q) == 1:                 # one target within its limits: the usual case, fast
+            (a1, a2, a3, a4), (b1, b2, b3, b4) = self.robot.joint_min, self.robot.joint_max
+            q1, q2, q3, q4 = q[0].tolist()
+            if (a1 - 1e-9 <= q1 <= b1 + 1e-9 and a2 - 1e-9 <= q2 <= b2 + 1e-9
+                    and a3 - 1e-9 <= q3 <= b3 + 1e-9 and a4 - 1e-9 <= q4 <= b4 + 1e-9):
+                return
         lo, hi = self.robot.lower, self.robot.upper
         bad = (q < lo - 1e-9) | (q > hi + 1e-9)
         if bad.any():
@@ -149,7 +155,7 @@ class _Builder:
         if move.kind == "MOVJ":
             target = self.joints_of(move.target, move.hand or hand, q[0], move)
             dq = target - q
-            if np.any(np.abs(dq) > 1e-12):
+            if max(map(abs, dq.tolist())) > 1e-12:
                 pieces.append(PathPiece(JOINT, index, q0=q, dq=dq, hand=hand))
             return target
         if move.hand and move.hand != hand:
@@ -247,13 +253,15 @@ class _Builder:
         if move.kind == "WAIT":
             return SpeedSection(0.0, 1.0, Limits(1.0, 1.0, 1.0), move.profile, dwell=move.duration)
         if p.kind == JOINT:
+            # progress u in [0, 1]: the slowest joint sets the speed, acceleration and jerk
             r = self.robot
-            d = np.abs(p.dq)
-            moving = d > 1e-12
-            v = np.min(move.joint_speed * np.asarray(r.joint_speed)[moving] / d[moving])
-            a = np.min(np.asarray(r.joint_accel)[moving] / d[moving])
-            j = np.min(np.asarray(r.joint_jerk)[moving] / d[moving])
-            return SpeedSection(1.0, float(v), Limits(float(a), float(a), float(j), r.k1, r.k2),
+            v = a = j = math.inf
+            for d, speed, accel, jerk in zip(p.dq.tolist(), r.joint_speed, r.joint_accel,
+                                             r.joint_jerk):
+                d = abs(d)
+                if d > 1e-12:
+                    v, a, j = min(v, speed / d), min(a, accel / d), min(j, jerk / d)
+            return SpeedSection(1.0, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2),
                                 move.profile)
         cap = math.inf
         if p.kind == ARC:

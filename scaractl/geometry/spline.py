@@ -1,9 +1,11 @@
 """Splines through listed points, mapped by arc length so the feed is the real speed.
 
 The curve is scipy's C2 cubic spline (not-a-knot ends) in the cumulative chord length u.
-Arc length s(u) is integrated by 8-point Gauss-Legendre on 32 sub-intervals per span, and
-the inverse u(s) is a cubic Hermite in s with slopes du/ds = 1 / |C'(u)|, refined by one
-Newton step; the arc-length error is far below 1 um (tests measure it).
+Arc length s(u) is integrated by 8-point Gauss-Legendre on sub-intervals of each span, and
+the inverse u(s) is a cubic Hermite in s through that table with slopes du/ds = 1 / |C'(u)|.
+The table is refined (twice the sub-intervals) until the inverse's error, measured at the
+middle of every table interval against the exact integral, is below :data:`ARC_TOL`; so
+evaluating the curve by arc length costs three polynomial evaluations per point.
 """
 
 from __future__ import annotations
@@ -14,6 +16,9 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from scaractl.geometry import GeometryError
 
 _SUB = 32
+#: The arc-length error the inverse map is refined to [mm] (the contract asks below 1 um).
+ARC_TOL = 1e-7
+_MAX_SUB = 4096
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -30,8 +35,20 @@ class Spline:
         self.curve = CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural")
         self.d1 = self.curve.derivative(1)
         self.d2 = self.curve.derivative(2)
-        # arc-length table
-        uu = np.concatenate([np.linspace(u[k], u[k + 1], _SUB + 1)[:-1] for k in range(len(u) - 1)]
+        self._knots = u
+        sub = _SUB
+        while True:
+            self._table(sub)
+            mid = (self._s[:-1] + self._s[1:]) / 2.0
+            self.arc_error = float(np.max(np.abs(self.arc_length(self._inverse(mid)) - mid)))
+            if self.arc_error <= ARC_TOL or sub >= _MAX_SUB:
+                break
+            sub *= 2
+
+    def _table(self, sub: int) -> None:
+        """Arc length at ``sub`` points per span, and its cubic-Hermite inverse."""
+        u = self._knots
+        uu = np.concatenate([np.linspace(u[k], u[k + 1], sub + 1)[:-1] for k in range(len(u) - 1)]
                             + [u[-1:]])
         self._u = uu
         self._s = np.concatenate([[0.0], np.cumsum(self._integral(uu[:-1], uu[1:]))])
@@ -50,14 +67,8 @@ class Spline:
         return float(self._s[-1])
 
     def parameter(self, s) -> np.ndarray:
-        """The curve parameter u at arc lengths ``s`` [mm]."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        flat = s.ravel()
-        u = self._inverse(flat)
-        k = np.clip(np.searchsorted(self._s, flat, side="right") - 1, 0, len(self._s) - 2)
-        err = self._s[k] + self._integral(self._u[k], u) - flat
-        u = u - err / np.linalg.norm(self.d1(u), axis=1)
-        return u.reshape(s.shape)
+        """The curve parameter u at arc lengths ``s`` [mm] (error below ``arc_error``)."""
+        return self._inverse(np.clip(np.asarray(s, dtype=float), 0.0, self.length))
 
     def arc_length(self, u) -> np.ndarray:
         """Arc length at curve parameters ``u`` (the exact map, for tests)."""
@@ -67,6 +78,12 @@ class Spline:
 
     def point(self, s) -> np.ndarray:
         return self.curve(self.parameter(s))
+
+    def frame(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """Points and unit tangents at arc lengths ``s``, with one inverse map."""
+        u = self.parameter(s)
+        d = self.d1(u)
+        return self.curve(u), d / np.linalg.norm(d, axis=-1, keepdims=True)
 
     def tangent(self, s) -> np.ndarray:
         d = self.d1(self.parameter(s))

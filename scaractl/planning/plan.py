@@ -18,7 +18,7 @@ from scaractl.errors import PlanningError
 from scaractl.planning.profile import Profile, derivative_coefficients, horner
 from scaractl.planning.quintic import Quintic
 from scaractl.planning.scurve import SCurve
-from scaractl.planning.section import SpeedSection
+from scaractl.planning.section import LimitArrays, SpeedSection
 from scaractl.planning.trapezoid import Trapezoid
 
 LAWS = {"trapezoid": Trapezoid(), "quintic": Quintic(), "scurve": SCurve()}
@@ -74,77 +74,151 @@ def _piece_jerk(c: np.ndarray, T: float) -> float:
     return float(np.max(np.abs(horner(np.broadcast_to(j, (9, 3)), ts))))
 
 
+@dataclass(frozen=True)
+class _Pieces:
+    """A run of polynomial pieces: the section each moves, its duration, its coefficients."""
+
+    section: np.ndarray
+    T: np.ndarray
+    coeffs: np.ndarray
+
+    @classmethod
+    def of(cls, pieces) -> "_Pieces":
+        """From ``(section, T, coeffs)`` tuples."""
+        if not pieces:
+            return cls(np.zeros(0, int), np.zeros(0), np.zeros((0, 6)))
+        return cls(np.array([p[0] for p in pieces], dtype=int), np.array([p[1] for p in pieces]),
+                   np.array([p[2] for p in pieces], dtype=float).reshape(-1, 6))
+
+    @classmethod
+    def join(cls, runs) -> "_Pieces":
+        runs = [r for r in runs if len(r.T)]
+        if not runs:
+            return cls.of([])
+        return cls(np.concatenate([r.section for r in runs]), np.concatenate([r.T for r in runs]),
+                   np.concatenate([r.coeffs for r in runs]))
+
+    def __getitem__(self, index) -> "_Pieces":
+        return _Pieces(self.section[index], self.T[index], self.coeffs[index])
+
+    def tuples(self) -> list:
+        return list(zip(self.section.tolist(), self.T.tolist(), self.coeffs))
+
+
 class _Planner:
     def __init__(self, sections, caps) -> None:
         self.sections = sections
         self.caps = caps
         self.n = len(sections)
+        self.lengths = np.array([s.length for s in sections], dtype=float)
+        self.limits = LimitArrays.of([s.limits for s in sections])
+        self.laws = [LAWS[s.profile] for s in sections]
+        self.moving = [s.dwell == 0 and s.length > 0 for s in sections]
 
-    def speeds(self, feeds, i, length_i, v0):
+    def speeds(self, feeds, i, length_i):
         """Backward pass: the highest exit speed of each section from ``i`` on."""
-        n, secs, caps = self.n, self.sections, self.caps
+        n, secs, caps, laws = self.n, self.sections, self.caps, self.laws
         exit_cap = np.zeros(n)
         nxt = caps[n]
         for j in range(n - 1, i - 1, -1):
-            exit_cap[j] = min(nxt, feeds[j])
-            law = LAWS[secs[j].profile]
+            exit_cap[j] = cap = min(nxt, feeds[j])
             length = length_i if j == i else secs[j].length
-            entry = min(feeds[j], law.max_entry(exit_cap[j], length, secs[j].limits))
+            entry = min(feeds[j], laws[j].max_entry(cap, length, secs[j].limits))
             if j > 0:
                 nxt = min(caps[j], entry, feeds[j - 1])
         return exit_cap
 
     def plan_from(self, feeds, i, s_loc, v0, a0, jerk_ref, head=None, ceiling=0.0):
-        """Pieces ``(section, T, coeffs)`` from a state inside section ``i`` to the end."""
-        secs = self.sections
-        out = []
+        """The pieces (a :class:`_Pieces`) from a state inside section ``i`` to the end;
+        ``None`` if section ``i`` cannot be planned from that state."""
+        secs, laws = self.sections, self.laws
         length_i = secs[i].length - s_loc
-        exit_cap = self.speeds(feeds, i, length_i, v0)
-        v_in = v0
-        for j in range(i, self.n):
-            sec = secs[j]
-            if j == i and head is not None:
-                # the section keeps its plan, unless that now runs too fast into what follows
-                T, c = head[-1]
-                v_in = float(horner(derivative_coefficients(c, 1)[None], np.array([T]))[0])
-                pieces = None
-                if v_in > exit_cap[j] * (1 + 1e-9) + 1e-9:
-                    law = LAWS[sec.profile]
-                    v_out = max(exit_cap[j], law.min_exit(v0, length_i, sec.limits)
-                                if a0 == 0 else 0.0)
-                    pieces = law.plan(length_i, v0, a0, feeds[j], v_out, sec.limits, s0=s_loc,
-                                      jerk_ref=jerk_ref, ceiling=ceiling)
-                if pieces is None:
-                    out += [(j, T, c) for T, c in head]
-                else:
-                    out += [(j, T, c) for T, c in pieces]
-                    v_in = v_out
-                continue
-            if sec.dwell > 0 or sec.length == 0:
-                if sec.dwell > 0:
-                    out.append((j, sec.dwell, np.zeros(6)))
-                continue
-            law = LAWS[sec.profile]
-            length = length_i if j == i else sec.length
-            start_a = a0 if j == i else 0.0
-            v_out = min(exit_cap[j], law.max_exit(v_in, length, sec.limits))
+        exit_cap = self.speeds(feeds, i, length_i)
+        first, v_in = self._first(feeds, i, s_loc, v0, a0, jerk_ref, head, ceiling, exit_cap)
+        if first is None:
+            return None
+        # the sections after i start from rest acceleration: their exit speeds in one forward
+        # pass, then their pieces by each law's batch planner
+        later = [j for j in range(i + 1, self.n) if self.moving[j]]
+        v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
+        for k, j in enumerate(later):
+            sec, law = secs[j], laws[j]
+            v_out = min(exit_cap[j], law.max_exit(v_in, sec.length, sec.limits))
             # a late feed change may leave too little room to brake to it: brake as hard as the
             # limits allow, and the next section goes on braking (caps were met by the old plan)
-            lowest = law.min_exit(v_in, length, sec.limits) if start_a == 0 else 0.0
+            lowest = law.min_exit(v_in, sec.length, sec.limits)
             if lowest > v_out * (1 + 1e-9) + 1e-9:
                 v_out = lowest
-            pieces = law.plan(length, v_in, start_a, max(feeds[j], v_out), v_out, sec.limits,
-                              s0=s_loc if j == i else 0.0, jerk_ref=jerk_ref,
-                              ceiling=ceiling if j == i else 0.0)
-            if pieces is None:
-                if j == i:
-                    return None
-                raise PlanningError(
-                    f"section {j}: cannot go from {v_in:.6g} to {v_out:.6g} mm/s within "
-                    f"{length:.6g} mm under its limits")
-            out += [(j, T, c) for T, c in pieces]
+            v_start[k], v_end[k] = v_in, v_out
             v_in = v_out
-        return out
+        runs = [first] + self._later(feeds, i, later, v_start, v_end)
+        return _Pieces.join(runs)
+
+    def _first(self, feeds, i, s_loc, v0, a0, jerk_ref, head, ceiling, exit_cap):
+        """Section ``i`` from its state: (its pieces, its exit speed), or (None, 0)."""
+        sec, law = self.sections[i], self.laws[i]
+        length = sec.length - s_loc
+        if head is not None:
+            # the section keeps its plan, unless that now runs too fast into what follows
+            T, c = head[-1]
+            v_out = float(horner(derivative_coefficients(c, 1)[None], np.array([T]))[0])
+            pieces = None
+            if v_out > exit_cap[i] * (1 + 1e-9) + 1e-9:
+                target = max(exit_cap[i], law.min_exit(v0, length, sec.limits) if a0 == 0 else 0.0)
+                pieces = law.plan(length, v0, a0, feeds[i], target, sec.limits, s0=s_loc,
+                                  jerk_ref=jerk_ref, ceiling=ceiling)
+                if pieces is not None:
+                    v_out = target
+            return _Pieces.of([(i, T, c) for T, c in (head if pieces is None else pieces)]), v_out
+        if not self.moving[i]:
+            return _Pieces.of([(i, sec.dwell, np.zeros(6))] if sec.dwell > 0 else []), v0
+        v_out = min(exit_cap[i], law.max_exit(v0, length, sec.limits))
+        lowest = law.min_exit(v0, length, sec.limits) if a0 == 0 else 0.0
+        if lowest > v_out * (1 + 1e-9) + 1e-9:
+            v_out = lowest
+        pieces = law.plan(length, v0, a0, max(feeds[i], v_out), v_out, sec.limits, s0=s_loc,
+                          jerk_ref=jerk_ref, ceiling=ceiling)
+        if pieces is None:
+            return None, 0.0
+        return _Pieces.of([(i, T, c) for T, c in pieces]), v_out
+
+    def _later(self, feeds, i, later, v_start, v_end) -> list[_Pieces]:
+        """The pieces of the sections after ``i``: the moving ones ``later`` (from rest
+        acceleration, speeds given) and the dwells."""
+        secs, laws = self.sections, self.laws
+        index = np.array(later, dtype=int)
+        cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
+        runs = []
+        for law in {id(laws[j]): laws[j] for j in later}.values():
+            mine = np.array([laws[j] is law for j in later], dtype=bool)
+            idx = index[mine]
+            if hasattr(law, "plan_batch"):
+                try:
+                    owner, T, c = law.plan_batch(self.lengths[idx], v_start[mine], cruise[mine],
+                                                 v_end[mine], self.limits[idx])
+                except ValueError as error:
+                    k = int(error.args[0])
+                    raise self._cannot(int(idx[k]), v_start[mine][k], v_end[mine][k]) from None
+                runs.append(_Pieces(idx[owner], T, c))
+                continue
+            pieces = []
+            for k in np.flatnonzero(mine):
+                j = later[k]
+                planned = law.plan(secs[j].length, v_start[k], 0.0, cruise[k], v_end[k],
+                                   secs[j].limits)
+                if planned is None:
+                    raise self._cannot(j, v_start[k], v_end[k])
+                pieces += [(j, T, c) for T, c in planned]
+            runs.append(_Pieces.of(pieces))
+        # dwells, and the sections of several laws, back in program order
+        dwell = [(j, secs[j].dwell, np.zeros(6)) for j in range(i + 1, self.n) if secs[j].dwell > 0]
+        both = _Pieces.join(runs + [_Pieces.of(dwell)])
+        order = np.argsort(both.section, kind="stable")
+        return [both[order]]
+
+    def _cannot(self, j, v_in, v_out) -> PlanningError:
+        return PlanningError(f"section {j}: cannot go from {v_in:.6g} to {v_out:.6g} mm/s "
+                             f"within {self.sections[j].length:.6g} mm under its limits")
 
 
 def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
@@ -160,12 +234,12 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
     if caps.shape != (n + 1,):
         raise ValueError(f"caps must have shape ({n + 1},), got {caps.shape}")
     caps[0] = caps[-1] = 0.0
-    planner = _Planner(sections, caps)
     changes = sorted(feed_changes, key=lambda c: c.time)
-    override: float | None = None
-    committed: list[tuple[int, float, np.ndarray]] = []
     if n == 0:
         return Plan(Profile(np.zeros(1), np.zeros((0, 6)), np.zeros(0, dtype=int)), sections)
+    planner = _Planner(sections, caps)
+    override: float | None = None
+    committed: list[_Pieces] = []
 
     def feeds_now():
         return [s.cruise(override) if s.follows_feed_changes and override is not None
@@ -180,26 +254,24 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
                 raise PlanningError("the motion cannot be planned from rest under its limits")
             tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, fallback)
         if change is None:
-            committed += tentative
+            committed.append(tentative)
             break
         te = change.time
-        t = t_now
-        cut = None
-        for k, (j, T, c) in enumerate(tentative):
-            if t + T > te:
-                cut = k
-                break
-            t += T
-        if cut is None:     # this change and all later ones come after the end of motion
-            committed += tentative
+        ends = t_now + np.cumsum(tentative.T)
+        cut = int(np.searchsorted(ends, te, side="right"))   # the piece in force at te
+        if cut == len(ends):    # this change and all later ones come after the end of motion
+            committed.append(tentative)
             break
-        committed += tentative[:cut]
-        j, T, c = tentative[cut]
-        tau = te - t
+        committed.append(tentative[:cut])
+        j, T, c = int(tentative.section[cut]), float(tentative.T[cut]), tentative.coeffs[cut]
+        tau = te - (ends[cut] - T)
         if tau > 0:
-            committed.append((j, tau, c))
+            committed.append(_Pieces.of([(j, tau, c)]))
         rest = shift(c, tau)
-        fallback = [(T - tau, rest)] + [(T2, c2) for j2, T2, c2 in tentative[cut + 1:] if j2 == j]
+        after = tentative[cut + 1:]
+        same = after.section == j
+        stop = int(np.argmin(same)) if not same.all() else len(same)   # j's pieces are contiguous
+        fallback = [(T - tau, rest)] + list(zip(after.T[:stop].tolist(), after.coeffs[:stop]))
         sec = sections[j]
         s_loc, v, a = float(rest[0]), float(rest[1]), float(2 * rest[2])
         jref = _piece_jerk(c, T)
@@ -208,10 +280,7 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
         ceiling = feeds_now()[j]          # the feed in force before the change
         override = change.feed
 
-    T = np.array([p[1] for p in committed])
-    breaks = np.concatenate([[0.0], np.cumsum(T)])
-    coeffs = np.array([p[2] for p in committed]).reshape(-1, 6)
-    section = np.array([p[0] for p in committed], dtype=int)
-    return Plan(Profile(breaks, coeffs, section), sections,
+    pieces = _Pieces.join(committed)
+    breaks = np.concatenate([[0.0], np.cumsum(pieces.T)])
+    return Plan(Profile(breaks, pieces.coeffs, pieces.section), sections,
                 tuple(TimedFeed(c.time, c.feed) for c in changes))
-

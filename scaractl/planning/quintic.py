@@ -14,20 +14,22 @@ import math
 import numpy as np
 
 from scaractl.planning.section import Limits
-from scaractl.planning.trapezoid import Piece, _root_of_rest, cruise
+from scaractl.planning.trapezoid import Piece, _root_of_rest, cruise, cruise_lengths, pack_phases
 
 
 def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: float = 0.0,
-                 s0: float = 0.0) -> np.ndarray:
+                 s0: float = 0.0) -> tuple[float, ...]:
     """Paper eq. 4 with its printing errors fixed: S(t) = F + E t + D t^2 + C t^3 + B t^4 + A t^5.
 
     Boundary conditions S(0) = s0, S'(0) = v0, S''(0) = a0, S(T) = s0 + h, S'(T) = v1,
-    S''(T) = a1. Returns ascending coefficients ``[F, E, D, C, B, A]``.
+    S''(T) = a1. Returns ascending coefficients ``(F, E, D, C, B, A)``.
     """
-    A = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)
-    B = (-30 * h + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
-    C = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
-    return np.array([s0, v0, a0 / 2.0, C, B, A])
+    T2 = T * T
+    T3 = T2 * T
+    A = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T2) / (2 * T3 * T2)
+    B = (-30 * h + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / (2 * T3 * T)
+    C = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / (2 * T3)
+    return s0, v0, a0 / 2.0, C, B, A
 
 
 def zone_duration(v0: float, v1: float, lim: Limits) -> float:
@@ -98,6 +100,12 @@ def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
     return Ti, coefficients(h, Ti, v0, v1, a0, 0.0, s0)
 
 
+def _advance(T: float, c) -> float:
+    """How far a piece moves in its duration ``T``: S(T) - S(0)."""
+    c0, c1, c2, c3, c4, c5 = c
+    return ((((c5 * T + c4) * T + c3) * T + c2) * T + c1) * T
+
+
 def _snap(v: float, *targets: float) -> float:
     """``v``, or the target it equals up to rounding (a zone of ~0 s would divide by ~0)."""
     for target in targets:
@@ -144,7 +152,7 @@ class Quintic:
         return self._assemble(length, first, vp, v1, lim, s0)
 
     def _assemble(self, length, first: Piece | None, vp, v1, lim, s0) -> list[Piece] | None:
-        h1 = float(first[1] @ first[0] ** np.arange(6)) - s0 if first else 0.0
+        h1 = _advance(*first) if first else 0.0
         h3 = abs(vp * vp - v1 * v1) / (lim.k1 * lim.accel if v1 > vp else lim.k2 * lim.decel)
         lc = length - h1 - h3
         if lc < -1e-12 * max(1.0, length):
@@ -158,6 +166,27 @@ class Quintic:
         if _snap(vp, v1) != v1:     # speeds equal up to rounding need no zone
             pieces.append(zone(s0 + h1 + lc, vp, v1, lim))
         return pieces
+
+    @staticmethod
+    def plan_batch(length, v0, feed, v1, lim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`plan` for many sections from rest acceleration at once: the same zones,
+        cruise and rounding rules, as arrays (``lim`` a :class:`LimitArrays`). Returns
+        (owner, T, coeffs) per piece, in order; raises ValueError(index) for a section
+        whose length cannot honour its speeds."""
+        ka, kd = lim.k1 * lim.accel, lim.k2 * lim.decel
+        vx2 = (ka * kd * length + kd * v0 * v0 + ka * v1 * v1) / (ka + kd)
+        vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
+        vp = np.where(np.abs(vp - v0) <= 1e-9 * np.maximum(1.0, np.abs(v0)), v0,
+                      np.where(np.abs(vp - v1) <= 1e-9 * np.maximum(1.0, np.abs(v1)), v1, vp))
+        t1 = 2.0 * np.abs(vp - v0) / np.where(vp > v0, ka, kd)
+        h1 = t1 * (v0 + vp) / 2.0
+        t3 = 2.0 * np.abs(v1 - vp) / np.where(v1 > vp, ka, kd)
+        h3 = t3 * (vp + v1) / 2.0
+        lc = cruise_lengths(length, h1, h3, vp)
+        safe1, safe3 = np.where(t1 > 0, t1, 1.0), np.where(t3 > 0, t3, 1.0)
+        first = np.stack(np.broadcast_arrays(*coefficients(h1, safe1, v0, vp, s0=0.0 * v0)), 1)
+        last = np.stack(np.broadcast_arrays(*coefficients(h3, safe3, vp, v1, s0=h1 + lc)), 1)
+        return pack_phases(t1, lc, t3, vp, h1, first, last)
 
     def _plan_from_zone(self, length, v0, a0, feed, v1, lim, s0, jerk_ref, ceiling):
         """From inside a zone: pick the highest peak speed whose zones fit the length."""

@@ -22,10 +22,13 @@ class Limits:
     k2: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("accel", "decel", "jerk", "k1", "k2"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"limit {name} must be a finite number > 0, got {value}")
+        inf = math.inf
+        if not (0 < self.accel < inf and 0 < self.decel < inf and 0 < self.jerk < inf
+                and 0 < self.k1 < inf and 0 < self.k2 < inf):
+            for name in ("accel", "decel", "jerk", "k1", "k2"):
+                value = getattr(self, name)
+                if not 0 < value < math.inf:
+                    raise ValueError(f"limit {name} must be a finite number > 0, got {value}")
 
 
 @dataclass(frozen=True)
@@ -49,3 +52,26 @@ class SpeedSection:
     def cruise(self, feed: float | None = None) -> float:
         """The speed this section may cruise at under ``feed`` [mm/s]."""
         return min(self.feed if feed is None else feed, self.speed_cap)
+
+
+@dataclass(frozen=True)
+class LimitArrays:
+    """The limits of many sections as arrays (for the planners' batch paths)."""
+
+    accel: "np.ndarray"
+    decel: "np.ndarray"
+    jerk: "np.ndarray"
+    k1: "np.ndarray"
+    k2: "np.ndarray"
+
+    @classmethod
+    def of(cls, limits) -> "LimitArrays":
+        import numpy as np
+
+        rows = np.array([(m.accel, m.decel, m.jerk, m.k1, m.k2) for m in limits], dtype=float)
+        rows = rows.reshape(-1, 5)
+        return cls(*rows.T)
+
+    def __getitem__(self, index) -> "LimitArrays":
+        return LimitArrays(self.accel[index], self.decel[index], self.jerk[index],
+                           self.k1[index], self.k2[index])

@@ -12,16 +12,18 @@ import numpy as np
 
 from scaractl.planning.section import Limits
 
-Piece = tuple[float, np.ndarray]
+#: A polynomial piece: its duration [s] and its six ascending coefficients (a tuple or an
+#: array; the plan packs them into one array).
+Piece = tuple[float, "tuple[float, ...] | np.ndarray"]
 
 
 def ramp(s0: float, v0: float, acc: float, T: float) -> Piece:
     """Constant acceleration ``acc`` for ``T`` seconds from (s0, v0)."""
-    return T, np.array([s0, v0, acc / 2.0, 0.0, 0.0, 0.0])
+    return T, (s0, v0, acc / 2.0, 0.0, 0.0, 0.0)
 
 
 def cruise(s0: float, v: float, T: float) -> Piece:
-    return T, np.array([s0, v, 0.0, 0.0, 0.0, 0.0])
+    return T, (s0, v, 0.0, 0.0, 0.0, 0.0)
 
 
 def _root_of_rest(v2: float, braking: float) -> float:
@@ -89,3 +91,44 @@ class Trapezoid:
         if t3 > 0:
             pieces.append(ramp(s0 + h1 + lc, vp, acc3, t3))
         return pieces
+
+    @staticmethod
+    def plan_batch(length, v0, feed, v1, lim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`plan` for many sections from rest acceleration at once (arrays; ``lim`` a
+        :class:`LimitArrays`). Returns (owner, T, coeffs): for each piece, the index of its
+        section in the batch, its duration and its coefficients (m, 6), in order.
+        Raises ValueError naming the first section whose length cannot honour its speeds."""
+        a, d = lim.accel, lim.decel
+        vx2 = (2.0 * a * d * length + d * v0 * v0 + a * v1 * v1) / (a + d)
+        vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
+        acc1 = np.where(vp > v0, a, -d)
+        t1 = np.abs(vp - v0) / np.abs(acc1)
+        h1 = (v0 + vp) / 2.0 * t1
+        acc3 = np.where(v1 < vp, -d, a)
+        t3 = np.abs(v1 - vp) / np.abs(acc3)
+        h3 = (vp + v1) / 2.0 * t3
+        lc = cruise_lengths(length, h1, h3, vp)
+        zero = np.zeros(len(length))
+        return pack_phases(t1, lc, t3, vp, h1, np.stack([zero, v0, acc1 / 2.0, zero, zero, zero], 1),
+                           np.stack([h1 + lc, vp, acc3 / 2.0, zero, zero, zero], 1))
+
+
+def cruise_lengths(length, h1, h3, vp) -> np.ndarray:
+    """What is left to cruise after the two speed changes; ValueError(index) where nothing is
+    (the first section whose length cannot honour its speeds)."""
+    lc = length - h1 - h3
+    bad = (lc < -1e-12 * np.maximum(1.0, length)) | ((lc > 0) & (vp <= 0))
+    if bad.any():
+        raise ValueError(int(np.argmax(bad)))
+    return np.maximum(lc, 0.0)
+
+
+def pack_phases(t1, lc, t3, vp, h1, first, last):
+    """Sections of (speed change, cruise, speed change) as pieces: (owner, T, coeffs (m, 6)),
+    the phases of zero duration left out. ``first`` / ``last``: the changes' coefficients."""
+    n = len(t1)
+    T = np.stack([t1, np.divide(lc, vp, out=np.zeros(n), where=lc > 0), t3], axis=1)
+    zero = np.zeros(n)
+    c = np.stack([first, np.stack([h1, vp, zero, zero, zero, zero], axis=1), last], axis=1)
+    keep = T > 0
+    return np.repeat(np.arange(n), 3)[keep.ravel()], T[keep], c[keep]

@@ -1,0 +1,195 @@
+"""The benchmark: the paper's Table 1 cases, cost per output cycle, peak memory.
+
+Each case is a generated program with the paper's ratio of segments to cycles (Table 1:
+20 986 joint moves, 1 178 lines, 326 splines in 1e7 cycles), plus arcs and zone-blended
+lines. A case's program is planned once at the default cycle; its cycle time is then set so
+that the stream has the requested number of cycles (the plan does not depend on the cycle,
+and neither does the cost of a row). Each case runs in a fresh process, so its peak memory
+(the process's peak resident set) is its own. In the same run the machine's baseline is
+measured: ruckig's per-cycle ``update()`` for one axis, called from Python.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import platform
+import resource
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: The paper's Table 1: segments in 1e7 cycles, and its ns per cycle on an ARM board.
+PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 246_873.0)}
+#: Segments per 1e7 cycles of the cases the paper did not run (as many as its lines).
+EXTRA = {"arc": 1_178, "blend": 1_178}
+CASES = ("joint", "line", "spline", "arc", "blend")
+
+
+def _walk(k: int) -> tuple[float, float]:
+    """The k-th point of a smooth walk in front of the base, 240 to 340 mm out [mm]."""
+    angle = np.radians(55.0 * np.sin(0.3 * k))
+    r = 290.0 + 50.0 * np.sin(0.7 * k)
+    return float(r * np.cos(angle)), float(r * np.sin(angle))
+
+
+def program_text(case: str, segments: int) -> str:
+    """A generated program of ``segments`` moves of kind ``case``."""
+    head = ["CYCLE 2 ms", "ACCEL 200", "DECEL 200", "JERK 2000", "SPEED 80"]
+    lines: list[str] = []
+    if case == "joint":
+        head = ["CYCLE 2 ms", "JSPEED 40 %"]
+        for k in range(segments):
+            j1 = 40.0 * np.sin(0.7 * k)
+            lines.append(f"MOVJ J({j1:.3f}, {60 + 25 * np.cos(0.9 * k):.3f}, "
+                         f"{20 + 10 * np.sin(0.3 * k):.3f}, {30 * np.cos(0.5 * k):.3f})")
+        return "\n".join(head + lines) + "\n"
+    head.append("START (290, 0, 50, 0)")
+    if case in ("line", "blend"):
+        if case == "blend":
+            head.append("ZONE 5")
+        for k in range(segments):
+            x, y = _walk(k + 1)
+            lines.append(f"MOVL ({x:.3f}, {y:.3f}, {50 + 20 * np.sin(k):.3f}, {20 * np.cos(k):.3f})")
+    elif case == "arc":
+        # a circle of radius 40 mm about (340, 0) in half circles: tangent at every junction
+        for k in range(segments):
+            side, end = (1, 380) if k % 2 == 0 else (-1, 300)
+            lines.append(f"MOVC (340, {40 * side}, 50, 0) ({end}, 0, 50, 0)")
+    elif case == "spline":
+        for k in range(segments):
+            pts = [_walk(4 * k + i + 1) for i in range(4)]
+            lines.append("SPLINE " + " ".join(f"({x:.3f}, {y:.3f}, {50 + 10 * i}, 0)"
+                                              for i, (x, y) in enumerate(pts)))
+    else:
+        raise ValueError(f"unknown bench case {case!r}")
+    return "\n".join(head + lines) + "\n"
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    name: str
+    cycles: int
+    segments: int            # moves of the program
+    cycle_s: float           # the cycle time that gives ``cycles`` [s]
+    parse_s: float           # text -> checked moves (the Lark grammar and semantics) [s]
+    plan_s: float            # moves -> path pieces, reach checks, speed plan [s]
+    sample_s: float          # the stream: profile, path, IK, limit checks [s]
+    write_s: float | None    # writing the stream (``write`` format), or None
+    ns_per_cycle: float      # (plan + sample) / cycles [ns]
+    peak_rss_mb: float       # the case process's peak resident memory [MB]
+    paper_ns_per_cycle: float | None
+
+
+def segments_for(case: str, cycles: int) -> int:
+    per_1e7 = PAPER[case][0] if case in PAPER else EXTRA[case]
+    return max(1, round(per_1e7 * cycles / 1e7))
+
+
+def run_case(case: str, cycles: int, write: str | None = None) -> CaseResult:
+    """Run one case in this process."""
+    from dataclasses import replace
+
+    from scaractl.export import write_stream
+    from scaractl.lang import compile_program
+    from scaractl.lang.parser import grammar
+    from scaractl.stream import Sampler
+    from scaractl.trajectory import build
+
+    segments = segments_for(case, cycles)
+    text = program_text(case, segments)
+    grammar()                                   # built once per process, not per program
+    start = time.perf_counter()
+    program = compile_program(text, path=f"<bench {case}>")
+    parse_s = time.perf_counter() - start
+    start = time.perf_counter()
+    traj = build(program)
+    plan_s = time.perf_counter() - start
+    traj = replace(traj, cycle=traj.duration / max(cycles - 1, 1))
+    sampler = Sampler(traj)
+    start = time.perf_counter()
+    rows = sum(len(chunk) for chunk in sampler)
+    sample_s = time.perf_counter() - start
+    write_s = None
+    if write is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            write_stream((c.columns for c in Sampler(traj)), Path(tmp) / f"bench.{write}",
+                         rows=sampler.count)
+            write_s = time.perf_counter() - start - sample_s
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB on Linux
+    return CaseResult(case, rows, len(program.moves), traj.cycle, parse_s, plan_s, sample_s, write_s,
+                      1e9 * (plan_s + sample_s) / rows, peak,
+                      PAPER[case][1] if case in PAPER else None)
+
+
+def _child(case: str, cycles: int, write: str | None, queue) -> None:
+    try:
+        queue.put(("ok", asdict(run_case(case, cycles, write))))
+    except BaseException as error:          # reported in the parent
+        queue.put(("error", f"{type(error).__name__}: {error}"))
+
+
+def run_isolated(case: str, cycles: int, write: str | None = None) -> CaseResult:
+    """Run one case in a fresh process (its own peak memory)."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_child, args=(case, cycles, write, queue))
+    proc.start()
+    status, payload = queue.get()
+    proc.join()
+    if status != "ok":
+        raise RuntimeError(f"bench case {case} failed: {payload}")
+    return CaseResult(**payload)
+
+
+def ruckig_baseline(cycles: int = 200_000) -> float:
+    """ns per ``Ruckig.update()`` of one axis, called from Python, over ``cycles`` calls."""
+    import ruckig
+
+    otg = ruckig.Ruckig(1, 0.002)
+    inp, out = ruckig.InputParameter(1), ruckig.OutputParameter(1)
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [80.0], [200.0], [2000.0]
+    done = 0
+    start = time.perf_counter()
+    while done < cycles:
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position = [300.0 if done % 2 == 0 else 0.0]
+        while done < cycles and otg.update(inp, out) == ruckig.Result.Working:
+            out.pass_to_input(inp)
+            done += 1
+        otg.reset()
+        done += 1
+    return 1e9 * (time.perf_counter() - start) / cycles
+
+
+def machine() -> dict:
+    import os
+
+    return {"python": platform.python_version(), "machine": platform.machine(),
+            "processor": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+            "system": f"{platform.system()} {platform.release()}"}
+
+
+def run_bench(cycles: int, cases=CASES, write: str | None = None,
+              progress: Callable[[str], None] | None = None) -> dict:
+    """The whole benchmark: every case, isolated, and the baseline; JSON-ready."""
+    results = []
+    for case in cases:
+        if progress:
+            progress(case)
+        results.append(asdict(run_isolated(case, cycles, write)))
+    baseline = ruckig_baseline(min(max(cycles, 50_000), 500_000))
+    for r in results:
+        r["vs_ruckig"] = r["ns_per_cycle"] / baseline
+    return {"machine": machine(), "cycles": cycles,
+            "baseline": {"ruckig_update_ns_per_cycle": baseline, "axes": 1},
+            "cases": results}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(run_bench(int(sys.argv[1]) if len(sys.argv) > 1 else 100_000))
