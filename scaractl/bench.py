@@ -14,6 +14,7 @@ from __future__ import annotations
 import multiprocessing
 import platform
 import resource
+import statistics
 import sys
 import tempfile
 import time
@@ -28,6 +29,8 @@ PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 
 #: Segments per 1e7 cycles of the cases the paper did not run (as many as its lines).
 EXTRA = {"arc": 1_178, "blend": 1_178}
 CASES = ("joint", "line", "spline", "arc", "blend")
+#: Cycles of the warm-up run before each measured one.
+WARM_CYCLES = 200_000
 
 
 def _walk(k: int) -> tuple[float, float]:
@@ -90,8 +93,10 @@ def segments_for(case: str, cycles: int) -> int:
     return max(1, round(per_1e7 * cycles / 1e7))
 
 
-def run_case(case: str, cycles: int, write: str | None = None) -> CaseResult:
-    """Run one case in this process."""
+def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
+             warm: bool = True) -> CaseResult:
+    """Run one case in this process: a warm-up run, then ``repeat`` timed runs of planning
+    and sampling (the medians are reported), then, with ``write``, one written run."""
     from dataclasses import replace
 
     from scaractl.export import write_stream
@@ -103,17 +108,22 @@ def run_case(case: str, cycles: int, write: str | None = None) -> CaseResult:
     segments = segments_for(case, cycles)
     text = program_text(case, segments)
     grammar()                                   # built once per process, not per program
+    if warm:    # a short run first: imports, first calls, the allocator's heap (steady state)
+        run_case(case, min(cycles, WARM_CYCLES), repeat=1, warm=False)
     start = time.perf_counter()
     program = compile_program(text, path=f"<bench {case}>")
     parse_s = time.perf_counter() - start
-    start = time.perf_counter()
-    traj = build(program)
-    plan_s = time.perf_counter() - start
-    traj = replace(traj, cycle=traj.duration / max(cycles - 1, 1))
-    sampler = Sampler(traj)
-    start = time.perf_counter()
-    rows = sum(len(chunk) for chunk in sampler)
-    sample_s = time.perf_counter() - start
+    plans, samples = [], []
+    for _ in range(max(1, repeat)):
+        start = time.perf_counter()
+        traj = build(program)
+        plans.append(time.perf_counter() - start)
+        traj = replace(traj, cycle=traj.duration / max(cycles - 1, 1))
+        start = time.perf_counter()
+        sampler = Sampler(traj)
+        rows = sum(len(chunk) for chunk in sampler)
+        samples.append(time.perf_counter() - start)
+    plan_s, sample_s = statistics.median(plans), statistics.median(samples)
     write_s = None
     if write is not None:
         with tempfile.TemporaryDirectory() as tmp:
@@ -122,23 +132,23 @@ def run_case(case: str, cycles: int, write: str | None = None) -> CaseResult:
                          rows=sampler.count)
             write_s = time.perf_counter() - start - sample_s
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB on Linux
-    return CaseResult(case, rows, len(program.moves), traj.cycle, parse_s, plan_s, sample_s, write_s,
-                      1e9 * (plan_s + sample_s) / rows, peak,
+    return CaseResult(case, rows, len(program.moves), traj.cycle, parse_s, plan_s, sample_s,
+                      write_s, 1e9 * (plan_s + sample_s) / rows, peak,
                       PAPER[case][1] if case in PAPER else None)
 
 
-def _child(case: str, cycles: int, write: str | None, queue) -> None:
+def _child(case: str, cycles: int, write: str | None, repeat: int, queue) -> None:
     try:
-        queue.put(("ok", asdict(run_case(case, cycles, write))))
+        queue.put(("ok", asdict(run_case(case, cycles, write, repeat))))
     except BaseException as error:          # reported in the parent
         queue.put(("error", f"{type(error).__name__}: {error}"))
 
 
-def run_isolated(case: str, cycles: int, write: str | None = None) -> CaseResult:
+def run_isolated(case: str, cycles: int, write: str | None = None, repeat: int = 3) -> CaseResult:
     """Run one case in a fresh process (its own peak memory)."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(case, cycles, write, queue))
+    proc = ctx.Process(target=_child, args=(case, cycles, write, repeat, queue))
     proc.start()
     status, payload = queue.get()
     proc.join()
@@ -168,25 +178,35 @@ def ruckig_baseline(cycles: int = 200_000) -> float:
 
 
 def machine() -> dict:
+    """What this machine is: CPU model, cores, Python, system."""
     import os
 
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
     return {"python": platform.python_version(), "machine": platform.machine(),
-            "processor": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+            "processor": model, "cores": os.cpu_count(),
             "system": f"{platform.system()} {platform.release()}"}
 
 
-def run_bench(cycles: int, cases=CASES, write: str | None = None,
+def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 3,
               progress: Callable[[str], None] | None = None) -> dict:
     """The whole benchmark: every case, isolated, and the baseline; JSON-ready."""
     results = []
     for case in cases:
         if progress:
             progress(case)
-        results.append(asdict(run_isolated(case, cycles, write)))
+        results.append(asdict(run_isolated(case, cycles, write, repeat)))
     baseline = ruckig_baseline(min(max(cycles, 50_000), 500_000))
     for r in results:
+        r["baseline_ruckig_ns_per_cycle"] = baseline
         r["vs_ruckig"] = r["ns_per_cycle"] / baseline
-    return {"machine": machine(), "cycles": cycles,
+    return {"machine": machine(), "cycles": cycles, "repeat": repeat,
             "baseline": {"ruckig_update_ns_per_cycle": baseline, "axes": 1},
             "cases": results}
 

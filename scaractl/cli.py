@@ -283,6 +283,64 @@ def _wait_for_interrupt() -> None:
         out.print("stopped")
 
 
+@app.command()
+@reports_errors
+def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
+                                     help="Output cycles per case (the paper used 10 000 000)."),
+          case: Optional[list[str]] = typer.Option(None, "--case",
+                                                   help="Run only these cases (repeat)."),
+          write: Optional[str] = typer.Option(None, "--write", metavar="FORMAT",
+                                              help="Also write each stream: npz | parquet | csv."),
+          repeat: int = typer.Option(3, "--repeat", min=1,
+                                     help="Timed runs per case; the medians are reported."),
+          as_json: bool = typer.Option(False, "--json", help="Print the results as JSON.")) -> None:
+    """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
+    from scaractl.bench import CASES, run_bench
+
+    cases = [c.lower() for c in case] if case else list(CASES)
+    unknown = [c for c in cases if c not in CASES]
+    if unknown:
+        raise ScaraError(f"--case {unknown[0]!r}: expected one of {', '.join(CASES)}")
+    if write is not None and write.lower().lstrip(".") not in ("npz", "parquet", "csv"):
+        raise ScaraError(f"--write {write!r}: expected npz, parquet or csv")
+    fmt = write.lower().lstrip(".") if write else None
+    if as_json:
+        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat)))
+        return
+    with err.status("benchmarking") as status:
+        report = run_bench(cycles, cases, fmt, repeat,
+                           progress=lambda name: status.update(f"benchmarking: {name}"))
+    out.print(bench_table(report))
+
+
+def bench_table(report: dict) -> Table:
+    m, base = report["machine"], report["baseline"]["ruckig_update_ns_per_cycle"]
+    table = Table(title=f"scaractl bench: {report['cycles']} cycles per case\n{m['processor']}, "
+                        f"{m['cores']} cores, Python {m['python']}", title_justify="left",
+                  caption=f"baseline, same run: ruckig update() for 1 axis, {base:.0f} ns/cycle. "
+                          f"ns per cycle = (plan + sample) / cycles, medians of {report['repeat']} "
+                          "runs after a warm-up; parse not included",
+                  caption_justify="left", box=box.SIMPLE_HEAD)
+    written = any(c["write_s"] is not None for c in report["cases"])
+    names = ["case", "moves", "cycle\n[ms]", "parse\n[s]", "plan\n[s]", "sample\n+ IK [s]",
+             "ns per\ncycle", "vs\nruckig", "paper\n[ns]", "peak\nRSS [MB]"]
+    if written:
+        names.insert(6, "write\n[s]")
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "case" else "right",
+                         min_width=6 if name == "case" else None)
+    for c in report["cases"]:
+        row = [c["name"], str(c["segments"]), f"{c['cycle_s'] * 1e3:.3f}", f"{c['parse_s']:.2f}",
+               f"{c['plan_s']:.2f}", f"{c['sample_s']:.2f}", f"{c['ns_per_cycle']:.0f}",
+               f"{c['vs_ruckig']:.2f}",
+               "" if c["paper_ns_per_cycle"] is None else f"{c['paper_ns_per_cycle']:.0f}",
+               f"{c['peak_rss_mb']:.0f}"]
+        if written:
+            row.insert(6, f"{c['write_s']:.2f}")
+        table.add_row(*row)
+    return table
+
+
 def summary_table(summary: dict) -> Table:
     table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
                         f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")

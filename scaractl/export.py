@@ -105,24 +105,28 @@ def _write_parquet(chunks, tmp: Path) -> int:
 
 
 def _write_npz(chunks, tmp: Path, rows: int | None) -> int:
-    """One .npy per column, filled through memory maps, then zipped (memory bounded)."""
+    """One .npy per column, appended to chunk by chunk, then zipped: memory stays bounded
+    (plain writes, no memory maps, whose pages would count as the process's own)."""
+    if rows is None:
+        raise ValueError("the NPZ writer needs the row count in advance")
     with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=".npz.") as work:
-        maps, n = {}, 0
-        for cols in chunks:
-            if not maps:
-                total = rows if rows is not None else None
-                if total is None:
-                    raise ValueError("the NPZ writer needs the row count in advance")
-                maps = {c: np.lib.format.open_memmap(os.path.join(work, c + ".npy"), mode="w+",
-                                                     dtype=cols[c].dtype, shape=(total,))
-                        for c in COLUMNS}
-            k = len(cols["t"])
-            for c in COLUMNS:
-                maps[c][n:n + k] = cols[c]
-            n += k
-        for m in maps.values():
-            m.flush()
-        del maps
+        files, n = {}, 0
+        try:
+            for cols in chunks:
+                if not files:
+                    for c in COLUMNS:
+                        f = files[c] = open(os.path.join(work, c + ".npy"), "wb")
+                        header = {"descr": np.lib.format.dtype_to_descr(cols[c].dtype),
+                                  "fortran_order": False, "shape": (rows,)}
+                        np.lib.format.write_array_header_2_0(f, header)
+                for c in COLUMNS:
+                    files[c].write(np.ascontiguousarray(cols[c]).data)
+                n += len(cols["t"])
+        finally:
+            for f in files.values():
+                f.close()
+        if n != rows:
+            raise ValueError(f"the stream had {n} rows where {rows} were announced")
         units = np.array([f"{c}={UNITS[c]}" for c in COLUMNS])
         np.save(os.path.join(work, "units.npy"), units)
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as z:

@@ -28,6 +28,8 @@ UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
          "segment": "", "line": ""}
 CHUNK = 1 << 16
+#: The smallest chunk a long stream is cut into (smaller ones cost more per row).
+MIN_CHUNK = 1 << 14
 #: Threads that compute chunks at once.
 WORKERS = 2
 _DEG = 180.0 / np.pi
@@ -135,10 +137,11 @@ class Sampler:
 
     def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> None:
         self.traj = traj
-        self.chunk = chunk
         self.check_limits = check_limits
         self.tables = _Tables.of(traj)
         self.count = sample_count(traj.duration, traj.cycle) if traj.pieces else 1
+        # a short stream still comes in a few chunks, so that both workers have one
+        self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // (2 * WORKERS))))
         self._coeffs = np.ascontiguousarray(traj.plan.profile.coeffs.T)     # (6, pieces)
 
     def __iter__(self) -> Iterator[Chunk]:

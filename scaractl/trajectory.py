@@ -296,7 +296,9 @@ class _Builder:
 
 
 def _angle(u, v) -> float:
-    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), float(np.dot(u, v))))
+    """The angle between two 3-vectors [rad] (atan2 of |u x v| and u . v: exact near 0)."""
+    (a, b, c), (d, e, f) = u.tolist(), v.tolist()
+    return math.atan2(math.hypot(b * f - c * e, c * d - a * f, a * e - b * d), a * d + b * e + c * f)
 
 
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,

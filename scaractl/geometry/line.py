@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -14,11 +16,11 @@ class Line:
     start: np.ndarray
     end: np.ndarray
 
-    @property
+    @cached_property
     def length(self) -> float:
-        return float(np.linalg.norm(self.end - self.start))
+        return math.dist(self.start.tolist(), self.end.tolist())
 
-    @property
+    @cached_property
     def direction(self) -> np.ndarray:
         return (self.end - self.start) / self.length
 

@@ -57,7 +57,8 @@ def inverse(robot: Robot, poses, hand: str, j1_ref: float | None = None,
     ok = reach_error(robot, p) <= tol
     q2 = HAND_SIGN[hand] * np.arccos(np.clip(c2, -1.0, 1.0))
     q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    q1 = np.unwrap(q1)
+    if len(q1) > 1 and np.abs(np.diff(q1)).max() > np.pi:
+        q1 = np.unwrap(q1)
     q1d, q2d = np.degrees(q1), np.degrees(q2)
     if j1_ref is not None and len(q1d):
         q1d += 360.0 * np.round((j1_ref - q1d[0]) / 360.0)

@@ -1,0 +1,64 @@
+"""`scaractl bench`: the generated programs are valid and the report has the contract's keys.
+
+Speed itself is measured by the benchmark, never asserted here.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from scaractl.bench import CASES, PAPER, program_text, run_case, segments_for
+from scaractl.cli import app
+from scaractl.kinematics.scara import forward
+from scaractl.lang import compile_program
+from scaractl.stream import sample_all
+from scaractl.trajectory import build
+
+runner = CliRunner()
+
+
+def test_segments_keep_the_papers_ratio():
+    assert segments_for("joint", 10_000_000) == PAPER["joint"][0] == 20_986
+    assert segments_for("line", 10_000_000) == 1_178
+    assert segments_for("spline", 10_000_000) == 326
+    assert segments_for("spline", 1_000) == 1
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_generated_programs_stream_exactly(case):
+    program = compile_program(program_text(case, 12), path=f"<{case}>")
+    assert len(program.moves) == 12
+    cols = sample_all(build(program))
+    q = np.column_stack([cols[c] for c in ("j1", "j2", "j3", "j4")])
+    p = np.column_stack([cols[c] for c in ("x", "y", "z", "phi")])
+    assert np.abs(forward(build(program).robot, q) - p).max() < 1e-9
+
+
+def test_run_case_reports_what_it_measured():
+    result = run_case("line", 30_000, write="npz")
+    assert result.cycles == 30_000 and result.segments == segments_for("line", 30_000)
+    assert result.ns_per_cycle > 0 and result.write_s is not None and result.peak_rss_mb > 0
+
+
+def test_cli_bench_json_has_the_contract_keys():
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "joint", "--case",
+                                 "arc", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert [c["name"] for c in report["cases"]] == ["joint", "arc"]
+    for c in report["cases"]:
+        assert {"name", "cycles", "segments", "ns_per_cycle", "baseline_ruckig_ns_per_cycle"} <= c.keys()
+        assert c["cycles"] == 20_000
+    assert report["baseline"]["ruckig_update_ns_per_cycle"] > 0
+
+
+def test_cli_bench_table_and_errors():
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "spline"])
+    assert result.exit_code == 0, result.output
+    assert "spline" in result.output and "ruckig update()" in result.output
+    result = runner.invoke(app, ["bench", "--case", "nosuch"])
+    assert result.exit_code == 1 and "'nosuch'" in result.output
+    result = runner.invoke(app, ["bench", "--write", "xls", "--cycles", "20000"])
+    assert result.exit_code == 1 and "npz, parquet or csv" in result.output
