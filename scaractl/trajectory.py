@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, Span
-from scaractl.geometry import Arc, GeometryError, Line, Spline, fillet
+from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_trim, fillet
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
@@ -201,7 +201,12 @@ class _Builder:
         return q[-1]
 
     def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
-        """Round line-line corners where the first move's ZONE is > 0."""
+        """Round the corners where the first move's ZONE is > 0.
+
+        Between two lines the blend is the arc of the ZONE radius tangent to both; at a corner
+        with an arc or a spline it is the cubic leaving and joining them along their tangents
+        at the same distance from the corner, ZONE tan(theta / 2), theta the turning angle.
+        """
         moves = self.program.moves
         out = list(pieces)
         trims = [[0.0, 0.0] for _ in out]
@@ -209,40 +214,50 @@ class _Builder:
         for k in range(len(out) - 1):
             a, b = out[k], out[k + 1]
             zone = moves[a.move].zone
-            if not (zone > 0 and a.kind == LINE and b.kind == LINE and a.move != b.move):
+            if not (zone > 0 and a.cartesian and b.cartesian and a.move != b.move):
                 continue
-            if _angle(a.curve.direction, b.curve.direction) <= TANGENT_TOLERANCE:
+            t_in = a.curve.tangent(np.array([a.length]))[0]
+            t_out = b.curve.tangent(np.array([0.0]))[0]
+            if _angle(t_in, t_out) <= TANGENT_TOLERANCE:
                 continue
             try:
-                arc, trim = fillet(a.curve.end, a.curve.direction, b.curve.direction, zone)
+                if a.kind == LINE and b.kind == LINE:
+                    curve, trim = fillet(a.curve.end, t_in, t_out, zone)
+                else:
+                    trim = corner_trim(t_in, t_out, zone)
+                    if trim >= min(a.length, b.length):
+                        curve = None          # reported below, with the line numbers
+                    else:
+                        p0, p1 = a.curve.point(np.array([a.length - trim])), b.curve.point(np.array([trim]))
+                        curve = Spline.hermite(p0[0], a.curve.tangent(np.array([a.length - trim]))[0],
+                                               p1[0], b.curve.tangent(np.array([trim]))[0])
             except GeometryError as error:
                 raise _error(moves[a.move], str(error)) from None
             trims[k][1] = trim
             trims[k + 1][0] = trim
-            corners.append((k, arc, trim))
+            corners.append((k, curve, trim))
         for k, p in enumerate(out):
             head, tail = trims[k]
             if head + tail > p.length + 1e-9:
                 m = moves[p.move] if tail else moves[out[k - 1].move]
                 raise _error(m, f"ZONE {m.zone:g} mm needs {head + tail:.3f} mm of the "
-                             f"{p.length:.3f} mm line of line {moves[p.move].line} to round its corners",
-                             "use a smaller ZONE")
+                             f"{p.length:.3f} mm path of line {moves[p.move].line} to round its "
+                             "corners", "use a smaller ZONE")
         result = []
-        blends = {k: (arc, trim) for k, arc, trim in corners}
+        blends = {k: (curve, trim) for k, curve, trim in corners}
         for k, p in enumerate(out):
             head, tail = trims[k]
             if head or tail:
-                L = p.length
-                slope = (p.phi1 - p.phi0) / L
-                line = p.curve.trimmed(head, tail)
-                p = replace(p, curve=line, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
-                            s_offset=p.s_offset + head)
+                slope = (p.phi1 - p.phi0) / p.length
+                p = replace(p, curve=p.curve.trimmed(head, tail), phi0=p.phi0 + slope * head,
+                            phi1=p.phi1 - slope * tail, s_offset=p.s_offset + head)
             result.append(p)
             if k in blends:
-                arc, trim = blends[k]
+                curve, trim = blends[k]
                 nxt = out[k + 1]
                 nslope = (nxt.phi1 - nxt.phi0) / nxt.length
-                blend = PathPiece(ARC, p.move, arc, p.phi1, nxt.phi0 + nslope * trim,
+                blend = PathPiece(ARC if isinstance(curve, Arc) else SPLINE, p.move, curve,
+                                  p.phi1, nxt.phi0 + nslope * trim,
                                   s_offset=p.s_offset + p.length, hand=p.hand)
                 self.check_piece(blend, moves[p.move])
                 result.append(blend)

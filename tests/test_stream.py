@@ -11,7 +11,7 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.kinematics.scara import forward, inverse
 from scaractl.lang import compile_program, load_program
 from scaractl.stream import sample_all, sample_count
-from scaractl.trajectory import build
+from scaractl.trajectory import SPLINE, build
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = default_robot()
@@ -197,3 +197,86 @@ def test_random_programs(sweep_count):
         assert np.all(speed <= np.asarray(ROBOT.joint_speed) * 1.05 + 1e-6)   # continuity
         assert cols["v"][-1] == pytest.approx(0, abs=1e-9)
     assert done > 0
+
+
+def test_arc_and_spline_corners_are_blended_at_the_zone_radius():
+    """A line into an arc is tangent; the arc into a line and the line into a spline are
+    corners, rounded by cubic blends whose curvature is close to 1 / ZONE."""
+    text = ("ACCEL 200\nSPEED 40\nSTART (250, -100, 50, 0)\nMOVL (300, -100, 50, 0) ZONE=5\n"
+            "MOVC (340, -60, 50, 0) (300, -20, 50, 0) ZONE=5\nMOVL (250, 50, 50, 0) ZONE=5\n"
+            "SPLINE (280, 100, 50, 0) (320, 60, 60, 0) (300, 0, 50, 0)\n")
+    traj, cols = stream(text)
+    blends = [p for p in traj.pieces if p.kind == SPLINE and len(p.curve.points) == 2]
+    assert len(blends) == 2
+    for b in blends:
+        kappa = b.curve.curvature(np.linspace(0, b.length, 50))
+        assert np.all(np.abs(kappa * 5 - 1) < 0.25)
+    v = cols["v"]
+    inside = cols["t"] < traj.duration * 0.9          # before the final stop
+    assert v[inside & (cols["t"] > 2.0)].min() > 20   # no stop at the corners
+    q = joints(cols)
+    assert np.abs(forward(ROBOT, q) - poses(cols)).max() < 1e-9
+    dq = np.abs(np.diff(q, axis=0)) / np.diff(cols["t"])[:, None]
+    assert np.abs(np.diff(dq, axis=0)).max() < 2.0       # joint speeds continuous [deg/s per cycle]
+
+
+def random_curved_program(rng):
+    """Lines, arcs, splines, joint moves and waits, with zones and timed feed changes."""
+    lines = ["ACCEL 150", "DECEL 120", f"SPEED {rng.uniform(10, 50):.3f}", "JERK 2000",
+             f"PROFILE {rng.choice(['quintic', 'trapezoid', 'scurve'])}"]
+    here = np.array([280.0, 0.0, 50.0])
+    lines.append("START (280, 0, 50, 0)")
+    for _ in range(int(rng.integers(2, 7))):
+        r, th = rng.uniform(220, 340), np.radians(rng.uniform(-50, 50))
+        end = np.round([r * np.cos(th), r * np.sin(th), rng.uniform(20, 120)], 3)   # as written
+        phi = rng.uniform(-30, 30)
+        zone = f" ZONE={rng.uniform(0, 4):.2f}" if rng.random() < 0.6 else ""
+        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT"], p=[.3, .25, .25, .1, .1])
+        fmt = lambda p, a=phi: f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}, {a:.3f})"
+        normal = np.cross(end - here, [0, 0, 1.0])
+        if kind == "WAIT":
+            lines.append(f"WAIT {rng.uniform(0, 0.2):.3f}")
+            continue
+        if np.linalg.norm(end - here) < 5:
+            continue
+        normal /= np.linalg.norm(normal)
+        if kind == "MOVC":
+            via = (here + end) / 2 + normal * rng.uniform(5, 30) * rng.choice([-1, 1])
+            lines.append(f"MOVC {fmt(via)} {fmt(end)}{zone}")
+        elif kind == "SPLINE":
+            mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
+            lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + zone)
+        else:
+            lines.append(f"{kind} {fmt(end)}" + (zone if kind == "MOVL" else ""))
+        here = end
+    for _ in range(int(rng.integers(0, 3))):
+        lines.append(f"SPEED {rng.uniform(5, 60):.3f} AT {rng.uniform(0, 4):.3f} s")
+    return "\n".join(lines) + "\n", here
+
+
+def test_random_curved_programs(sweep_count):
+    """Seeded programs of lines, arcs, splines and blends with feed changes: no NaN, FK exact,
+    joint limits held, joint positions and speeds continuous, the end pose reached exactly."""
+    rng = np.random.default_rng(11)
+    done = 0
+    for _ in range(max(30, sweep_count // 20)):
+        text, end = random_curved_program(rng)
+        try:
+            traj = build(compile_program(text, path="r.scr"))
+            cols = sample_all(traj)
+        except ProgramError as error:    # out of reach, a zone too large...: said with a line
+            assert all(d.span is not None for d in error.diagnostics), text
+            continue
+        done += 1
+        q, p = joints(cols), poses(cols)
+        assert np.all(np.isfinite(q)) and np.all(np.isfinite(p)), text
+        assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
+        assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9), text
+        dt = np.diff(cols["t"])
+        rate = np.diff(q, axis=0) / dt[:, None]
+        assert np.all(np.abs(rate) <= np.asarray(ROBOT.joint_speed) * 1.05 + 1e-6), text
+        accel = np.abs(np.diff(rate, axis=0)) / ((dt[1:] + dt[:-1]) / 2)[:, None]
+        assert np.all(accel <= np.asarray(ROBOT.joint_accel) * 1.5 + 1e-6), text   # no jumps
+        assert np.abs(p[-1, :3] - end).max() < 1e-9, text
+        assert cols["v"][-1] == pytest.approx(0, abs=1e-9)
+    assert done >= 10

@@ -60,3 +60,10 @@ class Arc:
 
     def curvature(self, s) -> np.ndarray:
         return np.full(np.shape(s), 1.0 / self.radius)
+
+    def trimmed(self, head: float, tail: float) -> "Arc":
+        """The same arc without its first ``head`` and last ``tail`` millimetres."""
+        th = head / self.radius
+        e1 = np.cos(th) * self.e1 + np.sin(th) * self.e2
+        e2 = -np.sin(th) * self.e1 + np.cos(th) * self.e2
+        return Arc(self.center, self.radius, e1, e2, self.sweep - (head + tail) / self.radius)

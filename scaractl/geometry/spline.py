@@ -10,6 +10,8 @@ evaluating the curve by arc length costs three polynomial evaluations per point.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
@@ -23,19 +25,46 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
 class Spline:
-    """A C2 cubic spline through ``points`` (K, 3) [mm], evaluated by arc length."""
+    """A C2 cubic spline through ``points`` (K, 3) [mm], evaluated by arc length.
+
+    :meth:`hermite` makes the cubic between two points with given tangents (a corner
+    blend); :meth:`trimmed` the same curve without a head and a tail.
+    """
 
     def __init__(self, points) -> None:
         pts = np.asarray(points, dtype=float)
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if len(pts) < 2 or np.any(chords < 1e-9):
             raise GeometryError("spline points repeat: consecutive points must differ")
-        self.points = pts
         u = np.concatenate([[0.0], np.cumsum(chords)])
-        self.curve = CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural")
-        self.d1 = self.curve.derivative(1)
-        self.d2 = self.curve.derivative(2)
-        self._knots = u
+        self._setup(pts, u, CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural"))
+
+    @classmethod
+    def hermite(cls, p0, t0, p1, t1) -> "Spline":
+        """The cubic from ``p0`` to ``p1`` [mm] leaving along the unit tangent ``t0`` and
+        arriving along ``t1``. The parameter runs over the chord c; the end derivatives have
+        the length (theta/2) / sin(theta/2), theta the angle between the tangents, which makes
+        the cubic nearly the circular arc of the same ends and tangents."""
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        t0, t1 = np.asarray(t0, float), np.asarray(t1, float)
+        chord = float(np.linalg.norm(p1 - p0))
+        if chord < 1e-9:
+            raise GeometryError("a blend needs two distinct points")
+        half = float(np.arccos(np.clip(t0 @ t1, -1.0, 1.0))) / 2.0
+        scale = half / np.sin(half) if half > 1e-6 else 1.0
+        u = np.array([0.0, chord])
+        curve = CubicHermiteSpline(u, np.stack([p0, p1]), np.stack([t0, t1]) * scale)
+        self = cls.__new__(cls)
+        self._setup(np.stack([p0, p1]), u, curve)
+        return self
+
+    def _setup(self, points, knots, curve) -> None:
+        self.points = points
+        self.curve = curve
+        self.d1 = curve.derivative(1)
+        self.d2 = curve.derivative(2)
+        self._knots = knots
+        self._head = 0.0                # arc length cut off the start by trimmed()
         sub = _SUB
         while True:
             self._table(sub)
@@ -44,6 +73,14 @@ class Spline:
             if self.arc_error <= ARC_TOL or sub >= _MAX_SUB:
                 break
             sub *= 2
+        self._length = float(self._s[-1])
+
+    def trimmed(self, head: float, tail: float) -> "Spline":
+        """The same curve without its first ``head`` and last ``tail`` millimetres."""
+        out = copy.copy(self)
+        out._head = self._head + head
+        out._length = self._length - head - tail
+        return out
 
     def _table(self, sub: int) -> None:
         """Arc length at ``sub`` points per span, and its cubic-Hermite inverse."""
@@ -64,11 +101,11 @@ class Spline:
 
     @property
     def length(self) -> float:
-        return float(self._s[-1])
+        return self._length
 
     def parameter(self, s) -> np.ndarray:
         """The curve parameter u at arc lengths ``s`` [mm] (error below ``arc_error``)."""
-        return self._inverse(np.clip(np.asarray(s, dtype=float), 0.0, self.length))
+        return self._inverse(np.clip(np.asarray(s, dtype=float), 0.0, self._length) + self._head)
 
     def arc_length(self, u) -> np.ndarray:
         """Arc length at curve parameters ``u`` (the exact map, for tests)."""
@@ -96,11 +133,11 @@ class Spline:
         return np.linalg.norm(np.cross(d1, d2), axis=-1) / n**3
 
     def max_curvature(self) -> float:
-        """The largest curvature along the whole spline [1/mm] (dense sampling of u)."""
-        d1, d2 = self.d1(self._u), self.d2(self._u)
-        n = np.linalg.norm(d1, axis=-1)
-        mid = (self._u[:-1] + self._u[1:]) / 2
-        m1, m2 = self.d1(mid), self.d2(mid)
-        k1 = np.linalg.norm(np.cross(d1, d2), axis=-1) / n**3
-        k2 = np.linalg.norm(np.cross(m1, m2), axis=-1) / np.linalg.norm(m1, axis=-1) ** 3
-        return float(max(k1.max(), k2.max()))
+        """The largest curvature along the curve [1/mm] (at the table's points and between)."""
+        lo, hi = self._head, self._head + self._length
+        u = self._u[(self._s >= lo) & (self._s <= hi)]
+        u = np.concatenate([self.parameter(np.array([0.0, self._length])), u])
+        u = np.sort(np.concatenate([u, (u[:-1] + u[1:]) / 2 if len(u) > 1 else u]))
+        d1, d2 = self.d1(u), self.d2(u)
+        return float(np.max(np.linalg.norm(np.cross(d1, d2), axis=-1)
+                            / np.linalg.norm(d1, axis=-1) ** 3))
