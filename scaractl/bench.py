@@ -177,6 +177,41 @@ def ruckig_baseline(cycles: int = 200_000) -> float:
     return 1e9 * (time.perf_counter() - start) / cycles
 
 
+def online_bench(cycles: int = 200_000, jitter_cycles: int = 1_000) -> dict:
+    """The online interpolator (``scaractl serve``'s): ns per row of its stream for a line
+    program appended statement by statement, the cost of one append, and the lateness of
+    real-time pacing at 2 ms over ``jitter_cycles`` cycles (no clients)."""
+    import asyncio
+
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.online import OnlineSession
+    from scaractl.serve import Server
+
+    robot = default_robot()
+    text = program_text("line", segments_for("line", cycles)).splitlines()[1:]   # no CYCLE
+    session = OnlineSession(robot, 0.002)
+    start = time.perf_counter()
+    for line in text:
+        session.append(line)
+    append_ms = 1e3 * (time.perf_counter() - start) / len(text)
+    rows, start = 0, time.perf_counter()
+    while (chunk := session.take(100)) is not None:
+        rows += len(chunk)
+    ns = 1e9 * (time.perf_counter() - start) / rows
+
+    async def paced() -> dict:
+        server = Server(OnlineSession(robot, 0.002), realtime=True)
+        server.session.append("START (290, 0, 50, 0)\nMOVL (290, 100, 50, 0) V=50")
+        task = asyncio.create_task(server.run_stream())
+        while server.jitter.count < jitter_cycles:
+            await asyncio.sleep(0.05)
+        task.cancel()
+        return server.jitter.as_json()
+
+    return {"rows": rows, "statements": len(text), "ns_per_cycle": ns,
+            "append_ms": append_ms, "realtime_2ms": asyncio.run(paced())}
+
+
 def machine() -> dict:
     """What this machine is: CPU model, cores, Python, system."""
     import os
@@ -195,7 +230,7 @@ def machine() -> dict:
 
 
 def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 3,
-              progress: Callable[[str], None] | None = None) -> dict:
+              progress: Callable[[str], None] | None = None, include_online: bool = True) -> dict:
     """The whole benchmark: every case, isolated, and the baseline; JSON-ready."""
     results = []
     for case in cases:
@@ -206,7 +241,8 @@ def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 
     for r in results:
         r["baseline_ruckig_ns_per_cycle"] = baseline
         r["vs_ruckig"] = r["ns_per_cycle"] / baseline
-    return {"machine": machine(), "cycles": cycles, "repeat": repeat,
+    online = online_bench(min(cycles, 200_000)) if include_online else None
+    return {"machine": machine(), "cycles": cycles, "repeat": repeat, "online": online,
             "baseline": {"ruckig_update_ns_per_cycle": baseline, "axes": 1},
             "cases": results}
 

@@ -311,6 +311,13 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
         report = run_bench(cycles, cases, fmt, repeat,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
     out.print(bench_table(report))
+    if report.get("online"):
+        o = report["online"]
+        j = o["realtime_2ms"]
+        out.print(f"online interpolator (serve): {o['ns_per_cycle']:.0f} ns per row over {o['rows']} "
+                  f"rows, {o['append_ms']:.2f} ms per append ({o['statements']} statements); "
+                  f"real-time pacing at 2 ms: jitter max {j['max_ms']:.3f} ms, mean "
+                  f"{j['mean_ms']:.3f} ms over {j['cycles']} cycles", soft_wrap=True)
 
 
 def bench_table(report: dict) -> Table:
@@ -339,6 +346,41 @@ def bench_table(report: dict) -> Table:
             row.insert(6, f"{c['write_s']:.2f}")
         table.add_row(*row)
     return table
+
+
+@app.command("serve")
+@reports_errors
+def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
+              port: int = typer.Option(8765, "--port", help="Port to listen on."),
+              robot: Optional[Path] = RobotOpt,
+              realtime: bool = typer.Option(False, "--realtime",
+                                            help="One row per cycle of wall time."),
+              token: Optional[str] = typer.Option(None, "--token", envvar="SCARACTL_TOKEN",
+                                                  help="Clients must send it (required off loopback)."),
+              cycle: str = typer.Option("2ms", "--cycle", help="Interpolation period.")) -> None:
+    """Online control over WebSocket: queue moves, change the feed, pause, resume, abort."""
+    import asyncio
+
+    from scaractl.serve import serve_forever
+
+    arm = load_robot(robot)
+    dt = parse_cycle(cycle)
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        import signal
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        ready = lambda p: out.print(f"serving on ws://{host}:{p}  (cycle {dt * 1e3:g} ms"  # noqa: E731
+                                    f"{', real time' if realtime else ''}; Ctrl-C stops the arm "
+                                    "and the server)", soft_wrap=True)
+        server = await serve_forever(arm, host, port, realtime, token, dt, ready, stop)
+        out.print(f"stopped after {server.session.sent} rows"
+                  + (f"; jitter {server.jitter.as_json()}" if realtime else ""), soft_wrap=True)
+
+    asyncio.run(main())
 
 
 def summary_table(summary: dict) -> Table:

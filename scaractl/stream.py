@@ -163,6 +163,15 @@ class Sampler:
                 prev_rate = [r[-1] for r in chunk.rates]
                 yield chunk
 
+    def rows_between(self, begin: int, end: int, j1_before: float, rate_before=None) -> Chunk:
+        """Rows ``begin`` to ``end`` (exclusive) of the stream, continued from a row before
+        them (its j1 and joint speeds), with the limit checks (the online interpolator)."""
+        chunk = self.rows(sample_times(self.traj.duration, self.traj.cycle, begin, end))
+        _continue_j1(chunk, j1_before)
+        if self.check_limits:
+            self._check(chunk, rate_before)
+        return chunk
+
     def _chunk_at(self, begin: int) -> Chunk:
         if not self.traj.pieces:
             return self.rows(np.zeros(1))

@@ -317,8 +317,9 @@ def _angle(u, v) -> float:
 
 
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
-          cycle: float | None = None) -> Trajectory:
-    """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings."""
+          cycle: float | None = None, stops=()) -> Trajectory:
+    """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
+    ``stops``: the online interpolator's :class:`~scaractl.planning.plan.Stop` / ``Go`` events."""
     robot = robot or default_robot()
     program = program.with_overrides(profile, cycle)
     builder = _Builder(program, robot)
@@ -327,5 +328,5 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
     except ProgramError as error:
         raise error.located(program.path, program.source) from None
     changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
-    plan = plan_motion(sections, caps, changes)
+    plan = plan_motion(sections, caps, changes, stops)
     return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle)

@@ -44,7 +44,7 @@ def test_run_case_reports_what_it_measured():
 
 def test_cli_bench_json_has_the_contract_keys():
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "joint", "--case",
-                                 "arc", "--json"])
+                                 "arc", "--repeat", "1", "--json"])
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert [c["name"] for c in report["cases"]] == ["joint", "arc"]
@@ -62,3 +62,11 @@ def test_cli_bench_table_and_errors():
     assert result.exit_code == 1 and "'nosuch'" in result.output
     result = runner.invoke(app, ["bench", "--write", "xls", "--cycles", "20000"])
     assert result.exit_code == 1 and "npz, parquet or csv" in result.output
+
+
+def test_online_bench_reports_cost_and_jitter():
+    from scaractl.bench import online_bench
+
+    report = online_bench(20_000, jitter_cycles=50)
+    assert report["rows"] > 0 and report["ns_per_cycle"] > 0 and report["append_ms"] > 0
+    assert report["realtime_2ms"]["cycles"] >= 50 and report["realtime_2ms"]["max_ms"] >= 0

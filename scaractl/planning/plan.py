@@ -16,10 +16,11 @@ import numpy as np
 
 from scaractl.errors import PlanningError
 from scaractl.planning.profile import Profile, derivative_coefficients, horner
-from scaractl.planning.quintic import Quintic
+from scaractl.planning import scurve
+from scaractl.planning.quintic import Quintic, start_zone, zone
 from scaractl.planning.scurve import SCurve
 from scaractl.planning.section import LimitArrays, SpeedSection
-from scaractl.planning.trapezoid import Trapezoid
+from scaractl.planning.trapezoid import Trapezoid, ramp
 
 LAWS = {"trapezoid": Trapezoid(), "quintic": Quintic(), "scurve": SCurve()}
 
@@ -30,6 +31,23 @@ class TimedFeed:
 
     time: float
     feed: float
+
+
+@dataclass(frozen=True)
+class Stop:
+    """At program time ``time`` [s] the arm stops along its path and waits for a :class:`Go`:
+    with the profile's own speed change (a pause), or ``fast``, as fast as the limits allow
+    (jerk-limited; an abort)."""
+
+    time: float
+    fast: bool = False
+
+
+@dataclass(frozen=True)
+class Go:
+    """At program time ``time`` [s] a stopped motion resumes from where it stands."""
+
+    time: float
 
 
 @dataclass(frozen=True)
@@ -216,17 +234,54 @@ class _Planner:
         order = np.argsort(both.section, kind="stable")
         return [both[order]]
 
+    def brake(self, tentative: "_Pieces", cut: int, j: int, s_loc: float, v: float, a: float,
+              fast: bool, jerk_ref: float) -> tuple[list, int, float]:
+        """Stop from (section ``j``, ``s_loc``, ``v``, ``a``): the pieces, and where the arm
+        stands (section, s). A stop that does not fit in the section follows the plan to the
+        section's end and brakes in the next (sections end with zero acceleration)."""
+        out = []
+        while True:
+            sec, law = self.sections[j], self.laws[j]
+            if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
+                return out, j, s_loc
+            if fast or sec.profile == "scurve":
+                pieces = scurve.brake(s_loc, v, a, sec.limits)
+            elif sec.profile == "trapezoid":
+                pieces = [ramp(s_loc, v, -sec.limits.decel, v / sec.limits.decel)]
+            elif abs(a) > 1e-9 * sec.limits.accel:
+                zone_ = start_zone(s_loc, v, a, 0.0, sec.limits, jerk_ref)
+                pieces = [zone_] if zone_ is not None else scurve.brake(s_loc, v, a, sec.limits)
+            else:
+                pieces = [zone(s_loc, v, 0.0, sec.limits)]
+            T, c = pieces[-1]
+            end = float(horner(np.asarray(c, float)[None], np.array([T]))[0])
+            if end <= sec.length + 1e-9:
+                return out + [(j, T, c) for T, c in pieces], j, min(end, sec.length)
+            # follow the plan to the end of section j, then brake in the next
+            rest = tentative[cut:]
+            mine = rest.section == j
+            stop = int(np.argmin(mine)) if not mine.all() else len(mine)
+            out += rest[:stop].tuples()
+            cut += stop
+            if cut >= len(tentative.T):
+                return out, j, sec.length
+            j, s_loc, a = int(tentative.section[cut]), 0.0, 0.0
+            v = float(tentative.coeffs[cut][1])
+            jerk_ref = 0.0
+
     def _cannot(self, j, v_in, v_out) -> PlanningError:
         return PlanningError(f"section {j}: cannot go from {v_in:.6g} to {v_out:.6g} mm/s "
                              f"within {self.sections[j].length:.6g} mm under its limits")
 
 
-def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
+def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     """Plan sections in a row.
 
     ``caps``: shape (n+1,), the speed allowed at each junction [mm/s] (``caps[0]`` at the
     start, ``caps[n]`` at the end; both 0 for a motion that starts and ends at rest).
-    ``feed_changes``: :class:`TimedFeed` s, in any order.
+    ``feed_changes``: :class:`TimedFeed` s, in any order. ``stops``: :class:`Stop` and
+    :class:`Go` events (the online interpolator's pause, abort and resume); a motion that is
+    stopped at its last event ends there.
     """
     sections = tuple(sections)
     n = len(sections)
@@ -235,6 +290,7 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
         raise ValueError(f"caps must have shape ({n + 1},), got {caps.shape}")
     caps[0] = caps[-1] = 0.0
     changes = sorted(feed_changes, key=lambda c: c.time)
+    events = sorted([*changes, *stops], key=lambda e: (e.time, isinstance(e, TimedFeed)))
     if n == 0:
         return Plan(Profile(np.zeros(1), np.zeros((0, 6)), np.zeros(0, dtype=int)), sections)
     planner = _Planner(sections, caps)
@@ -247,19 +303,36 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
 
     i, s_loc, v, a, jref, head, fallback, t_now = 0, 0.0, 0.0, 0.0, 0.0, None, None, 0.0
     ceiling = 0.0
-    for change in changes + [None]:
+    halted = False
+    for event in events + [None]:
+        if halted:
+            if isinstance(event, Go) and event.time >= t_now:
+                if event.time > t_now:      # standing still until the resume
+                    committed.append(_Pieces.of([(i, event.time - t_now, (s_loc, 0, 0, 0, 0, 0))]))
+                if s_loc >= sections[i].length - 1e-12:     # stopped at the section's end
+                    if i + 1 == n:
+                        continue                            # ... of the motion: nothing to resume
+                    i, s_loc = i + 1, 0.0
+                t_now, halted, head, fallback, jref, ceiling = event.time, False, None, None, 0.0, 0.0
+            elif isinstance(event, TimedFeed):
+                override = event.feed
+            if event is None:
+                break
+            continue
+        if isinstance(event, Go):
+            continue
         tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, head, ceiling)
         if tentative is None:   # the remaining length cannot honour the change: keep the old plan
             if fallback is None:
                 raise PlanningError("the motion cannot be planned from rest under its limits")
             tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, fallback)
-        if change is None:
+        if event is None:
             committed.append(tentative)
             break
-        te = change.time
+        te = event.time
         ends = t_now + np.cumsum(tentative.T)
         cut = int(np.searchsorted(ends, te, side="right"))   # the piece in force at te
-        if cut == len(ends):    # this change and all later ones come after the end of motion
+        if cut == len(ends):    # this event and all later ones come after the end of motion
             committed.append(tentative)
             break
         committed.append(tentative[:cut])
@@ -268,17 +341,24 @@ def plan_motion(sections, caps=None, feed_changes=()) -> Plan:
         if tau > 0:
             committed.append(_Pieces.of([(j, tau, c)]))
         rest = shift(c, tau)
+        s_loc, v, a = float(rest[0]), float(rest[1]), float(2 * rest[2])
+        jref = _piece_jerk(c, T)
+        if isinstance(event, Stop):
+            remaining = _Pieces.join([_Pieces.of([(j, T - tau, rest)]), tentative[cut + 1:]])
+            pieces, i, s_loc = planner.brake(remaining, 0, j, s_loc, v, a, event.fast, jref)
+            stopping = _Pieces.of(pieces)
+            committed.append(stopping)
+            t_now, v, a, halted = te + float(stopping.T.sum()), 0.0, 0.0, True
+            continue
         after = tentative[cut + 1:]
         same = after.section == j
         stop = int(np.argmin(same)) if not same.all() else len(same)   # j's pieces are contiguous
         fallback = [(T - tau, rest)] + list(zip(after.T[:stop].tolist(), after.coeffs[:stop]))
         sec = sections[j]
-        s_loc, v, a = float(rest[0]), float(rest[1]), float(2 * rest[2])
-        jref = _piece_jerk(c, T)
         i, t_now = j, te
         head = None if (sec.follows_feed_changes and sec.dwell == 0) else fallback
         ceiling = feeds_now()[j]          # the feed in force before the change
-        override = change.feed
+        override = event.feed
 
     pieces = _Pieces.join(committed)
     breaks = np.concatenate([[0.0], np.cumsum(pieces.T)])

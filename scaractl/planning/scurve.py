@@ -89,13 +89,37 @@ class SCurve:
                 break
         if trajectory is None:
             return None
-        prof = trajectory.profiles[0][0]
-        phases = []
-        if prof.brake.duration > 0:
-            phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
-        phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
-        phases = _land_exactly([ph for ph in phases if ph[0] > 0], length, lim)
-        return [(T, np.array([s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0])) for T, j, a, v, p in phases]
+        phases = _land_exactly(_phases(trajectory), length, lim)
+        return _pieces(phases, s0)
+
+
+def brake(s0: float, v0: float, a0: float, lim: Limits) -> list[Piece]:
+    """The fastest jerk-limited stop from (s0, v0, a0): speed and acceleration 0 at the end."""
+    inp = ruckig.InputParameter(1)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
+    inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+    inp.max_velocity, inp.min_velocity = [max(v0, 1e-9)], [0.0]
+    inp.max_acceleration, inp.min_acceleration = [lim.accel], [-lim.decel]
+    inp.max_jerk = [lim.jerk]
+    trajectory = _calculate(inp)
+    if trajectory is None:
+        raise RuntimeError(f"ruckig cannot stop from {v0} mm/s, {a0} mm/s^2")
+    return _pieces(_phases(trajectory), s0)
+
+
+def _phases(trajectory) -> list[tuple]:
+    """The constant-jerk phases ``(T, j, a, v, p)`` of ruckig's profile, brake phase first."""
+    prof = trajectory.profiles[0][0]
+    phases = []
+    if prof.brake.duration > 0:
+        phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
+    phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
+    return [ph for ph in phases if ph[0] > 0]
+
+
+def _pieces(phases, s0: float) -> list[Piece]:
+    return [(T, (s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0)) for T, j, a, v, p in phases]
 
 
 def _land_exactly(phases: list[tuple], length: float, lim: Limits) -> list[tuple]:
