@@ -223,3 +223,48 @@ def test_binding_off_loopback_needs_a_token():
 
     with pytest.raises(ScaraError, match="not loopback"):
         asyncio.run(serve_forever(ROBOT, "0.0.0.0", 0))
+
+
+def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits():
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "serve", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert "serving on ws://127.0.0.1" in proc.stdout.readline()
+        with connect(f"ws://127.0.0.1:{port}") as ws:
+            start(ws, ["SPEED 30", "START (250, -150, 50, 0)", "MOVL (250, 150, 50, 0)"])
+            for _ in range(5):
+                receive(ws)
+            proc.send_signal(signal.SIGINT)
+            rows = []
+            for msg in ws.pending:
+                rows += msg["rows"]
+            with pytest.raises(ConnectionClosed):
+                while True:
+                    msg = json.loads(ws.recv(timeout=30))
+                    if msg.get("type") == "samples":
+                        rows += msg["rows"]
+                        ws.send(json.dumps({"op": "ack", "id": "ack"}))
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    v, y = [r[COLUMNS.index("v")] for r in rows], rows[-1][COLUMNS.index("y")]
+    assert abs(v[-1]) < 1e-9 and y < 150 - 1           # stopped along the path, short of the end
+    assert max(abs(a - b) for a, b in zip(v, v[1:])) < 100 * 0.002 * 1.01
+    assert proc.returncode == 0 and "stopped after" in out
+
+
+def test_cli_serve_refuses_a_public_address_without_a_token():
+    from typer.testing import CliRunner
+
+    from scaractl.cli import app
+
+    result = CliRunner().invoke(app, ["serve", "--host", "0.0.0.0", "--port", "0"])
+    assert result.exit_code == 1 and "not loopback" in result.output
