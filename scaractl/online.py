@@ -100,8 +100,8 @@ class OnlineSession:
         """Queue statements (one or many lines); returns how many moves they add. A program
         that does not compile or cannot be planned raises :class:`ProgramError`, its lines
         numbered as in ``text``, and nothing queued changes."""
-        new = [line for line in text.splitlines() if line.strip()]
-        if not new:
+        new = text.splitlines()
+        if not any(line.strip() for line in new):
             return 0
         before = len(self.epoch.traj.program.moves) if self.epoch.traj else 0
         lines = self.epoch.lines + new
@@ -192,7 +192,7 @@ class OnlineSession:
     def _agrees(self, traj: Trajectory) -> bool:
         """Whether ``traj`` gives the last rows sent (pose, path speed and acceleration, to
         1e-9): then it can take over without a jump."""
-        if self._last is None:
+        if self._last is None or self._last_local() < 0:   # nothing sent in this epoch yet
             return True
         sampler = Sampler(traj, check_limits=False)
         if self.row > sampler.count:
