@@ -18,14 +18,19 @@ def drain(session, rows=None):
     return rows
 
 
+def moving(rows_first):
+    """A session on LINE that has sent its first ``rows_first`` rows; and those rows."""
+    s = OnlineSession(default_robot())
+    s.append(LINE)
+    return s, [s.take(rows_first).columns]
+
+
 def joined(rows):
     return {c: np.concatenate([r[c] for r in rows]) for c in COLUMNS}
 
 
 def test_after_abort_new_moves_start_where_the_arm_stands():
-    s = OnlineSession(default_robot())
-    s.append(LINE)
-    rows = [s.take(1000).columns]
+    s, rows = moving(1000)
     s.abort()
     drain(s, rows)
     stop = joined(rows)
@@ -39,9 +44,7 @@ def test_after_abort_new_moves_start_where_the_arm_stands():
 
 
 def test_moves_appended_while_paused_wait_for_resume():
-    s = OnlineSession(default_robot())
-    s.append(LINE)
-    rows = [s.take(500).columns]
+    s, rows = moving(500)
     s.pause()
     drain(s, rows)
     s.append("MOVL (300, 150, 50, 0)")
