@@ -139,6 +139,9 @@ class Server:
                 text=str(error))
         except ScaraError as error:
             return _error(rid, str(error))
+        except Exception as error:  # noqa: BLE001 - a bug must not cost the client its link
+            return _error(rid, f"internal error ({type(error).__name__}: {error}); "
+                               "the queue is unchanged")
         self.wake.set()
         return {"id": rid, "ok": True, **result}
 

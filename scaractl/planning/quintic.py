@@ -176,11 +176,15 @@ class Quintic:
         ka, kd = lim.k1 * lim.accel, lim.k2 * lim.decel
         vx2 = (ka * kd * length + kd * v0 * v0 + ka * v1 * v1) / (ka + kd)
         vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
-        vp = np.where(np.abs(vp - v0) <= 1e-9 * np.maximum(1.0, np.abs(v0)), v0,
+        near0 = np.abs(vp - v0) <= 1e-9 * np.maximum(1.0, np.abs(v0))
+        vp = np.where(near0, v0,
                       np.where(np.abs(vp - v1) <= 1e-9 * np.maximum(1.0, np.abs(v1)), v1, vp))
-        t1 = 2.0 * np.abs(vp - v0) / np.where(vp > v0, ka, kd)
+        # speeds equal up to rounding need no zone (a zone of ~0 s has unbounded coefficients)
+        first = np.abs(vp - v0) > 1e-9 * np.maximum(1.0, np.abs(v0))
+        last = np.abs(vp - v1) > 1e-9 * np.maximum(1.0, np.abs(v1))
+        t1 = np.where(first, 2.0 * np.abs(vp - v0) / np.where(vp > v0, ka, kd), 0.0)
         h1 = t1 * (v0 + vp) / 2.0
-        t3 = 2.0 * np.abs(v1 - vp) / np.where(v1 > vp, ka, kd)
+        t3 = np.where(last, 2.0 * np.abs(v1 - vp) / np.where(v1 > vp, ka, kd), 0.0)
         h3 = t3 * (vp + v1) / 2.0
         lc = cruise_lengths(length, h1, h3, vp)
         safe1, safe3 = np.where(t1 > 0, t1, 1.0), np.where(t3 > 0, t3, 1.0)
