@@ -138,6 +138,9 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
 
 
 def _child(case: str, cycles: int, write: str | None, repeat: int, queue) -> None:
+    from scaractl.allocator import keep_large_blocks_in_heap
+
+    keep_large_blocks_in_heap()     # as the command line does
     try:
         queue.put(("ok", asdict(run_case(case, cycles, write, repeat))))
     except BaseException as error:          # reported in the parent

@@ -406,6 +406,9 @@ def _num(value, spec: str = ".4f") -> str:
 
 
 def main() -> None:  # pragma: no cover - the console script
+    from scaractl.allocator import keep_large_blocks_in_heap
+
+    keep_large_blocks_in_heap()
     app()
 
 

@@ -1,0 +1,31 @@
+"""The process's memory allocator, tuned for chunked numpy work (glibc only).
+
+By default glibc serves every allocation above 128 KiB with a fresh ``mmap`` and gives it
+back on ``free``, so each chunk-sized numpy temporary (a 65 536-row column is 512 KiB) faults
+its pages in anew: measured, a fifth of the sampling time of a 1e5-row stream. Keeping such
+blocks in the heap avoids that. The command line calls this once at start; a library user
+may too. Memory stays bounded: the blocks are reused chunk after chunk.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+#: glibc's largest mmap threshold on 64-bit systems.
+_MMAP_THRESHOLD = 32 << 20
+
+
+def keep_large_blocks_in_heap() -> bool:
+    """Tune glibc's malloc; False where it is not glibc (nothing changes then)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)
+                and mallopt(_M_TRIM_THRESHOLD, 4 * _MMAP_THRESHOLD)
+                and mallopt(_M_TOP_PAD, _MMAP_THRESHOLD))
