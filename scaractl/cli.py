@@ -393,9 +393,12 @@ def summary_table(summary: dict) -> Table:
             ("path speed peak [mm/s]", f"{summary['path_speed_peak']:.4f}"),
             ("path acceleration peak [mm/s^2]", f"{summary['path_accel_peak']:.4f}"),
             ("path jerk peak, analytic [mm/s^3]", _num(summary["path_jerk_peak_analytic"])),
-            ("path jerk peak, sampled [mm/s^3]", f"{summary['path_jerk_peak']:.4f}")]
+            ("path jerk peak, sampled [mm/s^3]", f"{summary['path_jerk_peak']:.4f}"),
+            ("TCP jerk peak, sampled [mm/s^3]", f"{summary['tcp_jerk_peak']:.4f}")]
     for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_speed_peak"]):
         rows.append((f"{name} speed peak [{unit}/s]", f"{value:.3f}"))
+    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_jerk_peak"]):
+        rows.append((f"{name} jerk peak, sampled [{unit}/s^3]", f"{value:.1f}"))
     for name, value in rows:
         table.add_row(escape(name), value)
     return table
