@@ -18,7 +18,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from scaractl.errors import EXIT_OTHER, ProgramError, ScaraError
+from scaractl.errors import EXIT_OTHER, ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, load_robot
 from scaractl.lang import Program, load_program
 from scaractl.lang.moves import PROFILES

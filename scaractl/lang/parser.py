@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import difflib
 import functools
-import math
 import re
 from importlib import resources
 
 from lark import Lark, Token, Transformer, Tree, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
 from scaractl.errors import Diagnostic, ProgramError, Span
 from scaractl.lang import ast

@@ -8,7 +8,6 @@ changes of ``SPEED v AT t`` at exactly their time, from whatever state the motio
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from math import comb
 
