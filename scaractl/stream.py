@@ -7,6 +7,7 @@ Joint speeds and accelerations are checked against the robot's limits as rows ar
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from collections.abc import Iterator
@@ -140,8 +141,8 @@ class Sampler:
         self.check_limits = check_limits
         self.tables = _Tables.of(traj)
         self.count = sample_count(traj.duration, traj.cycle) if traj.pieces else 1
-        # a short stream still comes in a few chunks, so that both workers have one
-        self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // (2 * WORKERS))))
+        # a short stream is cut in one chunk per worker (smaller chunks cost more per row)
+        self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // WORKERS)))
         self._coeffs = np.ascontiguousarray(traj.plan.profile.coeffs.T)     # (6, pieces)
 
     def __iter__(self) -> Iterator[Chunk]:
@@ -150,8 +151,9 @@ class Sampler:
         prev_j1 = float(self.traj.start[0])
         prev_rate = None
         begins = iter(range(0, self.count, self.chunk))
-        with ThreadPoolExecutor(max_workers=WORKERS) as pool:
-            pending = deque(pool.submit(self._chunk_at, b) for b in islice(begins, WORKERS))
+        pool = _workers()
+        pending = deque(pool.submit(self._chunk_at, b) for b in islice(begins, WORKERS))
+        try:
             while pending:
                 chunk = pending.popleft().result()
                 for b in islice(begins, 1):
@@ -162,6 +164,9 @@ class Sampler:
                 prev_j1 = float(chunk.columns["j1"][-1])
                 prev_rate = [r[-1] for r in chunk.rates]
                 yield chunk
+        finally:                      # a consumer that stops early: drop the chunks not begun
+            for job in pending:
+                job.cancel()
 
     def rows_between(self, begin: int, end: int, j1_before: float, rate_before=None) -> Chunk:
         """Rows ``begin`` to ``end`` (exclusive) of the stream, continued from a row before
@@ -336,6 +341,13 @@ class Sampler:
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)
+
+
+@functools.lru_cache(maxsize=1)
+def _workers() -> ThreadPoolExecutor:
+    """The worker threads, started once per process: their memory stays warm from one
+    stream to the next (new threads of a new pool made short streams a third slower)."""
+    return ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="scaractl-sampler")
 
 
 def _continue_j1(chunk: Chunk, j1_before: float) -> None:

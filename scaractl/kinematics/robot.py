@@ -6,6 +6,7 @@ Read from a TOML file (``--robot FILE``); the built-in default is the seed paper
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -60,8 +61,10 @@ class Robot:
         return np.asarray(self.joint_max)
 
 
+@functools.lru_cache(maxsize=1)
 def default_robot() -> Robot:
-    """The seed paper's arm (L1 250 mm, L2 150 mm, Z stroke 150 mm)."""
+    """The seed paper's arm (L1 250 mm, L2 150 mm, Z stroke 150 mm); read once (a Robot is
+    immutable)."""
     text = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text("utf-8")
     return _from_toml(text, "<built-in paper_scara.toml>")
 
