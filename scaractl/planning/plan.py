@@ -121,6 +121,11 @@ class _Pieces:
     def tuples(self) -> list:
         return list(zip(self.section.tolist(), self.T.tolist(), self.coeffs))
 
+    def leading(self, j: int) -> int:
+        """How many pieces at the start move section ``j`` (a section's pieces are contiguous)."""
+        mine = self.section == j
+        return len(mine) if mine.all() else int(np.argmin(mine))
+
 
 class _Planner:
     def __init__(self, sections, caps) -> None:
@@ -148,7 +153,7 @@ class _Planner:
     def plan_from(self, feeds, i, s_loc, v0, a0, jerk_ref, head=None, ceiling=0.0):
         """The pieces (a :class:`_Pieces`) from a state inside section ``i`` to the end;
         ``None`` if section ``i`` cannot be planned from that state."""
-        secs, laws = self.sections, self.laws
+        secs = self.sections
         length_i = secs[i].length - s_loc
         exit_cap = self.speeds(feeds, i, length_i)
         first, v_in = self._first(feeds, i, s_loc, v0, a0, jerk_ref, head, ceiling, exit_cap)
@@ -159,13 +164,7 @@ class _Planner:
         later = [j for j in range(i + 1, self.n) if self.moving[j]]
         v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
         for k, j in enumerate(later):
-            sec, law = secs[j], laws[j]
-            v_out = min(exit_cap[j], law.max_exit(v_in, sec.length, sec.limits))
-            # a late feed change may leave too little room to brake to it: brake as hard as the
-            # limits allow, and the next section goes on braking (caps were met by the old plan)
-            lowest = law.min_exit(v_in, sec.length, sec.limits)
-            if lowest > v_out * (1 + 1e-9) + 1e-9:
-                v_out = lowest
+            v_out = self._exit_speed(j, v_in, secs[j].length, exit_cap[j])
             v_start[k], v_end[k] = v_in, v_out
             v_in = v_out
         runs = [first] + self._later(feeds, i, later, v_start, v_end)
@@ -189,15 +188,22 @@ class _Planner:
             return _Pieces.of([(i, T, c) for T, c in (head if pieces is None else pieces)]), v_out
         if not self.moving[i]:
             return _Pieces.of([(i, sec.dwell, np.zeros(6))] if sec.dwell > 0 else []), v0
-        v_out = min(exit_cap[i], law.max_exit(v0, length, sec.limits))
-        lowest = law.min_exit(v0, length, sec.limits) if a0 == 0 else 0.0
-        if lowest > v_out * (1 + 1e-9) + 1e-9:
-            v_out = lowest
+        v_out = self._exit_speed(i, v0, length, exit_cap[i], braking=a0 == 0)
         pieces = law.plan(length, v0, a0, max(feeds[i], v_out), v_out, sec.limits, s0=s_loc,
                           jerk_ref=jerk_ref, ceiling=ceiling)
         if pieces is None:
             return None, 0.0
         return _Pieces.of([(i, T, c) for T, c in pieces]), v_out
+
+    def _exit_speed(self, j, v_in, length, cap, braking=True) -> float:
+        """The exit speed of section ``j`` entered at ``v_in`` with ``length`` to go: the cap,
+        or what accelerating allows. A late feed change may leave too little room to brake to
+        the cap: then as low as braking allows (``braking``: from rest acceleration), and the
+        next section goes on braking (the caps were met by the plan before the change)."""
+        sec, law = self.sections[j], self.laws[j]
+        v_out = min(cap, law.max_exit(v_in, length, sec.limits))
+        lowest = law.min_exit(v_in, length, sec.limits) if braking else 0.0
+        return lowest if lowest > v_out * (1 + 1e-9) + 1e-9 else v_out
 
     def _later(self, feeds, i, later, v_start, v_end) -> list[_Pieces]:
         """The pieces of the sections after ``i``: the moving ones ``later`` (from rest
@@ -233,14 +239,15 @@ class _Planner:
         order = np.argsort(both.section, kind="stable")
         return [both[order]]
 
-    def brake(self, tentative: "_Pieces", cut: int, j: int, s_loc: float, v: float, a: float,
+    def brake(self, tentative: "_Pieces", j: int, s_loc: float, v: float, a: float,
               fast: bool, jerk_ref: float) -> tuple[list, int, float]:
-        """Stop from (section ``j``, ``s_loc``, ``v``, ``a``): the pieces, and where the arm
-        stands (section, s). A stop that does not fit in the section follows the plan to the
-        section's end and brakes in the next (sections end with zero acceleration)."""
-        out = []
+        """Stop from (section ``j``, ``s_loc``, ``v``, ``a``), where ``tentative`` is the plan
+        from there on: the pieces, and where the arm stands (section, s). A stop that does not
+        fit in the section follows the plan to the section's end and brakes in the next
+        (sections end with zero acceleration)."""
+        out, cut = [], 0
         while True:
-            sec, law = self.sections[j], self.laws[j]
+            sec = self.sections[j]
             if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
                 return out, j, s_loc
             if fast or sec.profile == "scurve":
@@ -258,8 +265,7 @@ class _Planner:
                 return out + [(j, T, c) for T, c in pieces], j, min(end, sec.length)
             # follow the plan to the end of section j, then brake in the next
             rest = tentative[cut:]
-            mine = rest.section == j
-            stop = int(np.argmin(mine)) if not mine.all() else len(mine)
+            stop = rest.leading(j)
             out += rest[:stop].tuples()
             cut += stop
             if cut >= len(tentative.T):
@@ -344,14 +350,13 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         jref = _piece_jerk(c, T)
         if isinstance(event, Stop):
             remaining = _Pieces.join([_Pieces.of([(j, T - tau, rest)]), tentative[cut + 1:]])
-            pieces, i, s_loc = planner.brake(remaining, 0, j, s_loc, v, a, event.fast, jref)
+            pieces, i, s_loc = planner.brake(remaining, j, s_loc, v, a, event.fast, jref)
             stopping = _Pieces.of(pieces)
             committed.append(stopping)
             t_now, v, a, halted = te + float(stopping.T.sum()), 0.0, 0.0, True
             continue
         after = tentative[cut + 1:]
-        same = after.section == j
-        stop = int(np.argmin(same)) if not same.all() else len(same)   # j's pieces are contiguous
+        stop = after.leading(j)
         fallback = [(T - tau, rest)] + list(zip(after.T[:stop].tolist(), after.coeffs[:stop]))
         sec = sections[j]
         i, t_now = j, te
