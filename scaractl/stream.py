@@ -19,7 +19,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
-from scaractl.kinematics.scara import HAND_SIGN, forward
+from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
 from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory
 
 #: Columns of the stream, in the contract's order, with their units.
@@ -33,7 +33,6 @@ CHUNK = 1 << 16
 MIN_CHUNK = 1 << 14
 #: Threads that compute chunks at once.
 WORKERS = 2
-_DEG = 180.0 / np.pi
 
 
 def sample_times(duration: float, cycle: float, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -232,10 +231,7 @@ class Sampler:
         dq = np.take(tab.dq, sec, axis=1)
         q = np.take(tab.q0, sec, axis=1) + dq * u
         rates = dq * du
-        q1, q12 = q[0] / _DEG, (q[0] + q[1]) / _DEG
-        pose = (robot.l1 * np.cos(q1) + robot.l2 * np.cos(q12),
-                robot.l1 * np.sin(q1) + robot.l2 * np.sin(q12),
-                robot.z_offset + q[2], q[0] + q[1] + q[3])
+        pose = (*planar_forward(robot, q[0], q[1]), robot.z_offset + q[2], q[0] + q[1] + q[3])
         return tuple(q), pose, tuple(rates)
 
     def _path_rows(self, sec, kind, s):
@@ -274,32 +270,17 @@ class Sampler:
         return xyz, tangent
 
     def _cartesian_rows(self, sec, kind, s, v):
-        """Pose and pose rate on the path, then the planar IK and its Jacobian in closed form:
-        cos j1 and sin j1 by algebra from x, y and the elbow, so one arctan2 and one arccos
-        per row. Each result a 4-tuple of rows."""
+        """Pose and pose rate on the path, then the planar IK and its Jacobian in closed form
+        (:func:`~scaractl.kinematics.scara.planar_inverse`). Each result a 4-tuple of rows."""
         tab, robot = self.tables, self.traj.robot
         (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s)
         slope = np.take(tab.phi_slope, sec)
         phi = np.take(tab.phi0, sec) + slope * s
-        l1, l2 = robot.l1, robot.l2
-        r2 = x * x + y * y
-        c2 = (r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2)
-        if c2.max() > 1.0 + 1e-9 or c2.min() < -1.0 - 1e-9:   # off the reach between checks
-            self._reach_error(sec, np.stack([x, y, z]), np.abs(c2) > 1.0 + 1e-9)
-        np.clip(c2, -1.0, 1.0, out=c2)
-        hand = np.take(tab.hand, sec)
-        s2 = hand * np.sqrt(1.0 - c2 * c2)
-        k1, k2 = l1 + l2 * c2, l2 * s2
-        cos1, sin1 = (k1 * x + k2 * y) / r2, (k1 * y - k2 * x) / r2
-        q1 = np.arctan2(sin1, cos1) * _DEG
-        q2 = hand * np.arccos(c2) * _DEG
-        # joint rates: w2 = -(x x' + y y') / det, w1 = (x x' + y y' - l1 (cos1 x' + sin1 y')) / det
-        xd, yd = tx * v, ty * v
-        radial = x * xd + y * yd
-        with np.errstate(divide="ignore", invalid="ignore"):
-            det = (l1 * l2 / _DEG) * s2
-            w1 = (radial - l1 * (cos1 * xd + sin1 * yd)) / det
-            w2 = -radial / det
+        ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
+        if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
+            self._reach_error(sec, np.stack([x, y, z]), np.abs(ik.c2) > 1.0 + 1e-9)
+        w1, w2 = planar_rates(robot, ik, x, y, tx * v, ty * v)
+        q1, q2 = ik.j1, ik.j2
         q = (q1, q2, z - robot.z_offset, phi - q1 - q2)
         return q, (x, y, z, phi), (w1, w2, tz * v, slope * v - w1 - w2)
 

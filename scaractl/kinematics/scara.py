@@ -10,6 +10,8 @@ The elbow: ``lefty`` is j2 > 0 (the forearm turns counter-clockwise seen from ab
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from scaractl.kinematics.robot import Robot
@@ -22,13 +24,17 @@ def hand_of(joints) -> str:
     return "lefty" if float(np.asarray(joints)[1]) >= 0 else "righty"
 
 
+def planar_forward(robot: Robot, j1, j2) -> tuple[np.ndarray, np.ndarray]:
+    """x, y [mm] of the flange for arrays of j1, j2 [deg]."""
+    a, b = np.radians(j1), np.radians(j1 + j2)
+    return robot.l1 * np.cos(a) + robot.l2 * np.cos(b), robot.l1 * np.sin(a) + robot.l2 * np.sin(b)
+
+
 def forward(robot: Robot, joints) -> np.ndarray:
     """Joints (..., 4) -> poses (..., 4): x, y, z [mm], phi [deg]."""
     q = np.asarray(joints, dtype=float)
-    q1, q12 = np.radians(q[..., 0]), np.radians(q[..., 0] + q[..., 1])
     out = np.empty(q.shape)
-    out[..., 0] = robot.l1 * np.cos(q1) + robot.l2 * np.cos(q12)
-    out[..., 1] = robot.l1 * np.sin(q1) + robot.l2 * np.sin(q12)
+    out[..., 0], out[..., 1] = planar_forward(robot, q[..., 0], q[..., 1])
     out[..., 2] = robot.z_offset + q[..., 2]
     out[..., 3] = q[..., 0] + q[..., 1] + q[..., 3]
     return out
@@ -42,6 +48,46 @@ def reach_error(robot: Robot, poses) -> np.ndarray:
     return np.maximum(np.maximum(inner - r, r - outer), 0.0)
 
 
+class PlanarIK(NamedTuple):
+    """The planar inverse kinematics of points x, y: j1 in (-180, 180] and j2 [deg], with
+    cos j1, sin j1 and sin j2 kept for the Jacobian, and ``c2``, cos j2 before it is clipped
+    to [-1, 1] (beyond, the point is out of reach)."""
+
+    j1: np.ndarray
+    j2: np.ndarray
+    cos1: np.ndarray
+    sin1: np.ndarray
+    sin2: np.ndarray
+    c2: np.ndarray
+
+
+def planar_inverse(robot: Robot, x, y, hand) -> PlanarIK:
+    """Closed form for arrays of x, y [mm]; ``hand`` +1 (lefty) or -1 (righty), or an array.
+
+    cos j1 and sin j1 come from x, y and the elbow by algebra, so a point costs one arccos
+    and one arctan2.
+    """
+    l1, l2 = robot.l1, robot.l2
+    r2 = x * x + y * y
+    c2 = (r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2)
+    cos2 = np.clip(c2, -1.0, 1.0)
+    sin2 = hand * np.sqrt(1.0 - cos2 * cos2)
+    k1, k2 = l1 + l2 * cos2, l2 * sin2
+    with np.errstate(divide="ignore", invalid="ignore"):     # r = 0: on the shoulder axis
+        cos1, sin1 = (k1 * x + k2 * y) / r2, (k1 * y - k2 * x) / r2
+    return PlanarIK(np.degrees(np.arctan2(sin1, cos1)), hand * np.degrees(np.arccos(cos2)),
+                    cos1, sin1, sin2, c2)
+
+
+def planar_rates(robot: Robot, ik: PlanarIK, x, y, xd, yd) -> tuple[np.ndarray, np.ndarray]:
+    """j1', j2' [deg/s] for flange speeds xd, yd [mm/s] at the points x, y of ``ik``: the
+    planar Jacobian inverted in closed form (inf at the singularity, sin j2 = 0)."""
+    radial = x * xd + y * yd
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = np.radians(robot.l1 * robot.l2 * ik.sin2)
+        return ((radial - robot.l1 * (ik.cos1 * xd + ik.sin1 * yd)) / det, -radial / det)
+
+
 def inverse(robot: Robot, poses, hand: str, j1_ref: float | None = None,
             tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Poses (N, 4) -> joints (N, 4) with the elbow ``hand``; and a mask of reachable rows.
@@ -51,36 +97,13 @@ def inverse(robot: Robot, poses, hand: str, j1_ref: float | None = None,
     Unreachable rows (beyond ``tol`` mm outside the reach) get NaN joints.
     """
     p = np.atleast_2d(np.asarray(poses, dtype=float))
-    l1, l2 = robot.l1, robot.l2
-    x, y = p[:, 0], p[:, 1]
-    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    ik = planar_inverse(robot, p[:, 0], p[:, 1], HAND_SIGN[hand])
     ok = reach_error(robot, p) <= tol
-    q2 = HAND_SIGN[hand] * np.arccos(np.clip(c2, -1.0, 1.0))
-    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    if len(q1) > 1 and np.abs(np.diff(q1)).max() > np.pi:
-        q1 = np.unwrap(q1)
-    q1d, q2d = np.degrees(q1), np.degrees(q2)
+    q1d = ik.j1
+    if len(q1d) > 1 and np.abs(np.diff(q1d)).max() > 180.0:
+        q1d = np.degrees(np.unwrap(np.radians(q1d)))
     if j1_ref is not None and len(q1d):
-        q1d += 360.0 * np.round((j1_ref - q1d[0]) / 360.0)
-    q = np.stack([q1d, q2d, p[:, 2] - robot.z_offset, p[:, 3] - q1d - q2d], axis=1)
+        q1d = q1d + 360.0 * np.round((j1_ref - q1d[0]) / 360.0)
+    q = np.stack([q1d, ik.j2, p[:, 2] - robot.z_offset, p[:, 3] - q1d - ik.j2], axis=1)
     q[~ok] = np.nan
     return q, ok
-
-
-def joint_rates(robot: Robot, joints, pose_rates) -> np.ndarray:
-    """Joint speeds (N, 4) for Cartesian speeds (N, 4) [mm/s, deg/s] at ``joints`` (N, 4).
-
-    Inverts the planar Jacobian; at the singularity (j2 = 0, 180 deg) the result is inf.
-    """
-    q = np.asarray(joints, dtype=float)
-    pr = np.asarray(pose_rates, dtype=float)
-    q1, q12 = np.radians(q[:, 0]), np.radians(q[:, 0] + q[:, 1])
-    l1, l2 = robot.l1, robot.l2
-    det = l1 * l2 * np.sin(np.radians(q[:, 1]))
-    xd, yd = pr[:, 0], pr[:, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w1 = (l2 * np.cos(q12) * xd + l2 * np.sin(q12) * yd) / det
-        w2 = (-(l1 * np.cos(q1) + l2 * np.cos(q12)) * xd
-              - (l1 * np.sin(q1) + l2 * np.sin(q12)) * yd) / det
-    w1d, w2d = np.degrees(w1), np.degrees(w2)
-    return np.stack([w1d, w2d, pr[:, 2], pr[:, 3] - w1d - w2d], axis=1)
