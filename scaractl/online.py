@@ -162,26 +162,24 @@ class OnlineSession:
         self.row = int(np.floor(chunk.columns["t"][-1] / self.cycle + 1e-9)) + 1
         chunk.columns["t"] = chunk.columns["t"] + ep.offset * self.cycle
         self.sent += len(chunk)
-        self._last = _tail(chunk)
+        self._last = chunk[-2:]
         return chunk
 
     def hold(self, count: int) -> Chunk:
         """``count`` rows standing where the arm is (real-time pacing while nothing moves)."""
-        if self._last is None:
-            traj = self._plan([ln for ln in self.epoch.lines if ln.split()[0].upper() not in MOTIONS
-                               and ln.split()[0].upper() != "WAIT"], [])
-            self._last = _tail(Sampler(traj).rows_between(0, 1, float(traj.start[0])))
-        last = {c: v[-1:] for c, v in self._last.columns.items()}
-        t = (self.epoch.offset + self.row + np.arange(count)) * self.cycle
-        cols = {c: np.repeat(v, count) for c, v in last.items()}
-        cols["t"] = t
+        if self._last is None:      # nothing sent yet: stand at the program's start pose
+            traj = self._plan([ln for ln in self.epoch.lines
+                               if _keyword(ln) not in (*MOTIONS, "WAIT")], [])
+            self._last = Sampler(traj).rows_between(0, 1, float(traj.start[0]))
+        cols = {c: np.repeat(v[-1:], count) for c, v in self._last.columns.items()}
+        cols["t"] = (self.epoch.offset + self.row + np.arange(count)) * self.cycle
         for c in ("v", "a", "jerk"):
             cols[c] = np.zeros(count)
         zero = np.zeros(count)
         chunk = Chunk(cols, (zero,) * 4, np.repeat(self._last.cartesian[-1:], count))
         self.row += count
         self.sent += count
-        self._last = _tail(chunk)
+        self._last = chunk[-2:]
         return chunk
 
     # -- inside ---------------------------------------------------------------------------
@@ -225,7 +223,7 @@ class OnlineSession:
         start = "START J(" + ", ".join(f"{float(joints[c][-1]):.17g}"
                                        for c in ("j1", "j2", "j3", "j4")) + ")"
         keep = [line for line in self.epoch.lines
-                if line.split()[0].upper() not in _MOTION_WORDS and " AT " not in line.upper()]
+                if _keyword(line) not in _MOTION_WORDS and " AT " not in line.upper()]
         self.epoch = _Epoch(keep + [start], self.epoch.offset + self.row)
         self.row = 0
 
@@ -244,9 +242,10 @@ def _numbered_as_sent(error: ProgramError, text: str, offset: int) -> ProgramErr
     return ProgramError(diagnostics, "<message>", text)
 
 
-def _tail(chunk: Chunk) -> Chunk:
-    return Chunk({c: v[-2:] for c, v in chunk.columns.items()}, tuple(r[-2:] for r in chunk.rates),
-                 chunk.cartesian[-2:])
+def _keyword(line: str) -> str:
+    """A statement's first word, upper case ("" for a blank line)."""
+    words = line.split(maxsplit=1)
+    return words[0].upper() if words else ""
 
 
 __all__ = ["COLUMNS", "OnlineError", "OnlineSession"]

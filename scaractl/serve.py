@@ -30,7 +30,7 @@ from websockets.exceptions import ConnectionClosed
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import Robot
 from scaractl.online import OnlineSession
-from scaractl.stream import COLUMNS, UNITS, Chunk
+from scaractl.stream import COLUMNS, UNITS
 
 #: Largest request accepted [bytes]; a larger one closes the connection (code 1009).
 MAX_MESSAGE = 1 << 20
@@ -231,7 +231,7 @@ class Server:
             if self.realtime:
                 if not ahead:     # rows are computed AHEAD cycles at a time, sent one a cycle
                     chunk = self.session.take(AHEAD) or self.session.hold(AHEAD)
-                    ahead.extend(_rows_of(chunk))
+                    ahead.extend(chunk[k:k + 1] for k in range(len(chunk)))
                 due = start + (sent + 1) * cycle
                 # the event loop wakes up to a millisecond late: sleep to just before the
                 # cycle, then wait out the rest (a fraction of a millisecond of busy wait)
@@ -253,13 +253,6 @@ class Server:
                 await self.publish(chunk)
             if self.stopping and not self.session.moving and not ahead:
                 return
-
-
-def _rows_of(chunk: Chunk) -> list[Chunk]:
-    """A chunk cut into one-row chunks."""
-    return [Chunk({c: v[k:k + 1] for c, v in chunk.columns.items()},
-                  tuple(r[k:k + 1] for r in chunk.rates), chunk.cartesian[k:k + 1])
-            for k in range(len(chunk))]
 
 
 def _error(rid, message: str, close: bool = False, **extra) -> dict:

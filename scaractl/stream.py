@@ -99,15 +99,20 @@ class _Tables:
 
 @dataclass
 class Chunk:
-    """Rows of the stream: ``columns`` name -> array, the joint speeds (N, 4) and a mask of
-    the rows of Cartesian moves (whose s, v, a, jerk are path quantities in mm)."""
+    """Rows of the stream: ``columns`` name -> array, the four joint speeds (one array each)
+    and a mask of the rows of Cartesian moves (whose s, v, a, jerk are path quantities in mm)."""
 
     columns: dict[str, np.ndarray]
-    rates: tuple[np.ndarray, ...]       # the four joint speeds, one array each
+    rates: tuple[np.ndarray, ...]
     cartesian: np.ndarray
 
     def __len__(self) -> int:
         return len(self.columns["t"])
+
+    def __getitem__(self, rows: slice) -> "Chunk":
+        """The rows ``rows`` (a slice) as a chunk of their own."""
+        return Chunk({c: v[rows] for c, v in self.columns.items()},
+                     tuple(r[rows] for r in self.rates), self.cartesian[rows])
 
     @property
     def joint_speed(self) -> np.ndarray:

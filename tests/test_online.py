@@ -75,3 +75,17 @@ def test_a_feed_sent_while_idle_applies_to_the_next_moves():
     s.append("MOVL (250, -50, 50, 0)")
     got = joined(drain(s))
     assert got["v"].max() == pytest.approx(10.0)
+
+
+def test_blank_lines_in_messages_are_harmless_to_holding_and_abort():
+    s = OnlineSession(default_robot())
+    s.append("\nSPEED 40\n\nSTART (250, -150, 50, 0)\n")
+    held = s.hold(3)
+    assert held.columns["y"].tolist() == [-150.0] * 3 and np.all(held.columns["v"] == 0)
+    s.append("MOVL (250, 0, 50, 0)\n\n")
+    rows = [s.take(200).columns]
+    s.abort()
+    drain(s, rows)
+    assert s.append("\nMOVL (300, 0, 50, 0)") == 1
+    got = joined(drain(s, rows))
+    assert got["x"][-1] == pytest.approx(300)
