@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from scaractl.planning.section import Limits
+from scaractl.planning.section import LimitArrays, Limits
 
 #: A polynomial piece: its duration [s] and its six ascending coefficients (a tuple or an
 #: array; the plan packs them into one array).
@@ -68,29 +68,16 @@ class Trapezoid:
              ceiling: float = 0.0) -> list[Piece] | None:
         """Pieces from (s0, v0) to (s0 + length, v1); ``None`` if the length cannot honour it.
 
-        ``a0`` is ignored: a trapezoid's acceleration may jump.
+        ``a0`` is ignored: a trapezoid's acceleration may jump. One section of
+        :meth:`plan_batch`.
         """
-        vp = self.peak(length, v0, feed, v1, lim)
-        pieces: list[Piece] = []
-        acc1 = lim.accel if vp > v0 else -lim.decel
-        t1 = abs(vp - v0) / abs(acc1)
-        h1 = (v0 + vp) / 2.0 * t1
-        acc3 = -lim.decel if v1 < vp else lim.accel
-        t3 = abs(v1 - vp) / abs(acc3)
-        h3 = (vp + v1) / 2.0 * t3
-        lc = length - h1 - h3
-        if lc < -1e-12 * max(1.0, length):
+        try:
+            _, T, c = self.plan_batch(np.array([length]), np.array([v0]), np.array([feed]),
+                                      np.array([v1]), LimitArrays.of([lim]))
+        except ValueError:
             return None
-        lc = max(lc, 0.0)
-        if t1 > 0:
-            pieces.append(ramp(s0, v0, acc1, t1))
-        if lc > 0:
-            if vp <= 0:
-                return None
-            pieces.append(cruise(s0 + h1, vp, lc / vp))
-        if t3 > 0:
-            pieces.append(ramp(s0 + h1 + lc, vp, acc3, t3))
-        return pieces
+        c[:, 0] += s0
+        return list(zip(T.tolist(), c))
 
     @staticmethod
     def plan_batch(length, v0, feed, v1, lim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
