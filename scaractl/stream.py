@@ -20,7 +20,7 @@ import numpy as np
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
-from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory
+from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory, leaves_reach
 
 #: Columns of the stream, in the contract's order, with their units.
 COLUMNS = ("t", "j1", "j2", "j3", "j4", "x", "y", "z", "phi", "s", "v", "a", "jerk", "segment",
@@ -308,11 +308,8 @@ class Sampler:
     def _reach_error(self, sec, xyz, outside) -> None:
         row = int(np.argmax(outside))
         move = self.traj.program.moves[int(self.tables.move[sec[row]])]
-        inner, outer = self.traj.robot.reach
-        raise ProgramError([Diagnostic(
-            f"the path leaves the arm's reach ({inner:g} to {outer:g} mm from the base) at "
-            f"({', '.join(f'{c:.3f}' for c in xyz[:, row])})", move.span)],
-            self.traj.program.path, self.traj.program.source)
+        raise ProgramError([Diagnostic(leaves_reach(self.traj.robot, move, xyz[:, row]), move.span)],
+                           self.traj.program.path, self.traj.program.source)
 
     def _limit_error(self, chunk, j, value, limit, what, suffix) -> None:
         over = value > limit * (1 + (1e-9 if what == "speed" else 1e-6))

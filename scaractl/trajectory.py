@@ -82,6 +82,13 @@ def _error(move: Move, message: str, hint: str | None = None, span: Span | None 
     return ProgramError([Diagnostic(message, span or move.span, hint)])
 
 
+def leaves_reach(robot: Robot, move: Move, point) -> str:
+    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], ...)."""
+    inner, outer = robot.reach
+    return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
+            f"{math.hypot(point[0], point[1]):.3f} mm, the arm reaches {inner:g}..{outer:g} mm")
+
+
 def _fmt(values) -> str:
     return "(" + ", ".join(f"{v:.3f}" for v in values) + ")"
 
@@ -192,11 +199,7 @@ class _Builder:
                                  piece.phi0 + (piece.phi1 - piece.phi0) * s / piece.length])
         q, ok = inverse(self.robot, poses, piece.hand, piece.j1_start)
         if not ok.all():
-            first = poses[np.flatnonzero(~ok)[0]]
-            inner, outer = self.robot.reach
-            raise _error(move, f"{move.kind} leaves the arm's reach at {_fmt(first[:3])}: "
-                         f"r = {math.hypot(first[0], first[1]):.3f} mm, the arm reaches "
-                         f"{inner:g}..{outer:g} mm")
+            raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]))
         self.check_limits(q, move.span, poses)
         return q[-1]
 
