@@ -13,12 +13,13 @@ peak and of the duration, in per cent (negative: lower than the first profile).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang import Program, compile_program
-from scaractl.pipeline import run_program
+from scaractl.pipeline import sample_trajectory
+from scaractl.trajectory import build
 
 #: The built-in scenario: the paper's Table 2 (300 mm, feed 30 mm/s, A = D = 10 mm/s^2).
 SCENARIO = "paper_table2.scr"
@@ -65,10 +66,11 @@ def compare_profiles(profiles: Sequence[str], program: Program | None = None,
         cycles = cycles or SCENARIO_CYCLES
     cycles = tuple(cycles or (program.cycle,))
     runs, total = [], len(cycles) * len(profiles)
+    plans = {p: build(program, robot, p) for p in profiles}   # the plan is the same at any cycle
     for cycle in cycles:
         first = None
         for profile in profiles:
-            summary = run_program(program, robot, profile, cycle).summary()
+            summary = sample_trajectory(replace(plans[profile], cycle=cycle)).summary()
             run = {"profile": profile, "cycle_s": cycle} | {k: summary[k] for k in METRICS}
             first = first or run
             run["change_vs_first_pct"] = {k: _change(run[k], first[k]) for k in COMPARED}

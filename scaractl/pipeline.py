@@ -68,7 +68,12 @@ def run_program(program: Program, robot: Robot, profile: str | None = None,
     """
     if output is not None:
         check_format(Path(output))
-    traj = build(program, robot, profile, cycle)
+    return sample_trajectory(build(program, robot, profile, cycle), output, progress)
+
+
+def sample_trajectory(traj: Trajectory, output: str | Path | None = None,
+                      progress=None) -> RunResult:
+    """Sample a planned trajectory (its stats; the stream to ``output`` if given)."""
     sampler = Sampler(traj)
     stats = StreamStats(traj.cycle)
 
