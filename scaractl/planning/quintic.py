@@ -106,10 +106,16 @@ def _advance(T: float, c) -> float:
     return ((((c5 * T + c4) * T + c3) * T + c2) * T + c1) * T
 
 
+def _same(v, target):
+    """Whether speeds (floats or arrays) are equal up to rounding: 1e-9 relative, at least
+    1e-9 mm/s (a zone between them would last ~0 s and have unbounded coefficients)."""
+    return np.abs(v - target) <= 1e-9 * np.maximum(1.0, np.abs(target))
+
+
 def _snap(v: float, *targets: float) -> float:
-    """``v``, or the target it equals up to rounding (a zone of ~0 s would divide by ~0)."""
+    """``v``, or the first target it equals up to rounding."""
     for target in targets:
-        if abs(v - target) <= 1e-9 * max(1.0, abs(target)):
+        if _same(v, target):
             return target
     return v
 
@@ -176,12 +182,8 @@ class Quintic:
         ka, kd = lim.k1 * lim.accel, lim.k2 * lim.decel
         vx2 = (ka * kd * length + kd * v0 * v0 + ka * v1 * v1) / (ka + kd)
         vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
-        near0 = np.abs(vp - v0) <= 1e-9 * np.maximum(1.0, np.abs(v0))
-        vp = np.where(near0, v0,
-                      np.where(np.abs(vp - v1) <= 1e-9 * np.maximum(1.0, np.abs(v1)), v1, vp))
-        # speeds equal up to rounding need no zone (a zone of ~0 s has unbounded coefficients)
-        first = np.abs(vp - v0) > 1e-9 * np.maximum(1.0, np.abs(v0))
-        last = np.abs(vp - v1) > 1e-9 * np.maximum(1.0, np.abs(v1))
+        vp = np.where(_same(vp, v0), v0, np.where(_same(vp, v1), v1, vp))   # as _snap
+        first, last = ~_same(vp, v0), ~_same(vp, v1)     # speeds equal up to rounding: no zone
         t1 = np.where(first, 2.0 * np.abs(vp - v0) / np.where(vp > v0, ka, kd), 0.0)
         h1 = t1 * (v0 + vp) / 2.0
         t3 = np.where(last, 2.0 * np.abs(v1 - vp) / np.where(v1 > vp, ka, kd), 0.0)
