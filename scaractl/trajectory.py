@@ -279,7 +279,7 @@ class _Builder:
                 d = abs(d)
                 if d > 1e-12:
                     v, a, j = min(v, speed / d), min(a, accel / d), min(j, jerk / d)
-            return SpeedSection(1.0, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2),
+            return SpeedSection(1.0, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2, r.zone_jerk),
                                 move.profile)
         cap = math.inf
         if p.kind == ARC:
@@ -287,7 +287,8 @@ class _Builder:
         elif p.kind == SPLINE:
             kmax = p.curve.max_curvature()
             cap = math.sqrt(move.accel / kmax) if kmax > 0 else math.inf
-        limits = Limits(move.accel, move.decel, move.jerk, self.robot.k1, self.robot.k2)
+        limits = Limits(move.accel, move.decel, move.jerk, self.robot.k1, self.robot.k2,
+                        self.robot.zone_jerk)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, cap)
 
     def caps(self, pieces, sections) -> np.ndarray:

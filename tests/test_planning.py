@@ -40,7 +40,7 @@ def test_quintic_coefficients_meet_all_six_boundary_conditions(h, T, v0, v1, a0,
 
 
 def test_zone_from_rest_acceleration_is_the_cubic_smoothstep():
-    lim = Limits(10.0, 10.0, 1.0)
+    lim = Limits(10.0, 10.0, 1.0, zone_jerk=False)   # the paper's pure rule
     T, c = zone(0.0, 5.0, 35.0, lim)
     assert T == pytest.approx(2 * 30 / 10)
     assert c[5] == pytest.approx(0.0, abs=1e-12)           # A = 0
@@ -56,7 +56,7 @@ def test_zone_from_rest_acceleration_is_the_cubic_smoothstep():
 
 
 def test_tuning_factors_scale_the_zone():
-    lim = Limits(10.0, 20.0, 1.0, k1=4 / 3, k2=0.5)
+    lim = Limits(10.0, 20.0, 1.0, k1=4 / 3, k2=0.5, zone_jerk=False)
     assert zone(0, 0, 30, lim)[0] == pytest.approx(2 * 30 / (4 / 3 * 10))
     assert zone(0, 30, 0, lim)[0] == pytest.approx(2 * 30 / (0.5 * 20))
     T, c = zone(0, 0, 30, lim)
@@ -64,7 +64,7 @@ def test_tuning_factors_scale_the_zone():
 
 
 def test_lowered_peak_speed_is_eq_11():
-    lim = Limits(15.0, 10.0, 1.0)
+    lim = Limits(15.0, 10.0, 1.0, zone_jerk=False)
     vx = Quintic.peak(20.0, 2.0, 100.0, 1.0, lim)
     assert vx**2 == pytest.approx((15 * 10 * 20 + 10 * 4 + 15 * 1) / 25)
     plan = plan_motion([SpeedSection(20.0, 100.0, lim)])
@@ -128,7 +128,7 @@ def test_feed_change_mid_zone_keeps_acceleration_continuous():
 
 
 def test_start_zone_meets_its_boundary_conditions():
-    lim = Limits(10.0, 10.0, 1.0)
+    lim = Limits(10.0, 10.0, 1.0, zone_jerk=False)
     T, c = start_zone(3.0, 12.0, 4.0, 20.0, lim, jerk_ref=2.0)
     p = np.polynomial.Polynomial(c)
     assert p.deriv(1)(0) == pytest.approx(12.0) and p.deriv(2)(0) == pytest.approx(4.0)
@@ -245,6 +245,9 @@ def check_invariants(secs, caps, changes, profile):
     amax = np.array([s.limits.accel for s in secs])[sec_t]
     dmax = np.array([s.limits.decel for s in secs])[sec_t]
     assert np.all(a <= amax * (1 + 1e-6) + 1e-9) and np.all(a >= -dmax * (1 + 1e-6) - 1e-9)
+    if profile != "trapezoid":      # jerk within JERK: the S-curve's and the quintic zones'
+        jmax = np.array([s.limits.jerk for s in secs])[sec_t]
+        assert np.all(np.abs(p(t, 3)) <= jmax * (1 + 1e-6) + 1e-9)
     # the speed after a change never exceeds the larger of the feeds before and after it
     if not changes:
         per_section = np.array([s.feed for s in secs])[sec_t]

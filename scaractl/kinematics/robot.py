@@ -46,6 +46,7 @@ class Robot:
     jerk: float                     # default Cartesian jerk [mm/s^3]
     k1: float = 1.0                 # quintic zone tuning factor, speeding up (paper eq. 5)
     k2: float = 1.0                 # quintic zone tuning factor, slowing down (paper eq. 8)
+    zone_jerk: bool = True          # quintic zones within JERK (False: the paper's pure rule)
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -96,6 +97,12 @@ def _from_toml(text: str, where: str) -> Robot:
             raise RobotConfigError(f"{where}: [{section}] {key} = {value} must be > 0")
         return float(value)
 
+    def flag(section: str, key: str, default: bool) -> bool:
+        value = data.get(section, {}).get(key, default)
+        if not isinstance(value, bool):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value!r} must be true or false")
+        return value
+
     def vector(section: str, key: str, positive: bool = False) -> tuple[float, ...]:
         value = data.get(section, {}).get(key)
         if (not isinstance(value, list) or len(value) != 4
@@ -122,6 +129,7 @@ def _from_toml(text: str, where: str) -> Robot:
         speed=number("cartesian", "speed"), accel=number("cartesian", "accel"),
         decel=number("cartesian", "decel"), jerk=number("cartesian", "jerk"),
         k1=number("quintic", "k1", default=1.0), k2=number("quintic", "k2", default=1.0),
+        zone_jerk=flag("quintic", "jerk_limited", default=True),
     )
     if robot.l1 == robot.l2:
         raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")

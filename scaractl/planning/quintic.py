@@ -1,9 +1,11 @@
 """The seed paper's quintic acceleration zones (paper sections 1.1-1.2, eq. 4-12, corrected).
 
 Every speed change is a zone in which the path position is a quintic polynomial of zone
-time. From rest acceleration (a0 = 0) the zone lasts T = 2 |dv| / (k A) and is
+time. From rest acceleration (a0 = 0) the paper's zone lasts T = 2 |dv| / (k A) and is
 h = T (v0 + v1) / 2 long; its velocity is the cubic smoothstep, its peak acceleration
-0.75 k A and its peak jerk 1.5 (k A)^2 / |dv|. A zone that starts inside another (a feed
+1.5 |dv| / T = 0.75 k A and its peak jerk 6 |dv| / T^2 = 1.5 (k A)^2 / |dv|. That jerk grows
+without bound as |dv| shrinks, so under a jerk limit J the zone lasts
+T = max(2 |dv| / (k A), sqrt(6 |dv| / J)) (``Limits.zone_jerk`` False: the paper's rule). A zone that starts inside another (a feed
 change mid-zone, a0 != 0) keeps the acceleration continuous: see :func:`start_zone`.
 """
 
@@ -32,14 +34,89 @@ def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: 
     return s0, v0, a0 / 2.0, C, B, A
 
 
+def _rate(v0, v1, lim):
+    """k A of a change v0 -> v1: k1 ACCEL speeding up, k2 DECEL slowing down [mm/s^2]."""
+    return np.where(v1 > v0, lim.k1 * lim.accel, lim.k2 * lim.decel)
+
+
+def durations(dv, ka, jerk):
+    """Zone durations for speed changes ``|dv|`` [mm/s] (arrays or floats): the paper's
+    2 |dv| / (k A), or sqrt(6 |dv| / J) where that is longer, so that the zone's peak jerk
+    6 |dv| / T^2 stays within J (``jerk`` inf: the paper's pure rule) [s]."""
+    dv = np.abs(dv)
+    return np.maximum(2.0 * dv / ka, np.sqrt(6.0 * dv / jerk))
+
+
 def zone_duration(v0: float, v1: float, lim: Limits) -> float:
-    """Paper eq. 5, 8, 9: T = 2 |v1 - v0| / (k A), A the limit of the change's direction [s]."""
-    ka = lim.k1 * lim.accel if v1 > v0 else lim.k2 * lim.decel
-    return 2.0 * abs(v1 - v0) / ka
+    """Paper eq. 5, 8, 9 under a jerk limit: T = max(2 |dv| / (k A), sqrt(6 |dv| / J)) [s]."""
+    return float(durations(v1 - v0, _rate(v0, v1, lim), lim.quintic_jerk))
+
+
+def zone_length(v0, v1, lim) -> np.ndarray:
+    """Paper eq. 6, 7: a zone from rest acceleration is T (v0 + v1) / 2 long [mm]."""
+    return durations(v1 - v0, _rate(v0, v1, lim), lim.quintic_jerk) * (v0 + v1) / 2.0
+
+
+def gain(v, length, ka, jerk):
+    """The largest speed change d >= 0 from (or, braking, down to) speed ``v`` whose zone
+    fits in ``length``: T(d) (2 v + d) / 2 = length, T as :func:`durations` (arrays).
+
+    Where the paper's rule holds (d >= 1.5 (kA)^2 / J) d = sqrt(v^2 + kA L) - v. Below, the
+    jerk rule gives, with d = w^2, w^3 + 2 v w = 2 L sqrt(J / 6): one positive root, found by
+    Newton's method from an upper bound (the cubic is increasing and convex for w > 0).
+    """
+    v, length = np.asarray(v, float), np.maximum(np.asarray(length, float), 0.0)
+    d = ka * length / (np.sqrt(v * v + ka * length) + v + 1e-300)
+    small = d < 1.5 * ka * ka / jerk
+    if not np.any(small):
+        return d
+    q = 2.0 * length * np.sqrt(jerk / 6.0)
+    p = 2.0 * v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.minimum(np.cbrt(q), np.where(p > 0, q / p, np.inf))
+        for _ in range(60):
+            slope = 3.0 * w * w + p
+            step = np.where(slope > 0, (w * (w * w + p) - q) / slope, 0.0)
+            w = w - step
+            if np.all(np.abs(step) <= 1e-15 * w):
+                break
+    return np.where(small, w * w, d)
+
+
+def peaks(length, v0, feed, v1, lim):
+    """The highest speed <= ``feed`` that a section of ``length`` can reach between the speeds
+    v0 and v1 (arrays): paper eq. 11 where its zones are long enough for the paper's rule,
+    else the root of h_up(vp) + h_down(vp) = length (increasing in vp), by bisection. Speeds
+    equal up to rounding need no zone (:func:`_same`)."""
+    ka, kd = lim.k1 * lim.accel, lim.k2 * lim.decel
+    vx2 = (ka * kd * length + kd * v0 * v0 + ka * v1 * v1) / (ka + kd)
+    vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
+    vp = np.where(_same(vp, v0), v0, np.where(_same(vp, v1), v1, vp))
+    jerk = lim.quintic_jerk
+
+    def used(top):
+        up = np.where(_same(top, v0), 0.0, durations(top - v0, _rate(v0, top, lim), jerk) * (v0 + top))
+        down = np.where(_same(top, v1), 0.0, durations(top - v1, _rate(top, v1, lim), jerk) * (top + v1))
+        return (up + down) / 2.0
+
+    over = used(vp) > length * (1 + 1e-12)
+    if not np.any(over):
+        return vp
+    lo = np.maximum(v0, v1)
+    hi = np.maximum(vp, lo)
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        fits = used(mid) <= length
+        lo, hi = np.where(fits, mid, lo), np.where(fits, hi, mid)
+    # entered above a lowered feed: two short zones (down to the feed, on to v1) can be longer
+    # than one, so where they do not fit the section brakes to v1 in one zone (then cruises
+    # at v1), or cruises at v0 before braking to a stop
+    brake = np.where(v1 > 0, v1, v0)
+    return np.where(over, np.where(vp < v0, brake, lo), vp)
 
 
 def zone(s0: float, v0: float, v1: float, lim: Limits) -> Piece:
-    """A zone from rest acceleration: v0 -> v1 in T = 2|dv|/(kA), h = T (v0 + v1) / 2."""
+    """A zone from rest acceleration: v0 -> v1 in T (:func:`zone_duration`), h = T (v0 + v1) / 2."""
     T = zone_duration(v0, v1, lim)
     return T, coefficients(T * (v0 + v1) / 2.0, T, v0, v1, s0=s0)
 
@@ -73,26 +150,28 @@ def start_zone(s0: float, v0: float, a0: float, v1: float, lim: Limits,
                jerk_ref: float, ceiling: float = 0.0) -> Piece | None:
     """A zone from (v0, a0 != 0) to (v1, 0): the general quintic of a feed change mid-zone.
 
-    The duration is the paper's T = 2 |dv| / (k A) or longer: the shortest for which the
-    acceleration stays within [-DECEL, ACCEL], the speed stays within [0, max(v0, v1,
+    The duration is the zone's own T (:func:`zone_duration`) or longer: the shortest for which
+    the acceleration stays within [-DECEL, ACCEL], the speed stays within [0, max(v0, v1,
     ``ceiling``)] (``ceiling``: the feed in force before the change), and the jerk
     stays below both the zone's own nominal peak and ``jerk_ref`` (the jerk of the zone
-    that was interrupted). ``None`` if no duration can satisfy the limits.
+    that was interrupted), and within JERK. ``None`` if no duration can satisfy the limits.
     """
     dv = v1 - v0
     speeding_up = dv > 0 or (dv == 0 and a0 < 0)
     ka = lim.k1 * lim.accel if speeding_up else lim.k2 * lim.decel
-    t_paper = 2.0 * abs(dv) / ka
-    t_unwind = abs(a0) / jerk_ref if jerk_ref > 0 else 0.0
-    lo = max(t_paper, 1e-3 * t_unwind, 1e-9)
-    T = np.geomspace(lo, max(lo, t_paper, t_unwind) * 1e3, 600)
+    jerk = lim.quintic_jerk
+    t_zone = float(durations(dv, ka, jerk))
+    t_unwind = max(abs(a0) / jerk_ref if jerk_ref > 0 else 0.0, abs(a0) / jerk)
+    lo = max(t_zone, 1e-3 * t_unwind, 1e-9)
+    T = np.geomspace(lo, max(lo, t_zone, t_unwind) * 1e3, 600)
     v_min, v_max, a_min, a_max, j = _start_zone_extremes(v0, a0, v1, T)
     ok = (a_max <= lim.accel * (1 + 1e-9)) & (a_min >= -lim.decel * (1 + 1e-9))
     ok &= v_min >= -1e-9
     ok &= v_max <= max(v0, v1, ceiling) * (1 + 1e-9) + 1e-9
+    ok &= j <= jerk * (1 + 1e-9)
     if not ok.any():
         return None
-    j_allowed = max(1.5 * ka * ka / abs(dv) if dv else 0.0, jerk_ref)
+    j_allowed = min(max(6.0 * abs(dv) / t_zone**2 if dv else 0.0, jerk_ref), jerk)
     best = np.flatnonzero(ok & (j <= j_allowed * (1 + 1e-9)))
     i = best[0] if best.size else np.flatnonzero(ok)[np.argmin(j[ok])]
     Ti = float(T[i])
@@ -125,28 +204,47 @@ class Quintic:
 
     @staticmethod
     def distance(v0: float, v1: float, lim: Limits) -> float:
-        """Paper eq. 6, 7: zone length |v1^2 - v0^2| / (k A) [mm]."""
-        ka = lim.k1 * lim.accel if v1 > v0 else lim.k2 * lim.decel
-        return abs(v1 * v1 - v0 * v0) / ka
+        """Paper eq. 6, 7 under the jerk limit: zone length T (v0 + v1) / 2 [mm]."""
+        return float(zone_length(v0, v1, lim))
 
     @staticmethod
     def max_entry(v_exit: float, length: float, lim: Limits) -> float:
-        return math.sqrt(v_exit * v_exit + lim.k2 * lim.decel * length)
+        return v_exit + float(gain(v_exit, length, lim.k2 * lim.decel, lim.quintic_jerk))
 
     @staticmethod
     def max_exit(v_entry: float, length: float, lim: Limits) -> float:
-        return math.sqrt(v_entry * v_entry + lim.k1 * lim.accel * length)
+        return v_entry + float(gain(v_entry, length, lim.k1 * lim.accel, lim.quintic_jerk))
 
     @staticmethod
     def min_exit(v_entry: float, length: float, lim: Limits) -> float:
-        return _root_of_rest(v_entry * v_entry, lim.k2 * lim.decel * length)
+        """The lowest exit speed a zone from ``v_entry`` reaches within ``length``. Under the
+        jerk rule a zone's length need not grow with the speed change (a stop is shorter than
+        a partial braking), so the feasible changes are searched on a grid and refined."""
+        kd, jerk = lim.k2 * lim.decel, lim.quintic_jerk
+        paper = _root_of_rest(v_entry * v_entry, kd * length)
+        if v_entry - paper >= 1.5 * kd * kd / jerk or paper == 0.0 and (
+                zone_length(v_entry, 0.0, lim) <= length * (1 + 1e-9)):
+            return paper
+        d = np.linspace(0.0, v_entry, 513)
+        h = durations(d, kd, jerk) * (2.0 * v_entry - d) / 2.0
+        fits = np.flatnonzero(h <= length)
+        k = int(fits[-1])
+        if k == len(d) - 1:
+            return 0.0
+        lo, hi = d[k], d[k + 1]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if float(durations(mid, kd, jerk)) * (2.0 * v_entry - mid) / 2.0 <= length:
+                lo = mid
+            else:
+                hi = mid
+        return v_entry - lo
 
     @staticmethod
     def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
-        """Paper eq. 11 solved: Vx^2 = (k1A k2D L + k2D v0^2 + k1A v1^2) / (k1A + k2D)."""
-        a, d = lim.k1 * lim.accel, lim.k2 * lim.decel
-        vx2 = (a * d * length + d * v0 * v0 + a * v1 * v1) / (a + d)
-        return min(feed, math.sqrt(max(vx2, 0.0)))
+        """Paper eq. 11 solved, Vx^2 = (k1A k2D L + k2D v0^2 + k1A v1^2) / (k1A + k2D), or
+        lower where the jerk limit lengthens the zones (:func:`peaks`)."""
+        return float(peaks(length, v0, feed, v1, lim))
 
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
              s0: float = 0.0, jerk_ref: float | None = None, ceiling: float = 0.0) -> list[Piece] | None:
@@ -159,7 +257,7 @@ class Quintic:
 
     def _assemble(self, length, first: Piece | None, vp, v1, lim, s0) -> list[Piece] | None:
         h1 = _advance(*first) if first else 0.0
-        h3 = abs(vp * vp - v1 * v1) / (lim.k1 * lim.accel if v1 > vp else lim.k2 * lim.decel)
+        h3 = float(zone_length(vp, v1, lim))
         lc = length - h1 - h3
         if lc < -1e-12 * max(1.0, length):
             return None
@@ -179,14 +277,12 @@ class Quintic:
         cruise and rounding rules, as arrays (``lim`` a :class:`LimitArrays`). Returns
         (owner, T, coeffs) per piece, in order; raises ValueError(index) for a section
         whose length cannot honour its speeds."""
-        ka, kd = lim.k1 * lim.accel, lim.k2 * lim.decel
-        vx2 = (ka * kd * length + kd * v0 * v0 + ka * v1 * v1) / (ka + kd)
-        vp = np.minimum(feed, np.sqrt(np.maximum(vx2, 0.0)))
+        vp = peaks(length, v0, feed, v1, lim)
         vp = np.where(_same(vp, v0), v0, np.where(_same(vp, v1), v1, vp))   # as _snap
         first, last = ~_same(vp, v0), ~_same(vp, v1)     # speeds equal up to rounding: no zone
-        t1 = np.where(first, 2.0 * np.abs(vp - v0) / np.where(vp > v0, ka, kd), 0.0)
+        t1 = np.where(first, durations(vp - v0, _rate(v0, vp, lim), lim.quintic_jerk), 0.0)
         h1 = t1 * (v0 + vp) / 2.0
-        t3 = np.where(last, 2.0 * np.abs(v1 - vp) / np.where(v1 > vp, ka, kd), 0.0)
+        t3 = np.where(last, durations(v1 - vp, _rate(vp, v1, lim), lim.quintic_jerk), 0.0)
         h3 = t3 * (vp + v1) / 2.0
         lc = cruise_lengths(length, h1, h3, vp)
         safe1, safe3 = np.where(t1 > 0, t1, 1.0), np.where(t3 > 0, t3, 1.0)

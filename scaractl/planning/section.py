@@ -10,9 +10,11 @@ from dataclasses import dataclass
 class Limits:
     """Limits of one section. Units follow the section's length unit (mm for paths).
 
-    ``accel`` / ``decel`` [mm/s^2] bound speeding up / slowing down; ``jerk`` [mm/s^3] is the
-    S-curve's limit; ``k1`` / ``k2`` are the paper's tuning factors of the quintic zones
-    (zone duration T = 2 |dv| / (k A)).
+    ``accel`` / ``decel`` [mm/s^2] bound speeding up / slowing down; ``jerk`` [mm/s^3] bounds
+    the S-curve and the quintic zones alike; ``k1`` / ``k2`` are the paper's tuning factors of
+    the quintic zones (zone duration T = max(2 |dv| / (k A), sqrt(6 |dv| / J))).
+    ``zone_jerk``: False keeps the paper's pure rule T = 2 |dv| / (k A), whose peak jerk
+    grows without bound as |dv| shrinks (for reproducing the paper).
     """
 
     accel: float
@@ -20,6 +22,12 @@ class Limits:
     jerk: float
     k1: float = 1.0
     k2: float = 1.0
+    zone_jerk: bool = True
+
+    @property
+    def quintic_jerk(self) -> float:
+        """The jerk bound of the quintic zones [mm/s^3] (inf under the paper's pure rule)."""
+        return self.jerk if self.zone_jerk else math.inf
 
     def __post_init__(self) -> None:
         inf = math.inf
@@ -63,15 +71,17 @@ class LimitArrays:
     jerk: "np.ndarray"
     k1: "np.ndarray"
     k2: "np.ndarray"
+    quintic_jerk: "np.ndarray"
 
     @classmethod
     def of(cls, limits) -> "LimitArrays":
         import numpy as np
 
-        rows = np.array([(m.accel, m.decel, m.jerk, m.k1, m.k2) for m in limits], dtype=float)
-        rows = rows.reshape(-1, 5)
+        rows = np.array([(m.accel, m.decel, m.jerk, m.k1, m.k2, m.quintic_jerk) for m in limits],
+                        dtype=float)
+        rows = rows.reshape(-1, 6)
         return cls(*rows.T)
 
     def __getitem__(self, index) -> "LimitArrays":
         return LimitArrays(self.accel[index], self.decel[index], self.jerk[index],
-                           self.k1[index], self.k2[index])
+                           self.k1[index], self.k2[index], self.quintic_jerk[index])
