@@ -1,6 +1,7 @@
 """Sampling a trajectory into the joint stream: one row per cycle, in bounded chunks.
 
-Rows are at t = k * Ts and the last row exactly at the end of motion. Every quantity is
+Rows are at t = k * Ts; the last is the first row at or after the end of motion, which holds
+the end pose. Every quantity is
 computed vectorized over a chunk of rows; memory stays bounded whatever the length.
 Joint speeds and accelerations are checked against the robot's limits as rows are made.
 """
@@ -36,21 +37,17 @@ WORKERS = 2
 
 
 def sample_times(duration: float, cycle: float, start: int = 0, stop: int | None = None) -> np.ndarray:
-    """Rows ``start..stop`` of the sample times: k * Ts, then the end of motion exactly."""
+    """Rows ``start..stop`` of the sample times: k * Ts, up to the first row at or after the
+    end of motion (drives take a fixed period; the end pose is held on that row)."""
     n = sample_count(duration, cycle)
     stop = n if stop is None else min(stop, n)
-    k = np.arange(start, stop, dtype=float)
-    t = k * cycle
-    if stop == n and n > 0:
-        t[-1] = duration
-    return t
+    return np.arange(start, stop, dtype=float) * cycle
 
 
 def sample_count(duration: float, cycle: float) -> int:
-    """How many rows a motion of ``duration`` [s] has at ``cycle`` [s]."""
-    whole = math.floor(duration / cycle + 1e-9)
-    on_grid = abs(whole * cycle - duration) <= 1e-9 * max(cycle, duration)
-    return whole + 1 + (0 if on_grid else 1)
+    """How many rows a motion of ``duration`` [s] has at ``cycle`` [s]: k * Ts for
+    k = 0 .. ceil(duration / Ts) (an end within rounding of a row ends on that row)."""
+    return math.ceil(duration / cycle - 1e-9 * max(1.0, duration / cycle)) + 1
 
 
 @dataclass
@@ -207,8 +204,11 @@ class Sampler:
         starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1], side="left")
         counts = np.diff(np.concatenate([[0], starts, [n]]))
         psec = prof.section[p0:p1 + 1]
-        tau = t - np.repeat(breaks[p0:p1 + 1], counts)
+        held = t >= prof.duration         # from the end of motion on: the end pose, at rest
+        tau = np.minimum(t, prof.duration) - np.repeat(breaks[p0:p1 + 1], counts)
         s, v, a, jerk = evaluate(np.repeat(self._coeffs[:, p0:p1 + 1], counts, axis=1), tau)
+        if held[-1]:
+            v[held] = a[held] = jerk[held] = 0.0
         sec = np.repeat(psec, counts)
         kind = np.repeat(tab.kind[psec], counts)
         cart = kind != JOINT

@@ -39,9 +39,11 @@ def test_shipped_programs_stream_with_exact_kinematics(path):
     assert np.abs(forward(ROBOT, q) - p).max() < 1e-9
     assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9)
     t = cols["t"]
-    assert t[0] == 0 and t[-1] == traj.duration
-    assert np.allclose(np.diff(t)[:-1], traj.cycle)
+    # every row on the cycle grid; the last is the first at or after the end, holding the end
+    assert np.array_equal(t, np.arange(len(t)) * traj.cycle)
+    assert t[-2] < traj.duration <= t[-1] + 1e-9 * traj.cycle
     assert len(t) == sample_count(traj.duration, traj.cycle)
+    assert cols["v"][-1] == 0.0 and cols["a"][-1] == 0.0 and cols["jerk"][-1] == 0.0
     assert np.abs(np.diff(q, axis=0)).max() < 5.0          # no jumps (j4 and j1 continuous)
 
 
