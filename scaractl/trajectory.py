@@ -13,15 +13,20 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, Span
-from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_trim, fillet
+from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
+from scaractl.path_limits import PathRates, junction_cap, path_rates, piece_limits
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.section import Limits, SpeedSection
 
 #: Tangent directions closer than this pass a junction without stopping [rad] (0.1 deg).
 TANGENT_TOLERANCE = math.radians(0.1)
+#: Corners that turn by more than this are exact stops, whatever the ZONE [rad].
+TURN_BACK = math.radians(179.0)
+#: A zone shrunk below this is no zone: the corner is an exact stop [mm].
+NEGLIGIBLE_ZONE = 1e-3
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 
@@ -67,6 +72,7 @@ class Trajectory:
     plan: Plan
     start: np.ndarray        # joints at t = 0
     cycle: float             # [s]
+    notes: tuple[Diagnostic, ...] = ()   # reduced zones, forced stops, lowered speeds
 
     @property
     def duration(self) -> float:
@@ -96,6 +102,9 @@ def _fmt(values) -> str:
 class _Builder:
     def __init__(self, program: Program, robot: Robot) -> None:
         self.program, self.robot = program, robot
+        self.notes: list[Diagnostic] = []     # reduced zones, forced stops, lowered speeds
+        self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives by path length
+        self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
         if pose.is_joint:
@@ -150,7 +159,11 @@ class _Builder:
             raise ProgramError(diagnostics)
         pieces = self.blend(pieces)
         sections = [self.section(p) for p in pieces]
+        for speed, reason, move in self.caps_of.values():
+            self.note(move, f"speed lowered to {speed:.3f} mm/s (feed {move.feed:g} mm/s) "
+                            f"by the {reason} limit")
         caps = self.caps(pieces, sections)
+        self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
 
     def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
@@ -204,51 +217,47 @@ class _Builder:
         return q[-1]
 
     def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
-        """Round the corners where the first move's ZONE is > 0.
-
-        Between two lines the blend is the arc of the ZONE radius tangent to both; at a corner
-        with an arc or a spline it is the cubic leaving and joining them along their tangents
-        at the same distance from the corner, ZONE tan(theta / 2), theta the turning angle.
-        """
+        """Round the corners where the first move's ZONE is > 0, as controllers' zone data do:
+        the corner path (:func:`~scaractl.geometry.corner_path`, curvature-continuous) leaves
+        the first move ZONE mm before the corner and joins the second ZONE mm after it. A
+        zone is shrunk to what fits (half of each neighbouring piece, and the path within
+        the zone); a corner that turns back, or whose zone shrinks to nothing, is an exact
+        stop. Both are noted, never refused."""
         moves = self.program.moves
-        out = list(pieces)
-        trims = [[0.0, 0.0] for _ in out]
-        corners = []
-        for k in range(len(out) - 1):
-            a, b = out[k], out[k + 1]
-            zone = moves[a.move].zone
-            if not (zone > 0 and a.cartesian and b.cartesian and a.move != b.move):
+        trims = [[0.0, 0.0] for _ in pieces]
+        blends = {}
+        for k in range(len(pieces) - 1):
+            a, b = pieces[k], pieces[k + 1]
+            move = moves[a.move]
+            if not (move.zone > 0 and a.cartesian and b.cartesian and a.move != b.move):
                 continue
-            t_in = a.curve.tangent(np.array([a.length]))[0]
-            t_out = b.curve.tangent(np.array([0.0]))[0]
-            if _angle(t_in, t_out) <= TANGENT_TOLERANCE:
+            turn = _angle(a.curve.tangent(np.array([a.length]))[0], b.curve.tangent(np.array([0.0]))[0])
+            if turn <= TANGENT_TOLERANCE:
                 continue
-            try:
-                if a.kind == LINE and b.kind == LINE:
-                    curve, trim = fillet(a.curve.end, t_in, t_out, zone)
-                else:
-                    trim = corner_trim(t_in, t_out, zone)
-                    if trim >= min(a.length, b.length):
-                        curve = None          # reported below, with the line numbers
-                    else:
-                        p0, p1 = a.curve.point(np.array([a.length - trim])), b.curve.point(np.array([trim]))
-                        curve = Spline.hermite(p0[0], a.curve.tangent(np.array([a.length - trim]))[0],
-                                               p1[0], b.curve.tangent(np.array([trim]))[0])
-            except GeometryError as error:
-                raise _error(moves[a.move], str(error)) from None
-            trims[k][1] = trim
-            trims[k + 1][0] = trim
-            corners.append((k, curve, trim))
-        for k, p in enumerate(out):
-            head, tail = trims[k]
-            if head + tail > p.length + 1e-9:
-                m = moves[p.move] if tail else moves[out[k - 1].move]
-                raise _error(m, f"ZONE {m.zone:g} mm needs {head + tail:.3f} mm of the "
-                             f"{p.length:.3f} mm path of line {moves[p.move].line} to round its "
-                             "corners", "use a smaller ZONE")
+            where = f"the corner after line {move.line}"
+            if turn > TURN_BACK:
+                self.note(move, f"exact stop at {where}: the path turns back "
+                                f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
+                continue
+            d = min(move.zone, a.length / 2, b.length / 2)
+            by_length = d < move.zone
+            curve = None
+            while d >= NEGLIGIBLE_ZONE and curve is None:
+                curve = self.corner_path(a, b, d, move)
+                if curve is None:
+                    d, by_length = d / 2, False
+            if curve is None:
+                self.note(move, f"exact stop at {where}: ZONE {move.zone:g} mm shrinks to nothing "
+                                "there (the corner path cannot stay within it)")
+                continue
+            if d < move.zone:
+                why = (f"half of the {min(a.length, b.length):.3f} mm piece beside it" if by_length
+                       else "the corner path stays within it")
+                self.note(move, f"ZONE {move.zone:g} mm reduced to {d:.3f} mm at {where}: {why}")
+            trims[k][1] = trims[k + 1][0] = d
+            blends[k] = curve, d
         result = []
-        blends = {k: (curve, trim) for k, curve, trim in corners}
-        for k, p in enumerate(out):
+        for k, p in enumerate(pieces):
             head, tail = trims[k]
             if head or tail:
                 slope = (p.phi1 - p.phi0) / p.length
@@ -256,15 +265,25 @@ class _Builder:
                             phi1=p.phi1 - slope * tail, s_offset=p.s_offset + head)
             result.append(p)
             if k in blends:
-                curve, trim = blends[k]
-                nxt = out[k + 1]
+                curve, d = blends[k]
+                nxt = pieces[k + 1]
                 nslope = (nxt.phi1 - nxt.phi0) / nxt.length
-                blend = PathPiece(ARC if isinstance(curve, Arc) else SPLINE, p.move, curve,
-                                  p.phi1, nxt.phi0 + nslope * trim,
+                blend = PathPiece(SPLINE, p.move, curve, p.phi1, nxt.phi0 + nslope * d,
                                   s_offset=p.s_offset + p.length, hand=p.hand)
                 self.check_piece(blend, moves[p.move])
                 result.append(blend)
         return result
+
+    def corner_path(self, a: PathPiece, b: PathPiece, d: float, move: Move):
+        """The corner path ``d`` mm either side of the corner between pieces a and b, or None."""
+        s_a, s_b = np.array([a.length - d]), np.array([d])
+        return corner_path(a.curve.point(s_a)[0], a.curve.tangent(s_a)[0],
+                           a.curve.curvature_vector(s_a)[0], b.curve.point(s_b)[0],
+                           b.curve.tangent(s_b)[0], b.curve.curvature_vector(s_b)[0],
+                           a.curve.point(np.array([a.length]))[0], d, move.accel, move.jerk)
+
+    def note(self, move: Move, message: str) -> None:
+        self.notes.append(Diagnostic(message, move.span, severity="note"))
 
     def section(self, p: PathPiece) -> SpeedSection:
         move = self.program.moves[p.move]
@@ -281,23 +300,33 @@ class _Builder:
                     v, a, j = min(v, speed / d), min(a, accel / d), min(j, jerk / d)
             return SpeedSection(1.0, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2, r.zone_jerk),
                                 move.profile)
-        cap = math.inf
-        if p.kind == ARC:
-            cap = math.sqrt(move.accel * p.curve.radius)
-        elif p.kind == SPLINE:
-            kmax = p.curve.max_curvature()
-            cap = math.sqrt(move.accel / kmax) if kmax > 0 else math.inf
-        limits = Limits(move.accel, move.decel, move.jerk, self.robot.k1, self.robot.k2,
+        rates = path_rates(self.robot, p)
+        self.rates[id(p)] = rates
+        top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
+        lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top)
+        if lim.speed < move.feed * (1 - 1e-9):
+            self.lowered(move, lim.speed, lim.reason)
+        limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
-        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, cap)
+        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed)
+
+    def lowered(self, move: Move, speed: float, reason: str) -> None:
+        """Note the lowest speed a move's geometry allows, once per move."""
+        old = self.caps_of.get(move.line)
+        if old is None or speed < old[0]:
+            self.caps_of[move.line] = speed, reason, move
 
     def caps(self, pieces, sections) -> np.ndarray:
+        """Junction speeds: 0 at corners and where the tool's yaw rate would jump; at tangent
+        junctions the sections' cruise speeds, and where the curvature steps (a line into an
+        arc) what keeps the sampled jerk of the TCP and the joints within their limits."""
         caps = np.zeros(len(pieces) + 1)
+        moves = self.program.moves
         for k in range(1, len(pieces)):
             a, b = pieces[k - 1], pieces[k]
             if not (a.cartesian and b.cartesian):
                 continue
-            if self.program.moves[a.move].kind == "WAIT" or self.program.moves[b.move].kind == "WAIT":
+            if moves[a.move].kind == "WAIT" or moves[b.move].kind == "WAIT":
                 continue
             ta = a.curve.tangent(np.array([a.length]))[0]
             tb = b.curve.tangent(np.array([0.0]))[0]
@@ -306,10 +335,13 @@ class _Builder:
             if abs((a.phi1 - a.phi0) / a.length - (b.phi1 - b.phi0) / b.length) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             cap = min(sections[k - 1].cruise(), sections[k].cruise())
-            for piece, sec, s in ((a, sections[k - 1], a.length), (b, sections[k], 0.0)):
-                kappa = float(piece.curve.curvature(np.array([s]))[0])
-                if kappa > 0:
-                    cap = min(cap, math.sqrt(sec.limits.accel / kappa))
+            move = moves[b.move]
+            step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
+                                        move.cycle, min(move.jerk, moves[a.move].jerk))
+            if step < cap:
+                cap = step
+                self.note(move, f"junction speed capped at {cap:.3f} mm/s where line "
+                                f"{moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
 
@@ -333,4 +365,5 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
         raise error.located(program.path, program.source) from None
     changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
     plan = plan_motion(sections, caps, changes, stops)
-    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle)
+    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
+                      tuple(builder.notes))

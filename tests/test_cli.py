@@ -60,12 +60,25 @@ def test_run_json_summary_has_the_contract_keys():
     assert summary["path_jerk_peak"] == 5000.0 and summary["path_jerk_peak_analytic"] is None
 
 
-def test_failed_run_leaves_no_file(tmp_path):
-    bad = tmp_path / "far.scr"
-    bad.write_text("ACCEL 50000\nDECEL 50000\nSTART (399.8, -12, 50, 0)\nMOVL (399.8, 12, 50, 0) V=5000\n")
+def test_failed_run_leaves_no_file(tmp_path, monkeypatch):
+    """A run that fails after rows were written (here: a limit check that trips on the second
+    chunk) exits 2 and leaves neither the file nor its temporary."""
+    from scaractl.errors import ProgramError
+    from scaractl.stream import Sampler
+
+    calls = []
+
+    def trips(self, chunk, prev_rate):
+        calls.append(len(chunk))
+        if len(calls) == 2:
+            raise ProgramError.at(None, "joint j2 speed exceeds its limit (simulated)")
+
+    monkeypatch.setattr(Sampler, "_check", trips)
     out = tmp_path / "o.csv"
-    result = runner.invoke(app, ["run", str(bad), "-o", str(out)])
-    assert result.exit_code == 2
+    result = runner.invoke(app, ["run", str(ROOT / "programs/paper_table2.scr"), "-o", str(out),
+                                 "--cycle", "0.2ms"])
+    assert result.exit_code == 2, result.output
+    assert len(calls) == 2
     assert not out.exists() and not list(tmp_path.glob(".o.csv*"))
 
 

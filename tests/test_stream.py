@@ -74,11 +74,15 @@ def test_corner_stops_at_zone_0_and_is_rounded_at_zone_5():
     corner = np.argmin(np.hypot(sharp["x"] - 300, sharp["y"] - 50))
     assert sharp["v"][corner] < 1e-3
     traj, round_ = stream(text.format(z=5))
-    d = np.hypot(round_["x"] - 300, round_["y"] - 50).min()
-    assert d == pytest.approx(5 * (np.sqrt(2) - 1), abs=1e-3)     # fillet passes r(sqrt2 - 1) off
-    near = np.hypot(round_["x"] - 300, round_["y"] - 50) < 8
-    assert round_["v"][near].min() > 20                              # blend cap sqrt(100 * 5)
     assert len(traj.pieces) == 3
+    assert not [n for n in traj.notes if "ZONE" in n.message]     # the zone fits as written
+    blend = traj.pieces[1].curve                 # starts 5 mm before the corner, ends 5 mm after
+    ends = blend.point(np.array([0.0, blend.length]))
+    assert np.allclose(ends, [[300, 45, 50], [295, 50, 50]], atol=1e-9)
+    d = np.hypot(round_["x"] - 300, round_["y"] - 50)
+    assert 0 < d.min() < 5 * np.sqrt(0.5)        # inside the corner's triangle
+    near = d < 8
+    assert round_["v"][near].min() > 10          # passed without stopping
 
 
 def test_line_that_leaves_the_workspace_is_rejected_with_its_line():
@@ -105,13 +109,17 @@ def test_degenerate_arcs_are_errors():
         Arc.through([0, 0, 0], [1, 1, 1], [2, 2, 2])
 
 
-def test_joint_speed_near_the_stretched_arm_is_reported():
-    with pytest.raises(ProgramError) as info:
-        traj = build(compile_program("ACCEL 50000\nDECEL 50000\nSTART (399.8, -12, 50, 0)\n"
-                                     "MOVL (399.8, 12, 50, 0) V=5000\n", path="t.scr"))
-        sample_all(traj)
-    assert "exceeds its limit" in info.value.diagnostics[0].message
-    assert info.value.diagnostics[0].span.line == 4
+def test_joint_speed_near_the_stretched_arm_is_slowed_not_refused():
+    """A fast line across the stretched arm (r up to 399.98 mm): the tool slows down where
+    j1 and j2 would exceed their speed, and the note says which joint."""
+    traj = build(compile_program("ACCEL 50000\nDECEL 50000\nSTART (399.8, -12, 50, 0)\n"
+                                 "MOVL (399.8, 12, 50, 0) V=5000\n", path="t.scr"))
+    cols = sample_all(traj)
+    rate = np.abs(np.diff(joints(cols), axis=0)) / traj.cycle
+    assert np.all(rate <= np.asarray(ROBOT.joint_speed) * 1.05)
+    assert np.abs(forward(ROBOT, joints(cols)) - poses(cols)).max() < 1e-9
+    assert any("speed lowered" in n.message and "j" in n.message for n in traj.notes)
+    assert traj.notes[0].span.line == 4
 
 
 def test_spline_passes_through_its_points_with_arc_length_below_a_micrometre():
@@ -201,21 +209,29 @@ def test_random_programs(sweep_count):
     assert done > 0
 
 
-def test_arc_and_spline_corners_are_blended_at_the_zone_radius():
+def test_arc_and_spline_corners_get_curvature_continuous_corner_paths():
     """A line into an arc is tangent; the arc into a line and the line into a spline are
-    corners, rounded by cubic blends whose curvature is close to 1 / ZONE."""
+    corners, rounded by corner paths that meet both neighbours with the same position,
+    tangent and curvature vector (G2), and stay within the zone of their corner."""
     text = ("ACCEL 200\nSPEED 40\nSTART (250, -100, 50, 0)\nMOVL (300, -100, 50, 0) ZONE=5\n"
             "MOVC (340, -60, 50, 0) (300, -20, 50, 0) ZONE=5\nMOVL (250, 50, 50, 0) ZONE=5\n"
             "SPLINE (280, 100, 50, 0) (320, 60, 60, 0) (300, 0, 50, 0)\n")
     traj, cols = stream(text)
-    blends = [p for p in traj.pieces if p.kind == SPLINE and len(p.curve.points) == 2]
+    pieces = traj.pieces
+    blends = [k for k, p in enumerate(pieces) if p.kind == SPLINE and len(p.curve.points) == 2]
     assert len(blends) == 2
-    for b in blends:
-        kappa = b.curve.curvature(np.linspace(0, b.length, 50))
-        assert np.all(np.abs(kappa * 5 - 1) < 0.25)
+    for k in blends:
+        a, b, c = pieces[k - 1].curve, pieces[k].curve, pieces[k + 1].curve
+        end, start = np.array([a.length]), np.array([0.0])
+        for x, y in ((a.point(end), b.point(start)), (a.tangent(end), b.tangent(start)),
+                     (a.curvature_vector(end), b.curvature_vector(start)),
+                     (b.point(np.array([b.length])), c.point(start)),
+                     (b.tangent(np.array([b.length])), c.tangent(start)),
+                     (b.curvature_vector(np.array([b.length])), c.curvature_vector(start))):
+            assert np.abs(x - y).max() < 1e-9
     v = cols["v"]
     inside = cols["t"] < traj.duration * 0.9          # before the final stop
-    assert v[inside & (cols["t"] > 2.0)].min() > 20   # no stop at the corners
+    assert v[inside & (cols["t"] > 2.0)].min() > 10   # no stop at the corners
     q = joints(cols)
     assert np.abs(forward(ROBOT, q) - poses(cols)).max() < 1e-9
     dq = np.abs(np.diff(q, axis=0)) / np.diff(cols["t"])[:, None]

@@ -13,8 +13,8 @@ class GeometryError(ScaraError):
 
 
 from scaractl.geometry.arc import Arc  # noqa: E402
-from scaractl.geometry.blend import corner_trim, fillet  # noqa: E402
+from scaractl.geometry.blend import corner_path  # noqa: E402
 from scaractl.geometry.line import Line  # noqa: E402
 from scaractl.geometry.spline import Spline  # noqa: E402
 
-__all__ = ["Arc", "GeometryError", "Line", "Spline", "corner_trim", "fillet"]
+__all__ = ["Arc", "GeometryError", "Line", "Spline", "corner_path"]

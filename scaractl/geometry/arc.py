@@ -58,6 +58,10 @@ class Arc:
         th = self._angle(s)
         return -np.sin(th) * self.e1 + np.cos(th) * self.e2
 
+    def curvature_vector(self, s) -> np.ndarray:
+        """Curvature times the unit normal, (N, 3) [1/mm]: towards the centre, 1 / R long."""
+        return (self.center - self.point(s)) / self.radius**2
+
     def curvature(self, s) -> np.ndarray:
         return np.full(np.shape(s), 1.0 / self.radius)
 

@@ -1,38 +1,77 @@
-"""Tangent blends that round a corner (ZONE): the fillet arc between two lines, and the
-trim of any corner."""
+"""Corner paths (ZONE): curvature-continuous (G2) quintics that round a corner.
+
+A corner path leaves the incoming curve ``d`` mm before the programmed corner and joins the
+outgoing one ``d`` mm after it (arc length along each curve). It is the quintic Hermite
+P(u), u in [0, 1], with
+  P(0) = p_a, P'(0) = L t_a, P''(0) = L^2 k_a,    P(1) = p_b, P'(1) = L t_b, P''(1) = L^2 k_b,
+t the unit tangents and k the curvature vectors (k n) of the neighbours there: so position,
+tangent and curvature match at both ends, and the normal acceleration v^2 k never steps.
+Between two lines k_a = k_b = 0 and its Bezier points lie on the two lines, so the path
+stays in the triangle of the corner. The one free number, the end speed L of the parameter,
+is chosen from a few multiples of the chord for the highest speed the path allows,
+min(sqrt(A / k_max), cbrt(J / |dk/ds|_max)), among the candidates that stay within ``d`` of
+the corner (docs/motion.md).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from scaractl.geometry import GeometryError
-from scaractl.geometry.arc import Arc
+from scaractl.geometry.spline import Spline
+
+#: Candidate parameter speeds L, as multiples of the chord.
+_SCALES = np.geomspace(0.6, 3.0, 9)
+#: Points per candidate at which curvature, its rate and the distance to the corner are checked.
+_POINTS = 97
+#: The quintic Hermite basis: row i holds the ascending coefficients of the i-th basis
+#: function (p0, p0', p0'', p1, p1', p1'').
+_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, .5, -1.5, 1.5, -.5],
+                   [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, .5, -1, .5]])
 
 
-def fillet(corner, d_in, d_out, radius: float) -> tuple[Arc, float]:
-    """The arc of ``radius`` [mm] tangent to both lines of a corner, and the trim [mm].
-
-    ``d_in`` / ``d_out``: unit directions of the lines into and out of ``corner``. The arc
-    starts ``trim`` before the corner on the first line and ends ``trim`` after it on the
-    second, with trim = radius * tan(theta / 2), theta the turning angle.
-    """
-    d_in, d_out = np.asarray(d_in, float), np.asarray(d_out, float)
-    cos_t = float(np.clip(d_in @ d_out, -1.0, 1.0))
-    theta = float(np.arccos(cos_t))
-    trim = corner_trim(d_in, d_out, radius)
-    start = np.asarray(corner, float) - trim * d_in
-    normal = d_out - cos_t * d_in
-    normal /= np.linalg.norm(normal)
-    center = start + radius * normal
-    return Arc(center, radius, -normal, d_in, theta), float(trim)
+def _derivatives(coeffs: np.ndarray, u: np.ndarray) -> list[np.ndarray]:
+    """P, P', P'', P''' of quintics ``coeffs`` (..., 6, 3) at ``u`` (m,): each (..., m, 3)."""
+    out = []
+    c = coeffs
+    for _ in range(4):
+        powers = u[:, None] ** np.arange(c.shape[-2])          # (m, k)
+        out.append(np.einsum("mk,...kx->...mx", powers, c))
+        c = c[..., 1:, :] * np.arange(1, c.shape[-2])[:, None]
+    return out
 
 
-def corner_trim(d_in, d_out, radius: float) -> float:
-    """How far before and after a corner its blend starts and ends [mm]: radius tan(theta/2),
-    theta the angle between the unit tangents ``d_in`` and ``d_out``."""
-    cos_t = float(np.clip(np.asarray(d_in, float) @ np.asarray(d_out, float), -1.0, 1.0))
-    theta = float(np.arccos(cos_t))
-    if theta > np.radians(179.0):
-        raise GeometryError(f"the path turns back ({np.degrees(theta):.1f} deg): "
-                            "such a corner cannot be rounded")
-    return float(radius * np.tan(theta / 2.0))
+def curvature_and_rate(coeffs: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Curvature k [1/mm] and its arc-length rate |dk/ds| [1/mm^2] of quintics at ``u``."""
+    _, d1, d2, d3 = _derivatives(coeffs, u)
+    speed = np.linalg.norm(d1, axis=-1)
+    cross = np.cross(d1, d2)
+    size = np.linalg.norm(cross, axis=-1)
+    kappa = size / speed**3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along = np.where(size > 0, np.sum(np.cross(d1, d3) * cross, axis=-1) / size, 0.0)
+    rate = (along / speed**3 - 3.0 * size * np.sum(d1 * d2, axis=-1) / speed**5) / speed
+    return kappa, np.abs(rate)
+
+
+def corner_path(p_a, t_a, k_a, p_b, t_b, k_b, corner, d: float, accel: float, jerk: float):
+    """The G2 corner path from ``p_a`` (tangent ``t_a``, curvature vector ``k_a``) to ``p_b``,
+    within ``d`` [mm] of ``corner``: a :class:`Spline`, or None if no candidate stays there.
+    ``accel`` [mm/s^2] and ``jerk`` [mm/s^3] rank the candidates by the speed they allow."""
+    p_a, t_a, k_a, p_b, t_b, k_b, corner = (np.asarray(x, float) for x in
+                                            (p_a, t_a, k_a, p_b, t_b, k_b, corner))
+    chord = float(np.linalg.norm(p_b - p_a))
+    if chord < 1e-9:
+        return None
+    L = (_SCALES * chord)[:, None]
+    ends = np.stack(np.broadcast_arrays(p_a, L * t_a, L * L * k_a, p_b, L * t_b, L * L * k_b), axis=1)
+    coeffs = np.einsum("ik,nix->nkx", _BASIS, ends)         # (candidates, 6, 3) ascending
+    u = np.linspace(0.0, 1.0, _POINTS)
+    points = _derivatives(coeffs, u)[0]
+    inside = np.max(np.linalg.norm(points - corner, axis=-1), axis=-1) <= d * (1 + 1e-9) + 1e-12
+    if not inside.any():
+        return None
+    kappa, rate = curvature_and_rate(coeffs, u)
+    with np.errstate(divide="ignore"):
+        speed = np.minimum(np.sqrt(accel / kappa.max(axis=-1)), np.cbrt(jerk / rate.max(axis=-1)))
+    best = int(np.argmax(np.where(inside, speed, -1.0)))
+    return Spline.polynomial(coeffs[best])

@@ -32,6 +32,10 @@ class Line:
         s = np.asarray(s, dtype=float)
         return np.broadcast_to(self.direction, s.shape + (3,)).copy()
 
+    def curvature_vector(self, s) -> np.ndarray:
+        """Curvature times the unit normal, (N, 3) [1/mm]: zero on a line."""
+        return np.zeros(np.shape(s) + (3,))
+
     def curvature(self, s) -> np.ndarray:
         return np.zeros(np.shape(s))
 

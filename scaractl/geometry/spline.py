@@ -13,7 +13,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 from scaractl.geometry import GeometryError
 
@@ -27,8 +27,8 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 class Spline:
     """A C2 cubic spline through ``points`` (K, 3) [mm], evaluated by arc length.
 
-    :meth:`hermite` makes the cubic between two points with given tangents (a corner
-    blend); :meth:`trimmed` the same curve without a head and a tail.
+    :meth:`polynomial` makes a polynomial curve (a corner path); :meth:`trimmed` the same
+    curve without a head and a tail.
     """
 
     def __init__(self, points) -> None:
@@ -40,22 +40,13 @@ class Spline:
         self._setup(pts, u, CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural"))
 
     @classmethod
-    def hermite(cls, p0, t0, p1, t1) -> "Spline":
-        """The cubic from ``p0`` to ``p1`` [mm] leaving along the unit tangent ``t0`` and
-        arriving along ``t1``. The parameter runs over the chord c; the end derivatives have
-        the length (theta/2) / sin(theta/2), theta the angle between the tangents, which makes
-        the cubic nearly the circular arc of the same ends and tangents."""
-        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
-        t0, t1 = np.asarray(t0, float), np.asarray(t1, float)
-        chord = float(np.linalg.norm(p1 - p0))
-        if chord < 1e-9:
-            raise GeometryError("a blend needs two distinct points")
-        half = float(np.arccos(np.clip(t0 @ t1, -1.0, 1.0))) / 2.0
-        scale = half / np.sin(half) if half > 1e-6 else 1.0
-        u = np.array([0.0, chord])
-        curve = CubicHermiteSpline(u, np.stack([p0, p1]), np.stack([t0, t1]) * scale)
+    def polynomial(cls, coeffs) -> "Spline":
+        """The polynomial curve sum_k coeffs[k] u^k, u in [0, 1] (``coeffs`` (k, 3)
+        ascending; a corner path), by arc length."""
+        c = np.asarray(coeffs, dtype=float)
+        curve = PPoly(c[::-1][:, None, :], np.array([0.0, 1.0]))
         self = cls.__new__(cls)
-        self._setup(np.stack([p0, p1]), u, curve)
+        self._setup(np.stack([c[0], c.sum(axis=0)]), np.array([0.0, 1.0]), curve)
         return self
 
     def _setup(self, points, knots, curve) -> None:
@@ -125,6 +116,14 @@ class Spline:
     def tangent(self, s) -> np.ndarray:
         d = self.d1(self.parameter(s))
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def curvature_vector(self, s) -> np.ndarray:
+        """Curvature times the unit normal, (N, 3) [1/mm]: C'' without its tangential part,
+        over |C'|^2."""
+        u = self.parameter(s)
+        d1, d2 = self.d1(u), self.d2(u)
+        n2 = np.sum(d1 * d1, axis=-1, keepdims=True)
+        return (d2 - d1 * np.sum(d1 * d2, axis=-1, keepdims=True) / n2) / n2
 
     def curvature(self, s) -> np.ndarray:
         u = self.parameter(s)

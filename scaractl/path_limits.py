@@ -1,0 +1,141 @@
+"""What a path piece allows: the speed cap and the tangential limits that keep the tool centre
+point and every joint within their limits on the whole piece.
+
+Along a Cartesian piece every coordinate y (the TCP's position, each joint) is a function of
+the path length s, so with the path speed v, acceleration a and jerk j (time derivatives of s)
+  y'   = y_s v
+  y''  = y_ss v^2 + y_s a
+  y''' = y_sss v^3 + 3 y_ss v a + y_s j
+(subscripts: derivatives by s). For the TCP, y_s is the unit tangent, y_ss the curvature
+vector k n (normal to it) and y_sss = k' n - k^2 t + k tau b; for the joints they come from
+the inverse kinematics (the Jacobian, in closed form, then differences along s).
+
+The piece is given a speed cap v_c and tangential limits A_t, J_t such that every bound holds
+at every point for any speed plan within them (triangle inequality, except the TCP's
+acceleration, whose parts are orthogonal):
+  v_c:  |y_s| v_c <= V,   |y_ss| v_c^2 <= F_ACCEL A,   |y_sss| v_c^3 <= F_JERK J
+  A_t:  |y_ss| v_c^2 + |y_s| A_t <= A  (TCP: sqrt(A_t^2 + (k v_c^2)^2) <= A),
+        3 |y_ss| v_c A_t <= F_COUPLE J
+  J_t:  |y_sss| v_c^3 + 3 |y_ss| v_c A_t + |y_s| J_t <= J
+On a straight line the TCP terms vanish and the plan keeps the program's ACCEL and JERK.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scaractl.kinematics.robot import JOINTS, Robot
+from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
+
+#: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
+#: cap speed; the rest is left to the tangential speed changes.
+F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
+#: Points along a piece at which its derivatives are taken: at most this spacing [mm] ...
+SPACING = 0.25
+#: ... and at least / at most this many.
+MIN_POINTS, MAX_POINTS = 65, 8193
+GROUPS = ("TCP", *JOINTS)
+
+
+@dataclass(frozen=True)
+class PathRates:
+    """Derivatives by path length at points ``s`` [mm] of a piece: the TCP's (3, n) ``r1``
+    (unit tangent), ``r2`` (curvature vector) [1/mm], ``r3`` [1/mm^2]; the joints' (4, n)
+    ``q1``, ``q2``, ``q3`` [deg/mm, deg/mm^2, deg/mm^3; j3 mm/mm...]."""
+
+    s: np.ndarray
+    r1: np.ndarray
+    r2: np.ndarray
+    r3: np.ndarray
+    q1: np.ndarray
+    q2: np.ndarray
+    q3: np.ndarray
+
+    def magnitudes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """|y_s|, |y_ss|, |y_sss| per group (TCP, j1..j4): each (5, n)."""
+        norm = lambda r: np.linalg.norm(r, axis=0)[None]
+        return (np.vstack([norm(self.r1), np.abs(self.q1)]),
+                np.vstack([norm(self.r2), np.abs(self.q2)]),
+                np.vstack([norm(self.r3), np.abs(self.q3)]))
+
+
+def path_rates(robot: Robot, piece) -> PathRates:
+    """The derivatives of a Cartesian piece's TCP and joints by path length (vectorized)."""
+    length = piece.length
+    n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(length / SPACING) + 1)))
+    s = np.linspace(0.0, length, n)
+    curve = piece.curve
+    xyz, r1, r2 = curve.point(s).T, curve.tangent(s).T, curve.curvature_vector(s).T
+    h = s[1] - s[0]
+    r3 = np.gradient(r2, h, axis=1, edge_order=2)
+    ik = planar_inverse(robot, xyz[0], xyz[1], HAND_SIGN[piece.hand])
+    w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
+    slope = (piece.phi1 - piece.phi0) / length
+    q1 = np.vstack([w1, w2, r1[2], slope - w1 - w2])
+    q2 = np.gradient(q1, h, axis=1, edge_order=2)
+    q3 = np.gradient(q2, h, axis=1, edge_order=2)
+    return PathRates(s, r1, r2, r3, q1, q2, q3)
+
+
+@dataclass(frozen=True)
+class PieceLimits:
+    """``speed`` cap [mm/s], tangential ``accel`` / ``decel`` [mm/s^2] and ``jerk`` [mm/s^3];
+    ``reason``: what set the cap ("" if nothing did), e.g. "j2 speed", "TCP acceleration"."""
+
+    speed: float
+    accel: float
+    decel: float
+    jerk: float
+    reason: str = ""
+
+
+def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
+                 top: float) -> PieceLimits:
+    """The limits of one piece whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
+    [mm/s^3] (the program's), its joints the robot's; ``top``: the highest feed it may be
+    given [mm/s] (a cap above it costs nothing, so the budgets are taken at the lower)."""
+    m1, m2, m3 = rates.magnitudes()
+    a_lim = np.array([min(accel, decel), *robot.joint_accel])[:, None]
+    j_lim = np.array([jerk, *robot.joint_jerk])[:, None]
+    v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        caps = np.stack([np.where(m1 > 0, v_lim / m1, np.inf),
+                         np.where(m2 > 0, np.sqrt(F_ACCEL * a_lim / m2), np.inf),
+                         np.where(m3 > 0, np.cbrt(F_JERK * j_lim / m3), np.inf)])   # (3, 5, n)
+    per = caps.min(axis=2)
+    kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
+    v = float(per[kind, group])
+    reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
+    v_c = min(v, top)
+
+    # tangential acceleration: the TCP's parts are orthogonal, the joints' add up
+    normal = m2[0] * v_c * v_c
+    tcp_acc = np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)).min()
+    tcp_dec = np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)).min()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        joint = np.where(m1[1:] > 0, (a_lim[1:] - m2[1:] * v_c * v_c) / m1[1:], np.inf).min()
+        couple = np.where(m2 * v_c > 0, F_COUPLE * j_lim / (3.0 * m2 * v_c), np.inf).min()
+    a_t = min(tcp_acc, joint, couple)
+    d_t = min(tcp_dec, joint, couple)
+    left = j_lim - m3 * v_c**3 - 3.0 * m2 * v_c * max(a_t, d_t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        j_t = np.where(m1 > 0, left / m1, np.inf).min()
+    j_t = min(float(j_t), jerk)
+    return PieceLimits(v, float(min(a_t, accel)), float(min(d_t, decel)), j_t, reason)
+
+
+def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float,
+                 jerk: float) -> tuple[float, str]:
+    """The speed [mm/s] at a tangent junction whose curvature (or joint curvature) steps, so
+    that the acceleration step v^2 |dy_ss| shows as at most half the jerk limit in one cycle
+    of ``cycle`` [s] (the sampled jerk); and what set it ("" if nothing did)."""
+    step = np.concatenate([[np.linalg.norm(before.r2[:, -1] - after.r2[:, 0])],
+                           np.abs(before.q2[:, -1] - after.q2[:, 0])])
+    j_lim = np.array([jerk, *robot.joint_jerk])
+    with np.errstate(divide="ignore"):
+        caps = np.where(step > 1e-12, np.sqrt(0.5 * j_lim * cycle / step), np.inf)
+    k = int(np.argmin(caps))
+    return float(caps[k]), (f"{GROUPS[k]} jerk at the curvature step" if np.isfinite(caps[k]) else "")
