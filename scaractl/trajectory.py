@@ -261,15 +261,19 @@ class _Builder:
             head, tail = trims[k]
             if head or tail:
                 slope = (p.phi1 - p.phi0) / p.length
-                p = replace(p, curve=p.curve.trimmed(head, tail), phi0=p.phi0 + slope * head,
-                            phi1=p.phi1 - slope * tail, s_offset=p.s_offset + head)
-            result.append(p)
+                rest = p.length - head - tail
+                p = replace(p, curve=p.curve.trimmed(head, tail) if rest > 1e-9 else None,
+                            phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
+                            s_offset=p.s_offset + head)
+            if p.curve is not None or not p.cartesian:   # a piece taken whole by its corners
+                result.append(p)                         # leaves them meeting, G2
             if k in blends:
                 curve, d = blends[k]
                 nxt = pieces[k + 1]
                 nslope = (nxt.phi1 - nxt.phi0) / nxt.length
                 blend = PathPiece(SPLINE, p.move, curve, p.phi1, nxt.phi0 + nslope * d,
-                                  s_offset=p.s_offset + p.length, hand=p.hand)
+                                  s_offset=p.s_offset + (p.length if p.curve is not None else 0.0),
+                                  hand=p.hand)
                 self.check_piece(blend, moves[p.move])
                 result.append(blend)
         return result
