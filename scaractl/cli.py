@@ -115,6 +115,7 @@ def check(program: Path = typer.Argument(..., help="Program file (.scr)."),
     changes = f", {len(prog.feed_changes)} timed feed change(s)" if prog.feed_changes else ""
     out.print(f"{program}: ok: {len(prog.moves)} moves ({parts}){changes}, "
               f"cycle {prog.cycle * 1e3:g} ms, motion {result.duration:.3f} s")
+    print_notes(result.trajectory)
 
 
 @app.command()
@@ -138,6 +139,7 @@ def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
         out.print_json(json.dumps(summary))
         return
     out.print(summary_table(summary))
+    print_notes(result.trajectory)
     if output is not None:
         out.print(f"wrote {summary['samples']} rows to {output}")
 
@@ -381,6 +383,26 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
                   + (f"; jitter {server.jitter.as_json()}" if realtime else ""), soft_wrap=True)
 
     asyncio.run(main())
+
+
+#: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).
+NOTES_SHOWN = 10
+
+
+def print_notes(traj) -> None:
+    """The planner's notes on stderr, as the compiler's diagnostics (the first
+    :data:`NOTES_SHOWN` in full, then how many of each kind follow)."""
+    notes = traj.notes
+    for note in notes[:NOTES_SHOWN]:
+        err.print(note.render(traj.program.path, traj.program.source), markup=False,
+                  soft_wrap=True)
+    rest = notes[NOTES_SHOWN:]
+    if rest:
+        counts = {}
+        for note in rest:
+            counts[note.code] = counts.get(note.code, 0) + 1
+        err.print(f"... and {len(rest)} more notes (" + ", ".join(
+            f"{n} {code}" for code, n in counts.items()) + "; --json lists them all)")
 
 
 def summary_table(summary: dict) -> Table:

@@ -57,6 +57,7 @@ class Diagnostic:
     span: Span | None
     hint: str | None = None
     severity: str = "error"
+    code: str | None = None      # notes: what the planner changed ("zone-reduced", ...)
 
     def render(self, path: str | Path | None, source: str | None) -> str:
         """``file:line:col: error: message``, the source line and a caret under the span."""

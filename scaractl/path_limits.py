@@ -73,8 +73,7 @@ def path_rates(robot: Robot, piece) -> PathRates:
     r3 = np.gradient(r2, h, axis=1, edge_order=2)
     ik = planar_inverse(robot, xyz[0], xyz[1], HAND_SIGN[piece.hand])
     w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
-    slope = (piece.phi1 - piece.phi0) / length
-    q1 = np.vstack([w1, w2, r1[2], slope - w1 - w2])
+    q1 = np.vstack([w1, w2, r1[2], piece.phi_rate(s) - w1 - w2])
     q2 = np.gradient(q1, h, axis=1, edge_order=2)
     q3 = np.gradient(q2, h, axis=1, edge_order=2)
     return PathRates(s, r1, r2, r3, q1, q2, q3)

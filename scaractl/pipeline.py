@@ -17,7 +17,7 @@ from scaractl.export import check_format, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.stream import Sampler
-from scaractl.trajectory import JOINT, Trajectory, build
+from scaractl.trajectory import JOINT, NOTE_CODES, Trajectory, build
 
 #: Show a progress bar from this many rows on.
 PROGRESS_ROWS = 2_000_000
@@ -47,6 +47,10 @@ class RunResult:
             "samples": st.samples,
             "moves": len(traj.program.moves),
             "segments": len(traj.pieces),
+            "note_counts": {code: sum(n.code == code for n in traj.notes) for code in NOTE_CODES},
+            "notes": [{"line": n.span.line if n.span else None,
+                       "column": n.span.column if n.span else None,
+                       "code": n.code, "message": n.message} for n in traj.notes],
             "path_speed_peak": st.path_speed,
             "path_accel_peak": st.path_accel,
             "path_jerk_peak": st.path_jerk_sampled,

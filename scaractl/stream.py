@@ -20,6 +20,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
+from scaractl.planning.profile import horner
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
 from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory, leaves_reach
 
@@ -59,8 +60,7 @@ class _Tables:
     move: np.ndarray
     line: np.ndarray
     s_offset: np.ndarray
-    phi0: np.ndarray
-    phi_slope: np.ndarray
+    phi: np.ndarray           # (6, n): tool yaw in s, ascending [deg, deg/mm, ...]
     hand: np.ndarray          # +1 lefty, -1 righty
     p0: np.ndarray            # (3, n): line start | arc centre
     e1: np.ndarray            # (3, n): line direction | arc start direction
@@ -69,12 +69,13 @@ class _Tables:
     q0: np.ndarray            # (4, n): joint moves
     dq: np.ndarray            # (4, n)
     splines: dict = field(default_factory=dict)
+    curved_yaw: bool = False  # some piece's yaw is a polynomial (a corner path's)
 
     @classmethod
     def of(cls, traj: Trajectory) -> "_Tables":
         n = len(traj.pieces)
         t = cls(np.zeros(n, np.int8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n),
-                np.zeros(n), np.zeros(n), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
+                np.zeros((6, n)), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
                 np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)))
         moves = traj.program.moves
         for k, p in enumerate(traj.pieces):
@@ -83,7 +84,11 @@ class _Tables:
             if p.kind == JOINT:
                 t.q0[:, k], t.dq[:, k] = p.q0, p.dq
                 continue
-            t.phi0[k], t.phi_slope[k] = p.phi0, (p.phi1 - p.phi0) / p.length
+            if p.phi_coeffs is None:
+                t.phi[:2, k] = p.phi0, (p.phi1 - p.phi0) / p.length
+            else:
+                t.phi[:, k] = p.phi_coeffs
+                t.curved_yaw = True
             c = p.curve
             if p.kind == LINE:
                 t.p0[:, k], t.e1[:, k] = c.start, c.direction
@@ -279,8 +284,13 @@ class Sampler:
         (:func:`~scaractl.kinematics.scara.planar_inverse`). Each result a 4-tuple of rows."""
         tab, robot = self.tables, self.traj.robot
         (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s)
-        slope = np.take(tab.phi_slope, sec)
-        phi = np.take(tab.phi0, sec) + slope * s
+        if tab.curved_yaw:
+            c = np.take(tab.phi, sec, axis=1)
+            phi = horner(c.T, s)
+            slope = horner((c[1:] * np.arange(1.0, 6.0)[:, None]).T, s)
+        else:
+            slope = np.take(tab.phi[1], sec)
+            phi = np.take(tab.phi[0], sec) + slope * s
         ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
         if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
             self._reach_error(sec, np.stack([x, y, z]), np.abs(ik.c2) > 1.0 + 1e-9)

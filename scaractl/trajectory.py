@@ -14,6 +14,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, Span
 from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
+from scaractl.geometry.blend import HERMITE_BASIS as _BASIS
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
@@ -27,6 +28,9 @@ TANGENT_TOLERANCE = math.radians(0.1)
 TURN_BACK = math.radians(179.0)
 #: A zone shrunk below this is no zone: the corner is an exact stop [mm].
 NEGLIGIBLE_ZONE = 1e-3
+#: What the notes of a trajectory say (``Diagnostic.code``): a zone shrunk to fit, a corner made
+#: an exact stop, a move slowed below its feed by a limit, a junction passed slower.
+NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 
@@ -37,7 +41,9 @@ LINE, ARC, SPLINE, JOINT = 0, 1, 2, 3
 class PathPiece:
     """The geometry of one speed section.
 
-    Cartesian pieces: ``curve`` and the tool yaw ``phi0`` -> ``phi1`` [deg], linear in s.
+    Cartesian pieces: ``curve`` and the tool yaw ``phi0`` -> ``phi1`` [deg], linear in s, or on
+    a corner path the quintic ``phi_coeffs`` in s (ascending) that meets its neighbours' yaw
+    rates with no step in the rate or its derivative.
     Joint pieces (MOVJ, WAIT): joints ``q0 + dq * u`` for progress u in [0, 1].
     ``move``: index of the program's move; ``s_offset``: where along that move it starts.
     """
@@ -52,6 +58,21 @@ class PathPiece:
     s_offset: float = 0.0
     hand: str = "lefty"
     j1_start: float = 0.0
+    phi_coeffs: tuple[float, ...] | None = None
+
+    def phi(self, s) -> np.ndarray:
+        """Tool yaw at path lengths ``s`` [deg]."""
+        s = np.asarray(s, dtype=float)
+        if self.phi_coeffs is None:
+            return self.phi0 + (self.phi1 - self.phi0) * s / self.length
+        return np.polynomial.polynomial.polyval(s, self.phi_coeffs)
+
+    def phi_rate(self, s) -> np.ndarray:
+        """d phi / ds at path lengths ``s`` [deg/mm]."""
+        s = np.asarray(s, dtype=float)
+        if self.phi_coeffs is None:
+            return np.full(s.shape, (self.phi1 - self.phi0) / self.length)
+        return np.polynomial.polynomial.polyval(s, np.polynomial.polynomial.polyder(self.phi_coeffs))
 
     @property
     def length(self) -> float:
@@ -160,8 +181,8 @@ class _Builder:
         pieces = self.blend(pieces)
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
-            self.note(move, f"speed lowered to {speed:.3f} mm/s (feed {move.feed:g} mm/s) "
-                            f"by the {reason} limit")
+            self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
+                                             f"{move.feed:g} mm/s) by the {reason} limit")
         caps = self.caps(pieces, sections)
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
@@ -208,8 +229,7 @@ class _Builder:
         """IK along the piece, every CHECK_SPACING mm: reach and joint limits. Returns the end joints."""
         n = max(16, int(math.ceil(piece.length / CHECK_SPACING)) + 1)
         s = np.linspace(0.0, piece.length, n)
-        poses = np.column_stack([piece.curve.point(s),
-                                 piece.phi0 + (piece.phi1 - piece.phi0) * s / piece.length])
+        poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
         q, ok = inverse(self.robot, poses, piece.hand, piece.j1_start)
         if not ok.all():
             raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]))
@@ -236,8 +256,8 @@ class _Builder:
                 continue
             where = f"the corner after line {move.line}"
             if turn > TURN_BACK:
-                self.note(move, f"exact stop at {where}: the path turns back "
-                                f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
+                self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
+                          f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
                 continue
             d = min(move.zone, a.length / 2, b.length / 2)
             by_length = d < move.zone
@@ -247,13 +267,14 @@ class _Builder:
                 if curve is None:
                     d, by_length = d / 2, False
             if curve is None:
-                self.note(move, f"exact stop at {where}: ZONE {move.zone:g} mm shrinks to nothing "
-                                "there (the corner path cannot stay within it)")
+                self.note(move, "exact-stop", f"exact stop at {where}: ZONE {move.zone:g} mm "
+                          "shrinks to nothing there (the corner path cannot stay within it)")
                 continue
             if d < move.zone:
                 why = (f"half of the {min(a.length, b.length):.3f} mm piece beside it" if by_length
                        else "the corner path stays within it")
-                self.note(move, f"ZONE {move.zone:g} mm reduced to {d:.3f} mm at {where}: {why}")
+                self.note(move, "zone-reduced",
+                          f"ZONE {move.zone:g} mm reduced to {d:.3f} mm at {where}: {why}")
             trims[k][1] = trims[k + 1][0] = d
             blends[k] = curve, d
         result = []
@@ -270,10 +291,13 @@ class _Builder:
             if k in blends:
                 curve, d = blends[k]
                 nxt = pieces[k + 1]
+                slope = (pieces[k].phi1 - pieces[k].phi0) / pieces[k].length
                 nslope = (nxt.phi1 - nxt.phi0) / nxt.length
-                blend = PathPiece(SPLINE, p.move, curve, p.phi1, nxt.phi0 + nslope * d,
+                phi_end = nxt.phi0 + nslope * d
+                blend = PathPiece(SPLINE, p.move, curve, p.phi1, phi_end,
                                   s_offset=p.s_offset + (p.length if p.curve is not None else 0.0),
-                                  hand=p.hand)
+                                  hand=p.hand, phi_coeffs=yaw_blend(p.phi1, slope, phi_end, nslope,
+                                                                    curve.length))
                 self.check_piece(blend, moves[p.move])
                 result.append(blend)
         return result
@@ -286,8 +310,9 @@ class _Builder:
                            b.curve.tangent(s_b)[0], b.curve.curvature_vector(s_b)[0],
                            a.curve.point(np.array([a.length]))[0], d, move.accel, move.jerk)
 
-    def note(self, move: Move, message: str) -> None:
-        self.notes.append(Diagnostic(message, move.span, severity="note"))
+    def note(self, move: Move, code: str, message: str) -> None:
+        """A change the planner made to honour the limits (one of :data:`NOTE_CODES`)."""
+        self.notes.append(Diagnostic(message, move.span, severity="note", code=code))
 
     def section(self, p: PathPiece) -> SpeedSection:
         move = self.program.moves[p.move]
@@ -336,7 +361,7 @@ class _Builder:
             tb = b.curve.tangent(np.array([0.0]))[0]
             if _angle(ta, tb) > TANGENT_TOLERANCE:
                 continue
-            if abs((a.phi1 - a.phi0) / a.length - (b.phi1 - b.phi0) / b.length) > 1e-9:
+            if abs(float(a.phi_rate(a.length)) - float(b.phi_rate(0.0))) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             cap = min(sections[k - 1].cruise(), sections[k].cruise())
             move = moves[b.move]
@@ -344,10 +369,18 @@ class _Builder:
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
             if step < cap:
                 cap = step
-                self.note(move, f"junction speed capped at {cap:.3f} mm/s where line "
-                                f"{moves[a.move].line} meets line {move.line}: {reason}")
+                self.note(move, "junction-capped", f"junction speed capped at {cap:.3f} mm/s "
+                          f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
+
+
+def yaw_blend(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length: float):
+    """The tool yaw along a corner path of ``length`` [mm]: the quintic in s from ``phi_a``
+    [deg] at rate ``rate_a`` [deg/mm] to ``phi_b`` at ``rate_b``, with d2phi/ds2 = 0 at both
+    ends (so j4's speed and acceleration stay continuous). Ascending coefficients in s."""
+    u = _BASIS.T @ np.array([phi_a, rate_a * length, 0.0, phi_b, rate_b * length, 0.0])
+    return tuple((u / length ** np.arange(6)).tolist())
 
 
 def _angle(u, v) -> float:

@@ -25,7 +25,7 @@ _SCALES = np.geomspace(0.6, 3.0, 9)
 _POINTS = 97
 #: The quintic Hermite basis: row i holds the ascending coefficients of the i-th basis
 #: function (p0, p0', p0'', p1, p1', p1'').
-_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, .5, -1.5, 1.5, -.5],
+HERMITE_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, .5, -1.5, 1.5, -.5],
                    [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, .5, -1, .5]])
 
 
@@ -63,8 +63,13 @@ def corner_path(p_a, t_a, k_a, p_b, t_b, k_b, corner, d: float, accel: float, je
     if chord < 1e-9:
         return None
     L = (_SCALES * chord)[:, None]
-    ends = np.stack(np.broadcast_arrays(p_a, L * t_a, L * L * k_a, p_b, L * t_b, L * L * k_b), axis=1)
-    coeffs = np.einsum("ik,nix->nkx", _BASIS, ends)         # (candidates, 6, 3) ascending
+    # about p_a: the coefficients are then of the corner's size, not of the workspace's, and
+    # the end derivatives keep their digits on a corner a few micrometres wide
+    zero = np.zeros(3)
+    ends = np.stack(np.broadcast_arrays(zero, L * t_a, L * L * k_a, p_b - p_a, L * t_b, L * L * k_b),
+                    axis=1)
+    coeffs = np.einsum("ik,nix->nkx", HERMITE_BASIS, ends)         # (candidates, 6, 3) ascending
+    coeffs[:, 0] += p_a
     u = np.linspace(0.0, 1.0, _POINTS)
     points = _derivatives(coeffs, u)[0]
     inside = np.max(np.linalg.norm(points - corner, axis=-1), axis=-1) <= d * (1 + 1e-9) + 1e-12

@@ -1,0 +1,297 @@
+"""Smooth at the tool and at the motors: what a drive sees on every row.
+
+Each case is judged by the sampled stream, as a drive would see it: the TCP's acceleration
+and jerk (second and third differences of x, y, z) against ACCEL / DECEL and JERK on the rows
+of Cartesian moves, every joint's speed, acceleration and jerk against the robot file's
+limits on all rows, at 1 ms and 4 ms. The figures in the docstrings are main's before this
+work, measured the same way.
+"""
+
+import numpy as np
+import pytest
+
+from limits import stream_ratios
+from scaractl.errors import ProgramError
+from scaractl.kinematics.robot import default_robot
+from scaractl.kinematics.scara import forward
+from scaractl.lang import compile_program
+from scaractl.planning.profile import horner
+from scaractl.stream import sample_all
+from scaractl.trajectory import SPLINE, build
+
+ROBOT = default_robot()
+CYCLES = (0.001, 0.004)
+#: A sampled figure may exceed its limit by this factor (the issue's measure).
+SLACK = 1.05
+
+
+def run(text: str, cycle: float):
+    traj = build(compile_program(text, path="t.scr"), cycle=cycle)
+    cols = sample_all(traj)
+    return traj, cols, stream_ratios(traj, cols, ROBOT)
+
+
+def assert_within(ratios: dict, jerk: bool = True) -> None:
+    for name, value in ratios.items():
+        if jerk or "jerk" not in name:
+            assert value <= SLACK, (name, value)
+
+
+def poses(cols):
+    return np.column_stack([cols[c] for c in ("x", "y", "z", "phi")])
+
+
+def joints(cols):
+    return np.column_stack([cols[c] for c in ("j1", "j2", "j3", "j4")])
+
+
+SQUARE = """JERK 50000
+ACCEL 500
+DECEL 500
+SPEED 80
+ZONE 10
+START (250, -50, 50, 0)
+MOVL (350, -50, 50, 0)
+MOVL (350, 50, 50, 0)
+MOVL (250, 50, 50, 0)
+MOVL (250, -50, 50, 0) ZONE=0
+"""
+
+STADIUM = """JERK 50000
+ACCEL 500
+DECEL 500
+SPEED 100
+START (250, -50, 50, 0)
+MOVL (330, -50, 50, 0)
+MOVC (380, 0, 50, 0) (330, 50, 50, 0)
+MOVL (250, 50, 50, 0)
+MOVC (200, 0, 50, 0) (250, -50, 50, 0)
+"""
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_square_at_zone_10_is_smooth_at_the_tool_and_the_motors(cycle):
+    """Before: TCP jerk 333 975 mm/s^3 at 1 ms (6.7 JERK), j2's jerk 9.6x its limit: the
+    circular fillet switched its curvature 1 / ZONE on in one cycle."""
+    traj, cols, ratios = run(SQUARE, cycle)
+    assert_within(ratios)
+    assert sum(p.kind == SPLINE for p in traj.pieces) == 3          # three corner paths
+    corner_rows = np.hypot(cols["x"] - 350, cols["y"] + 50) < 10
+    assert cols["v"][corner_rows].min() > 20                        # passed, not stopped
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_stadium_line_arc_junctions_are_capped(cycle):
+    """Before: TCP jerk 132 438 mm/s^3 at 1 ms (2.6 JERK): v^2 / R switched on where each
+    line meets its tangent half circle. Now the junction speed keeps v^2 dk within JERK Ts
+    / 2, and the note says so."""
+    traj, cols, ratios = run(STADIUM, cycle)
+    assert_within(ratios)
+    capped = [n for n in traj.notes if n.code == "junction-capped"]
+    assert len(capped) == 3 and all("TCP jerk" in n.message for n in capped)
+    assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() > 10
+
+
+def test_small_feed_step_keeps_the_quintic_within_jerk():
+    """Before: V=20 then V=19.995 at ACCEL 15 gave a 0.67 ms zone with a planned path jerk of
+    67 500 mm/s^3 under JERK 50 000: the paper's rule T = 2 |dv| / (k A)."""
+    text = ("JERK 50000\nACCEL 15\nDECEL 15\nSTART (250, 0, 50, 0)\nMOVL (300, 0, 50, 0) V=20\n"
+            "MOVL (350, 0, 50, 0) V=19.995\n")
+    for cycle in CYCLES:
+        traj, cols, ratios = run(text, cycle)
+        assert traj.plan.profile.jerk_bound() <= 50000 * (1 + 1e-9)
+        assert np.abs(np.diff(cols["a"])).max() / cycle <= 50000 * SLACK
+        assert_within(ratios)
+
+
+def test_the_papers_rule_stays_reachable(tmp_path):
+    """``[quintic] jerk_limited = false`` in the robot file: the zone is the paper's again."""
+    from scaractl.kinematics.robot import load_robot
+    from importlib import resources
+
+    text = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text()
+    path = tmp_path / "paper.toml"
+    path.write_text(text.replace("jerk_limited = true", "jerk_limited = false"))
+    program = compile_program("JERK 50000\nACCEL 15\nDECEL 15\nSTART (250, 0, 50, 0)\n"
+                              "MOVL (300, 0, 50, 0) V=20\nMOVL (350, 0, 50, 0) V=19.995\n")
+    traj = build(program, load_robot(path))
+    assert traj.plan.profile.jerk_bound() == pytest.approx(1.5 * 15**2 / 0.005, rel=1e-6)
+
+
+def raster(passes: int, zone: float) -> str:
+    """Passes 80 mm long, 0.4 mm apart, each straight back from the last (179.4 deg)."""
+    lines = ["SPEED 100", "ACCEL 1000", "DECEL 1000", f"ZONE {zone}", "START (250, -100, 50, 0)"]
+    for k in range(passes):
+        lines.append(f"MOVL ({330 if k % 2 == 0 else 250}, {-100 + 0.4 * (k + 1):.4f}, 50, 0)")
+    return "\n".join(lines) + "\n"
+
+
+def test_raster_that_turns_back_runs_with_exact_stops():
+    """Before: "the path turns back: such a corner cannot be rounded"."""
+    traj, cols, ratios = run(raster(500, 2), 0.002)
+    stops = [n for n in traj.notes if n.code == "exact-stop"]
+    assert len(stops) == 499 and "turns back (179.4 deg)" in stops[0].message
+    times = traj.plan.section_times()
+    v = traj.plan.profile(times[1:, 0], 1)
+    assert np.abs(v).max() < 1e-9                                  # at rest at every turn
+    assert np.abs(poses(cols)[-1, :2] - [250, 100]).max() < 1e-9
+    assert_within(ratios)
+
+
+def test_zone_larger_than_its_moves_is_reduced_not_refused():
+    """Before: "ZONE 10 mm needs 400 mm of the 40 mm path". Now a zone is at most half of each
+    neighbouring move, and the note names the corner."""
+    text = ("SPEED 100\nACCEL 1000\nDECEL 1000\nZONE 30\nSTART (250, 0, 50, 0)\n"
+            "MOVL (278.28, 28.28, 50, 0)\nMOVL (306.56, 0, 50, 0)\nMOVL (334.84, 28.28, 50, 0)\n"
+            "MOVL (363.12, 0, 50, 0) ZONE=0\n")
+    for cycle in CYCLES:
+        traj, cols, ratios = run(text, cycle)
+        reduced = [n for n in traj.notes if n.code == "zone-reduced"]
+        assert [n.span.line for n in reduced] == [6, 7, 8]
+        assert "reduced to 19.997 mm" in reduced[0].message
+        assert_within(ratios)
+        # the middle lines are taken whole: the corner paths meet one another
+        assert [p.kind for p in traj.pieces] == [0, SPLINE, SPLINE, SPLINE, 0]
+    # and ZONE 10 between 40 mm moves fits as written
+    traj, _, _ = run(text.replace("ZONE 30", "ZONE 10"), 0.002)
+    assert not [n for n in traj.notes if n.code == "zone-reduced"]
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_joint_moves_keep_every_joint_within_its_jerk(cycle):
+    """Before: j2's sampled jerk 2.4x its limit on MOVJ (the quintic ignored jerk limits)."""
+    text = ("START (250, 0, 50, 0)\nMOVJ (250, 200, 80, 30)\nMOVJ (300, -100, 20, -30)\n"
+            "MOVJ J(-120, 130, 140, 300) VJ=100%\n")
+    for profile in ("quintic", "scurve", "trapezoid"):
+        traj = build(compile_program(text, path="t.scr"), profile=profile, cycle=cycle)
+        ratios = stream_ratios(traj, sample_all(traj), ROBOT)
+        assert_within(ratios, jerk=profile != "trapezoid")
+        assert ratios["joint_speed"] > 0.5           # and they do use the limits
+
+
+def line_points(cols, start, end) -> float:
+    """The largest distance of the rows from the line start-end [mm]."""
+    p, a, b = poses(cols)[:, :3], np.asarray(start, float), np.asarray(end, float)
+    d = (b - a) / np.linalg.norm(b - a)
+    rel = p - a
+    return float(np.linalg.norm(rel - np.outer(rel @ d, d), axis=1).max())
+
+
+@pytest.mark.parametrize("start, end, joint", [
+    ((166, -60, 50, 0), (166, 60, 50, 0), "j1"),        # past the base, j2 near its limit
+    ((399, -15, 50, 0), (399, 15, 50, 0), "j2"),        # across the stretched arm
+])
+def test_lines_near_singularities_are_slowed_on_the_path(start, end, joint):
+    """Before: joint speeds beyond the limits were a program error. Now the tool slows down
+    and stays on the line."""
+    text = (f"SPEED 1000\nACCEL 10000\nDECEL 10000\nJERK 200000\nSTART {start}\n"
+            f"MOVL {end}\n")
+    for cycle in CYCLES:
+        traj, cols, ratios = run(text, cycle)
+        assert_within(ratios)
+        assert line_points(cols, start[:3], end[:3]) < 1e-9
+        assert np.abs(forward(ROBOT, joints(cols)) - poses(cols)).max() < 1e-9
+        lowered = [n for n in traj.notes if n.code == "speed-lowered"]
+        assert len(lowered) == 1 and f"{joint} " in lowered[0].message
+
+
+def test_blend_phi_keeps_j4_smooth():
+    """A corner between moves that turn the tool at different rates: the corner path's yaw
+    meets both rates, so j4 passes it without a step in speed or acceleration."""
+    text = ("SPEED 60\nACCEL 600\nDECEL 600\nZONE 8\nSTART (250, -60, 50, 0)\n"
+            "MOVL (330, -60, 50, 40)\nMOVL (330, 40, 50, -20)\nMOVL (250, 40, 50, -20) ZONE=0\n")
+    for cycle in CYCLES:
+        traj, cols, ratios = run(text, cycle)
+        assert_within(ratios)
+        corners = [n for n in traj.notes if n.code == "exact-stop"]
+        assert not corners
+        assert cols["v"][np.hypot(cols["x"] - 330, cols["y"] + 60) < 8].min() > 5
+
+
+def exact_ends(path):
+    """Point, unit tangent and curvature vector of a corner path at both ends, from its
+    polynomial at u = 0 and 1 (the arc-length map is exact to 1e-7 mm only)."""
+    out = []
+    for u in (0.0, 1.0):
+        d1, d2 = path.d1(u), path.d2(u)
+        n2 = d1 @ d1
+        out.append((path.curve(u), d1 / np.sqrt(n2), (d2 - d1 * (d1 @ d2) / n2) / n2))
+    (p0, t0, k0), (p1, t1, k1) = out
+    return p0, t0, k0, p1, t1, k1
+
+
+def random_program(rng):
+    """Lines, arcs, splines, joint moves and waits, zones 0..20 mm, feeds, feed changes."""
+    profile = str(rng.choice(["quintic", "trapezoid", "scurve"]))
+    lines = [f"ACCEL {rng.uniform(100, 2000):.1f}", f"DECEL {rng.uniform(100, 2000):.1f}",
+             f"SPEED {rng.uniform(10, 200):.3f}", f"JERK {rng.uniform(5000, 100000):.0f}",
+             f"PROFILE {profile}", "START (280, 0, 50, 0)"]
+    here, phi, corners = np.array([280.0, 0.0, 50.0]), 0.0, {}
+    for _ in range(int(rng.integers(2, 8))):
+        r, th = rng.uniform(200, 385), np.radians(rng.uniform(-70, 70))
+        end = np.round([r * np.cos(th), r * np.sin(th), rng.uniform(20, 120)], 3)
+        if rng.random() < 0.5:
+            phi = rng.uniform(-30, 30)
+        zone = round(rng.uniform(0, 20), 2) if rng.random() < 0.7 else 0.0
+        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT"], p=[.35, .25, .2, .15, .05])
+        fmt = lambda p, a=phi: f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}, {a:.3f})"
+        if kind == "WAIT":
+            lines.append(f"WAIT {rng.uniform(0, 0.2):.3f}")
+            continue
+        if np.linalg.norm(end - here) < 2:
+            continue
+        normal = np.cross(end - here, [0, 0, 1.0])
+        normal /= np.linalg.norm(normal)
+        opts = f" ZONE={zone:.2f}" if kind != "MOVJ" else ""
+        if kind == "MOVC":
+            via = (here + end) / 2 + normal * rng.uniform(5, 40) * rng.choice([-1, 1])
+            lines.append(f"MOVC {fmt(via)} {fmt(end)}{opts}")
+        elif kind == "SPLINE":
+            mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
+            lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
+        else:
+            lines.append(f"{kind} {fmt(end)}{opts}")
+        corners[len(lines)] = (end, zone if kind != "MOVJ" else 0.0)
+        here = end
+    for _ in range(int(rng.integers(0, 3))):
+        lines.append(f"SPEED {rng.uniform(5, 200):.3f} AT {rng.uniform(0, 3):.3f} s")
+    return "\n".join(lines) + "\n", here, profile, corners
+
+
+def test_random_programs_hold_every_limit_on_every_row(sweep_count):
+    """Seeded programs: no refusal but for reach and joint position limits; every row within
+    every limit (x 1.05 for the sampled figures); FK on the stream; the end exact; every
+    corner path within its zone, meeting its neighbours in position, tangent, curvature."""
+    rng = np.random.default_rng(2026)
+    done = 0
+    for _ in range(sweep_count // 4):
+        text, end, profile, corners = random_program(rng)
+        for cycle in CYCLES:
+            try:
+                traj, cols, ratios = run(text, cycle)
+            except ProgramError as error:
+                message = error.diagnostics[0].message
+                assert "reach" in message or "beyond its limit" in message, (message, text)
+                break
+            done += 1
+            assert_within(ratios, jerk=profile != "trapezoid")
+            q, p = joints(cols), poses(cols)
+            assert np.all(np.isfinite(q)), text
+            assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
+            assert np.abs(p[-1, :3] - end).max() < 1e-9, text
+            assert cols["v"][-1] == 0.0
+            pieces = traj.pieces
+            for k, piece in enumerate(pieces):
+                if piece.kind != SPLINE or len(piece.curve.points) != 2 or k + 1 == len(pieces):
+                    continue
+                corner, zone = corners[traj.program.moves[piece.move].line]
+                path = piece.curve.point(np.linspace(0, piece.length, 101))
+                assert np.linalg.norm(path - corner, axis=1).max() <= zone * (1 + 1e-6), text
+                a, b = pieces[k - 1].curve, pieces[k + 1].curve
+                mine = exact_ends(piece.curve)
+                for x, y in zip(mine, (a.point([a.length]), a.tangent([a.length]),
+                                       a.curvature_vector(np.array([a.length])),
+                                       b.point([0.0]), b.tangent([0.0]),
+                                       b.curvature_vector(np.array([0.0])))):
+                    assert np.abs(np.asarray(x) - np.asarray(y)).max() < 1e-9, text
+    assert done >= sweep_count // 4   # most programs run at both cycle times
