@@ -3,8 +3,9 @@
 Each case is a generated program with the paper's ratio of segments to cycles (Table 1:
 20 986 joint moves, 1 178 lines, 326 splines in 1e7 cycles), plus arcs and zone-blended
 lines. A case's program is planned once at the default cycle; its cycle time is then set so
-that the stream has the requested number of cycles (the plan does not depend on the cycle,
-and neither does the cost of a row). Each case runs in a fresh process, so its peak memory
+that the stream has the requested number of cycles (the cost of a row does not depend on the
+cycle; the plan depends on it only at junctions where the curvature steps, which these cases
+do not have). Each case runs in a fresh process, so its peak memory
 (the process's peak resident set) is its own. In the same run the machine's baseline is
 measured: ruckig's per-cycle ``update()`` for one axis, called from Python.
 """

@@ -13,7 +13,7 @@ peak and of the duration, in per cent (negative: lower than the first profile).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from importlib import resources
 
 from scaractl.kinematics.robot import Robot, default_robot
@@ -66,11 +66,12 @@ def compare_profiles(profiles: Sequence[str], program: Program | None = None,
         cycles = cycles or SCENARIO_CYCLES
     cycles = tuple(cycles or (program.cycle,))
     runs, total = [], len(cycles) * len(profiles)
-    plans = {p: build(program, robot, p) for p in profiles}   # the plan is the same at any cycle
     for cycle in cycles:
         first = None
         for profile in profiles:
-            summary = sample_trajectory(replace(plans[profile], cycle=cycle)).summary()
+            # planned at each cycle: a junction where the curvature steps is passed at the
+            # speed whose acceleration step stays within the jerk limit over one cycle
+            summary = sample_trajectory(build(program, robot, profile, cycle)).summary()
             run = {"profile": profile, "cycle_s": cycle} | {k: summary[k] for k in METRICS}
             first = first or run
             run["change_vs_first_pct"] = {k: _change(run[k], first[k]) for k in COMPARED}

@@ -34,9 +34,9 @@ from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
 #: cap speed; the rest is left to the tangential speed changes.
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
 #: Points along a piece at which its derivatives are taken: at most this spacing [mm] ...
-SPACING = 0.25
+SPACING = 0.5
 #: ... and at least / at most this many.
-MIN_POINTS, MAX_POINTS = 65, 8193
+MIN_POINTS, MAX_POINTS = 33, 4097
 GROUPS = ("TCP", *JOINTS)
 
 

@@ -68,15 +68,16 @@ class _Tables:
     radius: np.ndarray
     q0: np.ndarray            # (4, n): joint moves
     dq: np.ndarray            # (4, n)
+    yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
     splines: dict = field(default_factory=dict)
-    curved_yaw: bool = False  # some piece's yaw is a polynomial (a corner path's)
+    curved_yaw: bool = False  # some piece's is
 
     @classmethod
     def of(cls, traj: Trajectory) -> "_Tables":
         n = len(traj.pieces)
         t = cls(np.zeros(n, np.int8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n),
                 np.zeros((6, n)), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
-                np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)))
+                np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n, bool))
         moves = traj.program.moves
         for k, p in enumerate(traj.pieces):
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
@@ -88,7 +89,7 @@ class _Tables:
                 t.phi[:2, k] = p.phi0, (p.phi1 - p.phi0) / p.length
             else:
                 t.phi[:, k] = p.phi_coeffs
-                t.curved_yaw = True
+                t.yaw_poly[k] = t.curved_yaw = True
             c = p.curve
             if p.kind == LINE:
                 t.p0[:, k], t.e1[:, k] = c.start, c.direction
@@ -284,13 +285,14 @@ class Sampler:
         (:func:`~scaractl.kinematics.scara.planar_inverse`). Each result a 4-tuple of rows."""
         tab, robot = self.tables, self.traj.robot
         (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s)
-        if tab.curved_yaw:
-            c = np.take(tab.phi, sec, axis=1)
-            phi = horner(c.T, s)
-            slope = horner((c[1:] * np.arange(1.0, 6.0)[:, None]).T, s)
-        else:
-            slope = np.take(tab.phi[1], sec)
-            phi = np.take(tab.phi[0], sec) + slope * s
+        slope = np.take(tab.phi[1], sec)
+        phi = np.take(tab.phi[0], sec) + slope * s
+        if tab.curved_yaw:              # corner paths: their quintic yaw, on their rows only
+            rows = np.flatnonzero(np.take(tab.yaw_poly, sec))
+            if rows.size:
+                c = np.take(tab.phi, sec[rows], axis=1)
+                phi[rows] = horner(c.T, s[rows])
+                slope[rows] = horner((c[1:] * np.arange(1.0, 6.0)[:, None]).T, s[rows])
         ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
         if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
             self._reach_error(sec, np.stack([x, y, z]), np.abs(ik.c2) > 1.0 + 1e-9)

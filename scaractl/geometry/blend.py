@@ -20,9 +20,9 @@ import numpy as np
 from scaractl.geometry.spline import Spline
 
 #: Candidate parameter speeds L, as multiples of the chord.
-_SCALES = np.geomspace(0.6, 3.0, 9)
+_SCALES = np.geomspace(0.6, 3.0, 7)
 #: Points per candidate at which curvature, its rate and the distance to the corner are checked.
-_POINTS = 97
+_POINTS = 49
 #: The quintic Hermite basis: row i holds the ascending coefficients of the i-th basis
 #: function (p0, p0', p0'', p1, p1', p1'').
 HERMITE_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, .5, -1.5, 1.5, -.5],
@@ -35,7 +35,7 @@ def _derivatives(coeffs: np.ndarray, u: np.ndarray) -> list[np.ndarray]:
     c = coeffs
     for _ in range(4):
         powers = u[:, None] ** np.arange(c.shape[-2])          # (m, k)
-        out.append(np.einsum("mk,...kx->...mx", powers, c))
+        out.append(powers @ c)
         c = c[..., 1:, :] * np.arange(1, c.shape[-2])[:, None]
     return out
 

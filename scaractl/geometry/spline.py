@@ -46,17 +46,16 @@ class Spline:
         c = np.asarray(coeffs, dtype=float)
         curve = PPoly(c[::-1][:, None, :], np.array([0.0, 1.0]))
         self = cls.__new__(cls)
-        self._setup(np.stack([c[0], c.sum(axis=0)]), np.array([0.0, 1.0]), curve)
+        self._setup(np.stack([c[0], c.sum(axis=0)]), np.array([0.0, 1.0]), curve, sub=2 * _SUB)
         return self
 
-    def _setup(self, points, knots, curve) -> None:
+    def _setup(self, points, knots, curve, sub: int = _SUB) -> None:
         self.points = points
         self.curve = curve
         self.d1 = curve.derivative(1)
         self.d2 = curve.derivative(2)
         self._knots = knots
         self._head = 0.0                # arc length cut off the start by trimmed()
-        sub = _SUB
         while True:
             self._table(sub)
             mid = (self._s[:-1] + self._s[1:]) / 2.0

@@ -57,30 +57,27 @@ def zone_length(v0, v1, lim) -> np.ndarray:
     return durations(v1 - v0, _rate(v0, v1, lim), lim.quintic_jerk) * (v0 + v1) / 2.0
 
 
-def gain(v, length, ka, jerk):
-    """The largest speed change d >= 0 from (or, braking, down to) speed ``v`` whose zone
-    fits in ``length``: T(d) (2 v + d) / 2 = length, T as :func:`durations` (arrays).
+def gain(v: float, length: float, ka: float, jerk: float) -> float:
+    """The largest speed change d >= 0 from (or, braking, down to) speed ``v`` [mm/s] whose
+    zone fits in ``length`` [mm]: T(d) (2 v + d) / 2 = length, T as :func:`durations`.
 
     Where the paper's rule holds (d >= 1.5 (kA)^2 / J) d = sqrt(v^2 + kA L) - v. Below, the
     jerk rule gives, with d = w^2, w^3 + 2 v w = 2 L sqrt(J / 6): one positive root, found by
-    Newton's method from an upper bound (the cubic is increasing and convex for w > 0).
+    Newton's method from an upper bound (the cubic is increasing and convex for w > 0, so the
+    iterates fall monotonically onto the root).
     """
-    v, length = np.asarray(v, float), np.maximum(np.asarray(length, float), 0.0)
-    d = ka * length / (np.sqrt(v * v + ka * length) + v + 1e-300)
-    small = d < 1.5 * ka * ka / jerk
-    if not np.any(small):
+    length = max(length, 0.0)
+    d = ka * length / (math.sqrt(v * v + ka * length) + v + 1e-300)
+    if d >= 1.5 * ka * ka / jerk or length == 0.0:
         return d
-    q = 2.0 * length * np.sqrt(jerk / 6.0)
-    p = 2.0 * v
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = np.minimum(np.cbrt(q), np.where(p > 0, q / p, np.inf))
-        for _ in range(60):
-            slope = 3.0 * w * w + p
-            step = np.where(slope > 0, (w * (w * w + p) - q) / slope, 0.0)
-            w = w - step
-            if np.all(np.abs(step) <= 1e-15 * w):
-                break
-    return np.where(small, w * w, d)
+    q, p = 2.0 * length * math.sqrt(jerk / 6.0), 2.0 * v
+    w = min(math.cbrt(q), q / p) if p > 0 else math.cbrt(q)
+    for _ in range(60):
+        step = (w * (w * w + p) - q) / (3.0 * w * w + p)
+        w -= step
+        if step <= 1e-15 * w:
+            break
+    return w * w
 
 
 def peaks(length, v0, feed, v1, lim):
@@ -209,11 +206,11 @@ class Quintic:
 
     @staticmethod
     def max_entry(v_exit: float, length: float, lim: Limits) -> float:
-        return v_exit + float(gain(v_exit, length, lim.k2 * lim.decel, lim.quintic_jerk))
+        return v_exit + gain(v_exit, length, lim.k2 * lim.decel, lim.quintic_jerk)
 
     @staticmethod
     def max_exit(v_entry: float, length: float, lim: Limits) -> float:
-        return v_entry + float(gain(v_entry, length, lim.k1 * lim.accel, lim.quintic_jerk))
+        return v_entry + gain(v_entry, length, lim.k1 * lim.accel, lim.quintic_jerk)
 
     @staticmethod
     def min_exit(v_entry: float, length: float, lim: Limits) -> float:
