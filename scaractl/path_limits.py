@@ -79,6 +79,18 @@ def path_rates(robot: Robot, piece) -> PathRates:
     return PathRates(s, r1, r2, r3, q1, q2, q3)
 
 
+def joint_path_rates(robot: Robot, piece) -> PathRates:
+    """The derivatives of a joint-space corner path's joints by its path length (in scaled
+    joint space, :meth:`Robot.joint_scale`); the TCP is not constrained on joint moves."""
+    s = np.linspace(0.0, piece.length, 2 * MIN_POINTS - 1)
+    scale = robot.joint_scale[:, None]
+    q1 = piece.curve.tangent(s).T * scale
+    q2 = piece.curve.curvature_vector(s).T * scale
+    q3 = np.gradient(q2, s[1] - s[0], axis=1, edge_order=2)
+    zero = np.zeros((3, len(s)))
+    return PathRates(s, zero, zero, zero, q1, q2, q3)
+
+
 @dataclass(frozen=True)
 class PieceLimits:
     """``speed`` cap [mm/s], tangential ``accel`` / ``decel`` [mm/s^2] and ``jerk`` [mm/s^3];

@@ -17,7 +17,7 @@ from scaractl.export import check_format, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.stream import Sampler
-from scaractl.trajectory import JOINT, NOTE_CODES, Trajectory, build
+from scaractl.trajectory import NOTE_CODES, Trajectory, build
 
 #: Show a progress bar from this many rows on.
 PROGRESS_ROWS = 2_000_000
@@ -37,7 +37,7 @@ class RunResult:
         ``segments``) and the peaks, in the CSV's units."""
         traj, st = self.trajectory, self.stats
         prof = traj.plan.profile
-        cartesian = np.array([traj.pieces[k].kind != JOINT for k in prof.section], dtype=bool)
+        cartesian = np.array([traj.pieces[k].cartesian for k in prof.section], dtype=bool)
         jerk = prof.jerk_bound(cartesian) if cartesian.any() else 0.0
         return {
             "program": traj.program.path or "<program>",

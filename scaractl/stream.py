@@ -22,7 +22,9 @@ from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.planning.profile import horner
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
-from scaractl.trajectory import ARC, JOINT, LINE, SPLINE, Trajectory, leaves_reach
+from scaractl.trajectory import ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, leaves_reach
+
+CARTESIAN = (LINE, ARC, SPLINE)
 
 #: Columns of the stream, in the contract's order, with their units.
 COLUMNS = ("t", "j1", "j2", "j3", "j4", "x", "y", "z", "phi", "s", "v", "a", "jerk", "segment",
@@ -69,6 +71,7 @@ class _Tables:
     q0: np.ndarray            # (4, n): joint moves
     dq: np.ndarray            # (4, n)
     yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
+    progress: np.ndarray = None   # (n,): joint pieces: 1 / their move's length; Cartesian: 1
     splines: dict = field(default_factory=dict)
     curved_yaw: bool = False  # some piece's is
 
@@ -82,8 +85,13 @@ class _Tables:
         for k, p in enumerate(traj.pieces):
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
             t.hand[k] = HAND_SIGN[p.hand]
-            if p.kind == JOINT:
-                t.q0[:, k], t.dq[:, k] = p.q0, p.dq
+            if not p.cartesian:
+                if p.kind == JOINT_CORNER:
+                    t.splines[k] = p.curve
+                elif p.curve is not None:              # a MOVJ: dq per unit of path
+                    t.q0[:, k], t.dq[:, k] = p.q0, p.dq / p.length
+                else:                                  # a WAIT
+                    t.q0[:, k] = p.q0
                 continue
             if p.phi_coeffs is None:
                 t.phi[:2, k] = p.phi0, (p.phi1 - p.phi0) / p.length
@@ -97,6 +105,14 @@ class _Tables:
                 t.p0[:, k], t.e1[:, k], t.e2[:, k], t.radius[k] = c.center, c.e1, c.e2, c.radius
             else:
                 t.splines[k] = c
+        # joint rows report the move's progress u in [0, 1]: path over the move's length
+        joint = ~np.isin(t.kind, CARTESIAN)
+        ends = np.array([p.s_offset + (p.length if p.curve is not None else 0.0)
+                         for p in traj.pieces])
+        whole = np.zeros(len(moves))
+        np.maximum.at(whole, t.move, ends)
+        t.progress = np.where(joint & (whole[t.move] > 0), 1.0 / np.where(whole[t.move] > 0,
+                                                                           whole[t.move], 1.0), 1.0)
         return t
 
 
@@ -217,31 +233,44 @@ class Sampler:
             v[held] = a[held] = jerk[held] = 0.0
         sec = np.repeat(psec, counts)
         kind = np.repeat(tab.kind[psec], counts)
-        cart = kind != JOINT
+        cart = np.isin(kind, CARTESIAN)
         edges = np.flatnonzero(cart[1:] != cart[:-1]) + 1
         if edges.size == 0:              # the usual chunk: all joint or all Cartesian rows
             q, pose, rates = (self._cartesian_rows(sec, kind, s, v) if cart[0]
-                              else self._joint_rows(sec, s, v))
+                              else self._joint_rows(sec, kind, s, v))
         else:
             q, pose, rates = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
             bounds = np.concatenate([[0], edges, [n]])
             for lo, hi in zip(bounds[:-1], bounds[1:]):
-                part = (self._cartesian_rows(sec[lo:hi], kind[lo:hi], s[lo:hi], v[lo:hi])
-                        if cart[lo] else self._joint_rows(sec[lo:hi], s[lo:hi], v[lo:hi]))
+                part = (self._cartesian_rows if cart[lo] else self._joint_rows)(
+                    sec[lo:hi], kind[lo:hi], s[lo:hi], v[lo:hi])
                 for whole, values in zip((q, pose, rates), part):
                     for row, value in zip(whole, values):
                         row[lo:hi] = value
-        s_move = s + np.repeat(np.where(tab.kind[psec] != JOINT, tab.s_offset[psec], 0.0), counts)
-        cols = _columns(t, q, pose, s_move, v, a, jerk, np.repeat(tab.move[psec], counts),
-                        np.repeat(tab.line[psec], counts))
+        scale = np.repeat(tab.progress[psec], counts)
+        s_move = (s + np.repeat(tab.s_offset[psec], counts)) * scale
+        cols = _columns(t, q, pose, s_move, v * scale, a * scale, jerk * scale,
+                        np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts))
         return Chunk(cols, tuple(rates), cart)
 
-    def _joint_rows(self, sec, u, du):
-        """Joint moves: q = q0 + dq u, rates dq u'; the pose by FK. Each a 4-tuple of rows."""
+    def _joint_rows(self, sec, kind, s, v):
+        """Joint moves: q = q0 + dq s, rates dq s' (dq per unit of path); their corner paths
+        are curves in scaled joint space (``Robot.joint_scale``); the pose by FK. Each result
+        a 4-tuple of rows."""
         tab, robot = self.tables, self.traj.robot
         dq = np.take(tab.dq, sec, axis=1)
-        q = np.take(tab.q0, sec, axis=1) + dq * u
-        rates = dq * du
+        q = np.take(tab.q0, sec, axis=1) + dq * s
+        rates = dq * v
+        corner = np.flatnonzero(kind == JOINT_CORNER)
+        if corner.size:
+            scale = robot.joint_scale[:, None]
+            i = sec[corner]
+            for k in np.unique(i):             # rows of one piece are contiguous
+                lo, hi = np.searchsorted(i, [k, k + 1])
+                rows = corner[lo:hi]
+                points, tangents = tab.splines[int(k)].frame(s[rows])
+                q[:, rows] = points.T * scale
+                rates[:, rows] = tangents.T * scale * v[rows]
         pose = (*planar_forward(robot, q[0], q[1]), robot.z_offset + q[2], q[0] + q[1] + q[3])
         return tuple(q), pose, tuple(rates)
 

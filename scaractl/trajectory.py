@@ -18,7 +18,8 @@ from scaractl.geometry.blend import HERMITE_BASIS as _BASIS
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
-from scaractl.path_limits import PathRates, junction_cap, path_rates, piece_limits
+from scaractl.path_limits import (PathRates, joint_path_rates, junction_cap, path_rates,
+                                  piece_limits)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.section import Limits, SpeedSection
 
@@ -34,7 +35,9 @@ NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 
-LINE, ARC, SPLINE, JOINT = 0, 1, 2, 3
+LINE, ARC, SPLINE, JOINT, JOINT_CORNER = 0, 1, 2, 3, 4
+#: Kinds of piece that move the joints along a joint-space path (MOVJ, its corner paths, WAIT).
+JOINT_KINDS = (JOINT, JOINT_CORNER)
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +47,10 @@ class PathPiece:
     Cartesian pieces: ``curve`` and the tool yaw ``phi0`` -> ``phi1`` [deg], linear in s, or on
     a corner path the quintic ``phi_coeffs`` in s (ascending) that meets its neighbours' yaw
     rates with no step in the rate or its derivative.
-    Joint pieces (MOVJ, WAIT): joints ``q0 + dq * u`` for progress u in [0, 1].
+    Joint pieces (MOVJ): ``curve`` is the line from ``q0`` to ``q0 + dq`` in scaled joint space
+    (each joint over its speed limit, :meth:`Robot.joint_scale`), so the path length s is in
+    seconds at full joint speed; a MOVJ corner path (JOINT_CORNER) is a curve there. WAIT:
+    ``q0``, ``dq`` = 0 and no curve.
     ``move``: index of the program's move; ``s_offset``: where along that move it starts.
     """
 
@@ -80,7 +86,12 @@ class PathPiece:
 
     @property
     def cartesian(self) -> bool:
-        return self.kind != JOINT
+        return self.kind not in JOINT_KINDS
+
+    @property
+    def moving_joints(self) -> bool:
+        """A joint-space piece that moves (a MOVJ or its corner path; not a WAIT)."""
+        return self.kind in JOINT_KINDS and self.curve is not None
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +208,9 @@ class _Builder:
             target = self.joints_of(move.target, move.hand or hand, q[0], move)
             dq = target - q
             if max(map(abs, dq.tolist())) > 1e-12:
-                pieces.append(PathPiece(JOINT, index, q0=q, dq=dq, hand=hand))
+                scale = robot.joint_scale
+                pieces.append(PathPiece(JOINT, index, Line(q / scale, target / scale), q0=q, dq=dq,
+                                        hand=hand))
             return target
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
@@ -242,27 +255,38 @@ class _Builder:
         the first move ZONE mm before the corner and joins the second ZONE mm after it. A
         zone is shrunk to what fits (half of each neighbouring piece, and the path within
         the zone); a corner that turns back, or whose zone shrinks to nothing, is an exact
-        stop. Both are noted, never refused."""
+        stop. Both are noted, never refused.
+
+        Between two joint moves the corner path is a curve in scaled joint space
+        (:meth:`Robot.joint_scale`), and ZONE is converted into it with the first move's
+        ratio of joint-space length to TCP chord. A joint move next to a Cartesian one stops
+        at their corner."""
         moves = self.program.moves
         trims = [[0.0, 0.0] for _ in pieces]
         blends = {}
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
             move = moves[a.move]
-            if not (move.zone > 0 and a.cartesian and b.cartesian and a.move != b.move):
+            if not (move.zone > 0 and a.move != b.move and a.curve is not None
+                    and b.curve is not None):
+                continue
+            where = f"the corner after line {move.line}"
+            if a.cartesian != b.cartesian:
+                self.note(move, "exact-stop", f"exact stop at {where}: a joint move and a "
+                          f"Cartesian move meet there, ZONE {move.zone:g} mm not applied")
                 continue
             turn = _angle(a.curve.tangent(np.array([a.length]))[0], b.curve.tangent(np.array([0.0]))[0])
             if turn <= TANGENT_TOLERANCE:
                 continue
-            where = f"the corner after line {move.line}"
             if turn > TURN_BACK:
                 self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
                           f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
                 continue
-            d = min(move.zone, a.length / 2, b.length / 2)
-            by_length = d < move.zone
+            per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
+            d = min(move.zone * per_mm, a.length / 2, b.length / 2)
+            by_length = d < move.zone * per_mm
             curve = None
-            while d >= NEGLIGIBLE_ZONE and curve is None:
+            while d >= NEGLIGIBLE_ZONE * per_mm and curve is None:
                 curve = self.corner_path(a, b, d, move)
                 if curve is None:
                     d, by_length = d / 2, False
@@ -270,45 +294,74 @@ class _Builder:
                 self.note(move, "exact-stop", f"exact stop at {where}: ZONE {move.zone:g} mm "
                           "shrinks to nothing there (the corner path cannot stay within it)")
                 continue
-            if d < move.zone:
-                why = (f"half of the {min(a.length, b.length):.3f} mm piece beside it" if by_length
+            if d < move.zone * per_mm:
+                why = ("half of the shorter move beside it" if by_length
                        else "the corner path stays within it")
-                self.note(move, "zone-reduced",
-                          f"ZONE {move.zone:g} mm reduced to {d:.3f} mm at {where}: {why}")
+                self.note(move, "zone-reduced", f"ZONE {move.zone:g} mm reduced to "
+                          f"{d / per_mm:.3f} mm at {where}: {why}")
             trims[k][1] = trims[k + 1][0] = d
             blends[k] = curve, d
         result = []
         for k, p in enumerate(pieces):
             head, tail = trims[k]
             if head or tail:
-                slope = (p.phi1 - p.phi0) / p.length
-                rest = p.length - head - tail
-                p = replace(p, curve=p.curve.trimmed(head, tail) if rest > 1e-9 else None,
-                            phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
-                            s_offset=p.s_offset + head)
-            if p.curve is not None or not p.cartesian:   # a piece taken whole by its corners
-                result.append(p)                         # leaves them meeting, G2
+                p = self.trimmed(p, head, tail)
+            if p.curve is not None or not p.moving_joints and not p.cartesian:
+                result.append(p)      # a piece taken whole by its corners leaves them meeting
             if k in blends:
                 curve, d = blends[k]
-                nxt = pieces[k + 1]
-                slope = (pieces[k].phi1 - pieces[k].phi0) / pieces[k].length
-                nslope = (nxt.phi1 - nxt.phi0) / nxt.length
-                phi_end = nxt.phi0 + nslope * d
-                blend = PathPiece(SPLINE, p.move, curve, p.phi1, phi_end,
-                                  s_offset=p.s_offset + (p.length if p.curve is not None else 0.0),
-                                  hand=p.hand, phi_coeffs=yaw_blend(p.phi1, slope, phi_end, nslope,
-                                                                    curve.length))
-                self.check_piece(blend, moves[p.move])
-                result.append(blend)
+                offset = p.s_offset + (p.length if p.curve is not None else 0.0)
+                result.append(self.corner_piece(pieces[k], pieces[k + 1], curve, d, offset, p))
         return result
 
+    def joint_length_per_mm(self, piece: PathPiece) -> float:
+        """A joint move's length in scaled joint space per mm of its TCP chord (0 if the TCP
+        stays where it is: then no zone)."""
+        ends = forward(self.robot, np.stack([piece.q0, piece.q0 + piece.dq]))
+        chord = float(np.linalg.norm(ends[1, :3] - ends[0, :3]))
+        return piece.length / chord if chord > 1e-9 else 0.0
+
+    def trimmed(self, p: PathPiece, head: float, tail: float) -> PathPiece:
+        """Piece ``p`` without its first ``head`` and last ``tail`` of path (None curve if
+        nothing is left)."""
+        rest = p.length - head - tail
+        curve = p.curve.trimmed(head, tail) if rest > 1e-9 else None
+        if not p.cartesian:
+            return replace(p, curve=curve, q0=p.q0 + p.dq * (head / p.length),
+                           dq=p.dq * (max(rest, 0.0) / p.length), s_offset=p.s_offset + head)
+        slope = (p.phi1 - p.phi0) / p.length
+        return replace(p, curve=curve, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
+                       s_offset=p.s_offset + head)
+
+    def corner_piece(self, a: PathPiece, b: PathPiece, curve, d: float, offset: float,
+                     trimmed_a: PathPiece) -> PathPiece:
+        """The corner path between the (untrimmed) pieces a and b as a checked piece."""
+        move = self.program.moves[a.move]
+        if not a.cartesian:
+            piece = PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand)
+            grid = np.linspace(0.0, curve.length, 33)
+            q = curve.point(grid) * self.robot.joint_scale
+            self.check_limits(q, move.span, forward(self.robot, q))
+            return piece
+        slope = (a.phi1 - a.phi0) / a.length
+        nslope = (b.phi1 - b.phi0) / b.length
+        phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
+        piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
+                          hand=a.hand, phi_coeffs=yaw_blend(phi_start, slope, phi_end, nslope,
+                                                            curve.length))
+        self.check_piece(piece, move)
+        return piece
+
     def corner_path(self, a: PathPiece, b: PathPiece, d: float, move: Move):
-        """The corner path ``d`` mm either side of the corner between pieces a and b, or None."""
+        """The corner path ``d`` (of path) either side of the corner between pieces a and b,
+        or None. Cartesian corners rank their candidates by ACCEL and JERK, joint-space ones
+        (in seconds at full speed) by unit limits."""
         s_a, s_b = np.array([a.length - d]), np.array([d])
+        accel, jerk = (move.accel, move.jerk) if a.cartesian else (1.0, 1.0)
         return corner_path(a.curve.point(s_a)[0], a.curve.tangent(s_a)[0],
                            a.curve.curvature_vector(s_a)[0], b.curve.point(s_b)[0],
                            b.curve.tangent(s_b)[0], b.curve.curvature_vector(s_b)[0],
-                           a.curve.point(np.array([a.length]))[0], d, move.accel, move.jerk)
+                           a.curve.point(np.array([a.length]))[0], d, accel, jerk)
 
     def note(self, move: Move, code: str, message: str) -> None:
         """A change the planner made to honour the limits (one of :data:`NOTE_CODES`)."""
@@ -318,17 +371,23 @@ class _Builder:
         move = self.program.moves[p.move]
         if move.kind == "WAIT":
             return SpeedSection(0.0, 1.0, Limits(1.0, 1.0, 1.0), move.profile, dwell=move.duration)
+        r = self.robot
         if p.kind == JOINT:
-            # progress u in [0, 1]: the slowest joint sets the speed, acceleration and jerk
-            r = self.robot
-            v = a = j = math.inf
-            for d, speed, accel, jerk in zip(p.dq.tolist(), r.joint_speed, r.joint_accel,
-                                             r.joint_jerk):
-                d = abs(d)
-                if d > 1e-12:
-                    v, a, j = min(v, speed / d), min(a, accel / d), min(j, jerk / d)
-            return SpeedSection(1.0, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2, r.zone_jerk),
-                                move.profile)
+            # a line in scaled joint space: each joint moves dq_i / L per unit of path, so the
+            # slowest joint sets the speed, acceleration and jerk
+            rate = np.abs(p.dq) / p.length
+            moving = rate > 1e-12
+            v, a, j = (float(np.min(np.asarray(lim)[moving] / rate[moving]))
+                       for lim in (r.joint_speed, r.joint_accel, r.joint_jerk))
+            return SpeedSection(p.length, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2, r.zone_jerk),
+                                move.profile, speed_cap=v)
+        if p.kind == JOINT_CORNER:
+            rates = joint_path_rates(r, p)
+            self.rates[id(p)] = rates
+            lim = piece_limits(r, rates, math.inf, math.inf, math.inf, math.inf)
+            return SpeedSection(p.length, move.joint_speed * lim.speed,
+                                Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
+                                move.profile, speed_cap=lim.speed)
         rates = path_rates(self.robot, p)
         self.rates[id(p)] = rates
         top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
@@ -353,17 +412,18 @@ class _Builder:
         moves = self.program.moves
         for k in range(1, len(pieces)):
             a, b = pieces[k - 1], pieces[k]
-            if not (a.cartesian and b.cartesian):
-                continue
-            if moves[a.move].kind == "WAIT" or moves[b.move].kind == "WAIT":
-                continue
+            if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
+                continue    # a joint move meets a Cartesian one, or a WAIT: stop
             ta = a.curve.tangent(np.array([a.length]))[0]
             tb = b.curve.tangent(np.array([0.0]))[0]
             if _angle(ta, tb) > TANGENT_TOLERANCE:
                 continue
+            cap = min(sections[k - 1].cruise(), sections[k].cruise())
+            if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
+                caps[k] = cap
+                continue
             if abs(float(a.phi_rate(a.length)) - float(b.phi_rate(0.0))) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
-            cap = min(sections[k - 1].cruise(), sections[k].cruise())
             move = moves[b.move]
             step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
@@ -384,9 +444,11 @@ def yaw_blend(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length: 
 
 
 def _angle(u, v) -> float:
-    """The angle between two 3-vectors [rad] (atan2 of |u x v| and u . v: exact near 0)."""
-    (a, b, c), (d, e, f) = u.tolist(), v.tolist()
-    return math.atan2(math.hypot(b * f - c * e, c * d - a * f, a * e - b * d), a * d + b * e + c * f)
+    """The angle between two vectors of any dimension [rad]: 2 atan2(|a - b|, |a + b|) of the
+    unit vectors a, b (Kahan's form, exact near 0 and near pi)."""
+    a = np.asarray(u, float) / math.sqrt(float(np.dot(u, u)))
+    b = np.asarray(v, float) / math.sqrt(float(np.dot(v, v)))
+    return 2.0 * math.atan2(float(np.linalg.norm(a - b)), float(np.linalg.norm(a + b)))
 
 
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,

@@ -26,7 +26,7 @@ import rerun.blueprint as rrb
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import forward
 from scaractl.stream import Sampler
-from scaractl.trajectory import JOINT, Trajectory
+from scaractl.trajectory import Trajectory
 
 APP_ID = "scaractl"
 TIMELINE = "time"
@@ -159,10 +159,11 @@ def _log_path(traj: Trajectory, rec: rr.RecordingStream) -> None:
     """The programmed geometry: lines, arcs and splines; joint moves through FK."""
     strips = []
     for piece in traj.pieces:
-        if piece.kind == JOINT:
-            if np.any(piece.dq != 0):
-                u = np.linspace(0.0, 1.0, 64)[:, None]
-                strips.append(forward(traj.robot, piece.q0 + piece.dq * u)[:, :3])
+        if not piece.cartesian:
+            if piece.curve is not None:     # a MOVJ or its corner path, in scaled joint space
+                s = np.linspace(0.0, piece.length, 64)
+                q = piece.curve.point(s) * traj.robot.joint_scale
+                strips.append(forward(traj.robot, q)[:, :3])
             continue
         n = int(np.clip(piece.length, 2, 2000))
         strips.append(piece.curve.point(np.linspace(0.0, piece.length, n)))

@@ -169,6 +169,49 @@ def test_joint_moves_keep_every_joint_within_its_jerk(cycle):
         assert ratios["joint_speed"] > 0.5           # and they do use the limits
 
 
+MOVJ_CORNERS = """START (300, -150, 50, 0)
+ZONE {zone}
+MOVJ (320, 0, 80, 0)
+MOVJ (250, 150, 50, 10)
+MOVJ J(60, 90, 100, 30)
+MOVJ (100, 250, 50, 0) ZONE=0
+"""
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_blended_joint_moves_pass_their_points_without_stopping(cycle):
+    """ZONE on MOVJ: a corner path in joint space (each joint over its speed limit); the arm
+    does not stop between the first and the last point, and every joint stays within its
+    speed, acceleration and jerk limits, continuous through the corners."""
+    for profile in ("quintic", "scurve", "trapezoid"):
+        traj = build(compile_program(MOVJ_CORNERS.format(zone=100), path="t.scr"),
+                     profile=profile, cycle=cycle)
+        cols = sample_all(traj)
+        assert_within(stream_ratios(traj, cols, ROBOT), jerk=profile != "trapezoid")
+        assert [p.kind for p in traj.pieces] == [3, 4, 3, 4, 3, 4, 3]
+        speed = np.linalg.norm(np.diff(joints(cols), axis=0) / cycle, axis=1)
+        inside = (cols["t"][1:] > 0.1) & (cols["t"][1:] < traj.duration - 0.1)
+        assert speed[inside].min() > 5.0            # deg/s (mm/s for j3): never at rest
+        assert np.abs(forward(ROBOT, joints(cols)) - poses(cols)).max() < 1e-9
+        end = cols["segment"][-1]
+        assert end == 3 and np.abs(joints(cols)[-1, 2] - 50.0) < 1e-9   # at the last point
+
+
+def test_large_joint_zones_save_time_small_ones_cost_it():
+    """A joint corner path must turn every joint's speed within its jerk limit: a zone of a
+    few mm is passed slowly (slower than an exact stop), a large one saves time."""
+    times = {z: build(compile_program(MOVJ_CORNERS.format(zone=z))).duration for z in (0, 5, 200)}
+    assert times[200] < times[0] < times[5]
+
+
+def test_a_joint_move_meeting_a_cartesian_one_stops_and_says_so():
+    traj = build(compile_program("START (300, 0, 50, 0)\nZONE 10\nMOVJ (300, 100, 50, 0)\n"
+                                 "MOVL (250, 100, 50, 0)\n", path="t.scr"))
+    stops = [n for n in traj.notes if n.code == "exact-stop"]
+    assert len(stops) == 1 and "a joint move and a Cartesian move" in stops[0].message
+    assert stops[0].span.line == 3
+
+
 def line_points(cols, start, end) -> float:
     """The largest distance of the rows from the line start-end [mm]."""
     p, a, b = poses(cols)[:, :3], np.asarray(start, float), np.asarray(end, float)
@@ -242,7 +285,7 @@ def random_program(rng):
             continue
         normal = np.cross(end - here, [0, 0, 1.0])
         normal /= np.linalg.norm(normal)
-        opts = f" ZONE={zone:.2f}" if kind != "MOVJ" else ""
+        opts = f" ZONE={zone:.2f}"
         if kind == "MOVC":
             via = (here + end) / 2 + normal * rng.uniform(5, 40) * rng.choice([-1, 1])
             lines.append(f"MOVC {fmt(via)} {fmt(end)}{opts}")
@@ -251,7 +294,7 @@ def random_program(rng):
             lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
         else:
             lines.append(f"{kind} {fmt(end)}{opts}")
-        corners[len(lines)] = (end, zone if kind != "MOVJ" else 0.0)
+        corners[len(lines)] = (end, zone)
         here = end
     for _ in range(int(rng.integers(0, 3))):
         lines.append(f"SPEED {rng.uniform(5, 200):.3f} AT {rng.uniform(0, 3):.3f} s")

@@ -41,15 +41,15 @@ def _derivatives(coeffs: np.ndarray, u: np.ndarray) -> list[np.ndarray]:
 
 
 def curvature_and_rate(coeffs: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Curvature k [1/mm] and its arc-length rate |dk/ds| [1/mm^2] of quintics at ``u``."""
-    _, d1, d2, d3 = _derivatives(coeffs, u)
-    speed = np.linalg.norm(d1, axis=-1)
-    cross = np.cross(d1, d2)
-    size = np.linalg.norm(cross, axis=-1)
-    kappa = size / speed**3
-    with np.errstate(divide="ignore", invalid="ignore"):
-        along = np.where(size > 0, np.sum(np.cross(d1, d3) * cross, axis=-1) / size, 0.0)
-    rate = (along / speed**3 - 3.0 * size * np.sum(d1 * d2, axis=-1) / speed**5) / speed
+    """Curvature k and its arc-length rate |dk/ds| of curves ``coeffs`` (..., 6, dim) at the
+    points ``u`` (m,), in any dimension: |P' x P''| = sqrt(|P'|^2 |P''|^2 - (P'.P'')^2);
+    the rate by differences along u. [1/mm, 1/mm^2 for Cartesian curves]"""
+    _, d1, d2, _ = _derivatives(coeffs, u)
+    n1 = np.sum(d1 * d1, axis=-1)
+    dot = np.sum(d1 * d2, axis=-1)
+    area = np.sqrt(np.maximum(n1 * np.sum(d2 * d2, axis=-1) - dot * dot, 0.0))
+    kappa = area / n1**1.5
+    rate = np.gradient(kappa, u, axis=-1) / np.sqrt(n1)
     return kappa, np.abs(rate)
 
 
@@ -65,7 +65,7 @@ def corner_path(p_a, t_a, k_a, p_b, t_b, k_b, corner, d: float, accel: float, je
     L = (_SCALES * chord)[:, None]
     # about p_a: the coefficients are then of the corner's size, not of the workspace's, and
     # the end derivatives keep their digits on a corner a few micrometres wide
-    zero = np.zeros(3)
+    zero = np.zeros_like(p_a)
     ends = np.stack(np.broadcast_arrays(zero, L * t_a, L * L * k_a, p_b - p_a, L * t_b, L * L * k_b),
                     axis=1)
     coeffs = np.einsum("ik,nix->nkx", HERMITE_BASIS, ends)         # (candidates, 6, 3) ascending

@@ -11,7 +11,7 @@ import numpy as np
 
 @dataclass(frozen=True, eq=False)
 class Line:
-    """The straight line from ``start`` to ``end`` (3-vectors [mm])."""
+    """The straight line from ``start`` to ``end`` (3-vectors [mm]; or joint-space vectors)."""
 
     start: np.ndarray
     end: np.ndarray
@@ -30,11 +30,11 @@ class Line:
 
     def tangent(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=float)
-        return np.broadcast_to(self.direction, s.shape + (3,)).copy()
+        return np.broadcast_to(self.direction, s.shape + self.direction.shape).copy()
 
     def curvature_vector(self, s) -> np.ndarray:
         """Curvature times the unit normal, (N, 3) [1/mm]: zero on a line."""
-        return np.zeros(np.shape(s) + (3,))
+        return np.zeros(np.shape(s) + self.start.shape)
 
     def curvature(self, s) -> np.ndarray:
         return np.zeros(np.shape(s))

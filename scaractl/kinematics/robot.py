@@ -54,6 +54,12 @@ class Robot:
         return abs(self.l1 - self.l2), self.l1 + self.l2
 
     @property
+    def joint_scale(self) -> np.ndarray:
+        """Joint-space path lengths are measured in joints over this: each joint's speed limit
+        (4,) [deg/s, deg/s, mm/s, deg/s], so a length is in seconds at full joint speed."""
+        return np.asarray(self.joint_speed, dtype=float)
+
+    @property
     def lower(self) -> np.ndarray:
         return np.asarray(self.joint_min)
 

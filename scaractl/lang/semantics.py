@@ -229,10 +229,10 @@ class _Resolver:
                 if opt.name in seen:
                     raise self.error(opt.span, f"option {opt.name}= is given twice")
                 seen.add(opt.name)
-                if st.kind == "MOVJ" and opt.name in ("V", "ACC", "DEC", "ZONE"):
+                if st.kind == "MOVJ" and opt.name in ("V", "ACC", "DEC"):
                     raise self.error(opt.span, f"{opt.name}= does not apply to MOVJ",
                                      "MOVJ takes VJ= (share of each joint's speed limit) and "
-                                     "always stops at its target")
+                                     "ZONE=")
                 if st.kind != "MOVJ" and opt.name == "VJ":
                     raise self.error(opt.span, f"VJ= applies to MOVJ only, not {st.kind}",
                                      "use V= for the feed of Cartesian moves")
@@ -250,8 +250,6 @@ class _Resolver:
                 bad = True
         if bad:
             raise _Invalid()
-        if st.kind == "MOVJ":
-            zone = 0.0
         return Move(st.kind, tuple(targets), feed, feed_is_modal, joint_speed, accel, decel,
                     modal.jerk, zone, modal.profile, modal.hand, modal.cycle, st.span)
 
