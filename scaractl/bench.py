@@ -8,6 +8,9 @@ cycle; the plan depends on it only at junctions where the curvature steps, which
 do not have). Each case runs in a fresh process, so its peak memory
 (the process's peak resident set) is its own. In the same run the machine's baseline is
 measured: ruckig's per-cycle ``update()`` for one axis, called from Python.
+
+With ``toppra`` (``scaractl bench --toppra``) the report also sets our durations beside the
+time-optimal ones of TOPP-RA on five paths (:func:`toppra_bench`, ``scaractl/topp.py``).
 """
 
 from __future__ import annotations
@@ -234,8 +237,14 @@ def machine() -> dict:
 
 
 def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 3,
-              progress: Callable[[str], None] | None = None, include_online: bool = True) -> dict:
-    """The whole benchmark: every case, isolated, and the baseline; JSON-ready."""
+              progress: Callable[[str], None] | None = None, include_online: bool = True,
+              toppra: bool = False) -> dict:
+    """The whole benchmark: every case, isolated, and the baseline; JSON-ready. With
+    ``toppra``, also our durations against TOPP-RA's optimum (:func:`toppra_bench`)."""
+    if toppra:
+        from scaractl.topp import require_toppra
+
+        require_toppra()                # before the long part: say now that it is missing
     results = []
     for case in cases:
         if progress:
@@ -246,9 +255,130 @@ def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 
         r["baseline_ruckig_ns_per_cycle"] = baseline
         r["vs_ruckig"] = r["ns_per_cycle"] / baseline
     online = online_bench(min(cycles, 200_000)) if include_online else None
+    if toppra and progress:
+        progress("TOPP-RA")
     return {"machine": machine(), "cycles": cycles, "repeat": repeat, "online": online,
             "baseline": {"ruckig_update_ns_per_cycle": baseline, "axes": 1},
-            "cases": results}
+            "cases": results, "toppra": toppra_bench() if toppra else None}
+
+
+# -- against the time-optimal parameterization ---------------------------------------------
+
+#: Cartesian limits so high that only the joints' limits bind (TOPP-RA knows only those).
+TOPPRA_LIMITS = ("SPEED 5000", "ACCEL 100000", "DECEL 100000", "JERK 10000000")
+#: The paths: name -> (what it is, the program's motion statements).
+TOPPRA_PATHS = {
+    "line": ("300 mm line, r 250 to 292 mm",
+             ("START (250, -150, 50, 0)", "MOVL (250, 150, 50, 0)")),
+    "stretched": ("30 mm line past the stretched arm, r 399 to 399.3 mm (reach 400)",
+                  ("START (399, -15, 50, 0)", "MOVL (399, 15, 50, 0)")),
+    "base": ("120 mm line past the base, r 166 to 177 mm, j2 up to 140 deg (limit 141)",
+             ("START (166, -60, 50, 0)", "MOVL (166, 60, 50, 0)")),
+    "arc": ("half circle (MOVC), radius 80 mm about (280, 0)",
+            ("START (360, 0, 50, 0)", "MOVC (280, 80, 50, 0) (200, 0, 50, 0)")),
+    "square": ("100 mm square, four MOVL, ZONE 10 (three corner paths)",
+               ("ZONE 10", "START (250, -50, 50, 0)", "MOVL (350, -50, 50, 0)",
+                "MOVL (350, 50, 50, 0)", "MOVL (250, 50, 50, 0)", "MOVL (250, -50, 50, 0)")),
+}
+PROFILES = ("quintic", "scurve", "trapezoid")
+#: What the comparison is, for the table and the JSON.
+TOPPRA_NOTE = ("ours: the planner's plan, which keeps every joint's speed, acceleration AND jerk "
+               "(robot joint_jerk) within limits through one speed cap and tangential limits per "
+               "path piece; TOPP-RA: the time-optimal motion on the same path under the joint "
+               "speed and acceleration limits only (no jerk limit), rest to rest, a lower bound "
+               "for ours")
+
+
+def toppra_program_text(name: str) -> str:
+    """The program of the TOPP-RA comparison's path ``name``."""
+    return "\n".join(TOPPRA_LIMITS + TOPPRA_PATHS[name][1]) + "\n"
+
+
+def _peak_speed(traj, points: int = 20_001) -> float:
+    """The highest path speed of a plan [mm/s] (sampled)."""
+    return float(np.max(traj.plan.profile(np.linspace(0.0, traj.duration, points), 1)))
+
+
+def _joint_use(traj, cycle: float = 5e-4) -> dict:
+    """The highest joint speed, acceleration and jerk of a plan's stream sampled every
+    ``cycle`` [s] (differences of the joints), as shares of the robot's limits (worst joint)."""
+    from dataclasses import replace
+
+    from scaractl.stream import sample_all
+
+    cols = sample_all(replace(traj, cycle=cycle), check_limits=False)
+    q = np.column_stack([cols[k] for k in ("j1", "j2", "j3", "j4")])
+    robot = traj.robot
+    use = {}
+    for order, key, limit in ((1, "speed", robot.joint_speed), (2, "accel", robot.joint_accel),
+                              (3, "jerk", robot.joint_jerk)):
+        peak = np.abs(np.diff(q, order, axis=0)).max(axis=0) / cycle**order
+        use[key] = float((peak / np.asarray(limit)).max())
+    return use
+
+
+def toppra_case(name: str) -> dict:
+    """One path: our duration under each profile, TOPP-RA's, the ratios; JSON-ready."""
+    from scaractl.lang import compile_program
+    from scaractl.topp import toppra_result
+    from scaractl.trajectory import build
+
+    program = compile_program(toppra_program_text(name), path=f"<toppra {name}>")
+    ours = {profile: build(program, profile=profile) for profile in PROFILES}
+    opt = toppra_result(ours["quintic"])
+    sections = ours["quintic"].plan.sections
+    return {
+        "name": name, "description": TOPPRA_PATHS[name][0],
+        "program": toppra_program_text(name), "length_mm": opt.length,
+        "ours_s": {p: t.duration for p, t in ours.items()},
+        "toppra_s": opt.duration,
+        "ratio": {p: t.duration / opt.duration for p, t in ours.items()},
+        "peak_speed_mm_s": {**{p: _peak_speed(t) for p, t in ours.items()},
+                            "toppra": opt.peak_speed},
+        "joint_use": {**{p: _joint_use(t) for p, t in ours.items()},
+                      "toppra": {"speed": opt.speed_share, "accel": opt.accel_share}},
+        "speed_caps_mm_s": [s.speed_cap if np.isfinite(s.speed_cap) else None for s in sections],
+        "tangential_accel_mm_s2": [s.limits.accel for s in sections],
+        "notes": [n.message for n in ours["quintic"].notes],
+        "toppra_gridpoints": opt.gridpoints, "toppra_change": opt.change,
+        "toppra_stretches": opt.stretches, "toppra_solve_s": opt.solve_s,
+    }
+
+
+def toppra_bench(names=tuple(TOPPRA_PATHS)) -> dict:
+    """Our durations (three profiles) against TOPP-RA's optimum on the comparison's paths."""
+    from importlib.metadata import version
+
+    from scaractl.topp import TOLERANCE, require_toppra
+
+    require_toppra()
+    return {"toppra_version": version("toppra"), "limits": list(TOPPRA_LIMITS),
+            "tolerance": TOLERANCE, "note": TOPPRA_NOTE,
+            "paths": [toppra_case(name) for name in names]}
+
+
+def toppra_table(report: dict):
+    """The comparison as a Rich table (``report``: :func:`toppra_bench`'s)."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title=f"ours against TOPP-RA {report['toppra_version']} on the same paths; "
+                        f"Cartesian limits {', '.join(report['limits'])}: only joint limits bind",
+                  title_justify="left", caption=TOPPRA_NOTE + ". ratio = ours / TOPP-RA; peak v: "
+                  "the highest path speed.", caption_justify="left", box=box.SIMPLE_HEAD,
+                  padding=0, show_edge=False)
+    names = ["path", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "TOPP-RA\n[s]",
+             "ratio\nquintic", "ratio\nscurve", "ratio\ntrapez.", "peak v\nquintic\n[mm/s]",
+             "peak v\nTOPP-RA\n[mm/s]"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "path" else "right")
+    for c in report["paths"]:
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
+                      f"{c['toppra_s']:.3f}", *(f"{c['ratio'][p]:.2f}" for p in PROFILES),
+                      f"{c['peak_speed_mm_s']['quintic']:.0f}",
+                      f"{c['peak_speed_mm_s']['toppra']:.0f}")
+    return table
 
 
 if __name__ == "__main__":  # pragma: no cover

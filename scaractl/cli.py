@@ -71,7 +71,7 @@ def moves_table(program: Program) -> Table:
             feed = f"{move.feed:g}"
             target = "  ".join(_target_text(p) for p in move.targets)
         table.add_row(str(move.line), move.kind, target, feed,
-                      f"{move.zone:g}" if move.is_cartesian else "", move.profile)
+                      f"{move.zone:g}" if move.kind != "WAIT" else "", move.profile)
     return table
 
 
@@ -295,9 +295,12 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                               help="Also write each stream: npz | parquet | csv."),
           repeat: int = typer.Option(3, "--repeat", min=1,
                                      help="Timed runs per case; the medians are reported."),
-          as_json: bool = typer.Option(False, "--json", help="Print the results as JSON.")) -> None:
+          as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
+          toppra: bool = typer.Option(False, "--toppra",
+                                      help="Also our durations against TOPP-RA's time optimum "
+                                           "on five paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
-    from scaractl.bench import CASES, run_bench
+    from scaractl.bench import CASES, run_bench, toppra_table
 
     cases = [c.lower() for c in case] if case else list(CASES)
     unknown = [c for c in cases if c not in CASES]
@@ -307,10 +310,10 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
         raise ScaraError(f"--write {write!r}: expected npz, parquet or csv")
     fmt = write.lower().lstrip(".") if write else None
     if as_json:
-        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat)))
+        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat, toppra=toppra)))
         return
     with err.status("benchmarking") as status:
-        report = run_bench(cycles, cases, fmt, repeat,
+        report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
     out.print(bench_table(report))
     if report.get("online"):
@@ -320,6 +323,8 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                   f"rows, {o['append_ms']:.2f} ms per append ({o['statements']} statements); "
                   f"real-time pacing at 2 ms: jitter max {j['max_ms']:.3f} ms, mean "
                   f"{j['mean_ms']:.3f} ms over {j['cycles']} cycles", soft_wrap=True)
+    if report.get("toppra"):
+        out.print(toppra_table(report["toppra"]))
 
 
 def bench_table(report: dict) -> Table:

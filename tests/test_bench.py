@@ -70,3 +70,20 @@ def test_online_bench_reports_cost_and_jitter():
     report = online_bench(20_000, jitter_cycles=50)
     assert report["rows"] > 0 and report["ns_per_cycle"] > 0 and report["append_ms"] > 0
     assert report["realtime_2ms"]["cycles"] >= 50 and report["realtime_2ms"]["max_ms"] >= 0
+
+
+def test_toppra_bounds_our_duration_on_the_line():
+    """TOPP-RA's time optimum under the joint speed and acceleration limits is a lower bound
+    for our plan on the same path (ours also limits the joints' jerk), and not far below it."""
+    from scaractl.bench import toppra_program_text
+    from scaractl.topp import ToppUnsupported, toppra_result
+
+    traj = build(compile_program(toppra_program_text("line"), path="<toppra line>"))
+    opt = toppra_result(traj)        # gridpoints doubled from 400 until within 1e-3
+    assert np.isfinite(opt.duration) and opt.duration > 0 and opt.change <= 1e-3
+    assert opt.speed_share <= 1.001 and opt.accel_share <= 1.001      # it keeps the limits
+    assert traj.duration >= 0.99 * opt.duration
+    assert traj.duration / opt.duration < 50
+    joint = build(compile_program("MOVJ J(10, 80, 20, 0)\nMOVL (300, 0, 50, 0)\n"))
+    with pytest.raises(ToppUnsupported, match="Cartesian moves only"):
+        toppra_result(joint)
