@@ -38,6 +38,8 @@ SPACING = 0.5
 #: ... and at least / at most this many.
 MIN_POINTS, MAX_POINTS = 33, 4097
 GROUPS = ("TCP", *JOINTS)
+#: The caps a piece is tried at, as shares of the highest its path allows.
+SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,12 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
                  top: float) -> PieceLimits:
     """The limits of one piece whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's), its joints the robot's; ``top``: the highest feed it may be
-    given [mm/s] (a cap above it costs nothing, so the budgets are taken at the lower)."""
+    given [mm/s] (a cap above it costs nothing, so the budgets are taken at the lower).
+
+    A lower cap leaves more of each limit to the tangential speed changes, so the cap is
+    chosen among :data:`SHARES` of the highest one for the shortest time the piece would take
+    from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
+    highest speed its length allows."""
     m1, m2, m3 = rates.magnitudes()
     a_lim = np.array([min(accel, decel), *robot.joint_accel])[:, None]
     j_lim = np.array([jerk, *robot.joint_jerk])[:, None]
@@ -120,22 +127,29 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
     v = float(per[kind, group])
     reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
-    v_c = min(v, top)
+    v_c = min(v, top) * (SHARES if math.isfinite(min(v, top)) else SHARES[:1])[:, None, None]
 
     # tangential acceleration: the TCP's parts are orthogonal, the joints' add up
-    normal = m2[0] * v_c * v_c
-    tcp_acc = np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)).min()
-    tcp_dec = np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)).min()
+    normal = m2[0] * v_c[:, 0] ** 2
+    tcp_acc = np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)).min(axis=1)
+    tcp_dec = np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)).min(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        joint = np.where(m1[1:] > 0, (a_lim[1:] - m2[1:] * v_c * v_c) / m1[1:], np.inf).min()
-        couple = np.where(m2 * v_c > 0, F_COUPLE * j_lim / (3.0 * m2 * v_c), np.inf).min()
-    a_t = min(tcp_acc, joint, couple)
-    d_t = min(tcp_dec, joint, couple)
-    left = j_lim - m3 * v_c**3 - 3.0 * m2 * v_c * max(a_t, d_t)
+        joint = np.where(m1[1:] > 0, (a_lim[1:] - m2[1:] * v_c**2) / m1[1:], np.inf).min(axis=(1, 2))
+        couple = np.where(m2 * v_c > 0, F_COUPLE * j_lim / (3.0 * m2 * v_c), np.inf).min(axis=(1, 2))
+    a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, accel))
+    d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, decel))
+    left = j_lim - m3 * v_c**3 - 3.0 * m2 * v_c * np.maximum(a_t, d_t)[:, None, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        j_t = np.where(m1 > 0, left / m1, np.inf).min()
-    j_t = min(float(j_t), jerk)
-    return PieceLimits(v, float(min(a_t, accel)), float(min(d_t, decel)), j_t, reason)
+        j_t = np.minimum(np.where(m1 > 0, left / m1, np.inf).min(axis=(1, 2)), jerk)
+    best = 0
+    if len(v_c) > 1:
+        length = float(rates.s[-1])
+        speed = np.minimum(v_c[:, 0, 0], np.sqrt(2.0 * length * a_t * d_t / (a_t + d_t)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            took = length / speed + speed / (2 * a_t) + speed / (2 * d_t) + a_t / j_t
+        best = int(np.nanargmin(np.where(np.isfinite(took), took, np.inf)))
+    cap = v if best == 0 else float(v_c[best, 0, 0])
+    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason)
 
 
 def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float,
