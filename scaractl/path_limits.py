@@ -106,7 +106,7 @@ class PieceLimits:
 
 
 def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
-                 top: float) -> PieceLimits:
+                 top: float, search: bool = True) -> PieceLimits:
     """The limits of one piece whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's), its joints the robot's; ``top``: the highest feed it may be
     given [mm/s] (a cap above it costs nothing, so the budgets are taken at the lower).
@@ -114,7 +114,8 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     A lower cap leaves more of each limit to the tangential speed changes, so the cap is
     chosen among :data:`SHARES` of the highest one for the shortest time the piece would take
     from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
-    highest speed its length allows."""
+    highest speed its length allows. ``search`` False (a corner path, always passed through
+    at the speed of its neighbours): the highest cap."""
     m1, m2, m3 = rates.magnitudes()
     a_lim = np.array([min(accel, decel), *robot.joint_accel])[:, None]
     j_lim = np.array([jerk, *robot.joint_jerk])[:, None]
@@ -127,7 +128,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
     v = float(per[kind, group])
     reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
-    v_c = min(v, top) * (SHARES if math.isfinite(min(v, top)) else SHARES[:1])[:, None, None]
+    v_c = min(v, top) * (SHARES if search and math.isfinite(min(v, top)) else SHARES[:1])[:, None, None]
 
     # tangential acceleration: the TCP's parts are orthogonal, the joints' add up
     normal = m2[0] * v_c[:, 0] ** 2

@@ -65,6 +65,7 @@ class PathPiece:
     hand: str = "lefty"
     j1_start: float = 0.0
     phi_coeffs: tuple[float, ...] | None = None
+    corner: bool = False      # a corner path (ZONE), passed through, never started from rest
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -338,7 +339,8 @@ class _Builder:
         """The corner path between the (untrimmed) pieces a and b as a checked piece."""
         move = self.program.moves[a.move]
         if not a.cartesian:
-            piece = PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand)
+            piece = PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand,
+                              corner=True)
             grid = np.linspace(0.0, curve.length, 33)
             q = curve.point(grid) * self.robot.joint_scale
             self.check_limits(q, move.span, forward(self.robot, q))
@@ -348,7 +350,7 @@ class _Builder:
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
         piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
                           hand=a.hand, phi_coeffs=yaw_blend(phi_start, slope, phi_end, nslope,
-                                                            curve.length))
+                                                            curve.length), corner=True)
         self.check_piece(piece, move)
         return piece
 
@@ -384,14 +386,15 @@ class _Builder:
         if p.kind == JOINT_CORNER:
             rates = joint_path_rates(r, p)
             self.rates[id(p)] = rates
-            lim = piece_limits(r, rates, math.inf, math.inf, math.inf, math.inf)
+            lim = piece_limits(r, rates, math.inf, math.inf, math.inf, math.inf, search=False)
             return SpeedSection(p.length, move.joint_speed * lim.speed,
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
         rates = path_rates(self.robot, p)
         self.rates[id(p)] = rates
         top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
-        lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top)
+        lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top,
+                           search=not p.corner)
         if lim.speed < move.feed * (1 - 1e-9):
             self.lowered(move, lim.speed, lim.reason)
         limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
