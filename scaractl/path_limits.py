@@ -70,9 +70,14 @@ def path_rates(robot: Robot, piece) -> PathRates:
     n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(length / SPACING) + 1)))
     s = np.linspace(0.0, length, n)
     curve = piece.curve
-    xyz, r1, r2 = curve.point(s).T, curve.tangent(s).T, curve.curvature_vector(s).T
     h = s[1] - s[0]
-    r3 = np.gradient(r2, h, axis=1, edge_order=2)
+    if hasattr(curve, "direction"):           # a line: no curvature, a constant tangent
+        xyz = curve.point(s).T
+        r1 = np.repeat(curve.direction[:, None], n, axis=1)
+        r2 = r3 = np.zeros((3, n))
+    else:
+        xyz, r1, r2 = curve.point(s).T, curve.tangent(s).T, curve.curvature_vector(s).T
+        r3 = np.gradient(r2, h, axis=1, edge_order=2)
     ik = planar_inverse(robot, xyz[0], xyz[1], HAND_SIGN[piece.hand])
     w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
     q1 = np.vstack([w1, w2, r1[2], piece.phi_rate(s) - w1 - w2])
@@ -128,9 +133,26 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
     v = float(per[kind, group])
     reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
-    v_c = min(v, top) * (SHARES if search and math.isfinite(min(v, top)) else SHARES[:1])[:, None, None]
+    v_c = np.array([min(v, top)])[:, None, None]
+    a_t, d_t, j_t = _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim)
+    if search and math.isfinite(v_c[0, 0, 0]) and (
+            a_t[0] < accel or d_t[0] < decel or j_t[0] < jerk):   # the path takes a share
+        v_c = min(v, top) * SHARES[:, None, None]
+        a_t, d_t, j_t = _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim)
+    best = 0
+    if len(v_c) > 1:
+        length = float(rates.s[-1])
+        speed = np.minimum(v_c[:, 0, 0], np.sqrt(2.0 * length * a_t * d_t / (a_t + d_t)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            took = length / speed + speed / (2 * a_t) + speed / (2 * d_t) + a_t / j_t
+        best = int(np.nanargmin(np.where(np.isfinite(took), took, np.inf)))
+    cap = v if best == 0 else float(v_c[best, 0, 0])
+    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason)
 
-    # tangential acceleration: the TCP's parts are orthogonal, the joints' add up
+
+def _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim):
+    """A_t, D_t, J_t (each (k,)) that the magnitudes (5, n) leave at the caps ``v_c`` (k, 1, 1):
+    the TCP's acceleration parts are orthogonal, the joints' add up."""
     normal = m2[0] * v_c[:, 0] ** 2
     tcp_acc = np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)).min(axis=1)
     tcp_dec = np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)).min(axis=1)
@@ -142,15 +164,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     left = j_lim - m3 * v_c**3 - 3.0 * m2 * v_c * np.maximum(a_t, d_t)[:, None, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         j_t = np.minimum(np.where(m1 > 0, left / m1, np.inf).min(axis=(1, 2)), jerk)
-    best = 0
-    if len(v_c) > 1:
-        length = float(rates.s[-1])
-        speed = np.minimum(v_c[:, 0, 0], np.sqrt(2.0 * length * a_t * d_t / (a_t + d_t)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            took = length / speed + speed / (2 * a_t) + speed / (2 * d_t) + a_t / j_t
-        best = int(np.nanargmin(np.where(np.isfinite(took), took, np.inf)))
-    cap = v if best == 0 else float(v_c[best, 0, 0])
-    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason)
+    return a_t, d_t, j_t
 
 
 def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float,

@@ -276,7 +276,7 @@ class _Builder:
                 self.note(move, "exact-stop", f"exact stop at {where}: a joint move and a "
                           f"Cartesian move meet there, ZONE {move.zone:g} mm not applied")
                 continue
-            turn = _angle(a.curve.tangent(np.array([a.length]))[0], b.curve.tangent(np.array([0.0]))[0])
+            turn = _angle(_end_tangent(a), _start_tangent(b))
             if turn <= TANGENT_TOLERANCE:
                 continue
             if turn > TURN_BACK:
@@ -377,10 +377,12 @@ class _Builder:
         if p.kind == JOINT:
             # a line in scaled joint space: each joint moves dq_i / L per unit of path, so the
             # slowest joint sets the speed, acceleration and jerk
-            rate = np.abs(p.dq) / p.length
-            moving = rate > 1e-12
-            v, a, j = (float(np.min(np.asarray(lim)[moving] / rate[moving]))
-                       for lim in (r.joint_speed, r.joint_accel, r.joint_jerk))
+            v = a = j = math.inf
+            for d, speed, accel, jerk in zip(p.dq.tolist(), r.joint_speed, r.joint_accel,
+                                             r.joint_jerk):
+                rate = abs(d) / p.length
+                if rate > 1e-12:
+                    v, a, j = min(v, speed / rate), min(a, accel / rate), min(j, jerk / rate)
             return SpeedSection(p.length, move.joint_speed * v, Limits(a, a, j, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=v)
         if p.kind == JOINT_CORNER:
@@ -417,9 +419,7 @@ class _Builder:
             a, b = pieces[k - 1], pieces[k]
             if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
                 continue    # a joint move meets a Cartesian one, or a WAIT: stop
-            ta = a.curve.tangent(np.array([a.length]))[0]
-            tb = b.curve.tangent(np.array([0.0]))[0]
-            if _angle(ta, tb) > TANGENT_TOLERANCE:
+            if _angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE:
                 continue
             cap = min(sections[k - 1].cruise(), sections[k].cruise())
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
@@ -428,6 +428,9 @@ class _Builder:
             if abs(float(a.phi_rate(a.length)) - float(b.phi_rate(0.0))) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
+            if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
+                caps[k] = cap
+                continue
             step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
             if step < cap:
@@ -446,12 +449,23 @@ def yaw_blend(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length: 
     return tuple((u / length ** np.arange(6)).tolist())
 
 
+def _end_tangent(piece: PathPiece) -> np.ndarray:
+    curve = piece.curve
+    return curve.direction if isinstance(curve, Line) else curve.tangent(np.array([piece.length]))[0]
+
+
+def _start_tangent(piece: PathPiece) -> np.ndarray:
+    curve = piece.curve
+    return curve.direction if isinstance(curve, Line) else curve.tangent(np.array([0.0]))[0]
+
+
 def _angle(u, v) -> float:
     """The angle between two vectors of any dimension [rad]: 2 atan2(|a - b|, |a + b|) of the
     unit vectors a, b (Kahan's form, exact near 0 and near pi)."""
-    a = np.asarray(u, float) / math.sqrt(float(np.dot(u, u)))
-    b = np.asarray(v, float) / math.sqrt(float(np.dot(v, v)))
-    return 2.0 * math.atan2(float(np.linalg.norm(a - b)), float(np.linalg.norm(a + b)))
+    u, v = u.tolist(), v.tolist()
+    nu, nv = math.sqrt(sum(x * x for x in u)), math.sqrt(sum(x * x for x in v))
+    a, b = [x / nu for x in u], [x / nv for x in v]
+    return 2.0 * math.atan2(math.dist(a, b), math.hypot(*(x + y for x, y in zip(a, b))))
 
 
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
