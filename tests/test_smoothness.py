@@ -71,8 +71,8 @@ MOVC (200, 0, 50, 0) (250, -50, 50, 0)
 
 @pytest.mark.parametrize("cycle", CYCLES)
 def test_square_at_zone_10_is_smooth_at_the_tool_and_the_motors(cycle):
-    """Before: TCP jerk 333 975 mm/s^3 at 1 ms (6.7 JERK), j2's jerk 9.6x its limit: the
-    circular fillet switched its curvature 1 / ZONE on in one cycle."""
+    """Before: TCP jerk 369 000 mm/s^3 at 1 ms (7.4 JERK), the worst joint's jerk 11.5x its
+    limit: the circular fillet switched its curvature 1 / ZONE on in one cycle."""
     traj, cols, ratios = run(SQUARE, cycle)
     assert_within(ratios)
     assert sum(p.kind == SPLINE for p in traj.pieces) == 3          # three corner paths
@@ -159,7 +159,8 @@ def test_zone_larger_than_its_moves_is_reduced_not_refused():
 
 @pytest.mark.parametrize("cycle", CYCLES)
 def test_joint_moves_keep_every_joint_within_its_jerk(cycle):
-    """Before: j2's sampled jerk 2.4x its limit on MOVJ (the quintic ignored jerk limits)."""
+    """Before: the worst joint's sampled jerk 1.2x its limit on these MOVJ (the quintic ignored
+    the joint jerk limits)."""
     text = ("START (250, 0, 50, 0)\nMOVJ (250, 200, 80, 30)\nMOVJ (300, -100, 20, -30)\n"
             "MOVJ J(-120, 130, 140, 300) VJ=100%\n")
     for profile in ("quintic", "scurve", "trapezoid"):
