@@ -1,8 +1,8 @@
 """Sampling a trajectory into the joint stream: one row per cycle, in bounded chunks.
 
 Rows are at t = k * Ts; the last is the first row at or after the end of motion, which holds
-the end pose. Every quantity is
-computed vectorized over a chunk of rows; memory stays bounded whatever the length.
+the end pose. Every quantity is computed vectorized over a chunk of rows; memory stays
+bounded whatever the length.
 Joint speeds and accelerations are checked against the robot's limits as rows are made.
 """
 
@@ -20,10 +20,11 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
-from scaractl.planning.profile import horner
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
+from scaractl.planning.profile import horner
 from scaractl.trajectory import ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, leaves_reach
 
+#: Kinds of piece whose s, v, a, jerk are the tool's path quantities [mm, mm/s, ...].
 CARTESIAN = (LINE, ARC, SPLINE)
 
 #: Columns of the stream, in the contract's order, with their units.
@@ -111,8 +112,8 @@ class _Tables:
                          for p in traj.pieces])
         whole = np.zeros(len(moves))
         np.maximum.at(whole, t.move, ends)
-        t.progress = np.where(joint & (whole[t.move] > 0), 1.0 / np.where(whole[t.move] > 0,
-                                                                           whole[t.move], 1.0), 1.0)
+        span = whole[t.move]
+        t.progress = np.where(joint & (span > 0), 1.0 / np.maximum(span, 1e-300), 1.0)
         return t
 
 

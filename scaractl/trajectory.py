@@ -307,7 +307,7 @@ class _Builder:
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
-            if p.curve is not None or not p.moving_joints and not p.cartesian:
+            if p.curve is not None or moves[p.move].kind == "WAIT":
                 result.append(p)      # a piece taken whole by its corners leaves them meeting
             if k in blends:
                 curve, d = blends[k]

@@ -15,7 +15,6 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
-from scaractl.planning.profile import horner
 from scaractl.stream import sample_all
 from scaractl.trajectory import SPLINE, build
 
