@@ -251,6 +251,23 @@ def test_blend_phi_keeps_j4_smooth():
         assert cols["v"][np.hypot(cols["x"] - 330, cols["y"] + 60) < 8].min() > 5
 
 
+def off_path(traj, cols) -> float:
+    """The largest distance [mm] of a Cartesian row from its piece's curve at the row's path
+    length (the stream's s is the length along the move; the piece is the one of that move
+    whose stretch of the move holds s)."""
+    worst = 0.0
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    for piece in traj.pieces:
+        if not piece.cartesian:
+            continue
+        s = cols["s"] - piece.s_offset
+        rows = (cols["segment"] == piece.move) & (s >= 0) & (s <= piece.length)
+        if rows.any():
+            d = np.linalg.norm(piece.curve.point(s[rows]) - xyz[rows], axis=1)
+            worst = max(worst, float(d.max()))
+    return worst
+
+
 def exact_ends(path):
     """Point, unit tangent and curvature vector of a corner path at both ends, from its
     polynomial at u = 0 and 1 (the arc-length map is exact to 1e-7 mm only)."""
@@ -323,6 +340,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
             assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
             assert np.abs(p[-1, :3] - end).max() < 1e-9, text
             assert cols["v"][-1] == 0.0
+            assert off_path(traj, cols) < 1e-9, text
             pieces = traj.pieces
             for k, piece in enumerate(pieces):
                 if piece.kind != SPLINE or len(piece.curve.points) != 2 or k + 1 == len(pieces):
