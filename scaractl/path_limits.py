@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scaractl.geometry import Line
 from scaractl.kinematics.robot import JOINTS, Robot
 from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
 
@@ -64,26 +65,64 @@ class PathRates:
                 np.vstack([norm(self.r3), np.abs(self.q3)]))
 
 
-def path_rates(robot: Robot, piece) -> PathRates:
-    """The derivatives of a Cartesian piece's TCP and joints by path length (vectorized)."""
-    length = piece.length
-    n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(length / SPACING) + 1)))
-    s = np.linspace(0.0, length, n)
-    curve = piece.curve
-    h = s[1] - s[0]
-    if hasattr(curve, "direction"):           # a line: no curvature, a constant tangent
-        xyz = curve.point(s).T
-        r1 = np.repeat(curve.direction[:, None], n, axis=1)
-        r2 = r3 = np.zeros((3, n))
-    else:
-        xyz, r1, r2 = curve.point(s).T, curve.tangent(s).T, curve.curvature_vector(s).T
-        r3 = np.gradient(r2, h, axis=1, edge_order=2)
-    ik = planar_inverse(robot, xyz[0], xyz[1], HAND_SIGN[piece.hand])
+def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
+    """The derivatives of Cartesian pieces' TCP and joints by path length, in one pass: their
+    points (every :data:`SPACING` mm) concatenated, the inverse kinematics and the differences
+    along s over all of them at once (each piece its own spacing, one-sided second-order
+    differences at its ends, as ``np.gradient``)."""
+    if not pieces:
+        return []
+    counts = [int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(p.length / SPACING) + 1)))
+              for p in pieces]
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    total = int(bounds[-1])
+    owner = np.repeat(np.arange(len(pieces)), counts)
+    lengths = np.array([p.length for p in pieces])
+    steps = lengths / (np.asarray(counts) - 1.0)
+    s = (np.arange(total) - bounds[owner]) * steps[owner]
+    s[bounds[1:] - 1] = lengths                       # each grid ends exactly at its length
+    xyz, r1, r2 = np.empty((3, total)), np.empty((3, total)), np.zeros((3, total))
+    yaw = np.empty(total)
+    curved = np.zeros(total, bool)
+    for k, p in enumerate(pieces):
+        lo, hi = bounds[k], bounds[k + 1]
+        sk = s[lo:hi]
+        curve = p.curve
+        if isinstance(curve, Line):
+            xyz[:, lo:hi] = curve.start[:, None] + curve.direction[:, None] * sk
+            r1[:, lo:hi] = curve.direction[:, None]
+        else:
+            xyz[:, lo:hi], r1[:, lo:hi] = curve.point(sk).T, curve.tangent(sk).T
+            r2[:, lo:hi] = curve.curvature_vector(sk).T
+            curved[lo:hi] = True
+        yaw[lo:hi] = p.phi_rate(sk)
+    h = steps[owner]
+    first, last = np.zeros(total, bool), np.zeros(total, bool)
+    first[bounds[:-1]], last[bounds[1:] - 1] = True, True
+    r3 = _differences(r2, h, first, last) if curved.any() else np.zeros((3, total))
+    hand = np.array([HAND_SIGN[p.hand] for p in pieces])[owner]
+    ik = planar_inverse(robot, xyz[0], xyz[1], hand)
     w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
-    q1 = np.vstack([w1, w2, r1[2], piece.phi_rate(s) - w1 - w2])
-    q2 = np.gradient(q1, h, axis=1, edge_order=2)
-    q3 = np.gradient(q2, h, axis=1, edge_order=2)
-    return PathRates(s, r1, r2, r3, q1, q2, q3)
+    q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
+    q2 = _differences(q1, h, first, last)
+    q3 = _differences(q2, h, first, last)
+    return [PathRates(s[lo:hi], r1[:, lo:hi], r2[:, lo:hi], r3[:, lo:hi],
+                      q1[:, lo:hi], q2[:, lo:hi], q3[:, lo:hi])
+            for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+
+def _differences(f: np.ndarray, h: np.ndarray, first: np.ndarray, last: np.ndarray):
+    """d f / ds of rows ``f`` (k, N) made of runs (``first`` / ``last`` mark each run's ends)
+    of even spacing ``h`` (N,): central differences inside, one-sided second-order ones at
+    the ends (each run has at least three points)."""
+    ahead = np.roll(f, -1, axis=1)
+    behind = np.roll(f, 1, axis=1)
+    out = (ahead - behind) / (2.0 * h)
+    i = np.flatnonzero(first)
+    out[:, i] = (-3.0 * f[:, i] + 4.0 * f[:, i + 1] - f[:, i + 2]) / (2.0 * h[i])
+    j = np.flatnonzero(last)
+    out[:, j] = (3.0 * f[:, j] - 4.0 * f[:, j - 1] + f[:, j - 2]) / (2.0 * h[j])
+    return out
 
 
 def joint_path_rates(robot: Robot, piece) -> PathRates:

@@ -18,7 +18,7 @@ from scaractl.geometry.blend import HERMITE_BASIS as _BASIS
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
-from scaractl.path_limits import (PathRates, joint_path_rates, junction_cap, path_rates,
+from scaractl.path_limits import (PathRates, joint_path_rates, junction_cap, pieces_rates,
                                   piece_limits)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.section import Limits, SpeedSection
@@ -191,6 +191,8 @@ class _Builder:
         if diagnostics:
             raise ProgramError(diagnostics)
         pieces = self.blend(pieces)
+        cartesian = [p for p in pieces if p.cartesian]
+        self.rates.update(zip(map(id, cartesian), pieces_rates(self.robot, cartesian)))
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -392,8 +394,7 @@ class _Builder:
             return SpeedSection(p.length, move.joint_speed * lim.speed,
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
-        rates = path_rates(self.robot, p)
-        self.rates[id(p)] = rates
+        rates = self.rates[id(p)]
         top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
         lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top,
                            search=not p.corner)
