@@ -189,6 +189,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason)
 
 
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
 def _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim):
     """A_t, D_t, J_t (each (k,)) that the magnitudes (5, n) leave at the caps ``v_c`` (k, 1, 1):
     the TCP's acceleration parts are orthogonal, the joints' add up."""

@@ -286,6 +286,10 @@ class _Builder:
                           f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
                 continue
             per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
+            if per_mm == 0.0:
+                self.note(move, "exact-stop", f"exact stop at {where}: the tool does not move "
+                          f"on the joint move before it, ZONE {move.zone:g} mm not applied")
+                continue
             d = min(move.zone * per_mm, a.length / 2, b.length / 2)
             by_length = d < move.zone * per_mm
             curve = None

@@ -204,6 +204,14 @@ def test_large_joint_zones_save_time_small_ones_cost_it():
     assert times[200] < times[0] < times[5]
 
 
+def test_a_zone_after_a_joint_move_that_only_turns_the_tool_is_an_exact_stop():
+    """The TCP stays where it is on the first move: there is no distance to round by."""
+    traj = build(compile_program("ZONE 10\nSTART (250, 0, 50, 0)\nMOVJ (250, 0, 50, 90)\n"
+                                 "MOVJ (250, 0, 50, 0)\nMOVJ (280, 0, 50, 0)\n", path="t.scr"))
+    assert [n.code for n in traj.notes] == ["exact-stop", "exact-stop"]
+    assert "turns back" in traj.notes[0].message and "does not move" in traj.notes[1].message
+
+
 def test_a_joint_move_meeting_a_cartesian_one_stops_and_says_so():
     traj = build(compile_program("START (300, 0, 50, 0)\nZONE 10\nMOVJ (300, 100, 50, 0)\n"
                                  "MOVL (250, 100, 50, 0)\n", path="t.scr"))
