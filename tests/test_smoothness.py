@@ -332,7 +332,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
     corner path within its zone, meeting its neighbours in position, tangent, curvature."""
     rng = np.random.default_rng(2026)
     done = 0
-    for _ in range(sweep_count // 4):
+    for _ in range(sweep_count):
         text, end, profile, corners = random_program(rng)
         for cycle in CYCLES:
             try:
@@ -363,4 +363,4 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
                                        b.point([0.0]), b.tangent([0.0]),
                                        b.curvature_vector(np.array([0.0])))):
                     assert np.abs(np.asarray(x) - np.asarray(y)).max() < 1e-9, text
-    assert done >= sweep_count // 4   # most programs run at both cycle times
+    assert done >= sweep_count   # most programs run, at both cycle times
