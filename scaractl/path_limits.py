@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scaractl.geometry import Line
+from scaractl.geometry import Line, Spline
 from scaractl.kinematics.robot import JOINTS, Robot
 from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
 
@@ -67,23 +67,25 @@ class PathRates:
 
 def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
     """The derivatives of Cartesian pieces' TCP and joints by path length, in one pass: their
-    points (every :data:`SPACING` mm) concatenated, the inverse kinematics and the differences
-    along s over all of them at once (each piece its own spacing, one-sided second-order
-    differences at its ends, as ``np.gradient``)."""
+    points concatenated, the inverse kinematics and the differences along s over all of them
+    at once (second-order differences, one-sided at each piece's ends, as ``np.gradient``).
+
+    Lines, arcs and corner paths (smooth quintics) are sampled every :data:`SPACING` mm.
+    Splines through the program's points are sampled evenly in their parameter, at most
+    :data:`SPACING` mm apart: the points crowd
+    where the curve turns sharply (a near-cusp whose curvature peaks within a fraction of a
+    millimetre); their differences take the (smoothly) uneven spacing."""
     if not pieces:
         return []
-    counts = [int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(p.length / SPACING) + 1)))
-              for p in pieces]
+    grids = [_grid(p) for p in pieces]
+    counts = [len(g) for g in grids]
     bounds = np.concatenate([[0], np.cumsum(counts)])
     total = int(bounds[-1])
     owner = np.repeat(np.arange(len(pieces)), counts)
-    lengths = np.array([p.length for p in pieces])
-    steps = lengths / (np.asarray(counts) - 1.0)
-    s = (np.arange(total) - bounds[owner]) * steps[owner]
-    s[bounds[1:] - 1] = lengths                       # each grid ends exactly at its length
+    s = np.concatenate(grids)
     xyz, r1, r2 = np.empty((3, total)), np.empty((3, total)), np.zeros((3, total))
     yaw = np.empty(total)
-    curved = np.zeros(total, bool)
+    uneven = []
     for k, p in enumerate(pieces):
         lo, hi = bounds[k], bounds[k + 1]
         sk = s[lo:hi]
@@ -94,21 +96,39 @@ def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
         else:
             xyz[:, lo:hi], r1[:, lo:hi] = curve.point(sk).T, curve.tangent(sk).T
             r2[:, lo:hi] = curve.curvature_vector(sk).T
-            curved[lo:hi] = True
+            if isinstance(curve, Spline) and not p.corner:
+                uneven.append(k)
         yaw[lo:hi] = p.phi_rate(sk)
-    h = steps[owner]
+    h = np.diff(s, append=0.0)
+    h[bounds[1:] - 1] = h[bounds[1:] - 2]
     first, last = np.zeros(total, bool), np.zeros(total, bool)
     first[bounds[:-1]], last[bounds[1:] - 1] = True, True
-    r3 = _differences(r2, h, first, last) if curved.any() else np.zeros((3, total))
+
+    def differences(f):
+        out = _differences(f, h, first, last)
+        for k in uneven:
+            lo, hi = bounds[k], bounds[k + 1]
+            out[:, lo:hi] = np.gradient(f[:, lo:hi], s[lo:hi], axis=1, edge_order=2)
+        return out
+
+    r3 = differences(r2)
     hand = np.array([HAND_SIGN[p.hand] for p in pieces])[owner]
     ik = planar_inverse(robot, xyz[0], xyz[1], hand)
     w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
     q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
-    q2 = _differences(q1, h, first, last)
-    q3 = _differences(q2, h, first, last)
+    q2 = differences(q1)
+    q3 = differences(q2)
     return [PathRates(s[lo:hi], r1[:, lo:hi], r2[:, lo:hi], r3[:, lo:hi],
                       q1[:, lo:hi], q2[:, lo:hi], q3[:, lo:hi])
             for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+
+def _grid(piece) -> np.ndarray:
+    """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`)."""
+    if isinstance(piece.curve, Spline) and not piece.corner:
+        return piece.curve.even_in_parameter(SPACING, MIN_POINTS, MAX_POINTS)
+    n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(piece.length / SPACING) + 1)))
+    return np.linspace(0.0, piece.length, n)
 
 
 def _differences(f: np.ndarray, h: np.ndarray, first: np.ndarray, last: np.ndarray):

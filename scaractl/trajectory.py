@@ -14,7 +14,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, Span
 from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
-from scaractl.geometry.blend import HERMITE_BASIS as _BASIS
+from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
@@ -355,7 +355,7 @@ class _Builder:
         nslope = (b.phi1 - b.phi0) / b.length
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
         piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
-                          hand=a.hand, phi_coeffs=yaw_blend(phi_start, slope, phi_end, nslope,
+                          hand=a.hand, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
                                                             curve.length), corner=True)
         self.check_piece(piece, move)
         return piece
@@ -444,14 +444,6 @@ class _Builder:
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
-
-
-def yaw_blend(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length: float):
-    """The tool yaw along a corner path of ``length`` [mm]: the quintic in s from ``phi_a``
-    [deg] at rate ``rate_a`` [deg/mm] to ``phi_b`` at ``rate_b``, with d2phi/ds2 = 0 at both
-    ends (so j4's speed and acceleration stay continuous). Ascending coefficients in s."""
-    u = _BASIS.T @ np.array([phi_a, rate_a * length, 0.0, phi_b, rate_b * length, 0.0])
-    return tuple((u / length ** np.arange(6)).tolist())
 
 
 def _end_tangent(piece: PathPiece) -> np.ndarray:

@@ -11,6 +11,7 @@ evaluating the curve by arc length costs three polynomial evaluations per point.
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
@@ -93,6 +94,19 @@ class Spline:
     def length(self) -> float:
         return self._length
 
+    def even_in_parameter(self, spacing: float, least: int, most: int) -> np.ndarray:
+        """Arc lengths [mm], from this curve's start, of points evenly spaced in the curve's
+        parameter, so many that no two are more than ``spacing`` [mm] apart (``least`` to
+        ``most`` of them): they crowd where the parameter runs slowly, where a spline turns
+        sharply."""
+        u0, u1 = self.parameter(np.array([0.0, self._length]))
+        inside = self._u[(self._u > u0) & (self._u < u1)]
+        fastest = float(np.max(np.linalg.norm(self.d1(np.concatenate([[u0, u1], inside])), axis=-1)))
+        n = int(min(most, max(least, math.ceil((u1 - u0) * fastest / spacing) + 1)))
+        s = self.arc_length(np.linspace(u0, u1, n)) - self._head
+        s[0], s[-1] = 0.0, self._length
+        return np.maximum.accumulate(np.clip(s, 0.0, self._length))
+
     def parameter(self, s) -> np.ndarray:
         """The curve parameter u at arc lengths ``s`` [mm] (error below ``arc_error``)."""
         return self._inverse(np.clip(np.asarray(s, dtype=float), 0.0, self._length) + self._head)
@@ -129,13 +143,3 @@ class Spline:
         d1, d2 = self.d1(u), self.d2(u)
         n = np.linalg.norm(d1, axis=-1)
         return np.linalg.norm(np.cross(d1, d2), axis=-1) / n**3
-
-    def max_curvature(self) -> float:
-        """The largest curvature along the curve [1/mm] (at the table's points and between)."""
-        lo, hi = self._head, self._head + self._length
-        u = self._u[(self._s >= lo) & (self._s <= hi)]
-        u = np.concatenate([self.parameter(np.array([0.0, self._length])), u])
-        u = np.sort(np.concatenate([u, (u[:-1] + u[1:]) / 2 if len(u) > 1 else u]))
-        d1, d2 = self.d1(u), self.d2(u)
-        return float(np.max(np.linalg.norm(np.cross(d1, d2), axis=-1)
-                            / np.linalg.norm(d1, axis=-1) ** 3))

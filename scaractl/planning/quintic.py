@@ -5,8 +5,9 @@ time. From rest acceleration (a0 = 0) the paper's zone lasts T = 2 |dv| / (k A) 
 h = T (v0 + v1) / 2 long; its velocity is the cubic smoothstep, its peak acceleration
 1.5 |dv| / T = 0.75 k A and its peak jerk 6 |dv| / T^2 = 1.5 (k A)^2 / |dv|. That jerk grows
 without bound as |dv| shrinks, so under a jerk limit J the zone lasts
-T = max(2 |dv| / (k A), sqrt(6 |dv| / J)) (``Limits.zone_jerk`` False: the paper's rule). A zone that starts inside another (a feed
-change mid-zone, a0 != 0) keeps the acceleration continuous: see :func:`start_zone`.
+T = max(2 |dv| / (k A), sqrt(6 |dv| / J)) (``Limits.zone_jerk`` False: the paper's rule).
+A zone that starts inside another (a feed change mid-zone, a0 != 0) keeps the acceleration
+continuous: see :func:`start_zone`.
 """
 
 from __future__ import annotations
@@ -219,9 +220,10 @@ class Quintic:
         a partial braking), so the feasible changes are searched on a grid and refined."""
         kd, jerk = lim.k2 * lim.decel, lim.quintic_jerk
         paper = _root_of_rest(v_entry * v_entry, kd * length)
-        if v_entry - paper >= 1.5 * kd * kd / jerk or paper == 0.0 and (
-                zone_length(v_entry, 0.0, lim) <= length * (1 + 1e-9)):
+        if v_entry - paper >= 1.5 * kd * kd / jerk:        # the paper's rule holds there
             return paper
+        if paper == 0.0 and zone_length(v_entry, 0.0, lim) <= length * (1 + 1e-9):
+            return 0.0                                       # a full stop fits
         d = np.linspace(0.0, v_entry, 513)
         h = durations(d, kd, jerk) * (2.0 * v_entry - d) / 2.0
         fits = np.flatnonzero(h <= length)
