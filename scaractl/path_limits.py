@@ -36,8 +36,10 @@ from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
 #: Points along a piece at which its derivatives are taken: at most this spacing [mm] ...
 SPACING = 0.5
-#: ... and at least / at most this many.
+#: ... and at least / at most this many; on curves, steps that turn the tangent by at most
+#: this [rad].
 MIN_POINTS, MAX_POINTS = 33, 4097
+TURN = 0.05
 GROUPS = ("TCP", *JOINTS)
 #: The caps a piece is tried at, as shares of the highest its path allows.
 SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
@@ -124,11 +126,24 @@ def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
 
 
 def _grid(piece) -> np.ndarray:
-    """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`)."""
-    if isinstance(piece.curve, Spline) and not piece.corner:
-        return piece.curve.even_in_parameter(SPACING, MIN_POINTS, MAX_POINTS)
-    n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(piece.length / SPACING) + 1)))
-    return np.linspace(0.0, piece.length, n)
+    """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`):
+    on curves, refined (twice at most) until no step turns the tangent by more than
+    :data:`TURN` rad, so a curvature peak narrower than the spacing is not stepped over."""
+    spacing = SPACING
+    for _ in range(3):
+        if isinstance(piece.curve, Spline) and not piece.corner:
+            s = piece.curve.even_in_parameter(spacing, MIN_POINTS, MAX_POINTS)
+        else:
+            n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(piece.length / spacing) + 1)))
+            s = np.linspace(0.0, piece.length, n)
+        if not isinstance(piece.curve, Spline) or len(s) >= MAX_POINTS:
+            return s
+        kappa = float(np.max(np.linalg.norm(piece.curve.curvature_vector(s), axis=1)))
+        step = float(np.max(np.diff(s)))
+        if kappa * step <= TURN:
+            return s
+        spacing = TURN / kappa
+    return s
 
 
 def _differences(f: np.ndarray, h: np.ndarray, first: np.ndarray, last: np.ndarray):
