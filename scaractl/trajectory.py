@@ -430,7 +430,7 @@ class _Builder:
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
                 caps[k] = cap
                 continue
-            if abs(float(a.phi_rate(a.length)) - float(b.phi_rate(0.0))) > 1e-9:
+            if abs(_yaw_rate(a, a.length) - _yaw_rate(b, 0.0)) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
             if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
@@ -444,6 +444,14 @@ class _Builder:
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
+
+
+def _yaw_rate(piece: PathPiece, s: float) -> float:
+    """d phi / ds of a Cartesian piece at one path length ``s`` [deg/mm] (a float)."""
+    if piece.phi_coeffs is None:
+        return (piece.phi1 - piece.phi0) / piece.length
+    c = piece.phi_coeffs
+    return c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
 
 
 def _end_tangent(piece: PathPiece) -> np.ndarray:
