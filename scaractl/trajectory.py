@@ -74,12 +74,13 @@ class PathPiece:
             return self.phi0 + (self.phi1 - self.phi0) * s / self.length
         return np.polynomial.polynomial.polyval(s, self.phi_coeffs)
 
-    def phi_rate(self, s) -> np.ndarray:
-        """d phi / ds at path lengths ``s`` [deg/mm]."""
-        s = np.asarray(s, dtype=float)
+    def phi_rate(self, s):
+        """d phi / ds at path lengths ``s`` (a float or an array) [deg/mm]."""
         if self.phi_coeffs is None:
-            return np.full(s.shape, (self.phi1 - self.phi0) / self.length)
-        return np.polynomial.polynomial.polyval(s, np.polynomial.polynomial.polyder(self.phi_coeffs))
+            slope = (self.phi1 - self.phi0) / self.length
+            return slope if np.ndim(s) == 0 else np.full(np.shape(s), slope)
+        c = self.phi_coeffs
+        return c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
 
     @property
     def length(self) -> float:
@@ -89,10 +90,6 @@ class PathPiece:
     def cartesian(self) -> bool:
         return self.kind not in JOINT_KINDS
 
-    @property
-    def moving_joints(self) -> bool:
-        """A joint-space piece that moves (a MOVJ or its corner path; not a WAIT)."""
-        return self.kind in JOINT_KINDS and self.curve is not None
 
 
 @dataclass(frozen=True, eq=False)
@@ -430,7 +427,7 @@ class _Builder:
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
                 caps[k] = cap
                 continue
-            if abs(_yaw_rate(a, a.length) - _yaw_rate(b, 0.0)) > 1e-9:
+            if abs(a.phi_rate(a.length) - b.phi_rate(0.0)) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
             if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
@@ -444,14 +441,6 @@ class _Builder:
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
-
-
-def _yaw_rate(piece: PathPiece, s: float) -> float:
-    """d phi / ds of a Cartesian piece at one path length ``s`` [deg/mm] (a float)."""
-    if piece.phi_coeffs is None:
-        return (piece.phi1 - piece.phi0) / piece.length
-    c = piece.phi_coeffs
-    return c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
 
 
 def _end_tangent(piece: PathPiece) -> np.ndarray:
