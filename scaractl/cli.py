@@ -22,6 +22,8 @@ from scaractl.errors import EXIT_OTHER, ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, load_robot
 from scaractl.lang import Program, load_program
 from scaractl.lang.moves import PROFILES
+from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
+from scaractl.stream import MAX_ROWS
 from scaractl.lang.units import TIME, split_quantity
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -30,6 +32,8 @@ out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
 RobotOpt = typer.Option(None, "--robot", help="Robot configuration (TOML); default: the paper's arm.")
+MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
+                          help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")
 
 
 def reports_errors(command):
@@ -84,8 +88,8 @@ def parse_cycle(text: str | None) -> float | None:
         value = float(number) * TIME.factors[unit or "s"]
     except (ValueError, KeyError):
         raise ScaraError(f"--cycle {text!r}: expected a time such as 2ms or 0.004s") from None
-    if not (0 < value <= 1.0):
-        raise ScaraError(f"--cycle {text!r} must be in (0, 1] s")
+    if not (MIN_CYCLE <= value <= MAX_CYCLE):
+        raise ScaraError(f"--cycle {text!r} must be in [{MIN_CYCLE * 1e6:g} us, {MAX_CYCLE:g} s]")
     return value
 
 
@@ -100,13 +104,13 @@ def parse_profile(text: str | None) -> str | None:
 @app.command()
 @reports_errors
 def check(program: Path = typer.Argument(..., help="Program file (.scr)."),
-          robot: Optional[Path] = RobotOpt) -> None:
+          robot: Optional[Path] = RobotOpt, max_rows: float = MaxRowsOpt) -> None:
     """Parse and check a program (syntax, names, units, reach, joint limits); print its moves."""
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
     prog = load_program(program, arm)
-    result = run_program(prog, arm)
+    result = run_program(prog, arm, max_rows=max_rows)
     out.print(moves_table(prog))
     kinds = {}
     for m in prog.moves:
@@ -126,14 +130,15 @@ def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
         profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
         robot: Optional[Path] = RobotOpt,
-        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON.")) -> None:
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+        max_rows: float = MaxRowsOpt) -> None:
     """Plan a program and sample its joint stream; write it with -o."""
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
     prog = load_program(program, arm)
     result = run_program(prog, arm, parse_profile(profile), parse_cycle(cycle), output,
-                         progress=None if as_json else err)
+                         progress=None if as_json else err, max_rows=max_rows)
     summary = result.summary()
     if as_json:
         out.print_json(json.dumps(summary))

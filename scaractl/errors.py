@@ -46,7 +46,14 @@ class FileAccessError(ScaraError):
 
 
 class PlanningError(ScaraError):
-    """The planner could not honour a request (never a user's typo: a limit)."""
+    """The planner could not honour a request (never a user's typo: a limit).
+
+    ``section``: the index of the speed section it concerns, if one (the trajectory builder
+    turns it into the line of the move)."""
+
+    def __init__(self, message: str, section: int | None = None) -> None:
+        super().__init__(message)
+        self.section = section
 
 
 @dataclass(frozen=True)

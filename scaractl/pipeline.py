@@ -16,7 +16,7 @@ from scaractl.analysis import StreamStats
 from scaractl.export import check_format, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
-from scaractl.stream import Sampler
+from scaractl.stream import MAX_ROWS, Sampler
 from scaractl.trajectory import NOTE_CODES, Trajectory, build
 
 #: Show a progress bar from this many rows on.
@@ -63,22 +63,23 @@ class RunResult:
 
 def run_program(program: Program, robot: Robot, profile: str | None = None,
                 cycle: float | None = None, output: str | Path | None = None,
-                progress=None) -> RunResult:
+                progress=None, max_rows: float | None = MAX_ROWS) -> RunResult:
     """Plan and sample ``program``; write the stream to ``output`` if given.
 
-    Joint speed and acceleration limits are checked on every row; a violation raises
+    Joint positions, speeds and accelerations are checked on every row; a violation raises
     :class:`~scaractl.errors.ProgramError` and, with ``output``, leaves no file behind.
     ``progress``: a Rich console to draw a progress bar on for long programs.
+    ``max_rows``: a longer stream is refused before any row is made (None: no limit).
     """
     if output is not None:
         check_format(Path(output))
-    return sample_trajectory(build(program, robot, profile, cycle), output, progress)
+    return sample_trajectory(build(program, robot, profile, cycle), output, progress, max_rows)
 
 
 def sample_trajectory(traj: Trajectory, output: str | Path | None = None,
-                      progress=None) -> RunResult:
+                      progress=None, max_rows: float | None = MAX_ROWS) -> RunResult:
     """Sample a planned trajectory (its stats; the stream to ``output`` if given)."""
-    sampler = Sampler(traj)
+    sampler = Sampler(traj, max_rows=max_rows)
     stats = StreamStats(traj.cycle)
 
     def columns():

@@ -3,7 +3,8 @@
 Rows are at t = k * Ts; the last is the first row at or after the end of motion, which holds
 the end pose. Every quantity is computed vectorized over a chunk of rows; memory stays
 bounded whatever the length.
-Joint speeds and accelerations are checked against the robot's limits as rows are made.
+Joint positions, speeds and accelerations are checked against the robot's limits as rows
+are made, on every row.
 """
 
 from __future__ import annotations
@@ -34,6 +35,12 @@ UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
          "segment": "", "line": ""}
 CHUNK = 1 << 16
+#: The most rows a stream may have unless the caller allows more (``max_rows``): 1e8 rows are
+#: 55 h of motion at 2 ms, a CSV of about 15 GB.
+MAX_ROWS = 100_000_000
+#: Joint values this close beyond a position limit are rounding: they are written as the limit
+#: [deg | mm]; anything further is an error.
+LIMIT_ROUNDING = 1e-9
 #: The smallest chunk a long stream is cut into (smaller ones cost more per row).
 MIN_CHUNK = 1 << 14
 #: Threads that compute chunks at once.
@@ -160,11 +167,19 @@ class Sampler:
     and two arctan2 per row; the rest is algebra).
     """
 
-    def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> None:
+    def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True,
+                 max_rows: float | None = MAX_ROWS) -> None:
+        """``max_rows``: refuse (a :class:`ProgramError` naming the longest move) a stream
+        longer than this; None: any length."""
         self.traj = traj
         self.check_limits = check_limits
+        self.moving = len(traj.plan.profile.coeffs) > 0      # a WAIT 0 s alone does not
+        if self.moving:
+            rows = traj.duration / traj.cycle
+            if max_rows is not None and not rows < max_rows:
+                self._too_long(rows, max_rows)
         self.tables = _Tables.of(traj)
-        self.count = sample_count(traj.duration, traj.cycle) if traj.pieces else 1
+        self.count = sample_count(traj.duration, traj.cycle) if self.moving else 1
         # a short stream is cut in one chunk per worker (smaller chunks cost more per row)
         self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // WORKERS)))
         self._coeffs = np.ascontiguousarray(traj.plan.profile.coeffs.T)     # (6, pieces)
@@ -183,6 +198,7 @@ class Sampler:
                 for b in islice(begins, 1):
                     pending.append(pool.submit(self._chunk_at, b))
                 _continue_j1(chunk, prev_j1)
+                self._positions(chunk)
                 if self.check_limits:
                     self._check(chunk, prev_rate)
                 prev_j1 = float(chunk.columns["j1"][-1])
@@ -197,12 +213,13 @@ class Sampler:
         them (its j1 and joint speeds), with the limit checks (the online interpolator)."""
         chunk = self.rows(sample_times(self.traj.duration, self.traj.cycle, begin, end))
         _continue_j1(chunk, j1_before)
+        self._positions(chunk)
         if self.check_limits:
             self._check(chunk, rate_before)
         return chunk
 
     def _chunk_at(self, begin: int) -> Chunk:
-        if not self.traj.pieces:
+        if not self.moving:
             return self.rows(np.zeros(1))
         return self.rows(sample_times(self.traj.duration, self.traj.cycle, begin,
                                       begin + self.chunk))
@@ -211,7 +228,7 @@ class Sampler:
         """The rows at times ``t`` (sorted) [s]; j1 as IK gives it, in (-180, 180] deg."""
         traj, tab, robot = self.traj, self.tables, self.traj.robot
         n = len(t)
-        if not traj.pieces:
+        if not self.moving:
             q = np.tile(traj.start, (n, 1))
             pose = forward(robot, q)
             zeros = np.zeros(n)
@@ -347,6 +364,47 @@ class Sampler:
                 self._limit_error(chunk, j, np.abs(step) / dt, robot.joint_accel[j],
                                   "acceleration", "/s^2")
 
+    def _positions(self, chunk: Chunk) -> None:
+        """Joint positions within their limits on every row: values within LIMIT_ROUNDING
+        beyond a limit are set to it (in place), further ones are an error (with
+        ``check_limits``)."""
+        robot, cols = self.traj.robot, chunk.columns
+        for j, (name, lo, hi) in enumerate(zip(JOINTS, robot.joint_min, robot.joint_max)):
+            q = cols[name]
+            low, high = q.min(), q.max()
+            if low >= lo and high <= hi:
+                continue
+            if low >= lo - LIMIT_ROUNDING and high <= hi + LIMIT_ROUNDING:
+                cols[name] = np.clip(q, lo, hi)
+                continue
+            if self.check_limits:
+                row = int(np.argmax((q < lo - LIMIT_ROUNDING) | (q > hi + LIMIT_ROUNDING)))
+                limit = lo if q[row] < lo else hi
+                move = self.traj.program.moves[int(cols["segment"][row])]
+                unit = JOINT_UNITS[j]
+                where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
+                raise ProgramError([Diagnostic(
+                    f"joint {name} = {q[row]:.6g} {unit} is beyond its limit {limit:g} {unit} at "
+                    f"t = {cols['t'][row]:.4f} s, ({where})", move.span,
+                    "the path passes beyond the joint's range between its points: move it "
+                    "away from the limit, or try the other HAND")],
+                    self.traj.program.path, self.traj.program.source)
+
+    def _too_long(self, rows: float, max_rows: float) -> None:
+        """The error for a stream of more than ``max_rows`` rows, naming its longest move."""
+        traj = self.traj
+        prof = traj.plan.profile
+        durations = np.bincount(prof.section, weights=np.diff(prof.breaks),
+                                minlength=len(traj.pieces))
+        longest = int(np.argmax(durations))
+        move = traj.program.moves[traj.pieces[longest].move]
+        raise ProgramError([Diagnostic(
+            f"the stream would have {rows:.3g} rows ({traj.duration:.6g} s of motion at a "
+            f"{traj.cycle * 1e3:g} ms cycle), more than the {max_rows:.3g} allowed",
+            move.span, f"this {move.kind} is the longest part ({durations[longest]:.6g} s); "
+            "to write longer streams, raise the limit (run --max-rows)")],
+            traj.program.path, traj.program.source)
+
     def _reach_error(self, sec, xyz, outside) -> None:
         row = int(np.argmax(outside))
         move = self.traj.program.moves[int(self.tables.move[sec[row]])]
@@ -396,9 +454,10 @@ def _columns(t, q, pose, s, v, a, jerk, segment, line) -> dict[str, np.ndarray]:
             "s": s, "v": v, "a": a, "jerk": jerk, "segment": segment, "line": line}
 
 
-def sample(traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> Iterator[Chunk]:
+def sample(traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True,
+           max_rows: float | None = MAX_ROWS) -> Iterator[Chunk]:
     """The stream of ``traj`` in chunks of at most ``chunk`` rows."""
-    return iter(Sampler(traj, chunk, check_limits))
+    return iter(Sampler(traj, chunk, check_limits, max_rows))
 
 
 def sample_all(traj: Trajectory, check_limits: bool = True) -> dict[str, np.ndarray]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scaractl.errors import Diagnostic, ProgramError, Span
+from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
 from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
@@ -34,6 +34,9 @@ NEGLIGIBLE_ZONE = 1e-3
 NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
+#: The check runs in batches of this many points and stops at the first that fails, so a path
+#: that leaves the workspace costs what its part inside does, whatever its length.
+CHECK_BATCH = 1 << 15
 
 LINE, ARC, SPLINE, JOINT, JOINT_CORNER = 0, 1, 2, 3, 4
 #: Kinds of piece that move the joints along a joint-space path (MOVJ, its corner paths, WAIT).
@@ -126,7 +129,8 @@ def leaves_reach(robot: Robot, move: Move, point) -> str:
 
 
 def _fmt(values) -> str:
-    return "(" + ", ".join(f"{v:.3f}" for v in values) + ")"
+    """``(300.000, 0.000, 50.000)``; magnitudes beyond any arm in ``%g`` form."""
+    return "(" + ", ".join(f"{v:.3f}" if abs(v) < 1e7 else f"{v:.6g}" for v in values) + ")"
 
 
 class _Builder:
@@ -215,6 +219,10 @@ class _Builder:
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
                          "a Cartesian move keeps the hand; change it with a MOVJ")
+        inner, outer = robot.reach
+        for p in move.targets:          # a target out of reach is named before its path is built
+            if not p.is_joint and not inner - 1e-9 <= math.hypot(*p.values[:2]) <= outer + 1e-9:
+                self.joints_of(p, hand, q[0], move)
         here = forward(robot, q)
         poses = [forward(robot, np.asarray(p.values)) if p.is_joint else np.asarray(p.values)
                  for p in move.targets]
@@ -239,14 +247,26 @@ class _Builder:
         return q_end
 
     def check_piece(self, piece: PathPiece, move: Move) -> np.ndarray:
-        """IK along the piece, every CHECK_SPACING mm: reach and joint limits. Returns the end joints."""
-        n = max(16, int(math.ceil(piece.length / CHECK_SPACING)) + 1)
-        s = np.linspace(0.0, piece.length, n)
-        poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
-        q, ok = inverse(self.robot, poses, piece.hand, piece.j1_start)
-        if not ok.all():
-            raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]))
-        self.check_limits(q, move.span, poses)
+        """IK along the piece, every CHECK_SPACING mm: reach and joint limits, in batches
+        that stop at the first point that fails. Returns the end joints."""
+        length = piece.length
+        if not math.isfinite(length):
+            raise _error(move, f"the path of this {move.kind} is degenerate (its length is not "
+                         "a finite number)", "its points lie too close together or in a line")
+        n = max(16, int(math.ceil(length / CHECK_SPACING)) + 1)
+        j1 = piece.j1_start
+        for begin in range(0, n, CHECK_BATCH):
+            s = np.arange(begin, min(n, begin + CHECK_BATCH)) * (length / (n - 1))
+            s[-1] = min(s[-1], length)
+            poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
+            q, ok = inverse(self.robot, poses, piece.hand, j1)
+            if not ok.all():
+                radius = piece.curve.radius if piece.kind == ARC else 0.0
+                raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]),
+                             f"the arc through its points has a radius of {radius:.6g} mm: they "
+                             "lie nearly in a line" if radius > self.robot.reach[1] else None)
+            self.check_limits(q, move.span, poses)
+            j1 = float(q[-1, 0])
         return q[-1]
 
     def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
@@ -474,6 +494,15 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
     except ProgramError as error:
         raise error.located(program.path, program.source) from None
     changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
-    plan = plan_motion(sections, caps, changes, stops)
+    try:
+        plan = plan_motion(sections, caps, changes, stops)
+    except PlanningError as error:
+        if error.section is None:
+            raise
+        move = program.moves[pieces[error.section].move]
+        raise ProgramError([Diagnostic(f"{move.kind} cannot be planned: {error}", move.span,
+                                       "its feed, ACCEL, DECEL or JERK may be too small or too "
+                                       "large for its length")],
+                           program.path, program.source) from None
     return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
                       tuple(builder.notes))

@@ -56,9 +56,10 @@ CASES = [
     ("SPEED -5", 3, 7, "SPEED must be > 0 mm/s, got -5"),
     ("SPEED 0", 3, 7, "SPEED must be > 0"),
     ("MOVL P1 V=-3", 3, 11, "V= must be > 0 mm/s, got -3"),
-    ("CYCLE 0", 3, 7, "CYCLE must be > 0 s, got 0"),
-    ("CYCLE 0 ms", 3, 7, "CYCLE must be > 0 s"),
-    ("CYCLE 2 s", 3, 7, "CYCLE must be at most 1 s"),
+    ("CYCLE 0", 3, 7, "CYCLE must be in [10 us, 1 s], got 0"),
+    ("CYCLE 0 ms", 3, 7, "CYCLE must be in [10 us, 1 s]"),
+    ("CYCLE 2 s", 3, 7, "CYCLE must be in [10 us, 1 s], got 2 s"),
+    ("CYCLE 1e-310 s", 3, 7, "CYCLE must be in [10 us, 1 s], got 1e-310 s"),
     ("JSPEED 120 %", 3, 8, "JSPEED must be in (0, 100] %, got 120 %"),
     ("JSPEED 0", 3, 8, "JSPEED must be in (0, 100] %"),
     ("MOVJ P1 VJ=101%", 3, 12, "VJ= must be in (0, 100] %"),
@@ -145,6 +146,8 @@ def test_bad_bytes_are_program_errors(data, line, column, words):
 
 
 def test_values_are_never_clamped():
-    program = compile_program("JSPEED 100 %\nSPEED 0.001\nZONE 0\nMOVL (300, 0, 50, 0) V=1e-6")
+    program = compile_program("JSPEED 100 %\nSPEED 0.001\nZONE 0\nMOVL (300, 0, 50, 0) V=0.001")
     move = program.moves[0]
-    assert move.feed == 1e-6 and move.joint_speed == 1.0 and move.zone == 0.0
+    assert move.feed == 0.001 and move.joint_speed == 1.0 and move.zone == 0.0
+    with pytest.raises(ProgramError, match=r"V=1e-6 is too small: allowed \[0.001, 1e\+06\] mm/s"):
+        compile_program("MOVL (300, 0, 50, 0) V=1e-6")

@@ -88,7 +88,7 @@ def test_corner_stops_at_zone_0_and_is_rounded_at_zone_5():
 def test_line_that_leaves_the_workspace_is_rejected_with_its_line():
     with pytest.raises(ProgramError) as info:
         build(compile_program("START (300, -200, 50, 0)\nSPEED 30\nMOVL (300, 200, 50, 0)\n"
-                              "MOVL (-50, 30, 50, 0)\n", path="t.scr"))
+                              "MOVL (-300, -200, 50, 0)\n", path="t.scr"))
     d = info.value.diagnostics[0]
     assert d.span.line == 4 and "leaves the arm's reach" in d.message
 

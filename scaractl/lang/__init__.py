@@ -51,12 +51,27 @@ def compile_program(text: str, robot: Robot | None = None, path: str | Path | No
     return replace(program, path=str(path) if path is not None else None, source=text)
 
 
-def load_program(path: str | Path, robot: Robot | None = None) -> Program:
-    """Read and check the program file at ``path``."""
+#: The largest program file read [bytes] (64 MiB: a million moves of 60 characters).
+MAX_PROGRAM_BYTES = 64 << 20
+
+
+def read_limited(path: str | Path, limit: int = MAX_PROGRAM_BYTES) -> bytes:
+    """The bytes of ``path``, at most ``limit`` of them (a longer file, or an endless one such
+    as /dev/zero, is a :class:`FileAccessError`, found without reading it all)."""
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
     except OSError as error:
         raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    if len(data) > limit:
+        raise FileAccessError(f"cannot read {path}: it is larger than {limit >> 20} MiB, the "
+                              "largest program scaractl reads (split it into several programs)")
+    return data
+
+
+def load_program(path: str | Path, robot: Robot | None = None) -> Program:
+    """Read and check the program file at ``path`` (at most MAX_PROGRAM_BYTES)."""
+    data = read_limited(path)
     try:
         text = decode(data)
     except ProgramError as error:

@@ -18,9 +18,17 @@ from scaractl.lang.moves import HANDS, PROFILES, FeedChange, Move, Pose, Program
 
 DEFAULT_CYCLE = 0.002       # [s]
 MAX_CYCLE = 1.0             # [s]
+MIN_CYCLE = 1e-5            # [s]: 10 us, below any servo drive's period
 
 _CARTESIAN_AXES = (("x", u.LENGTH), ("y", u.LENGTH), ("z", u.LENGTH), ("phi", u.ANGLE))
 _JOINT_AXES = (("j1", u.ANGLE), ("j2", u.ANGLE), ("j3", u.LENGTH), ("j4", u.ANGLE))
+
+
+def _written(what: str, text: str) -> str:
+    """A value as the program states it: ``ACC=1e308``, ``ACCEL 1e308``, ``x = 1e12``."""
+    if what.endswith("="):
+        return what + text
+    return f"{what} = {text}" if what.islower() else f"{what} {text}"
 
 
 class _Invalid(Exception):
@@ -62,12 +70,21 @@ class _Resolver:
                              f"{what} accepts {kind.accepts()} (a bare number is {kind.default})")
         if not math.isfinite(q.value):
             raise self.error(q.span, f"{what} must be a finite number, got {q.text!r}")
-        return q.value * kind.factors[unit]
+        v = q.value * kind.factors[unit]
+        if not abs(v) <= kind.largest:
+            raise self.error(q.span, f"{_written(what, q.text)} is beyond any arm: allowed "
+                             f"magnitudes are up to {kind.largest:g} {kind.default}")
+        return v
 
     def positive(self, q: ast.Quantity, kind: u.Kind, what: str) -> float:
+        """A value that must be > 0: within ``kind``'s range (a tiny positive value too is an
+        error: it would make a motion of endless duration)."""
         v = self.value(q, kind, what)
         if v <= 0:
             raise self.error(q.span, f"{what} must be > 0 {kind.default}, got {q.text}")
+        if v < kind.smallest:
+            raise self.error(q.span, f"{_written(what, q.text)} is too small: allowed "
+                             f"{kind.range_text()}", "a motion this slow would never end")
         return v
 
     def share(self, q: ast.Quantity, what: str) -> float:
@@ -75,6 +92,10 @@ class _Resolver:
         if not 0 < v <= 1:
             raise self.error(q.span, f"{what} must be in (0, 100] %, got {q.text}",
                              "a share of each joint's speed limit")
+        if v < u.PERCENT.smallest:
+            raise self.error(q.span, f"{_written(what, q.text)} is too small: allowed "
+                             f"[{u.PERCENT.smallest * 100:g}, 100] %",
+                             "a motion this slow would never end")
         return v
 
     def zone(self, q: ast.Quantity, what: str) -> float:
@@ -178,9 +199,10 @@ class _Resolver:
     def setting(self, st: ast.Setting, modal: _Modal) -> FeedChange | None:
         name, v = st.name, st.value
         if name == "CYCLE":
-            cycle = self.positive(v, u.TIME, "CYCLE")
-            if cycle > MAX_CYCLE:
-                raise self.error(v.span, f"CYCLE must be at most {MAX_CYCLE:g} s, got {v.text}")
+            cycle = self.value(v, u.TIME, "CYCLE")
+            if not MIN_CYCLE <= cycle <= MAX_CYCLE:
+                raise self.error(v.span, f"CYCLE must be in [{MIN_CYCLE * 1e6:g} us, "
+                                 f"{MAX_CYCLE:g} s], got {v.text}")
             modal.cycle = cycle
         elif name == "PROFILE":
             modal.profile = self.word(v, PROFILES, "profile")

@@ -13,24 +13,36 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Kind:
-    """A kind of quantity: its name for messages, its default unit and the units it accepts."""
+    """A kind of quantity: its name for messages, its default unit, the units it accepts and
+    the magnitudes it may take in its default unit: ``|value| <= largest``, and a value that
+    must be positive at least ``smallest`` (what no arm can use is an error, never clamped)."""
 
     name: str
     default: str
     factors: dict[str, float]
+    largest: float = math.inf
+    smallest: float = 0.0
 
     def accepts(self) -> str:
         return ", ".join(self.factors)
 
+    def range_text(self, lowest: float | None = None) -> str:
+        """``[0.001, 1e+06] mm/s``: the allowed range of a positive value (or from ``lowest``)."""
+        low = self.smallest if lowest is None else lowest
+        return f"[{low:g}, {self.largest:g}] {self.default}"
 
-LENGTH = Kind("length", "mm", {"mm": 1.0})
-ANGLE = Kind("angle", "deg", {"deg": 1.0, "rad": 180.0 / math.pi})
-TIME = Kind("time", "s", {"s": 1.0, "ms": 1e-3})
-SPEED = Kind("speed", "mm/s", {"mm/s": 1.0})
-ACCELERATION = Kind("acceleration", "mm/s^2", {"mm/s^2": 1.0})
-JERK = Kind("jerk", "mm/s^3", {"mm/s^3": 1.0})
+
+# the ranges are a few orders of magnitude beyond any SCARA (reach < 2 m, feeds < 10 m/s,
+# accelerations < 100 m/s^2), so no real program meets them; they keep every later product
+# and quotient finite and every count of rows sizeable
+LENGTH = Kind("length", "mm", {"mm": 1.0}, largest=1e6)
+ANGLE = Kind("angle", "deg", {"deg": 1.0, "rad": 180.0 / math.pi}, largest=1e6)
+TIME = Kind("time", "s", {"s": 1.0, "ms": 1e-3}, largest=1e9)
+SPEED = Kind("speed", "mm/s", {"mm/s": 1.0}, largest=1e6, smallest=1e-3)
+ACCELERATION = Kind("acceleration", "mm/s^2", {"mm/s^2": 1.0}, largest=1e8, smallest=1e-3)
+JERK = Kind("jerk", "mm/s^3", {"mm/s^3": 1.0}, largest=1e11, smallest=1e-3)
 #: A share of a limit: written in % (bare numbers too), stored as 0..1.
-PERCENT = Kind("share", "%", {"%": 0.01})
+PERCENT = Kind("share", "%", {"%": 0.01}, smallest=1e-6)
 
 ALL_UNITS = ("mm", "deg", "rad", "s", "ms", "mm/s", "mm/s^2", "mm/s^3", "deg/s", "%")
 

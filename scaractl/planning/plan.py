@@ -275,8 +275,8 @@ class _Planner:
             jerk_ref = 0.0
 
     def _cannot(self, j, v_in, v_out) -> PlanningError:
-        return PlanningError(f"section {j}: cannot go from {v_in:.6g} to {v_out:.6g} mm/s "
-                             f"within {self.sections[j].length:.6g} mm under its limits")
+        return PlanningError(f"cannot go from {v_in:.6g} to {v_out:.6g} mm/s within "
+                             f"{self.sections[j].length:.6g} mm under its limits", j)
 
 
 def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
@@ -329,7 +329,7 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, head, ceiling)
         if tentative is None:   # the remaining length cannot honour the change: keep the old plan
             if fallback is None:
-                raise PlanningError("the motion cannot be planned from rest under its limits")
+                raise PlanningError("the motion cannot be planned from rest under its limits", i)
             tentative = planner.plan_from(feeds_now(), i, s_loc, v, a, jref, fallback)
         if event is None:
             committed.append(tentative)
