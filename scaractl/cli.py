@@ -7,8 +7,11 @@ Each command parses its options, calls one library function and turns the librar
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
+import signal
+import threading
 from pathlib import Path
 from typing import Optional
 
@@ -19,6 +22,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from scaractl.errors import EXIT_OTHER, ScaraError
+from scaractl.export import check_output
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, load_robot
 from scaractl.lang import Program, load_program
 from scaractl.lang.moves import PROFILES
@@ -26,8 +30,7 @@ from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.stream import MAX_ROWS
 from scaractl.lang.units import TIME, split_quantity
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Robot programs to SCARA joint streams: check, run, compare, view, bench.")
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False)
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
@@ -36,18 +39,64 @@ MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
                           help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")
 
 
+#: ``--debug``: an unexpected exception shows its traceback.
+DEBUG = {"on": False}
+
+
+@app.callback()
+def options(debug: bool = typer.Option(False, "--debug", help="Show the traceback of an "
+                                       "internal error (a bug in scaractl).")) -> None:
+    """Robot programs to SCARA joint streams: check, run, compare, view, bench."""
+    DEBUG["on"] = debug
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C: the command stops and cleans up (no partial file)."""
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM raises :class:`Terminated` in the main thread while a command runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def reports_errors(command):
-    """Turn the library's errors into a message on stderr and the contract's exit code."""
+    """Turn the library's errors into a message on stderr and the contract's exit code; an
+    unexpected exception is a bug: one line that says so (the traceback with ``--debug``)."""
 
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
         try:
-            return command(*args, **kwargs)
+            with _terminate_as_interrupt():
+                return command(*args, **kwargs)
         except ScaraError as error:
             err.print(str(error), markup=False, soft_wrap=True)
             raise typer.Exit(error.exit_code) from None
-        except KeyboardInterrupt:
-            err.print("interrupted")
+        except KeyboardInterrupt as error:
+            err.print("terminated" if isinstance(error, Terminated) else "interrupted")
+            raise typer.Exit(EXIT_OTHER) from None
+        except (typer.Exit, typer.Abort, typer.exceptions.TyperException):
+            raise
+        except Exception as error:
+            if DEBUG["on"]:
+                raise
+            program = kwargs.get("program")
+            err.print(f"internal error ({type(error).__name__}: {str(error)[:200]}) while "
+                      f"running {command.__name__}"
+                      + (f" on {program}" if program is not None else "")
+                      + ": this is a bug in scaractl; please report it with the program "
+                      "(--debug shows the traceback)", markup=False, soft_wrap=True)
             raise typer.Exit(EXIT_OTHER) from None
 
     return wrapper
@@ -135,6 +184,8 @@ def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
     """Plan a program and sample its joint stream; write it with -o."""
     from scaractl.pipeline import run_program
 
+    if output is not None:
+        check_output(output, program, robot)
     arm = load_robot(robot)
     prog = load_program(program, arm)
     result = run_program(prog, arm, parse_profile(profile), parse_cycle(cycle), output,
@@ -266,6 +317,7 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
     if target is not None:
         if target.suffix != ".rrd":
             raise ScaraError(f"--save {target}: a recording file ends in .rrd")
+        check_output(target, program, robot)
         with atomic_path(target) as tmp:
             rows = viewer.save(trajectories, tmp)
         out.print(f"wrote {target}: " + ", ".join(f"{p} {n} rows" for p, n in rows.items()))

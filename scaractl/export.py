@@ -2,13 +2,18 @@
 
 Every writer consumes the stream chunk by chunk (memory bounded whatever the length) and
 writes atomically: into a temporary file beside the target, renamed over it only when the
-whole stream is written. A failed run leaves no partial file.
+whole stream is written. A failed or interrupted run leaves no partial file; one killed
+outright (SIGKILL, a power cut) leaves its temporary file, named ``.NAME.PID.*.part`` (or a
+``.NAME.PID.*.npz`` directory), and the next write to NAME removes those whose process is
+gone. A target that is a symbolic link is written through (the file it points to is
+replaced), never replaced by a file.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator
@@ -35,12 +40,71 @@ def _table(columns: dict[str, np.ndarray]) -> pa.Table:
     return pa.Table.from_arrays([pa.array(columns[c]) for c in COLUMNS], schema=_schema())
 
 
+def through_link(path: str | Path) -> Path:
+    """The file a symbolic link ``path`` points to (``path`` itself if it is no link)."""
+    return Path(os.path.realpath(path)) if Path(path).is_symlink() else Path(path)
+
+
+def _temp_prefix(path: Path, pid: int | None = None) -> str:
+    """The name the temporary files of ``path`` start with: ``.NAME.PID.``."""
+    return f".{path.name}.{os.getpid() if pid is None else pid}."
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return pid > 0      # another user's process, or no such number
+    return True
+
+
+def remove_stale(path: Path) -> list[Path]:
+    """Remove what killed writers of ``path`` left beside it (their process is gone)."""
+    removed = []
+    directory = path.parent if str(path.parent) else Path(".")
+    for leftover in directory.glob(f".{glob_escape(path.name)}.*.*"):
+        pid = leftover.name[len(path.name) + 2:].split(".", 1)[0]
+        if not (pid.isdigit() and leftover.name.endswith((".part", ".npz"))) or _alive(int(pid)):
+            continue
+        with contextlib.suppress(OSError):
+            if leftover.is_dir() and not leftover.is_symlink():
+                shutil.rmtree(leftover)
+            else:
+                leftover.unlink()
+            removed.append(leftover)
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with glob's special characters taken literally."""
+    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
+
+
+def check_output(path: str | Path, *inputs: str | Path | None) -> None:
+    """Refuse an output path that is one of the command's input files (the program, the
+    robot file): writing the stream would destroy it."""
+    target = Path(os.path.realpath(path))
+    for source in inputs:
+        if source is None:
+            continue
+        same = (os.path.samefile(source, target) if target.exists() and Path(source).exists()
+                else Path(os.path.realpath(source)) == target)
+        if same:
+            raise FileAccessError(f"cannot write {path}: it is the input file {source}; "
+                                  "choose another output name")
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside ``path``; renamed to it on success, removed on any error."""
+    """A temporary path beside ``path``; renamed to it on success, removed on any error.
+    A symbolic link ``path`` is written through: the file it points to is replaced."""
+    path = through_link(path)
     directory = path.parent if str(path.parent) else Path(".")
+    remove_stale(path)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path), suffix=".part", dir=directory)
     except OSError as error:
         raise FileAccessError(f"cannot write {path}: {error.strerror or error}") from None
     os.close(fd)
@@ -72,14 +136,14 @@ def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
 
     ``rows``: the total row count, needed in advance by the NPZ writer.
     """
-    path = Path(path)
-    suffix = check_format(path)
+    suffix = check_format(Path(path))      # the format of the name given, a link's too
+    path = through_link(path)
     with atomic_path(path) as tmp:
         if suffix == ".csv":
             return _write_csv(chunks, tmp)
         if suffix == ".parquet":
             return _write_parquet(chunks, tmp)
-        return _write_npz(chunks, tmp, rows)
+        return _write_npz(chunks, tmp, rows, path)
 
 
 def _write_csv(chunks, tmp: Path) -> int:
@@ -104,12 +168,13 @@ def _write_parquet(chunks, tmp: Path) -> int:
     return n
 
 
-def _write_npz(chunks, tmp: Path, rows: int | None) -> int:
+def _write_npz(chunks, tmp: Path, rows: int | None, path: Path) -> int:
     """One .npy per column, appended to chunk by chunk, then zipped: memory stays bounded
     (plain writes, no memory maps, whose pages would count as the process's own)."""
     if rows is None:
         raise ValueError("the NPZ writer needs the row count in advance")
-    with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=".npz.") as work:
+    with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=_temp_prefix(path),
+                                     suffix=".npz") as work:
         files, n = {}, 0
         try:
             for cols in chunks:

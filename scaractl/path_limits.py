@@ -59,6 +59,15 @@ class PathRates:
     q2: np.ndarray
     q3: np.ndarray
 
+    def singular(self) -> int | None:
+        """The first point whose joint rates are not finite (the arm stretched or folded
+        there: no joint motion follows the path), or None."""
+        for q in (self.q1, self.q2, self.q3):     # differences spread it to the neighbours
+            bad = ~np.isfinite(q).all(axis=0)
+            if bad.any():
+                return int(np.argmax(bad))
+        return None
+
     def magnitudes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """|y_s|, |y_ss|, |y_sss| per group (TCP, j1..j4): each (5, n)."""
         norm = lambda r: np.linalg.norm(r, axis=0)[None]
@@ -67,6 +76,7 @@ class PathRates:
                 np.vstack([norm(self.r3), np.abs(self.q3)]))
 
 
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")   # singular poses: PathRates.singular
 def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
     """The derivatives of Cartesian pieces' TCP and joints by path length, in one pass: their
     points concatenated, the inverse kinematics and the differences along s over all of them
@@ -175,13 +185,15 @@ def joint_path_rates(robot: Robot, piece) -> PathRates:
 @dataclass(frozen=True)
 class PieceLimits:
     """``speed`` cap [mm/s], tangential ``accel`` / ``decel`` [mm/s^2] and ``jerk`` [mm/s^3];
-    ``reason``: what set the cap ("" if nothing did), e.g. "j2 speed", "TCP acceleration"."""
+    ``reason``: what set the cap ("" if nothing did), e.g. "j2 speed", "TCP acceleration";
+    ``at``: where along the piece the path allows least [mm]."""
 
     speed: float
     accel: float
     decel: float
     jerk: float
     reason: str = ""
+    at: float = 0.0
 
 
 def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
@@ -199,12 +211,13 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
     a_lim = np.array([min(accel, decel), *robot.joint_accel])[:, None]
     j_lim = np.array([jerk, *robot.joint_jerk])[:, None]
     v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         caps = np.stack([np.where(m1 > 0, v_lim / m1, np.inf),
                          np.where(m2 > 0, np.sqrt(F_ACCEL * a_lim / m2), np.inf),
                          np.where(m3 > 0, np.cbrt(F_JERK * j_lim / m3), np.inf)])   # (3, 5, n)
     per = caps.min(axis=2)
     kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
+    at = float(rates.s[int(np.argmin(caps[kind, group]))])
     v = float(per[kind, group])
     reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
     v_c = np.array([min(v, top)])[:, None, None]
@@ -221,7 +234,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
             took = length / speed + speed / (2 * a_t) + speed / (2 * d_t) + a_t / j_t
         best = int(np.nanargmin(np.where(np.isfinite(took), took, np.inf)))
     cap = v if best == 0 else float(v_c[best, 0, 0])
-    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason)
+    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason, at)
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")

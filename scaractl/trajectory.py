@@ -18,6 +18,7 @@ from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
+from scaractl.lang.units import SPEED
 from scaractl.path_limits import (PathRates, joint_path_rates, junction_cap, pieces_rates,
                                   piece_limits)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
@@ -416,14 +417,30 @@ class _Builder:
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
         rates = self.rates[id(p)]
+        singular = rates.singular()
+        if singular is not None:
+            raise self.singular_error(p, move, float(rates.s[singular]), "there the joints "
+                                      "cannot follow a Cartesian path at any speed")
         top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
         lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top,
                            search=not p.corner)
+        if not lim.speed >= SPEED.smallest:
+            raise self.singular_error(p, move, lim.at, f"there the {lim.reason} limit allows "
+                                      f"at most {lim.speed:.3g} mm/s")
         if lim.speed < move.feed * (1 - 1e-9):
             self.lowered(move, lim.speed, lim.reason)
         limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed)
+
+    def singular_error(self, p: PathPiece, move: Move, s: float, why: str) -> ProgramError:
+        """A path that passes (next to) the stretched or folded arm, where joint speeds grow
+        without bound: an error at ``s`` [mm] along piece ``p``."""
+        point = p.curve.point(np.array([s]))[0]
+        return _error(move, f"{move.kind} passes the stretched or folded arm at {_fmt(point)} "
+                      f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}",
+                      f"keep the path off r = {self.robot.reach[0]:g} and "
+                      f"{self.robot.reach[1]:g} mm, or get there with MOVJ")
 
     def lowered(self, move: Move, speed: float, reason: str) -> None:
         """Note the lowest speed a move's geometry allows, once per move."""

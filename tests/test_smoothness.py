@@ -328,7 +328,8 @@ def random_program(rng):
 
 def test_random_programs_hold_every_limit_on_every_row(sweep_count):
     """Seeded programs: no refusal but for reach and joint position limits; every row within
-    every limit (x 1.05 for the sampled figures); FK on the stream; the end exact; every
+    every limit (x 1.05 for the sampled figures, the joint positions exactly); FK on the
+    stream; the end exact; every
     corner path within its zone, meeting its neighbours in position, tangent, curvature."""
     rng = np.random.default_rng(2026)
     done = 0
@@ -345,6 +346,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
             assert_within(ratios, jerk=profile != "trapezoid")
             q, p = joints(cols), poses(cols)
             assert np.all(np.isfinite(q)), text
+            assert np.all((q >= ROBOT.lower) & (q <= ROBOT.upper)), text   # exactly, every row
             assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
             assert np.abs(p[-1, :3] - end).max() < 1e-9, text
             assert cols["v"][-1] == 0.0

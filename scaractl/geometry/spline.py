@@ -19,6 +19,8 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 from scaractl.geometry import GeometryError
 
 _SUB = 32
+#: Consecutive spline points must be at least this far apart [mm] (1 um).
+MIN_CHORD = 1e-3
 #: The arc-length error the inverse map is refined to [mm] (the contract asks below 1 um).
 ARC_TOL = 1e-7
 _MAX_SUB = 4096
@@ -37,6 +39,11 @@ class Spline:
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if len(pts) < 2 or np.any(chords < 1e-9):
             raise GeometryError("spline points repeat: consecutive points must differ")
+        if np.any(chords < MIN_CHORD):
+            k = int(np.argmax(chords < MIN_CHORD))
+            raise GeometryError(f"spline points {k + 1} and {k + 2} (counting from where the tool "
+                                f"is) are {chords[k]:.3g} mm apart: consecutive points must be at "
+                                f"least {MIN_CHORD:g} mm apart")
         u = np.concatenate([[0.0], np.cumsum(chords)])
         self._setup(pts, u, CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural"))
 
@@ -81,6 +88,9 @@ class Spline:
         self._u = uu
         self._s = np.concatenate([[0.0], np.cumsum(self._integral(uu[:-1], uu[1:]))])
         speed = np.linalg.norm(self.d1(uu), axis=1)
+        if not (np.all(speed > 0) and np.all(np.diff(self._s) > 0) and np.isfinite(self._s[-1])):
+            raise GeometryError("the spline through these points stops and turns back (a cusp): "
+                                "it has no tangent there")
         self._inverse = CubicHermiteSpline(self._s, uu, 1.0 / speed)
 
     def _integral(self, a, b) -> np.ndarray:

@@ -87,45 +87,77 @@ def load_robot(path: str | Path | None) -> Robot:
     return _from_toml(text, str(path))
 
 
+#: The largest magnitude of any number in a robot file, and the smallest of a positive one
+#: (a length, a stroke, a limit): beyond them a file describes no arm, and later products and
+#: quotients would overflow or never end.
+LARGEST = 1e9
+SMALLEST = 1e-3
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _from_toml(text: str, where: str) -> Robot:
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as error:
         raise RobotConfigError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise RobotConfigError(f"{where}: not valid TOML: its tables nest too deeply") from None
+
+    def table(section: str) -> dict:
+        value = data.get(section, {})
+        if not isinstance(value, dict):
+            raise RobotConfigError(f"{where}: [{section}] must be a table (a [{section}] header "
+                                   f"with keys below it), got {type(value).__name__} {_short(value)}")
+        return value
+
+    def finite(value) -> bool:
+        # an int compares exactly (10**400 too); NaN and inf fail the comparison
+        return (isinstance(value, (int, float)) and not isinstance(value, bool)
+                and abs(value) <= LARGEST)
 
     def number(section: str, key: str, positive: bool = True, default=None) -> float:
-        value = data.get(section, {}).get(key, default)
+        value = table(section).get(key, default)
         if value is None:
             raise RobotConfigError(f"{where}: missing [{section}] {key}")
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-            raise RobotConfigError(f"{where}: [{section}] {key} = {value!r} is not a finite number")
-        if positive and value <= 0:
-            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must be > 0")
+        if not finite(value):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {_short(value)} is not a finite "
+                                   f"number of magnitude up to {LARGEST:g}")
+        if positive and value < SMALLEST:
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must be at least {SMALLEST:g}")
         return float(value)
 
     def flag(section: str, key: str, default: bool) -> bool:
-        value = data.get(section, {}).get(key, default)
+        value = table(section).get(key, default)
         if not isinstance(value, bool):
-            raise RobotConfigError(f"{where}: [{section}] {key} = {value!r} must be true or false")
+            raise RobotConfigError(f"{where}: [{section}] {key} = {_short(value)} must be true or false")
         return value
 
     def vector(section: str, key: str, positive: bool = False) -> tuple[float, ...]:
-        value = data.get(section, {}).get(key)
-        if (not isinstance(value, list) or len(value) != 4
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                           and math.isfinite(v) for v in value)):
+        value = table(section).get(key)
+        if value is None:
+            raise RobotConfigError(f"{where}: missing [{section}] {key} (4 numbers: j1, j2, j3, j4)")
+        if not isinstance(value, list) or len(value) != 4 or not all(map(finite, value)):
             raise RobotConfigError(
-                f"{where}: [{section}] {key} must be 4 finite numbers (j1, j2, j3, j4), got {value!r}")
-        if positive and any(v <= 0 for v in value):
-            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must all be > 0")
+                f"{where}: [{section}] {key} must be 4 finite numbers (j1, j2, j3, j4) of "
+                f"magnitude up to {LARGEST:g}, got {_short(value)}")
+        if positive and any(v < SMALLEST for v in value):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {value} must all be at least "
+                                   f"{SMALLEST:g}")
         return tuple(float(v) for v in value)
 
     lo, hi = vector("joints", "min"), vector("joints", "max")
     for name, a, b in zip(JOINTS, lo, hi):
         if a >= b:
             raise RobotConfigError(f"{where}: joint {name} min {a} must be below max {b}")
+    name = data.get("name", Path(where).stem)
+    if not isinstance(name, str):
+        raise RobotConfigError(f"{where}: name = {_short(name)} must be a string")
     robot = Robot(
-        name=str(data.get("name", Path(where).stem)),
+        name=name,
         l1=number("links", "l1"), l2=number("links", "l2"),
         z_stroke=number("z", "stroke"), z_offset=number("z", "offset", positive=False, default=0.0),
         joint_min=lo, joint_max=hi,
@@ -137,6 +169,10 @@ def _from_toml(text: str, where: str) -> Robot:
         k1=number("quintic", "k1", default=1.0), k2=number("quintic", "k2", default=1.0),
         zone_jerk=flag("quintic", "jerk_limited", default=True),
     )
+    if not lo[2] >= 0.0 or not hi[2] <= robot.z_stroke:
+        raise RobotConfigError(
+            f"{where}: joint j3 limits [{lo[2]:g}, {hi[2]:g}] mm must lie within the Z stroke "
+            f"[0, {robot.z_stroke:g}] mm ([z] stroke)")
     if robot.l1 == robot.l2:
         raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")
     for key in ("k1", "k2"):

@@ -1,0 +1,135 @@
+"""Hostile programs: the generators that broke the tool, as a seeded source of test cases.
+
+Each program is one to five statements whose numbers come from a distribution that mixes the
+workspace's ordinary values with what an attacker (or a CAM post-processor gone wrong)
+writes: zeros, denormals, 1e-310, magnitudes up to 1.8e308, points repeated or nearly
+repeated, arcs through nearly collinear points, long WAITs and tiny shares.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+#: Numbers no arm has, and the edges of floating point.
+EXTREMES = (0.0, -0.0, 5e-324, 1e-320, 1e-310, 2.2250738585072014e-308, 1e-12, 1e-9, 1e-6,
+            1e6, 1.0000001e6, 1e7, 1e12, 1e17, 5e103, 1e200, 1e308, 1.7976931348623157e308)
+UNITS = {"length": ("", "mm"), "angle": ("", "deg", "rad"), "time": ("s", "ms", ""),
+         "speed": ("", "mm/s"), "accel": ("", "mm/s^2"), "jerk": ("", "mm/s^3"),
+         "share": ("%", "")}
+
+
+#: How often a number is an extreme (per program: some programs are all ordinary values).
+HOSTILITY = (0.0, 0.05, 0.15, 0.4)
+
+
+def number(rng: random.Random, ordinary: tuple[float, float], hostility: float = 0.15) -> float:
+    """Mostly a value in ``ordinary``, sometimes an extreme, with either sign."""
+    if rng.random() >= hostility:
+        return rng.uniform(*ordinary)
+    value = rng.choice(EXTREMES)
+    return -value if rng.random() < 0.3 else value
+
+
+def text(value: float) -> str:
+    return repr(value) if value != int(value) or abs(value) >= 1e16 else str(int(value))
+
+
+def quantity(rng: random.Random, kind: str, ordinary: tuple[float, float],
+             hostility: float = 0.15) -> str:
+    unit = rng.choice(UNITS[kind])
+    value = text(number(rng, ordinary, hostility))
+    return value + (" " + unit if unit and rng.random() < 0.5 else unit)
+
+
+class Programs:
+    """A seeded stream of hostile programs (``next(programs)`` gives one text)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = random.Random(seed)
+        self.last = (300.0, 0.0, 50.0, 0.0)
+        self.hostility = 0.15
+
+    def number(self, ordinary: tuple[float, float]) -> float:
+        return number(self.rng, ordinary, self.hostility)
+
+    def quantity(self, kind: str, ordinary: tuple[float, float]) -> str:
+        return quantity(self.rng, kind, ordinary, self.hostility)
+
+    def __iter__(self):
+        return self
+
+    def point(self) -> str:
+        rng = self.rng
+        roll = rng.random()
+        if roll < 0.15:                      # the last point again, or a hair from it
+            x, y, z, phi = self.last
+            eps = rng.choice((0.0, 1e-12, 1e-9, 1e-6))
+            values = (x + eps, y, z, phi)
+        elif roll < 0.3:                     # joints
+            values = tuple(self.number(r) for r in ((-130, 130), (-140, 140), (0, 150), (-360, 360)))
+            self.last = (300.0, 0.0, 50.0, 0.0)
+            return "J(" + ", ".join(map(text, values)) + ")"
+        else:                                # in the workspace, mostly: by radius and angle
+            r, a = self.number((90, 410)), math.radians(self.number((-140, 140)))
+            x, y = (r * math.cos(a), r * math.sin(a)) if abs(r) < 1e6 else (r, self.number((-1, 1)))
+            values = (x, y, self.number((0, 150)), self.number((-180, 180)))
+        self.last = values
+        parts = [text(v) for v in values]
+        if rng.random() < 0.2:
+            parts[3] += rng.choice((" deg", " rad", "deg"))
+        return "(" + ", ".join(parts) + ")"
+
+    def near_line(self) -> tuple[str, str]:
+        """An arc's via and end nearly in a line with where the tool is."""
+        x, y, z, phi = self.last
+        eps = self.rng.choice((0.0, 1e-12, 1e-6, 1e-3))
+        far = self.rng.choice((20.0, 50.0, -20.0))
+        self.last = (x + far / 2, y, z, phi)
+        return (f"({text(x + far)}, {text(y + eps)}, {text(z)}, {text(phi)})",
+                f"({text(x + far / 2)}, {text(y)}, {text(z)}, {text(phi)})")
+
+    def options(self) -> str:
+        rng = self.rng
+        out = []
+        for name, kind, ordinary in (("V", "speed", (1, 500)), ("ACC", "accel", (10, 2000)),
+                                     ("DEC", "accel", (10, 2000)), ("ZONE", "length", (0, 20))):
+            if rng.random() < 0.15:
+                out.append(f"{name}={self.quantity(kind, ordinary)}")
+        return (" " + " ".join(out)) if out else ""
+
+    def statement(self) -> str:
+        rng = self.rng
+        roll = rng.random()
+        if roll < 0.25:
+            return f"MOVL {self.point()}{self.options()}"
+        if roll < 0.35:
+            via, end = self.near_line() if rng.random() < 0.5 else (self.point(), self.point())
+            return f"MOVC {via} {end}{self.options()}"
+        if roll < 0.45:
+            points = " ".join(self.point() for _ in range(rng.randint(1, 4)))
+            return f"SPLINE {points}{self.options()}"
+        if roll < 0.55:
+            vj = f" VJ={self.quantity('share', (1, 100))}" if rng.random() < 0.4 else ""
+            return f"MOVJ {self.point()}{vj}"
+        if roll < 0.62:
+            return f"WAIT {self.quantity('time', (0, 1))}"
+        setting, kind, ordinary = rng.choice((
+            ("SPEED", "speed", (1, 500)), ("ACCEL", "accel", (10, 2000)),
+            ("DECEL", "accel", (10, 2000)), ("JERK", "jerk", (100, 1e5)),
+            ("ZONE", "length", (0, 20)), ("JSPEED", "share", (1, 100)),
+            ("CYCLE", "time", (0.001, 0.02))))
+        line = f"{setting} {self.quantity(kind, ordinary)}"
+        if setting == "SPEED" and rng.random() < 0.3:
+            line += f" AT {self.quantity('time', (0, 5))}"
+        return line
+
+    def __next__(self) -> str:
+        rng = self.rng
+        self.last = (300.0, 0.0, 50.0, 0.0)
+        self.hostility = rng.choice(HOSTILITY)
+        lines = []
+        if rng.random() < 0.5:
+            lines.append(f"START {self.point()}")
+        lines += [self.statement() for _ in range(rng.randint(1, 5))]
+        return "\n".join(lines) + "\n"
