@@ -124,7 +124,7 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
         plans.append(time.perf_counter() - start)
         traj = replace(traj, cycle=traj.duration / max(cycles - 1, 1))
         start = time.perf_counter()
-        sampler = Sampler(traj)
+        sampler = Sampler(traj, max_rows=None)
         rows = sum(len(chunk) for chunk in sampler)
         samples.append(time.perf_counter() - start)
     plan_s, sample_s = statistics.median(plans), statistics.median(samples)
@@ -132,7 +132,7 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
     if write is not None:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
-            write_stream((c.columns for c in Sampler(traj)), Path(tmp) / f"bench.{write}",
+            write_stream((c.columns for c in Sampler(traj, max_rows=None)), Path(tmp) / f"bench.{write}",
                          rows=sampler.count)
             write_s = time.perf_counter() - start - sample_s
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB on Linux
