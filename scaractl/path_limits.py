@@ -76,8 +76,34 @@ class PathRates:
                 np.vstack([norm(self.r3), np.abs(self.q3)]))
 
 
+@dataclass(frozen=True)
+class RatesBatch:
+    """The :class:`PathRates` of several pieces, their points concatenated (``all``);
+    ``starts``: the index of each piece's first point."""
+
+    all: PathRates
+    starts: np.ndarray
+
+    def pieces(self) -> list[PathRates]:
+        """Each piece's own rates (views into the batch)."""
+        a = self.all
+        bounds = [*self.starts.tolist(), len(a.s)]
+        return [PathRates(a.s[lo:hi], a.r1[:, lo:hi], a.r2[:, lo:hi], a.r3[:, lo:hi],
+                          a.q1[:, lo:hi], a.q2[:, lo:hi], a.q3[:, lo:hi])
+                for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+    def singular(self) -> tuple[int, float] | None:
+        """The first piece with a singular point (:meth:`PathRates.singular`) and where
+        along it that point is [mm], or None."""
+        at = self.all.singular()
+        if at is None:
+            return None
+        k = int(np.searchsorted(self.starts, at, side="right")) - 1
+        return k, float(self.all.s[at])
+
+
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")   # singular poses: PathRates.singular
-def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
+def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     """The derivatives of Cartesian pieces' TCP and joints by path length, in one pass: their
     points concatenated, the inverse kinematics and the differences along s over all of them
     at once (second-order differences, one-sided at each piece's ends, as ``np.gradient``).
@@ -88,7 +114,9 @@ def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
     where the curve turns sharply (a near-cusp whose curvature peaks within a fraction of a
     millimetre); their differences take the (smoothly) uneven spacing."""
     if not pieces:
-        return []
+        empty = np.zeros((0,))
+        return RatesBatch(PathRates(empty, *(np.zeros((k, 0)) for k in (3, 3, 3, 4, 4, 4))),
+                          np.zeros(0, dtype=int))
     grids = [_grid(p) for p in pieces]
     counts = [len(g) for g in grids]
     bounds = np.concatenate([[0], np.cumsum(counts)])
@@ -130,9 +158,7 @@ def pieces_rates(robot: Robot, pieces) -> list[PathRates]:
     q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
     q2 = differences(q1)
     q3 = differences(q2)
-    return [PathRates(s[lo:hi], r1[:, lo:hi], r2[:, lo:hi], r3[:, lo:hi],
-                      q1[:, lo:hi], q2[:, lo:hi], q3[:, lo:hi])
-            for lo, hi in zip(bounds[:-1], bounds[1:])]
+    return RatesBatch(PathRates(s, r1, r2, r3, q1, q2, q3), bounds[:-1])
 
 
 def _grid(piece) -> np.ndarray:
@@ -198,61 +224,103 @@ class PieceLimits:
 
 def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
                  top: float, search: bool = True) -> PieceLimits:
-    """The limits of one piece whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
-    [mm/s^3] (the program's), its joints the robot's; ``top``: the highest feed it may be
-    given [mm/s] (a cap above it costs nothing, so the budgets are taken at the lower).
+    """The limits of one piece (:func:`pieces_limits` of one)."""
+    return pieces_limits(robot, RatesBatch(rates, np.zeros(1, dtype=int)), [accel], [decel],
+                         [jerk], [top], [search])[0]
+
+
+def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
+                  search) -> list[PieceLimits]:
+    """The limits of pieces whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
+    [mm/s^3] (the program's, one per piece), their joints the robot's; ``top``: the highest
+    feed each may be given [mm/s] (a cap above it costs nothing, so the budgets are taken at
+    the lower). All pieces at once: their points concatenated, each bound evaluated on every
+    point, then reduced per piece.
 
     A lower cap leaves more of each limit to the tangential speed changes, so the cap is
     chosen among :data:`SHARES` of the highest one for the shortest time the piece would take
     from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
     highest speed its length allows. ``search`` False (a corner path, always passed through
     at the speed of its neighbours): the highest cap."""
-    m1, m2, m3 = rates.magnitudes()
-    a_lim = np.array([min(accel, decel), *robot.joint_accel])[:, None]
-    j_lim = np.array([jerk, *robot.joint_jerk])[:, None]
-    v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
+    starts = batch.starts
+    if not len(starts):
+        return []
+    s = batch.all.s
+    counts = np.diff(np.append(starts, len(s)))
+    own = np.repeat(np.arange(len(starts)), counts)
+    m1, m2, m3 = batch.all.magnitudes()
+    accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
+    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        caps = np.stack([np.where(m1 > 0, v_lim / m1, np.inf),
-                         np.where(m2 > 0, np.sqrt(F_ACCEL * a_lim / m2), np.inf),
-                         np.where(m3 > 0, np.cbrt(F_JERK * j_lim / m3), np.inf)])   # (3, 5, n)
-    per = caps.min(axis=2)
-    kind, group = np.unravel_index(int(np.argmin(per)), per.shape)
-    at = float(rates.s[int(np.argmin(caps[kind, group]))])
-    v = float(per[kind, group])
-    reason = f"{GROUPS[group]} {('speed', 'acceleration', 'jerk')[kind]}" if math.isfinite(v) else ""
-    v_c = np.array([min(v, top)])[:, None, None]
-    a_t, d_t, j_t = _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim)
-    if search and math.isfinite(v_c[0, 0, 0]) and (
-            a_t[0] < accel or d_t[0] < decel or j_t[0] < jerk):   # the path takes a share
-        v_c = min(v, top) * SHARES[:, None, None]
-        a_t, d_t, j_t = _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim)
-    best = 0
-    if len(v_c) > 1:
-        length = float(rates.s[-1])
-        speed = np.minimum(v_c[:, 0, 0], np.sqrt(2.0 * length * a_t * d_t / (a_t + d_t)))
+        caps = np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
+                         np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
+                         np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]
+                        ).reshape(15, -1)                   # (kind x group, N)
+    per = np.minimum.reduceat(caps, starts, axis=1)         # (15, P)
+    which = np.argmin(per, axis=0)
+    v = per[which, np.arange(len(starts))]
+    lowest = caps[which[own], np.arange(len(s))]            # where along each piece it is lowest
+    first = np.minimum.reduceat(np.where(lowest == v[own], np.arange(len(s)), len(s)), starts)
+    v_c = np.minimum(v, top)
+    a_t, d_t, j_t = budget.tangential(v_c[own])
+    shared = np.flatnonzero(np.asarray(search, dtype=bool) & np.isfinite(v_c) & (
+        (a_t < accel) | (d_t < decel) | (j_t < jerk)))      # the path takes a share
+    cap = v.copy()
+    if shared.size:
+        mine = np.isin(own, shared)
+        sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine],
+                      np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
+                      accel[shared], decel[shared], jerk[shared])
+        tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
+        a_k, d_k, j_k = np.array([sub.tangential(vc[sub.own]) for vc in tries]).transpose(1, 0, 2)
+        length = s[starts[shared] + counts[shared] - 1]
+        speed = np.minimum(tries, np.sqrt(2.0 * length * a_k * d_k / (a_k + d_k)))
         with np.errstate(divide="ignore", invalid="ignore"):
-            took = length / speed + speed / (2 * a_t) + speed / (2 * d_t) + a_t / j_t
-        best = int(np.nanargmin(np.where(np.isfinite(took), took, np.inf)))
-    cap = v if best == 0 else float(v_c[best, 0, 0])
-    return PieceLimits(cap, float(a_t[best]), float(d_t[best]), float(j_t[best]), reason, at)
+            took = length / speed + speed / (2 * a_k) + speed / (2 * d_k) + a_k / j_k
+        best = np.argmin(np.where(np.isfinite(took), took, np.inf), axis=0)
+        cols = np.arange(shared.size)
+        a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
+        cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
+    kinds = ("speed", "acceleration", "jerk")
+    return [PieceLimits(float(cap[k]), float(a_t[k]), float(d_t[k]), float(j_t[k]),
+                        f"{GROUPS[which[k] % 5]} {kinds[which[k] // 5]}" if math.isfinite(v[k])
+                        else "", float(s[first[k]]))
+            for k in range(len(starts))]
 
 
-@np.errstate(divide="ignore", invalid="ignore", over="ignore")
-def _tangential(m1, m2, m3, v_c, accel, decel, jerk, a_lim, j_lim):
-    """A_t, D_t, J_t (each (k,)) that the magnitudes (5, n) leave at the caps ``v_c`` (k, 1, 1):
-    the TCP's acceleration parts are orthogonal, the joints' add up."""
-    normal = m2[0] * v_c[:, 0] ** 2
-    tcp_acc = np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)).min(axis=1)
-    tcp_dec = np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)).min(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        joint = np.where(m1[1:] > 0, (a_lim[1:] - m2[1:] * v_c**2) / m1[1:], np.inf).min(axis=(1, 2))
-        couple = np.where(m2 * v_c > 0, F_COUPLE * j_lim / (3.0 * m2 * v_c), np.inf).min(axis=(1, 2))
-    a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, accel))
-    d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, decel))
-    left = j_lim - m3 * v_c**3 - 3.0 * m2 * v_c * np.maximum(a_t, d_t)[:, None, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        j_t = np.minimum(np.where(m1 > 0, left / m1, np.inf).min(axis=(1, 2)), jerk)
-    return a_t, d_t, j_t
+class _Budget:
+    """The bounds of concatenated pieces' points: magnitudes (5, N), ``own`` (N,) the piece
+    of each point, ``starts`` the first point of each piece, the TCP's limits per piece."""
+
+    def __init__(self, robot: Robot, m1, m2, m3, own, starts, accel, decel, jerk) -> None:
+        self.m1, self.m2, self.m3, self.own, self.starts = m1, m2, m3, own, starts
+        self.accel, self.decel, self.jerk = accel, decel, jerk
+        n = m1.shape[1]
+        self.a_lim = np.vstack([np.minimum(accel, decel)[own],
+                                np.repeat(np.asarray(robot.joint_accel, float)[:, None], n, 1)])
+        self.j_lim = np.vstack([jerk[own], np.repeat(np.asarray(robot.joint_jerk, float)[:, None], n, 1)])
+        self.v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+    def tangential(self, vc: np.ndarray):
+        """A_t, D_t, J_t per piece (each (P,)) that the points leave at the caps ``vc`` (N,,
+        each point its piece's): the TCP's acceleration parts are orthogonal, the joints'
+        add up."""
+        m1, m2, m3, own, starts = self.m1, self.m2, self.m3, self.own, self.starts
+        low = lambda x: np.minimum.reduceat(x, starts)     # noqa: E731 - per piece
+        normal = m2[0] * vc ** 2
+        accel, decel = self.accel[own], self.decel[own]
+        tcp_acc = low(np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)))
+        tcp_dec = low(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)))
+        joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc ** 2) / m1[1:],
+                             np.inf).min(axis=0))
+        couple = low(np.where(m2 * vc > 0, F_COUPLE * self.j_lim / (3.0 * m2 * vc),
+                              np.inf).min(axis=0))
+        a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, self.accel))
+        d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, self.decel))
+        left = self.j_lim - m3 * vc ** 3 - 3.0 * m2 * vc * np.maximum(a_t, d_t)[own]
+        j_t = np.minimum(low(np.where(m1 > 0, left / m1, np.inf).min(axis=0)), self.jerk)
+        return a_t, d_t, j_t
 
 
 def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float,

@@ -19,8 +19,8 @@ from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
-from scaractl.path_limits import (PathRates, joint_path_rates, junction_cap, pieces_rates,
-                                  piece_limits)
+from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, joint_path_rates,
+                                  junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.section import Limits, SpeedSection
 
@@ -194,7 +194,9 @@ class _Builder:
             raise ProgramError(diagnostics)
         pieces = self.blend(pieces)
         cartesian = [p for p in pieces if p.cartesian]
-        self.rates.update(zip(map(id, cartesian), pieces_rates(self.robot, cartesian)))
+        batch = pieces_rates(self.robot, cartesian)
+        self.rates.update(zip(map(id, cartesian), batch.pieces()))
+        self.limits = self.cartesian_limits(cartesian, batch)
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -416,22 +418,36 @@ class _Builder:
             return SpeedSection(p.length, move.joint_speed * lim.speed,
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
-        rates = self.rates[id(p)]
-        singular = rates.singular()
-        if singular is not None:
-            raise self.singular_error(p, move, float(rates.s[singular]), "there the joints "
-                                      "cannot follow a Cartesian path at any speed")
-        top = max([move.feed] + [c.feed for c in self.program.feed_changes if move.feed_is_modal])
-        lim = piece_limits(self.robot, rates, move.accel, move.decel, move.jerk, top,
-                           search=not p.corner)
-        if not lim.speed >= SPEED.smallest:
-            raise self.singular_error(p, move, lim.at, f"there the {lim.reason} limit allows "
-                                      f"at most {lim.speed:.3g} mm/s")
+        lim = self.limits[id(p)]
         if lim.speed < move.feed * (1 - 1e-9):
             self.lowered(move, lim.speed, lim.reason)
         limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed)
+
+    def cartesian_limits(self, pieces: list[PathPiece], batch: RatesBatch) -> dict[int, PieceLimits]:
+        """The speed caps and tangential limits of all Cartesian pieces, in one batch
+        (:func:`~scaractl.path_limits.pieces_limits`), by ``id`` of the piece. A piece through
+        the stretched or folded arm, or so close that the joints allow next to no speed, is
+        an error (the first in the program)."""
+        moves, changes = self.program.moves, self.program.feed_changes
+        top_change = max([c.feed for c in changes], default=0.0)
+        singular = batch.singular()
+        if singular is not None:
+            p = pieces[singular[0]]
+            raise self.singular_error(p, moves[p.move], singular[1], "there the joints cannot "
+                                      "follow a Cartesian path at any speed")
+        mv = [moves[p.move] for p in pieces]
+        limits = pieces_limits(
+            self.robot, batch, [m.accel for m in mv],
+            [m.decel for m in mv], [m.jerk for m in mv],
+            [max(m.feed, top_change) if m.feed_is_modal else m.feed for m in mv],
+            [not p.corner for p in pieces])
+        for p, m, lim in zip(pieces, mv, limits):
+            if not lim.speed >= SPEED.smallest:
+                raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "
+                                          f"at most {lim.speed:.3g} mm/s")
+        return dict(zip(map(id, pieces), limits))
 
     def singular_error(self, p: PathPiece, move: Move, s: float, why: str) -> ProgramError:
         """A path that passes (next to) the stretched or folded arm, where joint speeds grow
