@@ -41,6 +41,8 @@ SPACING = 0.5
 MIN_POINTS, MAX_POINTS = 33, 4097
 TURN = 0.05
 GROUPS = ("TCP", *JOINTS)
+#: Points of the pieces whose rates and limits are computed at once (memory: some 400 B each).
+BATCH_POINTS = 1 << 17
 #: The caps a piece is tried at, as shares of the highest its path allows.
 SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
 
@@ -68,12 +70,35 @@ class PathRates:
                 return int(np.argmax(bad))
         return None
 
+    def ends(self) -> "PathRates":
+        """The rates at the first and the last point only (what a junction needs: a copy, so
+        the piece's whole arrays can be freed)."""
+        pick = [0, -1]
+        return PathRates(self.s[pick], self.r1[:, pick], self.r2[:, pick], self.r3[:, pick],
+                         self.q1[:, pick], self.q2[:, pick], self.q3[:, pick])
+
     def magnitudes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """|y_s|, |y_ss|, |y_sss| per group (TCP, j1..j4): each (5, n)."""
         norm = lambda r: np.linalg.norm(r, axis=0)[None]
         return (np.vstack([norm(self.r1), np.abs(self.q1)]),
                 np.vstack([norm(self.r2), np.abs(self.q2)]),
                 np.vstack([norm(self.r3), np.abs(self.q3)]))
+
+
+def batches(pieces, most: int = BATCH_POINTS):
+    """``pieces`` in consecutive runs of about ``most`` points of :func:`_grid` at most (a
+    piece's count estimated from its length), so that rates and limits of any number of
+    pieces take bounded memory."""
+    run, size = [], 0
+    for p in pieces:
+        n = min(MAX_POINTS, max(MIN_POINTS, int(p.length / SPACING) + 1))
+        if run and size + n > most:
+            yield run
+            run, size = [], 0
+        run.append(p)
+        size += n
+    if run:
+        yield run
 
 
 @dataclass(frozen=True)

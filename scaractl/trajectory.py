@@ -19,7 +19,7 @@ from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
-from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, joint_path_rates,
+from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
                                   junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.section import Limits, SpeedSection
@@ -138,7 +138,7 @@ class _Builder:
     def __init__(self, program: Program, robot: Robot) -> None:
         self.program, self.robot = program, robot
         self.notes: list[Diagnostic] = []     # reduced zones, forced stops, lowered speeds
-        self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives by path length
+        self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives at its two ends
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
@@ -193,10 +193,11 @@ class _Builder:
         if diagnostics:
             raise ProgramError(diagnostics)
         pieces = self.blend(pieces)
-        cartesian = [p for p in pieces if p.cartesian]
-        batch = pieces_rates(self.robot, cartesian)
-        self.rates.update(zip(map(id, cartesian), batch.pieces()))
-        self.limits = self.cartesian_limits(cartesian, batch)
+        self.limits = {}
+        for run in batches([p for p in pieces if p.cartesian]):
+            batch = pieces_rates(self.robot, run)
+            self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
+            self.limits.update(self.cartesian_limits(run, batch))
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -413,7 +414,7 @@ class _Builder:
                                 move.profile, speed_cap=v)
         if p.kind == JOINT_CORNER:
             rates = joint_path_rates(r, p)
-            self.rates[id(p)] = rates
+            self.rates[id(p)] = rates.ends()
             lim = piece_limits(r, rates, math.inf, math.inf, math.inf, math.inf, search=False)
             return SpeedSection(p.length, move.joint_speed * lim.speed,
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),

@@ -35,26 +35,36 @@ def grammar() -> Lark:
                 maybe_placeholders=False)
 
 
+#: Lines parsed at once: each block's parse tree becomes AST nodes before the next block is
+#: parsed, so a long program's memory is its AST's, not its parse trees' (some 10 kB a line).
+BLOCK_LINES = 2000
+
+
 def parse(text: str) -> ast.ProgramAst:
     """Parse a whole program. Raises :class:`ProgramError` listing every syntax error."""
     source = text if text.endswith("\n") else text + "\n"
-    try:
-        tree = grammar().parse(source, start="program")
-    except UnexpectedInput:
-        pass
-    else:
-        return ast.ProgramAst(tuple(_Builder(0).transform(tree).children))
-    diagnostics, statements = [], []
+    lines = source.split("\n")[:-1]
+    statements = []
+    for first in range(0, max(len(lines), 1), BLOCK_LINES):
+        block = "\n".join(lines[first:first + BLOCK_LINES]) + "\n"
+        try:
+            tree = grammar().parse(block, start="program")
+        except UnexpectedInput:
+            raise ProgramError(_syntax_errors(source)) from None
+        statements.extend(_Builder(first).transform(tree).children)
+    return ast.ProgramAst(tuple(statements))
+
+
+def _syntax_errors(source: str) -> list[Diagnostic]:
+    """Every line parsed on its own: the diagnostic of each line that fails."""
+    diagnostics = []
     for number, line in enumerate(source.splitlines(), start=1):
         try:
-            tree = grammar().parse(line + "\n", start="line")
+            grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
             diagnostics.append(_diagnose(error, line, number))
-            continue
-        statements.extend(_Builder(number - 1).transform(tree).children)
-    if not diagnostics:  # pragma: no cover - the whole parse and the line parses agree
-        return ast.ProgramAst(tuple(statements))
-    raise ProgramError(diagnostics)
+    # a block that fails has a line that fails: the grammar is one statement per line
+    return diagnostics or [Diagnostic("the program cannot be parsed", None)]
 
 
 class _Builder(Transformer):
