@@ -133,3 +133,33 @@ class Programs:
             lines.append(f"START {self.point()}")
         lines += [self.statement() for _ in range(rng.randint(1, 5))]
         return "\n".join(lines) + "\n"
+
+
+def robot_files(seed: int, base: dict):
+    """A seeded stream of robot files (TOML text): the tables of ``base`` (a parsed robot
+    file) with about a third of their numbers scaled by up to 1e3 either way or set to a
+    value far from the arm's (0.001 to 1e6)."""
+    rng = random.Random(seed)
+
+    def vary(v: float) -> float:
+        roll = rng.random()
+        if roll < 0.6:
+            return v * rng.choice((1e-3, 0.01, 0.1, 0.5, 2.0, 10.0, 100.0, 1e3))
+        return rng.choice((1e-3, 1e-2, 0.5, 1.0, 1e4, 1e6))
+
+    while True:
+        lines = ['name = "variant"']
+        for section, table in base.items():
+            if not isinstance(table, dict):
+                continue
+            lines.append(f"[{section}]")
+            for key, value in table.items():
+                if isinstance(value, bool):
+                    lines.append(f"{key} = {str(value).lower()}")
+                    continue
+                if isinstance(value, list):
+                    value = [vary(x) if rng.random() < 0.3 else x for x in value]
+                elif rng.random() < 0.3:
+                    value = vary(value)
+                lines.append(f"{key} = {value!r}")
+        yield "\n".join(lines) + "\n"

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from hostile import Programs
+from hostile import Programs, robot_files
 from scaractl.cli import app
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
@@ -27,6 +27,7 @@ from scaractl.stream import sample_all
 from scaractl.trajectory import build
 
 FUZZ = int(os.environ.get("SCARACTL_FUZZ", "5000"))
+ROOT = Path(__file__).resolve().parents[1]
 ROBOT = default_robot()
 runner = CliRunner()
 
@@ -173,6 +174,36 @@ def test_bad_robot_files_name_the_key(text, words):
     with pytest.raises(RobotConfigError) as info:
         _from_toml(text, "arm.toml")
     assert str(info.value).startswith("arm.toml: ") and words in str(info.value), str(info.value)
+
+
+def test_varied_robot_files_get_our_error_or_a_run():
+    """Seeded variants of the built-in arm (links, strokes and limits scaled by up to 1e3 or
+    set far from the arm's), each running the shipped cell programs: only our errors, no
+    numpy warning."""
+    import tomllib
+
+    programs = [(ROOT / "programs" / f"{name}.scr").read_text()
+                for name in ("pick_and_place", "glue_dispense", "line_into_arc")]
+    files = robot_files(7, tomllib.loads(BASE))
+    ran = refused = 0
+    for _ in range(max(20, FUZZ // 25)):
+        text = next(files)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                robot = _from_toml(text, "variant.toml")
+            except RobotConfigError:
+                refused += 1
+                continue
+            for source in programs:
+                try:
+                    run_program(compile_program(source, robot, "p.scr"), robot, max_rows=300_000)
+                    ran += 1
+                except ScaraError:
+                    refused += 1
+                except Exception as error:  # noqa: BLE001 - the point of the test
+                    raise AssertionError(f"{type(error).__name__}: {error}\n--- robot:\n{text}")
+    assert ran and refused, (ran, refused)
 
 
 def test_a_robot_file_with_a_bom_is_read(tmp_path):
