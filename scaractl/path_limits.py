@@ -328,7 +328,7 @@ class _Budget:
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def tangential(self, vc: np.ndarray):
-        """A_t, D_t, J_t per piece (each (P,)) that the points leave at the caps ``vc`` (N,,
+        """A_t, D_t, J_t per piece (each (P,)) that the points leave at the caps ``vc`` (N,),
         each point its piece's): the TCP's acceleration parts are orthogonal, the joints'
         add up."""
         m1, m2, m3, own, starts = self.m1, self.m2, self.m3, self.own, self.starts

@@ -402,7 +402,7 @@ class Sampler:
             f"the stream would have {rows:.3g} rows ({traj.duration:.6g} s of motion at a "
             f"{traj.cycle * 1e3:g} ms cycle), more than the {max_rows:.3g} allowed",
             move.span, f"this {move.kind} is the longest part ({durations[longest]:.6g} s); "
-            "to write longer streams, raise the limit (run --max-rows)")],
+            "to write longer streams, raise the limit (--max-rows)")],
             traj.program.path, traj.program.source)
 
     def _reach_error(self, sec, xyz, outside) -> None:

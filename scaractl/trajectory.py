@@ -140,6 +140,7 @@ class _Builder:
         self.notes: list[Diagnostic] = []     # reduced zones, forced stops, lowered speeds
         self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives at its two ends
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
+        self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
         if pose.is_joint:
@@ -193,7 +194,6 @@ class _Builder:
         if diagnostics:
             raise ProgramError(diagnostics)
         pieces = self.blend(pieces)
-        self.limits = {}
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
@@ -427,10 +427,10 @@ class _Builder:
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed)
 
     def cartesian_limits(self, pieces: list[PathPiece], batch: RatesBatch) -> dict[int, PieceLimits]:
-        """The speed caps and tangential limits of all Cartesian pieces, in one batch
-        (:func:`~scaractl.path_limits.pieces_limits`), by ``id`` of the piece. A piece through
-        the stretched or folded arm, or so close that the joints allow next to no speed, is
-        an error (the first in the program)."""
+        """The speed caps and tangential limits of a run of Cartesian pieces whose rates are
+        ``batch``, in one pass (:func:`~scaractl.path_limits.pieces_limits`), by ``id`` of the
+        piece. A piece through the stretched or folded arm, or so close that the joints allow
+        next to no speed, is an error (the first in the run)."""
         moves, changes = self.program.moves, self.program.feed_changes
         top_change = max([c.feed for c in changes], default=0.0)
         singular = batch.singular()
