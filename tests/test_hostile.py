@@ -186,7 +186,7 @@ def test_varied_robot_files_get_our_error_or_a_run():
                 for name in ("pick_and_place", "glue_dispense", "line_into_arc")]
     files = robot_files(7, tomllib.loads(BASE))
     ran = refused = 0
-    for _ in range(max(20, FUZZ // 25)):
+    for _ in range(max(100, FUZZ // 25)):
         text = next(files)
         with warnings.catch_warnings():
             warnings.simplefilter("error")
