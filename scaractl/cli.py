@@ -447,6 +447,76 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
     asyncio.run(main())
 
 
+@app.command()
+@reports_errors
+def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
+             profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
+             compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B[,C]",
+                                                    help="Simulate each profile and compare them."),
+             equal_time: bool = typer.Option(False, "--equal-time", help="Lower the faster "
+                                             "profiles' accelerations until all take as long."),
+             match_jerk: bool = typer.Option(False, "--match-jerk", help="The S-curve's JERK: "
+                                             "the quintic's own peak path jerk."),
+             f_res: Optional[float] = typer.Option(None, "--f-res", help="Every joint's first "
+                                                   "resonance [Hz] (default: the robot file's)."),
+             sweep_f: Optional[str] = typer.Option(None, "--sweep-f", metavar="LOW:HIGH[:N]",
+                                                   help="Simulate over a band of resonances [Hz]."),
+             payload: Optional[float] = typer.Option(None, "--payload", help="Payload [kg]."),
+             tol: str = typer.Option("50um,10um", "--tol", help="Settling tolerances of the TCP."),
+             cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 1ms."),
+             step: str = typer.Option("0.5ms", "--step", help="Simulation step."),
+             tail: str = typer.Option("3s", "--tail", help="Simulated time after the motion."),
+             robot: Optional[Path] = RobotOpt,
+             output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the "
+                                                   "simulated series: .csv, .npz or .parquet."),
+             as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
+    """The arm's physics in MuJoCo: servos on flexible joints follow the stream; vibration,
+    settling, tracking error and torque, per profile."""
+    from scaractl.dynamics import load_dynamics
+    from scaractl.lang.units import TIME
+    from scaractl.simulate import require_mujoco, write_series
+    from scaractl.simulate_report import simulate_tables
+    from scaractl.simulate_study import parse_band, parse_quantity, parse_tolerances, \
+        simulate_program
+
+    if profile is not None and compare_ is not None:
+        raise ScaraError("simulate: give --profile or --compare, not both")
+    if f_res is not None and sweep_f is not None:
+        raise ScaraError("simulate: give --f-res or --sweep-f, not both")
+    profiles = ([parse_profile(p.strip()) for p in compare_.split(",") if p.strip()]
+                if compare_ is not None else [parse_profile(profile)] if profile else None)
+    if compare_ is not None and not profiles:
+        raise ScaraError("--compare: expected profiles such as trapezoid,quintic,scurve")
+    options = {"tolerances_um": parse_tolerances(tol), "cycle": parse_cycle(cycle),
+               "step": parse_quantity(step, "--step", TIME, 1e-5, 0.01, "s"),
+               "tail": parse_quantity(tail, "--tail", TIME, 0.0, 60.0, "s"),
+               "resonances": parse_band(sweep_f) if sweep_f else (f_res,) if f_res is not None
+               else None}
+    require_mujoco()
+    if output is not None:
+        check_output(output, program, robot)
+    arm = load_robot(robot)
+    dyn = load_dynamics(robot, arm)
+    if payload is not None:
+        dyn = dyn.with_payload(payload)
+    prog = load_program(program, arm)
+    with contextlib.ExitStack() as stack:
+        status = None if as_json else stack.enter_context(err.status("simulating"))
+        report = simulate_program(prog, arm, dyn, profiles, equal_time=equal_time,
+                                  match_jerk=match_jerk, **options,
+                                  progress=None if status is None else lambda done, total:
+                                  status.update(f"simulating: run {done} of {total}"))
+    if output is not None:
+        rows = write_series(report.series, output)
+    if as_json:
+        out.print_json(json.dumps(report.as_json()))
+        return
+    for item in simulate_tables(report):
+        out.print(item, soft_wrap=isinstance(item, str))
+    if output is not None:
+        out.print(f"wrote {rows} rows ({len(report.runs)} runs) to {output}")
+
+
 #: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).
 NOTES_SHOWN = 10
 
