@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from scaractl.dynamics import Dynamics
 from scaractl.errors import ScaraError
@@ -39,9 +40,9 @@ GRAVITY = 9.81                   # [m/s^2], along -z
 #: Default simulation step [s] and the time simulated after the end of motion [s].
 STEP = 5e-4
 TAIL = 3.0
-#: The fastest oscillatory mode times the step must stay below this (semi-implicit Euler is
-#: stable to 2; at 0.5 its frequency is within 1 %).
-MAX_OMEGA_STEP = 0.5
+#: The fastest oscillatory mode's angular frequency times the step must stay below this
+#: (semi-implicit Euler is stable to 2; docs/simulate.md shows what finer steps change).
+MAX_OMEGA_STEP = 0.3
 #: The most simulation steps of one run (memory: ~200 bytes a step).
 MAX_STEPS = 2_000_000
 #: Rows where no joint command moves by more than this are at rest [deg | mm].
@@ -306,14 +307,17 @@ def simulate_trajectory(traj: Trajectory, arm: Arm, tolerances_um=TOLERANCES_UM,
             f"{h * 1e3:g} ms step are {n} steps, more than the {MAX_STEPS} allowed: simulate a "
             "shorter program, or a coarser --step")
     _check_step(arm, traj.start)
-    # the command at every step: the setpoints joined by straight lines (the drive's fine
-    # interpolation), their slopes as speeds; the torque from the setpoints' differences
+    # the command at every step: the drive's fine interpolation, a cubic Hermite through the
+    # setpoints with their central-difference speeds (position and speed continuous; straight
+    # lines would step the speed feedforward at every setpoint); the torque feedforward from
+    # the setpoints' differences, joined by straight lines
     t = np.arange(n + 1) * h
     qs = q_rows * TO_SI
-    command = np.column_stack([np.interp(t, rows_t, qs[:, j]) for j in range(4)])
-    seg = np.minimum(np.searchsorted(rows_t, t, side="right") - 1, len(rows_t) - 2)
-    slope = (qs[seg + 1] - qs[seg]) / (rows_t[seg + 1] - rows_t[seg])[:, None]
     qd_rows, qdd_rows = _differences(qs, cycle)
+    fine = CubicHermiteSpline(rows_t, qs, qd_rows, axis=0, extrapolate=False)
+    held = t >= rows_t[-1]
+    command, slope = fine(np.where(held, rows_t[-1], t)), fine(t, 1)
+    slope[held] = 0.0
     dyn = arm.dynamics
     if dyn.torque_feedforward:
         tau_rows = rigid_torque(arm, qs, qd_rows, qdd_rows)
