@@ -236,6 +236,18 @@ def machine() -> dict:
             "system": f"{platform.system()} {platform.release()}"}
 
 
+def simulate_bench(steps=(5e-4, 2.5e-4)) -> list[dict] | None:
+    """``simulate``'s wall time per simulated second at each step
+    (:func:`scaractl.simulate.simulation_cost`); None without MuJoCo."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return None
+    from scaractl.simulate import simulation_cost
+
+    return [simulation_cost(step) for step in steps]
+
+
 def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 3,
               progress: Callable[[str], None] | None = None, include_online: bool = True,
               toppra: bool = False) -> dict:
@@ -257,7 +269,9 @@ def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 
     online = online_bench(min(cycles, 200_000)) if include_online else None
     if toppra and progress:
         progress("TOPP-RA")
+    simulate = simulate_bench() if include_online else None
     return {"machine": machine(), "cycles": cycles, "repeat": repeat, "online": online,
+            "simulate": simulate,
             "baseline": {"ruckig_update_ns_per_cycle": baseline, "axes": 1},
             "cases": results, "toppra": toppra_bench() if toppra else None}
 

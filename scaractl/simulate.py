@@ -488,3 +488,47 @@ def write_series(runs: list[Series], path) -> int:
             else:
                 pq.write_table(table, str(tmp), compression="zstd")
     return len(cols["t"])
+
+
+# -- cost ----------------------------------------------------------------------------------
+
+#: The program :func:`simulation_cost` simulates: the 200 mm line there and back, 5 times
+#: (6 s of motion at a 1 ms cycle).
+COST_PROGRAM = ("CYCLE 1 ms\nSPEED 500\nACCEL 4000\nDECEL 4000\nJERK 10000000\n"
+                "START (300, -100, 50, 0)\n"
+                + "MOVL (300, 100, 50, 0)\nMOVL (300, -100, 50, 0)\n" * 5)
+
+
+def simulation_cost(step: float, repeat: int = 3) -> dict:
+    """Wall time per simulated second [ms] at ``step`` [s] on the paper's arm: of MuJoCo's
+    rollout alone, and of the whole run (stream, inverse dynamics, rollout, metrics); the
+    medians of ``repeat`` runs of :data:`COST_PROGRAM` with a 0.5 s tail."""
+    from statistics import median
+
+    from scaractl.dynamics import load_dynamics
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+
+    mujoco = require_mujoco()
+    from mujoco import rollout
+
+    robot = default_robot()
+    arm = build_arm(robot, load_dynamics(None, robot), step)
+    traj = build(compile_program(COST_PROGRAM, robot), robot, "quintic")
+    whole, engine, simulated = [], [], 0.0
+    for _ in range(repeat):
+        started = time.perf_counter()
+        result = simulate_trajectory(traj, arm, tail=0.5)
+        whole.append(time.perf_counter() - started)
+        simulated = float(result.series.t[-1])
+        data = mujoco.MjData(arm.model)
+        data.qpos[:] = arm.qpos(robot.home)
+        state = np.empty(mujoco.mj_stateSize(arm.model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+        mujoco.mj_getState(arm.model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        control = np.tile(data.qpos[arm.motor_qpos], (len(result.series.t) - 1, 1))
+        started = time.perf_counter()
+        rollout.rollout(arm.model, data, state[None], control[None])
+        engine.append(time.perf_counter() - started)
+    return {"step_s": step, "simulated_s": simulated, "repeat": repeat,
+            "rollout_ms_per_simulated_s": 1e3 * median(engine) / simulated,
+            "simulate_ms_per_simulated_s": 1e3 * median(whole) / simulated}

@@ -217,6 +217,23 @@ def test_the_trapezoids_torque_rate_is_a_step_that_scales_with_the_cycle():
     assert rates[("quintic", 0.001)] == pytest.approx(rates[("quintic", 0.002)], rel=0.05)
 
 
+def test_the_trapezoids_vibration_does_not_change_with_the_cycle_its_sampled_jerk_does():
+    vib = {c: run(LINE, "trapezoid", cycle=c, tail=0.5).metrics["residual_vibration_um"]
+           for c in (0.001, 0.002)}
+    assert vib[0.001] == pytest.approx(vib[0.002], rel=0.02)
+    jerk = {c: run_program(program(LINE), ROBOT, "trapezoid", c).summary()["path_jerk_peak"]
+            for c in (0.001, 0.002)}
+    assert jerk[0.001] == pytest.approx(2 * jerk[0.002], rel=1e-6)
+
+
+def test_the_cost_figures_for_bench():
+    from scaractl.simulate import simulation_cost
+
+    cost = simulation_cost(5e-4, repeat=1)
+    assert cost["simulated_s"] > 6.0 and cost["step_s"] == 5e-4
+    assert 0 < cost["rollout_ms_per_simulated_s"] < cost["simulate_ms_per_simulated_s"]
+
+
 def test_a_stop_is_found_after_each_move_with_its_line_and_settling():
     text = LINE + "WAIT 0.3 s\nMOVL (300, -50, 50, 0)\n"
     m = run(text, "quintic", tail=0.5).metrics
