@@ -226,17 +226,15 @@ def rigid_torque(arm: Arm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np
     mujoco = require_mujoco()
     model = arm.model
     data = mujoco.MjData(model)
-    out = np.empty((len(q), 4))
-    for r in range(len(q)):
-        data.qpos[:] = 0.0
-        data.qvel[:] = 0.0
-        data.qacc[:] = 0.0
-        data.qpos[arm.motor_qpos] = q[r]
-        data.qvel[arm.motor_dof] = qd[r]
-        data.qacc[arm.motor_dof] = qdd[r]
+    n = len(q)
+    qpos, qvel, qacc = np.zeros((n, model.nq)), np.zeros((n, model.nv)), np.zeros((n, model.nv))
+    qpos[:, arm.motor_qpos], qvel[:, arm.motor_dof], qacc[:, arm.motor_dof] = q, qd, qdd
+    force = np.empty((n, model.nv))
+    for r in range(n):
+        data.qpos, data.qvel, data.qacc = qpos[r], qvel[r], qacc[r]
         mujoco.mj_inverse(model, data)
-        out[r] = data.qfrc_inverse[arm.motor_dof]
-    return out
+        force[r] = data.qfrc_inverse
+    return force[:, arm.motor_dof]
 
 
 def _differences(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
