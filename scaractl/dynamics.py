@@ -26,9 +26,9 @@ from scaractl.kinematics.robot import JOINTS, Robot, RobotConfigError
 #: Allowed ranges, (low, high, low allowed itself): beyond them a value describes no arm of
 #: this kind (a 1000 kg link, a 5 kHz transmission) and the simulation would be meaningless.
 RANGES = {
-    "mass": (0.0, 1000.0, False),          # kg, of a body that moves (MuJoCo needs > 0)
+    "mass": (1e-6, 1000.0, True),          # kg, of a body that moves (MuJoCo needs > 0)
     "payload": (0.0, 1000.0, True),        # kg
-    "inertia": (0.0, 1000.0, False),       # kg m^2 (rotor: kg for j3)
+    "inertia": (1e-9, 1000.0, True),       # kg m^2 (rotor: kg for j3)
     "payload_inertia": (0.0, 1000.0, True),
     "resonance_hz": (0.5, 2000.0, True),
     "stiffness": (0.0, 1e12, False),       # N m/rad, N/m

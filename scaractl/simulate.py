@@ -2,7 +2,7 @@
 
 The model (:func:`build_arm`, MJCF made in code from the robot and its
 :class:`~scaractl.dynamics.Dynamics`): the upper arm and forearm turn about vertical axes
-(j1, j2), the quill slides along the forearm's end (j3) and the tool turns in it (j4). Each
+(j1, j2), the quill slides vertically at the forearm's end (j3) and the tool turns in it (j4). Each
 joint is two MuJoCo joints on the same axis, in series: a motor-side joint whose coordinate is
 the motor angle reflected through the gear (its armature is the reflected rotor inertia) and a
 spring-damper joint, the transmission's deflection, so the link's angle is their sum. A drive
@@ -43,8 +43,8 @@ TAIL = 3.0
 #: The fastest oscillatory mode's angular frequency times the step must stay below this
 #: (semi-implicit Euler is stable to 2; docs/simulate.md shows what finer steps change).
 MAX_OMEGA_STEP = 0.3
-#: The most simulation steps of one run (memory: ~200 bytes a step).
-MAX_STEPS = 2_000_000
+#: The most simulation steps of one run (memory: about 400 bytes a step): 500 s at 0.5 ms.
+MAX_STEPS = 1_000_000
 #: Rows where no joint command moves by more than this are at rest [deg | mm].
 REST = 1e-9
 #: Default settling tolerances [um].
@@ -114,7 +114,7 @@ def _mjcf(robot: Robot, dyn: Dynamics, step: float) -> str:
     actuators = "".join(f'<general name="{j}_drive" joint="{j}_motor" gaintype="fixed" '
                         'biastype="affine" gainprm="1" biasprm="0 -1 -1"/>' for j in JOINTS)
     return f"""
-<mujoco model="{robot.name.replace('"', "'").replace("<", "(").replace("&", "+")}">
+<mujoco model="scara">
   <option timestep="{step:.17g}" integrator="implicitfast" gravity="0 0 {-GRAVITY}">
     <flag contact="disable"/>
   </option>
@@ -145,7 +145,10 @@ def build_arm(robot: Robot, dyn: Dynamics, step: float = STEP) -> Arm:
     calibrated under load), so an arm at rest has no deflection.
     """
     mujoco = require_mujoco()
-    model = mujoco.MjModel.from_xml_string(_mjcf(robot, dyn, step))
+    try:
+        model = mujoco.MjModel.from_xml_string(_mjcf(robot, dyn, step))
+    except ValueError as error:          # MuJoCo's compiler: a value it cannot take
+        raise SimulationError(f"MuJoCo refused the arm's model: {error}") from None
     ids = {name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
            for j in JOINTS for name in (f"{j}_motor", f"{j}_spring")}
     motor_q = np.array([model.jnt_qposadr[ids[f"{j}_motor"]] for j in JOINTS])
@@ -290,21 +293,20 @@ def simulate_trajectory(traj: Trajectory, arm: Arm, tolerances_um=TOLERANCES_UM,
     from mujoco import rollout
 
     started = time.perf_counter()
+    h, cycle = arm.step, traj.cycle
+    n = int(math.ceil((traj.duration + cycle + tail) / h))
+    if n > MAX_STEPS:
+        raise SimulationError(
+            f"{traj.program.path or 'the program'}: {traj.duration + tail:.4g} s of simulation "
+            f"at a {h * 1e3:g} ms step are {n} steps, more than the {MAX_STEPS} allowed: "
+            "simulate a shorter program, or a coarser --step")
+    _check_step(arm, traj.start)
     cols = sample_all(traj)
-    cycle = traj.cycle
     # the stream and two more rows of its end pose: the drive holds it from there on
     rows_t = np.append(cols["t"], cols["t"][-1] + cycle * np.arange(1, 3))
     q_rows = np.column_stack([cols[j] for j in JOINTS])          # deg, mm
     q_rows = np.vstack([q_rows, q_rows[-1:], q_rows[-1:]])
-    h = arm.step
-    end = float(cols["t"][-1])
-    n = int(math.ceil((end + tail) / h))
-    if n > MAX_STEPS:
-        raise SimulationError(
-            f"{traj.program.path or 'the program'}: {end + tail:.4g} s of simulation at a "
-            f"{h * 1e3:g} ms step are {n} steps, more than the {MAX_STEPS} allowed: simulate a "
-            "shorter program, or a coarser --step")
-    _check_step(arm, traj.start)
+    n = int(math.ceil((float(cols["t"][-1]) + tail) / h))
     # the command at every step: the drive's fine interpolation, a cubic Hermite through the
     # setpoints with their central-difference speeds (position and speed continuous; straight
     # lines would step the speed feedforward at every setpoint); the torque feedforward from
@@ -334,6 +336,9 @@ def simulate_trajectory(traj: Trajectory, arm: Arm, tolerances_um=TOLERANCES_UM,
     mujoco.mj_getState(model, data, state0, spec)
     states, _ = rollout.rollout(model, data, state0[None], control[None, :n])
     states = np.vstack([state0, states[0]])                         # (n + 1, nstate)
+    if not np.isfinite(states).all():
+        raise SimulationError(f"the simulation diverged (a value became infinite): use a "
+                              f"finer --step than {h * 1e3:g} ms")
     qpos, qvel = states[:, 1:1 + model.nq], states[:, 1 + model.nq:1 + model.nq + model.nv]
     motor, motor_v = qpos[:, arm.motor_qpos], qvel[:, arm.motor_dof]
     link = (motor + qpos[:, arm.spring_qpos]) / TO_SI

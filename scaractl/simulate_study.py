@@ -133,7 +133,7 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
     arm, at each of ``resonances`` [Hz] (every joint's first resonance; default the robot
     file's). ``progress``: called with (done, total) after each run."""
     profiles = tuple(dict.fromkeys(profiles)) if profiles else (None,)
-    jerk = quintic_jerk(program, robot, cycle) if match_jerk else None
+    jerk = quintic_jerk(program, robot, cycle) if match_jerk and "scurve" in profiles else None
     plans, scales = {}, {}
     for p in profiles:
         plans[p] = build(*scaled(program, robot, 1.0, jerk if p == "scurve" else None), p, cycle)

@@ -288,7 +288,7 @@ def test_the_default_table_loads_and_a_robot_file_without_one_is_told_what_is_mi
     result = runner.invoke(app, ["simulate", str(ROOT / "programs/paper_fig7.scr"),
                                  "--robot", str(broken)])
     assert result.exit_code == 1
-    assert f"{broken}: [dynamics] quill_mass = -0.5 must be a number in (0, 1000]" in result.output
+    assert f"{broken}: [dynamics] quill_mass = -0.5 must be a number in [1e-06, 1000]" in result.output
 
 
 # -- the command ---------------------------------------------------------------------------
@@ -347,3 +347,20 @@ def test_cli_simulate_refuses_bad_options_in_one_line(line_file, args, words):
     result = runner.invoke(app, ["simulate", str(line_file), *args])
     assert result.exit_code == 1, result.output
     assert words in result.output and "Traceback" not in result.output
+
+
+def test_cli_simulate_refuses_a_motion_too_long_and_a_jerk_it_cannot_match(tmp_path):
+    long = tmp_path / "long.scr"
+    long.write_text("SPEED 1\nSTART (300, -100, 50, 0)\nMOVL (300, 100, 50, 0)\n"
+                    "MOVL (300, -100, 50, 0)\nMOVL (300, 100, 50, 0)\n")
+    result = runner.invoke(app, ["simulate", str(long)])
+    assert result.exit_code == 1
+    assert "more than the 1000000 allowed" in result.output and "Traceback" not in result.output
+    joint = tmp_path / "joint.scr"
+    joint.write_text(MOVJ)
+    result = runner.invoke(app, ["simulate", str(joint), "--compare", "quintic,scurve",
+                                 "--match-jerk"])
+    assert result.exit_code == 1 and "--match-jerk needs Cartesian moves" in result.output
+    result = runner.invoke(app, ["simulate", str(joint), "--compare", "trapezoid,quintic",
+                                 "--match-jerk", "--tail", "0.2s", "--json"])
+    assert result.exit_code == 0, result.output        # no S-curve: nothing to match
