@@ -279,7 +279,7 @@ class Stop:
 
 @dataclass
 class Run:
-    """One simulated run and what it measured (the JSON run, :meth:`as_json`)."""
+    """One simulated run: what it measured (a JSON run's keys) and its series."""
 
     profile: str
     metrics: dict
@@ -288,13 +288,11 @@ class Run:
 
 def simulate_trajectory(traj: Trajectory, arm: Arm, tolerances_um=TOLERANCES_UM,
                         tail: float = TAIL) -> Run:
-    """Feed ``traj``'s joint stream to the arm's servos and measure the result."""
-    mujoco = require_mujoco()
-    from mujoco import rollout
-
+    """Feed ``traj``'s joint stream to the arm's servos for its motion and ``tail`` [s]
+    more, and measure the result (:func:`_metrics`)."""
     started = time.perf_counter()
-    h, cycle = arm.step, traj.cycle
-    n = int(math.ceil((traj.duration + cycle + tail) / h))
+    h = arm.step
+    n = int(math.ceil((traj.duration + traj.cycle + tail) / h))
     if n > MAX_STEPS:
         raise SimulationError(
             f"{traj.program.path or 'the program'}: {traj.duration + tail:.4g} s of simulation "
@@ -302,52 +300,68 @@ def simulate_trajectory(traj: Trajectory, arm: Arm, tolerances_um=TOLERANCES_UM,
             "simulate a shorter program, or a coarser --step")
     _check_step(arm, traj.start)
     cols = sample_all(traj)
-    # the stream and two more rows of its end pose: the drive holds it from there on
-    rows_t = np.append(cols["t"], cols["t"][-1] + cycle * np.arange(1, 3))
-    q_rows = np.column_stack([cols[j] for j in JOINTS])          # deg, mm
-    q_rows = np.vstack([q_rows, q_rows[-1:], q_rows[-1:]])
-    n = int(math.ceil((float(cols["t"][-1]) + tail) / h))
-    # the command at every step: the drive's fine interpolation, a cubic Hermite through the
-    # setpoints with their central-difference speeds (position and speed continuous; straight
-    # lines would step the speed feedforward at every setpoint); the torque feedforward from
-    # the setpoints' differences, joined by straight lines
-    t = np.arange(n + 1) * h
-    qs = q_rows * TO_SI
-    qd_rows, qdd_rows = _differences(qs, cycle)
-    fine = CubicHermiteSpline(rows_t, qs, qd_rows, axis=0, extrapolate=False)
-    held = t >= rows_t[-1]
-    command, slope = fine(np.where(held, rows_t[-1], t)), fine(t, 1)
-    slope[held] = 0.0
-    dyn = arm.dynamics
-    if dyn.torque_feedforward:
-        tau_rows = rigid_torque(arm, qs, qd_rows, qdd_rows)
-    else:       # gravity alone: constant
-        tau_rows = np.tile(rigid_torque(arm, qs[:1], 0 * qs[:1], 0 * qs[:1]), (len(qs), 1))
-    tau_ff = np.column_stack([np.interp(t, rows_t, tau_rows[:, j]) for j in range(4)])
-    velocity = slope if dyn.velocity_feedforward else np.zeros_like(slope)
-    control = command + velocity * (arm.kd / arm.kp) + tau_ff / arm.kp
-
-    model = arm.model
-    data = mujoco.MjData(model)
-    data.qpos[:] = arm.qpos(q_rows[0])
-    mujoco.mj_forward(model, data)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state0, spec)
-    states, _ = rollout.rollout(model, data, state0[None], control[None, :n])
-    states = np.vstack([state0, states[0]])                         # (n + 1, nstate)
-    if not np.isfinite(states).all():
-        raise SimulationError(f"the simulation diverged (a value became infinite): use a "
-                              f"finer --step than {h * 1e3:g} ms")
-    qpos, qvel = states[:, 1:1 + model.nq], states[:, 1 + model.nq:1 + model.nq + model.nv]
-    motor, motor_v = qpos[:, arm.motor_qpos], qvel[:, arm.motor_dof]
-    link = (motor + qpos[:, arm.spring_qpos]) / TO_SI
+    t = np.arange(int(math.ceil((float(cols["t"][-1]) + tail) / h)) + 1) * h
+    command, control, tau_rows = _drive_input(arm, cols, traj.cycle, t)
+    motor, motor_v, spring = _roll_out(arm, command[0], control[:-1])
+    link = (motor + spring) / TO_SI
     torque = arm.kp * (control - motor) - arm.kd * motor_v
     series = Series(t, command / TO_SI, link, forward(arm.robot, command / TO_SI)[:, :3],
                     forward(arm.robot, link)[:, :3], torque)
     metrics = _metrics(traj, series, cols, tau_rows, tolerances_um, arm)
     metrics["wall_s"] = time.perf_counter() - started
     return Run(traj.profile, metrics, series)
+
+
+def _drive_input(arm: Arm, cols: dict, cycle: float, t: np.ndarray):
+    """The command (N, 4) and the drives' control inputs (N, 4) at times ``t`` (SI), and the
+    torque feedforward at the setpoints (rows + 2, 4).
+
+    The stream gets two more rows of its end pose (the drive holds it from there on). The
+    command is the drive's fine interpolation: a cubic Hermite through the setpoints with
+    their central-difference speeds, so position and speed are continuous (straight lines
+    would step the speed feedforward at every setpoint). The torque feedforward comes from
+    the setpoints' differences and is joined by straight lines.
+    """
+    rows_t = np.append(cols["t"], cols["t"][-1] + cycle * np.arange(1, 3))
+    qs = np.column_stack([cols[j] for j in JOINTS]) * TO_SI
+    qs = np.vstack([qs, qs[-1:], qs[-1:]])
+    qd_rows, qdd_rows = _differences(qs, cycle)
+    fine = CubicHermiteSpline(rows_t, qs, qd_rows, axis=0, extrapolate=False)
+    held = t >= rows_t[-1]
+    command, speed = fine(np.where(held, rows_t[-1], t)), fine(t, 1)
+    speed[held] = 0.0
+    dyn = arm.dynamics
+    if dyn.torque_feedforward:
+        tau_rows = rigid_torque(arm, qs, qd_rows, qdd_rows)
+    else:       # gravity alone: constant
+        tau_rows = np.tile(rigid_torque(arm, qs[:1], 0 * qs[:1], 0 * qs[:1]), (len(qs), 1))
+    tau_ff = np.column_stack([np.interp(t, rows_t, tau_rows[:, j]) for j in range(4)])
+    if not dyn.velocity_feedforward:
+        speed[:] = 0.0
+    return command, command + speed * (arm.kd / arm.kp) + tau_ff / arm.kp, tau_rows
+
+
+def _roll_out(arm: Arm, q0: np.ndarray, control: np.ndarray):
+    """MuJoCo's rollout from rest at motor positions ``q0`` (4,) [rad, m], transmissions
+    undeflected, under ``control`` (N, 4), one row a step: motor positions, motor speeds and
+    deflections (N + 1, 4) from the start on, SI. One call into C for the whole run."""
+    mujoco = require_mujoco()
+    from mujoco import rollout
+
+    model = arm.model
+    data = mujoco.MjData(model)
+    data.qpos[arm.motor_qpos] = q0
+    mujoco.mj_forward(model, data)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS        # time, qpos, qvel, act, ...
+    state0 = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state0, spec)
+    states, _ = rollout.rollout(model, data, state0[None], control[None])
+    states = np.vstack([state0, states[0]])
+    if not np.isfinite(states).all():
+        raise SimulationError(f"the simulation diverged (a value became infinite): use a "
+                              f"finer --step than {arm.step * 1e3:g} ms")
+    qpos, qvel = states[:, 1:1 + model.nq], states[:, 1 + model.nq:1 + model.nq + model.nv]
+    return qpos[:, arm.motor_qpos], qvel[:, arm.motor_dof], qpos[:, arm.spring_qpos]
 
 
 def _check_step(arm: Arm, joints) -> None:
