@@ -185,6 +185,15 @@ def test_at_the_same_limits_the_trapezoid_leaves_more_vibration_than_the_quintic
     assert quin["torque_rigid_peak"][0] < trap["torque_rigid_peak"][0]
 
 
+def test_the_trapezoid_settles_first_on_a_stiff_arm_the_quintic_on_a_soft_one():
+    report = simulate_program(program(LINE), ROBOT, DYN, ["trapezoid", "quintic"],
+                              resonances=[8.0, 30.0], tail=2.0)
+    (trap8, quin8), (trap30, quin30) = report.runs[:2], report.runs[2:]
+    assert quin8["settled_s"] < trap8["settled_s"]
+    assert trap30["settled_s"] < quin30["settled_s"]
+    assert [v["settles_first"] for v in report.verdict()] == ["quintic", "trapezoid"]
+
+
 BAND = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 
 
@@ -319,6 +328,26 @@ def test_cli_simulate_json_has_the_contracts_keys(line_file, tmp_path):
     assert header[:3] == ["run", "t", "j1_cmd"] and "error_um" in header and "torque_j4" in header
     rows = out.read_text().splitlines()[1:]
     assert {line.split(",")[0] for line in rows} == {"0", "1"}
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".parquet"])
+def test_cli_simulate_writes_npz_and_parquet(line_file, tmp_path, suffix):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / f"sim{suffix}"
+    result = runner.invoke(app, ["simulate", str(line_file), "--tail", "0.2s", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    if suffix == ".npz":
+        cols = dict(np.load(out))
+        assert "error_um=um" in cols.pop("units").tolist()
+    else:
+        table = pq.read_table(out)
+        assert table.schema.field("torque_j3").metadata[b"unit"] == b"N"
+        cols = {c: table[c].to_numpy() for c in table.column_names}
+    assert cols["t"][0] == 0 and np.all(np.diff(cols["t"]) > 0)
+    assert np.allclose(cols["error_um"], 1e3 * np.hypot(
+        np.hypot(cols["x_sim"] - cols["x_cmd"], cols["y_sim"] - cols["y_cmd"]),
+        cols["z_sim"] - cols["z_cmd"]))
 
 
 def test_cli_simulate_prints_the_tables_and_a_sweep(line_file):
