@@ -469,6 +469,8 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
              robot: Optional[Path] = RobotOpt,
              output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the "
                                                    "simulated series: .csv, .npz or .parquet."),
+             save: Optional[Path] = typer.Option(None, "--save", help="Write the runs as a "
+                                                 "Rerun recording, FILE.rrd."),
              as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
     """The arm's physics in MuJoCo: servos on flexible joints follow the stream; vibration,
     settling, tracking error and torque, per profile."""
@@ -493,8 +495,11 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
                "resonances": parse_band(sweep_f) if sweep_f else (f_res,) if f_res is not None
                else None}
     require_mujoco()
-    if output is not None:
-        check_output(output, program, robot)
+    if save is not None and save.suffix != ".rrd":
+        raise ScaraError(f"--save {save}: a recording file ends in .rrd")
+    for target in (output, save):
+        if target is not None:
+            check_output(target, program, robot)
     arm = load_robot(robot)
     dyn = load_dynamics(robot, arm)
     if payload is not None:
@@ -508,6 +513,12 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
                                   status.update(f"simulating: run {done} of {total}"))
     if output is not None:
         rows = write_series(report.series, output)
+    if save is not None:
+        from scaractl import simulate_viewer
+        from scaractl.export import atomic_path
+
+        with atomic_path(save) as tmp:
+            steps = simulate_viewer.save(report, tmp)
     if as_json:
         out.print_json(json.dumps(report.as_json()))
         return
@@ -515,6 +526,9 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
         out.print(item, soft_wrap=isinstance(item, str))
     if output is not None:
         out.print(f"wrote {rows} rows ({len(report.runs)} runs) to {output}")
+    if save is not None:
+        out.print(f"wrote {save}: {steps} steps ({len(report.runs)} runs); open it with "
+                  f"`rerun {save}`", soft_wrap=True)
 
 
 #: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).

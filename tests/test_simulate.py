@@ -350,6 +350,31 @@ def test_cli_simulate_writes_npz_and_parquet(line_file, tmp_path, suffix):
         cols["z_sim"] - cols["z_cmd"]))
 
 
+def test_cli_simulate_saves_a_recording_of_the_error_and_torques(line_file, tmp_path):
+    rrchunk = pytest.importorskip("rerun.chunk")
+    path = tmp_path / "sim.rrd"
+    result = runner.invoke(app, ["simulate", str(line_file), "--compare", "trapezoid,quintic",
+                                 "--tail", "0.2s", "--save", str(path)])
+    assert result.exit_code == 0, result.output
+    assert f"wrote {path}" in result.output
+    expected = {p: run(LINE, p, tail=0.2).series for p in ("trapezoid", "quintic")}
+    chunks = rrchunk.RrdReader(str(path)).stream().filter(
+        content="/error/**", components="Scalars:scalars").to_chunks()
+    logged = {}
+    for chunk in chunks:
+        table = chunk.to_record_batch()
+        values = [v[0] for v in table.column("Scalars:scalars").to_pylist()]
+        logged.setdefault(str(chunk.entity_path), []).extend(values)
+    assert set(logged) == {"/error/trapezoid", "/error/quintic"}
+    for p, series in expected.items():
+        assert np.allclose(logged[f"/error/{p}"], series.error * 1e3, rtol=1e-5, atol=1e-3)
+    static = rrchunk.RrdReader(str(path)).stream().filter(is_static=True).to_chunks()
+    assert {"/world/command/quintic", "/world/simulated/quintic", "/torque/j1/trapezoid"} <= {
+        str(c.entity_path) for c in static}
+    result = runner.invoke(app, ["simulate", str(line_file), "--save", str(tmp_path / "x.csv")])
+    assert result.exit_code == 1 and "ends in .rrd" in result.output
+
+
 def test_cli_simulate_prints_the_tables_and_a_sweep(line_file):
     result = runner.invoke(app, ["simulate", str(line_file), "--compare", "trapezoid,quintic",
                                  "--sweep-f", "10:30:3", "--tail", "0.5s"],
