@@ -70,12 +70,12 @@ class Dynamics:
 
     def with_resonance(self, hz: float) -> "Dynamics":
         """Every joint's first resonance ``hz`` (``--f-res``), the stiffness derived from it."""
-        _check_range("--f-res", hz, "resonance_hz", "the command line")
+        _check_range("--f-res", hz, "resonance_hz", "")
         return replace(self, stiffness=None, resonance_hz=(float(hz),) * 4)
 
     def with_payload(self, kg: float) -> "Dynamics":
         """The same arm carrying ``kg`` (``--payload``)."""
-        _check_range("--payload", kg, "payload", "the command line")
+        _check_range("--payload", kg, "payload", "")
         return replace(self, payload=float(kg))
 
 
@@ -184,8 +184,8 @@ def _check_range(name: str, value, kind: str, where: str) -> None:
     ok = _real(value) and (value >= low if closed else value > low) and value <= high
     if not ok:
         bracket = "[" if closed else "("
-        raise DynamicsError(f"{where}: {name} = {_short(value)} must be a number in "
-                            f"{bracket}{low:g}, {high:g}]")
+        raise DynamicsError(f"{where}: " * bool(where) + f"{name} = {_short(value)} must be a "
+                            f"number in {bracket}{low:g}, {high:g}]")
 
 
 def _short(value) -> str:
