@@ -548,4 +548,5 @@ def simulation_cost(step: float, repeat: int = 3) -> dict:
         engine.append(time.perf_counter() - started)
     return {"step_s": step, "simulated_s": simulated, "repeat": repeat,
             "rollout_ms_per_simulated_s": 1e3 * median(engine) / simulated,
-            "simulate_ms_per_simulated_s": 1e3 * median(whole) / simulated}
+            "simulate_ms_per_simulated_s": 1e3 * median(whole) / simulated,
+            "simulated_s_per_wall_s": simulated / median(whole)}

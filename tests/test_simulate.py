@@ -241,6 +241,7 @@ def test_the_cost_figures_for_bench():
     cost = simulation_cost(5e-4, repeat=1)
     assert cost["simulated_s"] > 6.0 and cost["step_s"] == 5e-4
     assert 0 < cost["rollout_ms_per_simulated_s"] < cost["simulate_ms_per_simulated_s"]
+    assert cost["simulated_s_per_wall_s"] == pytest.approx(1e3 / cost["simulate_ms_per_simulated_s"])
 
 
 def test_a_stop_is_found_after_each_move_with_its_line_and_settling():
