@@ -301,6 +301,15 @@ def test_the_default_table_loads_and_a_robot_file_without_one_is_told_what_is_mi
     assert f"{broken}: [dynamics] quill_mass = -0.5 must be a number in [1e-06, 1000]" in result.output
 
 
+def test_a_stiffness_gives_the_model_its_resonance_gives():
+    arm = build_arm(ROBOT, DYN)
+    direct = build_arm(ROBOT, replace(DYN, resonance_hz=None,
+                                      stiffness=tuple(float(k) for k in arm.stiffness)))
+    assert np.array_equal(direct.model.jnt_stiffness, arm.model.jnt_stiffness)
+    assert [m.frequency_hz for m in modes(direct, ROBOT.home)] == pytest.approx(
+        [m.frequency_hz for m in modes(arm, ROBOT.home)], rel=1e-12)
+
+
 # -- the command ---------------------------------------------------------------------------
 
 @pytest.fixture
