@@ -9,7 +9,7 @@ refused with one line naming the file, the key, the value and what is allowed.
 
 Units: kg, mm (centres of mass, as every length of the file), kg m^2; joint vectors are
 ``[j1, j2, j3, j4]`` with j3 in the linear units (kg for its reflected mass, N/m for its
-stiffness). docs/simulate.md describes every key.
+stiffness). docs/physics.md describes every key.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def load_dynamics(path: str | Path | None, robot: Robot) -> Dynamics:
     table = data.get("dynamics")
     if table is None:
         raise DynamicsError(f"{where}: no [dynamics] table: `simulate` needs the arm's masses, "
-                            "stiffness and servo data (docs/simulate.md lists the keys; "
+                            "stiffness and servo data (docs/physics.md lists the keys; "
                             "scaractl/robots/paper_scara.toml is an example)")
     if not isinstance(table, dict):
         raise DynamicsError(f"{where}: [dynamics] must be a table, got {type(table).__name__}")

@@ -41,7 +41,7 @@ GRAVITY = 9.81                   # [m/s^2], along -z
 STEP = 5e-4
 TAIL = 3.0
 #: The fastest oscillatory mode's angular frequency times the step must stay below this
-#: (semi-implicit Euler is stable to 2; docs/simulate.md shows what finer steps change).
+#: (semi-implicit Euler is stable to 2; docs/physics.md shows what finer steps change).
 MAX_OMEGA_STEP = 0.3
 #: The most simulation steps of one run (memory: about 400 bytes a step): 500 s at 0.5 ms.
 MAX_STEPS = 1_000_000

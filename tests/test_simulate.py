@@ -205,7 +205,7 @@ def test_at_equal_time_an_scurve_with_the_quintics_jerk_is_no_worse_than_the_qui
         assert scurve["duration_s"] == pytest.approx(quin["duration_s"], rel=2e-4)
         assert scurve["accel_scale"] < 1.0
         assert scurve["jerk_limit"] == pytest.approx(quintic_jerk, rel=1e-12)
-    # over the band (median); at its soft end (10, 15 Hz) it vibrates more (docs/simulate.md)
+    # over the band (median); at its soft end (10, 15 Hz) it vibrates more (docs/physics.md)
     ratio = report.sweep["profiles"]["scurve"]["residual_vibration_um_ratio"]
     assert ratio["median"] <= 1.1
 
