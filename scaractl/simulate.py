@@ -10,9 +10,10 @@ per joint is a MuJoCo ``general`` actuator on the motor-side joint: a PD positio
 motor encoder, with the setpoint's speed (velocity feedforward) and the rigid inverse dynamics
 of the setpoints (torque feedforward; gravity always) folded into its control input.
 
-:func:`simulate` samples a planned trajectory into the stream that ``run`` writes, interpolates
-it linearly to the simulation step (as drives do between setpoints), and rolls the model out
-in MuJoCo's C ``rollout`` (one call per run, no Python per step). From the result it measures
+:func:`simulate` samples a planned trajectory into the stream that ``run`` writes, refines it
+to the simulation step by cubic Hermites through the setpoints (a drive's fine interpolation),
+and rolls the model out in MuJoCo's C ``rollout`` (one call per run, no Python per step). From
+the result it measures
 what the arm does: tracking error, residual vibration and settling after every stop, torques.
 Lengths are mm and angles deg at the interface (the stream's units); SI inside the model.
 """
