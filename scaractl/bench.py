@@ -30,9 +30,10 @@ import numpy as np
 
 #: The paper's Table 1: segments in 1e7 cycles, and its ns per cycle on an ARM board.
 PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 246_873.0)}
-#: Segments per 1e7 cycles of the cases the paper did not run (as many as its lines).
-EXTRA = {"arc": 1_178, "blend": 1_178}
-CASES = ("joint", "line", "spline", "arc", "blend")
+#: Segments per 1e7 cycles of the cases the paper did not run: as many as its lines, and a
+#: dispensing raster of short moves (20 mm passes 0.5 mm apart, 90 deg corners at ZONE 2).
+EXTRA = {"arc": 1_178, "blend": 1_178, "raster": 57_500}
+CASES = ("joint", "line", "spline", "arc", "blend", "raster")
 #: Cycles of the warm-up run before each measured one.
 WARM_CYCLES = 200_000
 
@@ -67,6 +68,16 @@ def program_text(case: str, segments: int) -> str:
         for k in range(segments):
             side, end = (1, 380) if k % 2 == 0 else (-1, 300)
             lines.append(f"MOVC (340, {40 * side}, 50, 0) ({end}, 0, 50, 0)")
+    elif case == "raster":
+        head = ["CYCLE 2 ms", "ACCEL 500", "DECEL 500", "SPEED 100", "ZONE 2",
+                "START (250, -40, 50, 0)"]
+        x, y = 250.0, -40.0
+        for k in range(segments):      # a pass along x, then a step along y, and so on
+            if k % 2 == 0:
+                x = 270.0 if x == 250.0 else 250.0
+            else:
+                y += 0.5
+            lines.append(f"MOVL ({x:.3f}, {y:.3f}, 50, 0)")
     elif case == "spline":
         for k in range(segments):
             pts = [_walk(4 * k + i + 1) for i in range(4)]
