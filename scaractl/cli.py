@@ -228,8 +228,12 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
          compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B",
                                                 help="Overlay these profiles (the first drives the arm)."),
          save: Optional[Path] = typer.Option(None, "--save", help="Write the recording to FILE.rrd."),
-         web: bool = typer.Option(False, "--web", help="Serve the web viewer on localhost."),
-         port: int = typer.Option(9090, "--port", help="Web viewer port (with --web)."),
+         web: bool = typer.Option(False, "--web", help="Serve the web viewer (127.0.0.1 unless "
+                                                       "--bind says otherwise) until Ctrl-C."),
+         port: int = typer.Option(9090, "--port", help="Web viewer port (with --web); the "
+                                                       "recording is served on the next one."),
+         bind: str = typer.Option("127.0.0.1", "--bind", help="Address the web viewer listens "
+                                                              "on (with --web)."),
          profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
          cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
          robot: Optional[Path] = RobotOpt) -> None:
@@ -268,21 +272,20 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
             out.print(f"no display here: open it with `rerun {target}`, or serve it with "
                       f"`scaractl view {program} --web`", soft_wrap=True)
     if web:
-        address, rows = viewer.serve_web(trajectories, port, grpc_port=port + 1)
-        out.print(f"serving the web viewer at {address}  (Ctrl-C to stop)", soft_wrap=True)
-        _wait_for_interrupt()
+        if not viewer.is_loopback(bind):
+            err.print(f"warning: --bind {bind}: the viewer and the recording can be reached from "
+                      "other machines, with no password", markup=False, soft_wrap=True)
+        server, _ = viewer.serve_web(trajectories, port, port + 1, bind)
+        try:
+            out.print(f"serving the web viewer at {server.address}  (Ctrl-C to stop)",
+                      markup=False, soft_wrap=True)
+            server.wait()
+        except KeyboardInterrupt:
+            out.print("stopped")
+        finally:
+            server.stop()
     elif target is None:
         viewer.spawn(trajectories)
-
-
-def _wait_for_interrupt() -> None:
-    import time
-
-    try:
-        while True:
-            time.sleep(3600)
-    except KeyboardInterrupt:
-        out.print("stopped")
 
 
 @app.command()

@@ -14,8 +14,17 @@ bounded memory. Entities:
 
 from __future__ import annotations
 
+import ipaddress
 import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
 import sys
+import tempfile
+import time
+import urllib.parse
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -23,6 +32,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import forward
 from scaractl.stream import Sampler
@@ -38,6 +48,11 @@ COLORS = ((230, 85, 60), (50, 130, 220), (60, 170, 90), (200, 150, 40), (150, 90
 TRAIL_POINTS = 20_000
 #: Height of the link plane above the flange's highest position [mm].
 SHAFT_HEAD = 50.0
+#: Bind addresses that listen on every interface.
+WILDCARDS = ("0.0.0.0", "::")
+#: How long the web viewer may take to open its ports [s].
+START_TIMEOUT_S = 30.0
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
 def has_display() -> bool:
@@ -192,11 +207,95 @@ def spawn(trajectories: Mapping[str, Trajectory]) -> dict[str, int]:
     return rows
 
 
-def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int):
-    """Serve the recording to the web viewer on localhost; returns (address, rows)."""
-    rec = rr.RecordingStream(APP_ID)
-    url = rec.serve_grpc(grpc_port=grpc_port, default_blueprint=blueprint(list(trajectories)))
-    rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=url)
-    rows = record(trajectories, rec)
-    rec.flush()
-    return f"http://127.0.0.1:{port}/?url={url}", rows
+class WebViewer:
+    """A saved recording served to the browser by Rerun's bundled command line: the web
+    viewer over HTTP on ``port`` and the recording over gRPC on ``grpc_port``, both bound
+    to ``bind``. Lives as long as its child process (its own process group); :meth:`stop`
+    ends the group and removes the recording's temporary directory."""
+
+    def __init__(self, recording: Path, port: int, grpc_port: int, bind: str) -> None:
+        self.workdir = recording.parent
+        self.log = self.workdir / "rerun.log"
+        self.host = "127.0.0.1" if bind in WILDCARDS else bind
+        with open(self.log, "wb") as log:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "rerun", "--serve-web", "--bind", bind,
+                 "--web-viewer-port", str(port), "--port", str(grpc_port), str(recording)],
+                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True)
+        shown = socket.gethostname() if bind in WILDCARDS else _url_host(bind)
+        data = f"rerun+http://{shown}:{grpc_port}/proxy"
+        self.address = f"http://{shown}:{port}/?url={urllib.parse.quote(data, safe='')}"
+        self.ports = (port, grpc_port)
+
+    def wait_ready(self, timeout: float = START_TIMEOUT_S) -> None:
+        """Return once both ports accept connections; raise if the child exits first."""
+        deadline = time.monotonic() + timeout
+        pending = list(self.ports)
+        while pending:
+            if self.process.poll() is not None:
+                raise ScaraError(f"the web viewer did not start: {self._last_words()}")
+            if time.monotonic() > deadline:
+                raise ScaraError(f"the web viewer did not open ports {pending} within "
+                                 f"{timeout:g} s: {self._last_words()}")
+            try:
+                socket.create_connection((self.host, pending[0]), timeout=0.5).close()
+                pending.pop(0)
+            except OSError:
+                time.sleep(0.1)
+
+    def wait(self) -> None:
+        """Block until the child ends (it serves until stopped); raise if it ends on its own."""
+        self.process.wait()
+        raise ScaraError(f"the web viewer stopped: {self._last_words()}")
+
+    def stop(self) -> None:
+        """End the child's process group and remove the temporary recording."""
+        if self.process.poll() is None:
+            try:
+                os.killpg(self.process.pid, signal.SIGTERM)
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+            except ProcessLookupError:
+                pass
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+    def _last_words(self) -> str:
+        lines = [line for line in self.log.read_text(errors="replace").splitlines() if line.strip()]
+        return _ANSI.sub("", lines[-1]).strip() if lines else f"exit code {self.process.returncode}"
+
+
+def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int,
+              bind: str = "127.0.0.1") -> tuple[WebViewer, dict[str, int]]:
+    """Serve the recording to the web viewer (loopback unless ``bind`` says otherwise);
+    returns the running :class:`WebViewer` (its ``address`` to open; ``stop()`` it) and the
+    rows per profile. The recording stays served until the viewer is stopped."""
+    work = Path(tempfile.mkdtemp(prefix="scaractl-view-"))
+    try:
+        rows = save(trajectories, work / "recording.rrd")
+        server = WebViewer(work / "recording.rrd", port, grpc_port, bind)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    try:
+        server.wait_ready()
+    except BaseException:
+        server.stop()
+        raise
+    return server, rows
+
+
+def is_loopback(bind: str) -> bool:
+    """Whether ``bind`` (an address or host name) only listens to this machine."""
+    if bind == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(bind).is_loopback
+    except ValueError:
+        return False
+
+
+def _url_host(host: str) -> str:
+    return f"[{host}]" if ":" in host else host

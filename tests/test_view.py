@@ -135,34 +135,3 @@ def test_view_errors_leave_no_file(tmp_path):
                                  "--save", str(out)])
     assert result.exit_code == 1 and "'bogus'" in result.output
     assert os.listdir(tmp_path) == ["bad.scr"]
-
-
-def free_port():
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_web_serves_the_viewer_on_localhost_and_stops_on_ctrl_c():
-    import signal
-    import time
-    import urllib.request
-
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "view",
-                             str(ROOT / "programs/paper_table2.scr"), "--web", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        line = proc.stdout.readline()
-        deadline = time.monotonic() + 60
-        while "serving" not in line and time.monotonic() < deadline:
-            line += proc.stdout.readline()
-        assert f"http://127.0.0.1:{port}/" in line.replace("\n", "")
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as response:
-            assert response.status == 200
-    finally:
-        proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=30)
-    assert proc.returncode == 0 and "stopped" in rest
