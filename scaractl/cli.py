@@ -13,19 +13,19 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich import box
 from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from scaractl.errors import EXIT_OTHER, ScaraError
-from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, load_robot
-from scaractl.lang import Program, load_program
+from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.units import TIME, split_quantity
+from scaractl.render import bench_table, comparison_tables, moves_table, show, summary_table
+from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
+from scaractl.suggest import closest, unknown_choice
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Robot programs to SCARA joint streams: check, run, compare, view, bench.")
+app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Robot programs to SCARA joint streams: check, run, compare, view, bench, "
+                       "import, serve.")
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
@@ -49,34 +49,40 @@ def reports_errors(command):
     return wrapper
 
 
-def _target_text(pose) -> str:
-    if pose is None:
-        return ""
-    values = ", ".join(f"{v:g}" for v in pose.values)
-    literal = f"J({values})" if pose.is_joint else f"({values})"
-    return f"{pose.name} {literal}" if pose.name else literal
+def _version(value: bool) -> None:
+    if value:
+        from scaractl import __version__
+
+        out.print(f"scaractl {__version__}")
+        raise typer.Exit()
 
 
-def moves_table(program: Program) -> Table:
-    table = Table(title=f"{program.path or 'program'}", title_justify="left")
-    for name, justify in (("line", "right"), ("kind", "left"), ("target", "left"),
-                          ("feed [mm/s]", "right"), ("zone [mm]", "right"), ("profile", "left")):
-        table.add_column(escape(name), justify=justify)
-    for move in program.moves:
-        if move.kind == "WAIT":
-            feed, target = "", f"{move.duration:g} s"
-        elif move.kind == "MOVJ":
-            feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
-        else:
-            feed = f"{move.feed:g}"
-            target = "  ".join(_target_text(p) for p in move.targets)
-        table.add_row(str(move.line), move.kind, target, feed,
-                      f"{move.zone:g}" if move.kind != "WAIT" else "", move.profile)
-    return table
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
+    """Robot programs to SCARA joint streams: check, run, compare, view, bench, import, serve."""
+
+
+def _complete_profile(incomplete: str) -> list[str]:
+    return [p for p in PROFILES if p.startswith(incomplete.lower())]
+
+
+def _complete_format(incomplete: str) -> list[str]:
+    return [f for f in STREAM_FORMATS if f.startswith(incomplete.lower())]
+
+
+ProgramArg = typer.Argument(..., help="Program file (.scr), or - for standard input.")
+ProfileOpt = typer.Option(None, "--profile", help="trapezoid | quintic | scurve",
+                          autocompletion=_complete_profile)
+#: ``-o -`` writes the stream to standard output in one of these formats (``--format``).
+STREAM_FORMATS = ("csv", "parquet", "npz")
+#: The cycle times ``--cycle`` accepts [s].
+CYCLE_RANGE = (0.0, 1.0)
 
 
 def parse_cycle(text: str | None) -> float | None:
-    """``--cycle 2ms`` -> 0.002 [s]; a bare number is in seconds."""
+    """``--cycle 2ms`` -> 0.002 [s]; a bare number is in seconds (``--cycle 2`` is out of
+    range and the message suggests ``2ms``)."""
     if text is None:
         return None
     number, unit = split_quantity(text)
@@ -84,8 +90,12 @@ def parse_cycle(text: str | None) -> float | None:
         value = float(number) * TIME.factors[unit or "s"]
     except (ValueError, KeyError):
         raise ScaraError(f"--cycle {text!r}: expected a time such as 2ms or 0.004s") from None
-    if not (0 < value <= 1.0):
-        raise ScaraError(f"--cycle {text!r} must be in (0, 1] s")
+    low, high = CYCLE_RANGE
+    if not (low < value <= high):
+        hint = ""
+        if not unit and low < value * 1e-3 <= high:
+            hint = f"; a bare number is in seconds: did you mean {number}ms?"
+        raise ScaraError(f"--cycle {text!r} must be in ({low:g}, {high:g}] s{hint}")
     return value
 
 
@@ -93,55 +103,100 @@ def parse_profile(text: str | None) -> str | None:
     if text is None:
         return None
     if text.lower() not in PROFILES:
-        raise ScaraError(f"--profile {text!r}: expected one of {', '.join(PROFILES)}")
+        raise ScaraError(unknown_choice("--profile", text, PROFILES))
     return text.lower()
+
+
+def parse_format(output: Path | None, fmt: str | None) -> str | None:
+    """The stream format for ``-o``: ``--format`` for ``-o -`` (default csv); with a file,
+    its extension (``--format``, if given, must agree)."""
+    if fmt is not None and fmt.lower().lstrip(".") not in STREAM_FORMATS:
+        raise ScaraError(unknown_choice("--format", fmt, STREAM_FORMATS))
+    fmt = fmt.lower().lstrip(".") if fmt else None
+    if output is None:
+        if fmt is not None:
+            raise ScaraError("--format needs -o (a file, or - for standard output)")
+        return None
+    if is_dash(output):
+        return fmt or "csv"
+    suffix = output.suffix.lower().lstrip(".")
+    if fmt is not None and suffix != fmt:
+        raise ScaraError(f"--format {fmt} disagrees with -o {output}: the format follows the "
+                         "file's extension (use -o - to write to standard output)")
+    return suffix
 
 
 @app.command()
 @reports_errors
-def check(program: Path = typer.Argument(..., help="Program file (.scr)."),
-          robot: Optional[Path] = RobotOpt) -> None:
+def check(program: Path = ProgramArg,
+          robot: Optional[Path] = RobotOpt,
+          as_json: bool = typer.Option(False, "--json", help="Print the diagnostics as JSON: "
+                                       '{"ok", "diagnostics": [{"line", "column", ...}], ...}.')
+          ) -> None:
     """Parse and check a program (syntax, names, units, reach, joint limits); print its moves."""
-    from scaractl.pipeline import run_program
+    if as_json:
+        from scaractl.diagnostics import check_report
 
-    arm = load_robot(robot)
-    prog = load_program(program, arm)
-    result = run_program(prog, arm)
-    out.print(moves_table(prog))
+        report, code = check_report(lambda: _checked(program, robot),
+                                    STDIN_NAME if is_dash(program) else str(program))
+        out.print_json(json.dumps(report))
+        raise typer.Exit(code)
+    prog, result = _checked(program, robot)
+    show(out, moves_table(prog))
     kinds = {}
     for m in prog.moves:
         kinds[m.kind] = kinds.get(m.kind, 0) + 1
     parts = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no motion"
     changes = f", {len(prog.feed_changes)} timed feed change(s)" if prog.feed_changes else ""
-    out.print(f"{program}: ok: {len(prog.moves)} moves ({parts}){changes}, "
+    out.print(f"{prog.path}: ok: {len(prog.moves)} moves ({parts}){changes}, "
               f"cycle {prog.cycle * 1e3:g} ms, motion {result.duration:.3f} s")
     print_notes(result.trajectory)
 
 
-@app.command()
-@reports_errors
-def run(program: Path = typer.Argument(..., help="Program file (.scr)."),
-        output: Optional[Path] = typer.Option(None, "-o", "--output",
-                                              help="Write the stream: .csv, .npz or .parquet."),
-        profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
-        cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
-        robot: Optional[Path] = RobotOpt,
-        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON.")) -> None:
-    """Plan a program and sample its joint stream; write it with -o."""
+def _checked(program: Path, robot: Path | None):
+    """The checked program and its planned, sampled run (``check``'s work)."""
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
-    prog = load_program(program, arm)
-    result = run_program(prog, arm, parse_profile(profile), parse_cycle(cycle), output,
-                         progress=None if as_json else err)
+    prog = read_program(program, arm)
+    return prog, run_program(prog, arm)
+
+
+@app.command()
+@reports_errors
+def run(program: Path = ProgramArg,
+        output: Optional[Path] = typer.Option(None, "-o", "--output",
+                                              help="Write the stream: .csv, .npz or .parquet; "
+                                                   "- for standard output (see --format)."),
+        fmt: Optional[str] = typer.Option(None, "--format", help="With -o -: csv | parquet | npz "
+                                          "(default csv).", autocompletion=_complete_format),
+        profile: Optional[str] = ProfileOpt,
+        cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+        robot: Optional[Path] = RobotOpt,
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON.")) -> None:
+    """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
+    from scaractl.pipeline import run_program
+
+    stream_format = parse_format(output, fmt)
+    options = parse_profile(profile), parse_cycle(cycle)
+    arm = load_robot(robot)
+    prog = read_program(program, arm)
+    to_stdout = is_dash(output)
+    report = err if to_stdout else out      # standard output carries the stream
+    if to_stdout:
+        with stdout_file(stream_format) as tmp:
+            result = run_program(prog, arm, *options, tmp, progress=None if as_json else err)
+    else:
+        result = run_program(prog, arm, *options, output, progress=None if as_json else err)
     summary = result.summary()
     if as_json:
-        out.print_json(json.dumps(summary))
+        report.print_json(json.dumps(summary))
         return
-    out.print(summary_table(summary))
+    show(report, summary_table(summary))
     print_notes(result.trajectory)
     if output is not None:
-        out.print(f"wrote {summary['samples']} rows to {output}")
+        report.print(f"wrote {summary['samples']} rows to "
+                     f"{'standard output (' + stream_format + ')' if to_stdout else output}")
 
 
 @app.command(context_settings={"allow_interspersed_args": True})
@@ -159,25 +214,28 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     profiles, program = parse_compare_args(args)
     cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
     arm = load_robot(robot)
-    prog = load_program(program, arm) if program is not None else None
+    prog = read_program(program, arm) if program is not None else None
     report = compare_profiles(profiles, prog, arm, cycles or None)
     if as_json:
         out.print_json(json.dumps(report.as_json()))
         return
     for table in comparison_tables(report):
-        out.print(table)
+        show(out, table)
 
 
 def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
     """``trapezoid vs quintic [PROGRAM]`` -> (profiles, program)."""
     words = [a for a in args if a.lower() != "vs"]
     program = None
-    if words and words[-1].lower() not in PROFILES:
+    if words and words[-1].lower() not in PROFILES and (
+            is_dash(words[-1]) or closest(words[-1], PROFILES) is None or Path(words[-1]).exists()):
         program = Path(words.pop())
     unknown = [w for w in words if w.lower() not in PROFILES]
     if unknown:
+        guess = closest(unknown[0], PROFILES)
         raise ScaraError(f"compare: {unknown[0]!r} is not a profile (expected "
-                         f"{', '.join(PROFILES)}; a program comes last)")
+                         f"{', '.join(PROFILES)}; a program comes last)"
+                         + (f"; did you mean {guess!r}?" if guess else ""))
     profiles = list(dict.fromkeys(w.lower() for w in words))
     if len(profiles) < 2:
         raise ScaraError(f"compare needs two or more different profiles, got {len(profiles)}: "
@@ -185,46 +243,9 @@ def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
     return profiles, program
 
 
-def comparison_tables(report) -> list[Table]:
-    """The path table, each figure with its change against the first profile beneath it,
-    and the joint table."""
-    path = Table(title=f"{report.program}: {' vs '.join(report.profiles)}", title_justify="left",
-                 caption=f"beneath a figure: its change against {report.profiles[0]} at the "
-                         "same cycle time", caption_justify="left", box=box.SIMPLE_HEAD)
-    for name in ("profile", "cycle\n[ms]", "duration\n[s]", "path jerk\nsampled\n[mm/s^3]",
-                 "path jerk\nanalytic\n[mm/s^3]", "TCP jerk\n\n[mm/s^3]", "path\naccel\n[mm/s^2]",
-                 "path\nspeed\n[mm/s]"):
-        path.add_column(escape(name), justify="left" if name == "profile" else "right",
-                        min_width=9 if name == "profile" else None)
-    joint_tables = []
-    for what, suffix in (("jerk", "/s^3"), ("speed", "/s")):
-        table = Table(title=f"joint {what} peaks" + (" (third difference of the samples / Ts^3)"
-                                                     if what == "jerk" else ""),
-                      title_justify="left", box=box.SIMPLE_HEAD)
-        table.add_column("profile", min_width=9)
-        table.add_column("cycle\n[ms]", justify="right")
-        for name, unit in zip(JOINTS, JOINT_UNITS):
-            table.add_column(escape(f"{name}\n[{unit}{suffix}]"), justify="right")
-        joint_tables.append(table)
-    for run in report.runs:
-        change = run["change_vs_first_pct"] if run["profile"] != report.profiles[0] else {}
-
-        def cell(key, spec=".4g"):
-            text = _num(run[key], spec)
-            return text if change.get(key) is None else f"{text}\n[dim]{change[key]:+.1f} %[/dim]"
-
-        ms = f"{run['cycle_s'] * 1e3:g}"
-        path.add_row(run["profile"], ms, cell("duration_s", ".3f"), cell("path_jerk_peak"),
-                     cell("path_jerk_peak_analytic"), cell("tcp_jerk_peak"),
-                     f"{run['path_accel_peak']:.4g}", f"{run['path_speed_peak']:.4g}")
-        for table, key in zip(joint_tables, ("joint_jerk_peak", "joint_speed_peak")):
-            table.add_row(run["profile"], ms, *(f"{v:.4g}" for v in run[key]))
-    return [path, *joint_tables]
-
-
 @app.command()
 @reports_errors
-def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
+def view(program: Path = ProgramArg,
          compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B",
                                                 help="Overlay these profiles (the first drives the arm)."),
          save: Optional[Path] = typer.Option(None, "--save", help="Write the recording to FILE.rrd."),
@@ -234,7 +255,7 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
                                                        "recording is served on the next one."),
          bind: str = typer.Option("127.0.0.1", "--bind", help="Address the web viewer listens "
                                                               "on (with --web)."),
-         profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
+         profile: Optional[str] = ProfileOpt,
          cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
          robot: Optional[Path] = RobotOpt) -> None:
     """Show a program in Rerun: the arm moving, its path, joints and profiles in time.
@@ -247,7 +268,7 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
     from scaractl.trajectory import build
 
     arm = load_robot(robot)
-    prog = load_program(program, arm)
+    prog = read_program(program, arm)
     if compare_ is not None:
         profiles = [parse_profile(p.strip()) for p in compare_.split(",") if p.strip()]
         if not profiles:
@@ -261,7 +282,7 @@ def view(program: Path = typer.Argument(..., help="Program file (.scr)."),
         trajectories[traj.profile] = traj
     target = save
     if target is None and not web and not viewer.has_display():
-        target = Path(program.with_suffix(".rrd").name)
+        target = Path("stdin.rrd" if is_dash(program) else program.with_suffix(".rrd").name)
     if target is not None:
         if target.suffix != ".rrd":
             raise ScaraError(f"--save {target}: a recording file ends in .rrd")
@@ -308,9 +329,9 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     cases = [c.lower() for c in case] if case else list(CASES)
     unknown = [c for c in cases if c not in CASES]
     if unknown:
-        raise ScaraError(f"--case {unknown[0]!r}: expected one of {', '.join(CASES)}")
-    if write is not None and write.lower().lstrip(".") not in ("npz", "parquet", "csv"):
-        raise ScaraError(f"--write {write!r}: expected npz, parquet or csv")
+        raise ScaraError(unknown_choice("--case", unknown[0], list(CASES)))
+    if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
+        raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
     if as_json:
         out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat, toppra=toppra)))
@@ -318,7 +339,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     with err.status("benchmarking") as status:
         report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
-    out.print(bench_table(report))
+    show(out, bench_table(report))
     if report.get("online"):
         o = report["online"]
         j = o["realtime_2ms"]
@@ -327,35 +348,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                   f"real-time pacing at 2 ms: jitter max {j['max_ms']:.3f} ms, mean "
                   f"{j['mean_ms']:.3f} ms over {j['cycles']} cycles", soft_wrap=True)
     if report.get("toppra"):
-        out.print(toppra_table(report["toppra"]))
-
-
-def bench_table(report: dict) -> Table:
-    m, base = report["machine"], report["baseline"]["ruckig_update_ns_per_cycle"]
-    table = Table(title=f"scaractl bench: {report['cycles']} cycles per case\n{m['processor']}, "
-                        f"{m['cores']} cores, Python {m['python']}", title_justify="left",
-                  caption=f"baseline, same run: ruckig update() for 1 axis, {base:.0f} ns/cycle. "
-                          f"ns per cycle = (plan + sample) / cycles, medians of {report['repeat']} "
-                          "runs after a warm-up; parse not included",
-                  caption_justify="left", box=box.SIMPLE_HEAD)
-    written = any(c["write_s"] is not None for c in report["cases"])
-    names = ["case", "moves", "cycle\n[ms]", "parse\n[s]", "plan\n[s]", "sample\n+ IK [s]",
-             "ns per\ncycle", "vs\nruckig", "paper\n[ns]", "peak\nRSS [MB]"]
-    if written:
-        names.insert(6, "write\n[s]")
-    for name in names:
-        table.add_column(escape(name), justify="left" if name == "case" else "right",
-                         min_width=6 if name == "case" else None)
-    for c in report["cases"]:
-        row = [c["name"], str(c["segments"]), f"{c['cycle_s'] * 1e3:.3f}", f"{c['parse_s']:.2f}",
-               f"{c['plan_s']:.2f}", f"{c['sample_s']:.2f}", f"{c['ns_per_cycle']:.0f}",
-               f"{c['vs_ruckig']:.2f}",
-               "" if c["paper_ns_per_cycle"] is None else f"{c['paper_ns_per_cycle']:.0f}",
-               f"{c['peak_rss_mb']:.0f}"]
-        if written:
-            row.insert(6, f"{c['write_s']:.2f}")
-        table.add_row(*row)
-    return table
+        show(out, toppra_table(report["toppra"]))
 
 
 @app.command("serve")
@@ -411,31 +404,6 @@ def print_notes(traj) -> None:
             counts[note.code] = counts.get(note.code, 0) + 1
         err.print(f"... and {len(rest)} more notes (" + ", ".join(
             f"{n} {code}" for code, n in counts.items()) + "; --json lists them all)")
-
-
-def summary_table(summary: dict) -> Table:
-    table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
-                        f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")
-    table.add_column("quantity")
-    table.add_column("value", justify="right")
-    rows = [("moves", f"{summary['moves']}"), ("segments (path pieces)", f"{summary['segments']}"),
-            ("duration [s]", f"{summary['duration_s']:.4f}"), ("samples", f"{summary['samples']}"),
-            ("path speed peak [mm/s]", f"{summary['path_speed_peak']:.4f}"),
-            ("path acceleration peak [mm/s^2]", f"{summary['path_accel_peak']:.4f}"),
-            ("path jerk peak, analytic [mm/s^3]", _num(summary["path_jerk_peak_analytic"])),
-            ("path jerk peak, sampled [mm/s^3]", f"{summary['path_jerk_peak']:.4f}"),
-            ("TCP jerk peak, sampled [mm/s^3]", f"{summary['tcp_jerk_peak']:.4f}")]
-    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_speed_peak"]):
-        rows.append((f"{name} speed peak [{unit}/s]", f"{value:.3f}"))
-    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_jerk_peak"]):
-        rows.append((f"{name} jerk peak, sampled [{unit}/s^3]", f"{value:.1f}"))
-    for name, value in rows:
-        table.add_row(escape(name), value)
-    return table
-
-
-def _num(value, spec: str = ".4f") -> str:
-    return "unbounded" if value is None else format(value, spec)
 
 
 def main() -> None:  # pragma: no cover - the console script

@@ -61,7 +61,7 @@ def test_cli_bench_table_and_errors():
     result = runner.invoke(app, ["bench", "--case", "nosuch"])
     assert result.exit_code == 1 and "'nosuch'" in result.output
     result = runner.invoke(app, ["bench", "--write", "xls", "--cycles", "20000"])
-    assert result.exit_code == 1 and "npz, parquet or csv" in result.output
+    assert result.exit_code == 1 and "expected one of csv, parquet, npz" in result.output
 
 
 def test_online_bench_reports_cost_and_jitter():

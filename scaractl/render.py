@@ -1,0 +1,147 @@
+"""The command line's tables (Rich), and printing them so that no number is ever cut.
+
+Rich fits a table to the console and shortens cells that do not fit ("3.255e+…"); piped
+output is 80 columns wide by default. :func:`show` prints piped tables as wide as they need
+and lets cells fold onto a second line on a narrow terminal, so every digit is kept.
+"""
+
+from __future__ import annotations
+
+from rich import box
+from rich.console import Console
+from rich.markup import escape
+from rich.measure import Measurement
+from rich.table import Table
+
+from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
+from scaractl.lang import Program
+
+
+def show(console: Console, renderable) -> None:
+    """Print ``renderable`` (a table or text) on ``console`` without cutting a cell: piped,
+    as wide as it needs; on a terminal, cells fold (wrap) instead of ending in an ellipsis."""
+    if isinstance(renderable, Table):
+        for column in renderable.columns:
+            column.overflow = "fold"
+    if not console.is_terminal:
+        needed = Measurement.get(console, console.options.update(width=100_000), renderable).maximum
+        if needed > console.width:
+            console = Console(file=console.file, width=needed, highlight=False,
+                              color_system=None, soft_wrap=False)
+    console.print(renderable)
+
+
+def _target_text(pose) -> str:
+    if pose is None:
+        return ""
+    values = ", ".join(f"{v:g}" for v in pose.values)
+    literal = f"J({values})" if pose.is_joint else f"({values})"
+    return f"{pose.name} {literal}" if pose.name else literal
+
+
+def moves_table(program: Program) -> Table:
+    table = Table(title=f"{program.path or 'program'}", title_justify="left")
+    for name, justify in (("line", "right"), ("kind", "left"), ("target", "left"),
+                          ("feed [mm/s]", "right"), ("zone [mm]", "right"), ("profile", "left")):
+        table.add_column(escape(name), justify=justify)
+    for move in program.moves:
+        if move.kind == "WAIT":
+            feed, target = "", f"{move.duration:g} s"
+        elif move.kind == "MOVJ":
+            feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
+        else:
+            feed = f"{move.feed:g}"
+            target = "  ".join(_target_text(p) for p in move.targets)
+        table.add_row(str(move.line), move.kind, target, feed,
+                      f"{move.zone:g}" if move.kind != "WAIT" else "", move.profile)
+    return table
+
+
+def comparison_tables(report) -> list[Table]:
+    """The path table, each figure with its change against the first profile beneath it,
+    and the joint table."""
+    path = Table(title=f"{report.program}: {' vs '.join(report.profiles)}", title_justify="left",
+                 caption=f"beneath a figure: its change against {report.profiles[0]} at the "
+                         "same cycle time", caption_justify="left", box=box.SIMPLE_HEAD)
+    for name in ("profile", "cycle\n[ms]", "duration\n[s]", "path jerk\nsampled\n[mm/s^3]",
+                 "path jerk\nanalytic\n[mm/s^3]", "TCP jerk\n\n[mm/s^3]", "path\naccel\n[mm/s^2]",
+                 "path\nspeed\n[mm/s]"):
+        path.add_column(escape(name), justify="left" if name == "profile" else "right",
+                        min_width=9 if name == "profile" else None)
+    joint_tables = []
+    for what, suffix in (("jerk", "/s^3"), ("speed", "/s")):
+        table = Table(title=f"joint {what} peaks" + (" (third difference of the samples / Ts^3)"
+                                                     if what == "jerk" else ""),
+                      title_justify="left", box=box.SIMPLE_HEAD)
+        table.add_column("profile", min_width=9)
+        table.add_column("cycle\n[ms]", justify="right")
+        for name, unit in zip(JOINTS, JOINT_UNITS):
+            table.add_column(escape(f"{name}\n[{unit}{suffix}]"), justify="right")
+        joint_tables.append(table)
+    for run in report.runs:
+        change = run["change_vs_first_pct"] if run["profile"] != report.profiles[0] else {}
+
+        def cell(key, spec=".4g"):
+            text = _num(run[key], spec)
+            return text if change.get(key) is None else f"{text}\n[dim]{change[key]:+.1f} %[/dim]"
+
+        ms = f"{run['cycle_s'] * 1e3:g}"
+        path.add_row(run["profile"], ms, cell("duration_s", ".3f"), cell("path_jerk_peak"),
+                     cell("path_jerk_peak_analytic"), cell("tcp_jerk_peak"),
+                     f"{run['path_accel_peak']:.4g}", f"{run['path_speed_peak']:.4g}")
+        for table, key in zip(joint_tables, ("joint_jerk_peak", "joint_speed_peak")):
+            table.add_row(run["profile"], ms, *(f"{v:.4g}" for v in run[key]))
+    return [path, *joint_tables]
+
+
+def bench_table(report: dict) -> Table:
+    m, base = report["machine"], report["baseline"]["ruckig_update_ns_per_cycle"]
+    table = Table(title=f"scaractl bench: {report['cycles']} cycles per case\n{m['processor']}, "
+                        f"{m['cores']} cores, Python {m['python']}", title_justify="left",
+                  caption=f"baseline, same run: ruckig update() for 1 axis, {base:.0f} ns/cycle. "
+                          f"ns per cycle = (plan + sample) / cycles, medians of {report['repeat']} "
+                          "runs after a warm-up; parse not included",
+                  caption_justify="left", box=box.SIMPLE_HEAD)
+    written = any(c["write_s"] is not None for c in report["cases"])
+    names = ["case", "moves", "cycle\n[ms]", "parse\n[s]", "plan\n[s]", "sample\n+ IK [s]",
+             "ns per\ncycle", "vs\nruckig", "paper\n[ns]", "peak\nRSS [MB]"]
+    if written:
+        names.insert(6, "write\n[s]")
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "case" else "right",
+                         min_width=6 if name == "case" else None)
+    for c in report["cases"]:
+        row = [c["name"], str(c["segments"]), f"{c['cycle_s'] * 1e3:.3f}", f"{c['parse_s']:.2f}",
+               f"{c['plan_s']:.2f}", f"{c['sample_s']:.2f}", f"{c['ns_per_cycle']:.0f}",
+               f"{c['vs_ruckig']:.2f}",
+               "" if c["paper_ns_per_cycle"] is None else f"{c['paper_ns_per_cycle']:.0f}",
+               f"{c['peak_rss_mb']:.0f}"]
+        if written:
+            row.insert(6, f"{c['write_s']:.2f}")
+        table.add_row(*row)
+    return table
+
+
+def summary_table(summary: dict) -> Table:
+    table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
+                        f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows = [("moves", f"{summary['moves']}"), ("segments (path pieces)", f"{summary['segments']}"),
+            ("duration [s]", f"{summary['duration_s']:.4f}"), ("samples", f"{summary['samples']}"),
+            ("path speed peak [mm/s]", f"{summary['path_speed_peak']:.4f}"),
+            ("path acceleration peak [mm/s^2]", f"{summary['path_accel_peak']:.4f}"),
+            ("path jerk peak, analytic [mm/s^3]", _num(summary["path_jerk_peak_analytic"])),
+            ("path jerk peak, sampled [mm/s^3]", f"{summary['path_jerk_peak']:.4f}"),
+            ("TCP jerk peak, sampled [mm/s^3]", f"{summary['tcp_jerk_peak']:.4f}")]
+    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_speed_peak"]):
+        rows.append((f"{name} speed peak [{unit}/s]", f"{value:.3f}"))
+    for name, unit, value in zip(JOINTS, JOINT_UNITS, summary["joint_jerk_peak"]):
+        rows.append((f"{name} jerk peak, sampled [{unit}/s^3]", f"{value:.1f}"))
+    for name, value in rows:
+        table.add_row(escape(name), value)
+    return table
+
+
+def _num(value, spec: str = ".4f") -> str:
+    return "unbounded" if value is None else format(value, spec)

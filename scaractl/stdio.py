@@ -1,0 +1,57 @@
+"""``-`` on the command line: a program read from standard input, a stream written to
+standard output."""
+
+from __future__ import annotations
+
+import contextlib
+import shutil
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from scaractl.errors import FileAccessError, ProgramError
+from scaractl.kinematics.robot import Robot
+from scaractl.lang import Program, compile_program, decode, load_program
+
+#: What ``-`` stands for in messages (``<stdin>:3:7: error: ...``).
+STDIN_NAME = "<stdin>"
+#: Bytes copied to standard output at a time.
+COPY_BLOCK = 1 << 20
+
+
+def is_dash(path: str | Path | None) -> bool:
+    return path is not None and str(path) == "-"
+
+
+def read_program(path: str | Path, robot: Robot | None = None) -> Program:
+    """The program at ``path``, or on standard input for ``-``."""
+    if not is_dash(path):
+        return load_program(path, robot)
+    try:
+        data = sys.stdin.buffer.read()
+    except (OSError, ValueError) as error:
+        raise FileAccessError(f"cannot read the program from standard input: {error}") from None
+    try:
+        text = decode(data)
+    except ProgramError as error:
+        raise error.located(STDIN_NAME, None) from None
+    return compile_program(text, robot, STDIN_NAME)
+
+
+@contextlib.contextmanager
+def stdout_file(fmt: str) -> Iterator[Path]:
+    """A temporary file named ``stream.<fmt>`` to write whole; on success its bytes are
+    copied to standard output (so a failed run writes nothing there), then it is removed."""
+    with tempfile.TemporaryDirectory(prefix="scaractl-stdout-") as work:
+        path = Path(work) / f"stream.{fmt}"
+        yield path
+        try:
+            with open(path, "rb") as f:
+                sink = sys.stdout.buffer
+                shutil.copyfileobj(f, sink, COPY_BLOCK)
+                sink.flush()
+        except BrokenPipeError:
+            raise FileAccessError("standard output was closed before the stream was written") from None
+        except OSError as error:
+            raise FileAccessError(f"cannot write to standard output: {error}") from None
