@@ -28,11 +28,16 @@ from scaractl.trajectory import ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, lea
 CARTESIAN = (LINE, ARC, SPLINE)
 
 #: Columns of the stream, in the contract's order, with their units.
+#: s, v, a, jerk are the TCP's arc length along the active move [mm] and its derivatives on
+#: every row, joint moves included; ``progress`` is the share of the active move done (0..1).
 COLUMNS = ("t", "j1", "j2", "j3", "j4", "x", "y", "z", "phi", "s", "v", "a", "jerk", "segment",
-           "line")
+           "line", "progress")
 UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm", "y": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
-         "segment": "", "line": ""}
+         "segment": "", "line": "", "progress": "1"}
+#: Nodes of a MOVJ's and of a joint corner path's TCP speed table (:class:`_TcpArc`).
+TCP_NODES = 33
+TCP_CORNER_NODES = 513
 CHUNK = 1 << 16
 #: The smallest chunk a long stream is cut into (smaller ones cost more per row).
 MIN_CHUNK = 1 << 14
@@ -72,7 +77,8 @@ class _Tables:
     q0: np.ndarray            # (4, n): joint moves
     dq: np.ndarray            # (4, n)
     yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
-    progress: np.ndarray = None   # (n,): joint pieces: 1 / their move's length; Cartesian: 1
+    progress: np.ndarray = None   # (n,): 1 / the length of the piece's move (its path units)
+    tcp: "_TcpArc" = None         # joint pieces' TCP arc length and speed
     splines: dict = field(default_factory=dict)
     curved_yaw: bool = False  # some piece's is
 
@@ -106,15 +112,134 @@ class _Tables:
                 t.p0[:, k], t.e1[:, k], t.e2[:, k], t.radius[k] = c.center, c.e1, c.e2, c.radius
             else:
                 t.splines[k] = c
-        # joint rows report the move's progress u in [0, 1]: path over the move's length
-        joint = ~np.isin(t.kind, CARTESIAN)
+        # the move's progress in [0, 1]: path over the move's length
         ends = np.array([p.s_offset + (p.length if p.curve is not None else 0.0)
                          for p in traj.pieces])
         whole = np.zeros(len(moves))
         np.maximum.at(whole, t.move, ends)
         span = whole[t.move]
-        t.progress = np.where(joint & (span > 0), 1.0 / np.maximum(span, 1e-300), 1.0)
+        t.progress = np.where(span > 0, 1.0 / np.maximum(span, 1e-300), 0.0)
+        t.tcp = _TcpArc.of(traj)
         return t
+
+
+class _TcpArc:
+    """The TCP's arc length along joint pieces (MOVJ and their corner paths), as a function
+    of the piece's path length s (scaled joint space, ``Robot.joint_scale``).
+
+    The TCP's speed per unit of s, G(s) = |d(x, y, z)/ds|, and its slope G'(s) are exact at
+    nodes evenly spaced along each piece (forward kinematics' derivatives: :data:`TCP_NODES`
+    on a MOVJ, :data:`TCP_CORNER_NODES` on a corner path, whose G bends more); between nodes
+    G is their cubic Hermite, whose integral is the arc length. A MOVJ trimmed by the corner
+    path before it keeps its table from the move's start (the arc length counts from there,
+    as s does on Cartesian moves); a corner path adds the arc length of its move before it.
+    Rows are a gather and two polynomials: with the profile's speed v, acceleration a and
+    jerk j along s, the TCP's are G v, G' v^2 + G a and G'' v^3 + 3 G' v a + G j.
+    """
+
+    def __init__(self, rows, tables) -> None:
+        self.rows = rows              # (pieces,): the piece's table, -1 for none
+        # per table: s at its first node, node spacing, its first interval, its intervals
+        self.start = np.array([t[0][0] for t in tables])
+        self.step = np.array([max(t[0][1] - t[0][0], 1e-300) for t in tables])
+        sizes = np.array([len(t[0]) - 1 for t in tables], dtype=np.int64)
+        self.base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self.last = sizes - 1
+        # (4, intervals): G on each interval in ascending powers of x = s - node
+        self.coeffs = np.ascontiguousarray(np.concatenate([t[1] for t in tables]).T)
+        # (intervals,): arc length from the move's start to each interval's start [mm]
+        self.arc0 = np.concatenate([t[2] for t in tables])
+
+    @classmethod
+    def of(cls, traj: Trajectory) -> "_TcpArc":
+        robot, pieces = traj.robot, traj.pieces
+        scale = robot.joint_scale
+        joint = [k for k, p in enumerate(pieces) if not p.cartesian and p.curve is not None]
+        rows = np.full(len(pieces), -1)
+        rows[joint] = np.arange(len(joint))
+        if not joint:
+            return cls(rows, [(np.zeros(2), np.zeros((1, 4)), np.zeros(1))])
+        tables = [None] * len(joint)
+        lines = [k for k in joint if pieces[k].kind != JOINT_CORNER]
+        if lines:      # MOVJ: straight lines in joint space, their tables from the move's start
+            u = np.linspace(0.0, 1.0, TCP_NODES)
+            offset = np.array([pieces[k].s_offset for k in lines])
+            length = np.array([pieces[k].length for k in lines])
+            rate = np.array([pieces[k].dq for k in lines]) / length[:, None]
+            grid = -offset[:, None] + u * (length + offset)[:, None]
+            q = np.array([pieces[k].q0 for k in lines])[:, None, :] + grid[..., None] * rate[:, None, :]
+            dq = np.broadcast_to(rate[:, None, :], q.shape)
+            coeffs, arc0 = _hermite(grid, *_tcp_speed(robot, q, dq, np.zeros_like(q)))
+            for n, k in enumerate(lines):
+                tables[rows[k]] = grid[n], coeffs[n], arc0[n]
+        u = np.linspace(0.0, 1.0, TCP_CORNER_NODES)
+        for k in joint:                        # corner paths: curves in scaled joint space
+            p = pieces[k]
+            if p.kind != JOINT_CORNER:
+                continue
+            grid = u * p.curve.length
+            points, tangents = p.curve.frame(grid)
+            g, dg = _tcp_speed(robot, points * scale, tangents * scale,
+                               p.curve.curvature_vector(grid) * scale)
+            coeffs, arc0 = _hermite(grid[None], g[None], dg[None])
+            if k and pieces[k - 1].move == p.move and rows[k - 1] >= 0:
+                prev = tables[rows[k - 1]]
+                c, h = prev[1][-1], prev[0][-1] - prev[0][-2]
+                arc0 = arc0 + prev[2][-1] + float(c @ (h ** np.arange(1, 5) / np.arange(1, 5)))
+            tables[rows[k]] = grid, coeffs[0], arc0[0]
+        return cls(rows, tables)
+
+    def quantities(self, sec, s, v, a, jerk):
+        """TCP arc length along the move [mm], speed [mm/s], acceleration [mm/s^2] and jerk
+        [mm/s^3] at rows of joint pieces ``sec`` at path length ``s`` with the profile's
+        ``v, a, jerk`` there."""
+        table = np.take(self.rows, sec)
+        step = np.take(self.step, table)
+        x = s - np.take(self.start, table)
+        i = np.clip((x / step).astype(np.int64), 0, np.take(self.last, table))
+        x -= i * step
+        i += np.take(self.base, table)
+        c0, c1, c2, c3 = (np.take(row, i) for row in self.coeffs)
+        g = ((c3 * x + c2) * x + c1) * x + c0
+        dg = (3.0 * c3 * x + 2.0 * c2) * x + c1
+        ddg = 6.0 * c3 * x + 2.0 * c2
+        arc = np.take(self.arc0, i) + (((c3 / 4.0 * x + c2 / 3.0) * x + c1 / 2.0) * x + c0) * x
+        return arc, g * v, dg * v * v + g * a, ddg * v ** 3 + 3.0 * dg * v * a + g * jerk
+
+
+def _hermite(grid, g, dg):
+    """Cubic Hermites of G through nodes ``grid`` (tables, nodes) with values ``g`` and slopes
+    ``dg``: their coefficients (tables, nodes - 1, 4) in x = s - node, ascending, and the
+    integral of G from the first node to each interval's start (tables, nodes - 1)."""
+    h = np.diff(grid, axis=1)
+    safe = np.where(h > 0, h, 1.0)
+    g0, g1, d0, d1 = g[:, :-1], g[:, 1:], dg[:, :-1] * h, dg[:, 1:] * h
+    coeffs = np.stack([g0, d0 / safe, (3 * (g1 - g0) - 2 * d0 - d1) / safe**2,
+                       (2 * (g0 - g1) + d0 + d1) / safe**3], axis=-1)
+    coeffs[h <= 0] = 0.0
+    powers = np.arange(1, 5)
+    arcs = (coeffs * h[..., None] ** powers / powers).sum(axis=-1)
+    return coeffs, np.concatenate([np.zeros((len(grid), 1)), np.cumsum(arcs[:, :-1], axis=1)], axis=1)
+
+
+def _tcp_speed(robot, q, dq, ddq):
+    """G = |d(x, y, z)/ds| [mm per unit of s] and dG/ds of the TCP from joints ``q`` and their
+    first and second derivatives in s, each (..., 4) (j1, j2, j4 in deg, j3 in mm)."""
+    rad = np.pi / 180.0
+    a1, a12 = q[..., 0] * rad, (q[..., 0] + q[..., 1]) * rad
+    w1, w12 = dq[..., 0] * rad, (dq[..., 0] + dq[..., 1]) * rad
+    e1, e12 = ddq[..., 0] * rad, (ddq[..., 0] + ddq[..., 1]) * rad
+    l1, l2 = robot.l1, robot.l2
+    s1, c1, s12, c12 = np.sin(a1), np.cos(a1), np.sin(a12), np.cos(a12)
+    gx = -l1 * s1 * w1 - l2 * s12 * w12
+    gy = l1 * c1 * w1 + l2 * c12 * w12
+    gz = dq[..., 2]
+    hx = -l1 * (c1 * w1 * w1 + s1 * e1) - l2 * (c12 * w12 * w12 + s12 * e12)
+    hy = -l1 * (s1 * w1 * w1 - c1 * e1) - l2 * (s12 * w12 * w12 - c12 * e12)
+    hz = ddq[..., 2]
+    g = np.sqrt(gx * gx + gy * gy + gz * gz)
+    dg = np.where(g > 1e-12, (gx * hx + gy * hy + gz * hz) / np.maximum(g, 1e-300), 0.0)
+    return g, dg
 
 
 @dataclass
@@ -216,7 +341,7 @@ class Sampler:
             pose = forward(robot, q)
             zeros = np.zeros(n)
             cols = _columns(t, q.T, pose.T, zeros, zeros, zeros, zeros,
-                            np.zeros(n, np.int64), np.zeros(n, np.int64))
+                            np.zeros(n, np.int64), np.zeros(n, np.int64), zeros)
             return Chunk(cols, (zeros,) * 4, np.zeros(n, bool))
         # the rows fall into runs of polynomial pieces (t is sorted): per-piece quantities are
         # repeated over their runs instead of gathered row by row
@@ -248,10 +373,21 @@ class Sampler:
                 for whole, values in zip((q, pose, rates), part):
                     for row, value in zip(whole, values):
                         row[lo:hi] = value
-        scale = np.repeat(tab.progress[psec], counts)
-        s_move = (s + np.repeat(tab.s_offset[psec], counts)) * scale
-        cols = _columns(t, q, pose, s_move, v * scale, a * scale, jerk * scale,
-                        np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts))
+        s_move = s + np.repeat(tab.s_offset[psec], counts)
+        progress = s_move * np.repeat(tab.progress[psec], counts)
+        if not cart.all():       # joint pieces: the TCP's arc length and its derivatives
+            moving = ~cart & (np.repeat(tab.tcp.rows[psec], counts) >= 0)
+            if moving.all():     # the usual chunk of joint moves: no masks
+                s_move, v, a, jerk = tab.tcp.quantities(sec, s, v, a, jerk)
+            else:
+                if moving.any():
+                    s_move[moving], v[moving], a[moving], jerk[moving] = tab.tcp.quantities(
+                        sec[moving], s[moving], v[moving], a[moving], jerk[moving])
+                waits = ~cart & ~moving                # WAIT: standing still, no path
+                s_move[waits] = v[waits] = a[waits] = jerk[waits] = 0.0
+        cols = _columns(t, q, pose, s_move, v, a, jerk,
+                        np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts),
+                        progress)
         return Chunk(cols, tuple(rates), cart)
 
     def _joint_rows(self, sec, kind, s, v):
@@ -389,11 +525,12 @@ def _continue_j1(chunk: Chunk, j1_before: float) -> None:
     cols["j4"] = cols["j4"] - shift
 
 
-def _columns(t, q, pose, s, v, a, jerk, segment, line) -> dict[str, np.ndarray]:
+def _columns(t, q, pose, s, v, a, jerk, segment, line, progress) -> dict[str, np.ndarray]:
     """The contract's columns from joints ``q`` and poses ``pose`` (4 rows each)."""
     return {"t": t, "j1": q[0], "j2": q[1], "j3": q[2], "j4": q[3],
             "x": pose[0], "y": pose[1], "z": pose[2], "phi": pose[3],
-            "s": s, "v": v, "a": a, "jerk": jerk, "segment": segment, "line": line}
+            "s": s, "v": v, "a": a, "jerk": jerk, "segment": segment, "line": line,
+            "progress": progress}
 
 
 def sample(traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True) -> Iterator[Chunk]:

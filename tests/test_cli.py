@@ -34,7 +34,7 @@ def test_missing_file_exits_3():
 
 def test_run_writes_csv_npz_parquet_with_the_contract_columns(tmp_path):
     program = str(ROOT / "programs/paper_table2.scr")
-    header = "t,j1,j2,j3,j4,x,y,z,phi,s,v,a,jerk,segment,line"
+    header = "t,j1,j2,j3,j4,x,y,z,phi,s,v,a,jerk,segment,line,progress"   # the contract's, then ours
     for ext in ("csv", "npz", "parquet"):
         out = tmp_path / f"o.{ext}"
         result = runner.invoke(app, ["run", program, "-o", str(out), "--cycle", "4ms"])
