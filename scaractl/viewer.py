@@ -7,9 +7,15 @@ bounded memory. Entities:
 - ``/world/arm/...``: the arm as a transform tree (base, j1 + upper arm, j2 + forearm,
   j3 / j4 + Z shaft and tool), driven by the first profile's joint stream;
 - ``/world/path``: the programmed path; ``/world/trail/<profile>``: the tool's sampled trail;
+  ``/world/labels/<profile>``: the profile's name beside its trail, each at its own place;
   ``/world/tcp``: the tool point in time;
 - ``/joints/<j>/<profile>``: joint positions [deg, j3 mm];
-- ``/profiles/<pos|vel|acc|jerk>/<profile>``: path position, speed, acceleration, jerk.
+- ``/profiles/<pos|vel|acc|jerk>/<profile>``: the TCP's distance travelled since the start
+  [mm] (cumulative over the moves), its speed, acceleration (the stream's v, a, on joint
+  moves too) and sampled jerk (a[k] - a[k-1]) / Ts [mm/s^3].
+
+The web view (:func:`serve_web`) saves the recording and serves it with Rerun's own command
+line (``python -m rerun --serve-web``), which binds the address it is given.
 """
 
 from __future__ import annotations
@@ -43,6 +49,10 @@ TIMELINE = "time"
 #: Path quantities: entity name, stream column, unit.
 QUANTITIES = (("pos", "s", "mm"), ("vel", "v", "mm/s"), ("acc", "a", "mm/s^2"),
               ("jerk", "jerk", "mm/s^3"))
+PLOT_NAMES = ("TCP distance travelled", "TCP speed", "TCP acceleration", "TCP jerk, sampled")
+SERIES_NAMES = ("", "", "", "sampled")
+#: How far each profile's label stands above its trail [mm per profile].
+LABEL_RISE = 12.0
 COLORS = ((230, 85, 60), (50, 130, 220), (60, 170, 90), (200, 150, 40), (150, 90, 200))
 #: At most this many points in a drawn trail (it is a picture; the plots keep every row).
 TRAIL_POINTS = 20_000
@@ -62,66 +72,110 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def blueprint(profiles) -> rrb.Blueprint:
-    """The 3D arm beside the path plots; the joint positions beneath."""
-    plots = [rrb.TimeSeriesView(origin=f"/profiles/{q}", name=f"path {name} [{unit}]")
-             for (q, _, unit), name in zip(QUANTITIES, ("position", "speed", "acceleration", "jerk"))]
-    joints = [rrb.TimeSeriesView(origin=f"/joints/{j}", name=f"{j} [{u}]")
+def blueprint(profiles, jerk_range: float | None = None) -> rrb.Blueprint:
+    """The 3D arm beside the path plots; the joint positions beneath; the time panel folded.
+
+    One legend, on the path position plot (its top left stays empty: the position only
+    grows); the profiles keep their colours on every plot. ``jerk_range`` [mm/s^3] clips the
+    jerk plot's axis (the trapezoid's spikes run off it rather than flattening the rest).
+    """
+    hidden = rrb.PlotLegend(visible=False)
+    plots = []
+    for (q, _, unit), name in zip(QUANTITIES, PLOT_NAMES):
+        axis = (rrb.ScalarAxis(range=(-jerk_range, jerk_range), zoom_lock=False)
+                if q == "jerk" and jerk_range else None)
+        legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True) if q == "pos" else hidden
+        plots.append(rrb.TimeSeriesView(origin=f"/profiles/{q}", name=f"{name} [{unit}]",
+                                        axis_y=axis, plot_legend=legend))
+    joints = [rrb.TimeSeriesView(origin=f"/joints/{j}", name=f"{j} [{u}]", plot_legend=hidden)
               for j, u in zip(JOINTS, JOINT_UNITS)]
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(rrb.Spatial3DView(origin="/world", name="arm and path"),
-                           rrb.Vertical(*plots), column_shares=[3, 2]),
+                           rrb.Vertical(*plots), column_shares=[1, 1]),
             rrb.Horizontal(*joints),
             row_shares=[3, 1]),
-        rrb.TimePanel(timeline=TIMELINE),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
         collapse_panels=True,
     )
 
 
-def record(trajectories: Mapping[str, Trajectory], rec: rr.RecordingStream) -> dict[str, int]:
-    """Log ``trajectories`` (profile -> trajectory; the first drives the arm) into ``rec``.
+def jerk_axis(peaks: Mapping[str, float]) -> float | None:
+    """The jerk plot's half range [mm/s^3]: 1.2 times the largest sampled jerk of the
+    jerk-limited profiles (None, no clipping, if there are only trapezoids)."""
+    limited = [v for p, v in peaks.items() if p != "trapezoid" and v > 0]
+    return 1.2 * max(limited) if limited and "trapezoid" in peaks else None
 
-    Returns the rows logged per profile: one per cycle of its stream.
+
+def record(trajectories: Mapping[str, Trajectory], rec: rr.RecordingStream) -> dict[str, int]:
+    """Log ``trajectories`` (profile -> trajectory; the first drives the arm) into ``rec``,
+    then its blueprint.
+
+    Per profile: the TCP's distance travelled (path position, cumulative over the moves),
+    speed, acceleration and the sampled jerk (the change of the acceleration over a cycle,
+    the paper's method, so the trapezoid's steps show as spikes) [mm, mm/s, ...]. Returns the
+    rows logged per profile: one per cycle of its stream.
     """
     profiles = list(trajectories)
     first = trajectories[profiles[0]]
     rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     _log_arm_geometry(first, rec)
     _log_path(first, rec)
-    rows = {}
+    rows, peaks = {}, {}
     for k, (profile, traj) in enumerate(trajectories.items()):
         color = COLORS[k % len(COLORS)]
-        for q, _, unit in QUANTITIES:
-            rec.log(f"/profiles/{q}/{profile}",
-                    rr.SeriesLines(names=[f"{profile} [{unit}]"], colors=[color]), static=True)
+        for (q, _, unit), name in zip(QUANTITIES, SERIES_NAMES):
+            rec.log(f"/profiles/{q}/{profile}", rr.SeriesLines(
+                names=[f"{profile} {name} [{unit}]".replace("  ", " ")], colors=[color]),
+                static=True)
         for j, unit in zip(JOINTS, JOINT_UNITS):
             rec.log(f"/joints/{j}/{profile}",
                     rr.SeriesLines(names=[f"{profile} [{unit}]"], colors=[color]), static=True)
         sampler = Sampler(traj, check_limits=False)
         stride = max(1, sampler.count // TRAIL_POINTS)
         trail = []
-        count = 0
+        count, travelled, peak = 0, 0.0, 0.0
+        last_xyz, last_a = None, None
         for chunk in sampler:
             c = chunk.columns
             index = [rr.TimeColumn(TIMELINE, duration=c["t"])]
-            for q, column, _ in QUANTITIES:
+            xyz = np.column_stack([c["x"], c["y"], c["z"]])
+            steps = np.linalg.norm(np.diff(xyz, axis=0, prepend=xyz[:1] if last_xyz is None
+                                           else last_xyz), axis=1)
+            position = travelled + np.cumsum(steps)
+            jerk = np.diff(c["a"], prepend=c["a"][0] if last_a is None else last_a) / traj.cycle
+            peak = max(peak, float(np.max(np.abs(jerk))))
+            for q, values in (("pos", position), ("vel", c["v"]), ("acc", c["a"]), ("jerk", jerk)):
                 rec.send_columns(f"/profiles/{q}/{profile}", index,
-                                 rr.Scalars.columns(scalars=c[column]))
+                                 rr.Scalars.columns(scalars=values))
             for j in JOINTS:
                 rec.send_columns(f"/joints/{j}/{profile}", index, rr.Scalars.columns(scalars=c[j]))
-            xyz = np.column_stack([c["x"], c["y"], c["z"]])
             trail.append(xyz[(count + np.arange(len(xyz))) % stride == 0])
             if k == 0:
                 _send_arm(traj, c, index, rec)
                 rec.send_columns("/world/tcp", index, rr.Points3D.columns(positions=xyz))
             count += len(xyz)
+            travelled, last_xyz, last_a = float(position[-1]), xyz[-1:], c["a"][-1]
         trail.append(xyz[-1:])
+        points = np.concatenate(trail)
         rec.log(f"/world/trail/{profile}",
-                rr.LineStrips3D([np.concatenate(trail)], colors=[color], radii=[0.6],
-                                labels=[profile]), static=True)
+                rr.LineStrips3D([points], colors=[color], radii=[0.6]), static=True)
+        rec.log(f"/world/labels/{profile}", rr.Points3D(
+            [_label_place(points, k, len(trajectories))], labels=[profile], colors=[color],
+            radii=[2.0], show_labels=True), static=True)
         rows[profile] = count
+        peaks[profile] = peak
+    rec.send_blueprint(blueprint(profiles, jerk_axis(peaks)))
     return rows
+
+
+def _label_place(points: np.ndarray, k: int, n: int) -> np.ndarray:
+    """Where profile ``k`` of ``n`` writes its name: a point of its trail at its own share of
+    the trail's length, raised by :data:`LABEL_RISE` mm per profile, so names stand apart."""
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    at = np.searchsorted(along, along[-1] * (k + 1) / (n + 1))
+    return points[min(at, len(points) - 1)] + [0.0, 0.0, LABEL_RISE * (k + 1)]
 
 
 def _rot_z(deg: np.ndarray) -> np.ndarray:
@@ -190,7 +244,7 @@ def _log_path(traj: Trajectory, rec: rr.RecordingStream) -> None:
 def save(trajectories: Mapping[str, Trajectory], path: Path) -> dict[str, int]:
     """Write the recording to ``path`` (.rrd)."""
     rec = rr.RecordingStream(APP_ID)
-    rec.save(path, default_blueprint=blueprint(list(trajectories)))
+    rec.save(path)
     try:
         return record(trajectories, rec)
     finally:
@@ -201,7 +255,7 @@ def save(trajectories: Mapping[str, Trajectory], path: Path) -> dict[str, int]:
 def spawn(trajectories: Mapping[str, Trajectory]) -> dict[str, int]:
     """Open the native viewer with the recording (needs a display)."""
     rec = rr.RecordingStream(APP_ID)
-    rec.spawn(default_blueprint=blueprint(list(trajectories)))
+    rec.spawn()
     rows = record(trajectories, rec)
     rec.flush()
     return rows

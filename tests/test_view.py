@@ -62,19 +62,66 @@ def streams():
     return {p: sample_all(build(program, profile=p)) for p in ("trapezoid", "quintic")}
 
 
+def plot(recording, quantity):
+    data = read(recording, f"/profiles/{quantity}/**", "Scalars:scalars")
+    assert set(data) == {f"/profiles/{quantity}/trapezoid", f"/profiles/{quantity}/quintic"}
+    return {entity.rsplit("/", 1)[1]: (np.array([v[0] for v in rows["Scalars:scalars"]]),
+                                       np.array(rows["time"]) * 1e-9)
+            for entity, rows in data.items()}
+
+
 def test_plots_have_one_row_per_cycle_for_each_profile(recording):
     cols = streams()
-    for quantity, column in (("pos", "s"), ("vel", "v"), ("acc", "a"), ("jerk", "jerk")):
-        data = read(recording, f"/profiles/{quantity}/**", "Scalars:scalars")
-        assert set(data) == {f"/profiles/{quantity}/trapezoid", f"/profiles/{quantity}/quintic"}
-        for profile, stream in cols.items():
-            rows = data[f"/profiles/{quantity}/{profile}"]
-            values = np.array([v[0] for v in rows["Scalars:scalars"]])
+    for quantity, column in (("vel", "v"), ("acc", "a")):
+        for profile, (values, t) in plot(recording, quantity).items():
+            stream = cols[profile]
             assert len(values) == len(stream["t"])
             assert np.allclose(values, stream[column], atol=1e-9)
-            assert np.allclose(np.array(rows["time"]) * 1e-9, stream["t"], atol=1e-9)
+            assert np.allclose(t, stream["t"], atol=1e-9)
     joints = read(recording, "/joints/**", "Scalars:scalars")
     assert len(joints) == 8
+
+
+def test_the_path_position_is_cumulative_over_the_moves(recording):
+    """The distance travelled only grows, and within each move it grows as the stream's s
+    (the TCP's arc length along the move) does, joint moves included."""
+    cols = streams()
+    for profile, (position, _) in plot(recording, "pos").items():
+        stream = cols[profile]
+        assert np.all(np.diff(position) >= 0) and position[0] == 0.0
+        seg = stream["segment"]
+        same = seg[1:] == seg[:-1]
+        # chord (the plot) against arc (s) over steps of up to 3 mm: far below 1e-4 mm
+        assert np.abs(np.diff(position)[same] - np.diff(stream["s"])[same]).max() < 1e-4
+        moves = np.unique(seg)
+        assert len(moves) > 5 and position[-1] > 1.5 * stream["s"].max()
+
+
+def test_the_jerk_plot_is_sampled_and_shows_the_trapezoids_steps(recording):
+    cols = streams()
+    jerk = plot(recording, "jerk")
+    for profile, (values, _) in jerk.items():
+        a = cols[profile]["a"]
+        assert np.allclose(values, np.diff(a, prepend=a[0]) / 0.002, rtol=1e-12, atol=1e-6)
+    trapezoid, quintic = np.abs(jerk["trapezoid"][0]).max(), np.abs(jerk["quintic"][0]).max()
+    assert trapezoid > 5 * quintic > 0             # the spikes are there, not a flat 0
+    from scaractl.viewer import jerk_axis
+
+    assert jerk_axis({"trapezoid": trapezoid, "quintic": quintic}) == pytest.approx(1.2 * quintic)
+    assert jerk_axis({"trapezoid": trapezoid}) is None
+
+
+def test_each_profile_has_its_own_label_apart_from_the_others(recording):
+    labels = {}
+    for chunk in rrchunk.RrdReader(str(recording)).stream().filter(
+            content="/world/labels/**").to_chunks():
+        table = pa.Table.from_batches([chunk.to_record_batch()])
+        for name in table.column_names:
+            if name.endswith("positions"):
+                labels[str(chunk.entity_path)] = np.array(table.column(name).to_pylist()[0][0])
+    assert set(labels) == {"/world/labels/trapezoid", "/world/labels/quintic"}
+    a, b = labels.values()
+    assert np.linalg.norm(a - b) > 10.0            # mm apart, not on one point
 
 
 def test_the_transform_tree_puts_the_tool_on_the_stream(recording):
