@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -307,6 +308,49 @@ def view(program: Path = ProgramArg,
             server.stop()
     elif target is None:
         viewer.spawn(trajectories)
+
+
+@app.command("import")
+@reports_errors
+def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or G-code "
+                                             "(.nc, .gcode, .ngc, .tap)."),
+               output: Path = typer.Option(..., "-o", "--output",
+                                           help="The program to write (.scr); - for standard output."),
+               z: float = typer.Option(40.0, "--z", help="DXF: the working height [mm]; "
+                                       "G-code: where its Z0 lies [mm]."),
+               feed: float = typer.Option(50.0, "--feed", help="DXF: the feed [mm/s]; G-code: "
+                                          "the feed before the first F word [mm/s]."),
+               offset: str = typer.Option("0,0", "--offset", metavar="X,Y",
+                                          help="Added to every point [mm], to place the "
+                                               "drawing within reach."),
+               order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
+                                         "end to end by proximity) | drawing (the file's order)."),
+               robot: Optional[Path] = RobotOpt) -> None:
+    """Turn a DXF contour or a G-code file into a program; comments name each source line."""
+    from scaractl.export import atomic_path
+    from scaractl.importers import import_file
+    from scaractl.importers.dxf import ORDERS
+    from scaractl.lang import compile_program
+
+    if order.lower() not in ORDERS:
+        raise ScaraError(unknown_choice("--order", order, ORDERS))
+    try:
+        dx, dy = (float(v) for v in offset.split(","))
+    except ValueError:
+        raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
+    result = import_file(source, z, feed, (dx, dy), order.lower())
+    compile_program(result.text, load_robot(robot), f"{output} (imported from {source})")
+    for note in result.notes:
+        err.print(f"note: {note}", markup=False, soft_wrap=True)
+    if is_dash(output):
+        sys.stdout.write(result.text)
+        return
+    with atomic_path(output) as tmp:
+        tmp.write_text(result.text)
+    moves = sum(1 for line in result.text.splitlines() if line.split(" ", 1)[0] in
+                ("MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT"))
+    out.print(f"wrote {output}: {moves} moves from {source}; check it with "
+              f"`scaractl check {output}`", markup=False, soft_wrap=True)
 
 
 @app.command()
