@@ -331,6 +331,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
     from scaractl.lang import compile_program
+    from scaractl.trajectory import build
 
     if order.lower() not in ORDERS:
         raise ScaraError(unknown_choice("--order", order, ORDERS))
@@ -339,7 +340,8 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     except ValueError:
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
     result = import_file(source, z, feed, (dx, dy), order.lower())
-    compile_program(result.text, load_robot(robot), f"{output} (imported from {source})")
+    arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
+    build(compile_program(result.text, arm, f"{output} (imported from {source})"), arm)
     for note in result.notes:
         err.print(f"note: {note}", markup=False, soft_wrap=True)
     if is_dash(output):

@@ -57,8 +57,8 @@ def read_dxf(path: Path, z: float, feed: float, offset=(0.0, 0.0), order: str = 
         raise SourceError(path, None, f"not a readable DXF file: {error}") from None
     except (UnicodeDecodeError, ValueError, IndexError, TypeError) as error:
         raise SourceError(path, None, f"not a readable DXF file: {error}") from None
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    except OSError as error:        # ezdxf's word for a file that is not DXF
+        raise SourceError(path, None, f"not a readable DXF file: {error}") from None
     where = entity_lines(raw.decode("utf-8", "replace"))
     pieces, skipped = [], {}
     for entity in doc.modelspace():

@@ -1,0 +1,224 @@
+"""`scaractl import`: DXF and G-code to programs whose runs follow the source geometry
+within 1 um (arcs as arcs), and clear errors for malformed files."""
+
+import math
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from scaractl.cli import app
+from scaractl.importers import SourceError, import_file
+from scaractl.lang import compile_program, load_program
+from scaractl.stream import sample_all
+from scaractl.trajectory import build
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+#: The contract's tolerance for following the source geometry [mm].
+TOL = 1e-3
+CYCLE = 0.001
+
+
+def distance_to(move, here, xyz):
+    """Distance [mm] of points ``xyz`` (N, 3) from the source primitive of ``move``: its
+    segment from ``here`` (a line) or its circle (an arc, in the plane z = its z)."""
+    if move.kind == "arc":
+        c = np.asarray(move.center)
+        r = math.dist(here[:2], c[:2])
+        return np.hypot(np.linalg.norm(xyz[:, :2] - c[:2], axis=1) - r, xyz[:, 2] - c[2])
+    a, b = np.asarray(here), np.asarray(move.end)
+    d = b - a
+    u = np.clip((xyz - a) @ d / (d @ d), 0.0, 1.0)
+    return np.linalg.norm(xyz - (a + u[:, None] * d), axis=1)
+
+
+def follow(imported):
+    """Run the imported program; per cutting move, the worst distance of its rows from the
+    source geometry [mm]; and the statements' kinds."""
+    program = compile_program(imported.text, path="imported.scr")
+    cols = sample_all(build(program, cycle=CYCLE))
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    worst, here = {}, None
+    starts = {}
+    for move in imported.toolpath.moves:
+        starts[id(move)] = here
+        here = move.end
+    for line, move in imported.moves_by_line.items():
+        rows = cols["line"] == line
+        if move.kind in ("line", "arc") and rows.any():
+            worst[line] = float(distance_to(move, starts[id(move)], xyz[rows]).max())
+    kinds = [ln.split(" ", 1)[0] for ln in imported.text.splitlines() if ln and ln[0].isalpha()]
+    return worst, kinds
+
+
+def make_dxf(path):
+    doc = ezdxf.new()
+    msp = doc.modelspace()
+    msp.add_line((260, -40), (320, -40))
+    msp.add_arc((320, -20), 20, -90, 90)                       # a half circle, counter-clockwise
+    msp.add_lwpolyline([(320, 0, 0), (280, 0, -0.5), (260, 20, 0)], format="xyb")  # a bulge
+    msp.add_circle((280, 30), 8)
+    msp.add_text("a label, not a path")
+    doc.saveas(path)
+    return path
+
+
+def test_a_dxf_round_trips_within_1_um(tmp_path):
+    imported = import_file(make_dxf(tmp_path / "part.dxf"), z=35.0, feed=30.0)
+    worst, kinds = follow(imported)
+    assert kinds.count("MOVC") == 1 + 1 + 2                 # the arc, the bulge, two half circles
+    assert kinds.count("MOVL") == 2 and kinds[0] == "ZONE" and kinds[1] == "MOVJ"
+    assert len(worst) == 6 and max(worst.values()) < TOL, worst
+    assert any("skipped 1 TEXT" in n for n in imported.notes)
+    assert "# part.dxf:" in imported.text and "ARC" in imported.text
+
+
+def test_dxf_chaining_joins_reversed_entities(tmp_path):
+    doc = ezdxf.new()
+    msp = doc.modelspace()
+    msp.add_line((260, 0), (300, 0))
+    msp.add_line((330, 30), (300, 30))              # drawn backwards, and out of order
+    msp.add_arc((300, 15), 15, -90, 90)             # joins the two
+    path = tmp_path / "chain.dxf"
+    doc.saveas(path)
+    chained = import_file(path, order="chain")
+    drawn = import_file(path, order="drawing")
+    rapids = lambda imp: sum(m.kind == "rapid" for m in imp.toolpath.moves)  # noqa: E731
+    assert rapids(chained) == 1 and rapids(drawn) == 3
+    worst, _ = follow(chained)
+    assert max(worst.values()) < TOL
+
+
+def test_a_dxf_spline_becomes_one_spline_statement(tmp_path):
+    doc = ezdxf.new()
+    fit = [(260, -20), (280, 0), (300, -10), (320, 10)]
+    doc.modelspace().add_spline(fit)
+    path = tmp_path / "s.dxf"
+    doc.saveas(path)
+    imported = import_file(path)
+    assert [ln.split()[0] for ln in imported.text.splitlines()[2:]] == ["MOVJ", "SPEED", "SPLINE"]
+    program = compile_program(imported.text)
+    cols = sample_all(build(program, cycle=CYCLE))
+    curve = np.array([tuple(p)[:2] for p in
+                      ezdxf.readfile(path).modelspace()[0].construction_tool().approximate(20000)])
+    rows = cols["segment"] == 1
+    xy = np.column_stack([cols["x"][rows], cols["y"][rows]])
+    gap = np.min(np.linalg.norm(xy[:, None, :] - curve[None, ::4, :], axis=2), axis=1)
+    assert gap.max() < 0.05           # through points 2 mm apart: a cubic between them
+
+
+GCODE = """%
+(a test part)
+G21 G90 G17
+G0 Z10
+G0 X260 Y-30
+G1 Z0 F600
+G1 X320 F1200
+G3 X340 Y-10 I0 J20
+G1 Y10
+G2 X320 Y30 R-20 (more than half a turn? no: R<0 takes the long way)
+G91 G1 X-40
+G3 X-20 Y-20 R20
+G90 G1 X260 Y-30
+G4 P0.2
+G0 Z10
+M30
+%
+"""
+
+
+def test_gcode_round_trips_within_1_um(tmp_path):
+    path = tmp_path / "part.nc"
+    path.write_text(GCODE)
+    imported = import_file(path, z=30.0)
+    worst, kinds = follow(imported)
+    assert kinds.count("MOVC") >= 3 and "WAIT" in kinds
+    assert max(worst.values()) < TOL, worst
+    assert "SPEED 20" in imported.text and "SPEED 10" in imported.text     # F mm/min -> mm/s
+    lines = imported.text.splitlines()
+    assert any("part.nc:8 G3 X340 Y-10 I0 J20" in ln for ln in lines)
+    long_way = [m for m in imported.toolpath.moves if m.line == 10][0]
+    assert abs(abs(long_way.sweep) - 1.5 * math.pi) < 1e-9 and long_way.sweep < 0
+
+
+def test_gcode_in_inches_and_incremental(tmp_path):
+    path = tmp_path / "inch.nc"
+    path.write_text("G20 G90\nG0 X10 Y0\nG91\nG1 X1 Y0.5 F60\nG2 X1 Y-1 I0 J-1\n")
+    imported = import_file(path, z=40.0)
+    m = [mv for mv in imported.toolpath.moves if mv.kind != "rapid"]
+    assert np.allclose(m[0].end, (279.4, 12.7, 40.0)) and m[0].feed == pytest.approx(25.4)
+    assert np.allclose(m[1].end, (304.8, -12.7, 40.0)) and np.allclose(m[1].center, (279.4, -12.7, 40.0))
+    worst, _ = follow(imported)
+    assert max(worst.values()) < TOL
+
+
+@pytest.mark.parametrize("text, where, words", [
+    ("G0 X260 Y0\nG1 X270 Y$\n", ":2:", "column 10"),
+    ("G0 X260 Y0\nG18\n", ":2:", "only arcs in the XY plane"),
+    ("G0 X260 Y0\nG28\n", ":2:", "G28 is not supported"),
+    ("G0 X260 Y0\nG2 X280 Y0 I5 J0\n", ":2:", "not on the circle"),
+    ("G0 X260 Y0\nG2 X300 Y0 R5\n", ":2:", "shorter than half the chord"),
+    ("G0 X260 Y0 Z0\nG3 X280 Y0 Z5 I10 J0\n", ":2:", "helical"),
+    ("G0 X260 Y0\nG1 X270 X280\n", ":2:", "given twice"),
+    ("G0 X260 Y0\n", "", "no cutting move"),
+])
+def test_malformed_gcode_is_a_clear_error(tmp_path, text, where, words):
+    path = tmp_path / "bad.nc"
+    path.write_text(text)
+    with pytest.raises(SourceError) as info:
+        import_file(path)
+    assert f"bad.nc{where}" in str(info.value) and words in str(info.value)
+    result = runner.invoke(app, ["import", str(path), "-o", str(tmp_path / "out.scr")])
+    assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "out.scr").exists()
+
+
+def test_malformed_dxf_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.dxf"
+    bad.write_text("this is not a drawing\n")
+    result = runner.invoke(app, ["import", str(bad), "-o", str(tmp_path / "o.scr")])
+    assert result.exit_code == 2 and "bad.dxf: error: not a readable DXF file" in result.output
+    doc = ezdxf.new()
+    doc.modelspace().add_text("only text")
+    doc.saveas(tmp_path / "empty.dxf")
+    result = runner.invoke(app, ["import", str(tmp_path / "empty.dxf"), "-o", "-"])
+    assert result.exit_code == 2 and "no LINE, ARC" in result.output
+    doc = ezdxf.new()
+    doc.modelspace().add_arc((300, 0), 0.0, 0, 90)
+    doc.saveas(tmp_path / "zero.dxf")
+    result = runner.invoke(app, ["import", str(tmp_path / "zero.dxf"), "-o", "-"])
+    assert result.exit_code == 2 and "zero.dxf:" in result.output and "radius 0" in result.output
+    result = runner.invoke(app, ["import", str(tmp_path / "x.step"), "-o", "-"])
+    assert result.exit_code == 1 and "cannot tell what" in result.output
+    result = runner.invoke(app, ["import", str(tmp_path / "missing.dxf"), "-o", "-"])
+    assert result.exit_code == 3
+
+
+def test_unreachable_drawing_is_a_program_error_naming_the_source(tmp_path):
+    doc = ezdxf.new()
+    doc.modelspace().add_line((0, 0), (40, 0))        # at the base: inside the folded reach
+    doc.saveas(tmp_path / "base.dxf")
+    result = runner.invoke(app, ["import", str(tmp_path / "base.dxf"), "-o", str(tmp_path / "o.scr")])
+    assert result.exit_code == 2 and "base.dxf" in result.output
+    result = runner.invoke(app, ["import", str(tmp_path / "base.dxf"), "-o", str(tmp_path / "o.scr"),
+                                 "--offset", "270,0"])
+    assert result.exit_code == 0, result.output
+    assert load_program(tmp_path / "o.scr").moves
+
+
+def test_the_shipped_imports_are_current(tmp_path):
+    for source, z, feed in (("glue_bead.dxf", 30.0, 40.0), ("pocket_outline.nc", 30.0, 50.0)):
+        imported = import_file(ROOT / "programs" / source, z=z, feed=feed)
+        assert imported.text == (ROOT / "programs" / source).with_suffix(".scr").read_text()
+        worst, _ = follow(imported)
+        assert max(worst.values()) < TOL
+
+
+def test_import_writes_to_stdout_with_dash(tmp_path):
+    result = runner.invoke(app, ["import", str(ROOT / "programs/glue_bead.dxf"), "-o", "-",
+                                 "--z", "30", "--feed", "40"])
+    assert result.exit_code == 0
+    assert result.stdout == (ROOT / "programs/glue_bead.scr").read_text()
