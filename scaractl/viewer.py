@@ -326,6 +326,8 @@ def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int,
     """Serve the recording to the web viewer (loopback unless ``bind`` says otherwise);
     returns the running :class:`WebViewer` (its ``address`` to open; ``stop()`` it) and the
     rows per profile. The recording stays served until the viewer is stopped."""
+    for p in (port, grpc_port):
+        _check_free(bind, p)
     work = Path(tempfile.mkdtemp(prefix="scaractl-view-"))
     try:
         rows = save(trajectories, work / "recording.rrd")
@@ -339,6 +341,19 @@ def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int,
         server.stop()
         raise
     return server, rows
+
+
+def _check_free(bind: str, port: int) -> None:
+    """Raise a clear error if ``port`` cannot be listened on at ``bind`` (already in use)."""
+    family = socket.AF_INET6 if ":" in bind else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            probe.bind((bind, port))
+    except OSError as error:
+        raise ScaraError(f"the web viewer cannot listen on {bind}:{port}: "
+                         f"{error.strerror or error} (choose another --port; the recording "
+                         "takes the next one)") from None
 
 
 def is_loopback(bind: str) -> bool:

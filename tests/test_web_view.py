@@ -122,5 +122,5 @@ def test_a_busy_port_is_a_clear_error():
         result = subprocess.run([sys.executable, "-m", "scaractl.cli", "view", str(PROGRAM),
                                  "--web", "--port", str(port)], capture_output=True, text=True,
                                 timeout=120)
-    assert result.returncode == 1
-    assert "web viewer did not start" in result.stderr and "Traceback" not in result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"cannot listen on 127.0.0.1:{port}" in result.stderr and "--port" in result.stderr
