@@ -154,3 +154,25 @@ def test_a_unitless_time_suggests_milliseconds():
     assert "did you mean 2ms?" in result.output and "bare number is in seconds" in result.output
     result = runner.invoke(app, ["run", str(GLUE), "--cycle", "5000"])
     assert result.exit_code == 1 and "did you mean" not in result.output
+
+
+def test_a_narrow_terminal_folds_cells_instead_of_cutting_them():
+    from rich.console import Console
+    from rich.table import Table
+
+    from scaractl.render import show
+
+    table = Table()
+    for name in ("quantity", "value"):
+        table.add_column(name)
+    numbers = ["98945.434712", "-0.000123456789", "12345678901234"]
+    for k, n in enumerate(numbers):
+        table.add_row(f"quantity number {k}", n)
+    console = Console(force_terminal=True, width=24, color_system=None, record=True,
+                      file=io.StringIO())
+    show(console, table)
+    text = console.export_text()
+    assert "…" not in text
+    value_column = "".join(line.split("│")[2].strip() for line in text.splitlines()
+                           if line.count("│") == 3)
+    assert value_column == "".join(numbers), text
