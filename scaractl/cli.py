@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import signal
 import sys
 from pathlib import Path
 from typing import Optional
@@ -298,6 +299,7 @@ def view(program: Path = ProgramArg,
             err.print(f"warning: --bind {bind}: the viewer and the recording can be reached from "
                       "other machines, with no password", markup=False, soft_wrap=True)
         server, _ = viewer.serve_web(trajectories, port, port + 1, bind)
+        previous = signal.signal(signal.SIGTERM, _interrupt)   # SIGTERM stops it as Ctrl-C does
         try:
             out.print(f"serving the web viewer at {server.address}  (Ctrl-C to stop)",
                       markup=False, soft_wrap=True)
@@ -305,9 +307,14 @@ def view(program: Path = ProgramArg,
         except KeyboardInterrupt:
             out.print("stopped")
         finally:
+            signal.signal(signal.SIGTERM, previous)
             server.stop()
     elif target is None:
         viewer.spawn(trajectories)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 @app.command("import")

@@ -4,6 +4,7 @@ the recording's data reaches the page; the servers listen on loopback; Ctrl-C st
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -124,3 +125,20 @@ def test_a_busy_port_is_a_clear_error():
                                 timeout=120)
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert f"cannot listen on 127.0.0.1:{port}" in result.stderr and "--port" in result.stderr
+
+
+def test_sigterm_stops_the_server_and_removes_the_recording():
+    def recordings():
+        return set(Path(tempfile.gettempdir()).glob("scaractl-view-*"))
+
+    before = recordings()
+    port = free_port()
+    proc, _, _ = start_view(port)
+    mine = recordings() - before
+    assert mine and all((d / "recording.rrd").is_file() for d in mine)
+    proc.send_signal(signal.SIGTERM)
+    rest, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "stopped" in rest
+    assert not any(d.exists() for d in mine)
+    if Path("/proc/net/tcp").exists():
+        assert not listening(port) and not listening(port + 1)
