@@ -182,3 +182,23 @@ def test_view_errors_leave_no_file(tmp_path):
                                  "--save", str(out)])
     assert result.exit_code == 1 and "'bogus'" in result.output
     assert os.listdir(tmp_path) == ["bad.scr"]
+
+
+def test_the_blueprint_is_in_the_file_with_one_legend_and_a_clipped_jerk_axis(recording):
+    reader = rrchunk.RrdReader(str(recording))
+    (store,) = reader.blueprints()
+    rows = {}
+    for chunk in reader.stream(store=store).to_chunks():
+        table = pa.Table.from_batches([chunk.to_record_batch()])
+        rows[str(chunk.entity_path)] = {n: table.column(n).to_pylist()[-1]
+                                        for n in table.column_names if ":" in n}
+    views = {p: r for p, r in rows.items() if "ViewBlueprint:display_name" in r}
+    names = sorted(r["ViewBlueprint:display_name"][0] for r in views.values())
+    assert len(views) == 9 and "TCP jerk, sampled [mm/s^3]" in names
+    assert "TCP distance travelled [mm]" in names and "arm and path" in names
+    legends = [p.rsplit("/", 1)[0] for p, r in rows.items() if r.get("PlotLegend:visible") == [True]]
+    assert [views[v]["ViewBlueprint:space_origin"] for v in legends] == [["/profiles/pos"]]
+    (axis,) = [r for p, r in rows.items() if "ScalarAxis:range" in r]
+    quintic = np.abs(plot(recording, "jerk")["quintic"][0]).max()
+    assert axis["ScalarAxis:range"][0] == pytest.approx([-1.2 * quintic, 1.2 * quintic])
+    assert rows["/time_panel"]["TimePanelBlueprint:state"] == [2]      # folded
