@@ -348,7 +348,8 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
     result = import_file(source, z, feed, (dx, dy), order.lower())
     arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
-    build(compile_program(result.text, arm, f"{output} (imported from {source})"), arm)
+    program = compile_program(result.text, arm, f"{output} (imported from {source})")
+    build(program, arm)
     for note in result.notes:
         err.print(f"note: {note}", markup=False, soft_wrap=True)
     if is_dash(output):
@@ -356,9 +357,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
         return
     with atomic_path(output) as tmp:
         tmp.write_text(result.text)
-    moves = sum(1 for line in result.text.splitlines() if line.split(" ", 1)[0] in
-                ("MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT"))
-    out.print(f"wrote {output}: {moves} moves from {source}; check it with "
+    out.print(f"wrote {output}: {len(program.moves)} moves from {source}; check it with "
               f"`scaractl check {output}`", markup=False, soft_wrap=True)
 
 
