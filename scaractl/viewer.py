@@ -14,8 +14,9 @@ bounded memory. Entities:
   [mm] (cumulative over the moves), its speed, acceleration (the stream's v, a, on joint
   moves too) and sampled jerk (a[k] - a[k-1]) / Ts [mm/s^3].
 
-The web view (:func:`serve_web`) saves the recording and serves it with Rerun's own command
-line (``python -m rerun --serve-web``), which binds the address it is given.
+The web view (:func:`serve_web`) starts Rerun's own command line (``python -m rerun
+--serve-web``), which binds the address it is given, and logs the recording into its gRPC
+proxy, which keeps it for every browser that connects.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ SHAFT_HEAD = 50.0
 WILDCARDS = ("0.0.0.0", "::")
 #: How long the web viewer may take to open its ports [s].
 START_TIMEOUT_S = 30.0
+#: What the web viewer's gRPC proxy may keep of the recording for late browsers.
+SERVER_MEMORY = "4GiB"
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
@@ -262,24 +265,30 @@ def spawn(trajectories: Mapping[str, Trajectory]) -> dict[str, int]:
 
 
 class WebViewer:
-    """A saved recording served to the browser by Rerun's bundled command line: the web
-    viewer over HTTP on ``port`` and the recording over gRPC on ``grpc_port``, both bound
-    to ``bind``. Lives as long as its child process (its own process group); :meth:`stop`
-    ends the group and removes the recording's temporary directory."""
+    """Rerun's bundled command line serving the web viewer over HTTP on ``port`` and, on
+    ``grpc_port``, a gRPC proxy that keeps what is logged into it for every browser that
+    connects later (up to :data:`SERVER_MEMORY`); both bound to ``bind``. Lives as long as
+    its child process (its own process group); :meth:`stop` ends the group and removes the
+    temporary directory of its log.
 
-    def __init__(self, recording: Path, port: int, grpc_port: int, bind: str) -> None:
-        self.workdir = recording.parent
+    The proxy is fed over gRPC rather than given a saved file: given a file, rerun 0.41's
+    server keeps a core busy for as long as it serves (measured: 90-99 % of a core, idle)."""
+
+    def __init__(self, port: int, grpc_port: int, bind: str) -> None:
+        self.workdir = Path(tempfile.mkdtemp(prefix="scaractl-view-"))
         self.log = self.workdir / "rerun.log"
         self.host = "127.0.0.1" if bind in WILDCARDS else bind
         with open(self.log, "wb") as log:
             self.process = subprocess.Popen(
                 [sys.executable, "-m", "rerun", "--serve-web", "--bind", bind,
-                 "--web-viewer-port", str(port), "--port", str(grpc_port), str(recording)],
+                 "--web-viewer-port", str(port), "--port", str(grpc_port),
+                 "--server-memory-limit", SERVER_MEMORY],
                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                 start_new_session=True)
         shown = socket.gethostname() if bind in WILDCARDS else _url_host(bind)
         data = f"rerun+http://{shown}:{grpc_port}/proxy"
         self.address = f"http://{shown}:{port}/?url={urllib.parse.quote(data, safe='')}"
+        self.proxy = f"rerun+http://{_url_host(self.host)}:{grpc_port}/proxy"
         self.ports = (port, grpc_port)
 
     def wait_ready(self, timeout: float = START_TIMEOUT_S) -> None:
@@ -328,15 +337,16 @@ def serve_web(trajectories: Mapping[str, Trajectory], port: int, grpc_port: int,
     rows per profile. The recording stays served until the viewer is stopped."""
     for p in (port, grpc_port):
         _check_free(bind, p)
-    work = Path(tempfile.mkdtemp(prefix="scaractl-view-"))
-    try:
-        rows = save(trajectories, work / "recording.rrd")
-        server = WebViewer(work / "recording.rrd", port, grpc_port, bind)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
+    server = WebViewer(port, grpc_port, bind)
     try:
         server.wait_ready()
+        rec = rr.RecordingStream(APP_ID)
+        rec.connect_grpc(server.proxy)
+        try:
+            rows = record(trajectories, rec)
+            rec.flush()
+        finally:
+            rec.disconnect()
     except BaseException:
         server.stop()
         raise

@@ -19,11 +19,26 @@ PROGRAM = ROOT / "programs/pick_and_place.scr"
 READ_MESSAGES = "MessageProxyService/ReadMessages"
 
 
+#: Commands started by a test: whatever a failing test leaves running is stopped after it.
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def no_server_left_running():
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)      # the command stops its server group too
+            proc.communicate(timeout=30)
+
+
 def start_view(port: int, *extra: str) -> tuple[subprocess.Popen, str, str]:
     """The command running, the address it prints and what it printed before."""
     proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "view", str(PROGRAM), "--web",
                              "--port", str(port), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    STARTED.append(proc)
     text = ""
     for line in proc.stdout:          # the address is printed once both ports are open
         text += line
@@ -127,7 +142,7 @@ def test_a_busy_port_is_a_clear_error():
     assert f"cannot listen on 127.0.0.1:{port}" in result.stderr and "--port" in result.stderr
 
 
-def test_sigterm_stops_the_server_and_removes_the_recording():
+def test_sigterm_stops_the_server_and_removes_its_files():
     def recordings():
         return set(Path(tempfile.gettempdir()).glob("scaractl-view-*"))
 
@@ -135,7 +150,7 @@ def test_sigterm_stops_the_server_and_removes_the_recording():
     port = free_port()
     proc, _, _ = start_view(port)
     mine = recordings() - before
-    assert mine and all((d / "recording.rrd").is_file() for d in mine)
+    assert mine and all((d / "rerun.log").is_file() for d in mine)
     proc.send_signal(signal.SIGTERM)
     rest, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0 and "stopped" in rest
