@@ -303,7 +303,12 @@ def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(lang, "MAX_PROGRAM_BYTES", 1000)
     big = tmp_path / "big.scr"
     big.write_text("WAIT 0 s\n" * 200)
-    with pytest.raises(ScaraError, match="larger than"):
-        lang.read_limited(big, lang.MAX_PROGRAM_BYTES)
+    with pytest.raises(ScaraError, match="larger than 0.000953674 MiB"):
+        lang.load_program(big)
+    result = runner.invoke(app, ["check", "-"], input=b"WAIT 0 s\n" * 200)
+    assert result.exit_code == 3 and "the program from standard input" in result.output
+
+
+def test_an_endless_program_is_refused_without_reading_it_all():
     result = runner.invoke(app, ["check", "/dev/zero"])
-    assert result.exit_code in (2, 3) and "Traceback" not in result.output
+    assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output

@@ -17,7 +17,7 @@ from scaractl.lang.parser import parse
 from scaractl.lang.semantics import resolve
 
 __all__ = ["FeedChange", "Move", "Pose", "Program", "compile_program", "decode", "load_program",
-           "parse", "resolve"]
+           "parse", "program_from_bytes", "read_limited", "resolve"]
 
 
 def decode(data: bytes) -> str:
@@ -55,25 +55,35 @@ def compile_program(text: str, robot: Robot | None = None, path: str | Path | No
 MAX_PROGRAM_BYTES = 64 << 20
 
 
-def read_limited(path: str | Path, limit: int = MAX_PROGRAM_BYTES) -> bytes:
-    """The bytes of ``path``, at most ``limit`` of them (a longer file, or an endless one such
-    as /dev/zero, is a :class:`FileAccessError`, found without reading it all)."""
+def read_limited(source, name: str | Path, limit: int | None = None) -> bytes:
+    """At most ``limit`` bytes (default MAX_PROGRAM_BYTES) of the open binary file ``source``
+    called ``name``: a longer one, or an endless one such as /dev/zero, is a
+    :class:`FileAccessError`, found without reading it all."""
+    limit = MAX_PROGRAM_BYTES if limit is None else limit
     try:
-        with open(path, "rb") as f:
-            data = f.read(limit + 1)
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+        data = source.read(limit + 1)
+    except (OSError, ValueError) as error:
+        raise FileAccessError(f"cannot read {name}: {getattr(error, 'strerror', None) or error}") from None
     if len(data) > limit:
-        raise FileAccessError(f"cannot read {path}: it is larger than {limit >> 20} MiB, the "
-                              "largest program scaractl reads (split it into several programs)")
+        raise FileAccessError(f"cannot read {name}: it is larger than {limit / 2**20:g} MiB, "
+                              "the largest program scaractl reads (split it into several programs)")
     return data
+
+
+def program_from_bytes(data: bytes, robot: Robot | None, name: str | Path) -> Program:
+    """The checked program of ``data`` (UTF-8 text) called ``name`` in its messages."""
+    try:
+        text = decode(data)
+    except ProgramError as error:
+        raise error.located(name, None) from None
+    return compile_program(text, robot, name)
 
 
 def load_program(path: str | Path, robot: Robot | None = None) -> Program:
     """Read and check the program file at ``path`` (at most MAX_PROGRAM_BYTES)."""
-    data = read_limited(path)
     try:
-        text = decode(data)
-    except ProgramError as error:
-        raise error.located(path, None) from None
-    return compile_program(text, robot, path)
+        with open(path, "rb") as f:
+            data = read_limited(f, path)
+    except OSError as error:
+        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    return program_from_bytes(data, robot, path)
