@@ -20,13 +20,25 @@ EXIT_FILE = 3
 
 
 @dataclass(frozen=True)
+class Source:
+    """A program text and the file it was read from (an INCLUDEd file, a points file)."""
+
+    path: str | None
+    text: str = field(repr=False)
+
+
+@dataclass(frozen=True)
 class Span:
-    """A range of source text: 1-based line and column, end column exclusive."""
+    """A range of source text: 1-based line and column, end column exclusive.
+
+    ``source``: the file the span lies in when it is not the program's own (an INCLUDEd
+    file); diagnostics at such a span name that file and show its line."""
 
     line: int
     column: int
     end_line: int
     end_column: int
+    source: Source | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def point(cls, line: int, column: int, width: int = 1) -> "Span":
@@ -68,6 +80,8 @@ class Diagnostic:
 
     def render(self, path: str | Path | None, source: str | None) -> str:
         """``file:line:col: error: message``, the source line and a caret under the span."""
+        if self.span is not None and self.span.source is not None:
+            path, source = self.span.source.path, self.span.source.text
         where = str(path) if path is not None else "<program>"
         if self.span is None:
             return f"{where}: {self.severity}: {self.message}" + (

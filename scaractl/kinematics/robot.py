@@ -47,6 +47,8 @@ class Robot:
     k1: float = 1.0                 # quintic zone tuning factor, speeding up (paper eq. 5)
     k2: float = 1.0                 # quintic zone tuning factor, slowing down (paper eq. 8)
     zone_jerk: bool = True          # quintic zones within JERK (False: the paper's pure rule)
+    max_speed: float = math.inf     # Cartesian maximum speed, 100 % of SPEED [mm/s]
+    max_accel: float = math.inf     # Cartesian maximum acceleration, 100 % of ACCEL [mm/s^2]
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -168,6 +170,9 @@ def _from_toml(text: str, where: str) -> Robot:
         decel=number("cartesian", "decel"), jerk=number("cartesian", "jerk"),
         k1=number("quintic", "k1", default=1.0), k2=number("quintic", "k2", default=1.0),
         zone_jerk=flag("quintic", "jerk_limited", default=True),
+        max_speed=number("cartesian", "max_speed", default=table("cartesian").get("speed")),
+        max_accel=number("cartesian", "max_accel", default=max(
+            number("cartesian", "accel"), number("cartesian", "decel"))),
     )
     if not lo[2] >= 0.0 or not hi[2] <= robot.z_stroke:
         raise RobotConfigError(

@@ -14,10 +14,9 @@ from scaractl.errors import FileAccessError, ProgramError, Span
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang.moves import FeedChange, Move, Pose, Program
 from scaractl.lang.parser import parse
-from scaractl.lang.semantics import resolve
 
 __all__ = ["FeedChange", "Move", "Pose", "Program", "compile_program", "decode", "load_program",
-           "parse", "resolve"]
+           "parse"]
 
 
 def decode(data: bytes) -> str:
@@ -40,10 +39,21 @@ def decode(data: bytes) -> str:
     return text.removeprefix("\ufeff")
 
 
-def compile_program(text: str, robot: Robot | None = None, path: str | Path | None = None) -> Program:
-    """Text -> checked :class:`Program`. Errors carry the file name and source for rendering."""
+def compile_program(text: str, robot: Robot | None = None, path: str | Path | None = None,
+                    base: str | Path | None = None) -> Program:
+    """Text -> checked :class:`Program`. Errors carry the file name and source for rendering.
+
+    INCLUDE and POINTS files are found relative to ``base``, by default the directory of
+    ``path`` when that is a file's path (not ``None``, ``-`` or ``<...>``); without one they
+    are errors (a program sent over the network reads no files)."""
+    from scaractl.lang.expand import expand
+    from scaractl.lang.files import is_file_path, load_units
+
+    if base is None and is_file_path(path):
+        base = Path(path).parent
     try:
-        program = resolve(parse(text), robot or default_robot())
+        program = expand(load_units(text, path, Path(base) if base is not None else None),
+                         robot or default_robot())
     except ProgramError as error:
         raise error.located(path, text) from None
     from dataclasses import replace

@@ -1,7 +1,9 @@
 """Typed, immutable syntax nodes. Each keeps the span of source text it came from.
 
-The parser turns text into a :class:`ProgramAst`; nothing downstream sees a Lark tree.
-Values are still as written (number and unit); :mod:`scaractl.lang.semantics` resolves them.
+The parser turns text into a :class:`ProgramAst`: a flat tuple of statements, one a line,
+the lines of blocks (``FOR``, ``NEXT``, ...) included; :mod:`scaractl.lang.structure`
+matches the blocks. Values are still as written (expressions, numbers with their units);
+:mod:`scaractl.lang.expressions` evaluates them and :mod:`scaractl.lang.semantics` checks them.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from dataclasses import dataclass
 
 from scaractl.errors import Span
 
+
+# -- expressions --------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Quantity:
@@ -22,6 +26,93 @@ class Quantity:
 
 
 @dataclass(frozen=True)
+class Name:
+    """A point or number by name (case-insensitive)."""
+
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Here:
+    """``Here``: the target of the last motion (or the start pose)."""
+
+    span: Span
+
+
+@dataclass(frozen=True)
+class CartesianLiteral:
+    """``(x, y, z, phi)``: each value an expression."""
+
+    values: tuple["Expr", ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class JointLiteral:
+    """``J(j1, j2, j3, j4)``."""
+
+    values: tuple["Expr", ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Unary:
+    """``-x``, ``+x``, ``NOT x``."""
+
+    op: str
+    operand: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Operands joined left to right by operators of one precedence: ``a + b - c``,
+    ``a * b / c``, ``a AND b``, ``a < b`` (one comparison)."""
+
+    operands: tuple["Expr", ...]
+    ops: tuple[str, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Function:
+    """``sin(x)``, ``atan2(y, x)``, ``Offs(P, dx, dy, dz)``...; name lower case."""
+
+    name: str
+    args: tuple["Expr", ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Member:
+    """``P1.z``: one coordinate of a point."""
+
+    base: "Expr"
+    axis: str
+    span: Span
+    axis_span: Span
+
+
+@dataclass(frozen=True)
+class Replace:
+    """``P1 :Z(80)``: the point with one coordinate replaced."""
+
+    base: "Expr"
+    axis: str
+    value: "Expr"
+    span: Span
+    axis_span: Span
+
+
+Expr = (Quantity | Name | Here | CartesianLiteral | JointLiteral | Unary | Chain | Function
+        | Member | Replace)
+Target = Expr
+
+
+# -- statements ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
 class Word:
     """A bare word in a setting (``quintic``, ``righty``)."""
 
@@ -30,36 +121,11 @@ class Word:
 
 
 @dataclass(frozen=True)
-class PointRef:
-    name: str
-    span: Span
-
-
-@dataclass(frozen=True)
-class CartesianLiteral:
-    """``(x, y, z, phi)``."""
-
-    values: tuple[Quantity, ...]
-    span: Span
-
-
-@dataclass(frozen=True)
-class JointLiteral:
-    """``J(j1, j2, j3, j4)``."""
-
-    values: tuple[Quantity, ...]
-    span: Span
-
-
-Target = PointRef | CartesianLiteral | JointLiteral
-
-
-@dataclass(frozen=True)
 class Option:
     """A per-move option ``NAME=value``; name upper case."""
 
     name: str
-    value: Quantity
+    value: Expr
     span: Span
 
 
@@ -71,15 +137,17 @@ class Setting:
     """
 
     name: str
-    value: Quantity | Word | Target
+    value: Expr | Word
     span: Span
-    at: Quantity | None = None
+    at: Expr | None = None
 
 
 @dataclass(frozen=True)
-class PointDef:
+class Assign:
+    """``NAME = expr``: a point or a number."""
+
     name: str
-    target: Target
+    value: Expr
     span: Span
     name_span: Span
 
@@ -89,13 +157,75 @@ class Motion:
     """A motion statement: ``MOVJ``, ``MOVL``, ``MOVC``, ``SPLINE`` (targets) or ``WAIT``."""
 
     kind: str
-    targets: tuple[Target, ...]
+    targets: tuple[Expr, ...]
     options: tuple[Option, ...]
     span: Span
-    duration: Quantity | None = None
+    duration: Expr | None = None
 
 
-Statement = Setting | PointDef | Motion
+@dataclass(frozen=True)
+class For:
+    """``FOR i = a TO b [STEP k]``."""
+
+    var: str
+    start: Expr
+    stop: Expr
+    step: Expr | None
+    span: Span
+    var_span: Span
+
+
+@dataclass(frozen=True)
+class BlockEnd:
+    """A line that closes or splits a block: ``NEXT [i]``, ``WEND``, ``ELSE``, ``ENDIF``,
+    ``ENDPROC``; ``keyword`` upper case, ``var`` the name after NEXT."""
+
+    keyword: str
+    span: Span
+    var: str | None = None
+
+
+@dataclass(frozen=True)
+class Condition:
+    """``WHILE cond`` or ``IF cond [THEN]``."""
+
+    keyword: str
+    cond: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Proc:
+    """``PROC name(a, b)``."""
+
+    name: str
+    params: tuple[Name, ...]
+    span: Span
+    name_span: Span
+
+
+@dataclass(frozen=True)
+class Call:
+    """``CALL name(args)``."""
+
+    name: str
+    args: tuple[Expr, ...]
+    span: Span
+    name_span: Span
+
+
+@dataclass(frozen=True)
+class FileStatement:
+    """``INCLUDE "file.scr"`` or ``POINTS "cell.pts"``; ``path`` without the quotes."""
+
+    keyword: str
+    path: str
+    span: Span
+    path_span: Span
+
+
+Statement = (Setting | Assign | Motion | For | BlockEnd | Condition | Proc | Call
+             | FileStatement)
 
 
 @dataclass(frozen=True)

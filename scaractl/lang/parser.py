@@ -10,17 +10,19 @@ from __future__ import annotations
 import difflib
 import functools
 import re
+from dataclasses import replace
 from importlib import resources
 
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
-from scaractl.errors import Diagnostic, ProgramError, Span
+from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
-              "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT")
+              "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
@@ -35,69 +37,134 @@ def grammar() -> Lark:
                 maybe_placeholders=False)
 
 
-def parse(text: str) -> ast.ProgramAst:
-    """Parse a whole program. Raises :class:`ProgramError` listing every syntax error."""
-    source = text if text.endswith("\n") else text + "\n"
+def parse(text: str, source: Source | None = None) -> ast.ProgramAst:
+    """Parse a whole program. Raises :class:`ProgramError` listing every syntax error.
+
+    ``source``: the file, when it is not the program's own (an INCLUDEd file): every span
+    names it."""
+    source_text = text if text.endswith("\n") else text + "\n"
     try:
-        tree = grammar().parse(source, start="program")
+        tree = grammar().parse(source_text, start="program")
     except UnexpectedInput:
         pass
     else:
-        return ast.ProgramAst(tuple(_Builder(0).transform(tree).children))
+        return ast.ProgramAst(tuple(_build(tree, 0, source_text, source, 1)))
     diagnostics, statements = [], []
-    for number, line in enumerate(source.splitlines(), start=1):
+    for number, line in enumerate(source_text.splitlines(), start=1):
         try:
             tree = grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
-            diagnostics.append(_diagnose(error, line, number))
+            d = _diagnose(error, line, number)
+            diagnostics.append(replace(d, span=replace(d.span, source=source)))
             continue
-        statements.extend(_Builder(number - 1).transform(tree).children)
+        statements.extend(_build(tree, number - 1, line + "\n", source, number))
     if not diagnostics:  # pragma: no cover - the whole parse and the line parses agree
         return ast.ProgramAst(tuple(statements))
     raise ProgramError(diagnostics)
 
 
-class _Builder(Transformer):
-    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses."""
+def _build(tree, offset: int, text: str, source: Source | None, first_line: int) -> list:
+    try:
+        return _Builder(offset, text, source).transform(tree).children
+    except RecursionError:
+        # parentheses, signs or NOTs nested some hundreds deep: find the line
+        for number, line in enumerate(text.splitlines(), start=first_line):
+            try:
+                _Builder(number - 1, line + "\n", source).transform(
+                    grammar().parse(line + "\n", start="line"))
+            except RecursionError:
+                raise ProgramError([Diagnostic(
+                    "this line nests too deeply", Span(number, 1, number, len(line) + 1, source),
+                    "split the expression into named values")]) from None
+        raise  # pragma: no cover - one of the lines nests too deeply
 
-    def __init__(self, offset: int) -> None:
+
+class _Builder(Transformer):
+    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses; ``text``
+    is what was parsed (a literal's sign is folded into it, as written)."""
+
+    def __init__(self, offset: int, text: str, source: Source | None = None) -> None:
         super().__init__()
         self.offset = offset
+        self.text = text
+        self.source = source
 
     def _span(self, meta) -> Span:
         return Span(meta.line + self.offset, meta.column, meta.end_line + self.offset,
-                    meta.end_column)
+                    meta.end_column, self.source)
 
     def _tspan(self, tok: Token) -> Span:
         return Span(tok.line + self.offset, tok.column, tok.end_line + self.offset,
-                    tok.end_column)
+                    tok.end_column, self.source)
 
-    def quantity(self, children):
+    # -- expressions ---------------------------------------------------------------------------
+
+    def number(self, children):
         (tok,) = children
         number, unit = split_quantity(str(tok))
         return ast.Quantity(float(number), unit, str(tok), self._tspan(tok))
 
-    def word(self, children):
+    def name(self, children):
         (tok,) = children
-        return ast.Word(str(tok), self._tspan(tok))
+        return ast.Name(str(tok), self._tspan(tok))
 
-    def point_ref(self, children):
-        (tok,) = children
-        return ast.PointRef(str(tok), self._tspan(tok))
+    def here(self, children):
+        return ast.Here(self._tspan(children[0]))
 
     @v_args(meta=True)
-    def tuple(self, meta, children):
-        return tuple(children), self._span(meta)
+    def sign(self, meta, children):
+        op, operand = children
+        span = self._span(meta)
+        if isinstance(operand, ast.Quantity):   # -5: a literal, as written
+            value = -operand.value if str(op) == "-" else operand.value
+            return ast.Quantity(value, operand.unit, self.text[meta.start_pos:meta.end_pos],
+                                span)
+        return ast.Unary(str(op), operand, span)
+
+    @v_args(meta=True)
+    def logical_not(self, meta, children):
+        return ast.Unary("NOT", children[1], self._span(meta))
+
+    @v_args(meta=True)
+    def _chain(self, meta, children):
+        return ast.Chain(tuple(children[0::2]), tuple(str(t).upper() for t in children[1::2]),
+                         self._span(meta))
+
+    disjunction = conjunction = comparison = sum = product = _chain
+
+    @v_args(meta=True)
+    def function(self, meta, children):
+        name, *args = children
+        return ast.Function(str(name).lower(), tuple(args), self._span(meta))
+
+    @v_args(meta=True)
+    def member(self, meta, children):
+        base, axis = children
+        return ast.Member(base, str(axis).lower(), self._span(meta), self._tspan(axis))
+
+    @v_args(meta=True)
+    def replace(self, meta, children):
+        base, axis, value = children
+        return ast.Replace(base, str(axis).lower(), value, self._span(meta), self._tspan(axis))
+
+    def tuple(self, children):
+        return tuple(children)
 
     @v_args(meta=True)
     def cartesian(self, meta, children):
-        (values, _), = children
+        (values,) = children
         return ast.CartesianLiteral(values, self._span(meta))
 
     @v_args(meta=True)
     def joints(self, meta, children):
-        _, (values, _) = children
+        _, values = children
         return ast.JointLiteral(values, self._span(meta))
+
+    # -- statements ----------------------------------------------------------------------------
+
+    def word(self, children):
+        (tok,) = children
+        return ast.Word(str(tok), self._tspan(tok))
 
     @v_args(meta=True)
     def option(self, meta, children):
@@ -113,9 +180,9 @@ class _Builder(Transformer):
         v_args(meta=True)(_setting))
 
     @v_args(meta=True)
-    def point_def(self, meta, children):
-        name, target = children
-        return ast.PointDef(str(name), target, self._span(meta), self._tspan(name))
+    def assign(self, meta, children):
+        name, value = children
+        return ast.Assign(str(name), value, self._span(meta), self._tspan(name))
 
     @v_args(meta=True)
     def _motion(self, meta, children):
@@ -130,6 +197,45 @@ class _Builder(Transformer):
     def wait(self, meta, children):
         keyword, duration = children
         return ast.Motion("WAIT", (), (), self._span(meta), duration=duration)
+
+    @v_args(meta=True)
+    def for_head(self, meta, children):
+        _, var, start, _, stop, *rest = children
+        return ast.For(str(var), start, stop, rest[1] if rest else None, self._span(meta),
+                       self._tspan(var))
+
+    @v_args(meta=True)
+    def _end(self, meta, children):
+        keyword, *var = children
+        return ast.BlockEnd(str(keyword).upper(), self._span(meta),
+                            str(var[0]) if var else None)
+
+    next_end = wend = else_part = endif = endproc = _end
+
+    @v_args(meta=True)
+    def _condition(self, meta, children):
+        return ast.Condition(str(children[0]).upper(), children[1], self._span(meta))
+
+    while_head = if_head = _condition
+
+    @v_args(meta=True)
+    def proc_head(self, meta, children):
+        _, name, *params = children
+        return ast.Proc(str(name), tuple(ast.Name(str(p), self._tspan(p)) for p in params),
+                        self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def call(self, meta, children):
+        _, name, *args = children
+        return ast.Call(str(name), tuple(args), self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def _file(self, meta, children):
+        keyword, path = children
+        return ast.FileStatement(str(keyword).upper(), str(path)[1:-1], self._span(meta),
+                                 self._tspan(path))
+
+    include = points = _file
 
     def program(self, children):
         return Tree("program", children)
@@ -149,14 +255,21 @@ def _first_word(line: str) -> tuple[str, int] | None:
     return (m.group(1), m.start(1) + 1) if m else None
 
 
+#: The statements whose expressions are targets (points); the others take numbers.
+_TARGET_STATEMENTS = (*MOTIONS, "START")
+_OPERAND = {"QUANTITY", "NAME", "LPAR", "J", "HERE", "FUNCTION", "ADDOP"}
+
+
 def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
     """What the parser wanted, in the words of the statement being written."""
     if inside_point and expected & {"RPAR", "COMMA"}:
         return "',' or ')'"
-    if "QUANTITY" in expected and not expected & {"NAME", "LPAR", "J"}:
-        return "a number"
-    if expected & {"NAME", "LPAR", "J"}:
-        return TARGET_FORMS
+    if expected & _OPERAND:
+        if statement in _TARGET_STATEMENTS:
+            return TARGET_FORMS
+        if statement in STATEMENTS or statement is None:
+            return "a number"
+        return "a number or a point"
     if statement in MOTIONS:
         return "an option (" + ", ".join(o + "=" for o in OPTIONS) + ") or the end of the line"
     if statement == "SPEED":
@@ -178,6 +291,10 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     """One syntax error of one line, as a named kind of mistake."""
     first = _first_word(line)
     statement = first[0].upper() if first else None
+    slashes = line.find("//")
+    if slashes >= 0 and (error.column if isinstance(error.column, int) else len(line)) > slashes:
+        return Diagnostic("unexpected character '/'", Span.point(number, slashes + 1),
+                          "comments start with # or ;")
     if isinstance(error, UnexpectedCharacters):
         col = error.column
         char = line[col - 1] if 0 < col <= len(line) else "?"

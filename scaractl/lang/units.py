@@ -2,6 +2,9 @@
 
 Internal units are mm, deg, s, mm/s, mm/s^2, mm/s^3 and shares (0..1). A bare number
 takes the unit its place expects; a unit of another kind is an error.
+
+Expressions multiply and divide units, so every value carries its dimension: the powers of
+length, angle, time and share (``%``) in it, e.g. ``(1, 0, -1, 0)`` for mm/s.
 """
 
 from __future__ import annotations
@@ -9,6 +12,43 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+
+
+#: A dimension: the powers of (length, angle, time, share).
+Dim = tuple[int, int, int, int]
+BARE: Dim = (0, 0, 0, 0)
+_BASES = ("mm", "deg", "s", "%")
+
+#: Each unit a number may carry: its factor to the internal unit and its dimension.
+UNITS: dict[str, tuple[float, Dim]] = {
+    "mm": (1.0, (1, 0, 0, 0)),
+    "deg": (1.0, (0, 1, 0, 0)),
+    "rad": (180.0 / math.pi, (0, 1, 0, 0)),
+    "s": (1.0, (0, 0, 1, 0)),
+    "ms": (1e-3, (0, 0, 1, 0)),
+    "mm/s": (1.0, (1, 0, -1, 0)),
+    "mm/s^2": (1.0, (1, 0, -2, 0)),
+    "mm/s^3": (1.0, (1, 0, -3, 0)),
+    "deg/s": (1.0, (0, 1, -1, 0)),
+    "%": (0.01, (0, 0, 0, 1)),
+}
+_NAMES = {dim: unit for unit, (factor, dim) in UNITS.items() if factor == 1.0 or unit == "%"}
+
+
+def dim_text(dim: Dim) -> str:
+    """The unit of a dimension as a program writes it: ``mm/s^2``, ``mm^2``, ``1/s``; bare: ``''``."""
+    if dim in _NAMES:
+        return _NAMES[dim]
+    if dim == BARE:
+        return ""
+    up = [b + (f"^{p}" if p > 1 else "") for b, p in zip(_BASES, dim) if p > 0]
+    down = [b + (f"^{-p}" if p < -1 else "") for b, p in zip(_BASES, dim) if p < 0]
+    return "*".join(up or ["1"]) + "".join("/" + d for d in down)
+
+
+def bare_factor(dim: Dim) -> float:
+    """What a bare number is multiplied by to take the unit of ``dim`` (a share: 0.01)."""
+    return 0.01 if dim == (0, 0, 0, 1) else 1.0
 
 
 @dataclass(frozen=True)
@@ -22,6 +62,10 @@ class Kind:
     factors: dict[str, float]
     largest: float = math.inf
     smallest: float = 0.0
+
+    @property
+    def dim(self) -> Dim:
+        return UNITS[self.default][1]
 
     def accepts(self) -> str:
         return ", ".join(self.factors)

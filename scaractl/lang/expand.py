@@ -1,0 +1,437 @@
+"""The expansion pass: a structured program -> the flat tuple of moves the planner gets.
+
+Control flow is resolved here, at compile time: FOR and WHILE loops run, IF takes its branch,
+CALL runs its PROC, INCLUDE runs the included file's statements, POINTS defines its points.
+Each move keeps the span of its statement (in its own file). An error inside a loop or a call
+names the statement and the chain that led there ("..., in FOR i = 3 (line 4), CALL pick(2)
+(line 9)"); the same error in many iterations is reported once, with the count.
+
+Bounds: at most :data:`MAX_EXPANDED` statements run inside loops and calls, a WHILE at most
+:data:`MAX_WHILE` times, blocks and calls nest at most :data:`MAX_NESTING` deep; recursion is
+refused before anything runs.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+
+from scaractl.errors import Diagnostic, ProgramError
+from scaractl.kinematics.robot import Robot
+from scaractl.lang import ast
+from scaractl.lang import units as u
+from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr
+from scaractl.lang.files import SourceFile, Unit
+from scaractl.lang.moves import Pose, Program
+from scaractl.lang.semantics import Resolver
+from scaractl.lang.structure import Branch, Loop, Procedure, WhileLoop
+from scaractl.lang.values import Measured, Number, Point, Problem, kind_name
+
+MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
+MAX_WHILE = 100_000         # iterations of one WHILE
+MAX_NESTING = 64            # blocks and calls inside each other, at run time
+
+
+class _Runaway(Exception):
+    """The expansion stopped at its bound; the diagnostic is recorded."""
+
+
+class Scope:
+    """The names a statement sees: its PROC call's own (parameters and what the PROC
+    assigns), then the program's. ``env`` of the compiled expressions."""
+
+    __slots__ = ("names", "parent", "expander")
+
+    def __init__(self, names: dict, parent: "Scope | None", expander: "Expander") -> None:
+        self.names, self.parent, self.expander = names, parent, expander
+
+    def lookup(self, node: ast.Name, target: bool):
+        key = node.name.upper()
+        value = self.names.get(key)
+        if value is None and self.parent is not None:
+            value = self.parent.names.get(key)
+        if value is None:
+            raise self.expander.unknown(node, target, self)
+        return value
+
+    @property
+    def here(self) -> Point:
+        return self.expander.here
+
+
+def _walk(body):
+    """Every statement of a body, blocks' heads and insides included."""
+    for node in body:
+        if isinstance(node, Loop | WhileLoop | Procedure):
+            yield node.head
+            yield from _walk(node.body)
+        elif isinstance(node, Branch):
+            yield node.head
+            yield from _walk(node.then)
+            yield from _walk(node.otherwise)
+        else:
+            yield node
+
+
+def _units(unit: Unit):
+    """The unit and every unit it INCLUDEs, once each."""
+    seen, todo = set(), [unit]
+    while todo:
+        current = todo.pop()
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
+        yield current
+        todo.extend(current.included.values())
+
+
+class Expander:
+    def __init__(self, robot: Robot, main: Unit) -> None:
+        self.robot = robot
+        self.main = main
+        self.resolver = Resolver(robot)
+        self.scope = Scope({}, None, self)
+        self.display: dict[str, str] = {}            # name as first written
+        self.defined_line: dict[str, int] = {}
+        self.points: dict[str, Pose] = {}
+        self.later: dict[str, int] = {}
+        self.procs: dict[str, tuple[Procedure, SourceFile, Unit]] = {}
+        self.frames: list[tuple[str, object, SourceFile]] = []
+        self.found: dict[tuple, list] = {}
+        self.expanded = 0
+        self.depth = 0                               # inside blocks and calls
+        self.here = Point("joint", tuple(robot.home))
+        self.compiled: dict[int, object] = {}
+
+    # -- diagnostics -----------------------------------------------------------------------
+
+    def report(self, problem: Problem, file: SourceFile) -> None:
+        chain = []
+        for text, span, where in self.frames:
+            place = f"line {span.line}" if where is file else f"{where.where()}:{span.line}"
+            chain.append(f"{text} ({place})")
+        for d in problem.diagnostics:
+            source = d.span.source if d.span is not None else None
+            key = (id(source), d.span, d.message)
+            if key in self.found:
+                self.found[key][1] += 1
+                continue
+            message = d.message + (", in " + ", ".join(chain) if chain else "")
+            self.found[key] = [Diagnostic(message, d.span, d.hint), 0]
+
+    def diagnostics(self) -> list[Diagnostic]:
+        out = []
+        for d, more in self.found.values():
+            if more:
+                d = Diagnostic(f"{d.message} (and {more} more time{'s' if more > 1 else ''})",
+                               d.span, d.hint)
+            out.append(d)
+        return out
+
+    def unknown(self, node: ast.Name, target: bool, scope: Scope) -> Problem:
+        key = node.name.upper()
+        if key in ("INF", "INFINITY", "NAN"):
+            return Problem.at(node.span, f"non-finite number {node.name!r}", "write a finite number")
+        names = dict(self.scope.names)
+        if scope.parent is not None:
+            names.update(scope.names)
+        if target:
+            known = [k for k, v in names.items() if type(v) is Point]
+            message = f"unknown point '{node.name}'"
+        else:
+            known = list(names)
+            message = f"unknown name '{node.name}'"
+        shown = [self.display.get(k, k) for k in known]
+        close = difflib.get_close_matches(key, known, n=1, cutoff=0.5)
+        if key in self.later:
+            hint = f"{node.name} is defined later, at line {self.later[key]}"
+        else:
+            hint = f"did you mean {self.display.get(close[0], close[0])}?" if close else None
+        return Problem.at(node.span, f"{message} (defined: {', '.join(shown) or 'none'})", hint)
+
+    # -- evaluation --------------------------------------------------------------------------
+
+    def fn(self, node, file: SourceFile, target: bool = False):
+        f = self.compiled.get(id(node))
+        if f is None:
+            f = self.compiled[id(node)] = compile_expr(node, file, target)
+        return f
+
+    def measure(self, node, file: SourceFile, scope: Scope) -> Measured:
+        value = self.fn(node, file)(scope)
+        if type(value) is not Number:
+            raise Problem.at(node.span, f"expected a number, got {kind_name(value)} "
+                             f"'{file.text_of(node.span)}'")
+        return Measured(value, node, file)
+
+    def pose(self, node, file: SourceFile, scope: Scope) -> Pose:
+        value = self.fn(node, file, True)(scope)
+        if type(value) is not Point:
+            raise Problem.at(node.span, f"a target must be a point, got a number "
+                             f"'{file.text_of(node.span)}'",
+                             "a point name, (x, y, z, phi), J(j1, j2, j3, j4) or an expression "
+                             "of points")
+        name = None
+        if isinstance(node, ast.Name):
+            name = self.display.get(node.name.upper(), node.name)
+        return Pose(value.frame, value.values, node.span, name)
+
+    # -- the pass ----------------------------------------------------------------------------
+
+    def run(self) -> Program:
+        self.prepare()
+        if not self.found:
+            try:
+                self.body(self.main.body, self.main, self.scope)
+            except _Runaway:
+                pass
+        if self.found:
+            raise ProgramError(self.diagnostics())
+        r = self.resolver
+        home = Pose("joint", self.robot.home, None, "home")
+        changes = sorted(r.changes, key=lambda c: c.time)
+        return Program(tuple(r.moves), tuple(changes), r.start or home, r.modal.cycle,
+                       {p.name: p for p in self.points.values()})
+
+    def prepare(self) -> None:
+        """Before anything runs: every PROC of every file, the CALLs checked against them
+        (unknown, wrong count, recursion), the lines where names are first assigned."""
+        units = list(_units(self.main))
+        for unit in units:
+            for node in unit.body:
+                if isinstance(node, Procedure):
+                    key = node.head.name.upper()
+                    if key in self.procs:
+                        first, where, _ = self.procs[key]
+                        self.report(Problem.at(node.head.name_span, f"PROC {node.head.name} is "
+                                               "already defined", f"first at {where.where()}:"
+                                               f"{first.head.span.line}"), unit.file)
+                    else:
+                        self.procs[key] = (node, unit.file, unit)
+            for st in _walk(unit.body):
+                if isinstance(st, ast.Assign) and unit is self.main:
+                    self.later.setdefault(st.name.upper(), st.span.line)
+        for unit in units:
+            for st in _walk(unit.body):
+                if isinstance(st, ast.Call):
+                    self.check_call(st, unit.file)
+        self.check_recursion()
+
+    def check_call(self, st: ast.Call, file: SourceFile) -> None:
+        key = st.name.upper()
+        if key not in self.procs:
+            names = ", ".join(p.head.name for p, _, _ in self.procs.values()) or "none"
+            close = difflib.get_close_matches(key, list(self.procs), n=1, cutoff=0.5)
+            self.report(Problem.at(st.name_span, f"unknown PROC '{st.name}' (defined: {names})",
+                                   f"did you mean {self.procs[close[0]][0].head.name}?"
+                                   if close else None), file)
+            return
+        proc = self.procs[key][0].head
+        if len(st.args) != len(proc.params):
+            params = ", ".join(p.name for p in proc.params)
+            self.report(Problem.at(st.span, f"PROC {proc.name} takes {len(proc.params)} "
+                                   f"value{'s' if len(proc.params) != 1 else ''} ({params}), got "
+                                   f"{len(st.args)}", f"PROC {proc.name} is at line "
+                                   f"{proc.span.line}"), file)
+
+    def check_recursion(self) -> None:
+        calls = {key: [st for st in _walk(proc.body) if isinstance(st, ast.Call)
+                       and st.name.upper() in self.procs]
+                 for key, (proc, _, _) in self.procs.items()}
+        state: dict[str, int] = {}                   # 1: on the path, 2: done
+
+        def visit(key: str, path: list[str]) -> None:
+            state[key] = 1
+            for st in calls[key]:
+                callee = st.name.upper()
+                if state.get(callee) == 1:
+                    names = [self.procs[k][0].head.name for k in path[path.index(callee):]]
+                    chain = " -> ".join([*names, self.procs[callee][0].head.name])
+                    self.report(Problem.at(st.span, f"recursion: {chain}",
+                                           "a PROC may not call itself, even through others "
+                                           "(loops repeat; calls do not)"), self.procs[key][1])
+                elif callee not in state:
+                    visit(callee, [*path, callee])
+            state[key] = 2
+
+        for key in self.procs:
+            if key not in state:
+                visit(key, [key])
+
+    def tick(self, st, file: SourceFile) -> None:
+        if self.depth:
+            self.expanded += 1
+            if self.expanded > MAX_EXPANDED:
+                self.report(Problem.at(st.span, f"the program runs more than {MAX_EXPANDED:,} "
+                                       "statements in its loops and calls",
+                                       "a loop runs too often, or loops nest too deep"), file)
+                raise _Runaway()
+
+    def body(self, body, unit: Unit, scope: Scope) -> None:
+        file = unit.file
+        for node in body:
+            self.tick(node, file)
+            try:
+                kind = type(node)
+                if kind is ast.Motion:
+                    move = self.resolver.motion(node, lambda e: self.measure(e, file, scope),
+                                                lambda e: self.pose(e, file, scope), node.span)
+                    if move.targets:
+                        t = move.targets[-1]
+                        self.here = Point(t.frame, t.values)
+                elif kind is ast.Assign:
+                    self.assign(node, self.fn(node.value, file)(scope), scope, file)
+                elif kind is ast.Setting:
+                    self.resolver.setting(node, lambda e: self.measure(e, file, scope),
+                                          lambda e: self.pose(e, file, scope))
+                    if node.name == "START" and self.resolver.start is not None:
+                        self.here = Point(self.resolver.start.frame, self.resolver.start.values)
+                elif kind is Procedure:
+                    continue
+                else:
+                    self.nested(node, unit, scope)
+            except Problem as problem:
+                self.report(problem, file)
+
+    def nested(self, node, unit: Unit, scope: Scope) -> None:
+        """A block, a CALL, an INCLUDE or a POINTS: runs with one more level of nesting."""
+        file = unit.file
+        if self.depth >= MAX_NESTING:
+            raise Problem.at(node.span if hasattr(node, "span") else node.head.span,
+                             f"blocks and calls nest more than {MAX_NESTING} deep here")
+        self.depth += isinstance(node, (Loop, WhileLoop, Branch, ast.Call))
+        try:
+            if isinstance(node, Loop):
+                self.loop(node, unit, scope)
+            elif isinstance(node, WhileLoop):
+                self.while_loop(node, unit, scope)
+            elif isinstance(node, Branch):
+                cond = self.condition(node.head.cond, file)
+                self.body(node.then if cond(scope) else node.otherwise, unit, scope)
+            elif isinstance(node, ast.Call):
+                self.call(node, unit, scope)
+            elif node.keyword == "INCLUDE":
+                included = unit.included.get(id(node))
+                if included is not None:
+                    self.frames.append((f"INCLUDE {node.path!r}", node.span, file))
+                    try:
+                        self.body(included.body, included, scope)
+                    finally:
+                        self.frames.pop()
+            else:
+                points = unit.points.get(id(node))
+                if points is not None:
+                    self.body(points.body, points, scope)
+        finally:
+            self.depth -= isinstance(node, (Loop, WhileLoop, Branch, ast.Call))
+
+    def condition(self, node, file: SourceFile):
+        f = self.compiled.get(id(node))
+        if f is None:
+            f = self.compiled[id(node)] = compile_condition(node, file)
+        return f
+
+    def assign(self, st: ast.Assign, value, scope: Scope, file: SourceFile) -> None:
+        key = st.name.upper()
+        if key.lower() in FUNCTIONS:
+            raise Problem.at(st.name_span, f"'{st.name}' is a function; choose another name")
+        old = scope.names.get(key)
+        if old is not None:
+            if type(old) is not type(value):
+                raise Problem.at(st.name_span, f"'{st.name}' is {kind_name(old)}; it cannot "
+                                 f"become {kind_name(value)}", "give the new value its own name")
+            if not self.depth and scope.parent is None:
+                what = "point" if type(value) is Point else "name"
+                raise Problem.at(st.name_span, f"{what} '{st.name}' is already defined",
+                                 f"first defined at line {self.defined_line.get(key, '?')} (a "
+                                 "name changes only inside FOR, WHILE, IF and PROC bodies)")
+        scope.names[key] = value
+        if scope.parent is None:
+            if key not in self.display:
+                self.display[key] = st.name
+                self.defined_line[key] = st.span.line
+            if type(value) is Point:
+                self.points[key] = Pose(value.frame, value.values, st.span, self.display[key])
+
+    def numbers(self, nodes, file: SourceFile, scope: Scope, what: str):
+        """Numbers of one unit (bare ones take it), for FOR's bounds: (values, dim)."""
+        got = []
+        for node in nodes:
+            q = self.measure(node, file, scope)
+            if not math.isfinite(q.value):
+                raise Problem.at(q.span, f"{what} must be a finite number, got {q.text!r}")
+            got.append(q)
+        dim = next((q.dim for q in got if q.dim != u.BARE), u.BARE)
+        for q in got:
+            if q.dim not in (u.BARE, dim):
+                raise Problem.at(q.span, f"{what}: the bounds and the STEP need one unit, got "
+                                 f"{u.dim_text(dim)} and {u.dim_text(q.dim)}")
+        return [q.value if q.dim == dim else q.value * u.bare_factor(dim) for q in got], dim
+
+    def loop(self, node: Loop, unit: Unit, scope: Scope) -> None:
+        head, file = node.head, unit.file
+        parts = [head.start, head.stop] + ([head.step] if head.step is not None else [])
+        values, dim = self.numbers(parts, file, scope, f"FOR {head.var}")
+        start, stop = values[0], values[1]
+        step = values[2] if len(values) > 2 else u.bare_factor(dim)
+        if step == 0:
+            raise Problem.at(head.step.span, "STEP 0 never ends the loop")
+        runs = (stop - start) / step
+        if not math.isfinite(runs) or runs + 1 > MAX_EXPANDED:
+            raise Problem.at(head.span, f"FOR {head.var} would run {runs + 1:.6g} times, more "
+                             f"than the {MAX_EXPANDED:,} statements loops may run")
+        count = max(0, math.floor(runs + 1e-9) + 1)
+        key = head.var.upper()
+        if key.lower() in FUNCTIONS:
+            raise Problem.at(head.var_span, f"'{head.var}' is a function; choose another name")
+        old = scope.names.get(key)
+        if old is not None and type(old) is not Number:
+            raise Problem.at(head.var_span, f"'{head.var}' is {kind_name(old)}; a FOR counts "
+                             "with a number")
+        for k in range(count):
+            self.tick(head, file)
+            value = Number(start + k * step, dim)
+            scope.names[key] = value
+            if scope.parent is None and key not in self.display:
+                self.display[key], self.defined_line[key] = head.var, head.span.line
+            self.frames.append((f"FOR {head.var} = {value.describe()}", head.span, file))
+            try:
+                self.body(node.body, unit, scope)
+            finally:
+                self.frames.pop()
+
+    def while_loop(self, node: WhileLoop, unit: Unit, scope: Scope) -> None:
+        head, file = node.head, unit.file
+        cond = self.condition(head.cond, file)
+        runs = 0
+        while cond(scope):
+            runs += 1
+            if runs > MAX_WHILE:
+                raise Problem.at(head.span, f"WHILE ran {MAX_WHILE:,} times and its condition "
+                                 "is still true", "a WHILE must end: does its body change "
+                                 "what the condition tests?")
+            self.tick(head, file)
+            self.frames.append((f"WHILE pass {runs}", head.span, file))
+            try:
+                self.body(node.body, unit, scope)
+            finally:
+                self.frames.pop()
+
+    def call(self, st: ast.Call, unit: Unit, scope: Scope) -> None:
+        proc, _, proc_unit = self.procs[st.name.upper()]   # prepare() checked name and count
+        file = unit.file
+        args = [self.fn(a, file)(scope) for a in st.args]
+        names = {p.name.upper(): v for p, v in zip(proc.head.params, args)}
+        shown = ", ".join(v.describe() if type(v) is Number else file.text_of(a.span)
+                          for v, a in zip(args, st.args))
+        self.frames.append((f"CALL {proc.head.name}({shown})", st.span, file))
+        try:
+            self.body(proc.body, proc_unit, Scope(names, self.scope, self))
+        finally:
+            self.frames.pop()
+
+
+def expand(unit: Unit, robot: Robot) -> Program:
+    """Run the program of ``unit`` at compile time. Raises :class:`ProgramError` with every
+    problem found (each once, with how often it recurred)."""
+    return Expander(robot, unit).run()

@@ -1,0 +1,159 @@
+"""A program's files: the program, the files it INCLUDEs and its POINTS files, each parsed and
+structured once.
+
+INCLUDE and POINTS name a file relative to the file that names them. A program that was not
+read from a file (text given directly, a queue of the online interpolator) has no directory:
+there both are errors unless the caller names a ``base`` directory. Include cycles, a chain
+deeper than :data:`MAX_INCLUDE_DEPTH` and more than :data:`MAX_FILES` files are refused.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
+from scaractl.lang import ast
+from scaractl.lang.structure import structure
+from scaractl.lang.values import Problem
+
+MAX_INCLUDE_DEPTH = 16
+MAX_FILES = 256
+
+
+@dataclass
+class SourceFile:
+    """One file's text; ``source`` is None for the program's own file (its spans carry none)."""
+
+    path: str | None
+    text: str
+    source: Source | None = None
+    _lines: list[str] | None = field(default=None, repr=False)
+
+    def text_of(self, span: Span) -> str:
+        """The source text of ``span`` (to the end of its first line if it runs on)."""
+        if self._lines is None:
+            self._lines = self.text.splitlines()
+        if not 0 < span.line <= len(self._lines):
+            return "?"
+        line = self._lines[span.line - 1]
+        end = span.end_column - 1 if span.end_line == span.line else len(line)
+        return line[span.column - 1:end]
+
+    def where(self) -> str:
+        return self.path or "<program>"
+
+
+@dataclass
+class Unit:
+    """A parsed, structured file and the files its top-level INCLUDE / POINTS name
+    (by ``id`` of the statement)."""
+
+    file: SourceFile
+    body: tuple
+    included: dict[int, "Unit"] = field(default_factory=dict)
+    points: dict[int, "Unit"] = field(default_factory=dict)
+
+
+def is_file_path(path) -> bool:
+    return path is not None and not str(path).startswith("<") and str(path) != "-"
+
+
+def load_units(text: str, path, base: Path | None) -> Unit:
+    """The program ``text`` (read from ``path``) and every file it names, recursively.
+    Raises :class:`ProgramError` with every problem of every file."""
+    loader = _Loader()
+    main = SourceFile(str(path) if path is not None else None, text)
+    unit = loader.unit(main, base, ())
+    if loader.diagnostics:
+        raise ProgramError(loader.diagnostics)
+    return unit
+
+
+def _parse_unit(file: SourceFile) -> tuple:
+    from scaractl.lang.parser import parse   # the parser imports this package's siblings
+
+    return structure(parse(file.text, file.source).statements)
+
+
+class _Loader:
+    def __init__(self) -> None:
+        self.diagnostics: list[Diagnostic] = []
+        self.cache: dict[str, SourceFile] = {}
+
+    def unit(self, file: SourceFile, base: Path | None, chain: tuple[str, ...]) -> Unit:
+        try:
+            body = _parse_unit(file)
+        except (ProgramError, Problem) as error:
+            self.diagnostics += error.diagnostics
+            return Unit(file, ())
+        unit = Unit(file, body)
+        for st in body:
+            if isinstance(st, ast.FileStatement):
+                child = self.named(st, file, base, chain)
+                if child is not None:
+                    (unit.included if st.keyword == "INCLUDE" else unit.points)[id(st)] = child
+        return unit
+
+    def named(self, st: ast.FileStatement, file: SourceFile, base: Path | None,
+              chain: tuple[str, ...]) -> Unit | None:
+        def fail(message: str, hint: str | None = None) -> None:
+            self.diagnostics.append(Diagnostic(message, st.path_span, hint))
+
+        if base is None:
+            return fail(f"{st.keyword} needs the program's own file to find {st.path!r} (this "
+                        "program was not read from a file)",
+                        "run the program from its file")
+        if not st.path:
+            return fail(f"{st.keyword} needs a file name")
+        target = base / st.path
+        key = os.path.realpath(target)
+        if st.keyword == "INCLUDE" and key in chain:
+            names = " -> ".join(os.path.basename(c) for c in (*chain, key))
+            return fail(f"INCLUDE cycle: {names}", "a file may not include itself, even through "
+                        "others")
+        if len(chain) >= MAX_INCLUDE_DEPTH:
+            return fail(f"INCLUDE nests more than {MAX_INCLUDE_DEPTH} files deep")
+        child = self.cache.get(key)
+        if child is None:
+            if len(self.cache) >= MAX_FILES:
+                return fail(f"a program may read at most {MAX_FILES} files")
+            from scaractl.lang import decode, read_limited
+
+            try:
+                text = decode(read_limited(target))
+            except FileAccessError as error:
+                return fail(f"{st.keyword} file {st.path!r}: {error}")
+            except ProgramError as error:
+                d = error.diagnostics[0]
+                return fail(f"{st.keyword} file {st.path!r}, line {d.span.line}: {d.message}")
+            shown = os.path.relpath(target) if not os.path.isabs(st.path) else st.path
+            child = SourceFile(shown, text, Source(shown, text))
+            self.cache[key] = child
+        if st.keyword == "POINTS":
+            return Unit(child, _points_of(child, self.diagnostics))
+        return self.unit(child, target.parent, (*chain, key))
+
+
+def _points_of(file: SourceFile, diagnostics: list[Diagnostic]) -> tuple:
+    """The point definitions of a points file: ``NAME = (x, y, z, phi)`` or ``NAME = J(...)``,
+    one a line, numbers only."""
+    try:
+        from scaractl.lang.parser import parse
+
+        statements = parse(file.text, file.source).statements
+    except ProgramError as error:
+        diagnostics += error.diagnostics
+        return ()
+    good = []
+    for st in statements:
+        literal = isinstance(st, ast.Assign) and isinstance(
+            st.value, (ast.CartesianLiteral, ast.JointLiteral))
+        if literal and all(isinstance(v, ast.Quantity) for v in st.value.values):
+            good.append(st)
+        else:
+            diagnostics.append(Diagnostic(
+                "a points file holds named points, one a line", st.span,
+                "write NAME = (x, y, z, phi) or NAME = J(j1, j2, j3, j4), with numbers"))
+    return tuple(good)
