@@ -112,7 +112,7 @@ class Expander:
             chain.append(f"{text} ({place})")
         for d in problem.diagnostics:
             source = d.span.source if d.span is not None else None
-            key = (id(source), d.span, d.message)
+            key = (id(source), d.span)     # the same place in another iteration or call
             if key in self.found:
                 self.found[key][1] += 1
                 continue

@@ -37,6 +37,40 @@ def compile_expr(node: ast.Expr, source, target: bool = False):
     return _Compiler(source).compile(node, target)
 
 
+def _constant(node) -> bool:
+    """Whether ``node`` names nothing (no name, no Here): its value never changes."""
+    if isinstance(node, (ast.Name, ast.Here)):
+        return False
+    if isinstance(node, ast.Quantity):
+        return True
+    for child in (getattr(node, "values", None) or getattr(node, "operands", None)
+                  or getattr(node, "args", None) or ()):
+        if not _constant(child):
+            return False
+    for name in ("operand", "base", "value"):
+        child = getattr(node, name, None)
+        if child is not None and not isinstance(child, (float, int)) and not _constant(child):
+            return False
+    return True
+
+
+def _once(f):
+    """``f`` computed at its first call and remembered (its value, or its problem)."""
+    memo: list = []
+
+    def g(env):
+        if not memo:
+            try:
+                memo.append((f(env), None))
+            except Problem as problem:
+                memo.append((None, problem))
+        value, problem = memo[0]
+        if problem is not None:
+            raise problem
+        return value
+    return g
+
+
 def _finite(x: float, node, source) -> float:
     if not math.isfinite(x):
         raise Problem.at(node.span, f"'{source.text_of(node.span)}' is not a finite number "
@@ -53,7 +87,10 @@ class _Compiler:
 
     def compile(self, node, target: bool = False):
         method = getattr(self, "c_" + type(node).__name__)
-        return method(node, target) if isinstance(node, ast.Name) else method(node)
+        if isinstance(node, ast.Name):
+            return method(node, target)
+        f = method(node)
+        return _once(f) if _constant(node) else f
 
     def number(self, node, what: str):
         """A sub-expression that must be a number: ``f(env) -> Number``."""
@@ -108,10 +145,15 @@ class _Compiler:
         parts = [(self.number(v, axis), v, kind, axis) for v, (axis, kind) in zip(node.values, axes)]
 
         def f(env):
-            return Point(frame, tuple(gather(*(
-                (lambda p=p, v=v, kind=kind, axis=axis:
-                 in_kind(Measured(p(env), v, source), kind, axis))
-                for p, v, kind, axis in parts))))
+            values, found = [], None
+            for p, v, kind, axis in parts:
+                try:
+                    values.append(in_kind(Measured(p(env), v, source), kind, axis))
+                except Problem as problem:   # every coordinate's problem, not only the first
+                    found = (found or []) + problem.diagnostics
+            if found:
+                raise Problem(found)
+            return Point(frame, tuple(values))
         return f
 
     def c_CartesianLiteral(self, node):

@@ -126,11 +126,16 @@ class _Builder(Transformer):
         return ast.Unary("NOT", children[1], self._span(meta))
 
     @v_args(meta=True)
-    def _chain(self, meta, children):
-        return ast.Chain(tuple(children[0::2]), tuple(str(t).upper() for t in children[1::2]),
-                         self._span(meta))
+    def expr(self, meta, children):
+        """Operands and operators, grouped by precedence (lowest first: OR, AND, comparisons,
+        + -, * /); each group a flat :class:`~scaractl.lang.ast.Chain`."""
+        operands = children[0::2]
+        ops = [str(t).upper() for t in children[1::2]]
+        return _group(operands, ops, 0, self.source)
 
-    disjunction = conjunction = comparison = sum = product = _chain
+    @v_args(meta=True)
+    def parenthesized(self, meta, children):
+        return replace(children[0], span=self._span(meta))   # its text: with the parentheses
 
     @v_args(meta=True)
     def function(self, meta, children):
@@ -241,6 +246,24 @@ class _Builder(Transformer):
         return Tree("program", children)
 
     line = program
+
+
+_LEVELS = ({"OR"}, {"AND"}, {"<>", "<=", ">=", "<", ">", "==", "="}, {"+", "-"}, {"*", "/"})
+
+
+def _group(operands: list, ops: list[str], level: int, source):
+    if not ops:
+        return operands[0]
+    cut = [k for k, op in enumerate(ops) if op in _LEVELS[level]]
+    if not cut:
+        return _group(operands, ops, level + 1, source)
+    parts, start = [], 0
+    for k in [*cut, len(ops)]:
+        parts.append(_group(operands[start:k + 1], ops[start:k], level + 1, source))
+        start = k + 1
+    first, last = parts[0].span, parts[-1].span
+    span = Span(first.line, first.column, last.end_line, last.end_column, source)
+    return ast.Chain(tuple(parts), tuple(ops[k] for k in cut), span)
 
 
 # -- syntax errors, named by kind ------------------------------------------------------------
