@@ -123,7 +123,7 @@ def in_kind(m: Measured, kind: u.Kind, what: str) -> float:
     else:
         raise Problem.at(m.span, f"{what} is a {kind.name}: unit '{m.unit}' does not fit",
                          f"{what} accepts {kind.accepts()} (a bare number is {kind.default})")
-    if not math.isfinite(m.value):
+    if not math.isfinite(m.node.value if m.literal else m.value):   # as written: 1e999
         raise Problem.at(m.span, f"{what} must be a finite number, got {m.text!r}")
     if not abs(v) <= kind.largest:
         raise Problem.at(m.span, f"{written(what, m.text)} is beyond any arm: allowed "
