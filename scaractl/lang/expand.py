@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import Robot
@@ -102,13 +103,15 @@ class Expander:
         self.depth = 0                               # inside blocks and calls
         self.here = Point("joint", tuple(robot.home))
         self.compiled: dict[int, object] = {}
+        self.refused: set[int] = set()               # CALLs found wrong before the run
 
     # -- diagnostics -----------------------------------------------------------------------
 
     def report(self, problem: Problem, file: SourceFile) -> None:
         chain = []
         for text, span, where in self.frames:
-            place = f"line {span.line}" if where is file else f"{where.where()}:{span.line}"
+            place = (f"line {span.line}" if where is file
+                     else f"{os.path.basename(where.where())}:{span.line}")
             chain.append(f"{text} ({place})")
         for d in problem.diagnostics:
             source = d.span.source if d.span is not None else None
@@ -180,11 +183,10 @@ class Expander:
 
     def run(self) -> Program:
         self.prepare()
-        if not self.found:
-            try:
-                self.body(self.main.body, self.main, self.scope)
-            except _Runaway:
-                pass
+        try:
+            self.body(self.main.body, self.main, self.scope)
+        except _Runaway:
+            pass
         if self.found:
             raise ProgramError(self.diagnostics())
         r = self.resolver
@@ -225,6 +227,7 @@ class Expander:
             self.report(Problem.at(st.name_span, f"unknown PROC '{st.name}' (defined: {names})",
                                    f"did you mean {self.procs[close[0]][0].head.name}?"
                                    if close else None), file)
+            self.refused.add(id(st))
             return
         proc = self.procs[key][0].head
         if len(st.args) != len(proc.params):
@@ -233,6 +236,7 @@ class Expander:
                                    f"value{'s' if len(proc.params) != 1 else ''} ({params}), got "
                                    f"{len(st.args)}", f"PROC {proc.name} is at line "
                                    f"{proc.span.line}"), file)
+            self.refused.add(id(st))
 
     def check_recursion(self) -> None:
         calls = {key: [st for st in _walk(proc.body) if isinstance(st, ast.Call)
@@ -250,6 +254,7 @@ class Expander:
                     self.report(Problem.at(st.span, f"recursion: {chain}",
                                            "a PROC may not call itself, even through others "
                                            "(loops repeat; calls do not)"), self.procs[key][1])
+                    self.refused.add(id(st))
                 elif callee not in state:
                     visit(callee, [*path, callee])
             state[key] = 2
@@ -418,6 +423,8 @@ class Expander:
                 self.frames.pop()
 
     def call(self, st: ast.Call, unit: Unit, scope: Scope) -> None:
+        if id(st) in self.refused:                   # reported already
+            return
         proc, _, proc_unit = self.procs[st.name.upper()]   # prepare() checked name and count
         file = unit.file
         args = [self.fn(a, file)(scope) for a in st.args]

@@ -128,7 +128,7 @@ class _Loader:
             except ProgramError as error:
                 d = error.diagnostics[0]
                 return fail(f"{st.keyword} file {st.path!r}, line {d.span.line}: {d.message}")
-            shown = os.path.relpath(target) if not os.path.isabs(st.path) else st.path
+            shown = os.path.normpath(target)       # as the program's own path is shown
             child = SourceFile(shown, text, Source(shown, text))
             self.cache[key] = child
         if st.keyword == "POINTS":

@@ -104,10 +104,9 @@ def structure(statements) -> tuple:
                 found.append(Diagnostic(f"PROC {st.name} inside {_title(stack[-1].head)} (line "
                                         f"{stack[-1].head.span.line}): a PROC is defined at the "
                                         "top level of a file", st.span))
-            elif len(stack) >= MAX_DEPTH:
+            elif len(stack) == MAX_DEPTH:     # once, where the depth is crossed
                 found.append(Diagnostic(f"blocks nest more than {MAX_DEPTH} deep here", st.span,
                                         "move the inner part into a PROC"))
-                continue
             stack.append(_Open(st))
             continue
         if isinstance(st, ast.FileStatement) and stack:
