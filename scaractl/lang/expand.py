@@ -33,6 +33,13 @@ MAX_WHILE = 100_000         # iterations of one WHILE
 MAX_NESTING = 64            # blocks and calls inside each other, at run time
 
 
+def _place(span) -> str:
+    """``line 3`` in the program's own file, ``cell.pts:2`` in another."""
+    if span.source is None:
+        return f"line {span.line}"
+    return f"{os.path.basename(span.source.path or '?')}:{span.line}"
+
+
 class _Runaway(Exception):
     """The expansion stopped at its bound; the diagnostic is recorded."""
 
@@ -93,7 +100,7 @@ class Expander:
         self.resolver = Resolver(robot)
         self.scope = Scope({}, None, self)
         self.display: dict[str, str] = {}            # name as first written
-        self.defined_line: dict[str, int] = {}
+        self.defined_at: dict[str, str] = {}           # "line 3", "cell.pts:2"
         self.points: dict[str, Pose] = {}
         self.later: dict[str, int] = {}
         self.procs: dict[str, tuple[Procedure, SourceFile, Unit]] = {}
@@ -348,13 +355,13 @@ class Expander:
             if not self.depth and scope.parent is None:
                 what = "point" if type(value) is Point else "name"
                 raise Problem.at(st.name_span, f"{what} '{st.name}' is already defined",
-                                 f"first defined at line {self.defined_line.get(key, '?')} (a "
+                                 f"first defined at {self.defined_at.get(key, '?')} (a "
                                  "name changes only inside FOR, WHILE, IF and PROC bodies)")
         scope.names[key] = value
         if scope.parent is None:
             if key not in self.display:
                 self.display[key] = st.name
-                self.defined_line[key] = st.span.line
+                self.defined_at[key] = _place(st.span)
             if type(value) is Point:
                 self.points[key] = Pose(value.frame, value.values, st.span, self.display[key])
 
@@ -398,7 +405,7 @@ class Expander:
             value = Number(start + k * step, dim)
             scope.names[key] = value
             if scope.parent is None and key not in self.display:
-                self.display[key], self.defined_line[key] = head.var, head.span.line
+                self.display[key], self.defined_at[key] = head.var, _place(head.span)
             self.frames.append((f"FOR {head.var} = {value.describe()}", head.span, file))
             try:
                 self.body(node.body, unit, scope)

@@ -92,28 +92,24 @@ class _Compiler:
         f = method(node)
         return _once(f) if _constant(node) else f
 
-    def number(self, node, what: str):
-        """A sub-expression that must be a number: ``f(env) -> Number``."""
+    def typed(self, node, what: str, want: type):
+        """A sub-expression that must give a ``want`` (Number or Point): ``f(env)``."""
         inner = self.compile(node)
+        wanted = "a number" if want is Number else "a point"
 
         def f(env):
             value = inner(env)
-            if type(value) is not Number:
-                raise Problem.at(node.span, f"{what} must be a number, got {kind_name(value)} "
+            if type(value) is not want:
+                raise Problem.at(node.span, f"{what} must be {wanted}, got {kind_name(value)} "
                                  f"{self.text(node)}")
             return value
         return f
+
+    def number(self, node, what: str):
+        return self.typed(node, what, Number)
 
     def point(self, node, what: str):
-        inner = self.compile(node)
-
-        def f(env):
-            value = inner(env)
-            if type(value) is not Point:
-                raise Problem.at(node.span, f"{what} must be a point, got a number "
-                                 f"{self.text(node)}")
-            return value
-        return f
+        return self.typed(node, what, Point)
 
     # -- leaves --------------------------------------------------------------------------------
 
