@@ -53,6 +53,8 @@ CASES = [
     ("X = ((((1)", 1, 11, "missing ')'"),
     ("X = 1 +", 1, 8, "missing argument"),
     ("X = " + "-" * 2000 + "1", 1, 1, "this line nests too deeply"),
+    ("X = " + "sin(" * 300 + "1" + ")" * 300, 1, 1, "nests too deeply"),
+    ("X = (1, 2, 3, 4)" + " :Z(1)" * 300, 1, 1, "nests too deeply"),
     # percent speeds
     ("SPEED 120 %", 1, 7, "SPEED must be in (0, 100] %, got 120 %"),
     ("ACCEL 101 %", 1, 7, "ACCEL must be in (0, 100] %"),

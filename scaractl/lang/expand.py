@@ -304,6 +304,10 @@ class Expander:
                     self.nested(node, unit, scope)
             except Problem as problem:
                 self.report(problem, file)
+            except RecursionError:    # an expression nested some hundreds deep
+                span = node.span if hasattr(node, "span") else node.head.span
+                self.report(Problem.at(span, "this statement nests too deeply",
+                                       "split its expressions into named values"), file)
 
     def nested(self, node, unit: Unit, scope: Scope) -> None:
         """A block, a CALL, an INCLUDE or a POINTS: runs with one more level of nesting."""
