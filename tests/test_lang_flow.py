@@ -244,6 +244,15 @@ def test_include_and_points_files(tmp_path):
          base=tmp_path)
 
 
+def test_moves_keep_their_line_and_the_loops_and_calls_that_made_them():
+    program = compile_program("PROC go(x)\n  MOVL (x, 0, 50, 0)\nENDPROC\nMOVL (250, 0, 50, 0)\n"
+                              "FOR i = 1 TO 2\n  CALL go(300 + i)\nNEXT\n")
+    assert [(m.line, m.context) for m in program.moves] == [
+        (4, ()),
+        (2, ("FOR i = 1 (line 5)", "CALL go(301) (line 6)")),
+        (2, ("FOR i = 2 (line 5)", "CALL go(302) (line 6)"))]
+
+
 def test_the_twelve_part_program_places_twelve_parts():
     path = ROOT / "programs" / "pick_12.scr"
     statements = [ln for ln in path.read_text().splitlines()

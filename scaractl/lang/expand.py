@@ -114,12 +114,18 @@ class Expander:
 
     # -- diagnostics -----------------------------------------------------------------------
 
-    def report(self, problem: Problem, file: SourceFile) -> None:
-        chain = []
+    def chain(self, file: SourceFile) -> tuple[str, ...]:
+        """The loops and calls under way, outermost first, each with its line (and its file,
+        where that is not ``file``): ``("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")``."""
+        out = []
         for text, span, where in self.frames:
             place = (f"line {span.line}" if where is file
                      else f"{os.path.basename(where.where())}:{span.line}")
-            chain.append(f"{text} ({place})")
+            out.append(f"{text} ({place})")
+        return tuple(out)
+
+    def report(self, problem: Problem, file: SourceFile) -> None:
+        chain = self.chain(file)
         for d in problem.diagnostics:
             source = d.span.source if d.span is not None else None
             key = (id(source), d.span)     # the same place in another iteration or call
@@ -287,7 +293,8 @@ class Expander:
                 kind = type(node)
                 if kind is ast.Motion:
                     move = self.resolver.motion(node, lambda e: self.measure(e, file, scope),
-                                                lambda e: self.pose(e, file, scope), node.span)
+                                                lambda e: self.pose(e, file, scope), node.span,
+                                                self.chain(file) if self.frames else ())
                     if move.targets:
                         t = move.targets[-1]
                         self.here = Point(t.frame, t.values)

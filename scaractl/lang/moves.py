@@ -48,8 +48,10 @@ class Move:
     profile: str                    # quintic | trapezoid | scurve
     hand: str | None                # lefty | righty | None (keep the current elbow)
     cycle: float                    # interpolation period [s]
-    span: Span
+    span: Span                      # of the statement, in its file (span.source: an INCLUDEd one)
     duration: float = 0.0           # WAIT [s]
+    context: tuple[str, ...] = ()   # the loops and calls that made it, outermost first:
+                                    # ("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")
 
     @property
     def line(self) -> int:

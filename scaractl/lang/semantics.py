@@ -152,8 +152,9 @@ class Resolver:
         elif name == "ZONE":
             modal.zone = self.zone(v, "ZONE")
 
-    def motion(self, st: ast.Motion, measure, pose, span) -> Move:
-        """The move of a motion statement (at ``span``: the statement's, in its file)."""
+    def motion(self, st: ast.Motion, measure, pose, span, context: tuple[str, ...] = ()) -> Move:
+        """The move of a motion statement (at ``span``: the statement's, in its file;
+        ``context``: the loops and calls it was made in)."""
         modal = self.modal
         if st.kind == "WAIT":
             q = measure(st.duration)
@@ -162,7 +163,7 @@ class Resolver:
                 raise Problem.at(q.span, f"WAIT must be >= 0 s, got {q.text}")
             move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel,
                         modal.decel, modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle,
-                        span, duration)
+                        span, duration, context)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
@@ -196,6 +197,6 @@ class Resolver:
                          *((lambda o=o: option(o)) for o in st.options))[:len(st.targets)]
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
                     settings["joint_speed"], settings["accel"], settings["decel"], modal.jerk,
-                    settings["zone"], modal.profile, modal.hand, modal.cycle, span)
+                    settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context)
         self.moves.append(move)
         return move
