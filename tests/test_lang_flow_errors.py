@@ -92,6 +92,8 @@ CASES = [
     ("PROC pick(p)\nENDPROC\nCALL pik(P1)", 5, 6, "unknown PROC 'pik' (defined: pick)"),
     ("PROC a(x)\nENDPROC\nCALL a(1, 2)", 3, 1, "PROC a takes 1 value (x), got 2"),
     ("PROC a\nENDPROC\nPROC A\nENDPROC", 3, 6, "PROC A is already defined"),
+    ("PROC a(x, y, X)\nENDPROC", 1, 14, "PROC a names 'X' twice"),
+    ("PROC a(max)\nENDPROC", 1, 8, "'max' is a function; choose another name"),
     ("PROC go(p)\nMOVL p\nENDPROC\nCALL go(5)", 2, 6, "a target must be a point, got a number 'p', "
      "in CALL go(5) (line 4)"),
     # errors inside loops and calls name the iteration and the chain

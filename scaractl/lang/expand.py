@@ -223,6 +223,7 @@ class Expander:
                                                f"{first.head.span.line}"), unit.file)
                     else:
                         self.procs[key] = (node, unit.file, unit)
+                    self.check_params(node.head, unit.file)
             for st in _walk(unit.body):
                 if isinstance(st, ast.Assign) and unit is self.main:
                     self.later.setdefault(st.name.upper(), st.span.line)
@@ -231,6 +232,18 @@ class Expander:
                 if isinstance(st, ast.Call):
                     self.check_call(st, unit.file)
         self.check_recursion()
+
+    def check_params(self, head: ast.Proc, file: SourceFile) -> None:
+        seen: set[str] = set()
+        for param in head.params:
+            key = param.name.upper()
+            if key.lower() in FUNCTIONS:
+                self.report(Problem.at(param.span, f"'{param.name}' is a function; choose "
+                                       "another name"), file)
+            elif key in seen:
+                self.report(Problem.at(param.span, f"PROC {head.name} names '{param.name}' "
+                                       "twice"), file)
+            seen.add(key)
 
     def check_call(self, st: ast.Call, file: SourceFile) -> None:
         key = st.name.upper()
