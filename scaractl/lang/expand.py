@@ -268,26 +268,32 @@ class Expander:
         calls = {key: [st for st in _walk(proc.body) if isinstance(st, ast.Call)
                        and st.name.upper() in self.procs]
                  for key, (proc, _, _) in self.procs.items()}
-        state: dict[str, int] = {}                   # 1: on the path, 2: done
-
-        def visit(key: str, path: list[str]) -> None:
-            state[key] = 1
-            for st in calls[key]:
+        done: set[str] = set()
+        for root in self.procs:                      # depth first, with an explicit stack
+            if root in done:
+                continue
+            path, todo = [root], [iter(calls[root])]
+            while todo:
+                st = next(todo[-1], None)
+                if st is None:
+                    done.add(path.pop())
+                    todo.pop()
+                    continue
                 callee = st.name.upper()
-                if state.get(callee) == 1:
+                if callee in path:
                     names = [self.procs[k][0].head.name for k in path[path.index(callee):]]
-                    chain = " -> ".join([*names, self.procs[callee][0].head.name])
+                    names.append(self.procs[callee][0].head.name)
+                    if len(names) > 8:
+                        names[3:-3] = [f"... ({len(names) - 6} more)"]
+                    chain = " -> ".join(names)
                     self.report(Problem.at(st.span, f"recursion: {chain}",
                                            "a PROC may not call itself, even through others "
-                                           "(loops repeat; calls do not)"), self.procs[key][1])
+                                           "(loops repeat; calls do not)"),
+                                self.procs[path[-1]][1])
                     self.refused.add(id(st))
-                elif callee not in state:
-                    visit(callee, [*path, callee])
-            state[key] = 2
-
-        for key in self.procs:
-            if key not in state:
-                visit(key, [key])
+                elif callee not in done:
+                    path.append(callee)
+                    todo.append(iter(calls[callee]))
 
     def tick(self, st, file: SourceFile) -> None:
         if self.depth:
