@@ -88,7 +88,7 @@ CASES = [
     # procedures
     ("PROC a()\nCALL a\nENDPROC\nCALL a", 2, 1, "recursion: a -> a"),
     ("PROC a\nCALL b\nENDPROC\nPROC b\nIF 0\nCALL a\nENDIF\nENDPROC", 6, 1, "recursion: a -> b -> a"),
-    ("\n".join(f"PROC p{k}\nCALL p{(k + 1) % 3000}\nENDPROC" for k in range(3000)), 2, 1,
+    ("\n".join(f"PROC p{k}\nCALL p{(k + 1) % 3000}\nENDPROC" for k in range(3000)), 8999, 1,
      "recursion: p0 -> p1 -> p2 -> ... (2995 more) -> p2998 -> p2999 -> p0"),
     ("CALL nope(1)", 1, 6, "unknown PROC 'nope' (defined: none)"),
     ("PROC pick(p)\nENDPROC\nCALL pik(P1)", 5, 6, "unknown PROC 'pik' (defined: pick)"),
