@@ -287,3 +287,17 @@ def test_the_expansion_bound_stops_a_long_program(monkeypatch):
     (d,) = info.value.diagnostics
     assert "the program runs more than 50 statements in its loops and calls" in d.message
     assert d.span.line in (2, 3) and ", in FOR i = " in d.message
+
+
+def test_the_examples_of_the_language_reference_compile():
+    import re
+
+    doc = (ROOT / "docs" / "language.md").read_text()
+    part = doc[doc.index("## Expressions"):doc.index("## Files: INCLUDE")]
+    blocks = [b for b in re.findall(r"```\n(.*?)```", part, re.S) if "error:" not in b]
+    assert len(blocks) == 3
+    names = {"P1": "(300, 0, 50, 0)", "P2": "(250, 40, 20, 0)", "HOME": "J(0, 90, 0, 0)",
+             "GRID": "(250, -100, 40, 0)", "PITCH": "10", "PARTS": "12", "LIFT": "20"}
+    for block in blocks:
+        defined = "".join(f"{n} = {v}\n" for n, v in names.items() if f"{n} = " not in block)
+        assert compile_program(defined + block).moves
