@@ -99,8 +99,7 @@ class _Builder(Transformer):
 
     # -- expressions ---------------------------------------------------------------------------
 
-    def number(self, children):
-        (tok,) = children
+    def QUANTITY(self, tok):   # noqa: N802 - lark calls a token's method by its type
         number, unit = split_quantity(str(tok))
         return ast.Quantity(float(number), unit, str(tok), self._tspan(tok))
 
