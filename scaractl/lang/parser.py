@@ -37,30 +37,40 @@ def grammar() -> Lark:
                 maybe_placeholders=False)
 
 
+#: Lines parsed at once: each block's parse tree becomes AST nodes before the next block is
+#: parsed, so a long program's memory is its AST's, not its parse trees' (some 10 kB a line).
+BLOCK_LINES = 2000
+
+
 def parse(text: str, source: Source | None = None) -> ast.ProgramAst:
     """Parse a whole program. Raises :class:`ProgramError` listing every syntax error.
 
     ``source``: the file, when it is not the program's own (an INCLUDEd file): every span
     names it."""
-    source_text = text if text.endswith("\n") else text + "\n"
-    try:
-        tree = grammar().parse(source_text, start="program")
-    except UnexpectedInput:
-        pass
-    else:
-        return ast.ProgramAst(tuple(_build(tree, 0, source_text, source, 1)))
-    diagnostics, statements = [], []
-    for number, line in enumerate(source_text.splitlines(), start=1):
+    whole = text if text.endswith("\n") else text + "\n"
+    lines = whole.split("\n")[:-1]
+    statements = []
+    for first in range(0, max(len(lines), 1), BLOCK_LINES):
+        block = "\n".join(lines[first:first + BLOCK_LINES]) + "\n"
         try:
-            tree = grammar().parse(line + "\n", start="line")
+            tree = grammar().parse(block, start="program")
+        except UnexpectedInput:
+            raise ProgramError(_syntax_errors(whole, source)) from None
+        statements.extend(_build(tree, first, block, source, first + 1))
+    return ast.ProgramAst(tuple(statements))
+
+
+def _syntax_errors(text: str, source: Source | None) -> list[Diagnostic]:
+    """Every line parsed on its own: the diagnostic of each line that fails."""
+    diagnostics = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        try:
+            grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
             d = _diagnose(error, line, number)
             diagnostics.append(replace(d, span=replace(d.span, source=source)))
-            continue
-        statements.extend(_build(tree, number - 1, line + "\n", source, number))
-    if not diagnostics:  # pragma: no cover - the whole parse and the line parses agree
-        return ast.ProgramAst(tuple(statements))
-    raise ProgramError(diagnostics)
+    # a block that fails has a line that fails: the grammar is one statement per line
+    return diagnostics or [Diagnostic("the program cannot be parsed", None)]
 
 
 def _build(tree, offset: int, text: str, source: Source | None, first_line: int) -> list:
@@ -68,7 +78,7 @@ def _build(tree, offset: int, text: str, source: Source | None, first_line: int)
         return _Builder(offset, text, source).transform(tree).children
     except RecursionError:
         # parentheses, signs or NOTs nested some hundreds deep: find the line
-        for number, line in enumerate(text.splitlines(), start=first_line):
+        for number, line in enumerate(text.split("\n")[:-1], start=first_line):
             try:
                 _Builder(number - 1, line + "\n", source).transform(
                     grammar().parse(line + "\n", start="line"))
