@@ -277,7 +277,7 @@ def test_a_long_loop_is_compiled_once():
     program = expander.run()
     assert len(program.moves) == 10000
     assert program.moves[-1].target.values == (250.0, 50.0, 50.0, 0.0)
-    assert len(expander.compiled) == 4        # P0's literal, FOR's two bounds, the target
+    assert len(expander.compiled) == 3        # FOR's two bounds and the target
 
 
 def test_the_expansion_bound_stops_a_long_program(monkeypatch):

@@ -168,6 +168,10 @@ class Expander:
     # -- evaluation --------------------------------------------------------------------------
 
     def fn(self, node, file: SourceFile, target: bool = False):
+        """``node`` compiled, once for all the passes of the loops and calls it is in (a
+        statement outside them runs once: it is not kept)."""
+        if not self.depth:
+            return compile_expr(node, file, target)
         f = self.compiled.get(id(node))
         if f is None:
             f = self.compiled[id(node)] = compile_expr(node, file, target)
