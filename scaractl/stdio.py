@@ -25,11 +25,12 @@ def is_dash(path: str | Path | None) -> bool:
 
 
 def read_program(path: str | Path, robot: Robot | None = None) -> Program:
-    """The program at ``path``, or on standard input for ``-``."""
+    """The program at ``path``, or on standard input for ``-`` (its INCLUDE and POINTS files
+    relative to the working directory)."""
     if not is_dash(path):
         return load_program(path, robot)
     return program_from_bytes(read_limited(sys.stdin.buffer, "the program from standard input"),
-                              robot, STDIN_NAME)
+                              robot, STDIN_NAME, base=Path.cwd())
 
 
 @contextlib.contextmanager

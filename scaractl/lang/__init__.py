@@ -8,16 +8,17 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
 from pathlib import Path
 
 from scaractl.errors import FileAccessError, ProgramError, Span
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang.moves import FeedChange, Move, Pose, Program
 from scaractl.lang.parser import parse
-from scaractl.lang.semantics import resolve
 
 __all__ = ["FeedChange", "Move", "Pose", "Program", "compile_program", "decode", "load_program",
-           "parse", "program_from_bytes", "read_limited", "resolve"]
+           "parse", "program_from_bytes", "read_file", "read_limited"]
 
 
 def decode(data: bytes) -> str:
@@ -40,15 +41,42 @@ def decode(data: bytes) -> str:
     return text.removeprefix("\ufeff")
 
 
-def compile_program(text: str, robot: Robot | None = None, path: str | Path | None = None) -> Program:
-    """Text -> checked :class:`Program`. Errors carry the file name and source for rendering."""
+def compile_program(text: str, robot: Robot | None = None, path: str | Path | None = None,
+                    base: str | Path | None = None) -> Program:
+    """Text -> checked :class:`Program`. Errors carry the file name and source for rendering.
+
+    INCLUDE and POINTS files are found relative to ``base``, by default the directory of
+    ``path`` when that is a file's path (not ``None``, ``-`` or ``<...>``); without one they
+    are errors (a program sent over the network reads no files)."""
+    from scaractl.lang.expand import expand
+    from scaractl.lang.files import is_file_path, load_units
+
+    if base is None and is_file_path(path):
+        base = Path(path).parent
     try:
-        program = resolve(parse(text), robot or default_robot())
+        with _collector_paused():
+            program = expand(load_units(text, path, Path(base) if base is not None else None),
+                             robot or default_robot())
     except ProgramError as error:
         raise error.located(path, text) from None
     from dataclasses import replace
 
     return replace(program, path=str(path) if path is not None else None, source=text)
+
+
+@contextlib.contextmanager
+def _collector_paused():
+    """Python's cycle collector paused while a program compiles: the parse trees and the
+    AST are many young objects that all survive, so it would run over and over for nothing
+    (measured on 10 000 lines: 3.1 s with it, 1.4 s without; what the compile leaves
+    behind is freed by reference counting, and the collector resumes after)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 #: The largest program file read [bytes] (64 MiB: a million moves of 60 characters).
@@ -70,20 +98,26 @@ def read_limited(source, name: str | Path, limit: int | None = None) -> bytes:
     return data
 
 
-def program_from_bytes(data: bytes, robot: Robot | None, name: str | Path) -> Program:
-    """The checked program of ``data`` (UTF-8 text) called ``name`` in its messages."""
+def program_from_bytes(data: bytes, robot: Robot | None, name: str | Path,
+                       base: str | Path | None = None) -> Program:
+    """The checked program of ``data`` (UTF-8 text) called ``name`` in its messages; its
+    INCLUDE and POINTS files relative to ``base`` (:func:`compile_program`)."""
     try:
         text = decode(data)
     except ProgramError as error:
         raise error.located(name, None) from None
-    return compile_program(text, robot, name)
+    return compile_program(text, robot, name, base)
+
+
+def read_file(path: str | Path) -> bytes:
+    """The bytes of the program (or included) file at ``path``, at most MAX_PROGRAM_BYTES."""
+    try:
+        with open(path, "rb") as f:
+            return read_limited(f, path)
+    except OSError as error:
+        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
 
 
 def load_program(path: str | Path, robot: Robot | None = None) -> Program:
     """Read and check the program file at ``path`` (at most MAX_PROGRAM_BYTES)."""
-    try:
-        with open(path, "rb") as f:
-            data = read_limited(f, path)
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
-    return program_from_bytes(data, robot, path)
+    return program_from_bytes(read_file(path), robot, path)

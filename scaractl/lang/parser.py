@@ -10,17 +10,19 @@ from __future__ import annotations
 import difflib
 import functools
 import re
+from dataclasses import replace
 from importlib import resources
 
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
-from scaractl.errors import Diagnostic, ProgramError, Span
+from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
-              "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT")
+              "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
@@ -40,74 +42,143 @@ def grammar() -> Lark:
 BLOCK_LINES = 2000
 
 
-def parse(text: str) -> ast.ProgramAst:
-    """Parse a whole program. Raises :class:`ProgramError` listing every syntax error."""
-    source = text if text.endswith("\n") else text + "\n"
-    lines = source.split("\n")[:-1]
+def parse(text: str, source: Source | None = None) -> ast.ProgramAst:
+    """Parse a whole program. Raises :class:`ProgramError` listing every syntax error.
+
+    ``source``: the file, when it is not the program's own (an INCLUDEd file): every span
+    names it."""
+    whole = text if text.endswith("\n") else text + "\n"
+    lines = whole.split("\n")[:-1]
     statements = []
     for first in range(0, max(len(lines), 1), BLOCK_LINES):
         block = "\n".join(lines[first:first + BLOCK_LINES]) + "\n"
         try:
             tree = grammar().parse(block, start="program")
         except UnexpectedInput:
-            raise ProgramError(_syntax_errors(source)) from None
-        statements.extend(_Builder(first).transform(tree).children)
+            raise ProgramError(_syntax_errors(whole, source)) from None
+        statements.extend(_build(tree, first, block, source, first + 1))
     return ast.ProgramAst(tuple(statements))
 
 
-def _syntax_errors(source: str) -> list[Diagnostic]:
+def _syntax_errors(text: str, source: Source | None) -> list[Diagnostic]:
     """Every line parsed on its own: the diagnostic of each line that fails."""
     diagnostics = []
-    for number, line in enumerate(source.splitlines(), start=1):
+    for number, line in enumerate(text.splitlines(), start=1):
         try:
             grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
-            diagnostics.append(_diagnose(error, line, number))
+            d = _diagnose(error, line, number)
+            diagnostics.append(replace(d, span=replace(d.span, source=source)))
     # a block that fails has a line that fails: the grammar is one statement per line
     return diagnostics or [Diagnostic("the program cannot be parsed", None)]
 
 
-class _Builder(Transformer):
-    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses."""
+def _build(tree, offset: int, text: str, source: Source | None, first_line: int) -> list:
+    try:
+        return _Builder(offset, text, source).transform(tree).children
+    except RecursionError:
+        # parentheses, signs or NOTs nested some hundreds deep: find the line
+        for number, line in enumerate(text.split("\n")[:-1], start=first_line):
+            try:
+                _Builder(number - 1, line + "\n", source).transform(
+                    grammar().parse(line + "\n", start="line"))
+            except RecursionError:
+                raise ProgramError([Diagnostic(
+                    "this line nests too deeply", Span(number, 1, number, len(line) + 1, source),
+                    "split the expression into named values")]) from None
+        raise  # pragma: no cover - one of the lines nests too deeply
 
-    def __init__(self, offset: int) -> None:
+
+class _Builder(Transformer):
+    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses; ``text``
+    is what was parsed (a literal's sign is folded into it, as written)."""
+
+    def __init__(self, offset: int, text: str, source: Source | None = None) -> None:
         super().__init__()
         self.offset = offset
+        self.text = text
+        self.source = source
 
     def _span(self, meta) -> Span:
         return Span(meta.line + self.offset, meta.column, meta.end_line + self.offset,
-                    meta.end_column)
+                    meta.end_column, self.source)
 
     def _tspan(self, tok: Token) -> Span:
         return Span(tok.line + self.offset, tok.column, tok.end_line + self.offset,
-                    tok.end_column)
+                    tok.end_column, self.source)
 
-    def quantity(self, children):
-        (tok,) = children
+    # -- expressions ---------------------------------------------------------------------------
+
+    def QUANTITY(self, tok):   # noqa: N802 - lark calls a token's method by its type
         number, unit = split_quantity(str(tok))
         return ast.Quantity(float(number), unit, str(tok), self._tspan(tok))
 
-    def word(self, children):
+    def name(self, children):
         (tok,) = children
-        return ast.Word(str(tok), self._tspan(tok))
+        return ast.Name(str(tok), self._tspan(tok))
 
-    def point_ref(self, children):
-        (tok,) = children
-        return ast.PointRef(str(tok), self._tspan(tok))
+    def here(self, children):
+        return ast.Here(self._tspan(children[0]))
 
     @v_args(meta=True)
-    def tuple(self, meta, children):
-        return tuple(children), self._span(meta)
+    def sign(self, meta, children):
+        op, operand = children
+        span = self._span(meta)
+        if isinstance(operand, ast.Quantity):   # -5: a literal, as written
+            value = -operand.value if str(op) == "-" else operand.value
+            return ast.Quantity(value, operand.unit, self.text[meta.start_pos:meta.end_pos],
+                                span)
+        return ast.Unary(str(op), operand, span)
+
+    @v_args(meta=True)
+    def logical_not(self, meta, children):
+        return ast.Unary("NOT", children[1], self._span(meta))
+
+    @v_args(meta=True)
+    def expr(self, meta, children):
+        """Operands and operators, grouped by precedence (lowest first: OR, AND, comparisons,
+        + -, * /); each group a flat :class:`~scaractl.lang.ast.Chain`."""
+        operands = children[0::2]
+        ops = [str(t).upper() for t in children[1::2]]
+        return _group(operands, ops, 0, self.source)
+
+    @v_args(meta=True)
+    def parenthesized(self, meta, children):
+        return replace(children[0], span=self._span(meta))   # its text: with the parentheses
+
+    @v_args(meta=True)
+    def function(self, meta, children):
+        name, *args = children
+        return ast.Function(str(name).lower(), tuple(args), self._span(meta))
+
+    @v_args(meta=True)
+    def member(self, meta, children):
+        base, axis = children
+        return ast.Member(base, str(axis).lower(), self._span(meta), self._tspan(axis))
+
+    @v_args(meta=True)
+    def replace(self, meta, children):
+        base, axis, value = children
+        return ast.Replace(base, str(axis).lower(), value, self._span(meta), self._tspan(axis))
+
+    def tuple(self, children):
+        return tuple(children)
 
     @v_args(meta=True)
     def cartesian(self, meta, children):
-        (values, _), = children
+        (values,) = children
         return ast.CartesianLiteral(values, self._span(meta))
 
     @v_args(meta=True)
     def joints(self, meta, children):
-        _, (values, _) = children
+        _, values = children
         return ast.JointLiteral(values, self._span(meta))
+
+    # -- statements ----------------------------------------------------------------------------
+
+    def word(self, children):
+        (tok,) = children
+        return ast.Word(str(tok), self._tspan(tok))
 
     @v_args(meta=True)
     def option(self, meta, children):
@@ -123,9 +194,9 @@ class _Builder(Transformer):
         v_args(meta=True)(_setting))
 
     @v_args(meta=True)
-    def point_def(self, meta, children):
-        name, target = children
-        return ast.PointDef(str(name), target, self._span(meta), self._tspan(name))
+    def assign(self, meta, children):
+        name, value = children
+        return ast.Assign(str(name), value, self._span(meta), self._tspan(name))
 
     @v_args(meta=True)
     def _motion(self, meta, children):
@@ -141,10 +212,67 @@ class _Builder(Transformer):
         keyword, duration = children
         return ast.Motion("WAIT", (), (), self._span(meta), duration=duration)
 
+    @v_args(meta=True)
+    def for_head(self, meta, children):
+        _, var, start, _, stop, *rest = children
+        return ast.For(str(var), start, stop, rest[1] if rest else None, self._span(meta),
+                       self._tspan(var))
+
+    @v_args(meta=True)
+    def _end(self, meta, children):
+        keyword, *var = children
+        return ast.BlockEnd(str(keyword).upper(), self._span(meta),
+                            str(var[0]) if var else None)
+
+    next_end = wend = else_part = endif = endproc = _end
+
+    @v_args(meta=True)
+    def _condition(self, meta, children):
+        return ast.Condition(str(children[0]).upper(), children[1], self._span(meta))
+
+    while_head = if_head = _condition
+
+    @v_args(meta=True)
+    def proc_head(self, meta, children):
+        _, name, *params = children
+        return ast.Proc(str(name), tuple(ast.Name(str(p), self._tspan(p)) for p in params),
+                        self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def call(self, meta, children):
+        _, name, *args = children
+        return ast.Call(str(name), tuple(args), self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def _file(self, meta, children):
+        keyword, path = children
+        return ast.FileStatement(str(keyword).upper(), str(path)[1:-1], self._span(meta),
+                                 self._tspan(path))
+
+    include = points = _file
+
     def program(self, children):
         return Tree("program", children)
 
     line = program
+
+
+_LEVELS = ({"OR"}, {"AND"}, {"<>", "<=", ">=", "<", ">", "==", "="}, {"+", "-"}, {"*", "/"})
+
+
+def _group(operands: list, ops: list[str], level: int, source):
+    if not ops:
+        return operands[0]
+    cut = [k for k, op in enumerate(ops) if op in _LEVELS[level]]
+    if not cut:
+        return _group(operands, ops, level + 1, source)
+    parts, start = [], 0
+    for k in [*cut, len(ops)]:
+        parts.append(_group(operands[start:k + 1], ops[start:k], level + 1, source))
+        start = k + 1
+    first, last = parts[0].span, parts[-1].span
+    span = Span(first.line, first.column, last.end_line, last.end_column, source)
+    return ast.Chain(tuple(parts), tuple(ops[k] for k in cut), span)
 
 
 # -- syntax errors, named by kind ------------------------------------------------------------
@@ -159,14 +287,21 @@ def _first_word(line: str) -> tuple[str, int] | None:
     return (m.group(1), m.start(1) + 1) if m else None
 
 
+#: The statements whose expressions are targets (points); the others take numbers.
+_TARGET_STATEMENTS = (*MOTIONS, "START")
+_OPERAND = {"QUANTITY", "NAME", "LPAR", "J", "HERE", "FUNCTION", "ADDOP"}
+
+
 def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
     """What the parser wanted, in the words of the statement being written."""
     if inside_point and expected & {"RPAR", "COMMA"}:
         return "',' or ')'"
-    if "QUANTITY" in expected and not expected & {"NAME", "LPAR", "J"}:
-        return "a number"
-    if expected & {"NAME", "LPAR", "J"}:
-        return TARGET_FORMS
+    if expected & _OPERAND:
+        if statement in _TARGET_STATEMENTS:
+            return TARGET_FORMS
+        if statement in STATEMENTS or statement is None:
+            return "a number"
+        return "a number or a point"
     if statement in MOTIONS:
         return "an option (" + ", ".join(o + "=" for o in OPTIONS) + ") or the end of the line"
     if statement == "SPEED":
@@ -188,6 +323,10 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     """One syntax error of one line, as a named kind of mistake."""
     first = _first_word(line)
     statement = first[0].upper() if first else None
+    slashes = line.find("//")
+    if slashes >= 0 and (error.column if isinstance(error.column, int) else len(line)) > slashes:
+        return Diagnostic("unexpected character '/'", Span.point(number, slashes + 1),
+                          "comments start with # or ;")
     if isinstance(error, UnexpectedCharacters):
         col = error.column
         char = line[col - 1] if 0 < col <= len(line) else "?"
