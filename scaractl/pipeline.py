@@ -48,7 +48,9 @@ class RunResult:
             "moves": len(traj.program.moves),
             "segments": len(traj.pieces),
             "note_counts": {code: sum(n.code == code for n in traj.notes) for code in NOTE_CODES},
-            "notes": [{"line": n.span.line if n.span else None,
+            "notes": [{"file": (n.span.source.path if n.span and n.span.source
+                                else traj.program.path),
+                       "line": n.span.line if n.span else None,
                        "column": n.span.column if n.span else None,
                        "code": n.code, "message": n.message} for n in traj.notes],
             "path_speed_peak": st.path_speed,

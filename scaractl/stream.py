@@ -23,7 +23,8 @@ from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
 from scaractl.planning.profile import horner
-from scaractl.trajectory import ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, leaves_reach
+from scaractl.trajectory import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
+                                 leaves_reach)
 
 #: Kinds of piece whose s, v, a, jerk are the tool's path quantities [mm, mm/s, ...].
 CARTESIAN = (LINE, ARC, SPLINE)
@@ -519,9 +520,9 @@ class Sampler:
                 move = self.traj.program.moves[int(cols["segment"][row])]
                 unit = JOINT_UNITS[j]
                 where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
-                raise ProgramError([Diagnostic(
-                    f"joint {name} = {q[row]:.6g} {unit} is beyond its limit {limit:g} {unit} at "
-                    f"t = {cols['t'][row]:.4f} s, ({where})", move.span,
+                raise ProgramError([Diagnostic(in_context(
+                    move, f"joint {name} = {q[row]:.6g} {unit} is beyond its limit {limit:g} "
+                    f"{unit} at t = {cols['t'][row]:.4f} s, ({where})"), move.span,
                     "the path passes beyond the joint's range between its points: move it "
                     "away from the limit, or try the other HAND")],
                     self.traj.program.path, self.traj.program.source)
@@ -544,7 +545,8 @@ class Sampler:
     def _reach_error(self, sec, xyz, outside) -> None:
         row = int(np.argmax(outside))
         move = self.traj.program.moves[int(self.tables.move[sec[row]])]
-        raise ProgramError([Diagnostic(leaves_reach(self.traj.robot, move, xyz[:, row]), move.span)],
+        raise ProgramError([Diagnostic(in_context(move, leaves_reach(self.traj.robot, move,
+                                                                     xyz[:, row])), move.span)],
                            self.traj.program.path, self.traj.program.source)
 
     def _limit_error(self, chunk, j, value, limit, what, suffix) -> None:
@@ -554,9 +556,9 @@ class Sampler:
         move = self.traj.program.moves[int(cols["segment"][row])]
         unit = JOINT_UNITS[j] + suffix
         where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
-        raise ProgramError([Diagnostic(
-            f"joint {JOINTS[j]} {what} {value[row]:.1f} {unit} exceeds its limit "
-            f"{limit:g} {unit} at t = {cols['t'][row]:.4f} s, ({where})", move.span,
+        raise ProgramError([Diagnostic(in_context(
+            move, f"joint {JOINTS[j]} {what} {value[row]:.1f} {unit} exceeds its limit "
+            f"{limit:g} {unit} at t = {cols['t'][row]:.4f} s, ({where})"), move.span,
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)

@@ -118,8 +118,14 @@ class Trajectory:
         return "+".join(sorted({m.profile for m in self.program.moves})) or "quintic"
 
 
+def in_context(move: Move, message: str) -> str:
+    """``message`` with the loops and calls that made ``move``, if any
+    ("..., in FOR i = 3 (line 4), CALL pick(2) (line 9)")."""
+    return f"{message}, in {', '.join(move.context)}" if move.context else message
+
+
 def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None):
-    return ProgramError([Diagnostic(message, span or move.span, hint)])
+    return ProgramError([Diagnostic(in_context(move, message), span or move.span, hint)])
 
 
 def leaves_reach(robot: Robot, move: Move, point) -> str:
@@ -186,7 +192,9 @@ class _Builder:
             try:
                 q = self.add_move(index, move, q, pieces)
             except ProgramError as error:
-                diagnostics += error.diagnostics
+                suffix = in_context(move, "")     # the loops and calls, if _error did not say
+                diagnostics += [d if d.message.endswith(suffix) else
+                                replace(d, message=d.message + suffix) for d in error.diagnostics]
                 try:   # go on from the move's target, to report later mistakes too
                     q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
                 except (ProgramError, TypeError, AttributeError):
@@ -394,7 +402,8 @@ class _Builder:
 
     def note(self, move: Move, code: str, message: str) -> None:
         """A change the planner made to honour the limits (one of :data:`NOTE_CODES`)."""
-        self.notes.append(Diagnostic(message, move.span, severity="note", code=code))
+        self.notes.append(Diagnostic(in_context(move, message), move.span, severity="note",
+                                     code=code))
 
     def section(self, p: PathPiece) -> SpeedSection:
         move = self.program.moves[p.move]
@@ -534,7 +543,8 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
         if error.section is None:
             raise
         move = program.moves[pieces[error.section].move]
-        raise ProgramError([Diagnostic(f"{move.kind} cannot be planned: {error}", move.span,
+        raise ProgramError([Diagnostic(in_context(move, f"{move.kind} cannot be planned: {error}"),
+                                       move.span,
                                        "its feed, ACCEL, DECEL or JERK may be too small or too "
                                        "large for its length")],
                            program.path, program.source) from None

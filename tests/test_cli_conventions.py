@@ -176,3 +176,14 @@ def test_a_narrow_terminal_folds_cells_instead_of_cutting_them():
     value_column = "".join(line.split("│")[2].strip() for line in text.splitlines()
                            if line.count("│") == 3)
     assert value_column == "".join(numbers), text
+
+
+def test_check_json_names_the_included_file_of_a_diagnostic(tmp_path):
+    (tmp_path / "moves.scr").write_text("MOVL (300, 0, 50, 0)\nMOVL (500, 0, 50, 0)\n")
+    main = tmp_path / "main.scr"
+    main.write_text('START (250, 0, 50, 0)\nINCLUDE "moves.scr"\n')
+    result = runner.invoke(app, ["check", str(main), "--json"])
+    assert result.exit_code == 2, result.output
+    (d,) = json.loads(result.output)["diagnostics"]
+    assert d["file"].endswith("moves.scr") and (d["line"], d["column"]) == (2, 6), d
+    assert "out of reach" in d["message"]

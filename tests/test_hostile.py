@@ -312,3 +312,15 @@ def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
 def test_an_endless_program_is_refused_without_reading_it_all():
     result = runner.invoke(app, ["check", "/dev/zero"])
     assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+
+
+def test_planner_errors_and_notes_in_loops_name_the_iteration():
+    with pytest.raises(ProgramError) as info:
+        build(compile_program("FOR i = 1 TO 3\n  MOVL (250 + i * 60, 0, 50, 0)\nNEXT\n"))
+    d = info.value.diagnostics[0]
+    assert d.span.line == 2 and d.message.endswith("out of reach: r = 430.000 mm, the arm "
+                                                   "reaches 100..400 mm, in FOR i = 3 (line 1)")
+    traj = build(compile_program("START (250, 0, 50, 0)\nZONE 5\nFOR i = 1 TO 2\n"
+                                 "  MOVL (300, 0.2 * i, 50, 0)\n  MOVL (250, 0.2 * i + 0.1, 50, 0)\n"
+                                 "NEXT\n"))
+    assert any(n.message.endswith("in FOR i = 1 (line 3)") for n in traj.notes), traj.notes
