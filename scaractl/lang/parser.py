@@ -63,7 +63,10 @@ def parse(text: str, source: Source | None = None) -> ast.ProgramAst:
 def _syntax_errors(text: str, source: Source | None) -> list[Diagnostic]:
     """Every line parsed on its own: the diagnostic of each line that fails."""
     diagnostics = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    lines = text.split("\n")               # as the blocks are split: line numbers agree
+    if lines and lines[-1] == "":
+        lines.pop()
+    for number, line in enumerate(lines, start=1):
         try:
             grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
