@@ -103,11 +103,23 @@ def test_a_dxf_spline_becomes_one_spline_statement(tmp_path):
     program = compile_program(imported.text)
     cols = sample_all(build(program, cycle=CYCLE))
     curve = np.array([tuple(p)[:2] for p in
-                      ezdxf.readfile(path).modelspace()[0].construction_tool().approximate(20000)])
+                      ezdxf.readfile(path).modelspace()[0].construction_tool().approximate(200_000)])
     rows = cols["segment"] == 1
     xy = np.column_stack([cols["x"][rows], cols["y"][rows]])
-    gap = np.min(np.linalg.norm(xy[:, None, :] - curve[None, ::4, :], axis=2), axis=1)
-    assert gap.max() < 0.05           # through points 2 mm apart: a cubic between them
+    # distance to the curve: to the two segments of a dense polyline of it (0.5 um apart)
+    # beside each row's nearest vertex
+    from scipy.spatial import cKDTree
+
+    _, i = cKDTree(curve).query(xy)
+
+    def to_segment(a, b):
+        ab = b - a
+        t = np.clip(np.sum((xy - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0, 1)
+        return np.linalg.norm(xy - (a + ab * t[:, None]), axis=1)
+
+    gap = np.minimum(to_segment(curve[np.maximum(i - 1, 0)], curve[i]),
+                     to_segment(curve[i], curve[np.minimum(i + 1, len(curve) - 1)]))
+    assert gap.max() < 1e-3           # through points 2 mm apart: within 1 um (0.17 um here)
 
 
 GCODE = """%
