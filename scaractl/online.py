@@ -16,17 +16,44 @@ at the stream's current time and only changes what follows it:
   and the motion going on from where it stands. ``abort``: the fastest jerk-limited stop; the
   rest of the queue is dropped, and later statements start from where the arm stands.
 
-Times here are stream times [s]: rows are at k * Ts.
+Phases (:attr:`OnlineSession.phase`) and what each request does in each (every other pair
+is refused with :class:`OnlineError`, nothing changed):
+
+============  ==============  ============  ==========  ==========  ===========
+phase         append          feed          pause       resume      abort
+============  ==============  ============  ==========  ==========  ===========
+``idle``      -> moving       next moves    refused     refused     no change
+``moving``    joins           now           -> pausing  refused     -> aborting
+``pausing``   queued          now           refused     -> moving   -> aborting
+``paused``    queued          on resume     refused     -> moving   -> idle
+``aborting``  after the stop  after stop    refused     refused     no change
+============  ==============  ============  ==========  ==========  ===========
+
+(``pausing`` / ``aborting`` end at rest: ``paused`` / ``idle``.)
+
+A request is done in three steps so that planning can run away from the stream (the server
+runs :func:`plan` on a worker thread): :meth:`OnlineSession.propose` (cheap: what to plan),
+:func:`plan` (compile, plan, sampler: the costly part, touches no session state) and
+:meth:`OnlineSession.commit` (cheap: takes the plan over if the stream has not moved past
+the time it acts at; else it says what to plan instead). The plain methods (``append``,
+``pause`` ...) do the three in a row.
+
+Times here are stream times [s]: rows are at k * Ts. Line numbers of rows (``line``) are the
+clients' own: the lines of all accepted appends in order, as one program (0 for the lines
+the server adds: the ``CYCLE``, ``WAIT`` s before late appends, ``START`` after an abort).
 """
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from scaractl.errors import ProgramError, ScaraError
+from scaractl.errors import ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
+from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.lang.parser import MOTIONS
 from scaractl.planning.plan import Go, Stop
@@ -34,6 +61,15 @@ from scaractl.stream import COLUMNS, Chunk, Sampler
 from scaractl.trajectory import Trajectory, build
 
 _MOTION_WORDS = (*MOTIONS, "WAIT", "START")
+#: Statements (non-blank lines) accepted in one append.
+MAX_APPEND = 10_000
+#: Statements queued in one stretch of planning (until an abort starts a new one).
+MAX_QUEUE = 50_000
+#: Diagnostics returned for a refused append (the rest are counted).
+MAX_DIAGNOSTICS = 20
+#: Plans of one request before it gives up (the stream moving on while it plans).
+ATTEMPTS = 4
+PHASES = ("idle", "moving", "pausing", "paused", "aborting")
 
 
 class OnlineError(ScaraError):
@@ -41,27 +77,101 @@ class OnlineError(ScaraError):
 
 
 @dataclass
+class RefusedProgram(ProgramError):
+    """A refused append's first :data:`MAX_DIAGNOSTICS` diagnostics; ``count``: all of them."""
+
+    count: int = 0
+
+    def render(self) -> str:
+        more = self.count - len(self.diagnostics)
+        return super().render() + (f"\n... and {more} more errors" if more > 0 else "")
+
+
+@dataclass(eq=False)
 class _Epoch:
     """A stretch of the stream planned as one program (a new one begins after an abort)."""
 
     lines: list[str]                 # the program's statements
-    offset: int                      # stream row index of the epoch's row 0
+    owners: list[int]                # each line's number as the clients sent it (0: the server's)
+    start_q: np.ndarray              # joints where the epoch begins, before any plan
+    offset: int = 0                  # stream row index of the epoch's row 0
+    base: int = 1                    # lines it began with (the settings carried over)
     stops: list = field(default_factory=list)
     traj: Trajectory | None = None
     sampler: Sampler | None = None
+    move_end: np.ndarray | None = None   # each move's end time (inf: not reached yet) [s]
+    mine: np.ndarray | None = None       # each move: whether a client's (not a server's WAIT)
+    line_map: np.ndarray | None = None   # program line -> the clients' line number
+
+
+@dataclass
+class Proposal:
+    """A change to plan: the program and stop events it makes, and the row it acts at."""
+
+    op: str                          # append | feed | pause | resume | abort
+    args: dict
+    epoch: _Epoch                    # the epoch it changes
+    lines: list[str]
+    owners: list[int]
+    stops: list
+    at_row: int                      # the stream's next row must not be past this at commit
+    waited: bool = False             # an append after a WAIT (the arm had begun to brake)
+    text: str = ""                   # an append's text (diagnostics are numbered in it)
+    added: int = 0                   # statements before the new ones (numbering diagnostics)
+    moves_before: int = 0
+
+
+@dataclass
+class Planned:
+    """A :class:`Proposal` planned (by :func:`plan`), or the reason it cannot be."""
+
+    proposal: Proposal
+    traj: Trajectory | None = None
+    sampler: Sampler | None = None
+    move_end: np.ndarray | None = None
+    mine: np.ndarray | None = None
+    line_map: np.ndarray | None = None
+    end_q: np.ndarray | None = None  # an abort: the joints where the stop ends
+    error: ProgramError | None = None
+    seconds: float = 0.0             # how long planning took [s]
+
+
+def plan(p: Proposal, robot: Robot) -> Planned:
+    """The costly step of a request: compile and plan the proposed program (any thread).
+    Program errors come back in :attr:`Planned.error`, numbered as the client sent them."""
+    began = time.perf_counter()
+    out = Planned(p)
+    try:
+        program = compile_program("\n".join(p.lines) + "\n", robot, path="<queue>")
+        traj = build(program, robot, stops=tuple(p.stops))
+        out.traj, out.sampler, out.move_end = traj, Sampler(traj), _move_ends(traj)
+        out.line_map = np.asarray([0] + p.owners, np.int64)
+        out.mine = np.array([p.owners[m.line - 1] > 0 for m in program.moves], bool)
+        if p.op == "abort":
+            out.end_q = _end_joints(out.sampler, traj)
+    except ProgramError as error:
+        out.error = _numbered_as_sent(error, p.text, p.added) if p.op == "append" else \
+            _bounded(error)
+    out.seconds = time.perf_counter() - began
+    return out
 
 
 class OnlineSession:
-    """Statements in, rows out. Not thread-safe: one owner calls it (the server's loop)."""
+    """Statements in, rows out. Not thread-safe: one owner calls it (the server's loop);
+    only :func:`plan` may run elsewhere."""
 
     def __init__(self, robot: Robot, cycle: float = 0.002) -> None:
         self.robot = robot
         self.cycle = cycle
-        self.epoch = _Epoch([f"CYCLE {cycle * 1e3:.12g} ms"], 0)
+        first = [f"CYCLE {cycle * 1e3:.12g} ms"]
+        home = build(compile_program(first[0] + "\n", robot, path="<queue>"), robot).start
+        self.epoch = _Epoch(first, [0], np.asarray(home, float))
+        self.after: _Epoch | None = None     # after an abort: the epoch that follows the stop
         self.row = 0                 # the next row to send, in the epoch's numbering
         self.sent = 0                # rows sent in all
         self.paused = False
-        self._aborted = False
+        self.lines_received = 0      # lines of the accepted appends (the clients' numbering)
+        self.plan_s = 0.0            # how long the last plan took [s]
         self._last: Chunk | None = None      # the last rows sent (two at most)
 
     # -- state ----------------------------------------------------------------------------
@@ -70,85 +180,234 @@ class OnlineSession:
         """Stream time of the next row [s]."""
         return (self.epoch.offset + self.row) * self.cycle
 
-    def _local(self) -> float:
-        return self.row * self.cycle
+    def _local(self, row: int | None = None) -> float:
+        return (self.row if row is None else row) * self.cycle
 
     @property
     def moving(self) -> bool:
         """Whether rows of the plan are still to come (the end of the queue not reached)."""
-        traj = self.epoch.traj
-        if traj is None:
-            return False
-        if self._last is None:
-            return True
-        return self._last_local() < traj.duration - 1e-12
+        ep = self.epoch
+        return ep.traj is not None and ep.traj.duration > 0 and self.row < ep.sampler.count
+
+    @property
+    def phase(self) -> str:
+        """One of :data:`PHASES` (see the module's table)."""
+        if self.after is not None:
+            return "aborting"
+        if self.paused:
+            return "pausing" if self.moving else "paused"
+        return "moving" if self.moving else "idle"
 
     def _last_local(self) -> float:
         return float(self._last.columns["t"][-1]) - self.epoch.offset * self.cycle
 
+    def queued_moves(self) -> int:
+        """Moves the clients queued that have not finished (the one under way included)."""
+        count = 0
+        done = self._last_local() if self._last is not None else -math.inf
+        for ep, now in ((self.epoch, done), (self.after, -math.inf)):
+            if ep is None or ep.traj is None:
+                continue
+            ends = ep.move_end
+            if ep is self.epoch and self.after is not None:
+                ends = np.where(np.isinf(ends), -np.inf, ends)     # dropped by the abort
+            count += int(np.count_nonzero(ep.mine & (ends > now + 1e-12)))
+        return count
+
     def state(self) -> dict:
         traj = self.epoch.traj
         last = self._last.columns if self._last is not None else None
-        return {"time_s": self.time, "rows_sent": self.sent, "moving": self.moving,
-                "paused": self.paused, "queued_moves": len(traj.program.moves) if traj else 0,
-                "end_of_queue_s": (self.epoch.offset * self.cycle + traj.duration) if traj else None,
+        end = None if traj is None else self.epoch.offset * self.cycle + traj.duration
+        return {"time_s": self.time, "rows_sent": self.sent, "phase": self.phase,
+                "moving": self.moving, "paused": self.paused,
+                "queued_moves": self.queued_moves(), "lines_received": self.lines_received,
+                "end_of_queue_s": end,
                 "pose": None if last is None else [float(last[c][-1]) for c in ("x", "y", "z", "phi")],
                 "joints": None if last is None else [float(last[c][-1]) for c in ("j1", "j2", "j3", "j4")]}
 
-    # -- requests -------------------------------------------------------------------------
-    def append(self, text: str) -> int:
+    # -- requests, in one go ---------------------------------------------------------------
+    def append(self, text: str):
         """Queue statements (one or many lines); returns how many moves they add. A program
         that does not compile or cannot be planned raises :class:`ProgramError`, its lines
         numbered as in ``text``, and nothing queued changes."""
-        new = text.splitlines()
-        if not any(line.strip() for line in new):
-            return 0
-        before = len(self.epoch.traj.program.moves) if self.epoch.traj else 0
-        lines = self.epoch.lines + new
-        try:
-            traj = self._plan(lines, self.epoch.stops)
-            if not self._agrees(traj):
-                done = self.epoch.traj.duration if self.epoch.traj else 0.0
-                lines = self.epoch.lines + [f"WAIT {max(0.0, self._local() - done):.17g} s"] + new
-                traj = self._plan(lines, self.epoch.stops)
-                before += 1
-                if not self._agrees(traj):   # pragma: no cover - a WAIT always joins at rest
-                    raise OnlineError("the new moves cannot join the motion under way")
-        except ProgramError as error:
-            raise _numbered_as_sent(error, text, len(lines) - len(new)) from None
-        self._adopt(lines, self.epoch.stops, traj)
-        return len(traj.program.moves) - before
+        return self.request("append", text=text)["moves"]
 
-    def feed(self, value: float) -> None:
-        """The feed of the motion under way and of later moves without ``V=`` [mm/s], now."""
-        self._change(f"SPEED {value:.17g} AT {self._local():.17g} s")
+    def feed(self, value: float | None = None, percent: float | None = None) -> float:
+        """The feed of the motion under way and of later moves without ``V=``, now: ``value``
+        [mm/s], or ``percent`` of the feed programmed for the move under way (the next one
+        when the arm stands). Returns the feed set [mm/s]."""
+        return self.request("feed", value=value, percent=percent)["feed_mm_s"]
 
     def pause(self) -> None:
-        if not self.moving or self.paused:
-            raise OnlineError("nothing to pause: the arm is not moving")
-        self._stop(Stop(self._local()))
-        self.paused = True
+        self.request("pause")
 
     def resume(self) -> None:
-        if not self.paused:
-            raise OnlineError("nothing to resume: the motion is not paused")
-        self._stop(Go(self._local()))
-        self.paused = False
+        self.request("resume")
 
     def abort(self) -> None:
         """Stop as fast as the limits allow; drop the rest of the queue."""
-        if self.epoch.traj is None:
-            return
-        self._stop(Stop(self._local(), fast=True))
-        self.paused = False
-        self._aborted = True
+        self.request("abort")
+
+    def request(self, op: str, lead_rows: int = 0, **args) -> dict:
+        """``op`` proposed, planned here and committed; its result."""
+        step = self.propose(op, lead_rows, **args)
+        for _ in range(ATTEMPTS):
+            if not isinstance(step, Proposal):
+                return step
+            step = self.commit(plan(step, self.robot), lead_rows)
+        return gave_up(step)
+
+    # -- requests, in three steps ----------------------------------------------------------
+    def propose(self, op: str, lead_rows: int = 0, **args) -> Proposal | dict:
+        """What ``op`` needs planned, acting ``lead_rows`` rows after the next one (the
+        time planning takes in real time); or its result when nothing needs planning.
+        Refusals raise :class:`OnlineError` or :class:`ProgramError`."""
+        if op not in ("append", "feed", "pause", "resume", "abort"):
+            raise OnlineError(f"unknown request {op!r}")
+        return getattr(self, f"_propose_{op}")(lead_rows, **args)
+
+    def commit(self, planned: Planned, lead_rows: int = 0) -> Proposal | dict:
+        """Take ``planned`` over; its result. If the stream has moved past the row it acts at
+        (or an append no longer joins), the :class:`Proposal` to plan instead."""
+        p = planned.proposal
+        self.plan_s = planned.seconds
+        if planned.error is not None:
+            raise planned.error
+        current = p.epoch is self.epoch
+        if not (current or p.epoch is self.after) or (current and self.row > p.at_row):
+            return self.propose(p.op, lead_rows, **p.args)          # the stream moved on
+        if p.op == "append" and current and not self._agrees(planned):
+            if p.waited:
+                return self.propose(p.op, lead_rows, **p.args)
+            return self._after_wait(p, lead_rows)
+        ep = p.epoch
+        ep.lines, ep.owners, ep.stops = p.lines, p.owners, p.stops
+        ep.traj, ep.sampler, ep.move_end = planned.traj, planned.sampler, planned.move_end
+        ep.mine, ep.line_map = planned.mine, planned.line_map
+        result: dict = {}
+        if p.op == "append":
+            first = self.lines_received + 1
+            self.lines_received += len(p.text.splitlines())
+            result = {"moves": len(planned.traj.program.moves) - p.moves_before,
+                      "first_line": first}
+        elif p.op == "feed":
+            result = {"feed_mm_s": p.args["_feed"]}
+        elif p.op == "pause":
+            self.paused = True
+        elif p.op == "resume":
+            self.paused = False
+        elif p.op == "abort":
+            self.paused = False
+            keep = [(ln, o) for ln, o in zip(ep.lines, ep.owners)
+                    if _keyword(ln) not in _MOTION_WORDS and " AT " not in ln.upper()]
+            start = "START J(" + ", ".join(f"{q:.17g}" for q in planned.end_q) + ")"
+            self.after = _Epoch([ln for ln, _ in keep] + [start], [o for _, o in keep] + [0],
+                                planned.end_q, base=len(keep) + 1)
+            if not self.moving:                  # stopped already: the next epoch is now
+                self._next_epoch()
+        return result
+
+    def _target(self) -> _Epoch:
+        """The epoch new statements go to: after an abort, the one after the stop."""
+        return self.after if self.after is not None else self.epoch
+
+    def _propose_append(self, lead_rows: int, text: str) -> Proposal | dict:
+        if not isinstance(text, str):
+            raise OnlineError("append needs \"text\": one statement or a whole program")
+        new = text.splitlines()
+        statements = sum(1 for line in new if line.strip())
+        if statements > MAX_APPEND:
+            raise OnlineError(f"append of {statements} statements: at most {MAX_APPEND} in one "
+                              "append (send the rest in further appends)")
+        for k, line in enumerate(new, 1):
+            if _keyword(line) == "CYCLE":
+                column = len(line) - len(line.lstrip()) + 1
+                raise ProgramError.at(
+                    Span.point(k, column, 5),
+                    f"CYCLE cannot be appended: the stream's cycle is the server's "
+                    f"({self.cycle * 1e3:g} ms, set by --cycle)", path="<message>", source=text)
+        if statements == 0:
+            self.lines_received += len(new)
+            return {"moves": 0, "first_line": self.lines_received - len(new) + 1}
+        ep = self._target()
+        queued = sum(1 for line in ep.lines if line.strip())
+        if queued + statements > MAX_QUEUE:
+            raise OnlineError(f"the queue would hold {queued + statements} statements: at most "
+                              f"{MAX_QUEUE} until an abort starts afresh")
+        owners = list(range(self.lines_received + 1, self.lines_received + len(new) + 1))
+        before = len(ep.traj.program.moves) if ep.traj else 0
+        return Proposal("append", {"text": text}, ep, ep.lines + new, ep.owners + owners,
+                        list(ep.stops), self.row + lead_rows, text=text, added=len(ep.lines),
+                        moves_before=before)
+
+    def _after_wait(self, p: Proposal, lead_rows: int) -> Proposal:
+        """The append ``p`` after a WAIT until the row it acts at: the arm ends its stop."""
+        ep = p.epoch
+        done = ep.traj.duration if ep.traj else 0.0
+        at = self.row + lead_rows
+        new = p.lines[len(ep.lines):]
+        wait = [f"WAIT {max(0.0, self._local(at) - done):.17g} s"]
+        return replace(p, lines=ep.lines + wait + new, owners=ep.owners + [0] + p.owners[len(ep.lines):],
+                       at_row=at, waited=True, added=len(ep.lines) + 1,
+                       moves_before=p.moves_before + 1)
+
+    def _propose_feed(self, lead_rows: int, value=None, percent=None, _feed=None) -> Proposal:
+        ep = self._target()
+        at = 0 if ep is self.after else self.row + lead_rows
+        if percent is not None:
+            base = self._programmed_feed(ep, self._local(at))
+            value = base * percent / 100.0
+            if not (math.isfinite(value) and value > 0):
+                raise OnlineError(f"feed: {percent:g} % of {base:g} mm/s is not a feed > 0")
+        if value is None or not (math.isfinite(value) and value > 0):
+            raise OnlineError(f"feed needs a value > 0 [mm/s], got {value!r}")
+        line = f"SPEED {value:.17g} AT {self._local(at):.17g} s"
+        return Proposal("feed", {"value": value, "percent": percent, "_feed": float(value)}, ep,
+                        ep.lines + [line], ep.owners + [0], list(ep.stops), at)
+
+    def _programmed_feed(self, ep: _Epoch, local: float) -> float:
+        """The feed programmed (``V=`` or ``SPEED``) for the move under way at ``local`` [s]
+        (the next one when the arm stands, else the last one) [mm/s]."""
+        moves = ep.traj.program.moves if ep.traj is not None else ()
+        if not moves:
+            raise OnlineError("feed in percent needs a move queued (its programmed feed is "
+                              "the 100 %); give \"value\" in mm/s instead")
+        ahead = np.flatnonzero(ep.move_end > local + 1e-12)
+        return float(moves[int(ahead[0]) if ahead.size else -1].feed)
+
+    def _propose_pause(self, lead_rows: int) -> Proposal:
+        phase = self.phase
+        if phase != "moving":
+            raise OnlineError({"pausing": "already pausing", "paused": "already paused",
+                               "aborting": "the arm is stopping after an abort"}.get(
+                phase, "nothing to pause: the arm is not moving"))
+        return self._with_stop("pause", Stop, lead_rows)
+
+    def _propose_resume(self, lead_rows: int) -> Proposal:
+        if self.phase not in ("pausing", "paused"):
+            raise OnlineError("nothing to resume: the motion is not paused")
+        return self._with_stop("resume", Go, lead_rows)
+
+    def _propose_abort(self, lead_rows: int) -> Proposal | dict:
+        if self.phase == "aborting":         # what was queued for after the stop goes too
+            b = self.after
+            self.after = _Epoch(b.lines[:b.base], b.owners[:b.base], b.start_q, base=b.base)
+            return {}
+        if self.phase == "idle":
+            return {}
+        return self._with_stop("abort", lambda t: Stop(t, fast=True), lead_rows)
+
+    def _with_stop(self, op: str, event, lead_rows: int) -> Proposal:
+        ep, at = self.epoch, self.row + lead_rows
+        return Proposal(op, {}, ep, list(ep.lines), list(ep.owners),
+                        ep.stops + [event(self._local(at))], at)
 
     # -- rows -----------------------------------------------------------------------------
     def take(self, count: int) -> Chunk | None:
         """Up to ``count`` next rows of the stream, or None when the arm stands at the end of
         the queue (or paused and stopped)."""
-        if self._aborted and not self.moving:
-            self._new_epoch()
+        if self.after is not None and not self.moving:
+            self._next_epoch()
         ep = self.epoch
         if not self.moving:
             return None
@@ -157,81 +416,116 @@ class OnlineSession:
         j1 = float(before.columns["j1"][-1]) if before is not None else float(ep.traj.start[0])
         rate = [r[-1] for r in before.rates] if before is not None else None
         chunk = ep.sampler.rows_between(self.row, end, j1, rate)
-        # the next row is the next one on the cycle grid (the last row of a plan is at its
-        # exact end, which may fall between two)
-        self.row = int(np.floor(chunk.columns["t"][-1] / self.cycle + 1e-9)) + 1
+        self.row = end
         chunk.columns["t"] = chunk.columns["t"] + ep.offset * self.cycle
+        chunk.columns["line"] = ep.line_map[chunk.columns["line"]]
         self.sent += len(chunk)
         self._last = chunk[-2:]
         return chunk
 
     def hold(self, count: int) -> Chunk:
         """``count`` rows standing where the arm is (real-time pacing while nothing moves)."""
-        if self._last is None:      # nothing sent yet: stand at the program's start pose
-            traj = self._plan([ln for ln in self.epoch.lines
-                               if _keyword(ln) not in (*MOTIONS, "WAIT")], [])
-            self._last = Sampler(traj).rows_between(0, 1, float(traj.start[0]))
-        cols = {c: np.repeat(v[-1:], count) for c, v in self._last.columns.items()}
+        if self.after is not None and not self.moving:
+            self._next_epoch()
+        last = self._last if self._last is not None else self._standing()
+        cols = {c: np.repeat(v[-1:], count) for c, v in last.columns.items()}
         cols["t"] = (self.epoch.offset + self.row + np.arange(count)) * self.cycle
         for c in ("v", "a", "jerk"):
             cols[c] = np.zeros(count)
         zero = np.zeros(count)
-        chunk = Chunk(cols, (zero,) * 4, np.repeat(self._last.cartesian[-1:], count))
+        chunk = Chunk(cols, (zero,) * 4, np.repeat(last.cartesian[-1:], count))
         self.row += count
         self.sent += count
         self._last = chunk[-2:]
         return chunk
 
-    # -- inside ---------------------------------------------------------------------------
-    def _plan(self, lines: list[str], stops) -> Trajectory:
-        program = compile_program("\n".join(lines) + "\n", self.robot, path="<queue>")
-        return build(program, self.robot, stops=tuple(stops))
+    def halt(self) -> None:
+        """The emergency stop: the rest of the queue is dropped and the arm stands where the
+        last row sent left it (no rows of a braking profile: for when sampling has failed)."""
+        ep = self.epoch
+        last = self._last if self._last is not None else self._standing()
+        q = np.array([float(last.columns[c][-1]) for c in ("j1", "j2", "j3", "j4")])
+        keep = [(ln, o) for ln, o in zip(ep.lines, ep.owners)
+                if _keyword(ln) not in _MOTION_WORDS and " AT " not in ln.upper()]
+        start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
+        self.after = None
+        self.paused = False
+        self.epoch = _Epoch([ln for ln, _ in keep] + [start], [o for _, o in keep] + [0], q,
+                            offset=ep.offset + self.row, base=len(keep) + 1)
+        self.row = 0
 
-    def _agrees(self, traj: Trajectory) -> bool:
-        """Whether ``traj`` gives the last rows sent (pose, path speed and acceleration, to
+    # -- inside ---------------------------------------------------------------------------
+    def _standing(self) -> Chunk:
+        """One row standing at the pose the epoch begins at (nothing sent yet)."""
+        ep = self.epoch
+        q = np.asarray(ep.traj.start if ep.traj is not None else ep.start_q, float)[None, :]
+        pose = forward(self.robot, q)
+        zero = np.zeros(1)
+        cols = {c: zero.copy() for c in COLUMNS}
+        for k, c in enumerate(("j1", "j2", "j3", "j4")):
+            cols[c] = q[:, k].copy()
+        for k, c in enumerate(("x", "y", "z", "phi")):
+            cols[c] = pose[:, k].copy()
+        cols["segment"] = cols["line"] = np.zeros(1, np.int64)
+        cols["t"] = np.array([(ep.offset + self.row) * self.cycle])
+        return Chunk(cols, (zero,) * 4, np.zeros(1, bool))
+
+    def _agrees(self, planned: Planned) -> bool:
+        """Whether the plan gives the last rows sent (pose, path speed and acceleration, to
         1e-9): then it can take over without a jump."""
         if self._last is None or self._last_local() < 0:   # nothing sent in this epoch yet
             return True
-        sampler = Sampler(traj, check_limits=False)
-        if self.row > sampler.count:
+        sampler = planned.sampler
+        if self.row > sampler.count or planned.traj.duration <= 0:
             return False
         mine = sampler.rows(self._last.columns["t"] - self.epoch.offset * self.cycle).columns
         return all(np.allclose(mine[c], self._last.columns[c], atol=1e-9, rtol=0)
                    for c in ("x", "y", "z", "phi", "v", "a"))
 
-    def _adopt(self, lines, stops, traj) -> None:
-        self.epoch.lines, self.epoch.stops = lines, list(stops)
-        self.epoch.traj, self.epoch.sampler = traj, Sampler(traj)
-
-    def _change(self, line: str) -> None:
-        if self.epoch.traj is None:
-            lines = self.epoch.lines + [line]
-            self._plan(lines, self.epoch.stops)
-            self.epoch.lines = lines
-            return
-        lines = self.epoch.lines + [line]
-        self._adopt(lines, self.epoch.stops, self._plan(lines, self.epoch.stops))
-
-    def _stop(self, event) -> None:
-        stops = self.epoch.stops + [event]
-        self._adopt(self.epoch.lines, stops, self._plan(self.epoch.lines, stops))
-
-    def _new_epoch(self) -> None:
-        """After an abort: the settings and points go on, the moves start where the arm is."""
-        self._aborted = False
-        joints = self._last.columns
-        start = "START J(" + ", ".join(f"{float(joints[c][-1]):.17g}"
-                                       for c in ("j1", "j2", "j3", "j4")) + ")"
-        keep = [line for line in self.epoch.lines
-                if _keyword(line) not in _MOTION_WORDS and " AT " not in line.upper()]
-        self.epoch = _Epoch(keep + [start], self.epoch.offset + self.row)
+    def _next_epoch(self) -> None:
+        """After an abort's stop: the settings and points go on, the moves start where the
+        arm stands (the epoch prepared by the abort, with what came since)."""
+        self.after.offset = self.epoch.offset + self.row
+        self.epoch, self.after = self.after, None
         self.row = 0
 
 
-def _numbered_as_sent(error: ProgramError, text: str, offset: int) -> ProgramError:
-    """The diagnostics of the queued program, with the lines of the message that was sent."""
+def gave_up(step: Proposal | dict) -> dict:
+    """The result of a request after its last attempt (raises if it is still unplanned)."""
+    if isinstance(step, Proposal):
+        raise OnlineError(f"{step.op}: the stream moved on while it was planned "
+                          f"{ATTEMPTS} times; nothing changed, send it again")
+    return step
+
+
+def _move_ends(traj: Trajectory) -> np.ndarray:
+    """Each move's end time in the plan [s]: inf for a move not reached (after a stop),
+    -inf for one without pieces (taken whole by its neighbours' corners)."""
+    ends = np.full(len(traj.program.moves), -np.inf)
+    if traj.pieces:
+        times = traj.plan.section_times()[:, 1]
+        moves = np.array([p.move for p in traj.pieces[:len(times)]], np.int64)
+        np.maximum.at(ends, moves, np.where(np.isnan(times), np.inf, times))
+    return ends
+
+
+def _end_joints(sampler: Sampler, traj: Trajectory) -> np.ndarray:
+    """The joints where a plan ends (its last row) [deg, deg, mm, deg]."""
+    if traj.duration <= 0:
+        return np.asarray(traj.start, float)
+    row = sampler.rows_between(sampler.count - 1, sampler.count, float(traj.start[0]))
+    return np.array([float(row.columns[c][-1]) for c in ("j1", "j2", "j3", "j4")])
+
+
+def _bounded(error: ProgramError) -> RefusedProgram:
+    return RefusedProgram(error.diagnostics[:MAX_DIAGNOSTICS], error.path, error.source,
+                          count=len(error.diagnostics))
+
+
+def _numbered_as_sent(error: ProgramError, text: str, offset: int) -> RefusedProgram:
+    """The first diagnostics of the queued program, with the lines of the message sent."""
     diagnostics = []
-    for d in error.diagnostics:
+    for d in error.diagnostics[:MAX_DIAGNOSTICS]:
         span = d.span
         if span is not None and span.line > offset:
             span = replace(span, line=span.line - offset, end_line=span.end_line - offset)
@@ -239,7 +533,7 @@ def _numbered_as_sent(error: ProgramError, text: str, offset: int) -> ProgramErr
             d = replace(d, message=f"{d.message} (at a move queued before)")
             span = None
         diagnostics.append(replace(d, span=span))
-    return ProgramError(diagnostics, "<message>", text)
+    return RefusedProgram(diagnostics, "<message>", text, count=len(error.diagnostics))
 
 
 def _keyword(line: str) -> str:
@@ -248,4 +542,5 @@ def _keyword(line: str) -> str:
     return words[0].upper() if words else ""
 
 
-__all__ = ["COLUMNS", "OnlineError", "OnlineSession"]
+__all__ = ["COLUMNS", "MAX_APPEND", "MAX_DIAGNOSTICS", "MAX_QUEUE", "OnlineError",
+           "OnlineSession", "Planned", "Proposal", "RefusedProgram", "gave_up", "plan"]
