@@ -144,7 +144,8 @@ def plan(p: Proposal, robot: Robot) -> Planned:
     try:
         program = compile_program("\n".join(p.lines) + "\n", robot, path="<queue>")
         traj = build(program, robot, stops=tuple(p.stops))
-        out.traj, out.sampler, out.move_end = traj, Sampler(traj), _move_ends(traj)
+        stopped = bool(p.stops) and isinstance(p.stops[-1], Stop)
+        out.traj, out.sampler, out.move_end = traj, Sampler(traj), _move_ends(traj, stopped)
         out.line_map = np.asarray([0] + p.owners, np.int64)
         out.mine = np.array([p.owners[m.line - 1] > 0 for m in program.moves], bool)
         if p.op == "abort":
@@ -211,7 +212,7 @@ class OnlineSession:
             ends = ep.move_end
             if ep is self.epoch and self.after is not None:
                 ends = np.where(np.isinf(ends), -np.inf, ends)     # dropped by the abort
-            count += int(np.count_nonzero(ep.mine & (ends > now + 1e-12)))
+            count += int(np.count_nonzero(ep.mine & (ends > max(now, 0.0) + 1e-12)))
         return count
 
     def state(self) -> dict:
@@ -386,7 +387,10 @@ class OnlineSession:
     def _propose_resume(self, lead_rows: int) -> Proposal:
         if self.phase not in ("pausing", "paused"):
             raise OnlineError("nothing to resume: the motion is not paused")
-        return self._with_stop("resume", Go, lead_rows)
+        # the planner resumes from rest: while still braking, the arm ends its stop (the
+        # plan, stopped, ends there) and goes on at once
+        end = self.epoch.traj.duration
+        return self._with_stop("resume", lambda t: Go(max(t, end)), lead_rows)
 
     def _propose_abort(self, lead_rows: int) -> Proposal | dict:
         if self.phase == "aborting":         # what was queued for after the stop goes too
@@ -421,6 +425,8 @@ class OnlineSession:
         chunk.columns["line"] = ep.line_map[chunk.columns["line"]]
         self.sent += len(chunk)
         self._last = chunk[-2:]
+        if self.after is not None and not self.moving:    # the abort's stop is over
+            self._next_epoch()
         return chunk
 
     def hold(self, count: int) -> Chunk:
@@ -498,14 +504,21 @@ def gave_up(step: Proposal | dict) -> dict:
     return step
 
 
-def _move_ends(traj: Trajectory) -> np.ndarray:
-    """Each move's end time in the plan [s]: inf for a move not reached (after a stop),
-    -inf for one without pieces (taken whole by its neighbours' corners)."""
+def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
+    """Each move's end time in the plan [s]; a move the plan does not reach (after a stop
+    that is not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole
+    by its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
     ends = np.full(len(traj.program.moves), -np.inf)
     if traj.pieces:
-        times = traj.plan.section_times()[:, 1]
+        times = traj.plan.section_times()
+        ends_of = times[:, 1].copy()
+        # a section of no duration ends where the next one with a time begins
+        later = np.where(np.isnan(times[:, 0]), np.inf, times[:, 0])
+        later = np.minimum.accumulate(later[::-1])[::-1]
+        tail = np.inf if stopped else traj.duration
+        ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
         moves = np.array([p.move for p in traj.pieces[:len(times)]], np.int64)
-        np.maximum.at(ends, moves, np.where(np.isnan(times), np.inf, times))
+        np.maximum.at(ends, moves, ends_of)
     return ends
 
 

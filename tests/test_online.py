@@ -89,3 +89,234 @@ def test_blank_lines_in_messages_are_harmless_to_holding_and_abort():
     assert s.append("\nMOVL (300, 0, 50, 0)") == 1
     got = joined(drain(s, rows))
     assert got["x"][-1] == pytest.approx(300)
+
+
+# -- every request in every phase ------------------------------------------------------------
+import itertools  # noqa: E402
+import os  # noqa: E402
+
+from scaractl.lang import compile_program  # noqa: E402
+from scaractl.online import MAX_APPEND, MAX_DIAGNOSTICS, PHASES  # noqa: E402
+from scaractl.stream import sample_all  # noqa: E402
+from scaractl.trajectory import build  # noqa: E402
+
+ROBOT = default_robot()
+SMALL = "PROFILE trapezoid\nSPEED 200\nACCEL 2000\nSTART (250, 0, 50, 0)"
+POINTS = ["(270, 0, 50, 0)", "(270, 20, 60, 10)", "(250, 20, 50, 0)", "(250, 0, 50, 0)"]
+
+
+class Run:
+    """A session on small fast moves, with every row it gave kept and checked."""
+
+    def __init__(self):
+        self.s = OnlineSession(ROBOT)
+        self.s.append(SMALL)
+        self.rows, self.k, self.clean = [], 0, True
+
+    def move(self):
+        self.k += 1
+        return f"MOVL {POINTS[self.k % len(POINTS)]}"
+
+    def take(self, count):
+        phase = self.s.phase
+        chunk = self.s.take(count)
+        # samples flow whenever motion is queued and not stopped by a pause
+        assert (chunk is None) == (phase in ("idle", "paused")), phase
+        if chunk is not None:
+            assert len(chunk) > 0
+            self.rows.append(chunk.columns)
+        return chunk
+
+    def drain(self):
+        while self.take(37) is not None:
+            pass
+
+    def do(self, op):
+        """One request; returns the phase after it, or "refused"."""
+        s = self.s
+        try:
+            if op == "append":
+                assert s.append(self.move()) == 1
+            elif op == "wait0":
+                s.append("WAIT 0 s")
+            elif op == "bad":
+                with pytest.raises(ProgramError):
+                    s.append("MOVL (900, 0, 50, 0)")
+                return "refused"
+            elif op == "feed":
+                s.feed(120.0)
+            elif op == "percent":
+                s.feed(percent=50)
+            else:
+                getattr(s, op)()
+                if op in ("pause", "abort"):
+                    self.clean = False
+        except OnlineError:
+            return "refused"
+        assert s.phase in PHASES
+        return s.phase
+
+    def check(self):
+        """Rows on the cycle grid, in order, joint speed and acceleration within limits."""
+        got = joined(self.rows) if self.rows else None
+        if got is None:
+            return got
+        t = got["t"]
+        assert np.all(np.diff(t) > 0)
+        assert np.allclose(t / 0.002, np.round(t / 0.002), atol=1e-6)
+        q = np.column_stack([got[c] for c in ("j1", "j2", "j3", "j4")])
+        dq = np.diff(q, axis=0) / 0.002
+        assert np.all(np.abs(dq) <= np.asarray(ROBOT.joint_speed) * 1.01)
+        ddq = np.diff(dq, axis=0) / 0.002
+        assert np.all(np.abs(ddq) <= np.asarray(ROBOT.joint_accel) * 1.1)
+        return got
+
+    def finish(self):
+        """Resume, drain: the arm ends at rest with nothing queued; then moves again."""
+        if self.s.phase in ("pausing", "paused"):
+            assert self.do("resume") == "moving"
+        self.drain()
+        state = self.s.state()
+        assert state["phase"] == "idle" and state["queued_moves"] == 0 and not state["moving"]
+        assert self.do("append") == "moving" and self.s.state()["queued_moves"] == 1
+        self.drain()
+        got = self.check()
+        assert abs(got["v"][-1]) < 1e-9
+        if self.clean:     # only appends and feeds: the stream is `run` of what was queued
+            ep = self.s.epoch
+            off = sample_all(build(compile_program("\n".join(ep.lines) + "\n", ROBOT), ROBOT))
+            assert len(off["t"]) == len(got["t"])
+            # the row where the arm came to rest before a late append was sent before the
+            # server's WAIT existed: its s, segment and line are the move's that ended there
+            mine = ep.mine[off["segment"]]
+            for c in COLUMNS:
+                want = ep.line_map[off[c]] if c == "line" else off[c]
+                rows = mine if c in ("s", "segment", "line") else slice(None)
+                assert np.abs(got[c] - want)[rows].max() <= 1e-9, c
+
+
+#: How to reach each phase (and its variants: nothing sent yet, a move queued after an abort).
+REACH = {"idle": [], "idle after motion": ["append", "drain"], "moving at row 0": ["append"],
+         "moving": ["append", 40], "pausing": ["append", 40, "pause"],
+         "paused": ["append", 40, "pause", "drain"], "aborting": ["append", 40, "abort"],
+         "aborting, a move queued after": ["append", 40, "abort", "append"]}
+#: Phases a request may lead to from each phase (the module's table); absent: refused.
+ALLOWED = {
+    "idle": {"append": {"moving"}, "wait0": {"idle"}, "feed": {"idle"}, "abort": {"idle"},
+             "percent": {"idle", "refused"}},          # refused: no move is the 100 %
+    "moving": {"append": {"moving"}, "wait0": {"moving"}, "feed": {"moving"},
+               "percent": {"moving"}, "pause": {"pausing", "paused"},
+               "abort": {"aborting", "idle"}},
+    "pausing": {"append": {"pausing"}, "wait0": {"pausing"}, "feed": {"pausing"},
+                "percent": {"pausing"}, "resume": {"moving"}, "abort": {"aborting"}},
+    "paused": {"append": {"paused"}, "wait0": {"paused"}, "feed": {"paused"},
+               "percent": {"paused"}, "resume": {"moving"}, "abort": {"idle"}},
+    "aborting": {"append": {"aborting"}, "wait0": {"aborting"}, "feed": {"aborting"},
+                 "percent": {"aborting", "refused"}, "abort": {"aborting"}},
+}
+REQUESTS = ("append", "wait0", "bad", "feed", "percent", "pause", "resume", "abort")
+
+
+def reach(name):
+    run = Run()
+    for op in REACH[name]:
+        if isinstance(op, int):
+            run.take(op)
+        elif op == "drain":
+            run.drain()
+        else:
+            run.do(op)
+    return run
+
+
+@pytest.mark.parametrize("start", list(REACH))
+@pytest.mark.parametrize("op", REQUESTS)
+def test_every_request_in_every_phase(start, op):
+    run = reach(start)
+    phase = run.s.phase
+    assert start.startswith(phase)
+    allowed = ALLOWED[phase].get(op, {"refused"})
+    before = run.s.state()
+    got = run.do(op)
+    assert got in allowed, (start, op, got)
+    if got == "refused":
+        assert run.s.state() == before            # a refusal changes nothing
+    run.finish()
+
+
+def test_every_sequence_of_three_requests_from_motion():
+    ops = ("append", "wait0", "pause", "resume", "abort", 25)
+    for seq in itertools.product(ops, repeat=3):
+        run = reach("moving")
+        for op in seq:
+            if isinstance(op, int):
+                run.take(op)
+            elif op == "drain":
+                run.drain()
+            else:
+                run.do(op)
+        run.finish()
+
+
+STORM = int(os.environ.get("SCARACTL_STORM", "1000"))
+
+
+def test_request_storm_never_stops_the_stream():
+    """Random interleavings (seeded) of requests and reads; ``SCARACTL_STORM`` sessions."""
+    rng = np.random.default_rng(19)
+    ops = ("append", "append", "wait0", "bad", "feed", "percent", "pause", "resume", "abort",
+           "take", "take", "drain")
+    for _ in range(STORM):
+        run = Run()
+        for op in rng.choice(ops, size=int(rng.integers(1, 9))):
+            if op == "take":
+                run.take(int(rng.integers(1, 80)))
+            elif op == "drain":
+                run.drain()
+            else:
+                run.do(str(op))
+        run.finish()
+
+
+def test_an_append_is_bounded_and_its_diagnostics_counted():
+    s = OnlineSession(ROBOT)
+    with pytest.raises(OnlineError, match=f"at most {MAX_APPEND} in one append"):
+        s.append("WAIT 0\n" * (MAX_APPEND + 1))
+    with pytest.raises(ProgramError) as info:
+        s.append("MOVL P9\n" * 50)
+    assert len(info.value.diagnostics) == MAX_DIAGNOSTICS and info.value.count == 50
+    assert "and 30 more errors" in str(info.value)
+
+
+def test_cycle_cannot_be_appended():
+    s = OnlineSession(ROBOT)
+    with pytest.raises(ProgramError, match=r"CYCLE cannot be appended.*2 ms, set by --cycle") as info:
+        s.append("SPEED 30\n  cycle 7 ms")
+    span = info.value.diagnostics[0].span
+    assert (span.line, span.column) == (2, 3)
+    assert s.state()["lines_received"] == 0
+
+
+def test_rows_carry_the_clients_line_numbers_and_queued_moves_go_down():
+    s = OnlineSession(ROBOT)
+    s.append(SMALL)                                       # lines 1-4
+    assert s.append("MOVL (270, 0, 50, 0)\n\nMOVL (270, 20, 50, 0)") == 2   # lines 5-7
+    assert s.state()["queued_moves"] == 2
+    rows = drain(s, [s.take(20).columns])
+    assert s.state()["queued_moves"] == 0
+    got = joined(rows)
+    assert set(got["line"].tolist()) == {5, 7}
+    s.append("MOVL (250, 0, 50, 0)")                      # line 8: after a WAIT of the server's
+    got = joined(drain(s))
+    assert set(got["line"].tolist()) <= {0, 8} and got["line"][-1] == 8
+
+
+def test_feed_in_percent_of_the_programmed_feed():
+    s = OnlineSession(ROBOT)
+    with pytest.raises(OnlineError, match="needs a move queued"):
+        s.feed(percent=50)
+    s.append(LINE)
+    s.take(300)
+    assert s.feed(percent=25) == pytest.approx(10.0)      # SPEED 40
+    got = joined(drain(s))
+    assert got["v"][-600:-300].max() == pytest.approx(10.0)
