@@ -51,7 +51,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from scaractl.errors import ProgramError, ScaraError, Span
+from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
@@ -59,6 +59,7 @@ from scaractl.lang.parser import MOTIONS
 from scaractl.planning.plan import Go, Stop
 from scaractl.stream import COLUMNS, Chunk, Sampler
 from scaractl.trajectory import Trajectory, build
+from scaractl.worker import slim
 
 _MOTION_WORDS = (*MOTIONS, "WAIT", "START")
 #: Statements (non-blank lines) accepted in one append.
@@ -78,83 +79,160 @@ class OnlineError(ScaraError):
 
 @dataclass
 class RefusedProgram(ProgramError):
-    """A refused append's first :data:`MAX_DIAGNOSTICS` diagnostics; ``count``: all of them."""
+    """A refused request's first :data:`MAX_DIAGNOSTICS` diagnostics, rendered once (where
+    it was planned); ``count``: all of them."""
 
     count: int = 0
+    text: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.text is None:
+            more = self.count - len(self.diagnostics)
+            self.text = ProgramError.render(self) + (
+                f"\n... and {more} more errors" if more > 0 else "")
+        Exception.__init__(self, self.text)
 
     def render(self) -> str:
-        more = self.count - len(self.diagnostics)
-        return super().render() + (f"\n... and {more} more errors" if more > 0 else "")
+        return self.text
+
+    def __reduce__(self):
+        return RefusedProgram, (self.diagnostics, self.path, None, self.count, self.text)
 
 
 @dataclass(eq=False)
 class _Epoch:
     """A stretch of the stream planned as one program (a new one begins after an abort)."""
 
-    lines: list[str]                 # the program's statements
-    owners: list[int]                # each line's number as the clients sent it (0: the server's)
+    text: str                        # the program: its statements, joined by newlines
+    owners: np.ndarray               # each line's number as the clients sent it (0: the server's)
     start_q: np.ndarray              # joints where the epoch begins, before any plan
     offset: int = 0                  # stream row index of the epoch's row 0
-    base: int = 1                    # lines it began with (the settings carried over)
+    statements: int = 1              # non-blank lines
     stops: list = field(default_factory=list)
-    traj: Trajectory | None = None
+    traj: Trajectory | None = None   # slim (:func:`scaractl.worker.slim`)
     sampler: Sampler | None = None
     move_end: np.ndarray | None = None   # each move's end time (inf: not reached yet) [s]
     mine: np.ndarray | None = None       # each move: whether a client's (not a server's WAIT)
     line_map: np.ndarray | None = None   # program line -> the clients' line number
 
+    @property
+    def lines(self) -> int:
+        return len(self.owners)
+
+
+@dataclass
+class Job:
+    """What :func:`plan` plans: text, numbers and arrays only (it crosses to a process)."""
+
+    op: str                          # append | feed | pause | resume | abort
+    base: str                        # the epoch's program so far
+    owners: np.ndarray
+    statements: int
+    stops: tuple
+    cycle: float
+    new: str = ""                    # append: the text sent
+    first_line: int = 1              # append: the clients' number of its first line
+    server_line: str | None = None   # a line of the server's after the base (WAIT, SPEED AT)
+
 
 @dataclass
 class Proposal:
-    """A change to plan: the program and stop events it makes, and the row it acts at."""
+    """A change to plan: the job, the epoch it changes and the row it acts at."""
 
-    op: str                          # append | feed | pause | resume | abort
+    op: str
     args: dict
-    epoch: _Epoch                    # the epoch it changes
-    lines: list[str]
-    owners: list[int]
-    stops: list
+    epoch: _Epoch
+    job: Job
     at_row: int                      # the stream's next row must not be past this at commit
     waited: bool = False             # an append after a WAIT (the arm had begun to brake)
-    text: str = ""                   # an append's text (diagnostics are numbered in it)
-    added: int = 0                   # statements before the new ones (numbering diagnostics)
-    moves_before: int = 0
+    result: dict = field(default_factory=dict)
 
 
 @dataclass
 class Planned:
-    """A :class:`Proposal` planned (by :func:`plan`), or the reason it cannot be."""
+    """A :class:`Job` planned (by :func:`plan`), or the reason it cannot be."""
 
-    proposal: Proposal
+    text: str = ""                   # the program planned
+    owners: np.ndarray | None = None
+    statements: int = 0
+    new_lines: int = 0               # append: lines of the text sent
     traj: Trajectory | None = None
     sampler: Sampler | None = None
     move_end: np.ndarray | None = None
     mine: np.ndarray | None = None
     line_map: np.ndarray | None = None
-    end_q: np.ndarray | None = None  # an abort: the joints where the stop ends
-    error: ProgramError | None = None
+    after: tuple | None = None       # an abort: (text, owners, joints) of the epoch after it
+    error: ScaraError | None = None
     seconds: float = 0.0             # how long planning took [s]
 
 
-def plan(p: Proposal, robot: Robot) -> Planned:
-    """The costly step of a request: compile and plan the proposed program (any thread).
-    Program errors come back in :attr:`Planned.error`, numbered as the client sent them."""
+def plan(job: Job, robot: Robot) -> Planned:
+    """The costly step of a request: check and compile the proposed program, plan it and
+    make its sampler (in any thread or process). Refusals come back in
+    :attr:`Planned.error`, program errors numbered as the client sent them."""
     began = time.perf_counter()
-    out = Planned(p)
+    out, added = Planned(), 0
     try:
-        program = compile_program("\n".join(p.lines) + "\n", robot, path="<queue>")
-        traj = build(program, robot, stops=tuple(p.stops))
-        stopped = bool(p.stops) and isinstance(p.stops[-1], Stop)
-        out.traj, out.sampler, out.move_end = traj, Sampler(traj), _move_ends(traj, stopped)
-        out.line_map = np.asarray([0] + p.owners, np.int64)
-        out.mine = np.array([p.owners[m.line - 1] > 0 for m in program.moves], bool)
-        if p.op == "abort":
-            out.end_q = _end_joints(out.sampler, traj)
+        out.text, out.owners, out.statements, added = _program(job, out)
+        program = compile_program(out.text + "\n", robot, path="<queue>")
+        traj = build(program, robot, stops=job.stops)
+        sampler = Sampler(traj)
+        stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
+        out.move_end = _move_ends(traj, stopped)
+        out.line_map = np.concatenate([[0], out.owners]).astype(np.int64)
+        out.mine = out.line_map[np.array([m.line for m in program.moves], np.int64)] > 0
+        if job.op == "abort":
+            q = _end_joints(sampler, traj)
+            lines, owners = _kept(out.text, out.owners)
+            start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
+            out.after = ("\n".join(lines + [start]), np.append(owners, 0), q)
+        out.traj, out.sampler = slim(traj, sampler)
+    except RefusedProgram as error:
+        out.error = error
     except ProgramError as error:
-        out.error = _numbered_as_sent(error, p.text, p.added) if p.op == "append" else \
+        out.error = _numbered_as_sent(error, job.new, added) if job.op == "append" else \
             _bounded(error)
+    except ScaraError as error:
+        out.error = error
     out.seconds = time.perf_counter() - began
     return out
+
+
+def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
+    """The program a job plans: its text, line owners, statements, and the lines before the
+    new ones (append); an append is checked first (its size, no CYCLE)."""
+    if job.op not in ("append", "feed"):
+        return job.base, job.owners, job.statements, 0
+    server = [job.server_line] if job.server_line else []
+    new = job.new.splitlines() if job.op == "append" else []
+    statements = sum(1 for line in new if line.strip())
+    if statements > MAX_APPEND:
+        raise OnlineError(f"append of {statements} statements: at most {MAX_APPEND} in one "
+                          "append (send the rest in further appends)")
+    if job.statements + statements > MAX_QUEUE:
+        raise OnlineError(f"the queue would hold {job.statements + statements} statements: "
+                          f"at most {MAX_QUEUE} until an abort starts afresh")
+    for k, line in enumerate(new, 1):
+        if _keyword(line) == "CYCLE":
+            column = len(line) - len(line.lstrip()) + 1
+            raise RefusedProgram([Diagnostic(
+                f"CYCLE cannot be appended: the stream's cycle is the server's "
+                f"({job.cycle * 1e3:g} ms, set by --cycle)", Span.point(k, column, 5))],
+                "<message>", job.new, count=1)
+    out.new_lines = len(new)
+    owners = np.concatenate([job.owners, np.zeros(len(server), np.int64),
+                             np.arange(job.first_line, job.first_line + len(new), dtype=np.int64)])
+    text = "\n".join([job.base, *server, *new])
+    return text, owners, job.statements + statements + len(server), len(job.owners) + len(server)
+
+
+def _kept(text: str, owners: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """The lines of a program that outlive its moves (settings and points; not feed
+    changes, which are times in it), and their owners."""
+    lines = text.splitlines()
+    keep = [k for k, line in enumerate(lines)
+            if _keyword(line) not in _MOTION_WORDS and " AT " not in line.upper()]
+    return [lines[k] for k in keep], np.asarray(owners)[keep]
 
 
 class OnlineSession:
@@ -164,10 +242,11 @@ class OnlineSession:
     def __init__(self, robot: Robot, cycle: float = 0.002) -> None:
         self.robot = robot
         self.cycle = cycle
-        first = [f"CYCLE {cycle * 1e3:.12g} ms"]
-        home = build(compile_program(first[0] + "\n", robot, path="<queue>"), robot).start
-        self.epoch = _Epoch(first, [0], np.asarray(home, float))
+        first = f"CYCLE {cycle * 1e3:.12g} ms"
+        home = build(compile_program(first + "\n", robot, path="<queue>"), robot).start
+        self.epoch = _Epoch(first, np.zeros(1, np.int64), np.asarray(home, float))
         self.after: _Epoch | None = None     # after an abort: the epoch that follows the stop
+        self._after_base: tuple | None = None   # what that epoch began with
         self.row = 0                 # the next row to send, in the epoch's numbering
         self.sent = 0                # rows sent in all
         self.paused = False
@@ -255,22 +334,22 @@ class OnlineSession:
         for _ in range(ATTEMPTS):
             if not isinstance(step, Proposal):
                 return step
-            step = self.commit(plan(step, self.robot), lead_rows)
+            step = self.commit(step, plan(step.job, self.robot), lead_rows)
         return gave_up(step)
 
     # -- requests, in three steps ----------------------------------------------------------
     def propose(self, op: str, lead_rows: int = 0, **args) -> Proposal | dict:
         """What ``op`` needs planned, acting ``lead_rows`` rows after the next one (the
         time planning takes in real time); or its result when nothing needs planning.
-        Refusals raise :class:`OnlineError` or :class:`ProgramError`."""
+        Refusals raise :class:`OnlineError`."""
         if op not in ("append", "feed", "pause", "resume", "abort"):
             raise OnlineError(f"unknown request {op!r}")
         return getattr(self, f"_propose_{op}")(lead_rows, **args)
 
-    def commit(self, planned: Planned, lead_rows: int = 0) -> Proposal | dict:
-        """Take ``planned`` over; its result. If the stream has moved past the row it acts at
-        (or an append no longer joins), the :class:`Proposal` to plan instead."""
-        p = planned.proposal
+    def commit(self, p: Proposal, planned: Planned, lead_rows: int = 0) -> Proposal | dict:
+        """Take ``planned`` (the plan of ``p``) over; its result. If the stream has moved past
+        the row it acts at (or an append no longer joins), the :class:`Proposal` to plan
+        instead. A refusal raises (:class:`OnlineError`, :class:`ProgramError`)."""
         self.plan_s = planned.seconds
         if planned.error is not None:
             raise planned.error
@@ -282,28 +361,24 @@ class OnlineSession:
                 return self.propose(p.op, lead_rows, **p.args)
             return self._after_wait(p, lead_rows)
         ep = p.epoch
-        ep.lines, ep.owners, ep.stops = p.lines, p.owners, p.stops
+        ep.text, ep.owners, ep.statements = planned.text, planned.owners, planned.statements
+        ep.stops = list(p.job.stops)
         ep.traj, ep.sampler, ep.move_end = planned.traj, planned.sampler, planned.move_end
         ep.mine, ep.line_map = planned.mine, planned.line_map
-        result: dict = {}
+        result = dict(p.result)
         if p.op == "append":
-            first = self.lines_received + 1
-            self.lines_received += len(p.text.splitlines())
-            result = {"moves": len(planned.traj.program.moves) - p.moves_before,
-                      "first_line": first}
-        elif p.op == "feed":
-            result = {"feed_mm_s": p.args["_feed"]}
+            result = {"moves": int(np.count_nonzero(planned.mine)) - p.result["_before"],
+                      "first_line": self.lines_received + 1}
+            self.lines_received += planned.new_lines
         elif p.op == "pause":
             self.paused = True
         elif p.op == "resume":
             self.paused = False
         elif p.op == "abort":
             self.paused = False
-            keep = [(ln, o) for ln, o in zip(ep.lines, ep.owners)
-                    if _keyword(ln) not in _MOTION_WORDS and " AT " not in ln.upper()]
-            start = "START J(" + ", ".join(f"{q:.17g}" for q in planned.end_q) + ")"
-            self.after = _Epoch([ln for ln, _ in keep] + [start], [o for _, o in keep] + [0],
-                                planned.end_q, base=len(keep) + 1)
+            text, owners, q = planned.after
+            self._after_base = planned.after
+            self.after = _Epoch(text, owners, q, statements=len(owners))
             if not self.moving:                  # stopped already: the next epoch is now
                 self._next_epoch()
         return result
@@ -312,47 +387,32 @@ class OnlineSession:
         """The epoch new statements go to: after an abort, the one after the stop."""
         return self.after if self.after is not None else self.epoch
 
+    def _job(self, op: str, ep: _Epoch, stops=None, **kw) -> Job:
+        return Job(op, ep.text, ep.owners, ep.statements,
+                   tuple(ep.stops if stops is None else stops), self.cycle, **kw)
+
     def _propose_append(self, lead_rows: int, text: str) -> Proposal | dict:
         if not isinstance(text, str):
             raise OnlineError("append needs \"text\": one statement or a whole program")
-        new = text.splitlines()
-        statements = sum(1 for line in new if line.strip())
-        if statements > MAX_APPEND:
-            raise OnlineError(f"append of {statements} statements: at most {MAX_APPEND} in one "
-                              "append (send the rest in further appends)")
-        for k, line in enumerate(new, 1):
-            if _keyword(line) == "CYCLE":
-                column = len(line) - len(line.lstrip()) + 1
-                raise ProgramError.at(
-                    Span.point(k, column, 5),
-                    f"CYCLE cannot be appended: the stream's cycle is the server's "
-                    f"({self.cycle * 1e3:g} ms, set by --cycle)", path="<message>", source=text)
-        if statements == 0:
-            self.lines_received += len(new)
-            return {"moves": 0, "first_line": self.lines_received - len(new) + 1}
+        if not text.strip():
+            first = self.lines_received + 1
+            self.lines_received += len(text.splitlines())
+            return {"moves": 0, "first_line": first}
         ep = self._target()
-        queued = sum(1 for line in ep.lines if line.strip())
-        if queued + statements > MAX_QUEUE:
-            raise OnlineError(f"the queue would hold {queued + statements} statements: at most "
-                              f"{MAX_QUEUE} until an abort starts afresh")
-        owners = list(range(self.lines_received + 1, self.lines_received + len(new) + 1))
-        before = len(ep.traj.program.moves) if ep.traj else 0
-        return Proposal("append", {"text": text}, ep, ep.lines + new, ep.owners + owners,
-                        list(ep.stops), self.row + lead_rows, text=text, added=len(ep.lines),
-                        moves_before=before)
+        before = int(np.count_nonzero(ep.mine)) if ep.traj is not None else 0
+        job = self._job("append", ep, new=text, first_line=self.lines_received + 1)
+        return Proposal("append", {"text": text}, ep, job, self.row + lead_rows,
+                        result={"_before": before})
 
     def _after_wait(self, p: Proposal, lead_rows: int) -> Proposal:
         """The append ``p`` after a WAIT until the row it acts at: the arm ends its stop."""
         ep = p.epoch
         done = ep.traj.duration if ep.traj else 0.0
         at = self.row + lead_rows
-        new = p.lines[len(ep.lines):]
-        wait = [f"WAIT {max(0.0, self._local(at) - done):.17g} s"]
-        return replace(p, lines=ep.lines + wait + new, owners=ep.owners + [0] + p.owners[len(ep.lines):],
-                       at_row=at, waited=True, added=len(ep.lines) + 1,
-                       moves_before=p.moves_before + 1)
+        wait = f"WAIT {max(0.0, self._local(at) - done):.17g} s"
+        return replace(p, job=replace(p.job, server_line=wait), at_row=at, waited=True)
 
-    def _propose_feed(self, lead_rows: int, value=None, percent=None, _feed=None) -> Proposal:
+    def _propose_feed(self, lead_rows: int, value=None, percent=None) -> Proposal:
         ep = self._target()
         at = 0 if ep is self.after else self.row + lead_rows
         if percent is not None:
@@ -363,18 +423,20 @@ class OnlineSession:
         if value is None or not (math.isfinite(value) and value > 0):
             raise OnlineError(f"feed needs a value > 0 [mm/s], got {value!r}")
         line = f"SPEED {value:.17g} AT {self._local(at):.17g} s"
-        return Proposal("feed", {"value": value, "percent": percent, "_feed": float(value)}, ep,
-                        ep.lines + [line], ep.owners + [0], list(ep.stops), at)
+        return Proposal("feed", {"value": None if percent is not None else value,
+                                 "percent": percent}, ep,
+                        self._job("feed", ep, server_line=line), at,
+                        result={"feed_mm_s": float(value)})
 
     def _programmed_feed(self, ep: _Epoch, local: float) -> float:
         """The feed programmed (``V=`` or ``SPEED``) for the move under way at ``local`` [s]
         (the next one when the arm stands, else the last one) [mm/s]."""
         moves = ep.traj.program.moves if ep.traj is not None else ()
-        if not moves:
+        if not len(moves):
             raise OnlineError("feed in percent needs a move queued (its programmed feed is "
                               "the 100 %); give \"value\" in mm/s instead")
         ahead = np.flatnonzero(ep.move_end > local + 1e-12)
-        return float(moves[int(ahead[0]) if ahead.size else -1].feed)
+        return float(moves[int(ahead[0]) if ahead.size else len(moves) - 1].feed)
 
     def _propose_pause(self, lead_rows: int) -> Proposal:
         phase = self.phase
@@ -394,8 +456,8 @@ class OnlineSession:
 
     def _propose_abort(self, lead_rows: int) -> Proposal | dict:
         if self.phase == "aborting":         # what was queued for after the stop goes too
-            b = self.after
-            self.after = _Epoch(b.lines[:b.base], b.owners[:b.base], b.start_q, base=b.base)
+            text, owners, q = self._after_base
+            self.after = _Epoch(text, owners, q, statements=len(owners))
             return {}
         if self.phase == "idle":
             return {}
@@ -403,8 +465,8 @@ class OnlineSession:
 
     def _with_stop(self, op: str, event, lead_rows: int) -> Proposal:
         ep, at = self.epoch, self.row + lead_rows
-        return Proposal(op, {}, ep, list(ep.lines), list(ep.owners),
-                        ep.stops + [event(self._local(at))], at)
+        return Proposal(op, {}, ep, self._job(op, ep, stops=ep.stops + [event(self._local(at))]),
+                        at)
 
     # -- rows -----------------------------------------------------------------------------
     def take(self, count: int) -> Chunk | None:
@@ -451,13 +513,12 @@ class OnlineSession:
         ep = self.epoch
         last = self._last if self._last is not None else self._standing()
         q = np.array([float(last.columns[c][-1]) for c in ("j1", "j2", "j3", "j4")])
-        keep = [(ln, o) for ln, o in zip(ep.lines, ep.owners)
-                if _keyword(ln) not in _MOTION_WORDS and " AT " not in ln.upper()]
+        lines, owners = _kept(ep.text, ep.owners)
         start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
         self.after = None
         self.paused = False
-        self.epoch = _Epoch([ln for ln, _ in keep] + [start], [o for _, o in keep] + [0], q,
-                            offset=ep.offset + self.row, base=len(keep) + 1)
+        self.epoch = _Epoch("\n".join(lines + [start]), np.append(owners, 0), q,
+                            offset=ep.offset + self.row, statements=len(lines) + 1)
         self.row = 0
 
     # -- inside ---------------------------------------------------------------------------
@@ -505,9 +566,9 @@ def gave_up(step: Proposal | dict) -> dict:
 
 
 def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
-    """Each move's end time in the plan [s]; a move the plan does not reach (after a stop
-    that is not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole
-    by its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
+    """Each move's end time in the plan [s]; a move the plan does not finish (at or after a
+    stop not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole by
+    its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
     ends = np.full(len(traj.program.moves), -np.inf)
     if traj.pieces:
         times = traj.plan.section_times()
@@ -517,6 +578,8 @@ def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
         later = np.minimum.accumulate(later[::-1])[::-1]
         tail = np.inf if stopped else traj.duration
         ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
+        if stopped:       # the move the stop came in goes on after a go
+            ends_of[ends_of >= traj.duration - 1e-9] = np.inf
         moves = np.array([p.move for p in traj.pieces[:len(times)]], np.int64)
         np.maximum.at(ends, moves, ends_of)
     return ends

@@ -6,7 +6,7 @@ request but a right ``ack`` gets a reply (``{"type": "reply", "id", "op", "ok": 
 or ``... "ok": false, "error": {...}}``) and the server keeps running whatever a client
 sends. Samples go to subscribers as ``{"type": "samples", "columns": [...], "rows": [...]}``.
 
-Planning runs on a worker thread (:func:`~scaractl.online.plan`), one request at a time; the
+Planning runs in a worker process (:mod:`scaractl.worker`), one request at a time; the
 event loop only proposes and commits (cheap), so it answers other clients meanwhile. In the
 default pacing the stream waits for a request being planned (its rows are not tied to wall
 time); in real time it goes on and the request acts when its plan is ready.
@@ -29,9 +29,7 @@ import ipaddress
 import json
 import logging
 import math
-import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +38,7 @@ from websockets.exceptions import ConnectionClosed
 
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import Robot
+from scaractl import worker
 from scaractl.online import ATTEMPTS, OnlineSession, Proposal, RefusedProgram, gave_up, plan
 from scaractl.stream import COLUMNS, UNITS
 
@@ -59,9 +58,7 @@ QUEUE = 64
 LOW = 4
 #: A subscriber with a window that holds the stream this long without an ack is dropped [s].
 STALL_S = 5.0
-#: How often a thread holding the GIL hands it over (planning must not delay the loop) [s].
-SWITCH_S = 0.0002
-#: Requests that plan (one at a time, on the worker thread).
+#: Requests that plan (one at a time, in the worker process).
 PLANNED = ("append", "feed", "pause", "resume", "abort")
 OPS = ("hello", *PLANNED, "state", "subscribe", "unsubscribe", "ack")
 #: Close code for a subscriber dropped for being slow ("try again later").
@@ -122,8 +119,6 @@ class Server:
     wake: asyncio.Event = field(default_factory=asyncio.Event)    # a request changed the queue
     room: asyncio.Event = field(default_factory=asyncio.Event)    # a subscriber has room
     busy: asyncio.Lock = field(default_factory=asyncio.Lock)      # a request is being planned
-    worker: ThreadPoolExecutor = field(
-        default_factory=lambda: ThreadPoolExecutor(1, thread_name_prefix="scaractl-plan"))
     faults: int = 0
     incidents: int = 0
     _tasks: set = field(default_factory=set)     # closes and notices under way
@@ -175,18 +170,13 @@ class Server:
                 return self._reply(rid, op, **result, state=self.state())
             result = self._at_once(client, op, data)
             return None if result is None else self._reply(rid, op, **result)
-        except RefusedProgram as error:
+        except ProgramError as error:      # RefusedProgram: the first ones, and their count
+            count = error.count if isinstance(error, RefusedProgram) else len(error.diagnostics)
             return _error(rid, op, "the program is wrong", diagnostics=[
                 {"line": d.span.line if d.span else None,
                  "column": d.span.column if d.span else None,
                  "message": d.message, "hint": d.hint} for d in error.diagnostics],
-                diagnostic_count=error.count, text=str(error))
-        except ProgramError as error:
-            return _error(rid, op, "the program is wrong", diagnostics=[
-                {"line": d.span.line if d.span else None,
-                 "column": d.span.column if d.span else None,
-                 "message": d.message, "hint": d.hint} for d in error.diagnostics],
-                diagnostic_count=len(error.diagnostics), text=str(error))
+                diagnostic_count=count, text=str(error))
         except ScaraError as error:
             return _error(rid, op, str(error))
         except Exception:  # noqa: BLE001 - a bug must not cost the client its link
@@ -196,19 +186,18 @@ class Server:
                                    "there); the request may not have been applied: see state")
 
     async def _planned(self, op: str, args: dict) -> dict:
-        """A request that plans: proposed and committed here, planned on the worker thread
+        """A request that plans: proposed and committed here, planned in the worker process
         (one at a time; in the default pacing the stream waits for it)."""
         s = self.session
-        loop = asyncio.get_running_loop()
         async with self.busy:
             lead = self._lead_rows()
             step = s.propose(op, lead, **args)
             for _ in range(ATTEMPTS):
                 if not isinstance(step, Proposal):
                     break
-                planned = await loop.run_in_executor(self.worker, plan, step, s.robot)
+                planned = await worker.run(plan, step.job, s.robot)
                 lead = self._lead_rows(planned.seconds)
-                step = s.commit(planned, lead)
+                step = s.commit(step, planned, lead)
             return gave_up(step)
 
     def _lead_rows(self, seconds: float | None = None) -> int:
@@ -475,25 +464,20 @@ async def serve_forever(robot: Robot, host: str = "127.0.0.1", port: int = 8765,
         raise ScaraError(f"--host {host} is not loopback: give a --token that clients must send")
     server = Server(OnlineSession(robot, cycle), realtime, token)
     stop = stop or asyncio.Event()
-    switch = sys.getswitchinterval()
-    sys.setswitchinterval(SWITCH_S)
-    try:
-        async with serve(server.handler, host, port, max_size=MAX_MESSAGE) as ws:
-            if ready is not None:
-                ready(ws.sockets[0].getsockname()[1])
-            stream = asyncio.create_task(server.run_stream())
-            try:
-                await stop.wait()
-            finally:
-                server.stopping = True
-                with contextlib.suppress(Exception):
-                    if server.session.phase == "moving":
-                        await server._planned("pause", {})
-                server.wake.set()
-                with contextlib.suppress(Exception):
-                    await asyncio.wait_for(stream, 10.0)
-                stream.cancel()
-    finally:
-        server.worker.shutdown(wait=False, cancel_futures=True)
-        sys.setswitchinterval(switch)
+    await asyncio.get_running_loop().run_in_executor(None, worker.pool)   # spawned, warm
+    async with serve(server.handler, host, port, max_size=MAX_MESSAGE) as ws:
+        if ready is not None:
+            ready(ws.sockets[0].getsockname()[1])
+        stream = asyncio.create_task(server.run_stream())
+        try:
+            await stop.wait()
+        finally:
+            server.stopping = True
+            with contextlib.suppress(Exception):
+                if server.session.phase == "moving":
+                    await server._planned("pause", {})
+            server.wake.set()
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(stream, 10.0)
+            stream.cancel()
     return server

@@ -131,6 +131,17 @@ class Run:
         while self.take(37) is not None:
             pass
 
+    def steps(self, ops):
+        """Requests, ``drain`` and reads of a number of rows, in order."""
+        for op in ops:
+            if isinstance(op, (int, np.integer)):
+                self.take(int(op))
+            elif op == "drain":
+                self.drain()
+            else:
+                self.do(str(op))
+        return self
+
     def do(self, op):
         """One request; returns the phase after it, or "refused"."""
         s = self.s
@@ -178,13 +189,14 @@ class Run:
         self.drain()
         state = self.s.state()
         assert state["phase"] == "idle" and state["queued_moves"] == 0 and not state["moving"]
-        assert self.do("append") == "moving" and self.s.state()["queued_moves"] == 1
+        self.s.append("MOVL (260, -10, 45, 5)")        # off every path of POINTS: it moves
+        assert self.s.phase == "moving" and self.s.state()["queued_moves"] == 1
         self.drain()
         got = self.check()
         assert abs(got["v"][-1]) < 1e-9
         if self.clean:     # only appends and feeds: the stream is `run` of what was queued
             ep = self.s.epoch
-            off = sample_all(build(compile_program("\n".join(ep.lines) + "\n", ROBOT), ROBOT))
+            off = sample_all(build(compile_program(ep.text + "\n", ROBOT), ROBOT))
             assert len(off["t"]) == len(got["t"])
             # the row where the arm came to rest before a late append was sent before the
             # server's WAIT existed: its s, segment and line are the move's that ended there
@@ -218,15 +230,7 @@ REQUESTS = ("append", "wait0", "bad", "feed", "percent", "pause", "resume", "abo
 
 
 def reach(name):
-    run = Run()
-    for op in REACH[name]:
-        if isinstance(op, int):
-            run.take(op)
-        elif op == "drain":
-            run.drain()
-        else:
-            run.do(op)
-    return run
+    return Run().steps(REACH[name])
 
 
 @pytest.mark.parametrize("start", list(REACH))
@@ -247,15 +251,7 @@ def test_every_request_in_every_phase(start, op):
 def test_every_sequence_of_three_requests_from_motion():
     ops = ("append", "wait0", "pause", "resume", "abort", 25)
     for seq in itertools.product(ops, repeat=3):
-        run = reach("moving")
-        for op in seq:
-            if isinstance(op, int):
-                run.take(op)
-            elif op == "drain":
-                run.drain()
-            else:
-                run.do(op)
-        run.finish()
+        reach("moving").steps(seq).finish()
 
 
 STORM = int(os.environ.get("SCARACTL_STORM", "1000"))
@@ -267,15 +263,9 @@ def test_request_storm_never_stops_the_stream():
     ops = ("append", "append", "wait0", "bad", "feed", "percent", "pause", "resume", "abort",
            "take", "take", "drain")
     for _ in range(STORM):
-        run = Run()
-        for op in rng.choice(ops, size=int(rng.integers(1, 9))):
-            if op == "take":
-                run.take(int(rng.integers(1, 80)))
-            elif op == "drain":
-                run.drain()
-            else:
-                run.do(str(op))
-        run.finish()
+        seq = [int(rng.integers(1, 80)) if op == "take" else op
+               for op in rng.choice(ops, size=int(rng.integers(1, 9)))]
+        Run().steps(seq).finish()
 
 
 def test_an_append_is_bounded_and_its_diagnostics_counted():

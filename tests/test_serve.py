@@ -268,3 +268,270 @@ def test_cli_serve_refuses_a_public_address_without_a_token():
 
     result = CliRunner().invoke(app, ["serve", "--host", "0.0.0.0", "--port", "0"])
     assert result.exit_code == 1 and "not loopback" in result.output
+
+
+# -- issue 19: a stream that survives every request order, slow clients and big appends ------
+import base64  # noqa: E402
+import os  # noqa: E402
+import socket  # noqa: E402
+import struct  # noqa: E402
+
+from scaractl import serve as serve_module  # noqa: E402
+from scaractl.online import OnlineSession  # noqa: E402
+
+#: A long back-and-forth motion (minutes of rows).
+LONG = "SPEED 40\nSTART (250, -150, 50, 0)\n" + "\n".join(
+    f"MOVL (250, {150 if k % 2 == 0 else -150}, 50, 0)" for k in range(60))
+#: About 1 MB: 2000 short moves, each line padded with a comment.
+BIG = "\n".join(["SPEED 200", "ACCEL 3000"] + [
+    f"MOVL ({250 + (k % 2) * 20}, {(k % 3) * 10}, 50, 0) # {'x' * 480}" for k in range(2000)])
+
+
+def replies(ws, timeout=30):
+    """The next message that is not samples."""
+    while True:
+        msg = json.loads(ws.recv(timeout=timeout))
+        if msg.get("type") != "samples":
+            return msg
+
+
+def raw_client(url, *frames):
+    """A WebSocket client on a bare socket that sends ``frames`` (text) and never reads."""
+    host, port = url.removeprefix("ws://").split(":")
+    sock = socket.create_connection((host, int(port)))
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET / HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade"
+                  f"\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += sock.recv(1)                    # the handshake only, byte by byte
+    assert b" 101 " in head
+    for text in frames:
+        data, mask = text.encode(), os.urandom(4)
+        size = struct.pack("!BH", 0xFE, len(data)) if len(data) > 125 else bytes([0x80 | len(data)])
+        sock.sendall(bytes([0x81]) + size + mask + bytes(b ^ mask[k % 4] for k, b in enumerate(data)))
+    return sock
+
+
+def test_pause_before_the_first_row_then_resume_streams():
+    """The reproduction: append, pause, subscribe: no rows; resume: the move comes."""
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        assert ask(ws, "append", text="MOVL (300, 0, 50, 0)")["ok"]
+        assert ask(ws, "pause")["state"]["phase"] == "paused"
+        assert ask(ws, "subscribe", window=1)["ok"]
+        assert ask(ws, "state")["state"]["rows_sent"] == 0
+        assert ask(ws, "resume")["ok"]
+        got = read_until_rest(ws, 10)
+    assert got["x"][-1] == pytest.approx(300) and abs(got["v"][-1]) < 1e-9
+
+
+@pytest.mark.parametrize("first", [["abort"], ["abort", "abort"], []])
+def test_abort_before_the_first_row_and_wait_0_keep_the_stream(first):
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        assert ask(ws, "subscribe", window=1)["ok"]
+        assert ask(ws, "append", text="WAIT 0 s" if not first else "MOVL (300, 0, 50, 0)")["ok"]
+        for op in first:
+            assert ask(ws, op)["ok"]
+        assert ask(ws, "append", text="MOVL (300, 50, 50, 0)")["ok"]
+        got = read_until_rest(ws, 10)
+    assert got["y"][-1] == pytest.approx(50) and got["x"][-1] == pytest.approx(300)
+
+
+def test_rows_carry_the_clients_line_numbers_and_equal_run():
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        first = [ask(ws, "append", text=line)["first_line"] for line in PROGRAM]
+        assert first == list(range(1, len(PROGRAM) + 1))
+        assert ask(ws, "subscribe", window=1)["ok"]
+        got = read_until_rest(ws, 10)
+    off = sample_all(build(compile_program("\n".join(PROGRAM), path="o.scr")))
+    assert_same(got, off)
+    assert np.array_equal(got["line"], off["line"])
+
+
+def test_a_stalled_client_is_dropped_and_never_holds_the_others(caplog):
+    """A raw client that subscribes and never reads beside one that reads: the reader gets
+    far more rows than the stalled one's buffers hold, at its own rate (printed, -s)."""
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        alone = ask(ws, "append", text=LONG)        # rows at full rate, alone first
+        assert alone["ok"] and ask(ws, "subscribe")["ok"]
+        rates = []
+        for stalled in (None, raw_client(url, json.dumps({"op": "hello"}),
+                                         json.dumps({"op": "subscribe"}))):
+            time.sleep(0.2)
+            began, rows = time.monotonic(), 0
+            while rows < 50_000:            # far more than the stalled client's buffers hold
+                rows += len(json.loads(ws.recv(timeout=30)).get("rows", []))
+            rates.append(rows / (time.monotonic() - began))
+        assert ask(ws, "abort")["ok"]
+        stalled.close()
+    print(f"reader alone {rates[0]:.0f} rows/s, beside a stalled client {rates[1]:.0f} rows/s")
+    assert "fell 64 samples messages behind" in caplog.text
+    assert rates[1] > 0.3 * rates[0]
+
+
+def test_a_window_never_acked_is_dropped(monkeypatch):
+    monkeypatch.setattr(serve_module, "STALL_S", 0.3)
+    with server() as url, connect(url) as ws, connect(url) as other:
+        assert ask(ws, "hello")["ok"] and ask(other, "hello")["ok"]
+        ws.send(json.dumps({"op": "subscribe", "window": 2}))
+        assert ask(other, "subscribe")["ok"]
+        assert ask(other, "append", text=LONG)["ok"]
+        rows = 0
+        while rows < 20_000:
+            rows += len(json.loads(other.recv(timeout=30)).get("rows", []))
+        with pytest.raises(ConnectionClosed) as info:
+            while True:
+                ws.recv(timeout=30)
+        assert ask(other, "abort")["ok"]
+    assert info.value.rcvd.code == serve_module.TOO_SLOW and "no ack" in info.value.rcvd.reason
+
+
+def test_a_big_append_leaves_the_loop_answering():
+    """A 1 MB append (2000 moves) while another client asks for the state: the loop answers
+    at once; the latencies are printed (-s)."""
+    with server() as url, connect(url) as big, connect(url) as ws:
+        assert ask(big, "hello")["ok"] and ask(ws, "hello")["ok"]
+        assert len(BIG) > 1_000_000
+        big.send(json.dumps({"op": "append", "id": "big", "text": BIG}))
+        latency = []
+        while True:
+            sent = time.perf_counter()
+            reply = ask(ws, "state")
+            latency.append(time.perf_counter() - sent)
+            if reply["state"]["queued_moves"] == 2000:
+                break
+            time.sleep(0.01)
+        assert replies(big)["ok"]
+    latency = np.array(latency)
+    print(f"state during a 1 MB append: {len(latency)} answers, median "
+          f"{1e3 * np.median(latency):.1f} ms, max {1e3 * latency.max():.1f} ms")
+    assert len(latency) >= 5                         # answered while the append was planned
+    assert np.median(latency) < 0.05
+
+
+@contextmanager
+def server_process(*args):
+    """``scaractl serve`` in a process of its own (timing free of this test's own work)."""
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "serve", "--port", str(port),
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert "serving on ws://127.0.0.1" in proc.stdout.readline()
+        yield f"ws://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
+
+
+def test_realtime_stays_on_time_under_a_big_append():
+    """With --realtime, a 1 MB append (2000 moves, planned in the worker process): the
+    cycles stay on time (the figures are printed, -s; ``scaractl bench`` measures them
+    on their own)."""
+    with server_process("--realtime") as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        assert ask(ws, "subscribe")["ok"]
+        before = ask(ws, "state")["state"]["jitter"]["cycles"]
+        reply = ask(ws, "append", text=BIG)
+        assert reply["ok"], reply
+        jitter = ask(ws, "state")["state"]["jitter"]
+    print(f"real time under a 1 MB append: jitter max {jitter['max_ms']:.3f} ms, mean "
+          f"{jitter['mean_ms']:.4f} ms over {jitter['cycles']} cycles")
+    assert jitter["cycles"] - before > 200           # the append took that many cycles
+    # generous bounds (a shared 2-core machine; bench measures it on its own): a cycle is
+    # 2 ms; planning on the loop made cycles 1.8 s late, on a thread of it 0.3 s
+    assert jitter["mean_ms"] < 1.0 and jitter["max_ms"] < 50
+
+
+def test_wrong_json_tokens_and_ids_are_answered():
+    with server(token="clé-ü") as url:
+        with connect(url) as ws:
+            assert ask(ws, "hello", token="clé-ü")["ok"]
+            for text, says in (("[" * 200_000, "nested too deep"), ('{"op": "state", "id": NaN}',
+                               "NaN is not JSON"), ('{"op": "state", "id": 1e400}', "out of range")):
+                ws.send(text)
+                reply = json.loads(ws.recv(timeout=30))         # strict JSON parses it
+                assert not reply["ok"] and says in reply["error"]["message"] and reply["id"] is None
+            ws.send(b"\x00binary")
+            assert "not binary" in replies(ws)["error"]["message"]
+            bad = ask(ws, "append", text="SPEED 30\nCYCLE 7 ms")
+            assert "CYCLE cannot be appended" in bad["error"]["diagnostics"][0]["message"]
+            assert bad["error"]["diagnostics"][0]["line"] == 2
+            ws.send(json.dumps({"op": "ack", "count": 10 ** 18}))     # no reply, at once
+            assert ask(ws, "state")["op"] == "state"
+            ws.send(json.dumps({"op": "ack", "id": 7, "count": 0}))   # a wrong one is answered
+            assert "whole number" in replies(ws)["error"]["message"]
+        with connect(url) as ws:
+            assert ask(ws, "hello", token="cle-u")["error"]["message"] == "bad token"
+
+
+def test_internal_errors_do_not_leak_their_type(monkeypatch):
+    def broken(self, *a, **k):
+        raise ZeroDivisionError("secret detail")
+
+    monkeypatch.setattr(OnlineSession, "propose", broken)
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        message = ask(ws, "append", text="MOVL (300, 0, 50, 0)")["error"]["message"]
+        assert message.startswith("internal error #1") and "ZeroDivision" not in message \
+            and "secret" not in message
+        assert ask(ws, "state")["ok"]
+
+
+def test_a_failing_stream_is_logged_clients_told_and_the_arm_held(monkeypatch, caplog):
+    take = OnlineSession.take
+    calls = {"n": 0}
+
+    def fails_once(self, count):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise IndexError("boom")
+        return take(self, count)
+
+    monkeypatch.setattr(OnlineSession, "take", fails_once)
+    with server() as url, connect(url) as ws, connect(url) as watcher:
+        assert ask(ws, "hello")["ok"] and ask(watcher, "hello")["ok"]
+        assert ask(ws, "subscribe")["ok"]
+        assert ask(ws, "append", text="START (250, -150, 50, 0)\nMOVL (250, 150, 50, 0)")["ok"]
+        fault = replies(watcher)                       # not subscribed, told all the same
+        assert fault["type"] == "fault" and "arm stands" in fault["message"]
+        assert fault["state"]["phase"] == "idle" and fault["state"]["faults"] == 1
+        assert replies(ws)["type"] == "fault"
+        ws.pending = []
+        assert ask(ws, "append", text="MOVL (300, 0, 50, 0)")["ok"]       # the stream goes on
+        got = read_until_rest(ws, 10)
+    assert got["x"][-1] == pytest.approx(300)
+    assert "the stream failed" in caplog.text
+
+
+def test_a_new_client_sees_the_state_in_hello():
+    with server() as url:
+        with connect(url) as ws:
+            ask(ws, "hello")
+            ask(ws, "append", text=LONG)
+            ask(ws, "subscribe", window=1)
+            receive(ws)
+            assert ask(ws, "pause")["ok"]
+        with connect(url) as ws:
+            state = ask(ws, "hello")["state"]
+    assert state["paused"] and state["phase"] in ("pausing", "paused") and state["queued_moves"] == 60
+
+
+def test_feed_in_percent():
+    with server() as url, connect(url) as ws:
+        start(ws, ["SPEED 30", "START (250, -150, 50, 0)", "MOVL (250, 150, 50, 0)"])
+        receive(ws)
+        reply = ask(ws, "feed", percent=50)
+        assert reply["ok"] and reply["feed_mm_s"] == pytest.approx(15)
+        assert "one of them" in ask(ws, "feed", value=3, percent=4)["error"]["message"]
+        got = read_until_rest(ws, 10)
+    assert got["v"][-300:].max() <= 15 + 1e-9
