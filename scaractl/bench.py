@@ -215,8 +215,61 @@ def online_bench(cycles: int = 200_000, jitter_cycles: int = 1_000) -> dict:
         task.cancel()
         return server.jitter.as_json()
 
+    moves = max(10, min(2000, cycles // 100))
     return {"rows": rows, "statements": len(text), "ns_per_cycle": ns,
-            "append_ms": append_ms, "realtime_2ms": asyncio.run(paced())}
+            "append_ms": append_ms, "realtime_2ms": asyncio.run(paced()),
+            "large_append": {"default": asyncio.run(under_append(robot, moves, False)),
+                             "realtime_2ms": asyncio.run(under_append(robot, moves, True))}}
+
+
+def large_append_text(moves: int, line_bytes: int = 500) -> str:
+    """A program of ``moves`` short lines, each padded with a comment to ``line_bytes``
+    (2000 moves: 1 MB, the largest message the server takes)."""
+    lines = ["SPEED 200", "ACCEL 3000"]
+    for k in range(moves):
+        line = f"MOVL ({250 + (k % 2) * 20}, {(k % 3) * 10}, 50, 0) # "
+        lines.append(line + "x" * max(0, line_bytes - len(line)))
+    return "\n".join(lines)
+
+
+async def under_append(robot, moves: int, realtime: bool) -> dict:
+    """``scaractl serve``'s loop while one append of ``moves`` moves (about 500 bytes each)
+    is planned: the worst and mean lateness of a 1 ms timer on the loop [ms] and, in real
+    time, of the stream's cycles [ms]; how long the append took [s]."""
+    import asyncio
+
+    from scaractl import worker
+    from scaractl.online import OnlineSession
+    from scaractl.serve import Jitter, Server
+
+    loop = asyncio.get_running_loop()
+    await loop.run_in_executor(None, worker.pool)
+    server = Server(OnlineSession(robot, 0.002), realtime=realtime)
+    stream = asyncio.create_task(server.run_stream())
+    late: list[float] = []
+    planning = True
+
+    async def probe() -> None:
+        while planning:
+            due = time.perf_counter() + 1e-3
+            await asyncio.sleep(1e-3)
+            late.append(time.perf_counter() - due)
+
+    await asyncio.sleep(0.2)
+    server.jitter = Jitter()
+    task = asyncio.create_task(probe())
+    text = large_append_text(moves)
+    start = time.perf_counter()
+    await server._planned("append", {"text": text})
+    append_s = time.perf_counter() - start
+    planning = False
+    await task
+    stream.cancel()
+    out = {"moves": moves, "bytes": len(text), "append_s": append_s,
+           "loop_worst_ms": 1e3 * max(late), "loop_mean_ms": 1e3 * sum(late) / len(late)}
+    if realtime:
+        out["jitter"] = server.jitter.as_json()
+    return out
 
 
 def machine() -> dict:
