@@ -366,6 +366,8 @@ class OnlineSession:
         ep.traj, ep.sampler, ep.move_end = planned.traj, planned.sampler, planned.move_end
         ep.mine, ep.line_map = planned.mine, planned.line_map
         result = dict(p.result)
+        if p.op != "append":             # the stream time it acts at [s]
+            result["acts_at_s"] = (ep.offset + p.at_row) * self.cycle if current else None
         if p.op == "append":
             result = {"moves": int(np.count_nonzero(planned.mine)) - p.result["_before"],
                       "first_line": self.lines_received + 1}

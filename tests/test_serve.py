@@ -487,6 +487,14 @@ def test_internal_errors_do_not_leak_their_type(monkeypatch):
         assert ask(ws, "state")["ok"]
 
 
+def test_an_error_of_the_planner_is_answered_without_its_type():
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"]
+        reply = ask(ws, "append", text="MOVL (1e12, 0, 0, 0)")   # a program error once
+        assert not reply["ok"] and "MemoryError" not in json.dumps(reply)  # planned bounded
+        assert ask(ws, "append", text="MOVL (300, 0, 50, 0)")["ok"]
+
+
 def test_a_failing_stream_is_logged_clients_told_and_the_arm_held(monkeypatch, caplog):
     take = OnlineSession.take
     calls = {"n": 0}
