@@ -68,6 +68,8 @@ MAX_APPEND = 10_000
 MAX_QUEUE = 50_000
 #: Diagnostics returned for a refused append (the rest are counted).
 MAX_DIAGNOSTICS = 20
+#: A resume while braking goes on this long after the stop's end [s].
+GO_AFTER_S = 1e-9
 #: Plans of one request before it gives up (the stream moving on while it plans).
 ATTEMPTS = 4
 PHASES = ("idle", "moving", "pausing", "paused", "aborting")
@@ -452,8 +454,9 @@ class OnlineSession:
         if self.phase not in ("pausing", "paused"):
             raise OnlineError("nothing to resume: the motion is not paused")
         # the planner resumes from rest: while still braking, the arm ends its stop (the
-        # plan, stopped, ends there) and goes on at once
-        end = self.epoch.traj.duration
+        # plan, stopped, ends there) and goes on at once; a go at the very end of the stop
+        # may be taken as before it (and ignored), hence a nanosecond after
+        end = self.epoch.traj.duration + GO_AFTER_S
         return self._with_stop("resume", lambda t: Go(max(t, end)), lead_rows)
 
     def _propose_abort(self, lead_rows: int) -> Proposal | dict:

@@ -19,7 +19,9 @@ import asyncio
 import contextlib
 import multiprocessing
 import os
+import sys
 import threading
+import types
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
@@ -44,7 +46,15 @@ def pool() -> ProcessPoolExecutor:
         if _pool is None:
             _pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=_background)
-            _pool.submit(_warm).result()
+            # the worker needs nothing of the script that runs the server (spawning would
+            # import it again: a script without a ``__main__`` guard would run twice)
+            main = sys.modules.get("__main__")
+            sys.modules["__main__"] = types.ModuleType("__main__")
+            try:
+                started = _pool.submit(_warm)        # starts the process
+            finally:
+                sys.modules["__main__"] = main
+            started.result()
         return _pool
 
 

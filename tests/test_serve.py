@@ -543,3 +543,47 @@ def test_feed_in_percent():
         assert "one of them" in ask(ws, "feed", value=3, percent=4)["error"]["message"]
         got = read_until_rest(ws, 10)
     assert got["v"][-300:].max() <= 15 + 1e-9
+
+
+SERVER_STORM = max(5, int(os.environ.get("SCARACTL_STORM", "1000")) // 100)
+
+
+def test_request_storm_over_the_network_never_stops_the_stream():
+    """Random interleavings (seeded) of requests, subscriptions and abrupt disconnects from
+    three clients on one server; after each session a fresh client finds the stream alive:
+    it resumes if paused, appends a move and receives it to the end. ``SCARACTL_STORM`` / 100
+    sessions (10 by default)."""
+    rng = np.random.default_rng(1919)
+    ops = ("append", "append", "wait0", "feed", "pause", "resume", "abort", "subscribe",
+           "unsubscribe", "drop", "state")
+    points = ["(270, 0, 50, 0)", "(270, 20, 60, 10)", "(250, 20, 50, 0)", "(250, 0, 50, 0)"]
+    with server() as url:
+        for session in range(SERVER_STORM):
+            clients = [connect(url) for _ in range(3)]
+            for ws in clients:
+                assert ask(ws, "hello")["ok"]
+            for k, op in enumerate(rng.choice(ops, size=12)):
+                ws = clients[int(rng.integers(len(clients)))]
+                if op == "drop":
+                    ws.socket.close()                     # abrupt: no closing handshake
+                    clients.remove(ws)
+                    clients.append(connect(url))
+                    assert ask(clients[-1], "hello")["ok"]
+                    continue
+                text = {"append": f"MOVL {points[k % 4]} V=150", "wait0": "WAIT 0 s"}.get(op)
+                args = {"text": text} if text else {"value": 120} if op == "feed" else {}
+                reply = ask(ws, str(op) if not text else "append", **args)
+                assert reply.get("type") == "reply", reply     # never a fault
+            for ws in clients:
+                ws.close()
+            with connect(url) as ws:
+                state = ask(ws, "hello")["state"]
+                assert state["faults"] == 0
+                if state["paused"]:
+                    assert ask(ws, "resume")["ok"]
+                x = 260 + session % 2                        # not where the last one ended
+                assert ask(ws, "append", text=f"MOVL ({x}, -10, 45, 5) V=150")["ok"]
+                assert ask(ws, "subscribe", window=1)["ok"]
+                got = read_until_rest(ws, 2)
+                assert got["x"][-1] == pytest.approx(x) and got["y"][-1] == pytest.approx(-10)
+                assert ask(ws, "state")["state"]["phase"] == "idle"
