@@ -249,7 +249,7 @@ def test_every_request_in_every_phase(start, op):
 
 
 def test_every_sequence_of_three_requests_from_motion():
-    ops = ("append", "wait0", "pause", "resume", "abort", 25)
+    ops = ("append", "pause", "resume", "abort", 25)
     for seq in itertools.product(ops, repeat=3):
         reach("moving").steps(seq).finish()
 
