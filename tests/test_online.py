@@ -128,7 +128,7 @@ class Run:
         return chunk
 
     def drain(self):
-        while self.take(37) is not None:
+        while self.take(500) is not None:
             pass
 
     def steps(self, ops):
