@@ -26,14 +26,17 @@ phase         append          feed          pause       resume      abort
 ``moving``    joins           now           -> pausing  refused     -> aborting
 ``pausing``   queued          now           refused     -> moving   -> aborting
 ``paused``    queued          on resume     refused     -> moving   -> idle
-``aborting``  after the stop  after stop    refused     refused     no change
+``aborting``  after the stop  after stop    refused     refused     drops those
 ============  ==============  ============  ==========  ==========  ===========
 
-(``pausing`` / ``aborting`` end at rest: ``paused`` / ``idle``.)
+(``pausing`` / ``aborting`` end at rest: ``paused`` / ``idle``. A resume while still
+braking ends the stop and goes on at once; an abort while aborting drops what was queued
+for after the stop.)
 
 A request is done in three steps so that planning can run away from the stream (the server
-runs :func:`plan` on a worker thread): :meth:`OnlineSession.propose` (cheap: what to plan),
-:func:`plan` (compile, plan, sampler: the costly part, touches no session state) and
+runs :func:`plan` in a worker process, :mod:`scaractl.worker`): :meth:`OnlineSession.propose`
+(cheap: what to plan, a :class:`Job` of text and arrays), :func:`plan` (checks, compiles,
+plans and makes the sampler: the costly part, touches no session state) and
 :meth:`OnlineSession.commit` (cheap: takes the plan over if the stream has not moved past
 the time it acts at; else it says what to plan instead). The plain methods (``append``,
 ``pause`` ...) do the three in a row.
