@@ -276,13 +276,14 @@ class Server:
 
     def _has_room(self) -> bool:
         """Default pacing: whether to make the next rows. Every subscriber with a window has
-        one free (one that has held the stream for STALL_S is dropped) and the fastest has
-        fewer than LOW messages waiting."""
+        one free (one that has held rows to come for STALL_S is dropped; while the arm stands
+        nothing is held) and the fastest has fewer than LOW messages waiting."""
         subs = self.subscribers()
         now = time.monotonic()
         held = False
+        rows_to_come = self.session.moving or self.session.phase == "aborting"
         for c in subs:
-            if c.window is not None and c.unacked >= c.window:
+            if c.window is not None and c.unacked >= c.window and rows_to_come:
                 c.held_since = c.held_since or now
                 if now - c.held_since > STALL_S:
                     self._drop(c, f"no ack for {STALL_S:g} s with a window of {c.window}")

@@ -393,6 +393,27 @@ def test_a_window_never_acked_is_dropped(monkeypatch):
     assert info.value.rcvd.code == serve_module.TOO_SLOW and "no ack" in info.value.rcvd.reason
 
 
+def test_a_window_full_while_the_arm_stands_holds_nothing(monkeypatch):
+    """A client that leaves the last message of a motion unacknowledged is not dropped while
+    the arm stands; the next motion waits for its ack."""
+    monkeypatch.setattr(serve_module, "STALL_S", 0.3)
+    with server() as url, connect(url) as ws:
+        assert ask(ws, "hello")["ok"] and ask(ws, "subscribe", window=1)["ok"]
+        assert ask(ws, "append", text="MOVL (260, -10, 45, 5) V=150")["ok"]
+        while True:                                 # ack all but the last message
+            msg = json.loads(ws.recv(timeout=30))
+            if msg.get("type") == "samples" and abs(msg["rows"][-1][COLUMNS.index("v")]) < 1e-9 \
+                    and msg["rows"][-1][COLUMNS.index("x")] == pytest.approx(260):
+                break
+            if msg.get("type") == "samples":
+                ws.send(json.dumps({"op": "ack"}))
+        time.sleep(1.0)                             # the arm stands, the window is full
+        assert ask(ws, "append", text="MOVL (262, -10, 45, 5) V=150")["ok"]
+        ws.send(json.dumps({"op": "ack"}))
+        got = read_until_rest(ws, 2)
+    assert got["x"][-1] == pytest.approx(262)
+
+
 def test_a_big_append_leaves_the_loop_answering():
     """A 1 MB append (2000 moves) while another client asks for the state: the loop answers
     at once; the latencies are printed (-s)."""
