@@ -613,3 +613,36 @@ def test_request_storm_over_the_network_never_stops_the_stream():
                 got = read_until_rest(ws, 2)
                 assert got["x"][-1] == pytest.approx(x) and got["y"][-1] == pytest.approx(-10)
                 assert ask(ws, "state")["state"]["phase"] == "idle"
+
+
+def test_request_storm_in_real_time_never_stops_the_stream():
+    """The storm with --realtime (requests acting some cycles after they arrive): after each
+    session the arm reaches a move appended last. ``SCARACTL_STORM`` / 400 sessions (2 by
+    default)."""
+    rng = np.random.default_rng(7)
+    ops = ("append", "append", "wait0", "feed", "pause", "resume", "abort", "subscribe",
+           "unsubscribe", "state")
+    points = ["(270, 0, 50, 0)", "(270, 20, 60, 10)", "(250, 20, 50, 0)", "(250, 0, 50, 0)"]
+    with server(realtime=True) as url:
+        for session in range(max(2, SERVER_STORM // 2)):
+            with connect(url) as ws:
+                assert ask(ws, "hello")["ok"]
+                for k, op in enumerate(rng.choice(ops, size=10)):
+                    text = {"append": f"MOVL {points[k % 4]} V=150", "wait0": "WAIT 0 s"}.get(op)
+                    args = {"text": text} if text else {"value": 120} if op == "feed" else {}
+                    reply = ask(ws, str(op) if not text else "append", **args)
+                    assert reply.get("type") == "reply", reply
+                    time.sleep(float(rng.uniform(0, 0.05)))
+                ask(ws, "unsubscribe")
+                if ask(ws, "state")["state"]["paused"]:
+                    assert ask(ws, "resume")["ok"]
+                x = 260 + session % 2
+                assert ask(ws, "append", text=f"MOVL ({x}, -10, 45, 5) V=150")["ok"]
+                deadline = time.monotonic() + 30
+                while True:
+                    state = ask(ws, "state")["state"]
+                    if state["phase"] == "idle" and abs(state["pose"][0] - x) < 1e-9:
+                        break
+                    assert time.monotonic() < deadline, state
+                    time.sleep(0.05)
+                assert state["faults"] == 0
