@@ -337,7 +337,7 @@ class Server:
                 return
             except Exception:  # noqa: BLE001 - the stream must not die
                 self.fault()
-                step = self._realtime_step(restart=True) if self.realtime else self._paced_step()
+                step = self._realtime_step() if self.realtime else self._paced_step()
                 await asyncio.sleep(self.session.cycle)
                 continue
             if done:
@@ -348,9 +348,7 @@ class Server:
             if not self._has_room():
                 if self.stopping and not (self.session.moving and self.subscribers()):
                     yield True
-                self.room.clear()
-                with contextlib.suppress(asyncio.TimeoutError):
-                    await asyncio.wait_for(self.room.wait(), 0.05)
+                await _nap(self.room)
                 yield False
                 continue
             async with self.busy:                  # a request being planned acts first
@@ -358,15 +356,13 @@ class Server:
             if chunk is None:
                 if self.stopping:
                     yield True
-                self.wake.clear()
-                with contextlib.suppress(asyncio.TimeoutError):
-                    await asyncio.wait_for(self.wake.wait(), 0.05)
+                await _nap(self.wake)
                 yield False
                 continue
             self.publish(chunk)
             yield False
 
-    async def _realtime_step(self, restart: bool = False):
+    async def _realtime_step(self):
         cycle = self.session.cycle
         start = time.perf_counter()
         sent = 0
@@ -385,6 +381,13 @@ class Server:
             sent += 1
             self.publish(ahead.popleft())
             yield self.stopping and not self.session.moving and not ahead
+
+
+async def _nap(event: asyncio.Event) -> None:
+    """Until ``event`` is set (again), or 50 ms."""
+    event.clear()
+    with contextlib.suppress(asyncio.TimeoutError):
+        await asyncio.wait_for(event.wait(), 0.05)
 
 
 def _loads(message) -> dict | str:
