@@ -477,9 +477,13 @@ async def serve_forever(robot: Robot, host: str = "127.0.0.1", port: int = 8765,
             await stop.wait()
         finally:
             server.stopping = True
-            with contextlib.suppress(Exception):
-                if server.session.phase == "moving":
+            if server.session.phase == "moving":
+                try:
                     await server._planned("pause", {})
+                except Exception:  # noqa: BLE001 - no worker: the stop is planned here
+                    log.exception("the worker could not plan the stop; planning it here")
+                    with contextlib.suppress(Exception):
+                        server.session.pause()
             server.wake.set()
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(stream, 10.0)

@@ -19,6 +19,7 @@ import asyncio
 import contextlib
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import types
@@ -59,9 +60,13 @@ def pool() -> ProcessPoolExecutor:
 
 
 def _background() -> None:
-    """Planning is background work: the stream's process goes first for the CPU."""
+    """Planning is background work: the stream's process goes first for the CPU. Ctrl-C in a
+    terminal (or SIGTERM to the group) is the server's to handle: it plans the controlled
+    stop here, so the worker must outlive the signal."""
     with contextlib.suppress(OSError):
         os.nice(NICE)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def _warm() -> None:

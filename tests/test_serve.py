@@ -225,7 +225,10 @@ def test_binding_off_loopback_needs_a_token():
         asyncio.run(serve_forever(ROBOT, "0.0.0.0", 0))
 
 
-def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits():
+@pytest.mark.parametrize("group", [False, True], ids=["server", "terminal"])
+def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits(group):
+    """SIGINT to the server, or to its whole process group as Ctrl-C in a terminal sends it
+    (the planning worker too)."""
     import signal
     import socket
     import subprocess
@@ -235,14 +238,18 @@ def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits():
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "serve", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=group)
     try:
         assert "serving on ws://127.0.0.1" in proc.stdout.readline()
         with connect(f"ws://127.0.0.1:{port}") as ws:
             start(ws, ["SPEED 30", "START (250, -150, 50, 0)", "MOVL (250, 150, 50, 0)"])
             for _ in range(5):
                 receive(ws)
-            proc.send_signal(signal.SIGINT)
+            if group:
+                os.killpg(proc.pid, signal.SIGINT)
+            else:
+                proc.send_signal(signal.SIGINT)
             rows = []
             for msg in ws.pending:
                 rows += msg["rows"]
