@@ -149,7 +149,6 @@ class Proposal:
     epoch: _Epoch
     job: Job
     at_row: int                      # the stream's next row must not be past this at commit
-    waited: bool = False             # an append after a WAIT (the arm had begun to brake)
     result: dict = field(default_factory=dict)
 
 
@@ -373,12 +372,15 @@ class OnlineSession:
         if planned.error is not None:
             raise planned.error
         current = p.epoch is self.epoch
-        if not (current or p.epoch is self.after) or (current and self.row > p.at_row):
+        if not (current or p.epoch is self.after):
+            return self.propose(p.op, lead_rows, **p.args)          # the abort's stop ended
+        if p.op == "append":
+            # it joins if it gives the rows sent meanwhile; else (the arm has begun to brake,
+            # or the stream has gone past the WAIT's end) it follows a WAIT until later
+            if current and not self._agrees(planned):
+                return self._after_wait(p, lead_rows)
+        elif current and self.row > p.at_row:
             return self.propose(p.op, lead_rows, **p.args)          # the stream moved on
-        if p.op == "append" and current and not self._agrees(planned):
-            if p.waited:
-                return self.propose(p.op, lead_rows, **p.args)
-            return self._after_wait(p, lead_rows)
         ep = p.epoch
         ep.text, ep.owners, ep.statements = planned.text, planned.owners, planned.statements
         ep.stops = list(p.job.stops)
@@ -422,8 +424,11 @@ class OnlineSession:
         ep = self._target()
         before = int(np.count_nonzero(ep.mine)) if ep.traj is not None else 0
         job = self._job("append", ep, new=text, first_line=self.lines_received + 1)
-        return Proposal("append", {"text": text}, ep, job, self.row + lead_rows,
-                        result={"_before": before})
+        p = Proposal("append", {"text": text}, ep, job, self.row + lead_rows,
+                     result={"_before": before})
+        if self.phase == "idle" and self._last is not None and self._last_local() >= 0:
+            return self._after_wait(p, lead_rows)    # at rest at the end of the queue
+        return p
 
     def _after_wait(self, p: Proposal, lead_rows: int) -> Proposal:
         """The append ``p`` after a WAIT until the row it acts at: the arm ends its stop."""
@@ -431,7 +436,7 @@ class OnlineSession:
         done = ep.traj.duration if ep.traj else 0.0
         at = self.row + lead_rows
         wait = f"WAIT {max(0.0, self._local(at) - done):.17g} s"
-        return replace(p, job=replace(p.job, server_line=wait), at_row=at, waited=True)
+        return replace(p, job=replace(p.job, server_line=wait), at_row=at)
 
     def _propose_feed(self, lead_rows: int, value=None, percent=None) -> Proposal:
         ep = self._target()

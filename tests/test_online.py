@@ -214,7 +214,8 @@ REACH = {"idle": [], "idle after motion": ["append", "drain"], "moving at row 0"
          "aborting, a move queued after": ["append", 40, "abort", "append"]}
 #: Phases a request may lead to from each phase (the module's table); absent: refused.
 ALLOWED = {
-    "idle": {"append": {"moving"}, "wait0": {"idle"}, "feed": {"idle"}, "abort": {"idle"},
+    # WAIT 0 at rest after a motion follows the server's WAIT to the next row: one row
+    "idle": {"append": {"moving"}, "wait0": {"idle", "moving"}, "feed": {"idle"}, "abort": {"idle"},
              "percent": {"idle", "refused"}},          # refused: no move is the 100 %
     "moving": {"append": {"moving"}, "wait0": {"moving"}, "feed": {"moving"},
                "percent": {"moving"}, "pause": {"pausing", "paused"},
@@ -310,3 +311,25 @@ def test_feed_in_percent_of_the_programmed_feed():
     assert s.feed(percent=25) == pytest.approx(10.0)      # SPEED 40
     got = joined(drain(s))
     assert got["v"][-600:-300].max() == pytest.approx(10.0)
+
+
+def test_an_append_planned_while_the_stream_stands_on_follows_the_rows_sent():
+    """Real time: standing rows go on while an append is planned; the move starts after them
+    (a WAIT of the server's), without a jump, and the request is not given up."""
+    from scaractl.online import Proposal, plan
+
+    s = OnlineSession(ROBOT)
+    s.append(SMALL)
+    rows = [s.hold(5).columns]
+    step = s.propose("append", 10, text="MOVL (270, 0, 50, 0)")
+    for held in (40, 30):            # the first plan took longer than its lead, the next not
+        planned = plan(step.job, ROBOT)
+        rows.append(s.hold(held).columns)
+        step = s.commit(step, planned, 40)
+        if not isinstance(step, Proposal):
+            break
+    assert not isinstance(step, Proposal) and step["moves"] == 1   # two plans, not three
+    got = joined(drain(s, rows))
+    assert np.all(np.diff(got["t"]) > 0) and got["x"][-1] == pytest.approx(270)
+    assert np.abs(np.diff(got["x"])).max() < 200 * 0.002 * 1.01       # no jump
+    assert np.all(got["x"][:75] == got["x"][0])                      # it stood meanwhile
