@@ -29,7 +29,8 @@ phase         append          feed          pause       resume      abort
 ``aborting``  after the stop  after stop    refused     refused     drops those
 ============  ==============  ============  ==========  ==========  ===========
 
-(``pausing`` / ``aborting`` end at rest: ``paused`` / ``idle``. A resume while still
+(``pausing`` / ``aborting`` end at rest: ``paused`` / ``idle``; a resume with nothing left
+after the pause: ``idle``. A resume while still
 braking ends the stop and goes on at once; an abort while aborting drops what was queued
 for after the stop.)
 

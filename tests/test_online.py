@@ -184,8 +184,8 @@ class Run:
 
     def finish(self):
         """Resume, drain: the arm ends at rest with nothing queued; then moves again."""
-        if self.s.phase in ("pausing", "paused"):
-            assert self.do("resume") == "moving"
+        if self.s.phase in ("pausing", "paused"):       # idle: the pause came at the end
+            assert self.do("resume") in ("moving", "idle")
         self.drain()
         state = self.s.state()
         assert state["phase"] == "idle" and state["queued_moves"] == 0 and not state["moving"]
@@ -221,9 +221,9 @@ ALLOWED = {
                "percent": {"moving"}, "pause": {"pausing", "paused"},
                "abort": {"aborting", "idle"}},
     "pausing": {"append": {"pausing"}, "wait0": {"pausing"}, "feed": {"pausing"},
-                "percent": {"pausing"}, "resume": {"moving"}, "abort": {"aborting"}},
+                "percent": {"pausing"}, "resume": {"moving", "idle"}, "abort": {"aborting"}},
     "paused": {"append": {"paused"}, "wait0": {"paused"}, "feed": {"paused"},
-               "percent": {"paused"}, "resume": {"moving"}, "abort": {"idle"}},
+               "percent": {"paused"}, "resume": {"moving", "idle"}, "abort": {"idle"}},
     "aborting": {"append": {"aborting"}, "wait0": {"aborting"}, "feed": {"aborting"},
                  "percent": {"aborting", "refused"}, "abort": {"aborting"}},
 }
