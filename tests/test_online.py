@@ -199,11 +199,11 @@ class Run:
             off = sample_all(build(compile_program(ep.text + "\n", ROBOT), ROBOT))
             assert len(off["t"]) == len(got["t"])
             # the row where the arm came to rest before a late append was sent before the
-            # server's WAIT existed: its s, segment and line are the move's that ended there
+            # server's WAIT existed: its move's quantities are the move's that ended there
             mine = ep.mine[off["segment"]]
             for c in COLUMNS:
                 want = ep.line_map[off[c]] if c == "line" else off[c]
-                rows = mine if c in ("s", "segment", "line") else slice(None)
+                rows = mine if c in ("s", "segment", "line", "progress") else slice(None)
                 assert np.abs(got[c] - want)[rows].max() <= 1e-9, c
 
 
