@@ -32,7 +32,7 @@ from scaractl.suggest import closest, unknown_choice
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Robot programs to SCARA joint streams: check, run, compare, view, bench, "
-                       "import, serve.")
+                       "import, serve, simulate.")
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
@@ -149,11 +149,11 @@ def parse_cycle(text: str | None) -> float | None:
     return value
 
 
-def parse_profile(text: str | None) -> str | None:
+def parse_profile(text: str | None, option: str = "--profile") -> str | None:
     if text is None:
         return None
     if text.lower() not in PROFILES:
-        raise ScaraError(unknown_choice("--profile", text, PROFILES))
+        raise ScaraError(unknown_choice(option, text, PROFILES))
     return text.lower()
 
 
@@ -306,7 +306,7 @@ def view(program: Path = ProgramArg,
          save: Optional[Path] = typer.Option(None, "--save", help="Write the recording to FILE.rrd."),
          web: bool = typer.Option(False, "--web", help="Serve the web viewer (127.0.0.1 unless "
                                                        "--bind says otherwise) until Ctrl-C."),
-         port: int = typer.Option(9090, "--port", help="Web viewer port (with --web); the "
+         port: int = typer.Option(9090, "--port", min=1, max=65534, help="Web viewer port (with --web); the "
                                                        "recording is served on the next one."),
          bind: str = typer.Option("127.0.0.1", "--bind", help="Address the web viewer listens "
                                                               "on (with --web)."),
@@ -325,7 +325,7 @@ def view(program: Path = ProgramArg,
     arm = load_robot(robot)
     prog = read_program(program, arm)
     if compare_ is not None:
-        profiles = [parse_profile(p.strip()) for p in compare_.split(",") if p.strip()]
+        profiles = [parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
         if not profiles:
             raise ScaraError("--compare: expected profiles such as trapezoid,quintic")
     else:
@@ -377,12 +377,12 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
                                              "(.nc, .gcode, .ngc, .tap)."),
                output: Path = typer.Option(..., "-o", "--output",
                                            help="The program to write (.scr); - for standard output."),
-               z: float = typer.Option(40.0, "--z", help="DXF: the working height [mm]; "
-                                       "G-code: where its Z0 lies [mm]."),
-               feed: float = typer.Option(50.0, "--feed", help="DXF: the feed [mm/s]; G-code: "
-                                          "the feed before the first F word [mm/s]."),
+               z: float = typer.Option(40.0, "--z", help="DXF: the working height \\[mm]; "
+                                       "G-code: where its Z0 lies \\[mm]."),
+               feed: float = typer.Option(50.0, "--feed", help="DXF: the feed \\[mm/s]; G-code: "
+                                          "the feed before the first F word \\[mm/s]."),
                offset: str = typer.Option("0,0", "--offset", metavar="X,Y",
-                                          help="Added to every point [mm], to place the "
+                                          help="Added to every point \\[mm], to place the "
                                                "drawing within reach."),
                order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
                                          "end to end by proximity) | drawing (the file's order)."),
@@ -396,6 +396,8 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
 
     if order.lower() not in ORDERS:
         raise ScaraError(unknown_choice("--order", order, ORDERS))
+    if not is_dash(output):
+        check_output(output, source, robot)
     try:
         dx, dy = (float(v) for v in offset.split(","))
     except ValueError:
@@ -460,7 +462,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
 @app.command("serve")
 @reports_errors
 def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
-              port: int = typer.Option(8765, "--port", help="Port to listen on."),
+              port: int = typer.Option(8765, "--port", min=0, max=65535, help="Port to listen on."),
               robot: Optional[Path] = RobotOpt,
               realtime: bool = typer.Option(False, "--realtime",
                                             help="One row per cycle of wall time."),
@@ -531,7 +533,7 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
         raise ScaraError("simulate: give --profile or --compare, not both")
     if f_res is not None and sweep_f is not None:
         raise ScaraError("simulate: give --f-res or --sweep-f, not both")
-    profiles = ([parse_profile(p.strip()) for p in compare_.split(",") if p.strip()]
+    profiles = ([parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
                 if compare_ is not None else [parse_profile(profile)] if profile else None)
     if compare_ is not None and not profiles:
         raise ScaraError("--compare: expected profiles such as trapezoid,quintic,scurve")
@@ -569,7 +571,10 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
         out.print_json(json.dumps(report.as_json()))
         return
     for item in simulate_tables(report):
-        out.print(item, soft_wrap=isinstance(item, str))
+        if isinstance(item, str):
+            out.print(item, soft_wrap=True)
+        else:
+            show(out, item)
     if output is not None:
         out.print(f"wrote {rows} rows ({len(report.runs)} runs) to {output}")
     if save is not None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
-from scaractl.errors import FileAccessError
+from scaractl.inputs import read_text
 from scaractl.kinematics.robot import JOINTS, Robot, RobotConfigError
 
 #: Allowed ranges, (low, high, low allowed itself): beyond them a value describes no arm of
@@ -86,10 +86,7 @@ def load_dynamics(path: str | Path | None, robot: Robot) -> Dynamics:
         text = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text("utf-8")
     else:
         where = str(path)
-        try:
-            text = Path(path).read_text("utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise FileAccessError(f"cannot read robot file {path}: {error}") from None
+        text = read_text(path, "robot file")
     try:                    # the robot's own loader has read it already: it is valid TOML
         data = tomllib.loads(text.removeprefix("\ufeff"))
     except (tomllib.TOMLDecodeError, RecursionError) as error:

@@ -298,9 +298,10 @@ def test_an_unexpected_exception_is_one_line_naming_the_program(tmp_path, monkey
 
 
 def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
+    import scaractl.inputs
     import scaractl.lang as lang
 
-    monkeypatch.setattr(lang, "MAX_PROGRAM_BYTES", 1000)
+    monkeypatch.setattr(scaractl.inputs, "MAX_INPUT_BYTES", 1000)
     big = tmp_path / "big.scr"
     big.write_text("WAIT 0 s\n" * 200)
     with pytest.raises(ScaraError, match="larger than 0.000953674 MiB"):
@@ -309,9 +310,18 @@ def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
     assert result.exit_code == 3 and "the program from standard input" in result.output
 
 
-def test_an_endless_program_is_refused_without_reading_it_all():
+def test_an_endless_input_is_refused_without_reading_it_all(tmp_path):
     result = runner.invoke(app, ["check", "/dev/zero"])
     assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+    program = tmp_path / "p.scr"
+    program.write_text("MOVL (300, 0, 50, 0)\n")
+    result = runner.invoke(app, ["check", str(program), "--robot", "/dev/zero"])
+    assert result.exit_code == 3 and "robot file /dev/zero: it is larger" in result.output
+    for name in ("zero.nc", "zero.dxf"):
+        (tmp_path / name).symlink_to("/dev/zero")
+        result = runner.invoke(app, ["import", str(tmp_path / name), "-o", str(tmp_path / "z.scr")])
+        assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+    assert not (tmp_path / "z.scr").exists()
 
 
 def test_planner_errors_and_notes_in_loops_name_the_iteration():

@@ -404,7 +404,7 @@ def test_cli_simulate_prints_the_tables_and_a_sweep(line_file):
     (["--step", "50ms"], "must be within"),
     (["--f-res", "0"], "--f-res = 0.0 must be a number in [0.5, 2000]"),
     (["--payload", "-1"], "--payload = -1.0"),
-    (["--compare", "trapezoid,bogus"], "--profile 'bogus'"),
+    (["--compare", "trapezoid,bogus"], "--compare 'bogus'"),
     (["--step", "5ms", "--f-res", "400"], "too coarse"),
 ])
 def test_cli_simulate_refuses_bad_options_in_one_line(line_file, args, words):

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scaractl.errors import FileAccessError
+from scaractl.inputs import read_file
 from scaractl.importers.toolpath import SourceError, ToolMove, Toolpath
 
 #: Ends closer than this are joined [mm].
@@ -47,10 +47,7 @@ def read_dxf(path: Path, z: float, feed: float, offset=(0.0, 0.0), order: str = 
 
     if order not in ORDERS:
         raise SourceError(path, None, f"order {order!r}: expected one of {', '.join(ORDERS)}")
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    raw = read_file(path)       # at most MAX_INPUT_BYTES: ezdxf then reads a file of that size
     try:
         doc = ezdxf.readfile(str(path))
     except ezdxf.DXFStructureError as error:

@@ -20,7 +20,7 @@ from pathlib import Path
 from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
 
-from scaractl.errors import FileAccessError
+from scaractl.inputs import read_file
 from scaractl.importers.toolpath import SourceError, ToolMove, Toolpath
 
 #: G codes that change nothing a path needs (cutter compensation off, tool length off,
@@ -40,10 +40,7 @@ def grammar() -> Lark:
 
 
 def read_gcode(path: Path, z: float, feed: float, offset=(0.0, 0.0)) -> Toolpath:
-    try:
-        text = path.read_bytes().decode("utf-8", "replace")
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
+    text = read_file(path).decode("utf-8", "replace")
     source = text if text.endswith("\n") else text + "\n"
     try:
         tree = grammar().parse(source)

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scaractl.errors import FileAccessError, ScaraError
+from scaractl.errors import ScaraError
+from scaractl.inputs import read_text
 
 JOINTS = ("j1", "j2", "j3", "j4")
 JOINT_UNITS = ("deg", "deg", "mm", "deg")
@@ -82,11 +83,7 @@ def load_robot(path: str | Path | None) -> Robot:
     """The robot of ``path``, or the default robot for ``None``."""
     if path is None:
         return default_robot()
-    try:
-        text = Path(path).read_text("utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise FileAccessError(f"cannot read robot file {path}: {error}") from None
-    return _from_toml(text, str(path))
+    return _from_toml(read_text(path, "robot file"), str(path))
 
 
 #: The largest magnitude of any number in a robot file, and the smallest of a positive one

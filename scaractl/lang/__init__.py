@@ -15,6 +15,7 @@ from pathlib import Path
 from scaractl.errors import FileAccessError, ProgramError, Span
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang.moves import FeedChange, Move, Pose, Program
+from scaractl.inputs import read_file, read_limited
 from scaractl.lang.parser import parse
 
 __all__ = ["FeedChange", "Move", "Pose", "Program", "compile_program", "decode", "load_program",
@@ -79,25 +80,6 @@ def _collector_paused():
             gc.enable()
 
 
-#: The largest program file read [bytes] (64 MiB: a million moves of 60 characters).
-MAX_PROGRAM_BYTES = 64 << 20
-
-
-def read_limited(source, name: str | Path, limit: int | None = None) -> bytes:
-    """At most ``limit`` bytes (default MAX_PROGRAM_BYTES) of the open binary file ``source``
-    called ``name``: a longer one, or an endless one such as /dev/zero, is a
-    :class:`FileAccessError`, found without reading it all."""
-    limit = MAX_PROGRAM_BYTES if limit is None else limit
-    try:
-        data = source.read(limit + 1)
-    except (OSError, ValueError) as error:
-        raise FileAccessError(f"cannot read {name}: {getattr(error, 'strerror', None) or error}") from None
-    if len(data) > limit:
-        raise FileAccessError(f"cannot read {name}: it is larger than {limit / 2**20:g} MiB, "
-                              "the largest program scaractl reads (split it into several programs)")
-    return data
-
-
 def program_from_bytes(data: bytes, robot: Robot | None, name: str | Path,
                        base: str | Path | None = None) -> Program:
     """The checked program of ``data`` (UTF-8 text) called ``name`` in its messages; its
@@ -109,15 +91,6 @@ def program_from_bytes(data: bytes, robot: Robot | None, name: str | Path,
     return compile_program(text, robot, name, base)
 
 
-def read_file(path: str | Path) -> bytes:
-    """The bytes of the program (or included) file at ``path``, at most MAX_PROGRAM_BYTES."""
-    try:
-        with open(path, "rb") as f:
-            return read_limited(f, path)
-    except OSError as error:
-        raise FileAccessError(f"cannot read {path}: {error.strerror or error}") from None
-
-
 def load_program(path: str | Path, robot: Robot | None = None) -> Program:
-    """Read and check the program file at ``path`` (at most MAX_PROGRAM_BYTES)."""
+    """Read and check the program file at ``path`` (at most MAX_INPUT_BYTES, scaractl.inputs)."""
     return program_from_bytes(read_file(path), robot, path)
