@@ -235,6 +235,8 @@ def run(program: Path = ProgramArg,
     arm = load_robot(robot)
     prog = read_program(program, arm)
     to_stdout = is_dash(output)
+    if output is not None and not to_stdout:
+        check_output(output, *prog.files)       # nor over a file the program INCLUDEs
     report = err if to_stdout else out      # standard output carries the stream
     if to_stdout:
         with stdout_file(stream_format) as tmp:

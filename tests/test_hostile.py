@@ -5,6 +5,7 @@ gets a traceback, a library's exception, a hang or a partial output file.
 """
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -152,7 +153,7 @@ BASE = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text
 
 
 @pytest.mark.parametrize("text,words", [
-    ("links = 5\n" + BASE.replace("[links]", "[links_unused]"), "[links] must be a table"),
+    ("links = 5\n" + re.sub(r"\[links\]\n(l[12] = .*\n)+", "", BASE), "[links] must be a table"),
     (BASE.replace("[cartesian]", "[[cartesian]]"), "[cartesian] must be a table"),
     (BASE.replace("l1 = 250.0", "l1 = 1" + "0" * 400), "[links] l1 = 1000"),
     ("a = " + "[" * 100_000 + "]" * 100_000, "its tables nest too deeply"),
@@ -167,6 +168,10 @@ BASE = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text
     (BASE.replace('name = "paper-scara"', "name = 5"), "name = 5 must be a string"),
     (BASE.replace("[links]\nl1 = 250.0", "[links]"), "missing [links] l1"),
     ("", "missing [joints] min (4 numbers: j1, j2, j3, j4)"),
+    (BASE.replace("[cartesian]", "[cartesian]\nmax_sped = 2000.0"),
+     "unknown key [cartesian] max_sped; did you mean max_speed?"),
+    (BASE + "\n[joint]\nspeed = [1, 2, 3, 4]\n", "unknown table [joint]; did you mean joints?"),
+    (BASE.replace('name = "paper-scara"', 'name = "x"\ncolour = "red"'), "unknown table [colour]"),
     (BASE.replace("min = [-132.0, -141.0, 0.0, -360.0]", "min = [1, 2]"),
      "[joints] min must be 4 finite numbers (j1, j2, j3, j4) of magnitude up to 1e+09, got [1, 2]"),
 ])
@@ -334,3 +339,13 @@ def test_planner_errors_and_notes_in_loops_name_the_iteration():
                                  "  MOVL (300, 0.2 * i, 50, 0)\n  MOVL (250, 0.2 * i + 0.1, 50, 0)\n"
                                  "NEXT\n"))
     assert any(n.message.endswith("in FOR i = 1 (line 3)") for n in traj.notes), traj.notes
+
+
+def test_the_output_may_not_be_a_file_the_program_includes(tmp_path):
+    library = tmp_path / "g.csv"
+    library.write_text("PROC lift()\n  MOVL (300, 0, 80, 0)\nENDPROC\n")
+    program = tmp_path / "p.scr"
+    program.write_text('INCLUDE "g.csv"\nMOVL (300, 0, 50, 0)\nCALL lift()\n')
+    result = runner.invoke(app, ["run", str(program), "-o", str(library)])
+    assert result.exit_code == 3 and "it is the input file" in result.output, result.output
+    assert library.read_text().startswith("PROC lift()")

@@ -93,6 +93,35 @@ LARGEST = 1e9
 SMALLEST = 1e-3
 
 
+#: The keys of each table of a robot file; other tables are read by their own modules.
+KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
+        "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
+        "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
+        "quintic": ("k1", "k2", "jerk_limited")}
+OTHER_TABLES = ("dynamics",)      # scaractl/dynamics.py (simulate)
+
+
+def _unknown_keys(data: dict, where: str) -> None:
+    """A key no table has, or a table no module reads, is an error (a typo would otherwise
+    leave a default in force, silently)."""
+    import difflib
+
+    def fail(what: str, name: str, choices) -> None:
+        close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)
+        raise RobotConfigError(f"{where}: unknown {what}" + (f"; did you mean {close[0]}?"
+                               if close else f" (known: {', '.join(choices)})"))
+
+    for name, value in data.items():
+        if name == "name" or name in OTHER_TABLES:
+            continue
+        if name not in KEYS:
+            fail(f"table [{name}]", name, [*KEYS, *OTHER_TABLES])
+        if isinstance(value, dict):
+            for key in value:
+                if key not in KEYS[name]:
+                    fail(f"key [{name}] {key}", key, KEYS[name])
+
+
 def _short(value) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
@@ -148,6 +177,7 @@ def _from_toml(text: str, where: str) -> Robot:
                                    f"{SMALLEST:g}")
         return tuple(float(v) for v in value)
 
+    _unknown_keys(data, where)
     lo, hi = vector("joints", "min"), vector("joints", "max")
     for name, a, b in zip(JOINTS, lo, hi):
         if a >= b:

@@ -56,13 +56,14 @@ def compile_program(text: str, robot: Robot | None = None, path: str | Path | No
         base = Path(path).parent
     try:
         with _collector_paused():
-            program = expand(load_units(text, path, Path(base) if base is not None else None),
-                             robot or default_robot())
+            units = load_units(text, path, Path(base) if base is not None else None)
+            program = expand(units, robot or default_robot())
     except ProgramError as error:
         raise error.located(path, text) from None
     from dataclasses import replace
 
-    return replace(program, path=str(path) if path is not None else None, source=text)
+    return replace(program, path=str(path) if path is not None else None, source=text,
+                   files=units.files())
 
 
 @contextlib.contextmanager

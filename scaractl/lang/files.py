@@ -55,6 +55,13 @@ class Unit:
     included: dict[int, "Unit"] = field(default_factory=dict)
     points: dict[int, "Unit"] = field(default_factory=dict)
 
+    def files(self) -> tuple[str, ...]:
+        """The paths of every file this one INCLUDEs or reads POINTS from, recursively."""
+        out: list[str] = []
+        for child in (*self.included.values(), *self.points.values()):
+            out += [child.file.path, *child.files()]
+        return tuple(dict.fromkeys(p for p in out if p))
+
 
 def is_file_path(path) -> bool:
     return path is not None and not str(path).startswith("<") and str(path) != "-"

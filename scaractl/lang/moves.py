@@ -86,6 +86,7 @@ class Program:
     points: dict[str, Pose] = field(default_factory=dict)
     path: str | None = None
     source: str | None = field(default=None, repr=False)
+    files: tuple[str, ...] = ()     # the INCLUDE and POINTS files it read, besides its own
 
     def with_overrides(self, profile: str | None = None, cycle: float | None = None) -> "Program":
         """The same program with the command line's ``--profile`` / ``--cycle`` in force."""
