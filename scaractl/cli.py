@@ -145,7 +145,7 @@ def parse_cycle(text: str | None) -> float | None:
         hint = ""
         if not unit and low <= value * 1e-3 <= high:
             hint = f"; a bare number is in seconds: did you mean {number}ms?"
-        raise ScaraError(f"--cycle {text!r} must be in [{low * 1e6:g} us, {high:g} s]{hint}")
+        raise ScaraError(f"--cycle {text!r} must be in [{low * 1e3:g} ms, {high:g} s]{hint}")
     return value
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
@@ -31,7 +31,6 @@ from scaractl.dynamics import Dynamics
 from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot
 from scaractl.kinematics.scara import forward
-from scaractl.lang.moves import Program
 from scaractl.stream import sample_all
 from scaractl.trajectory import Trajectory, build
 

@@ -80,7 +80,7 @@ def test_cli_compare_reads_naturally_and_prints_json():
     (["quintic", "vs", "quintic"], 1, "two or more different profiles"),
     (["quintic", "nosuch", "trapezoid"], 1, "'nosuch' is not a profile"),
     (["quintic", "trapezoid", "missing.scr"], 3, "cannot read missing.scr"),
-    (["quintic", "trapezoid", "--cycle", "0"], 1, "--cycle '0' must be in [10 us, 1 s]"),
+    (["quintic", "trapezoid", "--cycle", "0"], 1, "--cycle '0' must be in [0.01 ms, 1 s]"),
 ])
 def test_cli_compare_errors(args, code, message):
     result = runner.invoke(app, ["compare", *args])

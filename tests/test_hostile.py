@@ -40,7 +40,7 @@ REPRODUCTIONS = [
     ("START (300,0,50,0)\nMOVC (350, 0.000001, 50, 0) (320, 0, 50, 0)", 2, 1,
      "MOVC leaves the arm's reach at"),
     ("MOVL (1e308, 0, 0, 0)", 1, 7, "x = 1e308 is beyond any arm"),
-    ("CYCLE 1e-310 s\nMOVL (300, 0, 50, 0)", 1, 7, "CYCLE must be in [10 us, 1 s], got 1e-310 s"),
+    ("CYCLE 1e-310 s\nMOVL (300, 0, 50, 0)", 1, 7, "CYCLE must be in [0.01 ms, 1 s], got 1e-310 s"),
     ("MOVC (335, -85, 5e103, 0) (350, -50, 50, 0)", 1, 17, "z = 5e103 is beyond any arm"),
     ("SPLINE (300, 0, 50, 0) (1.7976931348623157e308, 10, 50, 0) (320, 20, 50, 0)", 1, 25,
      "x = 1.7976931348623157e308 is beyond any arm"),

@@ -12,7 +12,7 @@ import contextlib
 import gc
 from pathlib import Path
 
-from scaractl.errors import FileAccessError, ProgramError, Span
+from scaractl.errors import ProgramError, Span
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang.moves import FeedChange, Move, Pose, Program
 from scaractl.inputs import read_file, read_limited

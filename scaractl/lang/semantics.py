@@ -128,7 +128,7 @@ class Resolver:
         if name == "CYCLE":
             cycle = in_kind(v, u.TIME, "CYCLE")
             if not MIN_CYCLE <= cycle <= MAX_CYCLE:
-                raise Problem.at(v.span, f"CYCLE must be in [{MIN_CYCLE * 1e6:g} us, "
+                raise Problem.at(v.span, f"CYCLE must be in [{MIN_CYCLE * 1e3:g} ms, "
                                  f"{MAX_CYCLE:g} s], got {v.text}")
             modal.cycle = cycle
         elif name == "ACCEL":
