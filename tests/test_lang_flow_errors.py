@@ -47,6 +47,9 @@ CASES = [
     ("SPEED 2 * 1e6", 1, 7, "SPEED 2 * 1e6 (= 2e+06) is beyond any arm"),
     ("MOVL P1 V=60 mm / 2", 3, 11, "V= is a speed: unit 'mm' does not fit"),
     ("sin = 3", 1, 1, "'sin' is a function; choose another name"),
+    ("HERE = (300, 0, 50, 0)\nMOVJ HERE", 1, 1, "'HERE' is a keyword of the language"),
+    ("AND = 3", 1, 1, "'AND' is a keyword of the language; choose another name"),
+    ("FOR to = 1 TO 2\nNEXT", 1, 5, "'to' is a keyword of the language"),
     ("X = 3\nX = (1, 2, 3, 4)", 2, 1, "'X' is a number; it cannot become a Cartesian point"),
     ("X = 3\nX = 4", 2, 1, "name 'X' is already defined"),
     ("X = inf", 1, 5, "non-finite number 'inf'"),
@@ -96,6 +99,7 @@ CASES = [
     ("PROC a\nENDPROC\nPROC A\nENDPROC", 3, 6, "PROC A is already defined"),
     ("PROC a(x, y, X)\nENDPROC", 1, 14, "PROC a names 'X' twice"),
     ("PROC a(max)\nENDPROC", 1, 8, "'max' is a function; choose another name"),
+    ("PROC a(step)\nENDPROC", 1, 8, "'step' is a keyword of the language"),
     ("PROC go(p)\nMOVL p\nENDPROC\nCALL go(5)", 2, 6, "a target must be a point, got a number 'p', "
      "in CALL go(5) (line 4)"),
     # errors inside loops and calls name the iteration and the chain

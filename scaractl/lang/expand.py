@@ -24,6 +24,7 @@ from scaractl.lang import units as u
 from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr
 from scaractl.lang.files import SourceFile, Unit
 from scaractl.lang.moves import Pose, Program
+from scaractl.lang.parser import KEYWORDS
 from scaractl.lang.semantics import Resolver
 from scaractl.lang.structure import Branch, Loop, Procedure, WhileLoop
 from scaractl.lang.values import Measured, Number, Point, Problem, kind_name
@@ -39,6 +40,15 @@ def _place(span) -> str:
         return f"line {span.line}"
     return f"{os.path.basename(span.source.path or '?')}:{span.line}"
 
+
+
+def _not_a_name(name: str) -> str | None:
+    """Why ``name`` cannot name a value (a function or a keyword), or None."""
+    if name.lower() in FUNCTIONS:
+        return f"'{name}' is a function; choose another name"
+    if name.upper() in KEYWORDS:
+        return f"'{name}' is a keyword of the language; choose another name"
+    return None
 
 class _Runaway(Exception):
     """The expansion stopped at its bound; the diagnostic is recorded."""
@@ -241,9 +251,8 @@ class Expander:
         seen: set[str] = set()
         for param in head.params:
             key = param.name.upper()
-            if key.lower() in FUNCTIONS:
-                self.report(Problem.at(param.span, f"'{param.name}' is a function; choose "
-                                       "another name"), file)
+            if _not_a_name(param.name) is not None:
+                self.report(Problem.at(param.span, _not_a_name(param.name)), file)
             elif key in seen:
                 self.report(Problem.at(param.span, f"PROC {head.name} names '{param.name}' "
                                        "twice"), file)
@@ -379,8 +388,8 @@ class Expander:
 
     def assign(self, st: ast.Assign, value, scope: Scope, file: SourceFile) -> None:
         key = st.name.upper()
-        if key.lower() in FUNCTIONS:
-            raise Problem.at(st.name_span, f"'{st.name}' is a function; choose another name")
+        if _not_a_name(st.name) is not None:
+            raise Problem.at(st.name_span, _not_a_name(st.name))
         old = scope.names.get(key)
         if old is not None:
             if type(old) is not type(value):
@@ -428,8 +437,8 @@ class Expander:
                              f"than the {MAX_EXPANDED:,} statements loops may run")
         count = max(0, math.floor(runs + 1e-9) + 1)
         key = head.var.upper()
-        if key.lower() in FUNCTIONS:
-            raise Problem.at(head.var_span, f"'{head.var}' is a function; choose another name")
+        if _not_a_name(head.var) is not None:
+            raise Problem.at(head.var_span, _not_a_name(head.var))
         old = scope.names.get(key)
         if old is not None and type(old) is not Number:
             raise Problem.at(head.var_span, f"'{head.var}' is {kind_name(old)}; a FOR counts "

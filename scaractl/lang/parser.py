@@ -24,6 +24,8 @@ STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
               "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
+#: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
+KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
 MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
