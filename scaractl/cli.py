@@ -36,6 +36,13 @@ app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
+# A command line Typer (click) cannot parse (an unknown option, a missing argument, a value of
+# the wrong type) is "anything else" in the contract's exit codes: 1, not click's 2, which
+# says the program is wrong.
+_usage_error = getattr(getattr(typer, "_click", None), "exceptions", None)
+if _usage_error is not None:
+    _usage_error.UsageError.exit_code = EXIT_OTHER
+
 RobotOpt = typer.Option(None, "--robot", help="Robot configuration (TOML); default: the paper's arm.")
 MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
                           help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")

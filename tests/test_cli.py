@@ -87,3 +87,11 @@ def test_bad_options_exit_1():
     assert runner.invoke(app, ["run", program, "--profile", "bang"]).exit_code == 1
     assert runner.invoke(app, ["run", program, "--cycle", "0ms"]).exit_code == 1
     assert runner.invoke(app, ["run", program, "-o", "x.txt"]).exit_code == 1
+
+
+def test_a_command_line_that_cannot_be_parsed_exits_1():
+    program = str(ROOT / "programs/paper_table2.scr")
+    for args in (["run", program, "--bogus"], ["run"], ["run", program, "--max-rows", "x"],
+                 ["bench", "--cycles", "10"]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 1, (args, result.output)
