@@ -27,7 +27,7 @@ from scaractl.lang.moves import Pose, Program
 from scaractl.lang.parser import KEYWORDS
 from scaractl.lang.semantics import Resolver
 from scaractl.lang.structure import Branch, Loop, Procedure, WhileLoop
-from scaractl.lang.values import Measured, Number, Point, Problem, kind_name
+from scaractl.lang.values import Measured, Number, Point, Problem, kind_name, shown
 
 MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
 MAX_WHILE = 100_000         # iterations of one WHILE
@@ -414,7 +414,7 @@ class Expander:
         for node in nodes:
             q = self.measure(node, file, scope)
             if not math.isfinite(q.value):
-                raise Problem.at(q.span, f"{what} must be a finite number, got {q.text!r}")
+                raise Problem.at(q.span, f"{what} must be a finite number, got {shown(q.text)!r}")
             got.append(q)
         dim = next((q.dim for q in got if q.dim != u.BARE), u.BARE)
         for q in got:

@@ -107,8 +107,14 @@ class Measured:
         return u.dim_text(self.dim)
 
 
+def shown(text: str, most: int = 32) -> str:
+    """``text`` as a message shows it: a number of hundreds of digits by its ends and length."""
+    return text if len(text) <= most else f"{text[:12]}...{text[-8:]} ({len(text)} characters)"
+
+
 def written(what: str, text: str) -> str:
     """A value as the program states it: ``ACC=1e308``, ``ACCEL 1e308``, ``x = 1e12``."""
+    text = shown(text)
     if what.endswith("="):
         return what + text
     return f"{what} = {text}" if what.islower() else f"{what} {text}"
@@ -124,7 +130,7 @@ def in_kind(m: Measured, kind: u.Kind, what: str) -> float:
         raise Problem.at(m.span, f"{what} is a {kind.name}: unit '{m.unit}' does not fit",
                          f"{what} accepts {kind.accepts()} (a bare number is {kind.default})")
     if not math.isfinite(m.node.value if m.literal else m.value):   # as written: 1e999
-        raise Problem.at(m.span, f"{what} must be a finite number, got {m.text!r}")
+        raise Problem.at(m.span, f"{what} must be a finite number, got {shown(m.text)!r}")
     if not abs(v) <= kind.largest:
         raise Problem.at(m.span, f"{written(what, m.text)} is beyond any arm: allowed "
                          f"magnitudes are up to {kind.largest:g} {kind.default}")
