@@ -11,8 +11,8 @@ import contextlib
 import functools
 import json
 import signal
-import threading
 import sys
+import threading
 from pathlib import Path
 from typing import Optional
 
@@ -24,10 +24,10 @@ from scaractl.export import check_output
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
-from scaractl.stream import MAX_ROWS
 from scaractl.lang.units import TIME, split_quantity
 from scaractl.render import bench_table, comparison_tables, moves_table, show, summary_table
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
+from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
@@ -39,9 +39,9 @@ err = Console(stderr=True, highlight=False)
 # A command line Typer (click) cannot parse (an unknown option, a missing argument, a value of
 # the wrong type) is "anything else" in the contract's exit codes: 1, not click's 2, which
 # says the program is wrong.
-_usage_error = getattr(getattr(typer, "_click", None), "exceptions", None)
-if _usage_error is not None:
-    _usage_error.UsageError.exit_code = EXIT_OTHER
+_click_exceptions = getattr(getattr(typer, "_click", None), "exceptions", None)
+if _click_exceptions is not None:
+    _click_exceptions.UsageError.exit_code = EXIT_OTHER
 
 RobotOpt = typer.Option(None, "--robot", help="Robot configuration (TOML); default: the paper's arm.")
 MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
@@ -95,7 +95,7 @@ def reports_errors(command):
                 raise
             program = kwargs.get("program")
             err.print(f"internal error ({type(error).__name__}: {str(error)[:200]}) while "
-                      f"running {command.__name__}"
+                      f"running {command.__name__.removesuffix('_cmd')}"
                       + (f" on {program}" if program is not None else "")
                       + ": this is a bug in scaractl; please report it with the program "
                       "(--debug shows the traceback)", markup=False, soft_wrap=True)
