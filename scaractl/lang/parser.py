@@ -371,6 +371,13 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
                               f"each one {TARGET_FORMS}")
         if statement == "SPLINE" and expected & {"NAME", "LPAR", "J"}:
             return Diagnostic("SPLINE needs at least one point to pass through", span)
+        option = re.search(r"([A-Za-z]+)\s*=\s*$", line[: col - 1])
+        if option and option.group(1).upper() in OPTIONS:
+            return Diagnostic(f"missing value after {option.group(1)}=", span,
+                              f"options are written NAME=value, as in {option.group(1)}=30")
+        if statement == "CALL":
+            return Diagnostic("missing argument: CALL needs the name of a PROC", span,
+                              "as in CALL pick(1)")
         if statement:
             return Diagnostic(f"missing argument: {statement} needs {_what(expected, statement, inside_point)}", span)
     if tok.type == "QUANTITY" and "EQUAL" in expected:
