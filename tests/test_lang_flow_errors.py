@@ -199,3 +199,16 @@ def test_all_independent_errors_are_reported_at_once():
         compile_program(text)
     assert [(d.span.line, d.span.column) for d in info.value.diagnostics] == [
         (6, 6), (1, 9), (2, 6), (4, 9)]       # the CALLs are checked before the run
+
+
+def test_a_syntax_error_in_an_included_file_names_the_includes(tmp_path):
+    (tmp_path / "syn.scr").write_text("MOVL ((\n")
+    (tmp_path / "mid.scr").write_text('INCLUDE "syn.scr"\n')
+    main = tmp_path / "main.scr"
+    main.write_text('START (250, 0, 50, 0)\nINCLUDE "mid.scr"\n')
+    with pytest.raises(ProgramError) as info:
+        load_program(main)
+    (d,) = info.value.diagnostics
+    assert d.span.source.path.endswith("syn.scr") and (d.span.line, d.span.column) == (1, 8)
+    assert d.message == ("missing ')' to close the point, in INCLUDE 'mid.scr' (main.scr:2), "
+                         "INCLUDE 'syn.scr' (mid.scr:1)")

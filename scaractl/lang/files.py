@@ -10,7 +10,7 @@ deeper than :data:`MAX_INCLUDE_DEPTH` and more than :data:`MAX_FILES` files are 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
@@ -140,7 +140,17 @@ class _Loader:
             self.cache[key] = child
         if st.keyword == "POINTS":
             return Unit(child, _points_of(child, self.diagnostics))
-        return self.unit(child, target.parent, (*chain, key))
+        before = len(self.diagnostics)
+        unit = self.unit(child, target.parent, (*chain, key))
+        # the file's own problems (its syntax errors) name the INCLUDE that read it, outermost
+        # first, as the expansion names its loops and calls
+        frame = f"INCLUDE {st.path!r} ({os.path.basename(file.where())}:{st.span.line})"
+        for i in range(before, len(self.diagnostics)):
+            d = self.diagnostics[i]
+            head, inner, rest = d.message.partition(", in INCLUDE ")
+            self.diagnostics[i] = replace(d, message=f"{head}, in {frame}"
+                                          + (f", INCLUDE {rest}" if inner else ""))
+        return unit
 
 
 def _points_of(file: SourceFile, diagnostics: list[Diagnostic]) -> tuple:
