@@ -12,6 +12,7 @@ replaced), never replaced by a file.
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -64,7 +65,7 @@ def remove_stale(path: Path) -> list[Path]:
     """Remove what killed writers of ``path`` left beside it (their process is gone)."""
     removed = []
     directory = path.parent if str(path.parent) else Path(".")
-    for leftover in directory.glob(f".{glob_escape(path.name)}.*.*"):
+    for leftover in directory.glob(f".{glob.escape(path.name)}.*.*"):
         pid = leftover.name[len(path.name) + 2:].split(".", 1)[0]
         if not (pid.isdigit() and leftover.name.endswith((".part", ".npz"))) or _alive(int(pid)):
             continue
@@ -75,11 +76,6 @@ def remove_stale(path: Path) -> list[Path]:
                 leftover.unlink()
             removed.append(leftover)
     return removed
-
-
-def glob_escape(name: str) -> str:
-    """``name`` with glob's special characters taken literally."""
-    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
 
 
 def check_output(path: str | Path, *inputs: str | Path | None) -> None:

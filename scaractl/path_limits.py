@@ -91,7 +91,7 @@ def batches(pieces, most: int = BATCH_POINTS):
     pieces take bounded memory."""
     run, size = [], 0
     for p in pieces:
-        n = min(MAX_POINTS, max(MIN_POINTS, int(p.length / SPACING) + 1))
+        n = _points(p.length)
         if run and size + n > most:
             yield run
             run, size = [], 0
@@ -186,6 +186,12 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     return RatesBatch(PathRates(s, r1, r2, r3, q1, q2, q3), bounds[:-1])
 
 
+def _points(length: float, spacing: float = SPACING) -> int:
+    """How many evenly spaced points a piece of ``length`` [mm] is sampled at, ``spacing``
+    [mm] apart at most (MIN_POINTS to MAX_POINTS)."""
+    return int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(length / spacing) + 1)))
+
+
 def _grid(piece) -> np.ndarray:
     """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`):
     on curves, refined (twice at most) until no step turns the tangent by more than
@@ -195,8 +201,7 @@ def _grid(piece) -> np.ndarray:
         if isinstance(piece.curve, Spline) and not piece.corner:
             s = piece.curve.even_in_parameter(spacing, MIN_POINTS, MAX_POINTS)
         else:
-            n = int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(piece.length / spacing) + 1)))
-            s = np.linspace(0.0, piece.length, n)
+            s = np.linspace(0.0, piece.length, _points(piece.length, spacing))
         if not isinstance(piece.curve, Spline) or len(s) >= MAX_POINTS:
             return s
         kappa = float(np.max(np.linalg.norm(piece.curve.curvature_vector(s), axis=1)))

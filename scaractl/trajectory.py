@@ -156,14 +156,18 @@ class _Builder:
             if not ok[0]:
                 inner, outer = self.robot.reach
                 r = math.hypot(*pose.values[:2])
-                raise ProgramError([Diagnostic(
-                    f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
-                    f"the arm reaches {inner:g}..{outer:g} mm", pose.span or (move.span if move else None))])
+                message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
+                           f"the arm reaches {inner:g}..{outer:g} mm")
+                raise ProgramError([Diagnostic(in_context(move, message) if move else message,
+                                               pose.span or (move.span if move else None))])
             q = q[0]
-        self.check_limits(q[None], pose.span or (move.span if move else None), [pose.values])
+        self.check_limits(q[None], [pose.values], move, pose.span)
         return q
 
-    def check_limits(self, q: np.ndarray, span: Span | None, poses) -> None:
+    def check_limits(self, q: np.ndarray, poses, move: Move | None,
+                     span: Span | None = None) -> None:
+        """Joints ``q`` (N, 4) at ``poses`` within their limits, else an error at ``span``
+        (default: the move's) naming the first joint beyond."""
         if len(q) == 1:                 # one target within its limits: the usual case, fast
             (a1, a2, a3, a4), (b1, b2, b3, b4) = self.robot.joint_min, self.robot.joint_max
             q1, q2, q3, q4 = q[0].tolist()
@@ -176,9 +180,11 @@ class _Builder:
             row, col = np.argwhere(bad)[0]
             limit = lo[col] if q[row, col] < lo[col] else hi[col]
             unit = JOINT_UNITS[col]
+            message = (f"joint {JOINTS[col]} = {q[row, col]:.3f} {unit} is beyond its limit "
+                       f"{limit:g} {unit} at {_fmt(np.asarray(poses)[min(row, len(poses) - 1)][:3])}")
             raise ProgramError([Diagnostic(
-                f"joint {JOINTS[col]} = {q[row, col]:.3f} {unit} is beyond its limit {limit:g} {unit} "
-                f"at {_fmt(np.asarray(poses)[min(row, len(poses) - 1)][:3])}", span,
+                in_context(move, message) if move else message,
+                span or (move.span if move else None),
                 "try the other HAND, or a point the arm can reach within its joint limits")])
 
     def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
@@ -192,9 +198,7 @@ class _Builder:
             try:
                 q = self.add_move(index, move, q, pieces)
             except ProgramError as error:
-                suffix = in_context(move, "")     # the loops and calls, if _error did not say
-                diagnostics += [d if d.message.endswith(suffix) else
-                                replace(d, message=d.message + suffix) for d in error.diagnostics]
+                diagnostics += error.diagnostics
                 try:   # go on from the move's target, to report later mistakes too
                     q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
                 except (ProgramError, TypeError, AttributeError):
@@ -277,7 +281,7 @@ class _Builder:
                 raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]),
                              f"the arc through its points has a radius of {radius:.6g} mm: they "
                              "lie nearly in a line" if radius > self.robot.reach[1] else None)
-            self.check_limits(q, move.span, poses)
+            self.check_limits(q, poses, move)
             j1 = float(q[-1, 0])
         return q[-1]
 
@@ -378,7 +382,7 @@ class _Builder:
                               corner=True)
             grid = np.linspace(0.0, curve.length, 33)
             q = curve.point(grid) * self.robot.joint_scale
-            self.check_limits(q, move.span, forward(self.robot, q))
+            self.check_limits(q, forward(self.robot, q), move)
             return piece
         slope = (a.phi1 - a.phi0) / a.length
         nslope = (b.phi1 - b.phi0) / b.length

@@ -104,12 +104,12 @@ OTHER_TABLES = ("dynamics",)      # scaractl/dynamics.py (simulate)
 def _unknown_keys(data: dict, where: str) -> None:
     """A key no table has, or a table no module reads, is an error (a typo would otherwise
     leave a default in force, silently)."""
-    import difflib
+    from scaractl.suggest import closest
 
     def fail(what: str, name: str, choices) -> None:
-        close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)
-        raise RobotConfigError(f"{where}: unknown {what}" + (f"; did you mean {close[0]}?"
-                               if close else f" (known: {', '.join(choices)})"))
+        guess = closest(name, choices)
+        raise RobotConfigError(f"{where}: unknown {what}" + (f"; did you mean {guess}?"
+                               if guess else f" (known: {', '.join(choices)})"))
 
     for name, value in data.items():
         if name == "name" or name in OTHER_TABLES:
