@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scaractl.geometry import Line, Spline
+from scaractl.geometry import Line, PolyCurve, Spline
 from scaractl.kinematics.robot import JOINTS, Robot
 from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
 
@@ -142,28 +142,39 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
         empty = np.zeros((0,))
         return RatesBatch(PathRates(empty, *(np.zeros((k, 0)) for k in (3, 3, 3, 4, 4, 4))),
                           np.zeros(0, dtype=int))
-    grids = [_grid(p) for p in pieces]
-    counts = [len(g) for g in grids]
+    corners = _corner_geometry([p for p in pieces if isinstance(p.curve, PolyCurve)])
+    line = np.array([isinstance(p.curve, Line) for p in pieces])
+    length = np.array([p.length for p in pieces])
+    grids = [None if line[k] else corners[id(p)][0] if id(p) in corners else _grid(p)
+             for k, p in enumerate(pieces)]
+    counts = np.array([_points(length[k]) if line[k] else len(g) for k, g in enumerate(grids)])
     bounds = np.concatenate([[0], np.cumsum(counts)])
     total = int(bounds[-1])
     owner = np.repeat(np.arange(len(pieces)), counts)
-    s = np.concatenate(grids)
+    s = (np.arange(total) - bounds[owner]) * (length / np.maximum(counts - 1, 1))[owner]
+    s[bounds[1:][line] - 1] = length[line]          # lines: np.linspace(0, length, count)
     xyz, r1, r2 = np.empty((3, total)), np.empty((3, total)), np.zeros((3, total))
-    yaw = np.empty(total)
+    rows = np.flatnonzero(line[owner])
+    if rows.size:
+        start = np.array([p.curve.start if line[k] else np.zeros(3) for k, p in enumerate(pieces)])
+        direction = np.array([p.curve.direction if line[k] else np.zeros(3)
+                              for k, p in enumerate(pieces)])
+        r1[:, rows] = direction[owner[rows]].T
+        xyz[:, rows] = start[owner[rows]].T + r1[:, rows] * s[rows]
     uneven = []
-    for k, p in enumerate(pieces):
+    for k in np.flatnonzero(~line).tolist():
         lo, hi = bounds[k], bounds[k + 1]
-        sk = s[lo:hi]
-        curve = p.curve
-        if isinstance(curve, Line):
-            xyz[:, lo:hi] = curve.start[:, None] + curve.direction[:, None] * sk
-            r1[:, lo:hi] = curve.direction[:, None]
+        p = pieces[k]
+        s[lo:hi] = grids[k]
+        if id(p) in corners:
+            _, xyz[:, lo:hi], r1[:, lo:hi], r2[:, lo:hi] = corners[id(p)]
         else:
-            xyz[:, lo:hi], r1[:, lo:hi] = curve.point(sk).T, curve.tangent(sk).T
-            r2[:, lo:hi] = curve.curvature_vector(sk).T
-            if isinstance(curve, Spline) and not p.corner:
+            sk = s[lo:hi]
+            xyz[:, lo:hi], r1[:, lo:hi] = p.curve.point(sk).T, p.curve.tangent(sk).T
+            r2[:, lo:hi] = p.curve.curvature_vector(sk).T
+            if isinstance(p.curve, Spline) and not p.corner:
                 uneven.append(k)
-        yaw[lo:hi] = p.phi_rate(sk)
+    yaw = _yaw_rates(pieces, owner, s)
     h = np.diff(s, append=0.0)
     h[bounds[1:] - 1] = h[bounds[1:] - 2]
     first, last = np.zeros(total, bool), np.zeros(total, bool)
@@ -186,6 +197,20 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     return RatesBatch(PathRates(s, r1, r2, r3, q1, q2, q3), bounds[:-1])
 
 
+def _yaw_rates(pieces, owner: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """d phi / ds [deg/mm] of pieces at their path lengths ``s`` (each point's piece
+    ``owner``), as :meth:`PathPiece.phi_rate` gives it."""
+    yaw = np.array([(p.phi1 - p.phi0) / p.length if p.phi_coeffs is None else 0.0
+                    for p in pieces])[owner]
+    curved = [k for k, p in enumerate(pieces) if p.phi_coeffs is not None]
+    if curved:
+        rows = np.flatnonzero(np.isin(owner, curved))
+        c = np.array([p.phi_coeffs or (0.0,) * 6 for p in pieces])[owner[rows]].T
+        x = s[rows]
+        yaw[rows] = c[1] + x * (2 * c[2] + x * (3 * c[3] + x * (4 * c[4] + x * 5 * c[5])))
+    return yaw
+
+
 def _points(length: float, spacing: float = SPACING) -> int:
     """How many evenly spaced points a piece of ``length`` [mm] is sampled at, ``spacing``
     [mm] apart at most (MIN_POINTS to MAX_POINTS)."""
@@ -202,7 +227,7 @@ def _grid(piece) -> np.ndarray:
             s = piece.curve.even_in_parameter(spacing, MIN_POINTS, MAX_POINTS)
         else:
             s = np.linspace(0.0, piece.length, _points(piece.length, spacing))
-        if not isinstance(piece.curve, Spline) or len(s) >= MAX_POINTS:
+        if not isinstance(piece.curve, (Spline, PolyCurve)) or len(s) >= MAX_POINTS:
             return s
         kappa = float(np.max(np.linalg.norm(piece.curve.curvature_vector(s), axis=1)))
         step = float(np.max(np.diff(s)))
@@ -210,6 +235,41 @@ def _grid(piece) -> np.ndarray:
             return s
         spacing = TURN / kappa
     return s
+
+
+def _corner_geometry(pieces) -> dict:
+    """The grids of :func:`_grid` on corner paths (curves of
+    :class:`~scaractl.geometry.PolyCurves` batches) and the curves' points, unit tangents
+    and curvature vectors there (each (3, n)), all corners at once and refined as
+    :func:`_grid` refines (at most twice, until no step turns the tangent by more than TURN):
+    id(piece) -> (s, xyz, r1, r2)."""
+    out = {}
+    todo = list(pieces)
+    spacing = np.full(len(todo), SPACING)
+    for attempt in range(3):
+        if not todo:
+            break
+        length = np.array([p.length for p in todo])
+        counts = np.minimum(MAX_POINTS, np.maximum(MIN_POINTS, np.ceil(length / spacing) + 1)
+                            ).astype(np.int64)
+        bounds = np.concatenate([[0], np.cumsum(counts)])
+        owner = np.repeat(np.arange(len(todo)), counts)
+        s = (np.arange(bounds[-1]) - bounds[owner]) * (length / (counts - 1))[owner]   # linspace
+        s[bounds[1:] - 1] = length
+        xyz, r1, r2 = np.empty((3, len(s))), np.empty((3, len(s))), np.empty((3, len(s)))
+        for batch in {id(p.curve.batch): p.curve.batch for p in todo}.values():
+            mine = np.flatnonzero(np.repeat([p.curve.batch is batch for p in todo], counts))
+            index = np.array([p.curve.k for p in todo])[owner[mine]]
+            xyz[:, mine], r1[:, mine], r2[:, mine] = batch.geometry(index, s[mine])
+        kappa = np.maximum.reduceat(np.sqrt(np.sum(r2 * r2, axis=0)), bounds[:-1])
+        step = np.maximum.reduceat(np.diff(s, append=s[-1]), bounds[:-1])   # a run's last: <= 0
+        fine = (counts >= MAX_POINTS) | (kappa * step <= TURN) | (attempt == 2)
+        for k in np.flatnonzero(fine).tolist():
+            lo, hi = bounds[k], bounds[k + 1]
+            out[id(todo[k])] = s[lo:hi], xyz[:, lo:hi], r1[:, lo:hi], r2[:, lo:hi]
+        spacing = TURN / kappa[~fine]
+        todo = [todo[k] for k in np.flatnonzero(~fine).tolist()]
+    return out
 
 
 def _differences(f: np.ndarray, h: np.ndarray, first: np.ndarray, last: np.ndarray):

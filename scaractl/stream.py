@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
+from scaractl.geometry import PolyCurve
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
-from scaractl.planning.profile import horner
 from scaractl.trajectory import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
                                  leaves_reach)
 
@@ -86,8 +86,13 @@ class _Tables:
     dq: np.ndarray            # (4, n)
     yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
     progress: np.ndarray = None   # (n,): 1 / the length of the piece's move (its path units)
+    cartesian: np.ndarray = None  # (n,): a line, arc or spline (the TCP's path)
     tcp: "_TcpArc" = None         # joint pieces' TCP arc length and speed
-    splines: dict = field(default_factory=dict)
+    splines: dict = field(default_factory=dict)   # piece -> its spline (SPLINE moves)
+    # corner paths: the batches of their curves, and each piece's batch (-1: none) and curve
+    batches: list = field(default_factory=list)
+    batch: np.ndarray = None
+    curve: np.ndarray = None
     curved_yaw: bool = False  # some piece's is
 
     @classmethod
@@ -97,12 +102,17 @@ class _Tables:
                 np.zeros((6, n)), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
                 np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n, bool))
         moves = traj.program.moves
+        t.batch, t.curve = np.full(n, -1), np.zeros(n, np.int64)
         for k, p in enumerate(traj.pieces):
+            if isinstance(p.curve, PolyCurve):
+                if not t.batches or t.batches[-1] is not p.curve.batch:
+                    t.batches.append(p.curve.batch)
+                t.batch[k], t.curve[k] = len(t.batches) - 1, p.curve.k
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
             t.hand[k] = HAND_SIGN[p.hand]
             if not p.cartesian:
                 if p.kind == JOINT_CORNER:
-                    t.splines[k] = p.curve
+                    pass                                   # a corner path: its batch
                 elif p.curve is not None:              # a MOVJ: dq per unit of path
                     t.q0[:, k], t.dq[:, k] = p.q0, p.dq / p.length
                 else:                                  # a WAIT
@@ -118,7 +128,7 @@ class _Tables:
                 t.p0[:, k], t.e1[:, k] = c.start, c.direction
             elif p.kind == ARC:
                 t.p0[:, k], t.e1[:, k], t.e2[:, k], t.radius[k] = c.center, c.e1, c.e2, c.radius
-            else:
+            elif not isinstance(c, PolyCurve):
                 t.splines[k] = c
         # the move's progress in [0, 1]: path over the move's length
         ends = np.array([p.s_offset + (p.length if p.curve is not None else 0.0)
@@ -127,6 +137,7 @@ class _Tables:
         np.maximum.at(whole, t.move, ends)
         span = whole[t.move]
         t.progress = np.where(span > 0, 1.0 / np.maximum(span, 1e-300), 0.0)
+        t.cartesian = np.isin(t.kind, CARTESIAN)
         t.tcp = _TcpArc.of(traj)
         return t
 
@@ -377,7 +388,7 @@ class Sampler:
             v[held] = a[held] = jerk[held] = 0.0
         sec = np.repeat(psec, counts)
         kind = np.repeat(tab.kind[psec], counts)
-        cart = np.isin(kind, CARTESIAN)
+        cart = np.repeat(tab.cartesian[psec], counts)
         edges = np.flatnonzero(cart[1:] != cart[:-1]) + 1
         if edges.size == 0:              # the usual chunk: all joint or all Cartesian rows
             q, pose, rates = (self._cartesian_rows(sec, kind, s, v) if cart[0]
@@ -419,50 +430,66 @@ class Sampler:
         corner = np.flatnonzero(kind == JOINT_CORNER)
         if corner.size:
             scale = robot.joint_scale[:, None]
-            i = sec[corner]
-            for k in np.unique(i):             # rows of one piece are contiguous
-                lo, hi = np.searchsorted(i, [k, k + 1])
-                rows = corner[lo:hi]
-                points, tangents = tab.splines[int(k)].frame(s[rows])
-                q[:, rows] = points.T * scale
-                rates[:, rows] = tangents.T * scale * v[rows]
+            points, tangents = np.empty((4, corner.size)), np.empty((4, corner.size))
+            self._curve_rows(sec[corner], s[corner], points, tangents)
+            q[:, corner] = points * scale
+            rates[:, corner] = tangents * scale * v[corner]
         pose = (*planar_forward(robot, q[0], q[1]), robot.z_offset + q[2], q[0] + q[1] + q[3])
         return tuple(q), pose, tuple(rates)
 
     def _path_rows(self, sec, kind, s):
-        """Points and unit tangents (3, N) of lines, arcs and splines at path lengths ``s``."""
+        """Points and unit tangents (3, N) of lines, arcs and splines at path lengths ``s``:
+        the line's closed form on every row (most rows are lines), then the arcs' and the
+        curves' rows written over it."""
         tab = self.tables
-        if kind[0] == kind[-1] and np.all(kind == kind[0]):
-            groups = [(int(kind[0]), slice(None))]
-        else:
-            groups = [(code, np.flatnonzero(kind == code)) for code in (LINE, ARC, SPLINE)]
-        one = len(groups) == 1
-        if not one:
-            xyz, tangent = np.empty((3, len(s))), np.empty((3, len(s)))
-        for code, rows in groups:
-            if not one and rows.size == 0:
+        one = int(kind[0]) if kind[0] == kind[-1] and np.all(kind == kind[0]) else None
+        if one is None or one == LINE:
+            tangent = np.take(tab.e1, sec, axis=1)
+            xyz = np.take(tab.p0, sec, axis=1) + tangent * s
+            if one == LINE:
+                return xyz, tangent
+        for code in (ARC, SPLINE):
+            if one is not None and one != code:
+                continue
+            rows = slice(None) if one == code else np.flatnonzero(kind == code)
+            if one is None and rows.size == 0:
                 continue
             i, sl = sec[rows], s[rows]
-            if code == LINE:
-                e1 = np.take(tab.e1, i, axis=1)
-                part = np.take(tab.p0, i, axis=1) + e1 * sl, e1
-            elif code == ARC:
+            if code == ARC:
                 r = np.take(tab.radius, i)
                 th = sl / r
                 c, si = np.cos(th), np.sin(th)
                 e1, e2 = np.take(tab.e1, i, axis=1), np.take(tab.e2, i, axis=1)
                 part = np.take(tab.p0, i, axis=1) + r * (c * e1 + si * e2), c * e2 - si * e1
             else:
-                # rows of one section are contiguous (time order): one evaluation per spline
                 part = np.empty((3, len(i))), np.empty((3, len(i)))
-                for k in np.unique(i):
-                    lo, hi = np.searchsorted(i, [k, k + 1])
-                    points, tangents = tab.splines[int(k)].frame(sl[lo:hi])
-                    part[0][:, lo:hi], part[1][:, lo:hi] = points.T, tangents.T
-            if one:
+                self._curve_rows(i, sl, *part)
+            if one == code:
                 return part
             xyz[:, rows], tangent[:, rows] = part
         return xyz, tangent
+
+    def _curve_rows(self, sec, s, points, tangents) -> None:
+        """Points and unit tangents (D, N) of corner paths and splines at path lengths ``s``,
+        into ``points`` and ``tangents``: the corner paths of a batch in one evaluation, the
+        splines one by one (the rows of a piece are contiguous, in time order)."""
+        tab = self.tables
+        which = np.take(tab.batch, sec)
+        for b, batch in enumerate(tab.batches):
+            rows = np.flatnonzero(which == b)
+            if rows.size == len(sec):                  # the usual case: all rows of one batch
+                points[:], tangents[:] = batch.frame(np.take(tab.curve, sec), s)
+                return
+            if rows.size:
+                points[:, rows], tangents[:, rows] = batch.frame(np.take(tab.curve, sec[rows]),
+                                                                 s[rows])
+        rest = np.flatnonzero(which < 0)
+        i = sec[rest]
+        for k in np.unique(i):
+            lo, hi = np.searchsorted(i, [k, k + 1])
+            rows = rest[lo:hi]
+            point, tangent = tab.splines[int(k)].frame(s[rows])
+            points[:, rows], tangents[:, rows] = point.T, tangent.T
 
     def _cartesian_rows(self, sec, kind, s, v):
         """Pose and pose rate on the path, then the planar IK and its Jacobian in closed form
@@ -474,9 +501,15 @@ class Sampler:
         if tab.curved_yaw:              # corner paths: their quintic yaw, on their rows only
             rows = np.flatnonzero(np.take(tab.yaw_poly, sec))
             if rows.size:
-                c = np.take(tab.phi, sec[rows], axis=1)
-                phi[rows] = horner(c.T, s[rows])
-                slope[rows] = horner((c[1:] * np.arange(1.0, 6.0)[:, None]).T, s[rows])
+                c, at = np.take(tab.phi, sec[rows], axis=1), s[rows]    # (6, M): rows contiguous
+                value, rate = c[5].copy(), 5.0 * c[5]
+                for k in range(4, -1, -1):
+                    value *= at
+                    value += c[k]
+                    if k:
+                        rate *= at
+                        rate += k * c[k]
+                phi[rows], slope[rows] = value, rate
         ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
         if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
             self._reach_error(sec, np.stack([x, y, z]), np.abs(ik.c2) > 1.0 + 1e-9)

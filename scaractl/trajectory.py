@@ -13,15 +13,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
-from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
+from scaractl.geometry import Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline, corner_paths
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
-from scaractl.kinematics.scara import forward, hand_of, inverse
+from scaractl.kinematics.scara import (HAND_SIGN, forward, hand_of, inverse, planar_inverse,
+                                       reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
                                   junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
+from scaractl.planning.profile import horner
 from scaractl.planning.section import Limits, SpeedSection
 
 #: Tangent directions closer than this pass a junction without stopping [rad] (0.1 deg).
@@ -38,6 +40,8 @@ CHECK_SPACING = 0.5
 #: The check runs in batches of this many points and stops at the first that fails, so a path
 #: that leaves the workspace costs what its part inside does, whatever its length.
 CHECK_BATCH = 1 << 15
+#: Points at which a joint-space corner path's joints are checked.
+JOINT_CHECK_POINTS = 33
 
 LINE, ARC, SPLINE, JOINT, JOINT_CORNER = 0, 1, 2, 3, 4
 #: Kinds of piece that move the joints along a joint-space path (MOVJ, its corner paths, WAIT).
@@ -192,19 +196,9 @@ class _Builder:
         start_hand = prog.moves[0].hand if prog.moves and prog.moves[0].hand else "lefty"
         q = self.joints_of(prog.start, start_hand, robot.home[0], None)
         self.start = q
-        pieces: list[PathPiece] = []
-        diagnostics: list[Diagnostic] = []
-        for index, move in enumerate(prog.moves):
-            try:
-                q = self.add_move(index, move, q, pieces)
-            except ProgramError as error:
-                diagnostics += error.diagnostics
-                try:   # go on from the move's target, to report later mistakes too
-                    q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
-                except (ProgramError, TypeError, AttributeError):
-                    break
-        if diagnostics:
-            raise ProgramError(diagnostics)
+        pieces = self.place(q, deferred=[])
+        if pieces is None:          # some move is wrong: again, checking one move at a time
+            pieces = self.place(q)
         pieces = self.blend(pieces)
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
@@ -218,7 +212,38 @@ class _Builder:
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
 
-    def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+    def place(self, q: np.ndarray, deferred: list | None = None) -> list[PathPiece] | None:
+        """The moves' pieces from the start joints ``q``, each checked along its path (reach,
+        joint limits). With ``deferred`` (a list), the Cartesian pieces are checked after all
+        moves are placed, in one pass (:meth:`joints_along`), their end joints solved alone
+        on the way; then None if anything is wrong or differs from the check one move at a
+        time would give (j1 passing +-180 deg on a path), for the caller to place the moves
+        again without ``deferred``, for the errors as they are reported: every wrong move,
+        in order."""
+        pieces: list[PathPiece] = []
+        diagnostics: list[Diagnostic] = []
+        for index, move in enumerate(self.program.moves):
+            try:
+                q = self.add_move(index, move, q, pieces, deferred)
+            except ProgramError as error:
+                if deferred is not None:
+                    return None
+                diagnostics += error.diagnostics
+                try:   # go on from the move's target, to report later mistakes too
+                    q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
+                except (ProgramError, TypeError, AttributeError):
+                    break
+        if diagnostics:
+            raise ProgramError(diagnostics)
+        if deferred:
+            joints, bounds, bad = self.joints_along([p for p, _ in deferred])
+            ends = np.array([q_end for _, q_end in deferred])
+            if bad.any() or not np.allclose(joints[bounds[1:] - 1], ends, rtol=0.0, atol=1e-9):
+                return None
+        return pieces
+
+    def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece],
+                 deferred: list | None = None) -> np.ndarray:
         robot = self.robot
         hand = hand_of(q)
         if move.kind == "WAIT":
@@ -258,7 +283,15 @@ class _Builder:
             raise _error(move, str(error)) from None
         piece = PathPiece(LINE if move.kind == "MOVL" else ARC if move.kind == "MOVC" else SPLINE,
                           index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0])
-        q_end = self.check_piece(piece, move)
+        n = _check_points(piece) if math.isfinite(piece.length) else 0
+        if deferred is None or not 0 < n <= CHECK_BATCH:
+            q_end = self.check_piece(piece, move)
+        else:       # the end of the check's points alone; the rest later, with the others
+            q_end = _end_joints(self.robot, piece, min((n - 1) * (piece.length / (n - 1)),
+                                                       piece.length))
+            if q_end is None:
+                raise _error(move, "out of reach")    # placed again one by one, for the error
+            deferred.append((piece, q_end))
         pieces.append(piece)
         return q_end
 
@@ -269,7 +302,7 @@ class _Builder:
         if not math.isfinite(length):
             raise _error(move, f"the path of this {move.kind} is degenerate (its length is not "
                          "a finite number)", "its points lie too close together or in a line")
-        n = max(16, int(math.ceil(length / CHECK_SPACING)) + 1)
+        n = _check_points(piece)
         j1 = piece.j1_start
         for begin in range(0, n, CHECK_BATCH):
             s = np.arange(begin, min(n, begin + CHECK_BATCH)) * (length / (n - 1))
@@ -287,7 +320,7 @@ class _Builder:
 
     def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
         """Round the corners where the first move's ZONE is > 0, as controllers' zone data do:
-        the corner path (:func:`~scaractl.geometry.corner_path`, curvature-continuous) leaves
+        the corner path (:func:`~scaractl.geometry.corner_paths`, curvature-continuous) leaves
         the first move ZONE mm before the corner and joins the second ZONE mm after it. A
         zone is shrunk to what fits (half of each neighbouring piece, and the path within
         the zone); a corner that turns back, or whose zone shrinks to nothing, is an exact
@@ -296,10 +329,15 @@ class _Builder:
         Between two joint moves the corner path is a curve in scaled joint space
         (:meth:`Robot.joint_scale`), and ZONE is converted into it with the first move's
         ratio of joint-space length to TCP chord. A joint move next to a Cartesian one stops
-        at their corner."""
+        at their corner.
+
+        All corners are made at once: their zones decided, then their paths chosen and their
+        arc-length maps built in one batch per kind (Cartesian, joint space), the corners
+        without a path retried at half the zone; then the corner paths are checked along
+        their length, all in one pass."""
         moves = self.program.moves
-        trims = [[0.0, 0.0] for _ in pieces]
-        blends = {}
+        said: dict[int, tuple[str, str]] = {}       # corner -> its note (at most one each)
+        zones = {}                                  # corner -> [d, by_length, per_mm]
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
             move = moves[a.move]
@@ -308,51 +346,96 @@ class _Builder:
                 continue
             where = f"the corner after line {move.line}"
             if a.cartesian != b.cartesian:
-                self.note(move, "exact-stop", f"exact stop at {where}: a joint move and a "
-                          f"Cartesian move meet there, ZONE {move.zone:g} mm not applied")
+                said[k] = "exact-stop", (f"exact stop at {where}: a joint move and a Cartesian "
+                                         f"move meet there, ZONE {move.zone:g} mm not applied")
                 continue
             turn = _angle(_end_tangent(a), _start_tangent(b))
             if turn <= TANGENT_TOLERANCE:
                 continue
             if turn > TURN_BACK:
-                self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
-                          f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
+                said[k] = "exact-stop", (f"exact stop at {where}: the path turns back "
+                                         f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm "
+                                         "not applied")
                 continue
             per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
             if per_mm == 0.0:
-                self.note(move, "exact-stop", f"exact stop at {where}: the tool does not move "
-                          f"on the joint move before it, ZONE {move.zone:g} mm not applied")
+                said[k] = "exact-stop", (f"exact stop at {where}: the tool does not move on the "
+                                         f"joint move before it, ZONE {move.zone:g} mm not applied")
                 continue
             d = min(move.zone * per_mm, a.length / 2, b.length / 2)
-            by_length = d < move.zone * per_mm
-            curve = None
-            while d >= NEGLIGIBLE_ZONE * per_mm and curve is None:
-                curve = self.corner_path(a, b, d, move)
-                if curve is None:
-                    d, by_length = d / 2, False
-            if curve is None:
-                self.note(move, "exact-stop", f"exact stop at {where}: ZONE {move.zone:g} mm "
-                          "shrinks to nothing there (the corner path cannot stay within it)")
+            zones[k] = [d, d < move.zone * per_mm, per_mm]
+        curves = self.corner_curves(pieces, zones)
+        trims = [[0.0, 0.0] for _ in pieces]
+        for k, (d, by_length, per_mm) in zones.items():
+            move = moves[pieces[k].move]
+            where = f"the corner after line {move.line}"
+            if k not in curves:
+                said[k] = "exact-stop", (f"exact stop at {where}: ZONE {move.zone:g} mm shrinks "
+                                         "to nothing there (the corner path cannot stay within it)")
                 continue
             if d < move.zone * per_mm:
                 why = ("half of the shorter move beside it" if by_length
                        else "the corner path stays within it")
-                self.note(move, "zone-reduced", f"ZONE {move.zone:g} mm reduced to "
-                          f"{d / per_mm:.3f} mm at {where}: {why}")
+                said[k] = "zone-reduced", (f"ZONE {move.zone:g} mm reduced to {d / per_mm:.3f} "
+                                           f"mm at {where}: {why}")
             trims[k][1] = trims[k + 1][0] = d
-            blends[k] = curve, d
-        result = []
+        for k in sorted(said):
+            self.note(moves[pieces[k].move], *said[k])
+        result, corners = [], []
         for k, p in enumerate(pieces):
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
             if p.curve is not None or moves[p.move].kind == "WAIT":
                 result.append(p)      # a piece taken whole by its corners leaves them meeting
-            if k in blends:
-                curve, d = blends[k]
+            if k in curves:
                 offset = p.s_offset + (p.length if p.curve is not None else 0.0)
-                result.append(self.corner_piece(pieces[k], pieces[k + 1], curve, d, offset, p))
+                corner = self.corner_piece(pieces[k], pieces[k + 1], curves[k], zones[k][0],
+                                           offset, p)
+                result.append(corner)
+                corners.append(corner)
+        self.check_corners(corners)
         return result
+
+    def corner_curves(self, pieces: list[PathPiece], zones: dict) -> dict:
+        """The corner paths of the corners ``zones`` (corner -> [d, by_length, per_mm], d
+        halved in place where no path stays within it, until one does or the zone is
+        negligible): corner -> :class:`~scaractl.geometry.PolyCurve`."""
+        moves = self.program.moves
+        curves = {}
+        todo = [k for k, (d, _, per_mm) in zones.items() if d >= NEGLIGIBLE_ZONE * per_mm]
+        while todo:
+            retry = []
+            for cartesian in (True, False):
+                group = [k for k in todo if pieces[k].cartesian == cartesian]
+                if not group:
+                    continue
+                ends = np.array([self.corner_ends(pieces[k], pieces[k + 1], zones[k][0])
+                                 for k in group])           # (corners, 7, D)
+                limits = np.array([(moves[pieces[k].move].accel, moves[pieces[k].move].jerk)
+                                   if cartesian else (1.0, 1.0) for k in group])
+                coeffs, ok = corner_paths(*ends.transpose(1, 0, 2), [zones[k][0] for k in group],
+                                          limits[:, 0], limits[:, 1])
+                found = np.flatnonzero(ok)
+                batch = PolyCurves(coeffs[found]) if found.size else None
+                for n, row in enumerate(found.tolist()):
+                    if batch.valid[n]:
+                        curves[group[row]] = batch.curve(n)
+                retry += [k for k in group if k not in curves]
+            todo = []
+            for k in sorted(retry):
+                zone = zones[k]
+                zone[0], zone[1] = zone[0] / 2, False
+                if zone[0] >= NEGLIGIBLE_ZONE * zone[2]:
+                    todo.append(k)
+        return curves
+
+    @staticmethod
+    def corner_ends(a: PathPiece, b: PathPiece, d: float) -> list[np.ndarray]:
+        """Where the corner path between pieces a and b starts and ends, ``d`` (of path)
+        either side of their corner: point, unit tangent and curvature vector on a, the same
+        on b, and the corner itself."""
+        return [*_state(a.curve, a.length - d), *_state(b.curve, d), _state(a.curve, a.length)[0]]
 
     def joint_length_per_mm(self, piece: PathPiece) -> float:
         """A joint move's length in scaled joint space per mm of its TCP chord (0 if the TCP
@@ -375,34 +458,101 @@ class _Builder:
 
     def corner_piece(self, a: PathPiece, b: PathPiece, curve, d: float, offset: float,
                      trimmed_a: PathPiece) -> PathPiece:
-        """The corner path between the (untrimmed) pieces a and b as a checked piece."""
-        move = self.program.moves[a.move]
+        """The corner path between the (untrimmed) pieces a and b as a piece (checked by
+        :meth:`check_corners`)."""
         if not a.cartesian:
-            piece = PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand,
-                              corner=True)
-            grid = np.linspace(0.0, curve.length, 33)
-            q = curve.point(grid) * self.robot.joint_scale
-            self.check_limits(q, forward(self.robot, q), move)
-            return piece
+            return PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand,
+                             corner=True)
         slope = (a.phi1 - a.phi0) / a.length
         nslope = (b.phi1 - b.phi0) / b.length
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
-        piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
-                          hand=a.hand, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
-                                                            curve.length), corner=True)
-        self.check_piece(piece, move)
-        return piece
+        return PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
+                         hand=a.hand, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
+                                                           curve.length), corner=True)
 
-    def corner_path(self, a: PathPiece, b: PathPiece, d: float, move: Move):
-        """The corner path ``d`` (of path) either side of the corner between pieces a and b,
-        or None. Cartesian corners rank their candidates by ACCEL and JERK, joint-space ones
-        (in seconds at full speed) by unit limits."""
-        s_a, s_b = np.array([a.length - d]), np.array([d])
-        accel, jerk = (move.accel, move.jerk) if a.cartesian else (1.0, 1.0)
-        return corner_path(a.curve.point(s_a)[0], a.curve.tangent(s_a)[0],
-                           a.curve.curvature_vector(s_a)[0], b.curve.point(s_b)[0],
-                           b.curve.tangent(s_b)[0], b.curve.curvature_vector(s_b)[0],
-                           a.curve.point(np.array([a.length]))[0], d, accel, jerk)
+    def check_corners(self, corners: list[PathPiece]) -> None:
+        """Reach and joint limits along the corner paths, all at once (:meth:`joints_along`).
+        A corner that fails is checked again on its own, for the error :meth:`check_piece`
+        gives."""
+        moves, robot = self.program.moves, self.robot
+        if not corners:
+            return
+        for k in np.flatnonzero(self.joints_along(corners)[2]).tolist():
+            p = corners[k]
+            if p.cartesian:
+                self.check_piece(p, moves[p.move])
+            else:
+                grid = np.linspace(0.0, p.curve.length, JOINT_CHECK_POINTS)
+                joints = p.curve.point(grid) * robot.joint_scale
+                self.check_limits(joints, forward(robot, joints), moves[p.move])
+
+    def joints_along(self, pieces: list[PathPiece]):
+        """The joints at the check points of many pieces at once (Cartesian pieces every
+        CHECK_SPACING mm, as :meth:`check_piece` places them; joint-space corner paths at
+        JOINT_CHECK_POINTS): joints (N, 4) (NaN out of reach), each piece's first row and
+        the end (``bounds``), and which pieces need a look of their own: a point out of
+        reach or beyond a joint limit, or j1 turning by more than 180 deg between two points
+        (:func:`~scaractl.kinematics.scara.inverse` unwraps it there)."""
+        robot = self.robot
+        counts = [_check_points(p) if p.cartesian else JOINT_CHECK_POINTS for p in pieces]
+        bounds = np.concatenate([[0], np.cumsum(counts)])
+        owner = np.repeat(np.arange(len(pieces)), counts)
+        s = (np.arange(bounds[-1]) - bounds[owner]) * np.repeat(
+            [p.length / (n - 1) for p, n in zip(pieces, counts)], counts)
+        last = bounds[1:] - 1
+        s[last] = np.minimum(s[last], [p.length for p in pieces])
+        xyz = np.empty((3, len(s)))
+        q = np.empty((len(s), 4))
+        cartesian = np.array([p.cartesian for p in pieces])
+        line = np.array([isinstance(p.curve, Line) and p.cartesian for p in pieces])
+        rows = np.flatnonzero(line[owner])
+        if rows.size:
+            start = np.array([p.curve.start if line[k] else np.zeros(3) for k, p in enumerate(pieces)])
+            direction = np.array([p.curve.direction if line[k] else np.zeros(3)
+                                  for k, p in enumerate(pieces)])
+            xyz[:, rows] = (start[owner[rows]] + s[rows, None] * direction[owner[rows]]).T
+        polys = [p.curve.batch for p in pieces if isinstance(p.curve, PolyCurve)]
+        for batch in {id(b): b for b in polys}.values():
+            mine = np.flatnonzero(np.repeat([isinstance(p.curve, PolyCurve) and p.curve.batch is batch
+                                             for p in pieces], counts))
+            index = np.array([p.curve.k if isinstance(p.curve, PolyCurve) else 0
+                              for p in pieces])[owner[mine]]
+            point = batch.frame(index, s[mine])[0]
+            if batch.coeffs.shape[2] == 4:               # joint space: the joints, scaled
+                q[mine] = point.T * robot.joint_scale
+            else:
+                xyz[:, mine] = point
+        for k, p in enumerate(pieces):                   # arcs and splines: their own
+            if p.cartesian and not line[k] and not isinstance(p.curve, PolyCurve):
+                xyz[:, bounds[k]:bounds[k + 1]] = p.curve.point(s[bounds[k]:bounds[k + 1]]).T
+        rows = np.flatnonzero(cartesian[owner])
+        if rows.size:
+            xyz, s_c, own = xyz[:, rows], s[rows], owner[rows]
+            phi0 = np.array([p.phi0 for p in pieces])
+            slope = np.array([p.phi1 - p.phi0 for p in pieces])      # as PathPiece.phi
+            length = np.array([p.length for p in pieces])
+            phi = phi0[own] + slope[own] * s_c / length[own]
+            curved = np.flatnonzero(np.array([p.phi_coeffs is not None for p in pieces])[own])
+            if curved.size:
+                yaw = np.array([p.phi_coeffs or (0.0,) * 6 for p in pieces])
+                phi[curved] = horner(yaw[own[curved]], s_c[curved])
+            hand = np.array([HAND_SIGN[p.hand] for p in pieces])[own]
+            ik = planar_inverse(robot, xyz[0], xyz[1], hand)
+            ref = np.array([p.j1_start for p in pieces])
+            first = np.flatnonzero(np.diff(own, prepend=-1))         # each piece's first row
+            shift = np.repeat(360.0 * np.round((ref[own[first]] - ik.j1[first]) / 360.0),
+                              np.diff(np.append(first, len(own))))
+            j1 = ik.j1 + shift
+            q[rows] = np.column_stack([j1, ik.j2, xyz[2] - robot.z_offset, phi - j1 - ik.j2])
+            q[rows[reach_error(robot, xyz.T) > 1e-9]] = np.nan
+        bad = np.zeros(len(pieces), bool)
+        with np.errstate(invalid="ignore"):
+            beyond = ~((q >= robot.lower - 1e-9) & (q <= robot.upper + 1e-9)).all(axis=1)
+            turns = np.abs(np.diff(q[:, 0])) > 180.0
+        np.logical_or.at(bad, owner, beyond)
+        inner = owner[1:] == owner[:-1]
+        np.logical_or.at(bad, owner[1:][inner], turns[inner])
+        return q, bounds, bad
 
     def note(self, move: Move, code: str, message: str) -> None:
         """A change the planner made to honour the limits (one of :data:`NOTE_CODES`)."""
@@ -510,14 +660,57 @@ class _Builder:
         return caps
 
 
+def _check_points(piece: PathPiece) -> int:
+    """How many points :meth:`_Builder.check_piece` checks along a Cartesian piece."""
+    return max(16, int(math.ceil(piece.length / CHECK_SPACING)) + 1)
+
+
+def _end_joints(robot: Robot, piece: PathPiece, s: float) -> np.ndarray | None:
+    """The joints at path length ``s`` of a Cartesian piece (its end), with j1 nearest its
+    ``j1_start``: the closed form of :func:`~scaractl.kinematics.scara.inverse` for one point,
+    in floats (None out of reach)."""
+    curve = piece.curve
+    if isinstance(curve, Line):
+        x, y, z = (a + s * d for a, d in zip(curve.start.tolist(), curve.direction.tolist()))
+    else:
+        x, y, z = curve.point(np.array([s]))[0].tolist()
+    phi = piece.phi0 + (piece.phi1 - piece.phi0) * s / piece.length
+    l1, l2 = robot.l1, robot.l2
+    r = math.hypot(x, y)
+    inner, outer = robot.reach
+    if max(inner - r, r - outer, 0.0) > 1e-9:
+        return None
+    r2 = x * x + y * y
+    cos2 = min(max((r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2), -1.0), 1.0)
+    hand = HAND_SIGN[piece.hand]
+    sin2 = hand * math.sqrt(1.0 - cos2 * cos2)
+    k1, k2 = l1 + l2 * cos2, l2 * sin2
+    j1 = math.degrees(math.atan2((k1 * y - k2 * x) / r2, (k1 * x + k2 * y) / r2))
+    j2 = hand * math.degrees(math.acos(cos2))
+    j1 += 360.0 * round((piece.j1_start - j1) / 360.0)
+    return np.array([j1, j2, z - robot.z_offset, phi - j1 - j2])
+
+
+def _state(curve, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point, unit tangent and curvature vector of ``curve`` at path length ``s``."""
+    if isinstance(curve, Line):
+        return curve.start + s * curve.direction, curve.direction, np.zeros_like(curve.start)
+    at = np.array([s])
+    return curve.point(at)[0], curve.tangent(at)[0], curve.curvature_vector(at)[0]
+
+
 def _end_tangent(piece: PathPiece) -> np.ndarray:
     curve = piece.curve
-    return curve.direction if isinstance(curve, Line) else curve.tangent(np.array([piece.length]))[0]
+    if isinstance(curve, (Line, PolyCurve)):
+        return curve.direction if isinstance(curve, Line) else curve.end_direction
+    return curve.tangent(np.array([piece.length]))[0]
 
 
 def _start_tangent(piece: PathPiece) -> np.ndarray:
     curve = piece.curve
-    return curve.direction if isinstance(curve, Line) else curve.tangent(np.array([0.0]))[0]
+    if isinstance(curve, (Line, PolyCurve)):
+        return curve.direction if isinstance(curve, Line) else curve.start_direction
+    return curve.tangent(np.array([0.0]))[0]
 
 
 def _angle(u, v) -> float:

@@ -13,8 +13,9 @@ class GeometryError(ScaraError):
 
 
 from scaractl.geometry.arc import Arc  # noqa: E402
-from scaractl.geometry.blend import corner_path  # noqa: E402
+from scaractl.geometry.blend import corner_paths  # noqa: E402
 from scaractl.geometry.line import Line  # noqa: E402
+from scaractl.geometry.polycurves import PolyCurve, PolyCurves  # noqa: E402
 from scaractl.geometry.spline import Spline  # noqa: E402
 
-__all__ = ["Arc", "GeometryError", "Line", "Spline", "corner_path"]
+__all__ = ["Arc", "GeometryError", "Line", "PolyCurve", "PolyCurves", "Spline", "corner_paths"]

@@ -10,14 +10,16 @@ Between two lines k_a = k_b = 0 and its Bezier points lie on the two lines, so t
 stays in the triangle of the corner. The one free number, the end speed L of the parameter,
 is chosen from a few multiples of the chord for the highest speed the path allows,
 min(sqrt(A / k_max), cbrt(J / |dk/ds|_max)), among the candidates that stay within ``d`` of
-the corner (docs/motion.md).
+the corner (docs/motion.md). All corners of a program are chosen at once
+(:func:`corner_paths`); their arc-length maps are :class:`~scaractl.geometry.polycurves.PolyCurves`.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from scaractl.geometry.spline import Spline
 
 #: Candidate parameter speeds L, as multiples of the chord.
 _SCALES = np.geomspace(0.6, 3.0, 7)
@@ -32,23 +34,28 @@ HERMITE_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3],
 
 def _derivatives(coeffs: np.ndarray, u: np.ndarray) -> list[np.ndarray]:
     """P, P', P'' of polynomial curves ``coeffs`` (..., 6, dim) at ``u`` (m,): each
-    (..., m, dim)."""
+    (dim, ..., m), coordinates first. One product per derivative over all curves (einsum's
+    own loop: BLAS threads would spin on products this thin)."""
+    *lead, k, dim = coeffs.shape
+    rows = np.ascontiguousarray(np.moveaxis(coeffs, -1, 0)).reshape(-1, k)   # (dim * curves, 6)
+    powers = np.arange(k)
     out = []
-    c = coeffs
-    for _ in range(3):
-        out.append((u[:, None] ** np.arange(c.shape[-2])) @ c)
-        c = c[..., 1:, :] * np.arange(1, c.shape[-2])[:, None]
+    for n in range(3):      # the n-th derivative's basis: j!/(j-n)! u^(j-n) for j >= n
+        factor = np.array([math.perm(j, n) for j in range(k)], dtype=float)
+        basis = factor * u[:, None] ** np.maximum(powers - n, 0)
+        basis[:, :n] = 0.0
+        out.append(np.einsum("ck,mk->cm", rows, basis).reshape(dim, *lead, len(u)))
     return out
 
 
 def curvature_and_rate(d1: np.ndarray, d2: np.ndarray, u: np.ndarray):
     """Curvature k and its arc-length rate |dk/ds| of curves with derivatives ``d1``, ``d2``
-    (..., m, dim) at the points ``u`` (m,), in any dimension: |P' x P''| =
+    (dim, ..., m) at the points ``u`` (m,), in any dimension: |P' x P''| =
     sqrt(|P'|^2 |P''|^2 - (P'.P'')^2); the rate by differences along u. [1/mm, 1/mm^2 for
     Cartesian curves]"""
-    n1 = np.sum(d1 * d1, axis=-1)
-    dot = np.sum(d1 * d2, axis=-1)
-    area = np.sqrt(np.maximum(n1 * np.sum(d2 * d2, axis=-1) - dot * dot, 0.0))
+    n1 = sum(x * x for x in d1)
+    dot = sum(x * y for x, y in zip(d1, d2))
+    area = np.sqrt(np.maximum(n1 * sum(x * x for x in d2) - dot * dot, 0.0))
     kappa = area / n1**1.5
     rate = np.gradient(kappa, u, axis=-1) / np.sqrt(n1)
     return kappa, np.abs(rate)
@@ -62,30 +69,33 @@ def corner_yaw(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length:
     return tuple((u / length ** np.arange(6)).tolist())
 
 
-def corner_path(p_a, t_a, k_a, p_b, t_b, k_b, corner, d: float, accel: float, jerk: float):
-    """The G2 corner path from ``p_a`` (tangent ``t_a``, curvature vector ``k_a``) to ``p_b``,
-    within ``d`` [mm] of ``corner``: a :class:`Spline`, or None if no candidate stays there.
-    ``accel`` [mm/s^2] and ``jerk`` [mm/s^3] rank the candidates by the speed they allow."""
+def corner_paths(p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel, jerk):
+    """The G2 corner paths of many corners at once: from ``p_a`` (tangent ``t_a``, curvature
+    vector ``k_a``) to ``p_b`` (``t_b``, ``k_b``), each within ``d`` [mm] of its ``corner``
+    (points and vectors (N, D), ``d`` (N,)). ``accel`` [mm/s^2] and ``jerk`` [mm/s^3] (N,)
+    rank each corner's candidates by the speed they allow. Returns the coefficients
+    (N, 6, D), ascending in u, and a mask of the corners that have one (a candidate stays
+    within the zone)."""
     p_a, t_a, k_a, p_b, t_b, k_b, corner = (np.asarray(x, float) for x in
                                             (p_a, t_a, k_a, p_b, t_b, k_b, corner))
-    chord = float(np.linalg.norm(p_b - p_a))
-    if chord < 1e-9:
-        return None
-    L = (_SCALES * chord)[:, None]
+    d, accel, jerk = (np.asarray(x, float)[:, None] for x in (d, accel, jerk))
+    chord = np.linalg.norm(p_b - p_a, axis=1)
+    L = (chord[:, None] * _SCALES)[..., None]                       # (N, candidates, 1)
     # about p_a: the coefficients are then of the corner's size, not of the workspace's, and
     # the end derivatives keep their digits on a corner a few micrometres wide
-    zero = np.zeros_like(p_a)
-    ends = np.stack(np.broadcast_arrays(zero, L * t_a, L * L * k_a, p_b - p_a, L * t_b, L * L * k_b),
-                    axis=1)
-    coeffs = np.einsum("ik,nix->nkx", HERMITE_BASIS, ends)      # (candidates, 6, dim) ascending
-    coeffs[:, 0] += p_a
+    ends = np.stack(np.broadcast_arrays(np.zeros_like(p_a)[:, None], L * t_a[:, None],
+                                        L * L * k_a[:, None], (p_b - p_a)[:, None],
+                                        L * t_b[:, None], L * L * k_b[:, None]), axis=2)
+    coeffs = np.einsum("ik,nmix->nmkx", HERMITE_BASIS, ends)     # (N, candidates, 6, D)
+    coeffs[:, :, 0] += p_a[:, None]
     u = np.linspace(0.0, 1.0, _POINTS)
     points, d1, d2 = _derivatives(coeffs, u)
-    inside = np.max(np.linalg.norm(points - corner, axis=-1), axis=-1) <= d * (1 + 1e-9) + 1e-12
-    if not inside.any():
-        return None
-    kappa, rate = curvature_and_rate(d1, d2, u)
-    with np.errstate(divide="ignore"):
+    far = np.sqrt(np.max(sum((x - c[:, None, None]) ** 2 for x, c in zip(points, corner.T)),
+                         axis=-1))
+    inside = far <= d * (1 + 1e-9) + 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa, rate = curvature_and_rate(d1, d2, u)
         speed = np.minimum(np.sqrt(accel / kappa.max(axis=-1)), np.cbrt(jerk / rate.max(axis=-1)))
-    best = int(np.argmax(np.where(inside, speed, -1.0)))
-    return Spline.polynomial(coeffs[best])
+    best = np.argmax(np.where(inside, speed, -1.0), axis=1)
+    ok = inside.any(axis=1) & (chord >= 1e-9)
+    return coeffs[np.arange(len(best)), best], ok

@@ -1,0 +1,333 @@
+"""Polynomial curves by arc length, many at once: a program's corner paths.
+
+Curve k is P_k(u) = sum_j c[k, j] u^j for u in [0, 1] (a quintic corner path, see
+``blend.py``), in any dimension (Cartesian [mm] or scaled joint space). As for splines
+(``spline.py``), its arc length s(u) is integrated by 8-point Gauss-Legendre on equal intervals
+of u, and the inverse u(s) is the cubic Hermite in s through that table with slopes
+du/ds = 1 / |P'(u)|. A curve's table is refined (twice the intervals, up to :data:`MAX_SUB`)
+until the inverse's error at the middle of every interval is below
+:data:`~scaractl.geometry.spline.ARC_TOL`.
+
+All curves' tables are built together, one refinement level at a time, and stored end to end,
+so that points on many curves evaluate in one pass: a search in the joined table, a cubic for
+u, and Horner's rule on the gathered coefficients. The sampler's corner rows, the builder's
+reach checks and its derivative grids all go that way; :class:`PolyCurve` is one curve of a
+batch with the protocol of the other segments (``point(s)``, ``tangent(s)``, ...).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scaractl.geometry.blend import HERMITE_BASIS
+from scaractl.geometry.spline import ARC_TOL
+
+#: Intervals of u a table starts with, and the most it is refined to.
+FIRST_SUB, MAX_SUB = 32, 4096
+#: How close the evaluation by arc length stays to the curve [mm | path units].
+POINT_TOL = 1e-9
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+class PolyCurves:
+    """Curves ``coeffs`` (N, degree + 1, D), ascending in u, with their arc-length tables.
+
+    ``valid[k]`` is False for a curve that stops (P' = 0) somewhere: it has no arc-length map
+    and must not be used. ``length`` (N,) [mm | path units], ``arc_error`` (N,) how far from
+    its arc length the evaluation is, at most, at the middles of its steps."""
+
+    def __init__(self, coeffs) -> None:
+        c = np.asarray(coeffs, dtype=float)
+        self.coeffs = c
+        self._c = np.ascontiguousarray(c.transpose(1, 2, 0))        # (degree + 1, D, N)
+        n = len(c)
+        self.valid = np.ones(n, bool)
+        self.length = np.zeros(n)
+        self.arc_error = np.zeros(n)
+        parts: list = [None] * n           # per curve: (u nodes, s nodes, du/ds at nodes)
+        todo, sub = np.arange(n), FIRST_SUB
+        while todo.size:
+            u, s, slope, error, valid = self._level(todo, sub)
+            done = (error <= ARC_TOL) | ~valid | (sub >= MAX_SUB)
+            for row in np.flatnonzero(done):
+                k = int(todo[row])
+                parts[k] = u, s[row], slope[row]
+                self.valid[k], self.arc_error[k] = bool(valid[row]), float(error[row])
+                self.length[k] = float(s[row, -1]) if valid[row] else 0.0
+            todo, sub = todo[~done], sub * 2
+        sizes = np.array([len(p[0]) - 1 for p in parts], dtype=np.int64) if n else np.zeros(0, np.int64)
+        self._base = np.concatenate([[0], np.cumsum(sizes + 1)[:-1]]).astype(np.int64)
+        self._last = self._base + sizes - 1          # each curve's last interval
+        self._u = np.concatenate([p[0] for p in parts]) if n else np.zeros(0)
+        self._s = np.concatenate([p[1] for p in parts]) if n else np.zeros(0)
+        slope = np.concatenate([p[2] for p in parts]) if n else np.zeros(0)
+        # the joined table for the search: each curve's s shifted past the one before
+        self._offset = np.concatenate([[0.0], np.cumsum(self.length + 1.0)[:-1]]) if n else np.zeros(0)
+        self._key = self._s + np.repeat(self._offset, sizes + 1)
+        # the inverse's cubic on each interval, ascending in ds = s - s_i (as scipy's
+        # CubicHermiteSpline): u_i, m_i, c2, c3
+        h = np.diff(self._s, append=0.0)
+        h = np.where(h > 0, h, 1.0)
+        du = np.diff(self._u, append=0.0) / h
+        m0, m1 = slope, np.append(slope[1:], 0.0)
+        self._inv = np.stack([self._s, self._u, m0, (3.0 * du - 2.0 * m0 - m1) / h,
+                              (m0 + m1 - 2.0 * du) / h ** 2])
+        self._flat = self._c.reshape(c.shape[1] * c.shape[2], n)     # (6 D, N): one gather per evaluation
+        self._sizes = sizes
+        self._by_length()
+
+    def _level(self, todo: np.ndarray, sub: int):
+        """Tables of curves ``todo`` on ``sub`` intervals: u (sub + 1,), s and du/ds
+        (m, sub + 1), the inverse's error at the midpoints (m,), and which curves never stop."""
+        c = self.coeffs[todo]
+        u = np.linspace(0.0, 1.0, sub + 1)
+        half = np.diff(u) / 2.0
+        x = (u[:-1] + u[1:])[:, None] / 2.0 + half[:, None] * _GL_X          # (sub, 8)
+        arcs = half * _weigh(_speed(c, x))                                  # (m, sub)
+        s = np.concatenate([np.zeros((len(todo), 1)), np.cumsum(arcs, axis=1)], axis=1)
+        speed = _speed(c, u)                                                  # (m, sub + 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            valid = (np.all(speed > 0, axis=1) & np.all(np.diff(s, axis=1) > 0, axis=1)
+                     & np.isfinite(s[:, -1]))
+            slope = np.where(speed > 0, 1.0 / speed, 0.0)
+            h = np.diff(s, axis=1)
+            mid = (s[:, :-1] + s[:, 1:]) / 2.0
+            u_mid = (u[:-1] + u[1:]) / 2.0 + h * (slope[:, :-1] - slope[:, 1:]) / 8.0
+            hh = (u_mid - u[:-1]) / 2.0
+            xx = (u[:-1] + u_mid)[..., None] / 2.0 + hh[..., None] * _GL_X        # (m, sub, 8)
+            arc = s[:, :-1] + hh * _weigh(_speed(c, xx, each=True))
+            error = np.where(valid, np.max(np.abs(arc - mid), axis=1), np.inf)
+        return u, s, slope, error, valid
+
+    def __len__(self) -> int:
+        return len(self.coeffs)
+
+    def curve(self, k: int) -> "PolyCurve":
+        return PolyCurve(self, k)
+
+    def _by_length(self) -> None:
+        """The curves by arc length, for evaluation: each on equal intervals of s, the quintic
+        Hermite in x = (s - s_j) / h through the curve's points, unit tangents and curvature
+        vectors at the interval's ends (their u solved by a Newton step from the table's
+        inverse, so that s is the arc length there and the evaluation's slope by s a unit
+        vector), refined (twice the intervals) until, at every interval's middle, it is
+        within :data:`POINT_TOL` of the curve's point at that arc length (times the curve's
+        length, on curves shorter than one unit, so that slopes keep their digits too;
+        ``arc_error``: how far along the curve it is at most)."""
+        n, dim = len(self), self.coeffs.shape[2]
+        count = np.full(n, FIRST_SUB)
+        parts: list = [np.zeros((6 * dim, 1))] * n           # a curve that stops: never used
+        todo = np.flatnonzero(self.valid)
+        while todo.size:
+            m = int(count[todo[0]])                           # one level: all the same
+            h = self.length[todo] / m
+            nodes = h[:, None] * np.arange(m + 1)
+            nodes[:, -1] = self.length[todo]
+            p, t, k = self._exact(np.repeat(todo, m + 1), nodes.ravel(), steps=1)
+            shape = (dim, len(todo), m + 1)
+            p, t, k = (x.reshape(shape) for x in (p, t, k))
+            hh = h[:, None]
+            ends = np.stack([p[..., :-1], t[..., :-1] * hh, k[..., :-1] * hh ** 2,
+                             p[..., 1:], t[..., 1:] * hh, k[..., 1:] * hh ** 2])
+            seg = np.einsum("ik,i...->k...", HERMITE_BASIS, ends)     # (6, D, curves, m)
+            # at the middles: how far from the curve's point there, and how much of it along
+            middle = (nodes[:, :-1] + nodes[:, 1:]) / 2.0
+            exact, tangent, _ = (x.reshape(dim, len(todo), m) for x in
+                                 self._exact(np.repeat(todo, m), middle.ravel(), steps=1))
+            miss = np.einsum("k,kdcm->dcm", 0.5 ** np.arange(6), seg) - exact
+            tol = POINT_TOL * np.minimum(1.0, self.length[todo])     # short curves: relative
+            done = (np.sqrt(np.max(np.sum(miss * miss, axis=0), axis=1)) <= tol) | (m >= MAX_SUB)
+            along = np.max(np.abs(np.sum(miss * tangent, axis=0)), axis=1)
+            for row in np.flatnonzero(done).tolist():
+                k = int(todo[row])
+                parts[k] = seg[:, :, row].reshape(6 * dim, m)
+                self.arc_error[k] = float(along[row])
+            count[todo[~done]] *= 2
+            todo = todo[~done]
+        sizes = np.array([p.shape[1] for p in parts], dtype=np.int64)
+        self._seg = np.concatenate(parts, axis=1) if n else np.zeros((6 * dim, 0))
+        self._seg_base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self._seg_last = sizes - 1
+        with np.errstate(divide="ignore"):
+            self._per_mm = np.where(self.length > 0, sizes / np.maximum(self.length, 1e-300), 0.0)
+
+    def _exact(self, index: np.ndarray, s: np.ndarray, steps: int = 0):
+        """Points, unit tangents and curvature vectors (D, M) of the curves themselves at arc
+        lengths ``s``: u from the table's inverse (within ARC_TOL of s), then ``steps``
+        Newton steps on the exact arc length."""
+        c = self._gather(index)
+        p, d1, d2 = _horner(c, self._solve(c, index, s, steps), 2)
+        n2 = np.sum(d1 * d1, axis=0)
+        return p, d1 / np.sqrt(n2), (d2 - d1 * (np.sum(d1 * d2, axis=0) / n2)) / n2
+
+    def _gather(self, index: np.ndarray) -> np.ndarray:
+        """The coefficients of curves ``index``: (6, D, M)."""
+        return np.take(self._flat, index, axis=1).reshape(-1, self.coeffs.shape[2], len(index))
+
+    def parameter(self, index: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """u at arc lengths ``s`` [mm] (clipped to each curve) of curves ``index`` (Newton's
+        method on the exact arc length, from the table's inverse)."""
+        return self._solve(self._gather(index), index, s, steps=2)
+
+    def _solve(self, c: np.ndarray, index: np.ndarray, s: np.ndarray, steps: int) -> np.ndarray:
+        """u with s(u) = ``s`` for curves ``index`` of coefficients ``c``: the table's cubic
+        inverse (within ARC_TOL), then ``steps`` Newton steps."""
+        s = np.clip(s, 0.0, np.take(self.length, index))
+        i = np.searchsorted(self._key, s + np.take(self._offset, index), side="right") - 1
+        i = np.clip(i, np.take(self._base, index), np.take(self._last, index))
+        s0, u0, m0, c2, c3 = np.take(self._inv, i, axis=1)
+        ds = s - s0
+        u = ((c3 * ds + c2) * ds + m0) * ds + u0
+        for _ in range(steps):
+            speed = np.sqrt(np.sum(_horner(c, u, 1)[1] ** 2, axis=0))
+            u = np.clip(u - (self._arc(c, index, u) - s) / speed, 0.0, 1.0)
+        return u
+
+    def _arc(self, c: np.ndarray, index: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Arc length at parameters ``u`` of curves ``index`` (coefficients ``c``): the
+        table's node below u and 8-point Gauss-Legendre from there."""
+        sizes = np.take(self._sizes, index)
+        node = np.take(self._base, index) + np.minimum((u * sizes).astype(np.int64), sizes - 1)
+        u0 = np.take(self._u, node)
+        half = (u - u0) / 2.0
+        x = (u0 + u)[:, None] / 2.0 + half[:, None] * _GL_X                  # (M, 8)
+        d = _horner(c[..., None], x, 1)[1]                                    # (D, M, 8)
+        return np.take(self._s, node) + half * _weigh(np.sqrt(np.sum(d * d, axis=0)))
+
+    def derivatives(self, index: np.ndarray, u: np.ndarray, order: int = 1) -> list[np.ndarray]:
+        """P, P' (and P'' for ``order`` 2) of curves ``index`` at their parameters ``u``:
+        each (D, M)."""
+        return _horner(self._gather(index), u, order)
+
+    def _pieces(self, index: np.ndarray, s: np.ndarray):
+        """The evaluation intervals holding arc lengths ``s`` of curves ``index``, their
+        coefficients (6, D, M) and x in [0, 1] there."""
+        per_mm = np.take(self._per_mm, index)
+        y = np.clip(s, 0.0, np.take(self.length, index)) * per_mm
+        j = np.minimum(y.astype(np.int64), np.take(self._seg_last, index))
+        dim = self.coeffs.shape[2]
+        c = np.take(self._seg, np.take(self._seg_base, index) + j, axis=1)
+        return c.reshape(6, dim, len(index)), y - j, per_mm
+
+    def frame(self, index: np.ndarray, s: np.ndarray):
+        """Points and tangents (D, M) of curves ``index`` at arc lengths ``s``: the sampler's
+        evaluation. The tangent is its derivative by s, unit as exactly as the table maps arc
+        length (to about ARC_TOL over a step), so that speeds computed from it are the
+        sampled points' own."""
+        c, x, per_mm = self._pieces(index, s)
+        p, d = _horner(c, x, 1)
+        return p, d * per_mm
+
+    def geometry(self, index: np.ndarray, s: np.ndarray):
+        """Points, unit tangents and curvature vectors (D, M) [1/mm] at arc lengths ``s``,
+        from the polynomials themselves at u from the table's inverse (the derivatives the
+        planner's limits are taken from, as exact as the curves)."""
+        return self._exact(index, s)
+
+    def arc_length(self, k: int, u) -> np.ndarray:
+        """Arc length of curve ``k`` at parameters ``u`` (the exact map, for tests)."""
+        u = np.asarray(u, dtype=float).ravel()
+        lo, hi = int(self._base[k]), int(self._last[k]) + 2
+        nodes, s = self._u[lo:hi], self._s[lo:hi]
+        i = np.clip(np.searchsorted(nodes, u, side="right") - 1, 0, len(nodes) - 2)
+        half = (u - nodes[i]) / 2.0
+        x = (nodes[i] + u)[:, None] / 2.0 + half[:, None] * _GL_X
+        return s[i] + half * _weigh(_speed(self.coeffs[k:k + 1], x)[0])
+
+
+def _weigh(values: np.ndarray) -> np.ndarray:
+    """The Gauss-Legendre sum over the last axis of ``values`` (..., 8). (einsum's own loop:
+    BLAS threads would spin on such small products.)"""
+    return np.einsum("...k,k->...", values, _GL_W)
+
+
+def _horner(c: np.ndarray, x: np.ndarray, order: int) -> list[np.ndarray]:
+    """Polynomials with ascending coefficients ``c`` (k, D, M) at ``x`` (M,) and their
+    derivatives up to ``order``: each (D, M)."""
+    top = len(c) - 1
+    out = []
+    for n in range(order + 1):       # the n-th derivative's coefficients: j!/(j-n)! c_j
+        value = math.perm(top, n) * c[top] * x          # broadcast once, then in place
+        for j in range(top - 1, n - 1, -1):
+            value += c[j] if n == 0 else math.perm(j, n) * c[j]
+            if j > n:
+                value *= x
+        out.append(value)
+    return out
+
+
+def _speed(c: np.ndarray, x: np.ndarray, each: bool = False) -> np.ndarray:
+    """|P'(x)| of curves ``c`` (m, degree + 1, D): at points ``x`` shared by all, (...) ->
+    (m, ...), or with ``each`` at points of each curve, ``x`` (m, ...) -> (m, ...)."""
+    m, top, dim = len(c), c.shape[1] - 1, c.shape[2]
+    x = np.asarray(x) if each else np.broadcast_to(x, (m,) + np.shape(x))
+    lift = (m,) + (1,) * (x.ndim - 1)
+    total = 0.0
+    for axis in range(dim):             # one coordinate at a time: contiguous arrays
+        value = (top * c[:, top, axis]).reshape(lift) * x + ((top - 1) * c[:, top - 1, axis]).reshape(lift)
+        for j in range(top - 2, 0, -1):
+            value *= x
+            value += (j * c[:, j, axis]).reshape(lift)
+        total = total + value * value
+    return np.sqrt(total)
+
+
+class PolyCurve:
+    """Curve ``k`` of a :class:`PolyCurves` batch, evaluated by arc length like the other
+    segments: ``point(s)`` (N, D), ``tangent(s)``, ``frame(s)``, ``curvature_vector(s)``,
+    ``curvature(s)``, ``parameter(s)``; ``points``: its two ends."""
+
+    def __init__(self, batch: PolyCurves, k: int) -> None:
+        self.batch, self.k = batch, k
+        self.length = float(batch.length[k])
+        self.arc_error = float(batch.arc_error[k])
+        c = batch.coeffs[k]
+        self.points = np.stack([c[0], c.sum(axis=0)])
+        self.start_direction = c[1] / np.linalg.norm(c[1])
+        end = (np.arange(len(c))[:, None] * c).sum(axis=0)
+        self.end_direction = end / np.linalg.norm(end)
+
+    def _at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        s = np.asarray(s, dtype=float).ravel()
+        return np.full(len(s), self.k), s
+
+    def parameter(self, s) -> np.ndarray:
+        return self.batch.parameter(*self._at(s))
+
+    def arc_length(self, u) -> np.ndarray:
+        return self.batch.arc_length(self.k, u)
+
+    def _polynomial(self, u, order: int) -> np.ndarray:
+        """The ``order``-th derivative of the curve's polynomial at parameters ``u``: (D,)
+        for a number, (N, D) for an array."""
+        uu = np.asarray(u, dtype=float)
+        value = self.batch.derivatives(np.full(uu.size, self.k), uu.ravel(), order)[order].T
+        return value[0] if uu.ndim == 0 else value
+
+    def curve(self, u) -> np.ndarray:
+        """P(u), the curve at its own parameter u in [0, 1]."""
+        return self._polynomial(u, 0)
+
+    def d1(self, u) -> np.ndarray:
+        return self._polynomial(u, 1)
+
+    def d2(self, u) -> np.ndarray:
+        return self._polynomial(u, 2)
+
+    def point(self, s) -> np.ndarray:
+        return self.frame(s)[0]
+
+    def frame(self, s) -> tuple[np.ndarray, np.ndarray]:
+        p, t = self.batch.frame(*self._at(s))
+        return p.T, t.T
+
+    def tangent(self, s) -> np.ndarray:
+        return self.frame(s)[1]
+
+    def curvature_vector(self, s) -> np.ndarray:
+        return self.batch.geometry(*self._at(s))[2].T
+
+    def curvature(self, s) -> np.ndarray:
+        return np.linalg.norm(self.curvature_vector(s), axis=1)
