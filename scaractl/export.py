@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import itertools
 import os
 import shutil
 import tempfile
@@ -31,14 +32,34 @@ from scaractl.stream import COLUMNS, UNITS
 FORMATS = (".csv", ".npz", ".parquet")
 
 
-def _schema() -> pa.Schema:
-    fields = [pa.field(c, pa.int64() if c in ("segment", "line") else pa.float64(),
-                       metadata={"unit": UNITS[c]}) for c in COLUMNS]
-    return pa.schema(fields, metadata={"units": ",".join(f"{c}={UNITS[c]}" for c in COLUMNS)})
+def _unit(column: str) -> str:
+    """A column's unit; the digital outputs' ``do<n>`` (0 = OFF, 1 = ON) have none."""
+    return UNITS.get(column, "")
 
 
-def _table(columns: dict[str, np.ndarray]) -> pa.Table:
-    return pa.Table.from_arrays([pa.array(columns[c]) for c in COLUMNS], schema=_schema())
+def _type(column: str) -> pa.DataType:
+    if column in ("segment", "line"):
+        return pa.int64()
+    return pa.int8() if column.startswith("do") else pa.float64()
+
+
+def _schema(names=COLUMNS) -> pa.Schema:
+    """The stream's columns: the contract's, then the outputs' (``do1``, ...)."""
+    fields = [pa.field(c, _type(c), metadata={"unit": _unit(c)}) for c in names]
+    return pa.schema(fields, metadata={"units": ",".join(f"{c}={_unit(c)}" for c in names)})
+
+
+def _table(columns: dict[str, np.ndarray], schema: pa.Schema) -> pa.Table:
+    return pa.Table.from_arrays([pa.array(columns[c]) for c in schema.names], schema=schema)
+
+
+def _with_names(chunks) -> tuple[tuple[str, ...], Iterator]:
+    """The columns of a stream (its first chunk's) and the chunks, that one included."""
+    chunks = iter(chunks)
+    first = next(chunks, None)
+    if first is None:
+        return COLUMNS, iter(())
+    return tuple(first), itertools.chain([first], chunks)
 
 
 def through_link(path: str | Path) -> Path:
@@ -145,21 +166,25 @@ def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
 def _write_csv(chunks, tmp: Path) -> int:
     """The contract's header line, unquoted, then the rows (pyarrow's vectorized writer)."""
     n = 0
+    names, chunks = _with_names(chunks)
+    schema = _schema(names)
     with open(tmp, "wb") as f:
-        f.write((",".join(COLUMNS) + "\n").encode())
+        f.write((",".join(names) + "\n").encode())
         options = pacsv.WriteOptions(include_header=False, quoting_style="none")
-        with pacsv.CSVWriter(f, _schema(), write_options=options) as writer:
+        with pacsv.CSVWriter(f, schema, write_options=options) as writer:
             for cols in chunks:
-                writer.write_table(_table(cols))
+                writer.write_table(_table(cols, schema))
                 n += len(cols["t"])
     return n
 
 
 def _write_parquet(chunks, tmp: Path) -> int:
     n = 0
-    with pq.ParquetWriter(str(tmp), _schema(), compression="zstd") as writer:
+    names, chunks = _with_names(chunks)
+    schema = _schema(names)
+    with pq.ParquetWriter(str(tmp), schema, compression="zstd") as writer:
         for cols in chunks:
-            writer.write_table(_table(cols))
+            writer.write_table(_table(cols, schema))
             n += len(cols["t"])
     return n
 
@@ -172,15 +197,16 @@ def _write_npz(chunks, tmp: Path, rows: int | None, path: Path) -> int:
     with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=_temp_prefix(path),
                                      suffix=".npz") as work:
         files, n = {}, 0
+        names, chunks = _with_names(chunks)
         try:
             for cols in chunks:
                 if not files:
-                    for c in COLUMNS:
+                    for c in names:
                         f = files[c] = open(os.path.join(work, c + ".npy"), "wb")
                         header = {"descr": np.lib.format.dtype_to_descr(cols[c].dtype),
                                   "fortran_order": False, "shape": (rows,)}
                         np.lib.format.write_array_header_2_0(f, header)
-                for c in COLUMNS:
+                for c in names:
                     files[c].write(np.ascontiguousarray(cols[c]).data)
                 n += len(cols["t"])
         finally:
@@ -188,9 +214,9 @@ def _write_npz(chunks, tmp: Path, rows: int | None, path: Path) -> int:
                 f.close()
         if n != rows:
             raise ValueError(f"the stream had {n} rows where {rows} were announced")
-        units = np.array([f"{c}={UNITS[c]}" for c in COLUMNS])
+        units = np.array([f"{c}={_unit(c)}" for c in names])
         np.save(os.path.join(work, "units.npy"), units)
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as z:
-            for c in (*COLUMNS, "units"):
+            for c in (*names, "units"):
                 z.write(os.path.join(work, c + ".npy"), arcname=c + ".npy")
     return n

@@ -23,6 +23,7 @@ from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
 from scaractl.planning.profile import horner
+from scaractl.signals import output_timeline
 from scaractl.trajectory import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
                                  leaves_reach)
 
@@ -305,6 +306,7 @@ class Sampler:
             if max_rows is not None and not rows < max_rows:
                 self._too_long(rows, max_rows)
         self.tables = _Tables.of(traj)
+        self.outputs = output_timeline(traj, self.tables.tcp)     # the do<n> columns
         self.count = sample_count(traj.duration, traj.cycle) if self.moving else 1
         # a short stream is cut in one chunk per worker (smaller chunks cost more per row)
         self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // WORKERS)))
@@ -360,6 +362,7 @@ class Sampler:
             zeros = np.zeros(n)
             cols = _columns(t, q.T, pose.T, zeros, zeros, zeros, zeros,
                             np.zeros(n, np.int64), np.zeros(n, np.int64), zeros)
+            cols.update(self.outputs.columns(t))
             return Chunk(cols, (zeros,) * 4, np.zeros(n, bool))
         # the rows fall into runs of polynomial pieces (t is sorted): per-piece quantities are
         # repeated over their runs instead of gathered row by row
@@ -406,6 +409,7 @@ class Sampler:
         cols = _columns(t, q, pose, s_move, v, a, jerk,
                         np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts),
                         progress)
+        cols.update(self.outputs.columns(t))
         return Chunk(cols, tuple(rates), cart)
 
     def _joint_rows(self, sec, kind, s, v):
@@ -602,4 +606,4 @@ def sample(traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True,
 def sample_all(traj: Trajectory, check_limits: bool = True) -> dict[str, np.ndarray]:
     """The whole stream as columns (for tests and short programs)."""
     chunks = [c.columns for c in sample(traj, check_limits=check_limits)]
-    return {k: np.concatenate([c[k] for c in chunks]) for k in COLUMNS}
+    return {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}

@@ -50,6 +50,8 @@ class Robot:
     zone_jerk: bool = True          # quintic zones within JERK (False: the paper's pure rule)
     max_speed: float = math.inf     # Cartesian maximum speed, 100 % of SPEED [mm/s]
     max_accel: float = math.inf     # Cartesian maximum acceleration, 100 % of ACCEL [mm/s^2]
+    outputs: int = 16               # digital outputs DOUT 1..outputs ([io] outputs)
+    inputs: int = 16                # digital inputs DIN 1..inputs ([io] inputs)
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -93,11 +95,15 @@ LARGEST = 1e9
 SMALLEST = 1e-3
 
 
+#: Digital outputs and inputs of an arm without an ``[io]`` table, and the most a file may give.
+DEFAULT_IO = 16
+MAX_IO = 4096
+
 #: The keys of each table of a robot file; other tables are read by their own modules.
 KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
-        "quintic": ("k1", "k2", "jerk_limited")}
+        "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
 OTHER_TABLES = ("dynamics",)      # scaractl/dynamics.py (simulate)
 
 
@@ -164,6 +170,13 @@ def _from_toml(text: str, where: str) -> Robot:
             raise RobotConfigError(f"{where}: [{section}] {key} = {_short(value)} must be true or false")
         return value
 
+    def count(section: str, key: str, default: int) -> int:
+        value = table(section).get(key, default)
+        if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_IO):
+            raise RobotConfigError(f"{where}: [{section}] {key} = {_short(value)} must be a whole "
+                                   f"number in 0..{MAX_IO}")
+        return value
+
     def vector(section: str, key: str, positive: bool = False) -> tuple[float, ...]:
         value = table(section).get(key)
         if value is None:
@@ -200,6 +213,7 @@ def _from_toml(text: str, where: str) -> Robot:
         max_speed=number("cartesian", "max_speed", default=table("cartesian").get("speed")),
         max_accel=number("cartesian", "max_accel", default=max(
             number("cartesian", "accel"), number("cartesian", "decel"))),
+        outputs=count("io", "outputs", DEFAULT_IO), inputs=count("io", "inputs", DEFAULT_IO),
     )
     if not lo[2] >= 0.0 or not hi[2] <= robot.z_stroke:
         raise RobotConfigError(

@@ -161,6 +161,39 @@ class Motion:
     options: tuple[Option, ...]
     span: Span
     duration: Expr | None = None
+    triggers: tuple["Trigger", ...] = ()
+
+
+# -- digital I/O (scaractl/lang/signals.py) -----------------------------------------------------
+
+@dataclass(frozen=True)
+class Trigger:
+    """``DOUT(n, ON, 5 mm)`` on a motion: output ``n`` switched at a distance (or a time)
+    from the move's start; a negative one counts back from its end."""
+
+    output: Expr
+    state: Word
+    at: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class OutputSet:
+    """``DOUT n ON|OFF`` between moves."""
+
+    output: Expr
+    state: Word
+    span: Span
+
+
+@dataclass(frozen=True)
+class InputWait:
+    """``WAIT DIN n ON|OFF [TIMEOUT t]``: the arm at rest until input ``n`` is in ``state``."""
+
+    input: Expr
+    state: Word
+    timeout: Expr | None
+    span: Span
 
 
 @dataclass(frozen=True)
@@ -225,7 +258,7 @@ class FileStatement:
 
 
 Statement = (Setting | Assign | Motion | For | BlockEnd | Condition | Proc | Call
-             | FileStatement)
+             | FileStatement | OutputSet | InputWait)
 
 
 @dataclass(frozen=True)

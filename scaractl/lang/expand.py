@@ -220,7 +220,7 @@ class Expander:
         home = Pose("joint", self.robot.home, None, "home")
         changes = sorted(r.changes, key=lambda c: c.time)
         return Program(tuple(r.moves), tuple(changes), r.start or home, r.modal.cycle,
-                       {p.name: p for p in self.points.values()})
+                       {p.name: p for p in self.points.values()}, outputs=tuple(r.outputs))
 
     def prepare(self) -> None:
         """Before anything runs: every PROC of every file, the CALLs checked against them
@@ -337,6 +337,12 @@ class Expander:
                                           lambda e: self.pose(e, file, scope))
                     if node.name == "START" and self.resolver.start is not None:
                         self.here = Point(self.resolver.start.frame, self.resolver.start.values)
+                elif kind is ast.OutputSet:
+                    self.resolver.output(node, lambda e: self.measure(e, file, scope),
+                                         self.chain(file) if self.frames else ())
+                elif kind is ast.InputWait:
+                    self.resolver.input_wait(node, lambda e: self.measure(e, file, scope),
+                                             self.chain(file) if self.frames else ())
                 elif kind is Procedure:
                     continue
                 else:

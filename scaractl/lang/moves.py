@@ -52,6 +52,8 @@ class Move:
     duration: float = 0.0           # WAIT [s]
     context: tuple[str, ...] = ()   # the loops and calls that made it, outermost first:
                                     # ("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")
+    triggers: tuple = ()            # DOUT(n, ON, d) along it (scaractl.lang.signals.Trigger)
+    wait_input: object = None       # WAIT DIN: its scaractl.lang.signals.InputWait
 
     @property
     def line(self) -> int:
@@ -87,6 +89,7 @@ class Program:
     path: str | None = None
     source: str | None = field(default=None, repr=False)
     files: tuple[str, ...] = ()     # the INCLUDE and POINTS files it read, besides its own
+    outputs: tuple = ()             # DOUT n ON|OFF between moves (scaractl.lang.signals.OutputSet)
 
     def with_overrides(self, profile: str | None = None, cycle: float | None = None) -> "Program":
         """The same program with the command line's ``--profile`` / ``--cycle`` in force."""

@@ -22,10 +22,11 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
-              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT")
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
-KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE"))
+KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE",
+                                   "DIN", "TIMEOUT"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
 MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
@@ -206,9 +207,11 @@ class _Builder(Transformer):
     @v_args(meta=True)
     def _motion(self, meta, children):
         keyword, *rest = children
-        targets = tuple(c for c in rest if not isinstance(c, ast.Option))
+        targets = tuple(c for c in rest if not isinstance(c, ast.Option | ast.Trigger))
         options = tuple(c for c in rest if isinstance(c, ast.Option))
-        return ast.Motion(str(keyword).upper(), targets, options, self._span(meta))
+        triggers = tuple(c for c in rest if isinstance(c, ast.Trigger))
+        return ast.Motion(str(keyword).upper(), targets, options, self._span(meta),
+                          triggers=triggers)
 
     movj = movl = movc = spline = _motion
 
@@ -216,6 +219,21 @@ class _Builder(Transformer):
     def wait(self, meta, children):
         keyword, duration = children
         return ast.Motion("WAIT", (), (), self._span(meta), duration=duration)
+
+    @v_args(meta=True)
+    def wait_input(self, meta, children):
+        _, _, number, state, *rest = children
+        return ast.InputWait(number, state, rest[1] if rest else None, self._span(meta))
+
+    @v_args(meta=True)
+    def dout(self, meta, children):
+        _, number, state = children
+        return ast.OutputSet(number, state, self._span(meta))
+
+    @v_args(meta=True)
+    def trigger(self, meta, children):
+        _, number, state, at = children
+        return ast.Trigger(number, state, at, self._span(meta))
 
     @v_args(meta=True)
     def for_head(self, meta, children):

@@ -12,7 +12,7 @@ import difflib
 from dataclasses import dataclass
 
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import ast
+from scaractl.lang import ast, signals
 from scaractl.lang import units as u
 from scaractl.lang.moves import HANDS, PROFILES, FeedChange, Move, Pose
 from scaractl.lang.values import Measured, Problem, gather, in_kind, written
@@ -47,6 +47,7 @@ class Resolver:
         self.moves: list[Move] = []
         self.changes: list[FeedChange] = []
         self.start: Pose | None = None
+        self.outputs: list[signals.OutputSet] = []
 
     # -- values ------------------------------------------------------------------------------
 
@@ -152,6 +153,21 @@ class Resolver:
         elif name == "ZONE":
             modal.zone = self.zone(v, "ZONE")
 
+    def output(self, st: ast.OutputSet, measure, context: tuple[str, ...] = ()) -> None:
+        """``DOUT n ON|OFF``: set after the moves so far."""
+        self.outputs.append(signals.output_set(st, measure, self.robot.outputs,
+                                               len(self.moves), context))
+
+    def input_wait(self, st: ast.InputWait, measure, context: tuple[str, ...] = ()) -> Move:
+        """``WAIT DIN``: a WAIT of no duration of its own (the inputs give it one)."""
+        modal = self.modal
+        wait = signals.input_wait(st, measure, self.robot.inputs)
+        move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel, modal.decel,
+                    modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle, st.span, 0.0,
+                    context, wait_input=wait)
+        self.moves.append(move)
+        return move
+
     def motion(self, st: ast.Motion, measure, pose, span, context: tuple[str, ...] = ()) -> Move:
         """The move of a motion statement (at ``span``: the statement's, in its file;
         ``context``: the loops and calls it was made in)."""
@@ -193,10 +209,14 @@ class Resolver:
             elif opt.name == "ZONE":
                 settings["zone"] = self.zone(q, "ZONE=")
 
-        targets = gather(*((lambda t=t: pose(t)) for t in st.targets),
-                         *((lambda o=o: option(o)) for o in st.options))[:len(st.targets)]
+        got = gather(*((lambda t=t: pose(t)) for t in st.targets),
+                     *((lambda o=o: option(o)) for o in st.options),
+                     *((lambda g=g: signals.trigger(g, measure, self.robot.outputs))
+                       for g in st.triggers))
+        targets, triggers = got[:len(st.targets)], got[len(st.targets) + len(st.options):]
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
                     settings["joint_speed"], settings["accel"], settings["decel"], modal.jerk,
-                    settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context)
+                    settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context,
+                    tuple(triggers))
         self.moves.append(move)
         return move

@@ -1,0 +1,271 @@
+"""Digital outputs along a planned motion: when each ``DOUT`` switches, and the ``do``
+columns of the stream.
+
+Every switch is an :class:`OutputEvent` at an exact time found on the speed plan (never by
+searching sampled rows); the stream's ``do<n>`` column holds the output's state (0 = OFF,
+1 = ON; every output starts OFF) and changes on the first row whose time is at or after the
+event's time.
+
+- ``DOUT n ON`` between moves switches where the move before it ends: at rest after an
+  exact stop, after a WAIT when the WAIT is over, and at the midpoint (half the path length)
+  of the corner path when the two moves are blended by a ZONE (the motion does not stop for
+  it). Before the first move: at t = 0.
+- ``DOUT(n, ON, d mm)`` on a move switches where the move's ``s`` column (the TCP's path
+  length from the move's start, as the stream writes it, MOVJ included) reaches ``d``; a
+  negative ``d`` is ``L + d`` with L the move's programmed length (from its start point to
+  its target, as if it stopped there). The time is the solution of s(t) = d on the plan, by
+  bisection on its polynomials (to rounding). A distance inside the corner path the move is
+  entered by (before its own rows begin) switches where its rows begin; one inside the
+  corner path it leaves by, on that corner path's rows (they are the move's).
+- ``DOUT(n, ON, t s)`` switches ``t`` after the move's first row's time (negative: before
+  the end of its last row's time, its corner path included).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scaractl.errors import Diagnostic, ProgramError
+from scaractl.kinematics.scara import forward
+from scaractl.trajectory import Trajectory, in_context
+
+#: Halvings of the bisection: enough to reach the rounding of any time in a plan.
+BISECTIONS = 80
+
+
+@dataclass(frozen=True)
+class OutputEvent:
+    """Output ``output`` set to ``state`` at ``time`` [s] by the statement at ``line``.
+
+    ``where``: what placed it ("between moves", "corner midpoint", "trigger"); ``move``: the
+    move index it belongs to (None before the first move); ``distance``: the move's ``s``
+    [mm] at that time (None for time triggers and events at rest)."""
+
+    output: int
+    state: bool
+    time: float
+    line: int
+    where: str
+    move: int | None
+    distance: float | None
+    text: str
+
+    def as_json(self) -> dict:
+        return {"output": self.output, "state": "on" if self.state else "off",
+                "time_s": self.time, "line": self.line, "where": self.where,
+                "distance_mm": self.distance, "statement": self.text}
+
+
+@dataclass(frozen=True)
+class OutputTimeline:
+    """The output events of a trajectory in time order (ties in program order)."""
+
+    events: tuple[OutputEvent, ...]
+
+    @property
+    def outputs(self) -> tuple[int, ...]:
+        """The outputs the program uses, ascending."""
+        return tuple(sorted({e.output for e in self.events}))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The stream's columns for them: ``do1``, ``do3`` ..."""
+        return tuple(f"do{n}" for n in self.outputs)
+
+    def columns(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Each output's state (0/1, int8) at the row times ``t`` [s]."""
+        out = {}
+        t = np.asarray(t, dtype=float)
+        for n in self.outputs:
+            mine = [e for e in self.events if e.output == n]
+            times = np.array([e.time for e in mine])
+            states = np.array([0] + [int(e.state) for e in mine], dtype=np.int8)
+            # an event a rounding before a row's time is on that row (k * Ts vs the exact time)
+            out[f"do{n}"] = states[np.searchsorted(times, t * (1 + 1e-12) + 1e-12, side="right")]
+        return out
+
+
+def _statement(source: str | None, span) -> str:
+    if source is None or span is None or span.source is not None:
+        return ""
+    lines = source.splitlines()
+    if not 0 < span.line <= len(lines):
+        return ""
+    line = lines[span.line - 1]
+    return line[span.column - 1: span.end_column - 1] if span.end_line == span.line else line
+
+
+class _Plan:
+    """What the events need of a trajectory: each move's sections and their times, and the
+    ``s`` column as a function of time."""
+
+    def __init__(self, traj: Trajectory, tcp) -> None:
+        self.traj, self.tcp = traj, tcp
+        self.profile = traj.plan.profile
+        pieces = traj.pieces
+        self.times = traj.plan.section_times() if pieces else np.zeros((0, 2))
+        self.move_of = np.array([p.move for p in pieces], np.int64)
+        self.offset = np.array([p.s_offset for p in pieces])
+        self.cartesian = np.array([p.cartesian for p in pieces], bool)
+
+    def sections(self, move: int) -> np.ndarray:
+        """The move's sections that take time, in order."""
+        mine = np.flatnonzero(self.move_of == move)
+        return mine[~np.isnan(self.times[mine, 0])] if mine.size else mine
+
+    def window(self, move: int) -> tuple[float, float] | None:
+        secs = self.sections(move)
+        if not secs.size:
+            return None
+        return float(self.times[secs[0], 0]), float(self.times[secs[-1], 1])
+
+    def s_column(self, t: np.ndarray) -> np.ndarray:
+        """The stream's ``s`` at times ``t`` (the piece in force at each)."""
+        piece = self.profile.piece(t)
+        sec = self.profile.section[piece]
+        s = self.profile(t)
+        out = s + self.offset[sec]
+        joint = ~self.cartesian[sec] & (np.take(self.tcp.rows, sec) >= 0)
+        if joint.any():
+            zero = np.zeros(int(joint.sum()))
+            out[joint] = self.tcp.quantities(sec[joint], s[joint], zero, zero, zero)[0]
+        return out
+
+    def first_time(self, lo, hi, reached) -> np.ndarray:
+        """The first time in [lo, hi] where ``reached(t)`` (a monotone test, vectorized;
+        true at ``hi``), by bisection."""
+        lo, hi = np.array(lo, float), np.array(hi, float)
+        if not lo.size:
+            return lo
+        if reached(lo).all():
+            return lo
+        start_true = reached(lo)
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            ok = reached(mid)
+            hi = np.where(ok, mid, hi)
+            lo = np.where(ok, lo, mid)
+        return np.where(start_true, lo, hi)
+
+    def programmed_length(self, move: int) -> float:
+        """The move's length from its start point to its target as the ``s`` column counts
+        it, as if it stopped there (its corner paths undone) [mm]."""
+        pieces = self.traj.pieces
+        secs = np.flatnonzero(self.move_of == move)
+        last = pieces[secs[-1]]
+        corner = last.corner
+        main = [pieces[k] for k in secs if not pieces[k].corner]
+        nxt = np.flatnonzero(self.move_of == move + 1) if corner else ()
+        tail = pieces[nxt[0]].s_offset if len(nxt) else 0.0
+        if last.cartesian:
+            end = (last.s_offset if corner else last.s_offset + last.length)
+            return end + tail
+        # a MOVJ: the TCP's arc length along the whole joint line (Gauss-Legendre)
+        p = main[0] if main else None
+        if p is None or p.dq is None:
+            return 0.0
+        rate = p.dq / p.length
+        q_start = p.q0 - rate * p.s_offset
+        whole = p.s_offset + p.length + tail
+        return _arc_length(self.traj.robot, q_start, rate * whole)
+
+
+def _arc_length(robot, q0: np.ndarray, dq: np.ndarray, parts: int = 64) -> float:
+    """The TCP's path length [mm] along the joint line q0 + u dq, u in [0, 1] (16-point
+    Gauss-Legendre on ``parts`` intervals, with the TCP's speed from FK's derivative)."""
+    x, w = np.polynomial.legendre.leggauss(16)
+    edges = np.linspace(0.0, 1.0, parts + 1)
+    mid, half = (edges[1:] + edges[:-1]) / 2, (edges[1:] - edges[:-1]) / 2
+    u = (mid[:, None] + half[:, None] * x[None, :]).ravel()
+    h = 1e-6
+    a = forward(robot, q0 + np.clip(u - h, 0, 1)[:, None] * dq)[:, :3]
+    b = forward(robot, q0 + np.clip(u + h, 0, 1)[:, None] * dq)[:, :3]
+    du = np.clip(u + h, 0, 1) - np.clip(u - h, 0, 1)
+    speed = np.linalg.norm(b - a, axis=1) / du
+    return float((speed.reshape(parts, 16) * w).sum(axis=1) @ half)
+
+
+def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
+    """The output events of ``traj`` (``tcp``: the sampler's TCP arc table of its joint
+    pieces). A trigger beyond its move's length or duration is a :class:`ProgramError` at
+    the trigger."""
+    program = traj.program
+    moves = program.moves
+    sets = getattr(program, "outputs", ())
+    if not sets and not any(getattr(m, "triggers", ()) for m in moves):
+        return OutputTimeline(())
+    plan = _Plan(traj, tcp)
+    events: list[tuple[float, float, OutputEvent]] = []   # (time, place in program order, ...)
+    problems: list[Diagnostic] = []
+    # DOUT between moves: where the move before ends (a blended corner: its midpoint)
+    for st in sets:
+        time, where, move = 0.0, "before the first move", None
+        earlier = np.flatnonzero((plan.move_of < st.after) & ~np.isnan(plan.times[:, 0])) \
+            if len(plan.move_of) else np.zeros(0, int)
+        if earlier.size:
+            j = int(earlier[-1])
+            move = int(plan.move_of[j])
+            piece = traj.pieces[j]
+            if piece.corner and move == st.after - 1:
+                lo, hi = plan.times[j]
+                half = piece.length / 2
+
+                def reached(t, j=j, hi=hi, half=half):
+                    s = plan.profile(t)
+                    return (t >= hi) | ((plan.profile.section[plan.profile.piece(t)] == j)
+                                        & (s >= half))
+                time = float(plan.first_time([lo], [hi], reached)[0])
+                where = "corner midpoint"
+            else:
+                time, where = float(plan.times[j, 1]), "between moves"
+        events.append((time, st.after - 0.5, OutputEvent(
+            st.output, st.state, time, st.span.line, where, move, None,
+            _statement(program.source, st.span))))
+    # triggers along moves
+    for k, m in enumerate(moves):
+        for tr in getattr(m, "triggers", ()):
+            window = plan.window(k)
+            text = _statement(program.source, tr.span)
+            if not np.any(plan.move_of == k):
+                problems.append(Diagnostic(in_context(m, f"{m.kind} has no path to switch "
+                                                      f"output {tr.output} on"), tr.span,
+                                           "its target is where the arm already is"))
+                continue
+            if window is None:          # a plan stopped before the move (online): not reached
+                continue
+            start, end = window
+            if tr.time is not None:
+                duration = end - start
+                if abs(tr.time) > duration * (1 + 1e-12):
+                    problems.append(Diagnostic(in_context(
+                        m, f"DOUT's time {tr.offset_text} is beyond the {m.kind}'s duration "
+                        f"({duration:.6g} s)"), tr.span,
+                        "a time counts from the move's start, or back from its end when negative"))
+                    continue
+                time = start + tr.time if tr.time >= 0 else end + tr.time
+                events.append((time, k, OutputEvent(tr.output, tr.state, time, tr.span.line,
+                                                    "trigger", k, None, text)))
+            else:
+                length = plan.programmed_length(k)
+                if abs(tr.distance) > length * (1 + 1e-12) + 1e-12:
+                    problems.append(Diagnostic(in_context(
+                        m, f"DOUT's distance {tr.offset_text} is beyond the {m.kind}'s length "
+                        f"({length:.6g} mm)"), tr.span,
+                        "a distance counts from the move's start, or back from its end when "
+                        "negative"))
+                    continue
+                target = tr.distance if tr.distance >= 0 else length + tr.distance
+                secs = plan.sections(k)
+
+                def reached(t, end=end, target=target, secs=secs):
+                    inside = np.isin(plan.profile.section[plan.profile.piece(t)], secs)
+                    return (t >= end) | (inside & (plan.s_column(t) >= target))
+                time = float(plan.first_time([start], [end], reached)[0])
+                events.append((time, k, OutputEvent(tr.output, tr.state, time, tr.span.line,
+                                                    "trigger", k, target, text)))
+    if problems:
+        raise ProgramError(problems, program.path, program.source)
+    events.sort(key=lambda e: (e[0], e[1]))
+    return OutputTimeline(tuple(e[2] for e in events))
