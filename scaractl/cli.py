@@ -25,7 +25,8 @@ from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
-from scaractl.render import bench_table, comparison_tables, moves_table, show, summary_table
+from scaractl.render import (bench_table, comparison_tables, moves_table, output_events_table,
+                             show, summary_table)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
@@ -44,6 +45,8 @@ if _click_exceptions is not None:
     _click_exceptions.UsageError.exit_code = EXIT_OTHER
 
 RobotOpt = typer.Option(None, "--robot", help="Robot configuration (TOML); default: the paper's arm.")
+InputsOpt = typer.Option(None, "--inputs", help="When the digital inputs change (TOML; "
+                         "docs/cli.md); default: every WAIT DIN's input comes at once.")
 MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
                           help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")
 
@@ -187,6 +190,7 @@ def parse_format(output: Path | None, fmt: str | None) -> str | None:
 @reports_errors
 def check(program: Path = ProgramArg,
           robot: Optional[Path] = RobotOpt, max_rows: float = MaxRowsOpt,
+          inputs: Optional[Path] = InputsOpt,
           as_json: bool = typer.Option(False, "--json", help="Print the diagnostics as JSON: "
                                        '{"ok", "diagnostics": [{"line", "column", ...}], ...}.')
           ) -> None:
@@ -194,12 +198,14 @@ def check(program: Path = ProgramArg,
     if as_json:
         from scaractl.diagnostics import check_report
 
-        report, code = check_report(lambda: _checked(program, robot, max_rows),
+        report, code = check_report(lambda: _checked(program, robot, max_rows, inputs),
                                     STDIN_NAME if is_dash(program) else str(program))
         out.print_json(json.dumps(report))
         raise typer.Exit(code)
-    prog, result = _checked(program, robot, max_rows)
+    prog, result = _checked(program, robot, max_rows, inputs)
     show(out, moves_table(prog))
+    if result.outputs.events:
+        show(out, output_events_table(result.outputs))
     kinds = {}
     for m in prog.moves:
         kinds[m.kind] = kinds.get(m.kind, 0) + 1
@@ -210,13 +216,22 @@ def check(program: Path = ProgramArg,
     print_notes(result.trajectory)
 
 
-def _checked(program: Path, robot: Path | None, max_rows: float):
+def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | None = None):
     """The checked program and its planned, sampled run (``check``'s work)."""
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
     prog = read_program(program, arm)
-    return prog, run_program(prog, arm, max_rows=max_rows)
+    return prog, run_program(prog, arm, max_rows=max_rows, inputs=_inputs(inputs, arm))
+
+
+def _inputs(path: Path | None, arm):
+    """The ``--inputs`` file, read and checked (None without one)."""
+    if path is None:
+        return None
+    from scaractl.input_timing import load_inputs
+
+    return load_inputs(path, arm)
 
 
 @app.command()
@@ -231,7 +246,7 @@ def run(program: Path = ProgramArg,
         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
         robot: Optional[Path] = RobotOpt,
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
-        max_rows: float = MaxRowsOpt) -> None:
+        max_rows: float = MaxRowsOpt, inputs: Optional[Path] = InputsOpt) -> None:
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
     from scaractl.pipeline import run_program
 
@@ -241,6 +256,7 @@ def run(program: Path = ProgramArg,
     options = parse_profile(profile), parse_cycle(cycle)
     arm = load_robot(robot)
     prog = read_program(program, arm)
+    timing = _inputs(inputs, arm)
     to_stdout = is_dash(output)
     if output is not None and not to_stdout:
         check_output(output, *prog.files)       # nor over a file the program INCLUDEs
@@ -248,10 +264,10 @@ def run(program: Path = ProgramArg,
     if to_stdout:
         with stdout_file(stream_format) as tmp:
             result = run_program(prog, arm, *options, tmp, progress=None if as_json else err,
-                                     max_rows=max_rows)
+                                 max_rows=max_rows, inputs=timing)
     else:
         result = run_program(prog, arm, *options, output, progress=None if as_json else err,
-                                 max_rows=max_rows)
+                             max_rows=max_rows, inputs=timing)
     summary = result.summary()
     if as_json:
         report.print_json(json.dumps(summary))

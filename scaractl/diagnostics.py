@@ -34,4 +34,5 @@ def check_report(check: Callable, program: str) -> tuple[dict, int]:
     return {"ok": True, "program": program,
             "diagnostics": [diagnostic_json(n, program) for n in traj.notes],
             "moves": len(prog.moves), "cycle_s": prog.cycle, "profile": traj.profile,
-            "duration_s": result.duration}, EXIT_OK
+            "duration_s": result.duration,
+            "output_events": [e.as_json() for e in result.outputs.events]}, EXIT_OK

@@ -7,17 +7,19 @@ without the command line.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from scaractl.analysis import StreamStats
 from scaractl.export import check_format, write_stream
+from scaractl.input_timing import Inputs, plan_with_inputs
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
+from scaractl.signals import OutputTimeline
 from scaractl.stream import MAX_ROWS, Sampler
-from scaractl.trajectory import NOTE_CODES, Trajectory, build
+from scaractl.trajectory import NOTE_CODES, Trajectory
 
 #: Show a progress bar from this many rows on.
 PROGRESS_ROWS = 2_000_000
@@ -27,6 +29,7 @@ PROGRESS_ROWS = 2_000_000
 class RunResult:
     trajectory: Trajectory
     stats: StreamStats
+    outputs: OutputTimeline = field(default_factory=lambda: OutputTimeline(()))
 
     @property
     def duration(self) -> float:
@@ -60,22 +63,28 @@ class RunResult:
             "tcp_jerk_peak": st.tcp_jerk,
             "joint_jerk_peak": [float(v) for v in st.joint_jerk],
             "joint_speed_peak": [float(v) for v in st.joint_speed],
+            "output_columns": list(self.outputs.names),
+            "output_events": [e.as_json() for e in self.outputs.events],
         }
 
 
 def run_program(program: Program, robot: Robot, profile: str | None = None,
                 cycle: float | None = None, output: str | Path | None = None,
-                progress=None, max_rows: float | None = MAX_ROWS) -> RunResult:
+                progress=None, max_rows: float | None = MAX_ROWS,
+                inputs: Inputs | None = None) -> RunResult:
     """Plan and sample ``program``; write the stream to ``output`` if given.
 
     Joint positions, speeds and accelerations are checked on every row; a violation raises
     :class:`~scaractl.errors.ProgramError` and, with ``output``, leaves no file behind.
     ``progress``: a Rich console to draw a progress bar on for long programs.
     ``max_rows``: a longer stream is refused before any row is made (None: no limit).
+    ``inputs``: when the digital inputs change (``--inputs``); without, every ``WAIT DIN``
+    takes its input at once (and says so in a note).
     """
     if output is not None:
         check_format(Path(output))
-    return sample_trajectory(build(program, robot, profile, cycle), output, progress, max_rows)
+    traj = plan_with_inputs(program, robot, profile, cycle, inputs)
+    return sample_trajectory(traj, output, progress, max_rows)
 
 
 def sample_trajectory(traj: Trajectory, output: str | Path | None = None,
@@ -101,7 +110,7 @@ def sample_trajectory(traj: Trajectory, output: str | Path | None = None,
             pass
     else:
         write_stream(columns(), output, rows=sampler.count)
-    return RunResult(traj, stats)
+    return RunResult(traj, stats, sampler.outputs)
 
 
 def _progress(console, total: int):

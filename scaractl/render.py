@@ -46,7 +46,8 @@ def moves_table(program: Program) -> Table:
         table.add_column(escape(name), justify=justify)
     for move in program.moves:
         if move.kind == "WAIT":
-            feed, target = "", f"{move.duration:g} s"
+            wait = getattr(move, "wait_input", None)
+            feed, target = "", wait.describe() if wait else f"{move.duration:g} s"
         elif move.kind == "MOVJ":
             feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
         else:
@@ -54,6 +55,19 @@ def moves_table(program: Program) -> Table:
             target = "  ".join(_target_text(p) for p in move.targets)
         table.add_row(str(move.line), move.kind, target, feed,
                       f"{move.zone:g}" if move.kind != "WAIT" else "", move.profile)
+    return table
+
+
+def output_events_table(timeline) -> Table:
+    """``check``'s list of the digital outputs' switches, in time order."""
+    table = Table(title="digital outputs", title_justify="left")
+    for name, justify in (("line", "right"), ("output", "left"), ("state", "left"),
+                          ("t [s]", "right"), ("s [mm]", "right"), ("where", "left"),
+                          ("statement", "left")):
+        table.add_column(escape(name), justify=justify)
+    for e in timeline.events:
+        table.add_row(str(e.line), f"do{e.output}", "ON" if e.state else "OFF", f"{e.time:.6f}",
+                      "" if e.distance is None else f"{e.distance:.3f}", e.where, escape(e.text))
     return table
 
 
