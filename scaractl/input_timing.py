@@ -137,6 +137,28 @@ def _wait_start(traj: Trajectory, move: int) -> float:
     return float(ends[-1]) if ends else 0.0
 
 
+def with_waits(program: Program, durations) -> Program:
+    """``program`` with its first WAIT DINs lasting ``durations`` [s] (the others none)."""
+    if not durations:
+        return program
+    moves, k = list(program.moves), 0
+    for i, m in enumerate(moves):
+        if getattr(m, "wait_input", None) is not None:
+            if k == len(durations):
+                break
+            moves[i] = replace(m, duration=float(durations[k]))
+            k += 1
+    return replace(program, moves=tuple(moves))
+
+
+def input_waits(program: Program, traj: Trajectory) -> tuple:
+    """Each WAIT DIN of ``program`` planned as ``traj``: (when it begins [s], input, state,
+    timeout [s] or None, its line)."""
+    return tuple((_wait_start(traj, k), m.wait_input.input, m.wait_input.state,
+                  m.wait_input.timeout, m.line)
+                 for k, m in enumerate(program.moves) if getattr(m, "wait_input", None))
+
+
 def plan_with_inputs(program: Program, robot: Robot, profile: str | None = None,
                      cycle: float | None = None, inputs: Inputs | None = None,
                      stops=()) -> Trajectory:

@@ -61,11 +61,12 @@ from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.lang.parser import MOTIONS
 from scaractl.planning.plan import Go, Stop
-from scaractl.stream import COLUMNS, Chunk, Sampler
+from scaractl.stream import COLUMNS, Chunk, Sampler, _continue_j1
 from scaractl.trajectory import Trajectory, build
+from scaractl.input_timing import input_waits, with_waits
 from scaractl.worker import slim
 
-_MOTION_WORDS = (*MOTIONS, "WAIT", "START")
+_MOTION_WORDS = (*MOTIONS, "WAIT", "START", "DOUT")
 #: Statements (non-blank lines) accepted in one append.
 MAX_APPEND = 10_000
 #: Statements queued in one stretch of planning (until an abort starts a new one).
@@ -76,7 +77,7 @@ MAX_DIAGNOSTICS = 20
 GO_AFTER_S = 1e-9
 #: Plans of one request before it gives up (the stream moving on while it plans).
 ATTEMPTS = 4
-PHASES = ("idle", "moving", "pausing", "paused", "aborting")
+PHASES = ("idle", "moving", "pausing", "paused", "aborting", "waiting")
 
 
 class OnlineError(ScaraError):
@@ -120,6 +121,8 @@ class _Epoch:
     move_end: np.ndarray | None = None   # each move's end time (inf: not reached yet) [s]
     mine: np.ndarray | None = None       # each move: whether a client's (not a server's WAIT)
     line_map: np.ndarray | None = None   # program line -> the clients' line number
+    din: tuple = ()                      # the durations of the WAIT DINs decided so far [s]
+    din_waits: tuple = ()                # each WAIT DIN of the plan (Planned.din_waits)
 
     @property
     def lines(self) -> int:
@@ -139,6 +142,7 @@ class Job:
     new: str = ""                    # append: the text sent
     first_line: int = 1              # append: the clients' number of its first line
     server_line: str | None = None   # a line of the server's after the base (WAIT, SPEED AT)
+    din: tuple = ()                  # the durations of the WAIT DINs decided so far [s]
 
 
 @dataclass
@@ -167,6 +171,7 @@ class Planned:
     mine: np.ndarray | None = None
     line_map: np.ndarray | None = None
     after: tuple | None = None       # an abort: (text, owners, joints) of the epoch after it
+    din_waits: tuple = ()            # each WAIT DIN: (start [s], input, state, timeout, line)
     error: ScaraError | None = None
     seconds: float = 0.0             # how long planning took [s]
 
@@ -179,8 +184,9 @@ def plan(job: Job, robot: Robot) -> Planned:
     out, added = Planned(), 0
     try:
         out.text, out.owners, out.statements, added = _program(job, out)
-        program = _compiled(out.text, robot)
+        program = with_waits(_compiled(out.text, robot), job.din)
         traj = build(program, robot, stops=job.stops)
+        out.din_waits = input_waits(program, traj)
         sampler = Sampler(traj)
         stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
         out.move_end = _move_ends(traj, stopped)
@@ -272,6 +278,10 @@ class OnlineSession:
         self.lines_received = 0      # lines of the accepted appends (the clients' numbering)
         self.plan_s = 0.0            # how long the last plan took [s]
         self._last: Chunk | None = None      # the last rows sent (two at most)
+        self.inputs: dict[int, bool] = {}    # the digital inputs as the clients last said
+        self.waiting: dict | None = None     # the WAIT DIN the arm stands at, if any
+        self.notices: list[str] = []         # timeouts for the server to tell every client
+        self.clock = time.monotonic          # a paced stream's timeouts run in wall time
 
     # -- state ----------------------------------------------------------------------------
     @property
@@ -293,6 +303,8 @@ class OnlineSession:
         """One of :data:`PHASES` (see the module's table)."""
         if self.after is not None:
             return "aborting"
+        if self.waiting is not None:
+            return "waiting"
         if self.paused:
             return "pausing" if self.moving else "paused"
         return "moving" if self.moving else "idle"
@@ -320,6 +332,8 @@ class OnlineSession:
         return {"time_s": self.time, "rows_sent": self.sent, "phase": self.phase,
                 "moving": self.moving, "paused": self.paused,
                 "queued_moves": self.queued_moves(), "lines_received": self.lines_received,
+                "waiting_for": None if self.waiting is None else {
+                    k: v for k, v in self.waiting.items() if not k.startswith("_")},
                 "end_of_queue_s": end,
                 "pose": None if last is None else [float(last[c][-1]) for c in ("x", "y", "z", "phi")],
                 "joints": None if last is None else [float(last[c][-1]) for c in ("j1", "j2", "j3", "j4")]}
@@ -361,7 +375,7 @@ class OnlineSession:
         """What ``op`` needs planned, acting ``lead_rows`` rows after the next one (the
         time planning takes in real time); or its result when nothing needs planning.
         Refusals raise :class:`OnlineError`."""
-        if op not in ("append", "feed", "pause", "resume", "abort"):
+        if op not in ("append", "feed", "pause", "resume", "abort", "input"):
             raise OnlineError(f"unknown request {op!r}")
         return getattr(self, f"_propose_{op}")(lead_rows, **args)
 
@@ -387,6 +401,9 @@ class OnlineSession:
         ep.stops = list(p.job.stops)
         ep.traj, ep.sampler, ep.move_end = planned.traj, planned.sampler, planned.move_end
         ep.mine, ep.line_map = planned.mine, planned.line_map
+        ep.din, ep.din_waits = tuple(p.job.din), planned.din_waits
+        if p.op == "input":
+            self.waiting = None
         result = dict(p.result)
         if p.op != "append":             # the stream time it acts at [s]
             result["acts_at_s"] = (ep.offset + p.at_row) * self.cycle if current else None
@@ -412,6 +429,7 @@ class OnlineSession:
         return self.after if self.after is not None else self.epoch
 
     def _job(self, op: str, ep: _Epoch, stops=None, **kw) -> Job:
+        kw.setdefault("din", tuple(ep.din))
         return Job(op, ep.text, ep.owners, ep.statements,
                    tuple(ep.stops if stops is None else stops), self.cycle, **kw)
 
@@ -482,7 +500,29 @@ class OnlineSession:
         end = self.epoch.traj.duration + GO_AFTER_S
         return self._with_stop("resume", lambda t: Go(max(t, end)), lead_rows)
 
+    def _propose_input(self, lead_rows: int, input: int, state: bool) -> Proposal | dict:
+        """A digital input's new level; the WAIT DIN the arm stands at, if it is for this
+        level, ends at the row the request acts at."""
+        self.inputs[int(input)] = bool(state)
+        w = self.waiting
+        if w is None or w["input"] != input or w["state"] != ("on" if state else "off"):
+            return {"resumes": False}
+        if w["timed_out"]:
+            raise OnlineError(f"the WAIT DIN at line {w['line']} has timed out: the queue stays "
+                              "stopped; abort drops it")
+        ep, at = self.epoch, self.row + lead_rows
+        duration = max(0.0, self._local(at) - w["_start"])
+        return Proposal("input", {"input": input, "state": state}, ep,
+                        self._job("input", ep, din=ep.din + (duration,)), at,
+                        result={"resumes": True, "waited_s": duration})
+
     def _propose_abort(self, lead_rows: int) -> Proposal | dict:
+        if self.waiting is not None:         # standing at a WAIT DIN: nothing to brake
+            rest = self._rest_row(self._last)
+            self._last = Chunk({**rest.columns, "t": self._last.columns["t"][-1:]}, rest.rates,
+                               rest.cartesian)
+            self.halt()
+            return {}
         if self.phase == "aborting":         # what was queued for after the stop goes too
             text, owners, q = self._after_base
             self.after = _Epoch(text, owners, q, statements=len(owners))
@@ -505,7 +545,9 @@ class OnlineSession:
         ep = self.epoch
         if not self.moving:
             return None
-        end = min(self.row + count, ep.sampler.count)
+        end = min(self.row + count, ep.sampler.count, self._wait_row())
+        if end <= self.row:                  # standing at a WAIT DIN
+            return None
         before = self._last
         j1 = float(before.columns["j1"][-1]) if before is not None else float(ep.traj.start[0])
         rate = [r[-1] for r in before.rates] if before is not None else None
@@ -519,11 +561,62 @@ class OnlineSession:
             self._next_epoch()
         return chunk
 
+    def _wait_row(self) -> int:
+        """The row after which the stream stops for the next WAIT DIN not yet over (a big
+        number if none): rows are sent up to its start, at rest; there the input is looked
+        at (the clients' last word), and the arm waits for it, or the TIMEOUT runs out."""
+        ep = self.epoch
+        while len(ep.din) < len(ep.din_waits):
+            start, number, state, timeout, line = ep.din_waits[len(ep.din)]
+            row = math.floor(start / self.cycle + 1e-9) + 1
+            if self.row < row:
+                return row
+            if self.waiting is None:
+                if self.inputs.get(number, False) == state:
+                    ep.din = ep.din + (0.0,)      # the input is there already: no wait
+                    continue
+                self.waiting = {"input": number, "state": "on" if state else "off",
+                                "line": int(ep.line_map[line]) if ep.line_map is not None
+                                else line, "since_s": (ep.offset + row) * self.cycle,
+                                "timeout_s": timeout, "timed_out": False, "_start": start,
+                                "_row": self.row, "_wall": self.clock()}
+            self._check_timeout()
+            return self.row
+        return 1 << 62
+
+    def _rest_row(self, last: Chunk) -> Chunk:
+        """The row where the arm stands at the WAIT DIN: the plan's pose at the wait's start
+        (the last row sent came a fraction of a cycle before it)."""
+        w = self.waiting
+        if "_rest" not in w:
+            chunk = self.epoch.sampler.rows(np.array([w["_start"]]))
+            _continue_j1(chunk, float(last.columns["j1"][-1]))
+            for name in chunk.columns:       # the outputs as they were: the wait is not over
+                if name.startswith("do"):
+                    chunk.columns[name] = last.columns.get(name, chunk.columns[name] * 0)[-1:]
+            w["_rest"] = chunk
+        return w["_rest"]
+
+    def _check_timeout(self) -> None:
+        w = self.waiting
+        if w is None or w["timed_out"] or w["timeout_s"] is None:
+            return
+        waited = max((self.row - w["_row"]) * self.cycle, self.clock() - w["_wall"])
+        if waited >= w["timeout_s"]:
+            w["timed_out"] = True
+            self.notices.append(
+                f"WAIT DIN {w['input']} {w['state'].upper()} (line {w['line']}) timed out after "
+                f"{w['timeout_s']:g} s: input {w['input']} did not come {w['state'].upper()}; "
+                "the arm stays at rest, the rest of the queue is not run (abort drops it)")
+
     def hold(self, count: int) -> Chunk:
         """``count`` rows standing where the arm is (real-time pacing while nothing moves)."""
         if self.after is not None and not self.moving:
             self._next_epoch()
+        self._check_timeout()
         last = self._last if self._last is not None else self._standing()
+        if self.waiting is not None:
+            last = self._rest_row(last)
         cols = {c: np.repeat(v[-1:], count) for c, v in last.columns.items()}
         cols["t"] = (self.epoch.offset + self.row + np.arange(count)) * self.cycle
         for c in ("v", "a", "jerk"):
@@ -545,6 +638,7 @@ class OnlineSession:
         start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
         self.after = None
         self.paused = False
+        self.waiting = None
         self.epoch = _Epoch("\n".join(lines + [start]), np.append(owners, 0), q,
                             offset=ep.offset + self.row, statements=len(lines) + 1)
         self.row = 0

@@ -59,7 +59,7 @@ LOW = 4
 #: A subscriber with a window that holds the stream this long without an ack is dropped [s].
 STALL_S = 5.0
 #: Requests that plan (one at a time, in the worker process).
-PLANNED = ("append", "feed", "pause", "resume", "abort")
+PLANNED = ("append", "feed", "pause", "resume", "abort", "input")
 OPS = ("hello", *PLANNED, "state", "subscribe", "unsubscribe", "ack")
 #: Close code for a subscriber dropped for being slow ("try again later").
 TOO_SLOW = 1013
@@ -297,8 +297,9 @@ class Server:
     def publish(self, chunk) -> None:
         """One samples message to every subscriber's queue; one whose queue is full (it has
         fallen QUEUE messages behind) is dropped instead."""
-        message = json.dumps({"type": "samples", "columns": list(COLUMNS),
-                              "rows": np.column_stack([chunk.columns[c] for c in COLUMNS]).tolist()})
+        names = list(chunk.columns)          # the contract's, then do1, do2 ... once used
+        message = json.dumps({"type": "samples", "columns": names,
+                              "rows": np.column_stack([chunk.columns[c] for c in names]).tolist()})
         for client in self.subscribers():
             if len(client.queue) >= QUEUE:
                 self._drop(client, f"fell {QUEUE} samples messages behind the stream")
@@ -306,6 +307,12 @@ class Server:
             client.queue.append(message)
             client.unacked += 1
             client.ready.set()
+
+    def tell_notices(self) -> None:
+        """The session's notices (a WAIT DIN's timeout) as an error event to every client."""
+        while self.session.notices:
+            self.notify({"type": "error", "message": self.session.notices.pop(0),
+                         "state": self.state()})
 
     def notify(self, message: dict) -> None:
         """A message to every client, whoever is subscribed (a fault)."""
@@ -353,6 +360,7 @@ class Server:
                 continue
             async with self.busy:                  # a request being planned acts first
                 chunk = self.session.take(BATCH)
+            self.tell_notices()
             if chunk is None:
                 if self.stopping:
                     yield True
@@ -370,6 +378,7 @@ class Server:
         while True:
             if not ahead:     # rows are computed AHEAD cycles at a time, sent one a cycle
                 chunk = self.session.take(AHEAD) or self.session.hold(AHEAD)
+                self.tell_notices()
                 ahead.extend(chunk[k:k + 1] for k in range(len(chunk)))
             due = start + (sent + 1) * cycle
             # the event loop wakes up to a millisecond late: sleep to just before the
@@ -432,6 +441,14 @@ def _arguments(op: str, data: dict) -> dict:
             unit = "mm/s" if name == "value" else "%"
             raise BadRequest(f"feed needs \"{name}\" > 0 [{unit}], got {_short(number)}")
         return {name: float(number)}
+    if op == "input":
+        number, state = data.get("input"), data.get("state")
+        if not isinstance(number, int) or isinstance(number, bool) or number < 1:
+            raise BadRequest(f"input needs \"input\": the input's number (1, 2, ...), got "
+                             f"{_short(number)}")
+        if state not in ("on", "off", True, False):
+            raise BadRequest(f"input needs \"state\": \"on\" or \"off\", got {_short(state)}")
+        return {"input": number, "state": state in ("on", True)}
     return {}
 
 
