@@ -23,7 +23,8 @@ event's time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -74,17 +75,23 @@ class OutputTimeline:
         """The stream's columns for them: ``do1``, ``do3`` ..."""
         return tuple(f"do{n}" for n in self.outputs)
 
-    def columns(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """Each output's state (0/1, int8) at the row times ``t`` [s]."""
-        out = {}
-        t = np.asarray(t, dtype=float)
+    @cached_property
+    def _switches(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """Per output: its column's name, its switch times, its states (OFF first)."""
+        out = []
         for n in self.outputs:
             mine = [e for e in self.events if e.output == n]
-            times = np.array([e.time for e in mine])
-            states = np.array([0] + [int(e.state) for e in mine], dtype=np.int8)
-            # an event a rounding before a row's time is on that row (k * Ts vs the exact time)
-            out[f"do{n}"] = states[np.searchsorted(times, t * (1 + 1e-12) + 1e-12, side="right")]
+            out.append((f"do{n}", np.array([e.time for e in mine]),
+                        np.array([0] + [int(e.state) for e in mine], dtype=np.int8)))
         return out
+
+    def columns(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Each output's state (0/1, int8) at the row times ``t`` [s]."""
+        t = np.asarray(t, dtype=float)
+        # an event a rounding before a row's time is on that row (k * Ts vs the exact time)
+        at = t * (1 + 1e-12) + 1e-12
+        return {name: states[np.searchsorted(times, at, side="right")]
+                for name, times, states in self._switches}
 
 
 def _statement(source: str | None, span) -> str:
@@ -190,52 +197,64 @@ def _arc_length(robot, q0: np.ndarray, dq: np.ndarray, parts: int = 64) -> float
 def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
     """The output events of ``traj`` (``tcp``: the sampler's TCP arc table of its joint
     pieces). A trigger beyond its move's length or duration is a :class:`ProgramError` at
-    the trigger."""
+    the trigger. All the events that need solving are solved at once (one vectorized
+    bisection for the corner midpoints, one for the distances)."""
     program = traj.program
     moves = program.moves
     sets = getattr(program, "outputs", ())
     if not sets and not any(getattr(m, "triggers", ()) for m in moves):
         return OutputTimeline(())
     plan = _Plan(traj, tcp)
+    prof = plan.profile
+    timed = ~np.isnan(plan.times[:, 0]) if len(plan.move_of) else np.zeros(0, bool)
+    # each move's last section that takes time, and the moves' windows
+    # last_of[k]: the last section that takes time of the moves before move k (-1: none)
+    latest = np.full(len(moves), -1)
+    np.maximum.at(latest, plan.move_of[timed], np.flatnonzero(timed))
+    last_of = np.concatenate([[-1], np.maximum.accumulate(latest)]) if len(moves) else \
+        np.full(1, -1)
     events: list[tuple[float, float, OutputEvent]] = []   # (time, place in program order, ...)
-    problems: list[Diagnostic] = []
-    # DOUT between moves: where the move before ends (a blended corner: its midpoint)
+    corners = []                                          # (event index, section, half length)
     for st in sets:
         time, where, move = 0.0, "before the first move", None
-        earlier = np.flatnonzero((plan.move_of < st.after) & ~np.isnan(plan.times[:, 0])) \
-            if len(plan.move_of) else np.zeros(0, int)
-        if earlier.size:
-            j = int(earlier[-1])
+        j = int(last_of[st.after]) if st.after <= len(moves) else -1
+        if j >= 0:
             move = int(plan.move_of[j])
             piece = traj.pieces[j]
             if piece.corner and move == st.after - 1:
-                lo, hi = plan.times[j]
-                half = piece.length / 2
-
-                def reached(t, j=j, hi=hi, half=half):
-                    s = plan.profile(t)
-                    return (t >= hi) | ((plan.profile.section[plan.profile.piece(t)] == j)
-                                        & (s >= half))
-                time = float(plan.first_time([lo], [hi], reached)[0])
+                corners.append((len(events), j, piece.length / 2))
                 where = "corner midpoint"
             else:
                 time, where = float(plan.times[j, 1]), "between moves"
         events.append((time, st.after - 0.5, OutputEvent(
             st.output, st.state, time, st.span.line, where, move, None,
             _statement(program.source, st.span))))
-    # triggers along moves
+    if corners:     # the corner path's midpoint: its section-local s reaches half its length
+        index, sec, half = (np.array(v) for v in zip(*corners))
+
+        def reached(t):
+            return (t >= plan.times[sec, 1]) | ((prof.section[prof.piece(t)] == sec)
+                                                & (prof(t) >= half))
+        found = plan.first_time(plan.times[sec, 0], plan.times[sec, 1], reached)
+        for i, t in zip(index.tolist(), found.tolist()):
+            events[i] = (t, events[i][1], replace(events[i][2], time=t))
+    problems: list[Diagnostic] = []
+    solve = []                                            # (move, target, trigger)
+    first_of = {}
+    for j in np.flatnonzero(timed)[::-1]:
+        first_of[int(plan.move_of[j])] = int(j)
+    has_pieces = set(plan.move_of.tolist())
     for k, m in enumerate(moves):
         for tr in getattr(m, "triggers", ()):
-            window = plan.window(k)
             text = _statement(program.source, tr.span)
-            if not np.any(plan.move_of == k):
+            if k not in has_pieces:
                 problems.append(Diagnostic(in_context(m, f"{m.kind} has no path to switch "
                                                       f"output {tr.output} on"), tr.span,
                                            "its target is where the arm already is"))
                 continue
-            if window is None:          # a plan stopped before the move (online): not reached
+            if k not in first_of:       # a plan stopped before the move (online): not reached
                 continue
-            start, end = window
+            start, end = float(plan.times[first_of[k], 0]), float(plan.times[last_of[k + 1], 1])
             if tr.time is not None:
                 duration = end - start
                 if abs(tr.time) > duration * (1 + 1e-12):
@@ -247,25 +266,28 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
                 time = start + tr.time if tr.time >= 0 else end + tr.time
                 events.append((time, k, OutputEvent(tr.output, tr.state, time, tr.span.line,
                                                     "trigger", k, None, text)))
-            else:
-                length = plan.programmed_length(k)
-                if abs(tr.distance) > length * (1 + 1e-12) + 1e-12:
-                    problems.append(Diagnostic(in_context(
-                        m, f"DOUT's distance {tr.offset_text} is beyond the {m.kind}'s length "
-                        f"({length:.6g} mm)"), tr.span,
-                        "a distance counts from the move's start, or back from its end when "
-                        "negative"))
-                    continue
-                target = tr.distance if tr.distance >= 0 else length + tr.distance
-                secs = plan.sections(k)
-
-                def reached(t, end=end, target=target, secs=secs):
-                    inside = np.isin(plan.profile.section[plan.profile.piece(t)], secs)
-                    return (t >= end) | (inside & (plan.s_column(t) >= target))
-                time = float(plan.first_time([start], [end], reached)[0])
-                events.append((time, k, OutputEvent(tr.output, tr.state, time, tr.span.line,
-                                                    "trigger", k, target, text)))
+                continue
+            length = plan.programmed_length(k)
+            if abs(tr.distance) > length * (1 + 1e-12) + 1e-12:
+                problems.append(Diagnostic(in_context(
+                    m, f"DOUT's distance {tr.offset_text} is beyond the {m.kind}'s length "
+                    f"({length:.6g} mm)"), tr.span,
+                    "a distance counts from the move's start, or back from its end when "
+                    "negative"))
+                continue
+            target = tr.distance if tr.distance >= 0 else length + tr.distance
+            solve.append((k, start, end, target, tr, text))
     if problems:
         raise ProgramError(problems, program.path, program.source)
+    if solve:       # the move's s column reaches the distance, on the move's own rows
+        move, lo, hi, target = (np.array(v) for v in zip(*[row[:4] for row in solve]))
+
+        def reached(t):
+            mine = plan.move_of[prof.section[prof.piece(t)]] == move
+            return (t >= hi) | (mine & (plan.s_column(t) >= target))
+        found = plan.first_time(lo, hi, reached)
+        for (k, _, _, d, tr, text), t in zip(solve, found.tolist()):
+            events.append((t, k, OutputEvent(tr.output, tr.state, t, tr.span.line, "trigger",
+                                             k, d, text)))
     events.sort(key=lambda e: (e[0], e[1]))
     return OutputTimeline(tuple(e[2] for e in events))
