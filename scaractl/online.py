@@ -577,7 +577,7 @@ class OnlineSession:
                     continue
                 self.waiting = {"input": number, "state": "on" if state else "off",
                                 "line": int(ep.line_map[line]) if ep.line_map is not None
-                                else line, "since_s": (ep.offset + row) * self.cycle,
+                                else line, "since_s": ep.offset * self.cycle + start,
                                 "timeout_s": timeout, "timed_out": False, "_start": start,
                                 "_row": self.row, "_wall": self.clock()}
             self._check_timeout()
@@ -664,6 +664,10 @@ class OnlineSession:
         1e-9): then it can take over without a jump."""
         if self._last is None or self._last_local() < 0:   # nothing sent in this epoch yet
             return True
+        if self.waiting is not None:     # standing at a WAIT DIN: the plan to it is kept
+            k = len(self.epoch.din)
+            return len(planned.din_waits) > k and abs(
+                planned.din_waits[k][0] - self.waiting["_start"]) <= 1e-9
         sampler = planned.sampler
         if self.row > sampler.count or planned.traj.duration <= 0:
             return False

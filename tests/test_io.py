@@ -133,6 +133,17 @@ def test_dout_between_blended_moves_switches_at_the_corner_paths_midpoint_withou
     assert abs((c["x"][row] - 320) + (c["y"][row] + 100)) < 0.5
 
 
+def test_a_distance_inside_the_corner_before_the_move_switches_where_its_rows_begin():
+    text = ("START (250, -100, 50, 0)\nMOVL (320, -100, 50, 0) V=60 ZONE=8\n"
+            "MOVL (320, 0, 50, 0) V=60 DOUT(1, ON, 3 mm) DOUT(2, ON, 20 mm)\n")
+    traj, sampler, c = stream(text, cycle=0.001)
+    first_row = np.flatnonzero(c["segment"] == 1)[0]
+    assert c["s"][first_row] >= 8.0 - 1e-6            # the move's rows begin after its corner
+    assert switches(c["do1"])[0][0] == first_row
+    row = switches(c["do2"])[0][0]
+    assert c["s"][row] >= 20.0 > c["s"][row - 1] and c["segment"][row] == 1
+
+
 def test_dout_after_a_wait_and_before_the_first_move():
     traj, sampler, c = stream("DOUT 1 ON\nWAIT 0.5 s\nDOUT 1 OFF\nMOVL (300, 0, 60, 0) V=50\n",
                               cycle=0.002)

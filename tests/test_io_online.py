@@ -26,8 +26,10 @@ def drain(session, rows):
 
 
 def joined(chunks):
+    """The chunks' rows as columns; an output's column before it was used: OFF."""
     names = list(chunks[-1].columns)
-    return {c: np.concatenate([ch.columns[c] for ch in chunks]) for c in names}
+    return {c: np.concatenate([ch.columns.get(c, np.zeros(len(ch), np.int8)) for ch in chunks])
+            for c in names}
 
 
 def offline(wait_s):
@@ -170,3 +172,31 @@ def _event(ws, kind, limit=30):
         if msg.get("type") == "samples":
             ws.send(json.dumps({"op": "ack", "id": "ack"}))
     raise AssertionError(f"no {kind} event")
+
+
+def test_moves_appended_while_waiting_run_after_the_input():
+    s = OnlineSession(ROBOT)
+    s.append(PROGRAM.format(timeout=""))
+    rows = []
+    drain(s, rows)
+    rows += [s.hold(10) for _ in range(5)]              # real-time pacing: standing rows
+    assert s.append("MOVL (300, 0, 50, 0) V=80\nDOUT 5 ON") == 1
+    assert s.phase == "waiting" and s.take(10) is None  # still waiting: nothing moves
+    rows.append(s.hold(10))
+    assert s.request("input", input=3, state=True)["resumes"]
+    drain(s, rows)
+    c = joined(rows)
+    assert s.phase == "idle" and c["x"][-1] == pytest.approx(300.0, abs=1e-9)
+    assert c["do5"][-1] == 1 and c["do5"][:-1].max() == 0     # set where the last move ends
+    step = np.abs(np.diff(c["x"]))
+    assert step.max() < 80 * s.cycle * 1.01                   # no jump anywhere
+
+
+def test_a_dout_appended_at_rest_switches_on_the_next_row():
+    s = OnlineSession(ROBOT)
+    s.append("MOVL (300, 0, 50, 0) V=80")
+    drain(s, [])
+    rows = []
+    s.append("DOUT 6 ON")
+    drain(s, rows)
+    assert rows and rows[-1].columns["do6"][-1] == 1
