@@ -487,7 +487,9 @@ class OnlineSession:
         phase = self.phase
         if phase != "moving":
             raise OnlineError({"pausing": "already pausing", "paused": "already paused",
-                               "aborting": "the arm is stopping after an abort"}.get(
+                               "aborting": "the arm is stopping after an abort",
+                               "waiting": "the arm stands at a WAIT DIN (abort drops the "
+                                          "queue)"}.get(
                 phase, "nothing to pause: the arm is not moving"))
         return self._with_stop("pause", Stop, lead_rows)
 
@@ -543,9 +545,10 @@ class OnlineSession:
         if self.after is not None and not self.moving:
             self._next_epoch()
         ep = self.epoch
+        stop = self._wait_row()              # also notes a wait reached at the queue's end
         if not self.moving:
             return None
-        end = min(self.row + count, ep.sampler.count, self._wait_row())
+        end = min(self.row + count, ep.sampler.count, stop)
         if end <= self.row:                  # standing at a WAIT DIN
             return None
         before = self._last

@@ -23,6 +23,7 @@ event's time.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -41,8 +42,8 @@ class OutputEvent:
     """Output ``output`` set to ``state`` at ``time`` [s] by the statement at ``line``.
 
     ``where``: what placed it ("between moves", "corner midpoint", "trigger"); ``move``: the
-    move index it belongs to (None before the first move); ``distance``: the move's ``s``
-    [mm] at that time (None for time triggers and events at rest)."""
+    move index it belongs to (None before the first move); ``distance``: for a trigger, the
+    move's ``s`` [mm] at that time (None for a DOUT between moves)."""
 
     output: int
     state: bool
@@ -170,13 +171,17 @@ class _Plan:
             end = (last.s_offset if corner else last.s_offset + last.length)
             return end + tail
         # a MOVJ: the TCP's arc length along the whole joint line (Gauss-Legendre)
-        p = main[0] if main else None
-        if p is None or p.dq is None:
-            return 0.0
-        rate = p.dq / p.length
-        q_start = p.q0 - rate * p.s_offset
-        whole = p.s_offset + p.length + tail
-        return _arc_length(self.traj.robot, q_start, rate * whole)
+        scale = self.traj.robot.joint_scale
+        if main:
+            p = main[0]
+            rate = p.dq / p.length                   # joints per unit of scaled path
+            head, whole = p.s_offset, p.s_offset + p.length + tail
+        else:    # taken whole by its two corner paths: they meet on its line, along it
+            head = last.s_offset
+            whole = head + tail
+            rate = last.curve.tangent(np.array([0.0]))[0] * scale
+            p = replace(last, q0=last.curve.point(np.array([0.0]))[0] * scale)
+        return _arc_length(self.traj.robot, p.q0 - rate * head, rate * whole)
 
 
 def _arc_length(robot, q0: np.ndarray, dq: np.ndarray, parts: int = 64) -> float:
@@ -240,6 +245,7 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
             events[i] = (t, events[i][1], replace(events[i][2], time=t))
     problems: list[Diagnostic] = []
     solve = []                                            # (move, target, trigger)
+    timed_triggers = []                                   # events of triggers by time
     first_of = {}
     for j in np.flatnonzero(timed)[::-1]:
         first_of[int(plan.move_of[j])] = int(j)
@@ -266,6 +272,7 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
                 time = start + tr.time if tr.time >= 0 else end + tr.time
                 events.append((time, k, OutputEvent(tr.output, tr.state, time, tr.span.line,
                                                     "trigger", k, None, text)))
+                timed_triggers.append(len(events) - 1)
                 continue
             length = plan.programmed_length(k)
             if abs(tr.distance) > length * (1 + 1e-12) + 1e-12:
@@ -289,5 +296,13 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
         for (k, _, _, d, tr, text), t in zip(solve, found.tolist()):
             events.append((t, k, OutputEvent(tr.output, tr.state, t, tr.span.line, "trigger",
                                              k, d, text)))
+    if timed_triggers:     # where along its move a trigger by time switches: the s there
+        at = np.array([events[i][0] for i in timed_triggers])
+        inside = plan.move_of[prof.section[prof.piece(at)]] == np.array(
+            [events[i][2].move for i in timed_triggers])
+        s_there = np.where(inside, plan.s_column(at), np.nan)
+        for i, s in zip(timed_triggers, s_there.tolist()):
+            events[i] = (events[i][0], events[i][1],
+                         replace(events[i][2], distance=None if math.isnan(s) else s))
     events.sort(key=lambda e: (e[0], e[1]))
     return OutputTimeline(tuple(e[2] for e in events))

@@ -393,3 +393,18 @@ def test_trigger_beyond_its_move_is_an_error_at_the_trigger(trigger, column, wor
     (d,) = caught.value.diagnostics
     assert (d.span.line, d.span.column) == (2, column) and words in d.message, d.message
     assert "bad.scr:2:29" in caught.value.render()
+
+
+@pytest.mark.parametrize("zone", [0, 5, 100])
+def test_negative_distances_on_movj_count_back_from_its_programmed_length(zone):
+    """Blended on both sides (ZONE 100: its two corner paths take it whole) or not, a MOVJ's
+    length is the TCP's arc length of the whole joint move, as when it runs alone."""
+    alone = sample_all(build(compile_program("START (300, 50, 80, 0)\nMOVJ (310, 60, 80, 0)\n")))
+    text = (f"START (300, -150, 50, 0)\nMOVJ (300, 50, 80, 0) ZONE={zone}\n"
+            f"MOVJ (310, 60, 80, 0) ZONE={zone} DOUT(1, ON, -3 mm)\nMOVJ (250, 150, 50, 10)\n")
+    traj, sampler, c = stream(text)
+    (event,) = sampler.outputs.events
+    assert abs(event.distance + 3.0 - alone["s"][-1]) < 1e-6
+    row = switches(c["do1"])[0][0]
+    assert c["segment"][row] == 1 and c["s"][row] >= event.distance > c["s"][row - 1]
+    assert (zone == 100) == all(p.corner for p in traj.pieces if p.move == 1)
