@@ -87,12 +87,18 @@ class OutputTimeline:
         return out
 
     def columns(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """Each output's state (0/1, int8) at the row times ``t`` [s]."""
+        """Each output's state (0/1, int8) at the row times ``t`` [s], sorted."""
         t = np.asarray(t, dtype=float)
-        # an event a rounding before a row's time is on that row (k * Ts vs the exact time)
+        if not self._switches:
+            return {}
+        # an event a rounding before a row's time is on that row (k * Ts vs the exact time);
+        # the rows are sorted: each switch's first row, and the states repeated between them
         at = t * (1 + 1e-12) + 1e-12
-        return {name: states[np.searchsorted(times, at, side="right")]
-                for name, times, states in self._switches}
+        out = {}
+        for name, times, states in self._switches:
+            first = np.searchsorted(at, times, side="left")
+            out[name] = np.repeat(states, np.diff(first, prepend=0, append=len(t)))
+        return out
 
 
 def _statement(source: str | None, span) -> str:
