@@ -505,6 +505,9 @@ class OnlineSession:
     def _propose_input(self, lead_rows: int, input: int, state: bool) -> Proposal | dict:
         """A digital input's new level; the WAIT DIN the arm stands at, if it is for this
         level, ends at the row the request acts at."""
+        if not 1 <= input <= self.robot.inputs:
+            raise OnlineError(f"input {input} is out of range: the robot has inputs "
+                              f"1..{self.robot.inputs} ([io] inputs)")
         self.inputs[int(input)] = bool(state)
         w = self.waiting
         if w is None or w["input"] != input or w["state"] != ("on" if state else "off"):

@@ -446,6 +446,8 @@ def _arguments(op: str, data: dict) -> dict:
         if not isinstance(number, int) or isinstance(number, bool) or number < 1:
             raise BadRequest(f"input needs \"input\": the input's number (1, 2, ...), got "
                              f"{_short(number)}")
+        if isinstance(state, str):
+            state = state.lower()
         if state not in ("on", "off", True, False):
             raise BadRequest(f"input needs \"state\": \"on\" or \"off\", got {_short(state)}")
         return {"input": number, "state": state in ("on", True)}

@@ -408,3 +408,11 @@ def test_negative_distances_on_movj_count_back_from_its_programmed_length(zone):
     row = switches(c["do1"])[0][0]
     assert c["segment"][row] == 1 and c["s"][row] >= event.distance > c["s"][row - 1]
     assert (zone == 100) == all(p.corner for p in traj.pieces if p.move == 1)
+
+
+def test_a_trigger_on_a_move_that_goes_nowhere_is_an_error_at_the_trigger():
+    text = "START (280, -120, 50, 0)\nMOVL (280, -120, 50, 0) DOUT(1, ON, 0 mm)\n"
+    with pytest.raises(ProgramError) as caught:
+        run_program(compile_program(text, path="bad.scr"), default_robot())
+    (d,) = caught.value.diagnostics
+    assert (d.span.line, d.span.column) == (2, 25) and "MOVL has no path" in d.message

@@ -200,3 +200,10 @@ def test_a_dout_appended_at_rest_switches_on_the_next_row():
     s.append("DOUT 6 ON")
     drain(s, rows)
     assert rows and rows[-1].columns["do6"][-1] == 1
+
+
+def test_an_input_out_of_range_is_refused():
+    s = OnlineSession(ROBOT)
+    with pytest.raises(OnlineError, match="input 17 is out of range: the robot has inputs 1..16"):
+        s.request("input", input=17, state=True)
+    assert s.inputs == {}
