@@ -357,7 +357,7 @@ WRONG = [
     ("DOUT 1.5 ON", 1, 6, "Output number must be a whole number, got 1.5"),
     ("DOUT 2 mm ON", 1, 6, "Output number is a bare count, got unit 'mm'"),
     ("DOUT 1 OF", 1, 8, "DOUT's state must be ON or OFF, got 'OF'"),
-    ("DOUT 1", 1, 7, "missing argument: DOUT needs"),
+    ("DOUT 1", 1, 7, "DOUT needs an output number and ON or OFF"),
     (f"{LINE} DOUT(20, ON, 5 mm)", 1, 34, "Output 20 is out of range"),
     (f"{LINE} DOUT(1, HIGH, 5 mm)", 1, 37, "DOUT's state must be ON or OFF"),
     (f"{LINE} DOUT(1, ON, 5)", 1, 41, "DOUT's offset 5 needs a unit: mm (a distance along "
@@ -368,6 +368,18 @@ WRONG = [
     ("WAIT DIN 2 ON TIMEOUT 3 mm", 1, 23, "TIMEOUT is a time: unit 'mm' does not fit"),
     ("WAIT DIN 2 ON TIMEOUT 0", 1, 23, "TIMEOUT must be > 0 s, got 0"),
     ("WAIT DIN 2 ON TIMEOUT -1 s", 1, 23, "TIMEOUT must be > 0 s"),
+    # syntax
+    ("DOUT ON", 1, 8, "DOUT needs an output number and ON or OFF"),
+    ("DOUT 1 ON 2", 1, 11, "unexpected '2' after DOUT's state"),
+    (f"{LINE} DOUT 1 ON", 1, 34, "a DOUT on a motion is written with parentheses"),
+    (f"{LINE} DOUT(1, ON)", 1, 39, "missing the trigger's offset"),
+    (f"{LINE} DOUT(1 ON, 5 mm)", 1, 36, "missing ',' before ON"),
+    (f"{LINE} DOUT(1, ON, 5 mm", 1, 45, "missing ')' to close DOUT(...)"),
+    ("WAIT DIN", 1, 9, "WAIT DIN needs an input number and ON or OFF"),
+    ("WAIT DIN 1 ON TIMEOUT", 1, 22, "missing value after TIMEOUT"),
+    ("WAIT DIN 1 ON 5 s", 1, 15, "unexpected '5 s' after WAIT DIN's state"),
+    ("WAIT 1 s TIMEOUT 2", 1, 10, "TIMEOUT applies to WAIT DIN only"),
+    ("DIN = 3", 1, 1, "'DIN' is a keyword of the language"),
 ]
 
 

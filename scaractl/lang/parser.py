@@ -18,6 +18,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
+from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
@@ -326,7 +327,8 @@ def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
             return "a number"
         return "a number or a point"
     if statement in MOTIONS:
-        return "an option (" + ", ".join(o + "=" for o in OPTIONS) + ") or the end of the line"
+        return ("an option (" + ", ".join(o + "=" for o in OPTIONS) + "), DOUT(n, ON|OFF, "
+                "offset) or the end of the line")
     if statement == "SPEED":
         return "'AT t' or the end of the line"
     return "the end of the line"
@@ -346,6 +348,9 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     """One syntax error of one line, as a named kind of mistake."""
     first = _first_word(line)
     statement = first[0].upper() if first else None
+    io = io_syntax_error(line, number, statement, error)   # DOUT, DOUT(...), WAIT DIN
+    if io is not None:
+        return io
     slashes = line.find("//")
     if slashes >= 0 and (error.column if isinstance(error.column, int) else len(line)) > slashes:
         return Diagnostic("unexpected character '/'", Span.point(number, slashes + 1),

@@ -131,3 +131,59 @@ def input_wait(st: ast.InputWait, measure, inputs: int) -> InputWait:
         lambda: number_of(measure(st.input), inputs, "Input", "inputs"),
         lambda: state_of(st.state, "DIN's state"), timeout)
     return InputWait(number, state, limit, st.span)
+
+
+# -- syntax errors of the I/O statements, named by kind (called by the parser) -------------------
+
+_TRIGGER_FORM = "DOUT(n, ON|OFF, offset), as in DOUT(1, ON, 5 mm) or DOUT(1, OFF, -0.2 s)"
+
+
+def io_syntax_error(line: str, number: int, statement: str | None, error):
+    """The diagnostic of a syntax error in ``DOUT``, a ``DOUT(...)`` trigger or ``WAIT DIN``
+    on ``line``, or None (the parser's own rules apply)."""
+    from scaractl.errors import Diagnostic
+
+    col = error.column if isinstance(error.column, int) and error.column > 0 else len(line) + 1
+    token = getattr(error, "token", None)
+    at_end = token is not None and token.type == "_NL"
+    span = Span.point(number, min(col, len(line) + 1), 1)
+    before = line[:col - 1]
+    upper = before.upper()
+    trigger = upper.rfind("DOUT(")
+    if statement in ("MOVJ", "MOVL", "MOVC", "SPLINE") and trigger >= 0 and \
+            before[trigger:].count("(") > before[trigger:].count(")"):
+        inside = before[trigger + 5:]
+        word = line[col - 1:].split(",")[0].split(")")[0].strip().upper()
+        if word in ("ON", "OFF") and inside.count(",") == 0:
+            return Diagnostic(f"missing ',' before {word}", span, "a trigger is " + _TRIGGER_FORM)
+        if at_end and inside.count(",") == 2:
+            return Diagnostic("missing ')' to close DOUT(...)", span, "it is " + _TRIGGER_FORM)
+        if inside.count(",") == 1 and token is not None and token.type == "RPAR":
+            return Diagnostic("missing the trigger's offset: a distance (mm) or a time (s) "
+                              "after ON|OFF", span, "it is " + _TRIGGER_FORM)
+        return Diagnostic("a trigger on a motion takes an output, ON or OFF and an offset",
+                          span, "it is " + _TRIGGER_FORM)
+    if statement in ("MOVJ", "MOVL", "MOVC", "SPLINE") and upper.rstrip().endswith("DOUT"):
+        return Diagnostic("a DOUT on a motion is written with parentheses", span,
+                          "it is " + _TRIGGER_FORM + "; DOUT n ON on a line of its own "
+                          "switches between moves")
+    if statement == "DOUT" and len(upper.split()) >= 3 and not at_end:
+        return Diagnostic(f"unexpected {line[col - 1:].strip()!r} after DOUT's state", span,
+                          "DOUT n ON|OFF ends there")
+    if statement == "DOUT" and (at_end or token is not None and token.type != "NAME"):
+        return Diagnostic("missing argument: DOUT needs an output number and ON or OFF", span,
+                          "as in DOUT 1 ON or DOUT 1 OFF")
+    if statement == "WAIT" and token is not None and str(token).upper() == "TIMEOUT" and \
+            upper.split()[1:2] != ["DIN"]:
+        return Diagnostic("TIMEOUT applies to WAIT DIN only", span,
+                          "WAIT t stands still for t; WAIT DIN n ON TIMEOUT t waits for an input")
+    if statement == "WAIT" and upper.split()[1:2] == ["DIN"] or upper.strip() == "WAIT DIN":
+        if upper.rstrip().endswith("TIMEOUT") and at_end:
+            return Diagnostic("missing value after TIMEOUT", span, "as in TIMEOUT 5 s")
+        if len(upper.split()) >= 4 and "TIMEOUT" not in upper:
+            return Diagnostic(f"unexpected {line[col - 1:].strip()!r} after WAIT DIN's state",
+                              span, "a WAIT DIN ends there or with TIMEOUT t, as in "
+                              "WAIT DIN 3 ON TIMEOUT 5 s")
+        return Diagnostic("missing argument: WAIT DIN needs an input number and ON or OFF", span,
+                          "as in WAIT DIN 3 ON or WAIT DIN 3 OFF TIMEOUT 5 s")
+    return None
