@@ -65,11 +65,13 @@ class OutputTimeline:
     """The output events of a trajectory in time order (ties in program order)."""
 
     events: tuple[OutputEvent, ...]
+    used: tuple[int, ...] = ()        # every output the program names (reached or not)
 
     @property
     def outputs(self) -> tuple[int, ...]:
-        """The outputs the program uses, ascending."""
-        return tuple(sorted({e.output for e in self.events}))
+        """The outputs the program uses, ascending (a plan stopped online before some of its
+        switches keeps their columns)."""
+        return tuple(sorted({e.output for e in self.events} | set(self.used)))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -123,6 +125,20 @@ class _Plan:
         self.move_of = np.array([p.move for p in pieces], np.int64)
         self.offset = np.array([p.s_offset for p in pieces])
         self.cartesian = np.array([p.cartesian for p in pieces], bool)
+        # done[j]: the plan goes through section j to its end (not so after an online stop
+        # that no resume follows: the sections from the one it stops in on are not done)
+        self.done = np.zeros(len(pieces), bool)
+        prof = self.profile
+        if len(prof.coeffs):
+            last = int(prof.section[-1])
+            self.done[:last] = True
+            end = float(prof(np.array([prof.duration]))[0])
+            self.done[last] = end >= traj.plan.sections[last].length - 1e-9
+
+    def move_done(self, move: int) -> bool:
+        """Whether the plan finishes ``move`` (every section of it and before it done)."""
+        mine = np.flatnonzero(self.move_of <= move)
+        return bool(self.done[mine[-1]]) if mine.size else True
 
     def sections(self, move: int) -> np.ndarray:
         """The move's sections that take time, in order."""
@@ -229,6 +245,8 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
     for st in sets:
         time, where, move = 0.0, "before the first move", None
         j = int(last_of[st.after]) if st.after <= len(moves) else -1
+        if st.after and not plan.move_done(st.after - 1):
+            continue                    # a plan stopped before the move's end (online)
         if j >= 0:
             move = int(plan.move_of[j])
             piece = traj.pieces[j]
@@ -267,6 +285,9 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
             if k not in first_of:       # a plan stopped before the move (online): not reached
                 continue
             start, end = float(plan.times[first_of[k], 0]), float(plan.times[last_of[k + 1], 1])
+            done = plan.move_done(k)
+            if tr.time is not None and not done and (tr.time < 0 or start + tr.time > end):
+                continue                # the plan stops before (online): not reached
             if tr.time is not None:
                 duration = end - start
                 if abs(tr.time) > duration * (1 + 1e-12):
@@ -289,7 +310,7 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
                     "negative"))
                 continue
             target = tr.distance if tr.distance >= 0 else length + tr.distance
-            solve.append((k, start, end, target, tr, text))
+            solve.append((k, start, end, target, tr, text, done))
     if problems:
         raise ProgramError(problems, program.path, program.source)
     if solve:       # the move's s column reaches the distance, on the move's own rows
@@ -299,7 +320,9 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
             mine = plan.move_of[prof.section[prof.piece(t)]] == move
             return (t >= hi) | (mine & (plan.s_column(t) >= target))
         found = plan.first_time(lo, hi, reached)
-        for (k, _, _, d, tr, text), t in zip(solve, found.tolist()):
+        for (k, _, end, d, tr, text, done), t in zip(solve, found.tolist()):
+            if t >= end and not done:   # the plan stops before the distance (online)
+                continue
             events.append((t, k, OutputEvent(tr.output, tr.state, t, tr.span.line, "trigger",
                                              k, d, text)))
     if timed_triggers:     # where along its move a trigger by time switches: the s there
@@ -311,4 +334,6 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
             events[i] = (events[i][0], events[i][1],
                          replace(events[i][2], distance=None if math.isnan(s) else s))
     events.sort(key=lambda e: (e[0], e[1]))
-    return OutputTimeline(tuple(e[2] for e in events))
+    used = {st.output for st in sets} | {tr.output for m in moves
+                                         for tr in getattr(m, "triggers", ())}
+    return OutputTimeline(tuple(e[2] for e in events), tuple(sorted(used)))

@@ -207,3 +207,22 @@ def test_an_input_out_of_range_is_refused():
     with pytest.raises(OnlineError, match="input 17 is out of range: the robot has inputs 1..16"):
         s.request("input", input=17, state=True)
     assert s.inputs == {}
+
+
+def test_a_pause_before_a_trigger_holds_it_and_keeps_the_column():
+    text = ("START (250, -100, 50, 0)\nMOVL (320, -100, 50, 0) V=30 DOUT(1, ON, 60 mm) "
+            "DOUT(2, ON, -0.1 s)\nDOUT 3 ON\nMOVL (320, 0, 50, 0) V=30\n")
+    s = OnlineSession(ROBOT)
+    s.append(text)
+    rows = [s.take(200) for _ in range(3)]
+    s.pause()
+    drain(s, rows)
+    assert s.phase == "paused" and rows[-1].columns["s"][-1] < 60.0
+    assert {k: int(v[-1]) for k, v in rows[-1].columns.items() if k.startswith("do")} == \
+        {"do1": 0, "do2": 0, "do3": 0}                   # not reached: held OFF, columns kept
+    s.resume()
+    drain(s, rows)
+    c = joined(rows)
+    row = np.flatnonzero(np.diff(c["do1"]))[0] + 1
+    assert c["s"][row] >= 60.0 - 1e-9 > c["s"][row - 1] and c["segment"][row] == 0
+    assert c["do2"][-1] == 1 and c["do3"][-1] == 1
