@@ -18,14 +18,16 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
+from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
-              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT")
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
-KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE"))
+KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE",
+                                   "DIN", "TIMEOUT"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
 MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
@@ -206,9 +208,11 @@ class _Builder(Transformer):
     @v_args(meta=True)
     def _motion(self, meta, children):
         keyword, *rest = children
-        targets = tuple(c for c in rest if not isinstance(c, ast.Option))
+        targets = tuple(c for c in rest if not isinstance(c, ast.Option | ast.Trigger))
         options = tuple(c for c in rest if isinstance(c, ast.Option))
-        return ast.Motion(str(keyword).upper(), targets, options, self._span(meta))
+        triggers = tuple(c for c in rest if isinstance(c, ast.Trigger))
+        return ast.Motion(str(keyword).upper(), targets, options, self._span(meta),
+                          triggers=triggers)
 
     movj = movl = movc = spline = _motion
 
@@ -216,6 +220,21 @@ class _Builder(Transformer):
     def wait(self, meta, children):
         keyword, duration = children
         return ast.Motion("WAIT", (), (), self._span(meta), duration=duration)
+
+    @v_args(meta=True)
+    def wait_input(self, meta, children):
+        _, _, number, state, *rest = children
+        return ast.InputWait(number, state, rest[1] if rest else None, self._span(meta))
+
+    @v_args(meta=True)
+    def dout(self, meta, children):
+        _, number, state = children
+        return ast.OutputSet(number, state, self._span(meta))
+
+    @v_args(meta=True)
+    def trigger(self, meta, children):
+        _, number, state, at = children
+        return ast.Trigger(number, state, at, self._span(meta))
 
     @v_args(meta=True)
     def for_head(self, meta, children):
@@ -308,7 +327,8 @@ def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
             return "a number"
         return "a number or a point"
     if statement in MOTIONS:
-        return "an option (" + ", ".join(o + "=" for o in OPTIONS) + ") or the end of the line"
+        return ("an option (" + ", ".join(o + "=" for o in OPTIONS) + "), DOUT(n, ON|OFF, "
+                "offset) or the end of the line")
     if statement == "SPEED":
         return "'AT t' or the end of the line"
     return "the end of the line"
@@ -328,6 +348,9 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     """One syntax error of one line, as a named kind of mistake."""
     first = _first_word(line)
     statement = first[0].upper() if first else None
+    io = io_syntax_error(line, number, statement, error)   # DOUT, DOUT(...), WAIT DIN
+    if io is not None:
+        return io
     slashes = line.find("//")
     if slashes >= 0 and (error.column if isinstance(error.column, int) else len(line)) > slashes:
         return Diagnostic("unexpected character '/'", Span.point(number, slashes + 1),
