@@ -125,17 +125,18 @@ class PolyCurves:
             h = self.length[todo] / m
             nodes = h[:, None] * np.arange(m + 1)
             nodes[:, -1] = self.length[todo]
-            p, t, k = self._exact(np.repeat(todo, m + 1), nodes.ravel(), steps=1)
-            shape = (dim, len(todo), m + 1)
-            p, t, k = (x.reshape(shape) for x in (p, t, k))
+            middle = (nodes[:, :-1] + nodes[:, 1:]) / 2.0
+            # the nodes and the middles (where the evaluation is checked) in one pass
+            both = self._exact(np.repeat(todo, 2 * m + 1),
+                               np.concatenate([nodes, middle], axis=1).ravel(), steps=1)
+            both = [x.reshape(dim, len(todo), 2 * m + 1) for x in both]
+            p, t, k = (x[..., :m + 1] for x in both)
+            exact, tangent = both[0][..., m + 1:], both[1][..., m + 1:]
             hh = h[:, None]
             ends = np.stack([p[..., :-1], t[..., :-1] * hh, k[..., :-1] * hh ** 2,
                              p[..., 1:], t[..., 1:] * hh, k[..., 1:] * hh ** 2])
             seg = np.einsum("ik,i...->k...", HERMITE_BASIS, ends)     # (6, D, curves, m)
             # at the middles: how far from the curve's point there, and how much of it along
-            middle = (nodes[:, :-1] + nodes[:, 1:]) / 2.0
-            exact, tangent, _ = (x.reshape(dim, len(todo), m) for x in
-                                 self._exact(np.repeat(todo, m), middle.ravel(), steps=1))
             miss = np.einsum("k,kdcm->dcm", 0.5 ** np.arange(6), seg) - exact
             tol = POINT_TOL * np.minimum(1.0, self.length[todo])     # short curves: relative
             done = (np.sqrt(np.max(np.sum(miss * miss, axis=0), axis=1)) <= tol) | (m >= MAX_SUB)
@@ -181,7 +182,7 @@ class PolyCurves:
         ds = s - s0
         u = ((c3 * ds + c2) * ds + m0) * ds + u0
         for _ in range(steps):
-            speed = np.sqrt(np.sum(_horner(c, u, 1)[1] ** 2, axis=0))
+            speed = np.sqrt(np.sum(_horner(c, u, 1, first=1)[0] ** 2, axis=0))
             u = np.clip(u - (self._arc(c, index, u) - s) / speed, 0.0, 1.0)
         return u
 
@@ -193,7 +194,7 @@ class PolyCurves:
         u0 = np.take(self._u, node)
         half = (u - u0) / 2.0
         x = (u0 + u)[:, None] / 2.0 + half[:, None] * _GL_X                  # (M, 8)
-        d = _horner(c[..., None], x, 1)[1]                                    # (D, M, 8)
+        d = _horner(c[..., None], x, 1, first=1)[0]                           # (D, M, 8)
         return np.take(self._s, node) + half * _weigh(np.sqrt(np.sum(d * d, axis=0)))
 
     def derivatives(self, index: np.ndarray, u: np.ndarray, order: int = 1) -> list[np.ndarray]:
@@ -243,12 +244,12 @@ def _weigh(values: np.ndarray) -> np.ndarray:
     return np.einsum("...k,k->...", values, _GL_W)
 
 
-def _horner(c: np.ndarray, x: np.ndarray, order: int) -> list[np.ndarray]:
+def _horner(c: np.ndarray, x: np.ndarray, order: int, first: int = 0) -> list[np.ndarray]:
     """Polynomials with ascending coefficients ``c`` (k, D, M) at ``x`` (M,) and their
-    derivatives up to ``order``: each (D, M)."""
+    derivatives, from the ``first``-th up to the ``order``-th: each (D, M)."""
     top = len(c) - 1
     out = []
-    for n in range(order + 1):       # the n-th derivative's coefficients: j!/(j-n)! c_j
+    for n in range(first, order + 1):   # the n-th derivative's coefficients: j!/(j-n)! c_j
         value = math.perm(top, n) * c[top] * x          # broadcast once, then in place
         for j in range(top - 1, n - 1, -1):
             value += c[j] if n == 0 else math.perm(j, n) * c[j]
