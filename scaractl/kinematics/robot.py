@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -50,6 +50,14 @@ class Robot:
     zone_jerk: bool = True          # quintic zones within JERK (False: the paper's pure rule)
     max_speed: float = math.inf     # Cartesian maximum speed, 100 % of SPEED [mm/s]
     max_accel: float = math.inf     # Cartesian maximum acceleration, 100 % of ACCEL [mm/s^2]
+    tools: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
+    # ([tools] n = [x, y, z, phi]): each tool's TCP from the flange [mm, mm, mm, deg]
+
+    def tool(self, number: int) -> tuple[float, float, float, float] | None:
+        """Tool ``number``'s offset from the robot file (0: the flange), or None."""
+        if number == 0:
+            return (0.0, 0.0, 0.0, 0.0)
+        return dict(self.tools).get(number)
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -98,7 +106,9 @@ KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
         "quintic": ("k1", "k2", "jerk_limited")}
-OTHER_TABLES = ("dynamics",)      # scaractl/dynamics.py (simulate)
+OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
+#: The highest tool number (TOOL 1 .. MAX_TOOL; TOOL 0 is the flange).
+MAX_TOOL = 15
 
 
 def _unknown_keys(data: dict, where: str) -> None:
@@ -205,6 +215,7 @@ def _from_toml(text: str, where: str) -> Robot:
         raise RobotConfigError(
             f"{where}: joint j3 limits [{lo[2]:g}, {hi[2]:g}] mm must lie within the Z stroke "
             f"[0, {robot.z_stroke:g}] mm ([z] stroke)")
+    robot = replace(robot, tools=_tools(data.get("tools", {}), where, finite, _short))
     if robot.l1 == robot.l2:
         raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")
     for key in ("k1", "k2"):
@@ -216,3 +227,23 @@ def _from_toml(text: str, where: str) -> Robot:
         if not a <= value <= b:
             raise RobotConfigError(f"{where}: home {name} = {value} is outside its limits [{a}, {b}]")
     return robot
+
+
+def _tools(table, where: str, finite, short) -> tuple:
+    """The [tools] table: keys ``1`` .. ``MAX_TOOL``, each 4 finite numbers x, y, z [mm],
+    phi [deg] (the TCP from the flange), checked key by key."""
+    if not isinstance(table, dict):
+        raise RobotConfigError(f"{where}: [tools] must be a table (a [tools] header with keys "
+                               f"1 = [x, y, z, phi] below it), got {type(table).__name__} "
+                               f"{short(table)}")
+    tools = []
+    for key, value in table.items():
+        if not (key.isdigit() and 1 <= int(key) <= MAX_TOOL):
+            raise RobotConfigError(f"{where}: [tools] {key}: a tool is numbered 1..{MAX_TOOL} "
+                                   "(TOOL 0 is the flange)")
+        if not isinstance(value, list) or len(value) != 4 or not all(map(finite, value)):
+            raise RobotConfigError(
+                f"{where}: [tools] {key} must be 4 finite numbers [x, y, z, phi] (mm, mm, mm, "
+                f"deg) of magnitude up to {LARGEST:g}, got {short(value)}")
+        tools.append((int(key), tuple(float(v) for v in value)))
+    return tuple(sorted(tools))

@@ -6,6 +6,11 @@ pose ``(x, y, z [mm], phi [deg])`` with
   z = z_offset + j3, phi = j1 + j2 + j4.
 The elbow: ``lefty`` is j2 > 0 (the forearm turns counter-clockwise seen from above),
 ``righty`` is j2 < 0.
+
+A tool (``tool = (tx, ty, tz [mm], tphi [deg])``, the tool centre point in the flange's frame,
+which turns with the flange's yaw j1 + j2 + j4) makes the pose the TCP's:
+  (x, y) = flange (x, y) + R(j1 + j2 + j4) (tx, ty),  z = flange z + tz,  phi = j1 + j2 + j4 + tphi.
+No tool (None, or all zeros) is the flange itself.
 """
 
 from __future__ import annotations
@@ -30,14 +35,57 @@ def planar_forward(robot: Robot, j1, j2) -> tuple[np.ndarray, np.ndarray]:
     return robot.l1 * np.cos(a) + robot.l2 * np.cos(b), robot.l1 * np.sin(a) + robot.l2 * np.sin(b)
 
 
-def forward(robot: Robot, joints) -> np.ndarray:
-    """Joints (..., 4) -> poses (..., 4): x, y, z [mm], phi [deg]."""
+def has_tool(tool) -> bool:
+    """Whether ``tool`` (None, a 4-vector, or rows of them) moves the TCP off the flange."""
+    return tool is not None and bool(np.any(np.asarray(tool, dtype=float)))
+
+
+def tool_offset(tool, yaw) -> tuple[np.ndarray, np.ndarray]:
+    """The TCP's planar offset from the flange [mm] for a ``tool`` (4,) or (N, 4) at flange
+    yaws ``yaw`` [deg]: R(yaw) (tx, ty)."""
+    t = np.asarray(tool, dtype=float)
+    a = np.radians(yaw)
+    c, s = np.cos(a), np.sin(a)
+    return c * t[..., 0] - s * t[..., 1], s * t[..., 0] + c * t[..., 1]
+
+
+def with_tool(flange, tool) -> np.ndarray:
+    """Flange poses (..., 4) -> the TCP's poses of ``tool``."""
+    p = np.array(flange, dtype=float)
+    if not has_tool(tool):
+        return p
+    t = np.asarray(tool, dtype=float)
+    ox, oy = tool_offset(t, p[..., 3])
+    p[..., 0] += ox
+    p[..., 1] += oy
+    p[..., 2] += t[..., 2]
+    p[..., 3] += t[..., 3]
+    return p
+
+
+def flange_of(poses, tool) -> np.ndarray:
+    """The TCP's poses (..., 4) of ``tool`` -> the flange's."""
+    p = np.array(poses, dtype=float)
+    if not has_tool(tool):
+        return p
+    t = np.asarray(tool, dtype=float)
+    p[..., 3] -= t[..., 3]
+    ox, oy = tool_offset(t, p[..., 3])
+    p[..., 0] -= ox
+    p[..., 1] -= oy
+    p[..., 2] -= t[..., 2]
+    return p
+
+
+def forward(robot: Robot, joints, tool=None) -> np.ndarray:
+    """Joints (..., 4) -> poses (..., 4): x, y, z [mm], phi [deg] of the flange, or of the TCP
+    of ``tool`` (tx, ty, tz, tphi)."""
     q = np.asarray(joints, dtype=float)
     out = np.empty(q.shape)
     out[..., 0], out[..., 1] = planar_forward(robot, q[..., 0], q[..., 1])
     out[..., 2] = robot.z_offset + q[..., 2]
     out[..., 3] = q[..., 0] + q[..., 1] + q[..., 3]
-    return out
+    return with_tool(out, tool) if has_tool(tool) else out
 
 
 def reach_error(robot: Robot, poses) -> np.ndarray:
@@ -89,14 +137,17 @@ def planar_rates(robot: Robot, ik: PlanarIK, x, y, xd, yd) -> tuple[np.ndarray, 
 
 
 def inverse(robot: Robot, poses, hand: str, j1_ref: float | None = None,
-            tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+            tol: float = 1e-9, tool=None) -> tuple[np.ndarray, np.ndarray]:
     """Poses (N, 4) -> joints (N, 4) with the elbow ``hand``; and a mask of reachable rows.
+    With ``tool`` the poses are its TCP's (the flange's reach and joints are solved for).
 
     j1 is unwrapped along the rows (no 360-degree jumps) and placed nearest ``j1_ref``;
     j4 = phi - j1 - j2 follows phi as written, so it is continuous too.
     Unreachable rows (beyond ``tol`` mm outside the reach) get NaN joints.
     """
     p = np.atleast_2d(np.asarray(poses, dtype=float))
+    if has_tool(tool):
+        p = flange_of(p, tool)
     ik = planar_inverse(robot, p[:, 0], p[:, 1], HAND_SIGN[hand])
     ok = reach_error(robot, p) <= tol
     q1d = ik.j1

@@ -105,8 +105,28 @@ class Replace:
     axis_span: Span
 
 
+@dataclass(frozen=True)
+class PalletPoint:
+    """``PALLET(name, i)`` or ``PALLET(name, row, col)``: a point of a pallet."""
+
+    name: str
+    args: tuple["Expr", ...]
+    span: Span
+    name_span: Span
+
+
+@dataclass(frozen=True)
+class Framed:
+    """``target IN name``: a target written in the user frame ``name`` (motions, START)."""
+
+    target: "Expr"
+    frame: str
+    span: Span
+    frame_span: Span
+
+
 Expr = (Quantity | Name | Here | CartesianLiteral | JointLiteral | Unary | Chain | Function
-        | Member | Replace)
+        | Member | Replace | PalletPoint | Framed)
 Target = Expr
 
 
@@ -122,7 +142,8 @@ class Word:
 
 @dataclass(frozen=True)
 class Option:
-    """A per-move option ``NAME=value``; name upper case."""
+    """A per-move option ``NAME=value``; name upper case. A JUMP's ``LIMZ z`` and ``ARCH a,
+    b`` are options too (``value`` of ARCH: the two expressions)."""
 
     name: str
     value: Expr
@@ -154,13 +175,41 @@ class Assign:
 
 @dataclass(frozen=True)
 class Motion:
-    """A motion statement: ``MOVJ``, ``MOVL``, ``MOVC``, ``SPLINE`` (targets) or ``WAIT``."""
+    """A motion statement: ``MOVJ``, ``MOVL``, ``MOVC``, ``SPLINE``, ``JUMP`` (targets) or
+    ``WAIT``."""
 
     kind: str
     targets: tuple[Expr, ...]
     options: tuple[Option, ...]
     span: Span
     duration: Expr | None = None
+
+
+@dataclass(frozen=True)
+class Pallet:
+    """``PALLET name, P1, P2, P3, rows, columns``: P1 the first point, P2 the last of the
+    first row, P3 the first of the last row."""
+
+    name: str
+    corners: tuple[Expr, Expr, Expr]
+    rows: Expr
+    columns: Expr
+    span: Span
+    name_span: Span
+
+
+@dataclass(frozen=True)
+class CellSetting:
+    """``LIMZ z``, ``ARCH a, b`` (modal, for the JUMPs after them), ``TOOL n [= (x, y, z,
+    phi)]``, ``FRAME name [= (x, y, z, rot)]``; ``keyword`` upper case. ``key``: the tool's
+    number or the frame's name as written (None for LIMZ, ARCH); ``values``: the expressions
+    (LIMZ one, ARCH two, a definition one)."""
+
+    keyword: str
+    key: str | None
+    values: tuple[Expr, ...]
+    span: Span
+    key_span: Span | None = None
 
 
 @dataclass(frozen=True)
@@ -225,7 +274,7 @@ class FileStatement:
 
 
 Statement = (Setting | Assign | Motion | For | BlockEnd | Condition | Proc | Call
-             | FileStatement)
+             | FileStatement | Pallet | CellSetting)
 
 
 @dataclass(frozen=True)

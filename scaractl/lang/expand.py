@@ -22,12 +22,13 @@ from scaractl.kinematics.robot import Robot
 from scaractl.lang import ast
 from scaractl.lang import units as u
 from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr
+from scaractl.lang.cell import Frame, Pallet, in_frame, make_pallet, whole_number
 from scaractl.lang.files import SourceFile, Unit
 from scaractl.lang.moves import Pose, Program
 from scaractl.lang.parser import KEYWORDS
 from scaractl.lang.semantics import Resolver
 from scaractl.lang.structure import Branch, Loop, Procedure, WhileLoop
-from scaractl.lang.values import Measured, Number, Point, Problem, kind_name, shown
+from scaractl.lang.values import Measured, Number, Point, Problem, gather, kind_name, shown
 
 MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
 MAX_WHILE = 100_000         # iterations of one WHILE
@@ -74,7 +75,11 @@ class Scope:
 
     @property
     def here(self) -> Point:
-        return self.expander.here
+        """The current target, in the frame in force (``FRAME``)."""
+        return in_frame(self.expander.here, self.expander.frame, to_base=False)
+
+    def pallet(self, node) -> Pallet:
+        return self.expander.pallet(node)
 
 
 def _walk(body):
@@ -121,6 +126,9 @@ class Expander:
         self.here = Point("joint", tuple(robot.home))
         self.compiled: dict[int, object] = {}
         self.refused: set[int] = set()               # CALLs found wrong before the run
+        self.frame: Frame | None = None              # the user frame in force (FRAME name)
+        self.user_frames: dict[str, Frame] = {}
+        self.pallets: dict[str, Pallet] = {}
 
     # -- diagnostics -----------------------------------------------------------------------
 
@@ -195,6 +203,12 @@ class Expander:
         return Measured(value, node, file)
 
     def pose(self, node, file: SourceFile, scope: Scope) -> Pose:
+        """A target: its point in the base frame (converted from ``IN name`` or the frame in
+        force)."""
+        frame = self.frame
+        if isinstance(node, ast.Framed):
+            frame = self.user_frame(node.frame, node.frame_span)
+            node = node.target
         value = self.fn(node, file, True)(scope)
         if type(value) is not Point:
             raise Problem.at(node.span, f"a target must be a point, got a number "
@@ -204,7 +218,71 @@ class Expander:
         name = None
         if isinstance(node, ast.Name):
             name = self.display.get(node.name.upper(), node.name)
+        value = in_frame(value, frame)
         return Pose(value.frame, value.values, node.span, name)
+
+    # -- the SCARA cell: frames, pallets, tools ----------------------------------------------
+
+    def user_frame(self, name: str, span) -> Frame:
+        frame = self.user_frames.get(name.upper())
+        if frame is None:
+            known = ", ".join(f.name for f in self.user_frames.values()) or "none"
+            close = difflib.get_close_matches(name.upper(), list(self.user_frames), n=1,
+                                              cutoff=0.5)
+            raise Problem.at(span, f"unknown frame '{name}' (defined: {known})",
+                             f"did you mean {self.user_frames[close[0]].name}?" if close else
+                             "define it with FRAME name = (x, y, z, rot); FRAME BASE is the "
+                             "base frame")
+        return frame
+
+    def pallet(self, node: ast.PalletPoint) -> Pallet:
+        pallet = self.pallets.get(node.name.upper())
+        if pallet is None:
+            known = ", ".join(p.name for p in self.pallets.values()) or "none"
+            raise Problem.at(node.name_span, f"unknown pallet '{node.name}' (defined: {known})",
+                             "define it with PALLET name, P1, P2, P3, rows, columns")
+        return pallet
+
+    def raw_point(self, node, file: SourceFile, scope: Scope) -> Point:
+        """A point as written (no frame conversion): a frame's, a tool's, a pallet corner."""
+        value = self.fn(node, file, True)(scope)
+        if type(value) is not Point:
+            raise Problem.at(node.span, f"expected a point, got a number "
+                             f"'{file.text_of(node.span)}'")
+        return value
+
+    def cell(self, node, file: SourceFile, scope: Scope) -> None:
+        """PALLET, FRAME, and (through the resolver) TOOL, LIMZ, ARCH."""
+        if isinstance(node, ast.Pallet):
+            corners = gather(*((lambda c=c: self.raw_point(c, file, scope))
+                               for c in node.corners))
+            counts = []
+            for expr, what in ((node.rows, "rows"), (node.columns, "columns")):
+                q = self.measure(expr, file, scope)
+                if q.dim != u.BARE:
+                    raise Problem.at(q.span, f"PALLET {what} is a count, got {q.text}")
+                counts.append(whole_number(q.value, q.span, f"PALLET {what}", 1))
+            self.pallets[node.name.upper()] = make_pallet(
+                node.name, corners, [c.span for c in node.corners], *counts, node.span)
+            return
+        if node.keyword != "FRAME":
+            self.resolver.cell_setting(node, lambda e: self.measure(e, file, scope),
+                                       lambda e: self.raw_point(e, file, scope))
+            return
+        key = node.key.upper()
+        if node.values:
+            if key in ("BASE", "0") or not (key[0].isalpha() or key[0] == "_"):
+                raise Problem.at(node.key_span, f"'{node.key}' cannot name a frame",
+                                 "FRAME BASE and FRAME 0 are the base frame")
+            p = self.raw_point(node.values[0], file, scope)
+            if p.frame != "cartesian":
+                raise Problem.at(node.values[0].span, "a frame is (x, y, z, rot): its origin "
+                                 "and its rotation about z, got a joint point")
+            self.user_frames[key] = Frame(node.key, *p.values)
+        elif key in ("BASE", "0"):
+            self.frame = None
+        else:
+            self.frame = self.user_frame(node.key, node.key_span)
 
     # -- the pass ----------------------------------------------------------------------------
 
@@ -339,6 +417,8 @@ class Expander:
                         self.here = Point(self.resolver.start.frame, self.resolver.start.values)
                 elif kind is Procedure:
                     continue
+                elif kind is ast.CellSetting or kind is ast.Pallet:
+                    self.cell(node, file, scope)
                 else:
                     self.nested(node, unit, scope)
             except Problem as problem:

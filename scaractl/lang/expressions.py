@@ -39,7 +39,7 @@ def compile_expr(node: ast.Expr, source, target: bool = False):
 
 def _constant(node) -> bool:
     """Whether ``node`` names nothing (no name, no Here): its value never changes."""
-    if isinstance(node, (ast.Name, ast.Here)):
+    if isinstance(node, (ast.Name, ast.Here, ast.PalletPoint)):
         return False
     if isinstance(node, ast.Quantity):
         return True
@@ -373,6 +373,35 @@ class _Compiler:
             values_, dim = unified(env)
             return Number(pick(values_), dim)
         return extreme
+
+    def c_PalletPoint(self, node: ast.PalletPoint):
+        """``PALLET(name, i)`` (i counts row by row from 1) or ``PALLET(name, row, col)``."""
+        from scaractl.lang.cell import whole_number
+
+        args = node.args
+        if len(args) not in (1, 2):
+            def wrong(env):
+                raise Problem.at(node.span, f"PALLET({node.name}, ...) takes a point number "
+                                 f"or a row and a column, got {len(args)} values")
+            return wrong
+        values = [self.number(a, "a pallet's index") for a in args]
+
+        def index(v, arg, what: str, high: int) -> int:
+            n = v.value
+            if v.dim != u.BARE:
+                raise Problem.at(arg.span, f"{what} is a count, got {u.dim_text(v.dim)} "
+                                 f"{self.text(arg)}")
+            return whole_number(n, arg.span, f"{what} of PALLET {node.name}", 1, high)
+
+        def f(env):
+            pallet = env.pallet(node)
+            got = [v(env) for v in values]
+            if len(got) == 1:
+                i = index(got[0], args[0], "the point", pallet.count) - 1
+                return pallet.point(i // pallet.columns + 1, i % pallet.columns + 1)
+            return pallet.point(index(got[0], args[0], "the row", pallet.rows),
+                                index(got[1], args[1], "the column", pallet.columns))
+        return f
 
     def offs(self, node: ast.Function):
         base = self.point(node.args[0], "the first value of Offs")

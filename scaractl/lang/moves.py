@@ -6,6 +6,7 @@ applied, names replaced by their poses. Each move keeps the source span of its s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from scaractl.errors import Span
@@ -33,10 +34,11 @@ class Pose:
 class Move:
     """One motion statement with everything it needs resolved.
 
-    ``targets``: MOVJ / MOVL one pose; MOVC (via, end); SPLINE the points passed; WAIT none.
+    ``targets``: MOVJ / MOVL / JUMP one pose; MOVC (via, end); SPLINE the points passed;
+    WAIT none. Cartesian targets are the TCP's of ``tool``, in the base frame.
     """
 
-    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | WAIT
+    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | JUMP | WAIT
     targets: tuple[Pose, ...]
     feed: float                     # Cartesian feed [mm/s]
     feed_is_modal: bool             # no V= of its own: follows SPEED v AT t
@@ -52,6 +54,11 @@ class Move:
     duration: float = 0.0           # WAIT [s]
     context: tuple[str, ...] = ()   # the loops and calls that made it, outermost first:
                                     # ("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")
+    tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # TCP from the flange
+                                    # (x, y, z [mm], phi [deg]); zeros: the flange
+    limz: float = math.nan          # JUMP: the TCP's z at the top of its arch [mm]
+    arch: tuple[float | None, float | None] = (None, None)   # JUMP: ARCH a, b [mm]; None:
+                                    # the default (DEFAULT_ARCH, at most the lift / descent)
 
     @property
     def line(self) -> int:

@@ -22,13 +22,14 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
-              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS")
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS",
+              *("JUMP", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
-KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE"))
+KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE", "IN"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
-MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
+MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP")
 
 
 @functools.lru_cache(maxsize=1)
@@ -255,6 +256,55 @@ class _Builder(Transformer):
                                  self._tspan(path))
 
     include = points = _file
+
+    # -- the SCARA cell: JUMP, pallets, tools and frames ---------------------------------------
+
+    @v_args(meta=True)
+    def jump(self, meta, children):
+        keyword, target, *rest = children
+        return ast.Motion("JUMP", (target,), tuple(rest), self._span(meta))
+
+    @v_args(meta=True)
+    def limz_clause(self, meta, children):
+        return ast.Option("LIMZ", children[1], self._span(meta))
+
+    @v_args(meta=True)
+    def arch_clause(self, meta, children):
+        return ast.Option("ARCH", (children[1], children[2]), self._span(meta))
+
+    @v_args(meta=True)
+    def _cell_setting(self, meta, children):
+        keyword, *values = children
+        return ast.CellSetting(str(keyword).upper(), None, tuple(values), self._span(meta))
+
+    limz = arch = _cell_setting
+
+    @v_args(meta=True)
+    def _keyed_setting(self, meta, children):
+        keyword, key, *values = children
+        if isinstance(key, ast.Quantity):
+            text, span = key.text, key.span
+        else:
+            text, span = str(key), self._tspan(key)
+        return ast.CellSetting(str(keyword).upper(), text, tuple(values), self._span(meta), span)
+
+    tool = frame = _keyed_setting
+
+    @v_args(meta=True)
+    def pallet(self, meta, children):
+        _, name, p1, p2, p3, rows, columns = children
+        return ast.Pallet(str(name), (p1, p2, p3), rows, columns, self._span(meta),
+                          self._tspan(name))
+
+    @v_args(meta=True)
+    def pallet_point(self, meta, children):
+        _, name, *args = children
+        return ast.PalletPoint(str(name), tuple(args), self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def framed(self, meta, children):
+        target, _, name = children
+        return ast.Framed(target, str(name), self._span(meta), self._tspan(name))
 
     def program(self, children):
         return Tree("program", children)

@@ -15,6 +15,7 @@ from scaractl.kinematics.robot import Robot
 from scaractl.lang import ast
 from scaractl.lang import units as u
 from scaractl.lang.moves import HANDS, PROFILES, FeedChange, Move, Pose
+from scaractl.lang.cell import whole_number
 from scaractl.lang.values import Measured, Problem, gather, in_kind, written
 
 DEFAULT_CYCLE = 0.002       # [s]
@@ -35,6 +36,9 @@ class Modal:
     joint_speed: float
     hand: str | None
     zone: float
+    tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    limz: tuple[float, object] | None = None     # LIMZ z [mm] and where it was written
+    arch: tuple[float | None, float | None] = (None, None)
 
 
 class Resolver:
@@ -47,6 +51,8 @@ class Resolver:
         self.moves: list[Move] = []
         self.changes: list[FeedChange] = []
         self.start: Pose | None = None
+        self.tools: dict[int, tuple[float, float, float, float]] = dict(robot.tools)
+        self.tool_number = 0
 
     # -- values ------------------------------------------------------------------------------
 
@@ -174,10 +180,13 @@ class Resolver:
             if opt.name in seen:
                 raise Problem.at(opt.span, f"option {opt.name}= is given twice")
             seen.add(opt.name)
-            if st.kind == "MOVJ" and opt.name in ("V", "ACC", "DEC"):
-                raise Problem.at(opt.span, f"{opt.name}= does not apply to MOVJ",
-                                 "MOVJ takes VJ= (share of each joint's speed limit) and ZONE=")
-            if st.kind != "MOVJ" and opt.name == "VJ":
+            if st.kind in ("MOVJ", "JUMP") and opt.name in ("V", "ACC", "DEC"):
+                raise Problem.at(opt.span, f"{opt.name}= does not apply to {st.kind}",
+                                 f"{st.kind} takes VJ= (share of each joint's speed limit) and "
+                                 "ZONE=")
+            if opt.name in ("LIMZ", "ARCH"):
+                return self.jump_option(opt, measure, settings)
+            if st.kind not in ("MOVJ", "JUMP") and opt.name == "VJ":
                 raise Problem.at(opt.span, f"VJ= applies to MOVJ only, not {st.kind}",
                                  "use V= for the feed of Cartesian moves")
             q = measure(opt.value)
@@ -195,8 +204,94 @@ class Resolver:
 
         targets = gather(*((lambda t=t: pose(t)) for t in st.targets),
                          *((lambda o=o: option(o)) for o in st.options))[:len(st.targets)]
+        jump = {}
+        if st.kind == "JUMP":
+            jump = {"limz": self.limz(settings.get("limz", modal.limz), st.span),
+                    "arch": settings.get("arch", modal.arch)}
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
                     settings["joint_speed"], settings["accel"], settings["decel"], modal.jerk,
-                    settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context)
+                    settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context,
+                    modal.tool, **jump)
         self.moves.append(move)
         return move
+
+    # -- the SCARA cell: JUMP, tools -----------------------------------------------------------
+
+    def arch_values(self, nodes, measure, what: str) -> tuple[float, float]:
+        """ARCH a, b: two lengths >= 0 [mm]."""
+        out = []
+        for node in nodes:
+            q = measure(node)
+            v = in_kind(q, u.LENGTH, what)
+            if v < 0:
+                raise Problem.at(q.span, f"{what} must be >= 0 mm, got {q.text}",
+                                 "a: how far below LIMZ the traverse starts, b: how far below "
+                                 "LIMZ it ends")
+            out.append(v)
+        return out[0], out[1]
+
+    def jump_option(self, opt: ast.Option, measure, settings: dict) -> None:
+        if opt.name == "LIMZ":
+            q = measure(opt.value)
+            settings["limz"] = (in_kind(q, u.LENGTH, "LIMZ"), q.span)
+        else:
+            settings["arch"] = self.arch_values(opt.value, measure, "ARCH")
+
+    def limz(self, given: tuple[float, object] | None, span) -> float:
+        """The TCP's z at the top of a JUMP [mm]: LIMZ as given, or the top of the j3 stroke
+        (with the tool in force). A LIMZ the arm cannot reach is an error where it was
+        written."""
+        robot, tz = self.robot, self.modal.tool[2]
+        low = robot.z_offset + robot.joint_min[2] + tz
+        high = robot.z_offset + robot.joint_max[2] + tz
+        if given is None:
+            return high
+        value, where = given
+        if not low - 1e-9 <= value <= high + 1e-9:
+            raise Problem.at(where or span, f"LIMZ {value:g} mm is out of the j3 stroke: the "
+                             f"TCP's z reaches {low:g}..{high:g} mm" + (
+                                 f" with the tool (z offset {tz:g} mm)" if tz else ""))
+        return value
+
+    def cell_setting(self, st: ast.CellSetting, measure, point) -> None:
+        """LIMZ, ARCH and TOOL (FRAME is the expansion's: it converts targets);
+        ``point(expr)``: the Point of an expression, as written."""
+        modal = self.modal
+        if st.keyword == "LIMZ":
+            q = measure(st.values[0])
+            modal.limz = (in_kind(q, u.LENGTH, "LIMZ"), q.span)
+            self.limz(modal.limz, st.span)        # out of the stroke: an error here already
+        elif st.keyword == "ARCH":
+            modal.arch = self.arch_values(st.values, measure, "ARCH")
+        elif st.keyword == "TOOL":
+            self.tool(st, point)
+
+    def tool(self, st: ast.CellSetting, point) -> None:
+        from scaractl.kinematics.robot import MAX_TOOL
+        from scaractl.lang.units import split_quantity
+
+        number, unit = split_quantity(st.key)
+        if unit is not None:
+            raise Problem.at(st.key_span, f"a tool's number is a bare whole number, got {st.key}")
+        n = whole_number(float(number), st.key_span, "TOOL", 0, MAX_TOOL)
+        if st.values:
+            if n == 0:
+                raise Problem.at(st.key_span, "TOOL 0 is the flange; it cannot be defined",
+                                 f"define tools 1..{MAX_TOOL}")
+            p = point(st.values[0])
+            if p.frame != "cartesian":
+                raise Problem.at(st.values[0].span, "a tool's offset is (x, y, z, phi) from the "
+                                 "flange, got a joint point")
+            self.tools[n] = p.values
+            if self.tool_number == n:          # the tool in force, redefined
+                self.modal.tool = p.values
+            return
+        if n == 0:
+            self.modal.tool, self.tool_number = (0.0, 0.0, 0.0, 0.0), 0
+            return
+        if n not in self.tools:
+            known = ", ".join(str(k) for k in sorted(self.tools)) or "none"
+            raise Problem.at(st.key_span, f"unknown tool {n} (defined: {known})",
+                             "define it with TOOL n = (x, y, z, phi), or in the robot file's "
+                             "[tools] table; TOOL 0 is the flange")
+        self.modal.tool, self.tool_number = self.tools[n], n
