@@ -29,7 +29,7 @@ import numpy as np
 
 from scaractl.geometry import Line, Spline
 from scaractl.kinematics.robot import JOINTS, Robot
-from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
+from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, tool_offset
 
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
@@ -150,7 +150,7 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     s = np.concatenate(grids)
     xyz, r1, r2 = np.empty((3, total)), np.empty((3, total)), np.zeros((3, total))
     yaw = np.empty(total)
-    uneven = []
+    uneven, tooled = [], []
     for k, p in enumerate(pieces):
         lo, hi = bounds[k], bounds[k + 1]
         sk = s[lo:hi]
@@ -164,6 +164,8 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
             if isinstance(curve, Spline) and not p.corner:
                 uneven.append(k)
         yaw[lo:hi] = p.phi_rate(sk)
+        if any(p.tool):
+            tooled.append(k)
     h = np.diff(s, append=0.0)
     h[bounds[1:] - 1] = h[bounds[1:] - 2]
     first, last = np.zeros(total, bool), np.zeros(total, bool)
@@ -178,8 +180,20 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
 
     r3 = differences(r2)
     hand = np.array([HAND_SIGN[p.hand] for p in pieces])[owner]
-    ik = planar_inverse(robot, xyz[0], xyz[1], hand)
-    w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
+    fx, fy, tx, ty = xyz[0], xyz[1], r1[0], r1[1]
+    if tooled:      # the path is the TCP's: the joints follow the flange under it (TOOL)
+        fx, fy, tx, ty = fx.copy(), fy.copy(), tx.copy(), ty.copy()
+        for k in tooled:
+            lo, hi = bounds[k], bounds[k + 1]
+            p = pieces[k]
+            ox, oy = tool_offset(p.tool, p.phi(s[lo:hi]) - p.tool[3])
+            turn = np.radians(yaw[lo:hi])
+            fx[lo:hi] -= ox
+            fy[lo:hi] -= oy
+            tx[lo:hi] += oy * turn
+            ty[lo:hi] -= ox * turn
+    ik = planar_inverse(robot, fx, fy, hand)
+    w1, w2 = planar_rates(robot, ik, fx, fy, tx, ty)       # [deg/mm]
     q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
     q2 = differences(q1)
     q3 = differences(q2)

@@ -21,7 +21,8 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
-from scaractl.kinematics.scara import HAND_SIGN, forward, planar_forward, planar_inverse, planar_rates
+from scaractl.kinematics.scara import (HAND_SIGN, forward, has_tool, planar_forward,
+                                       planar_inverse, planar_rates, tool_offset, with_tool)
 from scaractl.planning.profile import horner
 from scaractl.trajectory import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
                                  leaves_reach)
@@ -87,6 +88,8 @@ class _Tables:
     yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
     progress: np.ndarray = None   # (n,): 1 / the length of the piece's move (its path units)
     tcp: "_TcpArc" = None         # joint pieces' TCP arc length and speed
+    tool: np.ndarray = None       # (4, n): the TCP's offset from the flange (TOOL) [mm, deg]
+    tooled: bool = False          # some piece's is not zero
     splines: dict = field(default_factory=dict)
     curved_yaw: bool = False  # some piece's is
 
@@ -128,6 +131,8 @@ class _Tables:
         span = whole[t.move]
         t.progress = np.where(span > 0, 1.0 / np.maximum(span, 1e-300), 0.0)
         t.tcp = _TcpArc.of(traj)
+        t.tool = np.array([p.tool for p in traj.pieces], dtype=float).reshape(-1, 4).T
+        t.tooled = bool(np.any(t.tool))
         return t
 
 
@@ -171,29 +176,32 @@ class _TcpArc:
         lines = [k for k in joint if pieces[k].kind != JOINT_CORNER]
         if lines:      # MOVJ: straight lines in joint space, their tables from the move's start
             u = np.linspace(0.0, 1.0, TCP_NODES)
-            offset = np.array([pieces[k].s_offset for k in lines])
+            # (a JUMP's later parts count on from the piece before them: below)
+            offset = np.array([0.0 if pieces[k].joined else pieces[k].s_offset for k in lines])
             length = np.array([pieces[k].length for k in lines])
             rate = np.array([pieces[k].dq for k in lines]) / length[:, None]
             grid = -offset[:, None] + u * (length + offset)[:, None]
             q = np.array([pieces[k].q0 for k in lines])[:, None, :] + grid[..., None] * rate[:, None, :]
             dq = np.broadcast_to(rate[:, None, :], q.shape)
-            coeffs, arc0 = _hermite(grid, *_tcp_speed(robot, q, dq, np.zeros_like(q)))
+            tools = np.array([pieces[k].tool for k in lines])[:, None, :]
+            coeffs, arc0 = _hermite(grid, *_tcp_speed(robot, q, dq, np.zeros_like(q), tools))
             for n, k in enumerate(lines):
                 tables[rows[k]] = grid[n], coeffs[n], arc0[n]
         u = np.linspace(0.0, 1.0, TCP_CORNER_NODES)
         for k in joint:                        # corner paths: curves in scaled joint space
             p = pieces[k]
             if p.kind != JOINT_CORNER:
+                if p.joined and rows[k - 1] >= 0:          # a JUMP's traverse or descent
+                    grid, coeffs, arc0 = tables[rows[k]]
+                    tables[rows[k]] = grid, coeffs, arc0 + _end_arc(tables[rows[k - 1]])
                 continue
             grid = u * p.curve.length
             points, tangents = p.curve.frame(grid)
             g, dg = _tcp_speed(robot, points * scale, tangents * scale,
-                               p.curve.curvature_vector(grid) * scale)
+                               p.curve.curvature_vector(grid) * scale, p.tool)
             coeffs, arc0 = _hermite(grid[None], g[None], dg[None])
             if k and pieces[k - 1].move == p.move and rows[k - 1] >= 0:
-                prev = tables[rows[k - 1]]
-                c, h = prev[1][-1], prev[0][-1] - prev[0][-2]
-                arc0 = arc0 + prev[2][-1] + float(c @ (h ** np.arange(1, 5) / np.arange(1, 5)))
+                arc0 = arc0 + _end_arc(tables[rows[k - 1]])
             tables[rows[k]] = grid, coeffs[0], arc0[0]
         return cls(rows, tables)
 
@@ -215,6 +223,13 @@ class _TcpArc:
         return arc, g * v, dg * v * v + g * a, ddg * v ** 3 + 3.0 * dg * v * a + g * jerk
 
 
+def _end_arc(table) -> float:
+    """The arc length [mm] at the last node of a TCP table (grid, coeffs, arc0)."""
+    grid, coeffs, arc0 = table
+    c, h = coeffs[-1], grid[-1] - grid[-2]
+    return float(arc0[-1] + c @ (h ** np.arange(1, 5) / np.arange(1, 5)))
+
+
 def _hermite(grid, g, dg):
     """Cubic Hermites of G through nodes ``grid`` (tables, nodes) with values ``g`` and slopes
     ``dg``: their coefficients (tables, nodes - 1, 4) in x = s - node, ascending, and the
@@ -230,9 +245,10 @@ def _hermite(grid, g, dg):
     return coeffs, np.concatenate([np.zeros((len(grid), 1)), np.cumsum(arcs[:, :-1], axis=1)], axis=1)
 
 
-def _tcp_speed(robot, q, dq, ddq):
+def _tcp_speed(robot, q, dq, ddq, tool=None):
     """G = |d(x, y, z)/ds| [mm per unit of s] and dG/ds of the TCP from joints ``q`` and their
-    first and second derivatives in s, each (..., 4) (j1, j2, j4 in deg, j3 in mm)."""
+    first and second derivatives in s, each (..., 4) (j1, j2, j4 in deg, j3 in mm); ``tool``
+    (4,) or (..., 4): the TCP's offset from the flange, which turns with j1 + j2 + j4."""
     rad = np.pi / 180.0
     a1, a12 = q[..., 0] * rad, (q[..., 0] + q[..., 1]) * rad
     w1, w12 = dq[..., 0] * rad, (dq[..., 0] + dq[..., 1]) * rad
@@ -245,6 +261,12 @@ def _tcp_speed(robot, q, dq, ddq):
     hx = -l1 * (c1 * w1 * w1 + s1 * e1) - l2 * (c12 * w12 * w12 + s12 * e12)
     hy = -l1 * (s1 * w1 * w1 - c1 * e1) - l2 * (s12 * w12 * w12 - c12 * e12)
     hz = ddq[..., 2]
+    if has_tool(tool):
+        yaw = q[..., 0] + q[..., 1] + q[..., 3]
+        w, e = (dq[..., 0] + dq[..., 1] + dq[..., 3]) * rad, (ddq[..., 0] + ddq[..., 1] + ddq[..., 3]) * rad
+        ox, oy = tool_offset(tool, yaw)
+        gx, gy = gx - oy * w, gy + ox * w
+        hx, hy = hx - oy * e - ox * w * w, hy + ox * e - oy * w * w
     g = np.sqrt(gx * gx + gy * gy + gz * gz)
     dg = np.where(g > 1e-12, (gx * hx + gy * hy + gz * hz) / np.maximum(g, 1e-300), 0.0)
     return g, dg
@@ -356,7 +378,7 @@ class Sampler:
         n = len(t)
         if not self.moving:
             q = np.tile(traj.start, (n, 1))
-            pose = forward(robot, q)
+            pose = forward(robot, q, traj.pieces[0].tool if traj.pieces else None)
             zeros = np.zeros(n)
             cols = _columns(t, q.T, pose.T, zeros, zeros, zeros, zeros,
                             np.zeros(n, np.int64), np.zeros(n, np.int64), zeros)
@@ -427,6 +449,8 @@ class Sampler:
                 q[:, rows] = points.T * scale
                 rates[:, rows] = tangents.T * scale * v[rows]
         pose = (*planar_forward(robot, q[0], q[1]), robot.z_offset + q[2], q[0] + q[1] + q[3])
+        if tab.tooled:                          # the TCP: the flange pose and the tool's offset
+            pose = tuple(with_tool(np.stack(pose, axis=-1), np.take(tab.tool, sec, axis=1).T).T)
         return tuple(q), pose, tuple(rates)
 
     def _path_rows(self, sec, kind, s):
@@ -477,13 +501,16 @@ class Sampler:
                 c = np.take(tab.phi, sec[rows], axis=1)
                 phi[rows] = horner(c.T, s[rows])
                 slope[rows] = horner((c[1:] * np.arange(1.0, 6.0)[:, None]).T, s[rows])
+        tcp = x, y, z, phi
+        if tab.tooled:                    # the path is the TCP's: IK of the flange under it
+            x, y, z, phi, tx, ty = _flange_path(tab, sec, x, y, z, phi, tx, ty, slope)
         ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
         if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
-            self._reach_error(sec, np.stack([x, y, z]), np.abs(ik.c2) > 1.0 + 1e-9)
+            self._reach_error(sec, np.stack(tcp[:3]), np.abs(ik.c2) > 1.0 + 1e-9)
         w1, w2 = planar_rates(robot, ik, x, y, tx * v, ty * v)
         q1, q2 = ik.j1, ik.j2
         q = (q1, q2, z - robot.z_offset, phi - q1 - q2)
-        return q, (x, y, z, phi), (w1, w2, tz * v, slope * v - w1 - w2)
+        return q, tcp, (w1, w2, tz * v, slope * v - w1 - w2)
 
     def _check(self, chunk: Chunk, prev_rate) -> None:
         """Joint speeds and accelerations (difference of speeds over the step) within limits."""
@@ -562,6 +589,17 @@ class Sampler:
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)
+
+
+def _flange_path(tab: _Tables, sec, x, y, z, phi, tx, ty, slope):
+    """The flange's x, y, z, yaw and planar tangent under a TCP path (x, y, z, phi, its unit
+    tangent tx, ty and yaw rate ``slope`` [deg/mm]) of the pieces' tools: the flange is the TCP
+    less R(yaw) (tool x, y), and the tool's turning adds to its tangent."""
+    tool = np.take(tab.tool, sec, axis=1)
+    yaw = phi - tool[3]
+    ox, oy = tool_offset(tool.T, yaw)
+    turn = np.radians(slope)
+    return x - ox, y - oy, z - tool[2], yaw, tx + oy * turn, ty - ox * turn
 
 
 @functools.lru_cache(maxsize=1)

@@ -114,7 +114,7 @@ class ToppResult:
 
 def _joints(robot: Robot, piece, s: np.ndarray) -> np.ndarray:
     poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
-    q, ok = inverse(robot, poses, piece.hand, piece.j1_start)
+    q, ok = inverse(robot, poses, piece.hand, piece.j1_start, tool=piece.tool)
     if not ok.all():
         raise ToppraFailed(f"the path leaves the arm's reach at s = {s[~ok][0]:.3f} mm of a piece")
     return q

@@ -16,7 +16,7 @@ from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
 from scaractl.geometry import Arc, GeometryError, Line, Spline, corner_path
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
-from scaractl.kinematics.scara import forward, hand_of, inverse
+from scaractl.kinematics.scara import flange_of, forward, hand_of, inverse
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
@@ -28,6 +28,9 @@ from scaractl.planning.section import Limits, SpeedSection
 TANGENT_TOLERANCE = math.radians(0.1)
 #: Corners that turn by more than this are exact stops, whatever the ZONE [rad].
 TURN_BACK = math.radians(179.0)
+#: A JUMP's arch without ARCH: this far below LIMZ on the lift and on the descent [mm] (at
+#: most all of them).
+DEFAULT_ARCH = 30.0
 #: A zone shrunk below this is no zone: the corner is an exact stop [mm].
 NEGLIGIBLE_ZONE = 1e-3
 #: What the notes of a trajectory say (``Diagnostic.code``): a zone shrunk to fit, a corner made
@@ -70,6 +73,11 @@ class PathPiece:
     j1_start: float = 0.0
     phi_coeffs: tuple[float, ...] | None = None
     corner: bool = False      # a corner path (ZONE), passed through, never started from rest
+    tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # the move's TCP offset
+    jump: str = ""            # a JUMP's part: "lift", "traverse" or "descent"
+    arch: tuple[float, bool] | None = None   # a JUMP's arch at the part's end: ARCH [mm of z]
+                                             # and whether the program gave it
+    joined: bool = False      # continues the piece before it (a JUMP's part after the first)
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -148,14 +156,17 @@ class _Builder:
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
 
-    def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
+    def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None,
+                  tool=None) -> np.ndarray:
+        """The joints of ``pose`` (the TCP's of the move's tool, or of ``tool``)."""
         if pose.is_joint:
             q = np.asarray(pose.values, dtype=float)
         else:
-            q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref)
+            tool = move.tool if move is not None else tool
+            q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref, tool=tool)
             if not ok[0]:
                 inner, outer = self.robot.reach
-                r = math.hypot(*pose.values[:2])
+                r = math.hypot(*flange_of(pose.values, tool)[:2])
                 message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
                            f"the arm reaches {inner:g}..{outer:g} mm")
                 raise ProgramError([Diagnostic(in_context(move, message) if move else message,
@@ -190,7 +201,8 @@ class _Builder:
     def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
         prog, robot = self.program, self.robot
         start_hand = prog.moves[0].hand if prog.moves and prog.moves[0].hand else "lefty"
-        q = self.joints_of(prog.start, start_hand, robot.home[0], None)
+        q = self.joints_of(prog.start, start_hand, robot.home[0], None,
+                           prog.moves[0].tool if prog.moves else None)
         self.start = q
         pieces: list[PathPiece] = []
         diagnostics: list[Diagnostic] = []
@@ -205,7 +217,7 @@ class _Builder:
                     break
         if diagnostics:
             raise ProgramError(diagnostics)
-        pieces = self.blend(pieces)
+        pieces = _jump_offsets(self.blend(pieces))
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
@@ -221,8 +233,9 @@ class _Builder:
     def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
         robot = self.robot
         hand = hand_of(q)
+        tool = move.tool
         if move.kind == "WAIT":
-            pieces.append(PathPiece(JOINT, index, q0=q, dq=np.zeros(4), hand=hand))
+            pieces.append(PathPiece(JOINT, index, q0=q, dq=np.zeros(4), hand=hand, tool=tool))
             return q
         if move.kind == "MOVJ":
             target = self.joints_of(move.target, move.hand or hand, q[0], move)
@@ -230,18 +243,21 @@ class _Builder:
             if max(map(abs, dq.tolist())) > 1e-12:
                 scale = robot.joint_scale
                 pieces.append(PathPiece(JOINT, index, Line(q / scale, target / scale), q0=q, dq=dq,
-                                        hand=hand))
+                                        hand=hand, tool=tool))
             return target
+        if move.kind == "JUMP":
+            return self.add_jump(index, move, q, pieces)
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
                          "a Cartesian move keeps the hand; change it with a MOVJ")
         inner, outer = robot.reach
         for p in move.targets:          # a target out of reach is named before its path is built
-            if not p.is_joint and not inner - 1e-9 <= math.hypot(*p.values[:2]) <= outer + 1e-9:
+            if not p.is_joint and not inner - 1e-9 <= math.hypot(
+                    *flange_of(p.values, tool)[:2]) <= outer + 1e-9:
                 self.joints_of(p, hand, q[0], move)
-        here = forward(robot, q)
-        poses = [forward(robot, np.asarray(p.values)) if p.is_joint else np.asarray(p.values)
-                 for p in move.targets]
+        here = forward(robot, q, tool)
+        poses = [forward(robot, np.asarray(p.values), tool) if p.is_joint
+                 else np.asarray(p.values) for p in move.targets]
         try:
             if move.kind == "MOVL":
                 curve = Line(here[:3], poses[0][:3])
@@ -257,7 +273,8 @@ class _Builder:
         except GeometryError as error:
             raise _error(move, str(error)) from None
         piece = PathPiece(LINE if move.kind == "MOVL" else ARC if move.kind == "MOVC" else SPLINE,
-                          index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0])
+                          index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0],
+                          tool=tool)
         q_end = self.check_piece(piece, move)
         pieces.append(piece)
         return q_end
@@ -275,7 +292,7 @@ class _Builder:
             s = np.arange(begin, min(n, begin + CHECK_BATCH)) * (length / (n - 1))
             s[-1] = min(s[-1], length)
             poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
-            q, ok = inverse(self.robot, poses, piece.hand, j1)
+            q, ok = inverse(self.robot, poses, piece.hand, j1, tool=piece.tool)
             if not ok.all():
                 radius = piece.curve.radius if piece.kind == ARC else 0.0
                 raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]),
@@ -303,10 +320,15 @@ class _Builder:
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
             move = moves[a.move]
-            if not (move.zone > 0 and a.move != b.move and a.curve is not None
+            arch = a.arch if a.arch is not None and b.move == a.move else None
+            zone = arch[0] if arch is not None else move.zone
+            if not (zone > 0 and (a.move != b.move or arch is not None) and a.curve is not None
                     and b.curve is not None):
                 continue
-            where = f"the corner after line {move.line}"
+            where = (f"the {'lift' if a.jump == 'lift' else 'descent'} corner of the JUMP at "
+                     f"line {move.line}" if arch is not None else
+                     f"the corner after line {move.line}")
+            what = "ARCH" if arch is not None else "ZONE"
             if a.cartesian != b.cartesian:
                 self.note(move, "exact-stop", f"exact stop at {where}: a joint move and a "
                           f"Cartesian move meet there, ZONE {move.zone:g} mm not applied")
@@ -316,28 +338,30 @@ class _Builder:
                 continue
             if turn > TURN_BACK:
                 self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
-                          f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm not applied")
+                          f"({math.degrees(turn):.1f} deg), {what} {zone:g} mm not applied")
                 continue
-            per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
+            if arch is not None:      # ARCH is along z: mm of j3 on the lift and the descent
+                per_mm = 1.0 / self.robot.joint_scale[2]
+            else:
+                per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
             if per_mm == 0.0:
                 self.note(move, "exact-stop", f"exact stop at {where}: the tool does not move "
                           f"on the joint move before it, ZONE {move.zone:g} mm not applied")
                 continue
-            d = min(move.zone * per_mm, a.length / 2, b.length / 2)
-            by_length = d < move.zone * per_mm
+            d, room = _room(a, b, trims[k][0], zone * per_mm, arch is not None)
+            by_length = d < zone * per_mm
             curve = None
             while d >= NEGLIGIBLE_ZONE * per_mm and curve is None:
                 curve = self.corner_path(a, b, d, move)
                 if curve is None:
                     d, by_length = d / 2, False
             if curve is None:
-                self.note(move, "exact-stop", f"exact stop at {where}: ZONE {move.zone:g} mm "
+                self.note(move, "exact-stop", f"exact stop at {where}: {what} {zone:g} mm "
                           "shrinks to nothing there (the corner path cannot stay within it)")
                 continue
-            if d < move.zone * per_mm:
-                why = ("half of the shorter move beside it" if by_length
-                       else "the corner path stays within it")
-                self.note(move, "zone-reduced", f"ZONE {move.zone:g} mm reduced to "
+            if d < zone * per_mm and (arch is None or arch[1]):
+                why = (room if by_length else "the corner path stays within it")
+                self.note(move, "zone-reduced", f"{what} {zone:g} mm reduced to "
                           f"{d / per_mm:.3f} mm at {where}: {why}")
             trims[k][1] = trims[k + 1][0] = d
             blends[k] = curve, d
@@ -354,10 +378,52 @@ class _Builder:
                 result.append(self.corner_piece(pieces[k], pieces[k + 1], curve, d, offset, p))
         return result
 
+    def add_jump(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+        """A JUMP: lift along z to LIMZ, traverse in joint space (as a MOVJ) at that height,
+        lower to the target, as three joint pieces of one move whose two corners
+        :meth:`blend` rounds into an arch (ARCH a, b: the traverse starts a mm below LIMZ on
+        the lift and ends b mm below it on the descent), so one speed plan runs through."""
+        robot, tool = self.robot, move.tool
+        hand = hand_of(q)
+        target = self.joints_of(move.target, move.hand or hand, q[0], move)
+        start_z = float(forward(robot, q, tool)[2])
+        end_z = float(forward(robot, target, tool)[2])
+        top = move.limz
+        for what, z in (("start", start_z), ("target", end_z)):
+            if top < z - 1e-9:
+                raise _error(move, f"JUMP's LIMZ {top:g} mm is below its {what}'s z = {z:.3f} "
+                             "mm", "LIMZ is the height the JUMP lifts the tool to: at least the "
+                             "z of where it starts and of its target")
+        rise, fall = max(top - start_z, 0.0), max(top - end_z, 0.0)
+        arches = []
+        for given, room, part in zip(move.arch, (rise, fall), ("lift", "descent")):
+            if given is not None and given > room + 1e-9:
+                raise _error(move, f"ARCH {given:g} mm is longer than the JUMP's {part} "
+                             f"({room:.3f} mm, from z = {top - room:.3f} to LIMZ {top:g} mm)",
+                             "ARCH a, b are heights below LIMZ: at most the lift and the descent")
+            arches.append((min(given, room), True) if given is not None
+                          else (min(DEFAULT_ARCH, room), False))
+        j3_top = top - tool[2] - robot.z_offset
+        up, down = q.copy(), target.copy()
+        up[2] = down[2] = j3_top
+        scale = robot.joint_scale
+        parts = (("lift", q, up, arches[0]), ("traverse", up, down, arches[1]),
+                 ("descent", down, target, None))
+        s, joined = 0.0, False
+        for part, a, b, arch in parts:
+            dq = b - a
+            if max(map(abs, dq.tolist())) <= 1e-12:
+                continue
+            piece = PathPiece(JOINT, index, Line(a / scale, b / scale), q0=a, dq=dq, hand=hand,
+                              s_offset=s, tool=tool, jump=part, arch=arch, joined=joined)
+            pieces.append(piece)
+            s, joined = s + piece.length, True
+        return target
+
     def joint_length_per_mm(self, piece: PathPiece) -> float:
         """A joint move's length in scaled joint space per mm of its TCP chord (0 if the TCP
         stays where it is: then no zone)."""
-        ends = forward(self.robot, np.stack([piece.q0, piece.q0 + piece.dq]))
+        ends = forward(self.robot, np.stack([piece.q0, piece.q0 + piece.dq]), piece.tool)
         chord = float(np.linalg.norm(ends[1, :3] - ends[0, :3]))
         return piece.length / chord if chord > 1e-9 else 0.0
 
@@ -379,16 +445,16 @@ class _Builder:
         move = self.program.moves[a.move]
         if not a.cartesian:
             piece = PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand,
-                              corner=True)
+                              corner=True, tool=a.tool, jump=a.jump, joined=a.move == b.move)
             grid = np.linspace(0.0, curve.length, 33)
             q = curve.point(grid) * self.robot.joint_scale
-            self.check_limits(q, forward(self.robot, q), move)
+            self.check_limits(q, forward(self.robot, q, a.tool), move)
             return piece
         slope = (a.phi1 - a.phi0) / a.length
         nslope = (b.phi1 - b.phi0) / b.length
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
         piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
-                          hand=a.hand, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
+                          hand=a.hand, tool=a.tool, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
                                                             curve.length), corner=True)
         self.check_piece(piece, move)
         return piece
@@ -508,6 +574,29 @@ class _Builder:
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
+
+
+def _room(a: PathPiece, b: PathPiece, head: float, want: float, arch: bool):
+    """How much of its neighbours a corner path between pieces a and b may take (``want`` at
+    most; ``head``: what the corner before a took of it) and what limits it. A ZONE takes
+    at most half of each move; an ARCH all of the lift or the descent, half of the traverse
+    (the other half is its other corner's), what the corner before left of a."""
+    room_a = a.length - head if arch else min(a.length / 2, a.length - head)
+    room_b = b.length if arch and b.jump == "descent" else b.length / 2
+    why = ("what is left of the JUMP's lift or traverse" if arch and room_a <= room_b
+           else "half of the traverse" if arch else "half of the shorter move beside it")
+    return min(want, room_a, room_b), why
+
+
+def _jump_offsets(pieces: list[PathPiece]) -> list[PathPiece]:
+    """The parts of each JUMP (and their corner paths) with ``s_offset`` counted along the
+    path actually run, so the move's progress rises steadily through its arch."""
+    out = list(pieces)
+    for k in range(1, len(out)):
+        p, before = out[k], out[k - 1]
+        if p.joined and before.move == p.move and before.curve is not None:
+            out[k] = replace(p, s_offset=before.s_offset + before.length)
+    return out
 
 
 def _end_tangent(piece: PathPiece) -> np.ndarray:

@@ -235,7 +235,7 @@ def _log_path(traj: Trajectory, rec: rr.RecordingStream) -> None:
             if piece.curve is not None:     # a MOVJ or its corner path, in scaled joint space
                 s = np.linspace(0.0, piece.length, 64)
                 q = piece.curve.point(s) * traj.robot.joint_scale
-                strips.append(forward(traj.robot, q)[:, :3])
+                strips.append(forward(traj.robot, q, piece.tool)[:, :3])
             continue
         n = int(np.clip(piece.length, 2, 2000))
         strips.append(piece.curve.point(np.linspace(0.0, piece.length, n)))
