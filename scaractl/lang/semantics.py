@@ -169,7 +169,7 @@ class Resolver:
                 raise Problem.at(q.span, f"WAIT must be >= 0 s, got {q.text}")
             move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel,
                         modal.decel, modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle,
-                        span, duration, context)
+                        span, duration, context, modal.tool)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
