@@ -289,11 +289,17 @@ def exact_ends(path):
 
 
 def random_program(rng):
-    """Lines, arcs, splines, joint moves and waits, zones 0..20 mm, feeds, feed changes."""
+    """Lines, arcs, splines, joint moves, JUMPs and waits, zones 0..20 mm, feeds, feed
+    changes, sometimes a tool offset (the targets are its TCP's)."""
     profile = str(rng.choice(["quintic", "trapezoid", "scurve"]))
     lines = [f"ACCEL {rng.uniform(100, 2000):.1f}", f"DECEL {rng.uniform(100, 2000):.1f}",
              f"SPEED {rng.uniform(10, 200):.3f}", f"JERK {rng.uniform(5000, 100000):.0f}",
              f"PROFILE {profile}", "START (280, 0, 50, 0)"]
+    tool = (0.0, 0.0, 0.0, 0.0)
+    if rng.random() < 0.3:
+        tool = tuple(np.round([rng.uniform(0, 15), rng.uniform(0, 15), rng.uniform(-10, 0),
+                               rng.uniform(0, 20)], 3))
+        lines[:0] = ["TOOL 1 = ({:.3f}, {:.3f}, {:.3f}, {:.3f})".format(*tool), "TOOL 1"]
     here, phi, corners = np.array([280.0, 0.0, 50.0]), 0.0, {}
     for _ in range(int(rng.integers(2, 8))):
         r, th = rng.uniform(200, 385), np.radians(rng.uniform(-70, 70))
@@ -301,7 +307,8 @@ def random_program(rng):
         if rng.random() < 0.5:
             phi = rng.uniform(-30, 30)
         zone = round(rng.uniform(0, 20), 2) if rng.random() < 0.7 else 0.0
-        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT"], p=[.35, .25, .2, .15, .05])
+        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT", "JUMP"],
+                          p=[.3, .22, .18, .15, .05, .1])
         fmt = lambda p, a=phi: f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}, {a:.3f})"
         if kind == "WAIT":
             lines.append(f"WAIT {rng.uniform(0, 0.2):.3f}")
@@ -317,13 +324,17 @@ def random_program(rng):
         elif kind == "SPLINE":
             mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
             lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
+        elif kind == "JUMP":      # to the top of the stroke (at least 30 mm up and down)
+            arch = (f" ARCH {rng.uniform(0, 30):.2f}, {rng.uniform(0, 30):.2f}"
+                    if rng.random() < 0.5 else "")
+            lines.append(f"JUMP {fmt(end)}{arch}{opts}")
         else:
             lines.append(f"{kind} {fmt(end)}{opts}")
         corners[len(lines)] = (end, zone)
         here = end
     for _ in range(int(rng.integers(0, 3))):
         lines.append(f"SPEED {rng.uniform(5, 200):.3f} AT {rng.uniform(0, 3):.3f} s")
-    return "\n".join(lines) + "\n", here, profile, corners
+    return "\n".join(lines) + "\n", here, profile, corners, tool
 
 
 def test_random_programs_hold_every_limit_on_every_row(sweep_count):
@@ -334,7 +345,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
     rng = np.random.default_rng(2026)
     done = 0
     for _ in range(sweep_count):
-        text, end, profile, corners = random_program(rng)
+        text, end, profile, corners, tool = random_program(rng)
         for cycle in CYCLES:
             try:
                 traj, cols, ratios = run(text, cycle)
@@ -347,7 +358,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
             q, p = joints(cols), poses(cols)
             assert np.all(np.isfinite(q)), text
             assert np.all((q >= ROBOT.lower) & (q <= ROBOT.upper)), text   # exactly, every row
-            assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
+            assert np.abs(forward(ROBOT, q, tool) - p).max() < 1e-9, text
             assert np.abs(p[-1, :3] - end).max() < 1e-9, text
             assert cols["v"][-1] == 0.0
             assert off_path(traj, cols) < 1e-9, text
