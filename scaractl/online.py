@@ -554,7 +554,8 @@ class OnlineSession:
         """One row standing at the pose the epoch begins at (nothing sent yet)."""
         ep = self.epoch
         q = np.asarray(ep.traj.start if ep.traj is not None else ep.start_q, float)[None, :]
-        pose = forward(self.robot, q)
+        tool = ep.traj.pieces[0].tool if ep.traj is not None and ep.traj.pieces else None
+        pose = forward(self.robot, q, tool)
         zero = np.zeros(1)
         cols = {c: zero.copy() for c in COLUMNS}
         for k, c in enumerate(("j1", "j2", "j3", "j4")):

@@ -47,8 +47,10 @@ def moves_table(program: Program) -> Table:
     for move in program.moves:
         if move.kind == "WAIT":
             feed, target = "", f"{move.duration:g} s"
-        elif move.kind == "MOVJ":
+        elif move.kind in ("MOVJ", "JUMP"):
             feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
+            if move.kind == "JUMP":
+                target += f"  LIMZ {move.limz:g}"
         else:
             feed = f"{move.feed:g}"
             target = "  ".join(_target_text(p) for p in move.targets)

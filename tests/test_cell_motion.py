@@ -315,6 +315,19 @@ def test_palletize_12_runs_and_places_every_part_on_its_pallet_point():
 
 # (program, line, column, words): found when the program is compiled
 COMPILE_ERRORS = [
+    # syntax
+    ("JUMP", 1, 5, "missing argument: JUMP is written JUMP target [LIMZ z] [ARCH a, b]"),
+    ("JUMP (300, 0, 50, 0) LIMZ", 1, 26, "missing value after LIMZ"),
+    ("JUMP (300, 0, 50, 0) ARCH 5", 1, 28, "ARCH needs two values: ARCH a, b"),
+    ("JUMP (300, 0, 50, 0) F=3", 1, 22, "unknown option 'F' for JUMP"),
+    ("PALLET p, (200, 0, 0, 0)", 1, 25, "PALLET is written PALLET name, P1, P2, P3, rows, columns"),
+    ("TOOL x", 1, 6, "unexpected name 'x': TOOL is written TOOL n"),
+    ("FRAME", 1, 6, "FRAME is written FRAME name, FRAME name = (x, y, z, rot) or FRAME BASE"),
+    ("MOVL (300, 0, 50, 0) IN", 1, 24, "missing frame name after IN"),
+    ("MOVL PALLET(p)", 1, 14, "PALLET(name, ...) needs a point number, or a row and a column"),
+    ("IN = 3", 1, 1, "'IN' is a keyword of the language"),
+    ("Tool = 3", 1, 6, "unexpected '=': TOOL is written TOOL n"),
+    # values
     ("JUMP (300, 50, 20, 0) LIMZ 200", 1, 28, "LIMZ 200 mm is out of the j3 stroke: the TCP's z reaches 0..150 mm"),
     ("TOOL 1 = (0, 0, 30, 0)\nTOOL 1\nLIMZ 10", 3, 6, "LIMZ 10 mm is out of the j3 stroke: the TCP's z reaches 30..180 mm with the tool"),
     ("JUMP (300, 50, 20, 0) ARCH -5, 10", 1, 28, "ARCH must be >= 0 mm, got -5"),
@@ -340,6 +353,7 @@ COMPILE_ERRORS = [
     ("FRAME fx", 1, 7, "unknown frame 'fx' (defined: none)"),
     ("FRAME fixture = (0, 0, 0, 0)\nMOVL (300, 0, 50, 0) IN fixtur", 2, 25, "unknown frame 'fixtur' (defined: fixture)"),
     ("FRAME base = (0, 0, 0, 10)", 1, 7, "'base' cannot name a frame"),
+    ("FRAME f = (0, 0, 0, 10)\nMOVJ J(0, 90, 0, 0) IN f", 2, 6, "IN f applies to Cartesian targets, got a joint point 'J(0, 90, 0, 0)'"),
     ("FRAME f = J(0, 0, 10, 0)", 1, 11, "a frame is (x, y, z, rot)"),
 ]
 

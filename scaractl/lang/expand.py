@@ -205,11 +205,16 @@ class Expander:
     def pose(self, node, file: SourceFile, scope: Scope) -> Pose:
         """A target: its point in the base frame (converted from ``IN name`` or the frame in
         force)."""
-        frame = self.frame
+        frame, framed = self.frame, None
         if isinstance(node, ast.Framed):
+            framed = node
             frame = self.user_frame(node.frame, node.frame_span)
             node = node.target
         value = self.fn(node, file, True)(scope)
+        if framed is not None and type(value) is Point and value.frame == "joint":
+            raise Problem.at(framed.span, f"IN {framed.frame} applies to Cartesian targets, got "
+                             f"a joint point '{file.text_of(node.span)}'",
+                             "joint targets are the arm's joints, in no frame")
         if type(value) is not Point:
             raise Problem.at(node.span, f"a target must be a point, got a number "
                              f"'{file.text_of(node.span)}'",

@@ -398,6 +398,9 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     span = Span.point(number, col, width)
     inside_point = line[: col - 1].count("(") > line[: col - 1].count(")")
 
+    cell = _cell_syntax(line, statement, tok, col, span)
+    if cell is not None:
+        return cell
     if tok.type == "NAME" and str(tok).lower() in ("inf", "infinity", "nan") and "QUANTITY" in expected:
         return Diagnostic(f"non-finite number {str(tok)!r}", span, "write a finite number")
     if tok.type == "NAME" and _NUMBER_BEFORE.search(line[: col - 1]):
@@ -411,8 +414,10 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     if tok.type == "NAME" and line[tok.end_column - 1:].lstrip().startswith("=") and (
             expected & set(OPTIONS)):
         return Diagnostic(f"unknown option {str(tok)!r} for {statement}", span,
-                          _suggest(str(tok), OPTIONS)
-                          or "options: " + ", ".join(o + "=" for o in OPTIONS))
+                          _suggest(str(tok), OPTIONS) or (
+                              f"{statement} is written {CELL_FORMS[statement]}"
+                              if statement in CELL_FORMS
+                              else "options: " + ", ".join(o + "=" for o in OPTIONS)))
     if tok.type == "_NL":
         if inside_point:
             return Diagnostic("missing ')' to close the point", span)
@@ -438,6 +443,39 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     if tok.type == "COMMA" and "QUANTITY" in expected:
         return Diagnostic("missing value before ','", span)
     return Diagnostic(f"unexpected {_describe(tok)}; expected {_what(expected, statement, inside_point)}", span)
+
+
+#: How the SCARA cell's statements are written, for their syntax errors.
+CELL_FORMS = {
+    "JUMP": "JUMP target [LIMZ z] [ARCH a, b] [VJ=..] [ZONE=..]",
+    "LIMZ": "LIMZ z (the JUMPs' height, mm)",
+    "ARCH": "ARCH a, b (mm below LIMZ where the traverse starts and ends)",
+    "PALLET": "PALLET name, P1, P2, P3, rows, columns",
+    "TOOL": "TOOL n (0: the flange) or TOOL n = (x, y, z, phi)",
+    "FRAME": "FRAME name, FRAME name = (x, y, z, rot) or FRAME BASE",
+}
+
+
+def _cell_syntax(line: str, statement: str | None, tok: Token, col: int,
+                 span: Span) -> Diagnostic | None:
+    """Syntax errors in JUMP, LIMZ, ARCH, PALLET, TOOL, FRAME, ``IN name`` and
+    ``PALLET(name, i)``, named by the form they take; None for other mistakes."""
+    before = line[: col - 1]
+    if re.search(r"(?i)\bIN\s*$", before) and tok.type != "NAME":
+        return Diagnostic("missing frame name after IN", span, "as in MOVL P1 IN fixture")
+    if re.search(r"(?i)\bPALLET\s*\(\s*[A-Za-z_]\w*\s*$", before) and tok.type == "RPAR":
+        return Diagnostic("PALLET(name, ...) needs a point number, or a row and a column", span,
+                          "as in PALLET(tray, 5) or PALLET(tray, 2, 3)")
+    if re.search(r"(?i)\bLIMZ\s*$", before) and statement == "JUMP":
+        return Diagnostic("missing value after LIMZ", span, "as in JUMP P1 LIMZ 80")
+    if re.search(r"(?i)\bARCH\s+[^,]+$", before) and tok.type == "_NL":
+        return Diagnostic("ARCH needs two values: ARCH a, b", span, CELL_FORMS["ARCH"])
+    if statement not in CELL_FORMS or statement == "JUMP" and tok.type != "_NL":
+        return None
+    if statement == "JUMP" and not re.search(r"(?i)^\s*JUMP\s*$", before):
+        return None                    # after the target: the usual messages
+    what = "missing argument" if tok.type == "_NL" else f"unexpected {_describe(tok)}"
+    return Diagnostic(f"{what}: {statement} is written {CELL_FORMS[statement]}", span)
 
 
 def _unit_error(line: str, number: int, col: int) -> Diagnostic:
