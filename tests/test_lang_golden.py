@@ -30,6 +30,8 @@ def moves_of(path: Path) -> dict:
             "feed": m.feed, "feed_is_modal": m.feed_is_modal, "joint_speed": m.joint_speed,
             "accel": m.accel, "decel": m.decel, "jerk": m.jerk, "zone": m.zone,
             "profile": m.profile, "hand": m.hand, "duration": m.duration,
+            **({"tool": list(m.tool)} if any(m.tool) else {}),
+            **({"limz": m.limz, "arch": list(m.arch)} if m.kind == "JUMP" else {}),
         } for m in program.moves],
     }
 

@@ -36,7 +36,8 @@ def test_shipped_programs_stream_with_exact_kinematics(path):
     cols = sample_all(traj)
     q, p = joints(cols), poses(cols)
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(p))
-    assert np.abs(forward(ROBOT, q) - p).max() < 1e-9
+    tools = np.array([m.tool for m in traj.program.moves])[cols["segment"].astype(int)]
+    assert np.abs(forward(ROBOT, q, tools) - p).max() < 1e-9      # the TCP of each move's tool
     assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9)
     t = cols["t"]
     # every row on the cycle grid; the last is the first at or after the end, holding the end
