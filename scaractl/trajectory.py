@@ -137,10 +137,14 @@ def _error(move: Move, message: str, hint: str | None = None, span: Span | None 
 
 
 def leaves_reach(robot: Robot, move: Move, point) -> str:
-    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], ...)."""
+    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], phi
+    [deg]: the TCP of the move's tool; r is the flange's)."""
     inner, outer = robot.reach
+    flange = flange_of(point, move.tool) if len(point) == 4 else point
     return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
-            f"{math.hypot(point[0], point[1]):.3f} mm, the arm reaches {inner:g}..{outer:g} mm")
+            f"{math.hypot(flange[0], flange[1]):.3f} mm" + (" (of the flange)" if any(move.tool)
+                                                            and len(point) == 4 else "")
+            + f", the arm reaches {inner:g}..{outer:g} mm")
 
 
 def _fmt(values) -> str:
@@ -167,8 +171,9 @@ class _Builder:
             if not ok[0]:
                 inner, outer = self.robot.reach
                 r = math.hypot(*flange_of(pose.values, tool)[:2])
-                message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
-                           f"the arm reaches {inner:g}..{outer:g} mm")
+                message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm"
+                           + (" (of the flange)" if tool is not None and any(tool) else "")
+                           + f", the arm reaches {inner:g}..{outer:g} mm")
                 raise ProgramError([Diagnostic(in_context(move, message) if move else message,
                                                pose.span or (move.span if move else None))])
             q = q[0]
@@ -336,9 +341,10 @@ class _Builder:
             turn = _angle(_end_tangent(a), _start_tangent(b))
             if turn <= TANGENT_TOLERANCE:
                 continue
-            if turn > TURN_BACK:
-                self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
-                          f"({math.degrees(turn):.1f} deg), {what} {zone:g} mm not applied")
+            if turn > TURN_BACK:      # (a JUMP straight up and down: its default arch, quietly)
+                if arch is None or arch[1]:
+                    self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
+                              f"({math.degrees(turn):.1f} deg), {what} {zone:g} mm not applied")
                 continue
             if arch is not None:      # ARCH is along z: mm of j3 on the lift and the descent
                 per_mm = 1.0 / self.robot.joint_scale[2]
