@@ -81,6 +81,17 @@ def test_jump_over_100_mm_lifts_arches_and_lowers_without_stopping(profile, cycl
     assert abs(cols["progress"][-1] - 1.0) < 1e-9
 
 
+def test_jump_s_and_v_columns_are_the_tcps_arc_length_and_speed_through_the_arch():
+    """With a tool that turns: s counts on through lift, corners, traverse and descent."""
+    traj, cols = run("TOOL 1 = (20, 30, -10, 5)\nTOOL 1\nSTART (300, -150, 10, 0)\n"
+                     "JUMP (200, 250, 10, 40) LIMZ 110 ARCH 30, 30\n", 0.0005)
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    ds = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
+    assert np.abs(cols["s"] - np.concatenate([[0], np.cumsum(ds)])).max() < 1e-3   # of 619 mm
+    v = ds / 0.0005
+    assert np.abs((cols["v"][1:] + cols["v"][:-1]) / 2 - v).max() < 1e-5 * v.max()
+
+
 def test_jump_default_limz_is_the_top_of_the_j3_stroke_and_default_arch_is_quiet():
     traj, cols = run("START (300, -50, 20, 0)\nJUMP (250, 100, 0, 30)\n")
     assert abs(cols["z"].max() - ROBOT.joint_max[2]) < 1e-6
