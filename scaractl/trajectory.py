@@ -252,6 +252,11 @@ class _Builder:
             return target
         if move.kind == "JUMP":
             return self.add_jump(index, move, q, pieces)
+        if move.kind == "JUMP3":
+            if move.hand and move.hand != hand:
+                raise _error(move, f"JUMP3 cannot change the elbow from {hand} to {move.hand}",
+                             "a Cartesian move keeps the hand; change it with a MOVJ or JUMP")
+            return self.add_jump3(index, move, q, pieces)
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
                          "a Cartesian move keeps the hand; change it with a MOVJ")
@@ -330,8 +335,8 @@ class _Builder:
             if not (zone > 0 and (a.move != b.move or arch is not None) and a.curve is not None
                     and b.curve is not None):
                 continue
-            where = (f"the {'lift' if a.jump == 'lift' else 'descent'} corner of the JUMP at "
-                     f"line {move.line}" if arch is not None else
+            where = (f"the {'lift' if a.jump == 'lift' else 'descent'} corner of the "
+                     f"{move.kind} at line {move.line}" if arch is not None else
                      f"the corner after line {move.line}")
             what = "ARCH" if arch is not None else "ZONE"
             if a.cartesian != b.cartesian:
@@ -346,8 +351,8 @@ class _Builder:
                     self.note(move, "exact-stop", f"exact stop at {where}: the path turns back "
                               f"({math.degrees(turn):.1f} deg), {what} {zone:g} mm not applied")
                 continue
-            if arch is not None:      # ARCH is along z: mm of j3 on the lift and the descent
-                per_mm = 1.0 / self.robot.joint_scale[2]
+            if arch is not None and not a.cartesian:   # ARCH is along z: mm of j3 on the
+                per_mm = 1.0 / self.robot.joint_scale[2]   # lift and the descent
             else:
                 per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
             if per_mm == 0.0:
@@ -392,23 +397,9 @@ class _Builder:
         robot, tool = self.robot, move.tool
         hand = hand_of(q)
         target = self.joints_of(move.target, move.hand or hand, q[0], move)
-        start_z = float(forward(robot, q, tool)[2])
-        end_z = float(forward(robot, target, tool)[2])
         top = move.limz
-        for what, z in (("start", start_z), ("target", end_z)):
-            if top < z - 1e-9:
-                raise _error(move, f"JUMP's LIMZ {top:g} mm is below its {what}'s z = {z:.3f} "
-                             "mm", "LIMZ is the height the JUMP lifts the tool to: at least the "
-                             "z of where it starts and of its target")
-        rise, fall = max(top - start_z, 0.0), max(top - end_z, 0.0)
-        arches = []
-        for given, room, part in zip(move.arch, (rise, fall), ("lift", "descent")):
-            if given is not None and given > room + 1e-9:
-                raise _error(move, f"ARCH {given:g} mm is longer than the JUMP's {part} "
-                             f"({room:.3f} mm, from z = {top - room:.3f} to LIMZ {top:g} mm)",
-                             "ARCH a, b are heights below LIMZ: at most the lift and the descent")
-            arches.append((min(given, room), True) if given is not None
-                          else (min(DEFAULT_ARCH, room), False))
+        arches = _arches(move, float(forward(robot, q, tool)[2]),
+                         float(forward(robot, target, tool)[2]))
         j3_top = top - tool[2] - robot.z_offset
         up, down = q.copy(), target.copy()
         up[2] = down[2] = j3_top
@@ -425,6 +416,40 @@ class _Builder:
             pieces.append(piece)
             s, joined = s + piece.length, True
         return target
+
+    def add_jump3(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+        """A JUMP3: the JUMP's lift, traverse and descent as straight lines of the TCP (a
+        MOVL each, the tool yaw turning on the traverse), their corners rounded by Cartesian
+        corner paths ARCH mm long on the lift and the descent."""
+        robot, tool = self.robot, move.tool
+        hand = hand_of(q)
+        here = forward(robot, q, tool)
+        p = move.target
+        there = forward(robot, np.asarray(p.values), tool) if p.is_joint else np.asarray(p.values)
+        if not p.is_joint:
+            self.joints_of(p, hand, q[0], move)       # out of reach: named at the target
+        top = move.limz
+        arches = _arches(move, float(here[2]), float(there[2]))
+        up, down = np.append(here[:3], here[3]), np.append(there[:3], there[3])
+        up[2] = down[2] = top
+        parts = (("lift", here, up, here[3], here[3], arches[0]),
+                 ("traverse", up, down, here[3], there[3], arches[1]),
+                 ("descent", down, there, there[3], there[3], None))
+        if math.dist(up[:3], down[:3]) < 1e-9 and abs(there[3] - here[3]) > 1e-9:
+            raise _error(move, "JUMP3 does not move the tool at LIMZ, only turns it",
+                         "turn the tool in place with JUMP or MOVJ")
+        s, joined, j1 = 0.0, False, q[0]
+        for part, a, b, phi0, phi1, arch in parts:
+            if math.dist(a[:3], b[:3]) < 1e-9:
+                continue
+            piece = PathPiece(LINE, index, Line(a[:3], b[:3]), phi0, phi1, s_offset=s,
+                              hand=hand, j1_start=j1, tool=tool, jump=part, arch=arch,
+                              joined=joined)
+            q = self.check_piece(piece, move)
+            j1 = q[0]
+            pieces.append(piece)
+            s, joined = s + piece.length, True
+        return q
 
     def joint_length_per_mm(self, piece: PathPiece) -> float:
         """A joint move's length in scaled joint space per mm of its TCP chord (0 if the TCP
@@ -460,7 +485,8 @@ class _Builder:
         nslope = (b.phi1 - b.phi0) / b.length
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
         piece = PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
-                          hand=a.hand, tool=a.tool, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
+                          hand=a.hand, tool=a.tool, jump=a.jump, joined=a.move == b.move,
+                          phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
                                                             curve.length), corner=True)
         self.check_piece(piece, move)
         return piece
@@ -580,6 +606,28 @@ class _Builder:
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
             caps[k] = cap
         return caps
+
+
+def _arches(move: Move, start_z: float, end_z: float) -> list[tuple[float, bool]]:
+    """A JUMP's two arches (ARCH a on its lift, b on its descent [mm]; whether given) after
+    the checks of its LIMZ against the z where it starts and ends (``start_z``, ``end_z``
+    [mm]) and of its ARCH against its lift and descent."""
+    top, kind = move.limz, move.kind
+    for what, z in (("start", start_z), ("target", end_z)):
+        if top < z - 1e-9:
+            raise _error(move, f"{kind}'s LIMZ {top:g} mm is below its {what}'s z = {z:.3f} "
+                         "mm", f"LIMZ is the height the {kind} lifts the tool to: at least the "
+                         "z of where it starts and of its target")
+    arches = []
+    for given, room, part in zip(move.arch, (max(top - start_z, 0.0), max(top - end_z, 0.0)),
+                                 ("lift", "descent")):
+        if given is not None and given > room + 1e-9:
+            raise _error(move, f"ARCH {given:g} mm is longer than the {kind}'s {part} "
+                         f"({room:.3f} mm, from z = {top - room:.3f} to LIMZ {top:g} mm)",
+                         "ARCH a, b are heights below LIMZ: at most the lift and the descent")
+        arches.append((min(given, room), True) if given is not None
+                      else (min(DEFAULT_ARCH, room), False))
+    return arches
 
 
 def _room(a: PathPiece, b: PathPiece, head: float, want: float, arch: bool):

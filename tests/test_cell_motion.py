@@ -129,6 +129,25 @@ def test_jump_with_tool_changes_the_hand_like_movj():
     assert abs(cols["z"].max() - 110) < 1e-9
 
 
+@pytest.mark.parametrize("profile", ["quintic", "scurve"])
+def test_jump3_lifts_traverses_and_lowers_on_straight_lines_of_the_tcp(profile):
+    traj, cols = run("SPEED 300\nACCEL 3000\nDECEL 3000\nSTART (300, -50, 20, 0)\n"
+                     "JUMP3 (300, 50, 30, 20) LIMZ 100 ARCH 10, 15\n", 0.001, profile)
+    assert {p.move for p in traj.pieces} == {0} and all(p.cartesian for p in traj.pieces)
+    x, y, z = cols["x"], cols["y"], cols["z"]
+    assert np.abs(x - 300).max() < 1e-9            # all in the vertical plane x = 300
+    assert abs(z.max() - 100) < 1e-9
+    lifting = z < 90 - 1e-6                        # below the arch: straight up or down
+    start, end = lifting & (cols["t"] < traj.duration / 2), lifting & (cols["t"] > traj.duration / 2)
+    assert np.abs(y[start] + 50).max() < 1e-9 and np.abs(y[(z < 85 - 1e-6) & end] - 50).max() < 1e-9
+    moving = (np.abs(y + 50) > 1e-6) & (np.abs(y - 50) > 1e-6)
+    assert z[moving].min() >= 85 - 1e-6            # the arch: 10 mm below LIMZ, 15 mm below it
+    assert cols["v"][1:-1].min() > 0.0             # never at rest in between
+    ratios = stream_ratios(traj, cols, ROBOT)
+    assert max(ratios.values()) <= SLACK, ratios
+    assert np.abs(poses(cols)[-1] - [300, 50, 30, 20]).max() < 1e-9
+
+
 # -- pallets ------------------------------------------------------------------------------------
 
 PALLET = """P1 = (200, -60, 10, 0)
@@ -344,6 +363,8 @@ COMPILE_ERRORS = [
     ("JUMP (300, 50, 20, 0) ARCH -5, 10", 1, 28, "ARCH must be >= 0 mm, got -5"),
     ("ARCH 5, 10 s", 1, 9, "ARCH is a length"),
     ("JUMP (300, 50, 20, 0) V=30", 1, 23, "V= does not apply to JUMP"),
+    ("JUMP3 (300, 50, 20, 0) VJ=30%", 1, 24, "VJ= applies to MOVJ only, not JUMP3"),
+    ("JUMP3 (300, 50, 20, 0) LIMZ 151", 1, 29, "LIMZ 151 mm is out of the j3 stroke"),
     ("JUMP (300, 50, 20, 0) LIMZ 90 LIMZ 80", 1, 31, "option LIMZ= is given twice"),
     ("PALLET p, (200, 0, 0, 0), (250, 0, 0, 0), (300, 0, 0, 0), 3, 4", 1, 1, "PALLET p: its corners P1 (200, 0, 0), P2 (250, 0, 0) and P3 (300, 0, 0) lie in a line"),
     ("PALLET p, (200, 0, 0, 0), (200, 0, 0, 0), (200, 50, 0, 0), 3, 4", 1, 1, "lie in a line"),
@@ -385,6 +406,9 @@ PLAN_ERRORS = [
     ("START (300, 0, 60, 0)\nJUMP (300, 50, 20, 0) LIMZ 80 ARCH 30, 10", 2, 1, "ARCH 30 mm is longer than the JUMP's lift (20.000 mm"),
     ("START (300, 0, 60, 0)\nJUMP (300, 50, 20, 0) LIMZ 80 ARCH 10, 61", 2, 1, "ARCH 61 mm is longer than the JUMP's descent (60.000 mm"),
     ("START (300, 0, 60, 0)\nJUMP (450, 50, 20, 0)", 2, 6, "out of reach"),
+    ("START (300, 0, 60, 0)\nJUMP3 (300, 50, 70, 0) LIMZ 65", 2, 1, "JUMP3's LIMZ 65 mm is below its target's z"),
+    ("START (300, 0, 60, 0)\nJUMP3 (300, 0, 20, 30)", 2, 1, "JUMP3 does not move the tool at LIMZ, only turns it"),
+    ("START (300, 0, 60, 0)\nMOVJ (300, 10, 60, 0)\nHAND righty\nJUMP3 (300, 50, 20, 0)", 4, 1, "JUMP3 cannot change the elbow from lefty to righty"),
 ]
 
 

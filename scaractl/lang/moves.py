@@ -13,7 +13,7 @@ from scaractl.errors import Span
 
 PROFILES = ("quintic", "trapezoid", "scurve")
 HANDS = ("lefty", "righty")
-CARTESIAN_KINDS = ("MOVL", "MOVC", "SPLINE")
+CARTESIAN_KINDS = ("MOVL", "MOVC", "SPLINE", "JUMP3")
 
 
 @dataclass(frozen=True)
@@ -34,11 +34,11 @@ class Pose:
 class Move:
     """One motion statement with everything it needs resolved.
 
-    ``targets``: MOVJ / MOVL / JUMP one pose; MOVC (via, end); SPLINE the points passed;
+    ``targets``: MOVJ / MOVL / JUMP / JUMP3 one pose; MOVC (via, end); SPLINE the points passed;
     WAIT none. Cartesian targets are the TCP's of ``tool``, in the base frame.
     """
 
-    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | JUMP | WAIT
+    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | JUMP | JUMP3 | WAIT
     targets: tuple[Pose, ...]
     feed: float                     # Cartesian feed [mm/s]
     feed_is_modal: bool             # no V= of its own: follows SPEED v AT t

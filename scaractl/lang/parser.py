@@ -23,13 +23,13 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
               "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS",
-              *("JUMP", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
+              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
 KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE", "IN"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
-MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP")
+MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP", "JUMP3")
 
 
 @functools.lru_cache(maxsize=1)
@@ -262,7 +262,7 @@ class _Builder(Transformer):
     @v_args(meta=True)
     def jump(self, meta, children):
         keyword, target, *rest = children
-        return ast.Motion("JUMP", (target,), tuple(rest), self._span(meta))
+        return ast.Motion(str(keyword).upper(), (target,), tuple(rest), self._span(meta))
 
     @v_args(meta=True)
     def limz_clause(self, meta, children):
@@ -448,6 +448,7 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
 #: How the SCARA cell's statements are written, for their syntax errors.
 CELL_FORMS = {
     "JUMP": "JUMP target [LIMZ z] [ARCH a, b] [VJ=..] [ZONE=..]",
+    "JUMP3": "JUMP3 target [LIMZ z] [ARCH a, b] [V=..] [ACC=..] [DEC=..] [ZONE=..]",
     "LIMZ": "LIMZ z (the JUMPs' height, mm)",
     "ARCH": "ARCH a, b (mm below LIMZ where the traverse starts and ends)",
     "PALLET": "PALLET name, P1, P2, P3, rows, columns",
@@ -466,13 +467,14 @@ def _cell_syntax(line: str, statement: str | None, tok: Token, col: int,
     if re.search(r"(?i)\bPALLET\s*\(\s*[A-Za-z_]\w*\s*$", before) and tok.type == "RPAR":
         return Diagnostic("PALLET(name, ...) needs a point number, or a row and a column", span,
                           "as in PALLET(tray, 5) or PALLET(tray, 2, 3)")
-    if re.search(r"(?i)\bLIMZ\s*$", before) and statement == "JUMP":
+    if re.search(r"(?i)\bLIMZ\s*$", before) and statement in ("JUMP", "JUMP3"):
         return Diagnostic("missing value after LIMZ", span, "as in JUMP P1 LIMZ 80")
     if re.search(r"(?i)\bARCH\s+[^,]+$", before) and tok.type == "_NL":
         return Diagnostic("ARCH needs two values: ARCH a, b", span, CELL_FORMS["ARCH"])
-    if statement not in CELL_FORMS or statement == "JUMP" and tok.type != "_NL":
+    jump = statement in ("JUMP", "JUMP3")
+    if statement not in CELL_FORMS or jump and tok.type != "_NL":
         return None
-    if statement == "JUMP" and not re.search(r"(?i)^\s*JUMP\s*$", before):
+    if jump and not re.search(r"(?i)^\s*JUMP3?\s*$", before):
         return None                    # after the target: the usual messages
     what = "missing argument" if tok.type == "_NL" else f"unexpected {_describe(tok)}"
     return Diagnostic(f"{what}: {statement} is written {CELL_FORMS[statement]}", span)

@@ -205,7 +205,7 @@ class Resolver:
         targets = gather(*((lambda t=t: pose(t)) for t in st.targets),
                          *((lambda o=o: option(o)) for o in st.options))[:len(st.targets)]
         jump = {}
-        if st.kind == "JUMP":
+        if st.kind in ("JUMP", "JUMP3"):
             jump = {"limz": self.limz(settings.get("limz", modal.limz), st.span),
                     "arch": settings.get("arch", modal.arch)}
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
