@@ -307,8 +307,8 @@ def random_program(rng):
         if rng.random() < 0.5:
             phi = rng.uniform(-30, 30)
         zone = round(rng.uniform(0, 20), 2) if rng.random() < 0.7 else 0.0
-        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT", "JUMP"],
-                          p=[.3, .22, .18, .15, .05, .1])
+        kind = rng.choice(["MOVL", "MOVC", "SPLINE", "MOVJ", "WAIT", "JUMP", "JUMP3"],
+                          p=[.3, .22, .18, .15, .05, .06, .04])
         fmt = lambda p, a=phi: f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}, {a:.3f})"
         if kind == "WAIT":
             lines.append(f"WAIT {rng.uniform(0, 0.2):.3f}")
@@ -324,10 +324,10 @@ def random_program(rng):
         elif kind == "SPLINE":
             mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
             lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
-        elif kind == "JUMP":      # to the top of the stroke (at least 30 mm up and down)
+        elif kind in ("JUMP", "JUMP3"):   # to the top of the stroke (>= 30 mm up and down)
             arch = (f" ARCH {rng.uniform(0, 30):.2f}, {rng.uniform(0, 30):.2f}"
                     if rng.random() < 0.5 else "")
-            lines.append(f"JUMP {fmt(end)}{arch}{opts}")
+            lines.append(f"{kind} {fmt(end)}{arch}{opts}")
         else:
             lines.append(f"{kind} {fmt(end)}{opts}")
         corners[len(lines)] = (end, zone)
@@ -364,7 +364,8 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
             assert off_path(traj, cols) < 1e-9, text
             pieces = traj.pieces
             for k, piece in enumerate(pieces):
-                if piece.kind != SPLINE or len(piece.curve.points) != 2 or k + 1 == len(pieces):
+                if (piece.kind != SPLINE or len(piece.curve.points) != 2 or k + 1 == len(pieces)
+                        or piece.joined):          # (a JUMP3's arch: not the move's corner)
                     continue
                 corner, zone = corners[traj.program.moves[piece.move].line]
                 path = piece.curve.point(np.linspace(0, piece.length, 101))
