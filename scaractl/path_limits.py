@@ -150,7 +150,7 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     s = np.concatenate(grids)
     xyz, r1, r2 = np.empty((3, total)), np.empty((3, total)), np.zeros((3, total))
     yaw = np.empty(total)
-    uneven, tooled = [], []
+    uneven, tooled, heading = [], False, np.zeros(total)
     for k, p in enumerate(pieces):
         lo, hi = bounds[k], bounds[k + 1]
         sk = s[lo:hi]
@@ -165,7 +165,8 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
                 uneven.append(k)
         yaw[lo:hi] = p.phi_rate(sk)
         if any(p.tool):
-            tooled.append(k)
+            tooled = True
+            heading[lo:hi] = p.phi(sk) - p.tool[3]       # the flange's yaw under the TCP
     h = np.diff(s, append=0.0)
     h[bounds[1:] - 1] = h[bounds[1:] - 2]
     first, last = np.zeros(total, bool), np.zeros(total, bool)
@@ -182,16 +183,9 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
     hand = np.array([HAND_SIGN[p.hand] for p in pieces])[owner]
     fx, fy, tx, ty = xyz[0], xyz[1], r1[0], r1[1]
     if tooled:      # the path is the TCP's: the joints follow the flange under it (TOOL)
-        fx, fy, tx, ty = fx.copy(), fy.copy(), tx.copy(), ty.copy()
-        for k in tooled:
-            lo, hi = bounds[k], bounds[k + 1]
-            p = pieces[k]
-            ox, oy = tool_offset(p.tool, p.phi(s[lo:hi]) - p.tool[3])
-            turn = np.radians(yaw[lo:hi])
-            fx[lo:hi] -= ox
-            fy[lo:hi] -= oy
-            tx[lo:hi] += oy * turn
-            ty[lo:hi] -= ox * turn
+        ox, oy = tool_offset(np.array([p.tool for p in pieces], dtype=float)[owner], heading)
+        turn = np.radians(yaw)
+        fx, fy, tx, ty = fx - ox, fy - oy, tx + oy * turn, ty - ox * turn
     ik = planar_inverse(robot, fx, fy, hand)
     w1, w2 = planar_rates(robot, ik, fx, fy, tx, ty)       # [deg/mm]
     q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
