@@ -263,7 +263,7 @@ class _Builder:
         inner, outer = robot.reach
         for p in move.targets:          # a target out of reach is named before its path is built
             if not p.is_joint and not inner - 1e-9 <= math.hypot(
-                    *flange_of(p.values, tool)[:2]) <= outer + 1e-9:
+                    *(flange_of(p.values, tool) if any(tool) else p.values)[:2]) <= outer + 1e-9:
                 self.joints_of(p, hand, q[0], move)
         here = forward(robot, q, tool)
         poses = [forward(robot, np.asarray(p.values), tool) if p.is_joint

@@ -37,7 +37,11 @@ def planar_forward(robot: Robot, j1, j2) -> tuple[np.ndarray, np.ndarray]:
 
 def has_tool(tool) -> bool:
     """Whether ``tool`` (None, a 4-vector, or rows of them) moves the TCP off the flange."""
-    return tool is not None and bool(np.any(np.asarray(tool, dtype=float)))
+    if tool is None:
+        return False
+    if type(tool) is tuple:              # a move's tool: the usual case, without numpy
+        return any(tool)
+    return bool(np.any(np.asarray(tool, dtype=float)))
 
 
 def tool_offset(tool, yaw) -> tuple[np.ndarray, np.ndarray]:
