@@ -29,7 +29,7 @@ import numpy as np
 
 from scaractl.geometry import Line, PolyCurve, Spline
 from scaractl.kinematics.robot import JOINTS, Robot
-from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates
+from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, tool_offset
 
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
@@ -175,6 +175,13 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
             if isinstance(p.curve, Spline) and not p.corner:
                 uneven.append(k)
     yaw = _yaw_rates(pieces, owner, s)
+    tooled = any(any(p.tool) for p in pieces)
+    if tooled:                                       # the flange's yaw under the TCP
+        heading = np.zeros(total)
+        for k, p in enumerate(pieces):
+            if any(p.tool):
+                lo, hi = bounds[k], bounds[k + 1]
+                heading[lo:hi] = p.phi(s[lo:hi]) - p.tool[3]
     h = np.diff(s, append=0.0)
     h[bounds[1:] - 1] = h[bounds[1:] - 2]
     first, last = np.zeros(total, bool), np.zeros(total, bool)
@@ -189,8 +196,13 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
 
     r3 = differences(r2)
     hand = np.array([HAND_SIGN[p.hand] for p in pieces])[owner]
-    ik = planar_inverse(robot, xyz[0], xyz[1], hand)
-    w1, w2 = planar_rates(robot, ik, xyz[0], xyz[1], r1[0], r1[1])       # [deg/mm]
+    fx, fy, tx, ty = xyz[0], xyz[1], r1[0], r1[1]
+    if tooled:      # the path is the TCP's: the joints follow the flange under it (TOOL)
+        ox, oy = tool_offset(np.array([p.tool for p in pieces], dtype=float)[owner], heading)
+        turn = np.radians(yaw)
+        fx, fy, tx, ty = fx - ox, fy - oy, tx + oy * turn, ty - ox * turn
+    ik = planar_inverse(robot, fx, fy, hand)
+    w1, w2 = planar_rates(robot, ik, fx, fy, tx, ty)       # [deg/mm]
     q1 = np.vstack([w1, w2, r1[2], yaw - w1 - w2])
     q2 = differences(q1)
     q3 = differences(q2)

@@ -48,8 +48,10 @@ def moves_table(program: Program) -> Table:
         if move.kind == "WAIT":
             wait = getattr(move, "wait_input", None)
             feed, target = "", wait.describe() if wait else f"{move.duration:g} s"
-        elif move.kind == "MOVJ":
+        elif move.kind in ("MOVJ", "JUMP"):
             feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
+            if move.kind == "JUMP":
+                target += f"  LIMZ {move.limz:g}"
         else:
             feed = f"{move.feed:g}"
             target = "  ".join(_target_text(p) for p in move.targets)

@@ -16,8 +16,8 @@ from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
 from scaractl.geometry import Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline, corner_paths
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
-from scaractl.kinematics.scara import (HAND_SIGN, forward, hand_of, inverse, planar_inverse,
-                                       reach_error)
+from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, hand_of,
+                                       inverse, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
@@ -30,6 +30,9 @@ from scaractl.planning.section import Limits, SpeedSection
 TANGENT_TOLERANCE = math.radians(0.1)
 #: Corners that turn by more than this are exact stops, whatever the ZONE [rad].
 TURN_BACK = math.radians(179.0)
+#: A JUMP's arch without ARCH: this far below LIMZ on the lift and on the descent [mm] (at
+#: most all of them).
+DEFAULT_ARCH = 30.0
 #: A zone shrunk below this is no zone: the corner is an exact stop [mm].
 NEGLIGIBLE_ZONE = 1e-3
 #: What the notes of a trajectory say (``Diagnostic.code``): a zone shrunk to fit, a corner made
@@ -74,6 +77,11 @@ class PathPiece:
     j1_start: float = 0.0
     phi_coeffs: tuple[float, ...] | None = None
     corner: bool = False      # a corner path (ZONE), passed through, never started from rest
+    tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # the move's TCP offset
+    jump: str = ""            # a JUMP's part: "lift", "traverse" or "descent"
+    arch: tuple[float, bool] | None = None   # a JUMP's arch at the part's end: ARCH [mm of z]
+                                             # and whether the program gave it
+    joined: bool = False      # continues the piece before it (a JUMP's part after the first)
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -133,10 +141,14 @@ def _error(move: Move, message: str, hint: str | None = None, span: Span | None 
 
 
 def leaves_reach(robot: Robot, move: Move, point) -> str:
-    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], ...)."""
+    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], phi
+    [deg]: the TCP of the move's tool; r is the flange's)."""
     inner, outer = robot.reach
+    flange = flange_of(point, move.tool) if len(point) == 4 else point
     return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
-            f"{math.hypot(point[0], point[1]):.3f} mm, the arm reaches {inner:g}..{outer:g} mm")
+            f"{math.hypot(flange[0], flange[1]):.3f} mm" + (" (of the flange)" if any(move.tool)
+                                                            and len(point) == 4 else "")
+            + f", the arm reaches {inner:g}..{outer:g} mm")
 
 
 def _fmt(values) -> str:
@@ -152,16 +164,20 @@ class _Builder:
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
 
-    def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None) -> np.ndarray:
+    def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None,
+                  tool=None) -> np.ndarray:
+        """The joints of ``pose`` (the TCP's of the move's tool, or of ``tool``)."""
         if pose.is_joint:
             q = np.asarray(pose.values, dtype=float)
         else:
-            q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref)
+            tool = move.tool if move is not None else tool
+            q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref, tool=tool)
             if not ok[0]:
                 inner, outer = self.robot.reach
-                r = math.hypot(*pose.values[:2])
-                message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm, "
-                           f"the arm reaches {inner:g}..{outer:g} mm")
+                r = math.hypot(*flange_of(pose.values, tool)[:2])
+                message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm"
+                           + (" (of the flange)" if tool is not None and any(tool) else "")
+                           + f", the arm reaches {inner:g}..{outer:g} mm")
                 raise ProgramError([Diagnostic(in_context(move, message) if move else message,
                                                pose.span or (move.span if move else None))])
             q = q[0]
@@ -194,12 +210,13 @@ class _Builder:
     def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
         prog, robot = self.program, self.robot
         start_hand = prog.moves[0].hand if prog.moves and prog.moves[0].hand else "lefty"
-        q = self.joints_of(prog.start, start_hand, robot.home[0], None)
+        q = self.joints_of(prog.start, start_hand, robot.home[0], None,
+                           prog.moves[0].tool if prog.moves else None)
         self.start = q
         pieces = self.place(q, deferred=[])
         if pieces is None:          # some move is wrong: again, checking one move at a time
             pieces = self.place(q)
-        pieces = self.blend(pieces)
+        pieces = _jump_offsets(self.blend(pieces))
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
@@ -246,8 +263,9 @@ class _Builder:
                  deferred: list | None = None) -> np.ndarray:
         robot = self.robot
         hand = hand_of(q)
+        tool = move.tool
         if move.kind == "WAIT":
-            pieces.append(PathPiece(JOINT, index, q0=q, dq=np.zeros(4), hand=hand))
+            pieces.append(PathPiece(JOINT, index, q0=q, dq=np.zeros(4), hand=hand, tool=tool))
             return q
         if move.kind == "MOVJ":
             target = self.joints_of(move.target, move.hand or hand, q[0], move)
@@ -255,18 +273,26 @@ class _Builder:
             if max(map(abs, dq.tolist())) > 1e-12:
                 scale = robot.joint_scale
                 pieces.append(PathPiece(JOINT, index, Line(q / scale, target / scale), q0=q, dq=dq,
-                                        hand=hand))
+                                        hand=hand, tool=tool))
             return target
+        if move.kind == "JUMP":
+            return self.add_jump(index, move, q, pieces)
+        if move.kind == "JUMP3":
+            if move.hand and move.hand != hand:
+                raise _error(move, f"JUMP3 cannot change the elbow from {hand} to {move.hand}",
+                             "a Cartesian move keeps the hand; change it with a MOVJ or JUMP")
+            return self.add_jump3(index, move, q, pieces)
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
                          "a Cartesian move keeps the hand; change it with a MOVJ")
         inner, outer = robot.reach
         for p in move.targets:          # a target out of reach is named before its path is built
-            if not p.is_joint and not inner - 1e-9 <= math.hypot(*p.values[:2]) <= outer + 1e-9:
+            if not p.is_joint and not inner - 1e-9 <= math.hypot(
+                    *(flange_of(p.values, tool) if any(tool) else p.values)[:2]) <= outer + 1e-9:
                 self.joints_of(p, hand, q[0], move)
-        here = forward(robot, q)
-        poses = [forward(robot, np.asarray(p.values)) if p.is_joint else np.asarray(p.values)
-                 for p in move.targets]
+        here = forward(robot, q, tool)
+        poses = [forward(robot, np.asarray(p.values), tool) if p.is_joint
+                 else np.asarray(p.values) for p in move.targets]
         try:
             if move.kind == "MOVL":
                 curve = Line(here[:3], poses[0][:3])
@@ -282,9 +308,10 @@ class _Builder:
         except GeometryError as error:
             raise _error(move, str(error)) from None
         piece = PathPiece(LINE if move.kind == "MOVL" else ARC if move.kind == "MOVC" else SPLINE,
-                          index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0])
+                          index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0],
+                          tool=tool)
         n = _check_points(piece) if math.isfinite(piece.length) else 0
-        if deferred is None or not 0 < n <= CHECK_BATCH:
+        if deferred is None or has_tool(tool) or not 0 < n <= CHECK_BATCH:
             q_end = self.check_piece(piece, move)
         else:       # the end of the check's points alone; the rest later, with the others
             q_end = _end_joints(self.robot, piece, min((n - 1) * (piece.length / (n - 1)),
@@ -308,7 +335,7 @@ class _Builder:
             s = np.arange(begin, min(n, begin + CHECK_BATCH)) * (length / (n - 1))
             s[-1] = min(s[-1], length)
             poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
-            q, ok = inverse(self.robot, poses, piece.hand, j1)
+            q, ok = inverse(self.robot, poses, piece.hand, j1, tool=piece.tool)
             if not ok.all():
                 radius = piece.curve.radius if piece.kind == ARC else 0.0
                 raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]),
@@ -338,13 +365,19 @@ class _Builder:
         moves = self.program.moves
         said: dict[int, tuple[str, str]] = {}       # corner -> its note (at most one each)
         zones = {}                                  # corner -> [d, by_length, per_mm]
+        about = {}                                  # corner -> where, ZONE or ARCH, ...
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
             move = moves[a.move]
-            if not (move.zone > 0 and a.move != b.move and a.curve is not None
+            arch = a.arch if a.arch is not None and b.move == a.move else None
+            zone = arch[0] if arch is not None else move.zone
+            if not (zone > 0 and (a.move != b.move or arch is not None) and a.curve is not None
                     and b.curve is not None):
                 continue
-            where = f"the corner after line {move.line}"
+            where = (f"the {'lift' if a.jump == 'lift' else 'descent'} corner of the "
+                     f"{move.kind} at line {move.line}" if arch is not None else
+                     f"the corner after line {move.line}")
+            what = "ARCH" if arch is not None else "ZONE"
             if a.cartesian != b.cartesian:
                 said[k] = "exact-stop", (f"exact stop at {where}: a joint move and a Cartesian "
                                          f"move meet there, ZONE {move.zone:g} mm not applied")
@@ -352,31 +385,37 @@ class _Builder:
             turn = _angle(_end_tangent(a), _start_tangent(b))
             if turn <= TANGENT_TOLERANCE:
                 continue
-            if turn > TURN_BACK:
-                said[k] = "exact-stop", (f"exact stop at {where}: the path turns back "
-                                         f"({math.degrees(turn):.1f} deg), ZONE {move.zone:g} mm "
-                                         "not applied")
+            if turn > TURN_BACK:      # (a JUMP straight up and down: its default arch, quietly)
+                if arch is None or arch[1]:
+                    said[k] = "exact-stop", (f"exact stop at {where}: the path turns back "
+                                             f"({math.degrees(turn):.1f} deg), {what} {zone:g} mm "
+                                             "not applied")
                 continue
-            per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
+            if arch is not None and not a.cartesian:   # ARCH is along z: mm of j3 on the
+                per_mm = 1.0 / self.robot.joint_scale[2]   # lift and the descent
+            else:
+                per_mm = 1.0 if a.cartesian else self.joint_length_per_mm(a)
             if per_mm == 0.0:
                 said[k] = "exact-stop", (f"exact stop at {where}: the tool does not move on the "
                                          f"joint move before it, ZONE {move.zone:g} mm not applied")
                 continue
-            d = min(move.zone * per_mm, a.length / 2, b.length / 2)
-            zones[k] = [d, d < move.zone * per_mm, per_mm]
+            # what the corner before took of a: its zone before any halving (a JUMP's descent
+            # corner may then get less of the traverse than that corner finally left it)
+            head = zones[k - 1][0] if k - 1 in zones else 0.0
+            d, room = _room(a, b, head, zone * per_mm, arch is not None)
+            zones[k] = [d, d < zone * per_mm, per_mm]
+            about[k] = where, what, zone, arch, room
         curves = self.corner_curves(pieces, zones)
         trims = [[0.0, 0.0] for _ in pieces]
         for k, (d, by_length, per_mm) in zones.items():
-            move = moves[pieces[k].move]
-            where = f"the corner after line {move.line}"
+            where, what, zone, arch, room = about[k]
             if k not in curves:
-                said[k] = "exact-stop", (f"exact stop at {where}: ZONE {move.zone:g} mm shrinks "
+                said[k] = "exact-stop", (f"exact stop at {where}: {what} {zone:g} mm shrinks "
                                          "to nothing there (the corner path cannot stay within it)")
                 continue
-            if d < move.zone * per_mm:
-                why = ("half of the shorter move beside it" if by_length
-                       else "the corner path stays within it")
-                said[k] = "zone-reduced", (f"ZONE {move.zone:g} mm reduced to {d / per_mm:.3f} "
+            if d < zone * per_mm and (arch is None or arch[1]):
+                why = room if by_length else "the corner path stays within it"
+                said[k] = "zone-reduced", (f"{what} {zone:g} mm reduced to {d / per_mm:.3f} "
                                            f"mm at {where}: {why}")
             trims[k][1] = trims[k + 1][0] = d
         for k in sorted(said):
@@ -437,10 +476,72 @@ class _Builder:
         on b, and the corner itself."""
         return [*_state(a.curve, a.length - d), *_state(b.curve, d), _state(a.curve, a.length)[0]]
 
+    def add_jump(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+        """A JUMP: lift along z to LIMZ, traverse in joint space (as a MOVJ) at that height,
+        lower to the target, as three joint pieces of one move whose two corners
+        :meth:`blend` rounds into an arch (ARCH a, b: the traverse starts a mm below LIMZ on
+        the lift and ends b mm below it on the descent), so one speed plan runs through."""
+        robot, tool = self.robot, move.tool
+        hand = hand_of(q)
+        target = self.joints_of(move.target, move.hand or hand, q[0], move)
+        top = move.limz
+        arches = _arches(move, float(forward(robot, q, tool)[2]),
+                         float(forward(robot, target, tool)[2]))
+        j3_top = top - tool[2] - robot.z_offset
+        up, down = q.copy(), target.copy()
+        up[2] = down[2] = j3_top
+        scale = robot.joint_scale
+        parts = (("lift", q, up, arches[0]), ("traverse", up, down, arches[1]),
+                 ("descent", down, target, None))
+        s, joined = 0.0, False
+        for part, a, b, arch in parts:
+            dq = b - a
+            if max(map(abs, dq.tolist())) <= 1e-12:
+                continue
+            piece = PathPiece(JOINT, index, Line(a / scale, b / scale), q0=a, dq=dq, hand=hand,
+                              s_offset=s, tool=tool, jump=part, arch=arch, joined=joined)
+            pieces.append(piece)
+            s, joined = s + piece.length, True
+        return target
+
+    def add_jump3(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
+        """A JUMP3: the JUMP's lift, traverse and descent as straight lines of the TCP (a
+        MOVL each, the tool yaw turning on the traverse), their corners rounded by Cartesian
+        corner paths ARCH mm long on the lift and the descent."""
+        robot, tool = self.robot, move.tool
+        hand = hand_of(q)
+        here = forward(robot, q, tool)
+        p = move.target
+        there = forward(robot, np.asarray(p.values), tool) if p.is_joint else np.asarray(p.values)
+        if not p.is_joint:
+            self.joints_of(p, hand, q[0], move)       # out of reach: named at the target
+        top = move.limz
+        arches = _arches(move, float(here[2]), float(there[2]))
+        up, down = np.append(here[:3], here[3]), np.append(there[:3], there[3])
+        up[2] = down[2] = top
+        parts = (("lift", here, up, here[3], here[3], arches[0]),
+                 ("traverse", up, down, here[3], there[3], arches[1]),
+                 ("descent", down, there, there[3], there[3], None))
+        if math.dist(up[:3], down[:3]) < 1e-9 and abs(there[3] - here[3]) > 1e-9:
+            raise _error(move, "JUMP3 does not move the tool at LIMZ, only turns it",
+                         "turn the tool in place with JUMP or MOVJ")
+        s, joined, j1 = 0.0, False, q[0]
+        for part, a, b, phi0, phi1, arch in parts:
+            if math.dist(a[:3], b[:3]) < 1e-9:
+                continue
+            piece = PathPiece(LINE, index, Line(a[:3], b[:3]), phi0, phi1, s_offset=s,
+                              hand=hand, j1_start=j1, tool=tool, jump=part, arch=arch,
+                              joined=joined)
+            q = self.check_piece(piece, move)
+            j1 = q[0]
+            pieces.append(piece)
+            s, joined = s + piece.length, True
+        return q
+
     def joint_length_per_mm(self, piece: PathPiece) -> float:
         """A joint move's length in scaled joint space per mm of its TCP chord (0 if the TCP
         stays where it is: then no zone)."""
-        ends = forward(self.robot, np.stack([piece.q0, piece.q0 + piece.dq]))
+        ends = forward(self.robot, np.stack([piece.q0, piece.q0 + piece.dq]), piece.tool)
         chord = float(np.linalg.norm(ends[1, :3] - ends[0, :3]))
         return piece.length / chord if chord > 1e-9 else 0.0
 
@@ -462,13 +563,14 @@ class _Builder:
         :meth:`check_corners`)."""
         if not a.cartesian:
             return PathPiece(JOINT_CORNER, a.move, curve, s_offset=offset, hand=a.hand,
-                             corner=True)
+                             corner=True, tool=a.tool, jump=a.jump, joined=a.move == b.move)
         slope = (a.phi1 - a.phi0) / a.length
         nslope = (b.phi1 - b.phi0) / b.length
         phi_start, phi_end = trimmed_a.phi1, b.phi0 + nslope * d
         return PathPiece(SPLINE, a.move, curve, phi_start, phi_end, s_offset=offset,
-                         hand=a.hand, phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope,
-                                                           curve.length), corner=True)
+                         hand=a.hand, tool=a.tool, jump=a.jump, joined=a.move == b.move,
+                         phi_coeffs=corner_yaw(phi_start, slope, phi_end, nslope, curve.length),
+                         corner=True)
 
     def check_corners(self, corners: list[PathPiece]) -> None:
         """Reach and joint limits along the corner paths, all at once (:meth:`joints_along`).
@@ -484,7 +586,7 @@ class _Builder:
             else:
                 grid = np.linspace(0.0, p.curve.length, JOINT_CHECK_POINTS)
                 joints = p.curve.point(grid) * robot.joint_scale
-                self.check_limits(joints, forward(robot, joints), moves[p.move])
+                self.check_limits(joints, forward(robot, joints, p.tool), moves[p.move])
 
     def joints_along(self, pieces: list[PathPiece]):
         """The joints at the check points of many pieces at once (Cartesian pieces every
@@ -492,7 +594,8 @@ class _Builder:
         JOINT_CHECK_POINTS): joints (N, 4) (NaN out of reach), each piece's first row and
         the end (``bounds``), and which pieces need a look of their own: a point out of
         reach or beyond a joint limit, or j1 turning by more than 180 deg between two points
-        (:func:`~scaractl.kinematics.scara.inverse` unwraps it there)."""
+        (:func:`~scaractl.kinematics.scara.inverse` unwraps it there), and every Cartesian
+        piece with a tool (whose joints are the flange's: :meth:`check_piece` solves them)."""
         robot = self.robot
         counts = [_check_points(p) if p.cartesian else JOINT_CHECK_POINTS for p in pieces]
         bounds = np.concatenate([[0], np.cumsum(counts)])
@@ -552,6 +655,7 @@ class _Builder:
         np.logical_or.at(bad, owner, beyond)
         inner = owner[1:] == owner[:-1]
         np.logical_or.at(bad, owner[1:][inner], turns[inner])
+        bad |= cartesian & np.array([has_tool(p.tool) for p in pieces])
         return q, bounds, bad
 
     def note(self, move: Move, code: str, message: str) -> None:
@@ -697,6 +801,51 @@ def _state(curve, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return curve.start + s * curve.direction, curve.direction, np.zeros_like(curve.start)
     at = np.array([s])
     return curve.point(at)[0], curve.tangent(at)[0], curve.curvature_vector(at)[0]
+
+
+def _arches(move: Move, start_z: float, end_z: float) -> list[tuple[float, bool]]:
+    """A JUMP's two arches (ARCH a on its lift, b on its descent [mm]; whether given) after
+    the checks of its LIMZ against the z where it starts and ends (``start_z``, ``end_z``
+    [mm]) and of its ARCH against its lift and descent."""
+    top, kind = move.limz, move.kind
+    for what, z in (("start", start_z), ("target", end_z)):
+        if top < z - 1e-9:
+            raise _error(move, f"{kind}'s LIMZ {top:g} mm is below its {what}'s z = {z:.3f} "
+                         "mm", f"LIMZ is the height the {kind} lifts the tool to: at least the "
+                         "z of where it starts and of its target")
+    arches = []
+    for given, room, part in zip(move.arch, (max(top - start_z, 0.0), max(top - end_z, 0.0)),
+                                 ("lift", "descent")):
+        if given is not None and given > room + 1e-9:
+            raise _error(move, f"ARCH {given:g} mm is longer than the {kind}'s {part} "
+                         f"({room:.3f} mm, from z = {top - room:.3f} to LIMZ {top:g} mm)",
+                         "ARCH a, b are heights below LIMZ: at most the lift and the descent")
+        arches.append((min(given, room), True) if given is not None
+                      else (min(DEFAULT_ARCH, room), False))
+    return arches
+
+
+def _room(a: PathPiece, b: PathPiece, head: float, want: float, arch: bool):
+    """How much of its neighbours a corner path between pieces a and b may take (``want`` at
+    most; ``head``: what the corner before a took of it) and what limits it. A ZONE takes
+    at most half of each move; an ARCH all of the lift or the descent, half of the traverse
+    (the other half is its other corner's), what the corner before left of a."""
+    room_a = a.length - head if arch else min(a.length / 2, a.length - head)
+    room_b = b.length if arch and b.jump == "descent" else b.length / 2
+    why = ("what is left of the JUMP's lift or traverse" if arch and room_a <= room_b
+           else "half of the traverse" if arch else "half of the shorter move beside it")
+    return min(want, room_a, room_b), why
+
+
+def _jump_offsets(pieces: list[PathPiece]) -> list[PathPiece]:
+    """The parts of each JUMP (and their corner paths) with ``s_offset`` counted along the
+    path actually run, so the move's progress rises steadily through its arch."""
+    out = list(pieces)
+    for k in range(1, len(out)):
+        p, before = out[k], out[k - 1]
+        if p.joined and before.move == p.move and before.curve is not None:
+            out[k] = replace(p, s_offset=before.s_offset + before.length)
+    return out
 
 
 def _end_tangent(piece: PathPiece) -> np.ndarray:

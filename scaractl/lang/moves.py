@@ -6,13 +6,14 @@ applied, names replaced by their poses. Each move keeps the source span of its s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from scaractl.errors import Span
 
 PROFILES = ("quintic", "trapezoid", "scurve")
 HANDS = ("lefty", "righty")
-CARTESIAN_KINDS = ("MOVL", "MOVC", "SPLINE")
+CARTESIAN_KINDS = ("MOVL", "MOVC", "SPLINE", "JUMP3")
 
 
 @dataclass(frozen=True)
@@ -33,10 +34,11 @@ class Pose:
 class Move:
     """One motion statement with everything it needs resolved.
 
-    ``targets``: MOVJ / MOVL one pose; MOVC (via, end); SPLINE the points passed; WAIT none.
+    ``targets``: MOVJ / MOVL / JUMP / JUMP3 one pose; MOVC (via, end); SPLINE the points passed;
+    WAIT none. Cartesian targets are the TCP's of ``tool``, in the base frame.
     """
 
-    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | WAIT
+    kind: str                       # MOVJ | MOVL | MOVC | SPLINE | JUMP | JUMP3 | WAIT
     targets: tuple[Pose, ...]
     feed: float                     # Cartesian feed [mm/s]
     feed_is_modal: bool             # no V= of its own: follows SPEED v AT t
@@ -54,6 +56,11 @@ class Move:
                                     # ("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")
     triggers: tuple = ()            # DOUT(n, ON, d) along it (scaractl.lang.signals.Trigger)
     wait_input: object = None       # WAIT DIN: its scaractl.lang.signals.InputWait
+    tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # TCP from the flange
+                                    # (x, y, z [mm], phi [deg]); zeros: the flange
+    limz: float = math.nan          # JUMP: the TCP's z at the top of its arch [mm]
+    arch: tuple[float | None, float | None] = (None, None)   # JUMP: ARCH a, b [mm]; None:
+                                    # the default (DEFAULT_ARCH, at most the lift / descent)
 
     @property
     def line(self) -> int:

@@ -23,14 +23,15 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
-              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT")
+              "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT",
+              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
 KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE",
-                                   "DIN", "TIMEOUT"))
+                                   "DIN", "TIMEOUT", "IN"))
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
-MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE")
+MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP", "JUMP3")
 
 
 @functools.lru_cache(maxsize=1)
@@ -275,6 +276,55 @@ class _Builder(Transformer):
 
     include = points = _file
 
+    # -- the SCARA cell: JUMP, pallets, tools and frames ---------------------------------------
+
+    @v_args(meta=True)
+    def jump(self, meta, children):
+        keyword, target, *rest = children
+        return ast.Motion(str(keyword).upper(), (target,), tuple(rest), self._span(meta))
+
+    @v_args(meta=True)
+    def limz_clause(self, meta, children):
+        return ast.Option("LIMZ", children[1], self._span(meta))
+
+    @v_args(meta=True)
+    def arch_clause(self, meta, children):
+        return ast.Option("ARCH", (children[1], children[2]), self._span(meta))
+
+    @v_args(meta=True)
+    def _cell_setting(self, meta, children):
+        keyword, *values = children
+        return ast.CellSetting(str(keyword).upper(), None, tuple(values), self._span(meta))
+
+    limz = arch = _cell_setting
+
+    @v_args(meta=True)
+    def _keyed_setting(self, meta, children):
+        keyword, key, *values = children
+        if isinstance(key, ast.Quantity):
+            text, span = key.text, key.span
+        else:
+            text, span = str(key), self._tspan(key)
+        return ast.CellSetting(str(keyword).upper(), text, tuple(values), self._span(meta), span)
+
+    tool = frame = _keyed_setting
+
+    @v_args(meta=True)
+    def pallet(self, meta, children):
+        _, name, p1, p2, p3, rows, columns = children
+        return ast.Pallet(str(name), (p1, p2, p3), rows, columns, self._span(meta),
+                          self._tspan(name))
+
+    @v_args(meta=True)
+    def pallet_point(self, meta, children):
+        _, name, *args = children
+        return ast.PalletPoint(str(name), tuple(args), self._span(meta), self._tspan(name))
+
+    @v_args(meta=True)
+    def framed(self, meta, children):
+        target, _, name = children
+        return ast.Framed(target, str(name), self._span(meta), self._tspan(name))
+
     def program(self, children):
         return Tree("program", children)
 
@@ -371,6 +421,9 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     span = Span.point(number, col, width)
     inside_point = line[: col - 1].count("(") > line[: col - 1].count(")")
 
+    cell = _cell_syntax(line, statement, tok, col, span)
+    if cell is not None:
+        return cell
     if tok.type == "NAME" and str(tok).lower() in ("inf", "infinity", "nan") and "QUANTITY" in expected:
         return Diagnostic(f"non-finite number {str(tok)!r}", span, "write a finite number")
     if tok.type == "NAME" and _NUMBER_BEFORE.search(line[: col - 1]):
@@ -384,8 +437,10 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     if tok.type == "NAME" and line[tok.end_column - 1:].lstrip().startswith("=") and (
             expected & set(OPTIONS)):
         return Diagnostic(f"unknown option {str(tok)!r} for {statement}", span,
-                          _suggest(str(tok), OPTIONS)
-                          or "options: " + ", ".join(o + "=" for o in OPTIONS))
+                          _suggest(str(tok), OPTIONS) or (
+                              f"{statement} is written {CELL_FORMS[statement]}"
+                              if statement in CELL_FORMS
+                              else "options: " + ", ".join(o + "=" for o in OPTIONS)))
     if tok.type == "_NL":
         if inside_point:
             return Diagnostic("missing ')' to close the point", span)
@@ -411,6 +466,41 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     if tok.type == "COMMA" and "QUANTITY" in expected:
         return Diagnostic("missing value before ','", span)
     return Diagnostic(f"unexpected {_describe(tok)}; expected {_what(expected, statement, inside_point)}", span)
+
+
+#: How the SCARA cell's statements are written, for their syntax errors.
+CELL_FORMS = {
+    "JUMP": "JUMP target [LIMZ z] [ARCH a, b] [VJ=..] [ZONE=..]",
+    "JUMP3": "JUMP3 target [LIMZ z] [ARCH a, b] [V=..] [ACC=..] [DEC=..] [ZONE=..]",
+    "LIMZ": "LIMZ z (the JUMPs' height, mm)",
+    "ARCH": "ARCH a, b (mm below LIMZ where the traverse starts and ends)",
+    "PALLET": "PALLET name, P1, P2, P3, rows, columns",
+    "TOOL": "TOOL n (0: the flange) or TOOL n = (x, y, z, phi)",
+    "FRAME": "FRAME name, FRAME name = (x, y, z, rot) or FRAME BASE",
+}
+
+
+def _cell_syntax(line: str, statement: str | None, tok: Token, col: int,
+                 span: Span) -> Diagnostic | None:
+    """Syntax errors in JUMP, LIMZ, ARCH, PALLET, TOOL, FRAME, ``IN name`` and
+    ``PALLET(name, i)``, named by the form they take; None for other mistakes."""
+    before = line[: col - 1]
+    if re.search(r"(?i)\bIN\s*$", before) and tok.type != "NAME":
+        return Diagnostic("missing frame name after IN", span, "as in MOVL P1 IN fixture")
+    if re.search(r"(?i)\bPALLET\s*\(\s*[A-Za-z_]\w*\s*$", before) and tok.type == "RPAR":
+        return Diagnostic("PALLET(name, ...) needs a point number, or a row and a column", span,
+                          "as in PALLET(tray, 5) or PALLET(tray, 2, 3)")
+    if re.search(r"(?i)\bLIMZ\s*$", before) and statement in ("JUMP", "JUMP3"):
+        return Diagnostic("missing value after LIMZ", span, "as in JUMP P1 LIMZ 80")
+    if re.search(r"(?i)\bARCH\s+[^,]+$", before) and tok.type == "_NL":
+        return Diagnostic("ARCH needs two values: ARCH a, b", span, CELL_FORMS["ARCH"])
+    jump = statement in ("JUMP", "JUMP3")
+    if statement not in CELL_FORMS or jump and tok.type != "_NL":
+        return None
+    if jump and not re.search(r"(?i)^\s*JUMP3?\s*$", before):
+        return None                    # after the target: the usual messages
+    what = "missing argument" if tok.type == "_NL" else f"unexpected {_describe(tok)}"
+    return Diagnostic(f"{what}: {statement} is written {CELL_FORMS[statement]}", span)
 
 
 def _unit_error(line: str, number: int, col: int) -> Diagnostic:
