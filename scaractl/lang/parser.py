@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import difflib
 import functools
+import heapq
 import re
+from collections.abc import Callable
 from dataclasses import replace
 from importlib import resources
 
@@ -18,6 +20,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
+from scaractl.lang.plain import BLANK, read_line as read_plain
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
@@ -44,31 +47,70 @@ def grammar() -> Lark:
 BLOCK_LINES = 2000
 
 
-def parse(text: str, source: Source | None = None) -> ast.ProgramAst:
+def parse(text: str, source: Source | None = None, *, plain: bool = True,
+          progress: Callable[[int, int], None] | None = None) -> ast.ProgramAst:
     """Parse a whole program. Raises :class:`ProgramError` listing every syntax error.
 
     ``source``: the file, when it is not the program's own (an INCLUDEd file): every span
-    names it."""
+    names it. ``plain``: plain move and setting lines read by :mod:`scaractl.lang.plain`
+    (the same AST, faster); ``False`` reads every line with the grammar (the reference the
+    tests and ``scaractl bench`` compare with). ``progress(lines_done, lines)`` is called
+    after each block of lines.
+
+    Python's cycle collector is paused meanwhile, as in :func:`scaractl.lang.compile_program`
+    (the AST's nodes are many young objects that all survive: it would run for nothing, and
+    take two thirds of the time)."""
+    from scaractl.lang import _collector_paused   # the package imports this module
+
     whole = text if text.endswith("\n") else text + "\n"
     lines = whole.split("\n")[:-1]
     statements = []
-    for first in range(0, max(len(lines), 1), BLOCK_LINES):
-        block = "\n".join(lines[first:first + BLOCK_LINES]) + "\n"
-        try:
-            tree = grammar().parse(block, start="program")
-        except UnexpectedInput:
-            raise ProgramError(_syntax_errors(whole, source)) from None
-        statements.extend(_build(tree, first, block, source, first + 1))
+    with _collector_paused():
+        for first in range(0, max(len(lines), 1), BLOCK_LINES):
+            block = lines[first:first + BLOCK_LINES]
+            try:
+                statements.extend(_parse_block(block, first + 1, source, plain))
+            except UnexpectedInput:
+                raise ProgramError(_syntax_errors(whole, source, plain)) from None
+            if progress is not None:
+                progress(first + len(block), len(lines))
     return ast.ProgramAst(tuple(statements))
 
 
-def _syntax_errors(text: str, source: Source | None) -> list[Diagnostic]:
-    """Every line parsed on its own: the diagnostic of each line that fails."""
+def _parse_block(block: list[str], first_line: int, source: Source | None, plain: bool) -> list:
+    """The statements of the lines ``block``, the first of them line ``first_line``: plain
+    lines read by :mod:`scaractl.lang.plain`, the others by the grammar in one parse, each
+    line's spans naming its own line."""
+    if not plain:
+        numbers = range(first_line - 1, first_line + len(block))
+        return _build(block, numbers, source)
+    read = read_plain
+    done, rest, numbers = [], [], [0]
+    for number, line in enumerate(block, start=first_line):
+        statement = read(line, number, source)
+        if statement is None:
+            rest.append(line)
+            numbers.append(number)
+        elif statement is not BLANK:
+            done.append(statement)
+    if not rest:
+        return done
+    parsed = _build(rest, numbers, source)
+    if not done:
+        return parsed
+    return list(heapq.merge(done, parsed, key=lambda statement: statement.span.line))
+
+
+def _syntax_errors(text: str, source: Source | None, plain: bool = True) -> list[Diagnostic]:
+    """Every line parsed on its own: the diagnostic of each line that fails (a plain line
+    does not: the grammar reads it)."""
     diagnostics = []
     lines = text.split("\n")               # as the blocks are split: line numbers agree
     if lines and lines[-1] == "":
         lines.pop()
     for number, line in enumerate(lines, start=1):
+        if plain and read_plain(line, number) is not None:
+            continue
         try:
             grammar().parse(line + "\n", start="line")
         except UnexpectedInput as error:
@@ -78,14 +120,18 @@ def _syntax_errors(text: str, source: Source | None) -> list[Diagnostic]:
     return diagnostics or [Diagnostic("the program cannot be parsed", None)]
 
 
-def _build(tree, offset: int, text: str, source: Source | None, first_line: int) -> list:
+def _build(lines: list[str], numbers, source: Source | None) -> list:
+    """The statements of ``lines``, parsed by the grammar at once; ``numbers[k]``: the line in
+    the file of the k-th of them (1-based). Raises Lark's UnexpectedInput."""
+    text = "\n".join(lines) + "\n"
+    tree = grammar().parse(text, start="program")
     try:
-        return _Builder(offset, text, source).transform(tree).children
+        return _Builder(numbers, text, source).transform(tree).children
     except RecursionError:
         # parentheses, signs or NOTs nested some hundreds deep: find the line
-        for number, line in enumerate(text.split("\n")[:-1], start=first_line):
+        for number, line in zip(numbers[1:], lines):
             try:
-                _Builder(number - 1, line + "\n", source).transform(
+                _Builder((0, number), line + "\n", source).transform(
                     grammar().parse(line + "\n", start="line"))
             except RecursionError:
                 raise ProgramError([Diagnostic(
@@ -95,21 +141,21 @@ def _build(tree, offset: int, text: str, source: Source | None, first_line: int)
 
 
 class _Builder(Transformer):
-    """Lark tree -> AST nodes, shifting lines by ``offset`` for single-line parses; ``text``
-    is what was parsed (a literal's sign is folded into it, as written)."""
+    """Lark tree -> AST nodes; ``numbers[k]``: the line in the file of the k-th line parsed
+    (1-based); ``text`` is what was parsed (a literal's sign is folded into it, as written)."""
 
-    def __init__(self, offset: int, text: str, source: Source | None = None) -> None:
+    def __init__(self, numbers, text: str, source: Source | None = None) -> None:
         super().__init__()
-        self.offset = offset
+        self.numbers = numbers
         self.text = text
         self.source = source
 
     def _span(self, meta) -> Span:
-        return Span(meta.line + self.offset, meta.column, meta.end_line + self.offset,
+        return Span(self.numbers[meta.line], meta.column, self.numbers[meta.end_line],
                     meta.end_column, self.source)
 
     def _tspan(self, tok: Token) -> Span:
-        return Span(tok.line + self.offset, tok.column, tok.end_line + self.offset,
+        return Span(self.numbers[tok.line], tok.column, self.numbers[tok.end_line],
                     tok.end_column, self.source)
 
     # -- expressions ---------------------------------------------------------------------------

@@ -1,0 +1,219 @@
+"""The plain-line reader (scaractl/lang/plain.py) against the grammar: on every line it reads,
+the grammar's AST (spans included); on every program, the same AST or the same errors.
+
+The differential cases are lines generated near the whitelist's edges (units, spacing, case,
+signs, exponents, comments, trailing text, keywords as names, bad numbers); their number
+scales with SCARACTL_PLAIN_FUZZ (a few thousand by default, some seconds).
+"""
+
+import dataclasses
+import os
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from scaractl.errors import ProgramError, Source, Span
+from scaractl.lang import ast
+from scaractl.lang.parser import KEYWORDS, parse
+from scaractl.lang.plain import BLANK, read_line
+
+FUZZ = int(os.environ.get("SCARACTL_PLAIN_FUZZ", "2000"))
+SOURCE = Source("inc.scr", "")
+
+
+def grammar_result(text: str, source=None):
+    """What the grammar alone makes of ``text``: its AST or its diagnostics."""
+    try:
+        return parse(text, source, plain=False)
+    except ProgramError as error:
+        return error.diagnostics
+
+
+def plain_result(text: str, source=None):
+    try:
+        return parse(text, source)
+    except ProgramError as error:
+        return error.diagnostics
+
+
+def spans(node):
+    """Every Span inside an AST node (or a list of diagnostics)."""
+    if isinstance(node, Span):
+        yield node
+    elif dataclasses.is_dataclass(node):
+        for f in dataclasses.fields(node):
+            yield from spans(getattr(node, f.name))
+    elif isinstance(node, (tuple, list)):
+        for item in node:
+            yield from spans(item)
+
+
+def assert_same(text: str, source=None) -> None:
+    ours, reference = plain_result(text, source), grammar_result(text, source)
+    assert ours == reference, text
+    assert type(ours) is type(reference)
+    # the spans' file is no part of their equality: compare it on its own
+    assert [s.source for s in spans(ours)] == [s.source for s in spans(reference)], text
+
+
+# -- lines near the whitelist's edges ---------------------------------------------------------
+# Each part of a line is drawn from forms the reader takes or, with a probability drawn per
+# line (none, some, many), from forms at or beyond the whitelist's edge as well.
+
+CHOICE = st.integers(0, 999)   # one draw a part: few draws make a line quickly
+
+
+def part(clean: list[str], edge: list[str]):
+    any_form = clean + edge
+
+    def draw_part(draw, weird: float) -> str:
+        k = draw(CHOICE)
+        forms = any_form if k < weird * 1000 else clean
+        return forms[k % len(forms)]
+    return draw_part
+
+
+WS = part(["", "", " ", "  ", "\t", " \t"], ["\f", "\r", "\v", "\u00a0", "\n"])
+SIGN = part(["", "", "", "-", "+"], ["- ", "+\t", "--", "-+", "\f-", "\u2212"])
+DIGITS = part(["0", "1", "12", "301", "007", "65535", "1" * 25], ["", "\u0661", "1 2"])
+FRACTION = part(["", "", ".", ".5", ".250", ".000", ".1234567890123"], [".5.", ".e", ",5"])
+EXPONENT = part(["", "", "", "e3", "E-2", "e+07", "e400", "e-400"], ["e", "E+", "e1.5", "e 3"])
+UNIT = part(["", "", "", "mm", " mm", "\tdeg", "MM", "Deg", "mm/s", "mm/s^2", "mm/s^3",
+             "deg/s", "%", " %", "s", "ms", "rad", "  s", "deg/S"],
+            ["m", "mmx", " sin", "mm/", "mm/s^4", "\fmm", "_", "e", "mm2", "%%", "s^2", "°"])
+BAD_NUMBER = ["inf", "nan", "Infinity", "1.2.3", "0x10", ".", "1_000", "P1", "Here", "x", "J",
+              "TO", "(1)", "1 + 2", "2 * 3", "sin(1)", "", "1e5e5", "V"]
+KEYWORD = part(["MOVL", "MOVL", "MOVJ", "movl", "MovJ", "SPEED", "speed", "ZONE", "JSPEED",
+                "ACCEL", "DECEL", "JERK", "CYCLE"],
+               ["MOVC", "SPLINE", "MOVLX", "MOV", "MOVL_", "MOVL2", "START", "WAIT", "HAND",
+                "P1", "V", "J", "HERE", "FOR", *sorted(KEYWORDS)])
+OPTION_NAME = part(["V", "V", "v", "VJ", "vj", "ZONE", "Zone", "ACC", "DEC"],
+                   ["VX", "Z", "ZONEE", "TO", "AT", "SPEED", "J", "P1", "V J", "DOUT", "TRIG",
+                    "V_", "ACCEL"])
+EQUALS = part(["=", "=", " = ", "\t="], ["==", "", ":", "= =", "=\f", "\f="])
+TAIL = part(["", "", "", " ", "; comment", "#c", " # MOVL (1, 2)", ";", "\r", " ; V=3"],
+            ["// x", " x", " + 1", ")", ",", " AT 5", " AT 5 s", " '", "\\", " THEN", "\v"])
+POINT_HEAD = part(["", "", "", "J", "j", "J ", "J\t"], ["J\f", "K", "JJ", "J.", "-J"])
+SEPARATOR = part([",", ",", ",", ", ", " , ", ",\t"], ["\f,", ";", " ", ",,", "."])
+CLOSE = part([")", ")", " )"], ["", "))", ");", ",)"])
+GAP = part([" ", " ", "\t", "  "], ["", "\f", "\v"])
+COUNT = part(["4"], ["1", "2", "3", "5", "6"])
+
+
+def number(draw, weird: float) -> str:
+    k = draw(CHOICE)
+    if k < weird * 250:
+        return SIGN(draw, weird) + BAD_NUMBER[k % len(BAD_NUMBER)]
+    digits = DIGITS(draw, weird)
+    fraction = FRACTION(draw, weird)
+    if k % 6 == 0 and fraction.startswith("."):
+        digits = ""   # .5, or a lone '.'
+    return SIGN(draw, weird) + digits + fraction + EXPONENT(draw, weird) + UNIT(draw, weird)
+
+
+@st.composite
+def lines(draw):
+    weird = draw(st.sampled_from([0.0, 0.0, 0.0, 0.05, 0.05, 0.2, 0.5]))
+    kind = draw(st.integers(0, 9))
+    if kind == 0:   # blank, or a comment alone
+        return WS(draw, weird) + draw(st.sampled_from(["", "; x", "#", "# MOVL (1, 2)", "\r"]))
+    head = WS(draw, weird) + KEYWORD(draw, weird)
+    if kind <= 2:   # a setting, or a keyword with one value
+        return head + GAP(draw, weird) + number(draw, weird) + TAIL(draw, weird)
+    count = int(COUNT(draw, weird))
+    body = number(draw, weird)
+    for _ in range(count - 1):
+        body += WS(draw, weird) + SEPARATOR(draw, weird) + WS(draw, weird) + number(draw, weird)
+    point = POINT_HEAD(draw, weird) + "(" + WS(draw, weird) + body + CLOSE(draw, weird)
+    options = "".join(GAP(draw, weird) + OPTION_NAME(draw, weird) + EQUALS(draw, weird)
+                      + number(draw, weird) for _ in range(draw(st.integers(0, 3))))
+    return head + GAP(draw, weird) + point + options + TAIL(draw, weird)
+
+
+@settings(max_examples=FUZZ, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(lines(), st.integers(1, 4))
+def test_a_line_read_plain_is_the_grammars(line, number):
+    """Every line read here: the grammar reads it, to the same nodes at the same places."""
+    statement = read_line(line, number, SOURCE)
+    if statement is None:
+        return
+    reference = parse("\n" * (number - 1) + line, SOURCE, plain=False).statements
+    assert reference == (() if statement is BLANK else (statement,)), line
+    assert all(s.source is SOURCE for s in spans(statement))
+
+
+@settings(max_examples=max(FUZZ // 5, 50), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(lines(), min_size=1, max_size=8), st.sampled_from([None, SOURCE]))
+def test_a_program_parses_as_with_the_grammar_alone(program, source):
+    """Plain lines among others: the same statements in the same order, or the same errors
+    (message, line, column, hint) on every line."""
+    assert_same("\n".join(program), source)
+
+
+# -- hand cases --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("line", [
+    "MOVL (301.250, -12.500, 50.000, 0.000)",
+    "movj J(0, 90, -45, 0) V=30 ZONE=0.5 ; approach",
+    "  MOVL(1,2,3,4)V=5zone=1#x",
+    "MOVL ( - 1 mm, +2MM, 3.e3, .5deg ) vj = 20% acc=1e3 mm/s^2 dec=-2",
+    "MOVL J\t(1, 2, 3, 4)\r",
+    "SPEED 200 mm/s", "zone 0.5", "JSPEED 50 %", "CYCLE 2 ms ; servo", "ACCEL -1",
+    "", "   ", "; only a comment", "\t# MOVL (1, 2, 3, 4) V=",
+])
+def test_plain_lines_are_read_here(line):
+    statement = read_line(line, 7)
+    assert statement is not None
+    reference = parse("\n" * 6 + line, plain=False).statements
+    assert reference == (() if statement is BLANK else (statement,))
+
+
+@pytest.mark.parametrize("line", [
+    "MOVL P1", "MOVL (1, 2, 3)", "MOVL (1, 2, 3, 4, 5)", "MOVL (1, 2, 3, 4) + P",
+    "MOVL (1, 2, 3, 4) DOUT(1)=1", "MOVL (1, 2, 3, 4) TRIG=5", "MOVL (a, 2, 3, 4)",
+    "MOVL (1, 2, 3, 4) V=v", "MOVL (1, 2, 3, 4) V=-(5)", "MOVL (--1, 2, 3, 4)",
+    "MOVLJ(1, 2, 3, 4)", "MOVL J\f(1, 2, 3, 4)", "MOVL (1, 2, 3, 4) V=5 x",
+    "MOVL (1, 2, 3, 4) // c", "SPEED 5 AT 2", "SPEED5", "SPEED x", "MOVC (1, 2, 3, 4)",
+    "MOVL (1mmx, 2, 3, 4)", "MOVL (inf, 2, 3, 4)", "MOVL (1, 2, 3, 4)\v", "START (1, 2, 3, 4)",
+])
+def test_other_lines_are_left_to_the_grammar(line):
+    assert read_line(line, 1) is None
+
+
+def test_errors_beside_plain_lines_are_the_grammars():
+    text = ("MOVL (1, 2, 3, 4)\nMOVL (1, 2, 3, 4) W=5\n\nMOVL (1, 2, 3 4)\nSPEED 5 mmx\n"
+            "MOVL (1, 2, 3, 4) V=5\n")
+    with pytest.raises(ProgramError) as caught:
+        parse(text)
+    assert [(d.message, d.span.line, d.span.column) for d in caught.value.diagnostics] == [
+        ("unknown option 'W' for MOVL", 2, 19),
+        ("unexpected number '4'; expected ',' or ')'", 4, 15),
+        ("unknown unit 'mmx'", 5, 9)]
+    assert_same(text)
+
+
+def test_a_long_program_parses_as_with_the_grammar_alone():
+    """Blocks of plain and other lines, across block boundaries: the same AST."""
+    body = []
+    for k in range(5000):
+        body.append(f"MOVL ({300 + k % 7:.3f}, {k % 11 - 5:.3f}, 50.000, 0.000)"
+                    + (" V=100" if k % 5 == 0 else ""))
+        if k % 97 == 0:
+            body.append("P = (300, 0, 50, 0)")
+            body.append("MOVL P :Z(40) V=50")
+        if k % 131 == 0:
+            body.append("")
+            body.append("; layer")
+    text = "\n".join(body)
+    program = parse(text)
+    assert program == parse(text, plain=False)
+    assert len(program.statements) == 5000 + 2 * len(range(0, 5000, 97))
+    assert program.statements[-1].span.line == len(body)
+
+
+def test_progress_is_told_after_each_block():
+    seen = []
+    parse("MOVL (1, 2, 3, 4)\n" * 4500, progress=lambda done, total: seen.append((done, total)))
+    assert seen == [(2000, 4500), (4000, 4500), (4500, 4500)]
