@@ -34,6 +34,14 @@ PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 
 #: dispensing raster of short moves (20 mm passes 0.5 mm apart, 90 deg corners at ZONE 2).
 EXTRA = {"arc": 1_178, "blend": 1_178, "raster": 57_500}
 CASES = ("joint", "line", "spline", "arc", "blend", "raster")
+#: Every case ``--case`` takes: the stream cases and the parse-only case (:func:`parse_bench`).
+ALL_CASES = (*CASES, "parse")
+#: The parse case's program: lines per output cycle of the other cases (1e6 cycles, the
+#: default: 100 000 lines), at least PARSE_MIN_LINES; the grammar alone, its baseline, reads
+#: the first PARSE_BASELINE_LINES of them (its cost per line does not depend on the length).
+PARSE_LINES_PER_CYCLE = 0.1
+PARSE_MIN_LINES = 2_000
+PARSE_BASELINE_LINES = 20_000
 #: Cycles of the warm-up run before each measured one.
 WARM_CYCLES = 200_000
 
@@ -86,6 +94,67 @@ def program_text(case: str, segments: int) -> str:
     else:
         raise ValueError(f"unknown bench case {case!r}")
     return "\n".join(head + lines) + "\n"
+
+
+def cam_program_text(lines: int) -> str:
+    """A CAM program of ``lines`` lines, as a path generator writes them: MOVL along a smooth
+    walk, coordinates of 3 decimals; every 20th move with a feed (``V=``), every 50th also a
+    zone, every 10th a comment after it; a comment line every 100 lines, a blank line every
+    500."""
+    out = ["; generated path", "CYCLE 2 ms", "SPEED 100", "ZONE 0.5", "START (290, 0, 50, 0)"]
+    k = 0
+    while len(out) < lines:
+        n = len(out)
+        if n % 500 == 0:
+            out.append("")
+            continue
+        if n % 100 == 0:
+            out.append(f"; pass {n // 100}")
+            continue
+        x, y = _walk(0.01 * k)
+        line = f"MOVL ({x:.3f}, {y:.3f}, {50 + 5 * np.sin(0.002 * k):.3f}, {np.cos(0.001 * k):.3f})"
+        if k % 20 == 0:
+            line += f" V={80 + k % 7 * 10}" + (" ZONE=0.2" if k % 50 == 0 else "")
+        if k % 10 == 5:
+            line += "  ; tool on"
+        out.append(line)
+        k += 1
+    return "\n".join(out[:max(lines, 1)]) + "\n"
+
+
+def parse_bench(lines: int) -> dict:
+    """The parse-only case: ``parse()`` (text -> AST) of :func:`cam_program_text`'s program
+    in lines per second of CPU time, beside the grammar alone (``parse(plain=False)``, the
+    parser before plain lines were read without it) on the first PARSE_BASELINE_LINES lines,
+    in the same run; and the whole compile (parse and expansion to checked moves)."""
+    from scaractl.lang import compile_program
+    from scaractl.lang.parser import parse
+
+    text = cam_program_text(lines)
+    base = "\n".join(text.split("\n")[:min(lines, PARSE_BASELINE_LINES)]) + "\n"
+    warm = cam_program_text(200)
+    parse(warm), parse(warm, plain=False), compile_program(warm)   # grammar, patterns, imports
+    start = time.process_time()
+    ast = parse(text)
+    parse_s = time.process_time() - start
+    start = time.process_time()
+    parse(base, plain=False)
+    base_s = time.process_time() - start
+    start = time.process_time()
+    program = compile_program(text, path="<bench parse>")
+    compile_s = time.process_time() - start
+    base_lines = base.count("\n")
+    return {"name": "parse", "cycles": 0, "segments": len(program.moves), "lines": lines,
+            "statements": len(ast.statements), "parse_s": parse_s,
+            "lines_per_s": lines / parse_s, "ns_per_cycle": None, "ns_per_line": 1e9 * parse_s / lines,
+            "baseline_lines": base_lines, "baseline_grammar_lines_per_s": base_lines / base_s,
+            "vs_grammar": (lines / parse_s) / (base_lines / base_s), "compile_s": compile_s,
+            "expand_us_per_line": 1e6 * max(compile_s - parse_s, 0.0) / lines,
+            "clock": "CPU time of this process (time.process_time)"}
+
+
+def parse_lines_for(cycles: int) -> int:
+    return max(PARSE_MIN_LINES, round(PARSE_LINES_PER_CYCLE * cycles))
 
 
 @dataclass(frozen=True)
@@ -325,11 +394,14 @@ def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 
     for case in cases:
         if progress:
             progress(case)
-        results.append(asdict(run_isolated(case, cycles, write, repeat)))
+        if case == "parse":
+            results.append(parse_bench(parse_lines_for(cycles)))
+        else:
+            results.append(asdict(run_isolated(case, cycles, write, repeat)))
     baseline = ruckig_baseline(min(max(cycles, 50_000), 500_000))
     for r in results:
         r["baseline_ruckig_ns_per_cycle"] = baseline
-        r["vs_ruckig"] = r["ns_per_cycle"] / baseline
+        r["vs_ruckig"] = None if r["ns_per_cycle"] is None else r["ns_per_cycle"] / baseline
     online = online_bench(min(cycles, 200_000)) if include_online else None
     if toppra and progress:
         progress("TOPP-RA")

@@ -25,7 +25,8 @@ from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
-from scaractl.render import bench_table, comparison_tables, moves_table, show, summary_table
+from scaractl.render import (PhaseProgress, bench_table, comparison_tables, moves_table,
+                             parse_bench_table, show, summary_table)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
@@ -198,7 +199,8 @@ def check(program: Path = ProgramArg,
                                     STDIN_NAME if is_dash(program) else str(program))
         out.print_json(json.dumps(report))
         raise typer.Exit(code)
-    prog, result = _checked(program, robot, max_rows)
+    with PhaseProgress(err) as progress:
+        prog, result = _checked(program, robot, max_rows, progress)
     show(out, moves_table(prog))
     kinds = {}
     for m in prog.moves:
@@ -210,12 +212,16 @@ def check(program: Path = ProgramArg,
     print_notes(result.trajectory)
 
 
-def _checked(program: Path, robot: Path | None, max_rows: float):
-    """The checked program and its planned, sampled run (``check``'s work)."""
+def _checked(program: Path, robot: Path | None, max_rows: float,
+             progress: PhaseProgress | None = None):
+    """The checked program and its planned, sampled run (``check``'s work), with a progress
+    bar on long programs when ``progress`` is given."""
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
-    prog = read_program(program, arm)
+    prog = read_program(program, arm, progress)
+    if progress is not None:
+        progress.phase("planning")
     return prog, run_program(prog, arm, max_rows=max_rows)
 
 
@@ -441,12 +447,12 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                       help="Also our durations against TOPP-RA's time optimum "
                                            "on five paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
-    from scaractl.bench import CASES, run_bench, toppra_table
+    from scaractl.bench import ALL_CASES, run_bench, toppra_table
 
-    cases = [c.lower() for c in case] if case else list(CASES)
-    unknown = [c for c in cases if c not in CASES]
+    cases = [c.lower() for c in case] if case else list(ALL_CASES)
+    unknown = [c for c in cases if c not in ALL_CASES]
     if unknown:
-        raise ScaraError(unknown_choice("--case", unknown[0], list(CASES)))
+        raise ScaraError(unknown_choice("--case", unknown[0], list(ALL_CASES)))
     if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
@@ -456,7 +462,10 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     with err.status("benchmarking") as status:
         report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
-    show(out, bench_table(report))
+    if any(c["name"] != "parse" for c in report["cases"]):
+        show(out, bench_table(report))
+    if any(c["name"] == "parse" for c in report["cases"]):
+        show(out, parse_bench_table(report))
     if report.get("online"):
         o = report["online"]
         j = o["realtime_2ms"]

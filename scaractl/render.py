@@ -111,6 +111,8 @@ def bench_table(report: dict) -> Table:
         table.add_column(escape(name), justify="left" if name == "case" else "right",
                          min_width=6 if name == "case" else None)
     for c in report["cases"]:
+        if c["name"] == "parse":
+            continue   # parse_bench_table
         row = [c["name"], str(c["segments"]), f"{c['cycle_s'] * 1e3:.3f}", f"{c['parse_s']:.2f}",
                f"{c['plan_s']:.2f}", f"{c['sample_s']:.2f}", f"{c['ns_per_cycle']:.0f}",
                f"{c['vs_ruckig']:.2f}",
@@ -119,6 +121,27 @@ def bench_table(report: dict) -> Table:
         if written:
             row.insert(6, f"{c['write_s']:.2f}")
         table.add_row(*row)
+    return table
+
+
+def parse_bench_table(report: dict) -> Table:
+    """The parse-only case: lines per second beside the grammar alone, measured in the same run."""
+    table = Table(title="parse: text -> AST of a CAM program (MOVL lines, some options, comments, "
+                        "blank lines)", title_justify="left",
+                  caption="CPU time of the process. baseline, same run: the grammar alone "
+                          "(Lark for every line, parse(plain=False)) on the program's first lines. "
+                          "compile: parse and expansion to checked moves",
+                  caption_justify="left", box=box.SIMPLE_HEAD)
+    names = ["lines", "moves", "parse\n[s]", "lines/s", "baseline\nlines", "baseline\nlines/s",
+             "vs\nbaseline", "compile\n[s]", "expand\n[us/line]"]
+    for name in names:
+        table.add_column(escape(name), justify="right")
+    for c in report["cases"]:
+        if c["name"] == "parse":
+            table.add_row(str(c["lines"]), str(c["segments"]), f"{c['parse_s']:.2f}",
+                          f"{c['lines_per_s']:.0f}", str(c["baseline_lines"]),
+                          f"{c['baseline_grammar_lines_per_s']:.0f}", f"{c['vs_grammar']:.1f}x",
+                          f"{c['compile_s']:.2f}", f"{c['expand_us_per_line']:.1f}")
     return table
 
 
@@ -145,3 +168,50 @@ def summary_table(summary: dict) -> Table:
 
 def _num(value, spec: str = ".4f") -> str:
     return "unbounded" if value is None else format(value, spec)
+
+
+#: A program of this many lines or more gets ``check``'s progress bar (some seconds of work).
+PROGRESS_LINES = 20_000
+
+
+class PhaseProgress:
+    """``check``'s progress bar over a long program's phases: parsing [lines], expanding
+    [statements], then planning (no count). Called as ``compile_program``'s ``progress``; it
+    decides at the first call (parsing, the program's length known) whether to draw: only on
+    a terminal and for programs of ``least`` lines or more. A context manager: the bar is
+    gone when it ends."""
+
+    def __init__(self, console: Console, least: int | None = None) -> None:
+        self.console = console
+        self.least = PROGRESS_LINES if least is None else least
+        self.bar = None
+        self.off = False
+        self.tasks: dict[str, int] = {}
+
+    def __call__(self, phase: str, done: int, total: int | None) -> None:
+        if self.bar is None:
+            if self.off or total is None or total < self.least or not self.console.is_terminal:
+                self.off = True
+                return
+            from rich.progress import Progress
+
+            self.bar = Progress(console=self.console, transient=True)
+            self.bar.start()
+        if phase not in self.tasks:
+            for task in self.tasks.values():   # the phase before is done
+                self.bar.update(task, completed=self.bar.tasks[task].total)
+            self.tasks[phase] = self.bar.add_task(phase, total=total)
+        self.bar.update(self.tasks[phase], completed=done)
+
+    def phase(self, name: str) -> None:
+        """A phase whose length is not known (planning): an indeterminate bar."""
+        if self.bar is not None:
+            self(name, 0, None)
+
+    def __enter__(self) -> "PhaseProgress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None

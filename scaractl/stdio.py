@@ -24,13 +24,13 @@ def is_dash(path: str | Path | None) -> bool:
     return path is not None and str(path) == "-"
 
 
-def read_program(path: str | Path, robot: Robot | None = None) -> Program:
+def read_program(path: str | Path, robot: Robot | None = None, progress=None) -> Program:
     """The program at ``path``, or on standard input for ``-`` (its INCLUDE and POINTS files
-    relative to the working directory)."""
+    relative to the working directory); ``progress``: :func:`scaractl.lang.compile_program`'s."""
     if not is_dash(path):
-        return load_program(path, robot)
+        return load_program(path, robot, progress)
     return program_from_bytes(read_limited(sys.stdin.buffer, "the program from standard input"),
-                              robot, STDIN_NAME, base=Path.cwd())
+                              robot, STDIN_NAME, base=Path.cwd(), progress=progress)
 
 
 @contextlib.contextmanager

@@ -87,3 +87,34 @@ def test_toppra_bounds_our_duration_on_the_line():
     joint = build(compile_program("MOVJ J(10, 80, 20, 0)\nMOVL (300, 0, 50, 0)\n"))
     with pytest.raises(ToppUnsupported, match="Cartesian moves only"):
         toppra_result(joint)
+
+
+def test_parse_case_reads_a_cam_program_beside_the_grammar_alone():
+    from scaractl.bench import cam_program_text, parse_bench
+    from scaractl.lang.plain import read_line
+
+    text = cam_program_text(1200)
+    lines = text.splitlines()
+    assert len(lines) == 1200
+    assert any(" V=" in s for s in lines) and any("ZONE=" in s for s in lines)
+    assert "" in lines and any(s.startswith(";") for s in lines)
+    # all but the START line are plain: the case measures the plain reader
+    assert [s for k, s in enumerate(lines, 1) if read_line(s, k) is None] == [
+        "START (290, 0, 50, 0)"]
+    report = parse_bench(3000)
+    assert report["name"] == "parse" and report["lines"] == 3000 and report["cycles"] == 0
+    assert report["segments"] == len(compile_program(cam_program_text(3000)).moves)
+    assert report["lines_per_s"] > 0 and report["baseline_grammar_lines_per_s"] > 0
+    assert report["baseline_lines"] == 3000 and report["expand_us_per_line"] >= 0
+
+
+def test_cli_bench_parse_case():
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse", "--json"])
+    assert result.exit_code == 0, result.output
+    (case,) = json.loads(result.output)["cases"]
+    assert {"name", "cycles", "segments", "ns_per_cycle", "baseline_ruckig_ns_per_cycle",
+            "lines", "lines_per_s", "baseline_grammar_lines_per_s"} <= case.keys()
+    assert case["lines"] == 2000 and case["ns_per_cycle"] is None and case["vs_ruckig"] is None
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse"])
+    assert result.exit_code == 0, result.output
+    assert "lines/s" in result.output and "grammar alone" in result.output

@@ -104,9 +104,10 @@ def _units(unit: Unit):
 
 
 class Expander:
-    def __init__(self, robot: Robot, main: Unit) -> None:
+    def __init__(self, robot: Robot, main: Unit, progress=None) -> None:
         self.robot = robot
         self.main = main
+        self.progress = progress
         self.resolver = Resolver(robot)
         self.scope = Scope({}, None, self)
         self.display: dict[str, str] = {}            # name as first written
@@ -211,7 +212,9 @@ class Expander:
     def run(self) -> Program:
         self.prepare()
         try:
-            self.body(self.main.body, self.main, self.scope)
+            body = self.main.body
+            self.body(body if self.progress is None else _told(body, self.progress), self.main,
+                      self.scope)
         except _Runaway:
             pass
         if self.found:
@@ -488,7 +491,21 @@ class Expander:
             self.frames.pop()
 
 
-def expand(unit: Unit, robot: Robot) -> Program:
+def expand(unit: Unit, robot: Robot, progress=None) -> Program:
     """Run the program of ``unit`` at compile time. Raises :class:`ProgramError` with every
-    problem found (each once, with how often it recurred)."""
-    return Expander(robot, unit).run()
+    problem found (each once, with how often it recurred). ``progress("expanding", done,
+    total)``: told the top-level statements run, every PROGRESS_STATEMENTS of them."""
+    return Expander(robot, unit, progress).run()
+
+
+#: Top-level statements between two calls of an expansion's ``progress``.
+PROGRESS_STATEMENTS = 2000
+
+
+def _told(body: tuple, progress):
+    """The statements of ``body``, telling ``progress`` how many have been run."""
+    for k, node in enumerate(body):
+        if k % PROGRESS_STATEMENTS == 0:
+            progress("expanding", k, len(body))
+        yield node
+    progress("expanding", len(body), len(body))

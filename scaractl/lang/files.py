@@ -67,21 +67,23 @@ def is_file_path(path) -> bool:
     return path is not None and not str(path).startswith("<") and str(path) != "-"
 
 
-def load_units(text: str, path, base: Path | None) -> Unit:
+def load_units(text: str, path, base: Path | None, progress=None) -> Unit:
     """The program ``text`` (read from ``path``) and every file it names, recursively.
-    Raises :class:`ProgramError` with every problem of every file."""
+    Raises :class:`ProgramError` with every problem of every file. ``progress(phase, done,
+    total)``: told the lines parsed of ``text`` (:func:`scaractl.lang.compile_program`)."""
     loader = _Loader()
     main = SourceFile(str(path) if path is not None else None, text)
-    unit = loader.unit(main, base, ())
+    unit = loader.unit(main, base, (), progress)
     if loader.diagnostics:
         raise ProgramError(loader.diagnostics)
     return unit
 
 
-def _parse_unit(file: SourceFile) -> tuple:
+def _parse_unit(file: SourceFile, progress=None) -> tuple:
     from scaractl.lang.parser import parse   # the parser imports this package's siblings
 
-    return structure(parse(file.text, file.source).statements)
+    told = None if progress is None else (lambda done, total: progress("parsing", done, total))
+    return structure(parse(file.text, file.source, progress=told).statements)
 
 
 class _Loader:
@@ -89,9 +91,10 @@ class _Loader:
         self.diagnostics: list[Diagnostic] = []
         self.cache: dict[str, SourceFile] = {}
 
-    def unit(self, file: SourceFile, base: Path | None, chain: tuple[str, ...]) -> Unit:
+    def unit(self, file: SourceFile, base: Path | None, chain: tuple[str, ...],
+             progress=None) -> Unit:
         try:
-            body = _parse_unit(file)
+            body = _parse_unit(file, progress)
         except (ProgramError, Problem) as error:
             self.diagnostics += error.diagnostics
             return Unit(file, ())
