@@ -138,7 +138,10 @@ class _Compiler:
                                  f"point needs 4 values {form}, got {count}")
             return wrong
         source = self.source
-        parts = [(self.number(v, axis), v, kind, axis) for v, (axis, kind) in zip(node.values, axes)]
+        # a number as written is a number: no check of its type (a CAM program's points are
+        # four of them, and this is most of its expansion)
+        parts = [(self.c_Quantity(v) if type(v) is ast.Quantity else self.number(v, axis), v, kind,
+                  axis) for v, (axis, kind) in zip(node.values, axes)]
 
         def f(env):
             values, found = [], None

@@ -24,7 +24,6 @@ grammar's own ``QUANTITY`` terminal, taken from it.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import re
 
 from scaractl.errors import Source, Span
@@ -42,8 +41,10 @@ _OPTIONS = ("VJ", "V", "ZONE", "ACC", "DEC")
 _SETTINGS = ("JSPEED", "SPEED", "ZONE", "ACCEL", "DECEL", "JERK", "CYCLE")
 
 
-@functools.lru_cache(maxsize=1)
-def _patterns() -> tuple[re.Pattern, re.Pattern, re.Pattern, re.Pattern]:
+_PATTERNS: list[re.Pattern] = []   # made at the first line read (the grammar loaded)
+
+
+def _patterns() -> list[re.Pattern]:
     from scaractl.lang.parser import grammar
 
     number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
@@ -63,21 +64,19 @@ def _patterns() -> tuple[re.Pattern, re.Pattern, re.Pattern, re.Pattern]:
         rf"{_WS}(?P<kw>(?i:{'|'.join(_SETTINGS)})){_WORD_END}{_WS}{signed('0')}{_END}")
     blank = re.compile(_END)
     assert [motion.groupindex[g] for g in ("point", "s0", "s1", "s2", "s3", "opts")] == [
-        _POINT, 4, 7, 10, 13, _OPTS] and one_option.groupindex["s0"] == setting.groupindex["s0"] == 2
-    return motion, one_option, setting, blank
+        _POINT, *_VALUES, _OPTS] and one_option.groupindex["s0"] == setting.groupindex["s0"] == 2
+    _PATTERNS.extend((motion, one_option, setting, blank))
+    return _PATTERNS
 
 
 def read_line(line: str, number: int, source: Source | None = None):
     """The statement of one plain line (``number``: its line in the file), :data:`BLANK` for
     a blank or comment line, ``None`` for a line the grammar must read."""
-    motion, one_option, setting, blank = _patterns()
+    motion, one_option, setting, blank = _PATTERNS or _patterns()
     m = motion.fullmatch(line)
     if m is not None:
         regs, groups = m.regs, m.groups()
-        values = (_quantity(line, number, source, regs, groups, 4),
-                  _quantity(line, number, source, regs, groups, 7),
-                  _quantity(line, number, source, regs, groups, 10),
-                  _quantity(line, number, source, regs, groups, 13))
+        values = _quantities(line, number, source, regs, groups, _VALUES)
         p0, end = regs[_POINT]
         point = (_make_joints if regs[_POINT + 1][0] >= 0 else _make_cartesian)(
             values, _span(number, p0 + 1, number, end + 1, source))
@@ -88,9 +87,9 @@ def read_line(line: str, number: int, source: Source | None = None):
             if o is None:   # pragma: no cover - the whole line matched these options
                 return None
             regs_o = o.regs
-            options.append(ast.Option(
-                o.group(1).upper(), _quantity(line, number, source, regs_o, o.groups(), 2),
-                _span(number, regs_o[1][0] + 1, number, regs_o[0][1] + 1, source)))
+            (value,) = _quantities(line, number, source, regs_o, o.groups(), _ONE)
+            options.append(ast.Option(o.group(1).upper(), value, _span(
+                number, regs_o[1][0] + 1, number, regs_o[0][1] + 1, source)))
             pos = end = regs_o[0][1]
         return _make_motion(groups[0].upper(), (point,), tuple(options),
                             _span(number, regs[1][0] + 1, number, end + 1, source), None)
@@ -99,70 +98,86 @@ def read_line(line: str, number: int, source: Source | None = None):
     m = setting.fullmatch(line)
     if m is not None:
         regs = m.regs
-        return ast.Setting(m.group(1).upper(), _quantity(line, number, source, regs, m.groups(), 2),
+        (value,) = _quantities(line, number, source, regs, m.groups(), _ONE)
+        return ast.Setting(m.group(1).upper(), value,
                            _span(number, regs[1][0] + 1, number, regs[2][1] + 1, source))
     return None
 
 
 # the groups of a match: 1 the keyword or option's name, then the point and its J, then per
 # signed number three groups (its text, its sign, its number's token: 4, 7, 10, 13 in a
-# motion), then the options
-_POINT, _OPTS = 2, 16
+# motion; 2 in an option or a setting), then the options
+_POINT, _VALUES, _OPTS, _ONE = 2, (4, 7, 10, 13), 16, (2,)
 
 
-def _quantity(line: str, number: int, source: Source | None, regs, groups, k: int):
-    """The signed number whose groups start at ``k``, as the grammar's builder makes it: the
-    sign folded into the value and kept in the text as written."""
-    token = groups[k + 1]
-    try:
-        value, unit = float(token), None   # no unit: the token is the number
-    except ValueError:
-        digits, unit = split_quantity(token)
-        value = float(digits)
-    start, end = regs[k]
-    if regs[k + 1][0] >= 0:   # signed
-        if line[start] == "-":
-            value = -value
-        token = line[start:end]
-    span = _span(number, start + 1, number, end + 1, source)
-    return _make_quantity(value, unit, token, span)
+def _quantities(line: str, number: int, source: Source | None, regs, groups, starts) -> tuple:
+    """The signed numbers whose groups start at ``starts``, as the grammar's builder makes
+    them: the sign folded into the value and kept in the text as written."""
+    out = []
+    for k in starts:
+        token = groups[k + 1]
+        try:
+            value, unit = float(token), None   # no unit: the token is the number
+        except ValueError:
+            digits, unit = split_quantity(token)
+            value = float(digits)
+        start, end = regs[k]
+        if regs[k + 1][0] >= 0:   # signed
+            if line[start] == "-":
+                value = -value
+            token = line[start:end]
+        out.append(_make_quantity(value, unit, token,
+                                  _span(number, start + 1, number, end + 1, source)))
+    return tuple(out)
 
 
 # -- nodes made fast ---------------------------------------------------------------------------
-# A frozen dataclass's __init__ sets each field through object.__setattr__, some 0.6 us a
-# node; a plain move line makes a dozen. The nodes of a move (Span, Quantity, the point,
-# Motion) are made by filling a new object's __dict__ instead: the same object (the
-# differential test compares them with the grammar's). Should a class change (its fields,
-# a __post_init__), its own constructor is used.
+# A frozen dataclass's __init__ is a Python call that sets each field through
+# object.__setattr__, some 0.7 us a node; a plain move line makes a dozen. The nodes of a
+# move (Span, Quantity, the point, Motion) are made by setting the same fields on a new
+# object without the call: the same object, as small (its fields stay inline, no __dict__
+# is made), made in half the time; the differential test compares them with the grammar's.
+# Should a class change (its fields, a __post_init__), its own constructor is used.
 
 _new = object.__new__
+_set = object.__setattr__
 
 
 def _fast_span(line, column, end_line, end_column, source):
     span = _new(Span)
-    span.__dict__.update(line=line, column=column, end_line=end_line, end_column=end_column,
-                         source=source)
+    _set(span, "line", line)
+    _set(span, "column", column)
+    _set(span, "end_line", end_line)
+    _set(span, "end_column", end_column)
+    _set(span, "source", source)
     return span
 
 
 def _fast_quantity(value, unit, text, span):
     quantity = _new(ast.Quantity)
-    quantity.__dict__.update(value=value, unit=unit, text=text, span=span)
+    _set(quantity, "value", value)
+    _set(quantity, "unit", unit)
+    _set(quantity, "text", text)
+    _set(quantity, "span", span)
     return quantity
 
 
 def _fast_point(cls):
     def make(values, span):
         point = _new(cls)
-        point.__dict__.update(values=values, span=span)
+        _set(point, "values", values)
+        _set(point, "span", span)
         return point
     return make
 
 
 def _fast_motion(kind, targets, options, span, duration):
     motion = _new(ast.Motion)
-    motion.__dict__.update(kind=kind, targets=targets, options=options, span=span,
-                           duration=duration)
+    _set(motion, "kind", kind)
+    _set(motion, "targets", targets)
+    _set(motion, "options", options)
+    _set(motion, "span", span)
+    _set(motion, "duration", duration)
     return motion
 
 
