@@ -217,3 +217,17 @@ def test_progress_is_told_after_each_block():
     seen = []
     parse("MOVL (1, 2, 3, 4)\n" * 4500, progress=lambda done, total: seen.append((done, total)))
     assert seen == [(2000, 4500), (4000, 4500), (4500, 4500)]
+
+
+def test_a_changed_node_class_is_made_by_its_own_constructor(monkeypatch):
+    """Should the AST's classes change (a field added, as a new move option may add one), the
+    plain reader uses their constructors: the nodes stay the grammar's."""
+    import scaractl.lang.plain as plain
+
+    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets", "options", "span",
+                                                         "duration")) is plain._fast_motion
+    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets")) is ast.Motion
+    monkeypatch.setattr(plain, "_make_motion", ast.Motion)
+    monkeypatch.setattr(plain, "_span", Span)
+    line = "MOVL (1, 2, 3, 4) V=5"
+    assert read_line(line, 1) == parse(line, plain=False).statements[0]

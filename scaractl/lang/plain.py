@@ -91,8 +91,8 @@ def read_line(line: str, number: int, source: Source | None = None):
             options.append(ast.Option(o.group(1).upper(), value, _span(
                 number, regs_o[1][0] + 1, number, regs_o[0][1] + 1, source)))
             pos = end = regs_o[0][1]
-        return _make_motion(groups[0].upper(), (point,), tuple(options),
-                            _span(number, regs[1][0] + 1, number, end + 1, source), None)
+        return _make_motion(kind=groups[0].upper(), targets=(point,), options=tuple(options),
+                            span=_span(number, regs[1][0] + 1, number, end + 1, source))
     if blank.fullmatch(line) is not None:
         return BLANK
     m = setting.fullmatch(line)
@@ -137,7 +137,8 @@ def _quantities(line: str, number: int, source: Source | None, regs, groups, sta
 # move (Span, Quantity, the point, Motion) are made by setting the same fields on a new
 # object without the call: the same object, as small (its fields stay inline, no __dict__
 # is made), made in half the time; the differential test compares them with the grammar's.
-# Should a class change (its fields, a __post_init__), its own constructor is used.
+# Should a class change (its fields, a __post_init__), its own constructor is used (a Motion
+# is made with keywords: a field added with a default takes its default).
 
 _new = object.__new__
 _set = object.__setattr__
@@ -171,13 +172,13 @@ def _fast_point(cls):
     return make
 
 
-def _fast_motion(kind, targets, options, span, duration):
+def _fast_motion(kind, targets, options, span):
     motion = _new(ast.Motion)
     _set(motion, "kind", kind)
     _set(motion, "targets", targets)
     _set(motion, "options", options)
     _set(motion, "span", span)
-    _set(motion, "duration", duration)
+    _set(motion, "duration", None)
     return motion
 
 
