@@ -231,3 +231,11 @@ def test_a_changed_node_class_is_made_by_its_own_constructor(monkeypatch):
     monkeypatch.setattr(plain, "_span", Span)
     line = "MOVL (1, 2, 3, 4) V=5"
     assert read_line(line, 1) == parse(line, plain=False).statements[0]
+
+
+def test_the_patterns_are_made_once_whoever_asks():
+    import scaractl.lang.plain as plain
+
+    first = list(plain._patterns())
+    assert list(plain._patterns()) == first and len(first) == 4
+    assert read_line("MOVL (1, 2, 3, 4)", 1) is not None

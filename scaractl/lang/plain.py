@@ -65,7 +65,7 @@ def _patterns() -> list[re.Pattern]:
     blank = re.compile(_END)
     assert [motion.groupindex[g] for g in ("point", "s0", "s1", "s2", "s3", "opts")] == [
         _POINT, *_VALUES, _OPTS] and one_option.groupindex["s0"] == setting.groupindex["s0"] == 2
-    _PATTERNS.extend((motion, one_option, setting, blank))
+    _PATTERNS[:] = motion, one_option, setting, blank   # twice at once (threads): the same
     return _PATTERNS
 
 
@@ -75,8 +75,8 @@ def read_line(line: str, number: int, source: Source | None = None):
     motion, one_option, setting, blank = _PATTERNS or _patterns()
     m = motion.fullmatch(line)
     if m is not None:
-        regs, groups = m.regs, m.groups()
-        values = _quantities(line, number, source, regs, groups, _VALUES)
+        regs = m.regs
+        values = _quantities(line, number, source, regs, _VALUES)
         p0, end = regs[_POINT]
         point = (_make_joints if regs[_POINT + 1][0] >= 0 else _make_cartesian)(
             values, _span(number, p0 + 1, number, end + 1, source))
@@ -87,18 +87,19 @@ def read_line(line: str, number: int, source: Source | None = None):
             if o is None:   # pragma: no cover - the whole line matched these options
                 return None
             regs_o = o.regs
-            (value,) = _quantities(line, number, source, regs_o, o.groups(), _ONE)
+            (value,) = _quantities(line, number, source, regs_o, _ONE)
             options.append(ast.Option(o.group(1).upper(), value, _span(
                 number, regs_o[1][0] + 1, number, regs_o[0][1] + 1, source)))
             pos = end = regs_o[0][1]
-        return _make_motion(kind=groups[0].upper(), targets=(point,), options=tuple(options),
+        kw0, kw1 = regs[1]
+        return _make_motion(kind=line[kw0:kw1].upper(), targets=(point,), options=tuple(options),
                             span=_span(number, regs[1][0] + 1, number, end + 1, source))
     if blank.fullmatch(line) is not None:
         return BLANK
     m = setting.fullmatch(line)
     if m is not None:
         regs = m.regs
-        (value,) = _quantities(line, number, source, regs, m.groups(), _ONE)
+        (value,) = _quantities(line, number, source, regs, _ONE)
         return ast.Setting(m.group(1).upper(), value,
                            _span(number, regs[1][0] + 1, number, regs[2][1] + 1, source))
     return None
@@ -110,12 +111,14 @@ def read_line(line: str, number: int, source: Source | None = None):
 _POINT, _VALUES, _OPTS, _ONE = 2, (4, 7, 10, 13), 16, (2,)
 
 
-def _quantities(line: str, number: int, source: Source | None, regs, groups, starts) -> tuple:
-    """The signed numbers whose groups start at ``starts``, as the grammar's builder makes
-    them: the sign folded into the value and kept in the text as written."""
+def _quantities(line: str, number: int, source: Source | None, regs, starts) -> tuple:
+    """The signed numbers whose groups start at ``starts`` (``regs``: a match's), as the
+    grammar's builder makes them: the sign folded into the value and kept in the text as
+    written."""
     out = []
     for k in starts:
-        token = groups[k + 1]
+        q0, q1 = regs[k + 2]
+        token = line[q0:q1]
         try:
             value, unit = float(token), None   # no unit: the token is the number
         except ValueError:
