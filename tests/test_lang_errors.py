@@ -82,6 +82,8 @@ CASES = [
     ("MOVL P1 V=30 V=40", 3, 14, "option V= is given twice"),
     ("MOVL P1\nCYCLE 4 ms", 4, 1, "CYCLE must come before the first motion"),
     ("MOVL P1\nSTART HOME", 4, 1, "START must come once, before the first motion"),
+    # a unit is ASCII: the long s (U+017F) is no s, though Unicode folds it to one
+    ("MOVL P1 V=5 mm/\u017f", 3, 13, "unknown unit 'mm/\u017f'"),
 ]
 
 
