@@ -406,8 +406,11 @@ class Sampler:
         starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1], side="left")
         counts = np.diff(np.concatenate([[0], starts, [n]]))
         psec = prof.section[p0:p1 + 1]
-        held = t >= prof.duration         # from the end of motion on: the end pose, at rest
-        tau = np.minimum(t, prof.duration) - np.repeat(breaks[p0:p1 + 1], counts)
+        # from the end of motion on, the end pose at rest: rows at or after it, and the last
+        # row when the end falls within rounding after it (sample_count's rule)
+        end = prof.duration
+        held = t >= end - 1e-9 * max(traj.cycle, end)
+        tau = np.where(held, end, t) - np.repeat(breaks[p0:p1 + 1], counts)
         s, v, a, jerk = evaluate(np.repeat(self._coeffs[:, p0:p1 + 1], counts, axis=1), tau)
         if held[-1]:
             v[held] = a[held] = jerk[held] = 0.0
