@@ -109,13 +109,15 @@ class RatesBatch:
     all: PathRates
     starts: np.ndarray
 
-    def pieces(self) -> list[PathRates]:
-        """Each piece's own rates (views into the batch)."""
+    def ends(self) -> list[PathRates]:
+        """Each piece's rates at its first and last point only (:meth:`PathRates.ends`, for
+        all pieces in one gather)."""
         a = self.all
-        bounds = [*self.starts.tolist(), len(a.s)]
-        return [PathRates(a.s[lo:hi], a.r1[:, lo:hi], a.r2[:, lo:hi], a.r3[:, lo:hi],
-                          a.q1[:, lo:hi], a.q2[:, lo:hi], a.q3[:, lo:hi])
-                for lo, hi in zip(bounds[:-1], bounds[1:])]
+        pick = np.stack([self.starts, np.append(self.starts[1:], len(a.s)) - 1], axis=1).ravel()
+        s, r1, r2, r3, q1, q2, q3 = (x[..., pick] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3))
+        return [PathRates(s[i:i + 2], r1[:, i:i + 2], r2[:, i:i + 2], r3[:, i:i + 2],
+                          q1[:, i:i + 2], q2[:, i:i + 2], q3[:, i:i + 2])
+                for i in range(0, len(pick), 2)]
 
     def singular(self) -> tuple[int, float] | None:
         """The first piece with a singular point (:meth:`PathRates.singular`) and where

@@ -219,7 +219,7 @@ class _Builder:
         pieces = _jump_offsets(self.blend(pieces))
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
-            self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
+            self.rates.update(zip(map(id, run), batch.ends()))
             self.limits.update(self.cartesian_limits(run, batch))
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
@@ -648,14 +648,11 @@ class _Builder:
             j1 = ik.j1 + shift
             q[rows] = np.column_stack([j1, ik.j2, xyz[2] - robot.z_offset, phi - j1 - ik.j2])
             q[rows[reach_error(robot, xyz.T) > 1e-9]] = np.nan
-        bad = np.zeros(len(pieces), bool)
         with np.errstate(invalid="ignore"):
-            beyond = ~((q >= robot.lower - 1e-9) & (q <= robot.upper + 1e-9)).all(axis=1)
-            turns = np.abs(np.diff(q[:, 0])) > 180.0
-        np.logical_or.at(bad, owner, beyond)
-        inner = owner[1:] == owner[:-1]
-        np.logical_or.at(bad, owner[1:][inner], turns[inner])
-        bad |= cartesian & np.array([has_tool(p.tool) for p in pieces])
+            wrong = ~((q >= robot.lower - 1e-9) & (q <= robot.upper + 1e-9)).all(axis=1)
+            wrong[1:] |= (np.abs(np.diff(q[:, 0])) > 180.0) & (owner[1:] == owner[:-1])
+        bad = np.logical_or.reduceat(wrong, bounds[:-1]) if len(pieces) else np.zeros(0, bool)
+        bad |= cartesian & np.array([has_tool(p.tool) for p in pieces], dtype=bool)
         return q, bounds, bad
 
     def note(self, move: Move, code: str, message: str) -> None:
