@@ -84,6 +84,7 @@ CASES = [
     ("MOVL P1\nSTART HOME", 4, 1, "START must come once, before the first motion"),
     # a unit is ASCII: the long s (U+017F) is no s, though Unicode folds it to one
     ("MOVL P1 V=5 mm/\u017f", 3, 13, "unknown unit 'mm/\u017f'"),
+    ("NEXT = 1", 3, 1, "NEXT is a keyword of the language, not a name"),
 ]
 
 

@@ -25,7 +25,7 @@ CASES = [
     ("IF 2 mm < 3 deg\nENDIF", 1, 4, "'<' needs one unit on both sides, got mm and deg"),
     ("X = sin(3 mm)", 1, 9, "sin takes an angle (deg or rad; bare: deg), got mm"),
     ("X = atan2(1)", 1, 5, "atan2 takes two numbers of one unit (y, x), got 1 value"),
-    ("X = min(1 mm, 2 s)", 1, 5, "needs one unit on both sides, got mm and s"),
+    ("X = min(1 mm, 2 s)", 1, 15, "min takes numbers of one unit, got mm and s"),
     ("X = sin(P1)", 3, 9, "the value of sin must be a number, got a Cartesian point 'P1'"),
     ("X = P1 + 1", 3, 5, "'+' cannot take a Cartesian point and a number"),
     ("X = P1 + HOME", 3, 5, "'+' cannot take a Cartesian point and a joint point"),

@@ -355,14 +355,16 @@ class _Compiler:
         if name == "abs":
             (v,) = values
             return lambda env: (lambda a: Number(abs(a.value), a.dim))(v(env))
-        combine = self.operation("=", args[-1], node)   # the unit rules of a comparison
-
         def unified(env):
             got = [v(env) for v in values]
             dim = next((a.dim for a in got if a.dim != u.BARE), u.BARE)
-            for a in got:
+            for a, arg in zip(got, args):
                 if a.dim not in (u.BARE, dim):
-                    combine(Number(0.0, dim), a)      # raises: units differ
+                    raise Problem.at(arg.span, f"{name} takes numbers of one unit, got "
+                                     f"{u.dim_text(dim)} and {u.dim_text(a.dim)} in "
+                                     f"{self.text(node)}",
+                                     "write every argument in the same unit (bare numbers "
+                                     "take the others' unit)")
             return [a.value if a.dim == dim else a.value * u.bare_factor(dim) for a in got], dim
 
         if name == "atan2":

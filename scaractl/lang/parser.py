@@ -470,6 +470,11 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
     cell = _cell_syntax(line, statement, tok, col, span)
     if cell is not None:
         return cell
+    if tok.type == "EQUAL" and statement in KEYWORDS and line[: col - 1].strip().upper() == statement:
+        word = first[0]
+        return Diagnostic(f"{word} is a keyword of the language, not a name: it cannot be given "
+                          "a value", Span.point(number, first[1], len(word)),
+                          f"choose another name (docs/language.md, \"Names\"), e.g. {word.lower()}_1")
     if tok.type == "NAME" and str(tok).lower() in ("inf", "infinity", "nan") and "QUANTITY" in expected:
         return Diagnostic(f"non-finite number {str(tok)!r}", span, "write a finite number")
     if tok.type == "NAME" and _NUMBER_BEFORE.search(line[: col - 1]):
