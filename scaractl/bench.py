@@ -42,6 +42,9 @@ ALL_CASES = (*CASES, "parse")
 PARSE_LINES_PER_CYCLE = 0.1
 PARSE_MIN_LINES = 2_000
 PARSE_BASELINE_LINES = 20_000
+#: Passes of the raster case's field (600 passes 0.5 mm apart, all within reach): longer
+#: rasters go over it again.
+RASTER_PASSES = 600
 #: Cycles of the warm-up run before each measured one.
 WARM_CYCLES = 200_000
 
@@ -80,11 +83,11 @@ def program_text(case: str, segments: int) -> str:
         head = ["CYCLE 2 ms", "ACCEL 500", "DECEL 500", "SPEED 100", "ZONE 2",
                 "START (250, -40, 50, 0)"]
         x, y = 250.0, -40.0
-        for k in range(segments):      # a pass along x, then a step along y, and so on
-            if k % 2 == 0:
+        for k in range(segments):      # a pass along x, then a step along y, and so on; a
+            if k % 2 == 0:             # field of RASTER_PASSES passes, then the next over it
                 x = 270.0 if x == 250.0 else 250.0
             else:
-                y += 0.5
+                y = -40.0 if (k // 2 + 1) % RASTER_PASSES == 0 else y + 0.5
             lines.append(f"MOVL ({x:.3f}, {y:.3f}, 50, 0)")
     elif case == "spline":
         for k in range(segments):

@@ -36,6 +36,18 @@ def test_generated_programs_stream_exactly(case):
     assert np.abs(forward(build(program).robot, q) - p).max() < 1e-9
 
 
+@pytest.mark.parametrize("case", [c for c in CASES if c != "joint"])
+def test_generated_targets_stay_within_reach_at_any_size(case):
+    """Every Cartesian target of the cases' programs lies within the arm's reach, also at
+    1e7 cycles (the raster's passes go over their field again instead of out of reach)."""
+    import re
+
+    text = program_text(case, segments_for(case, 10_000_000))
+    xy = np.array([[float(a), float(b)] for a, b in re.findall(r"\(([-\d.]+), ([-\d.]+),", text)])
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    assert len(xy) > 300 and r.min() > 100.0 and r.max() < 400.0
+
+
 def test_run_case_reports_what_it_measured():
     result = run_case("line", 30_000, write="npz")
     assert result.cycles == 30_000 and result.segments == segments_for("line", 30_000)
