@@ -10,6 +10,7 @@ found after planning (:mod:`scaractl.signals`).
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass
 
 from scaractl.errors import Span
@@ -77,7 +78,7 @@ def number_of(q: Measured, count: int, what: str, table_key: str) -> int:
     if q.dim != u.BARE:
         raise Problem.at(q.span, f"{what} number is a bare count, got unit '{q.unit}'")
     v = q.value
-    if not (v == int(v) if abs(v) < 1e15 else False):
+    if math.isfinite(v) and v != math.floor(v):
         raise Problem.at(q.span, f"{what} number must be a whole number, got {q.text}")
     if not 1 <= v <= count:
         raise Problem.at(q.span, f"{what} {q.text} is out of range: the robot has {what.lower()}s "
