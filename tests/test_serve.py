@@ -478,7 +478,9 @@ def test_realtime_stays_on_time_under_a_big_append():
         jitter = ask(ws, "state")["state"]["jitter"]
     print(f"real time under a 1 MB append ({took:.1f} s): jitter max {jitter['max_ms']:.3f} ms, "
           f"mean {jitter['mean_ms']:.4f} ms over {jitter['cycles']} cycles")
-    assert jitter["cycles"] - before > 200           # the append took that many cycles
+    # the cycles went on through the append (at 2 ms: about took / 2 ms of them; a count,
+    # not a speed: the append's own cost is the bench's)
+    assert jitter["cycles"] - before >= 0.5 * took / 0.002 and took > 0.02
     # planned on the loop, the stream stood still for the whole plan (1.8 s late for 3000
     # moves); beside it, the lateness is the machine's: bench measures it (a cycle, 2 ms, on
     # a quiet machine), here only what no load makes of a loop that is not blocked
