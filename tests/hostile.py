@@ -98,8 +98,49 @@ class Programs:
                 out.append(f"{name}={self.quantity(kind, ordinary)}")
         return (" " + " ".join(out)) if out else ""
 
+    def cell(self) -> str:
+        """A statement of the SCARA cell: JUMP, tools, frames, pallets, digital I/O."""
+        rng = self.rng
+        roll = rng.random()
+        if roll < 0.25:
+            kind = rng.choice(("JUMP", "JUMP3"))
+            clauses = ""
+            if rng.random() < 0.5:
+                clauses += f" LIMZ {self.quantity('length', (0, 160))}"
+            if rng.random() < 0.5:
+                clauses += (f" ARCH {self.quantity('length', (0, 60))}, "
+                            f"{self.quantity('length', (0, 60))}")
+            return f"{kind} {self.point()}{clauses}"
+        if roll < 0.4:
+            n = text(self.number((0, 15)) // 1)
+            if rng.random() < 0.6:
+                values = ", ".join(text(self.number(r)) for r in ((-60, 60), (-60, 60), (-40, 40),
+                                                                  (-180, 180)))
+                return f"TOOL {n} = ({values})\nTOOL {n}"
+            return f"TOOL {n}"
+        if roll < 0.55:
+            values = ", ".join(text(self.number(r)) for r in ((-200, 200), (-200, 200), (-50, 50),
+                                                              (-180, 180)))
+            return rng.choice((f"FRAME f = ({values})\nFRAME f",
+                               f"FRAME f = ({values})\nMOVL {self.point()} IN f", "FRAME BASE"))
+        if roll < 0.7:
+            rows, cols = (text(self.number((1, 6)) // 1) for _ in range(2))
+            return (f"PALLET p, {self.point()}, {self.point()}, {self.point()}, {rows}, {cols}\n"
+                    f"MOVL PALLET(p, {text(self.number((1, 12)) // 1)})")
+        n = text(self.number((1, 16)) // 1)
+        state = rng.choice(("ON", "OFF", "on"))
+        if roll < 0.8:
+            return f"DOUT {n} {state}"
+        if roll < 0.9:
+            offset = self.quantity(rng.choice(("length", "time")), (-20, 20))
+            return f"MOVL {self.point()} DOUT({n}, {state}, {offset})"
+        timeout = f" TIMEOUT {self.quantity('time', (0.01, 5))}" if rng.random() < 0.5 else ""
+        return f"WAIT DIN {n} {state}{timeout}"
+
     def statement(self) -> str:
         rng = self.rng
+        if rng.random() < 0.2:
+            return self.cell()
         roll = rng.random()
         if roll < 0.25:
             return f"MOVL {self.point()}{self.options()}"
