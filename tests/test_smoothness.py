@@ -324,9 +324,9 @@ def random_program(rng):
         elif kind == "SPLINE":
             mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
             lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
-        elif kind in ("JUMP", "JUMP3"):   # to the top of the stroke (>= 30 mm up and down)
-            arch = (f" ARCH {rng.uniform(0, 30):.2f}, {rng.uniform(0, 30):.2f}"
-                    if rng.random() < 0.5 else "")
+        elif kind in ("JUMP", "JUMP3"):   # to the top of the stroke: over 22 mm up and down
+            arch = (f" ARCH {rng.uniform(0, 20):.2f}, {rng.uniform(0, 20):.2f}"   # (z <= 120,
+                    if rng.random() < 0.5 else "")                # a tool's z >= -10 mm)
             lines.append(f"{kind} {fmt(end)}{arch}{opts}")
         else:
             lines.append(f"{kind} {fmt(end)}{opts}")

@@ -1,18 +1,26 @@
 """Polynomial curves by arc length, many at once: a program's corner paths.
 
 Curve k is P_k(u) = sum_j c[k, j] u^j for u in [0, 1] (a quintic corner path, see
-``blend.py``), in any dimension (Cartesian [mm] or scaled joint space). As for splines
-(``spline.py``), its arc length s(u) is integrated by 8-point Gauss-Legendre on equal intervals
-of u, and the inverse u(s) is the cubic Hermite in s through that table with slopes
-du/ds = 1 / |P'(u)|. A curve's table is refined (twice the intervals, up to :data:`MAX_SUB`)
-until the inverse's error at the middle of every interval is below
-:data:`~scaractl.geometry.spline.ARC_TOL`.
+``blend.py``), in any dimension (Cartesian [mm] or scaled joint space). Two tables make it a
+curve by arc length s:
 
-All curves' tables are built together, one refinement level at a time, and stored end to end,
-so that points on many curves evaluate in one pass: a search in the joined table, a cubic for
-u, and Horner's rule on the gathered coefficients. The sampler's corner rows, the builder's
-reach checks and its derivative grids all go that way; :class:`PolyCurve` is one curve of a
-batch with the protocol of the other segments (``point(s)``, ``tangent(s)``, ...).
+- the arc-length table, as for splines (``spline.py``): s(u) integrated by 8-point
+  Gauss-Legendre on equal intervals of u, its inverse u(s) the cubic Hermite through it with
+  slopes du/ds = 1 / |P'(u)|, refined (twice the intervals, up to :data:`MAX_SUB`) until the
+  inverse's error at the middle of every interval is below
+  :data:`~scaractl.geometry.spline.ARC_TOL`. It gives the lengths, the starting points of
+  Newton's method for u(s), and the polynomial's own derivatives where the planner takes
+  them (:meth:`PolyCurves.geometry`);
+- the evaluation table: equal steps of s, each the quintic Hermite in s through the curve's
+  points, unit tangents and curvature vectors at its ends, refined until it is within
+  :data:`POINT_TOL` of the curve (:meth:`PolyCurves._by_length`). A point costs a multiply,
+  one gather of coefficients and Horner's rule: no search, no inverse map
+  (:meth:`PolyCurves.frame`, the sampler's and the reach checks').
+
+All curves' tables are built together, one refinement level at a time for all the curves
+that need it, and stored end to end, so that points on many curves evaluate in one pass.
+:class:`PolyCurve` is one curve of a batch with the protocol of the other segments
+(``point(s)``, ``tangent(s)``, ...).
 """
 
 from __future__ import annotations
