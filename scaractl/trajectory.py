@@ -205,11 +205,9 @@ class _Builder:
                     break
         if diagnostics:
             raise ProgramError(diagnostics)
+        self.raw, self.end = pieces, q
         pieces = self.blend(pieces)
-        for run in batches([p for p in pieces if p.cartesian]):
-            batch = pieces_rates(self.robot, run)
-            self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
-            self.limits.update(self.cartesian_limits(run, batch))
+        self.rate(pieces)
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -217,6 +215,49 @@ class _Builder:
         caps = self.caps(pieces, sections)
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
+
+    def rate(self, pieces: list[PathPiece]) -> None:
+        """The rates at their ends and the limits of the Cartesian ``pieces``, in batches."""
+        for run in batches([p for p in pieces if p.cartesian]):
+            batch = pieces_rates(self.robot, run)
+            self.rates.update(zip(map(id, run), (r.ends() for r in batch.pieces())))
+            self.limits.update(self.cartesian_limits(run, batch))
+
+    def extend(self, grown: "Growth") -> tuple["Growth", int]:
+        """``grown`` (the trajectory of the program's first moves) with the pieces of the
+        moves after them, and the index of the first piece that is new or changed: the last
+        move's piece is trimmed by its corner with the next, and the sections and caps from
+        there on are made again; the pieces before stay as they are."""
+        prog = self.program
+        q, raw, diagnostics = grown.end, [], []
+        for index in range(grown.moves, len(prog.moves)):
+            move = prog.moves[index]
+            try:
+                q = self.add_move(index, move, q, raw)
+            except ProgramError as error:
+                diagnostics += error.diagnostics
+                try:   # go on from the move's target, to report later mistakes too
+                    q = self.joints_of(move.target, move.hand or hand_of(q), q[0], move)
+                except (ProgramError, TypeError, AttributeError):
+                    break
+        if diagnostics:
+            raise ProgramError(diagnostics)
+        if not raw:
+            return replace(grown, end=q, moves=len(prog.moves), builder=self), len(grown.pieces)
+        old = grown.pieces
+        cut = grown.last_at if grown.last is not None else len(old)
+        if cut:                        # the junction before the first piece made again
+            before = old[cut - 1]
+            if id(before) in grown.builder.rates:
+                self.rates[id(before)] = grown.builder.rates[id(before)]
+        tail = self.blend(([grown.last] if grown.last is not None else []) + raw,
+                          grown.last_head if grown.last is not None else 0.0)
+        self.rate(tail)
+        pieces = old[:cut] + tuple(tail)
+        sections = grown.sections[:cut] + tuple(self.section(p) for p in tail)
+        caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
+        return Growth(pieces, sections, caps, grown.start, q, len(prog.moves), raw[-1],
+                      self.trims[-1][0], cut + self.starts[-1], self), cut
 
     def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
         robot = self.robot
@@ -285,7 +326,7 @@ class _Builder:
             j1 = float(q[-1, 0])
         return q[-1]
 
-    def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
+    def blend(self, pieces: list[PathPiece], head: float = 0.0) -> list[PathPiece]:
         """Round the corners where the first move's ZONE is > 0, as controllers' zone data do:
         the corner path (:func:`~scaractl.geometry.corner_path`, curvature-continuous) leaves
         the first move ZONE mm before the corner and joins the second ZONE mm after it. A
@@ -296,9 +337,15 @@ class _Builder:
         Between two joint moves the corner path is a curve in scaled joint space
         (:meth:`Robot.joint_scale`), and ZONE is converted into it with the first move's
         ratio of joint-space length to TCP chord. A joint move next to a Cartesian one stops
-        at their corner."""
+        at their corner.
+
+        ``head``: what the corner before the first piece takes of it (extending a trajectory,
+        :meth:`extend`). Kept for that: ``trims`` (head and tail taken of each piece) and
+        ``starts`` (where each piece's entries begin in the result)."""
         moves = self.program.moves
         trims = [[0.0, 0.0] for _ in pieces]
+        if pieces:
+            trims[0][0] = head
         blends = {}
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
@@ -342,7 +389,9 @@ class _Builder:
             trims[k][1] = trims[k + 1][0] = d
             blends[k] = curve, d
         result = []
+        self.trims, self.starts = trims, []
         for k, p in enumerate(pieces):
+            self.starts.append(len(result))
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
@@ -478,13 +527,14 @@ class _Builder:
         if old is None or speed < old[0]:
             self.caps_of[move.line] = speed, reason, move
 
-    def caps(self, pieces, sections) -> np.ndarray:
+    def caps(self, pieces, sections, first: int = 1) -> np.ndarray:
         """Junction speeds: 0 at corners and where the tool's yaw rate would jump; at tangent
         junctions the sections' cruise speeds, and where the curvature steps (a line into an
-        arc) what keeps the sampled jerk of the TCP and the joints within their limits."""
+        arc) what keeps the sampled jerk of the TCP and the joints within their limits.
+        (Those before junction ``first`` are left 0.)"""
         caps = np.zeros(len(pieces) + 1)
         moves = self.program.moves
-        for k in range(1, len(pieces)):
+        for k in range(max(first, 1), len(pieces)):
             a, b = pieces[k - 1], pieces[k]
             if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
                 continue    # a joint move meets a Cartesian one, or a WAIT: stop
@@ -529,10 +579,35 @@ def _angle(u, v) -> float:
     return 2.0 * math.atan2(math.dist(a, b), math.hypot(*(x + y for x, y in zip(a, b))))
 
 
+@dataclass(frozen=True, eq=False)
+class Growth:
+    """A trajectory's pieces as a longer program can extend them (the online queue's):
+    sections, junction caps, the joints where the moves end, and the last move's piece as it
+    made it (before the corner with a next one; ``last_head``: what the corner before it takes,
+    ``last_at``: where its entries begin in ``pieces``)."""
+
+    pieces: tuple[PathPiece, ...]
+    sections: tuple[SpeedSection, ...]
+    caps: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    moves: int                      # the moves built
+    last: PathPiece | None
+    last_head: float
+    last_at: int
+    builder: _Builder               # the rates of the pieces it made
+
+
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
           cycle: float | None = None, stops=()) -> Trajectory:
     """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
     ``stops``: the online interpolator's :class:`~scaractl.planning.plan.Stop` / ``Go`` events."""
+    return build_growing(program, robot, profile, cycle, stops)[0]
+
+
+def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,
+                  cycle: float | None = None, stops=()) -> tuple[Trajectory, Growth]:
+    """:func:`build`, and the :class:`Growth` that :func:`extend` extends."""
     robot = robot or default_robot()
     program = program.with_overrides(profile, cycle)
     builder = _Builder(program, robot)
@@ -541,8 +616,31 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
     except ProgramError as error:
         raise error.located(program.path, program.source) from None
     changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
+    plan = planned(program, pieces, lambda: plan_motion(sections, caps, changes, stops))
+    raw = builder.raw
+    grown = Growth(tuple(pieces), tuple(sections), caps, builder.start, builder.end,
+                   len(program.moves), raw[-1] if raw else None,
+                   builder.trims[-1][0] if raw else 0.0,
+                   builder.starts[-1] if raw else len(pieces), builder)
+    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
+                      tuple(builder.notes)), grown
+
+
+def extend(grown: Growth, program: Program, robot: Robot) -> tuple[Growth, int]:
+    """The pieces of ``program``, whose first ``grown.moves`` moves ``grown`` holds: only
+    the new moves' pieces are built, and the last one's before them made again (its corner
+    with the next); the index of the first piece that changed."""
     try:
-        plan = plan_motion(sections, caps, changes, stops)
+        return _Builder(program, robot).extend(grown)
+    except ProgramError as error:
+        raise error.located(program.path, program.source) from None
+
+
+def planned(program: Program, pieces, make):
+    """``make()``'s plan of ``program``'s ``pieces``; a section that cannot be planned is a
+    :class:`ProgramError` at its move."""
+    try:
+        return make()
     except PlanningError as error:
         if error.section is None:
             raise
@@ -552,5 +650,3 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
                                        "its feed, ACCEL, DECEL or JERK may be too small or too "
                                        "large for its length")],
                            program.path, program.source) from None
-    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
-                      tuple(builder.notes))

@@ -13,9 +13,11 @@ refused before anything runs.
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 import os
+from dataclasses import replace
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import Robot
@@ -129,7 +131,9 @@ class Expander:
         where that is not ``file``): ``("FOR i = 3 (line 4)", "CALL pick(2) (line 9)")``."""
         out = []
         for text, span, where in self.frames:
-            place = (f"line {span.line}" if where is file
+            # the program's own file: one, or the pieces of an online queue (no source)
+            own = where is file or (where.source is None and file.source is None)
+            place = (f"line {span.line}" if own
                      else f"{os.path.basename(where.where())}:{span.line}")
             out.append(f"{text} ({place})")
         return tuple(out)
@@ -207,6 +211,19 @@ class Expander:
         return Pose(value.frame, value.values, node.span, name)
 
     # -- the pass ----------------------------------------------------------------------------
+
+    def fork(self) -> "Expander":
+        """A copy to run more statements in (the next piece of an online queue), with the
+        names, points, PROCs, settings and moves so far; this one is left as it is."""
+        other = copy.copy(self)
+        other.scope = Scope(dict(self.scope.names), None, other)
+        other.display, other.defined_at = dict(self.display), dict(self.defined_at)
+        other.points, other.later, other.procs = dict(self.points), dict(self.later), dict(self.procs)
+        # compiled expressions and refused CALLs are known by id() of nodes of this piece
+        other.found, other.compiled, other.refused, other.frames = {}, {}, set(), []
+        r = other.resolver = copy.copy(self.resolver)
+        r.modal, r.moves, r.changes = replace(r.modal), list(r.moves), list(r.changes)
+        return other
 
     def run(self) -> Program:
         self.prepare()

@@ -10,7 +10,7 @@ deeper than :data:`MAX_INCLUDE_DEPTH` and more than :data:`MAX_FILES` files are 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 
 from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
@@ -30,14 +30,16 @@ class SourceFile:
     text: str
     source: Source | None = None
     _lines: list[str] | None = field(default=None, repr=False)
+    first_line: int = 1        # the number of its first line (a later piece of an online queue)
 
     def text_of(self, span: Span) -> str:
         """The source text of ``span`` (to the end of its first line if it runs on)."""
         if self._lines is None:
             self._lines = self.text.splitlines()
-        if not 0 < span.line <= len(self._lines):
+        index = span.line - self.first_line
+        if not 0 <= index < len(self._lines):
             return "?"
-        line = self._lines[span.line - 1]
+        line = self._lines[index]
         end = span.end_column - 1 if span.end_line == span.line else len(line)
         return line[span.column - 1:end]
 
@@ -67,11 +69,12 @@ def is_file_path(path) -> bool:
     return path is not None and not str(path).startswith("<") and str(path) != "-"
 
 
-def load_units(text: str, path, base: Path | None) -> Unit:
-    """The program ``text`` (read from ``path``) and every file it names, recursively.
-    Raises :class:`ProgramError` with every problem of every file."""
+def load_units(text: str, path, base: Path | None, first_line: int = 1) -> Unit:
+    """The program ``text`` (read from ``path``) and every file it names, recursively; its
+    lines numbered from ``first_line``. Raises :class:`ProgramError` with every problem of
+    every file."""
     loader = _Loader()
-    main = SourceFile(str(path) if path is not None else None, text)
+    main = SourceFile(str(path) if path is not None else None, text, first_line=first_line)
     unit = loader.unit(main, base, ())
     if loader.diagnostics:
         raise ProgramError(loader.diagnostics)
@@ -81,7 +84,33 @@ def load_units(text: str, path, base: Path | None) -> Unit:
 def _parse_unit(file: SourceFile) -> tuple:
     from scaractl.lang.parser import parse   # the parser imports this package's siblings
 
-    return structure(parse(file.text, file.source).statements)
+    if file.first_line == 1:
+        return structure(parse(file.text, file.source).statements)
+    lines = file.first_line - 1
+    try:
+        statements = shifted(parse(file.text, file.source).statements, lines)
+    except (ProgramError, Problem) as error:
+        error.diagnostics = [shifted(d, lines) for d in error.diagnostics]
+        raise
+    return structure(statements)
+
+
+def shifted(node, lines: int):
+    """``node`` (a syntax node, a diagnostic, a tuple of them) with every span ``lines``
+    lines further down: a piece of text parsed on its own, numbered as part of a program."""
+    if isinstance(node, Span):
+        return replace(node, line=node.line + lines, end_line=node.end_line + lines)
+    if isinstance(node, tuple):
+        return tuple(shifted(item, lines) for item in node)
+    if is_dataclass(node) and not isinstance(node, type):
+        changed = {}
+        for f in fields(node):
+            value = getattr(node, f.name)
+            if isinstance(value, (Span, tuple)) or (is_dataclass(value)
+                                                    and not isinstance(value, type)):
+                changed[f.name] = shifted(value, lines)
+        return replace(node, **changed) if changed else node
+    return node
 
 
 class _Loader:

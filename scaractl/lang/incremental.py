@@ -1,0 +1,49 @@
+"""A program compiled piece by piece: the online queue's statements as they come.
+
+Each piece runs with the language state the pieces before it left: names, points and PROCs
+defined so far, the modal settings (speeds, zones, profile, hand), the current pose (``Here``)
+and the count of statements run in loops and calls; the moves compiled before are kept. The
+program of all pieces is the program of their text joined by newlines (``compile_program``),
+as long as each piece is whole: its blocks (FOR ... NEXT, PROC ... ENDPROC, ...) closed in it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from scaractl.errors import ProgramError
+from scaractl.kinematics.robot import Robot
+from scaractl.lang import _collector_paused
+from scaractl.lang.expand import Expander
+from scaractl.lang.files import SourceFile, Unit, load_units
+from scaractl.lang.moves import Program
+
+
+@dataclass(frozen=True, eq=False)
+class Compiled:
+    """The pieces compiled so far: their program and the state the next piece starts from."""
+
+    program: Program
+    lines: int                   # lines of text so far (the next piece starts on lines + 1)
+    expander: Expander
+
+    @classmethod
+    def start(cls, robot: Robot, path: str = "<queue>") -> "Compiled":
+        """Nothing compiled yet."""
+        expander = Expander(robot, Unit(SourceFile(path, ""), ()))
+        return cls(expander.run(), 0, expander)
+
+    def then(self, text: str) -> "Compiled":
+        """The pieces so far and ``text`` (its lines numbered after theirs); this one is left
+        as it is. A piece with errors raises :class:`ProgramError` (its spans numbered in the
+        whole program)."""
+        path = self.expander.main.file.path
+        expander = self.expander.fork()
+        lines = len(text.split("\n"))
+        try:
+            with _collector_paused():
+                expander.main = load_units(text, path, None, first_line=self.lines + 1)
+                program = expander.run()
+        except ProgramError as error:
+            raise error.located(path, None) from None
+        return Compiled(program, self.lines + lines, expander)
