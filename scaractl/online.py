@@ -55,6 +55,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from scaractl import lookahead
 from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
@@ -167,6 +168,8 @@ class Planned:
     mine: np.ndarray | None = None
     line_map: np.ndarray | None = None
     after: tuple | None = None       # an abort: (text, owners, joints) of the epoch after it
+    windowed: bool = False           # planned by the look-ahead (:mod:`scaractl.lookahead`)
+    bounded: bool = False            # ... cut by its window
     error: ScaraError | None = None
     seconds: float = 0.0             # how long planning took [s]
 
@@ -179,19 +182,20 @@ def plan(job: Job, robot: Robot) -> Planned:
     out, added = Planned(), 0
     try:
         out.text, out.owners, out.statements, added = _program(job, out)
-        program = _compiled(out.text, robot)
-        traj = build(program, robot, stops=job.stops)
-        sampler = Sampler(traj)
+        queue = _queue(job, out.text, robot)
+        traj = queue.traj
+        sampler = Sampler(traj, tables=queue.tables)
         stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
-        out.move_end = _move_ends(traj, stopped)
+        out.move_end = _move_ends(traj, stopped, queue.piece_moves)
         out.line_map = np.concatenate([[0], out.owners]).astype(np.int64)
-        out.mine = out.line_map[np.array([m.line for m in program.moves], np.int64)] > 0
+        out.mine = out.line_map[queue.moves.lines] > 0
+        out.windowed, out.bounded = queue.windowed, queue.bounded
         if job.op == "abort":
             q = _end_joints(sampler, traj)
             lines, owners = _kept(out.text, out.owners)
             start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
             out.after = ("\n".join(lines + [start]), np.append(owners, 0), q)
-        out.traj, out.sampler = slim(traj, sampler)
+        out.traj, out.sampler = slim(traj, sampler, queue.moves)
     except RefusedProgram as error:
         out.error = error
     except ProgramError as error:
@@ -203,18 +207,16 @@ def plan(job: Job, robot: Robot) -> Planned:
     return out
 
 
-_last_program: tuple = (None, None, None)
-
-
-def _compiled(text: str, robot: Robot):
-    """The program ``text`` compiled; the last one is kept (a pause, resume or abort plans the
-    same text again: 30 % of its planning time saved)."""
-    global _last_program
-    if _last_program[0] == text and _last_program[1] == robot:
-        return _last_program[2]
-    program = compile_program(text + "\n", robot, path="<queue>")
-    _last_program = (text, robot, program)
-    return program
+def _queue(job: Job, text: str, robot: Robot) -> lookahead.Queue:
+    """The queue ``text`` planned: from the queue of the job's base if this process planned
+    it last (a pause, resume or abort plans its pieces again with the new stop; an append
+    or a feed goes on from it), else whole."""
+    base = lookahead.kept(job.base, robot)
+    if base is None:
+        return lookahead.whole(text, robot, job.stops)
+    if text == job.base:
+        return base if base.stops == tuple(job.stops) else lookahead.restopped(base, job.stops)
+    return lookahead.appended(base, text[len(job.base) + 1:], job.stops)
 
 
 def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
@@ -593,7 +595,7 @@ def gave_up(step: Proposal | dict) -> dict:
     return step
 
 
-def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
+def _move_ends(traj: Trajectory, stopped: bool, piece_moves: np.ndarray) -> np.ndarray:
     """Each move's end time in the plan [s]; a move the plan does not finish (at or after a
     stop not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole by
     its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
@@ -608,8 +610,10 @@ def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
         ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
         if stopped:       # the move the stop came in goes on after a go
             ends_of[ends_of >= traj.duration - 1e-9] = np.inf
-        moves = np.array([p.move for p in traj.pieces[:len(times)]], np.int64)
-        np.maximum.at(ends, moves, ends_of)
+        moves = piece_moves[:len(times)]            # in order: a move's pieces are a run
+        if len(moves):
+            runs = np.flatnonzero(np.concatenate([[True], moves[1:] != moves[:-1]]))
+            ends[moves[runs]] = np.maximum.reduceat(ends_of, runs)
     return ends
 
 

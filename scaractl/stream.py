@@ -15,7 +15,7 @@ from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from itertools import islice
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -130,6 +130,30 @@ class _Tables:
         t.tcp = _TcpArc.of(traj)
         return t
 
+    def joined(self, first: int, tail: "_Tables") -> "_Tables":
+        """These tables' first ``first`` pieces followed by ``tail``'s (an online queue's
+        plan that kept its first pieces: only the rest are packed again)."""
+        def cat(a, b):
+            return np.concatenate([a[..., :first], b], axis=-1)
+
+        t = _Tables(*(cat(getattr(self, f), getattr(tail, f)) for f in (
+            "kind", "move", "line", "s_offset", "phi", "hand", "p0", "e1", "e2", "radius",
+            "q0", "dq", "yaw_poly")))
+        t.progress = cat(self.progress, tail.progress)
+        t.tcp = self.tcp.joined(first, tail.tcp)
+        t.splines = {k: v for k, v in self.splines.items() if k < first}
+        t.splines.update((k + first, v) for k, v in tail.splines.items())
+        t.curved_yaw = bool(t.yaw_poly.any())
+        return t
+
+
+def pack(traj: Trajectory, first: int = 0, before: _Tables | None = None) -> _Tables:
+    """The pieces of ``traj`` packed for sampling; with ``before`` (the tables of a plan
+    whose first ``first`` pieces are ``traj``'s) only the pieces from ``first`` on."""
+    if before is None:
+        return _Tables.of(traj)
+    return before.joined(first, _Tables.of(replace(traj, pieces=traj.pieces[first:])))
+
 
 class _TcpArc:
     """The TCP's arc length along joint pieces (MOVJ and their corner paths), as a function
@@ -196,6 +220,22 @@ class _TcpArc:
                 arc0 = arc0 + prev[2][-1] + float(c @ (h ** np.arange(1, 5) / np.arange(1, 5)))
             tables[rows[k]] = grid, coeffs[0], arc0[0]
         return cls(rows, tables)
+
+    def joined(self, first: int, tail: "_TcpArc") -> "_TcpArc":
+        """The tables of the first ``first`` pieces followed by those of ``tail``'s pieces."""
+        head = self.rows[:first]
+        used = int(head.max()) + 1 if first and head.max() >= 0 else 0
+        intervals = int(self.base[used]) if used < len(self.base) else len(self.arc0)
+        out = object.__new__(_TcpArc)
+        out.rows = np.concatenate([head, np.where(tail.rows >= 0, tail.rows + used, -1)])
+        out.start = np.concatenate([self.start[:used], tail.start])
+        out.step = np.concatenate([self.step[:used], tail.step])
+        out.base = np.concatenate([self.base[:used], tail.base + intervals])
+        out.last = np.concatenate([self.last[:used], tail.last])
+        out.coeffs = np.ascontiguousarray(np.concatenate([self.coeffs[:, :intervals], tail.coeffs],
+                                                         axis=1))
+        out.arc0 = np.concatenate([self.arc0[:intervals], tail.arc0])
+        return out
 
     def quantities(self, sec, s, v, a, jerk):
         """TCP arc length along the move [mm], speed [mm/s], acceleration [mm/s^2] and jerk
@@ -294,9 +334,10 @@ class Sampler:
     """
 
     def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True,
-                 max_rows: float | None = MAX_ROWS) -> None:
+                 max_rows: float | None = MAX_ROWS, tables: _Tables | None = None) -> None:
         """``max_rows``: refuse (a :class:`ProgramError` naming the longest move) a stream
-        longer than this; None: any length."""
+        longer than this; None: any length. ``tables``: the pieces packed already
+        (:func:`pack`)."""
         self.traj = traj
         self.check_limits = check_limits
         self.moving = len(traj.plan.profile.coeffs) > 0      # a WAIT 0 s alone does not
@@ -304,7 +345,7 @@ class Sampler:
             rows = traj.duration / traj.cycle
             if max_rows is not None and not rows < max_rows:
                 self._too_long(rows, max_rows)
-        self.tables = _Tables.of(traj)
+        self.tables = tables if tables is not None else _Tables.of(traj)
         self.count = sample_count(traj.duration, traj.cycle) if self.moving else 1
         # a short stream is cut in one chunk per worker (smaller chunks cost more per row)
         self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // WORKERS)))

@@ -125,13 +125,17 @@ class SlimProgram:
     source: str | None = None
 
 
-def slim(traj: Trajectory, sampler: Sampler) -> tuple[Trajectory, Sampler]:
+def slim(traj: Trajectory, sampler: Sampler, moves: Moves | None = None
+         ) -> tuple[Trajectory, Sampler]:
     """``traj`` and its ``sampler`` without the Python objects of the plan (pieces, sections,
-    moves): what sampling rows needs, as arrays; what a limit message needs of a move."""
-    moves = traj.program.moves
-    program = SlimProgram(Moves(np.array([m.kind for m in moves], dtype=object),
-                                np.array([m.line for m in moves], np.int64),
-                                np.array([m.feed for m in moves], float)), traj.program.path)
+    moves): what sampling rows needs, as arrays; what a limit message needs of a move
+    (``moves``: those arrays made already)."""
+    if moves is None:
+        moves = traj.program.moves
+        moves = Moves(np.array([m.kind for m in moves], dtype=object),
+                      np.array([m.line for m in moves], np.int64),
+                      np.array([m.feed for m in moves], float))
+    program = SlimProgram(moves, traj.program.path)
     light = replace(traj, program=program, pieces=(None,) if traj.pieces else (),
                     plan=Plan(traj.plan.profile, ()), notes=())
     sampler.traj = light

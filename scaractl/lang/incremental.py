@@ -9,7 +9,7 @@ as long as each piece is whole: its blocks (FOR ... NEXT, PROC ... ENDPROC, ...)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import Robot
@@ -33,10 +33,10 @@ class Compiled:
         expander = Expander(robot, Unit(SourceFile(path, ""), ()))
         return cls(expander.run(), 0, expander)
 
-    def then(self, text: str) -> "Compiled":
+    def then(self, text: str, source: str | None = None) -> "Compiled":
         """The pieces so far and ``text`` (its lines numbered after theirs); this one is left
         as it is. A piece with errors raises :class:`ProgramError` (its spans numbered in the
-        whole program)."""
+        whole program). ``source``: the whole program's text, for its messages."""
         path = self.expander.main.file.path
         expander = self.expander.fork()
         lines = len(text.split("\n"))
@@ -46,4 +46,4 @@ class Compiled:
                 program = expander.run()
         except ProgramError as error:
             raise error.located(path, None) from None
-        return Compiled(program, self.lines + lines, expander)
+        return Compiled(replace(program, path=path, source=source), self.lines + lines, expander)

@@ -56,6 +56,9 @@ class Plan:
     profile: Profile
     sections: tuple[SpeedSection, ...]
     feed_changes: tuple[TimedFeed, ...] = ()
+    #: the speed each section was entered at by the last pass over it [mm/s] (what
+    #: :func:`replan_end` goes on from)
+    entry: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -67,10 +70,11 @@ class Plan:
         n = len(self.sections)
         start = np.full(n, np.nan)
         end = np.full(n, np.nan)
-        idx = p.section
-        first = np.searchsorted(idx, np.arange(n), side="left")
-        last = np.searchsorted(idx, np.arange(n), side="right")
-        has = last > first
+        # a section's pieces are contiguous and in order: their count gives where they are
+        counts = np.bincount(p.section, minlength=n)[:n]
+        last = np.cumsum(counts)
+        first = last - counts
+        has = counts > 0
         start[has] = p.breaks[first[has]]
         end[has] = p.breaks[last[has]]
         return np.stack([start, end], axis=1)
@@ -136,6 +140,7 @@ class _Planner:
         self.limits = LimitArrays.of([s.limits for s in sections])
         self.laws = [LAWS[s.profile] for s in sections]
         self.moving = [s.dwell == 0 and s.length > 0 for s in sections]
+        self.entry = np.zeros(self.n)
 
     def speeds(self, feeds, i, length_i):
         """Backward pass: the highest exit speed of each section from ``i`` on."""
@@ -167,6 +172,7 @@ class _Planner:
             v_out = self._exit_speed(j, v_in, secs[j].length, exit_cap[j])
             v_start[k], v_end[k] = v_in, v_out
             v_in = v_out
+        self.entry[later] = v_start
         runs = [first] + self._later(feeds, i, later, v_start, v_end)
         return _Pieces.join(runs)
 
@@ -367,4 +373,124 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     pieces = _Pieces.join(committed)
     breaks = np.concatenate([[0.0], np.cumsum(pieces.T)])
     return Plan(Profile(breaks, pieces.coeffs, pieces.section), sections,
-                tuple(TimedFeed(c.time, c.feed) for c in changes))
+                tuple(TimedFeed(c.time, c.feed) for c in changes), planner.entry)
+
+
+def _feed(section, override: float | None) -> float:
+    """A section's cruise speed with the feed ``override`` of the last feed change [mm/s]."""
+    return section.cruise(override) if section.follows_feed_changes and override is not None \
+        else section.cruise()
+
+
+def _feeds(sections, override: float | None) -> list[float]:
+    return [_feed(s, override) for s in sections]
+
+
+def exit_caps(sections, caps, override: float | None = None) -> np.ndarray:
+    """The highest exit speed of each section by the backward pass of :func:`plan_motion`
+    over all of them (the feed ``override`` in force) [mm/s]: what :func:`replan_end` compares
+    its own with."""
+    sections = tuple(sections)
+    n = len(sections)
+    if n == 0:
+        return np.zeros(0)
+    caps = np.asarray(caps, dtype=float).copy()
+    caps[0] = caps[-1] = 0.0
+    planner = _Planner(sections, caps)
+    return planner.speeds(_feeds(sections, override), 0, sections[0].length)
+
+
+@dataclass(frozen=True)
+class Replanned:
+    """A plan made again from section ``first`` on (:func:`replan_end`); ``exits``: the exit
+    speed caps of all sections; ``bounded``: the window ended the look-ahead before the
+    exit speeds stopped changing (the plan before it is slower than a whole plan's)."""
+
+    plan: Plan
+    first: int
+    exits: np.ndarray
+    bounded: bool
+
+
+def replan_end(old: Plan, old_exits: np.ndarray, sections, caps, changed: int,
+               override: float | None = None, not_before: float = -np.inf,
+               window: int = 256) -> Replanned | None:
+    """``old`` (the plan of the first sections) planned on over ``sections``, whose first
+    ``changed`` are ``old``'s (and the caps before junction ``changed`` too): the look-ahead
+    of an online queue.
+
+    The backward pass runs from the new end until the exit speed of a section no longer
+    changes (``old_exits``: the old ones); from the section after it on the plan is made
+    again, from the speed ``old`` has there; before it, ``old`` is kept as it is. That is
+    :func:`plan_motion`'s plan of all sections. A change that reaches back more than
+    ``window`` sections is cut there, where the old speed lets the new sections be planned
+    (``bounded``): the plan before is ``old``'s, which brakes for the old end earlier than a
+    whole plan would (it is slower there, within every limit). ``override``: the feed of the
+    last feed change; events (feed changes, stops) at ``not_before`` [s] or later, or a
+    change reaching back to them, need the whole plan: None.
+    """
+    sections = tuple(sections)
+    n = len(sections)
+    caps = np.asarray(caps, dtype=float).copy()
+    caps[0] = caps[-1] = 0.0
+    def feed(j):
+        return _feed(sections[j], override)
+
+    prof = old.profile
+
+    def entry_speed(j):
+        """The speed at the start of section j in ``old``, and when that is [s]."""
+        k = int(np.searchsorted(prof.section, j, side="left"))
+        if k == 0:
+            return 0.0, 0.0
+        if old.entry is not None and j < len(old.entry):
+            return float(old.entry[j]), float(prof.breaks[k])
+        c, T = prof.coeffs[k - 1], prof.breaks[k] - prof.breaks[k - 1]
+        v = float(horner(derivative_coefficients(c, 1)[None], np.array([T]))[0])
+        return v, float(prof.breaks[k])
+
+    exits = np.zeros(n)
+    nxt, first, bounded = caps[n], 0, False
+    for j in range(n - 1, -1, -1):
+        sec = sections[j]
+        f = feed(j)
+        cap = min(nxt, f)
+        if j < changed and (cap == old_exits[j] or n - 1 - j >= window):
+            v_in, at = entry_speed(j + 1)
+            if at <= not_before:
+                return None
+            if cap == old_exits[j] or v_in <= nxt * (1 + 1e-12):
+                first, bounded = j + 1, cap != old_exits[j]
+                break
+        exits[j] = cap
+        entry = min(f, LAWS[sec.profile].max_entry(cap, sec.length, sec.limits))
+        if j > 0:
+            nxt = min(caps[j], entry, feed(j - 1))
+    else:                        # the whole plan is made again
+        if np.isfinite(not_before):
+            return None
+        v_in = 0.0
+    tail = sections[first:]
+    planner = _Planner(tail, caps[first:])
+    tail_feeds = [feed(j) for j in range(first, n)]
+    later = [k for k in range(len(tail)) if planner.moving[k]]
+    v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
+    for m, k in enumerate(later):
+        v_out = planner._exit_speed(k, v_in, tail[k].length, exits[first + k])
+        v_start[m], v_end[m] = v_in, v_out
+        v_in = v_out
+    planner.entry[later] = v_start
+    try:
+        (run,) = planner._later(tail_feeds, -1, later, v_start, v_end)
+    except PlanningError as error:
+        raise PlanningError(str(error), first + error.section) from None
+    keep = int(np.searchsorted(prof.section, first, side="left"))
+    # the breaks summed on from the old ones as plan_motion sums them, one after the other
+    breaks = np.concatenate([prof.breaks[:keep], np.cumsum(np.concatenate(
+        [prof.breaks[keep:keep + 1], run.T]))])
+    profile = Profile(breaks, np.concatenate([prof.coeffs[:keep], run.coeffs]),
+                      np.concatenate([prof.section[:keep], run.section + first]))
+    entries = np.concatenate([old.entry[:first] if old.entry is not None else np.zeros(first),
+                              planner.entry])
+    return Replanned(Plan(profile, sections, old.feed_changes, entries), first,
+                     np.concatenate([old_exits[:first], exits[first:]]), bounded)

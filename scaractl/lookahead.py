@@ -1,0 +1,159 @@
+"""The online queue's look-ahead: a program planned as it grows, like a CNC controller's
+look-ahead buffer.
+
+A :class:`Queue` is a program compiled, built and planned, with what it takes to go on: the
+language state (:class:`~scaractl.lang.incremental.Compiled`), the pieces as more moves extend
+them (:class:`~scaractl.trajectory.Growth`), the exit speed caps of the backward pass and the
+pieces packed for sampling. :func:`appended` adds statements at a cost that does not grow with
+the queue: only the new statements are compiled, only the new moves' pieces (and the last
+move's corner with them) are built, and the speed is planned again only over the sections at
+the end that the new ones change (backwards until the exit speed no longer changes, at most
+:data:`WINDOW` sections: :func:`~scaractl.planning.plan.replan_end`); the plan before them, and
+so every row already sent, stays as it was.
+
+Where the look-ahead cannot go on from the queue (the new statements change the start, add a
+timed feed change, or come before a pause, an abort's stop or a feed change of the plan), the
+queue is planned whole, exactly as ``scaractl run`` plans it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scaractl.kinematics.robot import Robot
+from scaractl.lang.incremental import Compiled
+from scaractl.lang.moves import Program
+from scaractl.planning.plan import Stop, TimedFeed, exit_caps, plan_motion, replan_end
+from scaractl.stream import pack
+from scaractl.trajectory import Growth, Trajectory, build_growing, extend, planned
+from scaractl.worker import Moves
+
+#: The look-ahead window [speed sections, about one a move, two with ZONE corners]: the most
+#: sections at the end of the queue an append plans again.
+WINDOW = 256
+#: Queues kept for the next request (the last plans, by their text).
+KEPT = 4
+
+
+@dataclass(frozen=True, eq=False)
+class Queue:
+    """A program planned, and what its look-ahead goes on from."""
+
+    text: str
+    robot: Robot
+    stops: tuple
+    compiled: Compiled
+    grown: Growth
+    traj: Trajectory
+    exits: np.ndarray            # each section's exit speed cap [mm/s]
+    tables: object               # the pieces packed (:func:`scaractl.stream.pack`)
+    piece_moves: np.ndarray      # each piece's move
+    moves: Moves                 # kinds, lines and feeds of the moves
+    windowed: bool = False       # planned by the look-ahead (not whole)
+    bounded: bool = False        # ... and cut by the window
+
+    @property
+    def program(self) -> Program:
+        return self.traj.program
+
+
+_kept: list[Queue] = []      # the last first
+
+
+def kept(text: str, robot: Robot) -> Queue | None:
+    """The queue of ``text`` planned last (in this process), if it is kept. (Texts are
+    compared, not hashed: a long queue's text is a new string in every request.)"""
+    for queue in _kept:
+        if len(queue.text) == len(text) and queue.text == text and queue.robot == robot:
+            return queue
+    return None
+
+
+def keep(queue: Queue) -> Queue:
+    _kept[:] = [queue] + [q for q in _kept if q.text is not queue.text][:KEPT - 1]
+    return queue
+
+
+def whole(text: str, robot: Robot, stops=(), compiled: Compiled | None = None) -> Queue:
+    """``text`` compiled (unless ``compiled`` is given), built and planned whole."""
+    if compiled is None:
+        compiled = Compiled.start(robot).then(text, text)
+    traj, grown = build_growing(compiled.program, robot, stops=stops)
+    return _queue(text, robot, stops, compiled, grown, traj)
+
+
+def restopped(queue: Queue, stops) -> Queue:
+    """The same program planned whole with other stops (a pause, a resume, an abort)."""
+    changes = [TimedFeed(c.time, c.feed) for c in queue.program.feed_changes]
+    g = queue.grown
+    plan = planned(queue.program, g.pieces,
+                   lambda: plan_motion(g.sections, g.caps, changes, tuple(stops)))
+    traj = Trajectory(queue.program, queue.robot, g.pieces, plan, g.start, queue.program.cycle)
+    return _queue(queue.text, queue.robot, tuple(stops), queue.compiled, g, traj,
+                  exits=queue.exits, tables=queue.tables, moves=queue.moves, piece_moves=queue.piece_moves)
+
+
+def appended(queue: Queue, text: str, stops=()) -> Queue:
+    """``queue`` with the statements ``text`` after it (lines numbered on from its own),
+    planned by the look-ahead where it can be, else whole. A program error raises
+    :class:`~scaractl.errors.ProgramError` (spans numbered in the whole queue)."""
+    full = queue.text + "\n" + text
+    compiled = queue.compiled.then(text, full)
+    program, old = compiled.program, queue.program
+    stops = tuple(stops)
+    if (stops != queue.stops or program.start != old.start or program.cycle != old.cycle
+            or program.feed_changes != old.feed_changes):
+        return whole(full, queue.robot, stops, compiled)
+    grown, cut = extend(queue.grown, program, queue.robot)
+    # the look-ahead goes on after every event of the plan, and not from a stop
+    events = [c.time for c in program.feed_changes] + [e.time for e in stops]
+    if stops and isinstance(stops[-1], Stop):
+        return whole(full, queue.robot, stops, compiled)
+    override = max(program.feed_changes, key=lambda c: c.time).feed \
+        if program.feed_changes else None
+    old_plan = queue.traj.plan
+    if cut == len(queue.grown.pieces) and len(grown.pieces) == cut:    # no new pieces
+        traj = Trajectory(program, queue.robot, grown.pieces, old_plan, grown.start,
+                          program.cycle)
+        return _queue(full, queue.robot, stops, compiled, grown, traj, exits=queue.exits,
+                      tables=queue.tables, piece_moves=queue.piece_moves, windowed=True,
+                      before=queue)
+    again = planned(program, grown.pieces, lambda: replan_end(
+        old_plan, queue.exits, grown.sections, grown.caps, cut, override,
+        max(events, default=-np.inf), WINDOW))
+    if again is None:
+        return whole(full, queue.robot, stops, compiled)
+    traj = Trajectory(program, queue.robot, grown.pieces, again.plan, grown.start, program.cycle)
+    first = min(cut, len(queue.grown.pieces))
+    return _queue(full, queue.robot, stops, compiled, grown, traj, exits=again.exits,
+                  tables=pack(traj, first, queue.tables),
+                  piece_moves=np.concatenate([queue.piece_moves[:first], np.array(
+                      [p.move for p in grown.pieces[first:]], np.int64)]),
+                  windowed=True, bounded=again.bounded, before=queue)
+
+
+def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, moves=None,
+           piece_moves=None, windowed=False, bounded=False, before: Queue | None = None) -> Queue:
+    program = compiled.program
+    if exits is None:
+        override = max(program.feed_changes, key=lambda c: c.time).feed \
+            if program.feed_changes else None
+        exits = exit_caps(grown.sections, grown.caps, override)
+    if tables is None:
+        tables = pack(traj)
+    if piece_moves is None:
+        piece_moves = np.array([p.move for p in grown.pieces], np.int64)
+    if moves is None:
+        done = len(before.moves) if before is not None else 0
+        new = program.moves[done:]
+        fresh = Moves(np.array([m.kind for m in new], dtype=object),
+                      np.array([m.line for m in new], np.int64),
+                      np.array([m.feed for m in new], float))
+        moves = fresh if before is None else Moves(
+            *(np.concatenate([a, b]) for a, b in zip(
+                (before.moves.kinds, before.moves.lines, before.moves.feeds),
+                (fresh.kinds, fresh.lines, fresh.feeds))))
+    return keep(Queue(text, robot, tuple(stops), compiled, grown, traj, exits, tables,
+                      piece_moves, moves, windowed, bounded))
