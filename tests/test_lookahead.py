@@ -1,0 +1,216 @@
+"""The online look-ahead (scaractl/lookahead.py): a queue planned as it grows.
+
+Appends compile only their statements, build only the new moves' pieces and plan again only
+the sections at the end whose exit speed changes. Where the window covers the braking
+distance the stream is `run`'s; where it does not, the stream is slower and within limits.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+from scaractl import lookahead
+from scaractl.errors import ProgramError
+from scaractl.kinematics.robot import default_robot
+from scaractl.lang import compile_program
+from scaractl.lang.incremental import Compiled
+from scaractl.online import OnlineSession
+from scaractl.planning.plan import exit_caps, plan_motion, replan_end
+from scaractl.stream import COLUMNS, evaluate, sample_all
+from scaractl.trajectory import build, build_growing, extend
+
+ROBOT = default_robot()
+HEAD = ["SPEED 120", "ACCEL 1500", "START (300, 0, 50, 0)"]
+#: Random programs (seeded); SCARACTL_LOOKAHEAD scales their count.
+PROGRAMS = int(os.environ.get("SCARACTL_LOOKAHEAD", "12"))
+
+
+def statements(seed: int, count: int) -> list[str]:
+    """A random program of every kind of move, ZONEs and settings, one statement a line."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        x, y, z = 240 + 50 * rng.random(), -70 + 140 * rng.random(), 45 + 10 * rng.random()
+        kind = rng.choice(["MOVL"] * 5 + ["ZONE", "MOVC", "MOVJ", "WAIT", "SPEED", "SPLINE"])
+        if kind == "MOVL":
+            out.append(f"MOVL ({x:.3f}, {y:.3f}, {z:.3f}, {20 * rng.random():.3f})")
+        elif kind == "ZONE":
+            out.append(f"ZONE {rng.choice([0, 1, 3, 6])}")
+        elif kind == "MOVC":
+            out.append("MOVC Here + (4, 3, 0, 0) Here + (0, 7, 0, 0)")
+        elif kind == "MOVJ":
+            out.append(f"MOVJ ({x:.3f}, {y:.3f}, {z:.3f}, 0) VJ={rng.choice([30, 80])}%")
+        elif kind == "WAIT":
+            out.append(f"WAIT {rng.choice([0, 0.02])} s")
+        elif kind == "SPEED":
+            out.append(f"SPEED {rng.choice([60, 120, 200])}")
+        else:
+            out.append(f"SPLINE ({x:.3f}, {y:.3f}, {z:.3f}, 0) ({x + 6:.3f}, {y + 5:.3f}, {z:.3f}, 0)")
+    return out
+
+
+def buildable(lines) -> bool:
+    try:
+        build(compile_program("\n".join(lines) + "\n", ROBOT), ROBOT)
+    except ProgramError:
+        return False
+    return True
+
+
+def profile_rows(plan, t):
+    p = plan.profile
+    i = np.minimum(np.searchsorted(p.breaks, t, side="right") - 1, len(p.coeffs) - 1)
+    return np.array(evaluate(p.coeffs[i].T, t - p.breaks[i]))
+
+
+# -- the pieces of the language, the builder and the planner -----------------------------------
+
+def test_pieces_compile_to_the_program_of_their_text():
+    pieces = ["CYCLE 2 ms", "SPEED 40", "P1 = (250, 0, 50, 0)", "PROC go(p)\nMOVL p\nENDPROC",
+              "MOVL P1", "FOR i = 1 TO 3\nCALL go(P1 + (0, i * 10, 0, 0))\nNEXT",
+              "IF 1 > 0 THEN\nMOVL Here + (5, 0, 0, 0)\nENDIF", "ZONE 3", "SPEED 20 AT 1 s",
+              "MOVL (300, 0, 50, 0)"]
+    whole = compile_program("\n".join(pieces) + "\n", ROBOT)
+    got = Compiled.start(ROBOT)
+    for piece in pieces:
+        got = got.then(piece)
+    program = got.program
+    assert program.moves == whole.moves and program.feed_changes == whole.feed_changes
+    assert program.points == whole.points and program.start == whole.start
+    # a piece with errors: numbered in the whole program, and the pieces before unchanged
+    with pytest.raises(ProgramError) as info:
+        got.then("MOVL (250, 10, 50, 0)\nP1 = (1, 2, 3, 4)\nMOVL Q7")
+    lines = len("\n".join(pieces).split("\n"))
+    found = [(d.span.line, d.message) for d in info.value.diagnostics]
+    assert found[0][0] == lines + 2 and "already defined" in found[0][1]
+    assert found[1][0] == lines + 3 and "unknown point 'Q7'" in found[1][1]
+    assert "first defined at line 3" in info.value.diagnostics[0].hint
+    assert got.then("MOVL P1").program.moves[-1].target.values == (250, 0, 50, 0)
+
+
+@pytest.mark.parametrize("seed", range(PROGRAMS))
+def test_extended_pieces_and_replanned_ends_equal_the_whole_build_and_plan(seed):
+    lines = HEAD + statements(seed, 60)
+    if not buildable(lines):
+        pytest.skip("this random program leaves the workspace")
+    compiled = Compiled.start(ROBOT).then("\n".join(HEAD))
+    traj, grown = build_growing(compiled.program, ROBOT)
+    plan, exits = traj.plan, exit_caps(grown.sections, grown.caps)
+    for line in lines[len(HEAD):]:
+        compiled = compiled.then(line)
+        longer, changed = extend(grown, compiled.program, ROBOT)
+        if len(longer.pieces) > len(grown.pieces) or changed < len(grown.pieces):
+            again = replan_end(plan, exits, longer.sections, longer.caps, changed)
+            plan, exits = again.plan, again.exits
+            assert not again.bounded
+        grown = longer
+    whole, full = build_growing(compile_program("\n".join(lines) + "\n", ROBOT), ROBOT)
+    assert len(grown.pieces) == len(full.pieces)
+    for a, b in zip(grown.pieces, full.pieces):
+        assert (a.kind, a.move, a.corner) == (b.kind, b.move, b.corner)
+        assert a.length == pytest.approx(b.length, abs=1e-12)
+        assert a.s_offset == pytest.approx(b.s_offset, abs=1e-12)
+    assert grown.sections == full.sections
+    assert np.allclose(grown.caps, full.caps, atol=1e-12, rtol=0)
+    assert np.allclose(exits, exit_caps(full.sections, full.caps), atol=1e-9, rtol=0)
+    t = np.arange(0.0, whole.duration, 0.001)
+    assert plan.duration == pytest.approx(whole.duration, abs=1e-9)
+    assert np.abs(profile_rows(plan, t) - profile_rows(whole.plan, t))[:3].max() <= 1e-9
+
+
+# -- the online stream --------------------------------------------------------------------
+
+def stream_statement_by_statement(lines, rows_per_append):
+    s = OnlineSession(ROBOT)
+    s.append("\n".join(HEAD))
+    rows, windowed, bounded = [], 0, 0
+    whole = lookahead.whole
+
+    def counted(*args, **kw):
+        counted.calls += 1
+        return whole(*args, **kw)
+
+    counted.calls = 0
+    lookahead.whole = counted
+    try:
+        for line in lines:
+            s.append(line)
+            queue = lookahead.kept(s.epoch.text, ROBOT)
+            windowed += queue.windowed
+            bounded += queue.bounded
+            if (chunk := s.take(rows_per_append)) is not None:
+                rows.append(chunk.columns)
+    finally:
+        lookahead.whole = whole
+    while (chunk := s.take(500)) is not None:
+        rows.append(chunk.columns)
+    got = {c: np.concatenate([r[c] for r in rows]) for c in COLUMNS}
+    return s, got, windowed, bounded, counted.calls
+
+
+def test_a_thousand_moves_appended_one_by_one_stream_as_run():
+    rng = np.random.default_rng(7)
+    lines = []
+    for k in range(1000):
+        if k % 100 == 50:
+            lines.append(f"ZONE {k % 7}")
+        x, y = 250 + 40 * rng.random(), -60 + 120 * rng.random()
+        lines.append(f"MOVL ({x:.3f}, {y:.3f}, {48 + 4 * rng.random():.3f}, 0)")
+    s, got, windowed, bounded, whole = stream_statement_by_statement(lines, 10)
+    assert whole == 0 and windowed == len(lines) and bounded == 0
+    ep = s.epoch
+    assert int(np.count_nonzero(ep.mine)) == 1000
+    off = sample_all(build(compile_program(ep.text + "\n", ROBOT), ROBOT))
+    assert len(off["t"]) == len(got["t"])
+    for c in COLUMNS:
+        want = ep.line_map[off[c]] if c == "line" else off[c]
+        assert np.abs(got[c] - want).max() <= 1e-9, c
+    assert abs(got["v"][-1]) < 1e-9
+
+
+def test_beyond_the_window_the_stream_is_slower_than_run_and_within_limits(monkeypatch):
+    """Tiny collinear moves at a high feed: braking from it takes more sections than the
+    window holds. The plan before the window brakes for the end of the queue as it was; the
+    stream is slower than `run`'s, continuous, within the joint limits, and ends at rest
+    where the program ends."""
+    monkeypatch.setattr(lookahead, "WINDOW", 16)
+    lines = [f"MOVL (250, {-60 + 0.25 * k:.3f}, 50, 0)" for k in range(1, 321)]
+    s, got, windowed, bounded, whole = stream_statement_by_statement(["SPEED 200"] + lines, 2)
+    assert whole == 0 and bounded > 100
+    off = sample_all(build(compile_program(s.epoch.text + "\n", ROBOT), ROBOT))
+    assert len(got["t"]) > len(off["t"])                              # slower than run
+    t = got["t"]
+    assert np.allclose(np.diff(t), 0.002, atol=1e-9)
+    q = np.column_stack([got[c] for c in ("j1", "j2", "j3", "j4")])
+    dq = np.diff(q, axis=0) / 0.002
+    assert np.all(np.abs(dq) <= np.asarray(ROBOT.joint_speed) * 1.01)
+    ddq = np.diff(dq, axis=0) / 0.002
+    assert np.all(np.abs(ddq) <= np.asarray(ROBOT.joint_accel) * 1.1)
+    assert np.abs(np.diff(got["y"])).max() <= 200 * 0.002 * 1.001     # no jump, feed kept
+    assert got["v"].max() <= 200 * (1 + 1e-9) and np.all(got["v"] >= -1e-9)
+    assert np.abs(got["a"]).max() <= 1500 * (1 + 1e-6)
+    assert abs(got["v"][-1]) < 1e-9 and got["y"][-1] == pytest.approx(20.0, abs=1e-9)
+
+
+def test_an_append_after_a_feed_change_and_a_pause_goes_on_by_the_look_ahead():
+    s = OnlineSession(ROBOT)
+    s.append("\n".join(HEAD) + "\n" + "\n".join(
+        f"MOVL ({300 - 10 * (k % 2)}, {-60 + 15 * k}, 50, 0)" for k in range(8)))
+    rows = [s.take(100).columns]
+    s.feed(60.0)
+    rows.append(s.take(100).columns)
+    s.pause()
+    rows.append(s.take(20).columns)
+    s.resume()
+    rows.append(s.take(100).columns)
+    s.append("MOVL (260, 60, 50, 0)")
+    assert lookahead.kept(s.epoch.text, ROBOT).windowed        # after every event
+    while (chunk := s.take(500)) is not None:
+        rows.append(chunk.columns)
+    got = {c: np.concatenate([r[c] for r in rows]) for c in COLUMNS}
+    assert got["x"][-1] == pytest.approx(260) and got["y"][-1] == pytest.approx(60)
+    assert abs(got["v"][-1]) < 1e-9
+    assert np.abs(np.diff(got["y"])).max() < 120 * 0.002 * 1.01
+    after = got["t"] > 1.5
+    assert got["v"][after].max() <= 60 * (1 + 1e-9)         # the feed change holds on
