@@ -195,10 +195,51 @@ def ruckig_baseline(cycles: int = 200_000) -> float:
     return 1e9 * (time.perf_counter() - start) / cycles
 
 
-def online_bench(cycles: int = 200_000, jitter_cycles: int = 1_000) -> dict:
+#: Queue lengths [moves] at which the online case measures the cost of an append.
+APPEND_QUEUES = (100, 1_000, 10_000)
+
+
+def append_move(k: int) -> str:
+    """The ``k``-th move of the online case: a MOVL of 10 to 60 mm in a 40 x 200 mm field."""
+    return (f"MOVL ({260 + 40 * ((k * 7) % 11) / 11:.3f}, "
+            f"{-100 + 200 * ((k * 5) % 13) / 13:.3f}, 50, 0)")
+
+
+def append_cost(queues=APPEND_QUEUES, appends: int = 21) -> list[dict]:
+    """The online case: the cost of appending one MOVL (with ZONE 2 corners) to a queue of
+    each length in ``queues`` [moves] while the stream goes on (10 rows between appends):
+    the median of ``appends`` appends, wall and CPU time [ms]."""
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.online import MAX_APPEND, OnlineSession
+
+    robot, out = default_robot(), []
+    for queue in queues:
+        session = OnlineSession(robot, 0.002)
+        session.append("SPEED 200\nACCEL 2000\nZONE 2\nSTART (290, 0, 50, 0)")
+        for first in range(0, queue, MAX_APPEND // 2):
+            session.append("\n".join(append_move(k) for k in
+                                     range(first, min(queue, first + MAX_APPEND // 2))))
+        session.take(50)
+        wall, cpu = [], []
+        for k in range(queue, queue + appends):
+            w, c = time.perf_counter(), time.process_time()
+            session.append(append_move(k))
+            wall.append(time.perf_counter() - w)
+            cpu.append(time.process_time() - c)
+            session.take(10)
+        out.append({"queue_moves": queue, "appends": appends,
+                     "ms_per_append": 1e3 * float(np.median(wall)),
+                     "cpu_ms_per_append": 1e3 * float(np.median(cpu))})
+    return out
+
+
+def online_bench(cycles: int = 200_000, jitter_cycles: int = 1_000,
+                 queues=None) -> dict:
     """The online interpolator (``scaractl serve``'s): ns per row of its stream for a line
     program appended statement by statement, the cost of one append, and the lateness of
-    real-time pacing at 2 ms over ``jitter_cycles`` cycles (no clients)."""
+    real-time pacing at 2 ms over ``jitter_cycles`` cycles (no clients); the cost of an
+    append at each queue length of ``queues`` (:func:`append_cost`; by default
+    :data:`APPEND_QUEUES`, 100 and 300 moves for fewer than 100 000 cycles)."""
     import asyncio
 
     from scaractl.kinematics.robot import default_robot
@@ -227,8 +268,11 @@ def online_bench(cycles: int = 200_000, jitter_cycles: int = 1_000) -> dict:
         return server.jitter.as_json()
 
     moves = max(10, min(2000, cycles // 100))
+    if queues is None:
+        queues = APPEND_QUEUES if cycles >= 100_000 else (100, 300)
     return {"rows": rows, "statements": len(text), "ns_per_cycle": ns,
-            "append_ms": append_ms, "realtime_2ms": asyncio.run(paced()),
+            "append_ms": append_ms, "append": append_cost(queues),
+            "realtime_2ms": asyncio.run(paced()),
             "large_append": {"default": asyncio.run(under_append(robot, moves, False)),
                              "realtime_2ms": asyncio.run(under_append(robot, moves, True))}}
 

@@ -25,7 +25,8 @@ from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
-from scaractl.render import bench_table, comparison_tables, moves_table, show, summary_table
+from scaractl.render import (bench_table, comparison_tables, moves_table, online_table, show,
+                             summary_table)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
@@ -458,12 +459,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
     show(out, bench_table(report))
     if report.get("online"):
-        o = report["online"]
-        j = o["realtime_2ms"]
-        out.print(f"online interpolator (serve): {o['ns_per_cycle']:.0f} ns per row over {o['rows']} "
-                  f"rows, {o['append_ms']:.2f} ms per append ({o['statements']} statements); "
-                  f"real-time pacing at 2 ms: jitter max {j['max_ms']:.3f} ms, mean "
-                  f"{j['mean_ms']:.3f} ms over {j['cycles']} cycles", soft_wrap=True)
+        show(out, online_table(report["online"]))
     if report.get("toppra"):
         show(out, toppra_table(report["toppra"]))
 

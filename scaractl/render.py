@@ -122,6 +122,26 @@ def bench_table(report: dict) -> Table:
     return table
 
 
+def online_table(online: dict) -> Table:
+    """The online case of ``scaractl bench``: the cost of an append at each queue length."""
+    j = online["realtime_2ms"]
+    table = Table(title="online: one MOVL appended", title_justify="left",
+                  caption=f"scaractl serve's queue, the stream going on; median of "
+                          f"{online['append'][0]['appends']} appends each. Stream: "
+                          f"{online['ns_per_cycle']:.0f} ns per row over {online['rows']} rows, "
+                          f"{online['append_ms']:.2f} ms per append ({online['statements']} "
+                          f"statements); real-time pacing at 2 ms: jitter max {j['max_ms']:.3f} "
+                          f"ms, mean {j['mean_ms']:.3f} ms over {j['cycles']} cycles",
+                  caption_justify="left", box=box.SIMPLE_HEAD)
+    for name in ("queue\n[moves]", "append\n[ms]", "append, CPU\n[ms]", "vs the\nshortest"):
+        table.add_column(escape(name), justify="right")
+    first = online["append"][0]["cpu_ms_per_append"]
+    for a in online["append"]:
+        table.add_row(str(a["queue_moves"]), f"{a['ms_per_append']:.2f}",
+                      f"{a['cpu_ms_per_append']:.2f}", f"{a['cpu_ms_per_append'] / first:.2f}")
+    return table
+
+
 def summary_table(summary: dict) -> Table:
     table = Table(title=f"{summary['program']}  ({summary['profile']}, cycle "
                         f"{summary['cycle_s'] * 1e3:g} ms)", title_justify="left")

@@ -52,12 +52,14 @@ def test_cli_bench_json_has_the_contract_keys():
         assert {"name", "cycles", "segments", "ns_per_cycle", "baseline_ruckig_ns_per_cycle"} <= c.keys()
         assert c["cycles"] == 20_000
     assert report["baseline"]["ruckig_update_ns_per_cycle"] > 0
+    assert [a["queue_moves"] for a in report["online"]["append"]] == [100, 300]
 
 
 def test_cli_bench_table_and_errors():
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "spline"])
     assert result.exit_code == 0, result.output
     assert "spline" in result.output and "ruckig update()" in result.output
+    assert "one MOVL appended" in result.output and "append, CPU" in result.output
     result = runner.invoke(app, ["bench", "--case", "nosuch"])
     assert result.exit_code == 1 and "'nosuch'" in result.output
     result = runner.invoke(app, ["bench", "--write", "xls", "--cycles", "20000"])
@@ -67,9 +69,26 @@ def test_cli_bench_table_and_errors():
 def test_online_bench_reports_cost_and_jitter():
     from scaractl.bench import online_bench
 
-    report = online_bench(20_000, jitter_cycles=50)
+    report = online_bench(20_000, jitter_cycles=50, queues=(20, 60))
     assert report["rows"] > 0 and report["ns_per_cycle"] > 0 and report["append_ms"] > 0
     assert report["realtime_2ms"]["cycles"] >= 50 and report["realtime_2ms"]["max_ms"] >= 0
+    assert [a["queue_moves"] for a in report["append"]] == [20, 60]
+    assert all(a["ms_per_append"] > 0 and a["cpu_ms_per_append"] > 0 and a["appends"] == 21
+               for a in report["append"])
+
+
+def test_online_table_shows_the_append_cost_per_queue_length():
+    from scaractl.render import online_table
+    from rich.console import Console
+
+    online = {"rows": 10, "statements": 3, "ns_per_cycle": 900.0, "append_ms": 4.0,
+              "realtime_2ms": {"max_ms": 0.5, "mean_ms": 0.1, "cycles": 50},
+              "append": [{"queue_moves": q, "appends": 21, "ms_per_append": ms,
+                          "cpu_ms_per_append": ms} for q, ms in ((100, 4.0), (10_000, 6.0))]}
+    console = Console(width=120, record=True)
+    console.print(online_table(online))
+    text = console.export_text()
+    assert "10000" in text and "6.00" in text and "1.50" in text and "900 ns per row" in text
 
 
 def test_toppra_bounds_our_duration_on_the_line():
