@@ -87,7 +87,7 @@ def test_online_table_shows_the_append_cost_per_queue_length():
                           "cpu_ms_per_append": ms} for q, ms in ((100, 4.0), (10_000, 6.0))]}
     console = Console(width=120, record=True)
     console.print(online_table(online))
-    text = console.export_text()
+    text = " ".join(console.export_text().split())
     assert "10000" in text and "6.00" in text and "1.50" in text and "900 ns per row" in text
 
 
