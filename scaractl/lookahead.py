@@ -18,7 +18,7 @@ queue is planned whole, exactly as ``scaractl run`` plans it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,6 +53,10 @@ class Queue:
     moves: Moves                 # kinds, lines and feeds of the moves
     windowed: bool = False       # planned by the look-ahead (not whole)
     bounded: bool = False        # ... and cut by the window
+    #: each move's end time [s], once the session has timed them (:mod:`scaractl.online`)
+    move_end: list = field(default_factory=list)
+    #: the ``move_end`` of the queue this one went on from, and the first section planned again
+    since: tuple = (None, 0)
 
     @property
     def program(self) -> Program:
@@ -131,11 +135,13 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
                   tables=pack(traj, first, queue.tables),
                   piece_moves=np.concatenate([queue.piece_moves[:first], np.array(
                       [p.move for p in grown.pieces[first:]], np.int64)]),
-                  windowed=True, bounded=again.bounded, before=queue)
+                  windowed=True, bounded=again.bounded, before=queue,
+                  since=(queue.move_end, again.first))
 
 
 def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, moves=None,
-           piece_moves=None, windowed=False, bounded=False, before: Queue | None = None) -> Queue:
+           piece_moves=None, windowed=False, bounded=False, before: Queue | None = None,
+           since=(None, 0)) -> Queue:
     program = compiled.program
     if exits is None:
         override = max(program.feed_changes, key=lambda c: c.time).feed \
@@ -156,4 +162,4 @@ def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, m
                 (before.moves.kinds, before.moves.lines, before.moves.feeds),
                 (fresh.kinds, fresh.lines, fresh.feeds))))
     return keep(Queue(text, robot, tuple(stops), compiled, grown, traj, exits, tables,
-                      piece_moves, moves, windowed, bounded))
+                      piece_moves, moves, windowed, bounded, since=since))

@@ -186,7 +186,10 @@ def plan(job: Job, robot: Robot) -> Planned:
         traj = queue.traj
         sampler = Sampler(traj, tables=queue.tables)
         stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
-        out.move_end = _move_ends(traj, stopped, queue.piece_moves)
+        known, first = queue.since
+        out.move_end = _move_ends(traj, stopped, queue.piece_moves,
+                                  known[0] if known else None, first)
+        queue.move_end[:] = [out.move_end]
         out.line_map = np.concatenate([[0], out.owners]).astype(np.int64)
         out.mine = out.line_map[queue.moves.lines] > 0
         out.windowed, out.bounded = queue.windowed, queue.bounded
@@ -595,25 +598,41 @@ def gave_up(step: Proposal | dict) -> dict:
     return step
 
 
-def _move_ends(traj: Trajectory, stopped: bool, piece_moves: np.ndarray) -> np.ndarray:
+def _move_ends(traj: Trajectory, stopped: bool, piece_moves: np.ndarray,
+               before: np.ndarray | None = None, first: int = 0) -> np.ndarray:
     """Each move's end time in the plan [s]; a move the plan does not finish (at or after a
     stop not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole by
-    its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
+    its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins.
+    ``before``: the ends in a plan whose sections (one a piece) before ``first`` are this
+    one's, not stopped: only the moves from the one section ``first`` belongs to are timed
+    again (an append planned by the look-ahead)."""
     ends = np.full(len(traj.program.moves), -np.inf)
-    if traj.pieces:
-        times = traj.plan.section_times()
-        ends_of = times[:, 1].copy()
-        # a section of no duration ends where the next one with a time begins
-        later = np.where(np.isnan(times[:, 0]), np.inf, times[:, 0])
-        later = np.minimum.accumulate(later[::-1])[::-1]
-        tail = np.inf if stopped else traj.duration
-        ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
-        if stopped:       # the move the stop came in goes on after a go
-            ends_of[ends_of >= traj.duration - 1e-9] = np.inf
-        moves = piece_moves[:len(times)]            # in order: a move's pieces are a run
-        if len(moves):
-            runs = np.flatnonzero(np.concatenate([[True], moves[1:] != moves[:-1]]))
-            ends[moves[runs]] = np.maximum.reduceat(ends_of, runs)
+    if not traj.pieces:
+        return ends
+    prof, k = traj.plan.profile, 0
+    if before is not None and 0 < first < len(piece_moves) and not stopped:
+        move = int(piece_moves[first])
+        ends[:move] = before[:move]
+        k = int(np.searchsorted(piece_moves, move, side="left"))
+    # each section's start and end time (NaN: no duration); a section's pieces are a run
+    at = int(np.searchsorted(prof.section, k, side="left"))
+    counts = np.bincount(prof.section[at:] - k, minlength=len(piece_moves) - k)
+    last, has = np.cumsum(counts), counts > 0
+    times = np.full((len(counts), 2), np.nan)
+    times[has, 0] = prof.breaks[at + (last - counts)[has]]
+    times[has, 1] = prof.breaks[at + last[has]]
+    ends_of = times[:, 1].copy()
+    # a section of no duration ends where the next one with a time begins
+    later = np.where(np.isnan(times[:, 0]), np.inf, times[:, 0])
+    later = np.minimum.accumulate(later[::-1])[::-1]
+    tail = np.inf if stopped else traj.duration
+    ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
+    if stopped:       # the move the stop came in goes on after a go
+        ends_of[ends_of >= traj.duration - 1e-9] = np.inf
+    moves = piece_moves[k:k + len(times)]        # in order: a move's pieces are a run
+    if len(moves):
+        runs = np.flatnonzero(np.concatenate([[True], moves[1:] != moves[:-1]]))
+        ends[moves[runs]] = np.maximum.reduceat(ends_of[:len(moves)], runs)
     return ends
 
 

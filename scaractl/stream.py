@@ -87,7 +87,7 @@ class _Tables:
     yaw_poly: np.ndarray      # (n,): the piece's yaw is the polynomial ``phi`` (corner paths)
     progress: np.ndarray = None   # (n,): 1 / the length of the piece's move (its path units)
     tcp: "_TcpArc" = None         # joint pieces' TCP arc length and speed
-    splines: dict = field(default_factory=dict)
+    splines: list = field(default_factory=list)   # each piece's spline curve, or None
     curved_yaw: bool = False  # some piece's is
 
     @classmethod
@@ -97,6 +97,7 @@ class _Tables:
                 np.zeros((6, n)), np.ones(n), np.zeros((3, n)), np.zeros((3, n)),
                 np.zeros((3, n)), np.ones(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n, bool))
         moves = traj.program.moves
+        t.splines = [None] * n
         for k, p in enumerate(traj.pieces):
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
             t.hand[k] = HAND_SIGN[p.hand]
@@ -141,8 +142,7 @@ class _Tables:
             "q0", "dq", "yaw_poly")))
         t.progress = cat(self.progress, tail.progress)
         t.tcp = self.tcp.joined(first, tail.tcp)
-        t.splines = {k: v for k, v in self.splines.items() if k < first}
-        t.splines.update((k + first, v) for k, v in tail.splines.items())
+        t.splines = self.splines[:first] + tail.splines
         t.curved_yaw = bool(t.yaw_poly.any())
         return t
 

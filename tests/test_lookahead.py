@@ -15,7 +15,7 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.lang.incremental import Compiled
-from scaractl.online import OnlineSession
+from scaractl.online import OnlineSession, _move_ends
 from scaractl.planning.plan import exit_caps, plan_motion, replan_end
 from scaractl.stream import COLUMNS, evaluate, sample_all
 from scaractl.trajectory import build, build_growing, extend
@@ -139,6 +139,9 @@ def stream_statement_by_statement(lines, rows_per_append):
             queue = lookahead.kept(s.epoch.text, ROBOT)
             windowed += queue.windowed
             bounded += queue.bounded
+            # the moves' end times, timed again only from the window on, as if timed whole
+            whole_ends = _move_ends(queue.traj, False, queue.piece_moves)
+            assert np.array_equal(s.epoch.move_end, whole_ends)
             if (chunk := s.take(rows_per_append)) is not None:
                 rows.append(chunk.columns)
     finally:
