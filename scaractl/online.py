@@ -1,9 +1,11 @@
 """The online interpolator: a queue of statements, planned and sampled as the stream goes.
 
-The session keeps the program received so far as text and plans it exactly as ``scaractl
-run`` would (same language, planner, kinematics and sampler), with look-ahead over
-everything queued; the plan always ends at rest at the end of the queue. Every change comes
-at the stream's current time and only changes what follows it:
+The session keeps the program received so far as text and plans it as ``scaractl run``
+would (same language, planner, kinematics and sampler); the plan always ends at rest at the
+end of the queue. Where it planned the queue last, an append goes on from that plan
+(:mod:`scaractl.lookahead`: only the new statements compiled, only the new moves built, the
+speed planned again over a window at the end), else the queue is planned whole. Every change
+comes at the stream's current time and only changes what follows it:
 
 - ``append``: the program with the new statements is planned; if it agrees with the rows
   already sent (position, speed and acceleration of the last two), it replaces the plan and
@@ -59,7 +61,7 @@ from scaractl import lookahead
 from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
-from scaractl.lang import compile_program
+from scaractl.lang import _collector_paused, compile_program
 from scaractl.lang.parser import MOTIONS
 from scaractl.planning.plan import Go, Stop
 from scaractl.stream import COLUMNS, Chunk, Sampler
@@ -182,7 +184,11 @@ def plan(job: Job, robot: Robot) -> Planned:
     out, added = Planned(), 0
     try:
         out.text, out.owners, out.statements, added = _program(job, out)
-        queue = _queue(job, out.text, robot)
+        # the collector paused: a plan makes many objects that all survive, and the queue's
+        # long tuples would be traversed in every young collection (25 % of an append's
+        # time at 10 000 queued moves)
+        with _collector_paused():
+            queue = _queue(job, out.text, robot)
         traj = queue.traj
         sampler = Sampler(traj, tables=queue.tables)
         stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
