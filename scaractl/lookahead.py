@@ -18,7 +18,7 @@ queue is planned whole, exactly as ``scaractl run`` plans it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -57,6 +57,9 @@ class Queue:
     move_end: list = field(default_factory=list)
     #: the ``move_end`` of the queue this one went on from, and the first section planned again
     since: tuple = (None, 0)
+    #: planned by the look-ahead: (the base's :func:`fingerprint`, its pieces kept, its
+    #: profile's pieces kept, the new pieces packed): the plan as a change of the base's
+    delta: tuple = ()
 
     @property
     def program(self) -> Program:
@@ -78,6 +81,12 @@ def kept(text: str, robot: Robot) -> Queue | None:
 def keep(queue: Queue) -> Queue:
     _kept[:] = [queue] + [q for q in _kept if q.text is not queue.text][:KEPT - 1]
     return queue
+
+
+def fingerprint(traj: Trajectory, tables) -> tuple:
+    """What tells a plan from another of the same queue: its profile's length, its duration
+    and its number of pieces."""
+    return len(traj.plan.profile.breaks), float(traj.duration), len(tables.kind)
 
 
 def whole(text: str, robot: Robot, stops=(), compiled: Compiled | None = None) -> Queue:
@@ -131,8 +140,11 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
         return whole(full, queue.robot, stops, compiled)
     traj = Trajectory(program, queue.robot, grown.pieces, again.plan, grown.start, program.cycle)
     first = min(cut, len(queue.grown.pieces))
+    tail = pack(replace(traj, pieces=traj.pieces[first:]))
+    kept_profile = int(np.searchsorted(old_plan.profile.section, again.first, side="left"))
     return _queue(full, queue.robot, stops, compiled, grown, traj, exits=again.exits,
-                  tables=pack(traj, first, queue.tables),
+                  tables=queue.tables.joined(first, tail),
+                  delta=(fingerprint(queue.traj, queue.tables), first, kept_profile, tail),
                   piece_moves=np.concatenate([queue.piece_moves[:first], np.array(
                       [p.move for p in grown.pieces[first:]], np.int64)]),
                   windowed=True, bounded=again.bounded, before=queue,
@@ -141,7 +153,7 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
 
 def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, moves=None,
            piece_moves=None, windowed=False, bounded=False, before: Queue | None = None,
-           since=(None, 0)) -> Queue:
+           since=(None, 0), delta=()) -> Queue:
     program = compiled.program
     if exits is None:
         override = max(program.feed_changes, key=lambda c: c.time).feed \
@@ -162,4 +174,4 @@ def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, m
                 (before.moves.kinds, before.moves.lines, before.moves.feeds),
                 (fresh.kinds, fresh.lines, fresh.feeds))))
     return keep(Queue(text, robot, tuple(stops), compiled, grown, traj, exits, tables,
-                      piece_moves, moves, windowed, bounded, since=since))
+                      piece_moves, moves, windowed, bounded, since=since, delta=delta))

@@ -63,7 +63,8 @@ from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import _collector_paused, compile_program
 from scaractl.lang.parser import MOTIONS
-from scaractl.planning.plan import Go, Stop
+from scaractl.planning.plan import Go, Plan, Stop
+from scaractl.planning.profile import Profile
 from scaractl.stream import COLUMNS, Chunk, Sampler
 from scaractl.trajectory import Trajectory, build
 from scaractl.worker import slim
@@ -142,6 +143,9 @@ class Job:
     new: str = ""                    # append: the text sent
     first_line: int = 1              # append: the clients' number of its first line
     server_line: str | None = None   # a line of the server's after the base (WAIT, SPEED AT)
+    #: the :func:`~scaractl.lookahead.fingerprint` of the epoch's plan, when an append planned
+    #: by the look-ahead may come back as a change of it (:attr:`Planned.delta`)
+    base_plan: tuple | None = None
 
 
 @dataclass
@@ -172,6 +176,9 @@ class Planned:
     after: tuple | None = None       # an abort: (text, owners, joints) of the epoch after it
     windowed: bool = False           # planned by the look-ahead (:mod:`scaractl.lookahead`)
     bounded: bool = False            # ... cut by its window
+    #: the plan as a change of the job's base plan: (its pieces kept, its profile's pieces
+    #: kept, the new pieces packed); ``traj``'s profile holds only the new pieces, no sampler
+    delta: tuple | None = None
     error: ScaraError | None = None
     seconds: float = 0.0             # how long planning took [s]
 
@@ -205,6 +212,13 @@ def plan(job: Job, robot: Robot) -> Planned:
             start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
             out.after = ("\n".join(lines + [start]), np.append(owners, 0), q)
         out.traj, out.sampler = slim(traj, sampler, queue.moves)
+        if job.base_plan is not None and queue.delta and queue.delta[0] == job.base_plan:
+            # what crosses back to the session grows with the new moves, not with the queue
+            _, first, keep, tail = queue.delta
+            prof = traj.plan.profile
+            out.traj = replace(out.traj, plan=Plan(Profile(
+                prof.breaks[keep:], prof.coeffs[keep:], prof.section[keep:]), ()))
+            out.sampler, out.delta = None, (first, keep, tail)
     except RefusedProgram as error:
         out.error = error
     except ProgramError as error:
@@ -283,6 +297,9 @@ class OnlineSession:
         self.lines_received = 0      # lines of the accepted appends (the clients' numbering)
         self.plan_s = 0.0            # how long the last plan took [s]
         self._last: Chunk | None = None      # the last rows sent (two at most)
+        #: plans of appends come back as changes of the plan held (set where they cross to
+        #: another process: ``scaractl serve``)
+        self.deltas = False
 
     # -- state ----------------------------------------------------------------------------
     @property
@@ -383,6 +400,10 @@ class OnlineSession:
         self.plan_s = planned.seconds
         if planned.error is not None:
             raise planned.error
+        if planned.delta is not None:
+            planned = self._joined(p, planned)
+            if planned is None:          # the epoch's plan is not the one it changes
+                return replace(p, job=replace(p.job, base_plan=None))
         current = p.epoch is self.epoch
         if not (current or p.epoch is self.after):
             return self.propose(p.op, lead_rows, **p.args)          # the abort's stop ended
@@ -423,8 +444,25 @@ class OnlineSession:
         return self.after if self.after is not None else self.epoch
 
     def _job(self, op: str, ep: _Epoch, stops=None, **kw) -> Job:
+        if self.deltas and op == "append" and ep.traj is not None:
+            kw["base_plan"] = lookahead.fingerprint(ep.traj, ep.sampler.tables)
         return Job(op, ep.text, ep.owners, ep.statements,
                    tuple(ep.stops if stops is None else stops), self.cycle, **kw)
+
+    def _joined(self, p: Proposal, planned: Planned) -> Planned | None:
+        """A plan that came back as a change of the epoch's (:attr:`Planned.delta`), whole;
+        None if the epoch holds another plan than the one it changes."""
+        ep = p.epoch
+        if ep.traj is None or lookahead.fingerprint(ep.traj, ep.sampler.tables) != p.job.base_plan:
+            return None
+        first, keep, tail = planned.delta
+        old, new = ep.traj.plan.profile, planned.traj.plan.profile
+        traj = replace(planned.traj, plan=Plan(Profile(
+            np.concatenate([old.breaks[:keep], new.breaks]),
+            np.concatenate([old.coeffs[:keep], new.coeffs]),
+            np.concatenate([old.section[:keep], new.section])), ()))
+        sampler = Sampler(traj, tables=ep.sampler.tables.joined(first, tail))
+        return replace(planned, traj=traj, sampler=sampler, delta=None)
 
     def _propose_append(self, lead_rows: int, text: str) -> Proposal | dict:
         if not isinstance(text, str):

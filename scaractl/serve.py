@@ -123,6 +123,9 @@ class Server:
     incidents: int = 0
     _tasks: set = field(default_factory=set)     # closes and notices under way
 
+    def __post_init__(self) -> None:
+        self.session.deltas = True      # plans cross from the worker process: changes only
+
     # -- connections ----------------------------------------------------------------------
     async def handler(self, conn: ServerConnection) -> None:
         client = _Client(conn, authorized=self.token is None)

@@ -217,3 +217,45 @@ def test_an_append_after_a_feed_change_and_a_pause_goes_on_by_the_look_ahead():
     assert np.abs(np.diff(got["y"])).max() < 120 * 0.002 * 1.01
     after = got["t"] > 1.5
     assert got["v"][after].max() <= 60 * (1 + 1e-9)         # the feed change holds on
+
+
+def test_plans_that_cross_processes_come_back_as_changes_and_stream_the_same():
+    """`scaractl serve` plans in another process: an append planned by the look-ahead comes
+    back as the change of the plan the session holds (what crosses grows with the new moves,
+    not with the queue), and the session streams the same rows as one that plans in place."""
+    import pickle
+
+    from scaractl.online import Proposal, plan
+
+    lines = [f"MOVL ({260 + 30 * (k % 2)}, {-80 + 2 * k}, 50, 0)" for k in range(80)]
+    got, sizes = [], []
+    for deltas in (False, True):
+        s = OnlineSession(ROBOT)
+        s.deltas = deltas
+        s.append("\n".join(HEAD + lines[:40]))
+        rows = [s.take(30).columns]
+        for line in lines[40:]:
+            step = s.propose("append", 0, text=line)
+            planned = pickle.loads(pickle.dumps(plan(step.job, ROBOT)))
+            sizes.append((deltas, planned.delta is not None, len(pickle.dumps(planned))))
+            assert not isinstance(s.commit(step, planned), Proposal)
+            rows.append(s.take(5).columns)
+        while (chunk := s.take(500)) is not None:
+            rows.append(chunk.columns)
+        got.append({c: np.concatenate([r[c] for r in rows]) for c in COLUMNS})
+    for c in COLUMNS:
+        assert np.array_equal(got[0][c], got[1][c]), c
+    whole = [size for deltas, _, size in sizes if not deltas]
+    changes = [size for deltas, delta, size in sizes if deltas and delta]
+    assert len(changes) == 40 and max(changes) < 0.5 * min(whole)
+    # a session that holds another plan than the one changed gets it planned whole
+    s = OnlineSession(ROBOT)
+    s.deltas = True
+    s.append("\n".join(HEAD + lines[:3]))
+    step = s.propose("append", 0, text=lines[3])
+    planned = plan(step.job, ROBOT)
+    assert planned.delta is not None
+    s.epoch.sampler.tables.kind = s.epoch.sampler.tables.kind[:-1]     # another plan
+    again = s.commit(step, planned)
+    assert isinstance(again, Proposal) and again.job.base_plan is None
+    assert plan(again.job, ROBOT).delta is None
