@@ -105,7 +105,8 @@ def restopped(queue: Queue, stops) -> Queue:
                    lambda: plan_motion(g.sections, g.caps, changes, tuple(stops)))
     traj = Trajectory(queue.program, queue.robot, g.pieces, plan, g.start, queue.program.cycle)
     return _queue(queue.text, queue.robot, tuple(stops), queue.compiled, g, traj,
-                  exits=queue.exits, tables=queue.tables, moves=queue.moves, piece_moves=queue.piece_moves)
+                  exits=queue.exits, tables=queue.tables, moves=queue.moves,
+                  piece_moves=queue.piece_moves)
 
 
 def appended(queue: Queue, text: str, stops=()) -> Queue:
@@ -119,13 +120,11 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
     if (stops != queue.stops or program.start != old.start or program.cycle != old.cycle
             or program.feed_changes != old.feed_changes):
         return whole(full, queue.robot, stops, compiled)
-    grown, cut = extend(queue.grown, program, queue.robot)
     # the look-ahead goes on after every event of the plan, and not from a stop
-    events = [c.time for c in program.feed_changes] + [e.time for e in stops]
     if stops and isinstance(stops[-1], Stop):
         return whole(full, queue.robot, stops, compiled)
-    override = max(program.feed_changes, key=lambda c: c.time).feed \
-        if program.feed_changes else None
+    events = [c.time for c in program.feed_changes] + [e.time for e in stops]
+    grown, cut = extend(queue.grown, program, queue.robot)
     old_plan = queue.traj.plan
     if cut == len(queue.grown.pieces) and len(grown.pieces) == cut:    # no new pieces
         traj = Trajectory(program, queue.robot, grown.pieces, old_plan, grown.start,
@@ -134,7 +133,7 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
                       tables=queue.tables, piece_moves=queue.piece_moves, windowed=True,
                       before=queue)
     again = planned(program, grown.pieces, lambda: replan_end(
-        old_plan, queue.exits, grown.sections, grown.caps, cut, override,
+        old_plan, queue.exits, grown.sections, grown.caps, cut, _override(program),
         max(events, default=-np.inf), WINDOW))
     if again is None:
         return whole(full, queue.robot, stops, compiled)
@@ -151,14 +150,17 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
                   since=(queue.move_end, again.first))
 
 
+def _override(program: Program) -> float | None:
+    """The feed of the program's last feed change [mm/s] (None: none)."""
+    return max(program.feed_changes, key=lambda c: c.time).feed if program.feed_changes else None
+
+
 def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, moves=None,
            piece_moves=None, windowed=False, bounded=False, before: Queue | None = None,
            since=(None, 0), delta=()) -> Queue:
     program = compiled.program
     if exits is None:
-        override = max(program.feed_changes, key=lambda c: c.time).feed \
-            if program.feed_changes else None
-        exits = exit_caps(grown.sections, grown.caps, override)
+        exits = exit_caps(grown.sections, grown.caps, _override(program))
     if tables is None:
         tables = pack(traj)
     if piece_moves is None:

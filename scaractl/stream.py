@@ -15,7 +15,7 @@ from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from itertools import islice
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -147,12 +147,10 @@ class _Tables:
         return t
 
 
-def pack(traj: Trajectory, first: int = 0, before: _Tables | None = None) -> _Tables:
-    """The pieces of ``traj`` packed for sampling; with ``before`` (the tables of a plan
-    whose first ``first`` pieces are ``traj``'s) only the pieces from ``first`` on."""
-    if before is None:
-        return _Tables.of(traj)
-    return before.joined(first, _Tables.of(replace(traj, pieces=traj.pieces[first:])))
+def pack(traj: Trajectory) -> _Tables:
+    """The pieces of ``traj`` packed for sampling (:class:`Sampler`'s ``tables``; those of
+    the pieces a longer plan kept join them: :meth:`_Tables.joined`)."""
+    return _Tables.of(traj)
 
 
 class _TcpArc:

@@ -46,7 +46,8 @@ def statements(seed: int, count: int) -> list[str]:
         elif kind == "SPEED":
             out.append(f"SPEED {rng.choice([60, 120, 200])}")
         else:
-            out.append(f"SPLINE ({x:.3f}, {y:.3f}, {z:.3f}, 0) ({x + 6:.3f}, {y + 5:.3f}, {z:.3f}, 0)")
+            out.append(f"SPLINE ({x:.3f}, {y:.3f}, {z:.3f}, 0) "
+                       f"({x + 6:.3f}, {y + 5:.3f}, {z:.3f}, 0)")
     return out
 
 

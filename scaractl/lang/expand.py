@@ -218,7 +218,8 @@ class Expander:
         other = copy.copy(self)
         other.scope = Scope(dict(self.scope.names), None, other)
         other.display, other.defined_at = dict(self.display), dict(self.defined_at)
-        other.points, other.later, other.procs = dict(self.points), dict(self.later), dict(self.procs)
+        other.points, other.later = dict(self.points), dict(self.later)
+        other.procs = dict(self.procs)
         # compiled expressions and refused CALLs are known by id() of nodes of this piece
         other.found, other.compiled, other.refused, other.frames = {}, {}, set(), []
         r = other.resolver = copy.copy(self.resolver)
