@@ -1,9 +1,11 @@
 """The online interpolator: a queue of statements, planned and sampled as the stream goes.
 
-The session keeps the program received so far as text and plans it exactly as ``scaractl
-run`` would (same language, planner, kinematics and sampler), with look-ahead over
-everything queued; the plan always ends at rest at the end of the queue. Every change comes
-at the stream's current time and only changes what follows it:
+The session keeps the program received so far as text and plans it as ``scaractl run``
+would (same language, planner, kinematics and sampler); the plan always ends at rest at the
+end of the queue. Where it planned the queue last, an append goes on from that plan
+(:mod:`scaractl.lookahead`: only the new statements compiled, only the new moves built, the
+speed planned again over a window at the end), else the queue is planned whole. Every change
+comes at the stream's current time and only changes what follows it:
 
 - ``append``: the program with the new statements is planned; if it agrees with the rows
   already sent (position, speed and acceleration of the last two), it replaces the plan and
@@ -55,15 +57,18 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from scaractl import lookahead
 from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
-from scaractl.lang import compile_program
+from scaractl.lang import _collector_paused, compile_program
 from scaractl.lang.parser import MOTIONS
-from scaractl.planning.plan import Go, Stop
+from scaractl.planning.plan import Go, Plan, Stop
+from scaractl.planning.profile import Profile
 from scaractl.stream import COLUMNS, Chunk, Sampler, _continue_j1
 from scaractl.trajectory import Trajectory, build
-from scaractl.input_timing import input_waits, with_waits
+from scaractl.input_timing import input_waits
+from scaractl.signals import OutputTimeline
 from scaractl.worker import slim
 
 _MOTION_WORDS = (*MOTIONS, "WAIT", "START", "DOUT")
@@ -143,6 +148,9 @@ class Job:
     first_line: int = 1              # append: the clients' number of its first line
     server_line: str | None = None   # a line of the server's after the base (WAIT, SPEED AT)
     din: tuple = ()                  # the durations of the WAIT DINs decided so far [s]
+    #: the :func:`~scaractl.lookahead.fingerprint` of the epoch's plan, when an append planned
+    #: by the look-ahead may come back as a change of it (:attr:`Planned.delta`)
+    base_plan: tuple | None = None
 
 
 @dataclass
@@ -172,6 +180,11 @@ class Planned:
     line_map: np.ndarray | None = None
     after: tuple | None = None       # an abort: (text, owners, joints) of the epoch after it
     din_waits: tuple = ()            # each WAIT DIN: (start [s], input, state, timeout, line)
+    windowed: bool = False           # planned by the look-ahead (:mod:`scaractl.lookahead`)
+    bounded: bool = False            # ... cut by its window
+    #: the plan as a change of the job's base plan: (its pieces kept, its profile's pieces
+    #: kept, the new pieces packed); ``traj``'s profile holds only the new pieces, no sampler
+    delta: tuple | None = None
     error: ScaraError | None = None
     seconds: float = 0.0             # how long planning took [s]
 
@@ -184,20 +197,39 @@ def plan(job: Job, robot: Robot) -> Planned:
     out, added = Planned(), 0
     try:
         out.text, out.owners, out.statements, added = _program(job, out)
-        program = with_waits(_compiled(out.text, robot), job.din)
-        traj = build(program, robot, stops=job.stops)
-        out.din_waits = input_waits(program, traj)
-        sampler = Sampler(traj)
+        # the collector paused: a plan makes many objects that all survive, and the queue's
+        # long tuples would be traversed in every young collection (25 % of an append's
+        # time at 10 000 queued moves)
+        with _collector_paused():
+            queue = _queue(job, out.text, robot)
+        traj = queue.traj
+        # each WAIT DIN's start in the new plan (none: nothing to time)
+        out.din_waits = input_waits(queue.program, traj) if queue.waits else ()
+        # (no output switched: no timeline to make, whatever the queue's length)
+        sampler = Sampler(traj, tables=queue.tables,
+                          outputs=None if queue.outputs else OutputTimeline(()))
         stopped = bool(job.stops) and isinstance(job.stops[-1], Stop)
-        out.move_end = _move_ends(traj, stopped)
+        known, first = queue.since
+        out.move_end = _move_ends(traj, stopped, queue.piece_moves,
+                                  known[0] if known else None, first)
+        queue.move_end[:] = [out.move_end]
         out.line_map = np.concatenate([[0], out.owners]).astype(np.int64)
-        out.mine = out.line_map[np.array([m.line for m in program.moves], np.int64)] > 0
+        out.mine = out.line_map[queue.moves.lines] > 0
+        out.windowed, out.bounded = queue.windowed, queue.bounded
         if job.op == "abort":
             q = _end_joints(sampler, traj)
             lines, owners = _kept(out.text, out.owners)
             start = "START J(" + ", ".join(f"{v:.17g}" for v in q) + ")"
             out.after = ("\n".join(lines + [start]), np.append(owners, 0), q)
-        out.traj, out.sampler = slim(traj, sampler)
+        out.traj, out.sampler = slim(traj, sampler, queue.moves)
+        if job.base_plan is not None and queue.delta and queue.delta[0] == job.base_plan:
+            # what crosses back to the session grows with the new moves, not with the queue
+            _, first, keep, tail = queue.delta
+            prof = traj.plan.profile
+            out.traj = replace(out.traj, plan=Plan(Profile(
+                prof.breaks[keep:], prof.coeffs[keep:], prof.section[keep:]), ()))
+            # (and the plan's output switches, made from its moves, which do not cross)
+            out.sampler, out.delta = None, (first, keep, tail, sampler.outputs)
     except RefusedProgram as error:
         out.error = error
     except ProgramError as error:
@@ -209,18 +241,21 @@ def plan(job: Job, robot: Robot) -> Planned:
     return out
 
 
-_last_program: tuple = (None, None, None)
-
-
-def _compiled(text: str, robot: Robot):
-    """The program ``text`` compiled; the last one is kept (a pause, resume or abort plans the
-    same text again: 30 % of its planning time saved)."""
-    global _last_program
-    if _last_program[0] == text and _last_program[1] == robot:
-        return _last_program[2]
-    program = compile_program(text + "\n", robot, path="<queue>")
-    _last_program = (text, robot, program)
-    return program
+def _queue(job: Job, text: str, robot: Robot) -> lookahead.Queue:
+    """The queue ``text`` planned: from the queue of the job's base if this process planned
+    it last with the same WAIT DIN durations (a pause, resume or abort plans its pieces again
+    with the new stop; an append or a feed goes on from it), else whole (an input that ends
+    a WAIT DIN changes a move before the end: planned whole)."""
+    din = tuple(job.din)
+    base = lookahead.kept(job.base, robot, din)
+    if base is None:
+        return lookahead.whole(text, robot, job.stops, din=din)
+    if base.din != din:          # an earlier WAIT DIN's duration changed: planned whole
+        return lookahead.whole(text, robot, job.stops,
+                               base.compiled if text == job.base else None, din)
+    if text == job.base:
+        return base if base.stops == tuple(job.stops) else lookahead.restopped(base, job.stops)
+    return lookahead.appended(base, text[len(job.base) + 1:], job.stops)
 
 
 def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
@@ -282,6 +317,9 @@ class OnlineSession:
         self.waiting: dict | None = None     # the WAIT DIN the arm stands at, if any
         self.notices: list[str] = []         # timeouts for the server to tell every client
         self.clock = time.monotonic          # a paced stream's timeouts run in wall time
+        #: plans of appends come back as changes of the plan held (set where they cross to
+        #: another process: ``scaractl serve``)
+        self.deltas = False
 
     # -- state ----------------------------------------------------------------------------
     @property
@@ -386,6 +424,10 @@ class OnlineSession:
         self.plan_s = planned.seconds
         if planned.error is not None:
             raise planned.error
+        if planned.delta is not None:
+            planned = self._joined(p, planned)
+            if planned is None:          # the epoch's plan is not the one it changes
+                return replace(p, job=replace(p.job, base_plan=None))
         current = p.epoch is self.epoch
         if not (current or p.epoch is self.after):
             return self.propose(p.op, lead_rows, **p.args)          # the abort's stop ended
@@ -430,8 +472,25 @@ class OnlineSession:
 
     def _job(self, op: str, ep: _Epoch, stops=None, **kw) -> Job:
         kw.setdefault("din", tuple(ep.din))
+        if self.deltas and op == "append" and ep.traj is not None:
+            kw["base_plan"] = lookahead.fingerprint(ep.traj, ep.sampler.tables)
         return Job(op, ep.text, ep.owners, ep.statements,
                    tuple(ep.stops if stops is None else stops), self.cycle, **kw)
+
+    def _joined(self, p: Proposal, planned: Planned) -> Planned | None:
+        """A plan that came back as a change of the epoch's (:attr:`Planned.delta`), whole;
+        None if the epoch holds another plan than the one it changes."""
+        ep = p.epoch
+        if ep.traj is None or lookahead.fingerprint(ep.traj, ep.sampler.tables) != p.job.base_plan:
+            return None
+        first, keep, tail, outputs = planned.delta
+        old, new = ep.traj.plan.profile, planned.traj.plan.profile
+        traj = replace(planned.traj, plan=Plan(Profile(
+            np.concatenate([old.breaks[:keep], new.breaks]),
+            np.concatenate([old.coeffs[:keep], new.coeffs]),
+            np.concatenate([old.section[:keep], new.section])), ()))
+        sampler = Sampler(traj, tables=ep.sampler.tables.joined(first, tail), outputs=outputs)
+        return replace(planned, traj=traj, sampler=sampler, delta=None)
 
     def _propose_append(self, lead_rows: int, text: str) -> Proposal | dict:
         if not isinstance(text, str):
@@ -698,23 +757,41 @@ def gave_up(step: Proposal | dict) -> dict:
     return step
 
 
-def _move_ends(traj: Trajectory, stopped: bool) -> np.ndarray:
+def _move_ends(traj: Trajectory, stopped: bool, piece_moves: np.ndarray,
+               before: np.ndarray | None = None, first: int = 0) -> np.ndarray:
     """Each move's end time in the plan [s]; a move the plan does not finish (at or after a
     stop not followed by a go, ``stopped``) ends at inf, one without pieces (taken whole by
-    its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins."""
+    its neighbours' corners) at -inf, one of no duration (WAIT 0) where the next begins.
+    ``before``: the ends in a plan whose sections (one a piece) before ``first`` are this
+    one's, not stopped: only the moves from the one section ``first`` belongs to are timed
+    again (an append planned by the look-ahead)."""
     ends = np.full(len(traj.program.moves), -np.inf)
-    if traj.pieces:
-        times = traj.plan.section_times()
-        ends_of = times[:, 1].copy()
-        # a section of no duration ends where the next one with a time begins
-        later = np.where(np.isnan(times[:, 0]), np.inf, times[:, 0])
-        later = np.minimum.accumulate(later[::-1])[::-1]
-        tail = np.inf if stopped else traj.duration
-        ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
-        if stopped:       # the move the stop came in goes on after a go
-            ends_of[ends_of >= traj.duration - 1e-9] = np.inf
-        moves = np.array([p.move for p in traj.pieces[:len(times)]], np.int64)
-        np.maximum.at(ends, moves, ends_of)
+    if not traj.pieces:
+        return ends
+    prof, k = traj.plan.profile, 0
+    if before is not None and 0 < first < len(piece_moves) and not stopped:
+        move = int(piece_moves[first])
+        ends[:move] = before[:move]
+        k = int(np.searchsorted(piece_moves, move, side="left"))
+    # each section's start and end time (NaN: no duration); a section's pieces are a run
+    at = int(np.searchsorted(prof.section, k, side="left"))
+    counts = np.bincount(prof.section[at:] - k, minlength=len(piece_moves) - k)
+    last, has = np.cumsum(counts), counts > 0
+    times = np.full((len(counts), 2), np.nan)
+    times[has, 0] = prof.breaks[at + (last - counts)[has]]
+    times[has, 1] = prof.breaks[at + last[has]]
+    ends_of = times[:, 1].copy()
+    # a section of no duration ends where the next one with a time begins
+    later = np.where(np.isnan(times[:, 0]), np.inf, times[:, 0])
+    later = np.minimum.accumulate(later[::-1])[::-1]
+    tail = np.inf if stopped else traj.duration
+    ends_of = np.where(np.isnan(ends_of), np.where(np.isinf(later), tail, later), ends_of)
+    if stopped:       # the move the stop came in goes on after a go
+        ends_of[ends_of >= traj.duration - 1e-9] = np.inf
+    moves = piece_moves[k:k + len(times)]        # in order: a move's pieces are a run
+    if len(moves):
+        runs = np.flatnonzero(np.concatenate([[True], moves[1:] != moves[:-1]]))
+        ends[moves[runs]] = np.maximum.reduceat(ends_of[:len(moves)], runs)
     return ends
 
 
