@@ -466,10 +466,10 @@ def replan_end(old: Plan, old_exits: np.ndarray, sections, caps, changed: int,
         entry = min(f, LAWS[sec.profile].max_entry(cap, sec.length, sec.limits))
         if j > 0:
             nxt = min(caps[j], entry, feed(j - 1))
-    else:                        # the whole plan is made again
-        if np.isfinite(not_before):
-            return None
-        v_in = 0.0
+    else:                        # the whole plan is made again: as plan_motion makes it (its
+        if np.isfinite(not_before):      # first section by the law's own planner, not the
+            return None                  # batch one: the same pieces to the last bit)
+        return Replanned(plan_motion(sections, caps), 0, exits, False)
     tail = sections[first:]
     planner = _Planner(tail, caps[first:])
     tail_feeds = [feed(j) for j in range(first, n)]
