@@ -260,3 +260,132 @@ def test_plans_that_cross_processes_come_back_as_changes_and_stream_the_same():
     again = s.commit(step, planned)
     assert isinstance(again, Proposal) and again.job.base_plan is None
     assert plan(again.job, ROBOT).delta is None
+
+
+# -- the look-ahead with the cell's motions, digital outputs and tools ---------------------------
+
+def stream_with_outputs(lines, rows_per_append, deltas=False):
+    """``lines`` appended one by one (the rows taken as they come, with the do<n> columns:
+    rows sent before an output's first statement are OFF), against `run` of the whole text."""
+    import pickle
+
+    from scaractl.online import plan
+
+    s = OnlineSession(ROBOT)
+    s.deltas = deltas
+    s.append("\n".join(HEAD))
+    rows, windowed = [], 0
+    for line in lines:
+        if deltas:           # as `scaractl serve`: planned across a process boundary
+            step = s.propose("append", 0, text=line)
+            s.commit(step, pickle.loads(pickle.dumps(plan(step.job, ROBOT))))
+        else:
+            s.append(line)
+        windowed += lookahead.kept(s.epoch.text, ROBOT).windowed
+        if (chunk := s.take(rows_per_append)) is not None:
+            rows.append(chunk.columns)
+    while (chunk := s.take(500)) is not None:
+        rows.append(chunk.columns)
+    ep = s.epoch
+    off = sample_all(build(compile_program(ep.text + "\n", ROBOT), ROBOT))
+    names = sorted({c for r in rows for c in r} | set(off))
+    got = {c: np.concatenate([r.get(c, np.zeros(len(r["t"]), np.int8)) for r in rows])
+           for c in names}
+    assert len(got["t"]) == len(off["t"])
+    for c in names:
+        want = ep.line_map[off[c]] if c == "line" else off[c]
+        assert np.abs(got[c] - want).max() <= 1e-9, c
+    return got, windowed
+
+
+def cell_statements(seed: int, count: int) -> list[str]:
+    """JUMPs and JUMP3s among MOVLs, MOVCs and MOVJs, ZONEs, outputs along moves and
+    between them."""
+    rng = np.random.default_rng(seed)
+    out = ["DOUT 1 OFF", "DOUT 2 OFF", "LIMZ 90"]
+    kinds = ["JUMP", "MOVL", "JUMP3", "MOVL", "ZONE", "MOVJ", "DOUT", "MOVC"]
+    for k in range(count):
+        x, y, z = 240 + 50 * rng.random(), -70 + 140 * rng.random(), 40 + 10 * rng.random()
+        at = f"({x:.3f}, {y:.3f}, {z:.3f}"
+        arch = f" ARCH {rng.choice([5, 10])}, {rng.choice([5, 15])}" if k % 3 else ""
+        out.append({
+            "JUMP": f"JUMP {at}, {10 * rng.random():.3f}){arch}",
+            "JUMP3": f"JUMP3 {at}, 0) LIMZ 80 ARCH 5, 5",
+            "MOVL": f"MOVL {at}, 0) DOUT(1, ON, 2 mm) DOUT(1, OFF, -20 ms)",
+            "ZONE": f"ZONE {rng.choice([0, 2, 5])}",
+            "MOVJ": f"MOVJ {at}, 0) VJ=50% DOUT(2, ON, 0.05 s)",
+            "DOUT": f"DOUT 2 {'ON' if k % 16 < 8 else 'OFF'}",
+            "MOVC": "MOVC Here + (4, 3, 0, 0) Here + (0, 7, 0, 0)",
+        }[kinds[k % 8]])
+    return out
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_jumps_and_output_triggers_appended_one_by_one_stream_as_run(seed):
+    lines = cell_statements(seed, 48)
+    if not buildable(HEAD + lines):
+        pytest.skip("this random program leaves the workspace")
+    got, windowed = stream_with_outputs(lines, 10)
+    assert windowed == len(lines)               # every append by the look-ahead
+    assert got["do1"].max() == 1 and got["do2"].max() == 1
+    assert abs(got["v"][-1]) < 1e-9
+
+
+def test_jumps_and_outputs_stream_as_run_when_plans_cross_processes():
+    """As `scaractl serve` plans: each append comes back as a change of the plan held, the
+    output switches with it."""
+    lines = cell_statements(5, 32)
+    assert buildable(HEAD + lines)
+    got, windowed = stream_with_outputs(lines, 10, deltas=True)
+    assert windowed == len(lines) and got["do1"].max() == 1
+
+
+def test_appends_with_a_tool_in_force_stream_as_run():
+    """A TOOL's offset in every pose the look-ahead maps (the start's joints, the targets,
+    the corner paths, a JUMP's arch), and a change of tool between appends."""
+    lines = ["TOOL 1 = (20, 30, -10, 5)", "TOOL 1", "ZONE 4", "MOVL (300, 40, 50, 10)",
+             "MOVL (260, 60, 50, 20)", "MOVC Here + (4, 3, 0, 0) Here + (0, 7, 0, 0)",
+             "JUMP (280, -40, 40, 0) LIMZ 90 ARCH 10, 10", "MOVJ (250, 0, 45, 30) VJ=60%",
+             "MOVL (270, -20, 45, 30)", "TOOL 2 = (0, 25, 0, 0)", "TOOL 2",
+             "MOVL (290, 20, 45, 0)", "JUMP3 (260, 50, 40, 0) LIMZ 80 ARCH 5, 5",
+             "TOOL 0", "MOVL (300, 0, 50, 0)", "MOVL (280, 30, 50, 0)"]
+    assert buildable(HEAD + lines)
+    got, windowed = stream_with_outputs(lines, 5)
+    # the queue's first move is one with a tool: planned whole (the start's joints are the
+    # first move's flange); every append after it by the look-ahead
+    assert windowed == len(lines) - 1
+    program = compile_program("\n".join(HEAD + lines) + "\n", ROBOT)
+    assert any(m.tool != (0.0, 0.0, 0.0, 0.0) for m in program.moves)
+
+
+def test_an_input_at_a_wait_din_plans_whole_and_the_appends_after_it_go_on_by_the_look_ahead():
+    """Appends after a WAIT DIN go on by the look-ahead (the wait planned with no duration,
+    as the session plans it until its input comes); the input gives the wait its duration,
+    a change before the end of the queue: that plan is whole, and appends go on from it."""
+    from scaractl.input_timing import input_waits
+
+    s = OnlineSession(ROBOT)
+    s.append("\n".join(HEAD))
+    s.append("MOVL (280, -40, 50, 0)\nWAIT DIN 3 ON\nMOVL (300, 40, 50, 0)")
+    s.append("MOVL (260, 0, 50, 0)")
+    assert lookahead.kept(s.epoch.text, ROBOT).windowed
+    rows = []
+    while (chunk := s.take(200)) is not None:
+        rows.append(chunk.columns)
+    assert s.phase == "waiting"
+    s.append("MOVL (280, 30, 50, 0)")
+    assert lookahead.kept(s.epoch.text, ROBOT, s.epoch.din).windowed
+    s.hold(25)
+    assert s.request("input", input=3, state=True)["resumes"]
+    queue = lookahead.kept(s.epoch.text, ROBOT, s.epoch.din)
+    assert len(s.epoch.din) == 1 and queue.din == s.epoch.din and not queue.windowed
+    s.append("MOVL (300, 0, 50, 0)")
+    queue = lookahead.kept(s.epoch.text, ROBOT, s.epoch.din)
+    assert queue.windowed and queue.din == s.epoch.din
+    whole = lookahead.whole(s.epoch.text, ROBOT, din=s.epoch.din)
+    assert s.epoch.din_waits == input_waits(whole.program, whole.traj)
+    while (chunk := s.take(500)) is not None:
+        rows.append(chunk.columns)
+    x, y = (np.concatenate([r[c] for r in rows]) for c in ("x", "y"))
+    assert x[-1] == pytest.approx(300, abs=1e-9) and y[-1] == pytest.approx(0, abs=1e-9)
+    assert np.hypot(np.diff(x), np.diff(y)).max() <= 120 * 0.002 * 1.01      # no jump
