@@ -147,6 +147,37 @@ class _Tables:
         t.tooled = bool(np.any(t.tool))
         return t
 
+    def joined(self, first: int, tail: "_Tables") -> "_Tables":
+        """These tables' first ``first`` pieces followed by ``tail``'s (an online queue's
+        plan that kept its first pieces: only the rest are packed again)."""
+        def cat(a, b):
+            return np.concatenate([a[..., :first], b], axis=-1)
+
+        t = _Tables(*(cat(getattr(self, f), getattr(tail, f)) for f in (
+            "kind", "move", "line", "s_offset", "phi", "hand", "p0", "e1", "e2", "radius",
+            "q0", "dq", "yaw_poly")))
+        t.progress = cat(self.progress, tail.progress)
+        t.cartesian = cat(self.cartesian, tail.cartesian)
+        t.tcp = self.tcp.joined(first, tail.tcp)
+        t.tool = cat(self.tool, tail.tool)
+        t.tooled = bool(np.any(t.tool))
+        t.splines = {k: c for k, c in self.splines.items() if k < first}
+        t.splines.update((k + first, c) for k, c in tail.splines.items())
+        # the corner paths' batches: those of the first pieces, then the tail's (renumbered)
+        head = self.batch[:first]
+        used = int(head.max()) + 1 if first and head.max() >= 0 else 0
+        t.batches = self.batches[:used] + tail.batches
+        t.batch = np.concatenate([head, np.where(tail.batch >= 0, tail.batch + used, -1)])
+        t.curve = cat(self.curve, tail.curve)
+        t.curved_yaw = bool(t.yaw_poly.any())
+        return t
+
+
+def pack(traj: Trajectory) -> _Tables:
+    """The pieces of ``traj`` packed for sampling (:class:`Sampler`'s ``tables``; those of
+    the pieces a longer plan kept join them: :meth:`_Tables.joined`)."""
+    return _Tables.of(traj)
+
 
 class _TcpArc:
     """The TCP's arc length along joint pieces (MOVJ and their corner paths), as a function
@@ -216,6 +247,22 @@ class _TcpArc:
                 arc0 = arc0 + _end_arc(tables[rows[k - 1]])
             tables[rows[k]] = grid, coeffs[0], arc0[0]
         return cls(rows, tables)
+
+    def joined(self, first: int, tail: "_TcpArc") -> "_TcpArc":
+        """The tables of the first ``first`` pieces followed by those of ``tail``'s pieces."""
+        head = self.rows[:first]
+        used = int(head.max()) + 1 if first and head.max() >= 0 else 0
+        intervals = int(self.base[used]) if used < len(self.base) else len(self.arc0)
+        out = object.__new__(_TcpArc)
+        out.rows = np.concatenate([head, np.where(tail.rows >= 0, tail.rows + used, -1)])
+        out.start = np.concatenate([self.start[:used], tail.start])
+        out.step = np.concatenate([self.step[:used], tail.step])
+        out.base = np.concatenate([self.base[:used], tail.base + intervals])
+        out.last = np.concatenate([self.last[:used], tail.last])
+        out.coeffs = np.ascontiguousarray(np.concatenate([self.coeffs[:, :intervals], tail.coeffs],
+                                                         axis=1))
+        out.arc0 = np.concatenate([self.arc0[:intervals], tail.arc0])
+        return out
 
     def quantities(self, sec, s, v, a, jerk):
         """TCP arc length along the move [mm], speed [mm/s], acceleration [mm/s^2] and jerk
@@ -328,9 +375,12 @@ class Sampler:
     """
 
     def __init__(self, traj: Trajectory, chunk: int = CHUNK, check_limits: bool = True,
-                 max_rows: float | None = MAX_ROWS) -> None:
+                 max_rows: float | None = MAX_ROWS, tables: _Tables | None = None,
+                 outputs=None) -> None:
         """``max_rows``: refuse (a :class:`ProgramError` naming the longest move) a stream
-        longer than this; None: any length."""
+        longer than this; None: any length. ``tables``: the pieces packed already
+        (:func:`pack`); ``outputs``: the plan's output timeline made already (a plan that
+        crossed from another process as a change, whose ``traj`` holds no moves)."""
         self.traj = traj
         self.check_limits = check_limits
         self.moving = len(traj.plan.profile.coeffs) > 0      # a WAIT 0 s alone does not
@@ -338,8 +388,9 @@ class Sampler:
             rows = traj.duration / traj.cycle
             if max_rows is not None and not rows < max_rows:
                 self._too_long(rows, max_rows)
-        self.tables = _Tables.of(traj)
-        self.outputs = output_timeline(traj, self.tables.tcp)     # the do<n> columns
+        self.tables = tables if tables is not None else _Tables.of(traj)
+        # the do<n> columns (``outputs``: made already, of the same plan)
+        self.outputs = outputs if outputs is not None else output_timeline(traj, self.tables.tcp)
         self.count = sample_count(traj.duration, traj.cycle) if self.moving else 1
         # a short stream is cut in one chunk per worker (smaller chunks cost more per row)
         self.chunk = min(chunk, max(MIN_CHUNK, -(-self.count // WORKERS)))

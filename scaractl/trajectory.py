@@ -216,11 +216,9 @@ class _Builder:
         pieces = self.place(q, deferred=[])
         if pieces is None:          # some move is wrong: again, checking one move at a time
             pieces = self.place(q)
+        self.raw, self.end = pieces, self.placed_end
         pieces = _jump_offsets(self.blend(pieces))
-        for run in batches([p for p in pieces if p.cartesian]):
-            batch = pieces_rates(self.robot, run)
-            self.rates.update(zip(map(id, run), batch.ends()))
-            self.limits.update(self.cartesian_limits(run, batch))
+        self.rate(pieces)
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -229,9 +227,52 @@ class _Builder:
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
 
-    def place(self, q: np.ndarray, deferred: list | None = None) -> list[PathPiece] | None:
-        """The moves' pieces from the start joints ``q``, each checked along its path (reach,
-        joint limits). With ``deferred`` (a list), the Cartesian pieces are checked after all
+    def rate(self, pieces: list[PathPiece]) -> None:
+        """The rates at their ends and the limits of the Cartesian ``pieces``, in batches."""
+        for run in batches([p for p in pieces if p.cartesian]):
+            batch = pieces_rates(self.robot, run)
+            self.rates.update(zip(map(id, run), batch.ends()))
+            self.limits.update(self.cartesian_limits(run, batch))
+
+    def extend(self, grown: "Growth") -> tuple["Growth", int]:
+        """``grown`` (the trajectory of the program's first moves) with the pieces of the
+        moves after them, and the index of the first piece that is new or changed: the last
+        move's last piece (a JUMP's descent) is trimmed by its corner with the next, and the
+        sections and caps from there on are made again; the pieces before stay as they are.
+        The new moves are placed as :meth:`build` places them (:meth:`place`)."""
+        prog = self.program
+        raw = self.place(grown.end, deferred=[], first=grown.moves)
+        if raw is None:             # some move is wrong: again, checking one move at a time
+            raw = self.place(grown.end, first=grown.moves)
+        q = self.placed_end
+        if not raw:
+            return replace(grown, end=q, moves=len(prog.moves)), len(grown.pieces)
+        old = grown.pieces
+        cut = grown.last_at if grown.last is not None else len(old)
+        if cut:                        # the junction before the first piece made again
+            before = old[cut - 1]
+            if id(before) in grown.builder.rates:
+                self.rates[id(before)] = grown.builder.rates[id(before)]
+        if grown.last is not None:
+            tail = self.blend([grown.last] + raw, grown.last_head, grown.last_zone)
+        else:
+            tail = self.blend(raw)
+        if cut:                        # a JUMP's parts count on from the piece before them
+            tail = _jump_offsets([old[cut - 1]] + tail)[1:]
+        else:
+            tail = _jump_offsets(tail)
+        self.rate(tail)
+        pieces = old[:cut] + tuple(tail)
+        sections = grown.sections[:cut] + tuple(self.section(p) for p in tail)
+        caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
+        return Growth(pieces, sections, caps, grown.start, q, len(prog.moves), raw[-1],
+                      self.trims[-1][0], cut + self.starts[-1], self, self.last_zone), cut
+
+    def place(self, q: np.ndarray, deferred: list | None = None,
+              first: int = 0) -> list[PathPiece] | None:
+        """The moves' pieces (from move ``first`` on) from the start joints ``q``, each
+        checked along its path (reach, joint limits); the joints where they end are left in
+        ``placed_end``. With ``deferred`` (a list), the Cartesian pieces are checked after all
         moves are placed, in one pass (:meth:`joints_along`), their end joints solved alone
         on the way; then None if anything is wrong or differs from the check one move at a
         time would give (j1 passing +-180 deg on a path), for the caller to place the moves
@@ -239,7 +280,8 @@ class _Builder:
         in order."""
         pieces: list[PathPiece] = []
         diagnostics: list[Diagnostic] = []
-        for index, move in enumerate(self.program.moves):
+        for index in range(first, len(self.program.moves)):
+            move = self.program.moves[index]
             try:
                 q = self.add_move(index, move, q, pieces, deferred)
             except ProgramError as error:
@@ -257,6 +299,7 @@ class _Builder:
             ends = np.array([q_end for _, q_end in deferred])
             if bad.any() or not np.allclose(joints[bounds[1:] - 1], ends, rtol=0.0, atol=1e-9):
                 return None
+        self.placed_end = q
         return pieces
 
     def add_move(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece],
@@ -345,7 +388,8 @@ class _Builder:
             j1 = float(q[-1, 0])
         return q[-1]
 
-    def blend(self, pieces: list[PathPiece]) -> list[PathPiece]:
+    def blend(self, pieces: list[PathPiece], first_head: float = 0.0,
+              first_zone: float = 0.0) -> list[PathPiece]:
         """Round the corners where the first move's ZONE is > 0, as controllers' zone data do:
         the corner path (:func:`~scaractl.geometry.corner_paths`, curvature-continuous) leaves
         the first move ZONE mm before the corner and joins the second ZONE mm after it. A
@@ -361,7 +405,13 @@ class _Builder:
         All corners are made at once: their zones decided, then their paths chosen and their
         arc-length maps built in one batch per kind (Cartesian, joint space), the corners
         without a path retried at half the zone; then the corner paths are checked along
-        their length, all in one pass."""
+        their length, all in one pass.
+
+        ``first_head``, ``first_zone``: what the corner before the first piece takes of it, and
+        its zone before any halving (extending a trajectory, :meth:`extend`). Kept for that:
+        ``trims`` (head and tail taken of each piece), ``starts`` (where each piece's entries
+        begin in the result) and ``last_zone`` (the zone the last corner took before any
+        halving)."""
         moves = self.program.moves
         said: dict[int, tuple[str, str]] = {}       # corner -> its note (at most one each)
         zones = {}                                  # corner -> [d, by_length, per_mm]
@@ -401,12 +451,17 @@ class _Builder:
                 continue
             # what the corner before took of a: its zone before any halving (a JUMP's descent
             # corner may then get less of the traverse than that corner finally left it)
-            head = zones[k - 1][0] if k - 1 in zones else 0.0
+            head = zones[k - 1][0] if k - 1 in zones else first_zone if k == 0 else 0.0
             d, room = _room(a, b, head, zone * per_mm, arch is not None)
             zones[k] = [d, d < zone * per_mm, per_mm]
             about[k] = where, what, zone, arch, room
+        n = len(pieces)
+        self.last_zone = (zones[n - 2][0] if n - 2 in zones else
+                          first_zone if n == 1 else 0.0)        # (before corner_curves halves it)
         curves = self.corner_curves(pieces, zones)
         trims = [[0.0, 0.0] for _ in pieces]
+        if pieces:
+            trims[0][0] = first_head
         for k, (d, by_length, per_mm) in zones.items():
             where, what, zone, arch, room = about[k]
             if k not in curves:
@@ -420,8 +475,10 @@ class _Builder:
             trims[k][1] = trims[k + 1][0] = d
         for k in sorted(said):
             self.note(moves[pieces[k].move], *said[k])
+        self.trims, self.starts = trims, []
         result, corners = [], []
         for k, p in enumerate(pieces):
+            self.starts.append(len(result))
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
@@ -729,13 +786,14 @@ class _Builder:
         if old is None or speed < old[0]:
             self.caps_of[move.line] = speed, reason, move
 
-    def caps(self, pieces, sections) -> np.ndarray:
+    def caps(self, pieces, sections, first: int = 1) -> np.ndarray:
         """Junction speeds: 0 at corners and where the tool's yaw rate would jump; at tangent
         junctions the sections' cruise speeds, and where the curvature steps (a line into an
-        arc) what keeps the sampled jerk of the TCP and the joints within their limits."""
+        arc) what keeps the sampled jerk of the TCP and the joints within their limits.
+        (Those before junction ``first`` are left 0.)"""
         caps = np.zeros(len(pieces) + 1)
         moves = self.program.moves
-        for k in range(1, len(pieces)):
+        for k in range(max(first, 1), len(pieces)):
             a, b = pieces[k - 1], pieces[k]
             if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
                 continue    # a joint move meets a Cartesian one, or a WAIT: stop
@@ -868,10 +926,38 @@ def _angle(u, v) -> float:
     return 2.0 * math.atan2(math.dist(a, b), math.hypot(*(x + y for x, y in zip(a, b))))
 
 
+@dataclass(frozen=True, eq=False)
+class Growth:
+    """A trajectory's pieces as a longer program can extend them (the online queue's):
+    sections, junction caps, the joints where the moves end, and the last move's piece as it
+    made it (before the corner with a next one; ``last_head``: what the corner before it takes,
+    ``last_at``: where its entries begin in ``pieces``)."""
+
+    pieces: tuple[PathPiece, ...]
+    sections: tuple[SpeedSection, ...]
+    caps: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    moves: int                      # the moves built
+    last: PathPiece | None
+    last_head: float
+    last_at: int
+    builder: _Builder               # the rates of the pieces it made
+    #: the zone the corner before ``last`` took before any halving (what the corner after it
+    #: may take of it: :func:`_room`)
+    last_zone: float = 0.0
+
+
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
           cycle: float | None = None, stops=()) -> Trajectory:
     """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
     ``stops``: the online interpolator's :class:`~scaractl.planning.plan.Stop` / ``Go`` events."""
+    return build_growing(program, robot, profile, cycle, stops)[0]
+
+
+def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,
+                  cycle: float | None = None, stops=()) -> tuple[Trajectory, Growth]:
+    """:func:`build`, and the :class:`Growth` that :func:`extend` extends."""
     robot = robot or default_robot()
     program = program.with_overrides(profile, cycle)
     builder = _Builder(program, robot)
@@ -880,8 +966,32 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
     except ProgramError as error:
         raise error.located(program.path, program.source) from None
     changes = [TimedFeed(c.time, c.feed) for c in program.feed_changes]
+    plan = planned(program, pieces, lambda: plan_motion(sections, caps, changes, stops))
+    raw = builder.raw
+    grown = Growth(tuple(pieces), tuple(sections), caps, builder.start, builder.end,
+                   len(program.moves), raw[-1] if raw else None,
+                   builder.trims[-1][0] if raw else 0.0,
+                   builder.starts[-1] if raw else len(pieces), builder,
+                   builder.last_zone if raw else 0.0)
+    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
+                      tuple(builder.notes)), grown
+
+
+def extend(grown: Growth, program: Program, robot: Robot) -> tuple[Growth, int]:
+    """The pieces of ``program``, whose first ``grown.moves`` moves ``grown`` holds: only
+    the new moves' pieces are built, and the last one's before them made again (its corner
+    with the next); the index of the first piece that changed."""
     try:
-        plan = plan_motion(sections, caps, changes, stops)
+        return _Builder(program, robot).extend(grown)
+    except ProgramError as error:
+        raise error.located(program.path, program.source) from None
+
+
+def planned(program: Program, pieces, make):
+    """``make()``'s plan of ``program``'s ``pieces``; a section that cannot be planned is a
+    :class:`ProgramError` at its move."""
+    try:
+        return make()
     except PlanningError as error:
         if error.section is None:
             raise
@@ -891,5 +1001,3 @@ def build(program: Program, robot: Robot | None = None, profile: str | None = No
                                        "its feed, ACCEL, DECEL or JERK may be too small or too "
                                        "large for its length")],
                            program.path, program.source) from None
-    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
-                      tuple(builder.notes))

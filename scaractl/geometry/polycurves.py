@@ -185,7 +185,14 @@ class PolyCurves:
         inverse (within ARC_TOL), then ``steps`` Newton steps."""
         s = np.clip(s, 0.0, np.take(self.length, index))
         i = np.searchsorted(self._key, s + np.take(self._offset, index), side="right") - 1
-        i = np.clip(i, np.take(self._base, index), np.take(self._last, index))
+        base, last = np.take(self._base, index), np.take(self._last, index)
+        i = np.clip(i, base, last)
+        # the interval by the curve's own arc length: s + offset rounds by the curves before
+        # it in the batch, which must not change where a curve is evaluated (a corner path
+        # made alone, extending a trajectory online, evaluates as in the whole program's batch)
+        i = np.where((i > base) & (s < np.take(self._s, i)), i - 1, i)
+        i = np.where((i < last) & (s >= np.take(self._s, np.minimum(i + 1, len(self._s) - 1))),
+                     i + 1, i)
         s0, u0, m0, c2, c3 = np.take(self._inv, i, axis=1)
         ds = s - s0
         u = ((c3 * ds + c2) * ds + m0) * ds + u0
