@@ -654,17 +654,18 @@ class _Builder:
         (:func:`~scaractl.kinematics.scara.inverse` unwraps it there), and every Cartesian
         piece with a tool (whose joints are the flange's: :meth:`check_piece` solves them)."""
         robot = self.robot
-        counts = [_check_points(p) if p.cartesian else JOINT_CHECK_POINTS for p in pieces]
+        cartesian = np.array([p.cartesian for p in pieces], dtype=bool)
+        line = np.array([isinstance(p.curve, Line) for p in pieces], dtype=bool) & cartesian
+        length = np.array([p.length for p in pieces], dtype=float)
+        counts = np.where(cartesian, np.maximum(16, np.ceil(length / CHECK_SPACING) + 1),
+                          JOINT_CHECK_POINTS).astype(np.int64)        # as _check_points
         bounds = np.concatenate([[0], np.cumsum(counts)])
         owner = np.repeat(np.arange(len(pieces)), counts)
-        s = (np.arange(bounds[-1]) - bounds[owner]) * np.repeat(
-            [p.length / (n - 1) for p, n in zip(pieces, counts)], counts)
+        s = (np.arange(bounds[-1]) - bounds[owner]) * (length / (counts - 1))[owner]
         last = bounds[1:] - 1
-        s[last] = np.minimum(s[last], [p.length for p in pieces])
+        s[last] = np.minimum(s[last], length)
         xyz = np.empty((3, len(s)))
         q = np.empty((len(s), 4))
-        cartesian = np.array([p.cartesian for p in pieces])
-        line = np.array([isinstance(p.curve, Line) and p.cartesian for p in pieces])
         rows = np.flatnonzero(line[owner])
         if rows.size:
             start = np.array([p.curve.start if line[k] else np.zeros(3) for k, p in enumerate(pieces)])
@@ -690,7 +691,6 @@ class _Builder:
             xyz, s_c, own = xyz[:, rows], s[rows], owner[rows]
             phi0 = np.array([p.phi0 for p in pieces])
             slope = np.array([p.phi1 - p.phi0 for p in pieces])      # as PathPiece.phi
-            length = np.array([p.length for p in pieces])
             phi = phi0[own] + slope[own] * s_c / length[own]
             curved = np.flatnonzero(np.array([p.phi_coeffs is not None for p in pieces])[own])
             if curved.size:
@@ -797,18 +797,18 @@ class _Builder:
             a, b = pieces[k - 1], pieces[k]
             if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
                 continue    # a joint move meets a Cartesian one, or a WAIT: stop
+            cap = min(sections[k - 1].cruise(), sections[k].cruise())
+            if a.corner or b.corner:     # a corner path meets its neighbours G2, its yaw
+                caps[k] = cap            # their yaw rates (blend): no step
+                continue
             if _angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE:
                 continue
-            cap = min(sections[k - 1].cruise(), sections[k].cruise())
-            if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
+            if not a.cartesian:         # joint moves meet tangent in joint space
                 caps[k] = cap
                 continue
             if abs(a.phi_rate(a.length) - b.phi_rate(0.0)) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
-            if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
-                caps[k] = cap
-                continue
             step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
             if step < cap:

@@ -113,7 +113,7 @@ class PolyCurves:
         return len(self.coeffs)
 
     def curve(self, k: int) -> "PolyCurve":
-        return PolyCurve(self, k)
+        return PolyCurve(self, k, float(self.length[k]))
 
     def _by_length(self) -> None:
         """The curves by arc length, for evaluation: each on equal intervals of s, the quintic
@@ -295,15 +295,30 @@ class PolyCurve:
     segments: ``point(s)`` (N, D), ``tangent(s)``, ``frame(s)``, ``curvature_vector(s)``,
     ``curvature(s)``, ``parameter(s)``; ``points``: its two ends."""
 
-    def __init__(self, batch: PolyCurves, k: int) -> None:
-        self.batch, self.k = batch, k
-        self.length = float(batch.length[k])
-        self.arc_error = float(batch.arc_error[k])
-        c = batch.coeffs[k]
-        self.points = np.stack([c[0], c.sum(axis=0)])
-        self.start_direction = c[1] / np.linalg.norm(c[1])
-        end = (np.arange(len(c))[:, None] * c).sum(axis=0)
-        self.end_direction = end / np.linalg.norm(end)
+    def __init__(self, batch: PolyCurves, k: int, length: float) -> None:
+        self.batch, self.k, self.length = batch, k, length
+
+    @property
+    def arc_error(self) -> float:
+        return float(self.batch.arc_error[self.k])
+
+    @property
+    def points(self) -> np.ndarray:
+        c = self.batch.coeffs[self.k]
+        return np.stack([c[0], c.sum(axis=0)])
+
+    @property
+    def start_direction(self) -> np.ndarray:
+        """The unit tangent at the start, P'(0) / |P'(0)|."""
+        d = self.batch.coeffs[self.k, 1]
+        return d / np.linalg.norm(d)
+
+    @property
+    def end_direction(self) -> np.ndarray:
+        """The unit tangent at the end, P'(1) / |P'(1)|."""
+        c = self.batch.coeffs[self.k]
+        d = (np.arange(len(c))[:, None] * c).sum(axis=0)
+        return d / np.linalg.norm(d)
 
     def _at(self, s) -> tuple[np.ndarray, np.ndarray]:
         s = np.asarray(s, dtype=float).ravel()
