@@ -797,18 +797,18 @@ class _Builder:
             a, b = pieces[k - 1], pieces[k]
             if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
                 continue    # a joint move meets a Cartesian one, or a WAIT: stop
-            cap = min(sections[k - 1].cruise(), sections[k].cruise())
-            if a.corner or b.corner:     # a corner path meets its neighbours G2, its yaw
-                caps[k] = cap            # their yaw rates (blend): no step
-                continue
             if _angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE:
                 continue
-            if not a.cartesian:         # joint moves meet tangent in joint space
+            cap = min(sections[k - 1].cruise(), sections[k].cruise())
+            if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
                 caps[k] = cap
                 continue
             if abs(a.phi_rate(a.length) - b.phi_rate(0.0)) > 1e-9:
                 continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
+            if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
+                caps[k] = cap
+                continue
             step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
             if step < cap:

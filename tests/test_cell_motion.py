@@ -120,6 +120,25 @@ def test_arch_zero_stops_at_the_corners():
     assert np.abs(v).max() < 1e-9
 
 
+def test_a_jump_whose_arch_takes_its_descent_whole_stops_before_the_next_move():
+    """The JUMP's descent corner ends where the MOVJ after it begins, at an angle (the ZONE
+    between them has no descent left to round): the junction is a stop, and every row is
+    within the joint limits (the sweep found j1 at 40 times its acceleration limit when the
+    corner's junctions skipped the angle check)."""
+    text = ("TOOL 1 = (8.700, 13.174, -5.275, 4.154)\nTOOL 1\nACCEL 780.9\nDECEL 575.0\n"
+            "SPEED 91.574\nJERK 62954\nSTART (280, 0, 50, 0)\n"
+            "SPLINE (272.462, -27.714, 53.339, 0.000) (275.978, -54.329, 56.678, 0.000) "
+            "(287.961, -80.102, 60.017, 0.000) ZONE=17.33\n"
+            "MOVL (222.370, -239.062, 110.591, 9.205)\n"
+            "JUMP (197.044, 299.340, 115.828, 9.205) ZONE=16.64\n"
+            "MOVJ (367.356, 76.444, 119.103, 9.205) ZONE=0.72\n"
+            "SPEED 51.917 AT 0.158 s\nSPEED 160.185 AT 0.351 s\n")
+    for cycle in (0.001, 0.004):
+        traj = build(compile_program(text, path="t.scr"), cycle=cycle)
+        cols = sample_all(traj)          # raises if a joint's sampled speed or accel is over
+        assert cols["v"][-1] == 0.0
+
+
 def test_jump_with_tool_changes_the_hand_like_movj():
     traj, cols = run("TOOL 1 = (0, 30, -10, 0)\nTOOL 1\nSTART (300, -50, 20, 0)\n"
                      "HAND righty\nJUMP (250, 100, 0, 30) LIMZ 110\n")
