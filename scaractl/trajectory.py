@@ -13,7 +13,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
-from scaractl.geometry import Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline, corner_paths
+from scaractl.geometry import (Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline,
+                               corner_paths)
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, hand_of,
@@ -67,7 +68,7 @@ class PathPiece:
 
     kind: int
     move: int
-    curve: Line | Arc | Spline | None = None
+    curve: Line | Arc | Spline | PolyCurve | None = None
     phi0: float = 0.0
     phi1: float = 0.0
     q0: np.ndarray | None = None
