@@ -4,7 +4,7 @@ import asyncio
 import json
 import threading
 import time
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 
 import numpy as np
 import pytest
@@ -594,23 +594,22 @@ def test_request_storm_over_the_network_never_stops_the_stream():
     points = ["(270, 0, 50, 0)", "(270, 20, 60, 10)", "(250, 20, 50, 0)", "(250, 0, 50, 0)"]
     with server() as url:
         for session in range(SERVER_STORM):
-            clients = [connect(url) for _ in range(3)]
-            for ws in clients:
-                assert ask(ws, "hello")["ok"]
-            for k, op in enumerate(rng.choice(ops, size=12)):
-                ws = clients[int(rng.integers(len(clients)))]
-                if op == "drop":
-                    ws.socket.close()                     # abrupt: no closing handshake
-                    clients.remove(ws)
-                    clients.append(connect(url))
-                    assert ask(clients[-1], "hello")["ok"]
-                    continue
-                text = {"append": f"MOVL {points[k % 4]} V=150", "wait0": "WAIT 0 s"}.get(op)
-                args = {"text": text} if text else {"value": 120} if op == "feed" else {}
-                reply = ask(ws, str(op) if not text else "append", **args)
-                assert reply.get("type") == "reply", reply     # never a fault
-            for ws in clients:
-                ws.close()
+            with ExitStack() as stack:          # every connection closed at the session's end
+                clients = [stack.enter_context(connect(url)) for _ in range(3)]
+                for ws in clients:
+                    assert ask(ws, "hello")["ok"]
+                for k, op in enumerate(rng.choice(ops, size=12)):
+                    ws = clients[int(rng.integers(len(clients)))]
+                    if op == "drop":
+                        ws.socket.close()                     # abrupt: no closing handshake
+                        clients.remove(ws)
+                        clients.append(stack.enter_context(connect(url)))
+                        assert ask(clients[-1], "hello")["ok"]
+                        continue
+                    text = {"append": f"MOVL {points[k % 4]} V=150", "wait0": "WAIT 0 s"}.get(op)
+                    args = {"text": text} if text else {"value": 120} if op == "feed" else {}
+                    reply = ask(ws, str(op) if not text else "append", **args)
+                    assert reply.get("type") == "reply", reply     # never a fault
             with connect(url) as ws:
                 state = ask(ws, "hello")["state"]
                 assert state["faults"] == 0
