@@ -174,7 +174,7 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
             sk = s[lo:hi]
             xyz[:, lo:hi], r1[:, lo:hi] = p.curve.point(sk).T, p.curve.tangent(sk).T
             r2[:, lo:hi] = p.curve.curvature_vector(sk).T
-            if isinstance(p.curve, Spline) and not p.corner:
+            if isinstance(p.curve, Spline):
                 uneven.append(k)
     yaw = _yaw_rates(pieces, owner, s)
     tooled = any(any(p.tool) for p in pieces)
@@ -237,11 +237,11 @@ def _grid(piece) -> np.ndarray:
     :data:`TURN` rad, so a curvature peak narrower than the spacing is not stepped over."""
     spacing = SPACING
     for _ in range(3):
-        if isinstance(piece.curve, Spline) and not piece.corner:
+        if isinstance(piece.curve, Spline):
             s = piece.curve.even_in_parameter(spacing, MIN_POINTS, MAX_POINTS)
         else:
             s = np.linspace(0.0, piece.length, _points(piece.length, spacing))
-        if not isinstance(piece.curve, (Spline, PolyCurve)) or len(s) >= MAX_POINTS:
+        if not isinstance(piece.curve, Spline) or len(s) >= MAX_POINTS:
             return s
         kappa = float(np.max(np.linalg.norm(piece.curve.curvature_vector(s), axis=1)))
         step = float(np.max(np.diff(s)))

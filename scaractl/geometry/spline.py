@@ -14,7 +14,7 @@ import copy
 import math
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from scaractl.geometry import GeometryError
 
@@ -30,8 +30,8 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 class Spline:
     """A C2 cubic spline through ``points`` (K, 3) [mm], evaluated by arc length.
 
-    :meth:`polynomial` makes a polynomial curve (a corner path); :meth:`trimmed` the same
-    curve without a head and a tail.
+    :meth:`trimmed` is the same curve without a head and a tail. (Corner paths, polynomials,
+    are :class:`~scaractl.geometry.polycurves.PolyCurves`.)
     """
 
     def __init__(self, points) -> None:
@@ -47,23 +47,14 @@ class Spline:
         u = np.concatenate([[0.0], np.cumsum(chords)])
         self._setup(pts, u, CubicSpline(u, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural"))
 
-    @classmethod
-    def polynomial(cls, coeffs) -> "Spline":
-        """The polynomial curve sum_k coeffs[k] u^k, u in [0, 1] (``coeffs`` (k, 3)
-        ascending; a corner path), by arc length."""
-        c = np.asarray(coeffs, dtype=float)
-        curve = PPoly(c[::-1][:, None, :], np.array([0.0, 1.0]))
-        self = cls.__new__(cls)
-        self._setup(np.stack([c[0], c.sum(axis=0)]), np.array([0.0, 1.0]), curve, sub=2 * _SUB)
-        return self
-
-    def _setup(self, points, knots, curve, sub: int = _SUB) -> None:
+    def _setup(self, points, knots, curve) -> None:
         self.points = points
         self.curve = curve
         self.d1 = curve.derivative(1)
         self.d2 = curve.derivative(2)
         self._knots = knots
         self._head = 0.0                # arc length cut off the start by trimmed()
+        sub = _SUB
         while True:
             self._table(sub)
             mid = (self._s[:-1] + self._s[1:]) / 2.0
