@@ -245,12 +245,8 @@ class PolyCurves:
     def arc_length(self, k: int, u) -> np.ndarray:
         """Arc length of curve ``k`` at parameters ``u`` (the exact map, for tests)."""
         u = np.asarray(u, dtype=float).ravel()
-        lo, hi = int(self._base[k]), int(self._last[k]) + 2
-        nodes, s = self._u[lo:hi], self._s[lo:hi]
-        i = np.clip(np.searchsorted(nodes, u, side="right") - 1, 0, len(nodes) - 2)
-        half = (u - nodes[i]) / 2.0
-        x = (nodes[i] + u)[:, None] / 2.0 + half[:, None] * _GL_X
-        return s[i] + half * _weigh(_speed(self.coeffs[k:k + 1], x)[0])
+        index = np.full(len(u), k)
+        return self._arc(self._gather(index), index, u)
 
 
 def _weigh(values: np.ndarray) -> np.ndarray:
