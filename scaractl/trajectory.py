@@ -18,7 +18,7 @@ from scaractl.geometry import (Arc, GeometryError, Line, PolyCurve, PolyCurves, 
 from scaractl.geometry.blend import corner_yaw
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, hand_of,
-                                       inverse, planar_inverse, reach_error)
+                                       inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
@@ -826,29 +826,15 @@ def _check_points(piece: PathPiece) -> int:
 
 
 def _end_joints(robot: Robot, piece: PathPiece, s: float) -> np.ndarray | None:
-    """The joints at path length ``s`` of a Cartesian piece (its end), with j1 nearest its
-    ``j1_start``: the closed form of :func:`~scaractl.kinematics.scara.inverse` for one point,
-    in floats (None out of reach)."""
+    """The joints at path length ``s`` of a Cartesian piece without a tool (its end), with j1
+    nearest its ``j1_start`` (None out of reach)."""
     curve = piece.curve
     if isinstance(curve, Line):
         x, y, z = (a + s * d for a, d in zip(curve.start.tolist(), curve.direction.tolist()))
     else:
         x, y, z = curve.point(np.array([s]))[0].tolist()
     phi = piece.phi0 + (piece.phi1 - piece.phi0) * s / piece.length
-    l1, l2 = robot.l1, robot.l2
-    r = math.hypot(x, y)
-    inner, outer = robot.reach
-    if max(inner - r, r - outer, 0.0) > 1e-9:
-        return None
-    r2 = x * x + y * y
-    cos2 = min(max((r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2), -1.0), 1.0)
-    hand = HAND_SIGN[piece.hand]
-    sin2 = hand * math.sqrt(1.0 - cos2 * cos2)
-    k1, k2 = l1 + l2 * cos2, l2 * sin2
-    j1 = math.degrees(math.atan2((k1 * y - k2 * x) / r2, (k1 * x + k2 * y) / r2))
-    j2 = hand * math.degrees(math.acos(cos2))
-    j1 += 360.0 * round((piece.j1_start - j1) / 360.0)
-    return np.array([j1, j2, z - robot.z_offset, phi - j1 - j2])
+    return inverse_point(robot, x, y, z, phi, piece.hand, piece.j1_start)
 
 
 def _state(curve, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ import pytest
 from scaractl.errors import ProgramError
 from scaractl.geometry import Arc, GeometryError, Spline
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
-from scaractl.kinematics.scara import forward, inverse
+from scaractl.kinematics.scara import forward, inverse, inverse_point
 from scaractl.lang import compile_program, load_program
 from scaractl.stream import sample_all, sample_count
 from scaractl.trajectory import SPLINE, build
@@ -46,6 +46,23 @@ def test_shipped_programs_stream_with_exact_kinematics(path):
     assert len(t) == sample_count(traj.duration, traj.cycle)
     assert cols["v"][-1] == 0.0 and cols["a"][-1] == 0.0 and cols["jerk"][-1] == 0.0
     assert np.abs(np.diff(q, axis=0)).max() < 5.0          # no jumps (j4 and j1 continuous)
+
+
+def test_one_point_inverse_is_the_arrays_inverse():
+    """inverse_point (floats, a move's end) gives inverse's joints, j1 branch included, and
+    None where inverse marks the point out of reach."""
+    robot = default_robot()
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        r, a = rng.uniform(95, 405), rng.uniform(-np.pi, np.pi)
+        pose = (r * np.cos(a), r * np.sin(a), rng.uniform(0, 150), rng.uniform(-400, 400))
+        hand, ref = str(rng.choice(["lefty", "righty"])), float(rng.uniform(-700, 700))
+        q, ok = inverse(robot, np.array([pose]), hand, ref)
+        mine = inverse_point(robot, *pose, hand, ref)
+        if not ok[0]:
+            assert mine is None
+        else:
+            assert np.abs(mine - q[0]).max() < 1e-9
 
 
 def test_samples_lie_on_the_programmed_line_and_arc():

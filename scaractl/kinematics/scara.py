@@ -15,6 +15,7 @@ No tool (None, or all zeros) is the flange itself.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -138,6 +139,27 @@ def planar_rates(robot: Robot, ik: PlanarIK, x, y, xd, yd) -> tuple[np.ndarray, 
     with np.errstate(divide="ignore", invalid="ignore"):
         det = np.radians(robot.l1 * robot.l2 * ik.sin2)
         return ((radial - robot.l1 * (ik.cos1 * xd + ik.sin1 * yd)) / det, -radial / det)
+
+
+def inverse_point(robot: Robot, x: float, y: float, z: float, phi: float, hand: str,
+                  j1_ref: float, tol: float = 1e-9) -> np.ndarray | None:
+    """:func:`inverse` of one flange pose (x, y, z [mm], phi [deg]) in floats, without
+    numpy's per-call cost (a move's end, solved as moves are placed): joints (4,) with j1
+    nearest ``j1_ref``, or None beyond ``tol`` mm outside the reach."""
+    l1, l2 = robot.l1, robot.l2
+    r = math.hypot(x, y)
+    inner, outer = robot.reach
+    if max(inner - r, r - outer, 0.0) > tol:
+        return None
+    r2 = x * x + y * y
+    cos2 = min(max((r2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2), -1.0), 1.0)
+    sign = HAND_SIGN[hand]
+    sin2 = sign * math.sqrt(1.0 - cos2 * cos2)
+    k1, k2 = l1 + l2 * cos2, l2 * sin2
+    j1 = math.degrees(math.atan2((k1 * y - k2 * x) / r2, (k1 * x + k2 * y) / r2))
+    j2 = sign * math.degrees(math.acos(cos2))
+    j1 += 360.0 * round((j1_ref - j1) / 360.0)
+    return np.array([j1, j2, z - robot.z_offset, phi - j1 - j2])
 
 
 def inverse(robot: Robot, poses, hand: str, j1_ref: float | None = None,
