@@ -25,8 +25,11 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from queue import Empty
 
 import numpy as np
+
+from scaractl.errors import ScaraError
 
 #: The paper's Table 1: segments in 1e7 cycles, and its ns per cycle on an ARM board.
 PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 246_873.0)}
@@ -240,11 +243,26 @@ def run_isolated(case: str, cycles: int, write: str | None = None, repeat: int =
     queue = ctx.Queue()
     proc = ctx.Process(target=_child, args=(case, cycles, write, repeat, queue))
     proc.start()
-    status, payload = queue.get()
+    return CaseResult(**_reported(case, proc, queue))
+
+
+def _reported(case: str, proc, queue) -> dict:
+    """What a case's process put on ``queue``; an error if it failed or ended without a word
+    (killed: out of memory, a signal)."""
+    while True:
+        try:
+            status, payload = queue.get(timeout=0.5)
+            break
+        except Empty:
+            if not proc.is_alive() and queue.empty():
+                proc.join()
+                raise ScaraError(f"bench case {case}: its process ended with exit code "
+                                 f"{proc.exitcode} before reporting (out of memory or "
+                                 f"killed?)") from None
     proc.join()
     if status != "ok":
-        raise RuntimeError(f"bench case {case} failed: {payload}")
-    return CaseResult(**payload)
+        raise ScaraError(f"bench case {case} failed: {payload}")
+    return payload
 
 
 def ruckig_baseline(cycles: int = 200_000) -> float:

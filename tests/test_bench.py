@@ -149,3 +149,20 @@ def test_cli_bench_parse_case():
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse"])
     assert result.exit_code == 0, result.output
     assert "lines/s" in result.output and "grammar alone" in result.output
+
+
+def test_a_case_whose_process_dies_is_an_error_not_a_hang():
+    """A case's process killed before it reports (out of memory, a signal) ends the bench
+    with an error naming the case and the exit code, instead of waiting for ever."""
+    import multiprocessing
+    import os
+
+    from scaractl.bench import _reported
+    from scaractl.errors import ScaraError
+
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=os._exit, args=(9,))
+    proc.start()
+    with pytest.raises(ScaraError, match=r"bench case raster: .*exit code 9"):
+        _reported("raster", proc, queue)
