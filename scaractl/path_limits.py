@@ -290,9 +290,8 @@ def _differences(f: np.ndarray, h: np.ndarray, first: np.ndarray, last: np.ndarr
     """d f / ds of rows ``f`` (k, N) made of runs (``first`` / ``last`` mark each run's ends)
     of even spacing ``h`` (N,): central differences inside, one-sided second-order ones at
     the ends (each run has at least three points)."""
-    ahead = np.roll(f, -1, axis=1)
-    behind = np.roll(f, 1, axis=1)
-    out = (ahead - behind) / (2.0 * h)
+    out = np.empty_like(f)
+    out[:, 1:-1] = (f[:, 2:] - f[:, :-2]) / (2.0 * h[1:-1])   # both ends: a run's, below
     i = np.flatnonzero(first)
     out[:, i] = (-3.0 * f[:, i] + 4.0 * f[:, i + 1] - f[:, i + 2]) / (2.0 * h[i])
     j = np.flatnonzero(last)
@@ -376,7 +375,7 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
                       np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
                       accel[shared], decel[shared], jerk[shared])
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
-        a_k, d_k, j_k = np.array([sub.tangential(vc[sub.own]) for vc in tries]).transpose(1, 0, 2)
+        a_k, d_k, j_k = sub.tangential(tries[:, sub.own])         # each (shares, pieces)
         length = s[starts[shared] + counts[shared] - 1]
         speed = np.minimum(tries, np.sqrt(2.0 * length * a_k * d_k / (a_k + d_k)))
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -407,23 +406,24 @@ class _Budget:
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def tangential(self, vc: np.ndarray):
-        """A_t, D_t, J_t per piece (each (P,)) that the points leave at the caps ``vc`` (N,),
-        each point its piece's): the TCP's acceleration parts are orthogonal, the joints'
-        add up."""
+        """A_t, D_t, J_t per piece (each (..., P)) that the points leave at the caps ``vc``
+        (..., N), each point its piece's: the TCP's acceleration parts are orthogonal, the
+        joints' add up. Leading axes of ``vc``: several sets of caps at once."""
         m1, m2, m3, own, starts = self.m1, self.m2, self.m3, self.own, self.starts
-        low = lambda x: np.minimum.reduceat(x, starts)     # noqa: E731 - per piece
+        low = lambda x: np.minimum.reduceat(x, starts, axis=-1)     # noqa: E731 - per piece
+        v = vc[..., None, :]                                         # against the groups (5, N)
         normal = m2[0] * vc ** 2
         accel, decel = self.accel[own], self.decel[own]
         tcp_acc = low(np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)))
         tcp_dec = low(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)))
-        joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc ** 2) / m1[1:],
-                             np.inf).min(axis=0))
-        couple = low(np.where(m2 * vc > 0, F_COUPLE * self.j_lim / (3.0 * m2 * vc),
-                              np.inf).min(axis=0))
+        joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
+                             np.inf).min(axis=-2))
+        couple = low(np.where(m2 * v > 0, F_COUPLE * self.j_lim / (3.0 * m2 * v),
+                              np.inf).min(axis=-2))
         a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, self.accel))
         d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, self.decel))
-        left = self.j_lim - m3 * vc ** 3 - 3.0 * m2 * vc * np.maximum(a_t, d_t)[own]
-        j_t = np.minimum(low(np.where(m1 > 0, left / m1, np.inf).min(axis=0)), self.jerk)
+        left = self.j_lim - m3 * v ** 3 - 3.0 * m2 * v * np.maximum(a_t, d_t)[..., None, own]
+        j_t = np.minimum(low(np.where(m1 > 0, left / m1, np.inf).min(axis=-2)), self.jerk)
         return a_t, d_t, j_t
 
 

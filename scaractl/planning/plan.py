@@ -208,7 +208,9 @@ class _Planner:
         next section goes on braking (the caps were met by the plan before the change)."""
         sec, law = self.sections[j], self.laws[j]
         v_out = min(cap, law.max_exit(v_in, length, sec.limits))
-        lowest = law.min_exit(v_in, length, sec.limits) if braking else 0.0
+        if not braking or v_out >= v_in:       # never below the entry speed: v_in >= lowest
+            return v_out
+        lowest = law.min_exit(v_in, length, sec.limits)
         return lowest if lowest > v_out * (1 + 1e-9) + 1e-9 else v_out
 
     def _later(self, feeds, i, later, v_start, v_end) -> list[_Pieces]:
