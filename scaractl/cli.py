@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import json
 import signal
 import sys
 import threading
@@ -27,7 +26,7 @@ from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
 from scaractl.render import (PhaseProgress, bench_table, comparison_tables, moves_table,
                              online_table, output_events_table, parse_bench_table, show,
-                             summary_table)
+                             show_json, summary_table)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
@@ -201,7 +200,7 @@ def check(program: Path = ProgramArg,
 
         report, code = check_report(lambda: _checked(program, robot, max_rows, inputs),
                                     STDIN_NAME if is_dash(program) else str(program))
-        out.print_json(json.dumps(report))
+        show_json(out, report)
         raise typer.Exit(code)
     with PhaseProgress(err) as progress:
         prog, result = _checked(program, robot, max_rows, inputs, progress)
@@ -276,7 +275,7 @@ def run(program: Path = ProgramArg,
                              max_rows=max_rows, inputs=timing)
     summary = result.summary()
     if as_json:
-        report.print_json(json.dumps(summary))
+        show_json(report, summary)
         return
     show(report, summary_table(summary))
     print_notes(result.trajectory)
@@ -303,7 +302,7 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     prog = read_program(program, arm) if program is not None else None
     report = compare_profiles(profiles, prog, arm, cycles or None)
     if as_json:
-        out.print_json(json.dumps(report.as_json()))
+        show_json(out, report.as_json())
         return
     for table in comparison_tables(report):
         show(out, table)
@@ -473,7 +472,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
         raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
     if as_json:
-        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat, toppra=toppra)))
+        show_json(out, run_bench(cycles, cases, fmt, repeat, toppra=toppra))
         return
     with err.status("benchmarking") as status:
         report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
@@ -597,7 +596,7 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
         with atomic_path(save) as tmp:
             steps = simulate_viewer.save(report, tmp)
     if as_json:
-        out.print_json(json.dumps(report.as_json()))
+        show_json(out, report.as_json())
         return
     for item in simulate_tables(report):
         if isinstance(item, str):

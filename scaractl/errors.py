@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,8 @@ EXIT_OK = 0
 EXIT_OTHER = 1
 EXIT_PROGRAM = 2
 EXIT_FILE = 3
+#: A program's errors shown in full in its message; the count of the rest follows.
+ERRORS_SHOWN = 50
 
 
 @dataclass(frozen=True)
@@ -88,7 +91,7 @@ class Diagnostic:
                 f"\n  hint: {self.hint}" if self.hint else ""
             )
         out = [f"{where}:{self.span.line}:{self.span.column}: {self.severity}: {self.message}"]
-        lines = source.splitlines() if source is not None else []
+        lines = _lines(source) if source is not None else []
         if 0 < self.span.line <= len(lines):
             text = lines[self.span.line - 1].expandtabs(1)
             start = self.span.column - 1
@@ -99,6 +102,13 @@ class Diagnostic:
         if self.hint:
             out.append(f"  hint: {self.hint}")
         return "\n".join(out)
+
+
+@functools.lru_cache(maxsize=4)
+def _lines(source: str) -> list[str]:
+    """``source``'s lines, split once for all its diagnostics (a program with an error on
+    each of its lines would otherwise split its text once per line)."""
+    return source.splitlines()
 
 
 @dataclass
@@ -123,7 +133,13 @@ class ProgramError(ScaraError):
                             source if source is not None else self.source)
 
     def render(self) -> str:
-        return "\n".join(d.render(self.path, self.source) for d in self.diagnostics)
+        """The first :data:`ERRORS_SHOWN` diagnostics, then how many more there are
+        (``check --json`` lists them all)."""
+        shown = [d.render(self.path, self.source) for d in self.diagnostics[:ERRORS_SHOWN]]
+        more = len(self.diagnostics) - ERRORS_SHOWN
+        if more > 0:
+            shown.append(f"... and {more} more errors (scaractl check --json lists them all)")
+        return "\n".join(shown)
 
     def __str__(self) -> str:
         return self.render()

@@ -7,6 +7,8 @@ and lets cells fold onto a second line on a narrow terminal, so every digit is k
 
 from __future__ import annotations
 
+import json
+
 from rich import box
 from rich.console import Console
 from rich.markup import escape
@@ -15,6 +17,13 @@ from rich.table import Table
 
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.lang import Program
+
+
+def show_json(console: Console, data) -> None:
+    """``data`` as indented JSON on ``console``'s file, as it is (Rich's ``print_json``
+    parses it again to colour it: minutes for the 100 000 diagnostics of a long program)."""
+    console.file.write(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    console.file.flush()
 
 
 def show(console: Console, renderable) -> None:

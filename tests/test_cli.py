@@ -27,6 +27,24 @@ def test_wrong_program_exits_2_with_the_diagnostic(tmp_path):
     assert "Traceback" not in result.output
 
 
+def test_a_program_wrong_on_every_line_shows_the_first_errors_and_counts_the_rest(tmp_path):
+    """120 wrong lines: the first ERRORS_SHOWN errors in full, the count of the others;
+    ``check --json`` lists every one."""
+    import json
+
+    from scaractl.errors import ERRORS_SHOWN
+
+    bad = tmp_path / "bad.scr"
+    bad.write_text("".join(f"MOVL X={k} Y=1 Z=50\n" for k in range(120)))
+    result = runner.invoke(app, ["check", str(bad)])
+    assert result.exit_code == 2
+    assert result.output.count(": error: ") == ERRORS_SHOWN
+    assert f"{bad}:{ERRORS_SHOWN}:" in result.output and f"{bad}:{ERRORS_SHOWN + 1}:" not in result.output
+    assert f"... and {120 - ERRORS_SHOWN} more errors" in result.output
+    report = json.loads(runner.invoke(app, ["check", "--json", str(bad)]).stdout)
+    assert [d["line"] for d in report["diagnostics"]] == list(range(1, 121))
+
+
 def test_missing_file_exits_3():
     result = runner.invoke(app, ["check", "no/such/file.scr"])
     assert result.exit_code == 3
