@@ -210,8 +210,9 @@ class _Planner:
         v_out = min(cap, law.max_exit(v_in, length, sec.limits))
         if not braking or v_out >= v_in:       # never below the entry speed: v_in >= lowest
             return v_out
-        lowest = law.min_exit(v_in, length, sec.limits)
-        return lowest if lowest > v_out * (1 + 1e-9) + 1e-9 else v_out
+        within = v_out * (1 + 1e-9) + 1e-9
+        lowest = law.min_exit(v_in, length, sec.limits, above=within)
+        return lowest if lowest > within else v_out
 
     def _later(self, feeds, i, later, v_start, v_end) -> list[_Pieces]:
         """The pieces of the sections after ``i``: the moving ones ``later`` (from rest

@@ -214,10 +214,12 @@ class Quintic:
         return v_entry + gain(v_entry, length, lim.k1 * lim.accel, lim.quintic_jerk)
 
     @staticmethod
-    def min_exit(v_entry: float, length: float, lim: Limits) -> float:
+    def min_exit(v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
         """The lowest exit speed a zone from ``v_entry`` reaches within ``length``. Under the
         jerk rule a zone's length need not grow with the speed change (a stop is shorter than
-        a partial braking), so the feasible changes are searched on a grid and refined."""
+        a partial braking), so the feasible changes are searched on a grid and refined.
+        ``above``: a speed the caller only compares the result with; a reachable exit speed
+        at or below it is returned as soon as the grid finds one (no refinement)."""
         kd, jerk = lim.k2 * lim.decel, lim.quintic_jerk
         paper = _root_of_rest(v_entry * v_entry, kd * length)
         if v_entry - paper >= 1.5 * kd * kd / jerk:        # the paper's rule holds there
@@ -230,6 +232,8 @@ class Quintic:
         k = int(fits[-1])
         if k == len(d) - 1:
             return 0.0
+        if v_entry - d[k] <= above:
+            return float(v_entry - d[k])
         lo, hi = d[k], d[k + 1]
         for _ in range(60):
             mid = 0.5 * (lo + hi)

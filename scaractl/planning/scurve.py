@@ -49,8 +49,9 @@ class SCurve:
     def max_exit(self, v_entry: float, length: float, lim: Limits) -> float:
         return self._invert(v_entry, length * (1 - 1e-9), lim, upward=True)
 
-    def min_exit(self, v_entry: float, length: float, lim: Limits) -> float:
-        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``."""
+    def min_exit(self, v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
+        (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
         if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
             return 0.0
         lo, hi = 0.0, v_entry

@@ -52,8 +52,9 @@ class Trapezoid:
         return math.sqrt(v_entry * v_entry + 2.0 * lim.accel * length)
 
     @staticmethod
-    def min_exit(v_entry: float, length: float, lim: Limits) -> float:
-        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``."""
+    def min_exit(v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
+        (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
         return _root_of_rest(v_entry * v_entry, 2.0 * lim.decel * length)
 
     @staticmethod
