@@ -234,10 +234,10 @@ class Quintic:
             return 0.0
         if v_entry - d[k] <= above:
             return float(v_entry - d[k])
-        lo, hi = d[k], d[k + 1]
-        for _ in range(60):
+        lo, hi = float(d[k]), float(d[k + 1])
+        for _ in range(60):       # durations() in floats: the same operations, no arrays
             mid = 0.5 * (lo + hi)
-            if float(durations(mid, kd, jerk)) * (2.0 * v_entry - mid) / 2.0 <= length:
+            if max(2.0 * mid / kd, math.sqrt(6.0 * mid / jerk)) * (2.0 * v_entry - mid) / 2.0 <= length:
                 lo = mid
             else:
                 hi = mid
