@@ -34,17 +34,19 @@ HERMITE_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3],
 
 def _derivatives(coeffs: np.ndarray, u: np.ndarray) -> list[np.ndarray]:
     """P, P', P'' of polynomial curves ``coeffs`` (..., 6, dim) at ``u`` (m,): each
-    (dim, ..., m), coordinates first. One product per derivative over all curves (einsum's
-    own loop: BLAS threads would spin on products this thin)."""
+    (dim, ..., m), coordinates first. Horner's rule over all curves' rows at once (a matrix
+    product this thin costs more: BLAS threads spin, einsum's own loop is generic)."""
     *lead, k, dim = coeffs.shape
     rows = np.ascontiguousarray(np.moveaxis(coeffs, -1, 0)).reshape(-1, k)   # (dim * curves, 6)
-    powers = np.arange(k)
+    top = k - 1
     out = []
-    for n in range(3):      # the n-th derivative's basis: j!/(j-n)! u^(j-n) for j >= n
-        factor = np.array([math.perm(j, n) for j in range(k)], dtype=float)
-        basis = factor * u[:, None] ** np.maximum(powers - n, 0)
-        basis[:, :n] = 0.0
-        out.append(np.einsum("ck,mk->cm", rows, basis).reshape(dim, *lead, len(u)))
+    for n in range(3):      # the n-th derivative's coefficients: j!/(j-n)! c_j for j >= n
+        value = (math.perm(top, n) * rows[:, top])[:, None] * u
+        for j in range(top - 1, n - 1, -1):
+            value += (math.perm(j, n) * rows[:, j])[:, None]
+            if j > n:
+                value *= u
+        out.append(value.reshape(dim, *lead, len(u)))
     return out
 
 
