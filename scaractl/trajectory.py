@@ -208,12 +208,15 @@ class _Builder:
                 span or (move.span if move else None),
                 "try the other HAND, or a point the arm can reach within its joint limits")])
 
-    def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
-        prog, robot = self.program, self.robot
+    def start_joints(self) -> np.ndarray:
+        """The joints at the program's start (its first move's hand and tool)."""
+        prog = self.program
         start_hand = prog.moves[0].hand if prog.moves and prog.moves[0].hand else "lefty"
-        q = self.joints_of(prog.start, start_hand, robot.home[0], None,
-                           prog.moves[0].tool if prog.moves else None)
-        self.start = q
+        return self.joints_of(prog.start, start_hand, self.robot.home[0], None,
+                              prog.moves[0].tool if prog.moves else None)
+
+    def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
+        q = self.start = self.start_joints()
         pieces = self.place(q, deferred=[])
         if pieces is None:          # some move is wrong: again, checking one move at a time
             pieces = self.place(q)
