@@ -27,7 +27,7 @@ class Source:
     text: str = field(repr=False)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Span:
     """A range of source text: 1-based line and column, end column exclusive.
 

@@ -15,7 +15,7 @@ from scaractl.errors import Span
 
 # -- expressions --------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Quantity:
     """A number as written, with its unit (``None`` when bare)."""
 
@@ -25,7 +25,7 @@ class Quantity:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Name:
     """A point or number by name (case-insensitive)."""
 
@@ -33,14 +33,14 @@ class Name:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Here:
     """``Here``: the target of the last motion (or the start pose)."""
 
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class CartesianLiteral:
     """``(x, y, z, phi)``: each value an expression."""
 
@@ -48,7 +48,7 @@ class CartesianLiteral:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class JointLiteral:
     """``J(j1, j2, j3, j4)``."""
 
@@ -56,7 +56,7 @@ class JointLiteral:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Unary:
     """``-x``, ``+x``, ``NOT x``."""
 
@@ -65,7 +65,7 @@ class Unary:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Chain:
     """Operands joined left to right by operators of one precedence: ``a + b - c``,
     ``a * b / c``, ``a AND b``, ``a < b`` (one comparison)."""
@@ -75,7 +75,7 @@ class Chain:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Function:
     """``sin(x)``, ``atan2(y, x)``, ``Offs(P, dx, dy, dz)``...; name lower case."""
 
@@ -84,7 +84,7 @@ class Function:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Member:
     """``P1.z``: one coordinate of a point."""
 
@@ -94,7 +94,7 @@ class Member:
     axis_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Replace:
     """``P1 :Z(80)``: the point with one coordinate replaced."""
 
@@ -105,7 +105,7 @@ class Replace:
     axis_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class PalletPoint:
     """``PALLET(name, i)`` or ``PALLET(name, row, col)``: a point of a pallet."""
 
@@ -115,7 +115,7 @@ class PalletPoint:
     name_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Framed:
     """``target IN name``: a target written in the user frame ``name`` (motions, START)."""
 
@@ -132,7 +132,7 @@ Target = Expr
 
 # -- statements ---------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Word:
     """A bare word in a setting (``quintic``, ``righty``)."""
 
@@ -140,7 +140,7 @@ class Word:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Option:
     """A per-move option ``NAME=value``; name upper case. A JUMP's ``LIMZ z`` and ``ARCH a,
     b`` are options too (``value`` of ARCH: the two expressions)."""
@@ -150,7 +150,7 @@ class Option:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Setting:
     """A modal setting: ``CYCLE``, ``PROFILE``, ``ACCEL``, ... ``START``; name upper case.
 
@@ -163,7 +163,7 @@ class Setting:
     at: Expr | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Assign:
     """``NAME = expr``: a point or a number."""
 
@@ -173,7 +173,7 @@ class Assign:
     name_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Motion:
     """A motion statement: ``MOVJ``, ``MOVL``, ``MOVC``, ``SPLINE``, ``JUMP`` (targets) or
     ``WAIT``."""
@@ -188,7 +188,7 @@ class Motion:
 
 # -- digital I/O (scaractl/lang/signals.py) -----------------------------------------------------
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Trigger:
     """``DOUT(n, ON, 5 mm)`` on a motion: output ``n`` switched at a distance (or a time)
     from the move's start; a negative one counts back from its end."""
@@ -199,7 +199,7 @@ class Trigger:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class OutputSet:
     """``DOUT n ON|OFF`` between moves."""
 
@@ -208,7 +208,7 @@ class OutputSet:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class InputWait:
     """``WAIT DIN n ON|OFF [TIMEOUT t]``: the arm at rest until input ``n`` is in ``state``."""
 
@@ -218,7 +218,7 @@ class InputWait:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Pallet:
     """``PALLET name, P1, P2, P3, rows, columns``: P1 the first point, P2 the last of the
     first row, P3 the first of the last row."""
@@ -231,7 +231,7 @@ class Pallet:
     name_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class CellSetting:
     """``LIMZ z``, ``ARCH a, b`` (modal, for the JUMPs after them), ``TOOL n [= (x, y, z,
     phi)]``, ``FRAME name [= (x, y, z, rot)]``; ``keyword`` upper case. ``key``: the tool's
@@ -245,7 +245,7 @@ class CellSetting:
     key_span: Span | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class For:
     """``FOR i = a TO b [STEP k]``."""
 
@@ -257,7 +257,7 @@ class For:
     var_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class BlockEnd:
     """A line that closes or splits a block: ``NEXT [i]``, ``WEND``, ``ELSE``, ``ENDIF``,
     ``ENDPROC``; ``keyword`` upper case, ``var`` the name after NEXT."""
@@ -267,7 +267,7 @@ class BlockEnd:
     var: str | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Condition:
     """``WHILE cond`` or ``IF cond [THEN]``."""
 
@@ -276,7 +276,7 @@ class Condition:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Proc:
     """``PROC name(a, b)``."""
 
@@ -286,7 +286,7 @@ class Proc:
     name_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Call:
     """``CALL name(args)``."""
 
@@ -296,7 +296,7 @@ class Call:
     name_span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class FileStatement:
     """``INCLUDE "file.scr"`` or ``POINTS "cell.pts"``; ``path`` without the quotes."""
 
@@ -310,6 +310,6 @@ Statement = (Setting | Assign | Motion | For | BlockEnd | Condition | Proc | Cal
              | FileStatement | OutputSet | InputWait | Pallet | CellSetting)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ProgramAst:
     statements: tuple[Statement, ...]
