@@ -222,15 +222,40 @@ def test_progress_is_told_after_each_block():
 def test_a_changed_node_class_is_made_by_its_own_constructor(monkeypatch):
     """Should the AST's classes change (a field added, as a new move option may add one), the
     plain reader uses their constructors: the nodes stay the grammar's."""
-    import scaractl.lang.plain as plain
+    import scaractl.lang.fastnodes as make
 
-    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets", "options", "span",
-                                                         "duration", "triggers")) is plain._fast_motion
-    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets")) is ast.Motion
-    monkeypatch.setattr(plain, "_make_motion", ast.Motion)
-    monkeypatch.setattr(plain, "_span", Span)
-    line = "MOVL (1, 2, 3, 4) V=5"
-    assert read_line(line, 1) == parse(line, plain=False).statements[0]
+    names = ("kind", "targets", "options", "span", "duration", "triggers")
+    assert make.twin(ast.Motion, names) is not None and make.motion is make._motion
+    assert make.twin(ast.Motion, names[:2]) is None
+    assert make.twin(ast.Motion, names[::-1]) is None
+
+    @dataclasses.dataclass(frozen=True)
+    class Unslotted:
+        kind: str
+
+    assert make.twin(Unslotted, ("kind",)) is None
+    monkeypatch.setattr(make, "motion", make._motion_by_constructor)
+    monkeypatch.setattr(make, "setting", make._setting_by_constructor)
+    monkeypatch.setattr(make, "span", Span)
+    monkeypatch.setattr(make, "quantity", ast.Quantity)
+    monkeypatch.setattr(make, "option", ast.Option)
+    monkeypatch.setattr(make, "cartesian", ast.CartesianLiteral)
+    for line in ("MOVL (1, 2, 3, 4) V=5", "SPEED 5 mm/s"):
+        assert read_line(line, 1) == parse(line, plain=False).statements[0]
+
+
+def test_a_node_made_fast_is_the_constructors():
+    """The same class, fields and size as a node its constructor makes."""
+    import sys
+
+    import scaractl.lang.fastnodes as make
+
+    fast, made = make.span(3, 1, 3, 9, SOURCE), Span(3, 1, 3, 9, SOURCE)
+    assert type(fast) is Span and fast == made and fast.source is SOURCE
+    assert sys.getsizeof(fast) == sys.getsizeof(made) and not hasattr(fast, "__dict__")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.line = 4
+    assert hash(fast) == hash(made)
 
 
 def test_the_patterns_are_made_once_whoever_asks():

@@ -23,11 +23,10 @@ grammar's own ``QUANTITY`` terminal, taken from it.
 
 from __future__ import annotations
 
-import dataclasses
 import re
 
-from scaractl.errors import Source, Span
-from scaractl.lang import ast
+from scaractl.errors import Source
+from scaractl.lang import fastnodes as make
 from scaractl.lang.units import split_quantity
 
 #: What :func:`read_line` answers for a blank or comment line: no statement.
@@ -76,32 +75,37 @@ def read_line(line: str, number: int, source: Source | None = None):
     m = motion.fullmatch(line)
     if m is not None:
         regs = m.regs
-        values = _quantities(line, number, source, regs, _VALUES)
         p0, end = regs[_POINT]
-        point = (_make_joints if regs[_POINT + 1][0] >= 0 else _make_cartesian)(
-            values, _span(number, p0 + 1, number, end + 1, source))
-        options = []
+        point = (make.joints if regs[_POINT + 1][0] >= 0 else make.cartesian)(
+            _quantities(line, number, source, regs, _VALUES),
+            make.span(number, p0 + 1, number, end + 1, source))
+        options = ()
         pos, stop = regs[_OPTS]
-        while pos < stop:
-            o = one_option.match(line, pos, stop)
-            if o is None:   # pragma: no cover - the whole line matched these options
-                return None
-            regs_o = o.regs
-            (value,) = _quantities(line, number, source, regs_o, _ONE)
-            options.append(ast.Option(o.group(1).upper(), value, _span(
-                number, regs_o[1][0] + 1, number, regs_o[0][1] + 1, source)))
-            pos = end = regs_o[0][1]
+        if pos < stop:
+            options = []
+            while pos < stop:
+                o = one_option.match(line, pos, stop)
+                if o is None:   # pragma: no cover - the whole line matched these options
+                    return None
+                regs_o = o.regs
+                (value,) = _quantities(line, number, source, regs_o, _ONE)
+                n0, n1 = regs_o[1]
+                pos = end = regs_o[0][1]
+                options.append(make.option(line[n0:n1].upper(), value,
+                                           make.span(number, n0 + 1, number, end + 1, source)))
+            options = tuple(options)
         kw0, kw1 = regs[1]
-        return _make_motion(kind=line[kw0:kw1].upper(), targets=(point,), options=tuple(options),
-                            span=_span(number, regs[1][0] + 1, number, end + 1, source))
+        return make.motion(line[kw0:kw1].upper(), (point,), options,
+                           make.span(number, kw0 + 1, number, end + 1, source))
     if blank.fullmatch(line) is not None:
         return BLANK
     m = setting.fullmatch(line)
     if m is not None:
         regs = m.regs
         (value,) = _quantities(line, number, source, regs, _ONE)
-        return ast.Setting(m.group(1).upper(), value,
-                           _span(number, regs[1][0] + 1, number, regs[2][1] + 1, source))
+        kw0, kw1 = regs[1]
+        return make.setting(line[kw0:kw1].upper(), value,
+                            make.span(number, kw0 + 1, number, regs[2][1] + 1, source))
     return None
 
 
@@ -116,7 +120,9 @@ def _quantities(line: str, number: int, source: Source | None, regs, starts) -> 
     grammar's builder makes them: the sign folded into the value and kept in the text as
     written."""
     out = []
+    quantity, span = make.quantity, make.span
     for k in starts:
+        start, end = regs[k]
         q0, q1 = regs[k + 2]
         token = line[q0:q1]
         try:
@@ -124,77 +130,9 @@ def _quantities(line: str, number: int, source: Source | None, regs, starts) -> 
         except ValueError:
             digits, unit = split_quantity(token)
             value = float(digits)
-        start, end = regs[k]
-        if regs[k + 1][0] >= 0:   # signed
+        if q0 != start:   # signed
             if line[start] == "-":
                 value = -value
             token = line[start:end]
-        out.append(_make_quantity(value, unit, token,
-                                  _span(number, start + 1, number, end + 1, source)))
+        out.append(quantity(value, unit, token, span(number, start + 1, number, end + 1, source)))
     return tuple(out)
-
-
-# -- nodes made fast ---------------------------------------------------------------------------
-# A frozen dataclass's __init__ is a Python call that sets each field through
-# object.__setattr__, some 0.7 us a node; a plain move line makes a dozen. The nodes of a
-# move (Span, Quantity, the point, Motion) are made by setting the same fields on a new
-# object without the call: the same object, as small (its fields stay inline, no __dict__
-# is made), made in half the time; the differential test compares them with the grammar's.
-# Should a class change (its fields, a __post_init__), its own constructor is used (a Motion
-# is made with keywords: a field added with a default takes its default).
-
-_new = object.__new__
-_set = object.__setattr__
-
-
-def _fast_span(line, column, end_line, end_column, source):
-    span = _new(Span)
-    _set(span, "line", line)
-    _set(span, "column", column)
-    _set(span, "end_line", end_line)
-    _set(span, "end_column", end_column)
-    _set(span, "source", source)
-    return span
-
-
-def _fast_quantity(value, unit, text, span):
-    quantity = _new(ast.Quantity)
-    _set(quantity, "value", value)
-    _set(quantity, "unit", unit)
-    _set(quantity, "text", text)
-    _set(quantity, "span", span)
-    return quantity
-
-
-def _fast_point(cls):
-    def make(values, span):
-        point = _new(cls)
-        _set(point, "values", values)
-        _set(point, "span", span)
-        return point
-    return make
-
-
-def _fast_motion(kind, targets, options, span):
-    motion = _new(ast.Motion)
-    _set(motion, "kind", kind)
-    _set(motion, "targets", targets)
-    _set(motion, "options", options)
-    _set(motion, "span", span)
-    _set(motion, "duration", None)
-    _set(motion, "triggers", ())
-    return motion
-
-
-def _maker(cls, fast, names: tuple[str, ...]):
-    same = (tuple(f.name for f in dataclasses.fields(cls)) == names
-            and not hasattr(cls, "__post_init__"))
-    return fast if same else cls
-
-
-_span = _maker(Span, _fast_span, ("line", "column", "end_line", "end_column", "source"))
-_make_quantity = _maker(ast.Quantity, _fast_quantity, ("value", "unit", "text", "span"))
-_make_cartesian = _maker(ast.CartesianLiteral, _fast_point(ast.CartesianLiteral), ("values", "span"))
-_make_joints = _maker(ast.JointLiteral, _fast_point(ast.JointLiteral), ("values", "span"))
-_make_motion = _maker(ast.Motion, _fast_motion, ("kind", "targets", "options", "span", "duration",
-                                                  "triggers"))
