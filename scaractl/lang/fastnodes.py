@@ -63,6 +63,21 @@ def _quantity(value, unit, text, span):
     return node
 
 
+def _quantity_at(value, unit, text, line, column, end_column, source):
+    node = _new(_SPAN)
+    node.line, node.column, node.end_line, node.end_column, node.source = (
+        line, column, line, end_column, source)
+    node.__class__ = Span
+    span, node = node, _new(_QUANTITY)
+    node.value, node.unit, node.text, node.span = value, unit, text, span
+    node.__class__ = ast.Quantity
+    return node
+
+
+def _quantity_at_by_constructor(value, unit, text, line, column, end_column, source):
+    return quantity(value, unit, text, span(line, column, line, end_column, source))
+
+
 def _point(cls, made):
     def point(values, span):
         node = _new(made)
@@ -105,7 +120,8 @@ def _setting_by_constructor(name, value, span):
 #: The makers: ``span(line, column, end_line, end_column, source)``,
 #: ``quantity(value, unit, text, span)``, ``cartesian(values, span)``, ``joints(values,
 #: span)``, ``option(name, value, span)``, ``setting(name, value, span)``, ``motion(kind,
-#: targets, options, span)``.
+#: targets, options, span)``; ``quantity_at(value, unit, text, line, column, end_column,
+#: source)``: a Quantity and its span, on one line.
 span = _span if _SPAN else Span
 quantity = _quantity if _QUANTITY else ast.Quantity
 cartesian = _point(ast.CartesianLiteral, _CARTESIAN) if _CARTESIAN else ast.CartesianLiteral
@@ -113,3 +129,4 @@ joints = _point(ast.JointLiteral, _JOINTS) if _JOINTS else ast.JointLiteral
 option = _option if _OPTION else ast.Option
 setting = _setting if _SETTING else _setting_by_constructor
 motion = _motion if _MOTION else _motion_by_constructor
+quantity_at = _quantity_at if _SPAN and _QUANTITY else _quantity_at_by_constructor

@@ -20,7 +20,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
-from scaractl.lang.plain import BLANK, read_line as read_plain
+from scaractl.lang.plain import read_line as read_plain, read_lines as read_plain_lines
 from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
@@ -87,15 +87,8 @@ def _parse_block(block: list[str], first_line: int, source: Source | None, plain
     if not plain:
         numbers = range(first_line - 1, first_line + len(block))
         return _build(block, numbers, source)
-    read = read_plain
-    done, rest, numbers = [], [], [0]
-    for number, line in enumerate(block, start=first_line):
-        statement = read(line, number, source)
-        if statement is None:
-            rest.append(line)
-            numbers.append(number)
-        elif statement is not BLANK:
-            done.append(statement)
+    done, rest, numbers = read_plain_lines(block, first_line, source)
+    numbers.insert(0, 0)
     if not rest:
         return done
     parsed = _build(rest, numbers, source)

@@ -46,93 +46,117 @@ _PATTERNS: list[re.Pattern] = []   # made at the first line read (the grammar lo
 def _patterns() -> list[re.Pattern]:
     from scaractl.lang.parser import grammar
 
-    number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
-
-    def signed(k: str) -> str:   # a signed number: its whole text and the number's token
-        return rf"(?P<s{k}>(?P<g{k}>[+-]{_WS})?(?P<q{k}>{number}))"
-
-    values = rf"{_WS},{_WS}".join(signed(str(k)) for k in range(4))
-    option = rf"(?i:{'|'.join(_OPTIONS)}){_WORD_END}{_WS}={_WS}(?:[+-]{_WS})?{number}"
+    number = _unit_guarded(grammar().get_terminal("QUANTITY").pattern.to_regexp())
+    signed = rf"(?:[+-]{_WS})?{number}"   # a signed number: a group around it
+    values = rf"{_WS},{_WS}".join(f"(?P<v{k}>{signed})" for k in range(4))
+    option = rf"(?i:{'|'.join(_OPTIONS)}){_WORD_END}{_WS}={_WS}{signed}"
     motion = re.compile(
         rf"{_WS}(?P<kw>(?i:{'|'.join(_MOTIONS)})){_WORD_END}{_WS}"
-        rf"(?P<point>(?P<j>(?i:J)[ \t]*)?\({_WS}{values}{_WS}\))"
+        rf"(?P<point>(?:(?i:J)[ \t]*)?\({_WS}{values}{_WS}\))"
         rf"(?P<opts>(?:{_WS}{option})*){_END}")
     one_option = re.compile(
-        rf"{_WS}(?P<name>(?i:{'|'.join(_OPTIONS)})){_WORD_END}{_WS}={_WS}{signed('0')}")
+        rf"{_WS}(?P<name>(?i:{'|'.join(_OPTIONS)})){_WORD_END}{_WS}={_WS}(?P<v>{signed})")
     setting = re.compile(
-        rf"{_WS}(?P<kw>(?i:{'|'.join(_SETTINGS)})){_WORD_END}{_WS}{signed('0')}{_END}")
+        rf"{_WS}(?P<kw>(?i:{'|'.join(_SETTINGS)})){_WORD_END}{_WS}(?P<v>{signed}){_END}")
     blank = re.compile(_END)
-    assert [motion.groupindex[g] for g in ("point", "s0", "s1", "s2", "s3", "opts")] == [
-        _POINT, *_VALUES, _OPTS] and one_option.groupindex["s0"] == setting.groupindex["s0"] == 2
+    assert [motion.groupindex[g] for g in ("point", "v0", "v1", "v2", "v3", "opts")] == [
+        _POINT, *_VALUES, _OPTS] and one_option.groupindex["v"] == setting.groupindex["v"] == 2
     _PATTERNS[:] = motion, one_option, setting, blank   # twice at once (threads): the same
     return _PATTERNS
+
+
+def _unit_guarded(number: str) -> str:
+    """The number pattern ``number`` (the grammar's) with a look-ahead before its optional
+    unit, ``(?:[ \t]*(?ai:mm|deg|...)...)?``, for the letters a unit can start with: the same
+    matches, found in some three quarters of the time (most numbers have no unit, and the
+    look-ahead refuses them at once). A pattern not of that form is taken as it is."""
+    unit = re.search(r"\(\?:\[ \t\]\*\(\?ai:([^()]*)\)", number)
+    if unit is None or number.count(unit.group(0)) != 1:
+        return number
+    firsts = {name.lstrip("\\")[:1] for name in unit.group(1).split("|")}
+    if not all(first.isalpha() or first == "%" for first in firsts):
+        return number
+    letters = "".join(sorted({c for first in firsts for c in (first.lower(), first.upper())}))
+    return number.replace(unit.group(0), rf"(?:(?=[ \t]*[{letters}])[ \t]*(?ai:{unit.group(1)})")
 
 
 def read_line(line: str, number: int, source: Source | None = None):
     """The statement of one plain line (``number``: its line in the file), :data:`BLANK` for
     a blank or comment line, ``None`` for a line the grammar must read."""
+    done, rest, _ = read_lines([line], number, source)
+    return None if rest else done[0] if done else BLANK
+
+
+def read_lines(lines: list[str], first: int, source: Source | None = None):
+    """``(statements, rest, numbers)``: the statements of the plain lines of ``lines`` (the
+    first of them line ``first`` of the file), the other lines (the grammar's) and their
+    line numbers. A blank or comment line is in neither."""
     motion, one_option, setting, blank = _PATTERNS or _patterns()
-    m = motion.fullmatch(line)
-    if m is not None:
-        regs = m.regs
-        p0, end = regs[_POINT]
-        point = (make.joints if regs[_POINT + 1][0] >= 0 else make.cartesian)(
-            _quantities(line, number, source, regs, _VALUES),
-            make.span(number, p0 + 1, number, end + 1, source))
-        options = ()
-        pos, stop = regs[_OPTS]
-        if pos < stop:
-            options = []
-            while pos < stop:
-                o = one_option.match(line, pos, stop)
-                if o is None:   # pragma: no cover - the whole line matched these options
-                    return None
-                regs_o = o.regs
-                (value,) = _quantities(line, number, source, regs_o, _ONE)
-                n0, n1 = regs_o[1]
-                pos = end = regs_o[0][1]
-                options.append(make.option(line[n0:n1].upper(), value,
-                                           make.span(number, n0 + 1, number, end + 1, source)))
-            options = tuple(options)
-        kw0, kw1 = regs[1]
-        return make.motion(line[kw0:kw1].upper(), (point,), options,
-                           make.span(number, kw0 + 1, number, end + 1, source))
-    if blank.fullmatch(line) is not None:
-        return BLANK
-    m = setting.fullmatch(line)
-    if m is not None:
-        regs = m.regs
-        (value,) = _quantities(line, number, source, regs, _ONE)
-        kw0, kw1 = regs[1]
-        return make.setting(line[kw0:kw1].upper(), value,
-                            make.span(number, kw0 + 1, number, regs[2][1] + 1, source))
-    return None
+    motion, one_option = motion.fullmatch, one_option.match
+    setting, blank = setting.fullmatch, blank.fullmatch
+    joints, cartesian, span, option = make.joints, make.cartesian, make.span, make.option
+    done, rest, numbers = [], [], []
+    for number, line in enumerate(lines, first):
+        m = motion(line)
+        if m is not None:
+            regs = m.regs
+            p0, end = regs[_POINT]
+            point = (joints if line[p0] in "Jj" else cartesian)(
+                _quantities(line, number, source, regs, _VALUES),
+                span(number, p0 + 1, number, end + 1, source))
+            options = ()
+            pos, stop = regs[_OPTS]
+            if pos < stop:
+                options = []
+                while pos < stop:
+                    regs_o = one_option(line, pos, stop).regs   # the options the line matched
+                    (value,) = _quantities(line, number, source, regs_o, _ONE)
+                    n0, n1 = regs_o[1]
+                    pos = end = regs_o[0][1]
+                    options.append(option(line[n0:n1].upper(), value,
+                                          span(number, n0 + 1, number, end + 1, source)))
+                options = tuple(options)
+            kw0, kw1 = regs[1]
+            done.append(make.motion(line[kw0:kw1].upper(), (point,), options,
+                                    span(number, kw0 + 1, number, end + 1, source)))
+        elif blank(line) is not None:
+            pass
+        elif (m := setting(line)) is not None:
+            regs = m.regs
+            (value,) = _quantities(line, number, source, regs, _ONE)
+            kw0, kw1 = regs[1]
+            done.append(make.setting(line[kw0:kw1].upper(), value,
+                                     span(number, kw0 + 1, number, regs[2][1] + 1, source)))
+        else:
+            rest.append(line)
+            numbers.append(number)
+    return done, rest, numbers
 
 
-# the groups of a match: 1 the keyword or option's name, then the point and its J, then per
-# signed number three groups (its text, its sign, its number's token: 4, 7, 10, 13 in a
-# motion; 2 in an option or a setting), then the options
-_POINT, _VALUES, _OPTS, _ONE = 2, (4, 7, 10, 13), 16, (2,)
+# the groups of a match: 1 the keyword or option's name, then the point, then each signed
+# number (3, 4, 5, 6 in a motion; 2 in an option or a setting), then the options
+_POINT, _VALUES, _OPTS, _ONE = 2, (3, 4, 5, 6), 7, (2,)
+_SPACE = " \t\f\r"   # _WS's
 
 
-def _quantities(line: str, number: int, source: Source | None, regs, starts) -> tuple:
-    """The signed numbers whose groups start at ``starts`` (``regs``: a match's), as the
+def _quantities(line: str, number: int, source: Source | None, regs, groups) -> tuple:
+    """The signed numbers of the match groups ``groups`` (``regs``: the match's), as the
     grammar's builder makes them: the sign folded into the value and kept in the text as
     written."""
     out = []
-    quantity, span = make.quantity, make.span
-    for k in starts:
+    quantity_at = make.quantity_at
+    for k in groups:
         start, end = regs[k]
-        q0, q1 = regs[k + 2]
-        token = line[q0:q1]
+        token = text = line[start:end]
+        sign = text[0]
+        if sign == "-" or sign == "+":
+            token = text[1:].lstrip(_SPACE)
         try:
             value, unit = float(token), None   # no unit: the token is the number
         except ValueError:
             digits, unit = split_quantity(token)
             value = float(digits)
-        if q0 != start:   # signed
-            if line[start] == "-":
-                value = -value
-            token = line[start:end]
-        out.append(quantity(value, unit, token, span(number, start + 1, number, end + 1, source)))
+        if sign == "-":
+            value = -value
+        out.append(quantity_at(value, unit, text, number, start + 1, end + 1, source))
     return tuple(out)
