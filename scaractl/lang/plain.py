@@ -32,7 +32,8 @@ from scaractl.lang.units import split_quantity
 #: What :func:`read_line` answers for a blank or comment line: no statement.
 BLANK = ()
 
-_WS = r"[ \t\f\r]*"           # what the grammar ignores between tokens
+_WS = r"[ \t\f\r]*+"   # what the grammar ignores between tokens (possessive: what follows
+                        # never starts with one of them, and the engine keeps no choices)
 _END = _WS + r"(?:[#;].*)?"   # then perhaps a comment, to the end of the line
 _WORD_END = r"(?![A-Za-z0-9_])"
 _MOTIONS = ("MOVL", "MOVJ")
