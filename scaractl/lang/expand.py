@@ -23,7 +23,7 @@ from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import Robot
 from scaractl.lang import ast
 from scaractl.lang import units as u
-from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr
+from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr, literal_point
 from scaractl.lang.cell import Frame, Pallet, in_frame, make_pallet, whole_number
 from scaractl.lang.files import SourceFile, Unit
 from scaractl.lang.moves import Pose, Program
@@ -35,6 +35,7 @@ from scaractl.lang.values import Measured, Number, Point, Problem, gather, kind_
 MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
 MAX_WHILE = 100_000         # iterations of one WHILE
 MAX_NESTING = 64            # blocks and calls inside each other, at run time
+_LITERALS = (ast.CartesianLiteral, ast.JointLiteral)
 
 
 def _place(span) -> str:
@@ -215,7 +216,9 @@ class Expander:
             framed = node
             frame = self.user_frame(node.frame, node.frame_span)
             node = node.target
-        value = self.fn(node, file, True)(scope)
+        value = literal_point(node) if type(node) in _LITERALS else None
+        if value is None:
+            value = self.fn(node, file, True)(scope)
         if framed is not None and type(value) is Point and value.frame == "joint":
             raise Problem.at(framed.span, f"IN {framed.frame} applies to Cartesian targets, got "
                              f"a joint point '{file.text_of(node.span)}'",

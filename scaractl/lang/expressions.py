@@ -78,6 +78,37 @@ def _finite(x: float, node, source) -> float:
     return x
 
 
+def literal_point(node) -> Point | None:
+    """The point of a literal ``(x, y, z, phi)`` or ``J(j1, j2, j3, j4)`` of four numbers as
+    written, as its compiled expression gives it, when that needs no message: every value a
+    number of its axis's unit (or bare), finite, within its kind's range. Else ``None``: the
+    compiled expression says what is wrong. (A CAM program's targets are such literals; this
+    is their expansion without compiling one function per target.)"""
+    frame = "joint" if type(node) is ast.JointLiteral else "cartesian"
+    if len(node.values) != 4:
+        return None
+    values = []
+    for v, (dim, bare, largest) in zip(node.values, _LITERAL_AXES[frame]):
+        if type(v) is not ast.Quantity:
+            return None
+        if v.unit is None:     # as c_Quantity and in_kind compute it
+            x = v.value * bare
+        else:
+            factor, unit_dim = u.UNITS[v.unit]
+            if unit_dim != dim:
+                return None
+            x = v.value * factor
+        if not (math.isfinite(v.value) and abs(x) <= largest):
+            return None
+        values.append(x)
+    return Point(frame, tuple(values))
+
+
+#: Per frame, each axis's (dimension, factor of a bare number, largest magnitude).
+_LITERAL_AXES = {frame: tuple((kind.dim, u.bare_factor(kind.dim), kind.largest)
+                              for _, kind in axes_of(frame)) for frame in ("cartesian", "joint")}
+
+
 class _Compiler:
     def __init__(self, source) -> None:
         self.source = source
