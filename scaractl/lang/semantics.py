@@ -23,6 +23,7 @@ MAX_CYCLE = 1.0             # [s]
 MIN_CYCLE = 1e-5            # [s]: 10 us, below any servo drive's period
 
 _SHARE = u.PERCENT.dim
+_PLAIN = ("MOVL", "MOVJ")   # motions of one target whose options are all in Move's settings
 
 
 @dataclass
@@ -186,6 +187,13 @@ class Resolver:
             move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel,
                         modal.decel, modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle,
                         span, duration, context, tool=modal.tool)
+            self.moves.append(move)
+            return move
+        if not st.options and not st.triggers and len(st.targets) == 1 and st.kind in _PLAIN:
+            # no option: the modal settings, as below; a CAM program's moves are such
+            move = Move(st.kind, (pose(st.targets[0]),), modal.feed, True, modal.joint_speed,
+                        modal.accel, modal.decel, modal.jerk, modal.zone, modal.profile,
+                        modal.hand, modal.cycle, span, 0.0, context, tool=modal.tool)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
