@@ -264,3 +264,106 @@ def test_the_patterns_are_made_once_whoever_asks():
     first = list(plain._patterns())
     assert list(plain._patterns()) == first and len(first) == 4
     assert read_line("MOVL (1, 2, 3, 4)", 1) is not None
+
+
+# -- the expansion's paths for plain moves -----------------------------------------------------
+# A literal target of four numbers in range is its point at once (expressions.literal_point),
+# and a MOVL or MOVJ without options is made from the modal settings (Resolver.motion): the
+# same moves, or the same errors, as the general way.
+
+def compile_result(text: str):
+    from scaractl.lang import compile_program
+
+    try:
+        return compile_program(text)
+    except ProgramError as error:
+        return error.diagnostics
+
+
+def general_result(text: str):
+    import scaractl.lang.expand as expand
+    import scaractl.lang.semantics as semantics
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(expand, "literal_point", lambda node: None)
+        patch.setattr(semantics, "_PLAIN", ())
+        return compile_result(text)
+
+
+QUANTITY_TEXT = st.sampled_from(["0", "1", "-1", "300.5", "-12.25", "1e6", "-1e6", "1000001",
+                                 "1e300", "1e400", "-1e400", "0.000001", "5e-324"])
+UNIT_TEXT = st.sampled_from(["", "", "", " mm", " deg", " rad", " s", " %", " mm/s", " ms"])
+
+
+@settings(max_examples=FUZZ, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["", "J"]), st.lists(st.tuples(QUANTITY_TEXT, UNIT_TEXT), min_size=3,
+                                            max_size=5), st.booleans())
+def test_a_literal_point_is_the_compiled_expressions(head, values, name):
+    """Where literal_point gives a point, it is the compiled expression's; where it gives
+    none, the compiled expression has something to say (or the literal is no plain one)."""
+    from scaractl.lang.expressions import compile_expr, literal_point
+    from scaractl.lang.files import SourceFile
+    from scaractl.lang.values import Problem
+
+    inner = ", ".join(q + u for q, u in values)
+    if name:
+        inner = "V0, " + ", ".join(q + u for q, u in values[1:])
+    line = f"MOVL {head}({inner})"
+    (motion,) = parse(line, plain=False).statements
+    node = motion.targets[0]
+    fast = literal_point(node)
+
+    class Env:
+        def lookup(self, node, target):
+            from scaractl.lang.values import Number
+            return Number(1.0, (1, 0, 0, 0))
+
+    try:
+        general = compile_expr(node, SourceFile("<t>", line), True)(Env())
+    except Problem:
+        general = None
+    if fast is not None:
+        assert fast == general and type(fast.values[0]) is float
+    else:
+        assert general is None or name or len(values) != 4, line
+
+
+GOOD = ["0", "1.5", "-250", "300.125", "12 mm", "-7deg", "0.5 rad", "1e6", "-0.0"]
+COORDINATE = st.sampled_from(GOOD * 12 + ["1000001", "1e400", "5 s", "10 %", "P1.x", "-(2)"])
+SETTING_LINE = st.sampled_from(["ZONE 0.5", "ZONE 2 mm", "ZONE 0", "SPEED 150", "SPEED 20 %",
+                                "JSPEED 40 %", "ACCEL 2000", "DECEL 1500 mm/s^2", "JERK 1e5",
+                                "P1 = (1, 2, 3, 4)"] * 3 + ["ZONE -1", "SPEED 0"])
+OPTIONS_TEXT = st.sampled_from(["", "", "", "", "", " V=50", " ZONE=1", " VJ=50%", " ACC=100 DEC=200"])
+
+
+@st.composite
+def expansion_lines(draw):
+    """Mostly plain moves and settings that expand (so that the moves are compared), some
+    with a value out of range or of another unit, a name, or a line near the edges."""
+    kind = draw(st.integers(0, 29))
+    if kind == 0:
+        return draw(lines())
+    if kind <= 6:
+        return draw(SETTING_LINE)
+    values = ", ".join(draw(st.lists(COORDINATE, min_size=4, max_size=4)))
+    motion = draw(st.sampled_from(["MOVL (", "MOVJ J(", "MOVJ (", "movl J("]))
+    return motion + values + ")" + draw(OPTIONS_TEXT)
+
+
+@settings(max_examples=max(FUZZ // 5, 50), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(expansion_lines(), min_size=1, max_size=8))
+def test_a_program_expands_as_the_general_way(program):
+    """Plain moves among others, in range or not: the same moves, or the same errors."""
+    text = "\n".join(program)
+    ours = compile_result(text)
+    assert ours == general_result(text), text
+
+
+def test_a_cam_program_expands_as_the_general_way():
+    from scaractl.bench import cam_program_text
+
+    text = cam_program_text(3000) + "MOVJ J(10, 20, 30, 40)\nMOVL (300, 0, 50, 1e7)\n"
+    assert compile_result(text) == general_result(text)
+    text = cam_program_text(3000)
+    assert compile_result(text) == general_result(text)
