@@ -367,3 +367,13 @@ def test_a_cam_program_expands_as_the_general_way():
     assert compile_result(text) == general_result(text)
     text = cam_program_text(3000)
     assert compile_result(text) == general_result(text)
+
+
+def test_every_unit_factor_is_finite_and_not_zero():
+    """literal_point's range check stands for the finite check too: it needs this."""
+    import math
+
+    from scaractl.lang import units as u
+
+    assert all(math.isfinite(f) and f != 0 for f, _ in u.UNITS.values())
+    assert all(u.bare_factor(k.dim) in (1.0, 0.01) for k in (u.LENGTH, u.ANGLE))

@@ -36,6 +36,7 @@ MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and cal
 MAX_WHILE = 100_000         # iterations of one WHILE
 MAX_NESTING = 64            # blocks and calls inside each other, at run time
 _LITERALS = (ast.CartesianLiteral, ast.JointLiteral)
+_STATEMENTS = frozenset(ast.Statement.__args__)   # the AST's statements (no block)
 
 
 def _place(span) -> str:
@@ -88,7 +89,9 @@ class Scope:
 def _walk(body):
     """Every statement of a body, blocks' heads and insides included."""
     for node in body:
-        if isinstance(node, Loop | WhileLoop | Procedure):
+        if type(node) in _STATEMENTS:   # most nodes: no block
+            yield node
+        elif isinstance(node, (Loop, WhileLoop, Procedure)):
             yield node.head
             yield from _walk(node.body)
         elif isinstance(node, Branch):
@@ -334,7 +337,7 @@ class Expander:
     def prepare(self) -> None:
         """Before anything runs: every PROC of every file, the CALLs checked against them
         (unknown, wrong count, recursion), the lines where names are first assigned."""
-        units = list(_units(self.main))
+        units, calls = list(_units(self.main)), []
         for unit in units:
             for node in unit.body:
                 if isinstance(node, Procedure):
@@ -347,13 +350,16 @@ class Expander:
                     else:
                         self.procs[key] = (node, unit.file, unit)
                     self.check_params(node.head, unit.file)
+            calls.append([])
             for st in _walk(unit.body):
-                if isinstance(st, ast.Assign) and unit is self.main:
+                kind = type(st)
+                if kind is ast.Assign and unit is self.main:
                     self.later.setdefault(st.name.upper(), st.span.line)
-        for unit in units:
-            for st in _walk(unit.body):
-                if isinstance(st, ast.Call):
-                    self.check_call(st, unit.file)
+                elif kind is ast.Call:
+                    calls[-1].append(st)
+        for unit, found in zip(units, calls):   # every PROC known
+            for st in found:
+                self.check_call(st, unit.file)
         self.check_recursion()
 
     def check_params(self, head: ast.Proc, file: SourceFile) -> None:

@@ -98,7 +98,7 @@ def literal_point(node) -> Point | None:
             if unit_dim != dim:
                 return None
             x = v.value * factor
-        if not (math.isfinite(v.value) and abs(x) <= largest):
+        if not -largest <= x <= largest:   # (so v.value is finite: every factor is, and not 0)
             return None
         values.append(x)
     return Point(frame, tuple(values))
