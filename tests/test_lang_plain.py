@@ -377,3 +377,24 @@ def test_every_unit_factor_is_finite_and_not_zero():
 
     assert all(math.isfinite(f) and f != 0 for f, _ in u.UNITS.values())
     assert all(u.bare_factor(k.dim) in (1.0, 0.01) for k in (u.LENGTH, u.ANGLE))
+
+
+def test_the_collector_resumes_with_the_ast_in_its_oldest_generation():
+    """After a parse the collector runs again; the AST it made is in the oldest generation
+    (not traversed as young objects); what the application froze stays frozen."""
+    import gc
+
+    assert gc.isenabled()
+    program = parse("MOVL (1, 2, 3, 4)\n" * 50)
+    assert gc.isenabled()
+    oldest = {id(o) for o in gc.get_objects(generation=2)}
+    assert id(program.statements[0]) in oldest and id(program.statements[-1].span) in oldest
+    kept = [[k] for k in range(3)]
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        parse("MOVL (1, 2, 3, 4)\n" * 50)
+        assert gc.get_freeze_count() == frozen and gc.isenabled()
+    finally:
+        gc.unfreeze()
+    assert kept

@@ -78,13 +78,24 @@ def _collector_paused():
     """Python's cycle collector paused while a program compiles: the parse trees and the
     AST are many young objects that all survive, so it would run over and over for nothing
     (measured on 10 000 lines: 3.1 s with it, 1.4 s without; what the compile leaves
-    behind is freed by reference counting, and the collector resumes after)."""
+    behind is freed by reference counting, and the collector resumes after).
+
+    When it resumes, what was made meanwhile (the AST, the moves: a dozen objects a line)
+    joins the oldest generation at once (``gc.freeze()`` then ``gc.unfreeze()``, as
+    documented), not traversed first by a collection of the youngest one: that would look
+    at every one of them for nothing again (0.2 s for 100 000 lines, a fifth of a parse),
+    and at the next older one later. The next full collection looks at them as at every
+    long-lived object. (Not when the application keeps objects frozen itself: unfreezing
+    would undo that.)"""
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if enabled:
+            if not gc.get_freeze_count():
+                gc.freeze()
+                gc.unfreeze()
             gc.enable()
 
 
