@@ -244,6 +244,23 @@ def test_a_changed_node_class_is_made_by_its_own_constructor(monkeypatch):
         assert read_line(line, 1) == parse(line, plain=False).statements[0]
 
 
+def test_a_move_made_fast_is_the_constructors():
+    import pickle
+
+    import scaractl.lang.fastnodes as make
+    from scaractl.lang import compile_program
+
+    program = compile_program("MOVL (300, 0, 50, 0)\nMOVJ J(1, 2, 3, 4)")
+    for move in program.moves:
+        args = (move.kind, move.targets, move.feed, move.feed_is_modal, move.joint_speed,
+                move.accel, move.decel, move.jerk, move.zone, move.profile, move.hand,
+                move.cycle, move.span, move.context, move.tool)
+        assert make._move(*args) == make._move_by_constructor(*args) == move
+        assert type(make._move(*args)) is type(move)
+        copied = pickle.loads(pickle.dumps(move))   # (its limz, NaN, is another NaN)
+        assert dataclasses.replace(copied, limz=move.limz) == move
+
+
 def test_a_node_made_fast_is_the_constructors():
     """The same class, fields and size as a node its constructor makes."""
     import sys

@@ -1,4 +1,5 @@
-"""The AST nodes of a plain line (:mod:`scaractl.lang.plain`) made without their constructors.
+"""The AST nodes of a plain line (:mod:`scaractl.lang.plain`), and the move of a plain motion
+(:mod:`scaractl.lang.semantics`), made without their constructors.
 
 A frozen dataclass's ``__init__`` is a Python call that sets each field through
 ``object.__setattr__``: some 0.6 us a node, and a plain move line makes a dozen. Here a node
@@ -19,6 +20,7 @@ import dataclasses
 
 from scaractl.errors import Span
 from scaractl.lang import ast
+from scaractl.lang.moves import Move
 
 _new = object.__new__
 
@@ -46,6 +48,10 @@ _JOINTS = twin(ast.JointLiteral, ("values", "span"))
 _OPTION = twin(ast.Option, ("name", "value", "span"))
 _SETTING = twin(ast.Setting, ("name", "value", "span", "at"))
 _MOTION = twin(ast.Motion, ("kind", "targets", "options", "span", "duration", "triggers"))
+_MOVE = twin(Move, ("kind", "targets", "feed", "feed_is_modal", "joint_speed", "accel", "decel",
+                    "jerk", "zone", "profile", "hand", "cycle", "span", "duration", "context",
+                    "triggers", "wait_input", "tool", "limz", "arch"))
+_MOVE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Move)}
 
 
 def _span(line, column, end_line, end_column, source):
@@ -109,6 +115,26 @@ def _motion(kind, targets, options, span):
     return node
 
 
+def _move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, zone, profile,
+          hand, cycle, span, context, tool, _defaults=_MOVE_DEFAULTS):
+    node = _new(_MOVE)
+    node.kind, node.targets, node.feed, node.feed_is_modal = kind, targets, feed, feed_is_modal
+    node.joint_speed, node.accel, node.decel, node.jerk = joint_speed, accel, decel, jerk
+    node.zone, node.profile, node.hand, node.cycle, node.span = zone, profile, hand, cycle, span
+    node.context, node.tool = context, tool
+    node.duration, node.triggers, node.wait_input = (
+        _defaults["duration"], _defaults["triggers"], _defaults["wait_input"])
+    node.limz, node.arch = _defaults["limz"], _defaults["arch"]
+    node.__class__ = Move
+    return node
+
+
+def _move_by_constructor(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk,
+                         zone, profile, hand, cycle, span, context, tool):
+    return Move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, zone,
+                profile, hand, cycle, span, context=context, tool=tool)
+
+
 def _motion_by_constructor(kind, targets, options, span):
     return ast.Motion(kind=kind, targets=targets, options=options, span=span)
 
@@ -121,7 +147,9 @@ def _setting_by_constructor(name, value, span):
 #: ``quantity(value, unit, text, span)``, ``cartesian(values, span)``, ``joints(values,
 #: span)``, ``option(name, value, span)``, ``setting(name, value, span)``, ``motion(kind,
 #: targets, options, span)``; ``quantity_at(value, unit, text, line, column, end_column,
-#: source)``: a Quantity and its span, on one line.
+#: source)``: a Quantity and its span, on one line; ``move(kind, targets, feed, feed_is_modal,
+#: joint_speed, accel, decel, jerk, zone, profile, hand, cycle, span, context, tool)``: a Move,
+#: its other fields their defaults.
 span = _span if _SPAN else Span
 quantity = _quantity if _QUANTITY else ast.Quantity
 cartesian = _point(ast.CartesianLiteral, _CARTESIAN) if _CARTESIAN else ast.CartesianLiteral
@@ -130,3 +158,4 @@ option = _option if _OPTION else ast.Option
 setting = _setting if _SETTING else _setting_by_constructor
 motion = _motion if _MOTION else _motion_by_constructor
 quantity_at = _quantity_at if _SPAN and _QUANTITY else _quantity_at_by_constructor
+move = _move if _MOVE else _move_by_constructor

@@ -16,7 +16,7 @@ HANDS = ("lefty", "righty")
 CARTESIAN_KINDS = ("MOVL", "MOVC", "SPLINE", "JUMP3")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Pose:
     """A target: Cartesian ``(x, y, z [mm], phi [deg])`` or joints ``(j1, j2 [deg], j3 [mm], j4 [deg])``."""
 
@@ -30,7 +30,7 @@ class Pose:
         return self.frame == "joint"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Move:
     """One motion statement with everything it needs resolved.
 

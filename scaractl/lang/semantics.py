@@ -12,7 +12,7 @@ import difflib
 from dataclasses import dataclass
 
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import ast, signals
+from scaractl.lang import ast, fastnodes, signals
 from scaractl.lang import units as u
 from scaractl.lang.moves import HANDS, PROFILES, FeedChange, Move, Pose
 from scaractl.lang.cell import whole_number
@@ -191,9 +191,10 @@ class Resolver:
             return move
         if not st.options and not st.triggers and len(st.targets) == 1 and st.kind in _PLAIN:
             # no option: the modal settings, as below; a CAM program's moves are such
-            move = Move(st.kind, (pose(st.targets[0]),), modal.feed, True, modal.joint_speed,
-                        modal.accel, modal.decel, modal.jerk, modal.zone, modal.profile,
-                        modal.hand, modal.cycle, span, 0.0, context, tool=modal.tool)
+            move = fastnodes.move(st.kind, (pose(st.targets[0]),), modal.feed, True,
+                                  modal.joint_speed, modal.accel, modal.decel, modal.jerk,
+                                  modal.zone, modal.profile, modal.hand, modal.cycle, span,
+                                  context, modal.tool)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
