@@ -275,6 +275,24 @@ def test_a_node_made_fast_is_the_constructors():
     assert hash(fast) == hash(made)
 
 
+def test_the_unit_look_ahead_applies_to_the_grammars_number():
+    """The grammar's QUANTITY gets its look-ahead (a change of the terminal's form would
+    leave the number unguarded: slower, not wrong; this says so), and a pattern of
+    another form is taken as it is."""
+    import re
+
+    import scaractl.lang.plain as plain
+    from scaractl.lang.parser import grammar
+
+    number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
+    guarded = plain._unit_guarded(number)
+    assert guarded != number and r"(?=[ \t]*[%DMRSdmrs])" in guarded
+    for text in ("1", "1.5e3", "2 mm", "3\tdeg", "4 mm/s^2", "5%", "6 s", "7ms", "8 rad", "9 x",
+                 "1 mmx", "2 m"):
+        assert re.match(guarded, text).group(0) == re.match(number, text).group(0), text
+    assert plain._unit_guarded(r"\d+") == r"\d+"
+
+
 def test_the_patterns_are_made_once_whoever_asks():
     import scaractl.lang.plain as plain
 

@@ -2,8 +2,8 @@
 
 A CAM program is mostly lines like ``MOVL (301.250, -12.500, 50.000, 0.000) V=200``. Lark
 reads one at some 100 us; this module reads the whitelisted forms with one regular expression
-and builds exactly the AST nodes the grammar's parser builds (spans included), some ten
-times faster. The forms:
+and builds exactly the AST nodes the grammar's parser builds (spans included; made by
+:mod:`scaractl.lang.fastnodes`), some twenty times faster. The forms:
 
 - a blank line or a comment alone (no statement);
 - ``MOVL`` or ``MOVJ`` with one point ``(a, b, c, d)`` or ``J(a, b, c, d)`` of four signed
