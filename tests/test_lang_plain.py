@@ -259,6 +259,14 @@ def test_a_move_made_fast_is_the_constructors():
         assert type(make._move(*args)) is type(move)
         copied = pickle.loads(pickle.dumps(move))   # (its limz, NaN, is another NaN)
         assert dataclasses.replace(copied, limz=move.limz) == move
+        pose = move.targets[0]
+        assert make._pose(pose.frame, pose.values, pose.span, pose.name) == pose
+        assert type(make._pose(pose.frame, pose.values, pose.span, "P1")) is type(pose)
+    from scaractl.lang.values import Point
+
+    point = make._value_point("joint", (1.0, 2.0, 3.0, 4.0))
+    assert type(point) is Point and point == Point("joint", (1.0, 2.0, 3.0, 4.0))
+    assert hash(point) == hash(Point("joint", (1.0, 2.0, 3.0, 4.0)))
 
 
 def test_a_node_made_fast_is_the_constructors():

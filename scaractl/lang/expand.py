@@ -21,7 +21,7 @@ from dataclasses import replace
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import ast
+from scaractl.lang import ast, fastnodes
 from scaractl.lang import units as u
 from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr, literal_point
 from scaractl.lang.cell import Frame, Pallet, in_frame, make_pallet, whole_number
@@ -235,7 +235,7 @@ class Expander:
         if isinstance(node, ast.Name):
             name = self.display.get(node.name.upper(), node.name)
         value = in_frame(value, frame)
-        return Pose(value.frame, value.values, node.span, name)
+        return fastnodes.pose(value.frame, value.values, node.span, name)
 
     # -- the SCARA cell: frames, pallets, tools ----------------------------------------------
 
@@ -444,7 +444,7 @@ class Expander:
                                                 self.chain(file) if self.frames else ())
                     if move.targets:
                         t = move.targets[-1]
-                        self.here = Point(t.frame, t.values)
+                        self.here = fastnodes.value_point(t.frame, t.values)
                 elif kind is ast.Assign:
                     self.assign(node, self.fn(node.value, file)(scope), scope, file)
                 elif kind is ast.Setting:

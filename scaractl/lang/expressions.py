@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import operator
 
-from scaractl.lang import ast
+from scaractl.lang import ast, fastnodes
 from scaractl.lang import units as u
 from scaractl.lang.values import (Measured, Number, Point, Problem, axes_of, gather, in_kind,
                                   kind_name, within_range)
@@ -101,7 +101,7 @@ def literal_point(node) -> Point | None:
         if not -largest <= x <= largest:   # (so v.value is finite: every factor is, and not 0)
             return None
         values.append(x)
-    return Point(frame, tuple(values))
+    return fastnodes.value_point(frame, tuple(values))
 
 
 #: Per frame, each axis's (dimension, factor of a bare number, largest magnitude).

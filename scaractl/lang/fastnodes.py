@@ -1,5 +1,6 @@
-"""The AST nodes of a plain line (:mod:`scaractl.lang.plain`), and the move of a plain motion
-(:mod:`scaractl.lang.semantics`), made without their constructors.
+"""The AST nodes of a plain line (:mod:`scaractl.lang.plain`), and the point, pose and move
+of a plain motion (:mod:`scaractl.lang.expand`, :mod:`scaractl.lang.semantics`), made
+without their constructors.
 
 A frozen dataclass's ``__init__`` is a Python call that sets each field through
 ``object.__setattr__``: some 0.6 us a node, and a plain move line makes a dozen. Here a node
@@ -20,7 +21,8 @@ import dataclasses
 
 from scaractl.errors import Span
 from scaractl.lang import ast
-from scaractl.lang.moves import Move
+from scaractl.lang.moves import Move, Pose
+from scaractl.lang.values import Point
 
 _new = object.__new__
 
@@ -52,6 +54,8 @@ _MOVE = twin(Move, ("kind", "targets", "feed", "feed_is_modal", "joint_speed", "
                     "jerk", "zone", "profile", "hand", "cycle", "span", "duration", "context",
                     "triggers", "wait_input", "tool", "limz", "arch"))
 _MOVE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Move)}
+_POINT_VALUE = twin(Point, ("frame", "values"))
+_POSE = twin(Pose, ("frame", "values", "span", "name"))
 
 
 def _span(line, column, end_line, end_column, source):
@@ -115,6 +119,20 @@ def _motion(kind, targets, options, span):
     return node
 
 
+def _value_point(frame, values):
+    node = _new(_POINT_VALUE)
+    node.frame, node.values = frame, values
+    node.__class__ = Point
+    return node
+
+
+def _pose(frame, values, span, name):
+    node = _new(_POSE)
+    node.frame, node.values, node.span, node.name = frame, values, span, name
+    node.__class__ = Pose
+    return node
+
+
 def _move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, zone, profile,
           hand, cycle, span, context, tool, _defaults=_MOVE_DEFAULTS):
     node = _new(_MOVE)
@@ -149,7 +167,8 @@ def _setting_by_constructor(name, value, span):
 #: targets, options, span)``; ``quantity_at(value, unit, text, line, column, end_column,
 #: source)``: a Quantity and its span, on one line; ``move(kind, targets, feed, feed_is_modal,
 #: joint_speed, accel, decel, jerk, zone, profile, hand, cycle, span, context, tool)``: a Move,
-#: its other fields their defaults.
+#: its other fields their defaults; ``value_point(frame, values)``: a
+#: :class:`~scaractl.lang.values.Point`; ``pose(frame, values, span, name)``.
 span = _span if _SPAN else Span
 quantity = _quantity if _QUANTITY else ast.Quantity
 cartesian = _point(ast.CartesianLiteral, _CARTESIAN) if _CARTESIAN else ast.CartesianLiteral
@@ -159,3 +178,5 @@ setting = _setting if _SETTING else _setting_by_constructor
 motion = _motion if _MOTION else _motion_by_constructor
 quantity_at = _quantity_at if _SPAN and _QUANTITY else _quantity_at_by_constructor
 move = _move if _MOVE else _move_by_constructor
+value_point = _value_point if _POINT_VALUE else Point
+pose = _pose if _POSE else Pose
