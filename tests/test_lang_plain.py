@@ -222,15 +222,83 @@ def test_progress_is_told_after_each_block():
 def test_a_changed_node_class_is_made_by_its_own_constructor(monkeypatch):
     """Should the AST's classes change (a field added, as a new move option may add one), the
     plain reader uses their constructors: the nodes stay the grammar's."""
-    import scaractl.lang.plain as plain
+    import scaractl.lang.fastnodes as make
 
-    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets", "options", "span",
-                                                         "duration", "triggers")) is plain._fast_motion
-    assert plain._maker(ast.Motion, plain._fast_motion, ("kind", "targets")) is ast.Motion
-    monkeypatch.setattr(plain, "_make_motion", ast.Motion)
-    monkeypatch.setattr(plain, "_span", Span)
-    line = "MOVL (1, 2, 3, 4) V=5"
-    assert read_line(line, 1) == parse(line, plain=False).statements[0]
+    names = ("kind", "targets", "options", "span", "duration", "triggers")
+    assert make.twin(ast.Motion, names) is not None and make.motion is make._motion
+    assert make.twin(ast.Motion, names[:2]) is None
+    assert make.twin(ast.Motion, names[::-1]) is None
+
+    @dataclasses.dataclass(frozen=True)
+    class Unslotted:
+        kind: str
+
+    assert make.twin(Unslotted, ("kind",)) is None
+    monkeypatch.setattr(make, "motion", make._motion_by_constructor)
+    monkeypatch.setattr(make, "setting", make._setting_by_constructor)
+    monkeypatch.setattr(make, "span", Span)
+    monkeypatch.setattr(make, "quantity", ast.Quantity)
+    monkeypatch.setattr(make, "option", ast.Option)
+    monkeypatch.setattr(make, "cartesian", ast.CartesianLiteral)
+    for line in ("MOVL (1, 2, 3, 4) V=5", "SPEED 5 mm/s"):
+        assert read_line(line, 1) == parse(line, plain=False).statements[0]
+
+
+def test_a_move_made_fast_is_the_constructors():
+    import pickle
+
+    import scaractl.lang.fastnodes as make
+    from scaractl.lang import compile_program
+
+    program = compile_program("MOVL (300, 0, 50, 0)\nMOVJ J(1, 2, 3, 4)")
+    for move in program.moves:
+        args = (move.kind, move.targets, move.feed, move.feed_is_modal, move.joint_speed,
+                move.accel, move.decel, move.jerk, move.zone, move.profile, move.hand,
+                move.cycle, move.span, move.context, move.tool)
+        assert make._move(*args) == make._move_by_constructor(*args) == move
+        assert type(make._move(*args)) is type(move)
+        copied = pickle.loads(pickle.dumps(move))   # (its limz, NaN, is another NaN)
+        assert dataclasses.replace(copied, limz=move.limz) == move
+        pose = move.targets[0]
+        assert make._pose(pose.frame, pose.values, pose.span, pose.name) == pose
+        assert type(make._pose(pose.frame, pose.values, pose.span, "P1")) is type(pose)
+    from scaractl.lang.values import Point
+
+    point = make._value_point("joint", (1.0, 2.0, 3.0, 4.0))
+    assert type(point) is Point and point == Point("joint", (1.0, 2.0, 3.0, 4.0))
+    assert hash(point) == hash(Point("joint", (1.0, 2.0, 3.0, 4.0)))
+
+
+def test_a_node_made_fast_is_the_constructors():
+    """The same class, fields and size as a node its constructor makes."""
+    import sys
+
+    import scaractl.lang.fastnodes as make
+
+    fast, made = make.span(3, 1, 3, 9, SOURCE), Span(3, 1, 3, 9, SOURCE)
+    assert type(fast) is Span and fast == made and fast.source is SOURCE
+    assert sys.getsizeof(fast) == sys.getsizeof(made) and not hasattr(fast, "__dict__")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.line = 4
+    assert hash(fast) == hash(made)
+
+
+def test_the_unit_look_ahead_applies_to_the_grammars_number():
+    """The grammar's QUANTITY gets its look-ahead (a change of the terminal's form would
+    leave the number unguarded: slower, not wrong; this says so), and a pattern of
+    another form is taken as it is."""
+    import re
+
+    import scaractl.lang.plain as plain
+    from scaractl.lang.parser import grammar
+
+    number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
+    guarded = plain._unit_guarded(number)
+    assert guarded != number and r"(?=[ \t]*[%DMRSdmrs])" in guarded
+    for text in ("1", "1.5e3", "2 mm", "3\tdeg", "4 mm/s^2", "5%", "6 s", "7ms", "8 rad", "9 x",
+                 "1 mmx", "2 m"):
+        assert re.match(guarded, text).group(0) == re.match(number, text).group(0), text
+    assert plain._unit_guarded(r"\d+") == r"\d+"
 
 
 def test_the_patterns_are_made_once_whoever_asks():
@@ -239,3 +307,137 @@ def test_the_patterns_are_made_once_whoever_asks():
     first = list(plain._patterns())
     assert list(plain._patterns()) == first and len(first) == 4
     assert read_line("MOVL (1, 2, 3, 4)", 1) is not None
+
+
+# -- the expansion's paths for plain moves -----------------------------------------------------
+# A literal target of four numbers in range is its point at once (expressions.literal_point),
+# and a MOVL or MOVJ without options is made from the modal settings (Resolver.motion): the
+# same moves, or the same errors, as the general way.
+
+def compile_result(text: str):
+    from scaractl.lang import compile_program
+
+    try:
+        return compile_program(text)
+    except ProgramError as error:
+        return error.diagnostics
+
+
+def general_result(text: str):
+    import scaractl.lang.expand as expand
+    import scaractl.lang.semantics as semantics
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(expand, "literal_point", lambda node: None)
+        patch.setattr(semantics, "_PLAIN", ())
+        return compile_result(text)
+
+
+QUANTITY_TEXT = st.sampled_from(["0", "1", "-1", "300.5", "-12.25", "1e6", "-1e6", "1000001",
+                                 "1e300", "1e400", "-1e400", "0.000001", "5e-324"])
+UNIT_TEXT = st.sampled_from(["", "", "", " mm", " deg", " rad", " s", " %", " mm/s", " ms"])
+
+
+@settings(max_examples=FUZZ, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["", "J"]), st.lists(st.tuples(QUANTITY_TEXT, UNIT_TEXT), min_size=3,
+                                            max_size=5), st.booleans())
+def test_a_literal_point_is_the_compiled_expressions(head, values, name):
+    """Where literal_point gives a point, it is the compiled expression's; where it gives
+    none, the compiled expression has something to say (or the literal is no plain one)."""
+    from scaractl.lang.expressions import compile_expr, literal_point
+    from scaractl.lang.files import SourceFile
+    from scaractl.lang.values import Problem
+
+    inner = ", ".join(q + u for q, u in values)
+    if name:
+        inner = "V0, " + ", ".join(q + u for q, u in values[1:])
+    line = f"MOVL {head}({inner})"
+    (motion,) = parse(line, plain=False).statements
+    node = motion.targets[0]
+    fast = literal_point(node)
+
+    class Env:
+        def lookup(self, node, target):
+            from scaractl.lang.values import Number
+            return Number(1.0, (1, 0, 0, 0))
+
+    try:
+        general = compile_expr(node, SourceFile("<t>", line), True)(Env())
+    except Problem:
+        general = None
+    if fast is not None:
+        assert fast == general and type(fast.values[0]) is float
+    else:
+        assert general is None or name or len(values) != 4, line
+
+
+GOOD = ["0", "1.5", "-250", "300.125", "12 mm", "-7deg", "0.5 rad", "1e6", "-0.0"]
+COORDINATE = st.sampled_from(GOOD * 12 + ["1000001", "1e400", "5 s", "10 %", "P1.x", "-(2)"])
+SETTING_LINE = st.sampled_from(["ZONE 0.5", "ZONE 2 mm", "ZONE 0", "SPEED 150", "SPEED 20 %",
+                                "JSPEED 40 %", "ACCEL 2000", "DECEL 1500 mm/s^2", "JERK 1e5",
+                                "P1 = (1, 2, 3, 4)"] * 3 + ["ZONE -1", "SPEED 0"])
+OPTIONS_TEXT = st.sampled_from(["", "", "", "", "", " V=50", " ZONE=1", " VJ=50%", " ACC=100 DEC=200"])
+
+
+@st.composite
+def expansion_lines(draw):
+    """Mostly plain moves and settings that expand (so that the moves are compared), some
+    with a value out of range or of another unit, a name, or a line near the edges."""
+    kind = draw(st.integers(0, 29))
+    if kind == 0:
+        return draw(lines())
+    if kind <= 6:
+        return draw(SETTING_LINE)
+    values = ", ".join(draw(st.lists(COORDINATE, min_size=4, max_size=4)))
+    motion = draw(st.sampled_from(["MOVL (", "MOVJ J(", "MOVJ (", "movl J("]))
+    return motion + values + ")" + draw(OPTIONS_TEXT)
+
+
+@settings(max_examples=max(FUZZ // 5, 50), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(expansion_lines(), min_size=1, max_size=8))
+def test_a_program_expands_as_the_general_way(program):
+    """Plain moves among others, in range or not: the same moves, or the same errors."""
+    text = "\n".join(program)
+    ours = compile_result(text)
+    assert ours == general_result(text), text
+
+
+def test_a_cam_program_expands_as_the_general_way():
+    from scaractl.bench import cam_program_text
+
+    text = cam_program_text(3000) + "MOVJ J(10, 20, 30, 40)\nMOVL (300, 0, 50, 1e7)\n"
+    assert compile_result(text) == general_result(text)
+    text = cam_program_text(3000)
+    assert compile_result(text) == general_result(text)
+
+
+def test_every_unit_factor_is_finite_and_not_zero():
+    """literal_point's range check stands for the finite check too: it needs this."""
+    import math
+
+    from scaractl.lang import units as u
+
+    assert all(math.isfinite(f) and f != 0 for f, _ in u.UNITS.values())
+    assert all(u.bare_factor(k.dim) in (1.0, 0.01) for k in (u.LENGTH, u.ANGLE))
+
+
+def test_the_collector_resumes_with_the_ast_in_its_oldest_generation():
+    """After a parse the collector runs again; the AST it made is in the oldest generation
+    (not traversed as young objects); what the application froze stays frozen."""
+    import gc
+
+    assert gc.isenabled()
+    program = parse("MOVL (1, 2, 3, 4)\n" * 50)
+    assert gc.isenabled()
+    oldest = {id(o) for o in gc.get_objects(generation=2)}
+    assert id(program.statements[0]) in oldest and id(program.statements[-1].span) in oldest
+    kept = [[k] for k in range(3)]
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        parse("MOVL (1, 2, 3, 4)\n" * 50)
+        assert gc.get_freeze_count() == frozen and gc.isenabled()
+    finally:
+        gc.unfreeze()
+    assert kept

@@ -21,9 +21,9 @@ from dataclasses import replace
 
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import ast
+from scaractl.lang import ast, fastnodes
 from scaractl.lang import units as u
-from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr
+from scaractl.lang.expressions import FUNCTIONS, compile_condition, compile_expr, literal_point
 from scaractl.lang.cell import Frame, Pallet, in_frame, make_pallet, whole_number
 from scaractl.lang.files import SourceFile, Unit
 from scaractl.lang.moves import Pose, Program
@@ -35,6 +35,8 @@ from scaractl.lang.values import Measured, Number, Point, Problem, gather, kind_
 MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
 MAX_WHILE = 100_000         # iterations of one WHILE
 MAX_NESTING = 64            # blocks and calls inside each other, at run time
+_LITERALS = (ast.CartesianLiteral, ast.JointLiteral)
+_STATEMENTS = frozenset(ast.Statement.__args__)   # the AST's statements (no block)
 
 
 def _place(span) -> str:
@@ -87,7 +89,9 @@ class Scope:
 def _walk(body):
     """Every statement of a body, blocks' heads and insides included."""
     for node in body:
-        if isinstance(node, Loop | WhileLoop | Procedure):
+        if type(node) in _STATEMENTS:   # most nodes: no block
+            yield node
+        elif isinstance(node, (Loop, WhileLoop, Procedure)):
             yield node.head
             yield from _walk(node.body)
         elif isinstance(node, Branch):
@@ -215,7 +219,9 @@ class Expander:
             framed = node
             frame = self.user_frame(node.frame, node.frame_span)
             node = node.target
-        value = self.fn(node, file, True)(scope)
+        value = literal_point(node) if type(node) in _LITERALS else None
+        if value is None:
+            value = self.fn(node, file, True)(scope)
         if framed is not None and type(value) is Point and value.frame == "joint":
             raise Problem.at(framed.span, f"IN {framed.frame} applies to Cartesian targets, got "
                              f"a joint point '{file.text_of(node.span)}'",
@@ -229,7 +235,7 @@ class Expander:
         if isinstance(node, ast.Name):
             name = self.display.get(node.name.upper(), node.name)
         value = in_frame(value, frame)
-        return Pose(value.frame, value.values, node.span, name)
+        return fastnodes.pose(value.frame, value.values, node.span, name)
 
     # -- the SCARA cell: frames, pallets, tools ----------------------------------------------
 
@@ -331,7 +337,7 @@ class Expander:
     def prepare(self) -> None:
         """Before anything runs: every PROC of every file, the CALLs checked against them
         (unknown, wrong count, recursion), the lines where names are first assigned."""
-        units = list(_units(self.main))
+        units, calls = list(_units(self.main)), []
         for unit in units:
             for node in unit.body:
                 if isinstance(node, Procedure):
@@ -344,13 +350,16 @@ class Expander:
                     else:
                         self.procs[key] = (node, unit.file, unit)
                     self.check_params(node.head, unit.file)
+            calls.append([])
             for st in _walk(unit.body):
-                if isinstance(st, ast.Assign) and unit is self.main:
+                kind = type(st)
+                if kind is ast.Assign and unit is self.main:
                     self.later.setdefault(st.name.upper(), st.span.line)
-        for unit in units:
-            for st in _walk(unit.body):
-                if isinstance(st, ast.Call):
-                    self.check_call(st, unit.file)
+                elif kind is ast.Call:
+                    calls[-1].append(st)
+        for unit, found in zip(units, calls):   # every PROC known
+            for st in found:
+                self.check_call(st, unit.file)
         self.check_recursion()
 
     def check_params(self, head: ast.Proc, file: SourceFile) -> None:
@@ -435,7 +444,7 @@ class Expander:
                                                 self.chain(file) if self.frames else ())
                     if move.targets:
                         t = move.targets[-1]
-                        self.here = Point(t.frame, t.values)
+                        self.here = fastnodes.value_point(t.frame, t.values)
                 elif kind is ast.Assign:
                     self.assign(node, self.fn(node.value, file)(scope), scope, file)
                 elif kind is ast.Setting:
