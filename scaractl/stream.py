@@ -331,6 +331,26 @@ def _tcp_speed(robot, q, dq, ddq, tool=None):
     return g, dg
 
 
+@dataclass(frozen=True)
+class _Runs:
+    """Rows that fall in runs of one section each (time is sorted): the runs' sections
+    ``sec`` and their row ``counts``. Per-section values reach the rows by repeating them
+    over their runs (``np.repeat``, about 1 ns a value) instead of a gather row by row."""
+
+    sec: np.ndarray
+    counts: np.ndarray
+
+    @classmethod
+    def of(cls, sec: np.ndarray) -> "_Runs":
+        """The runs of rows of sections ``sec`` (each row's, in runs)."""
+        starts = np.concatenate([[0], np.flatnonzero(sec[1:] != sec[:-1]) + 1])
+        return cls(sec[starts], np.diff(np.append(starts, len(sec))))
+
+    def spread(self, values: np.ndarray) -> np.ndarray:
+        """Per-section ``values`` (..., sections) on the rows (..., rows)."""
+        return np.repeat(np.take(values, self.sec, axis=-1), self.counts, axis=-1)
+
+
 @dataclass
 class Chunk:
     """Rows of the stream: ``columns`` name -> array, the four joint speeds (one array each)
@@ -470,14 +490,14 @@ class Sampler:
         cart = np.repeat(tab.cartesian[psec], counts)
         edges = np.flatnonzero(cart[1:] != cart[:-1]) + 1
         if edges.size == 0:              # the usual chunk: all joint or all Cartesian rows
-            q, pose, rates = (self._cartesian_rows(sec, kind, s, v) if cart[0]
-                              else self._joint_rows(sec, kind, s, v))
+            q, pose, rates = (self._cartesian_rows if cart[0] else self._joint_rows)(
+                sec, kind, s, v, _Runs(psec, counts))
         else:
             q, pose, rates = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
             bounds = np.concatenate([[0], edges, [n]])
             for lo, hi in zip(bounds[:-1], bounds[1:]):
                 part = (self._cartesian_rows if cart[lo] else self._joint_rows)(
-                    sec[lo:hi], kind[lo:hi], s[lo:hi], v[lo:hi])
+                    sec[lo:hi], kind[lo:hi], s[lo:hi], v[lo:hi], _Runs.of(sec[lo:hi]))
                 for whole, values in zip((q, pose, rates), part):
                     for row, value in zip(whole, values):
                         row[lo:hi] = value
@@ -499,13 +519,13 @@ class Sampler:
         cols.update(self.outputs.columns(t))
         return Chunk(cols, tuple(rates), cart)
 
-    def _joint_rows(self, sec, kind, s, v):
+    def _joint_rows(self, sec, kind, s, v, runs: _Runs):
         """Joint moves: q = q0 + dq s, rates dq s' (dq per unit of path); their corner paths
         are curves in scaled joint space (``Robot.joint_scale``); the pose by FK. Each result
-        a 4-tuple of rows."""
+        a 4-tuple of rows. ``runs``: the rows' sections in runs."""
         tab, robot = self.tables, self.traj.robot
-        dq = np.take(tab.dq, sec, axis=1)
-        q = np.take(tab.q0, sec, axis=1) + dq * s
+        dq = runs.spread(tab.dq)
+        q = runs.spread(tab.q0) + dq * s
         rates = dq * v
         corner = np.flatnonzero(kind == JOINT_CORNER)
         if corner.size:
@@ -519,15 +539,15 @@ class Sampler:
             pose = tuple(with_tool(np.stack(pose, axis=-1), np.take(tab.tool, sec, axis=1).T).T)
         return tuple(q), pose, tuple(rates)
 
-    def _path_rows(self, sec, kind, s):
+    def _path_rows(self, sec, kind, s, runs: _Runs):
         """Points and unit tangents (3, N) of lines, arcs and splines at path lengths ``s``:
         the line's closed form on every row (most rows are lines), then the arcs' and the
         curves' rows written over it."""
         tab = self.tables
         one = int(kind[0]) if kind[0] == kind[-1] and np.all(kind == kind[0]) else None
         if one is None or one == LINE:
-            tangent = np.take(tab.e1, sec, axis=1)
-            xyz = np.take(tab.p0, sec, axis=1) + tangent * s
+            tangent = runs.spread(tab.e1)
+            xyz = runs.spread(tab.p0) + tangent * s
             if one == LINE:
                 return xyz, tangent
         for code in (ARC, SPLINE):
@@ -548,7 +568,8 @@ class Sampler:
                 self._curve_rows(i, sl, *part)
             if one == code:
                 return part
-            xyz[:, rows], tangent[:, rows] = part
+            for d in range(3):        # one coordinate at a time: twice as fast as (3, N)
+                xyz[d, rows], tangent[d, rows] = part[0][d], part[1][d]
         return xyz, tangent
 
     def _curve_rows(self, sec, s, points, tangents) -> None:
@@ -573,15 +594,16 @@ class Sampler:
             point, tangent = tab.splines[int(k)].frame(s[rows])
             points[:, rows], tangents[:, rows] = point.T, tangent.T
 
-    def _cartesian_rows(self, sec, kind, s, v):
+    def _cartesian_rows(self, sec, kind, s, v, runs: _Runs):
         """Pose and pose rate on the path, then the planar IK and its Jacobian in closed form
-        (:func:`~scaractl.kinematics.scara.planar_inverse`). Each result a 4-tuple of rows."""
+        (:func:`~scaractl.kinematics.scara.planar_inverse`). Each result a 4-tuple of rows.
+        ``runs``: the rows' sections in runs."""
         tab, robot = self.tables, self.traj.robot
-        (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s)
-        slope = np.take(tab.phi[1], sec)
-        phi = np.take(tab.phi[0], sec) + slope * s
+        (x, y, z), (tx, ty, tz) = self._path_rows(sec, kind, s, runs)
+        slope = runs.spread(tab.phi[1])
+        phi = runs.spread(tab.phi[0]) + slope * s
         if tab.curved_yaw:              # corner paths: their quintic yaw, on their rows only
-            rows = np.flatnonzero(np.take(tab.yaw_poly, sec))
+            rows = np.flatnonzero(runs.spread(tab.yaw_poly))
             if rows.size:
                 c, at = np.take(tab.phi, sec[rows], axis=1), s[rows]    # (6, M): rows contiguous
                 value, rate = c[5].copy(), 5.0 * c[5]
@@ -595,7 +617,7 @@ class Sampler:
         tcp = x, y, z, phi
         if tab.tooled:                    # the path is the TCP's: IK of the flange under it
             x, y, z, phi, tx, ty = _flange_path(tab, sec, x, y, z, phi, tx, ty, slope)
-        ik = planar_inverse(robot, x, y, np.take(tab.hand, sec))
+        ik = planar_inverse(robot, x, y, runs.spread(tab.hand))
         if ik.c2.max() > 1.0 + 1e-9 or ik.c2.min() < -1.0 - 1e-9:   # off the reach between checks
             self._reach_error(sec, np.stack(tcp[:3]), np.abs(ik.c2) > 1.0 + 1e-9)
         w1, w2 = planar_rates(robot, ik, x, y, tx * v, ty * v)
