@@ -191,28 +191,31 @@ def _write_parquet(chunks, tmp: Path) -> int:
 
 def _write_npz(chunks, tmp: Path, rows: int | None, path: Path) -> int:
     """One .npy per column, appended to chunk by chunk, then zipped: memory stays bounded
-    (plain writes, no memory maps, whose pages would count as the process's own)."""
-    if rows is None:
-        raise ValueError("the NPZ writer needs the row count in advance")
+    (plain writes, no memory maps, whose pages would count as the process's own).
+    ``rows``: the row count, if known in advance; else the headers, of a fixed length, are
+    written again with it at the end (a stream made block by block)."""
     with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=_temp_prefix(path),
                                      suffix=".npz") as work:
-        files, n = {}, 0
+        files, dtypes, n = {}, {}, 0
         names, chunks = _with_names(chunks)
         try:
             for cols in chunks:
                 if not files:
                     for c in names:
                         f = files[c] = open(os.path.join(work, c + ".npy"), "wb")
-                        header = {"descr": np.lib.format.dtype_to_descr(cols[c].dtype),
-                                  "fortran_order": False, "shape": (rows,)}
-                        np.lib.format.write_array_header_2_0(f, header)
+                        dtypes[c] = cols[c].dtype
+                        f.write(_npy_header(dtypes[c], rows or 0))
                 for c in names:
                     files[c].write(np.ascontiguousarray(cols[c]).data)
                 n += len(cols["t"])
+            if rows is None:
+                for c, f in files.items():
+                    f.seek(0)
+                    f.write(_npy_header(dtypes[c], n))
         finally:
             for f in files.values():
                 f.close()
-        if n != rows:
+        if rows is not None and n != rows:
             raise ValueError(f"the stream had {n} rows where {rows} were announced")
         units = np.array([f"{c}={_unit(c)}" for c in names])
         np.save(os.path.join(work, "units.npy"), units)
@@ -220,3 +223,18 @@ def _write_npz(chunks, tmp: Path, rows: int | None, path: Path) -> int:
             for c in (*names, "units"):
                 z.write(os.path.join(work, c + ".npy"), arcname=c + ".npy")
     return n
+
+
+#: Bytes of an .npy header as :func:`_npy_header` writes it (a multiple of 64, room for any
+#: row count).
+NPY_HEADER = 128
+
+
+def _npy_header(dtype: np.dtype, rows: int) -> bytes:
+    """The header of a one-dimensional .npy file (format 2.0) of ``rows`` values of ``dtype``,
+    padded to :data:`NPY_HEADER` bytes whatever ``rows`` is, so it can be written again."""
+    text = repr({"descr": np.lib.format.dtype_to_descr(np.dtype(dtype)),
+                 "fortran_order": False, "shape": (int(rows),)})
+    size = NPY_HEADER - 12
+    return (b"\x93NUMPY\x02\x00" + size.to_bytes(4, "little")
+            + text.encode("latin1").ljust(size - 1) + b"\n")

@@ -122,3 +122,36 @@ def _progress(console, total: int):
     task = bar.add_task("sampling", total=total)
     bar.start()
     return bar, task
+
+
+def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path | None = None,
+             profile: str | None = None, cycle: float | None = None,
+             output: str | Path | None = None, progress=None,
+             max_rows: float | None = MAX_ROWS, inputs: Inputs | None = None,
+             blocked: bool | None = None, block_lines: int | None = None):
+    """The program ``text`` (named ``path``, its INCLUDE and POINTS files relative to
+    ``base``) compiled, planned, sampled and written to ``output`` if given.
+
+    A long program (at least :data:`~scaractl.blocked.THRESHOLD_LINES` lines, or with
+    ``blocked=True``) runs block by block (:func:`~scaractl.blocked.run_blocked`, a
+    :class:`~scaractl.blocked.BlockedRun`), with bounded memory; what it cannot do exactly
+    (``--inputs``, and the rest :class:`~scaractl.blocked.Whole` lists), and any program
+    error, runs the whole pipeline (a :class:`RunResult`), for the same result and messages.
+    ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
+    from scaractl.blocked import BLOCK_LINES, THRESHOLD_LINES, Whole, run_blocked
+    from scaractl.errors import ProgramError
+    from scaractl.lang import compile_program
+    from scaractl.lang.files import is_file_path
+
+    if base is None and is_file_path(path):
+        base = Path(path).parent
+    if blocked is None:
+        blocked = text.count("\n") + 1 >= THRESHOLD_LINES
+    if blocked and inputs is None:
+        try:
+            return run_blocked(text, robot, path, Path(base) if base is not None else None,
+                               profile, cycle, output, max_rows, block_lines or BLOCK_LINES)
+        except (Whole, ProgramError):
+            pass
+    program = compile_program(text, robot, path, base)
+    return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)

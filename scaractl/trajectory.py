@@ -164,6 +164,7 @@ class _Builder:
         self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives at its two ends
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
+        self.capped: list[tuple[int, Diagnostic]] = []   # (junction, its note) of caps()
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None,
                   tool=None) -> np.ndarray:
@@ -816,6 +817,7 @@ class _Builder:
                 cap = step
                 self.note(move, "junction-capped", f"junction speed capped at {cap:.3f} mm/s "
                           f"where line {moves[a.move].line} meets line {move.line}: {reason}")
+                self.capped.append((k, self.notes[-1]))
             caps[k] = cap
         return caps
 

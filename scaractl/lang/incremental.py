@@ -10,6 +10,7 @@ as long as each piece is whole: its blocks (FOR ... NEXT, PROC ... ENDPROC, ...)
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import Robot
@@ -33,17 +34,41 @@ class Compiled:
         expander = Expander(robot, Unit(SourceFile(path, ""), ()))
         return cls(expander.run(), 0, expander)
 
-    def then(self, text: str, source: str | None = None) -> "Compiled":
+    def then(self, text: str, source: str | None = None, base: Path | None = None,
+             keep: bool = True) -> "Compiled":
         """The pieces so far and ``text`` (its lines numbered after theirs); this one is left
         as it is. A piece with errors raises :class:`ProgramError` (its spans numbered in the
-        whole program). ``source``: the whole program's text, for its messages."""
+        whole program). ``source``: the whole program's text, for its messages; ``base``: the
+        directory its INCLUDE and POINTS files are found in (None: they are errors).
+        ``keep=False``: the program holds only this piece's moves (a long program compiled
+        block by block, :mod:`scaractl.blocked`); the moves before are only counted, so
+        ``DOUT`` and the checks of ``CYCLE`` and ``START`` see them."""
         path = self.expander.main.file.path
         expander = self.expander.fork()
-        lines = len(text.split("\n"))
+        if not keep:
+            done = len(self.expander.resolver.moves)
+            expander.resolver.moves = _Counted(done)
+        lines = text.count("\n") + 1
         try:
             with _collector_paused():
-                expander.main = load_units(text, path, None, first_line=self.lines + 1)
+                expander.main = load_units(text, path, base, first_line=self.lines + 1)
                 program = expander.run()
         except ProgramError as error:
             raise error.located(path, None) from None
-        return Compiled(replace(program, path=path, source=source), self.lines + lines, expander)
+        return Compiled(replace(program, path=path, source=source, files=expander.main.files()),
+                        self.lines + lines, expander)
+
+
+class _Counted(list):
+    """A list of moves that counts ``before`` moves ahead of its own (dropped ones): its
+    ``len`` is the program's count so far, its items the new moves only."""
+
+    def __init__(self, before: int) -> None:
+        super().__init__()
+        self.before = before
+
+    def __len__(self) -> int:
+        return self.before + super().__len__()
+
+    def __bool__(self) -> bool:
+        return len(self) > 0
