@@ -210,6 +210,7 @@ class BlockedRun:
     program: Program                   # path, source, cycle and the last block's moves
     kinds: dict                        # move kind -> count
     blocks: int = 0
+    widest: int = 0                    # the most pieces the window held
     outputs: OutputTimeline = field(default_factory=lambda: OutputTimeline(()))
 
     @property
@@ -253,6 +254,7 @@ class _Run:
         self.flushed = False
         self.blocks = 0
         self.counted = 0             # the window's profile pieces the jerk bound has seen
+        self.widest = 0              # the most pieces the window held
 
     # -- the blocks ---------------------------------------------------------------------------
 
@@ -387,6 +389,7 @@ class _Run:
         """The rows of the final sections, then those sections dropped."""
         g, plan, cycle = self.grown, self.plan, self.cycle
         prof = plan.profile
+        self.widest = max(self.widest, len(g.pieces))
         if last:
             if len(prof.coeffs) == 0 and self.next_row == 0:
                 raise Whole("no motion")
@@ -543,7 +546,7 @@ class _Run:
             summary["notes_omitted"] = self.notes.total - len(notes)
         return BlockedRun(summary, st, notes, dict(self.notes.counts), self.notes.total,
                           self.plan.duration, self.moves, self.program, dict(self.kinds),
-                          self.blocks)
+                          self.blocks, self.widest)
 
 
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,

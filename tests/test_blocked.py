@@ -1,0 +1,173 @@
+"""Long programs block by block (scaractl/blocked.py): the stream, summary and notes are the
+whole pipeline's, with small blocks forced on small programs; errors in a late block are the
+whole pipeline's and leave no file; what the blocks cannot do runs whole; the window the
+blocks keep does not grow with the program."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scaractl.blocked import BlockedRun, blocks, run_blocked
+from scaractl.errors import ProgramError
+from scaractl.kinematics.robot import default_robot
+from scaractl.pipeline import RunResult, run_text
+
+ROBOT = default_robot()
+PROGRAMS = Path(__file__).resolve().parents[1] / "programs"
+
+
+def both(text, tmp_path, path="prog.scr", lines=5, **options):
+    """The whole run and the blocked run of ``text`` (blocks of ``lines`` lines), each
+    written to an NPZ: (whole, blocked, their streams)."""
+    whole = run_text(text, ROBOT, path, output=tmp_path / "whole.npz", blocked=False, **options)
+    blocked = run_text(text, ROBOT, path, output=tmp_path / "blocked.npz", blocked=True,
+                       block_lines=lines, **options)
+    with np.load(tmp_path / "whole.npz") as a, np.load(tmp_path / "blocked.npz") as b:
+        streams = {c: a[c] for c in a.files}, {c: b[c] for c in b.files}
+    return whole, blocked, streams
+
+
+def assert_same(whole, blocked, streams):
+    a, b = streams
+    assert a.keys() == b.keys() and len(a["t"]) == len(b["t"])
+    for c in a:
+        if c != "units":
+            assert np.abs(a[c].astype(float) - b[c].astype(float)).max(initial=0.0) <= 1e-9, c
+    sa, sb = whole.summary(), blocked.summary()
+    n = len(sb["notes"])
+    assert sa["notes"][:n] == sb["notes"]
+    assert sb.get("notes_omitted", 0) == len(sa["notes"]) - n
+    for key in sa:
+        if key != "notes":
+            assert close(sa[key], sb[key]), key
+
+
+def close(a, b) -> bool:
+    """Equal, numbers within 1e-9."""
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) <= 1e-9 or a == b
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def moves(seed: int, count: int) -> str:
+    """A random program: lines, arcs, splines, joint moves, JUMPs, waits, ZONEs and feeds,
+    some in FOR loops, IF blocks and a PROC (so blocks end only between whole blocks)."""
+    rng = np.random.default_rng(seed)
+    out = ["SPEED 150", "ACCEL 1800", "LIMZ 90", "START (280, 0, 50, 0)",
+           "PROC hop(dx)", "  MOVL Here + (dx, 2, 0, 0)", "  MOVL Here + (0, -2, 0, 0)",
+           "ENDPROC"]
+    for k in range(count):
+        x, y, z = 240 + 50 * rng.random(), -60 + 120 * rng.random(), 45 + 10 * rng.random()
+        kind = rng.choice(["MOVL"] * 6 + ["ZONE", "MOVC", "MOVJ", "WAIT", "SPEED", "SPLINE",
+                                          "JUMP", "FOR", "IF", "CALL"])
+        if kind == "MOVL":
+            out.append(f"MOVL ({x:.3f}, {y:.3f}, {z:.3f}, {20 * rng.random():.3f})")
+        elif kind == "ZONE":
+            out.append(f"ZONE {rng.choice([0, 0.5, 2, 5])}")
+        elif kind == "MOVC":
+            out.append("MOVC Here + (4, 3, 0, 0) Here + (0, 7, 0, 0)")
+        elif kind == "MOVJ":
+            out.append(f"MOVJ ({x:.3f}, {y:.3f}, {z:.3f}, 0) VJ={rng.choice([30, 80])}%")
+        elif kind == "WAIT":
+            out.append(f"WAIT {rng.choice([0, 0.02])} s")
+        elif kind == "SPEED":
+            out.append(f"SPEED {rng.choice([60, 150, 300])}")
+        elif kind == "SPLINE":
+            out.append(f"SPLINE ({x:.3f}, {y:.3f}, {z:.3f}, 0) ({x + 6:.3f}, {y + 5:.3f}, {z:.3f}, 0)")
+        elif kind == "JUMP":
+            out.append(f"JUMP ({x:.3f}, {y:.3f}, {z:.3f}, 0) ARCH 5, 10")
+        elif kind == "FOR":
+            out += ["FOR i = 1 TO 3", f"  MOVL ({x:.3f}, {y:.3f} + i, {z:.3f}, 0)",
+                    "  MOVL Here + (1.5, 0, 0, 0)", "NEXT i"]
+        elif kind == "IF":
+            out += [f"IF {k % 2} == 1 THEN", f"  MOVL ({x:.3f}, {y:.3f}, {z:.3f}, 0)", "ELSE",
+                    f"  MOVL ({x:.3f}, {y:.3f}, {z + 1:.3f}, 0)", "ENDIF"]
+        else:
+            out.append(f"CALL hop({rng.choice([1, 3])})")
+    return "\n".join(out) + "\n"
+
+
+def test_blocks_end_between_whole_statements():
+    text = "\n".join(["MOVL P", "FOR i = 1 TO 2", "MOVL P", "NEXT i", "MOVL P", "MOVL P"])
+    assert list(blocks(text, 2)) == ["MOVL P\nFOR i = 1 TO 2\nMOVL P\nNEXT i", "MOVL P\nMOVL P"]
+    assert "\n".join(blocks(text + "\n", 1)) == text + "\n"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in PROGRAMS.glob("*.scr")))
+def test_shipped_programs_run_block_by_block_as_whole(name, tmp_path):
+    path = PROGRAMS / name
+    whole, blocked, streams = both(path.read_text(), tmp_path, str(path), lines=3)
+    assert_same(whole, blocked, streams)
+    supported = not any(w in path.read_text() for w in ("DOUT", "DIN", " AT "))
+    assert isinstance(blocked, BlockedRun) == supported      # the others ran whole
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_programs_run_block_by_block_as_whole(seed, tmp_path):
+    text = moves(seed, 60)
+    try:
+        whole, blocked, streams = both(text, tmp_path, lines=4)
+    except ProgramError:
+        pytest.skip("this random program leaves the workspace")
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    assert_same(whole, blocked, streams)
+
+
+def test_profile_and_cycle_overrides_run_block_by_block_as_whole(tmp_path):
+    text = moves(3, 30)
+    whole, blocked, streams = both(text, tmp_path, lines=6, profile="scurve", cycle=0.004)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+
+
+def line_program(n: int, bad: int | None = None) -> str:
+    lines = ["SPEED 200", "ACCEL 2000", "ZONE 0.5"]
+    for i in range(n):
+        a = i * 0.01
+        x = 900 if i == bad else 250 + 60 * np.cos(a) + (i % 7) * 0.3
+        lines.append(f"MOVL ({x:.3f}, {60 * np.sin(a):.3f}, 50, 0)")
+    return "\n".join(lines) + "\n"
+
+
+def test_notes_beyond_the_kept_are_counted(tmp_path):
+    text = line_program(400)
+    whole, blocked, streams = both(text, tmp_path, lines=50)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+    notes = whole.trajectory.notes
+    few = run_blocked(text, ROBOT, "prog.scr", block_lines=50, notes_kept=100)
+    assert len(notes) > 700 and few.notes_total == len(notes)
+    assert few.notes == notes[:100]
+    assert few.summary()["notes_omitted"] == len(notes) - 100
+    assert few.note_counts == whole.summary()["note_counts"]
+
+
+@pytest.mark.parametrize("fmt", ["npz", "csv", "parquet"])
+def test_an_error_in_a_late_block_is_the_whole_runs_and_leaves_no_file(fmt, tmp_path):
+    text = line_program(300, bad=280)
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / f"whole.{fmt}", blocked=False)
+    with pytest.raises(ProgramError) as blocked:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / f"out.{fmt}", blocked=True,
+                 block_lines=20)
+    assert [(d.span.line, d.span.column, d.message) for d in blocked.value.diagnostics] == \
+        [(d.span.line, d.span.column, d.message) for d in whole.value.diagnostics]
+    assert blocked.value.diagnostics[0].span.line == 284
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_timed_feed_change_runs_whole(tmp_path):
+    text = "SPEED 50 AT 0.5 s\n" + line_program(40)
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult)
+    assert_same(whole, blocked, streams)
+
+
+def test_the_window_does_not_grow_with_the_program():
+    short = run_text(line_program(300), ROBOT, "p.scr", blocked=True, block_lines=30)
+    long = run_text(line_program(1500), ROBOT, "p.scr", blocked=True, block_lines=30)
+    assert long.summary()["segments"] > 2500
+    assert long.widest <= short.widest + 20 < 250
