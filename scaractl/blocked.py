@@ -42,7 +42,7 @@ import numpy as np
 
 from scaractl.analysis import StreamStats
 from scaractl.errors import Diagnostic
-from scaractl.export import check_format, write_stream
+from scaractl.export import check_format, check_output, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang import _collector_paused
 from scaractl.lang.incremental import Compiled
@@ -59,6 +59,8 @@ BLOCK_LINES = 2000
 THRESHOLD_LINES = 20_000
 #: Notes kept in full (the first of the whole run's order); the rest are counted.
 NOTES_KEPT = 1000
+#: Moves kept for ``check``'s table (the first ones).
+MOVES_KEPT = 1000
 
 _OPEN = frozenset(("FOR", "WHILE", "IF", "PROC"))
 _CLOSE = frozenset(("NEXT", "WEND", "ENDIF", "ENDPROC"))
@@ -211,11 +213,16 @@ class BlockedRun:
     kinds: dict                        # move kind -> count
     blocks: int = 0
     widest: int = 0                    # the most pieces the window held
+    first_moves: tuple = ()            # the first :data:`MOVES_KEPT` moves
     outputs: OutputTimeline = field(default_factory=lambda: OutputTimeline(()))
 
     @property
     def trajectory(self):
         return self
+
+    @property
+    def profile(self) -> str:
+        return self.summary_data["profile"]
 
     def summary(self) -> dict:
         return dict(self.summary_data)
@@ -255,6 +262,8 @@ class _Run:
         self.blocks = 0
         self.counted = 0             # the window's profile pieces the jerk bound has seen
         self.widest = 0              # the most pieces the window held
+        self.first_moves: list = []  # the first MOVES_KEPT moves
+        self.output = None           # the file the stream is written to
 
     # -- the blocks ---------------------------------------------------------------------------
 
@@ -266,6 +275,8 @@ class _Run:
             compiled = compiled.then(block, None, self.base, keep=False)
             program = compiled.program
             self.supported(program)
+            if self.output is not None and program.files:
+                check_output(self.output, *program.files)   # nor over an INCLUDEd file
             new = list(program.moves)
             if self.profile is not None or self.cycle_override is not None:
                 new = list(Program(tuple(new), (), program.start, program.cycle)
@@ -275,6 +286,8 @@ class _Run:
                 self.kinds[m.kind] = self.kinds.get(m.kind, 0) + 1
                 self.profiles.add(m.profile)
             self.moves += len(new)
+            if len(self.first_moves) < MOVES_KEPT:
+                self.first_moves += new[:MOVES_KEPT - len(self.first_moves)]
             if self.grown is None:
                 if not new:
                     continue
@@ -546,7 +559,7 @@ class _Run:
             summary["notes_omitted"] = self.notes.total - len(notes)
         return BlockedRun(summary, st, notes, dict(self.notes.counts), self.notes.total,
                           self.plan.duration, self.moves, self.program, dict(self.kinds),
-                          self.blocks, self.widest)
+                          self.blocks, self.widest, tuple(self.first_moves))
 
 
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,
@@ -561,6 +574,7 @@ def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | N
     if output is not None:
         check_format(Path(output))
     run = _Run(text, robot, path, base, profile, cycle, max_rows, block_lines, notes_kept)
+    run.output = output
     if output is None:
         for _ in run.chunks():
             pass

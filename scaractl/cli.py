@@ -8,6 +8,7 @@ Each command parses its options, calls one library function and turns the librar
 from __future__ import annotations
 
 import contextlib
+from dataclasses import replace
 import functools
 import json
 import signal
@@ -28,7 +29,7 @@ from scaractl.lang.units import TIME, split_quantity
 from scaractl.render import (PhaseProgress, bench_table, comparison_tables, moves_table,
                              online_table, output_events_table, parse_bench_table, show,
                              summary_table)
-from scaractl.stdio import STDIN_NAME, is_dash, read_program, stdout_file
+from scaractl.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
 
@@ -205,12 +206,18 @@ def check(program: Path = ProgramArg,
         raise typer.Exit(code)
     with PhaseProgress(err) as progress:
         prog, result = _checked(program, robot, max_rows, inputs, progress)
-    show(out, moves_table(prog))
+    listed = getattr(result, "first_moves", None)      # a long program's first moves
+    show(out, moves_table(prog if listed is None else replace(prog, moves=listed)))
+    if listed is not None and len(listed) < len(prog.moves):
+        out.print(f"... and {len(prog.moves) - len(listed)} more moves (a long program is "
+                  "checked block by block: its first ones are listed)")
     if result.outputs.events:
         show(out, output_events_table(result.outputs))
-    kinds = {}
-    for m in prog.moves:
-        kinds[m.kind] = kinds.get(m.kind, 0) + 1
+    kinds = getattr(result, "kinds", None)
+    if kinds is None:
+        kinds = {}
+        for m in prog.moves:
+            kinds[m.kind] = kinds.get(m.kind, 0) + 1
     parts = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no motion"
     changes = f", {len(prog.feed_changes)} timed feed change(s)" if prog.feed_changes else ""
     out.print(f"{prog.path}: ok: {len(prog.moves)} moves ({parts}){changes}, "
@@ -225,10 +232,32 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
     from scaractl.pipeline import run_program
 
     arm = load_robot(robot)
-    prog = read_program(program, arm, progress)
+    timing = _inputs(inputs, arm)
+    prog, result = _long_run(program, arm, (None, None), None, max_rows, timing, progress)
+    if result is not None:
+        return prog, result
     if progress is not None:
         progress.phase("planning")
-    return prog, run_program(prog, arm, max_rows=max_rows, inputs=_inputs(inputs, arm))
+    return prog, run_program(prog, arm, max_rows=max_rows, inputs=timing)
+
+
+def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None):
+    """A program read, and if it is long (:data:`~scaractl.blocked.THRESHOLD_LINES` lines or
+    more, no ``--inputs``) run block by block: (program, its run); else, or where the blocks
+    cannot run it exactly (:class:`~scaractl.blocked.Whole`) or it has errors, the program
+    compiled whole and None (the caller runs it whole)."""
+    from scaractl.blocked import THRESHOLD_LINES, Whole, run_blocked
+    from scaractl.errors import ProgramError
+    from scaractl.lang import compile_program
+
+    text, name, base = read_source(program)
+    if timing is None and text.count("\n") + 1 >= THRESHOLD_LINES:
+        try:
+            result = run_blocked(text, arm, name, base, *options, output, max_rows)
+            return result.program, result
+        except (Whole, ProgramError):
+            pass
+    return compile_program(text, arm, name, base, progress), None
 
 
 def _inputs(path: Path | None, arm):
@@ -261,19 +290,18 @@ def run(program: Path = ProgramArg,
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
     arm = load_robot(robot)
-    prog = read_program(program, arm)
     timing = _inputs(inputs, arm)
     to_stdout = is_dash(output)
-    if output is not None and not to_stdout:
-        check_output(output, *prog.files)       # nor over a file the program INCLUDEs
     report = err if to_stdout else out      # standard output carries the stream
-    if to_stdout:
-        with stdout_file(stream_format) as tmp:
-            result = run_program(prog, arm, *options, tmp, progress=None if as_json else err,
-                                 max_rows=max_rows, inputs=timing)
-    else:
-        result = run_program(prog, arm, *options, output, progress=None if as_json else err,
-                             max_rows=max_rows, inputs=timing)
+    with contextlib.ExitStack() as stack:
+        target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
+        prog, result = _long_run(program, arm, options, target, max_rows, timing)
+        if result is None:
+            if output is not None and not to_stdout:
+                check_output(output, *prog.files)       # nor over a file the program INCLUDEs
+            result = run_program(prog, arm, *options, target,
+                                 progress=None if as_json else err, max_rows=max_rows,
+                                 inputs=timing)
     summary = result.summary()
     if as_json:
         report.print_json(json.dumps(summary))
@@ -622,13 +650,20 @@ def print_notes(traj) -> None:
     for note in notes[:NOTES_SHOWN]:
         err.print(note.render(traj.program.path, traj.program.source), markup=False,
                   soft_wrap=True)
-    rest = notes[NOTES_SHOWN:]
-    if rest:
-        counts = {}
-        for note in rest:
+    # a long program's run keeps its first notes and counts all (BlockedRun.note_counts)
+    total = getattr(traj, "notes_total", len(notes))
+    counts = dict(getattr(traj, "note_counts", None) or {})
+    if not counts:
+        for note in notes:
             counts[note.code] = counts.get(note.code, 0) + 1
-        err.print(f"... and {len(rest)} more notes (" + ", ".join(
-            f"{n} {code}" for code, n in counts.items()) + "; --json lists them all)")
+    for note in notes[:NOTES_SHOWN]:
+        counts[note.code] -= 1
+    rest = total - len(notes[:NOTES_SHOWN])
+    if rest:
+        listed = ("--json lists them all" if total == len(notes) else
+                  f"--json lists the first {len(notes)}")
+        err.print(f"... and {rest} more notes (" + ", ".join(
+            f"{n} {code}" for code, n in counts.items() if n) + f"; {listed})")
 
 
 def main() -> None:  # pragma: no cover - the console script

@@ -12,7 +12,9 @@ from pathlib import Path
 
 from scaractl.errors import FileAccessError
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import Program, load_program, program_from_bytes, read_limited
+from scaractl.errors import ProgramError
+from scaractl.lang import (Program, decode, load_program, program_from_bytes, read_file,
+                           read_limited)
 
 #: What ``-`` stands for in messages (``<stdin>:3:7: error: ...``).
 STDIN_NAME = "<stdin>"
@@ -31,6 +33,20 @@ def read_program(path: str | Path, robot: Robot | None = None, progress=None) ->
         return load_program(path, robot, progress)
     return program_from_bytes(read_limited(sys.stdin.buffer, "the program from standard input"),
                               robot, STDIN_NAME, base=Path.cwd(), progress=progress)
+
+
+def read_source(path: str | Path) -> tuple[str, str, Path | None]:
+    """The text of the program at ``path`` (``-``: standard input), its name in messages and
+    the directory its INCLUDE and POINTS files are found in (None: the file's own)."""
+    if is_dash(path):
+        data, name, base = (read_limited(sys.stdin.buffer, "the program from standard input"),
+                            STDIN_NAME, Path.cwd())
+    else:
+        data, name, base = read_file(path), str(path), None
+    try:
+        return decode(data), name, base
+    except ProgramError as error:
+        raise error.located(name, None) from None
 
 
 @contextlib.contextmanager
