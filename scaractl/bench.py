@@ -34,8 +34,13 @@ PAPER = {"joint": (20_986, 4_510.0), "line": (1_178, 35_526.0), "spline": (326, 
 #: dispensing raster of short moves (20 mm passes 0.5 mm apart, 90 deg corners at ZONE 2).
 EXTRA = {"arc": 1_178, "blend": 1_178, "raster": 57_500}
 CASES = ("joint", "line", "spline", "arc", "blend", "raster")
-#: Every case ``--case`` takes: the stream cases and the parse-only case (:func:`parse_bench`).
+#: Every case ``--case`` takes by default: the stream cases and the parse-only case
+#: (:func:`parse_bench`).
 ALL_CASES = (*CASES, "parse")
+#: Cases run only when asked for (``--case million``: long programs, :func:`long_bench`).
+OPT_IN = ("million",)
+#: The million case's program lengths [moves], each run in a fresh process.
+LONG_MOVES = (100_000, 1_000_000)
 #: The parse case's program: lines per output cycle of the other cases (1e6 cycles, the
 #: default: 100 000 lines), at least PARSE_MIN_LINES; the grammar alone, its baseline, reads
 #: the first PARSE_BASELINE_LINES of them (its cost per line does not depend on the length).
@@ -224,27 +229,80 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
                       PAPER[case][1] if case in PAPER else None)
 
 
-def _child(case: str, cycles: int, write: str | None, repeat: int, queue) -> None:
+def long_program_text(moves: int) -> str:
+    """The million case's program: ``moves`` short MOVLs (0.6 mm apart, on a circle of
+    60 mm with a zigzag of 0.3 mm) at SPEED 200, ACCEL 2000, ZONE 0.5: two notes a move
+    (a reduced zone, a lowered speed), a corner path between every two."""
+    lines = ["SPEED 200", "ACCEL 2000", "ZONE 0.5"]
+    for i in range(moves):
+        a = i * 0.01
+        lines.append(f"MOVL ({250 + 60 * np.cos(a) + (i % 7) * 0.3:.3f}, "
+                     f"{60 * np.sin(a):.3f}, 50, 0)")
+    return "\n".join(lines) + "\n"
+
+
+def long_run(moves: int, write: str | None = "npz") -> dict:
+    """One program of :func:`long_program_text` run in this process as ``scaractl run`` runs
+    it (block by block, :mod:`scaractl.blocked`), its stream written as ``write`` (None: not
+    written): CPU and wall time [s], per move [us], and the process's peak RSS [MB]."""
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.pipeline import run_text
+
+    robot = default_robot()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "long.scr"
+        path.write_text(long_program_text(moves))
+        cpu, wall = time.process_time(), time.perf_counter()
+        result = run_text(path.read_text(), robot, str(path),
+                          output=Path(tmp) / f"long.{write}" if write else None)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    summary = result.summary()
+    return {"moves": moves, "rows": summary["samples"], "blocked": type(result).__name__ ==
+            "BlockedRun", "write": write, "cpu_s": cpu, "wall_s": wall,
+            "cpu_us_per_move": 1e6 * cpu / moves, "wall_us_per_move": 1e6 * wall / moves,
+            "notes": sum(summary["note_counts"].values()),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def long_bench(moves=LONG_MOVES, write: str | None = "npz") -> dict:
+    """The million case: :func:`long_run` at each length of ``moves``, each in a fresh
+    process; ``per_move_ratio``: the longest's CPU time per move over the shortest's."""
+    runs = [_isolated(f"million ({n} moves)", long_run, n, write) for n in moves]
+    return {"name": "million", "ns_per_cycle": None, "write": write, "runs": runs,
+            "per_move_ratio": runs[-1]["cpu_us_per_move"] / runs[0]["cpu_us_per_move"]}
+
+
+def _call(function, args, queue) -> None:
     from scaractl.allocator import keep_large_blocks_in_heap
 
     keep_large_blocks_in_heap()     # as the command line does
     try:
-        queue.put(("ok", asdict(run_case(case, cycles, write, repeat))))
+        queue.put(("ok", function(*args)))
     except BaseException as error:          # reported in the parent
         queue.put(("error", f"{type(error).__name__}: {error}"))
 
 
-def run_isolated(case: str, cycles: int, write: str | None = None, repeat: int = 3) -> CaseResult:
-    """Run one case in a fresh process (its own peak memory)."""
+def _isolated(what: str, function, *args):
+    """``function(*args)`` in a fresh process (its own peak memory); ``what``: its name in
+    the error if it fails."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(case, cycles, write, repeat, queue))
+    proc = ctx.Process(target=_call, args=(function, args, queue))
     proc.start()
     status, payload = queue.get()
     proc.join()
     if status != "ok":
-        raise RuntimeError(f"bench case {case} failed: {payload}")
-    return CaseResult(**payload)
+        raise RuntimeError(f"bench {what} failed: {payload}")
+    return payload
+
+
+def _case(case: str, cycles: int, write: str | None, repeat: int) -> dict:
+    return asdict(run_case(case, cycles, write, repeat))
+
+
+def run_isolated(case: str, cycles: int, write: str | None = None, repeat: int = 3) -> CaseResult:
+    """Run one case in a fresh process (its own peak memory)."""
+    return CaseResult(**_isolated(f"case {case}", _case, case, cycles, write, repeat))
 
 
 def ruckig_baseline(cycles: int = 200_000) -> float:
@@ -443,6 +501,8 @@ def run_bench(cycles: int, cases=CASES, write: str | None = None, repeat: int = 
             progress(case)
         if case == "parse":
             results.append(parse_bench(parse_lines_for(cycles)))
+        elif case == "million":
+            results.append(long_bench(write=write or "npz"))
         else:
             results.append(asdict(run_isolated(case, cycles, write, repeat)))
     baseline = ruckig_baseline(min(max(cycles, 50_000), 500_000))

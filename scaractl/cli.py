@@ -26,7 +26,8 @@ from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
-from scaractl.render import (PhaseProgress, bench_table, comparison_tables, moves_table,
+from scaractl.render import (PhaseProgress, bench_table, comparison_tables, long_bench_table,
+                             moves_table,
                              online_table, output_events_table, parse_bench_table, show,
                              summary_table)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
@@ -481,7 +482,9 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
 def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                      help="Output cycles per case (the paper used 10 000 000)."),
           case: Optional[list[str]] = typer.Option(None, "--case",
-                                                   help="Run only these cases (repeat)."),
+                                                   help="Run only these cases (repeat); "
+                                                        "million (1e5 and 1e6 moves, minutes) "
+                                                        "only when named."),
           write: Optional[str] = typer.Option(None, "--write", metavar="FORMAT",
                                               help="Also write each stream: npz | parquet | csv."),
           repeat: int = typer.Option(3, "--repeat", min=1,
@@ -491,12 +494,12 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                       help="Also our durations against TOPP-RA's time optimum "
                                            "on five paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
-    from scaractl.bench import ALL_CASES, run_bench, toppra_table
+    from scaractl.bench import ALL_CASES, OPT_IN, run_bench, toppra_table
 
     cases = [c.lower() for c in case] if case else list(ALL_CASES)
-    unknown = [c for c in cases if c not in ALL_CASES]
+    unknown = [c for c in cases if c not in ALL_CASES + OPT_IN]
     if unknown:
-        raise ScaraError(unknown_choice("--case", unknown[0], list(ALL_CASES)))
+        raise ScaraError(unknown_choice("--case", unknown[0], list(ALL_CASES + OPT_IN)))
     if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
@@ -506,10 +509,12 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     with err.status("benchmarking") as status:
         report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
-    if any(c["name"] != "parse" for c in report["cases"]):
+    if any(c["name"] not in ("parse", "million") for c in report["cases"]):
         show(out, bench_table(report))
     if any(c["name"] == "parse" for c in report["cases"]):
         show(out, parse_bench_table(report))
+    if any(c["name"] == "million" for c in report["cases"]):
+        show(out, long_bench_table(report))
     if report.get("online"):
         show(out, online_table(report["online"]))
     if report.get("toppra"):

@@ -140,6 +140,29 @@ def bench_table(report: dict) -> Table:
     return table
 
 
+def long_bench_table(report: dict) -> Table:
+    """The million case: long programs run block by block, each length in a fresh process."""
+    m = report["machine"]
+    table = Table(title=f"million: a program of short MOVLs (ZONE 0.5) run and written block by "
+                        f"block\n{m['processor']}, {m['cores']} cores, Python {m['python']}",
+                  title_justify="left",
+                  caption="CPU time of the process (compile, plan, sample, write); each length "
+                          "in a fresh process, peak RSS its own",
+                  caption_justify="left", box=box.SIMPLE_HEAD)
+    for name in ("moves", "rows", "notes", "CPU [s]", "wall [s]", "CPU per\nmove [us]",
+                 "peak\nRSS [MB]"):
+        table.add_column(escape(name), justify="right")
+    for c in report["cases"]:
+        if c["name"] != "million":
+            continue
+        for r in c["runs"]:
+            table.add_row(str(r["moves"]), str(r["rows"]), str(r["notes"]), f"{r['cpu_s']:.1f}",
+                          f"{r['wall_s']:.1f}", f"{r['cpu_us_per_move']:.0f}",
+                          f"{r['peak_rss_mb']:.0f}")
+        table.add_row("", "", "", "", "", f"x{c['per_move_ratio']:.2f}", "")
+    return table
+
+
 def parse_bench_table(report: dict) -> Table:
     """The parse-only case: lines per second beside the grammar alone, measured in the same run."""
     table = Table(title="parse: text -> AST of a CAM program (MOVL lines, some options, comments, "

@@ -149,3 +149,15 @@ def test_cli_bench_parse_case():
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse"])
     assert result.exit_code == 0, result.output
     assert "lines/s" in result.output and "grammar alone" in result.output
+
+
+def test_million_case_reports_each_length_from_its_own_process():
+    from scaractl.bench import OPT_IN, long_bench, long_program_text
+
+    assert "million" in OPT_IN and long_program_text(5).count("MOVL") == 5
+    report = long_bench((200, 400), write="csv")
+    assert [r["moves"] for r in report["runs"]] == [200, 400]
+    for r in report["runs"]:
+        assert r["rows"] > 0 and r["cpu_s"] > 0 and r["peak_rss_mb"] > 0
+        assert r["notes"] > r["moves"]          # a reduced zone and a lowered speed a move
+    assert report["per_move_ratio"] > 0
