@@ -22,9 +22,10 @@ the start of the move of the last final section: a move's pieces are packed toge
 The notes are the whole run's: counted per code, and the first :data:`NOTES_KEPT` in the
 whole run's order kept (the rest only counted). What the blocks cannot do exactly is left to
 the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), digital outputs
-and triggers, ``WAIT DIN``, a program with no motion, one whose stream would be longer than
-its row limit, and any program error (the whole pipeline reports every error of the program,
-with its place).
+and triggers, ``WAIT DIN``, a program with no motion, and any program error (the whole
+pipeline reports every error of the program, with its place). A stream longer than its row
+limit is found when the plan passes the limit: no rows are made from there on, the rest is
+planned for the longest move, and the whole pipeline's refusal is raised (:class:`TooLong`).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from scaractl.analysis import StreamStats
-from scaractl.errors import Diagnostic
+from scaractl.errors import Diagnostic, ProgramError
 from scaractl.export import check_format, check_output, write_stream
 from scaractl.kinematics.robot import Robot
 from scaractl.lang import _collector_paused
@@ -50,7 +51,8 @@ from scaractl.lang.moves import Program
 from scaractl.planning.plan import LAWS, Plan, exit_caps, replan_end
 from scaractl.planning.profile import Profile, derivative_coefficients, horner
 from scaractl.signals import OutputTimeline
-from scaractl.stream import CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers, sample_count
+from scaractl.stream import (CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers,
+                             sample_count, too_long)
 from scaractl.trajectory import NOTE_CODES, Trajectory, build_growing, extend, in_context, planned
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
@@ -70,6 +72,10 @@ _BLEND = ("zone-reduced", "exact-stop")      # the notes of :meth:`_Builder.blen
 
 class Whole(Exception):
     """The program needs the whole pipeline (the reason is the message)."""
+
+
+class TooLong(ProgramError):
+    """The stream would have more rows than allowed: the whole pipeline's refusal."""
 
 
 def blocks(text: str, lines: int = BLOCK_LINES) -> Iterator[str]:
@@ -264,6 +270,8 @@ class _Run:
         self.widest = 0              # the most pieces the window held
         self.first_moves: list = []  # the first MOVES_KEPT moves
         self.output = None           # the file the stream is written to
+        self.too_long = False        # the plan passed max_rows rows: no more rows are made
+        self.longest = (-1.0, None)  # the longest final section [s] and its move
 
     # -- the blocks ---------------------------------------------------------------------------
 
@@ -408,8 +416,7 @@ class _Run:
                 raise Whole("no motion")
             j = len(g.pieces) - 1
             end_piece = len(prof.coeffs)
-            if self.max_rows is not None and not prof.duration / cycle < self.max_rows:
-                raise Whole("the stream is longer than its row limit")
+            self.too_long |= self.over(prof.duration)
             rows = sample_count(prof.duration, cycle)
         else:
             j = self.settled()
@@ -421,8 +428,7 @@ class _Run:
             t_final = float(prof.breaks[end_piece])
             if not t_final < prof.duration - 2e-9 * max(cycle, prof.duration):
                 return          # (too close to the window's end: its last row is held)
-            if self.max_rows is not None and not t_final / cycle < self.max_rows:
-                raise Whole("the stream is longer than its row limit")
+            self.too_long |= self.over(t_final)
             rows = max(int(math.ceil(t_final / cycle)), 0)
             while float(rows) * cycle < t_final:
                 rows += 1
@@ -430,17 +436,34 @@ class _Run:
                 rows -= 1
         traj = Trajectory(self.window_program(), self.robot, g.pieces,
                           plan, self.start_joints, cycle)
-        if rows > self.next_row:
+        if rows > self.next_row and not self.too_long:
             yield from self.sample(traj, self.next_row, rows)
             self.next_row = rows
-        # the analytic jerk bound of the final pieces
+        # the analytic jerk bound and the longest section of the final pieces
         cart = np.array([p.cartesian for p in g.pieces], dtype=bool)
         part = slice(self.counted, end_piece)
-        self.jerk.add(prof.coeffs[part], np.diff(prof.breaks)[part], cart[prof.section[part]])
+        T = np.diff(prof.breaks)[part]
+        self.jerk.add(prof.coeffs[part], T, cart[prof.section[part]])
+        if len(T):
+            first = int(prof.section[part][0])
+            durations = np.bincount(prof.section[part] - first, weights=T)
+            k = int(np.argmax(durations))
+            if durations[k] > self.longest[0]:
+                self.longest = (float(durations[k]),
+                                _Moves(self.first_move, self.window)[g.pieces[first + k].move])
         self.counted = end_piece
+        if last and self.too_long:      # the whole pipeline's refusal, naming the longest move
+            error = too_long(traj, prof.duration / cycle, self.max_rows, self.longest[1],
+                             self.longest[0])
+            raise TooLong(error.diagnostics, error.path, error.source)
         self.finish_notes(j, last)
         if not last:
             self.drop(j, end_piece)
+
+    def over(self, t: float) -> bool:
+        """Whether rows up to time ``t`` [s] pass the row limit (as :class:`Sampler`
+        refuses a stream: the refusal comes at the end, with the whole plan's longest move)."""
+        return self.max_rows is not None and not t / self.cycle < self.max_rows
 
     def sample(self, traj: Trajectory, begin: int, end: int) -> Iterator[dict]:
         """Rows ``begin`` to ``end`` of the stream, from the window's trajectory, in chunks
@@ -569,8 +592,9 @@ def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | N
     """Plan and sample the program ``text`` block by block (``path``: its name in messages;
     ``base``: where its INCLUDE and POINTS files are); write the stream to ``output`` if
     given (atomically: an error leaves no file). Raises :class:`Whole` for what needs the
-    whole pipeline, and a program's errors as :class:`~scaractl.errors.ProgramError`
-    (:func:`~scaractl.pipeline.run_text` then runs the whole pipeline, for its messages)."""
+    whole pipeline, a program's errors as :class:`~scaractl.errors.ProgramError`
+    (:func:`~scaractl.pipeline.run_text` then runs the whole pipeline, for its messages),
+    and :class:`TooLong` for a stream beyond ``max_rows`` (the whole pipeline's refusal)."""
     if output is not None:
         check_format(Path(output))
     run = _Run(text, robot, path, base, profile, cycle, max_rows, block_lines, notes_kept)

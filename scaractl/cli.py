@@ -247,7 +247,7 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
     more, no ``--inputs``) run block by block: (program, its run); else, or where the blocks
     cannot run it exactly (:class:`~scaractl.blocked.Whole`) or it has errors, the program
     compiled whole and None (the caller runs it whole)."""
-    from scaractl.blocked import THRESHOLD_LINES, Whole, run_blocked
+    from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
     from scaractl.lang import compile_program
 
@@ -256,6 +256,8 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
         try:
             result = run_blocked(text, arm, name, base, *options, output, max_rows)
             return result.program, result
+        except TooLong:
+            raise
         except (Whole, ProgramError):
             pass
     return compile_program(text, arm, name, base, progress), None

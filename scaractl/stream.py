@@ -652,13 +652,8 @@ class Sampler:
         durations = np.bincount(prof.section, weights=np.diff(prof.breaks),
                                 minlength=len(traj.pieces))
         longest = int(np.argmax(durations))
-        move = traj.program.moves[traj.pieces[longest].move]
-        raise ProgramError([Diagnostic(
-            f"the stream would have {rows:.3g} rows ({traj.duration:.6g} s of motion at a "
-            f"{traj.cycle * 1e3:g} ms cycle), more than the {max_rows:.3g} allowed",
-            move.span, f"this {move.kind} is the longest part ({durations[longest]:.6g} s); "
-            "to write longer streams, raise the limit (--max-rows)")],
-            traj.program.path, traj.program.source)
+        raise too_long(traj, rows, max_rows, traj.program.moves[traj.pieces[longest].move],
+                       float(durations[longest]))
 
     def _reach_error(self, sec, xyz, outside) -> None:
         row = int(np.argmax(outside))
@@ -680,6 +675,17 @@ class Sampler:
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)
+
+
+def too_long(traj: Trajectory, rows: float, max_rows: float, move, longest: float) -> ProgramError:
+    """The error for a stream of ``rows`` rows, more than ``max_rows``, whose longest section
+    (``longest`` [s]) is of ``move``."""
+    return ProgramError([Diagnostic(
+        f"the stream would have {rows:.3g} rows ({traj.duration:.6g} s of motion at a "
+        f"{traj.cycle * 1e3:g} ms cycle), more than the {max_rows:.3g} allowed",
+        move.span, f"this {move.kind} is the longest part ({longest:.6g} s); "
+        "to write longer streams, raise the limit (--max-rows)")],
+        traj.program.path, traj.program.source)
 
 
 def _flange_path(tab: _Tables, sec, x, y, z, phi, tx, ty, slope):

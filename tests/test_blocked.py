@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scaractl.blocked import BlockedRun, blocks, run_blocked
+from scaractl.blocked import BlockedRun, TooLong, blocks, run_blocked
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.pipeline import RunResult, run_text
@@ -171,3 +171,17 @@ def test_the_window_does_not_grow_with_the_program():
     long = run_text(line_program(1500), ROBOT, "p.scr", blocked=True, block_lines=30)
     assert long.summary()["segments"] > 2500
     assert long.widest <= short.widest + 20 < 250
+
+
+def test_a_stream_beyond_the_row_limit_is_refused_as_whole_and_leaves_no_file(tmp_path):
+    text = line_program(200)
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / "whole.npz", blocked=False,
+                 max_rows=2000)
+    with pytest.raises(TooLong) as blocked:      # (run_text does not run it whole again)
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / "out.npz", max_rows=2000,
+                 blocked=True, block_lines=20)
+    (a,), (b,) = whole.value.diagnostics, blocked.value.diagnostics
+    assert (a.message, a.span, a.hint) == (b.message, b.span, b.hint)
+    assert "more than the 2e+03 allowed" in b.message
+    assert list(tmp_path.iterdir()) == []
