@@ -588,16 +588,18 @@ class _Run:
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,
                 profile: str | None = None, cycle: float | None = None,
                 output: str | Path | None = None, max_rows: float | None = MAX_ROWS,
-                block_lines: int = BLOCK_LINES, notes_kept: int = NOTES_KEPT) -> BlockedRun:
+                block_lines: int | None = None, notes_kept: int | None = None) -> BlockedRun:
     """Plan and sample the program ``text`` block by block (``path``: its name in messages;
     ``base``: where its INCLUDE and POINTS files are); write the stream to ``output`` if
     given (atomically: an error leaves no file). Raises :class:`Whole` for what needs the
     whole pipeline, a program's errors as :class:`~scaractl.errors.ProgramError`
     (:func:`~scaractl.pipeline.run_text` then runs the whole pipeline, for its messages),
-    and :class:`TooLong` for a stream beyond ``max_rows`` (the whole pipeline's refusal)."""
+    and :class:`TooLong` for a stream beyond ``max_rows`` (the whole pipeline's refusal).
+    ``block_lines``, ``notes_kept``: by default :data:`BLOCK_LINES`, :data:`NOTES_KEPT`."""
     if output is not None:
         check_format(Path(output))
-    run = _Run(text, robot, path, base, profile, cycle, max_rows, block_lines, notes_kept)
+    run = _Run(text, robot, path, base, profile, cycle, max_rows, block_lines or BLOCK_LINES,
+               NOTES_KEPT if notes_kept is None else notes_kept)
     run.output = output
     if output is None:
         for _ in run.chunks():

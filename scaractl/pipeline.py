@@ -138,7 +138,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     (``--inputs``, and the rest :class:`~scaractl.blocked.Whole` lists), and any program
     error, runs the whole pipeline (a :class:`RunResult`), for the same result and messages.
     ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
-    from scaractl.blocked import BLOCK_LINES, THRESHOLD_LINES, TooLong, Whole, run_blocked
+    from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
     from scaractl.lang import compile_program
     from scaractl.lang.files import is_file_path
@@ -150,7 +150,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     if blocked and inputs is None:
         try:
             return run_blocked(text, robot, path, Path(base) if base is not None else None,
-                               profile, cycle, output, max_rows, block_lines or BLOCK_LINES)
+                               profile, cycle, output, max_rows, block_lines)
         except TooLong:
             raise
         except (Whole, ProgramError):

@@ -185,3 +185,37 @@ def test_a_stream_beyond_the_row_limit_is_refused_as_whole_and_leaves_no_file(tm
     assert (a.message, a.span, a.hint) == (b.message, b.span, b.hint)
     assert "more than the 2e+03 allowed" in b.message
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatch):
+    import json
+
+    from typer.testing import CliRunner
+
+    import scaractl.blocked
+    from scaractl.cli import app
+
+    runner = CliRunner()
+    prog = tmp_path / "long.scr"
+    prog.write_text(line_program(80))
+
+    def run(*args):
+        result = runner.invoke(app, [*args])
+        assert result.exit_code == 0, result.output
+        return result.output
+
+    whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
+    check_whole = json.loads(run("check", str(prog), "--json"))
+    monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 7)
+    monkeypatch.setattr(scaractl.blocked, "NOTES_KEPT", 20)
+    blocked = json.loads(run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json"))
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "blocked.csv").read_bytes()
+    assert blocked["notes"] == whole["notes"][:20]
+    assert blocked["notes_omitted"] == len(whole["notes"]) - 20
+    check = json.loads(run("check", str(prog), "--json"))
+    assert check["diagnostics"] == check_whole["diagnostics"][:20]
+    assert {k: v for k, v in check.items() if k not in ("diagnostics", "notes_omitted")} == \
+        {k: v for k, v in check_whole.items() if k != "diagnostics"}
+    text = " ".join(run("check", str(prog)).split())
+    assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
