@@ -13,6 +13,8 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.pipeline import RunResult, run_text
 
+from random_programs import statements
+
 ROBOT = default_robot()
 PROGRAMS = Path(__file__).resolve().parents[1] / "programs"
 
@@ -53,39 +55,26 @@ def close(a, b) -> bool:
 
 
 def moves(seed: int, count: int) -> str:
-    """A random program: lines, arcs, splines, joint moves, JUMPs, waits, ZONEs and feeds,
-    some in FOR loops, IF blocks and a PROC (so blocks end only between whole blocks)."""
-    rng = np.random.default_rng(seed)
+    """A random program (:func:`random_programs.statements`: lines, arcs, splines, joint
+    moves, waits, ZONEs and feeds) with JUMPs, FOR loops, IF blocks and CALLs of a PROC among
+    them (so blocks end only between whole blocks)."""
+    rng = np.random.default_rng(seed + 1000)
     out = ["SPEED 150", "ACCEL 1800", "LIMZ 90", "START (280, 0, 50, 0)",
            "PROC hop(dx)", "  MOVL Here + (dx, 2, 0, 0)", "  MOVL Here + (0, -2, 0, 0)",
            "ENDPROC"]
-    for k in range(count):
+    for k, line in enumerate(statements(seed, count)):
+        out.append(line)
         x, y, z = 240 + 50 * rng.random(), -60 + 120 * rng.random(), 45 + 10 * rng.random()
-        kind = rng.choice(["MOVL"] * 6 + ["ZONE", "MOVC", "MOVJ", "WAIT", "SPEED", "SPLINE",
-                                          "JUMP", "FOR", "IF", "CALL"])
-        if kind == "MOVL":
-            out.append(f"MOVL ({x:.3f}, {y:.3f}, {z:.3f}, {20 * rng.random():.3f})")
-        elif kind == "ZONE":
-            out.append(f"ZONE {rng.choice([0, 0.5, 2, 5])}")
-        elif kind == "MOVC":
-            out.append("MOVC Here + (4, 3, 0, 0) Here + (0, 7, 0, 0)")
-        elif kind == "MOVJ":
-            out.append(f"MOVJ ({x:.3f}, {y:.3f}, {z:.3f}, 0) VJ={rng.choice([30, 80])}%")
-        elif kind == "WAIT":
-            out.append(f"WAIT {rng.choice([0, 0.02])} s")
-        elif kind == "SPEED":
-            out.append(f"SPEED {rng.choice([60, 150, 300])}")
-        elif kind == "SPLINE":
-            out.append(f"SPLINE ({x:.3f}, {y:.3f}, {z:.3f}, 0) ({x + 6:.3f}, {y + 5:.3f}, {z:.3f}, 0)")
-        elif kind == "JUMP":
+        extra = rng.choice(["", "", "JUMP", "FOR", "IF", "CALL"])
+        if extra == "JUMP":
             out.append(f"JUMP ({x:.3f}, {y:.3f}, {z:.3f}, 0) ARCH 5, 10")
-        elif kind == "FOR":
+        elif extra == "FOR":
             out += ["FOR i = 1 TO 3", f"  MOVL ({x:.3f}, {y:.3f} + i, {z:.3f}, 0)",
                     "  MOVL Here + (1.5, 0, 0, 0)", "NEXT i"]
-        elif kind == "IF":
+        elif extra == "IF":
             out += [f"IF {k % 2} == 1 THEN", f"  MOVL ({x:.3f}, {y:.3f}, {z:.3f}, 0)", "ELSE",
                     f"  MOVL ({x:.3f}, {y:.3f}, {z + 1:.3f}, 0)", "ENDIF"]
-        else:
+        elif extra == "CALL":
             out.append(f"CALL hop({rng.choice([1, 3])})")
     return "\n".join(out) + "\n"
 
