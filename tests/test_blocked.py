@@ -208,3 +208,19 @@ def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatc
         {k: v for k, v in check_whole.items() if k != "diagnostics"}
     text = " ".join(run("check", str(prog)).split())
     assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
+
+
+def test_a_speed_change_rounded_past_its_short_section_plans(tmp_path):
+    """Move 292 955 of the million case: a 3e-5 mm piece between two corners, entered at
+    19.076093037 and left at 2e-8 mm/s less; the braking zone came out 1.1e-12 mm longer
+    than the piece, which was refused (planning error) until OVERRUN."""
+    def point(i):
+        a = i * 0.01
+        return f"({250 + 60 * np.cos(a) + (i % 7) * 0.3:.3f}, {60 * np.sin(a):.3f}, 50, 0)"
+
+    bad = 292955
+    text = "\n".join(["SPEED 200", "ACCEL 2000", "ZONE 0.5", f"START {point(bad - 61)}"]
+                     + [f"MOVL {point(i)}" for i in range(bad - 60, bad + 60)]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=20)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)

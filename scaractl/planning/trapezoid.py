@@ -100,11 +100,17 @@ class Trapezoid:
                            np.stack([h1 + lc, vp, acc3 / 2.0, zero, zero, zero], 1))
 
 
+#: How far the speed changes of a section may overrun its length, rounding [mm]: a change
+#: between speeds that differ by 1e-9 of themselves has a length known to about 1e-7 of
+#: itself (measured: 1.1e-12 mm over a section of 3e-5 mm, at 19 mm/s less 2e-8 mm/s).
+OVERRUN = 1e-9
+
+
 def cruise_lengths(length, h1, h3, vp) -> np.ndarray:
     """What is left to cruise after the two speed changes; ValueError(index) where nothing is
-    (the first section whose length cannot honour its speeds)."""
+    (the first section whose length cannot honour its speeds, beyond :data:`OVERRUN`)."""
     lc = length - h1 - h3
-    bad = (lc < -1e-12 * np.maximum(1.0, length)) | ((lc > 0) & (vp <= 0))
+    bad = (lc < -OVERRUN * np.maximum(1.0, length)) | ((lc > 0) & (vp <= 0))
     if bad.any():
         raise ValueError(int(np.argmax(bad)))
     return np.maximum(lc, 0.0)
