@@ -264,10 +264,11 @@ def long_run(moves: int, write: str | None = "npz") -> dict:
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
-def long_bench(moves=LONG_MOVES, write: str | None = "npz") -> dict:
-    """The million case: :func:`long_run` at each length of ``moves``, each in a fresh
-    process; ``per_move_ratio``: the longest's CPU time per move over the shortest's."""
-    runs = [_isolated(f"million ({n} moves)", long_run, n, write) for n in moves]
+def long_bench(moves=None, write: str | None = "npz") -> dict:
+    """The million case: :func:`long_run` at each length of ``moves`` (default
+    :data:`LONG_MOVES`), each in a fresh process; ``per_move_ratio``: the longest's CPU time
+    per move over the shortest's."""
+    runs = [_isolated(f"million ({n} moves)", long_run, n, write) for n in moves or LONG_MOVES]
     return {"name": "million", "ns_per_cycle": None, "write": write, "runs": runs,
             "per_move_ratio": runs[-1]["cpu_us_per_move"] / runs[0]["cpu_us_per_move"]}
 
