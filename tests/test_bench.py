@@ -161,3 +161,13 @@ def test_million_case_reports_each_length_from_its_own_process():
         assert r["rows"] > 0 and r["cpu_s"] > 0 and r["peak_rss_mb"] > 0
         assert r["notes"] > r["moves"]          # a reduced zone and a lowered speed a move
     assert report["per_move_ratio"] > 0
+
+
+def test_cli_bench_runs_the_million_case_only_when_named(monkeypatch):
+    import scaractl.bench
+
+    monkeypatch.setattr(scaractl.bench, "LONG_MOVES", (150, 300))
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "million"])
+    assert result.exit_code == 0, result.output
+    assert "million" in result.output and "peak" in result.output
+    assert "million" not in scaractl.bench.ALL_CASES         # not in the default run
