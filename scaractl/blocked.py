@@ -328,11 +328,11 @@ class _Run:
                        files=program.files if program is not None else ())
 
     def first(self, program: Program, new: list, cycle: float) -> None:
+        """The first block with moves: built and planned as a whole program is."""
         self.start_pose, self.cycle = program.start, cycle
         self.window = new
         self.stats = StreamStats(cycle)
-        whole = self.window_program(program)
-        traj, grown = build_growing(whole, self.robot)
+        traj, grown = build_growing(self.window_program(program), self.robot)
         self.start_joints = traj.start
         self.j1 = float(traj.start[0])
         self.grown, self.plan = grown, traj.plan
@@ -340,15 +340,17 @@ class _Run:
         self.noted(grown, 0)
 
     def extend(self, program: Program, new: list) -> None:
+        """The window extended by a block's moves, and planned again from its end backwards
+        until the exit speeds stop changing."""
         self.window = self.window + new
-        whole = self.window_program(program)
+        window = self.window_program(program)
         old = self.grown
-        grown, cut = extend(old, whole, self.robot)
+        grown, cut = extend(old, window, self.robot)
         if cut == len(old.pieces) and len(grown.pieces) == cut:      # no new pieces
             self.grown = grown
             return
         sections = grown.sections
-        again = planned(whole, grown.pieces, lambda: replan_end(
+        again = planned(window, grown.pieces, lambda: replan_end(
             self.plan, self.exits, sections, grown.caps, cut, None, -np.inf, len(sections) + 1))
         if again is None or again.bounded or (again.first == 0 and self.base_piece > 0):
             raise Whole("the look-ahead did not settle within the window")   # (a bug)
