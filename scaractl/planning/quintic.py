@@ -17,8 +17,7 @@ import math
 import numpy as np
 
 from scaractl.planning.section import Limits
-from scaractl.planning.trapezoid import (OVERRUN, Piece, _root_of_rest, cruise, cruise_lengths,
-                                         pack_phases)
+from scaractl.planning.trapezoid import Piece, _root_of_rest, cruise, cruise_lengths, pack_phases
 
 
 def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: float = 0.0,
@@ -259,7 +258,7 @@ class Quintic:
         h1 = _advance(*first) if first else 0.0
         h3 = float(zone_length(vp, v1, lim))
         lc = length - h1 - h3
-        if lc < -OVERRUN * max(1.0, length):
+        if lc < -1e-12 * max(1.0, length):
             return None
         lc = max(lc, 0.0)
         pieces = [first] if first else []

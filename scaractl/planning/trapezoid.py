@@ -100,17 +100,19 @@ class Trapezoid:
                            np.stack([h1 + lc, vp, acc3 / 2.0, zero, zero, zero], 1))
 
 
-#: How far the speed changes of a section may overrun its length, rounding [mm]: a change
-#: between speeds that differ by 1e-9 of themselves has a length known to about 1e-7 of
-#: itself (measured: 1.1e-12 mm over a section of 3e-5 mm, at 19 mm/s less 2e-8 mm/s).
-OVERRUN = 1e-9
+#: How far the speed changes of a section planned in a batch may overrun its length, rounding
+#: [mm] (besides 1e-12 of the length): a change between speeds that differ by 1e-9 of
+#: themselves has a length known to about 1e-7 of itself (measured: 1.1e-12 mm over a
+#: section of 3e-5 mm, at 19 mm/s less 2e-8 mm/s). Only the batch planners take it: there an
+#: overrun is an error; the searches of ``plan`` use the strict test to choose a peak speed.
+OVERRUN = 1e-10
 
 
 def cruise_lengths(length, h1, h3, vp) -> np.ndarray:
     """What is left to cruise after the two speed changes; ValueError(index) where nothing is
     (the first section whose length cannot honour its speeds, beyond :data:`OVERRUN`)."""
     lc = length - h1 - h3
-    bad = (lc < -OVERRUN * np.maximum(1.0, length)) | ((lc > 0) & (vp <= 0))
+    bad = (lc < -np.maximum(1e-12 * np.maximum(1.0, length), OVERRUN)) | ((lc > 0) & (vp <= 0))
     if bad.any():
         raise ValueError(int(np.argmax(bad)))
     return np.maximum(lc, 0.0)
