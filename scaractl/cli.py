@@ -505,11 +505,13 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
+    online = not set(cases) <= set(OPT_IN)     # (not for the long programs alone)
     if as_json:
-        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat, toppra=toppra)))
+        out.print_json(json.dumps(run_bench(cycles, cases, fmt, repeat, toppra=toppra,
+                                            include_online=online)))
         return
     with err.status("benchmarking") as status:
-        report = run_bench(cycles, cases, fmt, repeat, toppra=toppra,
+        report = run_bench(cycles, cases, fmt, repeat, toppra=toppra, include_online=online,
                            progress=lambda name: status.update(f"benchmarking: {name}"))
     if any(c["name"] not in ("parse", "million") for c in report["cases"]):
         show(out, bench_table(report))
