@@ -224,3 +224,14 @@ def test_a_speed_change_rounded_past_its_short_section_plans(tmp_path):
     whole, blocked, streams = both(text, tmp_path, lines=20)
     assert isinstance(blocked, BlockedRun)
     assert_same(whole, blocked, streams)
+
+
+def test_a_call_before_its_proc_in_a_later_block_runs_whole(tmp_path):
+    """A PROC is known to the whole program before it runs; a block does not know the PROCs
+    of later blocks: its error sends the program to the whole pipeline."""
+    body = line_program(30).splitlines()
+    text = "\n".join(body[:3] + ["CALL nudge"] + body[3:] + [
+        "PROC nudge", "  MOVL (300, 5, 50, 0)", "ENDPROC"]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult)
+    assert_same(whole, blocked, streams)
