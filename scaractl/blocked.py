@@ -270,6 +270,7 @@ class _Run:
         self.widest = 0              # the most pieces the window held
         self.first_moves: list = []  # the first MOVES_KEPT moves
         self.output = None           # the file the stream is written to
+        self.progress = None         # progress(phase, lines done, lines) after each block
         self.too_long = False        # the plan passed max_rows rows: no more rows are made
         self.longest = (-1.0, None)  # the longest final section [s] and its move
 
@@ -278,8 +279,12 @@ class _Run:
     def chunks(self) -> Iterator[dict]:
         compiled = Compiled.start(self.robot, self.path)
         program = None
+        total, done = self.text.count("\n") + 1, 0
         for block in blocks(self.text, self.block_lines):
             self.blocks += 1
+            done += block.count("\n") + 1
+            if self.progress is not None:
+                self.progress("block by block", done, total)
             compiled = compiled.then(block, None, self.base, keep=False)
             program = compiled.program
             self.supported(program)
@@ -590,19 +595,22 @@ class _Run:
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,
                 profile: str | None = None, cycle: float | None = None,
                 output: str | Path | None = None, max_rows: float | None = MAX_ROWS,
-                block_lines: int | None = None, notes_kept: int | None = None) -> BlockedRun:
+                block_lines: int | None = None, notes_kept: int | None = None,
+                progress=None) -> BlockedRun:
     """Plan and sample the program ``text`` block by block (``path``: its name in messages;
     ``base``: where its INCLUDE and POINTS files are); write the stream to ``output`` if
     given (atomically: an error leaves no file). Raises :class:`Whole` for what needs the
     whole pipeline, a program's errors as :class:`~scaractl.errors.ProgramError`
     (:func:`~scaractl.pipeline.run_text` then runs the whole pipeline, for its messages),
     and :class:`TooLong` for a stream beyond ``max_rows`` (the whole pipeline's refusal).
-    ``block_lines``, ``notes_kept``: by default :data:`BLOCK_LINES`, :data:`NOTES_KEPT`."""
+    ``block_lines``, ``notes_kept``: by default :data:`BLOCK_LINES`, :data:`NOTES_KEPT`;
+    ``progress(phase, done, total)``: told the lines read at each block
+    (:class:`~scaractl.render.PhaseProgress`)."""
     if output is not None:
         check_format(Path(output))
     run = _Run(text, robot, path, base, profile, cycle, max_rows, block_lines or BLOCK_LINES,
                NOTES_KEPT if notes_kept is None else notes_kept)
-    run.output = output
+    run.output, run.progress = output, progress
     if output is None:
         for _ in run.chunks():
             pass

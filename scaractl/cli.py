@@ -242,11 +242,14 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
     return prog, run_program(prog, arm, max_rows=max_rows, inputs=timing)
 
 
-def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None):
+def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None,
+              compiling: bool = True):
     """A program read, and if it is long (:data:`~scaractl.blocked.THRESHOLD_LINES` lines or
     more, no ``--inputs``) run block by block: (program, its run); else, or where the blocks
     cannot run it exactly (:class:`~scaractl.blocked.Whole`) or it has errors, the program
-    compiled whole and None (the caller runs it whole)."""
+    compiled whole and None (the caller runs it whole). ``progress``: a
+    :class:`~scaractl.render.PhaseProgress` for the blocks and, with ``compiling``, for the
+    whole compile."""
     from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
     from scaractl.lang import compile_program
@@ -254,13 +257,14 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
     text, name, base = read_source(program)
     if timing is None and text.count("\n") + 1 >= THRESHOLD_LINES:
         try:
-            result = run_blocked(text, arm, name, base, *options, output, max_rows)
+            result = run_blocked(text, arm, name, base, *options, output, max_rows,
+                                 progress=progress)
             return result.program, result
         except TooLong:
             raise
         except (Whole, ProgramError):
             pass
-    return compile_program(text, arm, name, base, progress), None
+    return compile_program(text, arm, name, base, progress if compiling else None), None
 
 
 def _inputs(path: Path | None, arm):
@@ -298,7 +302,9 @@ def run(program: Path = ProgramArg,
     report = err if to_stdout else out      # standard output carries the stream
     with contextlib.ExitStack() as stack:
         target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
-        prog, result = _long_run(program, arm, options, target, max_rows, timing)
+        progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
+        prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
+                                 compiling=False)     # (run_program draws its own bar)
         if result is None:
             if output is not None and not to_stdout:
                 check_output(output, *prog.files)       # nor over a file the program INCLUDEs
