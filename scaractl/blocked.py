@@ -45,7 +45,6 @@ from scaractl.analysis import StreamStats
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.export import check_format, check_output, write_stream
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import _collector_paused
 from scaractl.lang.incremental import Compiled
 from scaractl.lang.moves import Program
 from scaractl.planning.plan import LAWS, Plan, exit_caps, replan_end
