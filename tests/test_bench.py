@@ -165,4 +165,26 @@ def test_a_case_whose_process_dies_is_an_error_not_a_hang():
     proc = ctx.Process(target=os._exit, args=(9,))
     proc.start()
     with pytest.raises(ScaraError, match=r"bench case raster: .*exit code 9"):
-        _reported("raster", proc, queue)
+        _reported("case raster", proc, queue)
+
+
+def test_million_case_reports_each_length_from_its_own_process():
+    from scaractl.bench import OPT_IN, long_bench, long_program_text
+
+    assert "million" in OPT_IN and long_program_text(5).count("MOVL") == 5
+    report = long_bench((200, 400), write="csv")
+    assert [r["moves"] for r in report["runs"]] == [200, 400]
+    for r in report["runs"]:
+        assert r["rows"] > 0 and r["cpu_s"] > 0 and r["peak_rss_mb"] > 0
+        assert r["notes"] > r["moves"]          # a reduced zone and a lowered speed a move
+    assert report["per_move_ratio"] > 0
+
+
+def test_cli_bench_runs_the_million_case_only_when_named(monkeypatch):
+    import scaractl.bench
+
+    monkeypatch.setattr(scaractl.bench, "LONG_MOVES", (150, 300))
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "million"])
+    assert result.exit_code == 0, result.output
+    assert "million" in result.output and "peak" in result.output
+    assert "million" not in scaractl.bench.ALL_CASES         # not in the default run

@@ -1,0 +1,237 @@
+"""Long programs block by block (scaractl/blocked.py): the stream, summary and notes are the
+whole pipeline's, with small blocks forced on small programs; errors in a late block are the
+whole pipeline's and leave no file; what the blocks cannot do runs whole; the window the
+blocks keep does not grow with the program."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scaractl.blocked import BlockedRun, TooLong, blocks, run_blocked
+from scaractl.errors import ProgramError
+from scaractl.kinematics.robot import default_robot
+from scaractl.pipeline import RunResult, run_text
+
+from random_programs import statements
+
+ROBOT = default_robot()
+PROGRAMS = Path(__file__).resolve().parents[1] / "programs"
+
+
+def both(text, tmp_path, path="prog.scr", lines=5, **options):
+    """The whole run and the blocked run of ``text`` (blocks of ``lines`` lines), each
+    written to an NPZ: (whole, blocked, their streams)."""
+    whole = run_text(text, ROBOT, path, output=tmp_path / "whole.npz", blocked=False, **options)
+    blocked = run_text(text, ROBOT, path, output=tmp_path / "blocked.npz", blocked=True,
+                       block_lines=lines, **options)
+    with np.load(tmp_path / "whole.npz") as a, np.load(tmp_path / "blocked.npz") as b:
+        streams = {c: a[c] for c in a.files}, {c: b[c] for c in b.files}
+    return whole, blocked, streams
+
+
+def assert_same(whole, blocked, streams):
+    a, b = streams
+    assert a.keys() == b.keys() and len(a["t"]) == len(b["t"])
+    for c in a:
+        if c != "units":
+            assert np.abs(a[c].astype(float) - b[c].astype(float)).max(initial=0.0) <= 1e-9, c
+    sa, sb = whole.summary(), blocked.summary()
+    n = len(sb["notes"])
+    assert sa["notes"][:n] == sb["notes"]
+    assert sb.get("notes_omitted", 0) == len(sa["notes"]) - n
+    for key in sa:
+        if key != "notes":
+            assert close(sa[key], sb[key]), key
+
+
+def close(a, b) -> bool:
+    """Equal, numbers within 1e-9."""
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) <= 1e-9 or a == b
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def moves(seed: int, count: int) -> str:
+    """A random program (:func:`random_programs.statements`: lines, arcs, splines, joint
+    moves, waits, ZONEs and feeds) with JUMPs, FOR loops, IF blocks and CALLs of a PROC among
+    them (so blocks end only between whole blocks)."""
+    rng = np.random.default_rng(seed + 1000)
+    out = ["SPEED 150", "ACCEL 1800", "LIMZ 90", "START (280, 0, 50, 0)",
+           "PROC hop(dx)", "  MOVL Here + (dx, 2, 0, 0)", "  MOVL Here + (0, -2, 0, 0)",
+           "ENDPROC"]
+    for k, line in enumerate(statements(seed, count)):
+        out.append(line)
+        x, y, z = 240 + 50 * rng.random(), -60 + 120 * rng.random(), 45 + 10 * rng.random()
+        extra = rng.choice(["", "", "JUMP", "FOR", "IF", "CALL"])
+        if extra == "JUMP":
+            out.append(f"JUMP ({x:.3f}, {y:.3f}, {z:.3f}, 0) ARCH 5, 10")
+        elif extra == "FOR":
+            out += ["FOR i = 1 TO 3", f"  MOVL ({x:.3f}, {y:.3f} + i, {z:.3f}, 0)",
+                    "  MOVL Here + (1.5, 0, 0, 0)", "NEXT i"]
+        elif extra == "IF":
+            out += [f"IF {k % 2} == 1 THEN", f"  MOVL ({x:.3f}, {y:.3f}, {z:.3f}, 0)", "ELSE",
+                    f"  MOVL ({x:.3f}, {y:.3f}, {z + 1:.3f}, 0)", "ENDIF"]
+        elif extra == "CALL":
+            out.append(f"CALL hop({rng.choice([1, 3])})")
+    return "\n".join(out) + "\n"
+
+
+def test_blocks_end_between_whole_statements():
+    text = "\n".join(["MOVL P", "FOR i = 1 TO 2", "MOVL P", "NEXT i", "MOVL P", "MOVL P"])
+    assert list(blocks(text, 2)) == ["MOVL P\nFOR i = 1 TO 2\nMOVL P\nNEXT i", "MOVL P\nMOVL P"]
+    assert "\n".join(blocks(text + "\n", 1)) == text + "\n"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in PROGRAMS.glob("*.scr")))
+def test_shipped_programs_run_block_by_block_as_whole(name, tmp_path):
+    path = PROGRAMS / name
+    whole, blocked, streams = both(path.read_text(), tmp_path, str(path), lines=3)
+    assert_same(whole, blocked, streams)
+    supported = not any(w in path.read_text() for w in ("DOUT", "DIN", " AT "))
+    assert isinstance(blocked, BlockedRun) == supported      # the others ran whole
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_programs_run_block_by_block_as_whole(seed, tmp_path):
+    text = moves(seed, 60)
+    try:
+        whole, blocked, streams = both(text, tmp_path, lines=4)
+    except ProgramError:
+        pytest.skip("this random program leaves the workspace")
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    assert_same(whole, blocked, streams)
+
+
+def test_profile_and_cycle_overrides_run_block_by_block_as_whole(tmp_path):
+    text = moves(3, 30)
+    whole, blocked, streams = both(text, tmp_path, lines=6, profile="scurve", cycle=0.004)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+
+
+def line_program(n: int, bad: int | None = None) -> str:
+    lines = ["SPEED 200", "ACCEL 2000", "ZONE 0.5"]
+    for i in range(n):
+        a = i * 0.01
+        x = 900 if i == bad else 250 + 60 * np.cos(a) + (i % 7) * 0.3
+        lines.append(f"MOVL ({x:.3f}, {60 * np.sin(a):.3f}, 50, 0)")
+    return "\n".join(lines) + "\n"
+
+
+def test_notes_beyond_the_kept_are_counted(tmp_path):
+    text = line_program(400)
+    whole, blocked, streams = both(text, tmp_path, lines=50)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+    notes = whole.trajectory.notes
+    few = run_blocked(text, ROBOT, "prog.scr", block_lines=50, notes_kept=100)
+    assert len(notes) > 700 and few.notes_total == len(notes)
+    assert few.notes == notes[:100]
+    assert few.summary()["notes_omitted"] == len(notes) - 100
+    assert few.note_counts == whole.summary()["note_counts"]
+
+
+@pytest.mark.parametrize("fmt", ["npz", "csv", "parquet"])
+def test_an_error_in_a_late_block_is_the_whole_runs_and_leaves_no_file(fmt, tmp_path):
+    text = line_program(300, bad=280)
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / f"whole.{fmt}", blocked=False)
+    with pytest.raises(ProgramError) as blocked:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / f"out.{fmt}", blocked=True,
+                 block_lines=20)
+    assert [(d.span.line, d.span.column, d.message) for d in blocked.value.diagnostics] == \
+        [(d.span.line, d.span.column, d.message) for d in whole.value.diagnostics]
+    assert blocked.value.diagnostics[0].span.line == 284
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_timed_feed_change_runs_whole(tmp_path):
+    text = "SPEED 50 AT 0.5 s\n" + line_program(40)
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult)
+    assert_same(whole, blocked, streams)
+
+
+def test_the_window_does_not_grow_with_the_program():
+    short = run_text(line_program(300), ROBOT, "p.scr", blocked=True, block_lines=30)
+    long = run_text(line_program(1500), ROBOT, "p.scr", blocked=True, block_lines=30)
+    assert long.summary()["segments"] > 2500
+    assert long.widest <= short.widest + 20 < 250
+
+
+def test_a_stream_beyond_the_row_limit_is_refused_as_whole_and_leaves_no_file(tmp_path):
+    text = line_program(200)
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / "whole.npz", blocked=False,
+                 max_rows=2000)
+    with pytest.raises(TooLong) as blocked:      # (run_text does not run it whole again)
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / "out.npz", max_rows=2000,
+                 blocked=True, block_lines=20)
+    (a,), (b,) = whole.value.diagnostics, blocked.value.diagnostics
+    assert (a.message, a.span, a.hint) == (b.message, b.span, b.hint)
+    assert "more than the 2e+03 allowed" in b.message
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatch):
+    import json
+
+    from typer.testing import CliRunner
+
+    import scaractl.blocked
+    from scaractl.cli import app
+
+    runner = CliRunner()
+    prog = tmp_path / "long.scr"
+    prog.write_text(line_program(80))
+
+    def run(*args):
+        result = runner.invoke(app, [*args])
+        assert result.exit_code == 0, result.output
+        return result.output
+
+    whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
+    check_whole = json.loads(run("check", str(prog), "--json"))
+    monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 7)
+    monkeypatch.setattr(scaractl.blocked, "NOTES_KEPT", 20)
+    blocked = json.loads(run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json"))
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "blocked.csv").read_bytes()
+    assert blocked["notes"] == whole["notes"][:20]
+    assert blocked["notes_omitted"] == len(whole["notes"]) - 20
+    check = json.loads(run("check", str(prog), "--json"))
+    assert check["diagnostics"] == check_whole["diagnostics"][:20]
+    assert {k: v for k, v in check.items() if k not in ("diagnostics", "notes_omitted")} == \
+        {k: v for k, v in check_whole.items() if k != "diagnostics"}
+    text = " ".join(run("check", str(prog)).split())
+    assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
+
+
+def test_a_speed_change_rounded_past_its_short_section_plans(tmp_path):
+    """Move 292 955 of the million case: a 3e-5 mm piece between two corners, entered at
+    19.076093037 and left at 2e-8 mm/s less; the braking zone came out 1.1e-12 mm longer
+    than the piece, which was refused (planning error) until OVERRUN."""
+    def point(i):
+        a = i * 0.01
+        return f"({250 + 60 * np.cos(a) + (i % 7) * 0.3:.3f}, {60 * np.sin(a):.3f}, 50, 0)"
+
+    bad = 292955
+    text = "\n".join(["SPEED 200", "ACCEL 2000", "ZONE 0.5", f"START {point(bad - 61)}"]
+                     + [f"MOVL {point(i)}" for i in range(bad - 60, bad + 60)]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=20)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+
+
+def test_a_call_before_its_proc_in_a_later_block_runs_whole(tmp_path):
+    """A PROC is known to the whole program before it runs; a block does not know the PROCs
+    of later blocks: its error sends the program to the whole pipeline."""
+    body = line_program(30).splitlines()
+    text = "\n".join(body[:3] + ["CALL nudge"] + body[3:] + [
+        "PROC nudge", "  MOVL (300, 5, 50, 0)", "ENDPROC"]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult)
+    assert_same(whole, blocked, streams)
