@@ -200,7 +200,7 @@ def plan(job: Job, robot: Robot) -> Planned:
         # the collector paused: a plan makes many objects that all survive, and the queue's
         # long tuples would be traversed in every young collection (25 % of an append's
         # time at 10 000 queued moves)
-        with _collector_paused():
+        with _collector_paused(promote=False):
             queue = _queue(job, out.text, robot)
         traj = queue.traj
         # each WAIT DIN's start in the new plan (none: nothing to time)

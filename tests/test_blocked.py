@@ -235,3 +235,26 @@ def test_a_call_before_its_proc_in_a_later_block_runs_whole(tmp_path):
     whole, blocked, streams = both(text, tmp_path, lines=5)
     assert isinstance(blocked, RunResult)
     assert_same(whole, blocked, streams)
+
+
+def test_a_block_compiled_leaves_the_process_young_garbage_young():
+    """Compiling a block pauses the cycle collector but does not move what the process made
+    meanwhile into the oldest generation (as a whole compile does): garbage with cycles
+    from the blocks before would wait there for a full collection (200 MB more at 100 000
+    moves)."""
+    import gc
+    import weakref
+
+    from scaractl.lang.incremental import Compiled
+
+    class Node:
+        pass
+
+    compiled = Compiled.start(default_robot())
+    garbage = Node()
+    garbage.me = garbage
+    ref = weakref.ref(garbage)
+    del garbage
+    compiled.then("MOVL (300, 0, 50, 0)")
+    gc.collect(1)                       # the young generations only
+    assert ref() is None

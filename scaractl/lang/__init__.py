@@ -74,7 +74,7 @@ def compile_program(text: str, robot: Robot | None = None, path: str | Path | No
 
 
 @contextlib.contextmanager
-def _collector_paused():
+def _collector_paused(promote: bool = True):
     """Python's cycle collector paused while a program compiles: the parse trees and the
     AST are many young objects that all survive, so it would run over and over for nothing
     (measured on 10 000 lines: 3.1 s with it, 1.4 s without; what the compile leaves
@@ -86,14 +86,17 @@ def _collector_paused():
     at every one of them for nothing again (0.2 s for 100 000 lines, a fifth of a parse),
     and at the next older one later. The next full collection looks at them as at every
     long-lived object. (Not when the application keeps objects frozen itself: unfreezing
-    would undo that.)"""
+    would undo that.) ``promote`` False: not so, for work that runs again and again in one
+    process (a long program's blocks, the online queue's appends), where everything the
+    process made meanwhile, its garbage with cycles too, would pile up in the oldest
+    generation until a full collection (200 MB more at 100 000 moves run by blocks)."""
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if enabled:
-            if not gc.get_freeze_count():
+            if promote and not gc.get_freeze_count():
                 gc.freeze()
                 gc.unfreeze()
             gc.enable()

@@ -50,7 +50,7 @@ class Compiled:
             expander.resolver.moves = _Counted(done)
         lines = text.count("\n") + 1
         try:
-            with _collector_paused():
+            with _collector_paused(promote=False):
                 expander.main = load_units(text, path, base, first_line=self.lines + 1)
                 program = expander.run()
         except ProgramError as error:
