@@ -22,8 +22,9 @@ the start of the move of the last final section: a move's pieces are packed toge
 The notes are the whole run's: counted per code, and the first :data:`NOTES_KEPT` in the
 whole run's order kept (the rest only counted). What the blocks cannot do exactly is left to
 the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), digital outputs
-and triggers, ``WAIT DIN``, a program with no motion, and any program error (the whole
-pipeline reports every error of the program, with its place). A stream longer than its row
+and triggers, ``WAIT DIN``, a program with no motion, and a block whose text does not
+compile (the whole text's errors are then reported, every one with its place; an error of a
+block's plan is raised as it is, :func:`~scaractl.pipeline.run_text`). A stream longer than its row
 limit is found when the plan passes the limit: no rows are made from there on, the rest is
 planned for the longest move, and the whole pipeline's refusal is raised (:class:`TooLong`).
 """
@@ -284,8 +285,11 @@ class _Run:
             done += block.count("\n") + 1
             if self.progress is not None:
                 self.progress("block by block", done, total)
-            compiled = compiled.then(block, None, self.base, keep=False)
-            program = compiled.program
+            try:
+                compiled = compiled.then(block, None, self.base, keep=False)
+            except ProgramError:     # a block's text wrong: the whole text's errors, all of
+                raise Whole("a block's text does not compile") from None   # them (or none:
+            program = compiled.program                 # a CALL of a later block's PROC)
             self.supported(program)
             if self.output is not None and program.files:
                 check_output(self.output, *program.files)   # nor over an INCLUDEd file

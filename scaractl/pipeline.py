@@ -135,8 +135,12 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     A long program (at least :data:`~scaractl.blocked.THRESHOLD_LINES` lines, or with
     ``blocked=True``) runs block by block (:func:`~scaractl.blocked.run_blocked`, a
     :class:`~scaractl.blocked.BlockedRun`), with bounded memory; what it cannot do exactly
-    (``--inputs``, and the rest :class:`~scaractl.blocked.Whole` lists), and any program
-    error, runs the whole pipeline (a :class:`RunResult`), for the same result and messages.
+    (``--inputs``, and the rest :class:`~scaractl.blocked.Whole` lists) runs the whole
+    pipeline (a :class:`RunResult`), for the same result and messages. A program error in a
+    block: the whole text is compiled for its errors (all of them, as a whole run reports
+    them); if it has none, the program runs whole (a block that calls a later block's
+    PROC), or, for an error of a block's plan, that error is raised (reach, joint limits:
+    those of the first block that has any).
     ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
     from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
@@ -147,13 +151,21 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
         base = Path(path).parent
     if blocked is None:
         blocked = text.count("\n") + 1 >= THRESHOLD_LINES
+    planned = None                   # the error a block's plan met
     if blocked and inputs is None:
         try:
             return run_blocked(text, robot, path, Path(base) if base is not None else None,
                                profile, cycle, output, max_rows, block_lines)
         except TooLong:
             raise
-        except (Whole, ProgramError):
+        except ProgramError as error:     # (its traceback would keep the blocks' memory)
+            planned = error.with_traceback(None)
+        except Whole:
             pass
     program = compile_program(text, robot, path, base)
+    if planned is not None:
+        # the text's errors came first (above), as a whole run reports them; there are none,
+        # so the plan's error in the first block that has one (a whole plan would hold every
+        # move in memory, 8 GB at a million, to look for more after it)
+        raise planned
     return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)

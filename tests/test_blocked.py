@@ -148,6 +148,30 @@ def test_an_error_in_a_late_block_is_the_whole_runs_and_leaves_no_file(fmt, tmp_
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_plan_error_in_a_late_block_is_not_looked_for_by_a_whole_plan(monkeypatch):
+    """Out of reach at line 284 of 300: the message is the whole run's, and no whole plan is
+    made to find it (it would hold every move in memory); a text error in any block is
+    reported with every other one of the program's text, as a whole compile finds them."""
+    import scaractl.pipeline
+
+    text = line_program(300, bad=280)
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", blocked=False)
+
+    def no_whole_plan(*args, **kwargs):
+        raise AssertionError("the whole program was planned")
+
+    monkeypatch.setattr(scaractl.pipeline, "run_program", no_whole_plan)
+    with pytest.raises(ProgramError) as blocked:
+        run_text(text, ROBOT, "prog.scr", blocked=True, block_lines=20)
+    assert str(blocked.value) == str(whole.value)
+    lines = text.split("\n")
+    lines[30], lines[250] = "MOVL (300, 0, 50 mm/s, 0)", "SPEED fast"
+    with pytest.raises(ProgramError) as wrong:
+        run_text("\n".join(lines), ROBOT, "prog.scr", blocked=True, block_lines=20)
+    assert [d.span.line for d in wrong.value.diagnostics] == [31, 251]
+
+
 def test_a_timed_feed_change_runs_whole(tmp_path):
     text = "SPEED 50 AT 0.5 s\n" + line_program(40)
     whole, blocked, streams = both(text, tmp_path, lines=5)
