@@ -244,24 +244,20 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
               compiling: bool = True):
     """A program read, and if it is long (:data:`~scaractl.blocked.THRESHOLD_LINES` lines or
     more, no ``--inputs``) run block by block: (program, its run); else, or where the blocks
-    cannot run it exactly (:class:`~scaractl.blocked.Whole`) or it has errors, the program
-    compiled whole and None (the caller runs it whole). ``progress``: a
+    cannot run it exactly (:class:`~scaractl.blocked.Whole`), the program compiled whole and
+    None (the caller runs it whole); a program error as :func:`~scaractl.pipeline.run_long`
+    raises it. ``progress``: a
     :class:`~scaractl.render.PhaseProgress` for the blocks and, with ``compiling``, for the
     whole compile."""
-    from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
-    from scaractl.errors import ProgramError
+    from scaractl.blocked import THRESHOLD_LINES
     from scaractl.lang import compile_program
+    from scaractl.pipeline import run_long
 
     text, name, base = read_source(program)
     if timing is None and text.count("\n") + 1 >= THRESHOLD_LINES:
-        try:
-            result = run_blocked(text, arm, name, base, *options, output, max_rows,
-                                 progress=progress)
+        result = run_long(text, arm, name, base, *options, output, max_rows, progress=progress)
+        if result is not None:
             return result.program, result
-        except TooLong:
-            raise
-        except (Whole, ProgramError):
-            pass
     return compile_program(text, arm, name, base, progress if compiling else None), None
 
 

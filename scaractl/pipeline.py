@@ -142,8 +142,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     PROC), or, for an error of a block's plan, that error is raised (reach, joint limits:
     those of the first block that has any).
     ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
-    from scaractl.blocked import THRESHOLD_LINES, TooLong, Whole, run_blocked
-    from scaractl.errors import ProgramError
+    from scaractl.blocked import THRESHOLD_LINES
     from scaractl.lang import compile_program
     from scaractl.lang.files import is_file_path
 
@@ -151,21 +150,36 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
         base = Path(path).parent
     if blocked is None:
         blocked = text.count("\n") + 1 >= THRESHOLD_LINES
-    planned = None                   # the error a block's plan met
     if blocked and inputs is None:
-        try:
-            return run_blocked(text, robot, path, Path(base) if base is not None else None,
-                               profile, cycle, output, max_rows, block_lines)
-        except TooLong:
-            raise
-        except ProgramError as error:     # (its traceback would keep the blocks' memory)
-            planned = error.with_traceback(None)
-        except Whole:
-            pass
+        result = run_long(text, robot, path, Path(base) if base is not None else None,
+                          profile, cycle, output, max_rows, block_lines)
+        if result is not None:
+            return result
     program = compile_program(text, robot, path, base)
-    if planned is not None:
-        # the text's errors came first (above), as a whole run reports them; there are none,
-        # so the plan's error in the first block that has one (a whole plan would hold every
-        # move in memory, 8 GB at a million, to look for more after it)
-        raise planned
     return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)
+
+
+def run_long(text: str, robot: Robot, path: str | None, base: Path | None,
+             profile: str | None, cycle: float | None, output: str | Path | None,
+             max_rows: float | None, block_lines: int | None = None, progress=None):
+    """A long program run block by block (:func:`~scaractl.blocked.run_blocked`), or None
+    where the blocks cannot run it exactly (:class:`~scaractl.blocked.Whole`: the caller runs
+    it whole). An error of a block's plan (reach, joint limits) is raised after the whole
+    text is compiled for its own errors (all of them, as a whole run reports them first): a
+    whole plan, to look for more errors after it, would hold every move in memory (8 GB at a
+    million)."""
+    from scaractl.blocked import TooLong, Whole, run_blocked
+    from scaractl.errors import ProgramError
+    from scaractl.lang import compile_program
+
+    try:
+        return run_blocked(text, robot, path, base, profile, cycle, output, max_rows,
+                           block_lines, progress=progress)
+    except TooLong:
+        raise
+    except ProgramError as error:         # (its traceback would keep the blocks' memory)
+        planned = error.with_traceback(None)
+    except Whole:
+        return None
+    compile_program(text, robot, path, base)
+    raise planned

@@ -200,6 +200,33 @@ def test_a_stream_beyond_the_row_limit_is_refused_as_whole_and_leaves_no_file(tm
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_path, monkeypatch):
+    """``check`` and ``run`` of a long program out of reach at line 284: exit 2, the whole
+    run's message, no file, and no whole plan made."""
+    from typer.testing import CliRunner
+
+    import scaractl.blocked
+    import scaractl.pipeline
+    from scaractl.cli import app
+
+    prog = tmp_path / "long.scr"
+    prog.write_text(line_program(300, bad=280))
+    runner = CliRunner()
+    whole = runner.invoke(app, ["check", str(prog)])
+    assert whole.exit_code == 2 and ":284:" in whole.output
+
+    def no_whole_plan(*args, **kwargs):
+        raise AssertionError("the whole program was planned")
+
+    monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 20)
+    monkeypatch.setattr(scaractl.pipeline, "run_program", no_whole_plan)
+    for args in (["check", str(prog)], ["run", str(prog), "-o", str(tmp_path / "out.csv")]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2 and result.output == whole.output, result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.scr"]
+
+
 def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatch):
     import json
 
