@@ -505,7 +505,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
     fmt = write.lower().lstrip(".") if write else None
-    online = not set(cases) <= set(OPT_IN)     # (not for the long programs alone)
+    online = not set(cases) <= {*OPT_IN, "parse"}    # (not for parsing or long programs alone)
     if as_json:
         show_json(out, run_bench(cycles, cases, fmt, repeat, toppra=toppra,
                                  include_online=online))

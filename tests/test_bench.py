@@ -146,6 +146,7 @@ def test_cli_bench_parse_case():
     assert {"name", "cycles", "segments", "ns_per_cycle", "baseline_ruckig_ns_per_cycle",
             "lines", "lines_per_s", "baseline_grammar_lines_per_s"} <= case.keys()
     assert case["lines"] == 2000 and case["ns_per_cycle"] is None and case["vs_ruckig"] is None
+    assert json.loads(result.output)["online"] is None     # parsing alone: no online bench
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse"])
     assert result.exit_code == 0, result.output
     assert "lines/s" in result.output and "grammar alone" in result.output
