@@ -91,7 +91,7 @@ class Diagnostic:
                 f"\n  hint: {self.hint}" if self.hint else ""
             )
         out = [f"{where}:{self.span.line}:{self.span.column}: {self.severity}: {self.message}"]
-        lines = _lines(source) if source is not None else []
+        lines = source_lines(source) if source is not None else []
         if 0 < self.span.line <= len(lines):
             text = lines[self.span.line - 1].expandtabs(1)
             start = self.span.column - 1
@@ -105,9 +105,9 @@ class Diagnostic:
 
 
 @functools.lru_cache(maxsize=4)
-def _lines(source: str) -> list[str]:
-    """``source``'s lines, split once for all its diagnostics (a program with an error on
-    each of its lines would otherwise split its text once per line)."""
+def source_lines(source: str) -> list[str]:
+    """``source``'s lines, split once for all that quote it (a program with an error or an
+    output switch on each of its lines would otherwise split its text once per line)."""
     return source.splitlines()
 
 

@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 
-from scaractl.errors import Diagnostic, ProgramError
+from scaractl.errors import Diagnostic, ProgramError, source_lines
 from scaractl.kinematics.scara import forward
 from scaractl.trajectory import Trajectory, in_context
 
@@ -106,7 +106,7 @@ class OutputTimeline:
 def _statement(source: str | None, span) -> str:
     if source is None or span is None or span.source is not None:
         return ""
-    lines = source.splitlines()
+    lines = source_lines(source)
     if not 0 < span.line <= len(lines):
         return ""
     line = lines[span.line - 1]
