@@ -48,6 +48,13 @@ def durations(dv, ka, jerk):
     return np.maximum(2.0 * dv / ka, np.sqrt(6.0 * dv / jerk))
 
 
+def duration(dv: float, ka: float, jerk: float) -> float:
+    """:func:`durations` of one speed change, in floats (the same operations, no arrays:
+    a tenth of the cost in a scalar loop) [s]."""
+    dv = abs(dv)
+    return max(2.0 * dv / ka, math.sqrt(6.0 * dv / jerk))
+
+
 def zone_duration(v0: float, v1: float, lim: Limits) -> float:
     """Paper eq. 5, 8, 9 under a jerk limit: T = max(2 |dv| / (k A), sqrt(6 |dv| / J)) [s]."""
     return float(durations(v1 - v0, _rate(v0, v1, lim), lim.quintic_jerk))
@@ -235,9 +242,9 @@ class Quintic:
         if v_entry - d[k] <= above:
             return float(v_entry - d[k])
         lo, hi = float(d[k]), float(d[k + 1])
-        for _ in range(60):       # durations() in floats: the same operations, no arrays
+        for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if max(2.0 * mid / kd, math.sqrt(6.0 * mid / jerk)) * (2.0 * v_entry - mid) / 2.0 <= length:
+            if duration(mid, kd, jerk) * (2.0 * v_entry - mid) / 2.0 <= length:
                 lo = mid
             else:
                 hi = mid
