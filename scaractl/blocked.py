@@ -70,6 +70,12 @@ _WORD = re.compile(r"[ \t]*([A-Za-z_][A-Za-z0-9_]*)")
 _BLEND = ("zone-reduced", "exact-stop")      # the notes of :meth:`_Builder.blend`
 
 
+def is_long(text: str) -> bool:
+    """Whether ``text`` is a long program, run block by block: :data:`THRESHOLD_LINES`
+    lines or more (read at call time)."""
+    return text.count("\n") + 1 >= THRESHOLD_LINES
+
+
 class Whole(Exception):
     """The program needs the whole pipeline (the reason is the message)."""
 

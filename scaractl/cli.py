@@ -249,12 +249,12 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
     raises it. ``progress``: a
     :class:`~scaractl.render.PhaseProgress` for the blocks and, with ``compiling``, for the
     whole compile."""
-    from scaractl.blocked import THRESHOLD_LINES
+    from scaractl.blocked import is_long
     from scaractl.lang import compile_program
     from scaractl.pipeline import run_long
 
     text, name, base = read_source(program)
-    if timing is None and text.count("\n") + 1 >= THRESHOLD_LINES:
+    if timing is None and is_long(text):
         result = run_long(text, arm, name, base, *options, output, max_rows, progress=progress)
         if result is not None:
             return result.program, result

@@ -142,14 +142,14 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     PROC), or, for an error of a block's plan, that error is raised (reach, joint limits:
     those of the first block that has any).
     ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
-    from scaractl.blocked import THRESHOLD_LINES
+    from scaractl.blocked import is_long
     from scaractl.lang import compile_program
     from scaractl.lang.files import is_file_path
 
     if base is None and is_file_path(path):
         base = Path(path).parent
     if blocked is None:
-        blocked = text.count("\n") + 1 >= THRESHOLD_LINES
+        blocked = is_long(text)
     if blocked and inputs is None:
         result = run_long(text, robot, path, Path(base) if base is not None else None,
                           profile, cycle, output, max_rows, block_lines)

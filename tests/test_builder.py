@@ -23,8 +23,7 @@ PROGRAMS = sorted((ROOT / "programs").glob("*.scr"))
 def _signature(piece) -> tuple[tuple, np.ndarray]:
     """A piece's exact fields, and its numbers (the curve's ends, the yaw, the joints)."""
     curve = piece.curve
-    ends = (np.concatenate([np.ravel(curve.point(np.array([0.0, curve.length])))])
-            if curve is not None else np.zeros(0))
+    ends = np.ravel(curve.point(np.array([0.0, curve.length]))) if curve is not None else ()
     numbers = np.concatenate([ends, [piece.length if curve is not None else 0.0, piece.phi0,
                                      piece.phi1, piece.s_offset, piece.j1_start],
                               piece.q0 if piece.q0 is not None else [],
