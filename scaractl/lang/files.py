@@ -10,7 +10,7 @@ deeper than :data:`MAX_INCLUDE_DEPTH` and more than :data:`MAX_FILES` files are 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
@@ -87,33 +87,8 @@ def _parse_unit(file: SourceFile, progress=None) -> tuple:
     from scaractl.lang.parser import parse   # the parser imports this package's siblings
 
     told = None if progress is None else (lambda done, total: progress("parsing", done, total))
-    if file.first_line == 1:
-        return structure(parse(file.text, file.source, progress=told).statements)
-    lines = file.first_line - 1
-    try:
-        statements = shifted(parse(file.text, file.source, progress=told).statements, lines)
-    except (ProgramError, Problem) as error:
-        error.diagnostics = [shifted(d, lines) for d in error.diagnostics]
-        raise
-    return structure(statements)
-
-
-def shifted(node, lines: int):
-    """``node`` (a syntax node, a diagnostic, a tuple of them) with every span ``lines``
-    lines further down: a piece of text parsed on its own, numbered as part of a program."""
-    if isinstance(node, Span):
-        return replace(node, line=node.line + lines, end_line=node.end_line + lines)
-    if isinstance(node, tuple):
-        return tuple(shifted(item, lines) for item in node)
-    if is_dataclass(node) and not isinstance(node, type):
-        changed = {}
-        for f in fields(node):
-            value = getattr(node, f.name)
-            if isinstance(value, (Span, tuple)) or (is_dataclass(value)
-                                                    and not isinstance(value, type)):
-                changed[f.name] = shifted(value, lines)
-        return replace(node, **changed) if changed else node
-    return node
+    return structure(parse(file.text, file.source, progress=told,
+                           first_line=file.first_line).statements)
 
 
 class _Loader:

@@ -51,14 +51,17 @@ BLOCK_LINES = 2000
 
 
 def parse(text: str, source: Source | None = None, *, plain: bool = True,
-          progress: Callable[[int, int], None] | None = None) -> ast.ProgramAst:
+          progress: Callable[[int, int], None] | None = None,
+          first_line: int = 1) -> ast.ProgramAst:
     """Parse a whole program. Raises :class:`ProgramError` listing every syntax error.
 
     ``source``: the file, when it is not the program's own (an INCLUDEd file): every span
     names it. ``plain``: plain move and setting lines read by :mod:`scaractl.lang.plain`
     (the same AST, faster); ``False`` reads every line with the grammar (the reference the
     tests and ``scaractl bench`` compare with). ``progress(lines_done, lines)`` is called
-    after each block of lines.
+    after each block of lines. ``first_line``: the number of the text's first line (a piece
+    of a longer program, numbered as part of it: every span and every error names its line in
+    the program).
 
     Python's cycle collector is paused meanwhile, as in :func:`scaractl.lang.compile_program`
     (the AST's nodes are many young objects that all survive: it would run for nothing, and
@@ -72,9 +75,9 @@ def parse(text: str, source: Source | None = None, *, plain: bool = True,
         for first in range(0, max(len(lines), 1), BLOCK_LINES):
             block = lines[first:first + BLOCK_LINES]
             try:
-                statements.extend(_parse_block(block, first + 1, source, plain))
+                statements.extend(_parse_block(block, first_line + first, source, plain))
             except UnexpectedInput:
-                raise ProgramError(_syntax_errors(whole, source, plain)) from None
+                raise ProgramError(_syntax_errors(whole, source, plain, first_line)) from None
             if progress is not None:
                 progress(first + len(block), len(lines))
     return ast.ProgramAst(tuple(statements))
@@ -97,14 +100,15 @@ def _parse_block(block: list[str], first_line: int, source: Source | None, plain
     return list(heapq.merge(done, parsed, key=lambda statement: statement.span.line))
 
 
-def _syntax_errors(text: str, source: Source | None, plain: bool = True) -> list[Diagnostic]:
-    """Every line parsed on its own: the diagnostic of each line that fails (a plain line
-    does not: the grammar reads it)."""
+def _syntax_errors(text: str, source: Source | None, plain: bool = True,
+                   first_line: int = 1) -> list[Diagnostic]:
+    """Every line parsed on its own (the first numbered ``first_line``): the diagnostic of
+    each line that fails (a plain line does not: the grammar reads it)."""
     diagnostics = []
     lines = text.split("\n")               # as the blocks are split: line numbers agree
     if lines and lines[-1] == "":
         lines.pop()
-    for number, line in enumerate(lines, start=1):
+    for number, line in enumerate(lines, start=first_line):
         if plain and read_plain(line, number) is not None:
             continue
         try:
