@@ -159,6 +159,16 @@ def input_waits(program: Program, traj: Trajectory) -> tuple:
                  for k, m in enumerate(program.moves) if getattr(m, "wait_input", None))
 
 
+def at_once_note(move, source: str | None = None) -> Diagnostic:
+    """The note of a ``WAIT DIN`` whose input the inputs file ``source`` does not give (None:
+    no ``--inputs``): the input is taken at once."""
+    wait = move.wait_input
+    why = f"input {wait.input} is not in {source}" if source else "no --inputs given"
+    return Diagnostic(in_context(move, f"{wait.describe()}: {why}; the input is taken as "
+                                 f"{'ON' if wait.state else 'OFF'} at once"), move.span,
+                      severity="note", code="input-at-once")
+
+
 def plan_with_inputs(program: Program, robot: Robot, profile: str | None = None,
                      cycle: float | None = None, inputs: Inputs | None = None,
                      stops=()) -> Trajectory:
@@ -178,10 +188,7 @@ def plan_with_inputs(program: Program, robot: Robot, profile: str | None = None,
         level = levels.get(wait.input)
         state = "ON" if wait.state else "OFF"
         if level is None:
-            why = (f"input {wait.input} is not in {source}" if source else "no --inputs given")
-            notes.append(Diagnostic(in_context(move, f"{wait.describe()}: {why}; the input is "
-                                               f"taken as {state} at once"), move.span,
-                                    severity="note", code="input-at-once"))
+            notes.append(at_once_note(move, source))
             continue
         if level.delay is not None:
             begin, comes = None, level.delay

@@ -66,6 +66,8 @@ class OutputTimeline:
 
     events: tuple[OutputEvent, ...]
     used: tuple[int, ...] = ()        # every output the program names (reached or not)
+    initial: frozenset[int] = frozenset()   # the outputs ON before the first event (a long
+                                            # program's timeline from a row on, :meth:`rest`)
 
     @property
     def outputs(self) -> tuple[int, ...]:
@@ -80,12 +82,13 @@ class OutputTimeline:
 
     @cached_property
     def _switches(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """Per output: its column's name, its switch times, its states (OFF first)."""
+        """Per output: its column's name, its switch times, its states (the initial first)."""
         out = []
         for n in self.outputs:
             mine = [e for e in self.events if e.output == n]
             out.append((f"do{n}", np.array([e.time for e in mine]),
-                        np.array([0] + [int(e.state) for e in mine], dtype=np.int8)))
+                        np.array([int(n in self.initial)] + [int(e.state) for e in mine],
+                                 dtype=np.int8)))
         return out
 
     def columns(self, t: np.ndarray) -> dict[str, np.ndarray]:
@@ -93,14 +96,29 @@ class OutputTimeline:
         t = np.asarray(t, dtype=float)
         if not self._switches:
             return {}
-        # an event a rounding before a row's time is on that row (k * Ts vs the exact time);
-        # the rows are sorted: each switch's first row, and the states repeated between them
-        at = t * (1 + 1e-12) + 1e-12
-        out = {}
+        at = _row_times(t)
+        out = {}        # the rows are sorted: each switch's first row, the states between
         for name, times, states in self._switches:
             first = np.searchsorted(at, times, side="left")
             out[name] = np.repeat(states, np.diff(first, prepend=0, append=len(t)))
         return out
+
+    def rest(self, t: float) -> "OutputTimeline":
+        """The timeline of the rows after a row at time ``t`` [s]: the events that row has
+        passed folded into the initial states (a long program's rows, block by block)."""
+        at = float(_row_times(np.array([t]))[0])
+        on = set(self.initial)
+        for e in self.events:
+            if e.time <= at:
+                (on.add if e.state else on.discard)(e.output)
+        return OutputTimeline(tuple(e for e in self.events if e.time > at), self.used,
+                              frozenset(on))
+
+
+def _row_times(t: np.ndarray) -> np.ndarray:
+    """The row times ``t`` [s] an event's time is compared with: an event a rounding before a
+    row's time is on that row (k * Ts vs the exact time)."""
+    return t * (1 + 1e-12) + 1e-12
 
 
 def _statement(source: str | None, span) -> str:
@@ -224,27 +242,49 @@ def _arc_length(robot, q0: np.ndarray, dq: np.ndarray, parts: int = 64) -> float
 def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
     """The output events of ``traj`` (``tcp``: the sampler's TCP arc table of its joint
     pieces). A trigger beyond its move's length or duration is a :class:`ProgramError` at
-    the trigger. All the events that need solving are solved at once (one vectorized
-    bisection for the corner midpoints, one for the distances)."""
+    the trigger (:func:`output_events`)."""
+    program = traj.program
+    sets = getattr(program, "outputs", ())
+    triggered = [(k, m) for k, m in enumerate(program.moves) if getattr(m, "triggers", ())]
+    if not sets and not triggered:
+        return OutputTimeline(())
+    events = output_events(traj, tcp, sets, triggered)
+    events.sort(key=event_order)
+    used = {st.output for st in sets} | {tr.output for _, m in triggered for tr in m.triggers}
+    return OutputTimeline(tuple(e[2] for e in events), tuple(sorted(used)))
+
+
+def event_order(event: tuple) -> tuple[float, float]:
+    """The order of :func:`output_events`' items: by time, ties in program order."""
+    return event[0], event[1]
+
+
+def output_events(traj: Trajectory, tcp, sets, triggered, first: int = 0,
+                  before: tuple[float, int] | None = None) -> list[tuple]:
+    """The events of the DOUTs between moves ``sets`` and of the triggers of the
+    ``triggered`` moves ((index, move) pairs) on ``traj``, unordered: (time [s], place in
+    program order, :class:`OutputEvent`). ``first``: the index of ``traj``'s first move (a
+    long program's window, whose moves before are dropped); ``before``: where the last
+    section that takes time before it ends (time [s], move), None if there is none. A
+    trigger beyond its move's length or duration is a :class:`ProgramError` (every one at
+    once). The events that need solving are solved at once (one vectorized bisection for
+    the corner midpoints, one for the distances)."""
     program = traj.program
     moves = program.moves
-    sets = getattr(program, "outputs", ())
-    if not sets and not any(getattr(m, "triggers", ()) for m in moves):
-        return OutputTimeline(())
+    count = len(moves) - first                           # the moves of ``traj``
     plan = _Plan(traj, tcp)
     prof = plan.profile
     timed = ~np.isnan(plan.times[:, 0]) if len(plan.move_of) else np.zeros(0, bool)
-    # each move's last section that takes time, and the moves' windows
-    # last_of[k]: the last section that takes time of the moves before move k (-1: none)
-    latest = np.full(len(moves), -1)
-    np.maximum.at(latest, plan.move_of[timed], np.flatnonzero(timed))
-    last_of = np.concatenate([[-1], np.maximum.accumulate(latest)]) if len(moves) else \
+    # last_of[k - first]: the last section that takes time of the moves before move k (-1: none)
+    latest = np.full(count, -1)
+    np.maximum.at(latest, plan.move_of[timed] - first, np.flatnonzero(timed))
+    last_of = np.concatenate([[-1], np.maximum.accumulate(latest)]) if count else \
         np.full(1, -1)
     events: list[tuple[float, float, OutputEvent]] = []   # (time, place in program order, ...)
     corners = []                                          # (event index, section, half length)
     for st in sets:
         time, where, move = 0.0, "before the first move", None
-        j = int(last_of[st.after]) if st.after <= len(moves) else -1
+        j = int(last_of[st.after - first]) if 0 <= st.after - first <= count else -1
         if st.after and not plan.move_done(st.after - 1):
             continue                    # a plan stopped before the move's end (online)
         if j >= 0:
@@ -255,6 +295,8 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
                 where = "corner midpoint"
             else:
                 time, where = float(plan.times[j, 1]), "between moves"
+        elif before is not None and st.after:
+            (time, move), where = before, "between moves"
         events.append((time, st.after - 0.5, OutputEvent(
             st.output, st.state, time, st.span.line, where, move, None,
             _statement(program.source, st.span))))
@@ -274,8 +316,8 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
     for j in np.flatnonzero(timed)[::-1]:
         first_of[int(plan.move_of[j])] = int(j)
     has_pieces = set(plan.move_of.tolist())
-    for k, m in enumerate(moves):
-        for tr in getattr(m, "triggers", ()):
+    for k, m in triggered:
+        for tr in m.triggers:
             text = _statement(program.source, tr.span)
             if k not in has_pieces:
                 problems.append(Diagnostic(in_context(m, f"{m.kind} has no path to switch "
@@ -284,7 +326,8 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
                 continue
             if k not in first_of:       # a plan stopped before the move (online): not reached
                 continue
-            start, end = float(plan.times[first_of[k], 0]), float(plan.times[last_of[k + 1], 1])
+            start = float(plan.times[first_of[k], 0])
+            end = float(plan.times[last_of[k + 1 - first], 1])
             done = plan.move_done(k)
             if tr.time is not None and not done and (tr.time < 0 or start + tr.time > end):
                 continue                # the plan stops before (online): not reached
@@ -333,7 +376,4 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
         for i, s in zip(timed_triggers, s_there.tolist()):
             events[i] = (events[i][0], events[i][1],
                          replace(events[i][2], distance=None if math.isnan(s) else s))
-    events.sort(key=lambda e: (e[0], e[1]))
-    used = {st.output for st in sets} | {tr.output for m in moves
-                                         for tr in getattr(m, "triggers", ())}
-    return OutputTimeline(tuple(e[2] for e in events), tuple(sorted(used)))
+    return events

@@ -40,14 +40,15 @@ class Compiled:
         as it is. A piece with errors raises :class:`ProgramError` (its spans numbered in the
         whole program). ``source``: the whole program's text, for its messages; ``base``: the
         directory its INCLUDE and POINTS files are found in (None: they are errors).
-        ``keep=False``: the program holds only this piece's moves (a long program compiled
-        block by block, :mod:`scaractl.blocked`); the moves before are only counted, so
-        ``DOUT`` and the checks of ``CYCLE`` and ``START`` see them."""
+        ``keep=False``: the program holds only this piece's moves and DOUTs (a long
+        program compiled block by block, :mod:`scaractl.blocked`); the moves before are only
+        counted, so ``DOUT`` and the checks of ``CYCLE`` and ``START`` see them."""
         path = self.expander.main.file.path
         expander = self.expander.fork()
         if not keep:
             done = len(self.expander.resolver.moves)
             expander.resolver.moves = _Counted(done)
+            expander.resolver.outputs = []          # (each DOUT numbered by the moves before)
         lines = text.count("\n") + 1
         try:
             with _collector_paused(promote=False):
