@@ -20,13 +20,27 @@ the row before) and written, and their pieces, sections, moves and tables are dr
 the start of the move of the last final section: a move's pieces are packed together).
 
 The notes are the whole run's: counted per code, and the first :data:`NOTES_KEPT` in the
-whole run's order kept (the rest only counted). What the blocks cannot do exactly is left to
-the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), digital outputs
-and triggers, ``WAIT DIN``, a program with no motion, and a block whose text does not
-compile (the whole text's errors are then reported, every one with its place; an error of a
-block's plan is raised as it is, :func:`~scaractl.pipeline.run_text`). A stream longer than its row
-limit is found when the plan passes the limit: no rows are made from there on, the rest is
-planned for the longest move, and the whole pipeline's refusal is raised (:class:`TooLong`).
+whole run's order kept (the rest only counted); a ``WAIT DIN`` takes its input at once and
+says so, as a whole run without ``--inputs`` does.
+
+Digital outputs (:mod:`scaractl.signals`): the stream's ``do<n>`` columns are those of the
+outputs the text names (:func:`~scaractl.lang.signals.outputs_named`, a scan of it and of
+the files it INCLUDEs: the header is written before the later blocks are compiled). A
+``DOUT`` between moves is placed when the plan of the moves before it is final, a move's
+triggers when the plan of the move after it is (a distance counts on its path), each on
+the window's plan, whose times are the whole run's; rows are made only up to the start of
+the move before the first one not final, so that no event can fall on a row made already.
+Every event is kept, for the summary (:class:`_Outputs`). What the blocks cannot do exactly
+is left to the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), an
+output that the scan cannot tell (given by an expression, in a file that cannot be read) or
+that the text names but no DOUT sets (its column is not in the whole run's stream: found at
+the end, then the whole pipeline runs it), a program with no motion, and a block whose
+text does not compile (the whole text's errors are then reported, every one with its place;
+an error of a block's plan is raised as it is, :func:`~scaractl.pipeline.run_text`). A stream
+longer than its row limit is found when the plan passes the limit: no rows are made from
+there on, the rest is planned for the longest move, and the whole pipeline's refusal is
+raised (:class:`TooLong`); a trigger beyond its move stops the rows too, and every such
+trigger is the error at the end, as the whole run reports them.
 """
 
 from __future__ import annotations
@@ -45,13 +59,15 @@ import numpy as np
 from scaractl.analysis import StreamStats
 from scaractl.errors import Diagnostic, ProgramError
 from scaractl.export import check_format, check_output, write_stream
+from scaractl.input_timing import at_once_note
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.incremental import Compiled
 from scaractl.lang.moves import Program
+from scaractl.lang.signals import outputs_named
 from scaractl.planning.plan import LAWS, Plan, exit_caps, replan_end
 from scaractl.planning.profile import Profile, derivative_coefficients, horner
-from scaractl.signals import OutputTimeline
-from scaractl.stream import (CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers,
+from scaractl.signals import OutputTimeline, event_order, output_events
+from scaractl.stream import (CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers, pack,
                              sample_count, too_long)
 from scaractl.trajectory import NOTE_CODES, Trajectory, build_growing, extend, in_context, planned
 
@@ -208,6 +224,77 @@ class _Jerk:
         return math.inf if self.jump > tol * self.scale else self.jerk
 
 
+class _Outputs:
+    """A long program's output events, placed as their moves' plan becomes final
+    (:func:`~scaractl.signals.output_events` on the window): the DOUTs between moves
+    and the moves with triggers not yet placed, every event made (the summary's), and those
+    the rows made so far have not passed (the rows' ``do<n>`` columns)."""
+
+    def __init__(self, named: frozenset) -> None:
+        self.named = tuple(sorted(named))     # the stream's do<n> columns, from the first row
+        self.used: set = set()                # the outputs the run's DOUTs set
+        self.sets: deque = deque()            # DOUTs between moves not yet placed
+        self.triggered: deque = deque()       # (index, move) of moves with triggers, ditto
+        self.events: list = []                # (time [s], place, event): every one made
+        self.waiting: list = []               # ... those no row has passed, in their order
+        self.initial: frozenset = frozenset()  # the outputs ON at the first row not yet made
+        self.before = None                    # (time [s], move): where the last section that
+                                              # takes time of those dropped ends
+        self.problems: list = []              # triggers beyond their moves (the run's error)
+
+    def add(self, program: Program, new: list, first: int) -> None:
+        """A block's DOUTs between moves and its moves ``new`` (from index ``first``)."""
+        for st in program.outputs:
+            self.named_output(st.output)
+            self.sets.append(st)
+        for k, m in enumerate(new, first):
+            if m.triggers:
+                for tr in m.triggers:
+                    self.named_output(tr.output)
+                self.triggered.append((k, m))
+
+    def named_output(self, output: int) -> None:
+        if output not in self.named:         # (the scan of the text cannot miss one)
+            raise Whole(f"output {output} is not among those the text names")
+        self.used.add(output)
+
+    def place(self, traj: Trajectory, tcp, first: int, final: float) -> None:
+        """The events of the DOUTs after the moves before ``final`` and of the triggers of
+        the moves before ``final - 1`` (a trigger's distance needs the next move's path),
+        placed on the window ``traj`` (its first move ``first``; ``final``: the first move
+        whose plan is not final, inf: all are)."""
+        sets, triggered = [], []
+        while self.sets and self.sets[0].after <= final:
+            sets.append(self.sets.popleft())
+        while self.triggered and self.triggered[0][0] <= final - 2:
+            triggered.append(self.triggered.popleft())
+        if not sets and not triggered:
+            return
+        try:
+            events = output_events(traj, tcp, sets, triggered, first, self.before)
+        except ProgramError as error:
+            self.problems += error.diagnostics
+            return
+        events.sort(key=event_order)
+        self.events += events
+        self.waiting = sorted(self.waiting + events, key=event_order)
+
+    def timeline(self) -> OutputTimeline:
+        """The events the next rows need (every output in the header)."""
+        return OutputTimeline(tuple(e[2] for e in self.waiting), self.named, self.initial)
+
+    def passed(self, timeline: OutputTimeline, t: float) -> None:
+        """The rows made up to one at time ``t`` [s] (``timeline``'s)."""
+        rest = timeline.rest(t)
+        self.initial = rest.initial
+        self.waiting = self.waiting[len(self.waiting) - len(rest.events):]
+
+    def result(self) -> OutputTimeline:
+        """Every event, in the whole run's order."""
+        self.events.sort(key=event_order)
+        return OutputTimeline(tuple(e[2] for e in self.events), tuple(sorted(self.used)))
+
+
 @dataclass
 class BlockedRun:
     """A program run block by block: its summary, its stats and its notes (the first
@@ -279,6 +366,9 @@ class _Run:
         self.progress = None         # progress(phase, lines done, lines) after each block
         self.too_long = False        # the plan passed max_rows rows: no more rows are made
         self.longest = (-1.0, None)  # the longest final section [s] and its move
+        # the outputs the text names (None: a scan cannot tell), and their events
+        self.named = outputs_named(text, base)
+        self.outputs = _Outputs(self.named) if self.named else None
 
     # -- the blocks ---------------------------------------------------------------------------
 
@@ -307,6 +397,11 @@ class _Run:
             for m in new:
                 self.kinds[m.kind] = self.kinds.get(m.kind, 0) + 1
                 self.profiles.add(m.profile)
+            if self.outputs is not None:
+                self.outputs.add(program, new, self.moves)
+            for m in new:
+                if m.wait_input is not None:   # (run_text runs --inputs whole)
+                    self.notes.add(3, at_once_note(m))
             self.moves += len(new)
             if len(self.first_moves) < MOVES_KEPT:
                 self.first_moves += new[:MOVES_KEPT - len(self.first_moves)]
@@ -323,15 +418,16 @@ class _Run:
             yield from self.final()
         if self.grown is None:
             raise Whole("no motion")
+        if self.outputs is not None and self.outputs.used != set(self.outputs.named):
+            raise Whole("an output the text names is never set (its column would stay out)")
         self.program = self.window_program(program)
         yield from self.final(last=True)
 
     def supported(self, program: Program) -> None:
         if program.feed_changes:
             raise Whole("timed feed changes (SPEED ... AT)")
-        if program.outputs or any(getattr(m, "triggers", ()) or getattr(m, "wait_input", None)
-                                  is not None for m in program.moves):
-            raise Whole("digital outputs or inputs (DOUT, triggers, WAIT DIN)")
+        if self.outputs is None and (program.outputs or any(m.triggers for m in program.moves)):
+            raise Whole("digital outputs whose numbers a scan of the text cannot tell")
         if program.files and self.flushed:
             raise Whole("an INCLUDE after notes were made final")
 
@@ -434,10 +530,18 @@ class _Run:
             end_piece = len(prof.coeffs)
             self.too_long |= self.over(prof.duration)
             rows = sample_count(prof.duration, cycle)
+            traj, tables = self.trajectory()
+            if self.outputs is not None:
+                self.outputs.place(traj, tables.tcp, self.first_move, math.inf)
         else:
             j = self.settled()
             if j is None:
                 return
+            traj, tables = self.trajectory()
+            if self.outputs is not None:
+                j = self.placed(j, traj, tables)
+                if j < 0:
+                    return
             end_piece = int(np.searchsorted(prof.section, j + 1, side="left"))
             if end_piece >= len(prof.coeffs):
                 return
@@ -445,15 +549,16 @@ class _Run:
             if not t_final < prof.duration - 2e-9 * max(cycle, prof.duration):
                 return          # (too close to the window's end: its last row is held)
             self.too_long |= self.over(t_final)
+            if self.outputs is not None:    # (a switch at t_final may be on a row a rounding
+                t_final -= 2e-9 * max(cycle, t_final)       # before it: that row waits)
             rows = max(int(math.ceil(t_final / cycle)), 0)
             while float(rows) * cycle < t_final:
                 rows += 1
             while rows > 0 and float(rows - 1) * cycle >= t_final:
                 rows -= 1
-        traj = Trajectory(self.window_program(), self.robot, g.pieces,
-                          plan, self.start_joints, cycle)
-        if rows > self.next_row and not self.too_long:
-            yield from self.sample(traj, self.next_row, rows)
+        problems = self.outputs.problems if self.outputs is not None else ()
+        if rows > self.next_row and not self.too_long and not problems:
+            yield from self.sample(traj, self.next_row, rows, tables)
             self.next_row = rows
         # the analytic jerk bound and the longest section of the final pieces
         cart = np.array([p.cartesian for p in g.pieces], dtype=bool)
@@ -472,20 +577,46 @@ class _Run:
             error = too_long(traj, prof.duration / cycle, self.max_rows, self.longest[1],
                              self.longest[0])
             raise TooLong(error.diagnostics, error.path, error.source)
+        if last and problems:           # the whole pipeline's error: every trigger beyond
+            raise ProgramError(problems, self.path, self.text)
         self.finish_notes(j, last)
         if not last:
+            if self.outputs is not None:    # (the first row not made: its section is kept)
+                at = prof.piece(np.array([float(rows) * cycle]))[0]
+                j = min(j, int(prof.section[at]))
             self.drop(j, end_piece)
+
+    def trajectory(self) -> tuple[Trajectory, object]:
+        """The window as a trajectory, and its pieces packed for the sampler (None for a
+        program without outputs: the sampler packs them)."""
+        traj = Trajectory(self.window_program(), self.robot, self.grown.pieces, self.plan,
+                          self.start_joints, self.cycle)
+        return traj, (pack(traj) if self.outputs is not None else None)
+
+    def placed(self, j: int, traj: Trajectory, tables) -> int:
+        """The output events that the plan up to section ``j`` (window index) makes final
+        placed; returns the last section whose rows can be made: the one before the move
+        before the first move not final (a trigger of that move waits for the next move's
+        path, and its events may come before the end of section ``j``)."""
+        pieces = self.grown.pieces
+        final = pieces[min(j + 1, len(pieces) - 1)].move
+        self.outputs.place(traj, tables.tcp, self.first_move, final)
+        k = j + 1
+        while k > 0 and pieces[k - 1].move >= final - 1:
+            k -= 1
+        return k - 1
 
     def over(self, t: float) -> bool:
         """Whether rows up to time ``t`` [s] pass the row limit (as :class:`Sampler`
         refuses a stream: the refusal comes at the end, with the whole plan's longest move)."""
         return self.max_rows is not None and not t / self.cycle < self.max_rows
 
-    def sample(self, traj: Trajectory, begin: int, end: int) -> Iterator[dict]:
-        """Rows ``begin`` to ``end`` of the stream, from the window's trajectory, in chunks
-        computed by the sampler's worker threads; j1 and the limit checks go on from the row
-        before."""
-        sampler = Sampler(traj, max_rows=None)
+    def sample(self, traj: Trajectory, begin: int, end: int, tables=None) -> Iterator[dict]:
+        """Rows ``begin`` to ``end`` of the stream, from the window's trajectory (``tables``:
+        its pieces packed, or None), in chunks computed by the sampler's worker threads; j1,
+        the limit checks and the outputs' states go on from the row before."""
+        outputs = self.outputs.timeline() if self.outputs is not None else OutputTimeline(())
+        sampler = Sampler(traj, max_rows=None, tables=tables, outputs=outputs)
         cycle = traj.cycle
         starts = iter(range(begin, end, CHUNK))
         pool = _workers()
@@ -506,6 +637,8 @@ class _Run:
                 self.rate = [r[-1] for r in chunk.rates]
                 self.stats.add(chunk)
                 yield chunk.columns
+            if self.outputs is not None:
+                self.outputs.passed(outputs, float(end - 1) * cycle)
         finally:
             for job in pending:
                 job.cancel()
@@ -554,6 +687,9 @@ class _Run:
             return
         prof = plan.profile
         keep = int(np.searchsorted(prof.section, D, side="left"))
+        if keep and self.outputs is not None:     # where the last section dropped ends
+            self.outputs.before = (float(prof.breaks[keep]),
+                                   g.pieces[int(prof.section[keep - 1])].move)
         self.grown = replace(g, pieces=g.pieces[D:], sections=g.sections[D:], caps=g.caps[D:],
                              last_at=g.last_at - D)
         self.plan = Plan(Profile(prof.breaks[keep:], prof.coeffs[keep:], prof.section[keep:] - D),
@@ -579,7 +715,7 @@ class _Run:
             "samples": st.samples,
             "moves": self.moves,
             "segments": self.base_piece + len(self.grown.pieces),
-            "note_counts": dict(self.notes.counts),
+            "note_counts": {code: self.notes.counts[code] for code in NOTE_CODES},
             "notes": [{"file": (n.span.source.path if n.span and n.span.source else path),
                        "line": n.span.line if n.span else None,
                        "column": n.span.column if n.span else None,
@@ -591,14 +727,15 @@ class _Run:
             "tcp_jerk_peak": st.tcp_jerk,
             "joint_jerk_peak": [float(v) for v in st.joint_jerk],
             "joint_speed_peak": [float(v) for v in st.joint_speed],
-            "output_columns": [],
-            "output_events": [],
         }
+        outputs = self.outputs.result() if self.outputs is not None else OutputTimeline(())
+        summary["output_columns"] = list(outputs.names)
+        summary["output_events"] = [e.as_json() for e in outputs.events]
         if self.notes.total > len(notes):
             summary["notes_omitted"] = self.notes.total - len(notes)
         return BlockedRun(summary, st, notes, dict(self.notes.counts), self.notes.total,
                           self.plan.duration, self.moves, self.program, dict(self.kinds),
-                          self.blocks, self.widest, tuple(self.first_moves))
+                          self.blocks, self.widest, tuple(self.first_moves), outputs)
 
 
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,

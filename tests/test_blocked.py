@@ -51,6 +51,8 @@ def close(a, b) -> bool:
         return abs(a - b) <= 1e-9 or a == b
     if isinstance(a, list) and isinstance(b, list):
         return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(close(a[k], b[k]) for k in a)
     return a == b
 
 
@@ -79,6 +81,54 @@ def moves(seed: int, count: int) -> str:
     return "\n".join(out) + "\n"
 
 
+def io_moves(seed: int, count: int) -> str:
+    """:func:`moves` with digital I/O: DOUTs between moves (after corners, stops, waits and
+    loops), triggers on lines, arcs, splines and joint moves at positive and negative
+    distances and times, and WAIT DINs (with and without TIMEOUT)."""
+    rng = np.random.default_rng(seed + 2000)
+    out = []
+    for line in moves(seed, count).splitlines():
+        word = line.split(None, 1)[0] if line.strip() else ""
+        if word in ("MOVL", "MOVJ", "MOVC", "SPLINE") and rng.random() < 0.5:
+            offset = rng.choice(["0.2 mm", "-0.3 mm", "0 mm", "0.004 s", "-0.003 s", "1 ms"])
+            line += f" DOUT({rng.integers(1, 4)}, {rng.choice(['ON', 'OFF'])}, {offset})"
+        out.append(line)
+        if word in ("MOVL", "MOVJ", "JUMP", "SPLINE", "MOVC", "WAIT", "NEXT", "ENDIF"):
+            r = rng.random()
+            if r < 0.25:
+                out.append(f"DOUT {rng.integers(1, 4)} {rng.choice(['ON', 'OFF'])}")
+            elif r < 0.32:
+                out.append(f"WAIT DIN {rng.integers(1, 3)} ON" + rng.choice(["", " TIMEOUT 2 s"]))
+    return "\n".join(out) + "\n"
+
+
+def dispensing(lines: int) -> str:
+    """A CAM dispensing program of ``lines`` lines: beads of short blended lines, the valve
+    (output 1) opened and shut between moves around each bead, output 2 switched along it
+    by distance and by time."""
+    out = ["CYCLE 2 ms", "SPEED 150", "ACCEL 2000", "ZONE 0.5", "START (310, 0, 50, 0)"]
+    i = 0
+    while len(out) < lines:
+        a = i * 0.01
+        x, y = 250 + 60 * np.cos(a), 60 * np.sin(a)
+        out += [f"MOVL ({x:.3f}, {y:.3f}, 55, 0)", "DOUT 1 ON",
+                f"MOVL ({x + 1:.3f}, {y:.3f}, 50, 0) DOUT(2, ON, 0.3 mm)",
+                f"MOVL ({x + 1:.3f}, {y + 1:.3f}, 50, 0) DOUT(2, OFF, -0.01 s)",
+                f"MOVL ({x:.3f}, {y + 1 - 0.2 * (i % 3):.3f}, 50, 0)", "DOUT 1 OFF"]
+        i += 1
+    return "\n".join(out) + "\n"
+
+
+def forbid_whole_plan(monkeypatch) -> None:
+    """From here on, a whole plan (``pipeline.run_program``) fails the test."""
+    import scaractl.pipeline
+
+    def no_whole_plan(*args, **kwargs):
+        raise AssertionError("the whole program was planned")
+
+    monkeypatch.setattr(scaractl.pipeline, "run_program", no_whole_plan)
+
+
 def test_blocks_end_between_whole_statements():
     text = "\n".join(["MOVL P", "FOR i = 1 TO 2", "MOVL P", "NEXT i", "MOVL P", "MOVL P"])
     assert list(blocks(text, 2)) == ["MOVL P\nFOR i = 1 TO 2\nMOVL P\nNEXT i", "MOVL P\nMOVL P"]
@@ -90,8 +140,8 @@ def test_shipped_programs_run_block_by_block_as_whole(name, tmp_path):
     path = PROGRAMS / name
     whole, blocked, streams = both(path.read_text(), tmp_path, str(path), lines=3)
     assert_same(whole, blocked, streams)
-    supported = not any(w in path.read_text() for w in ("DOUT", "DIN", " AT "))
-    assert isinstance(blocked, BlockedRun) == supported      # the others ran whole
+    supported = " AT " not in path.read_text()          # SPEED ... AT runs whole
+    assert isinstance(blocked, BlockedRun) == supported
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -103,6 +153,77 @@ def test_random_programs_run_block_by_block_as_whole(seed, tmp_path):
         pytest.skip("this random program leaves the workspace")
     assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
     assert_same(whole, blocked, streams)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_random_programs_with_io_run_block_by_block_as_whole(seed, tmp_path):
+    """DOUTs, triggers and WAIT DINs: the do<n> columns, the output events and the notes
+    ("input-at-once") are the whole run's, at blocks of 3 to 7 lines."""
+    text = io_moves(seed, 60)
+    whole, blocked, streams = both(text, tmp_path, lines=3 + seed % 5)
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    assert len(whole.summary()["output_events"]) > 50
+    assert "input-at-once" in {n["code"] for n in blocked.summary()["notes"]}
+    assert_same(whole, blocked, streams)
+
+
+def test_an_output_named_only_in_a_late_block_has_its_column_from_the_first_row(tmp_path):
+    body = line_program(60).splitlines()
+    text = "\n".join(body[:50] + ["DOUT 7 ON", body[50] + " DOUT(9, ON, -0.5 mm)"]
+                     + body[51:]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    assert_same(whole, blocked, streams)
+    b = streams[1]
+    assert b["do7"][0] == 0 and b["do7"][-1] == 1 and b["do9"][0] == 0 and b["do9"][-1] == 1
+    assert blocked.summary()["output_columns"] == ["do7", "do9"]
+
+
+def test_outputs_included_from_a_file_run_block_by_block_as_whole(tmp_path):
+    (tmp_path / "valve.scr").write_text("PROC shot\n  DOUT 3 ON\n  WAIT 0.01 s\n"
+                                        "  DOUT 3 OFF\nENDPROC\n")
+    body = line_program(40).splitlines()
+    text = "\n".join(['INCLUDE "valve.scr"'] + body[:30] + ["CALL shot"] + body[30:]) + "\n"
+    out = tmp_path / "out"
+    out.mkdir()
+    whole, blocked, streams = both(text, out, path=str(tmp_path / "main.scr"), lines=4)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+    assert blocked.summary()["output_columns"] == ["do3"]
+
+
+@pytest.mark.parametrize("case", ["by a name", "never set", "timed feed change"])
+def test_outputs_a_scan_of_the_text_cannot_tell_run_whole(case, tmp_path):
+    """An output given by an expression, or named by a DOUT that never runs (its column
+    would be missing from the whole run's stream): the whole pipeline runs it, with the
+    same result."""
+    body = line_program(40).splitlines()
+    extra = {"by a name": ["k = 2", "DOUT k ON"],
+             "never set": ["IF 0 == 1 THEN", "  DOUT 5 ON", "ENDIF", "DOUT 1 ON"],
+             "timed feed change": ["DOUT 1 ON", "SPEED 50 AT 0.5 s"]}[case]
+    text = "\n".join(body[:20] + extra + body[20:]) + "\n"
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult)
+    assert_same(whole, blocked, streams)
+
+
+def test_triggers_beyond_their_moves_are_the_whole_runs_error_and_leave_no_file(
+        tmp_path, monkeypatch):
+    """Every trigger beyond its move, in whichever block, is reported at once, as the whole
+    run reports them (before any row), without a whole plan."""
+    body = line_program(60).splitlines()
+    body[10] += " DOUT(1, ON, 50 mm)"
+    body[50] += " DOUT(2, ON, -3 s)"
+    text = "\n".join(body) + "\n"
+    with pytest.raises(ProgramError) as whole:
+        run_text(text, ROBOT, "prog.scr", blocked=False)
+    forbid_whole_plan(monkeypatch)
+    with pytest.raises(ProgramError) as blocked:
+        run_text(text, ROBOT, "prog.scr", output=tmp_path / "out.npz", blocked=True,
+                 block_lines=5)
+    assert str(blocked.value) == str(whole.value)
+    assert [d.span.line for d in blocked.value.diagnostics] == [11, 51]
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_profile_and_cycle_overrides_run_block_by_block_as_whole(tmp_path):
@@ -152,16 +273,10 @@ def test_a_plan_error_in_a_late_block_is_not_looked_for_by_a_whole_plan(monkeypa
     """Out of reach at line 284 of 300: the message is the whole run's, and no whole plan is
     made to find it (it would hold every move in memory); a text error in any block is
     reported with every other one of the program's text, as a whole compile finds them."""
-    import scaractl.pipeline
-
     text = line_program(300, bad=280)
     with pytest.raises(ProgramError) as whole:
         run_text(text, ROBOT, "prog.scr", blocked=False)
-
-    def no_whole_plan(*args, **kwargs):
-        raise AssertionError("the whole program was planned")
-
-    monkeypatch.setattr(scaractl.pipeline, "run_program", no_whole_plan)
+    forbid_whole_plan(monkeypatch)
     with pytest.raises(ProgramError) as blocked:
         run_text(text, ROBOT, "prog.scr", blocked=True, block_lines=20)
     assert str(blocked.value) == str(whole.value)
@@ -186,6 +301,30 @@ def test_the_window_does_not_grow_with_the_program():
     assert long.widest <= short.widest + 20 < 250
 
 
+def test_a_long_dispensing_program_runs_block_by_block_in_bounded_memory():
+    """20 000 lines (13 332 moves, 2.5 million rows, 13 332 output events) through
+    ``run_text`` in a fresh process: block by block, the window about a block's pieces (not
+    the program's), the peak RSS about 370 MB (the whole pipeline's grows with the
+    program: 4.1 GB at 100 000 lines)."""
+    import subprocess
+    import sys
+
+    script = "\n".join([
+        "import resource, sys",
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})",
+        "from test_blocked import ROBOT, dispensing",
+        "from scaractl.pipeline import run_text",
+        "run = run_text(dispensing(20_000), ROBOT, 'cam.scr')",
+        "print(type(run).__name__, run.widest, run.summary()['segments'],",
+        "      len(run.summary()['output_events']),",
+        "      resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)"])
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout.split()
+    kind, widest, segments, events, peak_mb = out[0], *map(int, out[1:])
+    assert kind == "BlockedRun" and events == 13_332
+    assert widest < segments / 5 and peak_mb < 600, (widest, segments, peak_mb)
+
+
 def test_a_stream_beyond_the_row_limit_is_refused_as_whole_and_leaves_no_file(tmp_path):
     text = line_program(200)
     with pytest.raises(ProgramError) as whole:
@@ -206,7 +345,6 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
     from typer.testing import CliRunner
 
     import scaractl.blocked
-    import scaractl.pipeline
     from scaractl.cli import app
 
     prog = tmp_path / "long.scr"
@@ -214,13 +352,9 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
     runner = CliRunner()
     whole = runner.invoke(app, ["check", str(prog)])
     assert whole.exit_code == 2 and ":284:" in whole.output
-
-    def no_whole_plan(*args, **kwargs):
-        raise AssertionError("the whole program was planned")
-
     monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
     monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 20)
-    monkeypatch.setattr(scaractl.pipeline, "run_program", no_whole_plan)
+    forbid_whole_plan(monkeypatch)
     for args in (["check", str(prog)], ["run", str(prog), "-o", str(tmp_path / "out.csv")]):
         result = runner.invoke(app, args)
         assert result.exit_code == 2 and result.output == whole.output, result.output
@@ -259,6 +393,40 @@ def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatc
         {k: v for k, v in check_whole.items() if k != "diagnostics"}
     text = " ".join(run("check", str(prog)).split())
     assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
+
+
+def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path, monkeypatch):
+    """``run --json`` and ``check --json`` of a program with DOUTs and triggers: the whole
+    run's stream (the do<n> columns too), summary and output events."""
+    import json
+
+    from typer.testing import CliRunner
+
+    import scaractl.blocked
+    from scaractl.cli import app
+
+    runner = CliRunner()
+    prog = tmp_path / "long.scr"
+    prog.write_text(dispensing(200))
+
+    def run(*args):
+        result = runner.invoke(app, [*args])
+        assert result.exit_code == 0, result.output
+        return json.loads(result.output)
+
+    whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
+    check_whole = run("check", str(prog), "--json")
+    monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 7)
+    forbid_whole_plan(monkeypatch)
+    blocked = run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json")
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "blocked.csv").read_bytes()
+    assert blocked["output_columns"] == ["do1", "do2"] and len(blocked["output_events"]) == 132
+    assert blocked.keys() == whole.keys()
+    assert all(close(whole[k], blocked[k]) for k in whole)
+    check = run("check", str(prog), "--json")
+    assert check.keys() == check_whole.keys() and all(close(check_whole[k], check[k])
+                                                       for k in check)
 
 
 def test_a_speed_change_rounded_past_its_short_section_plans(tmp_path):
