@@ -364,20 +364,11 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
 def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatch):
     import json
 
-    from typer.testing import CliRunner
-
     import scaractl.blocked
-    from scaractl.cli import app
 
-    runner = CliRunner()
     prog = tmp_path / "long.scr"
     prog.write_text(line_program(80))
-
-    def run(*args):
-        result = runner.invoke(app, [*args])
-        assert result.exit_code == 0, result.output
-        return result.output
-
+    run = command_line
     whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
     check_whole = json.loads(run("check", str(prog), "--json"))
     monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
@@ -400,19 +391,13 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
     run's stream (the do<n> columns too), summary and output events."""
     import json
 
-    from typer.testing import CliRunner
-
     import scaractl.blocked
-    from scaractl.cli import app
 
-    runner = CliRunner()
     prog = tmp_path / "long.scr"
     prog.write_text(dispensing(200))
 
     def run(*args):
-        result = runner.invoke(app, [*args])
-        assert result.exit_code == 0, result.output
-        return json.loads(result.output)
+        return json.loads(command_line(*args))
 
     whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
     check_whole = run("check", str(prog), "--json")
@@ -427,6 +412,17 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
     check = run("check", str(prog), "--json")
     assert check.keys() == check_whole.keys() and all(close(check_whole[k], check[k])
                                                        for k in check)
+
+
+def command_line(*args) -> str:
+    """What ``scaractl *args`` prints (it must succeed)."""
+    from typer.testing import CliRunner
+
+    from scaractl.cli import app
+
+    result = CliRunner().invoke(app, [*args])
+    assert result.exit_code == 0, result.output
+    return result.output
 
 
 def test_a_speed_change_rounded_past_its_short_section_plans(tmp_path):
