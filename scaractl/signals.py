@@ -24,6 +24,7 @@ event's time.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -37,7 +38,7 @@ from scaractl.trajectory import Trajectory, in_context
 BISECTIONS = 80
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class OutputEvent:
     """Output ``output`` set to ``state`` at ``time`` [s] by the statement at ``line``.
 
@@ -122,13 +123,15 @@ def _row_times(t: np.ndarray) -> np.ndarray:
 
 
 def _statement(source: str | None, span) -> str:
+    """The text of the statement at ``span`` (interned: a program's DOUTs repeat a few)."""
     if source is None or span is None or span.source is not None:
         return ""
     lines = source_lines(source)
     if not 0 < span.line <= len(lines):
         return ""
     line = lines[span.line - 1]
-    return line[span.column - 1: span.end_column - 1] if span.end_line == span.line else line
+    return sys.intern(line[span.column - 1: span.end_column - 1] if span.end_line == span.line
+                      else line)
 
 
 class _Plan:
