@@ -27,6 +27,7 @@ import math
 import sys
 from dataclasses import dataclass, replace
 from functools import cached_property
+from operator import itemgetter
 
 import numpy as np
 
@@ -257,9 +258,8 @@ def output_timeline(traj: Trajectory, tcp) -> OutputTimeline:
     return OutputTimeline(tuple(e[2] for e in events), tuple(sorted(used)))
 
 
-def event_order(event: tuple) -> tuple[float, float]:
-    """The order of :func:`output_events`' items: by time, ties in program order."""
-    return event[0], event[1]
+#: The order of :func:`output_events`' items: by time, ties in program order.
+event_order = itemgetter(0, 1)
 
 
 def output_events(traj: Trajectory, tcp, sets, triggered, first: int = 0,
