@@ -179,6 +179,23 @@ def test_an_output_named_only_in_a_late_block_has_its_column_from_the_first_row(
     assert blocked.summary()["output_columns"] == ["do7", "do9"]
 
 
+@pytest.mark.parametrize("lines", [1, 2, 3])
+def test_a_dout_after_moves_that_take_no_time_switches_as_whole(lines, tmp_path):
+    """DOUTs after WAIT 0 s and moves to where the arm is: where the move that took time
+    before them ends, also when the window's moves before them take none (the sections
+    that did were dropped)."""
+    body = line_program(40).splitlines()
+    text = body[:3]
+    for i, line in enumerate(body[3:]):
+        text.append(line)
+        if i % 4 == 1:
+            state = "ON" if i % 8 == 1 else "OFF"
+            text += ["WAIT 0 s"] * 10 + [line] * 3 + [f"DOUT {1 + i % 3} {state}"]
+    whole, blocked, streams = both("\n".join(text) + "\n", tmp_path, lines=lines)
+    assert isinstance(blocked, BlockedRun)
+    assert_same(whole, blocked, streams)
+
+
 def test_outputs_included_from_a_file_run_block_by_block_as_whole(tmp_path):
     (tmp_path / "valve.scr").write_text("PROC shot\n  DOUT 3 ON\n  WAIT 0.01 s\n"
                                         "  DOUT 3 OFF\nENDPROC\n")
