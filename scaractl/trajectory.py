@@ -511,8 +511,7 @@ class _Builder:
                 group = [k for k in todo if pieces[k].cartesian == cartesian]
                 if not group:
                     continue
-                ends = np.array([self.corner_ends(pieces[k], pieces[k + 1], zones[k][0])
-                                 for k in group])           # (corners, 7, D)
+                ends = self.corner_ends_of(pieces, group, zones)          # (corners, 7, D)
                 limits = np.array([(moves[pieces[k].move].accel, moves[pieces[k].move].jerk)
                                    if cartesian else (1.0, 1.0) for k in group])
                 coeffs, ok = corner_paths(*ends.transpose(1, 0, 2), [zones[k][0] for k in group],
@@ -530,6 +529,30 @@ class _Builder:
                 if zone[0] >= NEGLIGIBLE_ZONE * zone[2]:
                     todo.append(k)
         return curves
+
+    def corner_ends_of(self, pieces: list[PathPiece], group: list[int], zones: dict) -> np.ndarray:
+        """:meth:`corner_ends` of the corners ``group`` (corners after pieces ``k``, zones
+        ``zones[k][0]``): (corners, 7, D). Between two lines, all at once (the same
+        arithmetic as :func:`_state`'s, on arrays)."""
+        straight = [n for n, k in enumerate(group) if isinstance(pieces[k].curve, Line)
+                    and isinstance(pieces[k + 1].curve, Line)]
+        if len(straight) < len(group):
+            ends = np.array([self.corner_ends(pieces[k], pieces[k + 1], zones[k][0])
+                             for k in group])
+        else:
+            ends = np.empty((len(group), 7, len(pieces[group[0]].curve.start)))
+        if straight:
+            a = [pieces[group[n]].curve for n in straight]
+            b = [pieces[group[n] + 1].curve for n in straight]
+            d = np.array([zones[group[n]][0] for n in straight])[:, None]
+            length = np.array([c.length for c in a])[:, None]
+            start_a, dir_a = np.array([c.start for c in a]), np.array([c.direction for c in a])
+            start_b, dir_b = np.array([c.start for c in b]), np.array([c.direction for c in b])
+            zero = np.zeros_like(start_a)
+            ends[straight] = np.stack([start_a + (length - d) * dir_a, dir_a, zero,
+                                       start_b + d * dir_b, dir_b, zero,
+                                       start_a + length * dir_a], axis=1)
+        return ends
 
     @staticmethod
     def corner_ends(a: PathPiece, b: PathPiece, d: float) -> list[np.ndarray]:

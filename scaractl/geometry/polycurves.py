@@ -54,23 +54,24 @@ class PolyCurves:
         self.valid = np.ones(n, bool)
         self.length = np.zeros(n)
         self.arc_error = np.zeros(n)
-        parts: list = [None] * n           # per curve: (u nodes, s nodes, du/ds at nodes)
+        sizes = np.zeros(n, np.int64)      # intervals of each curve's table
+        levels = []                        # per level: (curves, u nodes, s and du/ds at nodes)
         todo, sub = np.arange(n), FIRST_SUB
         while todo.size:
             u, s, slope, error, valid = self._level(todo, sub)
             done = (error <= ARC_TOL) | ~valid | (sub >= MAX_SUB)
-            for row in np.flatnonzero(done):
-                k = int(todo[row])
-                parts[k] = u, s[row], slope[row]
-                self.valid[k], self.arc_error[k] = bool(valid[row]), float(error[row])
-                self.length[k] = float(s[row, -1]) if valid[row] else 0.0
+            ks = todo[done]
+            sizes[ks] = sub
+            self.valid[ks], self.arc_error[ks] = valid[done], error[done]
+            self.length[ks] = np.where(valid[done], s[done, -1], 0.0)
+            levels.append((ks, u, s[done], slope[done]))
             todo, sub = todo[~done], sub * 2
-        sizes = np.array([len(p[0]) - 1 for p in parts], dtype=np.int64) if n else np.zeros(0, np.int64)
         self._base = np.concatenate([[0], np.cumsum(sizes + 1)[:-1]]).astype(np.int64)
         self._last = self._base + sizes - 1          # each curve's last interval
-        self._u = np.concatenate([p[0] for p in parts]) if n else np.zeros(0)
-        self._s = np.concatenate([p[1] for p in parts]) if n else np.zeros(0)
-        slope = np.concatenate([p[2] for p in parts]) if n else np.zeros(0)
+        self._u, self._s, slope = (np.zeros(int(np.sum(sizes + 1))) for _ in range(3))
+        for ks, u, s, du in levels:                  # each curve's table, in curve order
+            at = self._base[ks][:, None] + np.arange(len(u))
+            self._u[at], self._s[at], slope[at] = u, s, du
         # the joined table for the search: each curve's s shifted past the one before
         self._offset = np.concatenate([[0.0], np.cumsum(self.length + 1.0)[:-1]]) if n else np.zeros(0)
         self._key = self._s + np.repeat(self._offset, sizes + 1)
@@ -126,7 +127,7 @@ class PolyCurves:
         ``arc_error``: how far along the curve it is at most)."""
         n, dim = len(self), self.coeffs.shape[2]
         count = np.full(n, FIRST_SUB)
-        parts: list = [np.zeros((6 * dim, 1))] * n           # a curve that stops: never used
+        levels = []                          # per level: (curves, their intervals)
         todo = np.flatnonzero(self.valid)
         while todo.size:
             m = int(count[todo[0]])                           # one level: all the same
@@ -149,15 +150,15 @@ class PolyCurves:
             tol = POINT_TOL * np.minimum(1.0, self.length[todo])     # short curves: relative
             done = (np.sqrt(np.max(np.sum(miss * miss, axis=0), axis=1)) <= tol) | (m >= MAX_SUB)
             along = np.max(np.abs(np.sum(miss * tangent, axis=0)), axis=1)
-            for row in np.flatnonzero(done).tolist():
-                k = int(todo[row])
-                parts[k] = seg[:, :, row].reshape(6 * dim, m)
-                self.arc_error[k] = float(along[row])
+            self.arc_error[todo[done]] = along[done]
+            levels.append((todo[done], m, seg[:, :, done].reshape(6 * dim, -1)))
             count[todo[~done]] *= 2
             todo = todo[~done]
-        sizes = np.array([p.shape[1] for p in parts], dtype=np.int64)
-        self._seg = np.concatenate(parts, axis=1) if n else np.zeros((6 * dim, 0))
+        sizes = np.where(self.valid, count, 1)           # a curve that stops: one, never used
         self._seg_base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self._seg = np.zeros((6 * dim, int(np.sum(sizes))))
+        for ks, m, seg in levels:                        # each curve's intervals, in curve order
+            self._seg[:, (self._seg_base[ks][:, None] + np.arange(m)).ravel()] = seg
         self._seg_last = sizes - 1
         with np.errstate(divide="ignore"):
             self._per_mm = np.where(self.length > 0, sizes / np.maximum(self.length, 1e-300), 0.0)
