@@ -25,6 +25,9 @@ import numpy as np
 _SCALES = np.geomspace(0.6, 3.0, 7)
 #: Points per candidate at which curvature, its rate and the distance to the corner are checked.
 _POINTS = 49
+#: Corners ranked in one pass, so that their temporaries (candidates x points each) stay in
+#: the cache (each corner is ranked on its own: the split changes nothing).
+CORNERS_AT_ONCE = 256
 #: The quintic Hermite basis: row i holds the ascending coefficients of the i-th basis
 #: function (p0, p0', p0'', p1, p1', p1'').
 HERMITE_BASIS = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3],
@@ -78,6 +81,12 @@ def corner_paths(p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel, jerk):
     rank each corner's candidates by the speed they allow. Returns the coefficients
     (N, 6, D), ascending in u, and a mask of the corners that have one (a candidate stays
     within the zone)."""
+    if len(p_a) > CORNERS_AT_ONCE:
+        given = [np.asarray(x, float) for x in (p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel,
+                                                 jerk)]
+        parts = [corner_paths(*(x[i:i + CORNERS_AT_ONCE] for x in given))
+                 for i in range(0, len(p_a), CORNERS_AT_ONCE)]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
     p_a, t_a, k_a, p_b, t_b, k_b, corner = (np.asarray(x, float) for x in
                                             (p_a, t_a, k_a, p_b, t_b, k_b, corner))
     d, accel, jerk = (np.asarray(x, float)[:, None] for x in (d, accel, jerk))

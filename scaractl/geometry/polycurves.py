@@ -37,6 +37,9 @@ FIRST_SUB, MAX_SUB = 32, 4096
 #: How close the evaluation by arc length stays to the curve [mm | path units].
 POINT_TOL = 1e-9
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+#: Points evaluated in one pass, so that their temporaries stay in the cache (the results
+#: are the same however they are split: each point is computed on its own).
+POINTS_AT_ONCE = 1 << 13
 
 
 class PolyCurves:
@@ -167,6 +170,11 @@ class PolyCurves:
         """Points, unit tangents and curvature vectors (D, M) of the curves themselves at arc
         lengths ``s``: u from the table's inverse (within ARC_TOL of s), then ``steps``
         Newton steps on the exact arc length."""
+        if len(index) > POINTS_AT_ONCE:
+            cut = range(0, len(index), POINTS_AT_ONCE)
+            parts = [self._exact(index[i:i + POINTS_AT_ONCE], s[i:i + POINTS_AT_ONCE], steps)
+                     for i in cut]
+            return tuple(np.concatenate(x, axis=1) for x in zip(*parts))
         c = self._gather(index)
         p, d1, d2 = _horner(c, self._solve(c, index, s, steps), 2)
         n2 = np.sum(d1 * d1, axis=0)
