@@ -375,7 +375,9 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
                       np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
                       accel[shared], decel[shared], jerk[shared])
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
-        a_k, d_k, j_k = sub.tangential(tries[:, sub.own])         # each (shares, pieces)
+        # the first share is the cap itself, whose budgets are those above
+        lower = sub.tangential(tries[1:, sub.own])
+        a_k, d_k, j_k = (np.vstack([x[shared], y]) for x, y in zip((a_t, d_t, j_t), lower))
         length = s[starts[shared] + counts[shared] - 1]
         speed = np.minimum(tries, np.sqrt(2.0 * length * a_k * d_k / (a_k + d_k)))
         with np.errstate(divide="ignore", invalid="ignore"):
