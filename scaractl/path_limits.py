@@ -43,6 +43,10 @@ TURN = 0.05
 GROUPS = ("TCP", *JOINTS)
 #: Points of the pieces whose rates and limits are computed at once (memory: some 400 B each).
 BATCH_POINTS = 1 << 17
+#: Points whose limits are computed in one pass: a batch is cut into runs of whole pieces of
+#: about this many, whose temporaries (shares x groups x points) stay small enough for the
+#: allocator to reuse (each piece is computed on its own, so the cut changes nothing).
+POINTS_AT_ONCE = 1 << 14
 #: The caps a piece is tried at, as shares of the highest its path allows.
 SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
 
@@ -118,6 +122,23 @@ class RatesBatch:
         return [PathRates(s[i:i + 2], r1[:, i:i + 2], r2[:, i:i + 2], r3[:, i:i + 2],
                           q1[:, i:i + 2], q2[:, i:i + 2], q3[:, i:i + 2])
                 for i in range(0, len(pick), 2)]
+
+    def part(self, first: int, stop: int) -> "RatesBatch":
+        """The rates of pieces ``first`` to ``stop`` - 1 alone."""
+        a = self.all
+        lo = self.starts[first]
+        hi = self.starts[stop] if stop < len(self.starts) else len(a.s)
+        rates = (x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3))
+        return RatesBatch(PathRates(*rates), self.starts[first:stop] - lo)
+
+    def runs(self, most: int = POINTS_AT_ONCE) -> list[tuple[int, int]]:
+        """Consecutive runs of whole pieces, ``(first, stop)``, of about ``most`` points."""
+        cuts, first = [0], 0
+        for k, start in enumerate(self.starts.tolist()):
+            if start - first >= most:
+                cuts.append(k)
+                first = start
+        return list(zip(cuts, cuts[1:] + [len(self.starts)]))
 
     def singular(self) -> tuple[int, float] | None:
         """The first piece with a singular point (:meth:`PathRates.singular`) and where
@@ -344,7 +365,19 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     chosen among :data:`SHARES` of the highest one for the shortest time the piece would take
     from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
     highest speed its length allows. ``search`` False (a corner path, always passed through
-    at the speed of its neighbours): the highest cap."""
+    at the speed of its neighbours): the highest cap. (In runs of about
+    :data:`POINTS_AT_ONCE` points.)"""
+    runs = batch.runs()
+    if len(runs) > 1:
+        given = [list(x) for x in (accel, decel, jerk, top, search)]
+        return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),
+                                                                *(x[i:j] for x in given))]
+    return _pieces_limits(robot, batch, accel, decel, jerk, top, search)
+
+
+def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
+                   search) -> list[PieceLimits]:
+    """:func:`pieces_limits` of one run of pieces."""
     starts = batch.starts
     if not len(starts):
         return []
@@ -420,11 +453,11 @@ class _Budget:
         tcp_dec = low(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)))
         joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
                              np.inf).min(axis=-2))
-        couple = low(np.where(m2 * v > 0, F_COUPLE * self.j_lim / (3.0 * m2 * v),
-                              np.inf).min(axis=-2))
+        coupling = 3.0 * m2 * v                 # the jerk per unit of tangential acceleration
+        couple = low(np.where(m2 * v > 0, F_COUPLE * self.j_lim / coupling, np.inf).min(axis=-2))
         a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, self.accel))
         d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, self.decel))
-        left = self.j_lim - m3 * v ** 3 - 3.0 * m2 * v * np.maximum(a_t, d_t)[..., None, own]
+        left = self.j_lim - m3 * v ** 3 - coupling * np.maximum(a_t, d_t)[..., None, own]
         j_t = np.minimum(low(np.where(m1 > 0, left / m1, np.inf).min(axis=-2)), self.jerk)
         return a_t, d_t, j_t
 
