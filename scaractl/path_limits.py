@@ -420,10 +420,11 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
     kinds = ("speed", "acceleration", "jerk")
-    return [PieceLimits(float(cap[k]), float(a_t[k]), float(d_t[k]), float(j_t[k]),
-                        f"{GROUPS[which[k] % 5]} {kinds[which[k] // 5]}" if math.isfinite(v[k])
-                        else "", float(s[first[k]]))
-            for k in range(len(starts))]
+    reasons = [f"{group} {kind}" for kind in kinds for group in GROUPS]   # as ``which`` counts
+    return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at)
+            for c, a, d, j, w, highest, at in zip(cap.tolist(), a_t.tolist(), d_t.tolist(),
+                                                   j_t.tolist(), which.tolist(), v.tolist(),
+                                                   s[first].tolist())]
 
 
 class _Budget:
