@@ -936,9 +936,9 @@ def _angle(u, v) -> float:
     """The angle between two vectors of any dimension [rad]: 2 atan2(|a - b|, |a + b|) of the
     unit vectors a, b (Kahan's form, exact near 0 and near pi)."""
     u, v = u.tolist(), v.tolist()
-    nu, nv = math.sqrt(sum(x * x for x in u)), math.sqrt(sum(x * x for x in v))
+    nu, nv = math.sqrt(sum([x * x for x in u])), math.sqrt(sum([x * x for x in v]))
     a, b = [x / nu for x in u], [x / nv for x in v]
-    return 2.0 * math.atan2(math.dist(a, b), math.hypot(*(x + y for x, y in zip(a, b))))
+    return 2.0 * math.atan2(math.dist(a, b), math.hypot(*[x + y for x, y in zip(a, b)]))
 
 
 @dataclass(frozen=True, eq=False)
