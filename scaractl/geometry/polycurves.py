@@ -53,6 +53,7 @@ class PolyCurves:
         c = np.asarray(coeffs, dtype=float)
         self.coeffs = c
         self._c = np.ascontiguousarray(c.transpose(1, 2, 0))        # (degree + 1, D, N)
+        self._end_d1 = (np.arange(c.shape[1])[None, :, None] * c).sum(axis=1)   # P'(1): (N, D)
         n = len(c)
         self.valid = np.ones(n, bool)
         self.length = np.zeros(n)
@@ -321,8 +322,7 @@ class PolyCurve:
     @property
     def end_direction(self) -> np.ndarray:
         """The unit tangent at the end, P'(1) / |P'(1)|."""
-        c = self.batch.coeffs[self.k]
-        d = (np.arange(len(c))[:, None] * c).sum(axis=0)
+        d = self.batch._end_d1[self.k]
         return d / np.linalg.norm(d)
 
     def _at(self, s) -> tuple[np.ndarray, np.ndarray]:
