@@ -155,14 +155,19 @@ class PolyCurves:
             done = (np.sqrt(np.max(np.sum(miss * miss, axis=0), axis=1)) <= tol) | (m >= MAX_SUB)
             along = np.max(np.abs(np.sum(miss * tangent, axis=0)), axis=1)
             self.arc_error[todo[done]] = along[done]
-            levels.append((todo[done], m, seg[:, :, done].reshape(6 * dim, -1)))
+            rows = np.flatnonzero(done)
+            kept = seg if rows.size == todo.size else np.take(seg, rows, axis=2)
+            levels.append((todo[rows], m, kept.reshape(6 * dim, -1)))
             count[todo[~done]] *= 2
             todo = todo[~done]
         sizes = np.where(self.valid, count, 1)           # a curve that stops: one, never used
         self._seg_base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        self._seg = np.zeros((6 * dim, int(np.sum(sizes))))
-        for ks, m, seg in levels:                        # each curve's intervals, in curve order
-            self._seg[:, (self._seg_base[ks][:, None] + np.arange(m)).ravel()] = seg
+        if len(levels) == 1 and levels[0][0].size == n:  # all on one level: in curve order
+            self._seg = levels[0][2]
+        else:
+            self._seg = np.zeros((6 * dim, int(np.sum(sizes))))
+            for ks, m, seg in levels:                    # each curve's intervals, in curve order
+                self._seg[:, (self._seg_base[ks][:, None] + np.arange(m)).ravel()] = seg
         self._seg_last = sizes - 1
         with np.errstate(divide="ignore"):
             self._per_mm = np.where(self.length > 0, sizes / np.maximum(self.length, 1e-300), 0.0)
