@@ -131,7 +131,7 @@ class RatesBatch:
         rates = (x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3))
         return RatesBatch(PathRates(*rates), self.starts[first:stop] - lo)
 
-    def runs(self, most: int = POINTS_AT_ONCE) -> list[tuple[int, int]]:
+    def runs(self, most: int) -> list[tuple[int, int]]:
         """Consecutive runs of whole pieces, ``(first, stop)``, of about ``most`` points."""
         cuts, first = [0], 0
         for k, start in enumerate(self.starts.tolist()):
@@ -367,7 +367,7 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     highest speed its length allows. ``search`` False (a corner path, always passed through
     at the speed of its neighbours): the highest cap. (In runs of about
     :data:`POINTS_AT_ONCE` points.)"""
-    runs = batch.runs()
+    runs = batch.runs(POINTS_AT_ONCE)
     if len(runs) > 1:
         given = [list(x) for x in (accel, decel, jerk, top, search)]
         return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),

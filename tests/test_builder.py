@@ -73,3 +73,22 @@ def test_random_programs_are_placed_as_one_move_at_a_time(sweep_count):
     ways = [_compare(random_program(rng)[0]) for _ in range(count)]
     assert ways.count("batched") >= 0.6 * count, ways.count("batched")
     assert "fallback" in ways             # some programs have a move out of reach
+
+
+def test_limits_in_runs_of_points_are_those_of_one_pass(monkeypatch):
+    """pieces_limits over runs of POINTS_AT_ONCE points (whole pieces each) gives every
+    piece's caps and limits bit for bit as one pass over the batch does."""
+    from scaractl import bench, path_limits
+    robot = default_robot()
+    builder = _Builder(compile_program(bench.program_text("raster", 200), path="r.scr"), robot)
+    raw = builder.place(builder.start_joints(), deferred=[])
+    pieces = [p for p in builder.blend(raw) if p.cartesian]
+    batch = path_limits.pieces_rates(robot, pieces)
+    given = ([2000.0] * len(pieces), [1500.0] * len(pieces), [1e5] * len(pieces),
+             [200.0] * len(pieces), [not p.corner for p in pieces])
+    monkeypatch.setattr(path_limits, "POINTS_AT_ONCE", 500)
+    assert len(batch.runs(500)) > 10
+    runs = path_limits.pieces_limits(robot, batch, *given)
+    monkeypatch.setattr(path_limits, "POINTS_AT_ONCE", 10 ** 9)
+    whole = path_limits.pieces_limits(robot, batch, *given)
+    assert [repr(x) for x in runs] == [repr(x) for x in whole]

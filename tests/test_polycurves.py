@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from scaractl.geometry import PolyCurves, corner_paths
+from scaractl.geometry import PolyCurves, blend, corner_paths, polycurves
 from scaractl.geometry.polycurves import POINT_TOL
 from scaractl.geometry.spline import ARC_TOL
 
@@ -70,3 +70,19 @@ def test_a_curve_that_stops_is_marked_and_an_empty_batch_is_empty():
     assert list(batch.valid) == [True, False]
     assert abs(batch.length[0] - 1.0) < 1e-12
     assert len(PolyCurves(np.zeros((0, 6, 3)))) == 0
+
+
+def test_corners_and_tables_made_in_runs_are_those_of_one_pass(monkeypatch):
+    """corner_paths in runs of CORNERS_AT_ONCE corners and the tables' exact points in runs
+    of POINTS_AT_ONCE: bit for bit what one pass over all of them gives (a curve that stops
+    among them)."""
+    coeffs = corners(700, seed=9)
+    c = np.concatenate([coeffs, np.zeros((1, 6, 3))])
+    c[-1, 2] = [1.0, 0.0, 0.0]
+    batch = PolyCurves(c)
+    monkeypatch.setattr(blend, "CORNERS_AT_ONCE", 10 ** 9)
+    monkeypatch.setattr(polycurves, "POINTS_AT_ONCE", 10 ** 9)
+    assert np.array_equal(corners(700, seed=9), coeffs)
+    whole = PolyCurves(c)
+    for name in ("valid", "length", "arc_error", "_u", "_s", "_inv", "_seg", "_per_mm"):
+        assert np.array_equal(getattr(batch, name), getattr(whole, name)), name
