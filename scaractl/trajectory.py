@@ -534,13 +534,13 @@ class _Builder:
         """:meth:`corner_ends` of the corners ``group`` (corners after pieces ``k``, zones
         ``zones[k][0]``): (corners, 7, D). Between two lines, all at once (the same
         arithmetic as :func:`_state`'s, on arrays)."""
-        straight = [n for n, k in enumerate(group) if isinstance(pieces[k].curve, Line)
-                    and isinstance(pieces[k + 1].curve, Line)]
-        if len(straight) < len(group):
-            ends = np.array([self.corner_ends(pieces[k], pieces[k + 1], zones[k][0])
-                             for k in group])
-        else:
-            ends = np.empty((len(group), 7, len(pieces[group[0]].curve.start)))
+        ends = np.empty((len(group), 7, 3 if pieces[group[0]].cartesian else 4))
+        straight = []
+        for n, k in enumerate(group):
+            if isinstance(pieces[k].curve, Line) and isinstance(pieces[k + 1].curve, Line):
+                straight.append(n)
+            else:                       # arcs, splines, corner paths: one at a time
+                ends[n] = self.corner_ends(pieces[k], pieces[k + 1], zones[k][0])
         if straight:
             a = [pieces[group[n]].curve for n in straight]
             b = [pieces[group[n] + 1].curve for n in straight]

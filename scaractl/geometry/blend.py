@@ -25,8 +25,9 @@ import numpy as np
 _SCALES = np.geomspace(0.6, 3.0, 7)
 #: Points per candidate at which curvature, its rate and the distance to the corner are checked.
 _POINTS = 49
-#: Corners ranked in one pass, so that their temporaries (candidates x points each) stay in
-#: the cache (each corner is ranked on its own: the split changes nothing).
+#: Corners ranked in one pass: their temporaries (candidates x points each) stay a few MB,
+#: which the allocator reuses (all of a long program's at once, tens of MB, were mapped
+#: afresh by every operation). Each corner is ranked on its own: the split changes nothing.
 CORNERS_AT_ONCE = 256
 #: The quintic Hermite basis: row i holds the ascending coefficients of the i-th basis
 #: function (p0, p0', p0'', p1, p1', p1'').

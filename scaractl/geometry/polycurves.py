@@ -37,8 +37,9 @@ FIRST_SUB, MAX_SUB = 32, 4096
 #: How close the evaluation by arc length stays to the curve [mm | path units].
 POINT_TOL = 1e-9
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
-#: Points evaluated in one pass, so that their temporaries stay in the cache (the results
-#: are the same however they are split: each point is computed on its own).
+#: Points evaluated in one pass (:meth:`PolyCurves._exact`), so that their temporaries stay a
+#: few MB, which the allocator reuses (each point is computed on its own: the split changes
+#: nothing).
 POINTS_AT_ONCE = 1 << 13
 
 
