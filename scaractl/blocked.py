@@ -4,12 +4,13 @@ program's length (``docs/performance.md``, "Long programs").
 
 The program's text is cut at top-level statement boundaries (never inside FOR ... NEXT,
 WHILE ... WEND, IF ... ENDIF, PROC ... ENDPROC) into blocks of about :data:`BLOCK_LINES`
-lines. Each block is compiled with the language state the blocks before it left, keeping
-only its own moves (:meth:`~scaractl.lang.incremental.Compiled.then`, ``keep=False``); its
-moves extend the pieces (:func:`~scaractl.trajectory.extend`: the last move's piece is made
-again with its corner to the next) and the speed plan is made again from the end backwards
-until the exit speeds stop changing (:func:`~scaractl.planning.plan.replan_end`), exactly as
-the whole program's plan.
+lines (a block's moves join the look-ahead window :data:`MOVES_AT_ONCE` at a time: a loop's
+many moves too). Each block is compiled with the language state the blocks before it left,
+keeping only its own moves (:meth:`~scaractl.lang.incremental.Compiled.then`,
+``keep=False``); its moves extend the pieces (:func:`~scaractl.trajectory.extend`: the last
+move's piece is made again with its corner to the next) and the speed plan is made again
+from the end backwards until the exit speeds stop changing
+(:func:`~scaractl.planning.plan.replan_end`), exactly as the whole program's plan.
 
 What is final: the backward pass is run from the first piece of the last move (which the next
 block may make again) twice, once as if the motion stopped there and once as if it could go
@@ -73,12 +74,17 @@ from scaractl.trajectory import NOTE_CODES, Trajectory, build_growing, extend, i
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
 BLOCK_LINES = 2000
-#: Programs of at least this many lines run block by block (``scaractl run`` and ``check``).
+#: Programs of at least this many lines run block by block (``scaractl run`` and ``check``),
+#: and so do shorter ones whose loops make at least this many moves.
 THRESHOLD_LINES = 20_000
+THRESHOLD_MOVES = 20_000
 #: Notes kept in full (the first of the whole run's order); the rest are counted.
 NOTES_KEPT = 1000
 #: Moves kept for ``check``'s table (the first ones).
 MOVES_KEPT = 1000
+#: Moves added to the window at a time: a block's moves in steps of this many, so that a loop
+#: that makes many moves (a FOR is one statement: one block) plans with a bounded window.
+MOVES_AT_ONCE = 2000
 
 _OPEN = frozenset(("FOR", "WHILE", "IF", "PROC"))
 _CLOSE = frozenset(("NEXT", "WEND", "ENDIF", "ENDPROC"))
@@ -90,6 +96,12 @@ def is_long(text: str) -> bool:
     """Whether ``text`` is a long program, run block by block: :data:`THRESHOLD_LINES`
     lines or more (read at call time)."""
     return text.count("\n") + 1 >= THRESHOLD_LINES
+
+
+def has_many_moves(program: Program) -> bool:
+    """Whether a program of fewer lines makes as many moves as a long one (its loops):
+    :data:`THRESHOLD_MOVES` or more (read at call time), run block by block too."""
+    return len(program.moves) >= THRESHOLD_MOVES
 
 
 class Whole(Exception):
@@ -405,17 +417,16 @@ class _Run:
             self.moves += len(new)
             if len(self.first_moves) < MOVES_KEPT:
                 self.first_moves += new[:MOVES_KEPT - len(self.first_moves)]
-            if self.grown is None:
-                if not new:
-                    continue
-                self.first(program, new, cycle)
-            else:
-                if program.start != self.start_pose or cycle != self.cycle:
-                    raise Whole("the start or the cycle changed after the first motion")
-                if not new:
-                    continue
-                self.extend(program, new)
-            yield from self.final()
+            if self.grown is not None and (program.start != self.start_pose
+                                           or cycle != self.cycle):
+                raise Whole("the start or the cycle changed after the first motion")
+            for at in range(0, len(new), MOVES_AT_ONCE):    # (a loop's moves, a step at a
+                step = new[at:at + MOVES_AT_ONCE]           # time: the window stays bounded)
+                if self.grown is None:
+                    self.first(program, step, cycle)
+                else:
+                    self.extend(program, step)
+                yield from self.final()
         if self.grown is None:
             raise Whole("no motion")
         if self.outputs is not None and self.outputs.used != set(self.outputs.named):

@@ -242,23 +242,16 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
 
 def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None,
               compiling: bool = True):
-    """A program read, and if it is long (:data:`~scaractl.blocked.THRESHOLD_LINES` lines or
-    more, no ``--inputs``) run block by block: (program, its run); else, or where the blocks
-    cannot run it exactly (:class:`~scaractl.blocked.Whole`), the program compiled whole and
-    None (the caller runs it whole); a program error as :func:`~scaractl.pipeline.run_long`
-    raises it. ``progress``: a
+    """A program read, and if it is long (:func:`~scaractl.pipeline.long_run`) run block by
+    block: (program, its run); else the program compiled whole and None (the caller runs it
+    whole); a program error as :func:`~scaractl.pipeline.run_long` raises it. ``progress``: a
     :class:`~scaractl.render.PhaseProgress` for the blocks and, with ``compiling``, for the
     whole compile."""
-    from scaractl.blocked import is_long
-    from scaractl.lang import compile_program
-    from scaractl.pipeline import run_long
+    from scaractl.pipeline import long_run
 
     text, name, base = read_source(program)
-    if timing is None and is_long(text):
-        result = run_long(text, arm, name, base, *options, output, max_rows, progress=progress)
-        if result is not None:
-            return result.program, result
-    return compile_program(text, arm, name, base, progress if compiling else None), None
+    return long_run(text, arm, name, base, *options, output, max_rows, timing, progress,
+                    progress if compiling else None)
 
 
 def _inputs(path: Path | None, arm):

@@ -132,31 +132,55 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     """The program ``text`` (named ``path``, its INCLUDE and POINTS files relative to
     ``base``) compiled, planned, sampled and written to ``output`` if given.
 
-    A long program (at least :data:`~scaractl.blocked.THRESHOLD_LINES` lines, or with
-    ``blocked=True``) runs block by block (:func:`~scaractl.blocked.run_blocked`, a
-    :class:`~scaractl.blocked.BlockedRun`), with bounded memory; what it cannot do exactly
-    (``--inputs``, and the rest :class:`~scaractl.blocked.Whole` lists) runs the whole
-    pipeline (a :class:`RunResult`), for the same result and messages. A program error in a
-    block: the whole text is compiled for its errors (all of them, as a whole run reports
-    them); if it has none, the program runs whole (a block that calls a later block's
-    PROC), or, for an error of a block's plan, that error is raised (reach, joint limits:
-    those of the first block that has any).
-    ``block_lines``: the blocks' length (tests force small blocks on small programs)."""
-    from scaractl.blocked import is_long
+    A long program (:func:`long_run`; ``blocked=True``: any program) runs block by block
+    (a :class:`~scaractl.blocked.BlockedRun`), with bounded memory; the others, and what the
+    blocks cannot do exactly, run the whole pipeline (a :class:`RunResult`), for the same
+    result and messages. ``blocked=False``: the whole pipeline always. ``block_lines``: the
+    blocks' length (tests force small blocks on small programs)."""
     from scaractl.lang import compile_program
     from scaractl.lang.files import is_file_path
 
     if base is None and is_file_path(path):
         base = Path(path).parent
-    if blocked is None:
-        blocked = is_long(text)
-    if blocked and inputs is None:
-        result = run_long(text, robot, path, Path(base) if base is not None else None,
-                          profile, cycle, output, max_rows, block_lines)
+    base = Path(base) if base is not None else None
+    if blocked is False:
+        program = compile_program(text, robot, path, base)
+    else:
+        program, result = long_run(text, robot, path, base, profile, cycle, output, max_rows,
+                                   inputs, always=bool(blocked), block_lines=block_lines)
         if result is not None:
             return result
-    program = compile_program(text, robot, path, base)
     return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)
+
+
+def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
+             profile: str | None, cycle: float | None, output: str | Path | None,
+             max_rows: float | None, inputs: Inputs | None = None, progress=None,
+             compile_progress=None, always: bool = False, block_lines: int | None = None):
+    """A long program run block by block: ``(its program, its run)``; otherwise the program
+    compiled whole and None (the caller runs it whole). Long: at least
+    :data:`~scaractl.blocked.THRESHOLD_LINES` lines, or, compiled, at least
+    :data:`~scaractl.blocked.THRESHOLD_MOVES` moves (its loops': the whole compile is then
+    dropped, and the blocks compile the text again); ``always``: any program. Never with
+    ``inputs`` (``--inputs``), nor where the blocks cannot run it exactly
+    (:class:`~scaractl.blocked.Whole`). ``progress``: a
+    :class:`~scaractl.render.PhaseProgress` for the blocks, ``compile_progress`` for the whole
+    compile."""
+    from scaractl.blocked import has_many_moves, is_long
+    from scaractl.lang import compile_program
+
+    if inputs is not None:
+        return compile_program(text, robot, path, base, compile_progress), None
+    if not (always or is_long(text)):
+        program = compile_program(text, robot, path, base, compile_progress)
+        if not has_many_moves(program):
+            return program, None
+        del program                         # (its moves would stay beside the blocks')
+    result = run_long(text, robot, path, base, profile, cycle, output, max_rows, block_lines,
+                      progress)
+    if result is not None:
+        return result.program, result
+    return compile_program(text, robot, path, base, compile_progress), None
 
 
 def run_long(text: str, robot: Robot, path: str | None, base: Path | None,

@@ -490,3 +490,51 @@ def test_a_block_compiled_leaves_the_process_young_garbage_young():
     compiled.then("MOVL (300, 0, 50, 0)")
     gc.collect(1)                       # the young generations only
     assert ref() is None
+
+
+def loop_program(n: int) -> str:
+    """A short text whose FOR loop makes ``4 n`` moves (a 0.3 mm square, blended, each
+    corner a note): one top-level statement, so one block."""
+    return ("SPEED 200\nACCEL 2000\nZONE 0.5\nSTART (300, 0, 50, 0)\n"
+            f"FOR i = 1 TO {n}\n  MOVL (300.3, 0, 50, 0)\n  MOVL (300.3, 0.3, 50, 0)\n"
+            "  MOVL (300, 0.3, 50, 0)\n  MOVL (300, 0, 50, 0)\nNEXT i\nMOVL (310, 5, 50, 0)\n")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_blocks_moves_join_the_window_a_few_at_a_time_as_whole(seed, tmp_path, monkeypatch):
+    """The whole program as one block (its moves added to the window 2 or 3 at a time, as a
+    loop's many moves are): the whole run's stream, summary and notes, I/O too."""
+    import scaractl.blocked
+
+    monkeypatch.setattr(scaractl.blocked, "MOVES_AT_ONCE", 2 + seed % 2)
+    text = io_moves(seed, 40) if seed % 2 else moves(seed, 40)
+    try:
+        whole, blocked, streams = both(text, tmp_path, lines=10 ** 6)
+    except ProgramError:
+        pytest.skip("this random program leaves the workspace")
+    assert isinstance(blocked, BlockedRun) and blocked.blocks == 1
+    assert_same(whole, blocked, streams)
+
+
+def test_a_short_program_whose_loop_makes_many_moves_runs_block_by_block(tmp_path,
+                                                                        monkeypatch):
+    """A FOR loop of 600 moves in 11 lines, with THRESHOLD_MOVES at 500: run_text and the
+    command line run it block by block (a window of a few steps' pieces, not the loop's),
+    as the whole run; below the threshold, whole."""
+    import json
+
+    import scaractl.blocked
+
+    monkeypatch.setattr(scaractl.blocked, "THRESHOLD_MOVES", 500)
+    monkeypatch.setattr(scaractl.blocked, "MOVES_AT_ONCE", 40)
+    text, prog = loop_program(150), tmp_path / "loop.scr"
+    prog.write_text(text)
+    whole = run_text(text, ROBOT, str(prog), output=tmp_path / "whole.npz", blocked=False)
+    blocked = run_text(text, ROBOT, str(prog), output=tmp_path / "blocked.npz")
+    assert isinstance(blocked, BlockedRun) and blocked.moves == 601
+    assert blocked.widest < 400 < whole.summary()["segments"]
+    with np.load(tmp_path / "whole.npz") as a, np.load(tmp_path / "blocked.npz") as b:
+        assert_same(whole, blocked, ({c: a[c] for c in a.files}, {c: b[c] for c in b.files}))
+    assert isinstance(run_text(loop_program(100), ROBOT, "loop.scr"), RunResult)
+    run = json.loads(command_line("run", str(prog), "-o", str(tmp_path / "cli.npz"), "--json"))
+    assert run == blocked.summary()
