@@ -76,7 +76,14 @@ def test_jump_over_100_mm_lifts_arches_and_lowers_without_stopping(profile, cycl
         assert (jump <= np.asarray(ROBOT.joint_jerk) * cycle * SLACK).all()
     q = joints(cols)
     assert (q >= ROBOT.lower - 1e-9).all() and (q <= ROBOT.upper + 1e-9).all()
-    assert np.abs(q[-1] - q[-1]).max() == 0 and np.abs(poses(cols)[-1] - [300, 50, 30, 0]).max() < 1e-9
+    # the last row: the target's joints by hand (lefty, as the home pose): r^2 = 92 500,
+    # cos j2 = (r^2 - l1^2 - l2^2) / (2 l1 l2) = 0.1, j1 = atan2(y, x) - atan2(l2 sin j2,
+    # l1 + l2 cos j2), j3 = z, j4 = phi - j1 - j2
+    j2 = math.degrees(math.acos(0.1))
+    j1 = math.degrees(math.atan2(50, 300) - math.atan2(150 * math.sin(math.radians(j2)),
+                                                       250 + 150 * 0.1))
+    assert np.abs(q[-1] - [j1, j2, 30.0, -j1 - j2]).max() < 1e-9, q[-1]
+    assert np.abs(poses(cols)[-1] - [300, 50, 30, 0]).max() < 1e-9
     assert np.all(np.diff(cols["s"]) >= -1e-9) and np.all(np.diff(cols["progress"]) >= -1e-12)
     assert abs(cols["progress"][-1] - 1.0) < 1e-9
 
