@@ -4,6 +4,7 @@ Speed itself is measured by the benchmark, never asserted here.
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -103,18 +104,30 @@ def test_online_table_shows_the_append_cost_per_queue_length():
     assert "10000" in text and "6.00" in text and "1.50" in text and "900 ns per row" in text
 
 
+#: Our duration over TOPP-RA's on the line, per profile, as docs/performance.md gives them
+#: ("After the cap search": 2.55, 1.96, 1.86); the planner may get faster, not slower than
+#: these by more than 10 %.
+TOPPRA_LINE_RATIO = {"quintic": 2.55, "scurve": 1.96, "trapezoid": 1.86}
+
+
 def test_toppra_bounds_our_duration_on_the_line():
     """TOPP-RA's time optimum under the joint speed and acceleration limits is a lower bound
-    for our plan on the same path (ours also limits the joints' jerk), and not far below it."""
+    for our plan on the same path (ours also limits the joints' jerk), and ours is within 10 %
+    of the ratio docs/performance.md states for each profile."""
     from scaractl.bench import toppra_program_text
     from scaractl.topp import ToppUnsupported, toppra_result
 
-    traj = build(compile_program(toppra_program_text("line"), path="<toppra line>"))
-    opt = toppra_result(traj)        # gridpoints doubled from 400 until within 1e-3
+    program = compile_program(toppra_program_text("line"), path="<toppra line>")
+    opt = toppra_result(build(program))     # gridpoints doubled from 400 until within 1e-3
     assert np.isfinite(opt.duration) and opt.duration > 0 and opt.change <= 1e-3
     assert opt.speed_share <= 1.001 and opt.accel_share <= 1.001      # it keeps the limits
-    assert traj.duration >= 0.99 * opt.duration
-    assert traj.duration / opt.duration < 50
+    # by hand: the TCP is at most r = 292 mm from j1's axis and l2 = 150 mm from j2's, so it
+    # moves at most 300 deg/s * r + 400 deg/s * l2; 300 mm take longer than that allows
+    assert opt.duration > 300 / (math.radians(300) * math.hypot(250, 150) + math.radians(400) * 150)
+    for profile, ratio in TOPPRA_LINE_RATIO.items():
+        ours = build(program, profile=profile).duration
+        # TOPP-RA converges from above (within 1e-3): ours may sit at most that below it
+        assert (1 - 1e-3) * opt.duration <= ours <= 1.1 * ratio * opt.duration, (profile, ours)
     joint = build(compile_program("MOVJ J(10, 80, 20, 0)\nMOVL (300, 0, 50, 0)\n"))
     with pytest.raises(ToppUnsupported, match="Cartesian moves only"):
         toppra_result(joint)
