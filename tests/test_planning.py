@@ -72,6 +72,30 @@ def test_lowered_peak_speed_is_eq_11():
         math.sqrt(15 * 10 * 20 / 25))
 
 
+@pytest.mark.parametrize("L, v0, v1", [(20.0, 0.0, 0.0), (12.0, 8.0, 3.0), (5.0, 10.0, 10.0),
+                                       (30.0, 2.0, 14.0)])
+def test_trapezoid_short_move_peak(L, v0, v1):
+    """docs/motion.md: a trapezoid too short for its feed peaks at
+    Vx^2 = (2 A D L + D v0^2 + A v1^2) / (A + D), here between two long sections that cruise
+    at v0 and v1 into and out of it (A 15, D 40 mm/s^2, feed 100 mm/s)."""
+    A, D = 15.0, 40.0
+    lim = Limits(A, D, 1000.0)
+    secs = [SpeedSection(300.0, max(v0, 1.0), lim, "trapezoid"), SpeedSection(L, 100.0, lim, "trapezoid"),
+            SpeedSection(300.0, max(v1, 1.0), lim, "trapezoid")]
+    plan = plan_motion(secs, np.array([0.0, v0, v1, 0.0]))
+    times = plan.section_times()
+    t = np.linspace(times[1, 0], times[1, 1], 20001)
+    peak = math.sqrt((2 * A * D * L + D * v0 ** 2 + A * v1 ** 2) / (A + D))
+    assert peak < 100.0
+    v = plan.profile(t, 1)
+    assert v.max() <= peak * (1 + 1e-9)
+    top = plan.profile(np.array([times[1, 0] + (peak - v0) / A]), 1)[0]   # up at A to the peak
+    assert top == pytest.approx(peak, rel=1e-9)
+    assert v[0] == pytest.approx(v0, abs=1e-9) and v[-1] == pytest.approx(v1, abs=1e-9)
+    # and the section's time: up at A, down at D, no cruise
+    assert times[1, 1] - times[1, 0] == pytest.approx((peak - v0) / A + (peak - v1) / D, rel=1e-9)
+
+
 # -- the paper's scenarios --------------------------------------------------------------------
 
 TABLE2 = SpeedSection(300.0, 30.0, Limits(10.0, 10.0, 500.0))
@@ -190,6 +214,64 @@ def test_a_hundred_thousand_short_moves_plan_in_seconds():
 
 # -- seeded random sweeps -----------------------------------------------------------------------
 
+def trapezoid_time(L, v0, v1, A, D, F):
+    """The least time [s] over ``L`` from speed ``v0`` to ``v1`` under acceleration ``A``,
+    deceleration ``D`` and speed ``F`` (no jerk limit; docs/motion.md's short-move peak
+    Vx^2 = (2 A D L + D v0^2 + A v1^2) / (A + D) where the feed is not reached)."""
+    peak = min(F, math.sqrt((2 * A * D * L + D * v0 * v0 + A * v1 * v1) / (A + D)))
+    up, down = (peak * peak - v0 * v0) / (2 * A), (peak * peak - v1 * v1) / (2 * D)
+    return (peak - v0) / A + (peak - v1) / D + (L - up - down) / peak
+
+
+def least_time(secs, caps, speed):
+    """A reference for the look-ahead, by hand: the time-optimal motion through sections of
+    ``speed`` limits [mm/s] (one per section), each section's ACCEL / DECEL and the junction
+    caps, without a jerk limit. Junction speeds: the caps and both sides' speed limits, then
+    what accelerating from the start (forward) and braking to the end (backward) allow; each
+    section then runs its least time between them. No plan under the same limits is faster."""
+    n = len(secs)
+    u = np.array([0.0] + [min(caps[k], speed[k - 1], speed[k]) for k in range(1, n)] + [0.0])
+    for k in range(1, n + 1):
+        u[k] = min(u[k], math.sqrt(u[k - 1] ** 2 + 2 * secs[k - 1].limits.accel * secs[k - 1].length))
+    for k in range(n - 1, -1, -1):
+        u[k] = min(u[k], math.sqrt(u[k + 1] ** 2 + 2 * secs[k].limits.decel * secs[k].length))
+    return sum(trapezoid_time(s.length, u[k], u[k + 1], s.limits.accel, s.limits.decel, speed[k])
+               for k, s in enumerate(secs))
+
+
+def zone_time_length(dv, lim, profile, up=True):
+    """Duration [s] and length over dv [mm] of one speed change from rest to ``dv`` (or back)
+    by each profile's documented law (docs/motion.md): the trapezoid's dv / A; the quintic
+    zone T = max(2 dv / (k A), sqrt(6 dv / J)), h = T dv / 2; the S-curve's jerk-limited ramp
+    to zero acceleration, T = dv / A + A / J (or 2 sqrt(dv / J) where A is not reached)."""
+    a = lim.accel if up else lim.decel
+    if profile == "trapezoid":
+        T = dv / a
+    elif profile == "quintic":
+        T = max(2 * dv / ((lim.k1 if up else lim.k2) * a), math.sqrt(6 * dv / lim.jerk))
+    else:
+        T = dv / a + a / lim.jerk if dv >= a * a / lim.jerk else 2 * math.sqrt(dv / lim.jerk)
+    return T, T * dv / 2
+
+
+def rest_to_rest_time(sec, profile):
+    """An upper bound, by hand: the time [s] of the section alone from rest to rest by the
+    profile's own zones, to the highest peak (at most the feed) whose two zones fit (by
+    bisection). Stopping at every junction is a plan the look-ahead never needs to be slower
+    than."""
+    def fits(vp):
+        return sum(zone_time_length(vp, sec.limits, profile, up)[1] for up in (True, False))
+
+    lo, hi = 0.0, sec.feed
+    if fits(hi) > sec.length:
+        for _ in range(200):
+            lo, hi = ((lo + hi) / 2, hi) if fits((lo + hi) / 2) <= sec.length else (lo, (lo + hi) / 2)
+    vp = lo if fits(hi) > sec.length else hi
+    (t1, h1), (t2, h2) = (zone_time_length(vp, sec.limits, profile, up) for up in (True, False))
+    return t1 + t2 + (sec.length - h1 - h2) / vp
+
+
+
 def random_case(rng, profile, with_changes=True):
     n = int(rng.integers(1, 5))
     secs = []
@@ -257,6 +339,23 @@ def check_invariants(secs, caps, changes, profile):
     for k in range(1, len(secs)):
         if moving[k] and moving[k - 1]:
             assert p(np.array([times[k, 0]]), 1)[0] <= caps[k] + 1e-7
+    # no faster than the time-optimal motion under the same limits (the feeds in force: with
+    # changes, any of them); the trapezoid, with no jerk limit, is that motion
+    speed = [s.feed for s in secs] if not changes else [max(feeds)] * len(secs)
+    optimum = least_time(secs, caps, speed)
+    assert plan.duration >= optimum * (1 - 1e-9)
+    if not changes:
+        # and no slower than stopping at every junction by the profile's own zones
+        assert plan.duration <= sum(rest_to_rest_time(s, profile) for s in secs) * (1 + 1e-9)
+        if profile == "trapezoid":
+            assert plan.duration == pytest.approx(optimum, rel=1e-9)
+        # a section long enough for both of its zones from rest to its feed reaches the feed
+        for k, s in enumerate(secs):
+            zones = sum(zone_time_length(s.feed, s.limits, profile, up)[1] for up in (True, False))
+            if s.length >= 2 * zones:
+                fine = np.linspace(times[k, 0], times[k, 1], 2001)
+                assert p(fine, 1).max() >= s.feed * (1 - 1e-9), (k, s)
+    return plan
 
 
 @pytest.mark.parametrize("profile", PROFILES)
