@@ -37,7 +37,10 @@ def test_table2_at_the_papers_three_cycle_times():
         assert quin["tcp_jerk_peak"] == pytest.approx(5.0, rel=0.02)
         s = runs[("scurve", ms)]
         assert s["path_jerk_peak_analytic"] == pytest.approx(1000, rel=1e-9)   # the JERK limit
-        assert trap["duration_s"] < s["duration_s"] < quin["duration_s"]
+        # the time-optimal jerk-limited line from rest to rest that reaches its feed (v >= A^2/J):
+        # L / v + v / A + A / J = 300 / 30 + 30 / 10 + 10 / 1000
+        assert s["duration_s"] == pytest.approx(300 / 30 + 30 / 10 + 10 / 1000, rel=1e-9)
+        assert s["path_accel_peak"] == pytest.approx(10, rel=1e-6)       # rides ACCEL
 
 
 def test_fig7_trapezoid_5750_quintic_26_45():
