@@ -1,5 +1,6 @@
 """Paths, kinematics and the sampled stream of whole programs."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,38 @@ def test_shipped_programs_stream_with_exact_kinematics(path):
     assert len(t) == sample_count(traj.duration, traj.cycle)
     assert cols["v"][-1] == 0.0 and cols["a"][-1] == 0.0 and cols["jerk"][-1] == 0.0
     assert np.abs(np.diff(q, axis=0)).max() < 5.0          # no jumps (j4 and j1 continuous)
+
+
+#: Joints by hand for the built-in arm (l1 = 250, l2 = 150 mm, z offset 0): (pose, hand, joints).
+HAND_JOINTS = [
+    ((400, 0, 0, 0), "lefty", (0, 0, 0, 0)),                # stretched along x: (l1 + l2, 0)
+    ((250, 150, 20, 90), "lefty", (0, 90, 20, 0)),          # (l1, l2): the forearm at 90 deg
+    ((250, -150, 20, -90), "righty", (0, -90, 20, 0)),
+    ((150, 250, 35, 0), "righty", (90, -90, 35, 0)),        # upper arm along y, forearm along x
+    ((-150, 250, 0, 180), "lefty", (90, 90, 0, 0)),         # the forearm back along -x
+    ((0, 400, 150, 45), "lefty", (90, 0, 150, -45)),        # stretched along y, top of the stroke
+    # r = 200: cos j2 = (200^2 - 250^2 - 150^2) / (2 250 150) = -0.6, sin j2 = 0.8;
+    # j1 = -90 - atan2(150 * 0.8, 250 - 150 * 0.6) = -90 - atan2(3, 4); j4 = 30 - j1 - j2 = 30
+    ((0, -200, 10, 30), "lefty", (-90 - math.degrees(math.atan2(3, 4)),
+                                  90 + math.degrees(math.atan2(3, 4)), 10, 30)),
+]
+
+
+@pytest.mark.parametrize("pose, hand, joints", HAND_JOINTS)
+def test_kinematics_meets_joint_values_by_hand(pose, hand, joints):
+    """Forward and inverse kinematics against joint values worked out by hand (x = l1 cos j1 +
+    l2 cos(j1 + j2), y likewise, z = j3, phi = j1 + j2 + j4), not against each other."""
+    q, ok = inverse(ROBOT, np.array([pose], float), hand)
+    assert ok.all() and np.abs(q[0] - joints).max() < 1e-9, q[0]
+    assert np.abs(forward(ROBOT, np.array([joints], float))[0] - pose).max() < 1e-9
+    point = inverse_point(ROBOT, *map(float, pose), hand, 0.0)
+    assert point is not None and np.abs(np.asarray(point) - joints).max() < 1e-9
+    # a tool 10 mm along the flange's x and 5 mm below it, turned 15 deg: at the flange's yaw
+    # j1 + j2 + j4, its TCP lies 10 mm along that direction
+    yaw = math.radians(joints[0] + joints[1] + joints[3])
+    tcp = forward(ROBOT, np.array([joints], float), tool=(10.0, 0.0, -5.0, 15.0))[0]
+    assert np.abs(tcp - [pose[0] + 10 * math.cos(yaw), pose[1] + 10 * math.sin(yaw),
+                         pose[2] - 5, pose[3] + 15]).max() < 1e-9
 
 
 def test_one_point_inverse_is_the_arrays_inverse():
