@@ -99,18 +99,23 @@ from scaractl.lang import compile_program  # noqa: E402
 from scaractl.online import MAX_APPEND, MAX_DIAGNOSTICS, PHASES  # noqa: E402
 from scaractl.stream import sample_all  # noqa: E402
 from scaractl.trajectory import build  # noqa: E402
+from limits import limited_ratios  # noqa: E402
 
 ROBOT = default_robot()
+PROFILES = ("trapezoid", "quintic", "scurve")
 SMALL = "PROFILE trapezoid\nSPEED 200\nACCEL 2000\nSTART (250, 0, 50, 0)"
+#: A sampled figure may exceed its limit by this factor (as in tests/test_smoothness.py).
+SLACK = 1.05
 POINTS = ["(270, 0, 50, 0)", "(270, 20, 60, 10)", "(250, 20, 50, 0)", "(250, 0, 50, 0)"]
 
 
 class Run:
     """A session on small fast moves, with every row it gave kept and checked."""
 
-    def __init__(self):
+    def __init__(self, profile="trapezoid"):
         self.s = OnlineSession(ROBOT)
-        self.s.append(SMALL)
+        self.s.append(SMALL.replace("trapezoid", profile))
+        self.profile = profile
         self.rows, self.k, self.clean = [], 0, True
 
     def move(self):
@@ -168,18 +173,20 @@ class Run:
         return s.phase
 
     def check(self):
-        """Rows on the cycle grid, in order, joint speed and acceleration within limits."""
+        """Rows on the cycle grid, in order; on every row, stops and aborts included, the
+        tool's acceleration within ACCEL 2000 (speeding up) / DECEL 100 (slowing down: the
+        robot file's), its jerk within JERK and every joint within its speed, acceleration
+        and jerk limits (jerk: quintic and S-curve; the trapezoid's steps by design)."""
         got = joined(self.rows) if self.rows else None
         if got is None:
             return got
         t = got["t"]
         assert np.all(np.diff(t) > 0)
         assert np.allclose(t / 0.002, np.round(t / 0.002), atol=1e-6)
-        q = np.column_stack([got[c] for c in ("j1", "j2", "j3", "j4")])
-        dq = np.diff(q, axis=0) / 0.002
-        assert np.all(np.abs(dq) <= np.asarray(ROBOT.joint_speed) * 1.01)
-        ddq = np.diff(dq, axis=0) / 0.002
-        assert np.all(np.abs(ddq) <= np.asarray(ROBOT.joint_accel) * 1.1)
+        ratios = limited_ratios(got, ROBOT, 2000.0, ROBOT.decel, ROBOT.jerk)
+        for name, value in ratios.items():
+            if self.profile != "trapezoid" or "jerk" not in name:
+                assert value <= SLACK, (self.profile, name, value)
         return got
 
     def finish(self):
@@ -230,8 +237,8 @@ ALLOWED = {
 REQUESTS = ("append", "wait0", "bad", "feed", "percent", "pause", "resume", "abort")
 
 
-def reach(name):
-    return Run().steps(REACH[name])
+def reach(name, profile="trapezoid"):
+    return Run(profile).steps(REACH[name])
 
 
 @pytest.mark.parametrize("start", list(REACH))
@@ -249,10 +256,18 @@ def test_every_request_in_every_phase(start, op):
     run.finish()
 
 
-def test_every_sequence_of_three_requests_from_motion():
+QUINTIC_RESUME = pytest.mark.xfail(strict=True, reason=(
+    "a real bug (issue 33 found it): under the quintic profile, after a pause (and a resume), "
+    "an append is refused with 'the stream moved on while it was planned 4 times' in 19 of "
+    "these 125 sequences: the replanned queue does not meet the rows sent to 1e-9"))
+
+
+@pytest.mark.parametrize("profile", ["trapezoid", pytest.param("quintic", marks=QUINTIC_RESUME),
+                                     "scurve"])
+def test_every_sequence_of_three_requests_from_motion(profile):
     ops = ("append", "pause", "resume", "abort", 25)
     for seq in itertools.product(ops, repeat=3):
-        reach("moving").steps(seq).finish()
+        reach("moving", profile).steps(seq).finish()
 
 
 STORM = int(os.environ.get("SCARACTL_STORM", "1000"))
@@ -266,7 +281,13 @@ def test_request_storm_never_stops_the_stream():
     for _ in range(STORM):
         seq = [int(rng.integers(1, 80)) if op == "take" else op
                for op in rng.choice(ops, size=int(rng.integers(1, 9)))]
-        Run().steps(seq).finish()
+        Run(str(rng.choice(["trapezoid", "scurve"]))).steps(seq).finish()   # quintic: above
+
+
+@QUINTIC_RESUME
+def test_a_quintic_pause_then_an_append_after_the_resume():
+    """The smallest case of QUINTIC_RESUME: pause while moving, 25 rows, resume, drain, append."""
+    reach("moving", "quintic").steps(("pause", 25)).finish()
 
 
 def test_an_append_is_bounded_and_its_diagnostics_counted():
