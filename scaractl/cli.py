@@ -50,6 +50,8 @@ InputsOpt = typer.Option(None, "--inputs", help="When the digital inputs change 
                          "docs/cli.md); default: every WAIT DIN's input comes at once.")
 MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
                           help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")
+StampOpt = typer.Option(None, "--stamp", help="A bag's (-o FILE.mcap) time of t = 0: seconds "
+                        "since the Unix epoch or ISO 8601 (2026-01-01T12:00:00Z); default now.")
 
 
 #: ``--debug``: an unexpected exception shows its traceback.
@@ -138,7 +140,7 @@ ProgramArg = typer.Argument(..., help="Program file (.scr), or - for standard in
 ProfileOpt = typer.Option(None, "--profile", help="trapezoid | quintic | scurve",
                           autocompletion=_complete_profile)
 #: ``-o -`` writes the stream to standard output in one of these formats (``--format``).
-STREAM_FORMATS = ("csv", "parquet", "npz")
+STREAM_FORMATS = ("csv", "parquet", "npz", "mcap")
 
 
 def parse_cycle(text: str | None) -> float | None:
@@ -267,19 +269,21 @@ def _inputs(path: Path | None, arm):
 @reports_errors
 def run(program: Path = ProgramArg,
         output: Optional[Path] = typer.Option(None, "-o", "--output",
-                                              help="Write the stream: .csv, .npz or .parquet; "
-                                                   "- for standard output (see --format)."),
+                                              help="Write the stream: .csv, .npz, .parquet or .mcap "
+                                                   "(a ROS 2 bag); - for standard output (see --format)."),
         fmt: Optional[str] = typer.Option(None, "--format", help="With -o -: csv | parquet | npz "
-                                          "(default csv).", autocompletion=_complete_format),
+                                          "| mcap (default csv).", autocompletion=_complete_format),
         profile: Optional[str] = ProfileOpt,
         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
         robot: Optional[Path] = RobotOpt,
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
-        max_rows: float = MaxRowsOpt, inputs: Optional[Path] = InputsOpt) -> None:
+        max_rows: float = MaxRowsOpt, inputs: Optional[Path] = InputsOpt,
+        stamp: Optional[str] = StampOpt) -> None:
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
     from scaractl.pipeline import run_program
 
     stream_format = parse_format(output, fmt)
+    bag_target(None, stream_format, None, stamp)        # a wrong --stamp: before any work
     if output is not None and not is_dash(output):
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
@@ -289,6 +293,7 @@ def run(program: Path = ProgramArg,
     report = err if to_stdout else out      # standard output carries the stream
     with contextlib.ExitStack() as stack:
         target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
+        target = bag_target(target, stream_format, arm, stamp)
         progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
         prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
                                  compiling=False)     # (run_program draws its own bar)
@@ -643,6 +648,47 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
 
 #: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).
 NOTES_SHOWN = 10
+
+
+# --- ROS 2: `urdf`, and `run`'s bags (-o FILE.mcap, --stamp) -------------------------------
+
+
+def bag_target(target, stream_format: str | None, arm, stamp: str | None):
+    """``target`` with what a ROS 2 bag needs (the arm, ``--stamp``) when the format is mcap;
+    ``--stamp`` with another format is refused."""
+    if stream_format != "mcap":
+        if stamp is not None:
+            raise ScaraError("--stamp sets the time stamps of a ROS 2 bag: it needs -o FILE.mcap "
+                             "(or --format mcap)")
+        return target
+    from scaractl.output.rosbag import BagTarget, parse_stamp
+
+    return None if target is None else BagTarget(Path(target), arm, parse_stamp(stamp))
+
+
+@app.command()
+@reports_errors
+def urdf(robot: Optional[Path] = RobotOpt,
+         output: Optional[Path] = typer.Option(None, "-o", "--output", help="The URDF file to "
+                                               "write; without (or -): standard output."),
+         tool: Optional[str] = typer.Option(None, "--tool", metavar="X,Y,Z,PHI", help="Add a tcp "
+                                            "frame: the TCP from the flange \\[mm, mm, mm, deg], or "
+                                            "a tool number of the robot file.")) -> None:
+    """Write the arm as a URDF robot description (SI units) for ROS 2 (docs/ros.md)."""
+    from scaractl.export import atomic_path
+    from scaractl.kinematics.urdf import dynamics_if_given, parse_tool, urdf_text
+
+    arm = load_robot(robot)
+    text = urdf_text(arm, dynamics_if_given(robot, arm), parse_tool(tool, arm),
+                     str(robot) if robot else "the built-in paper_scara.toml")
+    if output is None or is_dash(output):
+        sys.stdout.write(text)
+        return
+    check_output(output, robot)
+    with atomic_path(output) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    out.print(f"wrote {output}: {arm.name}, joints j1..j4" + (", a tcp frame" if tool else ""),
+              markup=False, soft_wrap=True)
 
 
 def print_notes(traj) -> None:

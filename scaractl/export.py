@@ -1,10 +1,11 @@
-"""Writers of the sampled stream: CSV, NPZ, Parquet, chosen by the file's extension.
+"""Writers of the sampled stream: CSV, NPZ, Parquet, a ROS 2 bag (MCAP), chosen by the file's
+extension.
 
 Every writer consumes the stream chunk by chunk (memory bounded whatever the length) and
 writes atomically: into a temporary file beside the target, renamed over it only when the
 whole stream is written. A failed or interrupted run leaves no partial file; one killed
 outright (SIGKILL, a power cut) leaves its temporary file, named ``.NAME.PID.*.part`` (or a
-``.NAME.PID.*.npz`` directory), and the next write to NAME removes those whose process is
+``.NAME.PID.*.npz`` or ``.bag`` directory), and the next write to NAME removes those whose process is
 gone. A target that is a symbolic link is written through (the file it points to is
 replaced), never replaced by a file.
 """
@@ -29,7 +30,7 @@ import pyarrow.parquet as pq
 from scaractl.errors import FileAccessError, ScaraError
 from scaractl.stream import COLUMNS, UNITS
 
-FORMATS = (".csv", ".npz", ".parquet")
+FORMATS = (".csv", ".npz", ".parquet", ".mcap")
 
 
 def _unit(column: str) -> str:
@@ -88,7 +89,7 @@ def remove_stale(path: Path) -> list[Path]:
     directory = path.parent if str(path.parent) else Path(".")
     for leftover in directory.glob(f".{glob.escape(path.name)}.*.*"):
         pid = leftover.name[len(path.name) + 2:].split(".", 1)[0]
-        if not (pid.isdigit() and leftover.name.endswith((".part", ".npz"))) or _alive(int(pid)):
+        if not (pid.isdigit() and leftover.name.endswith((".part", ".npz", ".bag"))) or _alive(int(pid)):
             continue
         with contextlib.suppress(OSError):
             if leftover.is_dir() and not leftover.is_symlink():
@@ -151,15 +152,20 @@ def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
                  rows: int | None = None) -> int:
     """Write column chunks to ``path`` (format by extension). Returns the number of rows.
 
-    ``rows``: the total row count, needed in advance by the NPZ writer.
+    ``rows``: the total row count, needed in advance by the NPZ writer. A bag's arm and start
+    stamp come with ``path`` (:class:`scaractl.output.rosbag.BagTarget`).
     """
     suffix = check_format(Path(path))      # the format of the name given, a link's too
-    path = through_link(path)
+    target, path = path, through_link(path)
     with atomic_path(path) as tmp:
         if suffix == ".csv":
             return _write_csv(chunks, tmp)
         if suffix == ".parquet":
             return _write_parquet(chunks, tmp)
+        if suffix == ".mcap":
+            from scaractl.output.rosbag import write_bag
+
+            return write_bag(chunks, tmp, path, target)
         return _write_npz(chunks, tmp, rows, path)
 
 

@@ -54,6 +54,7 @@ class Robot:
     inputs: int = 16                # digital inputs DIN 1..inputs ([io] inputs)
     tools: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
     # ([tools] n = [x, y, z, phi]): each tool's TCP from the flange [mm, mm, mm, deg]
+    joint_effort: tuple[float, ...] | None = None   # [joints] effort [N m, N m, N, N m]; optional
 
     def tool(self, number: int) -> tuple[float, float, float, float] | None:
         """Tool ``number``'s offset from the robot file (0: the flange), or None."""
@@ -109,7 +110,7 @@ MAX_IO = 4096
 
 #: The keys of each table of a robot file; other tables are read by their own modules.
 KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
-        "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
+        "joints": ("min", "max", "speed", "accel", "jerk", "effort"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
         "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
 OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
@@ -224,6 +225,7 @@ def _from_toml(text: str, where: str) -> Robot:
         max_accel=number("cartesian", "max_accel", default=max(
             number("cartesian", "accel"), number("cartesian", "decel"))),
         outputs=count("io", "outputs", DEFAULT_IO), inputs=count("io", "inputs", DEFAULT_IO),
+        joint_effort=vector("joints", "effort", True) if "effort" in table("joints") else None,
     )
     if not lo[2] >= 0.0 or not hi[2] <= robot.z_stroke:
         raise RobotConfigError(
