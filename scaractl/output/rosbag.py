@@ -13,11 +13,13 @@ Topics, one message a cycle on the first two, stamped ``start + t``:
   first row and at every row where it changes.
 
 rosbags writes the bag (schemas in ros2msg, messages in CDR, the ``ros2`` profile, the
-``rosbag2`` metadata record, QoS offers). The messages of a chunk of rows are encoded at once:
-rosbags serializes one message whose fixed-size fields hold distinct marker values, the fields'
-byte offsets are found by those markers, and numpy fills them for every row (:class:`_Layout`).
-The JointTrajectory, whose size grows with the stream, is built in a temporary file and copied
-into the bag as one uncompressed chunk, so that memory stays bounded whatever the length.
+``rosbag2`` metadata record, QoS offers), its MCAP storage extended by
+:mod:`scaractl.output.bag_storage` to take rows of messages at once. The messages of a piece of
+rows are encoded at once: rosbags serializes one message whose fixed-size fields hold distinct
+marker values, the fields' byte offsets are found by those markers, and numpy fills them for
+every row (:class:`_Layout`). The JointTrajectory, whose size grows with the stream (56 bytes
+a point), is built in a temporary file and copied into the bag as one chunk of its own, so
+that memory stays bounded whatever the length.
 """
 
 from __future__ import annotations
@@ -25,9 +27,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-import zlib
 from dataclasses import dataclass
-from io import BytesIO
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +45,10 @@ TYPES = {JOINT_STATES: "sensor_msgs/msg/JointState", TF: "tf2_msgs/msg/TFMessage
 OUTPUT_TYPE = "std_msgs/msg/Bool"
 #: The largest stamp a ``builtin_interfaces/Time`` holds: int32 seconds (2038-01-19T03:14:07Z).
 MAX_SECONDS = 2**31 - 1
+#: Rows whose messages are built at once.
+PIECE = 8192
 #: rosbag2 metadata version 8 (Iron; Humble's MCAP plugin and Jazzy read it).
 BAG_VERSION = 8
-#: Bytes copied at a time from the trajectory's temporary file.
-COPY_BLOCK = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -234,76 +234,22 @@ def _chain(cols: dict, robot: Robot, q: list[np.ndarray]) -> dict[str, np.ndarra
     return values
 
 
-def _writer_class():
-    """rosbags' rosbag2 writer whose MCAP storage also takes one message from a file, copied
-    into its own uncompressed chunk (so a message as long as the stream is never in memory)."""
-    from rosbags.rosbag2 import Writer
-    from rosbags.rosbag2.enums import StoragePlugin
-    from rosbags.rosbag2.storage_mcap import McapWriter
-
-    class StreamingMcapWriter(McapWriter):
-        def write_file(self, connection, timestamp: int, path: Path) -> None:
-            if self.chunk.bio.tell():
-                self.close_chunk()
-            size = path.stat().st_size
-            head = (b"\x05" + (22 + size).to_bytes(8, "little") + connection.id.to_bytes(2, "little")
-                    + bytes(4) + timestamp.to_bytes(8, "little") * 2)
-            records = len(head) + size
-            crc = zlib.crc32(head)
-            with open(path, "rb") as f:
-                while block := f.read(COPY_BLOCK):
-                    crc = zlib.crc32(block, crc)
-            stamps = timestamp.to_bytes(8, "little") * 2
-            chunk = (stamps + records.to_bytes(8, "little") + crc.to_bytes(4, "little")
-                     + bytes(4) + records.to_bytes(8, "little"))          # compression ""
-            start = self.bio.tell()
-            self.bio.write(b"\x06" + (len(chunk) + records).to_bytes(8, "little") + chunk + head)
-            with open(path, "rb") as f:
-                while block := f.read(COPY_BLOCK):
-                    self.bio.write(block)
-            end = self.bio.tell()
-            self.bio.write(b"\x07" + (2 + 4 + 16).to_bytes(8, "little")
-                           + connection.id.to_bytes(2, "little") + (16).to_bytes(4, "little")
-                           + timestamp.to_bytes(8, "little") + bytes(8))
-            index = BytesIO()
-            index.write(stamps + start.to_bytes(8, "little") + (end - start).to_bytes(8, "little")
-                        + (10).to_bytes(4, "little") + connection.id.to_bytes(2, "little")
-                        + end.to_bytes(8, "little") + (self.bio.tell() - end).to_bytes(8, "little")
-                        + bytes(4) + records.to_bytes(8, "little") * 2)
-            self.chunks.append(index)
-            self.channel_stats[connection.id] += 1
-            self.message_start_time = min(timestamp, self.message_start_time)
-            self.message_end_time = max(timestamp, self.message_end_time)
-
-    class BagWriter(Writer):
-        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: StreamingMcapWriter}
-
-        def write_file(self, connection, timestamp: int, path: Path) -> None:
-            """One message whose serialized bytes are the file ``path``."""
-            self.storage.write_file(connection, timestamp, path)
-            self.counts[connection.id] += 1
-            self.min_timestamp = min(timestamp, self.min_timestamp)
-            self.max_timestamp = max(timestamp, self.max_timestamp)
-
-    return BagWriter, StoragePlugin
-
-
 def write_bag(chunks, tmp: Path, path: Path, target=None) -> int:
     """Write the stream's column chunks as a ROS 2 bag (one MCAP file) to ``tmp``, the
     temporary file of ``path``; ``target``: a :class:`BagTarget` (the arm, the start stamp),
     or a plain path (the built-in arm, now). Returns the number of rows."""
-    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
     from scaractl.export import _temp_prefix
     from scaractl.kinematics.robot import default_robot
+    from scaractl.output.bag_storage import BagWriter
 
     robot = getattr(target, "robot", None) or default_robot()
     start = getattr(target, "start_ns", None)
     start = time.time_ns() if start is None else start
     store = get_typestore(Stores.ROS2_JAZZY)
     messages = _Messages(store)
-    BagWriter, StoragePlugin = _writer_class()
     with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=_temp_prefix(path),
                                      suffix=".bag") as work:
         name = path.stem or "bag"       # the bag's file name in its metadata: the target's
@@ -335,13 +281,15 @@ def _offers(latched: bool = False) -> list:
 def _write_messages(bag, store, messages: _Messages, chunks, robot: Robot, start: int,
                     trajectory: Path) -> int:
     """The topics' messages, chunk by chunk; the trajectory built in the file ``trajectory``."""
+    from scaractl.output.bag_storage import RECORD_HEADER, records
+
     conn = {topic: bag.add_connection(topic, kind, typestore=store,
                                       offered_qos_profiles=_offers(topic == TRAJECTORY))
             for topic, kind in TYPES.items()}
     outputs, last = {}, {}          # a digital output's connection, its value on the last row
-    write, n = bag.write, 0
+    js, tf, n = conn[JOINT_STATES], conn[TF], 0
     with open(trajectory, "wb") as traj:
-        for cols in chunks:
+        for cols in _pieces(chunks):
             rows = len(cols["t"])
             if rows == 0:
                 continue
@@ -350,30 +298,19 @@ def _write_messages(bag, store, messages: _Messages, chunks, robot: Robot, start
                 raise ScaraError(f"the bag's stamps would pass 2038-01-19T03:14:07Z (at t = "
                                  f"{cols['t'][-1]:g} s), the last a ROS 2 time stamp holds: "
                                  "choose an earlier --stamp")
-            sec, nsec = np.divmod(ns, 10**9)
-            q = _si_joints(cols)
-            joints = dict(zip(JOINTS, q))
-            states = messages.joint_state.fill(rows, {"sec": sec, "nsec": nsec, **joints}).reshape(-1)
-            stamps = {f"{p}{k}": v for k in range(len(FRAMES) - 1) for p, v in (("sec", sec), ("nsec", nsec))}
-            tfs = messages.tf.fill(rows, {**stamps, **_chain(cols, robot, q)}).reshape(-1)
-            rel_sec, rel_nsec = np.divmod(ns - start, 10**9)
-            points = dict(joints, sec=rel_sec, nsec=rel_nsec)
-            if n == 0:
-                head = {f"0:{k}": v[0] for k, v in points.items()}
-                traj.write(messages.head.fill(1, head).tobytes())
-                points = {k: v[1:] for k, v in points.items()}
-            traj.write(messages.unit.fill(len(points["sec"]), points).tobytes())
+            states, tfs, points = _piece(messages, cols, ns, start, robot, first=n == 0)
+            traj.write(points)
             events = _output_events(bag, store, cols, outputs, last)
-            a, b = messages.joint_state.size, messages.tf.size
-            js, tf, stamp_list = conn[JOINT_STATES], conn[TF], ns.tolist()
-            state_view, tf_view = memoryview(states), memoryview(tfs)
-            e = 0
-            for i, stamp in enumerate(stamp_list):
-                write(js, stamp, state_view[i * a:(i + 1) * a])
-                write(tf, stamp, tf_view[i * b:(i + 1) * b])
-                while e < len(events) and events[e][0] == i:
-                    write(events[e][1], stamp, events[e][2])
-                    e += 1
+            block = records(ns, [(js.id, states), (tf.id, tfs)])
+            widths = [(js, RECORD_HEADER.itemsize + states.shape[1]),
+                      (tf, RECORD_HEADER.itemsize + tfs.shape[1])]
+            done = 0
+            for row, connection, data in events + [(rows - 1, None, None)]:
+                if row + 1 > done:          # the cycles up to the event's, then the event
+                    bag.write_rows(block[done:row + 1], ns[done:row + 1], widths)
+                    done = row + 1
+                if connection is not None:
+                    bag.write(connection, int(ns[row]), data)
             n += rows
         if n:
             traj.seek(messages.count_offset)
@@ -385,6 +322,34 @@ def _write_messages(bag, store, messages: _Messages, chunks, robot: Robot, start
         trajectory.write_bytes(messages.serialize(empty, TYPES[TRAJECTORY]))
     bag.write_file(conn[TRAJECTORY], start, trajectory)
     return n
+
+
+def _piece(messages: _Messages, cols: dict, ns: np.ndarray, start: int, robot: Robot,
+           first: bool) -> tuple[np.ndarray, np.ndarray, bytes]:
+    """A piece's JointState and TFMessage messages, (rows, size) uint8 each, and its points of
+    the JointTrajectory (with the message's head before the first point of the stream)."""
+    sec, nsec = np.divmod(ns, 10**9)
+    q = _si_joints(cols)
+    joints = dict(zip(JOINTS, q))
+    states = messages.joint_state.fill(len(ns), {"sec": sec, "nsec": nsec, **joints})
+    stamps = {f"{p}{k}": v for k in range(len(FRAMES) - 1) for p, v in (("sec", sec), ("nsec", nsec))}
+    tfs = messages.tf.fill(len(ns), {**stamps, **_chain(cols, robot, q)})
+    rel_sec, rel_nsec = np.divmod(ns - start, 10**9)
+    points = dict(joints, sec=rel_sec, nsec=rel_nsec)
+    head = b""
+    if first:
+        head = messages.head.fill(1, {f"0:{k}": v[0] for k, v in points.items()}).tobytes()
+        points = {k: v[1:] for k, v in points.items()}
+    return states, tfs, head + messages.unit.fill(len(points["sec"]), points).tobytes()
+
+
+def _pieces(chunks):
+    """The stream's chunks cut into pieces of at most :data:`PIECE` rows (the messages of a
+    piece are built at once: some 1.5 kB a row)."""
+    for cols in chunks:
+        rows = len(cols["t"])
+        for a in range(0, rows, PIECE):
+            yield cols if rows <= PIECE else {k: v[a:a + PIECE] for k, v in cols.items()}
 
 
 def _output_events(bag, store, cols: dict, outputs: dict, last: dict) -> list:
