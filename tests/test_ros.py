@@ -316,7 +316,8 @@ def test_a_failed_bag_leaves_nothing(tmp_path):
 
 @pytest.mark.parametrize("text, ns", [
     ("1767225600.123456789", START), ("2026-01-01T00:00:00.123456Z", START - 789),
-    ("2026-01-01T01:00:00+01:00", START - 123456789), ("0", 0)])
+    ("2026-01-01T01:00:00+01:00", START - 123456789), ("0", 0),
+    ("2026-01-01T00:00:00.123456789Z", START), ("2026-01-01T00:00:00,1234567890+00:00", START)])
 def test_stamp(text, ns):
     from scaractl.output.rosbag import parse_stamp
 
@@ -325,10 +326,39 @@ def test_stamp(text, ns):
 
 @pytest.mark.parametrize("text, message", [
     ("2026-01-01T00:00:00", "time zone"), ("tomorrow", "expected seconds"),
-    ("-1", "must lie in"), ("2147483648", "must lie in")])
+    ("-1", "must lie in"), ("2147483648", "must lie in"), ("nan", "expected seconds"),
+    ("inf", "expected seconds"), ("1.0000000001", "finer than"),
+    ("2026-01-01T00:00:00.1234567891Z", "finer than")])
 def test_bad_stamp(text, message):
     from scaractl.errors import ScaraError
     from scaractl.output.rosbag import parse_stamp
 
     with pytest.raises(ScaraError, match=message):
         parse_stamp(text)
+
+
+def test_run_writes_a_bag_from_the_command_line(tmp_path):
+    """`run -o FILE.mcap --stamp ISO` and `-o - --format mcap`: the same bag; --stamp without
+    a bag is refused before any work."""
+    from rosbags.rosbag2 import Reader
+
+    program = str(ROOT / "programs" / "sim_movj.scr")
+    bag = tmp_path / "movj.mcap"
+    done = CliRunner().invoke(app, ["run", program, "-o", str(bag), "--stamp",
+                                    "2026-01-01T00:00:00.123456789Z"])
+    assert done.exit_code == 0, done.output
+    with Reader(bag) as reader:
+        assert reader.start_time == START and reader.message_count == 2 * 655 + 1
+    piped = CliRunner().invoke(app, ["run", program, "-o", "-", "--format", "mcap", "--stamp",
+                                     "1767225600.123456789"])
+    assert piped.exit_code == 0
+    (tmp_path / "piped.mcap").write_bytes(piped.stdout_bytes)
+
+    def messages(path):
+        with Reader(path) as reader:
+            return [(c.topic, stamp, bytes(raw)) for c, stamp, raw in reader.messages()]
+
+    assert messages(tmp_path / "piped.mcap") == messages(bag)
+    wrong = CliRunner().invoke(app, ["run", program, "-o", str(tmp_path / "x.csv"), "--stamp", "5"])
+    assert wrong.exit_code == 1 and "needs -o FILE.mcap" in wrong.output
+    assert not (tmp_path / "x.csv").exists()

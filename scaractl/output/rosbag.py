@@ -72,22 +72,35 @@ def topic_of_output(column: str) -> str:
 def parse_stamp(text: str | None) -> int | None:
     """``--stamp``: seconds since the Unix epoch (``1767225600.25``) or an ISO 8601 time with
     its zone (``2026-01-01T00:00:00Z``) -> ns; None without the option (now)."""
+    import re
     from datetime import datetime
     from decimal import Decimal, InvalidOperation
 
     if text is None:
         return None
+    text = text.strip()
     try:
-        ns = int(Decimal(text.strip()) * 10**9)
+        exact = Decimal(text) * 10**9
+        exact = exact if exact.is_finite() else None
     except (InvalidOperation, ValueError):
+        exact = None
+    if exact is None:
+        # the seconds' fraction apart: datetime keeps microseconds only
+        whole = re.sub(r"(T\d\d:\d\d:\d\d)[.,](\d+)", r"\1", text, count=1)
+        digits = re.search(r"T\d\d:\d\d:\d\d[.,](\d+)", text)
         try:
-            when = datetime.fromisoformat(text.strip())
+            when = datetime.fromisoformat(whole)
         except ValueError:
             raise ScaraError(f"--stamp {text!r}: expected seconds since the Unix epoch (e.g. "
                              "1767225600.5) or an ISO 8601 time (e.g. 2026-01-01T12:00:00Z)") from None
         if when.tzinfo is None:
             raise ScaraError(f"--stamp {text!r}: give the time zone (e.g. Z or +01:00)")
-        ns = int(Decimal(str(when.timestamp()).split(".")[0]) * 10**9) + when.microsecond * 1000
+        exact = Decimal(int(when.timestamp())) * 10**9
+        if digits:
+            exact += Decimal("0." + digits.group(1)) * 10**9
+    if exact != exact.to_integral_value():
+        raise ScaraError(f"--stamp {text!r}: finer than the nanosecond a ROS 2 time stamp holds")
+    ns = int(exact)
     if not 0 <= ns <= MAX_SECONDS * 10**9:
         raise ScaraError(f"--stamp {text!r}: must lie in 1970-01-01 .. 2038-01-19T03:14:07Z "
                          f"(0 .. {MAX_SECONDS} s), the range of a ROS 2 time stamp")
