@@ -362,3 +362,35 @@ def test_run_writes_a_bag_from_the_command_line(tmp_path):
     wrong = CliRunner().invoke(app, ["run", program, "-o", str(tmp_path / "x.csv"), "--stamp", "5"])
     assert wrong.exit_code == 1 and "needs -o FILE.mcap" in wrong.output
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_long_bag_is_written_in_bounded_memory(tmp_path, monkeypatch):
+    """100 000 rows in chunks of 512 with pieces of 512 rows: the Python heap's peak while
+    writing (tracemalloc, numpy's arrays included) stays below the JointTrajectory's own size
+    (5.6 MB) and far below the bag's, so neither is ever held whole."""
+    import tracemalloc
+
+    import scaractl.output.rosbag as rosbag
+    from scaractl.export import write_stream
+
+    monkeypatch.setattr(rosbag, "PIECE", 512)
+    robot, n, size = default_robot(), 100_000, 512
+    home = np.array(robot.home)
+
+    def chunks():
+        for a in range(0, n, size):
+            t = np.arange(a, min(n, a + size)) * 0.002
+            q = home + 0.01 * np.sin(t)[:, None]
+            pose = forward(robot, q)
+            yield {"t": t, **{j: q[:, i] for i, j in enumerate(("j1", "j2", "j3", "j4"))},
+                   **{c: pose[:, i] for i, c in enumerate(("x", "y", "z", "phi"))}}
+
+    rosbag.write_bag(iter(()), tmp_path / "warm.part", tmp_path / "warm.mcap")   # imports
+    tracemalloc.start()
+    try:
+        write_stream(chunks(), rosbag.BagTarget(tmp_path / "long.mcap", robot, START))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert 56 * n > 5e6 and (tmp_path / "long.mcap").stat().st_size > 10e6
+    assert peak < 4e6, peak

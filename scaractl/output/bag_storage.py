@@ -19,6 +19,7 @@ of its records. Tied to rosbags' storage internals: pinned to its minor version
 
 from __future__ import annotations
 
+import itertools
 import zlib
 from collections import defaultdict
 from io import BytesIO
@@ -125,7 +126,7 @@ class StreamingMcapWriter(McapWriter):
         for block in _blocks(path):
             crc = zlib.crc32(block, crc)
         total = len(head) + size
-        self._chunk(timestamp, timestamp, [head, *_blocks(path)], total, crc, "", total,
+        self._chunk(timestamp, timestamp, itertools.chain([head], _blocks(path)), total, crc, "", total,
                     {connection.id: np.array([[timestamp, 0]], dtype=np.uint64)})
         self.channel_stats[connection.id] += 1
         self.message_start_time = min(timestamp, self.message_start_time)
