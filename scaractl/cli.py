@@ -676,10 +676,11 @@ def urdf(robot: Optional[Path] = RobotOpt,
                                             "a tool number of the robot file.")) -> None:
     """Write the arm as a URDF robot description (SI units) for ROS 2 (docs/ros.md)."""
     from scaractl.export import atomic_path
-    from scaractl.kinematics.urdf import dynamics_if_given, parse_tool, urdf_text
+    from scaractl.dynamics import load_dynamics
+    from scaractl.kinematics.urdf import parse_tool, urdf_text
 
     arm = load_robot(robot)
-    text = urdf_text(arm, dynamics_if_given(robot, arm), parse_tool(tool, arm),
+    text = urdf_text(arm, load_dynamics(robot, arm, required=False), parse_tool(tool, arm),
                      str(robot) if robot else "the built-in paper_scara.toml")
     if output is None or is_dash(output):
         sys.stdout.write(text)

@@ -79,8 +79,9 @@ class Dynamics:
         return replace(self, payload=float(kg))
 
 
-def load_dynamics(path: str | Path | None, robot: Robot) -> Dynamics:
-    """The ``[dynamics]`` table of the robot file ``path`` (None: the built-in paper arm)."""
+def load_dynamics(path: str | Path | None, robot: Robot, required: bool = True) -> Dynamics | None:
+    """The ``[dynamics]`` table of the robot file ``path`` (None: the built-in paper arm); a
+    file without one is an error, or None where not ``required`` (the URDF's inertias)."""
     if path is None:
         where = "<built-in paper_scara.toml>"
         text = resources.files("scaractl").joinpath("robots/paper_scara.toml").read_text("utf-8")
@@ -92,6 +93,8 @@ def load_dynamics(path: str | Path | None, robot: Robot) -> Dynamics:
     except (tomllib.TOMLDecodeError, RecursionError) as error:
         raise DynamicsError(f"{where}: not valid TOML: {error}") from None
     table = data.get("dynamics")
+    if table is None and not required:
+        return None
     if table is None:
         raise DynamicsError(f"{where}: no [dynamics] table: `simulate` needs the arm's masses, "
                             "stiffness and servo data (docs/physics.md lists the keys; "

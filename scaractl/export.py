@@ -165,7 +165,7 @@ def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
         if suffix == ".mcap":
             from scaractl.output.rosbag import write_bag
 
-            return write_bag(chunks, tmp, path, target)
+            return write_bag(chunks, tmp, path, target, _temp_prefix(path))
         return _write_npz(chunks, tmp, rows, path)
 
 

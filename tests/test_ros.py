@@ -386,6 +386,7 @@ def test_a_long_bag_is_written_in_bounded_memory(tmp_path, monkeypatch):
                    **{c: pose[:, i] for i, c in enumerate(("x", "y", "z", "phi"))}}
 
     rosbag.write_bag(iter(()), tmp_path / "warm.part", tmp_path / "warm.mcap")   # imports
+    (tmp_path / "warm.part").unlink()
     tracemalloc.start()
     try:
         write_stream(chunks(), rosbag.BagTarget(tmp_path / "long.mcap", robot, START))

@@ -20,8 +20,6 @@ cylinders, placed above the quill's travel; they do not touch the kinematics.
 from __future__ import annotations
 
 import math
-import tomllib
-from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from scaractl.kinematics.robot import JOINTS, Robot
@@ -53,22 +51,6 @@ def limits_si(robot: Robot) -> dict[str, dict[str, float]]:
     return {j: {"lower": robot.joint_min[i] * TO_SI[i], "upper": robot.joint_max[i] * TO_SI[i],
                 "velocity": robot.joint_speed[i] * TO_SI[i], "effort": float(effort[i])}
             for i, j in enumerate(JOINTS)}
-
-
-def dynamics_if_given(robot_path: str | Path | None, robot: Robot):
-    """The robot file's checked ``[dynamics]`` (:class:`~scaractl.dynamics.Dynamics`), or None
-    where the file has no such table (the URDF then has no inertial data)."""
-    from scaractl.dynamics import dynamics_from_table, load_dynamics
-    from scaractl.inputs import read_text
-
-    if robot_path is None:
-        return load_dynamics(None, robot)
-    data = tomllib.loads(read_text(robot_path, "robot file").removeprefix("\ufeff"))
-    if "dynamics" not in data:
-        return None
-    if not isinstance(data["dynamics"], dict):
-        return load_dynamics(robot_path, robot)     # its message: not a table
-    return dynamics_from_table(data["dynamics"], robot, str(robot_path))
 
 
 def _inertial(mass: float, com_x: float, izz: float) -> str:
@@ -103,7 +85,8 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz=(0.0, 0.0, 0.0), y
 
 def urdf_text(robot: Robot, dynamics=None, tool: tuple[float, ...] | None = None,
               source: str = "") -> str:
-    """The URDF of ``robot``; with ``dynamics`` its inertial data, with ``tool`` (x, y, z [mm],
+    """The URDF of ``robot``; with ``dynamics`` (:class:`scaractl.dynamics.Dynamics`, the
+    robot file's ``[dynamics]``) its inertial data, with ``tool`` (x, y, z [mm],
     phi [deg]) a ``tcp`` frame fixed to the flange. ``source``: named in the header comment."""
     l1, l2, z0, stroke = robot.l1 * 1e-3, robot.l2 * 1e-3, robot.z_offset * 1e-3, robot.z_stroke * 1e-3
     top = z0 + 2 * stroke + 0.03        # the links' visuals: above the quill's highest top

@@ -247,14 +247,14 @@ def _chain(cols: dict, robot: Robot, q: list[np.ndarray]) -> dict[str, np.ndarra
     return values
 
 
-def write_bag(chunks, tmp: Path, path: Path, target=None) -> int:
+def write_bag(chunks, tmp: Path, path: Path, target=None, prefix: str = ".bag.") -> int:
     """Write the stream's column chunks as a ROS 2 bag (one MCAP file) to ``tmp``, the
     temporary file of ``path``; ``target``: a :class:`BagTarget` (the arm, the start stamp),
-    or a plain path (the built-in arm, now). Returns the number of rows."""
+    or a plain path (the built-in arm, now); ``prefix``: of the temporary directory beside
+    ``tmp`` the bag is made in. Returns the number of rows."""
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
-    from scaractl.export import _temp_prefix
     from scaractl.kinematics.robot import default_robot
     from scaractl.output.bag_storage import BagWriter
 
@@ -263,7 +263,7 @@ def write_bag(chunks, tmp: Path, path: Path, target=None) -> int:
     start = time.time_ns() if start is None else start
     store = get_typestore(Stores.ROS2_JAZZY)
     messages = _Messages(store)
-    with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=_temp_prefix(path),
+    with tempfile.TemporaryDirectory(dir=tmp.parent, prefix=prefix,
                                      suffix=".bag") as work:
         name = path.stem or "bag"       # the bag's file name in its metadata: the target's
         bag = BagWriter(Path(work) / name, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
