@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.bench import CASES, PAPER, program_text, run_case, segments_for
-from scaractl.cli import app
+from scaractl.bench.cases import CASES, PAPER, program_text, run_case, segments_for
+from scaractl.cli.main import app
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 runner = CliRunner()
 
@@ -79,7 +79,7 @@ def test_cli_bench_table_and_errors():
 
 
 def test_online_bench_reports_cost_and_jitter():
-    from scaractl.bench import online_bench
+    from scaractl.bench.cases import online_bench
 
     report = online_bench(20_000, jitter_cycles=50, queues=(20, 60))
     assert report["rows"] > 0 and report["ns_per_cycle"] > 0 and report["append_ms"] > 0
@@ -90,7 +90,7 @@ def test_online_bench_reports_cost_and_jitter():
 
 
 def test_online_table_shows_the_append_cost_per_queue_length():
-    from scaractl.render import online_table
+    from scaractl.cli.render import online_table
     from rich.console import Console
 
     online = {"rows": 10, "statements": 3, "ns_per_cycle": 900.0, "append_ms": 4.0,
@@ -106,8 +106,8 @@ def test_online_table_shows_the_append_cost_per_queue_length():
 def test_toppra_bounds_our_duration_on_the_line():
     """TOPP-RA's time optimum under the joint speed and acceleration limits is a lower bound
     for our plan on the same path (ours also limits the joints' jerk), and not far below it."""
-    from scaractl.bench import toppra_program_text
-    from scaractl.topp import ToppUnsupported, toppra_result
+    from scaractl.bench.cases import toppra_program_text
+    from scaractl.bench.topp import ToppUnsupported, toppra_result
 
     traj = build(compile_program(toppra_program_text("line"), path="<toppra line>"))
     opt = toppra_result(traj)        # gridpoints doubled from 400 until within 1e-3
@@ -121,7 +121,7 @@ def test_toppra_bounds_our_duration_on_the_line():
 
 
 def test_parse_case_reads_a_cam_program_beside_the_grammar_alone():
-    from scaractl.bench import cam_program_text, parse_bench
+    from scaractl.bench.cases import cam_program_text, parse_bench
     from scaractl.lang.plain import read_line
 
     text = cam_program_text(1200)
@@ -158,7 +158,7 @@ def test_a_case_whose_process_dies_is_an_error_not_a_hang():
     import multiprocessing
     import os
 
-    from scaractl.bench import _reported
+    from scaractl.bench.cases import _reported
     from scaractl.errors import ScaraError
 
     ctx = multiprocessing.get_context("spawn")
@@ -170,7 +170,7 @@ def test_a_case_whose_process_dies_is_an_error_not_a_hang():
 
 
 def test_million_case_reports_each_length_from_its_own_process():
-    from scaractl.bench import OPT_IN, long_bench, long_program_text
+    from scaractl.bench.cases import OPT_IN, long_bench, long_program_text
 
     assert "million" in OPT_IN and long_program_text(5).count("MOVL") == 5
     report = long_bench((200, 400), write="csv")
@@ -182,10 +182,10 @@ def test_million_case_reports_each_length_from_its_own_process():
 
 
 def test_cli_bench_runs_the_million_case_only_when_named(monkeypatch):
-    import scaractl.bench
+    import scaractl.bench.cases
 
-    monkeypatch.setattr(scaractl.bench, "LONG_MOVES", (150, 300))
+    monkeypatch.setattr(scaractl.bench.cases, "LONG_MOVES", (150, 300))
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "million"])
     assert result.exit_code == 0, result.output
     assert "million" in result.output and "peak" in result.output
-    assert "million" not in scaractl.bench.ALL_CASES         # not in the default run
+    assert "million" not in scaractl.bench.cases.ALL_CASES         # not in the default run

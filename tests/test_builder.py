@@ -13,7 +13,7 @@ import pytest
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
-from scaractl.trajectory import _Builder
+from scaractl.motion.pieces import _Builder
 from test_smoothness import random_program
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -78,7 +78,8 @@ def test_random_programs_are_placed_as_one_move_at_a_time(sweep_count):
 def test_limits_in_runs_of_points_are_those_of_one_pass(monkeypatch):
     """pieces_limits over runs of POINTS_AT_ONCE points (whole pieces each) gives every
     piece's caps and limits bit for bit as one pass over the batch does."""
-    from scaractl import bench, path_limits
+    from scaractl.bench import cases as bench
+    from scaractl.motion import limits as path_limits
     robot = default_robot()
     builder = _Builder(compile_program(bench.program_text("raster", 200), path="r.scr"), robot)
     raw = builder.place(builder.start_joints(), deferred=[])

@@ -15,8 +15,8 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import JOINT, JOINT_CORNER, build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import JOINT, JOINT_CORNER, build
 
 ROBOT = default_robot()
 SLACK = 1.05

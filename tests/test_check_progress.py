@@ -6,9 +6,9 @@ import io
 from rich.console import Console
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.lang import compile_program
-from scaractl.render import PhaseProgress
+from scaractl.cli.render import PhaseProgress
 
 runner = CliRunner()
 
@@ -45,17 +45,17 @@ def test_the_bar_is_drawn_on_a_terminal_for_long_programs_only():
 
 
 def test_check_draws_the_bar_on_a_terminal_only_and_never_in_json(tmp_path, monkeypatch):
-    import scaractl.cli
-    import scaractl.render
+    import scaractl.cli.main
+    import scaractl.cli.render
 
     path = tmp_path / "long.scr"
     path.write_text(program(300))
-    monkeypatch.setattr(scaractl.render, "PROGRESS_LINES", 200)
+    monkeypatch.setattr(scaractl.cli.render, "PROGRESS_LINES", 200)
     result = runner.invoke(app, ["check", str(path)])     # standard error is no terminal
     assert result.exit_code == 0, result.output
     assert "parsing" not in result.output
     terminal = io.StringIO()
-    monkeypatch.setattr(scaractl.cli, "err", Console(file=terminal, force_terminal=True))
+    monkeypatch.setattr(scaractl.cli.main, "err", Console(file=terminal, force_terminal=True))
     for args, bar in ((["check", str(path), "--json"], False), (["check", str(path)], True)):
         terminal.seek(0)
         terminal.truncate()

@@ -6,7 +6,7 @@ import numpy as np
 import pyarrow.parquet as pq
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -82,7 +82,7 @@ def test_failed_run_leaves_no_file(tmp_path, monkeypatch):
     """A run that fails after rows were written (here: a limit check that trips on the second
     chunk) exits 2 and leaves neither the file nor its temporary."""
     from scaractl.errors import ProgramError
-    from scaractl.stream import Sampler
+    from scaractl.motion.sampler import Sampler
 
     calls = []
 

@@ -13,8 +13,8 @@ import pytest
 from typer.testing import CliRunner
 
 from scaractl import __version__
-from scaractl.cli import app
-from scaractl.stream import COLUMNS
+from scaractl.cli.main import app
+from scaractl.motion.sampler import COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 GLUE = ROOT / "programs/glue_dispense.scr"
@@ -160,7 +160,7 @@ def test_a_narrow_terminal_folds_cells_instead_of_cutting_them():
     from rich.console import Console
     from rich.table import Table
 
-    from scaractl.render import show
+    from scaractl.cli.render import show
 
     table = Table()
     for name in ("quantity", "value"):

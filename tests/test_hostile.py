@@ -19,13 +19,13 @@ import pytest
 from typer.testing import CliRunner
 
 from hostile import Programs, robot_files
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
 from scaractl.lang import compile_program
-from scaractl.pipeline import run_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.pipeline import run_program
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 FUZZ = int(os.environ.get("SCARACTL_FUZZ", "5000"))
 ROOT = Path(__file__).resolve().parents[1]
@@ -109,7 +109,7 @@ def test_every_row_within_the_joint_position_limits():
 
 
 def test_planning_errors_name_the_line(monkeypatch):
-    import scaractl.trajectory as trajectory
+    import scaractl.motion.pieces as trajectory
     from scaractl.errors import PlanningError
 
     def refuse(*args, **kwargs):       # the planner refusing the second section
@@ -273,7 +273,7 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
     program = tmp_path / "long.scr"
     program.write_text("CYCLE 0.1 ms\nWAIT 5000 s\n")
     out = tmp_path / "long.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "run", str(program), "-o",
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli.main", "run", str(program), "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".long.csv.*")) and time.monotonic() < deadline:
@@ -285,12 +285,12 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
 
 
 def test_an_unexpected_exception_is_one_line_naming_the_program(tmp_path, monkeypatch):
-    import scaractl.pipeline
+    import scaractl.motion.pipeline
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(scaractl.pipeline, "run_program", broken)
+    monkeypatch.setattr(scaractl.motion.pipeline, "run_program", broken)
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["run", str(program)])

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.importers import SourceError, import_file
 from scaractl.lang import compile_program, load_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

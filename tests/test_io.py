@@ -12,14 +12,14 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.errors import ProgramError
-from scaractl.input_timing import InputsFileError, load_inputs
+from scaractl.motion.inputs import InputsFileError, load_inputs
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
 from scaractl.lang import compile_program, load_program
-from scaractl.pipeline import run_program
-from scaractl.stream import Sampler, sample_all
-from scaractl.trajectory import build
+from scaractl.motion.pipeline import run_program
+from scaractl.motion.sampler import Sampler, sample_all
+from scaractl.motion.pieces import build
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = int(os.environ.get("SCARACTL_IO_SWEEP", "12"))

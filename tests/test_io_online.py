@@ -10,9 +10,9 @@ from websockets.sync.client import connect
 
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
-from scaractl.online import OnlineError, OnlineSession
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.online.session import OnlineError, OnlineSession
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 from tests.test_serve import ask, server
 
 ROBOT = default_robot()

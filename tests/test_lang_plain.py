@@ -404,7 +404,7 @@ def test_a_program_expands_as_the_general_way(program):
 
 
 def test_a_cam_program_expands_as_the_general_way():
-    from scaractl.bench import cam_program_text
+    from scaractl.bench.cases import cam_program_text
 
     text = cam_program_text(3000) + "MOVJ J(10, 20, 30, 40)\nMOVL (300, 0, 50, 1e7)\n"
     assert compile_result(text) == general_result(text)

@@ -1,4 +1,4 @@
-"""The online look-ahead (scaractl/lookahead.py): a queue planned as it grows.
+"""The online look-ahead (scaractl/online/lookahead.py): a queue planned as it grows.
 
 Appends compile only their statements, build only the new moves' pieces and plan again only
 the sections at the end whose exit speed changes. Where the window covers the braking
@@ -10,15 +10,15 @@ import os
 import numpy as np
 import pytest
 
-from scaractl import lookahead
+from scaractl.online import lookahead
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.lang.incremental import Compiled
-from scaractl.online import OnlineSession, _move_ends
-from scaractl.planning.plan import exit_caps, plan_motion, replan_end
-from scaractl.stream import COLUMNS, evaluate, sample_all
-from scaractl.trajectory import build, build_growing, extend
+from scaractl.online.session import OnlineSession, _move_ends
+from scaractl.motion.profiles.plan import exit_caps, plan_motion, replan_end
+from scaractl.motion.sampler import COLUMNS, evaluate, sample_all
+from scaractl.motion.pieces import build, build_growing, extend
 
 from random_programs import statements
 
@@ -203,7 +203,7 @@ def test_plans_that_cross_processes_come_back_as_changes_and_stream_the_same():
     not with the queue), and the session streams the same rows as one that plans in place."""
     import pickle
 
-    from scaractl.online import Proposal, plan
+    from scaractl.online.session import Proposal, plan
 
     lines = [f"MOVL ({260 + 30 * (k % 2)}, {-80 + 2 * k}, 50, 0)" for k in range(80)]
     got, sizes = [], []
@@ -246,7 +246,7 @@ def stream_with_outputs(lines, rows_per_append, deltas=False):
     rows sent before an output's first statement are OFF), against `run` of the whole text."""
     import pickle
 
-    from scaractl.online import plan
+    from scaractl.online.session import plan
 
     s = OnlineSession(ROBOT)
     s.deltas = deltas
@@ -339,7 +339,7 @@ def test_an_input_at_a_wait_din_plans_whole_and_the_appends_after_it_go_on_by_th
     """Appends after a WAIT DIN go on by the look-ahead (the wait planned with no duration,
     as the session plans it until its input comes); the input gives the wait its duration,
     a change before the end of the queue: that plan is whole, and appends go on from it."""
-    from scaractl.input_timing import input_waits
+    from scaractl.motion.inputs import input_waits
 
     s = OnlineSession(ROBOT)
     s.append("\n".join(HEAD))

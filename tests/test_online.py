@@ -5,8 +5,8 @@ import pytest
 
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
-from scaractl.online import OnlineError, OnlineSession
-from scaractl.stream import COLUMNS
+from scaractl.online.session import OnlineError, OnlineSession
+from scaractl.motion.sampler import COLUMNS
 
 LINE = "SPEED 40\nACCEL 100\nJERK 800\nSTART (250, -150, 50, 0)\nMOVL (250, 150, 50, 0)"
 
@@ -96,9 +96,9 @@ import itertools  # noqa: E402
 import os  # noqa: E402
 
 from scaractl.lang import compile_program  # noqa: E402
-from scaractl.online import MAX_APPEND, MAX_DIAGNOSTICS, PHASES  # noqa: E402
-from scaractl.stream import sample_all  # noqa: E402
-from scaractl.trajectory import build  # noqa: E402
+from scaractl.online.session import MAX_APPEND, MAX_DIAGNOSTICS, PHASES  # noqa: E402
+from scaractl.motion.sampler import sample_all  # noqa: E402
+from scaractl.motion.pieces import build  # noqa: E402
 
 ROBOT = default_robot()
 SMALL = "PROFILE trapezoid\nSPEED 200\nACCEL 2000\nSTART (250, 0, 50, 0)"
@@ -316,7 +316,7 @@ def test_feed_in_percent_of_the_programmed_feed():
 def test_an_append_planned_while_the_stream_stands_on_follows_the_rows_sent():
     """Real time: standing rows go on while an append is planned; the move starts after them
     (a WAIT of the server's), without a jump, and the request is not given up."""
-    from scaractl.online import Proposal, plan
+    from scaractl.online.session import Proposal, plan
 
     s = OnlineSession(ROBOT)
     s.append(SMALL)

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from scaractl.planning.plan import TimedFeed, plan_motion, shift
-from scaractl.planning.profile import Profile, derivative_coefficients, horner
-from scaractl.planning.quintic import (Quintic, _start_zone_extremes, coefficients, start_zone,
+from scaractl.motion.profiles.plan import TimedFeed, plan_motion, shift
+from scaractl.motion.profiles.profile import Profile, derivative_coefficients, horner
+from scaractl.motion.profiles.quintic import (Quintic, _start_zone_extremes, coefficients, start_zone,
                                       zone)
-from scaractl.planning.section import Limits, SpeedSection
+from scaractl.motion.profiles.section import Limits, SpeedSection
 
 PROFILES = ("trapezoid", "quintic", "scurve")
 

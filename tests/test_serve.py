@@ -13,9 +13,9 @@ from websockets.sync.client import connect
 
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
-from scaractl.serve import serve_forever
-from scaractl.stream import COLUMNS, sample_all
-from scaractl.trajectory import build
+from scaractl.online.server import serve_forever
+from scaractl.motion.sampler import COLUMNS, sample_all
+from scaractl.motion.pieces import build
 
 ROBOT = default_robot()
 COMPARED = [c for c in COLUMNS if c != "line"]     # line numbers count the queued statements
@@ -237,7 +237,7 @@ def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits(group):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "serve", "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli.main", "serve", "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=group)
     try:
@@ -271,7 +271,7 @@ def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits(group):
 def test_cli_serve_refuses_a_public_address_without_a_token():
     from typer.testing import CliRunner
 
-    from scaractl.cli import app
+    from scaractl.cli.main import app
 
     result = CliRunner().invoke(app, ["serve", "--host", "0.0.0.0", "--port", "0"])
     assert result.exit_code == 1 and "not loopback" in result.output
@@ -283,9 +283,9 @@ import os  # noqa: E402
 import socket  # noqa: E402
 import struct  # noqa: E402
 
-from scaractl import serve as serve_module  # noqa: E402
-from scaractl.bench import large_append_text  # noqa: E402
-from scaractl.online import OnlineSession  # noqa: E402
+from scaractl.online import server as serve_module  # noqa: E402
+from scaractl.bench.cases import large_append_text  # noqa: E402
+from scaractl.online.session import OnlineSession  # noqa: E402
 
 #: A long back-and-forth motion (minutes of rows).
 LONG = "SPEED 40\nSTART (250, -150, 50, 0)\n" + "\n".join(
@@ -453,7 +453,7 @@ def server_process(*args):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "serve", "--port", str(port),
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli.main", "serve", "--port", str(port),
                              *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert "serving on ws://127.0.0.1" in proc.stdout.readline()

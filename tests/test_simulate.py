@@ -12,16 +12,16 @@ from typer.testing import CliRunner
 
 mujoco = pytest.importorskip("mujoco")
 
-from scaractl.cli import app  # noqa: E402
-from scaractl.dynamics import DynamicsError, dynamics_from_table, load_dynamics  # noqa: E402
+from scaractl.cli.main import app  # noqa: E402
+from scaractl.physics.dynamics import DynamicsError, dynamics_from_table, load_dynamics  # noqa: E402
 from scaractl.kinematics.robot import default_robot  # noqa: E402
 from scaractl.lang import compile_program  # noqa: E402
-from scaractl.pipeline import run_program  # noqa: E402
-from scaractl.simulate import TO_SI, _differences, build_arm, modes, rigid_torque, \
+from scaractl.motion.pipeline import run_program  # noqa: E402
+from scaractl.physics.model import TO_SI, _differences, build_arm, modes, rigid_torque, \
     simulate_trajectory  # noqa: E402
-from scaractl.simulate_study import simulate_program  # noqa: E402
-from scaractl.stream import sample_all  # noqa: E402
-from scaractl.trajectory import build  # noqa: E402
+from scaractl.physics.study import simulate_program  # noqa: E402
+from scaractl.motion.sampler import sample_all  # noqa: E402
+from scaractl.motion.pieces import build  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -236,7 +236,7 @@ def test_the_trapezoids_vibration_does_not_change_with_the_cycle_its_sampled_jer
 
 
 def test_the_cost_figures_for_bench():
-    from scaractl.simulate import simulation_cost
+    from scaractl.physics.model import simulation_cost
 
     cost = simulation_cost(5e-4, repeat=1)
     assert cost["simulated_s"] > 6.0 and cost["step_s"] == 5e-4

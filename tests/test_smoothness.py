@@ -15,8 +15,8 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import SPLINE, build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import SPLINE, build
 
 ROBOT = default_robot()
 CYCLES = (0.001, 0.004)

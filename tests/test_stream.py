@@ -10,8 +10,8 @@ from scaractl.geometry import Arc, GeometryError, Spline
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
 from scaractl.kinematics.scara import forward, inverse, inverse_point
 from scaractl.lang import compile_program, load_program
-from scaractl.stream import sample_all, sample_count
-from scaractl.trajectory import SPLINE, build
+from scaractl.motion.sampler import sample_all, sample_count
+from scaractl.motion.pieces import SPLINE, build
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = default_robot()

@@ -9,10 +9,10 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.lang import compile_program, load_program
-from scaractl.stream import COLUMNS, UNITS, sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import COLUMNS, UNITS, sample_all
+from scaractl.motion.pieces import build
 
 ROOT = Path(__file__).resolve().parents[1]
 #: MOVJ with corner paths between them (ZONE), a WAIT and a line.

@@ -10,11 +10,11 @@ import pyarrow as pa
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import load_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 rrchunk = pytest.importorskip("rerun.chunk")
 
@@ -105,7 +105,7 @@ def test_the_jerk_plot_is_sampled_and_shows_the_trapezoids_steps(recording):
         assert np.allclose(values, np.diff(a, prepend=a[0]) / 0.002, rtol=1e-12, atol=1e-6)
     trapezoid, quintic = np.abs(jerk["trapezoid"][0]).max(), np.abs(jerk["quintic"][0]).max()
     assert trapezoid > 5 * quintic > 0             # the spikes are there, not a flat 0
-    from scaractl.viewer import jerk_axis
+    from scaractl.output.viewer import jerk_axis
 
     assert jerk_axis({"trapezoid": trapezoid, "quintic": quintic}) == pytest.approx(1.2 * quintic)
     assert jerk_axis({"trapezoid": trapezoid}) is None

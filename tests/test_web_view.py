@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from browser import Browser, find_chromium, free_port
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAM = ROOT / "programs/pick_and_place.scr"
@@ -35,7 +35,7 @@ def no_server_left_running():
 
 def start_view(port: int, *extra: str) -> tuple[subprocess.Popen, str, str]:
     """The command running, the address it prints and what it printed before."""
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "view", str(PROGRAM), "--web",
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli.main", "view", str(PROGRAM), "--web",
                              "--port", str(port), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     STARTED.append(proc)
@@ -135,7 +135,7 @@ def test_a_busy_port_is_a_clear_error():
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        result = subprocess.run([sys.executable, "-m", "scaractl.cli", "view", str(PROGRAM),
+        result = subprocess.run([sys.executable, "-m", "scaractl.cli.main", "view", str(PROGRAM),
                                  "--web", "--port", str(port)], capture_output=True, text=True,
                                 timeout=120)
     assert result.returncode == 1 and "Traceback" not in result.stderr

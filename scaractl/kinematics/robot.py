@@ -112,7 +112,7 @@ KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
         "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
-OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
+OTHER_TABLES = ("dynamics", "tools")   # scaractl/physics/dynamics.py (simulate); [tools]: _tools
 #: The highest tool number (TOOL 1 .. MAX_TOOL; TOOL 0 is the flange).
 MAX_TOOL = 15
 

@@ -4,7 +4,7 @@
 moves before it); ``DOUT(n, ON, 5 mm)`` on a motion a :class:`Trigger` of its move;
 ``WAIT DIN n ON [TIMEOUT t]`` a WAIT move with an :class:`InputWait`. Numbers are checked
 against the robot file's ``[io]`` counts here; where a trigger falls on its move is
-found after planning (:mod:`scaractl.signals`).
+found after planning (:mod:`scaractl.motion.outputs`).
 """
 
 from __future__ import annotations

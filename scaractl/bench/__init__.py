@@ -1,0 +1,1 @@
+"""`scaractl bench`: cost per cycle, and durations against the time-optimal references."""

@@ -1,0 +1,679 @@
+"""The command line: thin commands over the library.
+
+Each command parses its options, calls one library function and turns the library's
+:class:`~scaractl.errors.ScaraError` into a message on stderr and an exit code
+(0 success, 2 the program is wrong, 3 a file could not be read or written, 1 anything else).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import signal
+import sys
+import threading
+from dataclasses import replace
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+
+from scaractl.errors import EXIT_OTHER, ScaraError
+from scaractl.output.export import check_output
+from scaractl.kinematics.robot import load_robot
+from scaractl.lang.moves import PROFILES
+from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
+from scaractl.lang.units import TIME, split_quantity
+from scaractl.cli.render import (PhaseProgress, bench_table, comparison_tables, long_bench_table,
+                             moves_table, online_table, output_events_table, parse_bench_table,
+                             show, show_json, summary_table)
+from scaractl.cli.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
+from scaractl.motion.sampler import MAX_ROWS
+from scaractl.suggest import closest, unknown_choice
+
+app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Robot programs to SCARA joint streams: check, run, compare, view, bench, "
+                       "import, serve, simulate.")
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False)
+
+# A command line Typer (click) cannot parse (an unknown option, a missing argument, a value of
+# the wrong type) is "anything else" in the contract's exit codes: 1, not click's 2, which
+# says the program is wrong.
+_click_exceptions = getattr(getattr(typer, "_click", None), "exceptions", None)
+if _click_exceptions is not None:
+    _click_exceptions.UsageError.exit_code = EXIT_OTHER
+
+RobotOpt = typer.Option(None, "--robot", help="Robot configuration (TOML); default: the paper's arm.")
+InputsOpt = typer.Option(None, "--inputs", help="When the digital inputs change (TOML; "
+                         "docs/cli.md); default: every WAIT DIN's input comes at once.")
+MaxRowsOpt = typer.Option(float(MAX_ROWS), "--max-rows", min=1.0, max=1e12,
+                          help="Refuse a stream of more rows than this (the default is 55 h at 2 ms).")
+
+
+#: ``--debug``: an unexpected exception shows its traceback.
+DEBUG = {"on": False}
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C: the command stops and cleans up (no partial file)."""
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM raises :class:`Terminated` in the main thread while a command runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def reports_errors(command):
+    """Turn the library's errors into a message on stderr and the contract's exit code; an
+    unexpected exception is a bug: one line that says so (the traceback with ``--debug``)."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            with _terminate_as_interrupt():
+                return command(*args, **kwargs)
+        except ScaraError as error:
+            err.print(str(error), markup=False, soft_wrap=True)
+            raise typer.Exit(error.exit_code) from None
+        except KeyboardInterrupt as error:
+            err.print("terminated" if isinstance(error, Terminated) else "interrupted")
+            raise typer.Exit(EXIT_OTHER) from None
+        except (typer.Exit, typer.Abort, typer.exceptions.TyperException):
+            raise
+        except Exception as error:
+            if DEBUG["on"]:
+                raise
+            program = kwargs.get("program")
+            err.print(f"internal error ({type(error).__name__}: {str(error)[:200]}) while "
+                      f"running {command.__name__.removesuffix('_cmd')}"
+                      + (f" on {program}" if program is not None else "")
+                      + ": this is a bug in scaractl; please report it with the program "
+                      "(--debug shows the traceback)", markup=False, soft_wrap=True)
+            raise typer.Exit(EXIT_OTHER) from None
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        from scaractl import __version__
+
+        out.print(f"scaractl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit."),
+          debug: bool = typer.Option(False, "--debug", help="Show the traceback of an internal "
+                                     "error (a bug in scaractl).")) -> None:
+    """Robot programs to SCARA joint streams: check, run, compare, view, bench, import, serve,
+    simulate."""
+    DEBUG["on"] = debug
+
+
+def _complete_profile(incomplete: str) -> list[str]:
+    return [p for p in PROFILES if p.startswith(incomplete.lower())]
+
+
+def _complete_format(incomplete: str) -> list[str]:
+    return [f for f in STREAM_FORMATS if f.startswith(incomplete.lower())]
+
+
+ProgramArg = typer.Argument(..., help="Program file (.scr), or - for standard input.")
+ProfileOpt = typer.Option(None, "--profile", help="trapezoid | quintic | scurve",
+                          autocompletion=_complete_profile)
+#: ``-o -`` writes the stream to standard output in one of these formats (``--format``).
+STREAM_FORMATS = ("csv", "parquet", "npz")
+
+
+def parse_cycle(text: str | None) -> float | None:
+    """``--cycle 2ms`` -> 0.002 [s]; a bare number is in seconds (``--cycle 2`` is out of
+    range and the message suggests ``2ms``)."""
+    if text is None:
+        return None
+    number, unit = split_quantity(text)
+    try:
+        value = float(number) * TIME.factors[unit or "s"]
+    except (ValueError, KeyError):
+        raise ScaraError(f"--cycle {text!r}: expected a time such as 2ms or 0.004s") from None
+    low, high = MIN_CYCLE, MAX_CYCLE
+    if not (low <= value <= high):
+        hint = ""
+        if not unit and low <= value * 1e-3 <= high:
+            hint = f"; a bare number is in seconds: did you mean {number}ms?"
+        raise ScaraError(f"--cycle {text!r} must be in [{low * 1e3:g} ms, {high:g} s]{hint}")
+    return value
+
+
+def parse_profile(text: str | None, option: str = "--profile") -> str | None:
+    if text is None:
+        return None
+    if text.lower() not in PROFILES:
+        raise ScaraError(unknown_choice(option, text, PROFILES))
+    return text.lower()
+
+
+def parse_format(output: Path | None, fmt: str | None) -> str | None:
+    """The stream format for ``-o``: ``--format`` for ``-o -`` (default csv); with a file,
+    its extension (``--format``, if given, must agree)."""
+    if fmt is not None and fmt.lower().lstrip(".") not in STREAM_FORMATS:
+        raise ScaraError(unknown_choice("--format", fmt, STREAM_FORMATS))
+    fmt = fmt.lower().lstrip(".") if fmt else None
+    if output is None:
+        if fmt is not None:
+            raise ScaraError("--format needs -o (a file, or - for standard output)")
+        return None
+    if is_dash(output):
+        return fmt or "csv"
+    suffix = output.suffix.lower().lstrip(".")
+    if fmt is not None and suffix != fmt:
+        raise ScaraError(f"--format {fmt} disagrees with -o {output}: the format follows the "
+                         "file's extension (use -o - to write to standard output)")
+    return suffix
+
+
+@app.command()
+@reports_errors
+def check(program: Path = ProgramArg,
+          robot: Optional[Path] = RobotOpt, max_rows: float = MaxRowsOpt,
+          inputs: Optional[Path] = InputsOpt,
+          as_json: bool = typer.Option(False, "--json", help="Print the diagnostics as JSON: "
+                                       '{"ok", "diagnostics": [{"line", "column", ...}], ...}.')
+          ) -> None:
+    """Parse and check a program (syntax, names, units, reach, joint limits); print its moves."""
+    if as_json:
+        from scaractl.output.diagnostics import check_report
+
+        report, code = check_report(lambda: _checked(program, robot, max_rows, inputs),
+                                    STDIN_NAME if is_dash(program) else str(program))
+        show_json(out, report)
+        raise typer.Exit(code)
+    with PhaseProgress(err) as progress:
+        prog, result = _checked(program, robot, max_rows, inputs, progress)
+    listed = getattr(result, "first_moves", None)      # a long program's first moves
+    show(out, moves_table(prog if listed is None else replace(prog, moves=listed)))
+    if listed is not None and len(listed) < len(prog.moves):
+        out.print(f"... and {len(prog.moves) - len(listed)} more moves (a long program is "
+                  "checked block by block: its first ones are listed)")
+    if result.outputs.events:
+        show(out, output_events_table(result.outputs))
+    kinds = getattr(result, "kinds", None)
+    if kinds is None:
+        kinds = {}
+        for m in prog.moves:
+            kinds[m.kind] = kinds.get(m.kind, 0) + 1
+    parts = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no motion"
+    changes = f", {len(prog.feed_changes)} timed feed change(s)" if prog.feed_changes else ""
+    out.print(f"{prog.path}: ok: {len(prog.moves)} moves ({parts}){changes}, "
+              f"cycle {prog.cycle * 1e3:g} ms, motion {result.duration:.3f} s")
+    print_notes(result.trajectory)
+
+
+def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | None = None,
+             progress: PhaseProgress | None = None):
+    """The checked program and its planned, sampled run (``check``'s work), with a progress
+    bar on long programs when ``progress`` is given."""
+    from scaractl.motion.pipeline import run_program
+
+    arm = load_robot(robot)
+    timing = _inputs(inputs, arm)
+    prog, result = _long_run(program, arm, (None, None), None, max_rows, timing, progress)
+    if result is not None:
+        return prog, result
+    if progress is not None:
+        progress.phase("planning")
+    return prog, run_program(prog, arm, max_rows=max_rows, inputs=timing)
+
+
+def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None,
+              compiling: bool = True):
+    """A program read, and if it is long (:func:`~scaractl.motion.pipeline.long_run`) run block by
+    block: (program, its run); else the program compiled whole and None (the caller runs it
+    whole); a program error as :func:`~scaractl.motion.pipeline.run_long` raises it. ``progress``: a
+    :class:`~scaractl.cli.render.PhaseProgress` for the blocks and, with ``compiling``, for the
+    whole compile."""
+    from scaractl.motion.pipeline import long_run
+
+    text, name, base = read_source(program)
+    return long_run(text, arm, name, base, *options, output, max_rows, timing, progress,
+                    progress if compiling else None)
+
+
+def _inputs(path: Path | None, arm):
+    """The ``--inputs`` file, read and checked (None without one)."""
+    if path is None:
+        return None
+    from scaractl.motion.inputs import load_inputs
+
+    return load_inputs(path, arm)
+
+
+@app.command()
+@reports_errors
+def run(program: Path = ProgramArg,
+        output: Optional[Path] = typer.Option(None, "-o", "--output",
+                                              help="Write the stream: .csv, .npz or .parquet; "
+                                                   "- for standard output (see --format)."),
+        fmt: Optional[str] = typer.Option(None, "--format", help="With -o -: csv | parquet | npz "
+                                          "(default csv).", autocompletion=_complete_format),
+        profile: Optional[str] = ProfileOpt,
+        cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+        robot: Optional[Path] = RobotOpt,
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+        max_rows: float = MaxRowsOpt, inputs: Optional[Path] = InputsOpt) -> None:
+    """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
+    from scaractl.motion.pipeline import run_program
+
+    stream_format = parse_format(output, fmt)
+    if output is not None and not is_dash(output):
+        check_output(output, None if is_dash(program) else program, robot)
+    options = parse_profile(profile), parse_cycle(cycle)
+    arm = load_robot(robot)
+    timing = _inputs(inputs, arm)
+    to_stdout = is_dash(output)
+    report = err if to_stdout else out      # standard output carries the stream
+    with contextlib.ExitStack() as stack:
+        target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
+        progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
+        prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
+                                 compiling=False)     # (run_program draws its own bar)
+        if result is None:
+            if output is not None and not to_stdout:
+                check_output(output, *prog.files)       # nor over a file the program INCLUDEs
+            result = run_program(prog, arm, *options, target,
+                                 progress=None if as_json else err, max_rows=max_rows,
+                                 inputs=timing)
+    summary = result.summary()
+    if as_json:
+        show_json(report, summary)
+        return
+    show(report, summary_table(summary))
+    print_notes(result.trajectory)
+    if output is not None:
+        report.print(f"wrote {summary['samples']} rows to "
+                     f"{'standard output (' + stream_format + ')' if to_stdout else output}")
+
+
+@app.command(context_settings={"allow_interspersed_args": True})
+@reports_errors
+def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFILE_B [...] [PROGRAM]",
+                                             help="Two or more profiles, then optionally a program "
+                                                  "(default: the paper's Table 2 scenario)."),
+            cycle: Optional[list[str]] = typer.Option(
+                None, "--cycle", help="Cycle time(s): repeat, or comma-separate (2ms,4ms,20ms)."),
+            robot: Optional[Path] = RobotOpt,
+            as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
+    """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
+    from scaractl.output.compare import compare_profiles
+
+    profiles, program = parse_compare_args(args)
+    cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
+    arm = load_robot(robot)
+    prog = read_program(program, arm) if program is not None else None
+    report = compare_profiles(profiles, prog, arm, cycles or None)
+    if as_json:
+        show_json(out, report.as_json())
+        return
+    for table in comparison_tables(report):
+        show(out, table)
+
+
+def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
+    """``trapezoid vs quintic [PROGRAM]`` -> (profiles, program)."""
+    words = [a for a in args if a.lower() != "vs"]
+    program = None
+    if words and words[-1].lower() not in PROFILES and (
+            is_dash(words[-1]) or closest(words[-1], PROFILES) is None or Path(words[-1]).exists()):
+        program = Path(words.pop())
+    unknown = [w for w in words if w.lower() not in PROFILES]
+    if unknown:
+        guess = closest(unknown[0], PROFILES)
+        raise ScaraError(f"compare: {unknown[0]!r} is not a profile (expected "
+                         f"{', '.join(PROFILES)}; a program comes last)"
+                         + (f"; did you mean {guess!r}?" if guess else ""))
+    profiles = list(dict.fromkeys(w.lower() for w in words))
+    if len(profiles) < 2:
+        raise ScaraError(f"compare needs two or more different profiles, got {len(profiles)}: "
+                         "e.g. scaractl compare trapezoid vs quintic")
+    return profiles, program
+
+
+@app.command()
+@reports_errors
+def view(program: Path = ProgramArg,
+         compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B",
+                                                help="Overlay these profiles (the first drives the arm)."),
+         save: Optional[Path] = typer.Option(None, "--save", help="Write the recording to FILE.rrd."),
+         web: bool = typer.Option(False, "--web", help="Serve the web viewer (127.0.0.1 unless "
+                                                       "--bind says otherwise) until Ctrl-C."),
+         port: int = typer.Option(9090, "--port", min=1, max=65534, help="Web viewer port (with --web); the "
+                                                       "recording is served on the next one."),
+         bind: str = typer.Option("127.0.0.1", "--bind", help="Address the web viewer listens "
+                                                              "on (with --web)."),
+         profile: Optional[str] = ProfileOpt,
+         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+         robot: Optional[Path] = RobotOpt) -> None:
+    """Show a program in Rerun: the arm moving, its path, joints and profiles in time.
+
+    With a display the native viewer opens; with none the recording is saved (PROGRAM.rrd
+    unless --save names a file) and the command says how to open it.
+    """
+    from scaractl.output import viewer
+    from scaractl.output.export import atomic_path
+    from scaractl.motion.pieces import build
+
+    arm = load_robot(robot)
+    prog = read_program(program, arm)
+    if compare_ is not None:
+        profiles = [parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
+        if not profiles:
+            raise ScaraError("--compare: expected profiles such as trapezoid,quintic")
+    else:
+        profiles = [parse_profile(profile) or None]
+    dt = parse_cycle(cycle)
+    trajectories = {}
+    for p in dict.fromkeys(profiles):
+        traj = build(prog, arm, p, dt)
+        trajectories[traj.profile] = traj
+    target = save
+    if target is None and not web and not viewer.has_display():
+        target = Path("stdin.rrd" if is_dash(program) else program.with_suffix(".rrd").name)
+    if target is not None:
+        if target.suffix != ".rrd":
+            raise ScaraError(f"--save {target}: a recording file ends in .rrd")
+        check_output(target, program, robot)
+        with atomic_path(target) as tmp:
+            rows = viewer.save(trajectories, tmp)
+        out.print(f"wrote {target}: " + ", ".join(f"{p} {n} rows" for p, n in rows.items()))
+        if save is None:
+            out.print(f"no display here: open it with `rerun {target}`, or serve it with "
+                      f"`scaractl view {program} --web`", soft_wrap=True)
+    if web:
+        if not viewer.is_loopback(bind):
+            err.print(f"warning: --bind {bind}: the viewer and the recording can be reached from "
+                      "other machines, with no password", markup=False, soft_wrap=True)
+        server, _ = viewer.serve_web(trajectories, port, port + 1, bind)
+        previous = signal.signal(signal.SIGTERM, _interrupt)   # SIGTERM stops it as Ctrl-C does
+        try:
+            out.print(f"serving the web viewer at {server.address}  (Ctrl-C to stop)",
+                      markup=False, soft_wrap=True)
+            server.wait()
+        except KeyboardInterrupt:
+            out.print("stopped")
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            server.stop()
+    elif target is None:
+        viewer.spawn(trajectories)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+@app.command("import")
+@reports_errors
+def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or G-code "
+                                             "(.nc, .gcode, .ngc, .tap)."),
+               output: Path = typer.Option(..., "-o", "--output",
+                                           help="The program to write (.scr); - for standard output."),
+               z: float = typer.Option(40.0, "--z", help="DXF: the working height \\[mm]; "
+                                       "G-code: where its Z0 lies \\[mm]."),
+               feed: float = typer.Option(50.0, "--feed", help="DXF: the feed \\[mm/s]; G-code: "
+                                          "the feed before the first F word \\[mm/s]."),
+               offset: str = typer.Option("0,0", "--offset", metavar="X,Y",
+                                          help="Added to every point \\[mm], to place the "
+                                               "drawing within reach."),
+               order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
+                                         "end to end by proximity) | drawing (the file's order)."),
+               robot: Optional[Path] = RobotOpt) -> None:
+    """Turn a DXF contour or a G-code file into a program; comments name each source line."""
+    from scaractl.output.export import atomic_path
+    from scaractl.importers import import_file
+    from scaractl.importers.dxf import ORDERS
+    from scaractl.lang import compile_program
+    from scaractl.motion.pieces import build
+
+    if order.lower() not in ORDERS:
+        raise ScaraError(unknown_choice("--order", order, ORDERS))
+    if not is_dash(output):
+        check_output(output, source, robot)
+    try:
+        dx, dy = (float(v) for v in offset.split(","))
+    except ValueError:
+        raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
+    result = import_file(source, z, feed, (dx, dy), order.lower())
+    arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
+    program = compile_program(result.text, arm, f"{output} (imported from {source})")
+    build(program, arm)
+    for note in result.notes:
+        err.print(f"note: {note}", markup=False, soft_wrap=True)
+    if is_dash(output):
+        sys.stdout.write(result.text)
+        return
+    with atomic_path(output) as tmp:
+        tmp.write_text(result.text)
+    out.print(f"wrote {output}: {len(program.moves)} moves from {source}; check it with "
+              f"`scaractl check {output}`", markup=False, soft_wrap=True)
+
+
+@app.command()
+@reports_errors
+def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
+                                     help="Output cycles per case (the paper used 10 000 000)."),
+          case: Optional[list[str]] = typer.Option(None, "--case",
+                                                   help="Run only these cases (repeat); "
+                                                        "million (1e5 and 1e6 moves, minutes) "
+                                                        "only when named."),
+          write: Optional[str] = typer.Option(None, "--write", metavar="FORMAT",
+                                              help="Also write each stream: npz | parquet | csv."),
+          repeat: int = typer.Option(3, "--repeat", min=1,
+                                     help="Timed runs per case; the medians are reported."),
+          as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
+          toppra: bool = typer.Option(False, "--toppra",
+                                      help="Also our durations against TOPP-RA's time optimum "
+                                           "on five paths (pip install toppra).")) -> None:
+    """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
+    from scaractl.bench.cases import ALL_CASES, OPT_IN, run_bench, toppra_table
+
+    cases = [c.lower() for c in case] if case else list(ALL_CASES)
+    unknown = [c for c in cases if c not in ALL_CASES + OPT_IN]
+    if unknown:
+        raise ScaraError(unknown_choice("--case", unknown[0], list(ALL_CASES + OPT_IN)))
+    if write is not None and write.lower().lstrip(".") not in STREAM_FORMATS:
+        raise ScaraError(unknown_choice("--write", write, STREAM_FORMATS))
+    fmt = write.lower().lstrip(".") if write else None
+    online = not set(cases) <= {*OPT_IN, "parse"}    # (not for parsing or long programs alone)
+    if as_json:
+        show_json(out, run_bench(cycles, cases, fmt, repeat, toppra=toppra,
+                                 include_online=online))
+        return
+    with err.status("benchmarking") as status:
+        report = run_bench(cycles, cases, fmt, repeat, toppra=toppra, include_online=online,
+                           progress=lambda name: status.update(f"benchmarking: {name}"))
+    if any(c["name"] not in ("parse", "million") for c in report["cases"]):
+        show(out, bench_table(report))
+    if any(c["name"] == "parse" for c in report["cases"]):
+        show(out, parse_bench_table(report))
+    if any(c["name"] == "million" for c in report["cases"]):
+        show(out, long_bench_table(report))
+    if report.get("online"):
+        show(out, online_table(report["online"]))
+    if report.get("toppra"):
+        show(out, toppra_table(report["toppra"]))
+
+
+@app.command("serve")
+@reports_errors
+def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
+              port: int = typer.Option(8765, "--port", min=0, max=65535, help="Port to listen on."),
+              robot: Optional[Path] = RobotOpt,
+              realtime: bool = typer.Option(False, "--realtime",
+                                            help="One row per cycle of wall time."),
+              token: Optional[str] = typer.Option(None, "--token", envvar="SCARACTL_TOKEN",
+                                                  help="Clients must send it (required off loopback)."),
+              cycle: str = typer.Option("2ms", "--cycle", help="Interpolation period.")) -> None:
+    """Online control over WebSocket: queue moves, change the feed, pause, resume, abort."""
+    import asyncio
+
+    from scaractl.online.server import serve_forever
+
+    arm = load_robot(robot)
+    dt = parse_cycle(cycle)
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        import signal
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        ready = lambda p: out.print(f"serving on ws://{host}:{p}  (cycle {dt * 1e3:g} ms"  # noqa: E731
+                                    f"{', real time' if realtime else ''}; Ctrl-C stops the arm "
+                                    "and the server)", soft_wrap=True)
+        server = await serve_forever(arm, host, port, realtime, token, dt, ready, stop)
+        out.print(f"stopped after {server.session.sent} rows"
+                  + (f"; jitter {server.jitter.as_json()}" if realtime else ""), soft_wrap=True)
+
+    asyncio.run(main())
+
+
+@app.command()
+@reports_errors
+def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
+             profile: Optional[str] = typer.Option(None, "--profile", help="trapezoid | quintic | scurve"),
+             compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B[,C]",
+                                                    help="Simulate each profile and compare them."),
+             equal_time: bool = typer.Option(False, "--equal-time", help="Lower the faster "
+                                             "profiles' accelerations until all take as long."),
+             match_jerk: bool = typer.Option(False, "--match-jerk", help="The S-curve's JERK: "
+                                             "the quintic's own peak path jerk."),
+             f_res: Optional[float] = typer.Option(None, "--f-res", help="Every joint's first "
+                                                   "resonance [Hz] (default: the robot file's)."),
+             sweep_f: Optional[str] = typer.Option(None, "--sweep-f", metavar="LOW:HIGH[:N]",
+                                                   help="Simulate over a band of resonances [Hz]."),
+             payload: Optional[float] = typer.Option(None, "--payload", help="Payload on the "
+                                                     "tool, in kg (default: the robot file's)."),
+             tol: str = typer.Option("50um,10um", "--tol", help="Settling tolerances of the TCP."),
+             cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 1ms."),
+             step: str = typer.Option("0.5ms", "--step", help="Simulation step."),
+             tail: str = typer.Option("3s", "--tail", help="Simulated time after the motion."),
+             robot: Optional[Path] = RobotOpt,
+             output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the "
+                                                   "simulated series: .csv, .npz or .parquet."),
+             save: Optional[Path] = typer.Option(None, "--save", help="Write the runs as a "
+                                                 "Rerun recording, FILE.rrd."),
+             as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
+    """The arm's physics in MuJoCo: servos on flexible joints follow the stream; vibration,
+    settling, tracking error and torque, per profile."""
+    from scaractl.physics.dynamics import load_dynamics
+    from scaractl.lang.units import TIME
+    from scaractl.physics.model import require_mujoco, write_series
+    from scaractl.physics.report import simulate_tables
+    from scaractl.physics.study import parse_band, parse_quantity, parse_tolerances, \
+        simulate_program
+
+    if profile is not None and compare_ is not None:
+        raise ScaraError("simulate: give --profile or --compare, not both")
+    if f_res is not None and sweep_f is not None:
+        raise ScaraError("simulate: give --f-res or --sweep-f, not both")
+    profiles = ([parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
+                if compare_ is not None else [parse_profile(profile)] if profile else None)
+    if compare_ is not None and not profiles:
+        raise ScaraError("--compare: expected profiles such as trapezoid,quintic,scurve")
+    options = {"tolerances_um": parse_tolerances(tol), "cycle": parse_cycle(cycle),
+               "step": parse_quantity(step, "--step", TIME, 1e-5, 0.01, "s"),
+               "tail": parse_quantity(tail, "--tail", TIME, 0.0, 60.0, "s"),
+               "resonances": parse_band(sweep_f) if sweep_f else (f_res,) if f_res is not None
+               else None}
+    require_mujoco()
+    if save is not None and save.suffix != ".rrd":
+        raise ScaraError(f"--save {save}: a recording file ends in .rrd")
+    for target in (output, save):
+        if target is not None:
+            check_output(target, program, robot)
+    arm = load_robot(robot)
+    dyn = load_dynamics(robot, arm)
+    if payload is not None:
+        dyn = dyn.with_payload(payload)
+    prog = read_program(program, arm)
+    with contextlib.ExitStack() as stack:
+        status = None if as_json else stack.enter_context(err.status("simulating"))
+        report = simulate_program(prog, arm, dyn, profiles, equal_time=equal_time,
+                                  match_jerk=match_jerk, **options,
+                                  progress=None if status is None else lambda done, total:
+                                  status.update(f"simulating: run {done} of {total}"))
+    if output is not None:
+        rows = write_series(report.series, output)
+    if save is not None:
+        from scaractl.physics import viewer as simulate_viewer
+        from scaractl.output.export import atomic_path
+
+        with atomic_path(save) as tmp:
+            steps = simulate_viewer.save(report, tmp)
+    if as_json:
+        show_json(out, report.as_json())
+        return
+    for item in simulate_tables(report):
+        if isinstance(item, str):
+            out.print(item, soft_wrap=True)
+        else:
+            show(out, item)
+    if output is not None:
+        out.print(f"wrote {rows} rows ({len(report.runs)} runs) to {output}")
+    if save is not None:
+        out.print(f"wrote {save}: {steps} steps ({len(report.runs)} runs); open it with "
+                  f"`rerun {save}`", soft_wrap=True)
+
+
+#: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).
+NOTES_SHOWN = 10
+
+
+def print_notes(traj) -> None:
+    """The planner's notes on stderr, as the compiler's diagnostics (the first
+    :data:`NOTES_SHOWN` in full, then how many of each kind follow)."""
+    notes = traj.notes
+    for note in notes[:NOTES_SHOWN]:
+        err.print(note.render(traj.program.path, traj.program.source), markup=False,
+                  soft_wrap=True)
+    # a long program's run keeps its first notes and counts all (BlockedRun.note_counts)
+    total = getattr(traj, "notes_total", len(notes))
+    counts = dict(getattr(traj, "note_counts", None) or {})
+    if not counts:
+        for note in notes:
+            counts[note.code] = counts.get(note.code, 0) + 1
+    for note in notes[:NOTES_SHOWN]:
+        counts[note.code] -= 1
+    rest = total - len(notes[:NOTES_SHOWN])
+    if rest:
+        listed = ("--json lists them all" if total == len(notes) else
+                  f"--json lists the first {len(notes)}")
+        err.print(f"... and {rest} more notes (" + ", ".join(
+            f"{n} {code}" for code, n in counts.items() if n) + f"; {listed})")
+
+
+def main() -> None:  # pragma: no cover - the console script
+    from scaractl.allocator import keep_large_blocks_in_heap
+
+    keep_large_blocks_in_heap()
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,152 @@
+"""The jerk-limited time-optimal profile, planned by the ruckig library on the path parameter.
+
+Ruckig (Berscheid & Kroeger, RSS 2021) gives the time-optimal motion under speed,
+acceleration and jerk limits from any state. Its seven phases (plus a brake pre-phase when
+the start violates the limits) are constant-jerk pieces, turned here into polynomials.
+"""
+
+from __future__ import annotations
+
+import math
+
+import ruckig
+
+from scaractl.motion.profiles.section import Limits
+from scaractl.motion.profiles.trapezoid import Piece
+
+
+class SCurve:
+    name = "scurve"
+
+    @staticmethod
+    def distance(v0: float, v1: float, lim: Limits) -> float:
+        """Shortest length of a jerk-limited speed change v0 -> v1 with a = 0 at both ends."""
+        a = lim.accel if v1 > v0 else lim.decel
+        j = lim.jerk
+        dv = abs(v1 - v0)
+        if dv >= a * a / j:
+            return (v0 + v1) / 2.0 * (dv / a + a / j)
+        return (v0 + v1) * math.sqrt(dv / j)
+
+    def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
+        """The higher speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
+        lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
+        law = ((lambda v: self.distance(v_known, v, lim)) if upward
+               else (lambda v: self.distance(v, v_known, lim)))
+        if length <= 0:
+            return v_known
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if law(mid) <= length:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def max_entry(self, v_exit: float, length: float, lim: Limits) -> float:
+        return self._invert(v_exit, length * (1 - 1e-9), lim, upward=False)
+
+    def max_exit(self, v_entry: float, length: float, lim: Limits) -> float:
+        return self._invert(v_entry, length * (1 - 1e-9), lim, upward=True)
+
+    def min_exit(self, v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
+        (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
+        if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
+            return 0.0
+        lo, hi = 0.0, v_entry
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if self.distance(v_entry, mid, lim) <= length * (1 - 1e-9):
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    @staticmethod
+    def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
+        return feed
+
+    def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
+             s0: float = 0.0, jerk_ref: float | None = None,
+             ceiling: float = 0.0) -> list[Piece] | None:
+        """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
+        if length <= 0 and v0 == v1 and a0 == 0:
+            return []
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [length], [v1], [0.0]
+        inp.min_velocity = [0.0]
+        inp.max_acceleration, inp.min_acceleration = [lim.accel], [-lim.decel]
+        inp.max_jerk = [lim.jerk]
+        # entering above the feed (a change came too late to brake before the junction), the
+        # feed is first approached with ruckig's brake phase; if that does not fit, brake along
+        trajectory = None
+        for top in dict.fromkeys((max(feed, v1), max(feed, v1, v0))):
+            inp.max_velocity = [top]
+            trajectory = _calculate(inp)
+            if trajectory is not None:
+                break
+        if trajectory is None:
+            return None
+        phases = _land_exactly(_phases(trajectory), length, lim)
+        return _pieces(phases, s0)
+
+
+def brake(s0: float, v0: float, a0: float, lim: Limits) -> list[Piece]:
+    """The fastest jerk-limited stop from (s0, v0, a0): speed and acceleration 0 at the end."""
+    inp = ruckig.InputParameter(1)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
+    inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+    inp.max_velocity, inp.min_velocity = [max(v0, 1e-9)], [0.0]
+    inp.max_acceleration, inp.min_acceleration = [lim.accel], [-lim.decel]
+    inp.max_jerk = [lim.jerk]
+    trajectory = _calculate(inp)
+    if trajectory is None:
+        raise RuntimeError(f"ruckig cannot stop from {v0} mm/s, {a0} mm/s^2")
+    return _pieces(_phases(trajectory), s0)
+
+
+def _phases(trajectory) -> list[tuple]:
+    """The constant-jerk phases ``(T, j, a, v, p)`` of ruckig's profile, brake phase first."""
+    prof = trajectory.profiles[0][0]
+    phases = []
+    if prof.brake.duration > 0:
+        phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
+    phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
+    return [ph for ph in phases if ph[0] > 0]
+
+
+def _pieces(phases, s0: float) -> list[Piece]:
+    return [(T, (s0 + p, v, a / 2.0, j / 6.0, 0.0, 0.0)) for T, j, a, v, p in phases]
+
+
+def _land_exactly(phases: list[tuple], length: float, lim: Limits) -> list[tuple]:
+    """Ruckig's phases ``(T, j, a, v, p)`` corrected to end at exactly ``length``.
+
+    Ruckig lands within about 1e-8 of its target. The error is taken up by lengthening or
+    shortening a cruise phase, which keeps every limit and every continuity exact; a profile
+    without a cruise (which then peaks below the feed) is scaled by ``length / end`` instead.
+    """
+    if not phases:
+        return phases
+    T, j, a, v, p = phases[-1]
+    error = length - (p + v * T + a * T * T / 2.0 + j * T**3 / 6.0)
+    if error == 0.0:
+        return phases
+    for k, (T, j, a, v, p) in enumerate(phases):
+        if j == 0 and abs(a) <= 1e-12 * lim.accel and v > 0 and T + error / v > 0:
+            head = phases[:k] + [(T + error / v, j, a, v, p)]
+            return head + [(T2, j2, a2, v2, p2 + error) for T2, j2, a2, v2, p2 in phases[k + 1:]]
+    f = length / (length - error)
+    return [(T, j * f, a * f, v * f, p * f) for T, j, a, v, p in phases]
+
+
+def _calculate(inp: ruckig.InputParameter) -> ruckig.Trajectory | None:
+    trajectory = ruckig.Trajectory(1)
+    try:
+        result = ruckig.Ruckig(1).calculate(inp, trajectory)
+    except (RuntimeError, ruckig.RuckigError):
+        return None
+    return trajectory if result in (ruckig.Result.Working, ruckig.Result.Finished) else None

@@ -1,0 +1,1 @@
+"""The arm's physics: the stream run through a dynamic model (MuJoCo)."""
