@@ -14,23 +14,20 @@ import sys
 import threading
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 from rich.console import Console
 
 from scaractl.errors import EXIT_OTHER, ScaraError
-from scaractl.output.export import check_output
-from scaractl.kinematics.robot import load_robot
-from scaractl.lang.moves import PROFILES
-from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
-from scaractl.lang.units import TIME, split_quantity
-from scaractl.cli.render import (PhaseProgress, bench_table, comparison_tables, long_bench_table,
-                             moves_table, online_table, output_events_table, parse_bench_table,
-                             show, show_json, summary_table)
-from scaractl.cli.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
-from scaractl.motion.sampler import MAX_ROWS
+from scaractl.motion.budget import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
+
+if TYPE_CHECKING:
+    from scaractl.cli.render import PhaseProgress
+
+# The library is imported inside the commands that use it: `--version`, `--help` and shell
+# completion load typer and rich alone, `check` what checking needs (docs/cli.md, "Start-up").
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Robot programs to SCARA joint streams: check, run, compare, view, bench, "
@@ -127,6 +124,8 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
 
 
 def _complete_profile(incomplete: str) -> list[str]:
+    from scaractl.lang.moves import PROFILES
+
     return [p for p in PROFILES if p.startswith(incomplete.lower())]
 
 
@@ -144,6 +143,9 @@ STREAM_FORMATS = ("csv", "parquet", "npz")
 def parse_cycle(text: str | None) -> float | None:
     """``--cycle 2ms`` -> 0.002 [s]; a bare number is in seconds (``--cycle 2`` is out of
     range and the message suggests ``2ms``)."""
+    from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
+    from scaractl.lang.units import TIME, split_quantity
+
     if text is None:
         return None
     number, unit = split_quantity(text)
@@ -161,6 +163,8 @@ def parse_cycle(text: str | None) -> float | None:
 
 
 def parse_profile(text: str | None, option: str = "--profile") -> str | None:
+    from scaractl.lang.moves import PROFILES
+
     if text is None:
         return None
     if text.lower() not in PROFILES:
@@ -171,6 +175,8 @@ def parse_profile(text: str | None, option: str = "--profile") -> str | None:
 def parse_format(output: Path | None, fmt: str | None) -> str | None:
     """The stream format for ``-o``: ``--format`` for ``-o -`` (default csv); with a file,
     its extension (``--format``, if given, must agree)."""
+    from scaractl.cli.stdio import is_dash
+
     if fmt is not None and fmt.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--format", fmt, STREAM_FORMATS))
     fmt = fmt.lower().lstrip(".") if fmt else None
@@ -196,6 +202,10 @@ def check(program: Path = ProgramArg,
                                        '{"ok", "diagnostics": [{"line", "column", ...}], ...}.')
           ) -> None:
     """Parse and check a program (syntax, names, units, reach, joint limits); print its moves."""
+    from scaractl.cli.render import (PhaseProgress, moves_table, output_events_table, show,
+                                     show_json)
+    from scaractl.cli.stdio import STDIN_NAME, is_dash
+
     if as_json:
         from scaractl.output.diagnostics import check_report
 
@@ -228,6 +238,7 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
              progress: PhaseProgress | None = None):
     """The checked program and its planned, sampled run (``check``'s work), with a progress
     bar on long programs when ``progress`` is given."""
+    from scaractl.kinematics.robot import load_robot
     from scaractl.motion.pipeline import run_program
 
     arm = load_robot(robot)
@@ -247,6 +258,7 @@ def _long_run(program: Path, arm, options, output, max_rows: float, timing, prog
     whole); a program error as :func:`~scaractl.motion.pipeline.run_long` raises it. ``progress``: a
     :class:`~scaractl.cli.render.PhaseProgress` for the blocks and, with ``compiling``, for the
     whole compile."""
+    from scaractl.cli.stdio import read_source
     from scaractl.motion.pipeline import long_run
 
     text, name, base = read_source(program)
@@ -277,6 +289,10 @@ def run(program: Path = ProgramArg,
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
         max_rows: float = MaxRowsOpt, inputs: Optional[Path] = InputsOpt) -> None:
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
+    from scaractl.cli.render import PhaseProgress, show, show_json, summary_table
+    from scaractl.cli.stdio import is_dash, stdout_file
+    from scaractl.kinematics.robot import load_robot
+    from scaractl.output.export import check_output
     from scaractl.motion.pipeline import run_program
 
     stream_format = parse_format(output, fmt)
@@ -319,6 +335,9 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
             robot: Optional[Path] = RobotOpt,
             as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
     """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
+    from scaractl.cli.render import comparison_tables, show, show_json
+    from scaractl.cli.stdio import read_program
+    from scaractl.kinematics.robot import load_robot
     from scaractl.output.compare import compare_profiles
 
     profiles, program = parse_compare_args(args)
@@ -335,6 +354,9 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
 
 def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
     """``trapezoid vs quintic [PROGRAM]`` -> (profiles, program)."""
+    from scaractl.cli.stdio import is_dash
+    from scaractl.lang.moves import PROFILES
+
     words = [a for a in args if a.lower() != "vs"]
     program = None
     if words and words[-1].lower() not in PROFILES and (
@@ -373,9 +395,11 @@ def view(program: Path = ProgramArg,
     With a display the native viewer opens; with none the recording is saved (PROGRAM.rrd
     unless --save names a file) and the command says how to open it.
     """
-    from scaractl.output import viewer
-    from scaractl.output.export import atomic_path
+    from scaractl.cli.stdio import is_dash, read_program
+    from scaractl.kinematics.robot import load_robot
     from scaractl.motion.pieces import build
+    from scaractl.output import viewer
+    from scaractl.output.export import atomic_path, check_output
 
     arm = load_robot(robot)
     prog = read_program(program, arm)
@@ -443,11 +467,13 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
                                          "end to end by proximity) | drawing (the file's order)."),
                robot: Optional[Path] = RobotOpt) -> None:
     """Turn a DXF contour or a G-code file into a program; comments name each source line."""
-    from scaractl.output.export import atomic_path
+    from scaractl.cli.stdio import is_dash
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
+    from scaractl.kinematics.robot import load_robot
     from scaractl.lang import compile_program
     from scaractl.motion.pieces import build
+    from scaractl.output.export import atomic_path, check_output
 
     if order.lower() not in ORDERS:
         raise ScaraError(unknown_choice("--order", order, ORDERS))
@@ -489,6 +515,8 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                       help="Also our durations against TOPP-RA's time optimum "
                                            "on five paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
+    from scaractl.cli.render import (bench_table, long_bench_table, online_table, parse_bench_table,
+                                     show, show_json)
     from scaractl.bench.cases import ALL_CASES, OPT_IN, run_bench, toppra_table
 
     cases = [c.lower() for c in case] if case else list(ALL_CASES)
@@ -529,6 +557,7 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
                                                   help="Clients must send it (required off loopback)."),
               cycle: str = typer.Option("2ms", "--cycle", help="Interpolation period.")) -> None:
     """Online control over WebSocket: queue moves, change the feed, pause, resume, abort."""
+    from scaractl.kinematics.robot import load_robot
     import asyncio
 
     from scaractl.online.server import serve_forever
@@ -581,8 +610,12 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
              as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
     """The arm's physics in MuJoCo: servos on flexible joints follow the stream; vibration,
     settling, tracking error and torque, per profile."""
-    from scaractl.physics.dynamics import load_dynamics
+    from scaractl.cli.render import show, show_json
+    from scaractl.cli.stdio import read_program
+    from scaractl.kinematics.robot import load_robot
     from scaractl.lang.units import TIME
+    from scaractl.output.export import check_output
+    from scaractl.physics.dynamics import load_dynamics
     from scaractl.physics.model import require_mujoco, write_series
     from scaractl.physics.report import simulate_tables
     from scaractl.physics.study import parse_band, parse_quantity, parse_tolerances, \

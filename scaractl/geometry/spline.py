@@ -14,7 +14,6 @@ import copy
 import math
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from scaractl.geometry import GeometryError
 
@@ -35,6 +34,8 @@ class Spline:
     """
 
     def __init__(self, points) -> None:
+        from scipy.interpolate import CubicSpline      # (scipy only for programs with splines)
+
         pts = np.asarray(points, dtype=float)
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if len(pts) < 2 or np.any(chords < 1e-9):
@@ -73,6 +74,8 @@ class Spline:
 
     def _table(self, sub: int) -> None:
         """Arc length at ``sub`` points per span, and its cubic-Hermite inverse."""
+        from scipy.interpolate import CubicHermiteSpline
+
         u = self._knots
         uu = np.concatenate([np.linspace(u[k], u[k + 1], sub + 1)[:-1] for k in range(len(u) - 1)]
                             + [u[-1:]])

@@ -20,6 +20,7 @@ from pathlib import Path
 from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
 
+from scaractl.cache import lalr_parser
 from scaractl.inputs import read_file
 from scaractl.importers.toolpath import SourceError, ToolMove, Toolpath
 
@@ -36,7 +37,7 @@ ARC_END_TOL = 2e-3
 @functools.lru_cache(maxsize=1)
 def grammar() -> Lark:
     text = resources.files("scaractl").joinpath("grammar/gcode.lark").read_text("utf-8")
-    return Lark(text, parser="lalr", propagate_positions=True, maybe_placeholders=False)
+    return lalr_parser(text, propagate_positions=True, maybe_placeholders=False)
 
 
 def read_gcode(path: Path, z: float, feed: float, offset=(0.0, 0.0)) -> Toolpath:

@@ -18,6 +18,7 @@ from importlib import resources
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
+from scaractl.cache import lalr_parser
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
 from scaractl.lang.plain import read_line as read_plain, read_lines as read_plain_lines
@@ -41,8 +42,8 @@ MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP", "JUMP3")
 def grammar() -> Lark:
     """The language's LALR parser, built once per process."""
     text = resources.files("scaractl").joinpath("grammar/scaractl.lark").read_text("utf-8")
-    return Lark(text, parser="lalr", propagate_positions=True, start=["program", "line"],
-                maybe_placeholders=False)
+    return lalr_parser(text, propagate_positions=True, start=["program", "line"],
+                       maybe_placeholders=False)
 
 
 #: Lines parsed at once: each block's parse tree becomes AST nodes before the next block is

@@ -24,6 +24,7 @@ from scaractl.geometry import PolyCurve
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import (HAND_SIGN, forward, has_tool, planar_forward,
                                        planar_inverse, planar_rates, tool_offset, with_tool)
+from scaractl.motion.budget import MAX_ROWS
 from scaractl.motion.outputs import output_timeline
 from scaractl.motion.pieces import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
                                  leaves_reach)
@@ -43,9 +44,6 @@ UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm",
 TCP_NODES = 33
 TCP_CORNER_NODES = 513
 CHUNK = 1 << 16
-#: The most rows a stream may have unless the caller allows more (``max_rows``): 1e8 rows are
-#: 55 h of motion at 2 ms, a CSV of about 15 GB.
-MAX_ROWS = 100_000_000
 #: Joint values this close beyond a position limit are rounding: they are written as the limit
 #: [deg | mm]; anything further is an error.
 LIMIT_ROUNDING = 1e-9

@@ -20,14 +20,15 @@ import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.csv as pacsv
-import pyarrow.parquet as pq
 
 from scaractl.errors import FileAccessError, ScaraError
 from scaractl.motion.sampler import COLUMNS, UNITS
+
+if TYPE_CHECKING:
+    import pyarrow as pa     # imported where a stream is written: check needs no pyarrow
 
 FORMATS = (".csv", ".npz", ".parquet")
 
@@ -38,18 +39,24 @@ def _unit(column: str) -> str:
 
 
 def _type(column: str) -> pa.DataType:
+    import pyarrow as pa
+
     if column in ("segment", "line"):
         return pa.int64()
     return pa.int8() if column.startswith("do") else pa.float64()
 
 
 def _schema(names=COLUMNS) -> pa.Schema:
+    import pyarrow as pa
+
     """The stream's columns: the contract's, then the outputs' (``do1``, ...)."""
     fields = [pa.field(c, _type(c), metadata={"unit": _unit(c)}) for c in names]
     return pa.schema(fields, metadata={"units": ",".join(f"{c}={_unit(c)}" for c in names)})
 
 
 def _table(columns: dict[str, np.ndarray], schema: pa.Schema) -> pa.Table:
+    import pyarrow as pa
+
     return pa.Table.from_arrays([pa.array(columns[c]) for c in schema.names], schema=schema)
 
 
@@ -165,6 +172,8 @@ def write_stream(chunks: Iterable[dict[str, np.ndarray]], path: str | Path,
 
 def _write_csv(chunks, tmp: Path) -> int:
     """The contract's header line, unquoted, then the rows (pyarrow's vectorized writer)."""
+    import pyarrow.csv as pacsv
+
     n = 0
     names, chunks = _with_names(chunks)
     schema = _schema(names)
@@ -179,6 +188,8 @@ def _write_csv(chunks, tmp: Path) -> int:
 
 
 def _write_parquet(chunks, tmp: Path) -> int:
+    import pyarrow.parquet as pq
+
     n = 0
     names, chunks = _with_names(chunks)
     schema = _schema(names)
