@@ -1,4 +1,4 @@
-"""Long programs block by block (scaractl/motion/blocked.py): the stream, summary and notes are the
+"""Long programs block by block (scaractl/pipeline/blocked.py): the stream, summary and notes are the
 whole pipeline's, with small blocks forced on small programs; errors in a late block are the
 whole pipeline's and leave no file; what the blocks cannot do runs whole; the window the
 blocks keep does not grow with the program."""
@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scaractl.motion.blocked import BlockedRun, TooLong, blocks, run_blocked
+from scaractl.pipeline.blocked import BlockedRun, TooLong, blocks, run_blocked
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import default_robot
-from scaractl.motion.pipeline import RunResult, run_text
+from scaractl.pipeline.run import RunResult, run_text
 
 from random_programs import statements
 
@@ -121,12 +121,12 @@ def dispensing(lines: int) -> str:
 
 def forbid_whole_plan(monkeypatch) -> None:
     """From here on, a whole plan (``pipeline.run_program``) fails the test."""
-    import scaractl.motion.pipeline
+    import scaractl.pipeline.run
 
     def no_whole_plan(*args, **kwargs):
         raise AssertionError("the whole program was planned")
 
-    monkeypatch.setattr(scaractl.motion.pipeline, "run_program", no_whole_plan)
+    monkeypatch.setattr(scaractl.pipeline.run, "run_program", no_whole_plan)
 
 
 def test_blocks_end_between_whole_statements():
@@ -330,7 +330,7 @@ def test_a_long_dispensing_program_runs_block_by_block_in_bounded_memory():
         "import resource, sys",
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})",
         "from test_blocked import ROBOT, dispensing",
-        "from scaractl.motion.pipeline import run_text",
+        "from scaractl.pipeline.run import run_text",
         "run = run_text(dispensing(20_000), ROBOT, 'cam.scr')",
         "print(type(run).__name__, run.widest, run.summary()['segments'],",
         "      len(run.summary()['output_events']),",
@@ -361,7 +361,7 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
     run's message, no file, and no whole plan made."""
     from typer.testing import CliRunner
 
-    import scaractl.motion.blocked
+    import scaractl.pipeline.blocked
     from scaractl.cli.main import app
 
     prog = tmp_path / "long.scr"
@@ -369,8 +369,8 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
     runner = CliRunner()
     whole = runner.invoke(app, ["check", str(prog)])
     assert whole.exit_code == 2 and ":284:" in whole.output
-    monkeypatch.setattr(scaractl.motion.blocked, "THRESHOLD_LINES", 10)
-    monkeypatch.setattr(scaractl.motion.blocked, "BLOCK_LINES", 20)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 20)
     forbid_whole_plan(monkeypatch)
     for args in (["check", str(prog)], ["run", str(prog), "-o", str(tmp_path / "out.csv")]):
         result = runner.invoke(app, args)
@@ -381,16 +381,16 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
 def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatch):
     import json
 
-    import scaractl.motion.blocked
+    import scaractl.pipeline.blocked
 
     prog = tmp_path / "long.scr"
     prog.write_text(line_program(80))
     run = command_line
     whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
     check_whole = json.loads(run("check", str(prog), "--json"))
-    monkeypatch.setattr(scaractl.motion.blocked, "THRESHOLD_LINES", 10)
-    monkeypatch.setattr(scaractl.motion.blocked, "BLOCK_LINES", 7)
-    monkeypatch.setattr(scaractl.motion.blocked, "NOTES_KEPT", 20)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 7)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "NOTES_KEPT", 20)
     blocked = json.loads(run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json"))
     assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "blocked.csv").read_bytes()
     assert blocked["notes"] == whole["notes"][:20]
@@ -408,7 +408,7 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
     run's stream (the do<n> columns too), summary and output events."""
     import json
 
-    import scaractl.motion.blocked
+    import scaractl.pipeline.blocked
 
     prog = tmp_path / "long.scr"
     prog.write_text(dispensing(200))
@@ -418,8 +418,8 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
 
     whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
     check_whole = run("check", str(prog), "--json")
-    monkeypatch.setattr(scaractl.motion.blocked, "THRESHOLD_LINES", 10)
-    monkeypatch.setattr(scaractl.motion.blocked, "BLOCK_LINES", 7)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 7)
     forbid_whole_plan(monkeypatch)
     blocked = run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json")
     assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "blocked.csv").read_bytes()
@@ -504,9 +504,9 @@ def loop_program(n: int) -> str:
 def test_a_blocks_moves_join_the_window_a_few_at_a_time_as_whole(seed, tmp_path, monkeypatch):
     """The whole program as one block (its moves added to the window 2 or 3 at a time, as a
     loop's many moves are): the whole run's stream, summary and notes, I/O too."""
-    import scaractl.motion.blocked
+    import scaractl.pipeline.blocked
 
-    monkeypatch.setattr(scaractl.motion.blocked, "MOVES_AT_ONCE", 2 + seed % 2)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_AT_ONCE", 2 + seed % 2)
     text = io_moves(seed, 40) if seed % 2 else moves(seed, 40)
     try:
         whole, blocked, streams = both(text, tmp_path, lines=10 ** 6)
@@ -523,10 +523,10 @@ def test_a_short_program_whose_loop_makes_many_moves_runs_block_by_block(tmp_pat
     as the whole run; below the threshold, whole."""
     import json
 
-    import scaractl.motion.blocked
+    import scaractl.pipeline.blocked
 
-    monkeypatch.setattr(scaractl.motion.blocked, "THRESHOLD_MOVES", 500)
-    monkeypatch.setattr(scaractl.motion.blocked, "MOVES_AT_ONCE", 40)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_MOVES", 500)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_AT_ONCE", 40)
     text, prog = loop_program(150), tmp_path / "loop.scr"
     prog.write_text(text)
     whole = run_text(text, ROBOT, str(prog), output=tmp_path / "whole.npz", blocked=False)

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from scaractl.output.analysis import sampled_jerk
 from scaractl.cli.main import app
-from scaractl.output.compare import compare_profiles
+from scaractl.pipeline.compare import compare_profiles
 from scaractl.lang import load_program
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -23,7 +23,7 @@ from scaractl.cli.main import app
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
 from scaractl.lang import compile_program
-from scaractl.motion.pipeline import run_program
+from scaractl.pipeline.run import run_program
 from scaractl.motion.sampler import sample_all
 from scaractl.motion.pieces import build
 
@@ -285,12 +285,12 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
 
 
 def test_an_unexpected_exception_is_one_line_naming_the_program(tmp_path, monkeypatch):
-    import scaractl.motion.pipeline
+    import scaractl.pipeline.run
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(scaractl.motion.pipeline, "run_program", broken)
+    monkeypatch.setattr(scaractl.pipeline.run, "run_program", broken)
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["run", str(program)])

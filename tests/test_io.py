@@ -17,7 +17,7 @@ from scaractl.errors import ProgramError
 from scaractl.motion.inputs import InputsFileError, load_inputs
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
 from scaractl.lang import compile_program, load_program
-from scaractl.motion.pipeline import run_program
+from scaractl.pipeline.run import run_program
 from scaractl.motion.sampler import Sampler, sample_all
 from scaractl.motion.pieces import build
 

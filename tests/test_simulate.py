@@ -16,7 +16,7 @@ from scaractl.cli.main import app  # noqa: E402
 from scaractl.physics.dynamics import DynamicsError, dynamics_from_table, load_dynamics  # noqa: E402
 from scaractl.kinematics.robot import default_robot  # noqa: E402
 from scaractl.lang import compile_program  # noqa: E402
-from scaractl.motion.pipeline import run_program  # noqa: E402
+from scaractl.pipeline.run import run_program  # noqa: E402
 from scaractl.physics.model import TO_SI, _differences, build_arm, modes, rigid_torque, \
     simulate_trajectory  # noqa: E402
 from scaractl.physics.study import simulate_program  # noqa: E402

@@ -246,10 +246,10 @@ def long_program_text(moves: int) -> str:
 
 def long_run(moves: int, write: str | None = "npz") -> dict:
     """One program of :func:`long_program_text` run in this process as ``scaractl run`` runs
-    it (block by block, :mod:`scaractl.motion.blocked`), its stream written as ``write`` (None: not
+    it (block by block, :mod:`scaractl.pipeline.blocked`), its stream written as ``write`` (None: not
     written): CPU and wall time [s], per move [us], and the process's peak RSS [MB]."""
     from scaractl.kinematics.robot import default_robot
-    from scaractl.motion.pipeline import run_text
+    from scaractl.pipeline.run import run_text
 
     robot = default_robot()
     with tempfile.TemporaryDirectory() as tmp:

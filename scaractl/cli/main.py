@@ -239,7 +239,7 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
     """The checked program and its planned, sampled run (``check``'s work), with a progress
     bar on long programs when ``progress`` is given."""
     from scaractl.kinematics.robot import load_robot
-    from scaractl.motion.pipeline import run_program
+    from scaractl.pipeline.run import run_program
 
     arm = load_robot(robot)
     timing = _inputs(inputs, arm)
@@ -253,13 +253,13 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
 
 def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None,
               compiling: bool = True):
-    """A program read, and if it is long (:func:`~scaractl.motion.pipeline.long_run`) run block by
+    """A program read, and if it is long (:func:`~scaractl.pipeline.run.long_run`) run block by
     block: (program, its run); else the program compiled whole and None (the caller runs it
-    whole); a program error as :func:`~scaractl.motion.pipeline.run_long` raises it. ``progress``: a
+    whole); a program error as :func:`~scaractl.pipeline.run.run_long` raises it. ``progress``: a
     :class:`~scaractl.cli.render.PhaseProgress` for the blocks and, with ``compiling``, for the
     whole compile."""
     from scaractl.cli.stdio import read_source
-    from scaractl.motion.pipeline import long_run
+    from scaractl.pipeline.run import long_run
 
     text, name, base = read_source(program)
     return long_run(text, arm, name, base, *options, output, max_rows, timing, progress,
@@ -293,7 +293,7 @@ def run(program: Path = ProgramArg,
     from scaractl.cli.stdio import is_dash, stdout_file
     from scaractl.kinematics.robot import load_robot
     from scaractl.output.export import check_output
-    from scaractl.motion.pipeline import run_program
+    from scaractl.pipeline.run import run_program
 
     stream_format = parse_format(output, fmt)
     if output is not None and not is_dash(output):
@@ -338,7 +338,7 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     from scaractl.cli.render import comparison_tables, show, show_json
     from scaractl.cli.stdio import read_program
     from scaractl.kinematics.robot import load_robot
-    from scaractl.output.compare import compare_profiles
+    from scaractl.pipeline.compare import compare_profiles
 
     profiles, program = parse_compare_args(args)
     cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]

@@ -41,7 +41,7 @@ class Compiled:
         whole program). ``source``: the whole program's text, for its messages; ``base``: the
         directory its INCLUDE and POINTS files are found in (None: they are errors).
         ``keep=False``: the program holds only this piece's moves and DOUTs (a long
-        program compiled block by block, :mod:`scaractl.motion.blocked`); the moves before are only
+        program compiled block by block, :mod:`scaractl.pipeline.blocked`); the moves before are only
         counted, so ``DOUT`` and the checks of ``CYCLE`` and ``START`` see them."""
         path = self.expander.main.file.path
         expander = self.expander.fork()

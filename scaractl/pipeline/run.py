@@ -133,7 +133,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     ``base``) compiled, planned, sampled and written to ``output`` if given.
 
     A long program (:func:`long_run`; ``blocked=True``: any program) runs block by block
-    (a :class:`~scaractl.motion.blocked.BlockedRun`), with bounded memory; the others, and what the
+    (a :class:`~scaractl.pipeline.blocked.BlockedRun`), with bounded memory; the others, and what the
     blocks cannot do exactly, run the whole pipeline (a :class:`RunResult`), for the same
     result and messages. ``blocked=False``: the whole pipeline always. ``block_lines``: the
     blocks' length (tests force small blocks on small programs)."""
@@ -159,14 +159,14 @@ def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
              compile_progress=None, always: bool = False, block_lines: int | None = None):
     """A long program run block by block: ``(its program, its run)``; otherwise the program
     compiled whole and None (the caller runs it whole). Long: at least
-    :data:`~scaractl.motion.blocked.THRESHOLD_LINES` lines, or, compiled, at least
-    :data:`~scaractl.motion.blocked.THRESHOLD_MOVES` moves (its loops': the whole compile is then
+    :data:`~scaractl.pipeline.blocked.THRESHOLD_LINES` lines, or, compiled, at least
+    :data:`~scaractl.pipeline.blocked.THRESHOLD_MOVES` moves (its loops': the whole compile is then
     dropped, and the blocks compile the text again); ``always``: any program. Never with
     ``inputs`` (``--inputs``), nor where the blocks cannot run it exactly
-    (:class:`~scaractl.motion.blocked.Whole`). ``progress``: a
+    (:class:`~scaractl.pipeline.blocked.Whole`). ``progress``: a
     :class:`~scaractl.cli.render.PhaseProgress` for the blocks, ``compile_progress`` for the whole
     compile."""
-    from scaractl.motion.blocked import has_many_moves, is_long
+    from scaractl.pipeline.blocked import has_many_moves, is_long
     from scaractl.lang import compile_program
 
     if inputs is not None:
@@ -186,13 +186,13 @@ def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
 def run_long(text: str, robot: Robot, path: str | None, base: Path | None,
              profile: str | None, cycle: float | None, output: str | Path | None,
              max_rows: float | None, block_lines: int | None = None, progress=None):
-    """A long program run block by block (:func:`~scaractl.motion.blocked.run_blocked`), or None
-    where the blocks cannot run it exactly (:class:`~scaractl.motion.blocked.Whole`: the caller runs
+    """A long program run block by block (:func:`~scaractl.pipeline.blocked.run_blocked`), or None
+    where the blocks cannot run it exactly (:class:`~scaractl.pipeline.blocked.Whole`: the caller runs
     it whole). An error of a block's plan (reach, joint limits) is raised after the whole
     text is compiled for its own errors (all of them, as a whole run reports them first): a
     whole plan, to look for more errors after it, would hold every move in memory (8 GB at a
     million)."""
-    from scaractl.motion.blocked import TooLong, Whole, run_blocked
+    from scaractl.pipeline.blocked import TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
     from scaractl.lang import compile_program
 

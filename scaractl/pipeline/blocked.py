@@ -37,7 +37,7 @@ output that the scan cannot tell (given by an expression, in a file that cannot 
 that the text names but no DOUT sets (its column is not in the whole run's stream: found at
 the end, then the whole pipeline runs it), a program with no motion, and a block whose
 text does not compile (the whole text's errors are then reported, every one with its place;
-an error of a block's plan is raised as it is, :func:`~scaractl.motion.pipeline.run_text`). A stream
+an error of a block's plan is raised as it is, :func:`~scaractl.pipeline.run.run_text`). A stream
 longer than its row limit is found when the plan passes the limit: no rows are made from
 there on, the rest is planned for the longest move, and the whole pipeline's refusal is
 raised (:class:`TooLong`); a trigger beyond its move stops the rows too, and every such
@@ -310,7 +310,7 @@ class _Outputs:
 @dataclass
 class BlockedRun:
     """A program run block by block: its summary, its stats and its notes (the first
-    :data:`NOTES_KEPT`; ``note_counts``: all of them), as :class:`~scaractl.motion.pipeline.RunResult`
+    :data:`NOTES_KEPT`; ``note_counts``: all of them), as :class:`~scaractl.pipeline.run.RunResult`
     gives them. ``trajectory`` is a stand-in with the program's path, source and notes."""
 
     summary_data: dict
@@ -758,7 +758,7 @@ def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | N
     ``base``: where its INCLUDE and POINTS files are); write the stream to ``output`` if
     given (atomically: an error leaves no file). Raises :class:`Whole` for what needs the
     whole pipeline, a program's errors as :class:`~scaractl.errors.ProgramError`
-    (:func:`~scaractl.motion.pipeline.run_text` then runs the whole pipeline, for its messages),
+    (:func:`~scaractl.pipeline.run.run_text` then runs the whole pipeline, for its messages),
     and :class:`TooLong` for a stream beyond ``max_rows`` (the whole pipeline's refusal).
     ``block_lines``, ``notes_kept``: by default :data:`BLOCK_LINES`, :data:`NOTES_KEPT`;
     ``progress(phase, done, total)``: told the lines read at each block

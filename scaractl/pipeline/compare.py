@@ -18,7 +18,7 @@ from importlib import resources
 
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang import Program, compile_program
-from scaractl.motion.pipeline import sample_trajectory
+from scaractl.pipeline.run import sample_trajectory
 from scaractl.motion.pieces import build
 
 #: The built-in scenario: the paper's Table 2 (300 mm, feed 30 mm/s, A = D = 10 mm/s^2).
