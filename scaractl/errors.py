@@ -60,6 +60,10 @@ class FileAccessError(ScaraError):
     exit_code = EXIT_FILE
 
 
+class GeometryError(ScaraError):
+    """A path cannot be built (collinear arc points, a corner too sharp to blend...)."""
+
+
 class PlanningError(ScaraError):
     """The planner could not honour a request (never a user's typo: a limit).
 

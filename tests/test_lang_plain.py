@@ -290,7 +290,7 @@ def test_the_unit_look_ahead_applies_to_the_grammars_number():
     import re
 
     import scaractl.lang.plain as plain
-    from scaractl.lang.parser import grammar
+    from scaractl.lang.grammar import grammar
 
     number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
     guarded = plain._unit_guarded(number)

@@ -54,3 +54,64 @@ def test_the_check_sees_imports():
     found = {(a, b) for a, b, _ in imports()}
     assert ("cli", "pipeline") in found and ("motion", "lang") in found
     assert ("pipeline", "output") in found
+
+
+def module_graph():
+    """{module: the package modules it imports}, lazy imports inside functions included."""
+    modules = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__")
+               for p in PACKAGE.rglob("*.py")}
+    graph = {m: set() for m in modules}
+    for path in PACKAGE.rglob("*.py"):
+        me = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__")
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                for alias in node.names:        # `from pkg import submodule` imports the submodule
+                    sub = f"{node.module}.{alias.name}"
+                    graph[me].add(sub if sub in modules else node.module)
+            elif isinstance(node, ast.Import):
+                graph[me].update(a.name for a in node.names)
+        graph[me] = {m for m in graph[me] if m in modules and m != me}
+    return graph
+
+
+def circles(graph):
+    """The strongly connected groups of more than one module (Tarjan's algorithm)."""
+    index, low, stack, on, found, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                found.append(sorted(group))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_circles():
+    """No module imports itself through others, not even by an import inside a function."""
+    assert circles(module_graph()) == []
+
+
+def test_circles_are_found():
+    assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    graph = module_graph()
+    assert "scaractl.lang.parser" in graph["scaractl.lang.files"]

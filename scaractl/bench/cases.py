@@ -196,7 +196,7 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
 
     from scaractl.output.export import write_stream
     from scaractl.lang import compile_program
-    from scaractl.lang.parser import grammar
+    from scaractl.lang.grammar import grammar
     from scaractl.motion.sampler import Sampler
     from scaractl.motion.pieces import build
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scaractl.geometry import GeometryError
+from scaractl.errors import GeometryError
 
 _EPS = 1e-9     # [mm] points closer than this are the same point
 

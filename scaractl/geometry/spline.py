@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from scaractl.geometry import GeometryError
+from scaractl.errors import GeometryError
 
 _SUB = 32
 #: Consecutive spline points must be at least this far apart [mm] (1 um).

@@ -14,7 +14,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
+from scaractl.inputs import read_file
 from scaractl.lang import ast
+from scaractl.lang.parser import parse
+from scaractl.lang.reading import decode
 from scaractl.lang.structure import structure
 from scaractl.lang.values import Problem
 
@@ -84,8 +87,6 @@ def load_units(text: str, path, base: Path | None, progress=None,
 
 
 def _parse_unit(file: SourceFile, progress=None) -> tuple:
-    from scaractl.lang.parser import parse   # the parser imports this package's siblings
-
     told = None if progress is None else (lambda done, total: progress("parsing", done, total))
     return structure(parse(file.text, file.source, progress=told,
                            first_line=file.first_line).statements)
@@ -134,8 +135,6 @@ class _Loader:
         if child is None:
             if len(self.cache) >= MAX_FILES:
                 return fail(f"a program may read at most {MAX_FILES} files")
-            from scaractl.lang import decode, read_file
-
             try:
                 text = decode(read_file(target))
             except FileAccessError as error:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import _collector_paused
+from scaractl.lang.collector import collector_paused
 from scaractl.lang.expand import Expander
 from scaractl.lang.files import SourceFile, Unit, load_units
 from scaractl.lang.moves import Program
@@ -51,7 +51,7 @@ class Compiled:
             expander.resolver.outputs = []          # (each DOUT numbered by the moves before)
         lines = text.count("\n") + 1
         try:
-            with _collector_paused(promote=False):
+            with collector_paused(promote=False):
                 expander.main = load_units(text, path, base, first_line=self.lines + 1)
                 program = expander.run()
         except ProgramError as error:

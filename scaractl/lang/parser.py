@@ -8,19 +8,18 @@ errors are reported, not only the first.
 from __future__ import annotations
 
 import difflib
-import functools
 import heapq
 import re
 from collections.abc import Callable
 from dataclasses import replace
-from importlib import resources
 
-from lark import Lark, Token, Transformer, Tree, v_args
+from lark import Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
-from scaractl.cache import lalr_parser
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
+from scaractl.lang.collector import collector_paused
+from scaractl.lang.grammar import grammar
 from scaractl.lang.plain import read_line as read_plain, read_lines as read_plain_lines
 from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
@@ -36,14 +35,6 @@ KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
 MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP", "JUMP3")
-
-
-@functools.lru_cache(maxsize=1)
-def grammar() -> Lark:
-    """The language's LALR parser, built once per process."""
-    text = resources.files("scaractl").joinpath("grammar/scaractl.lark").read_text("utf-8")
-    return lalr_parser(text, propagate_positions=True, start=["program", "line"],
-                       maybe_placeholders=False)
 
 
 #: Lines parsed at once: each block's parse tree becomes AST nodes before the next block is
@@ -67,12 +58,11 @@ def parse(text: str, source: Source | None = None, *, plain: bool = True,
     Python's cycle collector is paused meanwhile, as in :func:`scaractl.lang.compile_program`
     (the AST's nodes are many young objects that all survive: it would run for nothing, and
     take two thirds of the time)."""
-    from scaractl.lang import _collector_paused   # the package imports this module
 
     whole = text if text.endswith("\n") else text + "\n"
     lines = whole.split("\n")[:-1]
     statements = []
-    with _collector_paused():
+    with collector_paused():
         for first in range(0, max(len(lines), 1), BLOCK_LINES):
             block = lines[first:first + BLOCK_LINES]
             try:

@@ -27,6 +27,7 @@ import re
 
 from scaractl.errors import Source
 from scaractl.lang import fastnodes as make
+from scaractl.lang.grammar import grammar
 from scaractl.lang.units import split_quantity
 
 #: What :func:`read_line` answers for a blank or comment line: no statement.
@@ -45,8 +46,6 @@ _PATTERNS: list[re.Pattern] = []   # made at the first line read (the grammar lo
 
 
 def _patterns() -> list[re.Pattern]:
-    from scaractl.lang.parser import grammar
-
     number = _unit_guarded(grammar().get_terminal("QUANTITY").pattern.to_regexp())
     signed = rf"(?:[+-]{_WS})?{number}"   # a signed number: a group around it
     values = rf"{_WS},{_WS}".join(f"(?P<v{k}>{signed})" for k in range(4))

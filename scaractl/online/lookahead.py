@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from scaractl.errors import Span
 from scaractl.motion.inputs import with_waits
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import has_tool
@@ -31,7 +32,35 @@ from scaractl.lang.moves import Program
 from scaractl.motion.profiles.plan import Stop, TimedFeed, exit_caps, plan_motion, replan_end
 from scaractl.motion.sampler import pack
 from scaractl.motion.pieces import Growth, Trajectory, build_growing, extend, planned
-from scaractl.online.worker import Moves
+
+
+@dataclass(frozen=True)
+class MoveInfo:
+    """What the loop keeps of a move: its kind, source line and programmed feed [mm/s]."""
+
+    kind: str
+    line: int
+    feed: float
+
+    @property
+    def span(self) -> Span:
+        return Span.point(self.line, 1)
+
+
+@dataclass(frozen=True)
+class Moves:
+    """A plan's moves as three arrays (a sequence of :class:`MoveInfo`)."""
+
+    kinds: np.ndarray
+    lines: np.ndarray
+    feeds: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def __getitem__(self, k: int) -> MoveInfo:
+        return MoveInfo(str(self.kinds[k]), int(self.lines[k]), float(self.feeds[k]))
+
 
 #: The look-ahead window [speed sections, about one a move, two with ZONE corners]: the most
 #: sections at the end of the queue an append plans again.

@@ -61,7 +61,8 @@ from scaractl.online import lookahead
 from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
-from scaractl.lang import _collector_paused, compile_program
+from scaractl.lang import compile_program
+from scaractl.lang.collector import collector_paused
 from scaractl.lang.parser import MOTIONS
 from scaractl.motion.profiles.plan import Go, Plan, Stop
 from scaractl.motion.profiles.profile import Profile
@@ -200,7 +201,7 @@ def plan(job: Job, robot: Robot) -> Planned:
         # the collector paused: a plan makes many objects that all survive, and the queue's
         # long tuples would be traversed in every young collection (25 % of an append's
         # time at 10 000 queued moves)
-        with _collector_paused(promote=False):
+        with collector_paused(promote=False):
             queue = _queue(job, out.text, robot)
         traj = queue.traj
         # each WAIT DIN's start in the new plan (none: nothing to time)

@@ -29,10 +29,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scaractl.errors import Span
 from scaractl.motion.profiles.plan import Plan
 from scaractl.motion.sampler import Sampler
 from scaractl.motion.pieces import Trajectory
+from scaractl.online.lookahead import Moves
 
 #: How much lower the worker's CPU priority is than the server's (``nice``).
 NICE = 10
@@ -70,7 +70,7 @@ def _background() -> None:
 
 
 def _warm() -> None:
-    import scaractl.online.session  # noqa: F401 - the language, planner and sampler, imported once
+    import scaractl.online.lookahead  # noqa: F401 - the language, planner and sampler, imported once
 
 
 async def run(fn, *args):
@@ -86,34 +86,6 @@ async def run(fn, *args):
             if _pool is executor:
                 _pool = None
         raise
-
-
-@dataclass(frozen=True)
-class MoveInfo:
-    """What the loop keeps of a move: its kind, source line and programmed feed [mm/s]."""
-
-    kind: str
-    line: int
-    feed: float
-
-    @property
-    def span(self) -> Span:
-        return Span.point(self.line, 1)
-
-
-@dataclass(frozen=True)
-class Moves:
-    """A plan's moves as three arrays (a sequence of :class:`MoveInfo`)."""
-
-    kinds: np.ndarray
-    lines: np.ndarray
-    feeds: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.lines)
-
-    def __getitem__(self, k: int) -> MoveInfo:
-        return MoveInfo(str(self.kinds[k]), int(self.lines[k]), float(self.feeds[k]))
 
 
 @dataclass(frozen=True)

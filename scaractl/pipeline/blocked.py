@@ -25,7 +25,7 @@ whole run's order kept (the rest only counted); a ``WAIT DIN`` takes its input a
 says so, as a whole run without ``--inputs`` does.
 
 Digital outputs (:mod:`scaractl.motion.outputs`): the stream's ``do<n>`` columns are those of the
-outputs the text names (:func:`~scaractl.lang.signals.outputs_named`, a scan of it and of
+outputs the text names (:func:`~scaractl.lang.scan.outputs_named`, a scan of it and of
 the files it INCLUDEs: the header is written before the later blocks are compiled). A
 ``DOUT`` between moves is placed when the plan of the moves before it is final, a move's
 triggers when the plan of the move after it is (a distance counts on its path), each on
@@ -64,7 +64,7 @@ from scaractl.motion.inputs import at_once_note
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.incremental import Compiled
 from scaractl.lang.moves import Program
-from scaractl.lang.signals import outputs_named
+from scaractl.lang.scan import outputs_named
 from scaractl.motion.profiles.plan import LAWS, Plan, exit_caps, replan_end
 from scaractl.motion.profiles.profile import Profile, derivative_coefficients, horner
 from scaractl.motion.outputs import OutputTimeline, event_order, output_events
