@@ -441,12 +441,15 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
                                                "drawing within reach."),
                order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
                                          "end to end by proximity) | drawing (the file's order)."),
-               robot: Optional[Path] = RobotOpt) -> None:
-    """Turn a DXF contour or a G-code file into a program; comments name each source line."""
+               robot: Optional[Path] = RobotOpt, max_rows: float = MaxRowsOpt) -> None:
+    """Turn a DXF contour or a G-code file into a program; comments name each source line.
+    The program is checked as `check` checks it (reach, joint limits on the path, the
+    stream's rows against --max-rows); one `check` would refuse is not written."""
     from scaractl.export import atomic_path
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
     from scaractl.lang import compile_program
+    from scaractl.stream import rows_of
     from scaractl.trajectory import build
 
     if order.lower() not in ORDERS:
@@ -460,7 +463,8 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     result = import_file(source, z, feed, (dx, dy), order.lower())
     arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
     program = compile_program(result.text, arm, f"{output} (imported from {source})")
-    build(program, arm)
+    traj = build(program, arm)
+    rows_of(traj, max_rows)            # as check: a stream longer than --max-rows is refused
     for note in result.notes:
         err.print(f"note: {note}", markup=False, soft_wrap=True)
     if is_dash(output):
@@ -468,8 +472,9 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
         return
     with atomic_path(output) as tmp:
         tmp.write_text(result.text)
-    out.print(f"wrote {output}: {len(program.moves)} moves from {source}; check it with "
-              f"`scaractl check {output}`", markup=False, soft_wrap=True)
+    out.print(f"wrote {output}: {len(program.moves)} moves from {source}, motion "
+              f"{traj.duration:.3f} s; check it with `scaractl check {output}`", markup=False,
+              soft_wrap=True)
 
 
 @app.command()

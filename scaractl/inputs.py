@@ -1,9 +1,12 @@
 """Reading the files a user gives (programs, included files, robot files, drawings): whole,
-but never more than a limit, so an endless or huge input (``/dev/zero``) is an error found
-without reading it all."""
+but never more than a limit, so a huge input is an error found without reading it all; and
+only regular files, so a named pipe, a device or a socket is an error, never a wait for a
+writer or an endless read (a program on standard input, ``-``, is the way to pipe one)."""
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from scaractl.errors import FileAccessError
@@ -26,15 +29,28 @@ def read_limited(source, name: str | Path, limit: int | None = None) -> bytes:
     return data
 
 
+#: What a file that is not a regular one is, by its mode.
+NOT_REGULAR = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+               (stat.S_ISDIR, "a directory"))
+
+
 def read_file(path: str | Path, what: str = "") -> bytes:
-    """The bytes of the file at ``path`` (at most MAX_INPUT_BYTES); ``what`` names its kind in
-    messages ("robot file")."""
+    """The bytes of the regular file at ``path`` (at most MAX_INPUT_BYTES); ``what`` names its
+    kind in messages ("robot file"). A named pipe, a device or a socket is refused before a
+    byte is read (opened without waiting for a writer)."""
     name = f"{what} {path}" if what else str(path)
     try:
-        with open(path, "rb") as f:
-            return read_limited(f, name)
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as error:
         raise FileAccessError(f"cannot read {name}: {error.strerror or error}") from None
+    with open(fd, "rb") as f:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((k for test, k in NOT_REGULAR if test(mode)), "not a regular file")
+            pipe = "" if stat.S_ISDIR(mode) else " (a program may come on standard input: -)"
+            raise FileAccessError(f"cannot read {name}: it is {kind}, not a regular file{pipe}")
+        return read_limited(f, name)
 
 
 def read_text(path: str | Path, what: str = "") -> str:

@@ -62,6 +62,7 @@ from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import _collector_paused, compile_program
+from scaractl.lang import units as u
 from scaractl.lang.parser import MOTIONS
 from scaractl.planning.plan import Go, Plan, Stop
 from scaractl.planning.profile import Profile
@@ -82,6 +83,9 @@ MAX_DIAGNOSTICS = 20
 GO_AFTER_S = 1e-9
 #: Plans of one request before it gives up (the stream moving on while it plans).
 ATTEMPTS = 4
+#: A feed in percent of the programmed one: (0, 1e6] %, at least 1e-4 % (the range of the
+#: language's VJ= shares, above 100 % too); the feed it gives must be within SPEED's range.
+FEED_PERCENT = u.Kind("share", "%", {"%": 1.0}, largest=1e6, smallest=1e-4)
 PHASES = ("idle", "moving", "pausing", "paused", "aborting", "waiting")
 
 
@@ -520,12 +524,18 @@ class OnlineSession:
         ep = self._target()
         at = 0 if ep is self.after else self.row + lead_rows
         if percent is not None:
+            wrong = FEED_PERCENT.problem(percent, "feed percent", positive=True)
+            if wrong:
+                raise OnlineError(wrong)
             base = self._programmed_feed(ep, self._local(at))
-            value = base * percent / 100.0
-            if not (math.isfinite(value) and value > 0):
-                raise OnlineError(f"feed: {percent:g} % of {base:g} mm/s is not a feed > 0")
-        if value is None or not (math.isfinite(value) and value > 0):
-            raise OnlineError(f"feed needs a value > 0 [mm/s], got {value!r}")
+            value = base * float(percent) / 100.0
+            wrong = u.SPEED.problem(value, f"feed: {float(percent):g} % of {base:g} mm/s",
+                                    positive=True)
+        else:
+            wrong = u.SPEED.problem(value, "feed value", positive=True)
+        if wrong:                     # the range of SPEED in the language
+            raise OnlineError(wrong)
+        value = float(value)
         line = f"SPEED {value:.17g} AT {self._local(at):.17g} s"
         return Proposal("feed", {"value": None if percent is not None else value,
                                  "percent": percent}, ep,

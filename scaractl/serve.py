@@ -38,8 +38,9 @@ from websockets.exceptions import ConnectionClosed
 
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import Robot
+from scaractl.lang import units as u
 from scaractl import worker
-from scaractl.online import ATTEMPTS, OnlineSession, Proposal, RefusedProgram, gave_up, plan
+from scaractl.online import ATTEMPTS, FEED_PERCENT, OnlineSession, Proposal, RefusedProgram, gave_up, plan
 from scaractl.stream import COLUMNS, UNITS
 
 log = logging.getLogger("scaractl.serve")
@@ -440,9 +441,14 @@ def _arguments(op: str, data: dict) -> dict:
         if (value is None) == (percent is None):
             raise BadRequest("feed needs \"value\" [mm/s] or \"percent\" [%] (one of them)")
         name, number = ("value", value) if value is not None else ("percent", percent)
-        if not isinstance(number, (int, float)) or isinstance(number, bool) or number <= 0:
-            unit = "mm/s" if name == "value" else "%"
-            raise BadRequest(f"feed needs \"{name}\" > 0 [{unit}], got {_short(number)}")
+        # as the language checks SPEED and VJ=: a number of any size is answered, never
+        # converted blindly (float() of a 400-digit int raises)
+        if name == "value":
+            wrong = u.SPEED.problem(number, "feed \"value\"", positive=True)
+        else:
+            wrong = FEED_PERCENT.problem(number, "feed \"percent\"", positive=True)
+        if wrong:
+            raise BadRequest(wrong)
         return {name: float(number)}
     if op == "input":
         number, state = data.get("input"), data.get("state")

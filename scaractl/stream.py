@@ -403,11 +403,7 @@ class Sampler:
         crossed from another process as a change, whose ``traj`` holds no moves)."""
         self.traj = traj
         self.check_limits = check_limits
-        self.moving = len(traj.plan.profile.coeffs) > 0      # a WAIT 0 s alone does not
-        if self.moving:
-            rows = traj.duration / traj.cycle
-            if max_rows is not None and not rows < max_rows:
-                self._too_long(rows, max_rows)
+        self.moving = rows_of(traj, max_rows) > 0      # a WAIT 0 s alone does not move
         self.tables = tables if tables is not None else _Tables.of(traj)
         # the do<n> columns (``outputs``: made already, of the same plan)
         self.outputs = outputs if outputs is not None else output_timeline(traj, self.tables.tcp)
@@ -667,16 +663,6 @@ class Sampler:
                     "away from the limit, or try the other HAND")],
                     self.traj.program.path, self.traj.program.source)
 
-    def _too_long(self, rows: float, max_rows: float) -> None:
-        """The error for a stream of more than ``max_rows`` rows, naming its longest move."""
-        traj = self.traj
-        prof = traj.plan.profile
-        durations = np.bincount(prof.section, weights=np.diff(prof.breaks),
-                                minlength=len(traj.pieces))
-        longest = int(np.argmax(durations))
-        raise too_long(traj, rows, max_rows, traj.program.moves[traj.pieces[longest].move],
-                       float(durations[longest]))
-
     def _reach_error(self, sec, xyz, outside) -> None:
         row = int(np.argmax(outside))
         move = self.traj.program.moves[int(self.tables.move[sec[row]])]
@@ -697,6 +683,22 @@ class Sampler:
             "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
             f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
             self.traj.program.path, self.traj.program.source)
+
+
+def rows_of(traj: Trajectory, max_rows: float | None = MAX_ROWS) -> float:
+    """The rows of ``traj``'s stream, as a count of cycles (0: it does not move); more than
+    ``max_rows`` is a :class:`ProgramError` naming the longest move (None: any count)."""
+    if not len(traj.plan.profile.coeffs):
+        return 0.0
+    rows = traj.duration / traj.cycle
+    if max_rows is not None and not rows < max_rows:
+        prof = traj.plan.profile
+        durations = np.bincount(prof.section, weights=np.diff(prof.breaks),
+                                minlength=len(traj.pieces))
+        longest = int(np.argmax(durations))
+        raise too_long(traj, rows, max_rows, traj.program.moves[traj.pieces[longest].move],
+                       float(durations[longest]))
+    return rows
 
 
 def too_long(traj: Trajectory, rows: float, max_rows: float, move, longest: float) -> ProgramError:

@@ -176,7 +176,7 @@ def test_wrong_messages_are_answered_and_the_server_keeps_running():
         ws.send("{not json")
         assert "not JSON" in json.loads(ws.recv(timeout=30))["error"]["message"]
         assert "unknown op 'fly'" in ask(ws, "fly")["error"]["message"]
-        assert "needs \"value\" > 0" in ask(ws, "feed", value=-3)["error"]["message"]
+        assert "feed \"value\" must be > 0 mm/s, got -3" in ask(ws, "feed", value=-3)["error"]["message"]
         assert "nothing to resume" in ask(ws, "resume")["error"]["message"]
         ok = ask(ws, "append", text="MOVL (300, 0, 50, 0)")
         bad = ask(ws, "append", text="MOVL (300, 0, 50, 0)\nMOVL (900, 0, 0, 0)")

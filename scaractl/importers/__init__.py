@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scaractl.errors import ScaraError
+from scaractl.lang.units import LENGTH, SPEED
 from scaractl.importers.toolpath import Imported, SourceError, Toolpath, write_program
 
 #: File extensions and the reader of each.
@@ -34,8 +35,10 @@ def import_file(path: str | Path, z: float = 40.0, feed: float = 50.0,
     if kind is None:
         raise ScaraError(f"cannot tell what {path} is: import reads "
                          f"{', '.join(READERS)} files")
-    if not (feed > 0 and feed < float("inf")):
-        raise ScaraError(f"--feed {feed:g} must be a positive speed in mm/s")
+    for wrong in (SPEED.problem(feed, "--feed", positive=True), LENGTH.problem(z, "--z"),
+                  *(LENGTH.problem(v, f"--offset {axis}") for axis, v in zip("xy", offset))):
+        if wrong:                 # as the language's ranges: before any number is used
+            raise ScaraError(wrong)
     if kind == "dxf":
         from scaractl.importers.dxf import read_dxf
 

@@ -19,12 +19,17 @@ from pathlib import Path
 import numpy as np
 
 from scaractl.inputs import read_file
+from scaractl.lang.units import LENGTH
 from scaractl.importers.toolpath import SourceError, ToolMove, Toolpath
 
 #: Ends closer than this are joined [mm].
 JOIN_TOL = 1e-3
 #: A SPLINE is written through points this far apart at most [mm].
 SPLINE_STEP = 2.0
+#: A SPLINE is written as at most this many points.
+MAX_SPLINE_POINTS = 100_000
+#: The most pieces ``order="chain"`` joins (O(n^2) in them: about a second at this many).
+MAX_CHAINED = 10_000
 ORDERS = ("chain", "drawing")
 KINDS = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "SPLINE")
 
@@ -47,37 +52,35 @@ def read_dxf(path: Path, z: float, feed: float, offset=(0.0, 0.0), order: str = 
 
     if order not in ORDERS:
         raise SourceError(path, None, f"order {order!r}: expected one of {', '.join(ORDERS)}")
-    raw = read_file(path)       # at most MAX_INPUT_BYTES: ezdxf then reads a file of that size
+    raw = read_file(path)       # at most MAX_INPUT_BYTES, a regular file: ezdxf then reads it
     try:
         doc = ezdxf.readfile(str(path))
-    except ezdxf.DXFStructureError as error:
-        raise SourceError(path, None, f"not a readable DXF file: {error}") from None
-    except (UnicodeDecodeError, ValueError, IndexError, TypeError) as error:
-        raise SourceError(path, None, f"not a readable DXF file: {error}") from None
-    except OSError as error:        # ezdxf's word for a file that is not DXF
-        raise SourceError(path, None, f"not a readable DXF file: {error}") from None
+    except Exception as error:  # noqa: BLE001 - whatever ezdxf raises, the file is not DXF
+        raise SourceError(path, None, f"not a readable DXF file: {_reason(error)}") from None
     where = entity_lines(raw.decode("utf-8", "replace"))
     pieces, skipped = [], {}
-    for entity in doc.modelspace():
-        kind = entity.dxftype()
-        line = where.get(entity.dxf.get("handle", ""), 0)
-        if kind not in KINDS:
-            skipped[kind] = skipped.get(kind, 0) + 1
-            continue
+    try:
+        entities = list(doc.modelspace())
+    except Exception as error:  # noqa: BLE001 - a model space ezdxf cannot walk
+        raise SourceError(path, None, f"the model space cannot be read: {_reason(error)}") from None
+    for entity in entities:
+        kind, line = "entity", 0
         try:
+            kind = entity.dxftype()
+            line = where.get(entity.dxf.get("handle", ""), 0)
+            if kind not in KINDS:
+                skipped[kind] = skipped.get(kind, 0) + 1
+                continue
             pieces.extend(_entity(entity, kind, line, z, feed, offset))
-        except (ValueError, ZeroDivisionError, TypeError, AttributeError) as error:
-            raise SourceError(path, line, f"{kind}: {error}") from None
+        except Exception as error:  # noqa: BLE001 - the entity's data is wrong, whatever ezdxf says
+            raise SourceError(path, line, f"{kind}: {_reason(error)}") from None
     if not pieces:
         raise SourceError(path, None, "no LINE, ARC, CIRCLE, LWPOLYLINE, POLYLINE or SPLINE "
                                       "entity in the model space")
-    for piece in pieces:
-        coords = [piece["start"], piece["move"].end, *piece["move"].points]
-        if piece["move"].center is not None:
-            coords.append(piece["move"].center)
-        if not np.all(np.isfinite(np.asarray(coords, float))):
-            raise SourceError(path, piece["move"].line, f"{piece['move'].text}: a coordinate is "
-                                                        "not a finite number")
+    if order == "chain" and len(pieces) > MAX_CHAINED:
+        raise SourceError(path, None, f"{len(pieces)} path pieces are more than the "
+                          f"{MAX_CHAINED} that --order chain joins (it compares every end with "
+                          "every other): give --order drawing")
     if order == "chain":
         pieces = _chain(pieces)
     moves, here = [], None
@@ -95,12 +98,27 @@ def read_dxf(path: Path, z: float, feed: float, offset=(0.0, 0.0), order: str = 
                     + (f", offset {offset[0]:g}, {offset[1]:g} mm" if any(offset) else ""))
 
 
+def _reason(error: Exception) -> str:
+    """A library's exception as the reason in our message."""
+    if isinstance(error, (StopIteration, EOFError)):
+        return "it ends before its sections do (is it cut short?)"
+    text = str(error).strip()
+    return text[:300] if text else type(error).__name__
+
+
 def _entity(e, kind: str, line: int, z: float, feed: float, offset) -> list[dict]:
-    """The entity as pieces: dicts with ``start`` and a :class:`ToolMove` ``move``."""
+    """The entity as pieces: dicts with ``start`` and a :class:`ToolMove` ``move``. Every
+    point (a centre too) within the language's range of lengths, else a ValueError naming
+    the coordinate."""
     dx, dy = offset
 
     def at(p) -> tuple[float, float, float]:
-        return (float(p[0]) + dx, float(p[1]) + dy, z)
+        out = (float(p[0]) + dx, float(p[1]) + dy, z)
+        for axis, v in zip("xy", out):
+            wrong = LENGTH.problem(v, axis)
+            if wrong:
+                raise ValueError(wrong + (" (with --offset)" if dx or dy else ""))
+        return out
 
     def line_piece(a, b, text):
         return {"start": at(a), "move": ToolMove("line", at(b), feed, line, text)}
@@ -113,8 +131,8 @@ def _entity(e, kind: str, line: int, z: float, feed: float, offset) -> list[dict
         return [line_piece(e.dxf.start, e.dxf.end, "LINE")]
     if kind in ("ARC", "CIRCLE"):
         r = float(e.dxf.radius)
-        if not r > 0:
-            raise ValueError(f"radius {r:g} must be positive")
+        if not 0 < r <= LENGTH.largest:
+            raise ValueError(f"radius {r:g} must be positive and at most {LENGTH.largest:g} mm")
         ocs = e.ocs()
         center = ocs.to_wcs(e.dxf.center)
         mirrored = e.dxf.extrusion[2] < 0        # seen from below: angles turn the other way
@@ -158,10 +176,24 @@ def _entity(e, kind: str, line: int, z: float, feed: float, offset) -> list[dict
             out.append(arc_piece((x0, y0), (x1, y1), center, sweep, text))
         return out
     # SPLINE: through points of the curve no more than SPLINE_STEP apart
-    tool = e.construction_tool()
-    rough = np.array([tuple(p) for p in tool.approximate(64)])
+    defining = [tuple(p) for p in (*e.fit_points, *e.control_points)]
+    if len(set(defining)) < 2:
+        raise ValueError(f"its {len(defining)} fit and control points coincide: a curve of no "
+                         "length")
+    try:
+        tool = e.construction_tool()
+        rough = [tuple(p) for p in tool.approximate(64)]
+    except Exception as error:  # noqa: BLE001 - ezdxf's knots of a degenerate curve
+        raise ValueError(f"it cannot be evaluated ({_reason(error)}): its "
+                         f"{len(defining)} points do not make a curve") from None
+    rough = np.array([at(p)[:2] for p in rough])    # each within range
     length = float(np.sum(np.linalg.norm(np.diff(rough, axis=0), axis=1)))
+    if length < JOIN_TOL:
+        raise ValueError(f"a curve {length:.3g} mm long: its points (nearly) coincide")
     n = max(4, int(math.ceil(length / SPLINE_STEP)) + 1)
+    if n > MAX_SPLINE_POINTS:
+        raise ValueError(f"a curve of {length:.6g} mm would be written as {n} points "
+                         f"({SPLINE_STEP:g} mm apart), more than {MAX_SPLINE_POINTS}")
     pts = [at(p) for p in tool.approximate(n - 1)]
     return [{"start": pts[0], "move": ToolMove("spline", pts[-1], feed, line, "SPLINE",
                                                points=tuple(pts[1:-1]))}]

@@ -21,6 +21,7 @@ from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
 
 from scaractl.inputs import read_file
+from scaractl.lang.units import LENGTH, SPEED, TIME
 from scaractl.importers.toolpath import SourceError, ToolMove, Toolpath
 
 #: G codes that change nothing a path needs (cutter compensation off, tool length off,
@@ -44,6 +45,8 @@ def read_gcode(path: Path, z: float, feed: float, offset=(0.0, 0.0)) -> Toolpath
     source = text if text.endswith("\n") else text + "\n"
     try:
         tree = grammar().parse(source)
+    except RecursionError:
+        raise SourceError(path, None, "cannot read it: it nests too deeply") from None
     except UnexpectedInput as error:
         bad = source.splitlines()[error.line - 1] if 0 < error.line <= len(source.splitlines()) else ""
         raise SourceError(path, error.line, f"column {error.column}: cannot read "
@@ -53,7 +56,7 @@ def read_gcode(path: Path, z: float, feed: float, offset=(0.0, 0.0)) -> Toolpath
     machine = _Machine(path, z, feed, offset)
     lines = source.splitlines()
     for block in tree.children:
-        words = [(str(w.children[0]).upper(), float(w.children[1]), w.meta.column)
+        words = [(str(w.children[0]).upper(), _number(w.children[1]), w.meta.column)
                  for w in block.children if not isinstance(w, Token)]
         if words:
             machine.block(block.meta.line, lines[block.meta.line - 1].strip(), words)
@@ -62,6 +65,14 @@ def read_gcode(path: Path, z: float, feed: float, offset=(0.0, 0.0)) -> Toolpath
     return Toolpath(path.name, machine.moves, machine.notes,
                     f"Z0 at z {z:g} mm, feed {feed:g} mm/s until the first F"
                     + (f", offset {offset[0]:g}, {offset[1]:g} mm" if any(offset) else ""))
+
+
+def _number(token) -> float:
+    """A word's number (one of hundreds of digits is inf: refused as not finite)."""
+    try:
+        return float(str(token))
+    except (ValueError, OverflowError):        # pragma: no cover - the grammar's numbers
+        return math.nan
 
 
 class _Machine:
@@ -112,6 +123,11 @@ class _Machine:
                     raise self.error(line, f"column {column}: {letter} given twice in one block")
                 if not math.isfinite(value):
                     raise self.error(line, f"column {column}: {letter} is not a finite number")
+                kind = TIME if letter == "P" else None if letter == "F" else LENGTH
+                wrong = kind and kind.problem(value * (1.0 if letter == "P" else self.unit),
+                                              letter)
+                if wrong:              # the language's ranges, so no sum or product overflows
+                    raise self.error(line, f"column {column}: {wrong}")
                 values[letter] = value
             else:
                 raise self.error(line, f"column {column}: word {letter}{value:g} is not supported")
@@ -119,6 +135,9 @@ class _Machine:
             if not values["F"] > 0:
                 raise self.error(line, f"F{values['F']:g}: a feed must be positive")
             self.feed = values["F"] * self.unit / 60.0
+            wrong = SPEED.problem(self.feed, f"F{values['F']:g} (a feed per minute)", True)
+            if wrong:
+                raise self.error(line, wrong)
         if dwell:
             seconds = values.get("P", 0.0)
             if seconds < 0:
@@ -136,6 +155,10 @@ class _Machine:
             self.first_z = values["Z"] * self.unit    # a Z-only first move: kept for the first XY
             return
         target = self.target(values, line)
+        for axis, v in zip("XYZ", self.robot(target)):
+            wrong = LENGTH.problem(v, axis)
+            if wrong:                  # incremental moves summed, the offsets added
+                raise self.error(line, f"{wrong} where the move ends (in the arm's frame)")
         if self.motion == 0 or self.pos is None:    # where the tool is, is not known yet
             self.moves.append(ToolMove("rapid", self.robot(target), None, line, text))
         elif self.motion == 1:

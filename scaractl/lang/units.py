@@ -75,6 +75,42 @@ class Kind:
         low = self.smallest if lowest is None else lowest
         return f"[{low:g}, {self.largest:g}] {self.default}"
 
+    def problem(self, value, what: str, positive: bool = False,
+                largest: float | None = None) -> str | None:
+        """What is wrong with ``value`` (a number from outside a program: a client's, a file's,
+        an option's; an int of any size) in this kind's default unit, as the language says it
+        of a written one; None if it is within range (``positive``: > 0 and at least
+        ``smallest``; ``largest``: a bound tighter than the kind's)."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"{what} must be a number in {self.default}, got {_short(value)}"
+        text = _short(value)
+        said = f"{what} {text}" if what.startswith("-") else f"{what} = {text}"   # --z 1e+308
+        try:
+            v = float(value)
+        except OverflowError:                 # an int of hundreds of digits
+            v = math.inf if value > 0 else -math.inf
+        if math.isnan(v) or (isinstance(value, float) and math.isinf(v)):
+            return f"{what} must be a finite number, got {text}"
+        top = self.largest if largest is None else largest
+        if not abs(v) <= top:
+            return (f"{said} {self.default} is beyond any arm: allowed magnitudes are "
+                    f"up to {top:g} {self.default}")
+        if positive and not v > 0:
+            return f"{what} must be > 0 {self.default}, got {text}"
+        if positive and v < self.smallest:
+            return (f"{said} {self.default} is too small: allowed "
+                    f"[{self.smallest:g}, {top:g}] {self.default}")
+        return None
+
+
+def _short(value) -> str:
+    """A value in a message: a number of hundreds of digits by its ends and length."""
+    try:
+        text = repr(value)
+    except ValueError:                        # an int of more digits than str() writes
+        return "an integer of thousands of digits"
+    return text if len(text) <= 32 else f"{text[:12]}...{text[-8:]} ({len(text)} characters)"
+
 
 # the ranges are a few orders of magnitude beyond any SCARA (reach < 2 m, feeds < 10 m/s,
 # accelerations < 100 m/s^2), so no real program meets them; they keep every later product
