@@ -291,12 +291,47 @@ def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
 
 
 def _kept(text: str, owners: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """The lines of a program that outlive its moves (settings and points; not feed
-    changes, which are times in it), and their owners."""
+    """The lines of a program that outlive its moves, and their owners: the state the next
+    epoch starts from, never a replay of what ran. Top-level definitions (names, points,
+    TOOL / FRAME / PALLET definitions, whole PROCs) are kept; of each modal setting (SPEED,
+    ZONE, HAND, TOOL n, FRAME f ...) the last; motions, WAITs, DOUTs, feed changes (times in
+    the plan), CALLs and whole FOR / WHILE / IF blocks are dropped (they made moves, and a
+    name they assign ends with them). So what an abort carries over is the state, its size
+    independent of how much was queued and how often it was aborted."""
     lines = text.splitlines()
-    keep = [k for k, line in enumerate(lines)
-            if _keyword(line) not in _MOTION_WORDS and " AT " not in line.upper()]
+    keep, last, depth, in_proc = [], {}, 0, False
+    for k, line in enumerate(lines):
+        word = _keyword(line)
+        if word in _OPENERS:
+            if depth == 0:
+                in_proc = word == "PROC"
+            depth += 1
+        elif word in _CLOSERS and depth:
+            depth -= 1
+            if depth == 0 and in_proc:
+                keep.append(k)
+            continue
+        if depth:
+            if in_proc:
+                keep.append(k)
+            continue
+        if (not word or word.startswith("#") or word in _MOTION_WORDS or word == "CALL"
+                or " AT " in line.upper()):
+            continue
+        if word in _MODAL and "=" not in line:
+            last[word] = k                   # the last of each modal setting
+            continue
+        keep.append(k)
+    keep = sorted(keep + list(last.values()))
     return [lines[k] for k in keep], np.asarray(owners)[keep]
+
+
+#: Block openers and closers (a block nests in another of any kind).
+_OPENERS = ("FOR", "WHILE", "IF", "PROC")
+_CLOSERS = ("NEXT", "WEND", "ENDIF", "ENDPROC")
+#: Settings in force until the next of their kind (with no ``=``: a TOOL or FRAME selected).
+_MODAL = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
+          "LIMZ", "ARCH", "TOOL", "FRAME")
 
 
 class OnlineSession:

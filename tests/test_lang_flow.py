@@ -282,11 +282,17 @@ def test_a_long_loop_is_compiled_once():
 
 def test_the_expansion_bound_stops_a_long_program(monkeypatch):
     monkeypatch.setattr(expand_module, "MAX_EXPANDED", 50)
-    with pytest.raises(ProgramError) as info:
+    with pytest.raises(ProgramError) as info:      # foreseen after the outer loop's first pass
         compile_program("FOR i = 1 TO 20\n  FOR j = 1 TO 20\n    WAIT 0\n  NEXT\nNEXT")
     (d,) = info.value.diagnostics
+    assert d.message == ("FOR i (line 1) would run 20 passes of 42 statements each: 840 in all, "
+                         "more than the compiler's budget of 50 statements") and d.span.line == 1
+    with pytest.raises(ProgramError) as info:      # a WHILE: as it goes
+        compile_program("n = 0\nWHILE n < 20\n  FOR j = 1 TO 2\n    WAIT 0\n  NEXT\n"
+                        "  n = n + 1\nWEND")
+    (d,) = info.value.diagnostics
     assert "the program runs more than 50 statements in its loops and calls" in d.message
-    assert d.span.line in (2, 3) and ", in FOR i = " in d.message
+    assert d.span.line in (3, 4, 6) and ", in WHILE pass " in d.message
 
 
 def test_the_examples_of_the_language_reference_compile():

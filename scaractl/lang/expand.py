@@ -8,18 +8,23 @@ names the statement and the chain that led there ("..., in FOR i = 3 (line 4), C
 
 Bounds: at most :data:`MAX_EXPANDED` statements run inside loops and calls, a WHILE at most
 :data:`MAX_WHILE` times, blocks and calls nest at most :data:`MAX_NESTING` deep; recursion is
-refused before anything runs.
+refused before anything runs. And a work budget, :data:`MAX_WORK` units (one a syntax node of
+each statement run inside loops and calls, :data:`MOVE_WORK` more a motion), checked as it
+goes and foreseen: after a FOR's first pass, a loop whose passes would take the compile past
+a bound is refused at once, naming the loop and the bound (so a program costs seconds of CPU
+at most before it is refused, never minutes).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import os
 from dataclasses import replace
 
-from scaractl.errors import Diagnostic, ProgramError
+from scaractl.errors import Diagnostic, ProgramError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.lang import ast, fastnodes
 from scaractl.lang import units as u
@@ -35,6 +40,10 @@ from scaractl.lang.values import Measured, Number, Point, Problem, gather, kind_
 MAX_EXPANDED = 1_000_000    # statements and iterations run inside loops and calls
 MAX_WHILE = 100_000         # iterations of one WHILE
 MAX_NESTING = 64            # blocks and calls inside each other, at run time
+#: The work units a compile may spend in loops and calls (about 1.5 million a second of CPU on
+#: the machine of docs/performance.md: a 100 000-pass loop of point arithmetic takes 5.2 million).
+MAX_WORK = 10_000_000
+MOVE_WORK = 40              # a motion's units beyond its syntax nodes (its checks, its move)
 _LITERALS = (ast.CartesianLiteral, ast.JointLiteral)
 _STATEMENTS = frozenset(ast.Statement.__args__)   # the AST's statements (no block)
 
@@ -54,6 +63,25 @@ def _not_a_name(name: str) -> str | None:
     if name.upper() in KEYWORDS:
         return f"'{name}' is a keyword of the language; choose another name"
     return None
+
+def _work(node) -> int:
+    """The work units of one run of the statement ``node``: its syntax nodes (a motion's
+    :data:`MOVE_WORK` more); a block's head or a block: 1 (its statements count themselves)."""
+    if type(node) not in _STATEMENTS:
+        return 1
+    try:
+        return _nodes(node) + (MOVE_WORK if type(node) is ast.Motion else 0)
+    except RecursionError:       # nested hundreds deep: refused when it runs
+        return 1
+
+
+def _nodes(value) -> int:
+    if type(value) is tuple:
+        return sum(_nodes(v) for v in value)
+    if not dataclasses.is_dataclass(value) or type(value) is Span:
+        return 0
+    return 1 + sum(_nodes(getattr(value, f.name)) for f in dataclasses.fields(value))
+
 
 class _Runaway(Exception):
     """The expansion stopped at its bound; the diagnostic is recorded."""
@@ -129,6 +157,8 @@ class Expander:
         self.frames: list[tuple[str, object, SourceFile]] = []
         self.found: dict[tuple, list] = {}
         self.expanded = 0
+        self.work = 0                                # units spent in loops and calls
+        self.costs: dict[int, int] = {}              # a statement's units, by id()
         self.depth = 0                               # inside blocks and calls
         self.here = Point("joint", tuple(robot.home))
         self.compiled: dict[int, object] = {}
@@ -313,6 +343,7 @@ class Expander:
         other.user_frames, other.pallets = dict(self.user_frames), dict(self.pallets)
         # compiled expressions and refused CALLs are known by id() of nodes of this piece
         other.found, other.compiled, other.refused, other.frames = {}, {}, set(), []
+        other.costs = {}
         r = other.resolver = copy.copy(self.resolver)
         r.modal, r.moves, r.changes = replace(r.modal), list(r.moves), list(r.changes)
         r.outputs, r.tools = list(r.outputs), dict(r.tools)     # DOUTs so far, TOOL n = ...
@@ -426,11 +457,36 @@ class Expander:
     def tick(self, st, file: SourceFile) -> None:
         if self.depth:
             self.expanded += 1
+            cost = self.costs.get(id(st))
+            if cost is None:
+                cost = self.costs[id(st)] = _work(st)
+            self.work += cost
             if self.expanded > MAX_EXPANDED:
-                self.report(Problem.at(st.span, f"the program runs more than {MAX_EXPANDED:,} "
-                                       "statements in its loops and calls",
-                                       "a loop runs too often, or loops nest too deep"), file)
-                raise _Runaway()
+                self.runaway(st, file, f"the program runs more than {MAX_EXPANDED:,} "
+                             "statements in its loops and calls")
+            if self.work > MAX_WORK:
+                self.runaway(st, file, f"the program's loops and calls take more than the "
+                             f"compiler's budget of {MAX_WORK:,} units of work (a syntax node "
+                             f"evaluated is one, a move {MOVE_WORK} more)")
+
+    def runaway(self, st, file: SourceFile, message: str) -> None:
+        """Stop the expansion at a bound, with the error at ``st``."""
+        span = st.span if hasattr(st, "span") else st.head.span
+        self.report(Problem.at(span, message, "a loop runs too often, or loops nest too "
+                               "deep"), file)
+        raise _Runaway()
+
+    def foresee(self, head, file: SourceFile, passes: int, work: int, expanded: int) -> None:
+        """After a loop's first pass (it cost ``work`` units and ran ``expanded``
+        statements): the loop refused now if its ``passes`` would exceed a bound."""
+        for spent, per_pass, bound, what in ((self.work, work, MAX_WORK, "units of work"),
+                                             (self.expanded, expanded, MAX_EXPANDED,
+                                              "statements")):
+            total = spent + per_pass * (passes - 1)
+            if total > bound:
+                self.runaway(head, file, f"FOR {head.var} (line {head.span.line}) would run "
+                             f"{passes:,} passes of {per_pass:,} {what} each: {total:.3g} "
+                             f"in all, more than the compiler's budget of {bound:,} {what}")
 
     def body(self, body, unit: Unit, scope: Scope) -> None:
         file = unit.file
@@ -567,6 +623,9 @@ class Expander:
             raise Problem.at(head.var_span, f"'{head.var}' is {kind_name(old)}; a FOR counts "
                              "with a number")
         for k in range(count):
+            if k == 1:                 # one pass made: what all of them would cost
+                self.foresee(head, file, count, self.work - work, self.expanded - expanded)
+            work, expanded = self.work, self.expanded
             self.tick(head, file)
             value = Number(start + k * step, dim)
             scope.names[key] = value
