@@ -27,9 +27,10 @@ def check_report(check: Callable, program: str) -> tuple[dict, int]:
     except ProgramError as error:
         return {"ok": False, "program": program,
                 "diagnostics": [diagnostic_json(d, program) for d in error.diagnostics]}, error.exit_code
-    except ScaraError as error:
+    except ScaraError as error:      # about the program, or the file it names (``file``)
+        where = getattr(error, "file", None) or program
         return {"ok": False, "program": program,
-                "diagnostics": [diagnostic_json(Diagnostic(str(error), None), program)]}, error.exit_code
+                "diagnostics": [diagnostic_json(Diagnostic(str(error), None), where)]}, error.exit_code
     traj = result.trajectory
     return {"ok": True, "program": program,
             "diagnostics": [diagnostic_json(n, program) for n in traj.notes],

@@ -89,7 +89,7 @@ def load_dynamics(path: str | Path | None, robot: Robot) -> Dynamics:
         text = read_text(path, "robot file")
     try:                    # the robot's own loader has read it already: it is valid TOML
         data = tomllib.loads(text.removeprefix("\ufeff"))
-    except (tomllib.TOMLDecodeError, RecursionError) as error:
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as error:   # an int too long
         raise DynamicsError(f"{where}: not valid TOML: {error}") from None
     table = data.get("dynamics")
     if table is None:
@@ -173,7 +173,9 @@ def _com(table: dict, robot: Robot, where: str) -> tuple[float, float]:
 
 
 def _real(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite number (an int of any size: math.isfinite of a 400-digit int overflows)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and (
+        isinstance(value, int) or math.isfinite(value))
 
 
 def _check_range(name: str, value, kind: str, where: str) -> None:

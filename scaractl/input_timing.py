@@ -28,6 +28,7 @@ from scaractl.errors import Diagnostic, ProgramError, ScaraError
 from scaractl.inputs import read_text
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
+from scaractl.lang.values import shown
 from scaractl.trajectory import Trajectory, build, in_context
 
 #: Keys of an input's table.
@@ -71,13 +72,24 @@ class Inputs:
 
 
 def load_inputs(path: str | Path, robot: Robot) -> Inputs:
-    """Read and check an inputs file: every key and value, input numbers in 1..[io] inputs."""
+    """Read and check an inputs file: every key and value, input numbers in 1..[io] inputs.
+    Its errors carry ``file``: the inputs file (``check --json`` names it)."""
+    try:
+        return _load_inputs(path, robot)
+    except ScaraError as error:
+        error.file = str(path)
+        raise
+
+
+def _load_inputs(path: str | Path, robot: Robot) -> Inputs:
     where = str(path)
     text = read_text(path, "inputs file")
     try:
         data = tomllib.loads(text.removeprefix("\ufeff"))
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, ValueError) as error:    # ValueError: an int too long
         raise InputsFileError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise InputsFileError(f"{where}: not valid TOML: its tables nest too deeply") from None
     extra = [k for k in data if k != "din"]
     if extra:
         raise InputsFileError(f"{where}: unknown table [{extra[0]}]; inputs are tables "
@@ -97,7 +109,8 @@ def load_inputs(path: str | Path, robot: Robot) -> Inputs:
 def _time(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
             0 <= value <= LONGEST):
-        raise InputsFileError(f"{where} = {value!r} must be a time in [0, {LONGEST:g}] s")
+        raise InputsFileError(f"{where} = {shown(repr(value))} must be a time in "
+                              f"[0, {LONGEST:g}] s")
     return float(value)
 
 

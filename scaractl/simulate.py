@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from scaractl.dynamics import Dynamics
+from scaractl.dynamics import Dynamics, DynamicsError
 from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot
 from scaractl.kinematics.scara import forward
@@ -164,6 +164,7 @@ def build_arm(robot: Robot, dyn: Dynamics, step: float = STEP) -> Arm:
         k = np.asarray(dyn.stiffness, dtype=float)
     else:
         k = load * (2.0 * math.pi * np.asarray(dyn.resonance_hz)) ** 2
+    _check_resonances(dyn, load, k, step)
     c = 2.0 * np.asarray(dyn.damping_ratio) * np.sqrt(k * load)
     total = load + np.asarray(dyn.rotor_inertia)
     w = 2.0 * math.pi * np.asarray(dyn.servo_bandwidth_hz)
@@ -177,6 +178,36 @@ def build_arm(robot: Robot, dyn: Dynamics, step: float = STEP) -> Arm:
     z_mass = dyn.quill_mass + dyn.tool_mass + dyn.payload
     model.qpos_spring[spring_q[2]] = z_mass * GRAVITY / k[2]
     return Arm(model, robot, dyn, motor_q, spring_q, motor_d, spring_d, load, k, c, kp, kd, step)
+
+
+#: The lowest first resonance a joint may have [Hz] (softer describes no arm: its deflection
+#: under its own weight, k in the denominator, would be meaningless).
+MIN_RESONANCE_HZ = 0.1
+
+
+def _check_resonances(dyn: Dynamics, load: np.ndarray, k: np.ndarray, step: float) -> None:
+    """Each joint's first resonance on its load, sqrt(k / J_L) / 2 pi, between
+    :data:`MIN_RESONANCE_HZ` and the step's Nyquist limit 1 / (2 step): else a
+    :class:`DynamicsError` naming the key (``stiffness`` or ``resonance_hz``) and the joint."""
+    key = "stiffness" if dyn.stiffness is not None else "resonance_hz"
+    nyquist = 0.5 / step
+    for j, name in enumerate(JOINTS):
+        f = math.sqrt(float(k[j]) / float(load[j])) / (2.0 * math.pi)
+        given = (dyn.stiffness or dyn.resonance_hz)[j]
+        unit = "N/m" if (key == "stiffness" and j == 2) else "N m/rad" if key == "stiffness" \
+            else "Hz"
+        if not MIN_RESONANCE_HZ <= f <= nyquist:
+            where = (f"below {MIN_RESONANCE_HZ:g} Hz" if f < MIN_RESONANCE_HZ else
+                     f"above the Nyquist limit {nyquist:g} Hz of the step {step * 1e3:g} ms")
+            raise DynamicsError(
+                f"[dynamics] {key} ({name}) = {given:g} {unit} gives joint {name} a first "
+                f"resonance of {f:.4g} Hz on its load ({float(load[j]):.4g} "
+                f"{'kg' if j == 2 else 'kg m^2'}), {where}: no arm; " + (
+                    f"give {key} between {float(load[j]) * (2 * math.pi * MIN_RESONANCE_HZ) ** 2:.3g} "
+                    f"and {float(load[j]) * (2 * math.pi * nyquist) ** 2:.3g} {unit}"
+                    if key == "stiffness" else
+                    f"give {key} between {MIN_RESONANCE_HZ:g} and {nyquist:g} Hz")
+                + " (or a finer --step)")
 
 
 def mass_matrix(model, data) -> np.ndarray:

@@ -204,3 +204,135 @@ def robot_files(seed: int, base: dict):
                     value = vary(value)
                 lines.append(f"{key} = {value!r}")
         yield "\n".join(lines) + "\n"
+
+
+# -- the import formats, the server's requests, robot files' [dynamics] -----------------------
+
+def mutated(rng: random.Random, source: str) -> str:
+    """``source`` cut short, or with a few of its lines dropped, repeated, swapped or given an
+    extreme number (the mutations of a file damaged in transit or written by a broken tool)."""
+    lines = source.splitlines()
+    roll = rng.random()
+    if roll < 0.2:                                   # truncated
+        return "\n".join(lines[:rng.randrange(len(lines) + 1)]) + rng.choice(("", "\n"))
+    for _ in range(rng.randint(1, 4)):
+        k = rng.randrange(len(lines))
+        kind = rng.random()
+        if kind < 0.25:
+            del lines[k]
+        elif kind < 0.45:
+            lines.insert(k, lines[k])
+        elif kind < 0.6:
+            j = rng.randrange(len(lines))
+            lines[k], lines[j] = lines[j], lines[k]
+        else:                                        # a number made extreme
+            lines[k] = rng.choice((text(rng.choice(EXTREMES) * rng.choice((1, -1))),
+                                   "1" * rng.choice((40, 400)), "nan", "-0", "1e999", ""))
+        if not lines:
+            lines = [""]
+    return "\n".join(lines) + "\n"
+
+
+def dxf_files(seed: int):
+    """Seeded DXF texts: drawings of lines, arcs, circles, polylines and splines (degenerate
+    ones too: coincident fit points, zero radii), then :func:`mutated`."""
+    import io
+
+    import ezdxf
+
+    rng = random.Random(seed)
+    while True:
+        doc = ezdxf.new()
+        msp = doc.modelspace()
+        for _ in range(rng.randint(1, 4)):
+            x, y = rng.uniform(150, 350), rng.uniform(-150, 150)
+            kind = rng.random()
+            if kind < 0.25:
+                msp.add_line((x, y), (x + rng.uniform(-50, 50), y + rng.uniform(-50, 50)))
+            elif kind < 0.45:
+                msp.add_arc((x, y), rng.choice((rng.uniform(1, 40), 0.0, 1e-9)),
+                            rng.uniform(0, 360), rng.uniform(0, 360))
+            elif kind < 0.6:
+                msp.add_circle((x, y), rng.choice((rng.uniform(1, 40), 1e-12)))
+            elif kind < 0.8:
+                pts = [(x + rng.uniform(-30, 30), y + rng.uniform(-30, 30), rng.uniform(-1, 1))
+                       for _ in range(rng.randint(2, 5))]
+                msp.add_lwpolyline(pts, format="xyb", close=rng.random() < 0.3)
+            else:
+                n = rng.randint(2, 5)
+                same = rng.random() < 0.3
+                pts = [(x, y, 0) if same else (x + rng.uniform(-30, 30), y + rng.uniform(-30, 30), 0)
+                       for _ in range(n)]
+                msp.add_spline(fit_points=pts)
+        out = io.StringIO()
+        doc.write(out)
+        yield mutated(rng, out.getvalue())
+
+
+def gcode_files(seed: int):
+    """Seeded G-code texts (G0-G4, G20/G21, G90/G91, F, arcs by I J or R), then :func:`mutated`."""
+    rng = random.Random(seed)
+    while True:
+        lines = ["G21 G90", f"G0 X{rng.uniform(200, 320):.3f} Y{rng.uniform(-80, 80):.3f} Z5"]
+        for _ in range(rng.randint(1, 8)):
+            roll = rng.random()
+            x, y = rng.uniform(200, 320), rng.uniform(-80, 80)
+            if roll < 0.4:
+                lines.append(f"G1 X{x:.3f} Y{y:.3f} F{rng.choice((600, 1200, 1e-3, 1e9)):g}")
+            elif roll < 0.7:
+                lines.append(f"G{rng.choice((2, 3))} X{x:.3f} Y{y:.3f} "
+                             + (f"R{rng.uniform(-80, 80):.3f}" if rng.random() < 0.4 else
+                                f"I{rng.uniform(-30, 30):.3f} J{rng.uniform(-30, 30):.3f}"))
+            elif roll < 0.8:
+                lines.append(f"G4 P{rng.choice((0.1, 0, 1e12))}")
+            else:
+                lines.append(rng.choice(("G91", "G90", "G20", "G21", "M3 S1000", "(comment)")))
+        yield mutated(rng, "\n".join(lines) + "\n")
+
+
+def dynamics_tables(seed: int, base: str):
+    """Seeded robot files whose [dynamics] numbers are varied by up to 1e6 either way, set to
+    an extreme, or of another type."""
+    import re
+
+    rng = random.Random(seed)
+    numbers = re.compile(r"(?<![\w.])(\d+\.\d+|\d+)(?![\w.])")
+    head, _, dyn = base.partition("[dynamics]")
+    while True:
+        def vary(m):
+            if rng.random() > 0.3:
+                return m.group(0)
+            v = float(m.group(0))
+            roll = rng.random()
+            if roll < 0.6:
+                return repr(v * rng.choice((1e-6, 1e-3, 0.1, 10.0, 1e3, 1e6)))
+            if roll < 0.9:
+                return repr(rng.choice(EXTREMES) * rng.choice((1, -1)))
+            return rng.choice(('"x"', "true", "1" * 400, "[]"))
+        yield head + "[dynamics]" + numbers.sub(vary, dyn)
+
+
+#: Requests a hostile client sends (with the numbers of :data:`EXTREMES`, ints of hundreds
+#: of digits and wrong types), every op, aborts among them.
+def server_requests(seed: int):
+    rng = random.Random(seed)
+    huge = int("1" * 400)
+    values = (*EXTREMES, -1.0, 50.0, 100.0, huge, -huge, True, None, "10", [], {})
+    while True:
+        op = rng.choice(("append", "append", "feed", "pause", "resume", "abort", "abort",
+                         "input", "state", "subscribe", "ack", "unsubscribe"))
+        request = {"op": op, "id": rng.choice((1, huge, "x", None))}
+        if op == "append":
+            r, a = rng.uniform(150, 350), rng.uniform(-1, 1)
+            request["text"] = rng.choice((
+                f"MOVL ({r * math.cos(a):.3f}, {r * math.sin(a):.3f}, 50, 0)",
+                f"MOVL ({text(rng.choice(EXTREMES))}, 0, 50, 0)", "SPEED 100", "ZONE 1",
+                f"WAIT {rng.choice((0, 0.01, 1e9))} s", "PROC p()\n  MOVL (300, 0, 50, 0)\nENDPROC",
+                "CALL p()", "FOR i = 1 TO 3\n  MOVL (300, i, 50, 0)\nNEXT"))
+        elif op == "feed":
+            request[rng.choice(("value", "percent"))] = rng.choice(values)
+        elif op == "input":
+            request["input"], request["state"] = rng.choice(values), rng.choice(("on", "off", 3))
+        elif op in ("subscribe", "ack") and rng.random() < 0.5:
+            request["window" if op == "subscribe" else "count"] = rng.choice(values)
+        yield request

@@ -317,15 +317,15 @@ def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
 
 def test_an_endless_input_is_refused_without_reading_it_all(tmp_path):
     result = runner.invoke(app, ["check", "/dev/zero"])
-    assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+    assert result.exit_code == 3 and "it is a character device" in result.output, result.output
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["check", str(program), "--robot", "/dev/zero"])
-    assert result.exit_code == 3 and "robot file /dev/zero: it is larger" in result.output
+    assert result.exit_code == 3 and "robot file /dev/zero: it is a character" in result.output
     for name in ("zero.nc", "zero.dxf"):
         (tmp_path / name).symlink_to("/dev/zero")
         result = runner.invoke(app, ["import", str(tmp_path / name), "-o", str(tmp_path / "z.scr")])
-        assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+        assert result.exit_code == 3 and "a character device" in result.output, result.output
     assert not (tmp_path / "z.scr").exists()
 
 

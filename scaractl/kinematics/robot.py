@@ -146,7 +146,7 @@ def _short(value) -> str:
 def _from_toml(text: str, where: str) -> Robot:
     try:
         data = tomllib.loads(text.removeprefix("\ufeff"))
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, ValueError) as error:   # ValueError: an int of 5000 digits
         raise RobotConfigError(f"{where}: not valid TOML: {error}") from None
     except RecursionError:
         raise RobotConfigError(f"{where}: not valid TOML: its tables nest too deeply") from None
