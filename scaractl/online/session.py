@@ -62,6 +62,7 @@ from scaractl.errors import Diagnostic, ProgramError, ScaraError, Span
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
+from scaractl.lang import units as u
 from scaractl.lang.collector import collector_paused
 from scaractl.lang.parser import MOTIONS
 from scaractl.motion.profiles.plan import Go, Plan, Stop
@@ -83,6 +84,9 @@ MAX_DIAGNOSTICS = 20
 GO_AFTER_S = 1e-9
 #: Plans of one request before it gives up (the stream moving on while it plans).
 ATTEMPTS = 4
+#: A feed in percent of the programmed one: (0, 1e6] %, at least 1e-4 % (the range of the
+#: language's VJ= shares, above 100 % too); the feed it gives must be within SPEED's range.
+FEED_PERCENT = u.Kind("share", "%", {"%": 1.0}, largest=1e6, smallest=1e-4)
 PHASES = ("idle", "moving", "pausing", "paused", "aborting", "waiting")
 
 
@@ -288,12 +292,47 @@ def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
 
 
 def _kept(text: str, owners: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """The lines of a program that outlive its moves (settings and points; not feed
-    changes, which are times in it), and their owners."""
+    """The lines of a program that outlive its moves, and their owners: the state the next
+    epoch starts from, never a replay of what ran. Top-level definitions (names, points,
+    TOOL / FRAME / PALLET definitions, whole PROCs) are kept; of each modal setting (SPEED,
+    ZONE, HAND, TOOL n, FRAME f ...) the last; motions, WAITs, DOUTs, feed changes (times in
+    the plan), CALLs and whole FOR / WHILE / IF blocks are dropped (they made moves, and a
+    name they assign ends with them). So what an abort carries over is the state, its size
+    independent of how much was queued and how often it was aborted."""
     lines = text.splitlines()
-    keep = [k for k, line in enumerate(lines)
-            if _keyword(line) not in _MOTION_WORDS and " AT " not in line.upper()]
+    keep, last, depth, in_proc = [], {}, 0, False
+    for k, line in enumerate(lines):
+        word = _keyword(line)
+        if word in _OPENERS:
+            if depth == 0:
+                in_proc = word == "PROC"
+            depth += 1
+        elif word in _CLOSERS and depth:
+            depth -= 1
+            if depth == 0 and in_proc:
+                keep.append(k)
+            continue
+        if depth:
+            if in_proc:
+                keep.append(k)
+            continue
+        if (not word or word.startswith("#") or word in _MOTION_WORDS or word == "CALL"
+                or " AT " in line.upper()):
+            continue
+        if word in _MODAL and "=" not in line:
+            last[word] = k                   # the last of each modal setting
+            continue
+        keep.append(k)
+    keep = sorted(keep + list(last.values()))
     return [lines[k] for k in keep], np.asarray(owners)[keep]
+
+
+#: Block openers and closers (a block nests in another of any kind).
+_OPENERS = ("FOR", "WHILE", "IF", "PROC")
+_CLOSERS = ("NEXT", "WEND", "ENDIF", "ENDPROC")
+#: Settings in force until the next of their kind (with no ``=``: a TOOL or FRAME selected).
+_MODAL = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
+          "LIMZ", "ARCH", "TOOL", "FRAME")
 
 
 class OnlineSession:
@@ -521,12 +560,18 @@ class OnlineSession:
         ep = self._target()
         at = 0 if ep is self.after else self.row + lead_rows
         if percent is not None:
+            wrong = FEED_PERCENT.problem(percent, "feed percent", positive=True)
+            if wrong:
+                raise OnlineError(wrong)
             base = self._programmed_feed(ep, self._local(at))
-            value = base * percent / 100.0
-            if not (math.isfinite(value) and value > 0):
-                raise OnlineError(f"feed: {percent:g} % of {base:g} mm/s is not a feed > 0")
-        if value is None or not (math.isfinite(value) and value > 0):
-            raise OnlineError(f"feed needs a value > 0 [mm/s], got {value!r}")
+            value = base * float(percent) / 100.0
+            wrong = u.SPEED.problem(value, f"feed: {float(percent):g} % of {base:g} mm/s",
+                                    positive=True)
+        else:
+            wrong = u.SPEED.problem(value, "feed value", positive=True)
+        if wrong:                     # the range of SPEED in the language
+            raise OnlineError(wrong)
+        value = float(value)
         line = f"SPEED {value:.17g} AT {self._local(at):.17g} s"
         return Proposal("feed", {"value": None if percent is not None else value,
                                  "percent": percent}, ep,
