@@ -113,7 +113,7 @@ KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk", "effort"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
         "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
-OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
+OTHER_TABLES = ("dynamics", "tools")   # scaractl/physics/dynamics.py (simulate); [tools]: _tools
 #: The highest tool number (TOOL 1 .. MAX_TOOL; TOOL 0 is the flange).
 MAX_TOOL = 15
 
@@ -147,7 +147,7 @@ def _short(value) -> str:
 def _from_toml(text: str, where: str) -> Robot:
     try:
         data = tomllib.loads(text.removeprefix("\ufeff"))
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, ValueError) as error:   # ValueError: an int of 5000 digits
         raise RobotConfigError(f"{where}: not valid TOML: {error}") from None
     except RecursionError:
         raise RobotConfigError(f"{where}: not valid TOML: its tables nest too deeply") from None
