@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 from scaractl.kinematics.robot import default_robot, load_robot
 from scaractl.kinematics.scara import forward
@@ -146,7 +146,7 @@ def _run(program: Path, tmp_path: Path):
     """The program's stream (NPZ) and its bag, written from the same run settings."""
     from scaractl.lang import load_program
     from scaractl.output.rosbag import BagTarget
-    from scaractl.pipeline import run_program
+    from scaractl.pipeline.run import run_program
 
     robot = default_robot()
     prog = load_program(program, robot)
@@ -271,7 +271,7 @@ def test_bag_of_a_stream_of_several_chunks(tmp_path, monkeypatch):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
-    from scaractl.export import write_stream
+    from scaractl.output.export import write_stream
     from scaractl.output.rosbag import BagTarget
 
     robot, tool = default_robot(), (5.0, 30.0, -20.0, 15.0)
@@ -300,7 +300,7 @@ def test_bag_of_a_stream_of_several_chunks(tmp_path, monkeypatch):
 
 def test_a_failed_bag_leaves_nothing(tmp_path):
     """A stream that fails midway: no bag, no temporary file or directory beside it."""
-    from scaractl.export import write_stream
+    from scaractl.output.export import write_stream
     from scaractl.output.rosbag import BagTarget
 
     def chunks():
@@ -371,7 +371,7 @@ def test_a_long_bag_is_written_in_bounded_memory(tmp_path, monkeypatch):
     import tracemalloc
 
     import scaractl.output.rosbag as rosbag
-    from scaractl.export import write_stream
+    from scaractl.output.export import write_stream
 
     monkeypatch.setattr(rosbag, "PIECE", 512)
     robot, n, size = default_robot(), 100_000, 512

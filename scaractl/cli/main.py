@@ -688,6 +688,29 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
 NOTES_SHOWN = 10
 
 
+def print_notes(traj) -> None:
+    """The planner's notes on stderr, as the compiler's diagnostics (the first
+    :data:`NOTES_SHOWN` in full, then how many of each kind follow)."""
+    notes = traj.notes
+    for note in notes[:NOTES_SHOWN]:
+        err.print(note.render(traj.program.path, traj.program.source), markup=False,
+                  soft_wrap=True)
+    # a long program's run keeps its first notes and counts all (BlockedRun.note_counts)
+    total = getattr(traj, "notes_total", len(notes))
+    counts = dict(getattr(traj, "note_counts", None) or {})
+    if not counts:
+        for note in notes:
+            counts[note.code] = counts.get(note.code, 0) + 1
+    for note in notes[:NOTES_SHOWN]:
+        counts[note.code] -= 1
+    rest = total - len(notes[:NOTES_SHOWN])
+    if rest:
+        listed = ("--json lists them all" if total == len(notes) else
+                  f"--json lists the first {len(notes)}")
+        err.print(f"... and {rest} more notes (" + ", ".join(
+            f"{n} {code}" for code, n in counts.items() if n) + f"; {listed})")
+
+
 # --- ROS 2: `urdf`, and `run`'s bags (-o FILE.mcap, --stamp) -------------------------------
 
 
@@ -713,9 +736,11 @@ def urdf(robot: Optional[Path] = RobotOpt,
                                             "frame: the TCP from the flange \\[mm, mm, mm, deg], or "
                                             "a tool number of the robot file.")) -> None:
     """Write the arm as a URDF robot description (SI units) for ROS 2 (docs/ros.md)."""
-    from scaractl.export import atomic_path
-    from scaractl.dynamics import load_dynamics
+    from scaractl.cli.stdio import is_dash
+    from scaractl.kinematics.robot import load_robot
     from scaractl.kinematics.urdf import parse_tool, urdf_text
+    from scaractl.output.export import atomic_path, check_output
+    from scaractl.physics.dynamics import load_dynamics
 
     arm = load_robot(robot)
     text = urdf_text(arm, load_dynamics(robot, arm, required=False), parse_tool(tool, arm),
@@ -728,29 +753,6 @@ def urdf(robot: Optional[Path] = RobotOpt,
         tmp.write_text(text, encoding="utf-8")
     out.print(f"wrote {output}: {arm.name}, joints j1..j4" + (", a tcp frame" if tool else ""),
               markup=False, soft_wrap=True)
-
-
-def print_notes(traj) -> None:
-    """The planner's notes on stderr, as the compiler's diagnostics (the first
-    :data:`NOTES_SHOWN` in full, then how many of each kind follow)."""
-    notes = traj.notes
-    for note in notes[:NOTES_SHOWN]:
-        err.print(note.render(traj.program.path, traj.program.source), markup=False,
-                  soft_wrap=True)
-    # a long program's run keeps its first notes and counts all (BlockedRun.note_counts)
-    total = getattr(traj, "notes_total", len(notes))
-    counts = dict(getattr(traj, "note_counts", None) or {})
-    if not counts:
-        for note in notes:
-            counts[note.code] = counts.get(note.code, 0) + 1
-    for note in notes[:NOTES_SHOWN]:
-        counts[note.code] -= 1
-    rest = total - len(notes[:NOTES_SHOWN])
-    if rest:
-        listed = ("--json lists them all" if total == len(notes) else
-                  f"--json lists the first {len(notes)}")
-        err.print(f"... and {rest} more notes (" + ", ".join(
-            f"{n} {code}" for code, n in counts.items() if n) + f"; {listed})")
 
 
 def main() -> None:  # pragma: no cover - the console script

@@ -85,7 +85,7 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz=(0.0, 0.0, 0.0), y
 
 def urdf_text(robot: Robot, dynamics=None, tool: tuple[float, ...] | None = None,
               source: str = "") -> str:
-    """The URDF of ``robot``; with ``dynamics`` (:class:`scaractl.dynamics.Dynamics`, the
+    """The URDF of ``robot``; with ``dynamics`` (:class:`scaractl.physics.dynamics.Dynamics`, the
     robot file's ``[dynamics]``) its inertial data, with ``tool`` (x, y, z [mm],
     phi [deg]) a ``tcp`` frame fixed to the flange. ``source``: named in the header comment."""
     l1, l2, z0, stroke = robot.l1 * 1e-3, robot.l2 * 1e-3, robot.z_offset * 1e-3, robot.z_stroke * 1e-3
