@@ -734,7 +734,8 @@ class _Run:
             "path_speed_peak": st.path_speed,
             "path_accel_peak": st.path_accel,
             "path_jerk_peak": st.path_jerk_sampled,
-            "path_jerk_peak_analytic": None if math.isinf(self.jerk.bound()) else self.jerk.bound(),
+            "path_jerk_peak_analytic": (None if math.isinf(self.jerk.bound()) else
+                                        max(self.jerk.bound(), st.path_jerk)),
             "tcp_jerk_peak": st.tcp_jerk,
             "joint_jerk_peak": [float(v) for v in st.joint_jerk],
             "joint_speed_peak": [float(v) for v in st.joint_speed],

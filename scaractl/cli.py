@@ -25,16 +25,17 @@ from scaractl.kinematics.robot import load_robot
 from scaractl.lang.moves import PROFILES
 from scaractl.lang.semantics import MAX_CYCLE, MIN_CYCLE
 from scaractl.lang.units import TIME, split_quantity
-from scaractl.render import (PhaseProgress, bench_table, comparison_tables, long_bench_table,
-                             moves_table, online_table, output_events_table, parse_bench_table,
-                             show, show_json, summary_table)
+from scaractl.render import (PhaseProgress, bench_table, compare_timing_table,
+                             comparison_tables, long_bench_table, moves_table, online_table,
+                             output_events_table, parse_bench_table, show, show_json,
+                             summary_table, timing_tables)
 from scaractl.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Robot programs to SCARA joint streams: check, run, compare, view, bench, "
-                       "import, serve, simulate.")
+                  help="Robot programs to SCARA joint streams: check, run, compare, view, plot, "
+                       "bench, import, serve, simulate.")
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
 
@@ -212,6 +213,7 @@ def check(program: Path = ProgramArg,
                   "checked block by block: its first ones are listed)")
     if result.outputs.events:
         show(out, output_events_table(result.outputs))
+    show_timing(result)
     kinds = getattr(result, "kinds", None)
     if kinds is None:
         kinds = {}
@@ -299,10 +301,13 @@ def run(program: Path = ProgramArg,
                                  progress=None if as_json else err, max_rows=max_rows,
                                  inputs=timing)
     summary = result.summary()
+    if hasattr(result, "timing"):           # (a long program's run block by block: none)
+        summary["timing"] = result.timing().as_json()
     if as_json:
         show_json(report, summary)
         return
     show(report, summary_table(summary))
+    show_timing(result, summary.get("timing"), report)
     print_notes(result.trajectory)
     if output is not None:
         report.print(f"wrote {summary['samples']} rows to "
@@ -316,7 +321,7 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
                                                   "(default: the paper's Table 2 scenario)."),
             cycle: Optional[list[str]] = typer.Option(
                 None, "--cycle", help="Cycle time(s): repeat, or comma-separate (2ms,4ms,20ms)."),
-            robot: Optional[Path] = RobotOpt,
+            robot: Optional[Path] = RobotOpt, inputs: Optional[Path] = InputsOpt,
             as_json: bool = typer.Option(False, "--json", help="Print the runs as JSON.")) -> None:
     """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
     from scaractl.compare import compare_profiles
@@ -324,13 +329,19 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     profiles, program = parse_compare_args(args)
     cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
     arm = load_robot(robot)
+    timing = _inputs(inputs, arm)
     prog = read_program(program, arm) if program is not None else None
-    report = compare_profiles(profiles, prog, arm, cycles or None)
+    report = compare_profiles(profiles, prog, arm, cycles or None, inputs=timing)
+    if prog is not None:
+        print_input_notes(prog, timing)
     if as_json:
         show_json(out, report.as_json())
         return
     for table in comparison_tables(report):
         show(out, table)
+    timing = compare_timing_table(report)
+    if timing is not None:
+        show(out, timing)
 
 
 def parse_compare_args(args: list[str]) -> tuple[list[str], Path | None]:
@@ -367,7 +378,7 @@ def view(program: Path = ProgramArg,
                                                               "on (with --web)."),
          profile: Optional[str] = ProfileOpt,
          cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
-         robot: Optional[Path] = RobotOpt) -> None:
+         robot: Optional[Path] = RobotOpt, inputs: Optional[Path] = InputsOpt) -> None:
     """Show a program in Rerun: the arm moving, its path, joints and profiles in time.
 
     With a display the native viewer opens; with none the recording is saved (PROGRAM.rrd
@@ -375,9 +386,10 @@ def view(program: Path = ProgramArg,
     """
     from scaractl import viewer
     from scaractl.export import atomic_path
-    from scaractl.trajectory import build
+    from scaractl.input_timing import plan_with_inputs
 
     arm = load_robot(robot)
+    timing = _inputs(inputs, arm)
     prog = read_program(program, arm)
     if compare_ is not None:
         profiles = [parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
@@ -388,8 +400,9 @@ def view(program: Path = ProgramArg,
     dt = parse_cycle(cycle)
     trajectories = {}
     for p in dict.fromkeys(profiles):
-        traj = build(prog, arm, p, dt)
+        traj = plan_with_inputs(prog, arm, p, dt, timing)
         trajectories[traj.profile] = traj
+    print_input_notes(prog, timing)
     target = save
     if target is None and not web and not viewer.has_display():
         target = Path("stdin.rrd" if is_dash(program) else program.with_suffix(".rrd").name)
@@ -573,7 +586,7 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
              cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 1ms."),
              step: str = typer.Option("0.5ms", "--step", help="Simulation step."),
              tail: str = typer.Option("3s", "--tail", help="Simulated time after the motion."),
-             robot: Optional[Path] = RobotOpt,
+             robot: Optional[Path] = RobotOpt, inputs: Optional[Path] = InputsOpt,
              output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the "
                                                    "simulated series: .csv, .npz or .parquet."),
              save: Optional[Path] = typer.Option(None, "--save", help="Write the runs as a "
@@ -611,11 +624,13 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     dyn = load_dynamics(robot, arm)
     if payload is not None:
         dyn = dyn.with_payload(payload)
+    timing = _inputs(inputs, arm)
     prog = read_program(program, arm)
+    print_input_notes(prog, timing)
     with contextlib.ExitStack() as stack:
         status = None if as_json else stack.enter_context(err.status("simulating"))
         report = simulate_program(prog, arm, dyn, profiles, equal_time=equal_time,
-                                  match_jerk=match_jerk, **options,
+                                  match_jerk=match_jerk, inputs=timing, **options,
                                   progress=None if status is None else lambda done, total:
                                   status.update(f"simulating: run {done} of {total}"))
     if output is not None:
@@ -639,6 +654,65 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     if save is not None:
         out.print(f"wrote {save}: {steps} steps ({len(report.runs)} runs); open it with "
                   f"`rerun {save}`", soft_wrap=True)
+
+
+def print_input_notes(prog, inputs) -> None:
+    """On stderr, as ``run`` says them: each ``WAIT DIN`` whose input is taken at once (no
+    ``--inputs``, or not in it)."""
+    from scaractl.input_timing import at_once_notes
+
+    for note in at_once_notes(prog, inputs):
+        err.print(note.render(prog.path, prog.source), markup=False, soft_wrap=True)
+
+
+@app.command()
+@reports_errors
+def plot(program: Path = ProgramArg,
+         output: Path = typer.Option(..., "-o", "--output", help="The picture: .png, .svg or "
+                                     ".html (a page that embeds the SVG)."),
+         compare_: Optional[str] = typer.Option(None, "--compare", metavar="A,B[,C]",
+                                                help="Overlay these profiles."),
+         profile: Optional[str] = ProfileOpt,
+         cycle: Optional[str] = typer.Option(None, "--cycle", help="Interpolation period, e.g. 2ms."),
+         robot: Optional[Path] = RobotOpt, inputs: Optional[Path] = InputsOpt) -> None:
+    """Draw a run without a viewer (1600x900): the TCP's speed, acceleration and jerk against
+    time, the path from above with the moves' lines and the notes, the joints against their
+    speed limits; profiles overlaid with --compare."""
+    from scaractl.input_timing import plan_with_inputs
+    from scaractl.output.plot import plot_format, write_plot
+
+    if profile is not None and compare_ is not None:
+        raise ScaraError("plot: give --profile or --compare, not both")
+    plot_format(output)
+    check_output(output, None if is_dash(program) else program, robot)
+    if compare_ is not None:
+        profiles = [parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
+        if not profiles:
+            raise ScaraError("--compare: expected profiles such as trapezoid,quintic")
+    else:
+        profiles = [parse_profile(profile)]
+    dt = parse_cycle(cycle)
+    arm = load_robot(robot)
+    timing = _inputs(inputs, arm)
+    prog = read_program(program, arm)
+    print_input_notes(prog, timing)
+    runs = [plan_with_inputs(prog, arm, p, dt, timing) for p in dict.fromkeys(profiles)]
+    drawn = write_plot(runs, output)
+    width, height = drawn["size"]
+    out.print(f"wrote {output} ({width}x{height}): " + ", ".join(
+        f"{p} {r['duration_s']:.3f} s, {r['rows']} rows" for p, r in drawn["runs"].items()),
+        markup=False, soft_wrap=True)
+
+
+def show_timing(result, timing: dict | None = None, console: Console | None = None) -> None:
+    """``check``'s and ``run``'s timing tables (a long program run block by block has
+    none: a line says so)."""
+    console = console or out
+    if timing is None and not hasattr(result, "timing"):
+        console.print("(a long program runs block by block: no timing per move)")
+        return
+    for item in timing_tables(timing or result.timing().as_json(), result.trajectory.program.path):
+        show(console, item) if not isinstance(item, str) else console.print(item, markup=False)
 
 
 #: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).

@@ -16,10 +16,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 
+from scaractl.input_timing import Inputs, plan_with_inputs
 from scaractl.kinematics.robot import Robot, default_robot
 from scaractl.lang import Program, compile_program
 from scaractl.pipeline import sample_trajectory
-from scaractl.trajectory import build
 
 #: The built-in scenario: the paper's Table 2 (300 mm, feed 30 mm/s, A = D = 10 mm/s^2).
 SCENARIO = "paper_table2.scr"
@@ -42,7 +42,8 @@ def scenario(robot: Robot | None = None) -> Program:
 @dataclass(frozen=True)
 class Comparison:
     """``runs``: one dict per (cycle, profile), cycle-major, with :data:`METRICS`,
-    ``profile``, ``cycle_s`` and ``change_vs_first_pct`` (per :data:`COMPARED` metric)."""
+    ``profile``, ``cycle_s``, ``change_vs_first_pct`` (per :data:`COMPARED` metric) and
+    ``timing`` (:meth:`~scaractl.output.timing.Timing.as_json`)."""
 
     program: str
     profiles: tuple[str, ...]
@@ -54,11 +55,12 @@ class Comparison:
 
 def compare_profiles(profiles: Sequence[str], program: Program | None = None,
                      robot: Robot | None = None, cycles: Sequence[float] | None = None,
-                     progress=None) -> Comparison:
+                     progress=None, inputs: Inputs | None = None) -> Comparison:
     """Run ``program`` (default: :func:`scenario`) under each profile at each cycle time.
 
     ``cycles`` [s]: default the program's own, or the paper's 2, 4 and 20 ms for the scenario.
-    ``progress``: called with (done, total) after each run.
+    ``progress``: called with (done, total) after each run. ``inputs``: when the digital
+    inputs change (``--inputs``; default: every ``WAIT DIN``'s input comes at once).
     """
     robot = robot or default_robot()
     if program is None:
@@ -71,8 +73,11 @@ def compare_profiles(profiles: Sequence[str], program: Program | None = None,
         for profile in profiles:
             # planned at each cycle: a junction where the curvature steps is passed at the
             # speed whose acceleration step stays within the jerk limit over one cycle
-            summary = sample_trajectory(build(program, robot, profile, cycle)).summary()
+            traj = plan_with_inputs(program, robot, profile, cycle, inputs)
+            result = sample_trajectory(traj)
+            summary = result.summary()
             run = {"profile": profile, "cycle_s": cycle} | {k: summary[k] for k in METRICS}
+            run["timing"] = result.timing().as_json()
             first = first or run
             run["change_vs_first_pct"] = {k: _change(run[k], first[k]) for k in COMPARED}
             runs.append(run)

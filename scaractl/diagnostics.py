@@ -36,6 +36,7 @@ def check_report(check: Callable, program: str) -> tuple[dict, int]:
             "moves": len(prog.moves), "cycle_s": prog.cycle, "profile": traj.profile,
             "duration_s": result.duration,
             "output_events": [e.as_json() for e in result.outputs.events],
+            **({"timing": result.timing().as_json()} if hasattr(result, "timing") else {}),
             # a long program's run lists its first notes (scaractl.blocked.NOTES_KEPT)
             **({"notes_omitted": result.notes_total - len(traj.notes)}
                if getattr(result, "notes_total", len(traj.notes)) > len(traj.notes) else {})

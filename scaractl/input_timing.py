@@ -169,6 +169,15 @@ def at_once_note(move, source: str | None = None) -> Diagnostic:
                       severity="note", code="input-at-once")
 
 
+def at_once_notes(program: Program, inputs: Inputs | None = None) -> tuple[Diagnostic, ...]:
+    """The notes of the ``WAIT DIN``s of ``program`` whose input ``inputs`` do not give (all
+    of them without ``inputs``): each input is taken at once (:func:`at_once_note`)."""
+    levels = inputs.levels if inputs is not None else {}
+    return tuple(at_once_note(m, inputs.path if inputs is not None else None)
+                 for m in program.moves
+                 if getattr(m, "wait_input", None) and m.wait_input.input not in levels)
+
+
 def plan_with_inputs(program: Program, robot: Robot, profile: str | None = None,
                      cycle: float | None = None, inputs: Inputs | None = None,
                      stops=()) -> Trajectory:

@@ -35,6 +35,13 @@ class RunResult:
     def duration(self) -> float:
         return self.trajectory.duration
 
+    def timing(self):
+        """The run's timing table: each move's and each pass's start and duration, the
+        speed each move reached and what limited it (:func:`~scaractl.output.timing.move_timing`)."""
+        from scaractl.output.timing import move_timing
+
+        return move_timing(self.trajectory, self.stats.move_speed)
+
     def summary(self) -> dict:
         """The run's summary: the contract's keys (``duration_s``, ``samples``, ``cycle_s``,
         ``segments``) and the peaks, in the CSV's units."""
@@ -59,7 +66,8 @@ class RunResult:
             "path_speed_peak": st.path_speed,
             "path_accel_peak": st.path_accel,
             "path_jerk_peak": st.path_jerk_sampled,
-            "path_jerk_peak_analytic": None if math.isinf(jerk) else jerk,
+            # the plan's bound on Cartesian moves; on joint moves the TCP's at the samples
+            "path_jerk_peak_analytic": None if math.isinf(jerk) else max(jerk, st.path_jerk),
             "tcp_jerk_peak": st.tcp_jerk,
             "joint_jerk_peak": [float(v) for v in st.joint_jerk],
             "joint_speed_peak": [float(v) for v in st.joint_speed],

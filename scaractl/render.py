@@ -283,3 +283,90 @@ class PhaseProgress:
         if self.bar is not None:
             self.bar.stop()
             self.bar = None
+
+
+def _place(row: dict, program: str | None) -> str:
+    """A move's line, with its file where that is not the program's ("gripper.scr:6")."""
+    from os.path import basename
+
+    file = row["file"]
+    return str(row["line"]) if file in (None, program) else f"{basename(file)}:{row['line']}"
+
+
+#: How many moves and passes the timing tables list (``--json`` lists them all).
+TIMING_SHOWN = 200
+
+
+def timing_tables(timing: dict, program: str | None) -> list[Table | str]:
+    """The timing of a run (:meth:`~scaractl.output.timing.Timing.as_json`): every move's
+    start, duration, TCP peak speed and limit; then each loop's and call's passes (the cycle
+    time per part) and every pass (the first :data:`TIMING_SHOWN` moves and passes, and a
+    line that says how many more)."""
+    moves = Table(title=f"timing: {len(timing['moves'])} moves, {timing['duration_s']:.3f} s",
+                  title_justify="left", box=box.SIMPLE_HEAD)
+    for name in ("#", "line", "kind", "start\n[s]", "duration\n[s]", "TCP peak\nspeed [mm/s]",
+                 "limited by"):
+        moves.add_column(escape(name), justify="left" if name in ("kind", "limited by")
+                         else "right")
+    for m in timing["moves"][:TIMING_SHOWN]:
+        moves.add_row(str(m["index"]), _place(m, program), m["kind"], f"{m['start_s']:.3f}",
+                      f"{m['duration_s']:.3f}", f"{m['peak_speed']:.1f}", escape(m["limit"]))
+    tables = [moves, *_more(timing["moves"], "moves")]
+    if timing["loops"]:
+        loops = Table(title="passes of each loop and call (a loop around one part: the cycle "
+                            "time per part)", title_justify="left", box=box.SIMPLE_HEAD)
+        for name in ("loop", "where", "passes", "mean\n[s]", "least\n[s]", "most\n[s]"):
+            loops.add_column(escape(name), justify="left" if name in ("loop", "where") else "right")
+        for lp in timing["loops"]:
+            loops.add_row(escape("  " * (lp["depth"] - 1) + lp["loop"]), lp["where"],
+                          str(lp["passes"]), f"{lp['mean_s']:.3f}", f"{lp['min_s']:.3f}",
+                          f"{lp['max_s']:.3f}")
+        passes = Table(title="every pass", title_justify="left", box=box.SIMPLE_HEAD)
+        for name in ("pass", "where", "moves", "start\n[s]", "duration\n[s]"):
+            passes.add_column(escape(name), justify="left" if name in ("pass", "where") else "right")
+        for p in timing["passes"][:TIMING_SHOWN]:
+            passes.add_row(escape("  " * (p["depth"] - 1) + p["what"]), p["where"],
+                           f"{p['first_move']}..{p['last_move']}", f"{p['start_s']:.3f}",
+                           f"{p['duration_s']:.3f}")
+        tables += [loops, passes, *_more(timing["passes"], "passes")]
+    return tables
+
+
+def _more(rows: list, what: str) -> list[str]:
+    """The line under a table cut at :data:`TIMING_SHOWN` rows (none if it was not)."""
+    rest = len(rows) - TIMING_SHOWN
+    return [f"... and {rest} more {what} (--json lists them all)"] if rest > 0 else []
+
+
+def compare_timing_table(report) -> Table | None:
+    """``compare``'s moves side by side: per profile, each move's duration and what limited
+    it, at the first cycle time; the loops' mean pass beneath."""
+    cycle = report.runs[0]["cycle_s"]
+    runs = [r for r in report.runs if r["cycle_s"] == cycle and "timing" in r]
+    if not runs:
+        return None
+    table = Table(title=f"timing per move at {cycle * 1e3:g} ms", title_justify="left",
+                  box=box.SIMPLE_HEAD)
+    table.add_column("#", justify="right")
+    table.add_column("line", justify="right")
+    table.add_column("kind")
+    for r in runs:
+        table.add_column(escape(f"{r['profile']}\nstart [s]"), justify="right")
+        table.add_column(escape(f"{r['profile']}\nduration [s]"), justify="right")
+        table.add_column(escape(f"{r['profile']}\nlimited by"))
+    first = runs[0]["timing"]
+    for k, m in enumerate(first["moves"]):
+        cells = [str(k), _place(m, report.program), m["kind"]]
+        for r in runs:
+            o = r["timing"]["moves"][k]
+            cells += [f"{o['start_s']:.3f}", f"{o['duration_s']:.3f}", escape(o["limit"])]
+        table.add_row(*cells)
+    table.add_section()
+    for k, lp in enumerate(first["loops"]):
+        cells = [escape(f"{lp['loop']} ({lp['where']})"), "", "mean pass"]
+        for r in runs:
+            cells += ["", f"{r['timing']['loops'][k]['mean_s']:.3f}", ""]
+        table.add_row(*cells)
+    table.add_row("total", "", "", *(c for r in runs for c in
+                                     ("", f"{r['timing']['duration_s']:.3f}", "")))
+    return table

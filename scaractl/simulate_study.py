@@ -20,6 +20,7 @@ from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.simulate import STEP, TAIL, TOLERANCES_UM, SimulationError, build_arm, \
     simulate_trajectory
+from scaractl.input_timing import Inputs, plan_with_inputs
 from scaractl.trajectory import Trajectory, build
 
 #: The figures summarized over a resonance band (``sweep``), and set against the first profile.
@@ -99,11 +100,12 @@ def scaled(program: Program, robot: Robot, accel: float = 1.0, jerk: float | Non
 
 
 def slowed_to(program: Program, robot: Robot, profile: str, cycle: float | None,
-              duration: float, jerk: float | None = None) -> tuple[Trajectory, float]:
+              duration: float, jerk: float | None = None,
+              inputs: Inputs | None = None) -> tuple[Trajectory, float]:
     """The plan of ``profile`` with its accelerations scaled down until it lasts ``duration``
     [s] (bisection on the scale: a plan is slower the lower its accelerations)."""
     def plan(scale):
-        return build(*scaled(program, robot, scale, jerk), profile, cycle)
+        return plan_with_inputs(*scaled(program, robot, scale, jerk), profile, cycle, inputs)
 
     traj = plan(1.0)
     if traj.duration >= duration * (1 - EQUAL_TIME_TOL):
@@ -128,21 +130,23 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
                      equal_time: bool = False, match_jerk: bool = False,
                      resonances: Sequence[float] | None = None,
                      tolerances_um: Sequence[float] = TOLERANCES_UM, step: float = STEP,
-                     tail: float = TAIL, progress=None) -> SimReport:
+                     tail: float = TAIL, progress=None, inputs: Inputs | None = None) -> SimReport:
     """Simulate ``program`` under each of ``profiles`` (default: the program's own) on the
     arm, at each of ``resonances`` [Hz] (every joint's first resonance; default the robot
-    file's). ``progress``: called with (done, total) after each run."""
+    file's). ``progress``: called with (done, total) after each run. ``inputs``: when the
+    digital inputs change (``--inputs``; default: every ``WAIT DIN``'s input at once)."""
     profiles = tuple(dict.fromkeys(profiles)) if profiles else (None,)
     jerk = quintic_jerk(program, robot, cycle) if match_jerk and "scurve" in profiles else None
     plans, scales = {}, {}
     for p in profiles:
-        plans[p] = build(*scaled(program, robot, 1.0, jerk if p == "scurve" else None), p, cycle)
+        plans[p] = plan_with_inputs(*scaled(program, robot, 1.0, jerk if p == "scurve" else None),
+                                    p, cycle, inputs)
         scales[p] = 1.0
     if equal_time and len(profiles) > 1:
         target = max(t.duration for t in plans.values())
         for p in profiles:
             plans[p], scales[p] = slowed_to(program, robot, p, cycle, target,
-                                            jerk if p == "scurve" else None)
+                                            jerk if p == "scurve" else None, inputs)
     fs = tuple(resonances) if resonances else (None,)
     runs, series, total = [], [], len(fs) * len(profiles)
     for f in fs:

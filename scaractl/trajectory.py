@@ -773,7 +773,8 @@ class _Builder:
             self.lowered(move, lim.speed, lim.reason)
         limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
-        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed)
+        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed,
+                            limit=lim.reason)
 
     def cartesian_limits(self, pieces: list[PathPiece], batch: RatesBatch) -> dict[int, PieceLimits]:
         """The speed caps and tangential limits of a run of Cartesian pieces whose rates are

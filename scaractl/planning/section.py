@@ -46,7 +46,8 @@ class SpeedSection:
     ``length`` [mm] (joint moves: progress 0..1), ``feed`` the requested speed [mm/s],
     ``speed_cap`` what the geometry allows inside the section (curvature) [mm/s];
     ``follows_feed_changes``: the feed is modal and ``SPEED v AT t`` changes it;
-    ``dwell`` [s]: a standstill (WAIT), with ``length`` 0.
+    ``dwell`` [s]: a standstill (WAIT), with ``length`` 0; ``limit``: what set ``speed_cap``
+    below the feed ("j2 speed", "TCP acceleration"; "" if nothing did).
     """
 
     length: float
@@ -56,6 +57,7 @@ class SpeedSection:
     follows_feed_changes: bool = False
     speed_cap: float = math.inf
     dwell: float = 0.0
+    limit: str = ""
 
     def cruise(self, feed: float | None = None) -> float:
         """The speed this section may cruise at under ``feed`` [mm/s]."""

@@ -1,0 +1,1 @@
+"""What a stream becomes: files, metrics, comparisons, the viewer."""

@@ -1,0 +1,235 @@
+"""Cycle time per move and per part: when each move starts, how long it takes, the speed it
+reached and what limited it; the time of each pass of a loop (``FOR``, ``WHILE``) or call.
+
+The times come from the speed plan: a move runs from the start of its first speed section
+to the start of the next move (the last: to the end of motion), so the moves' durations
+tile the program's and add up to it. A move the arm is already at takes no time.
+
+What limited a move is read from the planner's own data, on its longest section (what the
+move mostly does): the section reached its cruise speed (the plan's speed within
+:data:`REACHED` of :meth:`~scaractl.planning.section.SpeedSection.cruise`) or not.
+
+- reached, at the feed: ``feed`` (a Cartesian move), ``JSPEED 80 %`` (a joint move: the
+  slowest joint at that share of its speed limit);
+- reached, at a cap below the feed: the limit that set the cap, as the section names it and
+  the move's ``speed-lowered`` note says (``j2 speed``, ``TCP acceleration`` on a tight
+  curve, ...);
+- not reached: ``junction cap`` where a ``junction-capped`` note names the move's line,
+  else the move is too short for its feed: ``ACCEL/DECEL`` (Cartesian), ``joint
+  acceleration`` (joint moves);
+- a ``WAIT``: ``wait``, or ``input 3`` for a ``WAIT DIN 3``.
+
+The passes come from each move's ``context`` (the loops and calls that made it, outermost
+first): a pass is a run of consecutive moves with the same context down to its depth.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from scaractl.planning.profile import derivative_coefficients, horner
+from scaractl.trajectory import Trajectory
+
+#: A section reached its cruise speed if the plan's speed came this close to it (share).
+REACHED = 1e-3
+#: Points per polynomial piece at which the plan's speed is evaluated for its peak.
+SPEED_POINTS = 5
+#: A context entry: the statement's words, then where it is ("(line 4)", "(cell.scr:12)").
+_ENTRY = re.compile(r"^(?P<what>.*) \((?P<where>[^()]*)\)$")
+
+
+@dataclass(frozen=True)
+class MoveTime:
+    """One move's timing. ``start_s``, ``duration_s`` [s]; ``peak_speed`` the TCP's highest
+    speed along it, sampled [mm/s]; ``limit``: what limited it (the module's docstring)."""
+
+    index: int
+    line: int
+    file: str | None
+    kind: str
+    start_s: float
+    duration_s: float
+    peak_speed: float
+    limit: str
+
+
+@dataclass(frozen=True)
+class PassTime:
+    """One pass of a loop or call: ``what`` ("FOR col = 2", "CALL pick(P1)"), ``loop`` the
+    statement it is a pass of ("FOR col", "CALL pick") and ``where`` it is ("line 12",
+    "cell.scr:5"), ``depth`` (1: outermost), its moves ``first_move`` .. ``last_move`` and
+    its ``start_s``, ``duration_s`` [s]."""
+
+    what: str
+    loop: str
+    where: str
+    depth: int
+    first_move: int
+    last_move: int
+    start_s: float
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class LoopTime:
+    """The passes of one loop or call statement: how many, and their durations' mean, least
+    and most [s] (a FOR around one part each: the cycle time per part)."""
+
+    loop: str
+    where: str
+    depth: int
+    passes: int
+    mean_s: float
+    min_s: float
+    max_s: float
+
+
+@dataclass(frozen=True)
+class Timing:
+    """The timing table of a run: ``moves``, ``passes``, ``loops`` and the ``duration_s``."""
+
+    duration_s: float
+    moves: tuple[MoveTime, ...]
+    passes: tuple[PassTime, ...]
+    loops: tuple[LoopTime, ...]
+
+    def as_json(self) -> dict:
+        return {"duration_s": self.duration_s, "moves": [asdict(m) for m in self.moves],
+                "passes": [asdict(p) for p in self.passes],
+                "loops": [asdict(lp) for lp in self.loops]}
+
+
+def move_timing(traj: Trajectory, move_speed: np.ndarray | None = None) -> Timing:
+    """The timing of ``traj``'s moves and passes; ``move_speed``: each move's sampled TCP
+    peak speed [mm/s] (:attr:`~scaractl.analysis.StreamStats.move_speed`; none: 0)."""
+    moves = traj.program.moves
+    n = len(moves)
+    plan = traj.plan
+    times = plan.section_times()
+    owner = np.array([p.move for p in traj.pieces], dtype=np.int64)
+    start = np.full(n, np.nan)
+    if len(owner):
+        np.fmin.at(start, owner, times[:, 0])
+    later = plan.duration      # a move with no section (already there) starts as the next one
+    for i in range(n - 1, -1, -1):
+        later = start[i] = later if np.isnan(start[i]) else min(start[i], later)
+    end = np.append(start[1:], plan.duration)
+    peaks = np.zeros(n)
+    if move_speed is not None:
+        m = min(n, len(move_speed))
+        peaks[:m] = move_speed[:m]
+    limits = _limits(traj, owner, times)
+    rows = tuple(MoveTime(i, m.line, m.span.source.path if m.span and m.span.source else
+                          traj.program.path, m.kind, float(start[i]), float(end[i] - start[i]),
+                          float(peaks[i]), limits[i]) for i, m in enumerate(moves))
+    passes = _passes(traj, start, end)
+    return Timing(plan.duration, rows, passes, _loops(passes))
+
+
+def _section_peaks(traj: Trajectory) -> np.ndarray:
+    """The plan's highest speed in each section (its path units per second)."""
+    prof = traj.plan.profile
+    peaks = np.zeros(len(traj.plan.sections))
+    if not len(prof.coeffs):
+        return peaks
+    T = np.diff(prof.breaks)
+    tau = T[:, None] * np.linspace(0.0, 1.0, SPEED_POINTS)[None, :]
+    dv = derivative_coefficients(prof.coeffs, 1)
+    v = np.abs(horner(np.repeat(dv[:, None, :], SPEED_POINTS, axis=1), tau)).max(axis=1)
+    np.maximum.at(peaks, prof.section, v)
+    return peaks
+
+
+def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]:
+    """What limited each move (the module's docstring)."""
+    moves, sections = traj.program.moves, traj.plan.sections
+    junctions = {(id(n.span.source), n.span.line) for n in traj.notes
+                 if n.code == "junction-capped" and n.span is not None}
+    peaks = _section_peaks(traj)
+    took = np.nan_to_num(times[:, 1] - times[:, 0])
+    sections_of: dict[int, list[int]] = {}
+    for k, i in enumerate(owner.tolist()):
+        sections_of.setdefault(i, []).append(k)
+    out = []
+    for i, move in enumerate(moves):
+        wait = getattr(move, "wait_input", None)
+        if move.kind == "WAIT":
+            out.append(f"input {wait.input}" if wait is not None else "wait")
+            continue
+        mine = sections_of.get(i)
+        if not mine:
+            out.append("none (already there)")
+            continue
+        k = max(mine, key=lambda k: took[k])           # the longest: what the move mostly does
+        sec, joint = sections[k], not traj.pieces[k].cartesian
+        if peaks[k] >= sec.cruise() * (1.0 - REACHED):
+            if sec.speed_cap < sec.feed * (1.0 - 1e-9):
+                limit = sec.limit or "speed cap"
+            else:
+                limit = f"JSPEED {move.joint_speed * 100:g} %" if joint else "feed"
+        elif move.span is not None and (id(move.span.source), move.line) in junctions:
+            limit = "junction cap"
+        else:
+            limit = "joint acceleration" if joint else "ACCEL/DECEL"
+        # a ZONE's corner path slower than the rest of the move, held by a cap of its own
+        corners = {sections[c].limit for c in mine if c != k and traj.pieces[c].corner
+                   and sections[c].limit and sections[c].speed_cap < sections[c].feed
+                   and sections[c].speed_cap < sec.cruise() * (1.0 - REACHED)
+                   and peaks[c] >= sections[c].cruise() * (1.0 - REACHED)}
+        if corners - {limit}:
+            limit += "; zone: " + ", ".join(sorted(corners - {limit}))
+        out.append(limit)
+    return out
+
+
+def _entry(text: str) -> tuple[str, str, str]:
+    """A context entry -> (what, the loop it is a pass of, where)."""
+    match = _ENTRY.match(text)
+    what, where = (match["what"], match["where"]) if match else (text, "")
+    if what.startswith("FOR "):
+        loop = what.split(" = ", 1)[0]
+    elif what.startswith("WHILE"):
+        loop = "WHILE"
+    else:
+        loop = what.split("(", 1)[0]
+    return what, loop, where
+
+
+def _passes(traj: Trajectory, start: np.ndarray, end: np.ndarray) -> tuple[PassTime, ...]:
+    """The passes of every loop and call (not INCLUDEs), in the order they begin."""
+    out = []
+    open_: list[tuple[tuple, int]] = []       # per depth: (the context down to it, first move)
+    moves = traj.program.moves
+
+    def close(depth: int, last: int) -> None:
+        while len(open_) > depth:
+            prefix, first = open_.pop()
+            what, loop, where = _entry(prefix[-1])
+            if not what.startswith("INCLUDE"):
+                out.append(PassTime(what, loop, where, len(prefix), first, last,
+                                    float(start[first]), float(end[last] - start[first])))
+
+    for i, move in enumerate(moves):
+        context = tuple(move.context)
+        keep = 0
+        while (keep < len(open_) and keep < len(context)
+               and open_[keep][0] == context[:keep + 1]):
+            keep += 1
+        close(keep, i - 1)
+        for d in range(keep, len(context)):
+            open_.append((context[:d + 1], i))
+    close(0, len(moves) - 1)
+    out.sort(key=lambda p: (p.first_move, p.depth))
+    return tuple(out)
+
+
+def _loops(passes: tuple[PassTime, ...]) -> tuple[LoopTime, ...]:
+    """Each loop's or call's passes summed up, in the order they first begin."""
+    groups: dict[tuple, list[float]] = {}
+    for p in passes:
+        groups.setdefault((p.loop, p.where, p.depth), []).append(p.duration_s)
+    return tuple(LoopTime(loop, where, depth, len(d), float(np.mean(d)), min(d), max(d))
+                 for (loop, where, depth), d in groups.items())
