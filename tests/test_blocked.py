@@ -397,8 +397,9 @@ def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatc
     assert blocked["notes_omitted"] == len(whole["notes"]) - 20
     check = json.loads(run("check", str(prog), "--json"))
     assert check["diagnostics"] == check_whole["diagnostics"][:20]
+    # (the timing per move is a whole run's: docs/cli.md)
     assert {k: v for k, v in check.items() if k not in ("diagnostics", "notes_omitted")} == \
-        {k: v for k, v in check_whole.items() if k != "diagnostics"}
+        {k: v for k, v in check_whole.items() if k not in ("diagnostics", "timing")}
     text = " ".join(run("check", str(prog)).split())
     assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
 
@@ -418,6 +419,8 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
 
     whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
     check_whole = run("check", str(prog), "--json")
+    for report in (whole, check_whole):       # (the timing per move is a whole run's)
+        assert len(report.pop("timing")["moves"]) == report["moves"]
     monkeypatch.setattr(scaractl.blocked, "THRESHOLD_LINES", 10)
     monkeypatch.setattr(scaractl.blocked, "BLOCK_LINES", 7)
     forbid_whole_plan(monkeypatch)

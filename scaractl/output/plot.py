@@ -32,6 +32,8 @@ COLOURS = {"trapezoid": "#d62728", "quintic": "#1f77b4", "scurve": "#2ca02c"}
 MORE_COLOURS = ("#9467bd", "#ff7f0e", "#8c564b")
 #: The joints' line styles in the joint panel (the colour stays the profile's).
 JOINT_STYLES = ("-", "--", ":", "-.")
+#: A PNG's palette: this many colours.
+PNG_COLOURS = 256
 #: The formats ``plot`` writes, by file extension.
 FORMATS = ("png", "svg", "html")
 #: A curve of more rows is drawn as the least and most of this many buckets (its peaks kept).
@@ -197,12 +199,25 @@ def write_plot(runs: list[Trajectory], path: Path, title: str | None = None) -> 
     fig = figure(drawn, title)
     with atomic_path(path) as tmp:
         if fmt == "png":
-            fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
+            _png(fig, tmp)
         else:
             svg = _svg(fig)
             tmp.write_text(_html(title, svg) if fmt == "html" else svg, encoding="utf-8")
     return {"size": SIZE, "runs": {s.profile: {"rows": len(s.t), "duration_s": s.duration}
                                    for _, s in drawn}}
+
+
+def _png(fig, path: Path) -> None:
+    """The figure as a PNG of :data:`SIZE` pixels in :data:`PNG_COLOURS` colours (a third of
+    the bytes of full colour, the lines and their edges alike)."""
+    import io
+
+    from PIL import Image             # (matplotlib's own dependency)
+
+    raw = io.BytesIO()
+    fig.savefig(raw, format="png", dpi=DPI)
+    with Image.open(raw) as image:
+        image.convert("RGB").quantize(PNG_COLOURS).save(path, format="png", optimize=True)
 
 
 def _svg(fig) -> str:
