@@ -122,8 +122,8 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
                                        help="Print the version and exit."),
           debug: bool = typer.Option(False, "--debug", help="Show the traceback of an internal "
                                      "error (a bug in scaractl).")) -> None:
-    """Robot programs to SCARA joint streams: check, run, compare, view, bench, import, serve,
-    simulate."""
+    """Robot programs to SCARA joint streams: check, run, compare, view, plot, bench, import,
+    serve, simulate."""
     DEBUG["on"] = debug
 
 

@@ -339,8 +339,9 @@ def _more(rows: list, what: str) -> list[str]:
 
 
 def compare_timing_table(report) -> Table | None:
-    """``compare``'s moves side by side: per profile, each move's duration and what limited
-    it, at the first cycle time; the loops' mean pass beneath."""
+    """``compare``'s moves side by side: per profile, each move's start, duration and what
+    limited it (the first :data:`TIMING_SHOWN`), at the first cycle time; the loops' mean
+    pass and the total beneath."""
     cycle = report.runs[0]["cycle_s"]
     runs = [r for r in report.runs if r["cycle_s"] == cycle and "timing" in r]
     if not runs:
@@ -355,13 +356,15 @@ def compare_timing_table(report) -> Table | None:
         table.add_column(escape(f"{r['profile']}\nduration [s]"), justify="right")
         table.add_column(escape(f"{r['profile']}\nlimited by"))
     first = runs[0]["timing"]
-    for k, m in enumerate(first["moves"]):
+    for k, m in enumerate(first["moves"][:TIMING_SHOWN]):
         cells = [str(k), _place(m, report.program), m["kind"]]
         for r in runs:
             o = r["timing"]["moves"][k]
             cells += [f"{o['start_s']:.3f}", f"{o['duration_s']:.3f}", escape(o["limit"])]
         table.add_row(*cells)
     table.add_section()
+    if len(first["moves"]) > TIMING_SHOWN:
+        table.add_row("...", "", f"{len(first['moves']) - TIMING_SHOWN} more (--json)")
     for k, lp in enumerate(first["loops"]):
         cells = [escape(f"{lp['loop']} ({lp['where']})"), "", "mean pass"]
         for r in runs:
