@@ -8,7 +8,7 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 runner = CliRunner()
 #: A wait on input 1 between two lines; its input comes 0.75 s after the wait begins.

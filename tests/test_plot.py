@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 pytest.importorskip("matplotlib")
 
@@ -105,6 +105,6 @@ def test_svg_and_html_compare_and_the_errors(tmp_path):
 def test_the_command_line_does_not_import_matplotlib_at_start_up():
     import subprocess
 
-    code = "import sys, scaractl.cli; print('matplotlib' in sys.modules)"
+    code = "import sys, scaractl.cli.main; print('matplotlib' in sys.modules)"
     shown = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert shown.stdout.strip() == "False", shown.stderr

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
-from scaractl.compare import compare_profiles
+from scaractl.cli.main import app
+from scaractl.cli.stdio import read_program
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
-from scaractl.pipeline import run_program
-from scaractl.stdio import read_program
-from scaractl.stream import sample_all
+from scaractl.motion.sampler import sample_all
+from scaractl.pipeline.compare import compare_profiles
+from scaractl.pipeline.run import run_program
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAMS = ROOT / "programs"

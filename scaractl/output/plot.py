@@ -19,8 +19,8 @@ import numpy as np
 
 from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
-from scaractl.stream import sample
-from scaractl.trajectory import Trajectory
+from scaractl.motion.pieces import Trajectory
+from scaractl.motion.sampler import sample
 
 #: The figure's size [px] and resolution [dots per inch].
 SIZE = (1600, 900)
@@ -188,7 +188,7 @@ def write_plot(runs: list[Trajectory], path: Path, title: str | None = None) -> 
     """Draw ``runs`` (one trajectory per profile) and write the picture to ``path`` (its
     format by extension, :data:`FORMATS`; atomically). Returns what was drawn: the
     ``size`` [px] and per profile its ``rows`` and ``duration_s``."""
-    from scaractl.export import atomic_path
+    from scaractl.output.export import atomic_path
 
     fmt = plot_format(path)
     drawn = [(traj, series(traj)) for traj in runs]

@@ -7,7 +7,7 @@ tile the program's and add up to it. A move the arm is already at takes no time.
 
 What limited a move is read from the planner's own data, on its longest section (what the
 move mostly does): the section reached its cruise speed (the plan's speed within
-:data:`REACHED` of :meth:`~scaractl.planning.section.SpeedSection.cruise`) or not.
+:data:`REACHED` of :meth:`~scaractl.motion.profiles.section.SpeedSection.cruise`) or not.
 
 - reached, at the feed: ``feed`` (a Cartesian move), ``JSPEED 80 %`` (a joint move: the
   slowest joint at that share of its speed limit);
@@ -30,8 +30,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from scaractl.planning.profile import derivative_coefficients, horner
-from scaractl.trajectory import Trajectory
+from scaractl.motion.pieces import Trajectory
+from scaractl.motion.profiles.profile import derivative_coefficients, horner
 
 #: A section reached its cruise speed if the plan's speed came this close to it (share).
 REACHED = 1e-3
@@ -104,7 +104,7 @@ class Timing:
 
 def move_timing(traj: Trajectory, move_speed: np.ndarray | None = None) -> Timing:
     """The timing of ``traj``'s moves and passes; ``move_speed``: each move's sampled TCP
-    peak speed [mm/s] (:attr:`~scaractl.analysis.StreamStats.move_speed`; none: 0)."""
+    peak speed [mm/s] (:attr:`~scaractl.output.analysis.StreamStats.move_speed`; none: 0)."""
     moves = traj.program.moves
     n = len(moves)
     plan = traj.plan
