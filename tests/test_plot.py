@@ -3,6 +3,7 @@ colour) for every shipped program, PNG, SVG and HTML, and with --compare."""
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from pathlib import Path
@@ -68,6 +69,8 @@ def test_every_shipped_program_plots(tmp_path, index):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("SCARACTL_PLOT_ALL"),
+                    reason="every program in every format, three profiles: SCARACTL_PLOT_ALL=1")
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("program", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_program_plots_in_every_format(tmp_path, program, fmt):
