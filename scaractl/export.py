@@ -40,7 +40,7 @@ def _unit(column: str) -> str:
 def _type(column: str) -> pa.DataType:
     if column in ("segment", "line"):
         return pa.int64()
-    return pa.int8() if column.startswith("do") else pa.float64()
+    return pa.int8() if column.startswith("do") or column == "shaped" else pa.float64()
 
 
 def _schema(names=COLUMNS) -> pa.Schema:

@@ -38,7 +38,7 @@ COLUMNS = ("t", "j1", "j2", "j3", "j4", "x", "y", "z", "phi", "s", "v", "a", "je
            "line", "progress")
 UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm", "y": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
-         "segment": "", "line": "", "progress": "1"}
+         "segment": "", "line": "", "progress": "1", "shaped": ""}
 #: Nodes of a MOVJ's and of a joint corner path's TCP speed table (:class:`_TcpArc`).
 TCP_NODES = 33
 TCP_CORNER_NODES = 513
@@ -517,6 +517,8 @@ class Sampler:
                         np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts),
                         progress)
         cols.update(self.outputs.columns(t))
+        if traj.shaping is not None:          # which rows input shaping made (0/1)
+            cols["shaped"] = traj.shaping.column(t)
         return Chunk(cols, tuple(rates), cart)
 
     def _joint_rows(self, sec, kind, s, v, runs: _Runs):

@@ -21,6 +21,7 @@ from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, 
                                        inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
+from scaractl.motion.shaping import shaped_plan
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
                                   junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
@@ -120,6 +121,7 @@ class Trajectory:
     start: np.ndarray        # joints at t = 0
     cycle: float             # [s]
     notes: tuple[Diagnostic, ...] = ()   # reduced zones, forced stops, lowered speeds
+    shaping: object = None   # the plan's input shaping (scaractl.motion.shaping.Shaping)
 
     @property
     def duration(self) -> float:
@@ -988,8 +990,9 @@ def build_growing(program: Program, robot: Robot | None = None, profile: str | N
                    builder.trims[-1][0] if raw else 0.0,
                    builder.starts[-1] if raw else len(pieces), builder,
                    builder.last_zone if raw else 0.0)
-    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
-                      tuple(builder.notes)), grown
+    traj = Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
+                      tuple(builder.notes))
+    return shaped_plan(traj), grown
 
 
 def extend(grown: Growth, program: Program, robot: Robot) -> tuple[Growth, int]:

@@ -54,6 +54,10 @@ class Robot:
     inputs: int = 16                # digital inputs DIN 1..inputs ([io] inputs)
     tools: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
     # ([tools] n = [x, y, z, phi]): each tool's TCP from the flange [mm, mm, mm, deg]
+    shaping: object = None          # [shaping]: the moves' shaper until a SHAPER (a
+                                    # scaractl.motion.shaping.Shaper; None: off)
+    dynamics_table: tuple = ()      # the [dynamics] table as written (key, value) pairs, lists
+                                    # as tuples: the arm's modes, for shapers with no frequency
 
     def tool(self, number: int) -> tuple[float, float, float, float] | None:
         """Tool ``number``'s offset from the robot file (0: the flange), or None."""
@@ -111,7 +115,8 @@ MAX_IO = 4096
 KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
         "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
-        "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
+        "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs"),
+        "shaping": ("shaper", "frequency_hz", "damping")}
 OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
 #: The highest tool number (TOOL 1 .. MAX_TOOL; TOOL 0 is the flange).
 MAX_TOOL = 15
@@ -229,7 +234,9 @@ def _from_toml(text: str, where: str) -> Robot:
         raise RobotConfigError(
             f"{where}: joint j3 limits [{lo[2]:g}, {hi[2]:g}] mm must lie within the Z stroke "
             f"[0, {robot.z_stroke:g}] mm ([z] stroke)")
-    robot = replace(robot, tools=_tools(data.get("tools", {}), where, finite, _short))
+    robot = replace(robot, tools=_tools(data.get("tools", {}), where, finite, _short),
+                    shaping=_shaping(table("shaping"), where, number),
+                    dynamics_table=_frozen(data.get("dynamics", {})))
     if robot.l1 == robot.l2:
         raise RobotConfigError(f"{where}: l1 = l2 = {robot.l1} mm puts the tool on the shoulder axis")
     for key in ("k1", "k2"):
@@ -261,3 +268,38 @@ def _tools(table, where: str, finite, short) -> tuple:
                 f"deg) of magnitude up to {LARGEST:g}, got {short(value)}")
         tools.append((int(key), tuple(float(v) for v in value)))
     return tuple(sorted(tools))
+
+
+def _shaping(table: dict, where: str, number):
+    """The [shaping] table: ``shaper`` (zv, zvd, mzv, ei or off), ``frequency_hz`` (default:
+    the arm's mode where each move ends, from [dynamics]) and ``damping`` (default: the
+    mode's); a Shaper, or None (no table, or off)."""
+    from scaractl.motion.shaping import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
+
+    if not table:
+        return None
+    kind = table.get("shaper")
+    if kind not in (*SHAPERS, "off"):
+        raise RobotConfigError(f"{where}: [shaping] shaper = {_short(kind)} must be one of "
+                               f"{', '.join(SHAPERS)}, off")
+    values = []
+    for key, (low, high), unit in (("frequency_hz", FREQUENCY_RANGE, " Hz"),
+                                   ("damping", DAMPING_RANGE, "")):
+        if key not in table:
+            values.append(None)
+            continue
+        value = number("shaping", key, positive=False)
+        if not low <= value <= high:
+            raise RobotConfigError(f"{where}: [shaping] {key} = {value:g} is out of range: "
+                                   f"allowed [{low:g}, {high:g}]{unit}")
+        values.append(value)
+    return None if kind == "off" else Shaper(kind, *values)
+
+
+def _frozen(value):
+    """A TOML value made hashable (tables as sorted (key, value) pairs, lists as tuples)."""
+    if isinstance(value, dict):
+        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value

@@ -61,6 +61,7 @@ class Move:
     limz: float = math.nan          # JUMP: the TCP's z at the top of its arch [mm]
     arch: tuple[float | None, float | None] = (None, None)   # JUMP: ARCH a, b [mm]; None:
                                     # the default (DEFAULT_ARCH, at most the lift / descent)
+    shaper: object = None           # SHAPER in force (scaractl.motion.shaping.Shaper); None: off
 
     @property
     def line(self) -> int:

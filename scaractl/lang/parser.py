@@ -27,7 +27,7 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
               "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT",
-              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
+              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME", "SHAPER"))
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
 KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE",
@@ -350,7 +350,7 @@ class _Builder(Transformer):
             text, span = str(key), self._tspan(key)
         return ast.CellSetting(str(keyword).upper(), text, tuple(values), self._span(meta), span)
 
-    tool = frame = _keyed_setting
+    tool = frame = shaper = _keyed_setting
 
     @v_args(meta=True)
     def pallet(self, meta, children):
@@ -524,6 +524,7 @@ CELL_FORMS = {
     "ARCH": "ARCH a, b (mm below LIMZ where the traverse starts and ends)",
     "PALLET": "PALLET name, P1, P2, P3, rows, columns",
     "TOOL": "TOOL n (0: the flange) or TOOL n = (x, y, z, phi)",
+    "SHAPER": "SHAPER zv|zvd|mzv|ei [f (Hz) [, damping]] or SHAPER off",
     "FRAME": "FRAME name, FRAME name = (x, y, z, rot) or FRAME BASE",
 }
 

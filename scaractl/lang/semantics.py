@@ -40,6 +40,7 @@ class Modal:
     tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     limz: tuple[float, object] | None = None     # LIMZ z [mm] and where it was written
     arch: tuple[float | None, float | None] = (None, None)
+    shaper: object = None        # SHAPER in force (scaractl.motion.shaping.Shaper); None: off
 
 
 class Resolver:
@@ -48,7 +49,7 @@ class Resolver:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.modal = Modal(DEFAULT_CYCLE, "quintic", robot.accel, robot.decel, robot.jerk,
-                           robot.speed, 1.0, None, 0.0)
+                           robot.speed, 1.0, None, 0.0, shaper=robot.shaping)
         self.moves: list[Move] = []
         self.changes: list[FeedChange] = []
         self.start: Pose | None = None
@@ -171,7 +172,7 @@ class Resolver:
         wait = signals.input_wait(st, measure, self.robot.inputs)
         move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel, modal.decel,
                     modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle, st.span, 0.0,
-                    context, wait_input=wait, tool=modal.tool)
+                    context, wait_input=wait, tool=modal.tool, shaper=modal.shaper)
         self.moves.append(move)
         return move
 
@@ -186,7 +187,7 @@ class Resolver:
                 raise Problem.at(q.span, f"WAIT must be >= 0 s, got {q.text}")
             move = Move("WAIT", (), modal.feed, True, modal.joint_speed, modal.accel,
                         modal.decel, modal.jerk, 0.0, modal.profile, modal.hand, modal.cycle,
-                        span, duration, context, tool=modal.tool)
+                        span, duration, context, tool=modal.tool, shaper=modal.shaper)
             self.moves.append(move)
             return move
         if not st.options and not st.triggers and len(st.targets) == 1 and st.kind in _PLAIN:
@@ -194,7 +195,7 @@ class Resolver:
             move = fastnodes.move(st.kind, (pose(st.targets[0]),), modal.feed, True,
                                   modal.joint_speed, modal.accel, modal.decel, modal.jerk,
                                   modal.zone, modal.profile, modal.hand, modal.cycle, span,
-                                  context, modal.tool)
+                                  context, modal.tool, modal.shaper)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
@@ -239,7 +240,7 @@ class Resolver:
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
                     settings["joint_speed"], settings["accel"], settings["decel"], modal.jerk,
                     settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context,
-                    triggers=tuple(triggers), tool=modal.tool, **jump)
+                    triggers=tuple(triggers), tool=modal.tool, shaper=modal.shaper, **jump)
         self.moves.append(move)
         return move
 
@@ -293,6 +294,31 @@ class Resolver:
             modal.arch = self.arch_values(st.values, measure, "ARCH")
         elif st.keyword == "TOOL":
             self.tool(st, point)
+        elif st.keyword == "SHAPER":
+            self.modal.shaper = self.shaper(st, measure)
+
+    def shaper(self, st: ast.CellSetting, measure):
+        """``SHAPER kind [f [, damping]]``: the shaper of the moves after it (None: off); f in
+        Hz (a bare number), damping a ratio in [0, 0.9]."""
+        from scaractl.motion.shaping import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
+
+        kind = self.word(ast.Word(st.key, st.key_span), SHAPERS + ("off",), "shaper")
+        if kind == "off":
+            if st.values:
+                raise Problem.at(st.values[0].span, "SHAPER off takes no values")
+            return None
+        numbers = []
+        for node, what, (low, high) in zip(st.values, ("SHAPER frequency", "SHAPER damping"),
+                                           (FREQUENCY_RANGE, DAMPING_RANGE)):
+            q = measure(node)
+            if q.dim != u.BARE:
+                raise Problem.at(q.span, f"{what} is a bare number ({'Hz' if 'freq' in what else 'a ratio'}), "
+                                 f"got {q.text}")
+            if not low <= q.value <= high:
+                raise Problem.at(q.span, f"{written(what, q.text)} is out of range: allowed "
+                                 f"[{low:g}, {high:g}]" + (" Hz" if "freq" in what else ""))
+            numbers.append(float(q.value))
+        return Shaper(kind, *numbers)
 
     def tool(self, st: ast.CellSetting, point) -> None:
         from scaractl.kinematics.robot import MAX_TOOL

@@ -1,0 +1,440 @@
+"""Input shaping: a motion convolved with a few impulses that cancel an arm's resonance.
+
+A shaper is impulses ``A_i`` at times ``t_i`` (``A_i > 0``, ``sum A_i = 1``) chosen so that a
+lightly damped mode of frequency f and damping ratio zeta, hit by all of them, is left still:
+its responses to the impulses cancel. A rest-to-rest motion s(t) becomes
+
+    s_shaped(t) = sum_i A_i s(t - t_i)
+
+a convex combination of time-shifted copies of itself: its speed, acceleration and jerk are
+convex combinations of the original's, so every limit the original holds at every instant
+(the feed, ACCEL, DECEL, JERK, a joint's speed on a joint move) it still holds, and the motion
+lasts the shaper's duration ``t_n`` longer. The shapers (Singhose; as 3D-printer firmware uses
+them), with K = exp(-zeta pi / sqrt(1 - zeta^2)) and the damped period Td = 1 / (f sqrt(1 -
+zeta^2)):
+
+=====  ==========================================  =======================  ===========
+name   amplitudes (before normalizing to sum 1)    times                    duration
+=====  ==========================================  =======================  ===========
+zv     1, K                                        0, Td/2                  Td / 2
+zvd    1, 2K, K^2                                  0, Td/2, Td              Td
+mzv    1 - 1/sqrt2, (sqrt2 - 1) K', (1 - 1/sqrt2)  0, 3Td/8, 3Td/4          3 Td / 4
+       K'^2, K' = exp(-3/4 zeta pi / sqrt(1-z^2))
+ei     (1 + V)/4, (1 - V)/2 K, (1 + V)/4 K^2       0, Td/2, Td              Td
+=====  ==========================================  =======================  ===========
+
+(ei: extra-insensitive, V = 5 % left at the design frequency in exchange for a wider band.)
+
+The shaping is of the path parameter: each rest-to-rest stretch of the plan (from a standstill
+to the next) is convolved along its whole path length, so the shaped motion stays exactly on
+the path (a line stays the line, a JUMP's arch its arch, a MOVJ's joints move in their fixed
+ratio: on a joint move shaping the path parameter is shaping every joint's profile, q being
+linear in it). :class:`Shaping` is the value object: the plan's profile, the stretches shaped
+and their kernels; :meth:`Shaping.profile` is the shaped :class:`Profile` (piecewise quintic
+still: a sum of shifted quintics is one), which the sampler evaluates as any other.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, replace
+from math import comb
+
+import numpy as np
+
+from scaractl.errors import Diagnostic, ScaraError
+from scaractl.planning.profile import Profile
+
+#: The shapers a program (``SHAPER``) or a robot file (``[shaping]``) may name.
+SHAPERS = ("zv", "zvd", "mzv", "ei")
+#: What ``ei`` leaves of the vibration at its design frequency (Klipper's and Singhose's 5 %).
+EI_TOLERANCE = 0.05
+#: Allowed design values: frequency [Hz], damping ratio.
+FREQUENCY_RANGE = (0.5, 1000.0)
+DAMPING_RANGE = (0.0, 0.9)
+#: A break at which the path speed is below this share of the plan's peak speed is a rest.
+REST_SPEED = 1e-9
+
+
+@dataclass(frozen=True)
+class Shaper:
+    """A shaper as written: ``kind`` (one of :data:`SHAPERS`), its design frequency
+    ``frequency_hz`` [Hz] (None: the arm's mode where the move ends, from the robot file's
+    ``[dynamics]``), and the mode's damping ratio ``damping`` (None: the model's, or 0 with a
+    frequency given)."""
+
+    kind: str
+    frequency_hz: float | None = None
+    damping: float | None = None
+
+    def at(self, frequency_hz: float, damping: float = 0.0) -> "Impulses":
+        """The impulses of this shaper for a mode of ``frequency_hz`` [Hz] and ``damping``."""
+        return impulses(self.kind, frequency_hz, damping)
+
+    @property
+    def text(self) -> str:
+        """``zvd 12.5 Hz`` / ``zvd (the arm's mode)``."""
+        if self.frequency_hz is None:
+            return f"{self.kind} (the arm's mode)"
+        return f"{self.kind} {self.frequency_hz:g} Hz" + (
+            f" damping {self.damping:g}" if self.damping else "")
+
+
+@dataclass(frozen=True)
+class Impulses:
+    """A shaper's kernel: ``amplitudes`` (sum 1) at ``times`` [s] from 0, ascending."""
+
+    amplitudes: np.ndarray
+    times: np.ndarray
+    label: str = ""
+
+    @property
+    def duration(self) -> float:
+        """What the shaper adds to a move [s]."""
+        return float(self.times[-1])
+
+    def then(self, other: "Impulses") -> "Impulses":
+        """The two shapers in series (their convolution): both modes cancelled."""
+        a = np.multiply.outer(self.amplitudes, other.amplitudes).ravel()
+        t = np.add.outer(self.times, other.times).ravel()
+        order = np.argsort(t, kind="stable")
+        return Impulses(a[order], t[order], "+".join(x for x in (self.label, other.label) if x))
+
+    def residual(self, frequency_hz, damping: float = 0.0) -> np.ndarray:
+        """The vibration left of a mode of ``frequency_hz`` [Hz] (an array too) and
+        ``damping`` after all the impulses, over that of one unit impulse at the last one's
+        time (1: no reduction, 0: cancelled): the shaper's sensitivity curve."""
+        f = np.asarray(frequency_hz, dtype=float)[..., None]
+        w = 2 * math.pi * f
+        wd = w * math.sqrt(1 - damping ** 2)
+        decay = np.exp(-damping * w * (self.times[-1] - self.times))
+        c = np.sum(self.amplitudes * decay * np.cos(wd * self.times), axis=-1)
+        s = np.sum(self.amplitudes * decay * np.sin(wd * self.times), axis=-1)
+        return np.hypot(c, s)
+
+
+def impulses(kind: str, frequency_hz: float, damping: float = 0.0) -> Impulses:
+    """The :class:`Impulses` of shaper ``kind`` for a mode of ``frequency_hz`` [Hz] and damping
+    ratio ``damping`` (the module's table)."""
+    root = math.sqrt(1.0 - damping ** 2)
+    td = 1.0 / (frequency_hz * root)
+    k = math.exp(-damping * math.pi / root)
+    if kind == "zv":
+        a, t = [1.0, k], [0.0, td / 2]
+    elif kind == "zvd":
+        a, t = [1.0, 2 * k, k * k], [0.0, td / 2, td]
+    elif kind == "mzv":
+        k = math.exp(-0.75 * damping * math.pi / root)
+        a1 = 1.0 - 1.0 / math.sqrt(2.0)
+        a, t = [a1, (math.sqrt(2.0) - 1.0) * k, a1 * k * k], [0.0, 0.375 * td, 0.75 * td]
+    elif kind == "ei":
+        v = EI_TOLERANCE
+        a, t = [0.25 * (1 + v), 0.5 * (1 - v) * k, 0.25 * (1 + v) * k * k], [0.0, td / 2, td]
+    else:
+        raise ValueError(f"unknown shaper {kind!r} (one of {', '.join(SHAPERS)})")
+    a = np.array(a)
+    label = f"{kind} {frequency_hz:.4g} Hz" + (f", damping {damping:.3g}" if damping else "")
+    return Impulses(a / a.sum(), np.array(t), label)
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """A rest-to-rest part of a plan: its profile pieces ``first`` .. ``last`` (inclusive),
+    shaped by ``kernel``; ``begin``, ``end``: its time in the unshaped plan [s]."""
+
+    first: int
+    last: int
+    begin: float
+    end: float
+    kernel: Impulses
+
+
+def stretches(profile: Profile) -> list[tuple[int, int]]:
+    """The rest-to-rest runs of moving pieces of ``profile``: (first, last) piece indices.
+    A run ends where the path speed comes to rest at a break (an exact stop) or before a
+    standing piece (a WAIT)."""
+    c = profile.coeffs
+    if len(c) == 0:
+        return []
+    T = np.diff(profile.breaks)
+    moving = np.any(c[:, 1:] != 0.0, axis=1) & (T > 0)
+    # the speed at each piece's end
+    v_end = c[:, 1] + T * (2 * c[:, 2] + T * (3 * c[:, 3] + T * (4 * c[:, 4] + T * 5 * c[:, 5])))
+    peak = max(float(np.max(np.abs(v_end))), float(np.max(np.abs(c[:, 1]))), 1e-300)
+    at_rest = np.abs(v_end) <= REST_SPEED * peak
+    out, start = [], None
+    for k in range(len(c)):
+        if moving[k] and start is None:
+            start = k
+        if start is not None and (not moving[k] or at_rest[k]):
+            out.append((start, k if moving[k] else k - 1))
+            start = None
+    if start is not None:
+        out.append((start, len(c) - 1))
+    return out
+
+
+def _shifted(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Coefficients (N, 6) of the polynomials ``c`` (N, 6) about new origins ``tau`` (N,)."""
+    n = c.shape[1]
+    out = np.zeros_like(c)
+    powers = np.stack([tau ** p for p in range(n)], axis=1)
+    for k in range(n):
+        for m in range(k, n):
+            out[:, k] += comb(m, k) * c[:, m] * powers[:, m - k]
+    return out
+
+
+def _eval(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    out = c[:, -1].copy()
+    for k in range(c.shape[1] - 2, -1, -1):
+        out = out * tau + c[:, k]
+    return out
+
+
+@dataclass(frozen=True)
+class Shaping:
+    """A plan's profile with some of its rest-to-rest stretches shaped.
+
+    ``source``: the unshaped profile; ``lengths``: each speed section's path length (its
+    position units); ``shaped``: the stretches and their kernels, in time order.
+    """
+
+    source: Profile
+    lengths: np.ndarray
+    shaped: tuple[Stretch, ...]
+
+    @property
+    def extra(self) -> float:
+        """The time shaping adds to the whole motion [s]."""
+        return sum(s.kernel.duration for s in self.shaped)
+
+    def intervals(self) -> np.ndarray:
+        """(n, 2): each shaped stretch's start and end in the shaped plan [s]."""
+        out, delay = [], 0.0
+        for s in self.shaped:
+            out.append((s.begin + delay, s.end + delay + s.kernel.duration))
+            delay += s.kernel.duration
+        return np.array(out, dtype=float).reshape(-1, 2)
+
+    def column(self, t: np.ndarray) -> np.ndarray:
+        """The stream's ``shaped`` column at row times ``t`` [s]: 1 on a shaped stretch's rows
+        (int8)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(len(t), np.int8)
+        for a, b in self.intervals():
+            out[(t >= a - 1e-12) & (t <= b + 1e-12)] = 1
+        return out
+
+    def profile(self) -> Profile:
+        """The shaped profile: every shaped stretch convolved with its kernel, everything
+        after it later by the kernel's duration."""
+        src = self.source
+        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        breaks, coeffs, sections = [], [], []
+        delay, k = 0.0, 0
+        for s in self.shaped:
+            if s.first > k:                              # unshaped pieces before the stretch
+                breaks.append(src.breaks[k:s.first] + delay)
+                coeffs.append(src.coeffs[k:s.first])
+                sections.append(src.section[k:s.first])
+            b, c, sec = self._convolved(s, offsets)
+            breaks.append(b[:-1] + delay)
+            coeffs.append(c)
+            sections.append(sec)
+            delay += s.kernel.duration
+            k = s.last + 1
+        n = len(src.coeffs)
+        breaks.append(src.breaks[k:] + delay)
+        coeffs.append(src.coeffs[k:])
+        sections.append(src.section[k:])
+        return Profile(np.concatenate(breaks), np.concatenate(coeffs).reshape(-1, 6),
+                       np.concatenate(sections).astype(src.section.dtype))
+
+    def _convolved(self, s: Stretch, offsets: np.ndarray):
+        """The stretch's shaped pieces: breaks (m+1,), coefficients (m, 6) section-local, and
+        their sections, from the stretch's start in the unshaped time."""
+        src = self.source
+        pb = src.breaks[s.first:s.last + 2]
+        pc = src.coeffs[s.first:s.last + 1].copy()
+        psec = src.section[s.first:s.last + 1]
+        pc[:, 0] += offsets[psec]                      # along the stretch's whole path
+        start_s = _eval(pc[:1], np.zeros(1))[0]
+        end_s = _eval(pc[-1:], np.array([pb[-1] - pb[-2]]))[0]
+        A, tk = s.kernel.amplitudes, s.kernel.times
+        grid = np.unique(np.add.outer(tk, pb).ravel())
+        grid = grid[(grid >= pb[0]) & (grid <= pb[-1] + tk[-1])]
+        lo, hi = grid[:-1], grid[1:]
+        keep = hi > lo
+        lo, hi = lo[keep], hi[keep]
+        mid = 0.5 * (lo + hi)
+        total = np.zeros((len(lo), 6))
+        for a, ti in zip(A, tk):
+            at = mid - ti
+            piece = np.clip(np.searchsorted(pb, at, side="right") - 1, 0, len(pc) - 1)
+            shifted = _shifted(pc[piece], lo - ti - pb[piece])
+            before, after = at < pb[0], at > pb[-1]
+            shifted[before] = 0.0
+            shifted[before, 0] = start_s
+            shifted[after] = 0.0
+            shifted[after, 0] = end_s
+            total += a * shifted
+        # cut the pieces where the path crosses into the next section
+        first_sec, last_sec = int(psec[0]), int(psec[-1])
+        bounds = offsets[first_sec + 1:last_sec + 1]
+        T = hi - lo
+        s0 = total[:, 0]
+        s1 = _eval(total, T)
+        cut_piece, cut_tau = [], []
+        for b in bounds:
+            inside = np.flatnonzero((s0 < b) & (s1 > b))
+            for p in inside:
+                cut_piece.append(p)
+                cut_tau.append(_crossing(total[p], b, float(T[p])))
+        out_b, out_c = [], []
+        cuts: dict[int, list[float]] = {}
+        for p, tau in zip(cut_piece, cut_tau):
+            cuts.setdefault(p, []).append(tau)
+        for p in range(len(lo)):
+            taus = [0.0] + sorted(cuts.get(p, [])) + [float(T[p])]
+            for u, w in zip(taus[:-1], taus[1:]):
+                out_b.append(lo[p] + u)
+                out_c.append(_shifted(total[p:p + 1], np.array([u]))[0])
+        out_b.append(hi[-1])
+        out_b = np.array(out_b)
+        out_c = np.array(out_c).reshape(-1, 6)
+        dur = np.diff(out_b)
+        mid_s = _eval(out_c, dur / 2)
+        sec = np.clip(np.searchsorted(offsets, mid_s, side="right") - 1, first_sec, last_sec)
+        sec = np.maximum.accumulate(sec)                # the path goes forward
+        out_c[:, 0] -= offsets[sec]
+        # a section the shaped path passes in no time (none of length 0 in a stretch, in
+        # practice) still gets its place: a piece of no duration at its start
+        missing = sorted(set(range(first_sec, last_sec + 1)) - set(sec.tolist()))
+        if missing:
+            out_b, out_c, sec = _with_instants(out_b, out_c, sec, missing, offsets)
+        return out_b, out_c, sec.astype(np.int64)
+
+
+def _crossing(c: np.ndarray, level: float, T: float) -> float:
+    """The local time in [0, T] where the rising polynomial ``c`` reaches ``level``."""
+    lo, hi = 0.0, T
+    for _ in range(80):
+        m = 0.5 * (lo + hi)
+        if _eval(c[None], np.array([m]))[0] < level:
+            lo = m
+        else:
+            hi = m
+    return 0.5 * (lo + hi)
+
+
+def _with_instants(b, c, sec, missing, offsets):
+    """Pieces of no duration for the sections in ``missing`` (at their start)."""
+    b, c, sec = list(b), list(c), list(sec)
+    for m in missing:
+        k = next((i for i, x in enumerate(sec) if x > m), len(sec) - 1)
+        piece = np.array(c[k])
+        piece[0] += offsets[sec[k]] - offsets[m]
+        b.insert(k, b[k])
+        c.insert(k, piece)
+        sec.insert(k, m)
+    return np.array(b), np.array(c), np.array(sec)
+
+
+def shape(profile: Profile, lengths, kernels: dict[int, Impulses]) -> Shaping:
+    """The :class:`Shaping` of ``profile`` whose rest-to-rest stretches (:func:`stretches`,
+    counted from 0) in ``kernels`` are shaped by their kernels; ``lengths``: the sections'
+    path lengths."""
+    runs = stretches(profile)
+    shaped = tuple(Stretch(a, b, float(profile.breaks[a]), float(profile.breaks[b + 1]),
+                           kernels[i]) for i, (a, b) in enumerate(runs) if i in kernels)
+    return Shaping(profile, np.asarray(lengths, dtype=float), shaped)
+
+
+# -- the planner's hook: which stretches are shaped, for which mode --------------------------
+
+#: Modes damped more than this do not ring after a stop (the servo's own, heavily damped
+#: modes): the automatic frequency is the lowest mode damped less.
+RINGING_DAMPING = 0.5
+
+
+class ShapingError(ScaraError):
+    """A shaper cannot be tuned (no frequency and no dynamics model to find one)."""
+
+
+def shaped_plan(traj):
+    """``traj`` (a :class:`~scaractl.trajectory.Trajectory`) with every rest-to-rest stretch
+    whose last move has a shaper (``Move.shaper``: SHAPER, or the robot file's [shaping])
+    shaped, and a note per shaped stretch with the time it adds; ``traj`` itself when no
+    move has one (the same plan, bit for bit)."""
+    from scaractl.trajectory import in_context
+
+    moves = traj.program.moves
+    if not any(m.shaper is not None for m in moves):
+        return traj
+    prof = traj.plan.profile
+    runs = stretches(prof)
+    kernels, notes = {}, []
+    for i, (a, b) in enumerate(runs):
+        move = moves[traj.pieces[int(prof.section[b])].move]
+        if move.shaper is None:
+            continue
+        kernel = _kernel(move, traj, float(prof.breaks[b + 1]))
+        kernels[i] = kernel
+        notes.append(Diagnostic(in_context(move, f"shaped ({kernel.label}): the motion to here "
+                                           f"lasts {kernel.duration * 1e3:.1f} ms longer"),
+                                move.span, severity="note", code="shaped"))
+    if not kernels:
+        return traj
+    shaping = shape(prof, [s.length for s in traj.plan.sections], kernels)
+    plan = replace(traj.plan, profile=shaping.profile())
+    return replace(traj, plan=plan, notes=traj.notes + tuple(notes), shaping=shaping)
+
+
+def _kernel(move, traj, t_end: float) -> Impulses:
+    """The impulses of ``move``'s shaper at the end of its stretch (``t_end``, unshaped)."""
+    shaper = move.shaper
+    if shaper.frequency_hz is not None:
+        return shaper.at(shaper.frequency_hz, shaper.damping or 0.0)
+    mode = ringing_mode(traj.robot, _joints_at(traj, t_end), move)
+    damping = mode.damping_ratio if shaper.damping is None else shaper.damping
+    return shaper.at(mode.frequency_hz, damping)
+
+
+def _joints_at(traj, t: float) -> tuple[float, ...]:
+    from scaractl.stream import Sampler
+
+    cols = Sampler(traj, check_limits=False).rows(np.array([t])).columns
+    return tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
+
+
+def ringing_mode(robot, joints, move=None):
+    """The lowest mode of the servoed arm at ``joints`` (deg, mm) damped less than
+    :data:`RINGING_DAMPING`, from the robot file's ``[dynamics]`` (needs MuJoCo)."""
+    from scaractl.simulate import SimulationError, modes
+
+    where = f"{move.kind} at line {move.line}: " if move is not None else ""
+    if not robot.dynamics_table:
+        raise ShapingError(f"{where}SHAPER {move.shaper.kind if move else ''} has no frequency "
+                           "and the robot file no [dynamics] table to find the arm's mode: "
+                           "give one (SHAPER zvd 12.5) or add [dynamics] (docs/physics.md)")
+    try:
+        found = [m for m in modes(_arm(robot), joints) if m.damping_ratio < RINGING_DAMPING]
+    except SimulationError as error:
+        raise ShapingError(f"{where}a SHAPER without a frequency takes the arm's mode from "
+                           f"its dynamics model, which needs MuJoCo: {error}; or give the "
+                           "frequency (SHAPER zvd 12.5)") from None
+    if not found:
+        raise ShapingError(f"{where}the arm has no mode damped less than "
+                           f"{RINGING_DAMPING:g} here: nothing rings; give a frequency")
+    return found[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _arm(robot):
+    from scaractl.dynamics import dynamics_from_table
+    from scaractl.simulate import build_arm
+
+    table = {k: list(v) if isinstance(v, tuple) else v for k, v in robot.dynamics_table}
+    return build_arm(robot, dynamics_from_table(table, robot, f"[dynamics] of {robot.name}"))
