@@ -160,6 +160,16 @@ def parse_cycle(text: str | None) -> float | None:
     return value
 
 
+def sim_profile(text: str | None, option: str = "--profile") -> str | None:
+    """A profile for ``simulate``: a plain one, or a shaped one (``trapezoid+zvd[@r]``)."""
+    if text is not None and "+" in text:
+        from scaractl.simulate_study import parse_shaped
+
+        parse_shaped(text)
+        return text.lower()
+    return parse_profile(text, option)
+
+
 def parse_profile(text: str | None, option: str = "--profile") -> str | None:
     if text is None:
         return None
@@ -592,8 +602,8 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
         raise ScaraError("simulate: give --profile or --compare, not both")
     if f_res is not None and sweep_f is not None:
         raise ScaraError("simulate: give --f-res or --sweep-f, not both")
-    profiles = ([parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
-                if compare_ is not None else [parse_profile(profile)] if profile else None)
+    profiles = ([sim_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
+                if compare_ is not None else [sim_profile(profile)] if profile else None)
     if compare_ is not None and not profiles:
         raise ScaraError("--compare: expected profiles such as trapezoid,quintic,scurve")
     options = {"tolerances_um": parse_tolerances(tol), "cycle": parse_cycle(cycle),

@@ -10,6 +10,7 @@ against the first profile's at the same resonance. The JSON form is the contract
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -20,6 +21,7 @@ from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.simulate import STEP, TAIL, TOLERANCES_UM, SimulationError, build_arm, \
     simulate_trajectory
+from scaractl.motion.shaping import SHAPERS, Shaper, shaped_plan
 from scaractl.trajectory import Trajectory, build
 
 #: The figures summarized over a resonance band (``sweep``), and set against the first profile.
@@ -133,11 +135,18 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
     arm, at each of ``resonances`` [Hz] (every joint's first resonance; default the robot
     file's). ``progress``: called with (done, total) after each run."""
     profiles = tuple(dict.fromkeys(profiles)) if profiles else (None,)
-    jerk = quintic_jerk(program, robot, cycle) if match_jerk and "scurve" in profiles else None
+    shaped = {p: parse_shaped(p) for p in profiles if p is not None and "+" in p}
+    base = {p: shaped[p][0] if p in shaped else p for p in profiles}
+    jerk = quintic_jerk(program, robot, cycle) if match_jerk and "scurve" in base.values() else None
     plans, scales = {}, {}
     for p in profiles:
-        plans[p] = build(*scaled(program, robot, 1.0, jerk if p == "scurve" else None), p, cycle)
+        prog = unshaped(program) if p in shaped else program
+        plans[p] = build(*scaled(prog, robot, 1.0, jerk if base[p] == "scurve" else None),
+                         base[p], cycle)
         scales[p] = 1.0
+    if equal_time and shaped:
+        raise SimulationError("--equal-time does not apply to shaped profiles (a shaper's time "
+                              "is set by the mode, not by the accelerations)")
     if equal_time and len(profiles) > 1:
         target = max(t.duration for t in plans.values())
         for p in profiles:
@@ -149,10 +158,17 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
         arm = build_arm(robot, dynamics if f is None else dynamics.with_resonance(f), step)
         first = None
         for p in profiles:
-            result = simulate_trajectory(plans[p], arm, tuple(tolerances_um), tail)
+            traj = plans[p]
+            if p in shaped:          # tuned to this arm's mode at each stop, or off by a ratio
+                _, kind, ratio = shaped[p]
+                traj = shaped_plan(traj, Shaper(kind), arm, 1.0 / ratio)
+            result = simulate_trajectory(traj, arm, tuple(tolerances_um), tail)
             series.append(result.series)
             run = {"profile": result.profile, "f_res_hz": f, "accel_scale": scales[p],
-                   "jerk_limit": jerk if p == "scurve" else None} | result.metrics
+                   "jerk_limit": jerk if base[p] == "scurve" else None,
+                   "shaping": _shaping_of(traj)} | result.metrics
+            if p in shaped:
+                run["profile"] = p
             first = first or run
             run["ratio_vs_first"] = {k: _ratio(run[k], first[k]) for k in COMPARED}
             runs.append(run)
@@ -163,6 +179,46 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
                 "match_jerk": match_jerk, "tolerances_um": list(tolerances_um)}
     return SimReport(program.path or "<program>", names, tuple(runs),
                      _sweep(runs, names) if len(fs) > 1 else None, settings, tuple(series))
+
+
+def parse_shaped(text: str) -> tuple[str, str, float]:
+    """``trapezoid+zvd`` -> ("trapezoid", "zvd", 1.0): the profile, shaped by the shaper tuned
+    to the simulated arm's mode at each stop; ``trapezoid+zvd@1.15``: the real mode 1.15 times
+    the shaper's frequency (a shaper tuned 13 % low)."""
+    from scaractl.lang.moves import PROFILES
+
+    head, _, tail = text.lower().partition("+")
+    kind, at, ratio_text = tail.partition("@")
+    if head not in PROFILES or kind not in SHAPERS:
+        raise SimulationError(f"{text!r} is not a shaped profile: write PROFILE+SHAPER[@r] with "
+                              f"PROFILE one of {', '.join(PROFILES)}, SHAPER one of "
+                              f"{', '.join(SHAPERS)} (e.g. trapezoid+zvd, trapezoid+zvd@1.15)")
+    ratio = 1.0
+    if at:
+        try:
+            ratio = float(ratio_text)
+        except ValueError:
+            ratio = math.nan
+        if not 0.25 <= ratio <= 4.0:
+            raise SimulationError(f"{text!r}: the ratio after @ (the real mode over the "
+                                  f"shaper's frequency) must be a number in [0.25, 4], got "
+                                  f"{ratio_text!r}")
+    return head, kind, ratio
+
+
+def unshaped(program: Program) -> Program:
+    """The program with no move shaped (a shaped profile's own shaper replaces it)."""
+    if not any(m.shaper is not None for m in program.moves):
+        return program
+    return replace(program, moves=tuple(replace(m, shaper=None) for m in program.moves))
+
+
+def _shaping_of(traj) -> dict | None:
+    """A run's shaping: the time it adds [s] and each shaped stretch's shaper."""
+    if traj.shaping is None:
+        return None
+    return {"extra_s": traj.shaping.extra,
+            "shapers": [s.kernel.label for s in traj.shaping.shaped]}
 
 
 def _ratio(value, reference) -> float | None:

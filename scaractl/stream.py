@@ -518,7 +518,7 @@ class Sampler:
                         progress)
         cols.update(self.outputs.columns(t))
         if traj.shaping is not None:          # which rows input shaping made (0/1)
-            cols["shaped"] = traj.shaping.column(t)
+            cols["shaped"] = traj.shaping.column(t, traj.cycle)
         return Chunk(cols, tuple(rates), cart)
 
     def _joint_rows(self, sec, kind, s, v, runs: _Runs):

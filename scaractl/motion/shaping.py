@@ -186,6 +186,13 @@ def _shifted(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return out
 
 
+def _derivative(c: np.ndarray) -> np.ndarray:
+    """Coefficients (N, 6) of the time derivatives of the polynomials ``c`` (N, 6)."""
+    out = np.zeros_like(c)
+    out[:, :-1] = c[:, 1:] * np.arange(1, c.shape[1])
+    return out
+
+
 def _eval(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
     out = c[:, -1].copy()
     for k in range(c.shape[1] - 2, -1, -1):
@@ -218,20 +225,19 @@ class Shaping:
             delay += s.kernel.duration
         return np.array(out, dtype=float).reshape(-1, 2)
 
-    def column(self, t: np.ndarray) -> np.ndarray:
-        """The stream's ``shaped`` column at row times ``t`` [s]: 1 on a shaped stretch's rows
-        (int8)."""
+    def column(self, t: np.ndarray, cycle: float) -> np.ndarray:
+        """The stream's ``shaped`` column at row times ``t`` [s]: 1 on a shaped stretch's rows,
+        from its start to the first row at or after its end (the row that holds it), int8."""
         t = np.asarray(t, dtype=float)
         out = np.zeros(len(t), np.int8)
         for a, b in self.intervals():
-            out[(t >= a - 1e-12) & (t <= b + 1e-12)] = 1
+            out[(t >= a - 1e-12) & (t < b + cycle - 1e-12)] = 1
         return out
 
     def profile(self) -> Profile:
         """The shaped profile: every shaped stretch convolved with its kernel, everything
         after it later by the kernel's duration."""
         src = self.source
-        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
         breaks, coeffs, sections = [], [], []
         delay, k = 0.0, 0
         for s in self.shaped:
@@ -239,7 +245,7 @@ class Shaping:
                 breaks.append(src.breaks[k:s.first] + delay)
                 coeffs.append(src.coeffs[k:s.first])
                 sections.append(src.section[k:s.first])
-            b, c, sec = self._convolved(s, offsets)
+            b, c, sec = self._convolved(s)
             breaks.append(b[:-1] + delay)
             coeffs.append(c)
             sections.append(sec)
@@ -252,14 +258,30 @@ class Shaping:
         return Profile(np.concatenate(breaks), np.concatenate(coeffs).reshape(-1, 6),
                        np.concatenate(sections).astype(src.section.dtype))
 
-    def _convolved(self, s: Stretch, offsets: np.ndarray):
+    def _convolved(self, s: Stretch):
         """The stretch's shaped pieces: breaks (m+1,), coefficients (m, 6) section-local, and
         their sections, from the stretch's start in the unshaped time."""
         src = self.source
         pb = src.breaks[s.first:s.last + 2]
         pc = src.coeffs[s.first:s.last + 1].copy()
         psec = src.section[s.first:s.last + 1]
-        pc[:, 0] += offsets[psec]                      # along the stretch's whole path
+        # one path parameter along the stretch: each section's own (mm, or a joint move's
+        # scaled joint units) times a scale that keeps its speed continuous at every junction,
+        # so that the pose's derivative along it is continuous too
+        first_sec, last_sec = int(psec[0]), int(psec[-1])
+        scale = np.ones(last_sec - first_sec + 1)
+        T = np.diff(pb)
+        for k in range(1, len(pc)):
+            if psec[k] != psec[k - 1]:
+                v_left = _eval(_derivative(pc[k - 1:k]), T[k - 1:k])[0]
+                v_right = pc[k, 1]
+                ratio = v_left / v_right if v_right > 0 and v_left > 0 else 1.0
+                scale[psec[k] - first_sec:] = scale[psec[k - 1] - first_sec] * ratio
+        lengths = self.lengths[first_sec:last_sec + 1] * scale
+        offsets = np.concatenate([[0.0], np.cumsum(lengths)])
+        own = psec - first_sec
+        pc = pc * scale[own][:, None]
+        pc[:, 0] += offsets[own]
         start_s = _eval(pc[:1], np.zeros(1))[0]
         end_s = _eval(pc[-1:], np.array([pb[-1] - pb[-2]]))[0]
         A, tk = s.kernel.amplitudes, s.kernel.times
@@ -281,8 +303,7 @@ class Shaping:
             shifted[after, 0] = end_s
             total += a * shifted
         # cut the pieces where the path crosses into the next section
-        first_sec, last_sec = int(psec[0]), int(psec[-1])
-        bounds = offsets[first_sec + 1:last_sec + 1]
+        bounds = offsets[1:-1]
         T = hi - lo
         s0 = total[:, 0]
         s1 = _eval(total, T)
@@ -306,15 +327,16 @@ class Shaping:
         out_c = np.array(out_c).reshape(-1, 6)
         dur = np.diff(out_b)
         mid_s = _eval(out_c, dur / 2)
-        sec = np.clip(np.searchsorted(offsets, mid_s, side="right") - 1, first_sec, last_sec)
+        sec = np.clip(np.searchsorted(offsets, mid_s, side="right") - 1, 0, len(lengths) - 1)
         sec = np.maximum.accumulate(sec)                # the path goes forward
         out_c[:, 0] -= offsets[sec]
+        out_c /= scale[sec][:, None]                    # back to each section's own units
         # a section the shaped path passes in no time (none of length 0 in a stretch, in
         # practice) still gets its place: a piece of no duration at its start
-        missing = sorted(set(range(first_sec, last_sec + 1)) - set(sec.tolist()))
+        missing = sorted(set(range(len(lengths))) - set(sec.tolist()))
         if missing:
-            out_b, out_c, sec = _with_instants(out_b, out_c, sec, missing, offsets)
-        return out_b, out_c, sec.astype(np.int64)
+            out_b, out_c, sec = _with_instants(out_b, out_c, sec, missing, offsets, scale)
+        return out_b, out_c, (sec + first_sec).astype(np.int64)
 
 
 def _crossing(c: np.ndarray, level: float, T: float) -> float:
@@ -329,13 +351,14 @@ def _crossing(c: np.ndarray, level: float, T: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def _with_instants(b, c, sec, missing, offsets):
+def _with_instants(b, c, sec, missing, offsets, scale):
     """Pieces of no duration for the sections in ``missing`` (at their start)."""
     b, c, sec = list(b), list(c), list(sec)
     for m in missing:
         k = next((i for i, x in enumerate(sec) if x > m), len(sec) - 1)
-        piece = np.array(c[k])
+        piece = np.array(c[k]) * scale[sec[k]]
         piece[0] += offsets[sec[k]] - offsets[m]
+        piece /= scale[m]
         b.insert(k, b[k])
         c.insert(k, piece)
         sec.insert(k, m)
@@ -363,28 +386,37 @@ class ShapingError(ScaraError):
     """A shaper cannot be tuned (no frequency and no dynamics model to find one)."""
 
 
-def shaped_plan(traj):
+def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0):
     """``traj`` (a :class:`~scaractl.trajectory.Trajectory`) with every rest-to-rest stretch
     whose last move has a shaper (``Move.shaper``: SHAPER, or the robot file's [shaping])
     shaped, and a note per shaped stretch with the time it adds; ``traj`` itself when no
-    move has one (the same plan, bit for bit)."""
+    move has one (the same plan, bit for bit). ``shaper``: this one on every stretch instead
+    (``simulate``'s ``trapezoid+zvd``); ``arm``: the simulation model whose modes tune a
+    shaper without a frequency (default: the robot file's [dynamics]); ``scale``: the tuned
+    frequency times this (a shaper tuned off the mode, ``simulate``'s ``+zvd@r``)."""
     from scaractl.trajectory import in_context
 
     moves = traj.program.moves
-    if not any(m.shaper is not None for m in moves):
+    if shaper is None and not any(m.shaper is not None for m in moves):
         return traj
     prof = traj.plan.profile
     runs = stretches(prof)
     kernels, notes = {}, []
     for i, (a, b) in enumerate(runs):
         move = moves[traj.pieces[int(prof.section[b])].move]
-        if move.shaper is None:
+        chosen = shaper or move.shaper
+        if chosen is None:
             continue
-        kernel = _kernel(move, traj, float(prof.breaks[b + 1]))
-        kernels[i] = kernel
-        notes.append(Diagnostic(in_context(move, f"shaped ({kernel.label}): the motion to here "
-                                           f"lasts {kernel.duration * 1e3:.1f} ms longer"),
-                                move.span, severity="note", code="shaped"))
+        kernel = _kernel(chosen, move, traj, float(prof.breaks[b + 1]), arm, scale)
+        refused = _exceeds(traj, prof, i, kernel)
+        if refused:
+            message = f"not shaped ({kernel.label}): the shaped motion would {refused}"
+        else:
+            kernels[i] = kernel
+            message = (f"shaped ({kernel.label}): the motion to here lasts "
+                       f"{kernel.duration * 1e3:.1f} ms longer")
+        notes.append(Diagnostic(in_context(move, message), move.span, severity="note",
+                                code="shaped"))
     if not kernels:
         return traj
     shaping = shape(prof, [s.length for s in traj.plan.sections], kernels)
@@ -392,14 +424,37 @@ def shaped_plan(traj):
     return replace(traj, plan=plan, notes=traj.notes + tuple(notes), shaping=shaping)
 
 
-def _kernel(move, traj, t_end: float) -> Impulses:
-    """The impulses of ``move``'s shaper at the end of its stretch (``t_end``, unshaped)."""
-    shaper = move.shaper
+def _exceeds(traj, prof: Profile, index: int, kernel: Impulses) -> str:
+    """What limit the ``index``-th stretch of ``traj`` would exceed shaped by ``kernel`` (its
+    rows' joint positions, speeds and accelerations, as the stream checks them): '' if none.
+    A convex combination keeps the profile's own limits; where the path bends (a JUMP's
+    arch, a corner path) the shaped speed meets the bend's cap with copies that were faster,
+    and its joints may accelerate beyond theirs: that stretch is left unshaped."""
+    from scaractl.errors import ProgramError
+    from scaractl.stream import Sampler
+
+    one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel})
+    trial = replace(traj, plan=replace(traj.plan, profile=one.profile()), shaping=one)
+    (a, b), = one.intervals()
+    t = np.arange(math.floor(a / traj.cycle), math.ceil(b / traj.cycle) + 1) * traj.cycle
+    sampler = Sampler(trial)
+    try:
+        chunk = sampler.rows(np.clip(t, 0.0, trial.duration))
+        sampler._positions(chunk)
+        sampler._check(chunk, None)
+    except ProgramError as error:
+        text = error.diagnostics[0].message if getattr(error, "diagnostics", None) else str(error)
+        return "exceed a limit: " + text.split("error: ")[-1].split(" at t =")[0]
+    return ""
+
+
+def _kernel(shaper: Shaper, move, traj, t_end: float, arm, scale: float) -> Impulses:
+    """The impulses of ``shaper`` for ``move``'s stretch, which ends at ``t_end`` (unshaped)."""
     if shaper.frequency_hz is not None:
-        return shaper.at(shaper.frequency_hz, shaper.damping or 0.0)
-    mode = ringing_mode(traj.robot, _joints_at(traj, t_end), move)
+        return shaper.at(shaper.frequency_hz * scale, shaper.damping or 0.0)
+    mode = ringing_mode(traj.robot, _joints_at(traj, t_end), move, arm)
     damping = mode.damping_ratio if shaper.damping is None else shaper.damping
-    return shaper.at(mode.frequency_hz, damping)
+    return shaper.at(mode.frequency_hz * scale, damping)
 
 
 def _joints_at(traj, t: float) -> tuple[float, ...]:
@@ -409,18 +464,20 @@ def _joints_at(traj, t: float) -> tuple[float, ...]:
     return tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
 
 
-def ringing_mode(robot, joints, move=None):
+def ringing_mode(robot, joints, move=None, arm=None):
     """The lowest mode of the servoed arm at ``joints`` (deg, mm) damped less than
-    :data:`RINGING_DAMPING`, from the robot file's ``[dynamics]`` (needs MuJoCo)."""
+    :data:`RINGING_DAMPING`: of ``arm`` (a simulation model), or of the robot file's
+    ``[dynamics]`` (needs MuJoCo)."""
     from scaractl.simulate import SimulationError, modes
 
     where = f"{move.kind} at line {move.line}: " if move is not None else ""
-    if not robot.dynamics_table:
+    if arm is None and not robot.dynamics_table:
         raise ShapingError(f"{where}SHAPER {move.shaper.kind if move else ''} has no frequency "
                            "and the robot file no [dynamics] table to find the arm's mode: "
                            "give one (SHAPER zvd 12.5) or add [dynamics] (docs/physics.md)")
     try:
-        found = [m for m in modes(_arm(robot), joints) if m.damping_ratio < RINGING_DAMPING]
+        found = [m for m in modes(arm or _arm(robot), joints)
+                 if m.damping_ratio < RINGING_DAMPING]
     except SimulationError as error:
         raise ShapingError(f"{where}a SHAPER without a frequency takes the arm's mode from "
                            f"its dynamics model, which needs MuJoCo: {error}; or give the "

@@ -1,0 +1,186 @@
+"""Input shaping (scaractl/motion/shaping.py): the residual of a mode it is tuned to, limits,
+the end pose, the stream's column, the language and the robot file, and no change without it."""
+
+import glob
+import hashlib
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from limits import stream_ratios
+from random_programs import statements
+from scaractl.errors import ScaraError
+from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
+from scaractl.lang import compile_program, load_program
+from scaractl.motion.shaping import ShapingError, impulses
+from scaractl.stream import sample_all
+from scaractl.trajectory import build
+
+ROBOT = default_robot()
+MOVJ = "CYCLE 1 ms\nPROFILE {profile}\n{shaper}\nSTART J(-40, 60, 50, 0)\nMOVJ J(40, 110, 50, 0) VJ=100%\n"
+
+
+def _oscillator_residual(profile, f: float, zeta: float, dt: float = 1e-4, tail: float = 0.5):
+    """The free vibration's amplitude after the motion of a linear oscillator
+    x'' + 2 zeta w x' + w^2 x = w^2 u(t) driven by ``profile`` (RK4, its own integration)."""
+    w = 2 * math.pi * f
+    end = profile.duration
+    t = np.arange(0.0, end + tail, dt / 2)
+    u = profile(np.minimum(t, end))
+    x, v = float(u[0]), 0.0
+
+    def acc(x, v, uu):
+        return w * w * (uu - x) - 2 * zeta * w * v
+
+    for k in range(0, len(t) - 2, 2):
+        u0, um, u1 = u[k], u[k + 1], u[k + 2]
+        k1x, k1v = v, acc(x, v, u0)
+        k2x, k2v = v + dt / 2 * k1v, acc(x + dt / 2 * k1x, v + dt / 2 * k1v, um)
+        k3x, k3v = v + dt / 2 * k2v, acc(x + dt / 2 * k2x, v + dt / 2 * k2v, um)
+        k4x, k4v = v + dt * k3v, acc(x + dt * k3x, v + dt * k3v, u1)
+        x += dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+        v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        if t[k + 2] >= end and k + 2 < len(t) and abs(t[k + 2] - end) < dt:
+            break
+    e = x - float(u[-1])                    # the free vibration from the end of motion on
+    wd = w * math.sqrt(1 - zeta ** 2)
+    return math.hypot(e, (v + zeta * w * e) / wd)
+
+
+def _profile(shaper: str, profile: str = "trapezoid"):
+    return build(compile_program(MOVJ.format(profile=profile, shaper=shaper), ROBOT)).plan.profile
+
+
+@pytest.mark.parametrize("kind", ["zv", "zvd", "mzv", "ei"])
+def test_a_mode_the_shaper_is_tuned_to_is_left_still(kind):
+    """A single mode (10 Hz, 5 % damping) driven by the shaped MOVJ: its residual is the
+    shaper's own at its design frequency (0 for zv, zvd, mzv; 5 % for ei) times the unshaped
+    motion's; tuned 15 % off, zvd and ei still leave less than a fifth."""
+    f, zeta = 10.0, 0.05
+    plain = _oscillator_residual(_profile(""), f, zeta)
+    shaped = _oscillator_residual(_profile(f"SHAPER {kind} {f}, {zeta}"), f, zeta)
+    assert plain > 1e-4                      # the trapezoid rings (of a path of 0.27 s)
+    if kind == "ei":
+        assert shaped / plain == pytest.approx(0.05, abs=0.01)
+    else:
+        assert shaped / plain < 2e-4
+    for off in (0.85, 1.15):
+        detuned = _oscillator_residual(_profile(f"SHAPER {kind} {f * off}, {zeta}"), f, zeta)
+        bound = {"zv": 0.3, "mzv": 0.25, "zvd": 0.1, "ei": 0.2}[kind]
+        assert detuned / plain < bound
+        # the sensitivity curve says the same (an independent evaluation: the impulses alone)
+        assert detuned / plain == pytest.approx(
+            float(impulses(kind, f * off, zeta).residual(f, zeta)), abs=0.01)
+
+
+def test_the_shaped_move_lasts_the_shaper_longer_and_ends_exactly():
+    plain = build(compile_program(MOVJ.format(profile="quintic", shaper=""), ROBOT))
+    shaped = build(compile_program(MOVJ.format(profile="quintic", shaper="SHAPER zvd 8"), ROBOT))
+    assert shaped.duration - plain.duration == pytest.approx(1 / 8, abs=1e-12)
+    a, b = sample_all(plain), sample_all(shaped)
+    for c in ("j1", "j2", "j3", "j4", "x", "y", "z", "phi"):
+        assert abs(a[c][-1] - b[c][-1]) <= 1e-9
+    assert set(b["shaped"]) == {1} and "shaped" not in a
+    assert [n.code for n in shaped.notes] == ["shaped"]
+    assert "125.0 ms longer" in shaped.notes[0].message
+
+
+@pytest.mark.parametrize("profile", ["trapezoid", "quintic", "scurve"])
+def test_limits_hold_on_every_row_with_shaping_on(profile):
+    """Seeded random programs (lines, arcs, splines, joint moves, waits, zones) and JUMPs,
+    each shaped: every TCP and joint limit on every row, the path's end as unshaped."""
+    rng = np.random.default_rng(32)
+    for seed in range(4):
+        kind = ["zv", "zvd", "mzv", "ei"][seed]
+        body = statements(100 + seed, 12)
+        body.insert(6, "JUMP (300, 40, 50, 0) LIMZ 75")
+        text = (f"CYCLE 1 ms\nPROFILE {profile}\nSTART (260, 0, 50, 0)\n"
+                f"SHAPER {kind} {rng.uniform(5, 40):.3f}, {rng.uniform(0, 0.3):.3f}\n"
+                + "\n".join(body) + "\n")
+        plain, shaped = (build(compile_program(t, ROBOT)) for t in
+                         (text.replace(f"SHAPER {kind}", "SHAPER off " + "#"), text))
+        a, b = sample_all(plain), sample_all(shaped)
+        ratios, before = stream_ratios(shaped, b, ROBOT), stream_ratios(plain, a, ROBOT)
+        for name, value in ratios.items():     # every limit the unshaped stream held
+            assert value <= max(1.0, before[name]) * (1 + 1e-6), (seed, name, value, before)
+        for c in ("j1", "j2", "j3", "j4", "x", "y", "z"):
+            assert abs(a[c][-1] - b[c][-1]) <= 1e-9
+        assert not np.isnan(np.column_stack([b[c] for c in ("j1", "j2", "x", "y")])).any()
+        assert shaped.duration == pytest.approx(plain.duration + shaped.shaping.extra, abs=1e-9)
+        assert b["shaped"].any() and shaped.shaping.extra > 0
+
+
+def _digest(cols) -> str:
+    h = hashlib.sha256()
+    for name in cols:
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(cols[name]).tobytes())
+    return h.hexdigest()[:16]
+
+
+#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order).
+DIGESTS = {
+    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "e463c332826e9b26",
+    "glue_dispense.scr": "ecb14b90a77dd850", "line_into_arc.scr": "9dbedd714f9dd237",
+    "palletize_12.scr": "63c58045e5bf7a53", "paper_fig1.scr": "f0f6b0e6f953d35f",
+    "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
+    "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
+    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "df51d569a167dc65",
+    "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
+}
+
+
+def test_without_a_shaper_the_streams_are_todays_bit_for_bit():
+    programs = sorted(glob.glob("programs/*.scr"))
+    assert len(programs) == len(DIGESTS)
+    for path in programs:
+        cols = sample_all(build(load_program(path, ROBOT), ROBOT))
+        assert _digest(cols) == DIGESTS[path.split("/")[-1]], path
+
+
+def test_shaper_statements_and_the_robot_table():
+    p = compile_program("SHAPER zvd 12.5, 0.05\nMOVJ J(10, 90, 0, 0)\nSHAPER off\n"
+                        "MOVJ J(0, 90, 0, 0)\nSHAPER EI\nMOVJ J(5, 90, 0, 0)\n", ROBOT)
+    assert [(m.shaper.kind, m.shaper.frequency_hz, m.shaper.damping) if m.shaper else None
+            for m in p.moves] == [("zvd", 12.5, 0.05), None, ("ei", None, None)]
+    for text, words in (("SHAPER zvx 10", "unknown shaper 'zvx'"),
+                        ("SHAPER zv 2000", "out of range"),
+                        ("SHAPER zv 10, 0.95", "out of range"),
+                        ("SHAPER zv 10 mm", "bare number"),
+                        ("SHAPER off 10", "takes no values")):
+        with pytest.raises(ScaraError) as error:
+            compile_program(text + "\nMOVJ J(10, 90, 0, 0)\n", ROBOT)
+        assert words in str(error.value) and ":1:" in str(error.value)
+    base = open("scaractl/robots/paper_scara.toml").read()
+    arm = _from_toml(base + "\n[shaping]\nshaper = \"mzv\"\nfrequency_hz = 14.0\n", "r.toml")
+    moves = compile_program("MOVJ J(10, 90, 0, 0)\n", arm).moves
+    assert (moves[0].shaper.kind, moves[0].shaper.frequency_hz) == ("mzv", 14.0)
+    for bad, words in (("shaper = \"zz\"", "must be one of"),
+                       ("shaper = \"zv\"\nfrequency_hz = 0.1", "out of range"),
+                       ("shaper = \"zv\"\nfreq = 3", "unknown key")):
+        with pytest.raises(RobotConfigError) as error:
+            _from_toml(base + f"\n[shaping]\n{bad}\n", "r.toml")
+        assert words in str(error.value) and "r.toml" in str(error.value)
+
+
+def test_a_shaper_without_frequency_needs_the_model(monkeypatch):
+    """No frequency and no [dynamics]: an error that says so; without MuJoCo: one that says
+    that."""
+    text = "SHAPER zvd\nMOVJ J(10, 90, 0, 0)\n"
+    bare = replace(ROBOT, dynamics_table=())
+    with pytest.raises(ShapingError, match="no \\[dynamics\\] table"):
+        build(compile_program(text, bare), bare)
+    import scaractl.simulate as simulate
+
+    def missing():
+        raise simulate.SimulationError("simulate needs MuJoCo: pip install 'scaractl[sim]'")
+
+    monkeypatch.setattr(simulate, "require_mujoco", missing)
+    from scaractl.motion import shaping
+
+    shaping._arm.cache_clear()
+    with pytest.raises(ShapingError, match="needs MuJoCo"):
+        build(compile_program(text, ROBOT), ROBOT)
+    shaping._arm.cache_clear()
