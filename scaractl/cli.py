@@ -577,6 +577,10 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
                                                    "resonance [Hz] (default: the robot file's)."),
              sweep_f: Optional[str] = typer.Option(None, "--sweep-f", metavar="LOW:HIGH[:N]",
                                                    help="Simulate over a band of resonances [Hz]."),
+             detune: Optional[str] = typer.Option(None, "--detune", metavar="LOW:HIGH[:N]",
+                                                  help="Each shaped profile (trapezoid+zvd) also "
+                                                  "with the real mode LOW..HIGH times the "
+                                                  "shaper's frequency (e.g. 0.8:1.25:7)."),
              payload: Optional[float] = typer.Option(None, "--payload", help="Payload on the "
                                                      "tool, in kg (default: the robot file's)."),
              tol: str = typer.Option("50um,10um", "--tol", help="Settling tolerances of the TCP."),
@@ -595,8 +599,8 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     from scaractl.lang.units import TIME
     from scaractl.simulate import require_mujoco, write_series
     from scaractl.simulate_report import simulate_tables
-    from scaractl.simulate_study import parse_band, parse_quantity, parse_tolerances, \
-        simulate_program
+    from scaractl.simulate_study import parse_band, parse_detune, parse_quantity, \
+        parse_tolerances, simulate_program
 
     if profile is not None and compare_ is not None:
         raise ScaraError("simulate: give --profile or --compare, not both")
@@ -610,7 +614,7 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
                "step": parse_quantity(step, "--step", TIME, 1e-5, 0.01, "s"),
                "tail": parse_quantity(tail, "--tail", TIME, 0.0, 60.0, "s"),
                "resonances": parse_band(sweep_f) if sweep_f else (f_res,) if f_res is not None
-               else None}
+               else None, "detune": parse_detune(detune) if detune else None}
     require_mujoco()
     if save is not None and save.suffix != ".rrd":
         raise ScaraError(f"--save {save}: a recording file ends in .rrd")

@@ -42,6 +42,9 @@ class RunResult:
         prof = traj.plan.profile
         cartesian = np.array([traj.pieces[k].cartesian for k in prof.section], dtype=bool)
         jerk = prof.jerk_bound(cartesian) if cartesian.any() else 0.0
+        shaping = ({} if traj.shaping is None else     # only when the program shapes
+                   {"shaping_extra_s": traj.shaping.extra,
+                    "shaped_stretches": len(traj.shaping.shaped)})
         return {
             "program": traj.program.path or "<program>",
             "profile": traj.profile,
@@ -65,7 +68,7 @@ class RunResult:
             "joint_speed_peak": [float(v) for v in st.joint_speed],
             "output_columns": list(self.outputs.names),
             "output_events": [e.as_json() for e in self.outputs.events],
-        }
+        } | shaping
 
 
 def run_program(program: Program, robot: Robot, profile: str | None = None,

@@ -220,6 +220,8 @@ def summary_table(summary: dict) -> Table:
     table.add_column("value", justify="right")
     rows = [("moves", f"{summary['moves']}"), ("segments (path pieces)", f"{summary['segments']}"),
             ("duration [s]", f"{summary['duration_s']:.4f}"), ("samples", f"{summary['samples']}"),
+            *([("input shaping adds [s] (stretches shaped)", f"{summary['shaping_extra_s']:.4f} "
+                f"({summary['shaped_stretches']})")] if "shaping_extra_s" in summary else []),
             ("path speed peak [mm/s]", f"{summary['path_speed_peak']:.4f}"),
             ("path acceleration peak [mm/s^2]", f"{summary['path_accel_peak']:.4f}"),
             ("path jerk peak, analytic [mm/s^3]", _num(summary["path_jerk_peak_analytic"])),

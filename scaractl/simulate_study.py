@@ -43,11 +43,14 @@ class SimReport:
     sweep: dict | None
     settings: dict
     series: tuple = field(default=(), repr=False)   # the runs' Series, in order (``-o``)
+    detune: dict | None = None      # ``--detune``: :func:`_detune_summary`
 
     def as_json(self) -> dict:
-        return {"program": self.program, "profiles": list(self.profiles), **self.settings,
-                "runs": list(self.runs), "sweep": self.sweep,
-                "verdict": self.verdict()}
+        out = {"program": self.program, "profiles": list(self.profiles), **self.settings,
+               "runs": list(self.runs), "sweep": self.sweep, "verdict": self.verdict()}
+        if self.detune is not None:
+            out["detune"] = self.detune
+        return out
 
     def verdict(self) -> list[dict]:
         """Per resonance: the profile that settles first, and the one that vibrates least."""
@@ -77,6 +80,25 @@ def parse_band(text: str) -> tuple[float, ...]:
         raise SimulationError(f"--sweep-f {text!r}: need 0.5 <= LOW < HIGH <= 2000 Hz and "
                               "2 <= COUNT <= 200")
     return tuple(float(f) for f in np.linspace(low, high, count))
+
+
+def parse_detune(text: str) -> tuple[float, ...]:
+    """``0.8:1.25:7`` -> 7 ratios (real mode over the shaper's frequency) from 0.8 to 1.25,
+    and 1 among them; ``0.8:1.25``: 9."""
+    parts = text.split(":")
+    try:
+        if len(parts) not in (2, 3):
+            raise ValueError
+        low, high = float(parts[0]), float(parts[1])
+        count = int(parts[2]) if len(parts) == 3 else 9
+    except ValueError:
+        raise SimulationError(f"--detune {text!r}: expected LOW:HIGH[:COUNT], ratios of the "
+                              "real mode to the shaper's frequency, e.g. 0.8:1.25:7") from None
+    if not (0.25 <= low < 1.0 < high <= 4.0) or not 2 <= count <= 50:
+        raise SimulationError(f"--detune {text!r}: need 0.25 <= LOW < 1 < HIGH <= 4 and "
+                              "2 <= COUNT <= 50")
+    ratios = {round(float(r), 6) for r in np.geomspace(low, high, count)} | {1.0}
+    return tuple(sorted(ratios))
 
 
 def quintic_jerk(program: Program, robot: Robot, cycle: float | None) -> float:
@@ -130,11 +152,18 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
                      equal_time: bool = False, match_jerk: bool = False,
                      resonances: Sequence[float] | None = None,
                      tolerances_um: Sequence[float] = TOLERANCES_UM, step: float = STEP,
-                     tail: float = TAIL, progress=None) -> SimReport:
+                     tail: float = TAIL, progress=None,
+                     detune: Sequence[float] | None = None) -> SimReport:
     """Simulate ``program`` under each of ``profiles`` (default: the program's own) on the
     arm, at each of ``resonances`` [Hz] (every joint's first resonance; default the robot
-    file's). ``progress``: called with (done, total) after each run."""
+    file's). ``progress``: called with (done, total) after each run. ``detune``: each shaped
+    profile (``trapezoid+zvd``) also with the real mode these times its shaper's frequency."""
     profiles = tuple(dict.fromkeys(profiles)) if profiles else (None,)
+    if detune:
+        profiles = tuple(dict.fromkeys(
+            q for p in profiles for q in ([p] + [f"{p}@{r:.4g}" for r in detune if r != 1.0]
+                                          if p is not None and "+" in p and "@" not in p
+                                          else [p])))
     shaped = {p: parse_shaped(p) for p in profiles if p is not None and "+" in p}
     base = {p: shaped[p][0] if p in shaped else p for p in profiles}
     jerk = quintic_jerk(program, robot, cycle) if match_jerk and "scurve" in base.values() else None
@@ -178,7 +207,45 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
     settings = {"robot": robot.name, "step_s": step, "tail_s": tail, "equal_time": equal_time,
                 "match_jerk": match_jerk, "tolerances_um": list(tolerances_um)}
     return SimReport(program.path or "<program>", names, tuple(runs),
-                     _sweep(runs, names) if len(fs) > 1 else None, settings, tuple(series))
+                     _sweep(runs, names) if len(fs) > 1 else None, settings, tuple(series),
+                     _detune_summary(runs, shaped) if detune else None)
+
+
+#: A shaper tolerates a frequency error while it leaves at most this share of the first
+#: profile's residual vibration.
+TOLERATED = 0.2
+
+
+def _detune_summary(runs: list[dict], shaped: dict) -> dict:
+    """Per shaped profile (``trapezoid+zvd``), per resonance: the residual vibration's ratio
+    to the first profile's at each ratio (real mode over the shaper's), and the band of
+    ratios in which it stays within :data:`TOLERATED` (``tolerated``: [low, high], the
+    contiguous band around 1 of the ratios simulated; None if even 1 is not)."""
+    out: dict = {}
+    for r in runs:
+        name = r["profile"]
+        if name not in shaped:
+            continue
+        head = name.split("@")[0]
+        key = "tuned" if r["f_res_hz"] is None else f"{r['f_res_hz']:g}"
+        out.setdefault(head, {}).setdefault(key, {})[f"{shaped[name][2]:.4g}"] = \
+            r["ratio_vs_first"]["residual_vibration_um"]
+    for head, per_f in out.items():
+        for key, ratios in per_f.items():
+            ordered = sorted((float(k), v) for k, v in ratios.items())
+            ok = [v is not None and v <= TOLERATED for _, v in ordered]
+            band = None
+            one = next((i for i, (k, _) in enumerate(ordered) if k == 1.0), None)
+            if one is not None and ok[one]:
+                lo = hi = one
+                while lo > 0 and ok[lo - 1]:
+                    lo -= 1
+                while hi + 1 < len(ok) and ok[hi + 1]:
+                    hi += 1
+                band = [ordered[lo][0], ordered[hi][0]]
+            per_f[key] = {"residual_ratio": dict((f"{k:.4g}", v) for k, v in ordered),
+                          "tolerated": band}
+    return out
 
 
 def parse_shaped(text: str) -> tuple[str, str, float]:
