@@ -458,6 +458,16 @@ class Sampler:
 
     def rows(self, t: np.ndarray) -> Chunk:
         """The rows at times ``t`` (sorted) [s]; j1 as IK gives it, in (-180, 180] deg."""
+        chunk = self._rows(t)
+        shaping = self.traj.shaping
+        if shaping is not None and shaping.joint_intervals:   # MOVJ, JUMP shaped joint-wise
+            sec = self.traj.plan.profile.section[self.traj.plan.profile.piece(t)]
+            shaping.blend(chunk, t, self._rows, self.traj.robot,
+                          np.take(self.tables.tool, sec, axis=1) if self.tables.tooled else None)
+        return chunk
+
+    def _rows(self, t: np.ndarray) -> Chunk:
+        """:meth:`rows` before input shaping's joint-wise blend."""
         traj, tab, robot = self.traj, self.tables, self.traj.robot
         n = len(t)
         if not self.moving:

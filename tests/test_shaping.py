@@ -22,19 +22,25 @@ ROBOT = default_robot()
 MOVJ = "CYCLE 1 ms\nPROFILE {profile}\n{shaper}\nSTART J(-40, 60, 50, 0)\nMOVJ J(40, 110, 50, 0) VJ=100%\n"
 
 
-def _oscillator_residual(profile, f: float, zeta: float, dt: float = 1e-4, tail: float = 0.5):
+LINE = ("CYCLE 0.1 ms\nPROFILE {profile}\nSPEED 500\nACCEL 4000\nDECEL 4000\n{shaper}\n"
+        "START (300, -50, 50, 0)\nMOVL (300, 50, 50, 0)\n")
+
+
+def _oscillator_residual(t, u, f: float, zeta: float, tail: float = 0.5):
     """The free vibration's amplitude after the motion of a linear oscillator
-    x'' + 2 zeta w x' + w^2 x = w^2 u(t) driven by ``profile`` (RK4, its own integration)."""
+    x'' + 2 zeta w x' + w^2 x = w^2 u(t) driven by the rows ``u`` at ``t`` (evenly spaced;
+    RK4 over two rows a step, its own integration), ``tail`` [s] after the last row."""
     w = 2 * math.pi * f
-    end = profile.duration
-    t = np.arange(0.0, end + tail, dt / 2)
-    u = profile(np.minimum(t, end))
+    h = t[1] - t[0]
+    n_tail = int(tail / h) // 2 * 2
+    u = np.concatenate([u, np.full(n_tail, u[-1])])
+    dt = 2 * h
     x, v = float(u[0]), 0.0
 
     def acc(x, v, uu):
         return w * w * (uu - x) - 2 * zeta * w * v
 
-    for k in range(0, len(t) - 2, 2):
+    for k in range(0, len(u) - 2, 2):
         u0, um, u1 = u[k], u[k + 1], u[k + 2]
         k1x, k1v = v, acc(x, v, u0)
         k2x, k2v = v + dt / 2 * k1v, acc(x + dt / 2 * k1x, v + dt / 2 * k1v, um)
@@ -42,32 +48,37 @@ def _oscillator_residual(profile, f: float, zeta: float, dt: float = 1e-4, tail:
         k4x, k4v = v + dt * k3v, acc(x + dt * k3x, v + dt * k3v, u1)
         x += dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
         v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        if t[k + 2] >= end and k + 2 < len(t) and abs(t[k + 2] - end) < dt:
-            break
-    e = x - float(u[-1])                    # the free vibration from the end of motion on
+    e = x - float(u[-1])                    # the free vibration, long after the motion
     wd = w * math.sqrt(1 - zeta ** 2)
     return math.hypot(e, (v + zeta * w * e) / wd)
 
 
-def _profile(shaper: str, profile: str = "trapezoid"):
-    return build(compile_program(MOVJ.format(profile=profile, shaper=shaper), ROBOT)).plan.profile
+def _command(move: str, shaper: str):
+    """The MOVJ's j1 (joint-wise shaping) or the line's y (along its path) at 0.1 ms."""
+    text = (MOVJ.replace("CYCLE 1 ms", "CYCLE 0.1 ms") if move == "MOVJ" else LINE)
+    cols = sample_all(build(compile_program(text.format(profile="trapezoid", shaper=shaper),
+                                            ROBOT)))
+    return cols["t"], cols["j1" if move == "MOVJ" else "y"]
 
 
+@pytest.mark.parametrize("move", ["MOVJ", "MOVL"])
 @pytest.mark.parametrize("kind", ["zv", "zvd", "mzv", "ei"])
-def test_a_mode_the_shaper_is_tuned_to_is_left_still(kind):
-    """A single mode (10 Hz, 5 % damping) driven by the shaped MOVJ: its residual is the
-    shaper's own at its design frequency (0 for zv, zvd, mzv; 5 % for ei) times the unshaped
-    motion's; tuned 15 % off, zvd and ei still leave less than a fifth."""
+def test_a_mode_the_shaper_is_tuned_to_is_left_still(kind, move):
+    """A single mode (10 Hz, 5 % damping) driven by the shaped stream (a MOVJ's joint, a
+    line's coordinate): its residual is the shaper's own at its design frequency (0 for zv,
+    zvd, mzv; 5 % for ei) times the unshaped motion's; tuned 15 % off, what the shaper's
+    sensitivity curve says (zvd and ei less than a fifth)."""
     f, zeta = 10.0, 0.05
-    plain = _oscillator_residual(_profile(""), f, zeta)
-    shaped = _oscillator_residual(_profile(f"SHAPER {kind} {f}, {zeta}"), f, zeta)
-    assert plain > 1e-4                      # the trapezoid rings (of a path of 0.27 s)
+    plain = _oscillator_residual(*_command(move, ""), f, zeta)
+    shaped = _oscillator_residual(*_command(move, f"SHAPER {kind} {f}, {zeta}"), f, zeta)
+    assert plain > 0.02                      # the trapezoid rings [deg | mm]
     if kind == "ei":
         assert shaped / plain == pytest.approx(0.05, abs=0.01)
     else:
-        assert shaped / plain < 2e-4
+        assert shaped / plain < 2e-3
     for off in (0.85, 1.15):
-        detuned = _oscillator_residual(_profile(f"SHAPER {kind} {f * off}, {zeta}"), f, zeta)
+        detuned = _oscillator_residual(*_command(move, f"SHAPER {kind} {f * off}, {zeta}"),
+                                       f, zeta)
         bound = {"zv": 0.3, "mzv": 0.25, "zvd": 0.1, "ei": 0.2}[kind]
         assert detuned / plain < bound
         # the sensitivity curve says the same (an independent evaluation: the impulses alone)

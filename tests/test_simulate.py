@@ -405,6 +405,10 @@ def test_cli_simulate_prints_the_tables_and_a_sweep(line_file):
     (["--f-res", "0"], "--f-res = 0.0 must be a number in [0.5, 2000]"),
     (["--payload", "-1"], "--payload = -1.0"),
     (["--compare", "trapezoid,bogus"], "--compare 'bogus'"),
+    (["--compare", "trapezoid,trapezoid+zz"], "'trapezoid+zz' is not a shaped profile"),
+    (["--compare", "trapezoid,trapezoid+zv@9"], "must be a number in [0.25, 4]"),
+    (["--compare", "trapezoid,trapezoid+zv", "--detune", "1.1:1.3"], "--detune '1.1:1.3'"),
+    (["--compare", "trapezoid,trapezoid+zv", "--equal-time"], "does not apply to shaped"),
     (["--step", "5ms", "--f-res", "400"], "too coarse"),
 ])
 def test_cli_simulate_refuses_bad_options_in_one_line(line_file, args, words):
@@ -428,3 +432,33 @@ def test_cli_simulate_refuses_a_motion_too_long_and_a_jerk_it_cannot_match(tmp_p
     result = runner.invoke(app, ["simulate", str(joint), "--compare", "trapezoid,quintic",
                                  "--match-jerk", "--tail", "0.2s", "--json"])
     assert result.exit_code == 0, result.output        # no S-curve: nothing to match
+
+
+# -- input shaping (scaractl/motion/shaping.py), judged on the arm ----------------------------
+
+def test_a_shaper_tuned_to_the_soft_arms_mode_settles_the_line_first():
+    """8 Hz (the servoed arm's lowest ringing mode about 6 Hz): the trapezoid shaped by an
+    mzv tuned to the simulated arm's mode settles before the trapezoid and the quintic,
+    leaves less than 1/20 of the trapezoid's vibration, and still less than 1/5 tuned 15 %
+    off; its extra time is the shaper's."""
+    report = simulate_program(program(LINE), ROBOT, DYN, ("trapezoid", "quintic", "trapezoid+mzv"),
+                              resonances=(8.0,), tail=1.5, detune=(0.85, 1.15))
+    runs = {r["profile"]: r for r in report.runs}
+    plain, shaped = runs["trapezoid"], runs["trapezoid+mzv"]
+    assert shaped["settled_s"] < min(plain["settled_s"], runs["quintic"]["settled_s"])
+    assert shaped["residual_vibration_um"] < plain["residual_vibration_um"] / 20
+    for off in ("trapezoid+mzv@0.85", "trapezoid+mzv@1.15"):
+        assert runs[off]["residual_vibration_um"] < plain["residual_vibration_um"] / 5
+    assert shaped["duration_s"] == pytest.approx(plain["duration_s"] + shaped["shaping"]["extra_s"],
+                                                 abs=1e-3)
+    assert shaped["shaping"]["shapers"][0].startswith("mzv 6.0")     # the mode at the end pose
+    assert report.as_json()["detune"]["trapezoid+mzv"]["8"]["tolerated"] == [0.85, 1.15]
+
+
+def test_a_program_shaper_without_frequency_takes_the_files_mode():
+    traj = build(program("SHAPER zvd\n" + MOVJ), ROBOT)
+    arm = build_arm(ROBOT, DYN)
+    ringing = [m for m in modes(arm, (20.0, 100.0, 50.0, 0.0)) if m.damping_ratio < 0.5][0]
+    kernel = traj.shaping.shaped[0].kernel
+    assert kernel.duration == pytest.approx(
+        1 / (ringing.frequency_hz * math.sqrt(1 - ringing.damping_ratio ** 2)), rel=1e-9)

@@ -148,6 +148,7 @@ class Stretch:
     begin: float
     end: float
     kernel: Impulses
+    joints: bool = False      # shaped joint by joint (MOVJ, JUMP), not along its path
 
 
 def stretches(profile: Profile) -> list[tuple[int, int]]:
@@ -158,17 +159,25 @@ def stretches(profile: Profile) -> list[tuple[int, int]]:
     if len(c) == 0:
         return []
     T = np.diff(profile.breaks)
-    moving = np.any(c[:, 1:] != 0.0, axis=1) & (T > 0)
+    standing = np.all(c[:, 1:] == 0.0, axis=1) & (T > 0)      # a WAIT, a stop's hold
+    instant = T == 0                       # a piece of no duration: part of what it is in
     # the speed at each piece's end
     v_end = c[:, 1] + T * (2 * c[:, 2] + T * (3 * c[:, 3] + T * (4 * c[:, 4] + T * 5 * c[:, 5])))
     peak = max(float(np.max(np.abs(v_end))), float(np.max(np.abs(c[:, 1]))), 1e-300)
     at_rest = np.abs(v_end) <= REST_SPEED * peak
     out, start = [], None
     for k in range(len(c)):
-        if moving[k] and start is None:
+        if standing[k]:
+            if start is not None:
+                out.append((start, k - 1))
+                start = None
+            continue
+        if start is None:
+            if instant[k]:
+                continue
             start = k
-        if start is not None and (not moving[k] or at_rest[k]):
-            out.append((start, k if moving[k] else k - 1))
+        if at_rest[k]:
+            out.append((start, k))
             start = None
     if start is not None:
         out.append((start, len(c) - 1))
@@ -245,7 +254,7 @@ class Shaping:
                 breaks.append(src.breaks[k:s.first] + delay)
                 coeffs.append(src.coeffs[k:s.first])
                 sections.append(src.section[k:s.first])
-            b, c, sec = self._convolved(s)
+            b, c, sec = self._held(s) if s.joints else self._convolved(s)
             breaks.append(b[:-1] + delay)
             coeffs.append(c)
             sections.append(sec)
@@ -257,6 +266,71 @@ class Shaping:
         sections.append(src.section[k:])
         return Profile(np.concatenate(breaks), np.concatenate(coeffs).reshape(-1, 6),
                        np.concatenate(sections).astype(src.section.dtype))
+
+    def _held(self, s: Stretch):
+        """A joint-shaped stretch's pieces: its own, then its end held for the kernel's
+        duration (the sampler blends the joints over them: :meth:`blend`)."""
+        src = self.source
+        pb = src.breaks[s.first:s.last + 2]
+        pc = src.coeffs[s.first:s.last + 1]
+        end = _eval(pc[-1:], np.array([pb[-1] - pb[-2]]))[0]
+        hold = np.zeros((1, 6))
+        hold[0, 0] = end
+        return (np.append(pb, pb[-1] + s.kernel.duration), np.vstack([pc, hold]),
+                np.append(src.section[s.first:s.last + 1], src.section[s.last]))
+
+    @property
+    def joint_intervals(self) -> list[tuple[float, float, float, Impulses]]:
+        """The joint-shaped stretches: (start, end of their own motion, end shaped, kernel) in
+        the shaped plan's time [s]."""
+        out, delay = [], 0.0
+        for s in self.shaped:
+            if s.joints:
+                out.append((s.begin + delay, s.end + delay, s.end + delay + s.kernel.duration,
+                            s.kernel))
+            delay += s.kernel.duration
+        return out
+
+    def blend(self, chunk, t: np.ndarray, raw, robot, tool) -> None:
+        """Rows ``chunk`` at times ``t`` with the joint-shaped stretches' rows replaced, in
+        place, by the kernel's weighted sum of the unshaped rows ``raw(times)`` at t - t_i
+        (each copy held at its stretch's start before it and at its end after it): joints
+        and joint speeds the weighted sums (each joint's profile convolved), the pose their
+        forward kinematics, v the shaped TCP's speed, s, a and jerk the copies' weighted
+        means, segment, line and progress the leading copy's. ``tool``: the TCP's offset per
+        row (4, N) or None."""
+        from scaractl.kinematics.scara import forward
+        from scaractl.stream import _tcp_speed
+
+        cols = chunk.columns
+        for start, own_end, end, kernel in self.joint_intervals:
+            rows = np.flatnonzero((t >= start - 1e-12) & (t <= end + 1e-12))
+            if rows.size == 0:
+                continue
+            tr = t[rows]
+            q = np.zeros((len(tr), 4))
+            rates = np.zeros((len(tr), 4))
+            mean = {c: np.zeros(len(tr)) for c in ("s", "a", "jerk")}
+            for a, ti in zip(kernel.amplitudes, kernel.times):
+                copy = raw(np.clip(tr - ti, start, own_end))
+                q += a * np.column_stack([copy.columns[c] for c in ("j1", "j2", "j3", "j4")])
+                rates += a * np.column_stack(copy.rates)
+                for c in mean:
+                    mean[c] += a * copy.columns[c]
+                if ti == 0.0:
+                    lead = copy
+            for k, c in enumerate(("j1", "j2", "j3", "j4")):
+                cols[c][rows] = q[:, k]
+                chunk.rates[k][rows] = rates[:, k]
+            t_tool = None if tool is None else tool[:, rows].T
+            pose = forward(robot, q, t_tool)
+            for k, c in enumerate(("x", "y", "z", "phi")):
+                cols[c][rows] = pose[:, k]
+            cols["v"][rows] = _tcp_speed(robot, q, rates, np.zeros_like(q), t_tool)[0]
+            for c, v in mean.items():
+                cols[c][rows] = v
+            for c in ("segment", "line", "progress"):
+                cols[c][rows] = lead.columns[c]
 
     def _convolved(self, s: Stretch):
         """The stretch's shaped pieces: breaks (m+1,), coefficients (m, 6) section-local, and
@@ -365,18 +439,22 @@ def _with_instants(b, c, sec, missing, offsets, scale):
     return np.array(b), np.array(c), np.array(sec)
 
 
-def shape(profile: Profile, lengths, kernels: dict[int, Impulses]) -> Shaping:
+def shape(profile: Profile, lengths, kernels: dict[int, Impulses],
+          joints: frozenset = frozenset()) -> Shaping:
     """The :class:`Shaping` of ``profile`` whose rest-to-rest stretches (:func:`stretches`,
     counted from 0) in ``kernels`` are shaped by their kernels; ``lengths``: the sections'
-    path lengths."""
+    path lengths; ``joints``: the stretches shaped joint by joint (the rest along the path)."""
     runs = stretches(profile)
     shaped = tuple(Stretch(a, b, float(profile.breaks[a]), float(profile.breaks[b + 1]),
-                           kernels[i]) for i, (a, b) in enumerate(runs) if i in kernels)
+                           kernels[i], i in joints)
+                   for i, (a, b) in enumerate(runs) if i in kernels)
     return Shaping(profile, np.asarray(lengths, dtype=float), shaped)
 
 
 # -- the planner's hook: which stretches are shaped, for which mode --------------------------
 
+#: The moves whose stretches are shaped joint by joint.
+JOINT_MOTIONS = ("MOVJ", "JUMP")
 #: Modes damped more than this do not ring after a stop (the servo's own, heavily damped
 #: modes): the automatic frequency is the lowest mode damped less.
 RINGING_DAMPING = 0.5
@@ -402,13 +480,17 @@ def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0
     prof = traj.plan.profile
     runs = stretches(prof)
     kernels, notes = {}, []
+    # joint moves and JUMPs: each joint's profile convolved (the exact cancellation of the
+    # mode in every joint); Cartesian paths: their path parameter (the path kept exactly)
+    joints = frozenset(i for i, (a, b) in enumerate(runs) if all(
+        moves[traj.pieces[int(k)].move].kind in JOINT_MOTIONS for k in prof.section[a:b + 1]))
     for i, (a, b) in enumerate(runs):
         move = moves[traj.pieces[int(prof.section[b])].move]
         chosen = shaper or move.shaper
         if chosen is None:
             continue
         kernel = _kernel(chosen, move, traj, float(prof.breaks[b + 1]), arm, scale)
-        refused = _exceeds(traj, prof, i, kernel)
+        refused = _exceeds(traj, prof, i, kernel, joints)
         if refused:
             message = f"not shaped ({kernel.label}): the shaped motion would {refused}"
         else:
@@ -419,12 +501,12 @@ def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0
                                 code="shaped"))
     if not kernels:
         return traj
-    shaping = shape(prof, [s.length for s in traj.plan.sections], kernels)
+    shaping = shape(prof, [s.length for s in traj.plan.sections], kernels, joints)
     plan = replace(traj.plan, profile=shaping.profile())
     return replace(traj, plan=plan, notes=traj.notes + tuple(notes), shaping=shaping)
 
 
-def _exceeds(traj, prof: Profile, index: int, kernel: Impulses) -> str:
+def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset()) -> str:
     """What limit the ``index``-th stretch of ``traj`` would exceed shaped by ``kernel`` (its
     rows' joint positions, speeds and accelerations, as the stream checks them): '' if none.
     A convex combination keeps the profile's own limits; where the path bends (a JUMP's
@@ -433,7 +515,7 @@ def _exceeds(traj, prof: Profile, index: int, kernel: Impulses) -> str:
     from scaractl.errors import ProgramError
     from scaractl.stream import Sampler
 
-    one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel})
+    one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel}, joints)
     trial = replace(traj, plan=replace(traj.plan, profile=one.profile()), shaping=one)
     (a, b), = one.intervals()
     t = np.arange(math.floor(a / traj.cycle), math.ceil(b / traj.cycle) + 1) * traj.cycle
