@@ -38,7 +38,7 @@ COLUMNS = ("t", "j1", "j2", "j3", "j4", "x", "y", "z", "phi", "s", "v", "a", "je
            "line", "progress")
 UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm", "y": "mm",
          "z": "mm", "phi": "deg", "s": "mm", "v": "mm/s", "a": "mm/s^2", "jerk": "mm/s^3",
-         "segment": "", "line": "", "progress": "1", "shaped": ""}
+         "segment": "", "line": "", "progress": "1"}
 #: Nodes of a MOVJ's and of a joint corner path's TCP speed table (:class:`_TcpArc`).
 TCP_NODES = 33
 TCP_CORNER_NODES = 513

@@ -968,8 +968,10 @@ class Growth:
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
           cycle: float | None = None, stops=()) -> Trajectory:
     """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
-    ``stops``: the online interpolator's :class:`~scaractl.planning.plan.Stop` / ``Go`` events."""
-    return build_growing(program, robot, profile, cycle, stops)[0]
+    ``stops``: the online interpolator's :class:`~scaractl.planning.plan.Stop` / ``Go`` events.
+    The moves' input shaping (SHAPER) is applied here, to the whole plan: not to the plans that
+    grow (:func:`build_growing`, :func:`extend`: the online queue, long runs block by block)."""
+    return shaped_plan(build_growing(program, robot, profile, cycle, stops)[0])
 
 
 def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,
@@ -990,9 +992,8 @@ def build_growing(program: Program, robot: Robot | None = None, profile: str | N
                    builder.trims[-1][0] if raw else 0.0,
                    builder.starts[-1] if raw else len(pieces), builder,
                    builder.last_zone if raw else 0.0)
-    traj = Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
-                      tuple(builder.notes))
-    return shaped_plan(traj), grown
+    return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
+                      tuple(builder.notes)), grown
 
 
 def extend(grown: Growth, program: Program, robot: Robot) -> tuple[Growth, int]:
