@@ -15,8 +15,8 @@ from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
 from scaractl.lang import compile_program, load_program
 from scaractl.motion.shaping import ShapingError, impulses
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 ROBOT = default_robot()
 MOVJ = "CYCLE 1 ms\nPROFILE {profile}\n{shaper}\nSTART J(-40, 60, 50, 0)\nMOVJ J(40, 110, 50, 0) VJ=100%\n"
@@ -183,7 +183,7 @@ def test_a_shaper_without_frequency_needs_the_model(monkeypatch):
     bare = replace(ROBOT, dynamics_table=())
     with pytest.raises(ShapingError, match="no \\[dynamics\\] table"):
         build(compile_program(text, bare), bare)
-    import scaractl.simulate as simulate
+    import scaractl.physics.model as simulate
 
     def missing():
         raise simulate.SimulationError("simulate needs MuJoCo: pip install 'scaractl[sim]'")

@@ -44,7 +44,7 @@ from math import comb
 import numpy as np
 
 from scaractl.errors import Diagnostic, ScaraError
-from scaractl.planning.profile import Profile
+from scaractl.motion.profiles.profile import Profile
 
 #: The shapers a program (``SHAPER``) or a robot file (``[shaping]``) may name.
 SHAPERS = ("zv", "zvd", "mzv", "ei")
@@ -300,7 +300,7 @@ class Shaping:
         means, segment, line and progress the leading copy's. ``tool``: the TCP's offset per
         row (4, N) or None."""
         from scaractl.kinematics.scara import forward
-        from scaractl.stream import _tcp_speed
+        from scaractl.motion.sampler import _tcp_speed
 
         cols = chunk.columns
         for start, own_end, end, kernel in self.joint_intervals:
@@ -465,14 +465,14 @@ class ShapingError(ScaraError):
 
 
 def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0):
-    """``traj`` (a :class:`~scaractl.trajectory.Trajectory`) with every rest-to-rest stretch
+    """``traj`` (a :class:`~scaractl.motion.pieces.Trajectory`) with every rest-to-rest stretch
     whose last move has a shaper (``Move.shaper``: SHAPER, or the robot file's [shaping])
     shaped, and a note per shaped stretch with the time it adds; ``traj`` itself when no
     move has one (the same plan, bit for bit). ``shaper``: this one on every stretch instead
     (``simulate``'s ``trapezoid+zvd``); ``arm``: the simulation model whose modes tune a
     shaper without a frequency (default: the robot file's [dynamics]); ``scale``: the tuned
     frequency times this (a shaper tuned off the mode, ``simulate``'s ``+zvd@r``)."""
-    from scaractl.trajectory import in_context
+    from scaractl.motion.pieces import in_context
 
     moves = traj.program.moves
     if shaper is None and not any(m.shaper is not None for m in moves):
@@ -513,7 +513,7 @@ def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset
     arch, a corner path) the shaped speed meets the bend's cap with copies that were faster,
     and its joints may accelerate beyond theirs: that stretch is left unshaped."""
     from scaractl.errors import ProgramError
-    from scaractl.stream import Sampler
+    from scaractl.motion.sampler import Sampler
 
     one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel}, joints)
     trial = replace(traj, plan=replace(traj.plan, profile=one.profile()), shaping=one)
@@ -540,7 +540,7 @@ def _kernel(shaper: Shaper, move, traj, t_end: float, arm, scale: float) -> Impu
 
 
 def _joints_at(traj, t: float) -> tuple[float, ...]:
-    from scaractl.stream import Sampler
+    from scaractl.motion.sampler import Sampler
 
     cols = Sampler(traj, check_limits=False).rows(np.array([t])).columns
     return tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
@@ -550,7 +550,7 @@ def ringing_mode(robot, joints, move=None, arm=None):
     """The lowest mode of the servoed arm at ``joints`` (deg, mm) damped less than
     :data:`RINGING_DAMPING`: of ``arm`` (a simulation model), or of the robot file's
     ``[dynamics]`` (needs MuJoCo)."""
-    from scaractl.simulate import SimulationError, modes
+    from scaractl.physics.model import SimulationError, modes
 
     where = f"{move.kind} at line {move.line}: " if move is not None else ""
     if arm is None and not robot.dynamics_table:
@@ -572,8 +572,8 @@ def ringing_mode(robot, joints, move=None, arm=None):
 
 @functools.lru_cache(maxsize=8)
 def _arm(robot):
-    from scaractl.dynamics import dynamics_from_table
-    from scaractl.simulate import build_arm
+    from scaractl.physics.dynamics import dynamics_from_table
+    from scaractl.physics.model import build_arm
 
     table = {k: list(v) if isinstance(v, tuple) else v for k, v in robot.dynamics_table}
     return build_arm(robot, dynamics_from_table(table, robot, f"[dynamics] of {robot.name}"))
