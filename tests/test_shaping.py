@@ -177,21 +177,24 @@ def test_shaper_statements_and_the_robot_table():
 
 
 def test_a_shaper_without_frequency_needs_the_model(monkeypatch):
-    """No frequency and no [dynamics]: an error that says so; without MuJoCo: one that says
-    that."""
+    """No frequency: without the arm's modes (a robot of the library, no [dynamics] table,
+    no MuJoCo) an error that says which."""
     text = "SHAPER zvd\nMOVJ J(10, 90, 0, 0)\n"
-    bare = replace(ROBOT, dynamics_table=())
+    with pytest.raises(ShapingError, match="the arm's modes are not known here"):
+        build(compile_program(text, ROBOT), ROBOT)
+    from scaractl.physics import shaping as physics_shaping
+
+    bare = physics_shaping.with_modes(replace(ROBOT, dynamics_table=()))
     with pytest.raises(ShapingError, match="no \\[dynamics\\] table"):
         build(compile_program(text, bare), bare)
-    import scaractl.physics.model as simulate
+    import scaractl.physics.model as model
 
     def missing():
-        raise simulate.SimulationError("simulate needs MuJoCo: pip install 'scaractl[sim]'")
+        raise model.SimulationError("simulate needs MuJoCo: pip install 'scaractl[sim]'")
 
-    monkeypatch.setattr(simulate, "require_mujoco", missing)
-    from scaractl.motion import shaping
-
-    shaping._arm.cache_clear()
+    monkeypatch.setattr(model, "require_mujoco", missing)
+    physics_shaping._arm.cache_clear()
+    arm = physics_shaping.with_modes(ROBOT)
     with pytest.raises(ShapingError, match="needs MuJoCo"):
-        build(compile_program(text, ROBOT), ROBOT)
-    shaping._arm.cache_clear()
+        build(compile_program(text, arm), arm)
+    physics_shaping._arm.cache_clear()

@@ -456,9 +456,21 @@ def test_a_shaper_tuned_to_the_soft_arms_mode_settles_the_line_first():
 
 
 def test_a_program_shaper_without_frequency_takes_the_files_mode():
-    traj = build(program("SHAPER zvd\n" + MOVJ), ROBOT)
+    from scaractl.physics.shaping import with_modes
+
+    traj = build(program("SHAPER zvd\n" + MOVJ), with_modes(ROBOT))
     arm = build_arm(ROBOT, DYN)
     ringing = [m for m in modes(arm, (20.0, 100.0, 50.0, 0.0)) if m.damping_ratio < 0.5][0]
     kernel = traj.shaping.shaped[0].kernel
     assert kernel.duration == pytest.approx(
         1 / (ringing.frequency_hz * math.sqrt(1 - ringing.damping_ratio ** 2)), rel=1e-9)
+
+
+def test_cli_run_tunes_a_shaper_without_frequency_to_the_files_mode(tmp_path):
+    path = tmp_path / "movj.scr"
+    path.write_text("SHAPER mzv\n" + MOVJ)
+    result = runner.invoke(app, ["run", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["shaped_stretches"] == 1 and summary["shaping_extra_s"] > 0
+    assert any(n["code"] == "shaped" and "mzv" in n["message"] for n in summary["notes"])

@@ -162,6 +162,22 @@ def parse_cycle(text: str | None) -> float | None:
     return value
 
 
+def load_arm(path):
+    """The robot file ``path`` (None: the built-in arm), its shapers without a frequency tuned
+    by its [dynamics] model (imported only when a program needs it)."""
+    from dataclasses import replace
+
+    from scaractl.kinematics.robot import load_robot
+
+    return replace(load_robot(path), mode_finder=_file_mode)
+
+
+def _file_mode(robot, joints):
+    from scaractl.physics.shaping import file_mode
+
+    return file_mode(robot, joints)
+
+
 def sim_profile(text: str | None, option: str = "--profile") -> str | None:
     """A profile for ``simulate``: a plain one, or a shaped one (``trapezoid+zvd[@r]``)."""
     if text is not None and "+" in text:
@@ -248,10 +264,9 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
              progress: PhaseProgress | None = None):
     """The checked program and its planned, sampled run (``check``'s work), with a progress
     bar on long programs when ``progress`` is given."""
-    from scaractl.kinematics.robot import load_robot
     from scaractl.pipeline.run import run_program
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     prog, result = _long_run(program, arm, (None, None), None, max_rows, timing, progress)
     if result is not None:
@@ -301,7 +316,6 @@ def run(program: Path = ProgramArg,
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
     from scaractl.cli.render import PhaseProgress, show, show_json, summary_table
     from scaractl.cli.stdio import is_dash, stdout_file
-    from scaractl.kinematics.robot import load_robot
     from scaractl.output.export import check_output
     from scaractl.pipeline.run import run_program
 
@@ -309,7 +323,7 @@ def run(program: Path = ProgramArg,
     if output is not None and not is_dash(output):
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     to_stdout = is_dash(output)
     report = err if to_stdout else out      # standard output carries the stream
@@ -347,12 +361,11 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
     from scaractl.cli.render import comparison_tables, show, show_json
     from scaractl.cli.stdio import read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.pipeline.compare import compare_profiles
 
     profiles, program = parse_compare_args(args)
     cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     prog = read_program(program, arm) if program is not None else None
     report = compare_profiles(profiles, prog, arm, cycles or None)
     if as_json:
@@ -406,12 +419,11 @@ def view(program: Path = ProgramArg,
     unless --save names a file) and the command says how to open it.
     """
     from scaractl.cli.stdio import is_dash, read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.motion.pieces import build
     from scaractl.output import viewer
     from scaractl.output.export import atomic_path, check_output
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     prog = read_program(program, arm)
     if compare_ is not None:
         profiles = [parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
@@ -480,7 +492,6 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     from scaractl.cli.stdio import is_dash
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
-    from scaractl.kinematics.robot import load_robot
     from scaractl.lang import compile_program
     from scaractl.motion.pieces import build
     from scaractl.output.export import atomic_path, check_output
@@ -494,7 +505,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     except ValueError:
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
     result = import_file(source, z, feed, (dx, dy), order.lower())
-    arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
+    arm = load_arm(robot)     # the program must plan: in reach, within the joint limits
     program = compile_program(result.text, arm, f"{output} (imported from {source})")
     build(program, arm)
     for note in result.notes:
@@ -567,12 +578,11 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
                                                   help="Clients must send it (required off loopback)."),
               cycle: str = typer.Option("2ms", "--cycle", help="Interpolation period.")) -> None:
     """Online control over WebSocket: queue moves, change the feed, pause, resume, abort."""
-    from scaractl.kinematics.robot import load_robot
     import asyncio
 
     from scaractl.online.server import serve_forever
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     dt = parse_cycle(cycle)
 
     async def main() -> None:
@@ -626,7 +636,6 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     settling, tracking error and torque, per profile."""
     from scaractl.cli.render import show, show_json
     from scaractl.cli.stdio import read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.lang.units import TIME
     from scaractl.output.export import check_output
     from scaractl.physics.dynamics import load_dynamics
@@ -654,7 +663,7 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     for target in (output, save):
         if target is not None:
             check_output(target, program, robot)
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     dyn = load_dynamics(robot, arm)
     if payload is not None:
         dyn = dyn.with_payload(payload)

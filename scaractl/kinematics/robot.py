@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -55,9 +55,13 @@ class Robot:
     tools: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
     # ([tools] n = [x, y, z, phi]): each tool's TCP from the flange [mm, mm, mm, deg]
     shaping: object = None          # [shaping]: the moves' shaper until a SHAPER (a
-                                    # scaractl.motion.shaping.Shaper; None: off)
+                                    # scaractl.kinematics.shaper.Shaper; None: off)
     dynamics_table: tuple = ()      # the [dynamics] table as written (key, value) pairs, lists
                                     # as tuples: the arm's modes, for shapers with no frequency
+    mode_finder: object = field(default=None, compare=False, repr=False)
+    # (robot, joints) -> (frequency_hz, damping_ratio): the arm's ringing mode at a pose, for
+    # shapers with no frequency (scaractl.physics.shaping.with_modes sets it: the [dynamics]
+    # model, MuJoCo); None: such a shaper is refused
 
     def tool(self, number: int) -> tuple[float, float, float, float] | None:
         """Tool ``number``'s offset from the robot file (0: the flange), or None."""
@@ -274,7 +278,7 @@ def _shaping(table: dict, where: str, number):
     """The [shaping] table: ``shaper`` (zv, zvd, mzv, ei or off), ``frequency_hz`` (default:
     the arm's mode where each move ends, from [dynamics]) and ``damping`` (default: the
     mode's); a Shaper, or None (no table, or off)."""
-    from scaractl.motion.shaping import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
+    from scaractl.kinematics.shaper import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
 
     if not table:
         return None

@@ -40,7 +40,7 @@ class Modal:
     tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     limz: tuple[float, object] | None = None     # LIMZ z [mm] and where it was written
     arch: tuple[float | None, float | None] = (None, None)
-    shaper: object = None        # SHAPER in force (scaractl.motion.shaping.Shaper); None: off
+    shaper: object = None        # SHAPER in force (scaractl.kinematics.shaper.Shaper); None: off
 
 
 class Resolver:
@@ -300,7 +300,7 @@ class Resolver:
     def shaper(self, st: ast.CellSetting, measure):
         """``SHAPER kind [f [, damping]]``: the shaper of the moves after it (None: off); f in
         Hz (a bare number), damping a ratio in [0, 0.9]."""
-        from scaractl.motion.shaping import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
+        from scaractl.kinematics.shaper import DAMPING_RANGE, FREQUENCY_RANGE, SHAPERS, Shaper
 
         kind = self.word(ast.Word(st.key, st.key_span), SHAPERS + ("off",), "shaper")
         if kind == "off":

@@ -36,7 +36,6 @@ still: a sum of shifted quintics is one), which the sampler evaluates as any oth
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, replace
 from math import comb
@@ -44,41 +43,13 @@ from math import comb
 import numpy as np
 
 from scaractl.errors import Diagnostic, ScaraError
+from scaractl.kinematics.shaper import SHAPERS, Shaper
 from scaractl.motion.profiles.profile import Profile
 
-#: The shapers a program (``SHAPER``) or a robot file (``[shaping]``) may name.
-SHAPERS = ("zv", "zvd", "mzv", "ei")
 #: What ``ei`` leaves of the vibration at its design frequency (Klipper's and Singhose's 5 %).
 EI_TOLERANCE = 0.05
-#: Allowed design values: frequency [Hz], damping ratio.
-FREQUENCY_RANGE = (0.5, 1000.0)
-DAMPING_RANGE = (0.0, 0.9)
 #: A break at which the path speed is below this share of the plan's peak speed is a rest.
 REST_SPEED = 1e-9
-
-
-@dataclass(frozen=True)
-class Shaper:
-    """A shaper as written: ``kind`` (one of :data:`SHAPERS`), its design frequency
-    ``frequency_hz`` [Hz] (None: the arm's mode where the move ends, from the robot file's
-    ``[dynamics]``), and the mode's damping ratio ``damping`` (None: the model's, or 0 with a
-    frequency given)."""
-
-    kind: str
-    frequency_hz: float | None = None
-    damping: float | None = None
-
-    def at(self, frequency_hz: float, damping: float = 0.0) -> "Impulses":
-        """The impulses of this shaper for a mode of ``frequency_hz`` [Hz] and ``damping``."""
-        return impulses(self.kind, frequency_hz, damping)
-
-    @property
-    def text(self) -> str:
-        """``zvd 12.5 Hz`` / ``zvd (the arm's mode)``."""
-        if self.frequency_hz is None:
-            return f"{self.kind} (the arm's mode)"
-        return f"{self.kind} {self.frequency_hz:g} Hz" + (
-            f" damping {self.damping:g}" if self.damping else "")
 
 
 @dataclass(frozen=True)
@@ -455,23 +426,21 @@ def shape(profile: Profile, lengths, kernels: dict[int, Impulses],
 
 #: The moves whose stretches are shaped joint by joint.
 JOINT_MOTIONS = ("MOVJ", "JUMP")
-#: Modes damped more than this do not ring after a stop (the servo's own, heavily damped
-#: modes): the automatic frequency is the lowest mode damped less.
-RINGING_DAMPING = 0.5
 
 
 class ShapingError(ScaraError):
     """A shaper cannot be tuned (no frequency and no dynamics model to find one)."""
 
 
-def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0):
+def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1.0):
     """``traj`` (a :class:`~scaractl.motion.pieces.Trajectory`) with every rest-to-rest stretch
     whose last move has a shaper (``Move.shaper``: SHAPER, or the robot file's [shaping])
     shaped, and a note per shaped stretch with the time it adds; ``traj`` itself when no
     move has one (the same plan, bit for bit). ``shaper``: this one on every stretch instead
-    (``simulate``'s ``trapezoid+zvd``); ``arm``: the simulation model whose modes tune a
-    shaper without a frequency (default: the robot file's [dynamics]); ``scale``: the tuned
-    frequency times this (a shaper tuned off the mode, ``simulate``'s ``+zvd@r``)."""
+    (``simulate``'s ``trapezoid+zvd``); ``modes``: joints (deg, mm) -> (frequency [Hz],
+    damping ratio) of the ringing mode that tunes a shaper without a frequency (default: the
+    robot's ``mode_finder``); ``scale``: the tuned frequency times this (a shaper tuned off the
+    mode, ``simulate``'s ``+zvd@r``)."""
     from scaractl.motion.pieces import in_context
 
     moves = traj.program.moves
@@ -489,7 +458,7 @@ def shaped_plan(traj, shaper: Shaper | None = None, arm=None, scale: float = 1.0
         chosen = shaper or move.shaper
         if chosen is None:
             continue
-        kernel = _kernel(chosen, move, traj, float(prof.breaks[b + 1]), arm, scale)
+        kernel = _kernel(chosen, move, traj, float(prof.breaks[b + 1]), modes, scale)
         refused = _exceeds(traj, prof, i, kernel, joints)
         if refused:
             message = f"not shaped ({kernel.label}): the shaped motion would {refused}"
@@ -530,13 +499,27 @@ def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset
     return ""
 
 
-def _kernel(shaper: Shaper, move, traj, t_end: float, arm, scale: float) -> Impulses:
+def _kernel(shaper: Shaper, move, traj, t_end: float, modes, scale: float) -> Impulses:
     """The impulses of ``shaper`` for ``move``'s stretch, which ends at ``t_end`` (unshaped)."""
     if shaper.frequency_hz is not None:
-        return shaper.at(shaper.frequency_hz * scale, shaper.damping or 0.0)
-    mode = ringing_mode(traj.robot, _joints_at(traj, t_end), move, arm)
-    damping = mode.damping_ratio if shaper.damping is None else shaper.damping
-    return shaper.at(mode.frequency_hz * scale, damping)
+        return impulses(shaper.kind, shaper.frequency_hz * scale, shaper.damping or 0.0)
+    joints = _joints_at(traj, t_end)
+    robot = traj.robot
+    if modes is None and robot.mode_finder is None:
+        raise ShapingError(
+            f"{move.kind} at line {move.line}: SHAPER {shaper.kind} has no frequency, and the "
+            "arm's modes are not known here: they come from the robot file's [dynamics] model "
+            "(the command line reads it, with MuJoCo; in Python, "
+            "scaractl.physics.shaping.with_modes(robot)); or give one (SHAPER zvd 12.5)")
+    try:
+        frequency, damping = (modes(joints) if modes is not None
+                              else robot.mode_finder(robot, joints))
+    except ScaraError as error:
+        raise ShapingError(f"{move.kind} at line {move.line}: a SHAPER without a frequency "
+                           f"takes the arm's mode from its dynamics model: {error}; or give "
+                           "the frequency (SHAPER zvd 12.5)") from None
+    return impulses(shaper.kind, frequency * scale,
+                    damping if shaper.damping is None else shaper.damping)
 
 
 def _joints_at(traj, t: float) -> tuple[float, ...]:
@@ -544,36 +527,3 @@ def _joints_at(traj, t: float) -> tuple[float, ...]:
 
     cols = Sampler(traj, check_limits=False).rows(np.array([t])).columns
     return tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
-
-
-def ringing_mode(robot, joints, move=None, arm=None):
-    """The lowest mode of the servoed arm at ``joints`` (deg, mm) damped less than
-    :data:`RINGING_DAMPING`: of ``arm`` (a simulation model), or of the robot file's
-    ``[dynamics]`` (needs MuJoCo)."""
-    from scaractl.physics.model import SimulationError, modes
-
-    where = f"{move.kind} at line {move.line}: " if move is not None else ""
-    if arm is None and not robot.dynamics_table:
-        raise ShapingError(f"{where}SHAPER {move.shaper.kind if move else ''} has no frequency "
-                           "and the robot file no [dynamics] table to find the arm's mode: "
-                           "give one (SHAPER zvd 12.5) or add [dynamics] (docs/physics.md)")
-    try:
-        found = [m for m in modes(arm or _arm(robot), joints)
-                 if m.damping_ratio < RINGING_DAMPING]
-    except SimulationError as error:
-        raise ShapingError(f"{where}a SHAPER without a frequency takes the arm's mode from "
-                           f"its dynamics model, which needs MuJoCo: {error}; or give the "
-                           "frequency (SHAPER zvd 12.5)") from None
-    if not found:
-        raise ShapingError(f"{where}the arm has no mode damped less than "
-                           f"{RINGING_DAMPING:g} here: nothing rings; give a frequency")
-    return found[0]
-
-
-@functools.lru_cache(maxsize=8)
-def _arm(robot):
-    from scaractl.physics.dynamics import dynamics_from_table
-    from scaractl.physics.model import build_arm
-
-    table = {k: list(v) if isinstance(v, tuple) else v for k, v in robot.dynamics_table}
-    return build_arm(robot, dynamics_from_table(table, robot, f"[dynamics] of {robot.name}"))

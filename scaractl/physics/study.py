@@ -21,7 +21,9 @@ from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.physics.model import STEP, TAIL, TOLERANCES_UM, SimulationError, build_arm, \
     simulate_trajectory
-from scaractl.motion.shaping import SHAPERS, Shaper, shaped_plan
+from scaractl.kinematics.shaper import SHAPERS, Shaper
+from scaractl.motion.shaping import shaped_plan
+from scaractl.physics.shaping import ringing_mode
 from scaractl.motion.pieces import Trajectory, build
 
 #: The figures summarized over a resonance band (``sweep``), and set against the first profile.
@@ -190,7 +192,8 @@ def simulate_program(program: Program, robot: Robot, dynamics: Dynamics,
             traj = plans[p]
             if p in shaped:          # tuned to this arm's mode at each stop, or off by a ratio
                 _, kind, ratio = shaped[p]
-                traj = shaped_plan(traj, Shaper(kind), arm, 1.0 / ratio)
+                traj = shaped_plan(traj, Shaper(kind), lambda q, arm=arm: ringing_mode(arm, q),
+                                   1.0 / ratio)
             result = simulate_trajectory(traj, arm, tuple(tolerances_um), tail)
             series.append(result.series)
             run = {"profile": result.profile, "f_res_hz": f, "accel_scale": scales[p],
