@@ -25,13 +25,16 @@ ei     (1 + V)/4, (1 - V)/2 K, (1 + V)/4 K^2       0, Td/2, Td              Td
 
 (ei: extra-insensitive, V = 5 % left at the design frequency in exchange for a wider band.)
 
-The shaping is of the path parameter: each rest-to-rest stretch of the plan (from a standstill
-to the next) is convolved along its whole path length, so the shaped motion stays exactly on
-the path (a line stays the line, a JUMP's arch its arch, a MOVJ's joints move in their fixed
-ratio: on a joint move shaping the path parameter is shaping every joint's profile, q being
-linear in it). :class:`Shaping` is the value object: the plan's profile, the stretches shaped
-and their kernels; :meth:`Shaping.profile` is the shaped :class:`Profile` (piecewise quintic
-still: a sum of shifted quintics is one), which the sampler evaluates as any other.
+Each rest-to-rest stretch of the plan (from a standstill to the next) is shaped whole, in one
+of two ways. A stretch of MOVJ and JUMP moves joint by joint: every joint's profile
+convolved, so that the mode is cancelled in every joint (a JUMP's arch is left a little, its
+lift, traverse and descent overlapping more); the plan keeps the stretch as it was and holds
+its end for the kernel's duration, and the sampler blends the rows (:meth:`Shaping.blend`).
+A stretch with a Cartesian move along its path parameter: s(t) convolved, so the shaped
+motion stays exactly on the path (a line stays the line); :meth:`Shaping.profile` is then the
+shaped :class:`Profile` itself (piecewise quintic still: a sum of shifted quintics is one),
+which the sampler evaluates as any other. :class:`Shaping` is the value object: the plan's
+profile, the stretches shaped, their kernels and how.
 """
 
 from __future__ import annotations
@@ -231,7 +234,6 @@ class Shaping:
             sections.append(sec)
             delay += s.kernel.duration
             k = s.last + 1
-        n = len(src.coeffs)
         breaks.append(src.breaks[k:] + delay)
         coeffs.append(src.coeffs[k:])
         sections.append(src.section[k:])
@@ -352,19 +354,15 @@ class Shaping:
         T = hi - lo
         s0 = total[:, 0]
         s1 = _eval(total, T)
-        cut_piece, cut_tau = [], []
-        for b in bounds:
-            inside = np.flatnonzero((s0 < b) & (s1 > b))
-            for p in inside:
-                cut_piece.append(p)
-                cut_tau.append(_crossing(total[p], b, float(T[p])))
+        # the boundaries strictly inside each piece's span of path (the path goes forward)
+        first = np.searchsorted(bounds, s0, side="right")
+        last = np.searchsorted(bounds, s1, side="left")
         out_b, out_c = [], []
-        cuts: dict[int, list[float]] = {}
-        for p, tau in zip(cut_piece, cut_tau):
-            cuts.setdefault(p, []).append(tau)
         for p in range(len(lo)):
-            taus = [0.0] + sorted(cuts.get(p, [])) + [float(T[p])]
-            for u, w in zip(taus[:-1], taus[1:]):
+            out_b.append(lo[p])
+            out_c.append(total[p])
+            for j in range(first[p], last[p]):
+                u = _crossing(total[p], bounds[j], float(T[p]))
                 out_b.append(lo[p] + u)
                 out_c.append(_shifted(total[p:p + 1], np.array([u]))[0])
         out_b.append(hi[-1])
@@ -453,13 +451,14 @@ def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1
     # mode in every joint); Cartesian paths: their path parameter (the path kept exactly)
     joints = frozenset(i for i, (a, b) in enumerate(runs) if all(
         moves[traj.pieces[int(k)].move].kind in JOINT_MOTIONS for k in prof.section[a:b + 1]))
+    sampler = _sampler(traj)               # the pieces packed once, for every trial below
     for i, (a, b) in enumerate(runs):
         move = moves[traj.pieces[int(prof.section[b])].move]
         chosen = shaper or move.shaper
         if chosen is None:
             continue
-        kernel = _kernel(chosen, move, traj, float(prof.breaks[b + 1]), modes, scale)
-        refused = _exceeds(traj, prof, i, kernel, joints)
+        kernel = _kernel(chosen, move, sampler, float(prof.breaks[b + 1]), modes, scale)
+        refused = _exceeds(sampler, i, kernel, joints)
         if refused:
             message = f"not shaped ({kernel.label}): the shaped motion would {refused}"
         else:
@@ -475,7 +474,15 @@ def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1
     return replace(traj, plan=plan, notes=traj.notes + tuple(notes), shaping=shaping)
 
 
-def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset()) -> str:
+def _sampler(traj):
+    """A sampler of ``traj`` with no outputs (what the trials below need of it)."""
+    from scaractl.motion.outputs import OutputTimeline
+    from scaractl.motion.sampler import Sampler
+
+    return Sampler(traj, check_limits=True, max_rows=None, outputs=OutputTimeline(()))
+
+
+def _exceeds(base, index: int, kernel: Impulses, joints=frozenset()) -> str:
     """What limit the ``index``-th stretch of ``traj`` would exceed shaped by ``kernel`` (its
     rows' joint positions, speeds and accelerations, as the stream checks them): '' if none.
     A convex combination keeps the profile's own limits; where the path bends (a JUMP's
@@ -484,11 +491,13 @@ def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset
     from scaractl.errors import ProgramError
     from scaractl.motion.sampler import Sampler
 
+    traj = base.traj
+    prof = traj.plan.profile
     one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel}, joints)
     trial = replace(traj, plan=replace(traj.plan, profile=one.profile()), shaping=one)
     (a, b), = one.intervals()
     t = np.arange(math.floor(a / traj.cycle), math.ceil(b / traj.cycle) + 1) * traj.cycle
-    sampler = Sampler(trial)
+    sampler = Sampler(trial, max_rows=None, tables=base.tables, outputs=base.outputs)
     try:
         chunk = sampler.rows(np.clip(t, 0.0, trial.duration))
         sampler._positions(chunk)
@@ -499,12 +508,14 @@ def _exceeds(traj, prof: Profile, index: int, kernel: Impulses, joints=frozenset
     return ""
 
 
-def _kernel(shaper: Shaper, move, traj, t_end: float, modes, scale: float) -> Impulses:
-    """The impulses of ``shaper`` for ``move``'s stretch, which ends at ``t_end`` (unshaped)."""
+def _kernel(shaper: Shaper, move, sampler, t_end: float, modes, scale: float) -> Impulses:
+    """The impulses of ``shaper`` for ``move``'s stretch, which ends at ``t_end`` (unshaped;
+    ``sampler``: of the unshaped plan)."""
     if shaper.frequency_hz is not None:
         return impulses(shaper.kind, shaper.frequency_hz * scale, shaper.damping or 0.0)
-    joints = _joints_at(traj, t_end)
-    robot = traj.robot
+    cols = sampler.rows(np.array([t_end])).columns
+    joints = tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
+    robot = sampler.traj.robot
     if modes is None and robot.mode_finder is None:
         raise ShapingError(
             f"{move.kind} at line {move.line}: SHAPER {shaper.kind} has no frequency, and the "
@@ -520,10 +531,3 @@ def _kernel(shaper: Shaper, move, traj, t_end: float, modes, scale: float) -> Im
                            "the frequency (SHAPER zvd 12.5)") from None
     return impulses(shaper.kind, frequency * scale,
                     damping if shaper.damping is None else shaper.damping)
-
-
-def _joints_at(traj, t: float) -> tuple[float, ...]:
-    from scaractl.motion.sampler import Sampler
-
-    cols = Sampler(traj, check_limits=False).rows(np.array([t])).columns
-    return tuple(float(cols[c][0]) for c in ("j1", "j2", "j3", "j4"))
