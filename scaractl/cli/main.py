@@ -164,6 +164,32 @@ def parse_cycle(text: str | None) -> float | None:
     return value
 
 
+def load_arm(path):
+    """The robot file ``path`` (None: the built-in arm), its shapers without a frequency tuned
+    by its [dynamics] model (imported only when a program needs it)."""
+    from dataclasses import replace
+
+    from scaractl.kinematics.robot import load_robot
+
+    return replace(load_robot(path), mode_finder=_file_mode)
+
+
+def _file_mode(robot, joints):
+    from scaractl.physics.shaping import file_mode
+
+    return file_mode(robot, joints)
+
+
+def sim_profile(text: str | None, option: str = "--profile") -> str | None:
+    """A profile for ``simulate``: a plain one, or a shaped one (``trapezoid+zvd[@r]``)."""
+    if text is not None and "+" in text:
+        from scaractl.physics.study import parse_shaped
+
+        parse_shaped(text)
+        return text.lower()
+    return parse_profile(text, option)
+
+
 def parse_profile(text: str | None, option: str = "--profile") -> str | None:
     from scaractl.lang.moves import PROFILES
 
@@ -241,10 +267,9 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
              progress: PhaseProgress | None = None):
     """The checked program and its planned, sampled run (``check``'s work), with a progress
     bar on long programs when ``progress`` is given."""
-    from scaractl.kinematics.robot import load_robot
     from scaractl.pipeline.run import run_program
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     prog, result = _long_run(program, arm, (None, None), None, max_rows, timing, progress)
     if result is not None:
@@ -295,7 +320,6 @@ def run(program: Path = ProgramArg,
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
     from scaractl.cli.render import PhaseProgress, show, show_json, summary_table
     from scaractl.cli.stdio import is_dash, stdout_file
-    from scaractl.kinematics.robot import load_robot
     from scaractl.output.export import check_output
     from scaractl.pipeline.run import run_program
 
@@ -304,7 +328,7 @@ def run(program: Path = ProgramArg,
     if output is not None and not is_dash(output):
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     to_stdout = is_dash(output)
     report = err if to_stdout else out      # standard output carries the stream
@@ -346,12 +370,11 @@ def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFIL
     """Compare speed profiles on one program: jerk, acceleration, speed and time, per cycle."""
     from scaractl.cli.render import compare_timing_table, comparison_tables, show, show_json
     from scaractl.cli.stdio import read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.pipeline.compare import compare_profiles
 
     profiles, program = parse_compare_args(args)
     cycles = [parse_cycle(c) for text in cycle or () for c in text.split(",") if c.strip()]
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     prog = read_program(program, arm) if program is not None else None
     report = compare_profiles(profiles, prog, arm, cycles or None, inputs=timing)
@@ -411,12 +434,11 @@ def view(program: Path = ProgramArg,
     unless --save names a file) and the command says how to open it.
     """
     from scaractl.cli.stdio import is_dash, read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.motion.inputs import plan_with_inputs
     from scaractl.output import viewer
     from scaractl.output.export import atomic_path, check_output
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     timing = _inputs(inputs, arm)
     prog = read_program(program, arm)
     if compare_ is not None:
@@ -489,7 +511,6 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     from scaractl.cli.stdio import is_dash
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
-    from scaractl.kinematics.robot import load_robot
     from scaractl.lang import compile_program
     from scaractl.motion.pieces import build
     from scaractl.motion.sampler import rows_of
@@ -504,7 +525,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     except ValueError:
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
     result = import_file(source, z, feed, (dx, dy), order.lower())
-    arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
+    arm = load_arm(robot)     # the program must plan: in reach, within the joint limits
     program = compile_program(result.text, arm, f"{output} (imported from {source})")
     traj = build(program, arm)
     rows_of(traj, max_rows)            # as check: a stream longer than --max-rows is refused
@@ -579,12 +600,11 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
                                                   help="Clients must send it (required off loopback)."),
               cycle: str = typer.Option("2ms", "--cycle", help="Interpolation period.")) -> None:
     """Online control over WebSocket: queue moves, change the feed, pause, resume, abort."""
-    from scaractl.kinematics.robot import load_robot
     import asyncio
 
     from scaractl.online.server import serve_forever
 
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     dt = parse_cycle(cycle)
 
     async def main() -> None:
@@ -618,6 +638,10 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
                                                    "resonance [Hz] (default: the robot file's)."),
              sweep_f: Optional[str] = typer.Option(None, "--sweep-f", metavar="LOW:HIGH[:N]",
                                                    help="Simulate over a band of resonances [Hz]."),
+             detune: Optional[str] = typer.Option(None, "--detune", metavar="LOW:HIGH[:N]",
+                                                  help="Each shaped profile (trapezoid+zvd) also "
+                                                  "with the real mode LOW..HIGH times the "
+                                                  "shaper's frequency (e.g. 0.8:1.25:7)."),
              payload: Optional[float] = typer.Option(None, "--payload", help="Payload on the "
                                                      "tool, in kg (default: the robot file's)."),
              tol: str = typer.Option("50um,10um", "--tol", help="Settling tolerances of the TCP."),
@@ -634,35 +658,34 @@ def simulate(program: Path = typer.Argument(..., help="Program file (.scr)."),
     settling, tracking error and torque, per profile."""
     from scaractl.cli.render import show, show_json
     from scaractl.cli.stdio import read_program
-    from scaractl.kinematics.robot import load_robot
     from scaractl.lang.units import TIME
     from scaractl.output.export import check_output
     from scaractl.physics.dynamics import load_dynamics
     from scaractl.physics.model import require_mujoco, write_series
     from scaractl.physics.report import simulate_tables
-    from scaractl.physics.study import parse_band, parse_quantity, parse_tolerances, \
-        simulate_program
+    from scaractl.physics.study import parse_band, parse_detune, parse_quantity, \
+        parse_tolerances, simulate_program
 
     if profile is not None and compare_ is not None:
         raise ScaraError("simulate: give --profile or --compare, not both")
     if f_res is not None and sweep_f is not None:
         raise ScaraError("simulate: give --f-res or --sweep-f, not both")
-    profiles = ([parse_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
-                if compare_ is not None else [parse_profile(profile)] if profile else None)
+    profiles = ([sim_profile(p.strip(), "--compare") for p in compare_.split(",") if p.strip()]
+                if compare_ is not None else [sim_profile(profile)] if profile else None)
     if compare_ is not None and not profiles:
         raise ScaraError("--compare: expected profiles such as trapezoid,quintic,scurve")
     options = {"tolerances_um": parse_tolerances(tol), "cycle": parse_cycle(cycle),
                "step": parse_quantity(step, "--step", TIME, 1e-5, 0.01, "s"),
                "tail": parse_quantity(tail, "--tail", TIME, 0.0, 60.0, "s"),
                "resonances": parse_band(sweep_f) if sweep_f else (f_res,) if f_res is not None
-               else None}
+               else None, "detune": parse_detune(detune) if detune else None}
     require_mujoco()
     if save is not None and save.suffix != ".rrd":
         raise ScaraError(f"--save {save}: a recording file ends in .rrd")
     for target in (output, save):
         if target is not None:
             check_output(target, program, robot)
-    arm = load_robot(robot)
+    arm = load_arm(robot)
     dyn = load_dynamics(robot, arm)
     if payload is not None:
         dyn = dyn.with_payload(payload)

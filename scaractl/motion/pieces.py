@@ -21,6 +21,7 @@ from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, 
                                        inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
+from scaractl.motion.shaping import shaped_plan
 from scaractl.motion.limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
                                   junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion
@@ -120,6 +121,7 @@ class Trajectory:
     start: np.ndarray        # joints at t = 0
     cycle: float             # [s]
     notes: tuple[Diagnostic, ...] = ()   # reduced zones, forced stops, lowered speeds
+    shaping: object = None   # the plan's input shaping (scaractl.motion.shaping.Shaping)
 
     @property
     def duration(self) -> float:
@@ -967,8 +969,10 @@ class Growth:
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
           cycle: float | None = None, stops=()) -> Trajectory:
     """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
-    ``stops``: the online interpolator's :class:`~scaractl.motion.profiles.plan.Stop` / ``Go`` events."""
-    return build_growing(program, robot, profile, cycle, stops)[0]
+    ``stops``: the online interpolator's :class:`~scaractl.motion.profiles.plan.Stop` / ``Go`` events.
+    The moves' input shaping (SHAPER) is applied here, to the whole plan: not to the plans that
+    grow (:func:`build_growing`, :func:`extend`: the online queue, long runs block by block)."""
+    return shaped_plan(build_growing(program, robot, profile, cycle, stops)[0])
 
 
 def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,

@@ -452,6 +452,16 @@ class Sampler:
 
     def rows(self, t: np.ndarray) -> Chunk:
         """The rows at times ``t`` (sorted) [s]; j1 as IK gives it, in (-180, 180] deg."""
+        chunk = self._rows(t)
+        shaping = self.traj.shaping
+        if shaping is not None and shaping.joint_intervals:   # MOVJ, JUMP shaped joint-wise
+            sec = self.traj.plan.profile.section[self.traj.plan.profile.piece(t)]
+            shaping.blend(chunk, t, self._rows, self.traj.robot,
+                          np.take(self.tables.tool, sec, axis=1) if self.tables.tooled else None)
+        return chunk
+
+    def _rows(self, t: np.ndarray) -> Chunk:
+        """:meth:`rows` before input shaping's joint-wise blend."""
         traj, tab, robot = self.traj, self.tables, self.traj.robot
         n = len(t)
         if not self.moving:
@@ -511,6 +521,8 @@ class Sampler:
                         np.repeat(tab.move[psec], counts), np.repeat(tab.line[psec], counts),
                         progress)
         cols.update(self.outputs.columns(t))
+        if traj.shaping is not None:          # which rows input shaping made (0/1)
+            cols["shaped"] = traj.shaping.column(t, traj.cycle)
         return Chunk(cols, tuple(rates), cart)
 
     def _joint_rows(self, sec, kind, s, v, runs: _Runs):

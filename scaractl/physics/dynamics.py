@@ -67,11 +67,13 @@ class Dynamics:
     servo_damping: tuple[float, ...]        # its damping ratio
     velocity_feedforward: bool = True
     torque_feedforward: bool = True         # the rigid inverse dynamics of the command
+    resonance_origin: str = "[dynamics] resonance_hz"   # who gave resonance_hz (for messages)
 
     def with_resonance(self, hz: float) -> "Dynamics":
         """Every joint's first resonance ``hz`` (``--f-res``), the stiffness derived from it."""
         _check_range("--f-res", hz, "resonance_hz", "")
-        return replace(self, stiffness=None, resonance_hz=(float(hz),) * 4)
+        return replace(self, stiffness=None, resonance_hz=(float(hz),) * 4,
+                       resonance_origin="--f-res")
 
     def with_payload(self, kg: float) -> "Dynamics":
         """The same arm carrying ``kg`` (``--payload``)."""
@@ -106,7 +108,7 @@ def load_dynamics(path: str | Path | None, robot: Robot, required: bool = True) 
 
 def dynamics_from_table(table: dict, robot: Robot, where: str = "<dynamics>") -> Dynamics:
     """A checked :class:`Dynamics` from the ``[dynamics]`` table's keys."""
-    known = set(Dynamics.__dataclass_fields__)
+    known = set(Dynamics.__dataclass_fields__) - {"resonance_origin"}
     unknown = sorted(set(table) - known)
     if unknown:
         raise DynamicsError(f"{where}: [dynamics] {unknown[0]} is not a key of this table "

@@ -190,6 +190,7 @@ def _check_resonances(dyn: Dynamics, load: np.ndarray, k: np.ndarray, step: floa
     :data:`MIN_RESONANCE_HZ` and the step's Nyquist limit 1 / (2 step): else a
     :class:`DynamicsError` naming the key (``stiffness`` or ``resonance_hz``) and the joint."""
     key = "stiffness" if dyn.stiffness is not None else "resonance_hz"
+    origin = "[dynamics] stiffness" if key == "stiffness" else dyn.resonance_origin
     nyquist = 0.5 / step
     for j, name in enumerate(JOINTS):
         f = math.sqrt(float(k[j]) / float(load[j])) / (2.0 * math.pi)
@@ -200,13 +201,13 @@ def _check_resonances(dyn: Dynamics, load: np.ndarray, k: np.ndarray, step: floa
             where = (f"below {MIN_RESONANCE_HZ:g} Hz" if f < MIN_RESONANCE_HZ else
                      f"above the Nyquist limit {nyquist:g} Hz of the step {step * 1e3:g} ms")
             raise DynamicsError(
-                f"[dynamics] {key} ({name}) = {given:g} {unit} gives joint {name} a first "
+                f"{origin} ({name}) = {given:g} {unit} gives joint {name} a first "
                 f"resonance of {f:.4g} Hz on its load ({float(load[j]):.4g} "
                 f"{'kg' if j == 2 else 'kg m^2'}), {where}: no arm; " + (
-                    f"give {key} between {float(load[j]) * (2 * math.pi * MIN_RESONANCE_HZ) ** 2:.3g} "
+                    f"give {origin} between {float(load[j]) * (2 * math.pi * MIN_RESONANCE_HZ) ** 2:.3g} "
                     f"and {float(load[j]) * (2 * math.pi * nyquist) ** 2:.3g} {unit}"
                     if key == "stiffness" else
-                    f"give {key} between {MIN_RESONANCE_HZ:g} and {nyquist:g} Hz")
+                    f"give {origin} between {MIN_RESONANCE_HZ:g} and {nyquist:g} Hz")
                 + " (or a finer --step)")
 
 
