@@ -8,18 +8,18 @@ errors are reported, not only the first.
 from __future__ import annotations
 
 import difflib
-import functools
 import heapq
 import re
 from collections.abc import Callable
 from dataclasses import replace
-from importlib import resources
 
-from lark import Lark, Token, Transformer, Tree, v_args
+from lark import Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
 from scaractl.errors import Diagnostic, ProgramError, Source, Span
 from scaractl.lang import ast
+from scaractl.lang.collector import collector_paused
+from scaractl.lang.grammar import grammar
 from scaractl.lang.plain import read_line as read_plain, read_lines as read_plain_lines
 from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
@@ -27,7 +27,7 @@ from scaractl.lang.units import ALL_UNITS, split_quantity
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
               "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT",
-              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
+              *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME", "SHAPER"))
 OPTIONS = ("V", "VJ", "ZONE", "ACC", "DEC")
 #: Words that are no names (docs/language.md, "Names"): the statements and the words inside them.
 KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT", "HERE",
@@ -35,14 +35,6 @@ KEYWORDS = frozenset(STATEMENTS + ("TO", "STEP", "THEN", "AT", "AND", "OR", "NOT
 TARGET_FORMS = "a point name, (x, y, z, phi) or J(j1, j2, j3, j4)"
 _NUMBER_BEFORE = re.compile(r"(?:^|[\s,(=])[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*$")
 MOTIONS = ("MOVJ", "MOVL", "MOVC", "SPLINE", "JUMP", "JUMP3")
-
-
-@functools.lru_cache(maxsize=1)
-def grammar() -> Lark:
-    """The language's LALR parser, built once per process."""
-    text = resources.files("scaractl").joinpath("grammar/scaractl.lark").read_text("utf-8")
-    return Lark(text, parser="lalr", propagate_positions=True, start=["program", "line"],
-                maybe_placeholders=False)
 
 
 #: Lines parsed at once: each block's parse tree becomes AST nodes before the next block is
@@ -66,12 +58,11 @@ def parse(text: str, source: Source | None = None, *, plain: bool = True,
     Python's cycle collector is paused meanwhile, as in :func:`scaractl.lang.compile_program`
     (the AST's nodes are many young objects that all survive: it would run for nothing, and
     take two thirds of the time)."""
-    from scaractl.lang import _collector_paused   # the package imports this module
 
     whole = text if text.endswith("\n") else text + "\n"
     lines = whole.split("\n")[:-1]
     statements = []
-    with _collector_paused():
+    with collector_paused():
         for first in range(0, max(len(lines), 1), BLOCK_LINES):
             block = lines[first:first + BLOCK_LINES]
             try:
@@ -350,7 +341,7 @@ class _Builder(Transformer):
             text, span = str(key), self._tspan(key)
         return ast.CellSetting(str(keyword).upper(), text, tuple(values), self._span(meta), span)
 
-    tool = frame = _keyed_setting
+    tool = frame = shaper = _keyed_setting
 
     @v_args(meta=True)
     def pallet(self, meta, children):
@@ -524,6 +515,7 @@ CELL_FORMS = {
     "ARCH": "ARCH a, b (mm below LIMZ where the traverse starts and ends)",
     "PALLET": "PALLET name, P1, P2, P3, rows, columns",
     "TOOL": "TOOL n (0: the flange) or TOOL n = (x, y, z, phi)",
+    "SHAPER": "SHAPER zv|zvd|mzv|ei [f (Hz) [, damping]] or SHAPER off",
     "FRAME": "FRAME name, FRAME name = (x, y, z, rot) or FRAME BASE",
 }
 
