@@ -147,10 +147,7 @@ def test_shipped_programs_run_block_by_block_as_whole(name, tmp_path):
 @pytest.mark.parametrize("seed", range(6))
 def test_random_programs_run_block_by_block_as_whole(seed, tmp_path):
     text = moves(seed, 60)
-    try:
-        whole, blocked, streams = both(text, tmp_path, lines=4)
-    except ProgramError:
-        pytest.skip("this random program leaves the workspace")
+    whole, blocked, streams = both(text, tmp_path, lines=4)    # made within reach: no refusal
     assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
     assert_same(whole, blocked, streams)
 
@@ -511,10 +508,7 @@ def test_a_blocks_moves_join_the_window_a_few_at_a_time_as_whole(seed, tmp_path,
 
     monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_AT_ONCE", 2 + seed % 2)
     text = io_moves(seed, 40) if seed % 2 else moves(seed, 40)
-    try:
-        whole, blocked, streams = both(text, tmp_path, lines=10 ** 6)
-    except ProgramError:
-        pytest.skip("this random program leaves the workspace")
+    whole, blocked, streams = both(text, tmp_path, lines=10 ** 6)  # made within reach: no refusal
     assert isinstance(blocked, BlockedRun) and blocked.blocks == 1
     assert_same(whole, blocked, streams)
 

@@ -29,10 +29,12 @@ PROGRAMS = int(os.environ.get("SCARACTL_LOOKAHEAD", "12"))
 
 
 def buildable(lines) -> bool:
+    """Whether the whole program builds; a refusal fails the calling test with its message
+    (the random programs are made within the workspace, so a refusal is a regression)."""
     try:
         build(compile_program("\n".join(lines) + "\n", ROBOT), ROBOT)
-    except ProgramError:
-        return False
+    except ProgramError as error:
+        pytest.fail(f"a valid random program was refused: {error}")
     return True
 
 
@@ -70,8 +72,7 @@ def test_pieces_compile_to_the_program_of_their_text():
 @pytest.mark.parametrize("seed", range(PROGRAMS))
 def test_extended_pieces_and_replanned_ends_equal_the_whole_build_and_plan(seed):
     lines = HEAD + statements(seed, 60)
-    if not buildable(lines):
-        pytest.skip("this random program leaves the workspace")
+    assert buildable(lines)
     compiled = Compiled.start(ROBOT).then("\n".join(HEAD))
     traj, grown = build_growing(compiled.program, ROBOT)
     plan, exits = traj.plan, exit_caps(grown.sections, grown.caps)
@@ -300,8 +301,7 @@ def cell_statements(seed: int, count: int) -> list[str]:
 @pytest.mark.parametrize("seed", range(2))
 def test_jumps_and_output_triggers_appended_one_by_one_stream_as_run(seed):
     lines = cell_statements(seed, 48)
-    if not buildable(HEAD + lines):
-        pytest.skip("this random program leaves the workspace")
+    assert buildable(HEAD + lines)
     got, windowed = stream_with_outputs(lines, 10)
     assert windowed == len(lines)               # every append by the look-ahead
     assert got["do1"].max() == 1 and got["do2"].max() == 1

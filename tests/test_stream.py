@@ -1,11 +1,13 @@
 """Paths, kinematics and the sampled stream of whole programs."""
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from limits import stream_ratios
 from scaractl.errors import ProgramError
 from scaractl.geometry import Arc, GeometryError, Spline
 from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robot
@@ -16,6 +18,7 @@ from scaractl.motion.pieces import SPLINE, build
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = default_robot()
+SLACK = 1.05         # sampled differences over an exact plan's peaks (as tests/test_cell_motion)
 
 
 def stream(text, **kw):
@@ -221,6 +224,25 @@ def test_ik_keeps_the_hand_and_inverts_fk():
         assert np.abs(fk[:, 3] - want[:, 3]).max() < 1e-9   # phi as written, j4 follows it
 
 
+
+
+def assert_within_limits(traj, cols, text: str) -> None:
+    """Every row within the joints' speed, acceleration and jerk and the tool's ACCEL, DECEL
+    and JERK (``limits.stream_ratios``, sampled differences), up to the sampling's slack; the
+    trapezoid's jerk is unbounded by design and not checked."""
+    trapezoid = "PROFILE trapezoid" in text
+    for name, value in stream_ratios(traj, cols, ROBOT).items():
+        if not (trapezoid and "jerk" in name):
+            assert value <= SLACK, (name, value, text)
+
+def assert_a_reach_refusal(error: ProgramError, text: str) -> None:
+    """The only refusal these random programs may meet: a joint beyond its limit somewhere on
+    the path (2 % of the lines' programs, 0.2 % of the curved ones, measured with seeds 7 and
+    11), said with its line. Any other refusal is a regression in a valid program."""
+    for d in error.diagnostics:
+        assert d.span is not None, text
+        assert re.search(r"joint j\d = -?[\d.]+ deg is beyond its limit", d.message), (d.message, text)
+
 def random_program(rng):
     lines = ["ACCEL 200", "DECEL 150", f"SPEED {rng.uniform(10, 60):.3f}",
              f"PROFILE {rng.choice(['quintic', 'trapezoid', 'scurve'])}", "JERK 3000",
@@ -240,24 +262,23 @@ def random_program(rng):
 def test_random_programs(sweep_count):
     rng = np.random.default_rng(7)
     done = 0
-    for _ in range(max(20, sweep_count // 40)):
+    attempts = max(20, sweep_count // 40)
+    for _ in range(attempts):
         text = random_program(rng)
         try:
             traj = build(compile_program(text, path="r.scr"))
             cols = sample_all(traj)
         except ProgramError as error:    # a random path may leave the reach: must say where
-            assert error.diagnostics[0].span is not None
+            assert_a_reach_refusal(error, text)
             continue
         done += 1
         q, p = joints(cols), poses(cols)
         assert np.all(np.isfinite(q))
         assert np.abs(forward(ROBOT, q) - p).max() < 1e-9
         assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9)
-        dt = np.diff(cols["t"])
-        speed = np.abs(np.diff(q, axis=0)) / dt[:, None]
-        assert np.all(speed <= np.asarray(ROBOT.joint_speed) * 1.05 + 1e-6)   # continuity
+        assert_within_limits(traj, cols, text)
         assert cols["v"][-1] == pytest.approx(0, abs=1e-9)
-    assert done > 0
+    assert done >= 0.9 * attempts, (done, attempts)
 
 
 def test_arc_and_spline_corners_get_curvature_continuous_corner_paths():
@@ -328,24 +349,21 @@ def test_random_curved_programs(sweep_count):
     joint limits held, joint positions and speeds continuous, the end pose reached exactly."""
     rng = np.random.default_rng(11)
     done = 0
-    for _ in range(max(30, sweep_count // 20)):
+    attempts = max(30, sweep_count // 20)
+    for _ in range(attempts):
         text, end = random_curved_program(rng)
         try:
             traj = build(compile_program(text, path="r.scr"))
             cols = sample_all(traj)
-        except ProgramError as error:    # out of reach, a zone too large...: said with a line
-            assert all(d.span is not None for d in error.diagnostics), text
+        except ProgramError as error:    # a path through a joint's limit: said with a line
+            assert_a_reach_refusal(error, text)
             continue
         done += 1
         q, p = joints(cols), poses(cols)
         assert np.all(np.isfinite(q)) and np.all(np.isfinite(p)), text
         assert np.abs(forward(ROBOT, q) - p).max() < 1e-9, text
         assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9), text
-        dt = np.diff(cols["t"])
-        rate = np.diff(q, axis=0) / dt[:, None]
-        assert np.all(np.abs(rate) <= np.asarray(ROBOT.joint_speed) * 1.05 + 1e-6), text
-        accel = np.abs(np.diff(rate, axis=0)) / ((dt[1:] + dt[:-1]) / 2)[:, None]
-        assert np.all(accel <= np.asarray(ROBOT.joint_accel) * 1.5 + 1e-6), text   # no jumps
+        assert_within_limits(traj, cols, text)
         assert np.abs(p[-1, :3] - end).max() < 1e-9, text
         assert cols["v"][-1] == pytest.approx(0, abs=1e-9)
-    assert done >= 10
+    assert done >= 0.9 * attempts, (done, attempts)
