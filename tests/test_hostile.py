@@ -123,28 +123,94 @@ def test_planning_errors_name_the_line(monkeypatch):
     assert d.span.line == 2 and "MOVL cannot be planned: cannot go from 1 to 2" in d.message
 
 
+def assert_our_refusal(error: ScaraError, text: str, path: str = "fuzz.scr") -> None:
+    """A refusal of a program: a ProgramError whose every diagnostic names a line and column
+    of the program (or just past its end), and whose message starts with the file's name."""
+    assert isinstance(error, ProgramError), (type(error).__name__, str(error), text)
+    lines = text.count("\n") + 2
+    assert str(error).startswith(f"{path}:"), (str(error), text)
+    for d in error.diagnostics:
+        assert d.span is not None and 1 <= d.span.line <= lines and d.span.column >= 1, (
+            d.message, text)
+        assert d.message.strip(), text
+
+
+def assert_a_run(cols: dict, text: str) -> None:
+    """A run of a hostile program: finite rows within the joint position limits, the last at
+    rest, no more rows than the bound asked for."""
+    q = np.column_stack([cols[c] for c in ("j1", "j2", "j3", "j4")])
+    assert 1 <= len(q) <= 200_000, text
+    assert all(np.all(np.isfinite(cols[c])) for c in ("t", "x", "y", "z", "phi", "v")), text
+    assert np.all(q >= ROBOT.lower - 1e-9) and np.all(q <= ROBOT.upper + 1e-9), text
+    assert abs(cols["v"][-1]) <= 1e-9, text
+    assert np.all(np.diff(cols["t"]) > 0), text
+
+
 def test_hostile_programs_get_our_error_or_a_run():
     """Seeded hostile programs (tests/hostile.py): compile, plan and sample each (at most 2e5
-    rows); only ScaraError may be raised, and no numpy warning."""
+    rows). A refusal is a ProgramError at a line and column of the program; a run's rows are
+    finite, within the joints' range and end at rest; no numpy warning."""
     programs = Programs(2026)
     ran = refused = 0
-    slowest = 0.0
     for _ in range(FUZZ):
         text = next(programs)
-        start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             try:
-                run_program(compile_program(text, ROBOT, "fuzz.scr"), ROBOT, max_rows=200_000)
-                ran += 1
+                result = run_program(compile_program(text, ROBOT, "fuzz.scr"), ROBOT,
+                                     max_rows=200_000)
             except ScaraError as error:
-                assert str(error), text
+                assert_our_refusal(error, text)
                 refused += 1
+                continue
             except Exception as error:  # noqa: BLE001 - the point of the test
                 raise AssertionError(f"{type(error).__name__}: {error}\n--- program:\n{text}")
-        slowest = max(slowest, time.perf_counter() - start)
+        assert_a_run(sample_all(result.trajectory), text)
+        ran += 1
     assert ran > FUZZ // 20 and refused > FUZZ // 2, (ran, refused)
-    print(f"{FUZZ} hostile programs: {ran} ran, {refused} refused, slowest {slowest:.3f} s")
+
+
+#: The bound of one hostile program's run through the command line [s]: a hang guard, 6x the
+#: slowest case measured (9.2 s on a 2-core machine under a load of 7); the median is 0.26 s.
+CASE_BOUND_S = 60
+
+
+def test_hostile_programs_through_the_command_line(tmp_path):
+    """A share of the fuzz through ``scaractl run`` as a user runs it: exit 0 with a whole
+    output file, or exit 2 with one message naming fuzz.scr, its line and column, no
+    traceback and no file left; each case within CASE_BOUND_S (SIGALRM: a hang fails)."""
+    programs, out = Programs(2027), tmp_path / "out.npz"
+    source = tmp_path / "fuzz.scr"
+    codes = {0: 0, 2: 0}
+
+    def hung(signum, frame):
+        raise AssertionError(f"a hostile program ran over {CASE_BOUND_S} s:\n{text}")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    try:
+        for _ in range(max(40, FUZZ // 25)):
+            text = next(programs)
+            source.write_text(text)
+            signal.alarm(CASE_BOUND_S)
+            result = runner.invoke(app, ["run", str(source), "-o", str(out), "--max-rows",
+                                         "200000"])
+            signal.alarm(0)
+            assert result.exit_code in codes, (result.exit_code, result.output, text)
+            assert "Traceback" not in result.output and not isinstance(
+                result.exception, AssertionError), (result.output, text)
+            codes[result.exit_code] += 1
+            if result.exit_code == 0:
+                with np.load(out) as npz:
+                    assert len(npz["t"]) >= 1 and np.all(np.isfinite(npz["j1"])), text
+                out.unlink()
+            else:
+                assert re.search(rf"{re.escape(str(source))}:\d+:\d+: error", result.output), (
+                    result.output, text)
+                assert not out.exists() and not list(tmp_path.glob(".out*")), text
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert codes[0] and codes[2] > codes[0], codes
 
 
 # -- robot files ------------------------------------------------------------------------------
