@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Optional
 import typer
 from rich.console import Console
 
+from scaractl.cli.arm import load_arm
 from scaractl.errors import EXIT_OTHER, ScaraError
 from scaractl.motion.budget import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
@@ -162,22 +163,6 @@ def parse_cycle(text: str | None) -> float | None:
             hint = f"; a bare number is in seconds: did you mean {number}ms?"
         raise ScaraError(f"--cycle {text!r} must be in [{low * 1e3:g} ms, {high:g} s]{hint}")
     return value
-
-
-def load_arm(path):
-    """The robot file ``path`` (None: the built-in arm), its shapers without a frequency tuned
-    by its [dynamics] model (imported only when a program needs it)."""
-    from dataclasses import replace
-
-    from scaractl.kinematics.robot import load_robot
-
-    return replace(load_robot(path), mode_finder=_file_mode)
-
-
-def _file_mode(robot, joints):
-    from scaractl.physics.shaping import file_mode
-
-    return file_mode(robot, joints)
 
 
 def sim_profile(text: str | None, option: str = "--profile") -> str | None:
