@@ -207,6 +207,10 @@ class _Plan:
         pieces = self.traj.pieces
         secs = np.flatnonzero(self.move_of == move)
         last = pieces[secs[-1]]
+        if last.timed is not None:               # a JUMP: the TCP's arc through its motion
+            zero = np.zeros(1)
+            return float(self.tcp.quantities(secs[-1:], np.array([last.duration]), zero, zero,
+                                             zero)[0][0])
         corner = last.corner
         main = [pieces[k] for k in secs if not pieces[k].corner]
         nxt = np.flatnonzero(self.move_of == move + 1) if corner else ()

@@ -25,8 +25,8 @@ from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.kinematics.scara import (HAND_SIGN, forward, has_tool, planar_forward,
                                        planar_inverse, planar_rates, tool_offset, with_tool)
 from scaractl.signals import output_timeline
-from scaractl.trajectory import (ARC, JOINT_CORNER, LINE, SPLINE, Trajectory, in_context,
-                                 leaves_reach)
+from scaractl.trajectory import (ARC, JOINT, JOINT_CORNER, LINE, SPLINE, TIMED, Trajectory,
+                                 in_context, leaves_reach)
 
 #: Kinds of piece whose s, v, a, jerk are the tool's path quantities [mm, mm/s, ...].
 CARTESIAN = (LINE, ARC, SPLINE)
@@ -42,6 +42,8 @@ UNITS = {"t": "s", "j1": "deg", "j2": "deg", "j3": "mm", "j4": "deg", "x": "mm",
 #: Nodes of a MOVJ's and of a joint corner path's TCP speed table (:class:`_TcpArc`).
 TCP_NODES = 33
 TCP_CORNER_NODES = 513
+#: Spacing of the nodes of a timed joint motion's TCP speed table (a JUMP) [s].
+TCP_TIMED_STEP = 0.0005
 CHUNK = 1 << 16
 #: The most rows a stream may have unless the caller allows more (``max_rows``): 1e8 rows are
 #: 55 h of motion at 2 ms, a CSV of about 15 GB.
@@ -98,6 +100,7 @@ class _Tables:
     batch: np.ndarray = None
     curve: np.ndarray = None
     curved_yaw: bool = False  # some piece's is
+    timed: dict = field(default_factory=dict)     # piece -> (its TimedMotion, its window's start)
 
     @classmethod
     def of(cls, traj: Trajectory) -> "_Tables":
@@ -115,7 +118,9 @@ class _Tables:
             t.kind[k], t.move[k], t.line[k], t.s_offset[k] = p.kind, p.move, moves[p.move].line, p.s_offset
             t.hand[k] = HAND_SIGN[p.hand]
             if not p.cartesian:
-                if p.kind == JOINT_CORNER:
+                if p.kind == TIMED:                    # a JUMP: its motion in time
+                    t.timed[k] = p.timed, p.window[0]
+                elif p.kind == JOINT_CORNER:
                     pass                                   # a corner path: its batch
                 elif p.curve is not None:              # a MOVJ: dq per unit of path
                     t.q0[:, k], t.dq[:, k] = p.q0, p.dq / p.length
@@ -135,8 +140,8 @@ class _Tables:
             elif not isinstance(c, PolyCurve):
                 t.splines[k] = c
         # the move's progress in [0, 1]: path over the move's length
-        ends = np.array([p.s_offset + (p.length if p.curve is not None else 0.0)
-                         for p in traj.pieces])
+        ends = np.array([p.s_offset + (p.duration if p.kind == TIMED else p.length
+                                       if p.curve is not None else 0.0) for p in traj.pieces])
         whole = np.zeros(len(moves))
         np.maximum.at(whole, t.move, ends)
         span = whole[t.move]
@@ -163,6 +168,8 @@ class _Tables:
         t.tooled = bool(np.any(t.tool))
         t.splines = {k: c for k, c in self.splines.items() if k < first}
         t.splines.update((k + first, c) for k, c in tail.splines.items())
+        t.timed = {k: m for k, m in self.timed.items() if k < first}
+        t.timed.update((k + first, m) for k, m in tail.timed.items())
         # the corner paths' batches: those of the first pieces, then the tail's (renumbered)
         head = self.batch[:first]
         used = int(head.max()) + 1 if first and head.max() >= 0 else 0
@@ -210,13 +217,14 @@ class _TcpArc:
     def of(cls, traj: Trajectory) -> "_TcpArc":
         robot, pieces = traj.robot, traj.pieces
         scale = robot.joint_scale
-        joint = [k for k, p in enumerate(pieces) if not p.cartesian and p.curve is not None]
+        joint = [k for k, p in enumerate(pieces) if not p.cartesian and
+                 (p.curve is not None or p.kind == TIMED)]
         rows = np.full(len(pieces), -1)
         rows[joint] = np.arange(len(joint))
         if not joint:
             return cls(rows, [(np.zeros(2), np.zeros((1, 4)), np.zeros(1))])
         tables = [None] * len(joint)
-        lines = [k for k in joint if pieces[k].kind != JOINT_CORNER]
+        lines = [k for k in joint if pieces[k].kind == JOINT]
         if lines:      # MOVJ: straight lines in joint space, their tables from the move's start
             u = np.linspace(0.0, 1.0, TCP_NODES)
             # (a JUMP's later parts count on from the piece before them: below)
@@ -233,6 +241,9 @@ class _TcpArc:
         u = np.linspace(0.0, 1.0, TCP_CORNER_NODES)
         for k in joint:                        # corner paths: curves in scaled joint space
             p = pieces[k]
+            if p.kind == TIMED:                # a JUMP: G is the TCP's speed in time
+                tables[rows[k]] = _timed_table(robot, p)
+                continue
             if p.kind != JOINT_CORNER:
                 if p.joined and rows[k - 1] >= 0:          # a JUMP's traverse or descent
                     grid, coeffs, arc0 = tables[rows[k]]
@@ -280,6 +291,18 @@ class _TcpArc:
         ddg = 6.0 * c3 * x + 2.0 * c2
         arc = np.take(self.arc0, i) + (((c3 / 4.0 * x + c2 / 3.0) * x + c1 / 2.0) * x + c0) * x
         return arc, g * v, dg * v * v + g * a, ddg * v ** 3 + 3.0 * dg * v * a + g * jerk
+
+
+def _timed_table(robot, piece):
+    """The TCP speed table (grid, coeffs, arc0) of a timed piece: nodes every
+    :data:`TCP_TIMED_STEP` of its window, G the TCP's speed [mm/s] and G' its rate of change
+    from the joints' time derivatives (its position s is time)."""
+    lo, hi = piece.window
+    grid = np.linspace(0.0, hi - lo, max(2, math.ceil((hi - lo) / TCP_TIMED_STEP)) + 1)
+    q, dq, ddq = piece.timed.joints(lo + grid, 3)
+    g, dg = _tcp_speed(robot, q.T, dq.T, ddq.T, piece.tool)
+    coeffs, arc0 = _hermite(grid[None], g[None], dg[None])
+    return grid, coeffs[0], arc0[0]
 
 
 def _end_arc(table) -> float:
@@ -534,6 +557,12 @@ class Sampler:
             self._curve_rows(sec[corner], s[corner], points, tangents)
             q[:, corner] = points * scale
             rates[:, corner] = tangents * scale * v[corner]
+        if tab.timed:                 # JUMPs: their motions at their times (s is the time)
+            for k in np.flatnonzero(np.isin(runs.sec, list(tab.timed))).tolist():
+                lo = int(runs.counts[:k].sum())
+                rows = slice(lo, lo + int(runs.counts[k]))
+                motion, start = tab.timed[int(runs.sec[k])]
+                q[:, rows], rates[:, rows] = motion.joints(start + s[rows], 2)
         pose = (*planar_forward(robot, q[0], q[1]), robot.z_offset + q[2], q[0] + q[1] + q[3])
         if tab.tooled:                          # the TCP: the flange pose and the tool's offset
             pose = tuple(with_tool(np.stack(pose, axis=-1), np.take(tab.tool, sec, axis=1).T).T)

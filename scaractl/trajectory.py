@@ -21,6 +21,7 @@ from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, 
                                        inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
+from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
 from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
                                   junction_cap, piece_limits, pieces_limits, pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
@@ -47,9 +48,10 @@ CHECK_BATCH = 1 << 15
 #: Points at which a joint-space corner path's joints are checked.
 JOINT_CHECK_POINTS = 33
 
-LINE, ARC, SPLINE, JOINT, JOINT_CORNER = 0, 1, 2, 3, 4
-#: Kinds of piece that move the joints along a joint-space path (MOVJ, its corner paths, WAIT).
-JOINT_KINDS = (JOINT, JOINT_CORNER)
+LINE, ARC, SPLINE, JOINT, JOINT_CORNER, TIMED = 0, 1, 2, 3, 4, 5
+#: Kinds of piece that move the joints in joint space (MOVJ, its corner paths, WAIT, and the
+#: timed joint motions of JUMPs: :mod:`scaractl.motion.timed`).
+JOINT_KINDS = (JOINT, JOINT_CORNER, TIMED)
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +61,8 @@ class PathPiece:
     Cartesian pieces: ``curve`` and the tool yaw ``phi0`` -> ``phi1`` [deg], linear in s, or on
     a corner path the quintic ``phi_coeffs`` in s (ascending) that meets its neighbours' yaw
     rates with no step in the rate or its derivative.
+    Timed pieces (JUMP): ``timed`` is the joints' motion in time (no curve), of which the
+    piece runs the part ``window`` [s]; its section's position is the time in that part.
     Joint pieces (MOVJ): ``curve`` is the line from ``q0`` to ``q0 + dq`` in scaled joint space
     (each joint over its speed limit, :meth:`Robot.joint_scale`), so the path length s is in
     seconds at full joint speed; a MOVJ corner path (JOINT_CORNER) is a curve there. WAIT:
@@ -82,7 +86,10 @@ class PathPiece:
     jump: str = ""            # a JUMP's part: "lift", "traverse" or "descent"
     arch: tuple[float, bool] | None = None   # a JUMP's arch at the part's end: ARCH [mm of z]
                                              # and whether the program gave it
-    joined: bool = False      # continues the piece before it (a JUMP's part after the first)
+    joined: bool = False      # continues the piece before it (a JUMP3's part after the first)
+    timed: TimedMotion | None = None          # TIMED: the joints' motion in time
+    window: tuple[float, float] = (0.0, 0.0)  # TIMED: the part of it this piece runs [s]
+    flying: bool = False      # TIMED: entered moving, from the piece before (a blended MOVJ)
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -106,6 +113,11 @@ class PathPiece:
     @property
     def cartesian(self) -> bool:
         return self.kind not in JOINT_KINDS
+
+    @property
+    def duration(self) -> float:
+        """A timed piece's duration [s] (0 for the others)."""
+        return self.window[1] - self.window[0]
 
 
 
@@ -259,7 +271,8 @@ class _Builder:
             if id(before) in grown.builder.rates:
                 self.rates[id(before)] = grown.builder.rates[id(before)]
         if grown.last is not None:
-            tail = self.blend([grown.last] + raw, grown.last_head, grown.last_zone)
+            tail = self.blend([grown.last] + raw, grown.last_head, grown.last_zone,
+                              grown.last_entry)
         else:
             tail = self.blend(raw)
         if cut:                        # a JUMP's parts count on from the piece before them
@@ -271,7 +284,8 @@ class _Builder:
         sections = grown.sections[:cut] + tuple(self.section(p) for p in tail)
         caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
         return Growth(pieces, sections, caps, grown.start, q, len(prog.moves), raw[-1],
-                      self.trims[-1][0], cut + self.starts[-1], self, self.last_zone), cut
+                      self.trims[-1][0], cut + self.starts[-1], self, self.last_zone,
+                      self.last_entry), cut
 
     def place(self, q: np.ndarray, deferred: list | None = None,
               first: int = 0) -> list[PathPiece] | None:
@@ -394,7 +408,7 @@ class _Builder:
         return q[-1]
 
     def blend(self, pieces: list[PathPiece], first_head: float = 0.0,
-              first_zone: float = 0.0) -> list[PathPiece]:
+              first_zone: float = 0.0, first_entry=None) -> list[PathPiece]:
         """Round the corners where the first move's ZONE is > 0, as controllers' zone data do:
         the corner path (:func:`~scaractl.geometry.corner_paths`, curvature-continuous) leaves
         the first move ZONE mm before the corner and joins the second ZONE mm after it. A
@@ -416,8 +430,12 @@ class _Builder:
         its zone before any halving (extending a trajectory, :meth:`extend`). Kept for that:
         ``trims`` (head and tail taken of each piece), ``starts`` (where each piece's entries
         begin in the result) and ``last_zone`` (the zone the last corner took before any
-        halving)."""
+        halving).
+
+        Joint moves (MOVJ into MOVJ) are blended in time first (:meth:`time_blend`;
+        ``first_entry``: the state the first piece is entered at, extending a trajectory)."""
         moves = self.program.moves
+        pieces = self.time_blend(pieces, first_entry)
         said: dict[int, tuple[str, str]] = {}       # corner -> its note (at most one each)
         zones = {}                                  # corner -> [d, by_length, per_mm]
         about = {}                                  # corner -> where, ZONE or ARCH, ...
@@ -426,6 +444,21 @@ class _Builder:
             move = moves[a.move]
             arch = a.arch if a.arch is not None and b.move == a.move else None
             zone = arch[0] if arch is not None else move.zone
+            if b.flying:
+                continue                        # blended in time (time_blend)
+            if zone > 0 and a.move != b.move and "JUMP" in (move.kind, moves[b.move].kind) \
+                    and TIMED in (a.kind, b.kind):
+                said[k] = "exact-stop", (f"exact stop at the corner after line {move.line}: "
+                                         "the JUMP and the move beside it cannot overlap in "
+                                         "time (a Cartesian move, two JUMPs, j3 moving on "
+                                         f"both, or no time saved), ZONE {zone:g} mm not "
+                                         "applied")
+                continue
+            if zone > 0 and a.move != b.move and _movj(a, moves) and _movj(b, moves):
+                said[k] = "exact-stop", (f"exact stop at the corner after line {move.line}: the "
+                                         f"two MOVJs cannot overlap in time within ZONE {zone:g} "
+                                         "mm and the joints' limits, or it would not be faster")
+                continue
             if not (zone > 0 and (a.move != b.move or arch is not None) and a.curve is not None
                     and b.curve is not None):
                 continue
@@ -487,7 +520,7 @@ class _Builder:
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
-            if p.curve is not None or moves[p.move].kind == "WAIT":
+            if p.curve is not None or p.kind == TIMED or moves[p.move].kind == "WAIT":
                 result.append(p)      # a piece taken whole by its corners leaves them meeting
             if k in curves:
                 offset = p.s_offset + (p.length if p.curve is not None else 0.0)
@@ -497,6 +530,60 @@ class _Builder:
                 corners.append(corner)
         self.check_corners(corners)
         return result
+
+    def time_blend(self, pieces: list[PathPiece], entry: TimedMotion | None = None
+                   ) -> list[PathPiece]:
+        """Joint moves blended in time at ZONE > 0, as controllers blend PTP moves.
+
+        Into a MOVJ (from a MOVJ, or from a JUMP once its traverse has ended): once the TCP
+        is within ZONE mm of the first move's target (not before half of its time), the
+        motion goes on from its state there (joints, speeds, accelerations) to rest at the
+        MOVJ's target by ruckig's time-optimal synchronized motion
+        (:func:`~scaractl.motion.timed.transition`, every joint within its limits).
+        Into a JUMP (from a MOVJ that does not move j3): the JUMP's lift starts that early,
+        its strokes added to the end of the MOVJ's (different joints: each keeps its limits),
+        its traverse never before the MOVJ has ended.
+        A blend that would leave the joints' range, or not be faster than the exact stop, is
+        not made. The pieces of a chain become timed pieces, one each (the result matches
+        ``pieces`` one to one), each the part of its motion up to where the next begins; a
+        MOVJ entered at rest keeps its own profile. ``entry``: the motion the first piece
+        runs when it is entered moving (extending a trajectory); the last piece's is kept in
+        ``last_entry``."""
+        moves, robot = self.program.moves, self.robot
+        n = len(pieces)
+        motions, ends = [None] * n, [None] * n
+        flying = [False] * n
+        if entry is not None and n:
+            motions[0], flying[0] = entry, True
+        for k in range(n - 1):
+            a, b = pieces[k], pieces[k + 1]
+            ma, mb = moves[a.move], moves[b.move]
+            if not (ma.zone > 0 and a.move != b.move and _joint_move(a, moves)
+                    and _joint_move(b, moves)) or "JUMP" == ma.kind == mb.kind:
+                continue
+            motion = motions[k] or _alone(robot, a, ma)
+            earliest = motion.duration / 2
+            if ma.kind == "JUMP":          # not before its traverse has ended
+                earliest = max(earliest, motion.traverse[1])
+            target = forward(robot, a.q0 + a.dq, a.tool)[:3]
+            leave = zone_entry(robot, motion, target, ma.zone, a.tool, earliest)
+            if mb.kind == "JUMP":           # its traverse not before the move has ended
+                leave = max(leave, motion.duration - b.timed.traverse[0])
+            after = _after(robot, motion, leave, b, mb)
+            if after is None:
+                continue
+            if leave + after.duration > motion.duration + _alone(robot, b, mb).duration - 1e-9:
+                continue
+            motions[k], ends[k] = motion, leave
+            motions[k + 1], flying[k + 1] = after, True
+        self.last_entry = motions[-1] if n and flying[-1] else None
+        out = list(pieces)
+        for k, motion in enumerate(motions):
+            if motion is not None:
+                out[k] = replace(pieces[k], kind=TIMED, curve=None, timed=motion,
+                                 window=(0.0, motion.duration if ends[k] is None else ends[k]),
+                                 flying=flying[k])
+        return out
 
     def corner_curves(self, pieces: list[PathPiece], zones: dict) -> dict:
         """The corner paths of the corners ``zones`` (corner -> [d, by_length, per_mm], d
@@ -562,31 +649,23 @@ class _Builder:
         return [*_state(a.curve, a.length - d), *_state(b.curve, d), _state(a.curve, a.length)[0]]
 
     def add_jump(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
-        """A JUMP: lift along z to LIMZ, traverse in joint space (as a MOVJ) at that height,
-        lower to the target, as three joint pieces of one move whose two corners
-        :meth:`blend` rounds into an arch (ARCH a, b: the traverse starts a mm below LIMZ on
-        the lift and ends b mm below it on the descent), so one speed plan runs through."""
+        """A JUMP as a controller runs it (:func:`~scaractl.motion.timed.jump`): j3 lifts
+        towards LIMZ, the traverse (j1, j2, j4, as a MOVJ) starts once the tool has passed
+        ARCH a mm below LIMZ and ends before it comes down past b mm below LIMZ, j3 coming
+        down as soon as the traverse allows; one timed piece."""
         robot, tool = self.robot, move.tool
         hand = hand_of(q)
         target = self.joints_of(move.target, move.hand or hand, q[0], move)
         top = move.limz
-        arches = _arches(move, float(forward(robot, q, tool)[2]),
-                         float(forward(robot, target, tool)[2]))
+        (a, _), (b, _) = _arches(move, float(forward(robot, q, tool)[2]),
+                                 float(forward(robot, target, tool)[2]))
         j3_top = top - tool[2] - robot.z_offset
-        up, down = q.copy(), target.copy()
-        up[2] = down[2] = j3_top
-        scale = robot.joint_scale
-        parts = (("lift", q, up, arches[0]), ("traverse", up, down, arches[1]),
-                 ("descent", down, target, None))
-        s, joined = 0.0, False
-        for part, a, b, arch in parts:
-            dq = b - a
-            if max(map(abs, dq.tolist())) <= 1e-12:
-                continue
-            piece = PathPiece(JOINT, index, Line(a / scale, b / scale), q0=a, dq=dq, hand=hand,
-                              s_offset=s, tool=tool, jump=part, arch=arch, joined=joined)
-            pieces.append(piece)
-            s, joined = s + piece.length, True
+        if max(map(abs, (target - q).tolist())) <= 1e-12 and abs(j3_top - q[2]) <= 1e-12:
+            return target
+        motion = jump(robot, q, target, j3_top, j3_top - a, j3_top - b, move.joint_speed,
+                      move.profile)
+        pieces.append(PathPiece(TIMED, index, q0=q, dq=target - q, hand=hand, tool=tool,
+                                jump="arch", timed=motion, window=(0.0, motion.duration)))
         return target
 
     def add_jump3(self, index: int, move: Move, q: np.ndarray, pieces: list[PathPiece]) -> np.ndarray:
@@ -750,6 +829,9 @@ class _Builder:
         if move.kind == "WAIT":
             return SpeedSection(0.0, 1.0, Limits(1.0, 1.0, 1.0), move.profile, dwell=move.duration)
         r = self.robot
+        if p.kind == TIMED:         # its position is its time: the plan only places it
+            return SpeedSection(p.duration, 1.0, Limits(1.0, 1.0, 1.0), move.profile,
+                                dwell=p.duration, timed=True, flying=p.flying)
         if p.kind == JOINT:
             # a line in scaled joint space: each joint moves dq_i / L per unit of path, so the
             # slowest joint sets the speed, acceleration and jerk
@@ -895,6 +977,48 @@ def _arches(move: Move, start_z: float, end_z: float) -> list[tuple[float, bool]
     return arches
 
 
+def _alone(robot: Robot, piece: PathPiece, move: Move) -> TimedMotion:
+    """A MOVJ's or a JUMP's piece as the timed motion it is from rest to rest."""
+    if piece.timed is not None:
+        return piece.timed
+    motion = stroke(robot, piece.dq, move.joint_speed, move.profile)
+    return TimedMotion(piece.q0, (motion,), motion.duration)
+
+
+def _after(robot: Robot, motion: TimedMotion, leave: float, b: PathPiece,
+           move: Move) -> TimedMotion | None:
+    """The motion of the joint move of piece ``b`` started at time ``leave`` [s] of
+    ``motion`` (the move before it), or None where that cannot be (see
+    :meth:`_Builder.time_blend`)."""
+    if leave >= motion.duration * (1 - 1e-9):
+        return None
+    q, v, acc = (x[:, 0] for x in motion.joints(np.array([leave]), 3))
+    if move.kind == "MOVJ":
+        return transition(robot, q, v, acc, b.q0 + b.dq, move.joint_speed,
+                          move.profile != "trapezoid")
+    jump = b.timed                          # a JUMP: its lift under the end of the MOVJ
+    tail = [s.at(s.start - leave) for s in motion.strokes if s.end > leave]
+    lifting = any(s.dq[2] != 0.0 and np.abs(s.coeffs[:, 1:]).max(initial=0.0) > 0.0
+                  for s in tail)
+    if lifting or motion.duration - leave > jump.traverse[0]:
+        return None                         # j3 still moving, or the traverse would overlap
+    base = motion.q0 + sum((s.dq * s.final for s in motion.strokes if s.end <= leave),
+                           np.zeros(4))
+    return replace(jump, q0=base, strokes=tuple(tail) + jump.strokes)
+
+
+def _joint_move(piece: PathPiece, moves) -> bool:
+    """Whether ``piece`` is a MOVJ's (a line in joint space, or that line blended in time) or
+    a JUMP's."""
+    return (moves[piece.move].kind == "JUMP" and piece.kind == TIMED) or _movj(piece, moves)
+
+
+def _movj(piece: PathPiece, moves) -> bool:
+    """Whether ``piece`` is a MOVJ's (a line in joint space, or that line blended in time)."""
+    return moves[piece.move].kind == "MOVJ" and (piece.kind == JOINT and piece.curve is not None
+                                                 or piece.kind == TIMED)
+
+
 def _room(a: PathPiece, b: PathPiece, head: float, want: float, arch: bool):
     """How much of its neighbours a corner path between pieces a and b may take (``want`` at
     most; ``head``: what the corner before a took of it) and what limits it. A ZONE takes
@@ -961,6 +1085,9 @@ class Growth:
     #: the zone the corner before ``last`` took before any halving (what the corner after it
     #: may take of it: :func:`_room`)
     last_zone: float = 0.0
+    #: the timed motion ``last`` runs when it is entered moving, blended in time from the
+    #: move before (None: at rest)
+    last_entry: TimedMotion | None = None
 
 
 def build(program: Program, robot: Robot | None = None, profile: str | None = None,
@@ -987,7 +1114,7 @@ def build_growing(program: Program, robot: Robot | None = None, profile: str | N
                    len(program.moves), raw[-1] if raw else None,
                    builder.trims[-1][0] if raw else 0.0,
                    builder.starts[-1] if raw else len(pieces), builder,
-                   builder.last_zone if raw else 0.0)
+                   builder.last_zone if raw else 0.0, builder.last_entry if raw else None)
     return Trajectory(program, robot, tuple(pieces), plan, builder.start, program.cycle,
                       tuple(builder.notes)), grown
 

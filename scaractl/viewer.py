@@ -232,7 +232,11 @@ def _log_path(traj: Trajectory, rec: rr.RecordingStream) -> None:
     strips = []
     for piece in traj.pieces:
         if not piece.cartesian:
-            if piece.curve is not None:     # a MOVJ or its corner path, in scaled joint space
+            if piece.timed is not None:     # a JUMP: its joints in time
+                lo, hi = piece.window
+                q = piece.timed.joints(np.linspace(lo, hi, 256), 1)[0].T
+                strips.append(forward(traj.robot, q, piece.tool)[:, :3])
+            elif piece.curve is not None:   # a MOVJ or its corner path, in scaled joint space
                 s = np.linspace(0.0, piece.length, 64)
                 q = piece.curve.point(s) * traj.robot.joint_scale
                 strips.append(forward(traj.robot, q, piece.tool)[:, :3])

@@ -16,7 +16,7 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.stream import sample_all
-from scaractl.trajectory import JOINT, JOINT_CORNER, build
+from scaractl.trajectory import TIMED, build
 
 ROBOT = default_robot()
 SLACK = 1.05
@@ -48,18 +48,20 @@ JUMP (300, 50, 30, 0) LIMZ 100 ARCH 10, 15
 def test_jump_over_100_mm_lifts_arches_and_lowers_without_stopping(profile, cycle):
     traj, cols = run(JUMP_100, cycle, profile)
     z, xy = cols["z"], np.column_stack([cols["x"], cols["y"]])
-    # three joint pieces joined by two joint-space corner paths: one move, one plan
-    assert [p.kind for p in traj.pieces] == [JOINT, JOINT_CORNER, JOINT, JOINT_CORNER, JOINT]
-    assert {p.move for p in traj.pieces} == {0}
+    # one timed joint motion: lift, traverse and descent overlapped in time
+    assert [p.kind for p in traj.pieces] == [TIMED]
     assert abs(z.max() - 100.0) < 1e-9                               # reaches LIMZ
     moving = (np.linalg.norm(xy - [300, -50], axis=1) > 1e-6) & (
         np.linalg.norm(xy - [300, 50], axis=1) > 1e-6)               # the traverse's rows
     assert moving.sum() > 10
-    assert z[moving].min() >= 30.0                                   # never below start/end
-    # the arch: the traverse starts 10 mm below LIMZ (not before), ends 15 mm below it
+    # the arch: the traverse starts once z has passed 10 mm below LIMZ and ends while z is
+    # still 15 mm below it or higher (within a row's rise of those heights)
+    top = np.argmax(z)
+    assert z[moving & (np.arange(len(z)) <= top)].min() >= 90.0 - 1e-9
+    assert z[moving & (np.arange(len(z)) >= top)].min() >= 85.0 - 1e-9
     first, last = np.flatnonzero(moving)[[0, -1]]
-    assert 90.0 - 1e-6 <= z[first] < 90.0 + 2.0
-    assert 85.0 - 1e-6 <= z[last] < 85.0 + 2.0
+    rise = ROBOT.joint_speed[2] * cycle
+    assert z[first] < 90.0 + rise and z[last] < 85.0 + rise
     assert not traj.notes                                            # the arch fits
     assert moving[np.argmax(z >= 100.0 - 1e-6)]                      # overlapped, not in turn
     # never at rest between lift and descent: some joint moves on every row in between
@@ -76,7 +78,7 @@ def test_jump_over_100_mm_lifts_arches_and_lowers_without_stopping(profile, cycl
         assert (jump <= np.asarray(ROBOT.joint_jerk) * cycle * SLACK).all()
     q = joints(cols)
     assert (q >= ROBOT.lower - 1e-9).all() and (q <= ROBOT.upper + 1e-9).all()
-    assert np.abs(q[-1] - q[-1]).max() == 0 and np.abs(poses(cols)[-1] - [300, 50, 30, 0]).max() < 1e-9
+    assert np.abs(poses(cols)[-1] - [300, 50, 30, 0]).max() < 1e-9
     assert np.all(np.diff(cols["s"]) >= -1e-9) and np.all(np.diff(cols["progress"]) >= -1e-12)
     assert abs(cols["progress"][-1] - 1.0) < 1e-9
 
@@ -107,17 +109,29 @@ def test_a_limz_statement_sets_the_height_of_the_jumps_after_it():
     assert abs(cols["z"][seg == 1].max() - 90) < 1e-9
 
 
-def test_arch_reduced_to_half_the_traverse_is_noted():
-    traj, _ = run("START (300, -5, 20, 0)\nJUMP (300, 5, 20, 0) LIMZ 120 ARCH 90, 90\n")
-    reduced = [n for n in traj.notes if n.code == "zone-reduced"]
-    assert len(reduced) == 2 and "ARCH 90 mm reduced to" in reduced[0].message
+def test_a_short_traverse_lowers_the_peak_and_keeps_the_arch_heights():
+    """100 mm of lift, 10 mm across, ARCH 90, 90: the traverse may start 30 mm up; the tool
+    comes down before it reaches LIMZ, since waiting at the top would take longer."""
+    text = "START (300, -5, 20, 0)\nJUMP (300, 5, 20, 0) LIMZ 120 ARCH 90, 90\n"
+    traj, cols = run(text)
+    gate, _ = run(text.replace("ARCH 90, 90", "ARCH 0, 0"))
+    assert not traj.notes
+    z = cols["z"]
+    assert 30.0 <= z.max() < 120.0 - 1.0                   # lower than LIMZ, above the arch
+    moving = np.abs(cols["y"] - np.clip(cols["y"], -5 + 1e-6, 5 - 1e-6)) == 0   # off both ends
+    assert z[moving].min() >= 30.0 - 1e-9
+    assert traj.duration < 0.8 * gate.duration
 
 
-def test_arch_zero_stops_at_the_corners():
-    traj, cols = run("START (300, -50, 20, 0)\nJUMP (300, 50, 20, 0) LIMZ 80 ARCH 0, 0\n")
-    assert [p.kind for p in traj.pieces] == [JOINT, JOINT, JOINT]
-    v = traj.plan.profile(traj.plan.section_times()[1:, 0], 1)
-    assert np.abs(v).max() < 1e-9
+def test_arch_zero_runs_lift_traverse_and_descent_in_turn():
+    """ARCH 0, 0: the traverse starts at LIMZ, when the lift has stopped, and the descent
+    when the traverse has: exactly as long as the three MOVJs one after the other."""
+    traj, cols = run("START (300, -50, 20, 0)\nJUMP (300, 50, 20, 0) LIMZ 80 ARCH 0, 0\n", 0.001)
+    moving = np.abs(cols["y"] - np.clip(cols["y"], -50 + 1e-6, 50 - 1e-6)) == 0
+    assert np.abs(cols["z"][moving] - 80.0).max() < 1e-9
+    turn, _ = run("START (300, -50, 20, 0)\nMOVJ (300, -50, 80, 0)\nMOVJ (300, 50, 80, 0)\n"
+                  "MOVJ (300, 50, 20, 0)\n", 0.001)
+    assert abs(traj.duration - turn.duration) < 1e-9
 
 
 def test_a_jump_whose_arch_takes_its_descent_whole_stops_before_the_next_move():
@@ -353,7 +367,8 @@ def test_palletize_12_runs_and_places_every_part_on_its_pallet_point():
     for k, move in enumerate(program.moves):
         if move.kind == "JUMP":
             rows = np.flatnonzero(seg == k)
-            assert abs(cols["z"][rows].max() - 100.0) < 1e-6   # (sampled where corners meet)
+            # up towards LIMZ, never below the arch's heights (25 mm below it) on the way
+            assert 75.0 - 1e-9 <= cols["z"][rows].max() <= 100.0 + 1e-9
             held = np.flatnonzero(seg == k + 1) if k + 1 < len(program.moves) else [-1]
             assert np.abs(poses(cols)[held] - move.target.values).max() < 1e-9   # it arrived
     ratios = stream_ratios(traj, cols, ROBOT)

@@ -180,6 +180,8 @@ class _Planner:
         """Section ``i`` from its state: (its pieces, its exit speed), or (None, 0)."""
         sec, law = self.sections[i], self.laws[i]
         length = sec.length - s_loc
+        if head is not None and sec.dwell > 0:      # a WAIT or a timed motion goes on as it was
+            return _Pieces.of([(i, T, c) for T, c in head]), 0.0
         if head is not None:
             # the section keeps its plan, unless that now runs too fast into what follows
             T, c = head[-1]
@@ -193,7 +195,8 @@ class _Planner:
                     v_out = target
             return _Pieces.of([(i, T, c) for T, c in (head if pieces is None else pieces)]), v_out
         if not self.moving[i]:
-            return _Pieces.of([(i, sec.dwell, np.zeros(6))] if sec.dwell > 0 else []), v0
+            return _Pieces.of([(i, sec.dwell - s_loc, _still(sec, s_loc))]
+                              if sec.dwell > s_loc else []), 0.0 if sec.timed else v0
         v_out = self._exit_speed(i, v0, length, exit_cap[i], braking=a0 == 0)
         pieces = law.plan(length, v0, a0, max(feeds[i], v_out), v_out, sec.limits, s0=s_loc,
                           jerk_ref=jerk_ref, ceiling=ceiling)
@@ -243,7 +246,8 @@ class _Planner:
                 pieces += [(j, T, c) for T, c in planned]
             runs.append(_Pieces.of(pieces))
         # dwells, and the sections of several laws, back in program order
-        dwell = [(j, secs[j].dwell, np.zeros(6)) for j in range(i + 1, self.n) if secs[j].dwell > 0]
+        dwell = [(j, secs[j].dwell, _still(secs[j])) for j in range(i + 1, self.n)
+                 if secs[j].dwell > 0]
         both = _Pieces.join(runs + [_Pieces.of(dwell)])
         order = np.argsort(both.section, kind="stable")
         return [both[order]]
@@ -257,6 +261,8 @@ class _Planner:
         out, cut = [], 0
         while True:
             sec = self.sections[j]
+            if sec.timed:     # a timed motion is stopped before it (plan_motion defers a stop
+                return out, j, s_loc                # inside one to its end)
             if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
                 return out, j, s_loc
             if fast or sec.profile == "scurve":
@@ -288,6 +294,29 @@ class _Planner:
                              f"{self.sections[j].length:.6g} mm under its limits", j)
 
 
+def _still(section: SpeedSection, s_loc: float = 0.0) -> np.ndarray:
+    """The coefficients of a section that takes time without moving along a path: a WAIT
+    stands at 0, a timed motion's position is its time (from ``s_loc`` on)."""
+    return np.array([s_loc, 1.0, 0, 0, 0, 0]) if section.timed else np.zeros(6)
+
+
+def _defer(stop: Stop, tentative: "_Pieces", ends: np.ndarray, sections) -> Stop:
+    """``stop``, or where it takes effect when it falls inside a timed motion (a JUMP, MOVJs
+    blended in time): at that motion's end, where it is at rest (its joints move on their
+    own profiles; it is not braked along)."""
+    k = int(np.searchsorted(ends, stop.time, side="right"))
+    if k == len(ends) or not sections[int(tentative.section[k])].timed:
+        return stop
+    section = sections[int(tentative.section[k])]
+    if stop.time <= ends[k] - tentative.T[k] and not section.flying:
+        return stop                               # at its start: it stops before it
+    while True:                                   # to the end of the blended chain
+        last = k + tentative[k:].leading(int(tentative.section[k])) - 1
+        k = last + 1
+        if k == len(ends) or not sections[int(tentative.section[k])].flying:
+            return Stop(float(ends[last]), stop.fast)
+
+
 def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     """Plan sections in a row.
 
@@ -295,7 +324,8 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     start, ``caps[n]`` at the end; both 0 for a motion that starts and ends at rest).
     ``feed_changes``: :class:`TimedFeed` s, in any order. ``stops``: :class:`Stop` and
     :class:`Go` events (the online interpolator's pause, abort and resume); a motion that is
-    stopped at its last event ends there.
+    stopped at its last event ends there. A stop inside a timed motion (a JUMP) takes effect
+    at its end; a resume before then goes on without stopping.
     """
     sections = tuple(sections)
     n = len(sections)
@@ -317,9 +347,11 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
 
     i, s_loc, v, a, jref, head, fallback, t_now = 0, 0.0, 0.0, 0.0, 0.0, None, None, 0.0
     ceiling = 0.0
-    halted = False
+    halted = deferred = False
     for event in events + [None]:
         if halted:
+            if isinstance(event, Go) and event.time < t_now and deferred:
+                event = Go(t_now)               # resumed before a deferred stop took effect
             if isinstance(event, Go) and event.time >= t_now:
                 if event.time > t_now:      # standing still until the resume
                     committed.append(_Pieces.of([(i, event.time - t_now, (s_loc, 0, 0, 0, 0, 0))]))
@@ -343,8 +375,11 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         if event is None:
             committed.append(tentative)
             break
-        te = event.time
         ends = t_now + np.cumsum(tentative.T)
+        if isinstance(event, Stop):
+            stop, event = event, _defer(event, tentative, ends, sections)
+            deferred = event is not stop
+        te = event.time
         cut = int(np.searchsorted(ends, te, side="right"))   # the piece in force at te
         if cut == len(ends):    # this event and all later ones come after the end of motion
             committed.append(tentative)

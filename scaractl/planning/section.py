@@ -46,7 +46,10 @@ class SpeedSection:
     ``length`` [mm] (joint moves: progress 0..1), ``feed`` the requested speed [mm/s],
     ``speed_cap`` what the geometry allows inside the section (curvature) [mm/s];
     ``follows_feed_changes``: the feed is modal and ``SPEED v AT t`` changes it;
-    ``dwell`` [s]: a standstill (WAIT), with ``length`` 0.
+    ``dwell`` [s]: a standstill (WAIT), with ``length`` 0; ``timed``: a timed joint motion
+    (a JUMP, :mod:`scaractl.motion.timed`) of ``dwell`` [s], whose position is its time
+    (``length`` = ``dwell``): the plan only places it, at rest before and after, or
+    ``flying``: entered moving from the timed section before it (MOVJs blended in time).
     """
 
     length: float
@@ -56,6 +59,8 @@ class SpeedSection:
     follows_feed_changes: bool = False
     speed_cap: float = math.inf
     dwell: float = 0.0
+    timed: bool = False
+    flying: bool = False
 
     def cruise(self, feed: float | None = None) -> float:
         """The speed this section may cruise at under ``feed`` [mm/s]."""

@@ -1,0 +1,1 @@
+"""Moves -> path pieces -> speed limits -> speed plan -> sampled rows."""
