@@ -15,6 +15,7 @@ time-optimal ones of TOPP-RA on five paths (:func:`toppra_bench`, ``scaractl/top
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import platform
 import resource
@@ -621,6 +622,119 @@ def toppra_case(name: str) -> dict:
     }
 
 
+#: Joint moves against ruckig: name -> (what it is, the program, its reference).
+JOINT_CASES = {
+    "movj": ("MOVJ 300 mm across (y -150 to 150 at x = 300), rest to rest",
+             ("START (300, -150, 50, 0)", "MOVJ (300, 150, 50, 0)"),
+             "ruckig's time-optimal synchronized PTP, same joint limits"),
+    "jump": ("the standard JUMP cycle: 25 mm up, 300 mm across, 25 mm down, LIMZ 25 mm above "
+             "the ends, ARCH 12.5, 12.5",
+             ("START (300, -150, 50, 0)", "JUMP (300, 150, 50, 0) LIMZ 75 ARCH 12.5, 12.5"),
+             "decoupled axes: ruckig's lift to the depart height (12.5 mm), traverse, descent "
+             "from the approach height, one after the other"),
+}
+#: A MOVJ chain (four moves through three corners) run at each ZONE against its exact stops.
+ZONE_CHAIN = ("START (300, -100, 50, 0)", "MOVJ (250, 50, 50, 30) ZONE={z}",
+              "MOVJ (150, 200, 40, 0) ZONE={z}", "MOVJ (-100, 300, 60, 90) ZONE={z}",
+              "MOVJ (300, 0, 50, 0)")
+ZONE_CASES = (5, 20, 200)
+#: What the joint comparison is, for the table and the JSON.
+JOINT_NOTE = ("ours: the plan's duration; the reference: ruckig's time-optimal rest-to-rest "
+              "motions under the same joint limits (with jerk for the quintic and the S-curve, "
+              "without for the trapezoid), or for a ZONE the same MOVJs with exact stops")
+
+
+def _ruckig_ptp(robot, distance, joints, jerk: bool) -> float:
+    """ruckig's time-optimal synchronized rest-to-rest duration of ``joints`` moving by
+    ``distance`` under the robot's limits (``jerk``: with its jerk limits) [s]."""
+    import ruckig
+
+    joints = [j for j, d in zip(joints, distance) if abs(d) > 1e-12]
+    distance = [float(d) for d in distance if abs(d) > 1e-12]
+    if not joints:
+        return 0.0
+    n = len(joints)
+    inp = ruckig.InputParameter(n)
+    inp.current_position, inp.target_position = [0.0] * n, distance
+    inp.max_velocity = [robot.joint_speed[j] for j in joints]
+    inp.max_acceleration = [robot.joint_accel[j] for j in joints]
+    inp.max_jerk = [robot.joint_jerk[j] if jerk else math.inf for j in joints]
+    trajectory = ruckig.Trajectory(n)
+    ruckig.Ruckig(n).calculate(inp, trajectory)
+    return trajectory.duration
+
+
+def joint_reference(traj, name: str, jerk: bool) -> float:
+    """The reference duration of the joint case ``name`` built as ``traj`` [s]."""
+    robot = traj.robot
+    q0 = traj.start
+    if name == "movj":
+        (piece,) = traj.pieces
+        return _ruckig_ptp(robot, piece.dq, range(4), jerk)
+    from scaractl.kinematics.scara import forward
+
+    (piece,) = traj.pieces                              # the JUMP: lift, traverse, descent
+    across = piece.dq[[0, 1, 3]]
+    move = traj.program.moves[0]
+    ends = forward(robot, np.stack([q0, q0 + piece.dq]), move.tool)[:, 2]
+    depart, approach = (move.limz - a - z for a, z in zip(move.arch, ends))
+    return (_ruckig_ptp(robot, [depart], [2], jerk) + _ruckig_ptp(robot, across, [0, 1, 3], jerk)
+            + _ruckig_ptp(robot, [approach], [2], jerk))
+
+
+def joint_bench(names=tuple(JOINT_CASES)) -> dict:
+    """Our durations (three profiles) of the joint cases against their ruckig references."""
+    from scaractl.lang import compile_program
+    from scaractl.trajectory import build
+
+    cases = []
+    for name in names:
+        what, lines, reference = JOINT_CASES[name]
+        text = "\n".join(lines) + "\n"
+        program = compile_program(text, path=f"<joint {name}>")
+        ours = {p: build(program, profile=p) for p in PROFILES}
+        refs = {p: joint_reference(t, name, p != "trapezoid") for p, t in ours.items()}
+        cases.append({"name": name, "description": what, "program": text,
+                      "reference": reference, "ours_s": {p: t.duration for p, t in ours.items()},
+                      "reference_s": refs,
+                      "ratio": {p: ours[p].duration / refs[p] for p in PROFILES}})
+    chain = "\n".join(ZONE_CHAIN) + "\n"
+    stops = {p: build(compile_program(chain.format(z=0), path="<joint zones>"), profile=p)
+             for p in PROFILES}
+    for zone in ZONE_CASES:
+        text = chain.format(z=zone)
+        ours = {p: build(compile_program(text, path="<joint zones>"), profile=p)
+                for p in PROFILES}
+        cases.append({"name": f"movj zone {zone}",
+                      "description": f"four MOVJs through three corners at ZONE {zone}",
+                      "program": text, "reference": "the same chain at ZONE 0 (exact stops)",
+                      "ours_s": {p: t.duration for p, t in ours.items()},
+                      "reference_s": {p: t.duration for p, t in stops.items()},
+                      "ratio": {p: ours[p].duration / stops[p].duration for p in PROFILES}})
+    return {"note": JOINT_NOTE, "cases": cases}
+
+
+def joint_table(report: dict):
+    """The joint comparison as a Rich table (``report``: :func:`joint_bench`'s)."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title="joint moves against ruckig's time-optimal references, same joint limits",
+                  title_justify="left", caption=report["note"] + ". ratio = ours / reference.",
+                  caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+    names = ["case", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "ref.\nquintic\n[s]",
+             "ref.\nscurve\n[s]", "ref.\ntrapez.\n[s]", "ratio\nquintic", "ratio\nscurve",
+             "ratio\ntrapez.", "reference"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name in ("case", "reference") else "right")
+    for c in report["cases"]:
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
+                      *(f"{c['reference_s'][p]:.3f}" for p in PROFILES),
+                      *(f"{c['ratio'][p]:.2f}" for p in PROFILES), escape(c["reference"]))
+    return table
+
+
 def toppra_bench(names=tuple(TOPPRA_PATHS)) -> dict:
     """Our durations (three profiles) against TOPP-RA's optimum on the comparison's paths."""
     from importlib.metadata import version
@@ -630,7 +744,7 @@ def toppra_bench(names=tuple(TOPPRA_PATHS)) -> dict:
     require_toppra()
     return {"toppra_version": version("toppra"), "limits": list(TOPPRA_LIMITS),
             "tolerance": TOLERANCE, "note": TOPPRA_NOTE,
-            "paths": [toppra_case(name) for name in names]}
+            "paths": [toppra_case(name) for name in names], "joint": joint_bench()}
 
 
 def toppra_table(report: dict):

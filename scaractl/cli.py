@@ -489,7 +489,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                       help="Also our durations against TOPP-RA's time optimum "
                                            "on five paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
-    from scaractl.bench import ALL_CASES, OPT_IN, run_bench, toppra_table
+    from scaractl.bench import ALL_CASES, OPT_IN, joint_table, run_bench, toppra_table
 
     cases = [c.lower() for c in case] if case else list(ALL_CASES)
     unknown = [c for c in cases if c not in ALL_CASES + OPT_IN]
@@ -516,6 +516,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
         show(out, online_table(report["online"]))
     if report.get("toppra"):
         show(out, toppra_table(report["toppra"]))
+        show(out, joint_table(report["toppra"]["joint"]))
 
 
 @app.command("serve")

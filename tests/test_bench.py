@@ -120,6 +120,29 @@ def test_toppra_bounds_our_duration_on_the_line():
         toppra_result(joint)
 
 
+def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references():
+    """MOVJ's S-curve and trapezoid are ruckig's synchronized PTP; the standard JUMP cycle is
+    within 1.15 of the decoupled-axes bound for every profile; the table shows the rows."""
+    from rich.console import Console
+
+    from scaractl.bench import joint_bench, joint_table
+
+    report = joint_bench()
+    cases = {c["name"]: c for c in report["cases"]}
+    assert set(cases) == {"movj", "jump", "movj zone 5", "movj zone 20", "movj zone 200"}
+    for zone in (5, 20, 200):          # a ZONE saves time over the exact stops, every profile
+        assert all(r < 1.0 for r in cases[f"movj zone {zone}"]["ratio"].values())
+    for profile in ("scurve", "trapezoid"):
+        assert abs(cases["movj"]["ratio"][profile] - 1.0) < 1e-6
+    assert cases["movj"]["ratio"]["quintic"] > 1.0                   # the paper's zones
+    assert all(r <= 1.15 for r in cases["jump"]["ratio"].values())
+    assert cases["jump"]["reference_s"]["trapezoid"] < cases["jump"]["reference_s"]["scurve"]
+    console = Console(width=160, record=True)
+    console.print(joint_table(report))
+    text = " ".join(console.export_text().split())
+    assert "jump" in text and "decoupled axes" in text
+
+
 def test_parse_case_reads_a_cam_program_beside_the_grammar_alone():
     from scaractl.bench import cam_program_text, parse_bench
     from scaractl.lang.plain import read_line
