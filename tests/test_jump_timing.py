@@ -16,9 +16,9 @@ from limits import stream_ratios
 from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward, inverse
 from scaractl.lang import compile_program
-from scaractl.planning.plan import Go, Stop
-from scaractl.stream import sample_all
-from scaractl.trajectory import TIMED, build
+from scaractl.motion.profiles.plan import Go, Stop
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import TIMED, build
 
 ROBOT = default_robot()
 PROFILES = ("quintic", "scurve", "trapezoid")

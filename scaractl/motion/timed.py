@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scaractl.planning.plan import plan_motion
-from scaractl.planning.profile import derivative_coefficients, horner
-from scaractl.planning.section import Limits, SpeedSection
+from scaractl.motion.profiles.plan import plan_motion
+from scaractl.motion.profiles.profile import derivative_coefficients, horner
+from scaractl.motion.profiles.section import Limits, SpeedSection
 
 #: Bisections of a time where a stroke passes a height (2^-48 of its duration).
 BISECTIONS = 48
