@@ -33,7 +33,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, source_lines
 from scaractl.kinematics.scara import forward
-from scaractl.motion.pieces import Trajectory, in_context
+from scaractl.motion.kinds import in_context
 
 #: Halvings of the bisection: enough to reach the rounding of any time in a plan.
 BISECTIONS = 80

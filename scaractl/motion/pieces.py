@@ -21,6 +21,8 @@ from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, 
                                        inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
+from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, SPLINE, TIMED, _fmt,
+                                   in_context, leaves_reach)
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
 from scaractl.motion.shaping import shaped_plan
 from scaractl.motion.limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
@@ -48,11 +50,6 @@ CHECK_SPACING = 0.5
 CHECK_BATCH = 1 << 15
 #: Points at which a joint-space corner path's joints are checked.
 JOINT_CHECK_POINTS = 33
-
-LINE, ARC, SPLINE, JOINT, JOINT_CORNER, TIMED = 0, 1, 2, 3, 4, 5
-#: Kinds of piece that move the joints in joint space (MOVJ, its corner paths, WAIT, and the
-#: timed joint motions of JUMPs: :mod:`scaractl.motion.timed`).
-JOINT_KINDS = (JOINT, JOINT_CORNER, TIMED)
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,30 +142,8 @@ class Trajectory:
         return "+".join(sorted({m.profile for m in self.program.moves})) or "quintic"
 
 
-def in_context(move: Move, message: str) -> str:
-    """``message`` with the loops and calls that made ``move``, if any
-    ("..., in FOR i = 3 (line 4), CALL pick(2) (line 9)")."""
-    return f"{message}, in {', '.join(move.context)}" if move.context else message
-
-
 def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None):
     return ProgramError([Diagnostic(in_context(move, message), span or move.span, hint)])
-
-
-def leaves_reach(robot: Robot, move: Move, point) -> str:
-    """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], phi
-    [deg]: the TCP of the move's tool; r is the flange's)."""
-    inner, outer = robot.reach
-    flange = flange_of(point, move.tool) if len(point) == 4 else point
-    return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
-            f"{math.hypot(flange[0], flange[1]):.3f} mm" + (" (of the flange)" if any(move.tool)
-                                                            and len(point) == 4 else "")
-            + f", the arm reaches {inner:g}..{outer:g} mm")
-
-
-def _fmt(values) -> str:
-    """``(300.000, 0.000, 50.000)``; magnitudes beyond any arm in ``%g`` form."""
-    return "(" + ", ".join(f"{v:.3f}" if abs(v) < 1e7 else f"{v:.6g}" for v in values) + ")"
 
 
 class _Builder:

@@ -26,8 +26,8 @@ from scaractl.kinematics.scara import (HAND_SIGN, forward, has_tool, planar_forw
                                        planar_inverse, planar_rates, tool_offset, with_tool)
 from scaractl.motion.budget import MAX_ROWS
 from scaractl.motion.outputs import output_timeline
-from scaractl.motion.pieces import (ARC, JOINT, JOINT_CORNER, LINE, SPLINE, TIMED, Trajectory,
-                                    in_context, leaves_reach)
+from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, LINE, SPLINE, TIMED, in_context,
+                                   leaves_reach)
 
 #: Kinds of piece whose s, v, a, jerk are the tool's path quantities [mm, mm/s, ...].
 CARTESIAN = (LINE, ARC, SPLINE)

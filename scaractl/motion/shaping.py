@@ -47,6 +47,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ScaraError
 from scaractl.kinematics.shaper import SHAPERS, Shaper
+from scaractl.motion.kinds import in_context
 from scaractl.motion.profiles.profile import Profile
 
 #: What ``ei`` leaves of the vibration at its design frequency (Klipper's and Singhose's 5 %).
@@ -439,8 +440,6 @@ def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1
     damping ratio) of the ringing mode that tunes a shaper without a frequency (default: the
     robot's ``mode_finder``); ``scale``: the tuned frequency times this (a shaper tuned off the
     mode, ``simulate``'s ``+zvd@r``)."""
-    from scaractl.motion.pieces import in_context
-
     moves = traj.program.moves
     if shaper is None and not any(m.shaper is not None for m in moves):
         return traj
