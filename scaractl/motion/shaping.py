@@ -126,10 +126,13 @@ class Stretch:
     joints: bool = False      # shaped joint by joint (MOVJ, JUMP), not along its path
 
 
-def stretches(profile: Profile) -> list[tuple[int, int]]:
+def stretches(profile: Profile, sections=()) -> list[tuple[int, int]]:
     """The rest-to-rest runs of moving pieces of ``profile``: (first, last) piece indices.
-    A run ends where the path speed comes to rest at a break (an exact stop) or before a
-    standing piece (a WAIT)."""
+    A run ends where the path speed comes to rest at a break (an exact stop), before a
+    standing piece (a WAIT), or at the end of a timed joint motion (a JUMP, whose position
+    is its time: its joints are at rest there) unless the next section is entered moving
+    from it (a MOVJ blended in time); ``sections``: the plan's speed sections (none: no
+    timed ones)."""
     c = profile.coeffs
     if len(c) == 0:
         return []
@@ -140,6 +143,13 @@ def stretches(profile: Profile) -> list[tuple[int, int]]:
     v_end = c[:, 1] + T * (2 * c[:, 2] + T * (3 * c[:, 3] + T * (4 * c[:, 4] + T * 5 * c[:, 5])))
     peak = max(float(np.max(np.abs(v_end))), float(np.max(np.abs(c[:, 1]))), 1e-300)
     at_rest = np.abs(v_end) <= REST_SPEED * peak
+    timed = np.array([bool(getattr(sec, "timed", False)) for sec in sections], dtype=bool)
+    if timed.any():
+        flying = np.array([bool(getattr(sec, "flying", False)) for sec in sections] + [False])
+        sec = np.asarray(profile.section, dtype=np.int64)
+        nxt = np.append(sec[1:], len(sections))             # the section after each piece's
+        # a timed section's last piece (the pieces after it of other sections)
+        at_rest |= timed[sec] & (nxt != sec) & ~flying[nxt]
     out, start = [], None
     for k in range(len(c)):
         if standing[k]:
@@ -410,11 +420,12 @@ def _with_instants(b, c, sec, missing, offsets, scale):
 
 
 def shape(profile: Profile, lengths, kernels: dict[int, Impulses],
-          joints: frozenset = frozenset()) -> Shaping:
+          joints: frozenset = frozenset(), sections=()) -> Shaping:
     """The :class:`Shaping` of ``profile`` whose rest-to-rest stretches (:func:`stretches`,
     counted from 0) in ``kernels`` are shaped by their kernels; ``lengths``: the sections'
-    path lengths; ``joints``: the stretches shaped joint by joint (the rest along the path)."""
-    runs = stretches(profile)
+    path lengths; ``joints``: the stretches shaped joint by joint (the rest along the path);
+    ``sections``: the plan's speed sections (where its timed motions end at rest)."""
+    runs = stretches(profile, sections)
     shaped = tuple(Stretch(a, b, float(profile.breaks[a]), float(profile.breaks[b + 1]),
                            kernels[i], i in joints)
                    for i, (a, b) in enumerate(runs) if i in kernels)
@@ -444,7 +455,7 @@ def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1
     if shaper is None and not any(m.shaper is not None for m in moves):
         return traj
     prof = traj.plan.profile
-    runs = stretches(prof)
+    runs = stretches(prof, traj.plan.sections)
     kernels, notes = {}, []
     # joint moves and JUMPs: each joint's profile convolved (the exact cancellation of the
     # mode in every joint); Cartesian paths: their path parameter (the path kept exactly)
@@ -468,7 +479,8 @@ def shaped_plan(traj, shaper: Shaper | None = None, modes=None, scale: float = 1
                                 code="shaped"))
     if not kernels:
         return traj
-    shaping = shape(prof, [s.length for s in traj.plan.sections], kernels, joints)
+    shaping = shape(prof, [s.length for s in traj.plan.sections], kernels, joints,
+                    traj.plan.sections)
     plan = replace(traj.plan, profile=shaping.profile())
     return replace(traj, plan=plan, notes=traj.notes + tuple(notes), shaping=shaping)
 
@@ -492,7 +504,8 @@ def _exceeds(base, index: int, kernel: Impulses, joints=frozenset()) -> str:
 
     traj = base.traj
     prof = traj.plan.profile
-    one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel}, joints)
+    one = shape(prof, [s.length for s in traj.plan.sections], {index: kernel}, joints,
+                traj.plan.sections)
     trial = replace(traj, plan=replace(traj.plan, profile=one.profile()), shaping=one)
     (a, b), = one.intervals()
     t = np.arange(math.floor(a / traj.cycle), math.ceil(b / traj.cycle) + 1) * traj.cycle
