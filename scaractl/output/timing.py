@@ -17,7 +17,10 @@ move mostly does): the section reached its cruise speed (the plan's speed within
 - not reached: ``junction cap`` where a ``junction-capped`` note names the move's line,
   else the move is too short for its feed: ``ACCEL/DECEL`` (Cartesian), ``joint
   acceleration`` (joint moves);
-- a ``WAIT``: ``wait``, or ``input 3`` for a ``WAIT DIN 3``.
+- a ``WAIT``: ``wait``, or ``input 3`` for a ``WAIT DIN 3``;
+- a timed joint motion (a JUMP's overlapped axis motions, a MOVJ blended in time: its plan's
+  position is its time): ``JSPEED 80 %`` where some joint reached that share of its speed
+  limit on it, else ``joint acceleration``.
 
 The passes come from each move's ``context`` (the loops and calls that made it, outermost
 first): a pass is a run of consecutive moves with the same context down to its depth.
@@ -37,6 +40,8 @@ from scaractl.motion.profiles.profile import derivative_coefficients, horner
 REACHED = 1e-3
 #: Points per polynomial piece at which the plan's speed is evaluated for its peak.
 SPEED_POINTS = 5
+#: Points on a timed joint motion's part at which its joints' speeds are evaluated.
+TIMED_POINTS = 257
 #: A context entry: the statement's words, then where it is ("(line 4)", "(cell.scr:12)").
 _ENTRY = re.compile(r"^(?P<what>.*) \((?P<where>[^()]*)\)$")
 
@@ -165,6 +170,9 @@ def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]
             continue
         k = max(mine, key=lambda k: took[k])           # the longest: what the move mostly does
         sec, joint = sections[k], not traj.pieces[k].cartesian
+        if traj.pieces[k].timed is not None:           # a JUMP, MOVJs blended in time
+            out.append(_timed_limit(traj, traj.pieces[k], move))
+            continue
         if peaks[k] >= sec.cruise() * (1.0 - REACHED):
             if sec.speed_cap < sec.feed * (1.0 - 1e-9):
                 limit = sec.limit or "speed cap"
@@ -183,6 +191,20 @@ def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]
             limit += "; zone: " + ", ".join(sorted(corners - {limit}))
         out.append(limit)
     return out
+
+
+def _timed_limit(traj: Trajectory, piece, move) -> str:
+    """What limited a timed joint motion (a JUMP's overlapped lift, traverse and descent, a
+    MOVJ blended in time): its plan's position is its time, so the joints' own speeds tell
+    (sampled on :data:`TIMED_POINTS` of the piece's part of the motion): some joint reached
+    JSPEED of its speed limit, or none did (``joint acceleration``)."""
+    lo, hi = piece.window
+    if hi <= lo:
+        return "joint acceleration"
+    rates = piece.timed.joints(np.linspace(lo, hi, TIMED_POINTS), 2)[1]
+    top = move.joint_speed * np.asarray(traj.robot.joint_speed, dtype=float)
+    reached = np.max(np.abs(rates), axis=1) >= top * (1.0 - REACHED)
+    return f"JSPEED {move.joint_speed * 100:g} %" if reached.any() else "joint acceleration"
 
 
 def _entry(text: str) -> tuple[str, str, str]:
