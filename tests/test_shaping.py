@@ -131,14 +131,15 @@ def _digest(cols) -> str:
     return h.hexdigest()[:16]
 
 
-#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order).
+#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order);
+#: those with JUMPs as their JUMPs run since issue 26 (lift, traverse, descent overlapped).
 DIGESTS = {
     "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "e463c332826e9b26",
     "glue_dispense.scr": "ecb14b90a77dd850", "line_into_arc.scr": "9dbedd714f9dd237",
-    "palletize_12.scr": "63c58045e5bf7a53", "paper_fig1.scr": "f0f6b0e6f953d35f",
+    "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f0f6b0e6f953d35f",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
-    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "df51d569a167dc65",
+    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "3187755eccaae568",
     "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
 }
 
@@ -198,3 +199,26 @@ def test_a_shaper_without_frequency_needs_the_model(monkeypatch):
     with pytest.raises(ShapingError, match="needs MuJoCo"):
         build(compile_program(text, arm), arm)
     physics_shaping._arm.cache_clear()
+
+
+def test_a_jumps_timed_motion_ends_its_stretch():
+    """A JUMP's overlapped axis motions end at rest (its plan's position is its time, whose
+    speed never falls to 0): JUMP, JUMP, MOVL are three stretches, the JUMPs shaped joint by
+    joint, the line along its path; a MOVJ blended in time from a JUMP shares its stretch."""
+    text = ("CYCLE 1 ms\nSHAPER zv 10\nSTART (300, -150, 50, 0)\nLIMZ 75\n"
+            "JUMP (300, 150, 50, 0)\nJUMP (300, -150, 50, 0)\nMOVL (350, -150, 50, 0)\n")
+    shaped = build(compile_program(text, ROBOT))
+    assert [s.joints for s in shaped.shaping.shaped] == [True, True, False]
+    assert shaped.shaping.extra == pytest.approx(3 * 0.05, abs=1e-12)
+    assert [n.code for n in shaped.notes].count("shaped") == 3
+    blended = build(compile_program(
+        "CYCLE 1 ms\nSHAPER zv 10\nSTART (300, -100, 50, 0)\n"
+        "JUMP (150, 200, 40, 0) LIMZ 90 ARCH 20, 20 ZONE=20\nMOVJ (-100, 300, 60, 90)\n"
+        "JUMP (300, 0, 50, 0) LIMZ 100\n", ROBOT))
+    assert [p.flying for p in blended.pieces] == [False, True, False]
+    assert [s.joints for s in blended.shaping.shaped] == [True, True]
+    assert blended.shaping.shaped[0].last - blended.shaping.shaped[0].first >= 1
+    plain = build(compile_program(text.replace("SHAPER zv 10", ""), ROBOT))
+    a, b = sample_all(plain), sample_all(shaped)
+    for c in ("j1", "j2", "j3", "j4", "x", "y", "z"):
+        assert abs(a[c][-1] - b[c][-1]) <= 1e-9
