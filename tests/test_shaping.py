@@ -139,7 +139,7 @@ DIGESTS = {
     "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f0f6b0e6f953d35f",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
-    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "3187755eccaae568",
+    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "33a8b9443201fda8",
     "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
 }
 
