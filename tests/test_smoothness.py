@@ -16,7 +16,7 @@ from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import SPLINE, build
+from scaractl.motion.pieces import SPLINE, TIMED, build
 
 ROBOT = default_robot()
 CYCLES = (0.001, 0.004)
@@ -180,15 +180,16 @@ MOVJ (100, 250, 50, 0) ZONE=0
 
 @pytest.mark.parametrize("cycle", CYCLES)
 def test_blended_joint_moves_pass_their_points_without_stopping(cycle):
-    """ZONE on MOVJ: a corner path in joint space (each joint over its speed limit); the arm
-    does not stop between the first and the last point, and every joint stays within its
-    speed, acceleration and jerk limits, continuous through the corners."""
+    """ZONE on MOVJ: the moves blended in time (each next one entered moving, the chain one
+    timed piece a move); the arm does not stop between the first and the last point, and
+    every joint stays within its speed, acceleration and jerk limits through the blends."""
     for profile in ("quintic", "scurve", "trapezoid"):
         traj = build(compile_program(MOVJ_CORNERS.format(zone=100), path="t.scr"),
                      profile=profile, cycle=cycle)
         cols = sample_all(traj)
         assert_within(stream_ratios(traj, cols, ROBOT), jerk=profile != "trapezoid")
-        assert [p.kind for p in traj.pieces] == [3, 4, 3, 4, 3, 4, 3]
+        assert [p.kind for p in traj.pieces] == [TIMED] * 4
+        assert [p.flying for p in traj.pieces] == [False, True, True, True]
         speed = np.linalg.norm(np.diff(joints(cols), axis=0) / cycle, axis=1)
         inside = (cols["t"][1:] > 0.1) & (cols["t"][1:] < traj.duration - 0.1)
         assert speed[inside].min() > 5.0            # deg/s (mm/s for j3): never at rest
@@ -198,18 +199,22 @@ def test_blended_joint_moves_pass_their_points_without_stopping(cycle):
 
 
 def test_large_joint_zones_save_time_small_ones_cost_it():
-    """A joint corner path must turn every joint's speed within its jerk limit: a zone of a
-    few mm is passed slowly (slower than an exact stop), a large one saves time."""
+    """MOVJs blended in time: any zone saves time over the exact stops, a larger one more
+    (the joint-space corner path they had been made a zone of a few mm slower than a stop)."""
     times = {z: build(compile_program(MOVJ_CORNERS.format(zone=z))).duration for z in (0, 5, 200)}
-    assert times[200] < times[0] < times[5]
+    assert times[200] < times[5] < times[0]
 
 
 def test_a_zone_after_a_joint_move_that_only_turns_the_tool_is_an_exact_stop():
-    """The TCP stays where it is on the first move: there is no distance to round by."""
+    """The TCP stays where it is on the first move: there is no distance for ZONE to measure,
+    and the tool's turn is what the move is for (no blend in time from it)."""
     traj = build(compile_program("ZONE 10\nSTART (250, 0, 50, 0)\nMOVJ (250, 0, 50, 90)\n"
                                  "MOVJ (250, 0, 50, 0)\nMOVJ (280, 0, 50, 0)\n", path="t.scr"))
     assert [n.code for n in traj.notes] == ["exact-stop", "exact-stop"]
-    assert "turns back" in traj.notes[0].message and "does not move" in traj.notes[1].message
+    assert all("does not move" in n.message for n in traj.notes)
+    assert not any(p.flying for p in traj.pieces)
+    cols = sample_all(traj)
+    assert cols["phi"].max() == pytest.approx(90.0, abs=1e-6)     # the turn made whole
 
 
 def test_a_joint_move_meeting_a_cartesian_one_stops_and_says_so():

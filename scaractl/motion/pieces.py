@@ -431,6 +431,11 @@ class _Builder:
                                          f"both, or no time saved), ZONE {zone:g} mm not "
                                          "applied")
                 continue
+            if zone > 0 and a.move != b.move and _still_tcp(self, a, moves):
+                said[k] = "exact-stop", (f"exact stop at the corner after line {move.line}: the "
+                                         "tool does not move on the joint move before it (it "
+                                         f"only turns), ZONE {zone:g} mm not applied")
+                continue
             if zone > 0 and a.move != b.move and _movj(a, moves) and _movj(b, moves):
                 said[k] = "exact-stop", (f"exact stop at the corner after line {move.line}: the "
                                          f"two MOVJs cannot overlap in time within ZONE {zone:g} "
@@ -538,6 +543,8 @@ class _Builder:
             if not (ma.zone > 0 and a.move != b.move and _joint_move(a, moves)
                     and _joint_move(b, moves)) or "JUMP" == ma.kind == mb.kind:
                 continue
+            if _still_tcp(self, a, moves):  # ZONE is the TCP's distance: none to measure, and
+                continue                    # the tool's turn is what the move is for
             motion = motions[k] or _alone(robot, a, ma)
             earliest = motion.duration / 2
             if ma.kind == "JUMP":          # not before its traverse has ended
@@ -989,6 +996,13 @@ def _joint_move(piece: PathPiece, moves) -> bool:
     """Whether ``piece`` is a MOVJ's (a line in joint space, or that line blended in time) or
     a JUMP's."""
     return (moves[piece.move].kind == "JUMP" and piece.kind == TIMED) or _movj(piece, moves)
+
+
+def _still_tcp(builder: "_Builder", piece: PathPiece, moves) -> bool:
+    """Whether ``piece`` is a MOVJ's line in joint space whose TCP stays where it is (it only
+    turns the tool): no time blend from it, an exact stop."""
+    return (moves[piece.move].kind == "MOVJ" and piece.kind == JOINT and piece.curve is not None
+            and builder.joint_length_per_mm(piece) == 0.0)
 
 
 def _movj(piece: PathPiece, moves) -> bool:
