@@ -545,7 +545,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
     from scaractl.cli.render import (bench_table, long_bench_table, online_table, parse_bench_table,
                                      show, show_json)
-    from scaractl.bench.cases import ALL_CASES, OPT_IN, run_bench, toppra_table
+    from scaractl.bench.cases import ALL_CASES, OPT_IN, joint_table, run_bench, toppra_table
 
     cases = [c.lower() for c in case] if case else list(ALL_CASES)
     unknown = [c for c in cases if c not in ALL_CASES + OPT_IN]
@@ -572,6 +572,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
         show(out, online_table(report["online"]))
     if report.get("toppra"):
         show(out, toppra_table(report["toppra"]))
+        show(out, joint_table(report["toppra"]["joint"]))
 
 
 @app.command("serve")

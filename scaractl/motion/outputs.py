@@ -33,7 +33,7 @@ import numpy as np
 
 from scaractl.errors import Diagnostic, ProgramError, source_lines
 from scaractl.kinematics.scara import forward
-from scaractl.motion.pieces import Trajectory, in_context
+from scaractl.motion.kinds import in_context
 
 #: Halvings of the bisection: enough to reach the rounding of any time in a plan.
 BISECTIONS = 80
@@ -207,6 +207,10 @@ class _Plan:
         pieces = self.traj.pieces
         secs = np.flatnonzero(self.move_of == move)
         last = pieces[secs[-1]]
+        if last.timed is not None:               # a JUMP: the TCP's arc through its motion
+            zero = np.zeros(1)
+            return float(self.tcp.quantities(secs[-1:], np.array([last.duration]), zero, zero,
+                                             zero)[0][0])
         corner = last.corner
         main = [pieces[k] for k in secs if not pieces[k].corner]
         nxt = np.flatnonzero(self.move_of == move + 1) if corner else ()
