@@ -499,7 +499,7 @@ class _Run:
             if not p.cartesian:
                 continue
             lim = b.limits[id(p)]
-            if lim.speed < moves[p.move].feed * (1 - 1e-9):
+            if lim.speed < moves[p.move].feed * (1 - 1e-9) and not b.transition_limited(p):
                 self.lowered_at[base + k] = lim.speed, lim.reason
 
     # -- what is final ------------------------------------------------------------------------

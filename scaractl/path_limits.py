@@ -34,6 +34,9 @@ from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, t
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
+#: The same on a transition at a tangent junction (passed at its neighbours' speed, with next
+#: to no tangential change): its curvature may use nearly all of the jerk limit.
+F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS = 0.8, 0.9, 0.05
 #: Points along a piece at which its derivatives are taken: at most this spacing [mm] ...
 SPACING = 0.5
 #: ... and at least / at most this many; on curves, steps that turn the tangent by at most
@@ -354,7 +357,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
 
 
 def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                  search) -> list[PieceLimits]:
+                  search, passing=None) -> list[PieceLimits]:
     """The limits of pieces whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's, one per piece), their joints the robot's; ``top``: the highest
     feed each may be given [mm/s] (a cap above it costs nothing, so the budgets are taken at
@@ -366,17 +369,19 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
     highest speed its length allows. ``search`` False (a corner path, always passed through
     at the speed of its neighbours): the highest cap. (In runs of about
-    :data:`POINTS_AT_ONCE` points.)"""
+    :data:`POINTS_AT_ONCE` points.) ``passing`` True (a transition at a tangent junction):
+    the shares F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS instead, the highest cap."""
+    passing = [False] * len(search) if passing is None else passing
     runs = batch.runs(POINTS_AT_ONCE)
     if len(runs) > 1:
-        given = [list(x) for x in (accel, decel, jerk, top, search)]
+        given = [list(x) for x in (accel, decel, jerk, top, search, passing)]
         return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),
                                                                 *(x[i:j] for x in given))]
-    return _pieces_limits(robot, batch, accel, decel, jerk, top, search)
+    return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing)
 
 
 def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                   search) -> list[PieceLimits]:
+                   search, passing) -> list[PieceLimits]:
     """:func:`pieces_limits` of one run of pieces."""
     starts = batch.starts
     if not len(starts):
@@ -386,11 +391,16 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     own = np.repeat(np.arange(len(starts)), counts)
     m1, m2, m3 = batch.all.magnitudes()
     accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
-    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk)
+    passing = np.asarray(passing, dtype=bool)
+    search = np.asarray(search, dtype=bool) & ~passing
+    f_couple = np.where(passing, F_COUPLE_PASS, F_COUPLE)
+    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk, f_couple)
+    f_accel = np.where(passing, F_ACCEL_PASS, F_ACCEL)[own] if passing.any() else F_ACCEL
+    f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         caps = np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
-                         np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
-                         np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]
+                         np.where(m2 > 0, np.sqrt(f_accel * budget.a_lim / m2), np.inf),
+                         np.where(m3 > 0, np.cbrt(f_jerk * budget.j_lim / m3), np.inf)]
                         ).reshape(15, -1)                   # (kind x group, N)
     per = np.minimum.reduceat(caps, starts, axis=1)         # (15, P)
     which = np.argmin(per, axis=0)
@@ -399,14 +409,14 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     first = np.minimum.reduceat(np.where(lowest == v[own], np.arange(len(s)), len(s)), starts)
     v_c = np.minimum(v, top)
     a_t, d_t, j_t = budget.tangential(v_c[own])
-    shared = np.flatnonzero(np.asarray(search, dtype=bool) & np.isfinite(v_c) & (
+    shared = np.flatnonzero(search & np.isfinite(v_c) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))      # the path takes a share
     cap = v.copy()
     if shared.size:
         mine = np.isin(own, shared)
         sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine],
                       np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
-                      accel[shared], decel[shared], jerk[shared])
+                      accel[shared], decel[shared], jerk[shared], f_couple[shared])
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
         # the first share is the cap itself, whose budgets are those above
         lower = sub.tangential(tries[1:, sub.own])
@@ -431,8 +441,10 @@ class _Budget:
     """The bounds of concatenated pieces' points: magnitudes (5, N), ``own`` (N,) the piece
     of each point, ``starts`` the first point of each piece, the TCP's limits per piece."""
 
-    def __init__(self, robot: Robot, m1, m2, m3, own, starts, accel, decel, jerk) -> None:
+    def __init__(self, robot: Robot, m1, m2, m3, own, starts, accel, decel, jerk,
+                 f_couple) -> None:
         self.m1, self.m2, self.m3, self.own, self.starts = m1, m2, m3, own, starts
+        self.f_couple = f_couple[own]           # each point's piece's share (F_COUPLE...)
         self.accel, self.decel, self.jerk = accel, decel, jerk
         n = m1.shape[1]
         self.a_lim = np.vstack([np.minimum(accel, decel)[own],
@@ -455,7 +467,8 @@ class _Budget:
         joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
                              np.inf).min(axis=-2))
         coupling = 3.0 * m2 * v                 # the jerk per unit of tangential acceleration
-        couple = low(np.where(m2 * v > 0, F_COUPLE * self.j_lim / coupling, np.inf).min(axis=-2))
+        couple = low(np.where(m2 * v > 0, self.f_couple * self.j_lim / coupling,
+                              np.inf).min(axis=-2))
         a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, self.accel))
         d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, self.decel))
         left = self.j_lim - m3 * v ** 3 - coupling * np.maximum(a_t, d_t)[..., None, own]

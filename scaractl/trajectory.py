@@ -15,14 +15,16 @@ import numpy as np
 from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
 from scaractl.geometry import (Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline,
                                corner_paths)
-from scaractl.geometry.blend import corner_yaw
+from scaractl.geometry.blend import (TRANSITION_RATE, TRANSITION_REACH, corner_yaw,
+                                     transition_paths)
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, hand_of,
                                        inverse, inverse_point, planar_inverse, reach_error)
 from scaractl.lang.moves import Move, Pose, Program
 from scaractl.lang.units import SPEED
-from scaractl.path_limits import (PathRates, PieceLimits, RatesBatch, batches, joint_path_rates,
-                                  junction_cap, piece_limits, pieces_limits, pieces_rates)
+from scaractl.path_limits import (F_JERK_PASS, PathRates, PieceLimits, RatesBatch, batches,
+                                  joint_path_rates, junction_cap, piece_limits, pieces_limits,
+                                  pieces_rates)
 from scaractl.planning.plan import Plan, TimedFeed, plan_motion
 from scaractl.planning.profile import horner
 from scaractl.planning.section import Limits, SpeedSection
@@ -39,6 +41,8 @@ NEGLIGIBLE_ZONE = 1e-3
 #: What the notes of a trajectory say (``Diagnostic.code``): a zone shrunk to fit, a corner made
 #: an exact stop, a move slowed below its feed by a limit, a junction passed slower.
 NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
+#: How many lengths a transition at a tangent junction is tried at (:meth:`_Builder.transition_curves`).
+TRANSITION_TRIES = 4
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 #: The check runs in batches of this many points and stops at the first that fails, so a path
@@ -83,6 +87,8 @@ class PathPiece:
     arch: tuple[float, bool] | None = None   # a JUMP's arch at the part's end: ARCH [mm of z]
                                              # and whether the program gave it
     joined: bool = False      # continues the piece before it (a JUMP's part after the first)
+    transition: bool = False  # a corner path that joins a tangent junction whose curvature
+                              # steps (within TOLERANCE of the path), passed at speed
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -165,6 +171,9 @@ class _Builder:
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
         self.capped: list[tuple[int, Diagnostic]] = []   # (junction, its note) of caps()
+        self.top_change = max([c.feed for c in program.feed_changes], default=0.0)
+        self.smooth_of: dict[int, tuple[int, bool]] = {}   # id(transition) -> (the move
+                                                            # after it, shortened by its moves)
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None,
                   tool=None) -> np.ndarray:
@@ -421,13 +430,23 @@ class _Builder:
         said: dict[int, tuple[str, str]] = {}       # corner -> its note (at most one each)
         zones = {}                                  # corner -> [d, by_length, per_mm]
         about = {}                                  # corner -> where, ZONE or ARCH, ...
+        smooths = {}                                # tangent junction -> (d, curvature step)
         for k in range(len(pieces) - 1):
             a, b = pieces[k], pieces[k + 1]
             move = moves[a.move]
             arch = a.arch if a.arch is not None and b.move == a.move else None
             zone = arch[0] if arch is not None else move.zone
-            if not (zone > 0 and (a.move != b.move or arch is not None) and a.curve is not None
+            if not ((a.move != b.move or arch is not None) and a.curve is not None
                     and b.curve is not None):
+                continue
+            if arch is None:
+                head = zones[k - 1][0] if k - 1 in zones else first_zone if k == 0 else 0.0
+                smooth = self.transition_at(a, b, head)
+                if smooth is not None:
+                    zones[k] = [smooth[0], False, 1.0]
+                    smooths[k] = smooth
+                    continue
+            if not zone > 0:
                 continue
             where = (f"the {'lift' if a.jump == 'lift' else 'descent'} corner of the "
                      f"{move.kind} at line {move.line}" if arch is not None else
@@ -463,11 +482,16 @@ class _Builder:
         n = len(pieces)
         self.last_zone = (zones[n - 2][0] if n - 2 in zones else
                           first_zone if n == 1 else 0.0)        # (before corner_curves halves it)
-        curves = self.corner_curves(pieces, zones)
+        curves = self.corner_curves(pieces, {k: z for k, z in zones.items() if k not in smooths})
+        curves.update(self.transition_curves(pieces, smooths, zones))
         trims = [[0.0, 0.0] for _ in pieces]
         if pieces:
             trims[0][0] = first_head
         for k, (d, by_length, per_mm) in zones.items():
+            if k in smooths:
+                if k in curves:
+                    trims[k][1] = trims[k + 1][0] = d
+                continue
             where, what, zone, arch, room = about[k]
             if k not in curves:
                 said[k] = "exact-stop", (f"exact stop at {where}: {what} {zone:g} mm shrinks "
@@ -493,10 +517,87 @@ class _Builder:
                 offset = p.s_offset + (p.length if p.curve is not None else 0.0)
                 corner = self.corner_piece(pieces[k], pieces[k + 1], curves[k], zones[k][0],
                                            offset, p)
+                if k in smooths:
+                    corner = replace(corner, transition=True)
+                    self.smooth_of[id(corner)] = pieces[k + 1].move, smooths[k][2]
                 result.append(corner)
                 corners.append(corner)
         self.check_corners(corners)
         return result
+
+    def top_feed(self, move: Move) -> float:
+        """The highest feed ``move`` may run at [mm/s] (its own, or a later SPEED ... AT)."""
+        return max(move.feed, self.top_change) if move.feed_is_modal else move.feed
+
+    def transition_at(self, a: PathPiece, b: PathPiece, head: float):
+        """At a tangent junction of a line or arc into a line or arc whose curvature steps
+        so much that the junction cap (:func:`~scaractl.path_limits.junction_cap`, the TCP's)
+        would lower the speed below the feed: the longest half-length d [mm] a transition
+        may have there (by the first move's TOLERANCE, or its ZONE if longer, at most half of
+        each piece, ``head`` taken of a already) and the curvature step [1/mm]; else None
+        (also where a transition that long could not pass faster than the cap), and whether
+        the pieces' lengths shortened it."""
+        if not (a.cartesian and b.cartesian and a.move != b.move
+                and isinstance(a.curve, (Line, Arc)) and isinstance(b.curve, (Line, Arc))
+                and not (isinstance(a.curve, Line) and isinstance(b.curve, Line))):
+            return None
+        if (_angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE
+                or abs(a.phi_rate(a.length) - b.phi_rate(0.0)) > 1e-9):
+            return None
+        step = math.dist(_state(a.curve, a.length)[2].tolist(), _state(b.curve, 0.0)[2].tolist())
+        if step < 1e-9:
+            return None
+        moves = self.program.moves
+        first, second = moves[a.move], moves[b.move]
+        jerk = min(first.jerk, second.jerk)
+        cap = math.sqrt(0.5 * jerk * second.cycle / step)
+        if cap >= min(self.top_feed(first), self.top_feed(second)):
+            return None                     # the step is within the limits: as programmed
+        want = max(TRANSITION_REACH * math.sqrt(first.tolerance / step), first.zone)
+        d = min(want, a.length / 2, a.length - head, b.length / 2)
+        if d < NEGLIGIBLE_ZONE or math.cbrt(F_JERK_PASS * jerk * d / (TRANSITION_RATE * step)) <= cap:
+            return None
+        return d, step, d < want
+
+    def transition_curves(self, pieces: list[PathPiece], smooths: dict, zones: dict) -> dict:
+        """The transitions at the tangent junctions ``smooths`` (junction -> (longest d,
+        curvature step)): the quintic of the longest d found that leaves the programmed
+        pieces by at most the first move's TOLERANCE (or stays within its ZONE of the
+        junction), its d left in ``zones``: junction -> :class:`~scaractl.geometry.PolyCurve`.
+        A try that leaves the path by more than TOLERANCE is followed by one shortened by the
+        square root of the excess (the distance grows as d^2), at most TRANSITION_TRIES in all;
+        a junction with none keeps its step."""
+        moves = self.program.moves
+        todo = {k: smooth[0] for k, smooth in smooths.items()}
+        chosen = {}
+        for _ in range(TRANSITION_TRIES):
+            if not todo:
+                break
+            tries = list(todo.items())
+            ends = np.array([self.corner_ends(pieces[k], pieces[k + 1], d) for k, d in tries])
+            coeffs, points = transition_paths(*ends[:, :6].transpose(1, 0, 2))
+            points = points.transpose(1, 2, 0)                       # (tries, points, 3)
+            todo = {}
+            for n, (k, d) in enumerate(tries):
+                move = moves[pieces[k].move]
+                off = float(np.minimum(pieces[k].curve.distance(points[n]),
+                                       pieces[k + 1].curve.distance(points[n])).max())
+                far = float(np.linalg.norm(points[n] - ends[n, 6], axis=1).max())
+                if off <= move.tolerance or (move.zone > 0 and far <= move.zone * (1 + 1e-9)):
+                    chosen[k] = coeffs[n], d
+                elif off > 0:
+                    shorter = d * min(0.995 * math.sqrt(move.tolerance / off), 0.995)
+                    if shorter >= NEGLIGIBLE_ZONE:
+                        todo[k] = shorter
+        if not chosen:
+            return {}
+        batch = PolyCurves(np.array([c for c, _ in chosen.values()]))
+        curves = {}
+        for i, (k, (_, d)) in enumerate(chosen.items()):
+            if batch.valid[i]:
+                curves[k] = batch.curve(i)
+                zones[k][0] = d
+        return curves
 
     def corner_curves(self, pieces: list[PathPiece], zones: dict) -> dict:
         """The corner paths of the corners ``zones`` (corner -> [d, by_length, per_mm], d
@@ -769,7 +870,7 @@ class _Builder:
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
         lim = self.limits[id(p)]
-        if lim.speed < move.feed * (1 - 1e-9):
+        if lim.speed < move.feed * (1 - 1e-9) and not self.transition_limited(p):
             self.lowered(move, lim.speed, lim.reason)
         limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
@@ -792,7 +893,7 @@ class _Builder:
             self.robot, batch, [m.accel for m in mv],
             [m.decel for m in mv], [m.jerk for m in mv],
             [max(m.feed, top_change) if m.feed_is_modal else m.feed for m in mv],
-            [not p.corner for p in pieces])
+            [not p.corner for p in pieces], [p.transition for p in pieces])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
                 raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "
@@ -807,6 +908,34 @@ class _Builder:
                       f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}",
                       f"keep the path off r = {self.robot.reach[0]:g} and "
                       f"{self.robot.reach[1]:g} mm, or get there with MOVJ")
+
+    def transition_limited(self, p: PathPiece) -> bool:
+        """Whether ``p`` is a transition at a tangent junction whose own jerk keeps it below
+        its feed (noted as the junction's cap, :meth:`transition_capped`, not as a lowered
+        speed: where the acceleration limits it, its arc does too)."""
+        if not p.transition:
+            return False
+        lim = self.limits[id(p)]
+        return "jerk" in lim.reason and lim.speed < self.top_feed(self.program.moves[p.move]) * (
+            1 - 1e-9)
+
+    def transition_capped(self, p: PathPiece) -> Diagnostic:
+        """The note of a transition at a tangent junction that cannot pass at the feed, and
+        what would let it: its speed grows as the cube root of its length where a jerk limits
+        it, and its length as the square root of TOLERANCE."""
+        moves = self.program.moves
+        lim = self.limits[id(p)]
+        move, (after, short) = moves[p.move], self.smooth_of[id(p)]
+        feed = self.top_feed(move)
+        message = (f"junction speed capped at {lim.speed:.3f} mm/s where line {move.line} meets "
+                   f"line {moves[after].line}: {lim.reason} on its transition (TOLERANCE "
+                   f"{move.tolerance:g} mm)")
+        if short:
+            message += "; the moves beside it are too short for a longer one"
+        else:
+            message += "; " + _what_keeps(feed / lim.speed, move.tolerance, p.length / 2)
+        self.note(move, "junction-capped", message)
+        return self.notes[-1]
 
     def lowered(self, move: Move, speed: float, reason: str) -> None:
         """Note the lowest speed a move's geometry allows, once per move."""
@@ -836,13 +965,19 @@ class _Builder:
             move = moves[b.move]
             if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
                 caps[k] = cap
+                if self.transition_limited(b):
+                    self.capped.append((k, self.transition_capped(b)))
                 continue
             step, reason = junction_cap(self.robot, self.rates[id(a)], self.rates[id(b)],
                                         move.cycle, min(move.jerk, moves[a.move].jerk))
             if step < cap:
+                message = (f"junction speed capped at {step:.3f} mm/s where line "
+                           f"{moves[a.move].line} meets line {move.line}: {reason}")
+                if isinstance(a.curve, (Line, Arc)) and isinstance(b.curve, (Line, Arc)):
+                    message += "; " + _what_keeps_step(self.rates[id(a)], self.rates[id(b)], cap,
+                                                       min(move.jerk, moves[a.move].jerk))
                 cap = step
-                self.note(move, "junction-capped", f"junction speed capped at {cap:.3f} mm/s "
-                          f"where line {moves[a.move].line} meets line {move.line}: {reason}")
+                self.note(move, "junction-capped", message)
                 self.capped.append((k, self.notes[-1]))
             caps[k] = cap
         return caps
@@ -1016,3 +1151,28 @@ def planned(program: Program, pieces, make):
                                        "its feed, ACCEL, DECEL or JERK may be too small or too "
                                        "large for its length")],
                            program.path, program.source) from None
+
+
+def _what_keeps(ratio: float, tolerance: float, d: float) -> str:
+    """What keeps the feed at a tangent junction whose jerk-limited transition of half-length
+    ``d`` [mm] (at ``tolerance`` [mm]) allows 1 / ``ratio`` of it: the transition ratio^3
+    times as long, so TOLERANCE ratio^6 times as large, or a ZONE of that length."""
+    longer = d * ratio ** 3
+    wanted = tolerance * ratio ** 6
+    if 0.0 < wanted <= 1.0:
+        return f"TOLERANCE {wanted:.2g} mm or ZONE {longer:.2g} mm would keep the feed"
+    return f"ZONE {longer:.2g} mm would keep the feed"
+
+
+def _what_keeps_step(before: PathRates, after: PathRates, feed: float, jerk: float) -> str:
+    """What would keep ``feed`` [mm/s] at a tangent junction whose curvature steps (the
+    pieces' rates ``before`` and ``after`` it) and has no transition: one whose largest
+    curvature rate, TRANSITION_RATE dk / d, keeps the TCP's jerk within F_JERK_PASS of
+    ``jerk`` [mm/s^3] at the feed, of half-length d = TRANSITION_RATE dk v^3 / (F_JERK_PASS J),
+    within TOLERANCE dk (d / TRANSITION_REACH)^2 of the path."""
+    step = float(np.linalg.norm(before.r2[:, -1] - after.r2[:, 0]))
+    d = TRANSITION_RATE * step * feed ** 3 / (F_JERK_PASS * jerk)
+    wanted = step * (d / TRANSITION_REACH) ** 2
+    if 0.0 < wanted <= 1.0:
+        return f"TOLERANCE {wanted:.2g} mm or ZONE {d:.2g} mm would keep the feed"
+    return f"ZONE {d:.2g} mm would keep the feed"

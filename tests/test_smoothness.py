@@ -80,15 +80,20 @@ def test_square_at_zone_10_is_smooth_at_the_tool_and_the_motors(cycle):
 
 
 @pytest.mark.parametrize("cycle", CYCLES)
-def test_stadium_line_arc_junctions_are_capped(cycle):
+def test_stadium_line_arc_junctions_are_capped_without_a_transition(cycle):
     """Before: TCP jerk 132 438 mm/s^3 at 1 ms (2.6 JERK): v^2 / R switched on where each
-    line meets its tangent half circle. Now the junction speed keeps v^2 dk within JERK Ts
-    / 2, and the note says so."""
-    traj, cols, ratios = run(STADIUM, cycle)
+    line meets its tangent half circle. With TOLERANCE 0 (no transition) the junction speed
+    keeps v^2 dk within JERK Ts / 2, and the note says so; by default a transition within
+    1 um keeps the feed (tests/test_transitions.py)."""
+    traj, cols, ratios = run("TOLERANCE 0\n" + STADIUM, cycle)
     assert_within(ratios)
     capped = [n for n in traj.notes if n.code == "junction-capped"]
     assert len(capped) == 3 and all("TCP jerk" in n.message for n in capped)
     assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() > 10
+    traj, cols, ratios = run(STADIUM, cycle)
+    assert_within(ratios)
+    assert not traj.notes
+    assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() > 99.9
 
 
 def test_small_feed_step_keeps_the_quintic_within_jerk():

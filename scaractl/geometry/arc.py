@@ -65,6 +65,18 @@ class Arc:
     def curvature(self, s) -> np.ndarray:
         return np.full(np.shape(s), 1.0 / self.radius)
 
+    def distance(self, points) -> np.ndarray:
+        """How far points (N, 3) are from the arc [mm]: from its circle where they lie over
+        the arc's sweep, else from its nearer end."""
+        d = np.asarray(points) - self.center
+        x, y = d @ self.e1, d @ self.e2
+        angle = np.arctan2(y, x) % (2 * np.pi)
+        height = d - np.outer(x, self.e1) - np.outer(y, self.e2)
+        ring = np.hypot(np.hypot(x, y) - self.radius, np.linalg.norm(height, axis=-1))
+        ends = np.minimum(*(np.linalg.norm(points - self.point(s), axis=-1)
+                            for s in (0.0, self.length)))
+        return np.where(angle <= self.sweep, ring, ends)
+
     def trimmed(self, head: float, tail: float) -> "Arc":
         """The same arc without its first ``head`` and last ``tail`` millimetres."""
         th = head / self.radius

@@ -21,6 +21,15 @@ import math
 import numpy as np
 
 
+#: The half-length d [mm] of a transition between a line and a tangent arc whose curvature
+#: steps by dk [1/mm] at which the quintic Hermite (L = chord) leaves them by a tolerance tol
+#: [mm]: d = TRANSITION_REACH sqrt(tol / dk) (its deviation grows as d^2, its largest
+#: curvature rate, about 1.1 dk / d, falls as 1 / d; measured, docs/motion.md).
+TRANSITION_REACH = 9.6
+#: The largest rate of curvature along such a transition, times d / dk.
+TRANSITION_RATE = 1.12
+#: Points along a transition at which its distance from the programmed path is measured.
+TRANSITION_POINTS = 97
 #: Candidate parameter speeds L, as multiples of the chord.
 _SCALES = np.geomspace(0.6, 3.0, 7)
 #: Points per candidate at which curvature, its rate and the distance to the corner are checked.
@@ -75,6 +84,19 @@ def corner_yaw(phi_a: float, rate_a: float, phi_b: float, rate_b: float, length:
     return tuple((u / length ** np.arange(6)).tolist())
 
 
+def hermite(p_a, t_a, k_a, p_b, t_b, k_b, L) -> np.ndarray:
+    """The quintic Hermite curves from ``p_a`` (unit tangent ``t_a``, curvature vector
+    ``k_a``) to ``p_b`` (``t_b``, ``k_b``) at parameter speed ``L`` at both ends: (..., 6, D),
+    ascending in u (the arrays (..., D), ``L`` (..., 1)). Built about p_a: the coefficients
+    are then of the curve's size, not of the workspace's, and the end derivatives keep their
+    digits on a curve a few micrometres wide."""
+    ends = np.stack(np.broadcast_arrays(np.zeros_like(p_a), L * t_a, L * L * k_a, p_b - p_a,
+                                        L * t_b, L * L * k_b), axis=-2)
+    coeffs = np.einsum("ik,...ix->...kx", HERMITE_BASIS, ends)
+    coeffs[..., 0, :] += p_a
+    return coeffs
+
+
 def corner_paths(p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel, jerk):
     """The G2 corner paths of many corners at once: from ``p_a`` (tangent ``t_a``, curvature
     vector ``k_a``) to ``p_b`` (``t_b``, ``k_b``), each within ``d`` [mm] of its ``corner``
@@ -92,14 +114,8 @@ def corner_paths(p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel, jerk):
                                             (p_a, t_a, k_a, p_b, t_b, k_b, corner))
     d, accel, jerk = (np.asarray(x, float)[:, None] for x in (d, accel, jerk))
     chord = np.linalg.norm(p_b - p_a, axis=1)
-    L = (chord[:, None] * _SCALES)[..., None]                       # (N, candidates, 1)
-    # about p_a: the coefficients are then of the corner's size, not of the workspace's, and
-    # the end derivatives keep their digits on a corner a few micrometres wide
-    ends = np.stack(np.broadcast_arrays(np.zeros_like(p_a)[:, None], L * t_a[:, None],
-                                        L * L * k_a[:, None], (p_b - p_a)[:, None],
-                                        L * t_b[:, None], L * L * k_b[:, None]), axis=2)
-    coeffs = np.einsum("ik,nmix->nmkx", HERMITE_BASIS, ends)     # (N, candidates, 6, D)
-    coeffs[:, :, 0] += p_a[:, None]
+    coeffs = hermite(p_a[:, None], t_a[:, None], k_a[:, None], p_b[:, None], t_b[:, None],
+                     k_b[:, None], (chord[:, None] * _SCALES)[..., None])  # (N, candidates, 6, D)
     u = np.linspace(0.0, 1.0, _POINTS)
     points, d1, d2 = _derivatives(coeffs, u)
     far = np.sqrt(np.max(sum((x - c[:, None, None]) ** 2 for x, c in zip(points, corner.T)),
@@ -111,3 +127,15 @@ def corner_paths(p_a, t_a, k_a, p_b, t_b, k_b, corner, d, accel, jerk):
     best = np.argmax(np.where(inside, speed, -1.0), axis=1)
     ok = inside.any(axis=1) & (chord >= 1e-9)
     return coeffs[np.arange(len(best)), best], ok
+
+
+def transition_paths(p_a, t_a, k_a, p_b, t_b, k_b):
+    """The G2 transitions at tangent junctions: the quintic Hermite from ``p_a`` (on the
+    incoming curve) to ``p_b`` (on the outgoing one) with parameter speed L = the chord,
+    which is (nearly) the one that turns its curvature slowest (docs/motion.md). Arrays (N,
+    D); returns the coefficients (N, 6, D) and their points at TRANSITION_POINTS even steps
+    of u, (D, N, TRANSITION_POINTS), where the caller measures how far they leave the path."""
+    p_a, t_a, k_a, p_b, t_b, k_b = (np.asarray(x, float) for x in (p_a, t_a, k_a, p_b, t_b, k_b))
+    chord = np.linalg.norm(p_b - p_a, axis=1)[:, None]
+    coeffs = hermite(p_a, t_a, k_a, p_b, t_b, k_b, chord)
+    return coeffs, _derivatives(coeffs, np.linspace(0.0, 1.0, TRANSITION_POINTS))[0]

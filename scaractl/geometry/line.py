@@ -39,6 +39,11 @@ class Line:
     def curvature(self, s) -> np.ndarray:
         return np.zeros(np.shape(s))
 
+    def distance(self, points) -> np.ndarray:
+        """How far points (N, 3) are from the line between its ends [mm]."""
+        along = np.clip((np.asarray(points) - self.start) @ self.direction, 0.0, self.length)
+        return np.linalg.norm(points - self.point(along), axis=-1)
+
     def trimmed(self, head: float, tail: float) -> "Line":
         """The same line without its first ``head`` and last ``tail`` millimetres."""
         d = self.direction

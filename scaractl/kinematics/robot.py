@@ -50,6 +50,8 @@ class Robot:
     zone_jerk: bool = True          # quintic zones within JERK (False: the paper's pure rule)
     max_speed: float = math.inf     # Cartesian maximum speed, 100 % of SPEED [mm/s]
     max_accel: float = math.inf     # Cartesian maximum acceleration, 100 % of ACCEL [mm/s^2]
+    tolerance: float = 0.001        # default TOLERANCE: how far a transition at a tangent
+                                    # junction may leave the programmed path [mm]
     outputs: int = 16               # digital outputs DOUT 1..outputs ([io] outputs)
     inputs: int = 16                # digital inputs DIN 1..inputs ([io] inputs)
     tools: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
@@ -110,7 +112,8 @@ MAX_IO = 4096
 #: The keys of each table of a robot file; other tables are read by their own modules.
 KEYS = {"links": ("l1", "l2"), "z": ("stroke", "offset"),
         "joints": ("min", "max", "speed", "accel", "jerk"), "home": ("joints",),
-        "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel"),
+        "cartesian": ("speed", "accel", "decel", "jerk", "max_speed", "max_accel",
+                      "tolerance"),
         "quintic": ("k1", "k2", "jerk_limited"), "io": ("outputs", "inputs")}
 OTHER_TABLES = ("dynamics", "tools")   # scaractl/dynamics.py (simulate); [tools]: _tools
 #: The highest tool number (TOOL 1 .. MAX_TOOL; TOOL 0 is the flange).
@@ -224,7 +227,11 @@ def _from_toml(text: str, where: str) -> Robot:
         max_accel=number("cartesian", "max_accel", default=max(
             number("cartesian", "accel"), number("cartesian", "decel"))),
         outputs=count("io", "outputs", DEFAULT_IO), inputs=count("io", "inputs", DEFAULT_IO),
+        tolerance=number("cartesian", "tolerance", positive=False, default=0.001),
     )
+    if not 0.0 <= robot.tolerance <= 1.0:
+        raise RobotConfigError(f"{where}: [cartesian] tolerance = {robot.tolerance:g} mm must be "
+                               "within 0..1 mm")
     if not lo[2] >= 0.0 or not hi[2] <= robot.z_stroke:
         raise RobotConfigError(
             f"{where}: joint j3 limits [{lo[2]:g}, {hi[2]:g}] mm must lie within the Z stroke "

@@ -52,7 +52,7 @@ _SETTING = twin(ast.Setting, ("name", "value", "span", "at"))
 _MOTION = twin(ast.Motion, ("kind", "targets", "options", "span", "duration", "triggers"))
 _MOVE = twin(Move, ("kind", "targets", "feed", "feed_is_modal", "joint_speed", "accel", "decel",
                     "jerk", "zone", "profile", "hand", "cycle", "span", "duration", "context",
-                    "triggers", "wait_input", "tool", "limz", "arch"))
+                    "triggers", "wait_input", "tool", "limz", "arch", "tolerance"))
 _MOVE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Move)}
 _POINT_VALUE = twin(Point, ("frame", "values"))
 _POSE = twin(Pose, ("frame", "values", "span", "name"))
@@ -134,12 +134,12 @@ def _pose(frame, values, span, name):
 
 
 def _move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, zone, profile,
-          hand, cycle, span, context, tool, _defaults=_MOVE_DEFAULTS):
+          hand, cycle, span, context, tool, tolerance, _defaults=_MOVE_DEFAULTS):
     node = _new(_MOVE)
     node.kind, node.targets, node.feed, node.feed_is_modal = kind, targets, feed, feed_is_modal
     node.joint_speed, node.accel, node.decel, node.jerk = joint_speed, accel, decel, jerk
     node.zone, node.profile, node.hand, node.cycle, node.span = zone, profile, hand, cycle, span
-    node.context, node.tool = context, tool
+    node.context, node.tool, node.tolerance = context, tool, tolerance
     node.duration, node.triggers, node.wait_input = (
         _defaults["duration"], _defaults["triggers"], _defaults["wait_input"])
     node.limz, node.arch = _defaults["limz"], _defaults["arch"]
@@ -148,9 +148,9 @@ def _move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, z
 
 
 def _move_by_constructor(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk,
-                         zone, profile, hand, cycle, span, context, tool):
+                         zone, profile, hand, cycle, span, context, tool, tolerance):
     return Move(kind, targets, feed, feed_is_modal, joint_speed, accel, decel, jerk, zone,
-                profile, hand, cycle, span, context=context, tool=tool)
+                profile, hand, cycle, span, context=context, tool=tool, tolerance=tolerance)
 
 
 def _motion_by_constructor(kind, targets, options, span):
@@ -166,7 +166,8 @@ def _setting_by_constructor(name, value, span):
 #: span)``, ``option(name, value, span)``, ``setting(name, value, span)``, ``motion(kind,
 #: targets, options, span)``; ``quantity_at(value, unit, text, line, column, end_column,
 #: source)``: a Quantity and its span, on one line; ``move(kind, targets, feed, feed_is_modal,
-#: joint_speed, accel, decel, jerk, zone, profile, hand, cycle, span, context, tool)``: a Move,
+#: joint_speed, accel, decel, jerk, zone, profile, hand, cycle, span, context, tool,
+#: tolerance)``: a Move,
 #: its other fields their defaults; ``value_point(frame, values)``: a
 #: :class:`~scaractl.lang.values.Point`; ``pose(frame, values, span, name)``.
 span = _span if _SPAN else Span

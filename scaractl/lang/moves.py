@@ -61,6 +61,8 @@ class Move:
     limz: float = math.nan          # JUMP: the TCP's z at the top of its arch [mm]
     arch: tuple[float | None, float | None] = (None, None)   # JUMP: ARCH a, b [mm]; None:
                                     # the default (DEFAULT_ARCH, at most the lift / descent)
+    tolerance: float = 0.001        # TOLERANCE: how far the transition at a tangent junction
+                                    # at this move's end may leave the path [mm]
 
     @property
     def line(self) -> int:

@@ -25,6 +25,7 @@ from scaractl.lang.signals import io_syntax_error
 from scaractl.lang.units import ALL_UNITS, split_quantity
 
 STATEMENTS = ("CYCLE", "PROFILE", "ACCEL", "DECEL", "JERK", "SPEED", "JSPEED", "HAND", "ZONE",
+              "TOLERANCE",
               "START", "MOVJ", "MOVL", "MOVC", "SPLINE", "WAIT", "FOR", "NEXT", "WHILE", "WEND",
               "IF", "ELSE", "ENDIF", "PROC", "ENDPROC", "CALL", "INCLUDE", "POINTS", "DOUT",
               *("JUMP", "JUMP3", "LIMZ", "ARCH", "PALLET", "TOOL", "FRAME"))
@@ -241,7 +242,7 @@ class _Builder(Transformer):
         at = rest[1] if rest else None
         return ast.Setting(str(keyword).upper(), value, self._span(meta), at)
 
-    cycle = profile = accel = decel = jerk = speed = jspeed = hand = zone = start_pose = (
+    cycle = profile = accel = decel = jerk = speed = jspeed = hand = zone = tolerance = start_pose = (
         v_args(meta=True)(_setting))
 
     @v_args(meta=True)

@@ -40,6 +40,7 @@ class Modal:
     tool: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     limz: tuple[float, object] | None = None     # LIMZ z [mm] and where it was written
     arch: tuple[float | None, float | None] = (None, None)
+    tolerance: float = 0.001                     # TOLERANCE [mm]
 
 
 class Resolver:
@@ -48,7 +49,7 @@ class Resolver:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.modal = Modal(DEFAULT_CYCLE, "quintic", robot.accel, robot.decel, robot.jerk,
-                           robot.speed, 1.0, None, 0.0)
+                           robot.speed, 1.0, None, 0.0, tolerance=robot.tolerance)
         self.moves: list[Move] = []
         self.changes: list[FeedChange] = []
         self.start: Pose | None = None
@@ -159,6 +160,12 @@ class Resolver:
             modal.joint_speed = self.share(v, "JSPEED")
         elif name == "ZONE":
             modal.zone = self.zone(v, "ZONE")
+        elif name == "TOLERANCE":
+            modal.tolerance = in_kind(v, u.LENGTH, "TOLERANCE")
+            if not 0.0 <= modal.tolerance <= 1.0:
+                raise Problem.at(v.span, f"TOLERANCE must be within 0..1 mm, got {v.text}",
+                                 "how far a tangent junction's transition may leave the path: "
+                                 "0.001 mm (1 um) by default, 0 for none")
 
     def output(self, st: ast.OutputSet, measure, context: tuple[str, ...] = ()) -> None:
         """``DOUT n ON|OFF``: set after the moves so far."""
@@ -194,7 +201,7 @@ class Resolver:
             move = fastnodes.move(st.kind, (pose(st.targets[0]),), modal.feed, True,
                                   modal.joint_speed, modal.accel, modal.decel, modal.jerk,
                                   modal.zone, modal.profile, modal.hand, modal.cycle, span,
-                                  context, modal.tool)
+                                  context, modal.tool, modal.tolerance)
             self.moves.append(move)
             return move
         settings = {"feed": modal.feed, "joint_speed": modal.joint_speed, "accel": modal.accel,
@@ -239,7 +246,7 @@ class Resolver:
         move = Move(st.kind, tuple(targets), settings["feed"], settings["feed_is_modal"],
                     settings["joint_speed"], settings["accel"], settings["decel"], modal.jerk,
                     settings["zone"], modal.profile, modal.hand, modal.cycle, span, 0.0, context,
-                    triggers=tuple(triggers), tool=modal.tool, **jump)
+                    triggers=tuple(triggers), tool=modal.tool, tolerance=modal.tolerance, **jump)
         self.moves.append(move)
         return move
 
