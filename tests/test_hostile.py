@@ -19,13 +19,13 @@ import pytest
 from typer.testing import CliRunner
 
 from hostile import Programs, robot_files
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.errors import ProgramError, ScaraError
 from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robot
 from scaractl.lang import compile_program
-from scaractl.pipeline import run_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.pipeline.run import run_program
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 FUZZ = int(os.environ.get("SCARACTL_FUZZ", "5000"))
 ROOT = Path(__file__).resolve().parents[1]
@@ -109,7 +109,7 @@ def test_every_row_within_the_joint_position_limits():
 
 
 def test_planning_errors_name_the_line(monkeypatch):
-    import scaractl.trajectory as trajectory
+    import scaractl.motion.pieces as trajectory
     from scaractl.errors import PlanningError
 
     def refuse(*args, **kwargs):       # the planner refusing the second section
@@ -273,7 +273,7 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
     program = tmp_path / "long.scr"
     program.write_text("CYCLE 0.1 ms\nWAIT 5000 s\n")
     out = tmp_path / "long.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli", "run", str(program), "-o",
+    proc = subprocess.Popen([sys.executable, "-m", "scaractl.cli.main", "run", str(program), "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".long.csv.*")) and time.monotonic() < deadline:
@@ -285,12 +285,12 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
 
 
 def test_an_unexpected_exception_is_one_line_naming_the_program(tmp_path, monkeypatch):
-    import scaractl.pipeline
+    import scaractl.pipeline.run
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(scaractl.pipeline, "run_program", broken)
+    monkeypatch.setattr(scaractl.pipeline.run, "run_program", broken)
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["run", str(program)])
@@ -317,15 +317,15 @@ def test_a_program_larger_than_the_limit_is_refused(tmp_path, monkeypatch):
 
 def test_an_endless_input_is_refused_without_reading_it_all(tmp_path):
     result = runner.invoke(app, ["check", "/dev/zero"])
-    assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+    assert result.exit_code == 3 and "it is a character device" in result.output, result.output
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["check", str(program), "--robot", "/dev/zero"])
-    assert result.exit_code == 3 and "robot file /dev/zero: it is larger" in result.output
+    assert result.exit_code == 3 and "robot file /dev/zero: it is a character" in result.output
     for name in ("zero.nc", "zero.dxf"):
         (tmp_path / name).symlink_to("/dev/zero")
         result = runner.invoke(app, ["import", str(tmp_path / name), "-o", str(tmp_path / "z.scr")])
-        assert result.exit_code == 3 and "larger than 64 MiB" in result.output, result.output
+        assert result.exit_code == 3 and "a character device" in result.output, result.output
     assert not (tmp_path / "z.scr").exists()
 
 

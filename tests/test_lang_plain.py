@@ -290,7 +290,7 @@ def test_the_unit_look_ahead_applies_to_the_grammars_number():
     import re
 
     import scaractl.lang.plain as plain
-    from scaractl.lang.parser import grammar
+    from scaractl.lang.grammar import grammar
 
     number = grammar().get_terminal("QUANTITY").pattern.to_regexp()
     guarded = plain._unit_guarded(number)
@@ -404,7 +404,7 @@ def test_a_program_expands_as_the_general_way(program):
 
 
 def test_a_cam_program_expands_as_the_general_way():
-    from scaractl.bench import cam_program_text
+    from scaractl.bench.cases import cam_program_text
 
     text = cam_program_text(3000) + "MOVJ J(10, 20, 30, 40)\nMOVL (300, 0, 50, 1e7)\n"
     assert compile_result(text) == general_result(text)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import Robot
-from scaractl.lang import _collector_paused
+from scaractl.lang.collector import collector_paused
 from scaractl.lang.expand import Expander
 from scaractl.lang.files import SourceFile, Unit, load_units
 from scaractl.lang.moves import Program
@@ -41,7 +41,7 @@ class Compiled:
         whole program). ``source``: the whole program's text, for its messages; ``base``: the
         directory its INCLUDE and POINTS files are found in (None: they are errors).
         ``keep=False``: the program holds only this piece's moves and DOUTs (a long
-        program compiled block by block, :mod:`scaractl.blocked`); the moves before are only
+        program compiled block by block, :mod:`scaractl.pipeline.blocked`); the moves before are only
         counted, so ``DOUT`` and the checks of ``CYCLE`` and ``START`` see them."""
         path = self.expander.main.file.path
         expander = self.expander.fork()
@@ -51,7 +51,7 @@ class Compiled:
             expander.resolver.outputs = []          # (each DOUT numbered by the moves before)
         lines = text.count("\n") + 1
         try:
-            with _collector_paused(promote=False):
+            with collector_paused(promote=False):
                 expander.main = load_units(text, path, base, first_line=self.lines + 1)
                 program = expander.run()
         except ProgramError as error:
