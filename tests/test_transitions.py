@@ -21,8 +21,8 @@ from scaractl.errors import ProgramError
 from scaractl.geometry import Arc, Line
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
-from scaractl.stream import sample_all
-from scaractl.trajectory import build
+from scaractl.motion.sampler import sample_all
+from scaractl.motion.pieces import build
 
 ROBOT = default_robot()
 CYCLES = (0.001, 0.004)

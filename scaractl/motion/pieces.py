@@ -533,7 +533,7 @@ class _Builder:
 
     def transition_at(self, a: PathPiece, b: PathPiece, head: float):
         """At a tangent junction of a line or arc into a line or arc whose curvature steps
-        so much that the junction cap (:func:`~scaractl.path_limits.junction_cap`, the TCP's)
+        so much that the junction cap (:func:`~scaractl.motion.limits.junction_cap`, the TCP's)
         would lower the speed below the feed: the longest half-length d [mm] a transition
         may have there (by the first move's TOLERANCE, or its ZONE if longer, at most half of
         each piece, ``head`` taken of a already) and the curvature step [1/mm]; else None
