@@ -254,7 +254,7 @@ def test_a_move_made_fast_is_the_constructors():
     for move in program.moves:
         args = (move.kind, move.targets, move.feed, move.feed_is_modal, move.joint_speed,
                 move.accel, move.decel, move.jerk, move.zone, move.profile, move.hand,
-                move.cycle, move.span, move.context, move.tool, move.tolerance)
+                move.cycle, move.span, move.context, move.tool, move.shaper, move.tolerance)
         assert make._move(*args) == make._move_by_constructor(*args) == move
         assert type(make._move(*args)) is type(move)
         copied = pickle.loads(pickle.dumps(move))   # (its limz, NaN, is another NaN)
