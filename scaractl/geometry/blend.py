@@ -28,8 +28,10 @@ import numpy as np
 TRANSITION_REACH = 9.6
 #: The largest rate of curvature along such a transition, times d / dk.
 TRANSITION_RATE = 1.12
-#: Points along a transition at which its distance from the programmed path is measured.
-TRANSITION_POINTS = 97
+#: Points along a transition at which its distance from the programmed path is measured (at
+#: 97, the farthest point between two of them was up to 0.1 % farther than the farthest of them;
+#: at 481, 0.004 %: 40 random beads, docs/motion.md).
+TRANSITION_POINTS = 481
 #: Candidate parameter speeds L, as multiples of the chord.
 _SCALES = np.geomspace(0.6, 3.0, 7)
 #: Points per candidate at which curvature, its rate and the distance to the corner are checked.

@@ -44,6 +44,9 @@ NEGLIGIBLE_ZONE = 1e-3
 NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
 #: How many lengths a transition at a tangent junction is tried at (:meth:`_Builder.transition_curves`).
 TRANSITION_TRIES = 4
+#: The share of TOLERANCE a transition may leave the path by at its TRANSITION_POINTS check
+#: points: what lies between them (0.004 % farther at most, measured) stays within TOLERANCE.
+TRANSITION_KEEP = 0.9999
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 #: The check runs in batches of this many points and stops at the first that fails, so a path
@@ -585,10 +588,12 @@ class _Builder:
                 off = float(np.minimum(pieces[k].curve.distance(points[n]),
                                        pieces[k + 1].curve.distance(points[n])).max())
                 far = float(np.linalg.norm(points[n] - ends[n, 6], axis=1).max())
-                if off <= move.tolerance or (move.zone > 0 and far <= move.zone * (1 + 1e-9)):
+                if off <= move.tolerance * TRANSITION_KEEP or (
+                        move.zone > 0 and far <= move.zone * (1 + 1e-9)):
                     chosen[k] = coeffs[n], d
                 elif off > 0:
-                    shorter = d * min(0.995 * math.sqrt(move.tolerance / off), 0.995)
+                    shorter = d * min(0.995 * math.sqrt(move.tolerance * TRANSITION_KEEP / off),
+                                      0.995)
                     if shorter >= NEGLIGIBLE_ZONE:
                         todo[k] = shorter
         if not chosen:
