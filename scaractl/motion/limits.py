@@ -357,7 +357,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
 
 
 def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                  search, passing=None) -> list[PieceLimits]:
+                  search, passing=None, lengths=None) -> list[PieceLimits]:
     """The limits of pieces whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's, one per piece), their joints the robot's; ``top``: the highest
     feed each may be given [mm/s] (a cap above it costs nothing, so the budgets are taken at
@@ -370,18 +370,22 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     highest speed its length allows. ``search`` False (a corner path, always passed through
     at the speed of its neighbours): the highest cap. (In runs of about
     :data:`POINTS_AT_ONCE` points.) ``passing`` True (a transition at a tangent junction):
-    the shares F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS instead, the highest cap."""
+    the shares F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS instead, the highest cap. ``lengths``:
+    the L of each piece's time estimate [mm] (default: its own length; a piece shortened by the
+    transitions at its ends, passed at speed, takes its length before them, so a transition
+    does not lower its neighbours' caps)."""
     passing = [False] * len(search) if passing is None else passing
+    lengths = [math.nan] * len(search) if lengths is None else lengths
     runs = batch.runs(POINTS_AT_ONCE)
     if len(runs) > 1:
-        given = [list(x) for x in (accel, decel, jerk, top, search, passing)]
+        given = [list(x) for x in (accel, decel, jerk, top, search, passing, lengths)]
         return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),
                                                                 *(x[i:j] for x in given))]
-    return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing)
+    return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing, lengths)
 
 
 def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                   search, passing) -> list[PieceLimits]:
+                   search, passing, lengths) -> list[PieceLimits]:
     """:func:`pieces_limits` of one run of pieces."""
     starts = batch.starts
     if not len(starts):
@@ -422,6 +426,8 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         lower = sub.tangential(tries[1:, sub.own])
         a_k, d_k, j_k = (np.vstack([x[shared], y]) for x, y in zip((a_t, d_t, j_t), lower))
         length = s[starts[shared] + counts[shared] - 1]
+        given = np.asarray(lengths, dtype=float)[shared]
+        length = np.where(np.isfinite(given), given, length)
         speed = np.minimum(tries, np.sqrt(2.0 * length * a_k * d_k / (a_k + d_k)))
         with np.errstate(divide="ignore", invalid="ignore"):
             took = length / speed + speed / (2 * a_k) + speed / (2 * d_k) + a_k / j_k

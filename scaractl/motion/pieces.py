@@ -93,6 +93,8 @@ class PathPiece:
     joined: bool = False      # continues the piece before it (a JUMP's part after the first)
     transition: bool = False  # a corner path that joins a tangent junction whose curvature
                               # steps (within TOLERANCE of the path), passed at speed
+    smoothed: float = 0.0     # what the transitions at its ends took of it [mm]: its speed
+                              # cap's search takes it as that much longer (passed at speed)
 
     def phi(self, s) -> np.ndarray:
         """Tool yaw at path lengths ``s`` [deg]."""
@@ -516,6 +518,10 @@ class _Builder:
             head, tail = trims[k]
             if head or tail:
                 p = self.trimmed(p, head, tail)
+                taken = ((head if k - 1 in smooths and k - 1 in curves else 0.0)
+                         + (tail if k in smooths and k in curves else 0.0))
+                if taken:
+                    p = replace(p, smoothed=taken)
             if p.curve is not None or moves[p.move].kind == "WAIT":
                 result.append(p)      # a piece taken whole by its corners leaves them meeting
             if k in curves:
@@ -901,7 +907,8 @@ class _Builder:
             self.robot, batch, [m.accel for m in mv],
             [m.decel for m in mv], [m.jerk for m in mv],
             [max(m.feed, top_change) if m.feed_is_modal else m.feed for m in mv],
-            [not p.corner for p in pieces], [p.transition for p in pieces])
+            [not p.corner for p in pieces], [p.transition for p in pieces],
+            [p.length + p.smoothed for p in pieces])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
                 raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "
