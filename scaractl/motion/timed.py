@@ -55,6 +55,9 @@ class JointStroke:
             return [np.where(tau >= 0, self.final, 0.0)] + [np.zeros_like(tau)] * (orders - 1)
         k = np.clip(np.searchsorted(self.breaks, tau, side="right") - 1, 0, len(self.coeffs) - 1)
         before, after = tau < 0.0, tau > self.duration
+        # at rest from the end on, and on a row that rounding (of the plan's time) puts just
+        # before it: there the polynomial may differ from the displacement by ruckig's landing
+        done = tau >= self.duration - 1e-12 * max(1.0, self.duration)
         local = np.clip(tau, 0.0, self.duration) - self.breaks[k]
         c = self.coeffs[k]
         out = []
@@ -65,7 +68,7 @@ class JointStroke:
                 value *= local
                 value += d[:, i]
             if order == 0:      # (the end exactly: the stroke's whole displacement)
-                value = np.where(before, 0.0, np.where(tau >= self.duration, self.final, value))
+                value = np.where(before, 0.0, np.where(done, self.final, value))
             else:
                 value = np.where(before | after, 0.0, value)
             out.append(value)
