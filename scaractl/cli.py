@@ -441,6 +441,12 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
                                                "drawing within reach."),
                order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
                                          "end to end by proximity) | drawing (the file's order)."),
+               accel: Optional[float] = typer.Option(None, "--accel", help="ACCEL at the top "
+                                                     "\\[mm/s^2] (default: the arm's)."),
+               decel: Optional[float] = typer.Option(None, "--decel", help="DECEL at the top "
+                                                     "\\[mm/s^2] (default: the arm's)."),
+               jerk: Optional[float] = typer.Option(None, "--jerk", help="JERK at the top "
+                                                    "\\[mm/s^3] (default: the arm's)."),
                robot: Optional[Path] = RobotOpt) -> None:
     """Turn a DXF contour or a G-code file into a program; comments name each source line."""
     from scaractl.export import atomic_path
@@ -457,7 +463,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
         dx, dy = (float(v) for v in offset.split(","))
     except ValueError:
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
-    result = import_file(source, z, feed, (dx, dy), order.lower())
+    result = import_file(source, z, feed, (dx, dy), order.lower(), accel, decel, jerk)
     arm = load_robot(robot)     # the program must plan: in reach, within the joint limits
     program = compile_program(result.text, arm, f"{output} (imported from {source})")
     build(program, arm)

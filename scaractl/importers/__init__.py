@@ -21,21 +21,28 @@ __all__ = ["Imported", "READERS", "SourceError", "Toolpath", "import_file", "wri
 
 
 def import_file(path: str | Path, z: float = 40.0, feed: float = 50.0,
-                offset: tuple[float, float] = (0.0, 0.0), order: str = "chain") -> Imported:
+                offset: tuple[float, float] = (0.0, 0.0), order: str = "chain",
+                accel: float | None = None, decel: float | None = None,
+                jerk: float | None = None) -> Imported:
     """Read ``path`` (by extension: .dxf, or .nc/.gcode/.ngc/.tap) and write it as a program.
 
     ``z`` [mm]: a DXF's working height, and where a G-code file's Z0 lies; ``feed`` [mm/s]:
     the feed of a DXF's moves and of G-code moves before the first F word; ``offset``
     (x, y) [mm]: added to every point (to place the drawing in the arm's reach); ``order``
     (DXF): ``chain`` joins entities end to end by proximity, ``drawing`` keeps the file's order.
+    ``accel``, ``decel`` [mm/s^2], ``jerk`` [mm/s^3]: written as ``ACCEL``, ``DECEL``,
+    ``JERK`` at the top (None: the arm's defaults hold).
     """
     path = Path(path)
     kind = READERS.get(path.suffix.lower())
     if kind is None:
         raise ScaraError(f"cannot tell what {path} is: import reads "
                          f"{', '.join(READERS)} files")
-    if not (feed > 0 and feed < float("inf")):
-        raise ScaraError(f"--feed {feed:g} must be a positive speed in mm/s")
+    limits = {"ACCEL": accel, "DECEL": decel, "JERK": jerk}
+    for option, value, unit in (("feed", feed, "mm/s"), ("accel", accel, "mm/s^2"),
+                                ("decel", decel, "mm/s^2"), ("jerk", jerk, "mm/s^3")):
+        if value is not None and not (0 < value < float("inf")):
+            raise ScaraError(f"--{option} {value:g} must be a positive number in {unit}")
     if kind == "dxf":
         from scaractl.importers.dxf import read_dxf
 
@@ -44,4 +51,7 @@ def import_file(path: str | Path, z: float = 40.0, feed: float = 50.0,
         from scaractl.importers.gcode import read_gcode
 
         toolpath = read_gcode(path, z, feed, offset)
+    toolpath.limits = {k: v for k, v in limits.items() if v is not None}
+    toolpath.settings += "".join(f", {k.lower()} {v:g} mm/s^{3 if k == 'JERK' else 2}"
+                                 for k, v in toolpath.limits.items())
     return write_program(toolpath)

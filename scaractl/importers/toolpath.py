@@ -57,6 +57,9 @@ class Toolpath:
     moves: list[ToolMove] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     settings: str = ""                           # e.g. "z 40 mm, feed 50 mm/s"
+    #: ``ACCEL``, ``DECEL`` [mm/s^2] and ``JERK`` [mm/s^3] to set at the top (the arm's
+    #: defaults for those not given)
+    limits: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -96,6 +99,7 @@ def write_program(path: Toolpath) -> Imported:
     """The program for ``path``: a header naming the source, then one statement a move."""
     lines = [f"# imported from {path.source} by scaractl import ({path.settings})",
              "ZONE 0                     # exact stops at corners: the run follows the drawing"]
+    lines += [f"{name} {_num(value)}" for name, value in path.limits.items()]
     by_line: dict[int, ToolMove] = {}
     feed = None
     here = None
