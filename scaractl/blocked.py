@@ -58,7 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from scaractl.analysis import StreamStats
-from scaractl.errors import Diagnostic, ProgramError
+from scaractl.errors import Diagnostic, ProgramError, folded
 from scaractl.export import check_format, check_output, write_stream
 from scaractl.input_timing import at_once_note
 from scaractl.kinematics.robot import Robot
@@ -589,7 +589,7 @@ class _Run:
                              self.longest[0])
             raise TooLong(error.diagnostics, error.path, error.source)
         if last and problems:           # the whole pipeline's error: every trigger beyond
-            raise ProgramError(problems, self.path, self.text)
+            raise ProgramError(folded(problems), self.path, self.text)
         self.finish_notes(j, last)
         if not last:
             if self.outputs is not None:    # (the first row not made: its section is kept)

@@ -79,7 +79,8 @@ class Diagnostic:
     span: Span | None
     hint: str | None = None
     severity: str = "error"
-    code: str | None = None      # notes: what the planner changed ("zone-reduced", ...)
+    code: str | None = None      # its kind: a note's change ("zone-reduced", ...), a plan's
+                                 # error ("target-unreachable", ...: trajectory.ERROR_CODES)
 
     def render(self, path: str | Path | None, source: str | None) -> str:
         """``file:line:col: error: message``, the source line and a caret under the span."""
@@ -102,6 +103,28 @@ class Diagnostic:
         if self.hint:
             out.append(f"  hint: {self.hint}")
         return "\n".join(out)
+
+
+def repeated(d: Diagnostic, more: int) -> Diagnostic:
+    """``d`` told it came ``more`` more times (in other passes of a loop, calls of a PROC)."""
+    if not more:
+        return d
+    return Diagnostic(f"{d.message} (and {more} more time{'s' if more > 1 else ''})", d.span,
+                      d.hint, d.severity, d.code)
+
+
+def folded(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
+    """``diagnostics`` with those at one place (the same span of the same file: a move made
+    again by each pass of a loop or call of a PROC) folded into the first, which names its
+    pass or call and how many more times it came, as the compiler reports its own."""
+    found: dict[tuple, list] = {}
+    for d in diagnostics:
+        key = (id(d.span.source), d.span) if d.span is not None else (None, d.message)
+        if key in found:
+            found[key][1] += 1
+        else:
+            found[key] = [d, 0]
+    return [repeated(d, more) for d, more in found.values()]
 
 
 @functools.lru_cache(maxsize=4)

@@ -24,7 +24,7 @@ import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from scaractl.errors import Diagnostic, ProgramError, ScaraError
+from scaractl.errors import Diagnostic, ProgramError, ScaraError, folded
 from scaractl.inputs import read_text
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
@@ -219,7 +219,7 @@ def plan_with_inputs(program: Program, robot: Robot, profile: str | None = None,
                                            f"input {wait.input} ({source})"), move.span,
                                 severity="note", code="input-waited"))
     if problems:
-        raise ProgramError(problems, program.path, program.source)
+        raise ProgramError(folded(problems), program.path, program.source)
     traj = build(replace(program, moves=tuple(moves)), robot, profile, cycle, stops)
     return replace(traj, notes=tuple(sorted(traj.notes + tuple(notes),
                                             key=lambda d: d.span.line if d.span else 0)))

@@ -31,7 +31,7 @@ from operator import itemgetter
 
 import numpy as np
 
-from scaractl.errors import Diagnostic, ProgramError, source_lines
+from scaractl.errors import Diagnostic, ProgramError, folded, source_lines
 from scaractl.kinematics.scara import forward
 from scaractl.trajectory import Trajectory, in_context
 
@@ -358,7 +358,7 @@ def output_events(traj: Trajectory, tcp, sets, triggered, first: int = 0,
             target = tr.distance if tr.distance >= 0 else length + tr.distance
             solve.append((k, start, end, target, tr, text, done))
     if problems:
-        raise ProgramError(problems, program.path, program.source)
+        raise ProgramError(folded(problems), program.path, program.source)
     if solve:       # the move's s column reaches the distance, on the move's own rows
         move, lo, hi, target = (np.array(v) for v in zip(*[row[:4] for row in solve]))
 

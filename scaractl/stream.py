@@ -662,9 +662,11 @@ class Sampler:
                 where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
                 raise ProgramError([Diagnostic(in_context(
                     move, f"joint {name} = {q[row]:.6g} {unit} is beyond its limit {limit:g} "
-                    f"{unit} at t = {cols['t'][row]:.4f} s, ({where})"), move.span,
-                    "the path passes beyond the joint's range between its points: move it "
-                    "away from the limit, or try the other HAND")],
+                    f"{unit} at t = {cols['t'][row]:.4f} s, ({where}): the path passes beyond "
+                    "the joint's range between its points"), move.span,
+                    "get there with MOVJ instead: a joint move between two poses within the "
+                    "limits stays within them" if move.kind in ("MOVL", "MOVC", "SPLINE") else None,
+                    code="path-beyond-limits")],
                     self.traj.program.path, self.traj.program.source)
 
     def _too_long(self, rows: float, max_rows: float) -> None:
@@ -681,7 +683,8 @@ class Sampler:
         row = int(np.argmax(outside))
         move = self.traj.program.moves[int(self.tables.move[sec[row]])]
         raise ProgramError([Diagnostic(in_context(move, leaves_reach(self.traj.robot, move,
-                                                                     xyz[:, row])), move.span)],
+                                                                     xyz[:, row])), move.span,
+                                       code="path-unreachable")],
                            self.traj.program.path, self.traj.program.source)
 
     def _limit_error(self, chunk, j, value, limit, what, suffix) -> None:
@@ -693,9 +696,10 @@ class Sampler:
         where = ", ".join(f"{cols[c][row]:.3f}" for c in ("x", "y", "z"))
         raise ProgramError([Diagnostic(in_context(
             move, f"joint {JOINTS[j]} {what} {value[row]:.1f} {unit} exceeds its limit "
-            f"{limit:g} {unit} at t = {cols['t'][row]:.4f} s, ({where})"), move.span,
-            "lower the feed (V=, SPEED) or keep the path away from the stretched (r = "
-            f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) arm")],
+            f"{limit:g} {unit} at t = {cols['t'][row]:.4f} s, ({where}): lower the feed (V=, "
+            "SPEED) or keep the path away from the stretched (r = "
+            f"{self.traj.robot.reach[1]:g} mm) and folded (r = {self.traj.robot.reach[0]:g} mm) "
+            "arm"), move.span, code="joint-rate")],
             self.traj.program.path, self.traj.program.source)
 
 
@@ -706,7 +710,7 @@ def too_long(traj: Trajectory, rows: float, max_rows: float, move, longest: floa
         f"the stream would have {rows:.3g} rows ({traj.duration:.6g} s of motion at a "
         f"{traj.cycle * 1e3:g} ms cycle), more than the {max_rows:.3g} allowed",
         move.span, f"this {move.kind} is the longest part ({longest:.6g} s); "
-        "to write longer streams, raise the limit (--max-rows)")],
+        "to write longer streams, raise the limit (--max-rows)", code="too-long")],
         traj.program.path, traj.program.source)
 
 

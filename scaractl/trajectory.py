@@ -12,10 +12,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span
+from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span, folded
 from scaractl.geometry import (Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline,
                                corner_paths)
 from scaractl.geometry.blend import corner_yaw
+from scaractl.kinematics import workspace
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot, default_robot
 from scaractl.kinematics.scara import (HAND_SIGN, flange_of, forward, has_tool, hand_of,
                                        inverse, inverse_point, planar_inverse, reach_error)
@@ -39,6 +40,15 @@ NEGLIGIBLE_ZONE = 1e-3
 #: What the notes of a trajectory say (``Diagnostic.code``): a zone shrunk to fit, a corner made
 #: an exact stop, a move slowed below its feed by a limit, a junction passed slower.
 NOTE_CODES = ("zone-reduced", "exact-stop", "speed-lowered", "junction-capped")
+#: The kinds of the errors a plan raises (``Diagnostic.code``): a target beyond the reach or
+#: a joint limit, a path that leaves them between its points, a Cartesian move asked to change
+#: the elbow or only to turn the tool, a degenerate path, the stretched or folded arm, a
+#: JUMP's LIMZ below its ends or ARCH beyond its lift, a section no profile plans, a joint's
+#: speed or acceleration beyond its limit in the stream, a stream of more rows than allowed.
+#: Each hint names a way out that works (tests/test_hints.py applies them).
+ERROR_CODES = ("target-unreachable", "path-unreachable", "path-beyond-limits", "elbow-change",
+               "turn-only", "degenerate-path", "singular", "limz-low", "arch-long",
+               "unplannable", "joint-rate", "too-long")
 #: Spacing of the reachability check along Cartesian pieces [mm].
 CHECK_SPACING = 0.5
 #: The check runs in batches of this many points and stops at the first that fails, so a path
@@ -137,19 +147,20 @@ def in_context(move: Move, message: str) -> str:
     return f"{message}, in {', '.join(move.context)}" if move.context else message
 
 
-def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None):
-    return ProgramError([Diagnostic(in_context(move, message), span or move.span, hint)])
+def _error(move: Move, message: str, hint: str | None = None, span: Span | None = None,
+           code: str | None = None):
+    return ProgramError([Diagnostic(in_context(move, message), span or move.span, hint,
+                                    code=code)])
 
 
 def leaves_reach(robot: Robot, move: Move, point) -> str:
     """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], phi
     [deg]: the TCP of the move's tool; r is the flange's)."""
-    inner, outer = robot.reach
     flange = flange_of(point, move.tool) if len(point) == 4 else point
     return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
             f"{math.hypot(flange[0], flange[1]):.3f} mm" + (" (of the flange)" if any(move.tool)
                                                             and len(point) == 4 else "")
-            + f", the arm reaches {inner:g}..{outer:g} mm")
+            + f", the arm reaches {workspace.describe_band(robot)}")
 
 
 def _fmt(values) -> str:
@@ -175,21 +186,36 @@ class _Builder:
             tool = move.tool if move is not None else tool
             q, ok = inverse(self.robot, np.array([pose.values]), hand, j1_ref, tool=tool)
             if not ok[0]:
-                inner, outer = self.robot.reach
                 r = math.hypot(*flange_of(pose.values, tool)[:2])
                 message = (f"point {_fmt(pose.values[:3])} is out of reach: r = {r:.3f} mm"
                            + (" (of the flange)" if tool is not None and any(tool) else "")
-                           + f", the arm reaches {inner:g}..{outer:g} mm")
-                raise ProgramError([Diagnostic(in_context(move, message) if move else message,
-                                               pose.span or (move.span if move else None))])
+                           + f", the arm reaches {workspace.describe_band(self.robot)}")
+                raise self._target_error(move, message, pose, hand, j1_ref, tool)
             q = q[0]
+            joint = workspace.beyond(self.robot, q)
+            if joint is not None:
+                raise self._target_error(move, workspace.limit_message(
+                    self.robot, q, joint, pose.values, hand, tool), pose, hand, j1_ref, tool)
         self.check_limits(q[None], [pose.values], move, pose.span)
         return q
 
+    def _target_error(self, move: Move | None, message: str, pose: Pose, hand: str,
+                      j1_ref: float, tool) -> ProgramError:
+        """The error of a Cartesian target the arm does not reach within its limits, with a
+        way out (:func:`~scaractl.kinematics.workspace.way_out`) where there is one."""
+        kind = move.kind if move is not None else "START"
+        end = move.targets[-1] if move is not None and move.targets else None
+        hint = None if move is None else workspace.way_out(
+            self.robot, pose.values, hand, j1_ref, kind, tool,
+            None if end is None or end.is_joint else end.values)
+        return ProgramError([Diagnostic(in_context(move, message) if move else message,
+                                        pose.span or (move.span if move else None), hint,
+                                        code="target-unreachable")])
+
     def check_limits(self, q: np.ndarray, poses, move: Move | None,
-                     span: Span | None = None) -> None:
+                     span: Span | None = None, hint: str | None = None) -> None:
         """Joints ``q`` (N, 4) at ``poses`` within their limits, else an error at ``span``
-        (default: the move's) naming the first joint beyond."""
+        (default: the move's) naming the first joint beyond, with ``hint``."""
         if len(q) == 1:                 # one target within its limits: the usual case, fast
             (a1, a2, a3, a4), (b1, b2, b3, b4) = self.robot.joint_min, self.robot.joint_max
             q1, q2, q3, q4 = q[0].tolist()
@@ -200,14 +226,12 @@ class _Builder:
         bad = (q < lo - 1e-9) | (q > hi + 1e-9)
         if bad.any():
             row, col = np.argwhere(bad)[0]
-            limit = lo[col] if q[row, col] < lo[col] else hi[col]
-            unit = JOINT_UNITS[col]
-            message = (f"joint {JOINTS[col]} = {q[row, col]:.3f} {unit} is beyond its limit "
-                       f"{limit:g} {unit} at {_fmt(np.asarray(poses)[min(row, len(poses) - 1)][:3])}")
+            message = workspace.limit_message(
+                self.robot, q[row], int(col), np.asarray(poses)[min(row, len(poses) - 1)],
+                hand_of(q[row]), move.tool if move is not None else None)
             raise ProgramError([Diagnostic(
                 in_context(move, message) if move else message,
-                span or (move.span if move else None),
-                "try the other HAND, or a point the arm can reach within its joint limits")])
+                span or (move.span if move else None), hint, code="path-beyond-limits")])
 
     def start_joints(self) -> np.ndarray:
         """The joints at the program's start (its first move's hand and tool)."""
@@ -298,7 +322,7 @@ class _Builder:
                 except (ProgramError, TypeError, AttributeError):
                     break
         if diagnostics:
-            raise ProgramError(diagnostics)
+            raise ProgramError(folded(diagnostics))
         if deferred:
             joints, bounds, bad = self.joints_along([p for p, _ in deferred])
             ends = np.array([q_end for _, q_end in deferred])
@@ -328,11 +352,13 @@ class _Builder:
         if move.kind == "JUMP3":
             if move.hand and move.hand != hand:
                 raise _error(move, f"JUMP3 cannot change the elbow from {hand} to {move.hand}",
-                             "a Cartesian move keeps the hand; change it with a MOVJ or JUMP")
+                             "a Cartesian move keeps the hand; change it with a MOVJ or JUMP",
+                             code="elbow-change")
             return self.add_jump3(index, move, q, pieces)
         if move.hand and move.hand != hand:
             raise _error(move, f"{move.kind} cannot change the elbow from {hand} to {move.hand}",
-                         "a Cartesian move keeps the hand; change it with a MOVJ")
+                         "a Cartesian move keeps the hand; change it with a MOVJ",
+                         code="elbow-change")
         inner, outer = robot.reach
         for p in move.targets:          # a target out of reach is named before its path is built
             if not p.is_joint and not inner - 1e-9 <= math.hypot(
@@ -347,14 +373,14 @@ class _Builder:
                 if curve.length < 1e-9:
                     if abs(poses[0][3] - here[3]) > 1e-9:
                         raise _error(move, "MOVL does not move the tool, only turns it",
-                                     "turn the tool in place with MOVJ")
+                                     "turn the tool in place with MOVJ", code="turn-only")
                     return q
             elif move.kind == "MOVC":
                 curve = Arc.through(here[:3], poses[0][:3], poses[1][:3])
             else:
                 curve = Spline([here[:3]] + [p[:3] for p in poses])
         except GeometryError as error:
-            raise _error(move, str(error)) from None
+            raise _error(move, str(error), code="degenerate-path") from None
         piece = PathPiece(LINE if move.kind == "MOVL" else ARC if move.kind == "MOVC" else SPLINE,
                           index, curve, here[3], poses[-1][3], hand=hand, j1_start=q[0],
                           tool=tool)
@@ -376,7 +402,8 @@ class _Builder:
         length = piece.length
         if not math.isfinite(length):
             raise _error(move, f"the path of this {move.kind} is degenerate (its length is not "
-                         "a finite number)", "its points lie too close together or in a line")
+                         "a finite number: its points lie too close together or in a line)",
+                         code="degenerate-path")
         n = _check_points(piece)
         j1 = piece.j1_start
         for begin in range(0, n, CHECK_BATCH):
@@ -386,12 +413,31 @@ class _Builder:
             q, ok = inverse(self.robot, poses, piece.hand, j1, tool=piece.tool)
             if not ok.all():
                 radius = piece.curve.radius if piece.kind == ARC else 0.0
-                raise _error(move, leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]]),
-                             f"the arc through its points has a radius of {radius:.6g} mm: they "
-                             "lie nearly in a line" if radius > self.robot.reach[1] else None)
-            self.check_limits(q, poses, move)
+                message = leaves_reach(self.robot, move, poses[np.flatnonzero(~ok)[0]])
+                if radius > self.robot.reach[1]:
+                    message += (f" (the arc through its points has a radius of {radius:.6g} "
+                                "mm: they lie nearly in a line)")
+                raise _error(move, message, self.path_hint(piece, move), code="path-unreachable")
+            if workspace.beyond(self.robot, q.min(axis=0)) is not None or \
+                    workspace.beyond(self.robot, q.max(axis=0)) is not None:
+                self.check_limits(q, poses, move, hint=self.path_hint(piece, move))
             j1 = float(q[-1, 0])
         return q[-1]
+
+    def path_hint(self, piece: PathPiece, move: Move) -> str | None:
+        """The way out of a Cartesian piece that leaves the reach or the joint limits between
+        its ends: for a corner path a ZONE 0 (an exact stop); for a move whose targets the arm
+        reaches within its limits (each is checked here: one beyond them is the error), a
+        MOVJ (joint interpolation between two poses within the limits stays within them);
+        none for a JUMP's parts."""
+        if piece.corner:
+            return "ZONE=0 on this move: an exact stop at the corner, no corner path"
+        if piece.jump or move.kind not in ("MOVL", "MOVC", "SPLINE"):
+            return None
+        for pose in move.targets:
+            self.joints_of(pose, piece.hand, piece.j1_start, move)
+        return (f"get there with MOVJ instead: a joint move between two poses within the "
+                f"limits stays within them (the {move.kind}'s path cannot)")
 
     def blend(self, pieces: list[PathPiece], first_head: float = 0.0,
               first_zone: float = 0.0) -> list[PathPiece]:
@@ -609,7 +655,7 @@ class _Builder:
                  ("descent", down, there, there[3], there[3], None))
         if math.dist(up[:3], down[:3]) < 1e-9 and abs(there[3] - here[3]) > 1e-9:
             raise _error(move, "JUMP3 does not move the tool at LIMZ, only turns it",
-                         "turn the tool in place with JUMP or MOVJ")
+                         "turn the tool in place with JUMP or MOVJ", code="turn-only")
         s, joined, j1 = 0.0, False, q[0]
         for part, a, b, phi0, phi1, arch in parts:
             if math.dist(a[:3], b[:3]) < 1e-9:
@@ -803,10 +849,14 @@ class _Builder:
         """A path that passes (next to) the stretched or folded arm, where joint speeds grow
         without bound: an error at ``s`` [mm] along piece ``p``."""
         point = p.curve.point(np.array([s]))[0]
+        hint = (f"get there with MOVJ instead (or keep the path off r = {self.robot.reach[0]:g}"
+                f" and {self.robot.reach[1]:g} mm)" if move.kind in ("MOVL", "MOVC", "SPLINE")
+                and not p.corner else
+                "ZONE=0 on this move: an exact stop at the corner, no corner path" if p.corner
+                else None)
         return _error(move, f"{move.kind} passes the stretched or folded arm at {_fmt(point)} "
-                      f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}",
-                      f"keep the path off r = {self.robot.reach[0]:g} and "
-                      f"{self.robot.reach[1]:g} mm, or get there with MOVJ")
+                      f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}", hint,
+                      code="singular")
 
     def lowered(self, move: Move, speed: float, reason: str) -> None:
         """Note the lowest speed a move's geometry allows, once per move."""
@@ -881,15 +931,19 @@ def _arches(move: Move, start_z: float, end_z: float) -> list[tuple[float, bool]
     for what, z in (("start", start_z), ("target", end_z)):
         if top < z - 1e-9:
             raise _error(move, f"{kind}'s LIMZ {top:g} mm is below its {what}'s z = {z:.3f} "
-                         "mm", f"LIMZ is the height the {kind} lifts the tool to: at least the "
-                         "z of where it starts and of its target")
+                         "mm", f"LIMZ {math.ceil(max(start_z, end_z) * 1000 - 1e-6) / 1000:g} "
+                         f"or more on this {kind}: LIMZ is the height it lifts the tool to, at "
+                         "least the z of where it starts and of its target", code="limz-low")
     arches = []
-    for given, room, part in zip(move.arch, (max(top - start_z, 0.0), max(top - end_z, 0.0)),
-                                 ("lift", "descent")):
+    rooms = (max(top - start_z, 0.0), max(top - end_z, 0.0))
+    for given, room, part in zip(move.arch, rooms, ("lift", "descent")):
         if given is not None and given > room + 1e-9:
+            fit = [min(a if a is not None else DEFAULT_ARCH, math.floor(r * 1000 + 1e-6) / 1000)
+                   for a, r in zip(move.arch, rooms)]
             raise _error(move, f"ARCH {given:g} mm is longer than the {kind}'s {part} "
                          f"({room:.3f} mm, from z = {top - room:.3f} to LIMZ {top:g} mm)",
-                         "ARCH a, b are heights below LIMZ: at most the lift and the descent")
+                         f"ARCH {fit[0]:g}, {fit[1]:g} on this {kind}: ARCH a, b are heights "
+                         "below LIMZ, at most the lift and the descent", code="arch-long")
         arches.append((min(given, room), True) if given is not None
                       else (min(DEFAULT_ARCH, room), False))
     return arches
@@ -1011,8 +1065,8 @@ def planned(program: Program, pieces, make):
         if error.section is None:
             raise
         move = program.moves[pieces[error.section].move]
-        raise ProgramError([Diagnostic(in_context(move, f"{move.kind} cannot be planned: {error}"),
-                                       move.span,
-                                       "its feed, ACCEL, DECEL or JERK may be too small or too "
-                                       "large for its length")],
+        raise ProgramError([Diagnostic(in_context(move, f"{move.kind} cannot be planned: {error}"
+                                                  "; its feed, ACCEL, DECEL or JERK may be too "
+                                                  "small or too large for its length"),
+                                       move.span, code="unplannable")],
                            program.path, program.source) from None

@@ -105,10 +105,11 @@ def test_corner_stops_at_zone_0_and_is_rounded_at_zone_5():
 
 def test_line_that_leaves_the_workspace_is_rejected_with_its_line():
     with pytest.raises(ProgramError) as info:
-        build(compile_program("START (300, -200, 50, 0)\nSPEED 30\nMOVL (300, 200, 50, 0)\n"
-                              "MOVL (-300, -200, 50, 0)\n", path="t.scr"))
+        build(compile_program("START (300, -200, 50, 0)\nSPEED 30\nMOVL (190, 60, 50, 0)\n"
+                              "MOVL (-190, 60, 50, 0)\n", path="t.scr"))
     d = info.value.diagnostics[0]
     assert d.span.line == 4 and "leaves the arm's reach" in d.message
+    assert d.hint.startswith("get there with MOVJ instead")    # (-190, 60) is within the limits
 
 
 def test_unreachable_target_names_its_position():

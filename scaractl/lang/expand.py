@@ -19,7 +19,7 @@ import math
 import os
 from dataclasses import replace
 
-from scaractl.errors import Diagnostic, ProgramError
+from scaractl.errors import Diagnostic, ProgramError, repeated
 from scaractl.kinematics.robot import Robot
 from scaractl.lang import ast, fastnodes
 from scaractl.lang import units as u
@@ -163,13 +163,7 @@ class Expander:
             self.found[key] = [Diagnostic(message, d.span, d.hint), 0]
 
     def diagnostics(self) -> list[Diagnostic]:
-        out = []
-        for d, more in self.found.values():
-            if more:
-                d = Diagnostic(f"{d.message} (and {more} more time{'s' if more > 1 else ''})",
-                               d.span, d.hint)
-            out.append(d)
-        return out
+        return [repeated(d, more) for d, more in self.found.values()]
 
     def unknown(self, node: ast.Name, target: bool, scope: Scope) -> Problem:
         key = node.name.upper()
