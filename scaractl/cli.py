@@ -28,7 +28,7 @@ from scaractl.lang.units import TIME, split_quantity
 from scaractl.render import (PhaseProgress, bench_table, comparison_tables, long_bench_table,
                              moves_table, online_table, output_events_table, parse_bench_table,
                              show, show_json, summary_table)
-from scaractl.stdio import STDIN_NAME, is_dash, read_program, read_source, stdout_file
+from scaractl.stdio import STDIN_NAME, is_dash, is_device, read_program, read_source, stdout_file
 from scaractl.stream import MAX_ROWS
 from scaractl.suggest import closest, unknown_choice
 
@@ -178,7 +178,7 @@ def parse_format(output: Path | None, fmt: str | None) -> str | None:
         if fmt is not None:
             raise ScaraError("--format needs -o (a file, or - for standard output)")
         return None
-    if is_dash(output):
+    if is_dash(output) or is_device(output):
         return fmt or "csv"
     suffix = output.suffix.lower().lstrip(".")
     if fmt is not None and suffix != fmt:
@@ -280,7 +280,8 @@ def run(program: Path = ProgramArg,
     from scaractl.pipeline import run_program
 
     stream_format = parse_format(output, fmt)
-    if output is not None and not is_dash(output):
+    device = is_device(output)                  # /dev/null, a pipe: written through
+    if output is not None and not is_dash(output) and not device:
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
     arm = load_robot(robot)
@@ -288,12 +289,13 @@ def run(program: Path = ProgramArg,
     to_stdout = is_dash(output)
     report = err if to_stdout else out      # standard output carries the stream
     with contextlib.ExitStack() as stack:
-        target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
+        target = (stack.enter_context(stdout_file(stream_format, output if device else None))
+                  if to_stdout or device else output)
         progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
         prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
                                  compiling=False)     # (run_program draws its own bar)
         if result is None:
-            if output is not None and not to_stdout:
+            if output is not None and not to_stdout and not device:
                 check_output(output, *prog.files)       # nor over a file the program INCLUDEs
             result = run_program(prog, arm, *options, target,
                                  progress=None if as_json else err, max_rows=max_rows,
@@ -306,14 +308,18 @@ def run(program: Path = ProgramArg,
     print_notes(result.trajectory)
     if output is not None:
         report.print(f"wrote {summary['samples']} rows to "
-                     f"{'standard output (' + stream_format + ')' if to_stdout else output}")
+                     f"{'standard output' if to_stdout else output}"
+                     + (f" ({stream_format})" if to_stdout or device else ""))
 
 
 @app.command(context_settings={"allow_interspersed_args": True})
 @reports_errors
 def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFILE_B [...] [PROGRAM]",
                                              help="Two or more profiles, then optionally a program "
-                                                  "(default: the paper's Table 2 scenario)."),
+                                                  "(default: the paper's Table 2 scenario).",
+                                             autocompletion=lambda incomplete: [
+                                                 p for p in (*PROFILES, "vs")
+                                                 if p.startswith(incomplete.lower())]),
             cycle: Optional[list[str]] = typer.Option(
                 None, "--cycle", help="Cycle time(s): repeat, or comma-separate (2ms,4ms,20ms)."),
             robot: Optional[Path] = RobotOpt,

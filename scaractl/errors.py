@@ -2,7 +2,8 @@
 
 * :class:`ProgramError`: the program is wrong (syntax, names, units, ranges,
   reachability, limits). It carries one or more :class:`Diagnostic` s, each with a
-  source span. Exit code 2.
+  source span. Exit code 2; 3 when one of them is a file the program names (INCLUDE,
+  POINTS) that could not be read (code :data:`FILE_UNREADABLE`).
 * :class:`FileAccessError`: a file could not be read or written. Exit code 3.
 * :class:`ScaraError` itself: anything else the library refuses to do. Exit code 1.
 """
@@ -18,6 +19,8 @@ EXIT_OK = 0
 EXIT_OTHER = 1
 EXIT_PROGRAM = 2
 EXIT_FILE = 3
+#: The code of a diagnostic about a file a program names that could not be read (exit 3).
+FILE_UNREADABLE = "file-unreadable"
 #: A program's errors shown in full in its message; the count of the rest follows.
 ERRORS_SHOWN = 50
 
@@ -141,7 +144,12 @@ class ProgramError(ScaraError):
     diagnostics: list[Diagnostic]
     path: str | Path | None = None
     source: str | None = field(default=None, repr=False)
-    exit_code = EXIT_PROGRAM
+
+    @property
+    def exit_code(self) -> int:
+        """2; 3 if a file the program names could not be read (the README's table)."""
+        return EXIT_FILE if any(d.code == FILE_UNREADABLE for d in self.diagnostics) \
+            else EXIT_PROGRAM
 
     def __post_init__(self) -> None:
         super().__init__(self.render())

@@ -49,23 +49,34 @@ def _target_text(pose) -> str:
 
 
 def moves_table(program: Program) -> Table:
+    """``check``'s list of the moves: a Cartesian move's feed in mm/s, a joint move's speed in
+    % of the joints' (its own column), and with JUMPs their LIMZ and ARCH (as written; a
+    missing ARCH is the default, 30 mm or the whole lift)."""
+    jumps = any(m.kind in ("JUMP", "JUMP3") for m in program.moves)
     table = Table(title=f"{program.path or 'program'}", title_justify="left")
-    for name, justify in (("line", "right"), ("kind", "left"), ("target", "left"),
-                          ("feed [mm/s]", "right"), ("zone [mm]", "right"), ("profile", "left")):
+    columns = [("line", "right"), ("kind", "left"), ("target", "left"), ("feed [mm/s]", "right"),
+               ("joint speed [%]", "right"), ("zone [mm]", "right")]
+    if jumps:
+        columns += [("LIMZ [mm]", "right"), ("ARCH [mm]", "right")]
+    for name, justify in (*columns, ("profile", "left")):
         table.add_column(escape(name), justify=justify)
     for move in program.moves:
+        feed = joint = ""
         if move.kind == "WAIT":
             wait = getattr(move, "wait_input", None)
-            feed, target = "", wait.describe() if wait else f"{move.duration:g} s"
+            target = wait.describe() if wait else f"{move.duration:g} s"
         elif move.kind in ("MOVJ", "JUMP"):
-            feed, target = f"{move.joint_speed * 100:g} %", _target_text(move.target)
-            if move.kind == "JUMP":
-                target += f"  LIMZ {move.limz:g}"
+            joint, target = f"{move.joint_speed * 100:g}", _target_text(move.target)
         else:
             feed = f"{move.feed:g}"
             target = "  ".join(_target_text(p) for p in move.targets)
-        table.add_row(str(move.line), move.kind, target, feed,
-                      f"{move.zone:g}" if move.kind != "WAIT" else "", move.profile)
+        row = [str(move.line), move.kind, target, feed, joint,
+               f"{move.zone:g}" if move.kind != "WAIT" else ""]
+        if jumps:
+            jump = move.kind in ("JUMP", "JUMP3")
+            arch = ", ".join("default" if a is None else f"{a:g}" for a in move.arch) if jump else ""
+            row += [f"{move.limz:g}" if jump else "", arch]
+        table.add_row(*row, move.profile)
     return table
 
 

@@ -4,7 +4,9 @@ standard output."""
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -24,6 +26,18 @@ COPY_BLOCK = 1 << 20
 
 def is_dash(path: str | Path | None) -> bool:
     return path is not None and str(path) == "-"
+
+
+def is_device(path: str | Path | None) -> bool:
+    """Whether ``path`` is a device (``/dev/null``, a terminal, a pipe): written through,
+    not replaced by a finished file, in the format ``--format`` names (default csv)."""
+    if path is None or is_dash(path):
+        return False
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode)
 
 
 def read_program(path: str | Path, robot: Robot | None = None, progress=None) -> Program:
@@ -50,18 +64,20 @@ def read_source(path: str | Path) -> tuple[str, str, Path | None]:
 
 
 @contextlib.contextmanager
-def stdout_file(fmt: str) -> Iterator[Path]:
+def stdout_file(fmt: str, device: Path | None = None) -> Iterator[Path]:
     """A temporary file named ``stream.<fmt>`` to write whole; on success its bytes are
-    copied to standard output (so a failed run writes nothing there), then it is removed."""
+    copied to standard output, or to ``device`` (:func:`is_device`), so a failed run writes
+    nothing there; then it is removed."""
+    where = "standard output" if device is None else str(device)
     with tempfile.TemporaryDirectory(prefix="scaractl-stdout-") as work:
         path = Path(work) / f"stream.{fmt}"
         yield path
         try:
-            with open(path, "rb") as f:
-                sink = sys.stdout.buffer
+            with open(path, "rb") as f, (contextlib.nullcontext(sys.stdout.buffer)
+                                         if device is None else open(device, "wb")) as sink:
                 shutil.copyfileobj(f, sink, COPY_BLOCK)
                 sink.flush()
         except BrokenPipeError:
-            raise FileAccessError("standard output was closed before the stream was written") from None
+            raise FileAccessError(f"{where} was closed before the stream was written") from None
         except OSError as error:
-            raise FileAccessError(f"cannot write to standard output: {error}") from None
+            raise FileAccessError(f"cannot write to {where}: {error}") from None

@@ -13,7 +13,7 @@ import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from scaractl.errors import Diagnostic, FileAccessError, ProgramError, Source, Span
+from scaractl.errors import FILE_UNREADABLE, Diagnostic, FileAccessError, ProgramError, Source, Span
 from scaractl.lang import ast
 from scaractl.lang.structure import structure
 from scaractl.lang.values import Problem
@@ -113,8 +113,8 @@ class _Loader:
 
     def named(self, st: ast.FileStatement, file: SourceFile, base: Path | None,
               chain: tuple[str, ...]) -> Unit | None:
-        def fail(message: str, hint: str | None = None) -> None:
-            self.diagnostics.append(Diagnostic(message, st.path_span, hint))
+        def fail(message: str, hint: str | None = None, code: str | None = None) -> None:
+            self.diagnostics.append(Diagnostic(message, st.path_span, hint, code=code))
 
         if base is None:
             return fail(f"{st.keyword} needs the program's own file to find {st.path!r} (this "
@@ -139,7 +139,7 @@ class _Loader:
             try:
                 text = decode(read_file(target))
             except FileAccessError as error:
-                return fail(f"{st.keyword} file {st.path!r}: {error}")
+                return fail(f"{st.keyword} file {st.path!r}: {error}", code=FILE_UNREADABLE)
             except ProgramError as error:
                 d = error.diagnostics[0]
                 return fail(f"{st.keyword} file {st.path!r}, line {d.span.line}: {d.message}")

@@ -420,11 +420,20 @@ def _what(expected: set[str], statement: str | None, inside_point: bool) -> str:
             return "a number"
         return "a number or a point"
     if statement in MOTIONS:
-        return ("an option (" + ", ".join(o + "=" for o in OPTIONS) + "), DOUT(n, ON|OFF, "
+        return ("an option (" + ", ".join(_options_of(statement)) + "), DOUT(n, ON|OFF, "
                 "offset) or the end of the line")
     if statement == "SPEED":
         return "'AT t' or the end of the line"
     return "the end of the line"
+
+
+def _options_of(statement: str | None) -> list[str]:
+    """How a motion's options are written: a JUMP's LIMZ and ARCH among them."""
+    if statement in ("JUMP", "JUMP3"):
+        return ["LIMZ z", "ARCH a, b", *(o + "=" for o in OPTIONS
+                                         if (o == "VJ") == (statement == "JUMP") or o == "ZONE"
+                                         or statement == "JUMP3" and o in ("ACC", "DEC"))]
+    return [o + "=" for o in OPTIONS]
 
 
 def _describe(tok: Token) -> str:
@@ -513,7 +522,11 @@ def _diagnose(error: UnexpectedInput, line: str, number: int) -> Diagnostic:
         return Diagnostic("missing value in the point", span)
     if tok.type == "COMMA" and "QUANTITY" in expected:
         return Diagnostic("missing value before ','", span)
-    return Diagnostic(f"unexpected {_describe(tok)}; expected {_what(expected, statement, inside_point)}", span)
+    hint = None
+    if tok.type == "NAME" and statement in MOTIONS and not inside_point:
+        hint = _suggest(str(tok), [o.split()[0].rstrip("=") for o in _options_of(statement)])
+    return Diagnostic(f"unexpected {_describe(tok)}; expected "
+                      f"{_what(expected, statement, inside_point)}", span, hint)
 
 
 #: How the SCARA cell's statements are written, for their syntax errors.
