@@ -63,6 +63,10 @@ class FileAccessError(ScaraError):
     exit_code = EXIT_FILE
 
 
+class GeometryError(ScaraError):
+    """A path cannot be built (collinear arc points, a corner too sharp to blend...)."""
+
+
 class PlanningError(ScaraError):
     """The planner could not honour a request (never a user's typo: a limit).
 
@@ -83,7 +87,7 @@ class Diagnostic:
     hint: str | None = None
     severity: str = "error"
     code: str | None = None      # its kind: a note's change ("zone-reduced", ...), a plan's
-                                 # error ("target-unreachable", ...: trajectory.ERROR_CODES)
+                                 # error ("target-unreachable", ...: motion.pieces.ERROR_CODES)
 
     def render(self, path: str | Path | None, source: str | None) -> str:
         """``file:line:col: error: message``, the source line and a caret under the span."""

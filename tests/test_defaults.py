@@ -6,12 +6,12 @@ from pathlib import Path
 import numpy as np
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.importers import import_file
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang import compile_program
-from scaractl.pipeline import run_program
-from scaractl.stream import sample_all
+from scaractl.pipeline.run import run_program
+from scaractl.motion.sampler import sample_all
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

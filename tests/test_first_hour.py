@@ -12,12 +12,12 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
-from scaractl.cli import app
+from scaractl.cli.main import app
 from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang import compile_program
-from scaractl.render import moves_table
-from scaractl.trajectory import build
+from scaractl.cli.render import moves_table
+from scaractl.motion.pieces import build
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

@@ -14,7 +14,7 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics import workspace
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang import compile_program
-from scaractl.trajectory import ERROR_CODES, build
+from scaractl.motion.pieces import ERROR_CODES, build
 
 ROBOT = load_robot(None)
 START = "START (300, 0, 50, 0)"
@@ -56,7 +56,7 @@ def first_error(statements, max_rows=1e8):
     """(statement index, point index, diagnostic) of the program's first plan error, or None.
     The program is planned and sampled (the stream checks the joints' rates and its rows);
     a compile error (no plan's) is raised."""
-    from scaractl.pipeline import run_program
+    from scaractl.pipeline.run import run_program
 
     text, where = render(statements)
     program = compile_program(text, ROBOT)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scaractl.errors import ScaraError
+from scaractl.lang.units import ACCELERATION, JERK, LENGTH, SPEED
 from scaractl.importers.toolpath import Imported, SourceError, Toolpath, write_program
 
 #: File extensions and the reader of each.
@@ -39,10 +40,13 @@ def import_file(path: str | Path, z: float = 40.0, feed: float = 50.0,
         raise ScaraError(f"cannot tell what {path} is: import reads "
                          f"{', '.join(READERS)} files")
     limits = {"ACCEL": accel, "DECEL": decel, "JERK": jerk}
-    for option, value, unit in (("feed", feed, "mm/s"), ("accel", accel, "mm/s^2"),
-                                ("decel", decel, "mm/s^2"), ("jerk", jerk, "mm/s^3")):
-        if value is not None and not (0 < value < float("inf")):
-            raise ScaraError(f"--{option} {value:g} must be a positive number in {unit}")
+    for wrong in (SPEED.problem(feed, "--feed", positive=True), LENGTH.problem(z, "--z"),
+                  *(LENGTH.problem(v, f"--offset {axis}") for axis, v in zip("xy", offset)),
+                  *(kind_.problem(v, f"--{name.lower()}", positive=True)
+                    for (name, v), kind_ in zip(limits.items(), (ACCELERATION, ACCELERATION, JERK))
+                    if v is not None)):
+        if wrong:                 # as the language's ranges: before any number is used
+            raise ScaraError(wrong)
     if kind == "dxf":
         from scaractl.importers.dxf import read_dxf
 
