@@ -131,14 +131,17 @@ def _digest(cols) -> str:
     return h.hexdigest()[:16]
 
 
-#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order).
+#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order);
+#: glue_bead and pocket_outline at the built-in arm's defaults of issue 30 (SPEED 100, ACCEL =
+#: DECEL 1000), as the code before shaping gives them (with the old 50/100/100 this code gives
+#: the digests of before, e463c332826e9b26 and b22ece4599553a94).
 DIGESTS = {
-    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "e463c332826e9b26",
+    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "cb994705708a75dc",
     "glue_dispense.scr": "ecb14b90a77dd850", "line_into_arc.scr": "9dbedd714f9dd237",
     "palletize_12.scr": "63c58045e5bf7a53", "paper_fig1.scr": "f0f6b0e6f953d35f",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
-    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "df51d569a167dc65",
+    "pocket_outline.scr": "87271f749e146d98", "sim_jump.scr": "df51d569a167dc65",
     "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
 }
 
