@@ -77,4 +77,4 @@ def test_import_refuses_a_limit_that_is_not_positive():
     result = runner.invoke(app, ["import", str(ROOT / "programs/glue_bead.dxf"), "-o", "-",
                                  "--jerk", "0"])
     assert result.exit_code == 1
-    assert "--jerk 0 must be a positive number in mm/s^3" in result.output
+    assert "--jerk must be > 0 mm/s^3, got 0.0" in result.output

@@ -60,6 +60,15 @@ CASES = [
     ("serve", ["serve", "--cycle", "2"], 1),
     ("serve", ["serve", "--robot", "missing.toml"], 3),
     ("simulate", ["simulate", "good.scr", "--profile", "quintic", "--compare", "a,b"], 1),
+    ("plot", ["plot", "good.scr", "-o", "x.svg"], 0),
+    ("plot", ["plot", "bad.scr", "-o", "x.svg"], 2),
+    ("plot", ["plot", "missing.scr", "-o", "x.svg"], 3),
+    ("plot", ["plot", "good.scr", "-o", "nodir/x.png"], 3),
+    ("plot", ["plot", "good.scr", "-o", "x.txt"], 1),
+    ("urdf", ["urdf", "-o", "a.urdf"], 0),               # (no program: no 2)
+    ("urdf", ["urdf", "--robot", "missing.toml"], 3),
+    ("urdf", ["urdf", "-o", "nodir/a.urdf"], 3),
+    ("urdf", ["urdf", "--robot", "bad.toml"], 1),
 ]
 
 

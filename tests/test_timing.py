@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -82,10 +83,19 @@ def _lowered(notes) -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", ["palletize_12.scr", "pick_12.scr", "dispense_nozzle.scr",
-                                  "glue_bead.scr"])
-def test_each_moves_limit_is_the_one_its_notes_name(name):
-    result = run_program(read_program(PROGRAMS / name, default_robot()), default_robot())
+#: The built-in arm with the Cartesian ACCEL and DECEL it had before issue 30 (100 mm/s^2):
+#: the glue bead's arcs are then held below their feed by the TCP acceleration.
+SLOW_ARM = replace(default_robot(), accel=100.0, decel=100.0)
+
+
+@pytest.mark.parametrize("name, arm", [("palletize_12.scr", None), ("pick_12.scr", None),
+                                       ("dispense_nozzle.scr", None), ("glue_bead.scr", None),
+                                       ("glue_bead.scr", SLOW_ARM)],
+                         ids=["palletize_12", "pick_12", "dispense_nozzle", "glue_bead",
+                              "glue_bead-accel-100"])
+def test_each_moves_limit_is_the_one_its_notes_name(name, arm):
+    arm = arm or default_robot()
+    result = run_program(read_program(PROGRAMS / name, arm), arm)
     named = _lowered(result.trajectory.notes)
     own = result.trajectory.program.path
     for m, move in zip(result.timing().moves, result.trajectory.program.moves):
@@ -97,7 +107,12 @@ def test_each_moves_limit_is_the_one_its_notes_name(name):
         if move.kind == "WAIT":
             assert m.duration_s == pytest.approx(move.duration, abs=1e-9)
     if name == "glue_bead.scr":
-        assert sum(m.limit == "TCP acceleration" for m in result.timing().moves) >= 4
+        arcs = [m.limit for m, move in zip(result.timing().moves, result.trajectory.program.moves)
+                if move.kind == "MOVC"]
+        if arm is SLOW_ARM:        # all 7 of its arcs (measured)
+            assert sum(limit == "TCP acceleration" for limit in arcs) >= 4
+        else:                      # the built-in ACCEL 1000: every arc at its feed (issue 30)
+            assert arcs and all(limit == "feed" for limit in arcs), arcs
 
 
 def test_hand_cases_feed_accel_jspeed_wait_and_a_move_already_there():
