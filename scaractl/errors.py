@@ -2,7 +2,8 @@
 
 * :class:`ProgramError`: the program is wrong (syntax, names, units, ranges,
   reachability, limits). It carries one or more :class:`Diagnostic` s, each with a
-  source span. Exit code 2.
+  source span. Exit code 2; 3 when one of them is a file the program names (INCLUDE,
+  POINTS) that could not be read (code :data:`FILE_UNREADABLE`).
 * :class:`FileAccessError`: a file could not be read or written. Exit code 3.
 * :class:`ScaraError` itself: anything else the library refuses to do. Exit code 1.
 """
@@ -18,6 +19,8 @@ EXIT_OK = 0
 EXIT_OTHER = 1
 EXIT_PROGRAM = 2
 EXIT_FILE = 3
+#: The code of a diagnostic about a file a program names that could not be read (exit 3).
+FILE_UNREADABLE = "file-unreadable"
 #: A program's errors shown in full in its message; the count of the rest follows.
 ERRORS_SHOWN = 50
 
@@ -83,7 +86,8 @@ class Diagnostic:
     span: Span | None
     hint: str | None = None
     severity: str = "error"
-    code: str | None = None      # notes: what the planner changed ("zone-reduced", ...)
+    code: str | None = None      # its kind: a note's change ("zone-reduced", ...), a plan's
+                                 # error ("target-unreachable", ...: motion.pieces.ERROR_CODES)
 
     def render(self, path: str | Path | None, source: str | None) -> str:
         """``file:line:col: error: message``, the source line and a caret under the span."""
@@ -108,6 +112,28 @@ class Diagnostic:
         return "\n".join(out)
 
 
+def repeated(d: Diagnostic, more: int) -> Diagnostic:
+    """``d`` told it came ``more`` more times (in other passes of a loop, calls of a PROC)."""
+    if not more:
+        return d
+    return Diagnostic(f"{d.message} (and {more} more time{'s' if more > 1 else ''})", d.span,
+                      d.hint, d.severity, d.code)
+
+
+def folded(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
+    """``diagnostics`` with those at one place (the same span of the same file: a move made
+    again by each pass of a loop or call of a PROC) folded into the first, which names its
+    pass or call and how many more times it came, as the compiler reports its own."""
+    found: dict[tuple, list] = {}
+    for d in diagnostics:
+        key = (id(d.span.source), d.span) if d.span is not None else (None, d.message)
+        if key in found:
+            found[key][1] += 1
+        else:
+            found[key] = [d, 0]
+    return [repeated(d, more) for d, more in found.values()]
+
+
 @functools.lru_cache(maxsize=4)
 def source_lines(source: str) -> list[str]:
     """``source``'s lines, split once for all that quote it (a program with an error or an
@@ -122,7 +148,12 @@ class ProgramError(ScaraError):
     diagnostics: list[Diagnostic]
     path: str | Path | None = None
     source: str | None = field(default=None, repr=False)
-    exit_code = EXIT_PROGRAM
+
+    @property
+    def exit_code(self) -> int:
+        """2; 3 if a file the program names could not be read (the README's table)."""
+        return EXIT_FILE if any(d.code == FILE_UNREADABLE for d in self.diagnostics) \
+            else EXIT_PROGRAM
 
     def __post_init__(self) -> None:
         super().__init__(self.render())

@@ -132,14 +132,17 @@ def _digest(cols) -> str:
 
 
 #: The shipped programs' streams before shaping existed (sha-256 of the columns, in order);
-#: those with JUMPs as their JUMPs run since issue 26 (lift, traverse, descent overlapped).
+#: since issue 26 those with JUMPs as their JUMPs run (lift, traverse, descent overlapped) and
+#: glue_bead's and glue_dispense's tangent line/arc junctions pass on transitions; since issue
+#: 30 glue_bead and pocket_outline run at the built-in arm's defaults (SPEED 100, ACCEL = DECEL
+#: 1000).
 DIGESTS = {
-    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "e463c332826e9b26",
-    "glue_dispense.scr": "ecb14b90a77dd850", "line_into_arc.scr": "9dbedd714f9dd237",
+    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "2e3cf68a6205a518",
+    "glue_dispense.scr": "9b42e3b780f00cdf", "line_into_arc.scr": "9dbedd714f9dd237",
     "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f0f6b0e6f953d35f",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
-    "pocket_outline.scr": "b22ece4599553a94", "sim_jump.scr": "33a8b9443201fda8",
+    "pocket_outline.scr": "87271f749e146d98", "sim_jump.scr": "33a8b9443201fda8",
     "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
 }
 

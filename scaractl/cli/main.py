@@ -132,6 +132,13 @@ def _complete_profile(incomplete: str) -> list[str]:
     return [p for p in PROFILES if p.startswith(incomplete.lower())]
 
 
+def _complete_compare(incomplete: str) -> list[str]:
+    """compare's PROFILE arguments: the profiles and ``vs``."""
+    from scaractl.lang.moves import PROFILES
+
+    return [p for p in (*PROFILES, "vs") if p.startswith(incomplete.lower())]
+
+
 def _complete_format(incomplete: str) -> list[str]:
     return [f for f in STREAM_FORMATS if f.startswith(incomplete.lower())]
 
@@ -188,7 +195,7 @@ def parse_profile(text: str | None, option: str = "--profile") -> str | None:
 def parse_format(output: Path | None, fmt: str | None) -> str | None:
     """The stream format for ``-o``: ``--format`` for ``-o -`` (default csv); with a file,
     its extension (``--format``, if given, must agree)."""
-    from scaractl.cli.stdio import is_dash
+    from scaractl.cli.stdio import is_dash, is_device
 
     if fmt is not None and fmt.lower().lstrip(".") not in STREAM_FORMATS:
         raise ScaraError(unknown_choice("--format", fmt, STREAM_FORMATS))
@@ -197,7 +204,7 @@ def parse_format(output: Path | None, fmt: str | None) -> str | None:
         if fmt is not None:
             raise ScaraError("--format needs -o (a file, or - for standard output)")
         return None
-    if is_dash(output):
+    if is_dash(output) or is_device(output):
         return fmt or "csv"
     suffix = output.suffix.lower().lstrip(".")
     if fmt is not None and suffix != fmt:
@@ -304,13 +311,14 @@ def run(program: Path = ProgramArg,
         stamp: Optional[str] = StampOpt) -> None:
     """Plan a program and sample its joint stream; write it with -o (- for standard output)."""
     from scaractl.cli.render import PhaseProgress, show, show_json, summary_table
-    from scaractl.cli.stdio import is_dash, stdout_file
+    from scaractl.cli.stdio import is_dash, is_device, stdout_file
     from scaractl.output.export import check_output
     from scaractl.pipeline.run import run_program
 
     stream_format = parse_format(output, fmt)
+    device = is_device(output)                  # /dev/null, a pipe: written through
     bag_target(None, stream_format, None, stamp)        # a wrong --stamp: before any work
-    if output is not None and not is_dash(output):
+    if output is not None and not is_dash(output) and not device:
         check_output(output, None if is_dash(program) else program, robot)
     options = parse_profile(profile), parse_cycle(cycle)
     arm = load_arm(robot)
@@ -318,13 +326,14 @@ def run(program: Path = ProgramArg,
     to_stdout = is_dash(output)
     report = err if to_stdout else out      # standard output carries the stream
     with contextlib.ExitStack() as stack:
-        target = stack.enter_context(stdout_file(stream_format)) if to_stdout else output
+        target = (stack.enter_context(stdout_file(stream_format, output if device else None))
+                  if to_stdout or device else output)
         target = bag_target(target, stream_format, arm, stamp)
         progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
         prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
                                  compiling=False)     # (run_program draws its own bar)
         if result is None:
-            if output is not None and not to_stdout:
+            if output is not None and not to_stdout and not device:
                 check_output(output, *prog.files)       # nor over a file the program INCLUDEs
             result = run_program(prog, arm, *options, target,
                                  progress=None if as_json else err, max_rows=max_rows,
@@ -340,14 +349,16 @@ def run(program: Path = ProgramArg,
     print_notes(result.trajectory)
     if output is not None:
         report.print(f"wrote {summary['samples']} rows to "
-                     f"{'standard output (' + stream_format + ')' if to_stdout else output}")
+                     f"{'standard output' if to_stdout else output}"
+                     + (f" ({stream_format})" if to_stdout or device else ""))
 
 
 @app.command(context_settings={"allow_interspersed_args": True})
 @reports_errors
 def compare(args: list[str] = typer.Argument(..., metavar="PROFILE_A [vs] PROFILE_B [...] [PROGRAM]",
                                              help="Two or more profiles, then optionally a program "
-                                                  "(default: the paper's Table 2 scenario)."),
+                                                  "(default: the paper's Table 2 scenario).",
+                                             autocompletion=_complete_compare),
             cycle: Optional[list[str]] = typer.Option(
                 None, "--cycle", help="Cycle time(s): repeat, or comma-separate (2ms,4ms,20ms)."),
             robot: Optional[Path] = RobotOpt, inputs: Optional[Path] = InputsOpt,
@@ -489,6 +500,12 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
                                                "drawing within reach."),
                order: str = typer.Option("chain", "--order", help="DXF: chain (join entities "
                                          "end to end by proximity) | drawing (the file's order)."),
+               accel: Optional[float] = typer.Option(None, "--accel", help="ACCEL at the top "
+                                                     "\\[mm/s^2] (default: the arm's)."),
+               decel: Optional[float] = typer.Option(None, "--decel", help="DECEL at the top "
+                                                     "\\[mm/s^2] (default: the arm's)."),
+               jerk: Optional[float] = typer.Option(None, "--jerk", help="JERK at the top "
+                                                    "\\[mm/s^3] (default: the arm's)."),
                robot: Optional[Path] = RobotOpt, max_rows: float = MaxRowsOpt) -> None:
     """Turn a DXF contour or a G-code file into a program; comments name each source line.
     The program is checked as `check` checks it (reach, joint limits on the path, the
@@ -509,7 +526,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
         dx, dy = (float(v) for v in offset.split(","))
     except ValueError:
         raise ScaraError(f"--offset {offset!r}: expected X,Y in mm, e.g. 250,0") from None
-    result = import_file(source, z, feed, (dx, dy), order.lower())
+    result = import_file(source, z, feed, (dx, dy), order.lower(), accel, decel, jerk)
     arm = load_arm(robot)     # the program must plan: in reach, within the joint limits
     program = compile_program(result.text, arm, f"{output} (imported from {source})")
     traj = build(program, arm)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from scaractl.kinematics import workspace
 from scaractl.kinematics.robot import Robot
 from scaractl.kinematics.scara import flange_of
 from scaractl.lang.moves import Move
@@ -29,12 +30,11 @@ def in_context(move: Move, message: str) -> str:
 def leaves_reach(robot: Robot, move: Move, point) -> str:
     """The message for a path that leaves the workspace at ``point`` (x, y, z [mm], phi
     [deg]: the TCP of the move's tool; r is the flange's)."""
-    inner, outer = robot.reach
     flange = flange_of(point, move.tool) if len(point) == 4 else point
     return (f"{move.kind} leaves the arm's reach at {_fmt(point[:3])}: r = "
             f"{math.hypot(flange[0], flange[1]):.3f} mm" + (" (of the flange)" if any(move.tool)
                                                             and len(point) == 4 else "")
-            + f", the arm reaches {inner:g}..{outer:g} mm")
+            + f", the arm reaches {workspace.describe_band(robot)}")
 
 
 def _fmt(values) -> str:
