@@ -318,12 +318,15 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     i, s_loc, v, a, jref, head, fallback, t_now = 0, 0.0, 0.0, 0.0, 0.0, None, None, 0.0
     ceiling = 0.0
     halted = False
+    waits = False        # halted before a WAIT not begun: it runs after the go
     for event in events + [None]:
         if halted:
             if isinstance(event, Go) and event.time >= t_now:
                 if event.time > t_now:      # standing still until the resume
                     committed.append(_Pieces.of([(i, event.time - t_now, (s_loc, 0, 0, 0, 0, 0))]))
-                if s_loc >= sections[i].length - 1e-12:     # stopped at the section's end
+                # stopped at the section's end (a WAIT the stop came inside ends there; one
+                # it ran into, braking along the plan to the move's end, is still to come)
+                if s_loc >= sections[i].length - 1e-12 and not waits:
                     if i + 1 == n:
                         continue                            # ... of the motion: nothing to resume
                     i, s_loc = i + 1, 0.0
@@ -360,6 +363,9 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         if isinstance(event, Stop):
             remaining = _Pieces.join([_Pieces.of([(j, T - tau, rest)]), tentative[cut + 1:]])
             pieces, i, s_loc = planner.brake(remaining, j, s_loc, v, a, event.fast, jref)
+            # the stop ran into a WAIT (the sections in a row end at rest there), or came at
+            # its very start: none of it has run
+            waits = sections[i].dwell > 0 and (i != j or not _ran(committed, j))
             stopping = _Pieces.of(pieces)
             committed.append(stopping)
             t_now, v, a, halted = te + float(stopping.T.sum()), 0.0, 0.0, True
@@ -377,6 +383,13 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
     breaks = np.concatenate([[0.0], np.cumsum(pieces.T)])
     return Plan(Profile(breaks, pieces.coeffs, pieces.section), sections,
                 tuple(TimedFeed(c.time, c.feed) for c in changes), planner.entry)
+
+
+def _ran(committed: list, j: int) -> bool:
+    """Whether the last of the ``committed`` pieces is section ``j``'s and lasts (a section's
+    pieces are a run, in order: whether some of ``j`` has run)."""
+    last = next((r for r in reversed(committed) if len(r.T)), None)
+    return last is not None and int(last.section[-1]) == j and float(last.T[-1]) > 0
 
 
 def _feed(section, override: float | None) -> float:
