@@ -256,14 +256,7 @@ def test_every_request_in_every_phase(start, op):
     run.finish()
 
 
-QUINTIC_RESUME = pytest.mark.xfail(strict=True, reason=(
-    "a real bug (issue 33 found it): under the quintic profile, after a pause (and a resume), "
-    "an append is refused with 'the stream moved on while it was planned 4 times' in 19 of "
-    "these 125 sequences: the replanned queue does not meet the rows sent to 1e-9"))
-
-
-@pytest.mark.parametrize("profile", ["trapezoid", pytest.param("quintic", marks=QUINTIC_RESUME),
-                                     "scurve"])
+@pytest.mark.parametrize("profile", PROFILES)
 def test_every_sequence_of_three_requests_from_motion(profile):
     ops = ("append", "pause", "resume", "abort", 25)
     for seq in itertools.product(ops, repeat=3):
@@ -281,13 +274,35 @@ def test_request_storm_never_stops_the_stream():
     for _ in range(STORM):
         seq = [int(rng.integers(1, 80)) if op == "take" else op
                for op in rng.choice(ops, size=int(rng.integers(1, 9)))]
-        Run(str(rng.choice(["trapezoid", "scurve"]))).steps(seq).finish()   # quintic: above
+        Run(str(rng.choice(PROFILES))).steps(seq).finish()
 
 
-@QUINTIC_RESUME
 def test_a_quintic_pause_then_an_append_after_the_resume():
-    """The smallest case of QUINTIC_RESUME: pause while moving, 25 rows, resume, drain, append."""
+    """Pause while moving, 25 rows, resume, drain, append: the quintic's stop brakes along the
+    plan to the move's end, into the WAIT the late append comes after; the go skipped that
+    WAIT, so the plan moved on before the rows already sent at rest (the append refused)."""
     reach("moving", "quintic").steps(("pause", 25)).finish()
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_a_wait_a_pause_brakes_into_runs_after_the_resume(profile):
+    """A pause late in a move stops at its end (the quintic brakes along the plan, into the
+    WAIT after it): the WAIT has not begun, it lasts its 0.1 s after the resume."""
+    s = OnlineSession(ROBOT)
+    s.append(SMALL.replace("trapezoid", profile) + "\nMOVL (270, 20, 60, 10)\nWAIT 0.1 s\n"
+             "MOVL (250, 0, 50, 0)")
+    rows = [s.take(300).columns]
+    s.pause()
+    drain(s, rows)
+    assert s.phase == "paused"
+    stopped = len(joined(rows)["t"])
+    s.resume()
+    got = joined(drain(s, rows))
+    still = np.flatnonzero(np.abs(got["v"][stopped:]) > 1e-12)[0]    # rows at rest, resumed
+    assert still * 0.002 == pytest.approx(0.1, abs=0.0021)
+    assert got["x"][-1] == pytest.approx(250) and abs(got["v"][-1]) < 1e-9
+    for name, value in limited_ratios(got, ROBOT, 2000.0, ROBOT.decel, ROBOT.jerk).items():
+        assert value <= SLACK or (profile == "trapezoid" and "jerk" in name), (name, value)
 
 
 def test_an_append_is_bounded_and_its_diagnostics_counted():
