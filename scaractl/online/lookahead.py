@@ -46,6 +46,11 @@ class MoveInfo:
     def span(self) -> Span:
         return Span.point(self.line, 1)
 
+    @property
+    def context(self) -> tuple[str, ...]:
+        """The loops and calls that made the move: none kept (its line says where)."""
+        return ()
+
 
 @dataclass(frozen=True)
 class Moves:
@@ -214,7 +219,9 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
 
 def _override(program: Program) -> float | None:
     """The feed of the program's last feed change [mm/s] (None: none)."""
-    return max(program.feed_changes, key=lambda c: c.time).feed if program.feed_changes else None
+    if not program.feed_changes:     # of two at one time the later one (as plan_motion)
+        return None
+    return sorted(program.feed_changes, key=lambda c: c.time)[-1].feed
 
 
 def _queue(text, robot, stops, compiled, grown, traj, exits=None, tables=None, moves=None,
