@@ -753,6 +753,10 @@ class OnlineSession:
         self.epoch = _Epoch("\n".join(lines + [start]), np.append(owners, 0), q,
                             offset=ep.offset + self.row, statements=len(lines) + 1)
         self.row = 0
+        # held: the next motion starts from rest there, not from the speeds of the last row
+        # (the rows' joint acceleration check would take the stop for one of the next move)
+        self._last = Chunk(last.columns, tuple(np.zeros_like(r) for r in last.rates),
+                           last.cartesian)
 
     # -- inside ---------------------------------------------------------------------------
     def _standing(self) -> Chunk:
