@@ -139,7 +139,7 @@ def _digest(cols) -> str:
 DIGESTS = {
     "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "2e3cf68a6205a518",
     "glue_dispense.scr": "9b42e3b780f00cdf", "line_into_arc.scr": "9dbedd714f9dd237",
-    "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f0f6b0e6f953d35f",
+    "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f55c5d81488bb695",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
     "pocket_outline.scr": "87271f749e146d98", "sim_jump.scr": "33a8b9443201fda8",

@@ -499,9 +499,13 @@ class Sampler:
         # repeated over their runs instead of gathered row by row
         prof = traj.plan.profile
         breaks, last = prof.breaks, len(prof.coeffs) - 1
-        p0 = min(int(np.searchsorted(breaks, t[0], side="right")) - 1, last)
-        p1 = min(int(np.searchsorted(breaks, t[-1], side="right")) - 1, last)
-        starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1], side="left")
+        # a row within rounding of a break is the later piece's (as the last row is the end's,
+        # below): a trapezoid's acceleration steps there, and a plan extended past it (an
+        # append after a stop) must give the rows it gave
+        grace = 1e-9 * max(traj.cycle, prof.duration)
+        p0 = min(int(np.searchsorted(breaks, t[0] + grace, side="right")) - 1, last)
+        p1 = min(int(np.searchsorted(breaks, t[-1] + grace, side="right")) - 1, last)
+        starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1] - grace, side="left")
         counts = np.diff(np.concatenate([[0], starts, [n]]))
         psec = prof.section[p0:p1 + 1]
         # from the end of motion on, the end pose at rest: rows at or after it, and the last
