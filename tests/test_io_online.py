@@ -46,7 +46,8 @@ def test_the_arm_waits_at_rest_for_the_input_then_goes_on_as_offline():
     state = s.state()["waiting_for"]
     assert state["input"] == 3 and state["state"] == "on" and state["line"] == 3
     assert state["timeout_s"] is None and not state["timed_out"]
-    assert abs(rows[-1].columns["v"][-1]) < 1e-3        # the last row before the move's end
+    assert abs(rows[-1].columns["v"][-1]) < 1e-2        # the last row before the move's end
+    #                                                     (quintic at DECEL 1000: 2.7e-3 mm/s)
     held = [s.hold(50) for _ in range(3)]              # real-time pacing: standing rows
     assert not any(np.any(h.columns["v"]) for h in held)
     assert s.request("input", input=3, state=False) == {"resumes": False}   # not what it waits for

@@ -287,9 +287,10 @@ def test_a_quintic_pause_then_an_append_after_the_resume():
 @pytest.mark.parametrize("profile", PROFILES)
 def test_a_wait_a_pause_brakes_into_runs_after_the_resume(profile):
     """A pause late in a move stops at its end (the quintic brakes along the plan, into the
-    WAIT after it): the WAIT has not begun, it lasts its 0.1 s after the resume."""
+    WAIT after it): the WAIT has not begun, it lasts its 0.1 s after the resume. (DECEL 100:
+    the 2 s the move brakes from SPEED 200 put row 300 late in it.)"""
     s = OnlineSession(ROBOT)
-    s.append(SMALL.replace("trapezoid", profile) + "\nMOVL (270, 20, 60, 10)\nWAIT 0.1 s\n"
+    s.append(SMALL.replace("trapezoid", profile) + "\nDECEL 100\nMOVL (270, 20, 60, 10)\nWAIT 0.1 s\n"
              "MOVL (250, 0, 50, 0)")
     rows = [s.take(300).columns]
     s.pause()
@@ -369,3 +370,35 @@ def test_an_append_planned_while_the_stream_stands_on_follows_the_rows_sent():
     assert np.all(np.diff(got["t"]) > 0) and got["x"][-1] == pytest.approx(270)
     assert np.abs(np.diff(got["x"])).max() < 200 * 0.002 * 1.01       # no jump
     assert np.all(got["x"][:75] == got["x"][0])                      # it stood meanwhile
+
+
+def test_after_a_halt_at_speed_the_next_move_starts_from_rest():
+    """The emergency stop (a failed stream) holds the arm where the last row left it, at
+    speed; the next append moves from rest there, its rows within every limit (the first
+    row's step from the halted speeds is the halt's, not the move's: was a joint acceleration
+    refusal, whose message then failed on the look-ahead's moves)."""
+    s = OnlineSession(ROBOT)
+    s.append("START (250, -150, 50, 0)\nMOVL (250, 150, 50, 0)")
+    s.take(100)
+    assert abs(s.take(100).columns["v"][-1]) > 50.0                 # at speed [mm/s]
+    s.halt()
+    assert s.phase == "idle"
+    s.append("MOVL (300, 0, 50, 0)")
+    got = joined(drain(s, []))
+    assert got["v"][0] < 1e-9 and got["x"][-1] == pytest.approx(300.0, abs=1e-9)
+    for name, value in limited_ratios(got, ROBOT, ROBOT.accel, ROBOT.decel, ROBOT.jerk).items():
+        assert value <= SLACK, (name, value)
+
+
+def test_a_look_ahead_move_names_no_loops():
+    from scaractl.motion.kinds import in_context
+    from scaractl.online.lookahead import MoveInfo
+
+    assert in_context(MoveInfo("MOVL", 3, 100.0), "too fast") == "too fast"
+
+
+def test_two_feed_changes_at_one_time_the_later_one_holds_after_an_append():
+    """feed 120 then 50 % at the same stream time: the look-ahead's replan took the first
+    (120 mm/s) for the feed in force, ended the queue sooner than the rows sent, and every
+    append after it was refused as the stream having moved on (storm sequence 780)."""
+    Run("quintic").steps(["append", "feed", "append", "percent"]).finish()

@@ -275,7 +275,7 @@ def test_ctrl_c_brings_the_arm_to_a_stop_then_the_server_exits(group):
         proc.kill()
     v, y = [r[COLUMNS.index("v")] for r in rows], rows[-1][COLUMNS.index("y")]
     assert abs(v[-1]) < 1e-9 and y < 150 - 1           # stopped along the path, short of the end
-    assert max(abs(a - b) for a, b in zip(v, v[1:])) < 100 * 0.002 * 1.01
+    assert max(abs(a - b) for a, b in zip(v, v[1:])) < max(ROBOT.accel, ROBOT.decel) * 0.002 * 1.01
     assert proc.returncode == 0 and "stopped after" in out
 
 
