@@ -15,7 +15,7 @@ from scaractl.cli.main import app
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 runner = CliRunner()
 

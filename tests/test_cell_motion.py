@@ -16,7 +16,8 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import TIMED, build
+from scaractl.motion.pieces import TIMED
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 SLACK = 1.05

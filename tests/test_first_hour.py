@@ -17,7 +17,7 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang import compile_program
 from scaractl.cli.render import moves_table
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

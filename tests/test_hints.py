@@ -14,7 +14,8 @@ from scaractl.errors import ProgramError
 from scaractl.kinematics import workspace
 from scaractl.kinematics.robot import load_robot
 from scaractl.lang import compile_program
-from scaractl.motion.pieces import ERROR_CODES, build
+from scaractl.motion.pieces import ERROR_CODES
+from scaractl.motion.planned import build
 
 ROBOT = load_robot(None)
 START = "START (300, 0, 50, 0)"

@@ -25,7 +25,7 @@ from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robo
 from scaractl.lang import compile_program
 from scaractl.pipeline.run import run_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 FUZZ = int(os.environ.get("SCARACTL_FUZZ", "5000"))
 ROOT = Path(__file__).resolve().parents[1]

@@ -198,7 +198,7 @@ def _fuzz(files, run, count: int) -> tuple[int, int, float]:
 @pytest.mark.parametrize("kind", ["dxf", "nc"])
 def test_mutated_import_files_get_our_error_or_a_program(tmp_path, kind):
     from scaractl.lang import compile_program
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
 
     robot = default_robot()
     path = tmp_path / f"f.{kind}"

@@ -13,7 +13,7 @@ from scaractl.cli.main import app
 from scaractl.importers import SourceError, import_file
 from scaractl.lang import compile_program, load_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

@@ -19,7 +19,7 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.lang import compile_program, load_program
 from scaractl.pipeline.run import run_program
 from scaractl.motion.sampler import Sampler, sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = int(os.environ.get("SCARACTL_IO_SWEEP", "12"))

@@ -12,7 +12,7 @@ from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.online.session import OnlineError, OnlineSession
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 from tests.test_serve import ask, server
 
 ROBOT = default_robot()

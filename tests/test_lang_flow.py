@@ -265,7 +265,7 @@ def test_the_twelve_part_program_places_twelve_parts():
                 for row in range(3) for col in range(4)]
     assert grips == expected
     assert len(program.moves) == 2 + 12 * 8
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
 
     assert build(program).duration > 0        # reachable and plannable, every move
 

@@ -18,7 +18,8 @@ from scaractl.lang.incremental import Compiled
 from scaractl.online.session import OnlineSession, _move_ends
 from scaractl.motion.profiles.plan import exit_caps, plan_motion, replan_end
 from scaractl.motion.sampler import COLUMNS, evaluate, sample_all
-from scaractl.motion.pieces import build, build_growing, extend
+from scaractl.motion.pieces import build_growing, extend
+from scaractl.motion.planned import build
 
 from random_programs import statements
 

@@ -14,7 +14,8 @@ from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.profiles.plan import Stop
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import TIMED, build
+from scaractl.motion.pieces import TIMED
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 PROFILES = ("quintic", "scurve", "trapezoid")

@@ -98,7 +98,7 @@ import os  # noqa: E402
 from scaractl.lang import compile_program  # noqa: E402
 from scaractl.online.session import MAX_APPEND, MAX_DIAGNOSTICS, PHASES  # noqa: E402
 from scaractl.motion.sampler import sample_all  # noqa: E402
-from scaractl.motion.pieces import build  # noqa: E402
+from scaractl.motion.planned import build  # noqa: E402
 from limits import limited_ratios  # noqa: E402
 
 ROBOT = default_robot()

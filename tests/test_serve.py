@@ -15,7 +15,7 @@ from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.online.server import serve_forever
 from scaractl.motion.sampler import COLUMNS, sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 COMPARED = [c for c in COLUMNS if c != "line"]     # line numbers count the queued statements

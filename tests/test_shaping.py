@@ -16,7 +16,7 @@ from scaractl.kinematics.robot import RobotConfigError, _from_toml, default_robo
 from scaractl.lang import compile_program, load_program
 from scaractl.motion.shaping import ShapingError, impulses
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 MOVJ = "CYCLE 1 ms\nPROFILE {profile}\n{shaper}\nSTART J(-40, 60, 50, 0)\nMOVJ J(40, 110, 50, 0) VJ=100%\n"

@@ -21,7 +21,7 @@ from scaractl.physics.model import TO_SI, _differences, build_arm, modes, rigid_
     simulate_trajectory  # noqa: E402
 from scaractl.physics.study import simulate_program  # noqa: E402
 from scaractl.motion.sampler import sample_all  # noqa: E402
-from scaractl.motion.pieces import build  # noqa: E402
+from scaractl.motion.planned import build  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

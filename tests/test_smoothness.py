@@ -16,7 +16,8 @@ from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import SPLINE, TIMED, build
+from scaractl.motion.pieces import SPLINE, TIMED
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 CYCLES = (0.001, 0.004)

@@ -14,7 +14,8 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.kinematics.scara import forward, inverse, inverse_point
 from scaractl.lang import compile_program, load_program
 from scaractl.motion.sampler import sample_all, sample_count
-from scaractl.motion.pieces import SPLINE, build
+from scaractl.motion.pieces import SPLINE
+from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = default_robot()

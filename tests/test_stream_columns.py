@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from scaractl.cli.main import app
 from scaractl.lang import compile_program, load_program
 from scaractl.motion.sampler import COLUMNS, UNITS, sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
 #: MOVJ with corner paths between them (ZONE), a WAIT and a line.

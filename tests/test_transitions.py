@@ -34,7 +34,7 @@ from scaractl.kinematics.robot import default_robot
 from scaractl.kinematics.scara import forward
 from scaractl.lang import compile_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 ROBOT = default_robot()
 CYCLES = (0.001, 0.004)

@@ -14,7 +14,7 @@ from scaractl.cli.main import app
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import load_program
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import build
+from scaractl.motion.planned import build
 
 rrchunk = pytest.importorskip("rerun.chunk")
 

@@ -199,7 +199,7 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
     from scaractl.lang import compile_program
     from scaractl.lang.grammar import grammar
     from scaractl.motion.sampler import Sampler
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
 
     segments = segments_for(case, cycles)
     text = program_text(case, segments)
@@ -598,7 +598,7 @@ def toppra_case(name: str) -> dict:
     """One path: our duration under each profile, TOPP-RA's, the ratios; JSON-ready."""
     from scaractl.lang import compile_program
     from scaractl.bench.topp import toppra_result
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
 
     program = compile_program(toppra_program_text(name), path=f"<toppra {name}>")
     ours = {profile: build(program, profile=profile) for profile in PROFILES}
@@ -685,7 +685,7 @@ def joint_reference(traj, name: str, jerk: bool) -> float:
 def joint_bench(names=tuple(JOINT_CASES)) -> dict:
     """Our durations (three profiles) of the joint cases against their ruckig references."""
     from scaractl.lang import compile_program
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
 
     cases = []
     for name in names:

@@ -514,7 +514,7 @@ def import_cmd(source: Path = typer.Argument(..., help="A DXF drawing (.dxf) or 
     from scaractl.importers import import_file
     from scaractl.importers.dxf import ORDERS
     from scaractl.lang import compile_program
-    from scaractl.motion.pieces import build
+    from scaractl.motion.planned import build
     from scaractl.motion.sampler import rows_of
     from scaractl.output.export import atomic_path, check_output
 

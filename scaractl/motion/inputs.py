@@ -29,7 +29,8 @@ from scaractl.inputs import read_text
 from scaractl.kinematics.robot import Robot
 from scaractl.lang.moves import Program
 from scaractl.lang.values import shown
-from scaractl.motion.pieces import Trajectory, build, in_context
+from scaractl.motion.pieces import Trajectory, in_context
+from scaractl.motion.planned import build
 
 #: Keys of an input's table.
 KEYS = ("initial", "on", "off", "delay")

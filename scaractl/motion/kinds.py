@@ -2,7 +2,7 @@
 
 Below :mod:`scaractl.motion.pieces`, which builds the pieces, so that the modules that only
 read a :class:`~scaractl.motion.pieces.Trajectory` (the sampler, the outputs' timeline) and
-input shaping, which :func:`~scaractl.motion.pieces.build` applies through the sampler, need
+input shaping, which :func:`~scaractl.motion.planned.build` applies through the sampler, need
 not import the builder (tests/test_layout.py: no import circles).
 """
 

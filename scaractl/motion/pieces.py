@@ -26,7 +26,6 @@ from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, SPLINE, TIMED, _fmt,
                                    in_context, leaves_reach)
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
-from scaractl.motion.shaping import shaped_plan
 from scaractl.motion.limits import (F_JERK_PASS, PathRates, PieceLimits, RatesBatch, batches,
                                     joint_path_rates, junction_cap, piece_limits, pieces_limits,
                                     pieces_rates)
@@ -1285,18 +1284,12 @@ class Growth:
     last_entry: TimedMotion | None = None
 
 
-def build(program: Program, robot: Robot | None = None, profile: str | None = None,
-          cycle: float | None = None, stops=()) -> Trajectory:
-    """Program -> :class:`Trajectory`. ``profile`` / ``cycle`` override the program's settings;
-    ``stops``: the online interpolator's :class:`~scaractl.motion.profiles.plan.Stop` / ``Go`` events.
-    The moves' input shaping (SHAPER) is applied here, to the whole plan: not to the plans that
-    grow (:func:`build_growing`, :func:`extend`: the online queue, long runs block by block)."""
-    return shaped_plan(build_growing(program, robot, profile, cycle, stops)[0])
-
-
 def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,
                   cycle: float | None = None, stops=()) -> tuple[Trajectory, Growth]:
-    """:func:`build`, and the :class:`Growth` that :func:`extend` extends."""
+    """Program -> :class:`Trajectory` (unshaped: :func:`~scaractl.motion.planned.build`
+    applies SHAPER), and the :class:`Growth` that :func:`extend` extends. ``profile`` /
+    ``cycle`` override the program's settings; ``stops``: the online interpolator's
+    :class:`~scaractl.motion.profiles.plan.Stop` / ``Go`` events."""
     robot = robot or default_robot()
     program = program.with_overrides(profile, cycle)
     builder = _Builder(program, robot)

@@ -68,7 +68,8 @@ from scaractl.lang.parser import MOTIONS
 from scaractl.motion.profiles.plan import Go, Plan, Stop
 from scaractl.motion.profiles.profile import Profile
 from scaractl.motion.sampler import COLUMNS, Chunk, Sampler, _continue_j1
-from scaractl.motion.pieces import Trajectory, build
+from scaractl.motion.pieces import Trajectory
+from scaractl.motion.planned import build
 from scaractl.motion.inputs import input_waits
 from scaractl.motion.outputs import OutputTimeline
 from scaractl.online.worker import slim

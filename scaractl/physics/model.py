@@ -32,7 +32,8 @@ from scaractl.errors import ScaraError
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS, Robot
 from scaractl.kinematics.scara import forward
 from scaractl.motion.sampler import sample_all
-from scaractl.motion.pieces import Trajectory, build
+from scaractl.motion.pieces import Trajectory
+from scaractl.motion.planned import build
 
 #: Joint units -> SI: deg -> rad for j1 j2 j4, mm -> m for j3.
 TO_SI = np.array([math.pi / 180.0, math.pi / 180.0, 1e-3, math.pi / 180.0])

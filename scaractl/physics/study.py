@@ -25,7 +25,8 @@ from scaractl.kinematics.shaper import SHAPERS, Shaper
 from scaractl.motion.inputs import Inputs, plan_with_inputs
 from scaractl.motion.shaping import shaped_plan
 from scaractl.physics.shaping import ringing_mode
-from scaractl.motion.pieces import Trajectory, build
+from scaractl.motion.pieces import Trajectory
+from scaractl.motion.planned import build
 
 #: The figures summarized over a resonance band (``sweep``), and set against the first profile.
 SWEPT = ("duration_s", "settled_s", "residual_vibration_um", "tracking_error_max_mm")
