@@ -104,8 +104,9 @@ def test_every_row_within_the_joint_position_limits():
     for via in ("(310.2, 0, -0.0001, 0)", "(310, 0, -0.00001, 0)"):
         with pytest.raises(ProgramError) as info:
             sample_all(build(compile_program(f"START (300, 0, 10, 0)\nMOVC {via} (320, 0, 10, 0)\n")))
-        d = info.value.diagnostics[0]
-        assert d.span.line == 2 and "joint j3 = -" in d.message and "beyond its limit 0 mm" in d.message
+        d = info.value.diagnostics[0]    # found by the planner (the arc's lowest point), not a row
+        assert d.span.line == 2 and "beyond the j3 stroke (j3 = -0.0" in d.message, d.message
+        assert "limit 0 mm" in d.message and " at t = " not in d.message, d.message
 
 
 def test_planning_errors_name_the_line(monkeypatch):
@@ -399,8 +400,9 @@ def test_planner_errors_and_notes_in_loops_name_the_iteration():
     with pytest.raises(ProgramError) as info:
         build(compile_program("FOR i = 1 TO 3\n  MOVL (250 + i * 60, 0, 50, 0)\nNEXT\n"))
     d = info.value.diagnostics[0]
-    assert d.span.line == 2 and d.message.endswith("out of reach: r = 430.000 mm, the arm "
-                                                   "reaches 100..400 mm, in FOR i = 3 (line 1)")
+    assert d.span.line == 2 and d.message.endswith(
+        "out of reach: r = 430.000 mm, the arm reaches r = 163.445..400 mm (the j2 limits "
+        "-141..141 deg set the inner radius), in FOR i = 3 (line 1)"), d.message
     traj = build(compile_program("START (250, 0, 50, 0)\nZONE 5\nFOR i = 1 TO 2\n"
                                  "  MOVL (300, 0.2 * i, 50, 0)\n  MOVL (250, 0.2 * i + 0.1, 50, 0)\n"
                                  "NEXT\n"))

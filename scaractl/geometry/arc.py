@@ -47,6 +47,17 @@ class Arc:
     def length(self) -> float:
         return self.radius * self.sweep
 
+    def extremes(self, direction: np.ndarray) -> np.ndarray:
+        """Path lengths [mm] at which the arc's extent along the unit ``direction`` is
+        greatest or least, where that lies inside the arc (0, 1 or 2 of them): the angles
+        atan2(e2.d, e1.d) and that plus pi."""
+        a, b = float(self.e1 @ direction), float(self.e2 @ direction)
+        if abs(a) < 1e-15 and abs(b) < 1e-15:          # the arc's plane is normal to it
+            return np.zeros(0)
+        top = np.arctan2(b, a) % (2 * np.pi)
+        angles = np.array([top, (top + np.pi) % (2 * np.pi)])
+        return np.sort(angles[(angles > 0.0) & (angles < self.sweep)]) * self.radius
+
     def _angle(self, s) -> np.ndarray:
         return np.asarray(s, dtype=float)[..., None] / self.radius
 

@@ -91,11 +91,12 @@ def limit_message(robot: Robot, q, joint: int, pose, hand: str, tool=None) -> st
     if joint == 2:
         tz = float(tool[2]) if tool is not None else 0.0
         low, high = robot.z_offset + lo + tz, robot.z_offset + hi + tz
-        return (f"z = {pose[2]:.3f} mm is beyond the j3 stroke (j3 = {value:.3f} mm, limit "
+        z = _beyond(float(pose[2]), low if value < lo else high)
+        return (f"z = {z} mm is beyond the j3 stroke (j3 = {_beyond(value, limit)} mm, limit "
                 f"{limit:g} mm) at {where}: the TCP's z reaches {low:g}..{high:g} mm"
                 + (f" with the tool (z offset {tz:g} mm)" if tz else ""))
-    head = (f"joint {JOINTS[joint]} = {value:.3f} {unit} is beyond its limit {limit:g} {unit} "
-            f"at {where}")
+    head = (f"joint {JOINTS[joint]} = {_beyond(value, limit)} {unit} is beyond its limit "
+            f"{limit:g} {unit} at {where}")
     flange = flange_of(np.asarray(pose, float), tool) if tool is not None and any(tool) else pose
     r = math.hypot(flange[0], flange[1])
     if joint == 1:
@@ -108,6 +109,15 @@ def limit_message(robot: Robot, q, joint: int, pose, hand: str, tool=None) -> st
                 f"{math.degrees(math.atan2(flange[1], flange[0])):.3f} deg)")
     yaw = float(q[0] + q[1]) + (float(tool[3]) if tool is not None else 0.0)
     return head + f": here the {hand} elbow turns the tool to phi = {yaw + lo:.3f}..{yaw + hi:.3f} deg"
+
+
+def _beyond(value: float, limit: float) -> str:
+    """``value`` to 3 decimals, or as many more (up to 12) as show it beyond ``limit``
+    (-0.00001, not -0.000)."""
+    digits = 3
+    while digits < 12 and round(value, digits) == limit:
+        digits += 1
+    return f"{value:.{digits}f}"
 
 
 def way_out(robot: Robot, pose, hand: str, j1_ref: float, kind: str, tool=None,

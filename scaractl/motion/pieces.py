@@ -216,10 +216,11 @@ class _Builder:
                                         code="target-unreachable")])
 
     def check_limits(self, q: np.ndarray, poses, move: Move | None,
-                     span: Span | None = None, hint: str | None = None) -> None:
-        """Joints ``q`` (N, 4) at ``poses`` within their limits, else an error at ``span``
-        (default: the move's) naming the first joint beyond, with ``hint``."""
-        if len(q) == 1:                 # one target within its limits: the usual case, fast
+                     span: Span | None = None, hint: str | None = None,
+                     joints: slice = slice(None)) -> None:
+        """Joints ``q`` (N, 4) at ``poses`` within their limits (those of ``joints``), else an
+        error at ``span`` (default: the move's) naming the first joint beyond, with ``hint``."""
+        if len(q) == 1 and joints == slice(None):     # one target within its limits: fast
             (a1, a2, a3, a4), (b1, b2, b3, b4) = self.robot.joint_min, self.robot.joint_max
             q1, q2, q3, q4 = q[0].tolist()
             if (a1 - 1e-9 <= q1 <= b1 + 1e-9 and a2 - 1e-9 <= q2 <= b2 + 1e-9
@@ -227,6 +228,7 @@ class _Builder:
                 return
         lo, hi = self.robot.lower, self.robot.upper
         bad = (q < lo - 1e-9) | (q > hi + 1e-9)
+        bad[:, np.setdiff1d(np.arange(4), np.arange(4)[joints])] = False
         if bad.any():
             row, col = np.argwhere(bad)[0]
             message = workspace.limit_message(
@@ -426,8 +428,15 @@ class _Builder:
             if workspace.beyond(self.robot, q.min(axis=0)) is not None or \
                     workspace.beyond(self.robot, q.max(axis=0)) is not None:
                 self.check_limits(q, poses, move, hint=self.path_hint(piece, move))
-            j1 = float(q[-1, 0])
-        return q[-1]
+            j1, q_end = float(q[-1, 0]), q[-1]
+        if piece.kind == ARC:     # its lowest and highest points, where j3 is extreme: they
+            s = piece.curve.extremes(np.array([0.0, 0.0, 1.0]))    # may lie between the checks
+            if s.size:
+                poses = np.column_stack([piece.curve.point(s), piece.phi(s)])
+                q, ok = inverse(self.robot, poses, piece.hand, piece.j1_start, tool=piece.tool)
+                self.check_limits(q[ok], poses[ok], move, hint=self.path_hint(piece, move),
+                                  joints=slice(2, 3))
+        return q_end
 
     def path_hint(self, piece: PathPiece, move: Move) -> str | None:
         """The way out of a Cartesian piece that leaves the reach or the joint limits between
@@ -959,6 +968,11 @@ class _Builder:
             wrong[1:] |= (np.abs(np.diff(q[:, 0])) > 180.0) & (owner[1:] == owner[:-1])
         bad = np.logical_or.reduceat(wrong, bounds[:-1]) if len(pieces) else np.zeros(0, bool)
         bad |= cartesian & np.array([has_tool(p.tool) for p in pieces], dtype=bool)
+        for k, p in enumerate(pieces):      # an arc's lowest and highest points (j3's extremes)
+            if p.kind == ARC and not bad[k]:       # lie between the check points
+                s = p.curve.extremes(np.array([0.0, 0.0, 1.0]))
+                j3 = p.curve.point(s)[:, 2] - robot.z_offset
+                bad[k] = bool(((j3 < robot.lower[2] - 1e-9) | (j3 > robot.upper[2] + 1e-9)).any())
         return q, bounds, bad
 
     def note(self, move: Move, code: str, message: str) -> None:
