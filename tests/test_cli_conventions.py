@@ -70,8 +70,8 @@ def test_run_writes_the_stream_to_stdout_in_each_format(tmp_path):
             with np.load(io.BytesIO(data)) as z, np.load(io.BytesIO(files["npz"])) as ref:
                 assert all(np.array_equal(z[c], ref[c]) for c in COLUMNS)
             continue
-        assert table.column_names[:len(COLUMNS)] == list(COLUMNS) and table.num_rows == 7026
-        assert "wrote 7026 rows to standard output" in result.stderr
+        assert table.column_names[:len(COLUMNS)] == list(COLUMNS) and table.num_rows == 7008
+        assert "wrote 7008 rows to standard output" in result.stderr
 
 
 def test_stdout_stream_defaults_to_csv_and_a_failed_run_writes_nothing():
@@ -106,7 +106,7 @@ def test_check_json_reports_diagnostics_with_line_column_message_hint(tmp_path):
     assert report["ok"] is True and report["moves"] == 9
     notes = report["diagnostics"]
     assert notes and all(n["severity"] == "note" and n["line"] for n in notes)
-    assert {n["line"] for n in notes} >= {19, 21}
+    assert {n["line"] for n in notes} == {21}      # the corner at E; the arcs at their feed
 
     result = runner.invoke(app, ["check", "no/such.scr", "--json"])
     report = json.loads(result.stdout)

@@ -18,7 +18,10 @@ from scaractl.motion.planned import build
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 #: The contract's tolerance for following the source geometry [mm].
-TOL = 1e-3
+#: How far the rows may be from the source [mm]: TOLERANCE (1 um, which the transitions at the
+#: tangent junctions between lines and arcs may use whole) and 20 nm for the sag of the chords
+#: between rows that the distance is measured along (at most 10.4 nm measured).
+TOL = 1e-3 + 2e-5
 CYCLE = 0.001
 
 

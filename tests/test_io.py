@@ -19,6 +19,7 @@ from scaractl.kinematics.robot import RobotConfigError, default_robot, load_robo
 from scaractl.lang import compile_program, load_program
 from scaractl.pipeline.run import run_program
 from scaractl.motion.sampler import Sampler, sample_all
+from scaractl.motion.kinds import TIMED
 from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -230,18 +231,18 @@ def test_wait_din_without_inputs_takes_the_input_at_once_and_says_so():
 
 
 def test_wait_din_waits_at_rest_until_the_input_rises_in_program_time(tmp_path):
-    inputs = inputs_file(tmp_path, "[din.3]\non = [4.5]\n[din.5]\ninitial = \"on\"\ndelay = 0.3\n")
+    inputs = inputs_file(tmp_path, "[din.3]\non = [3.5]\n[din.5]\ninitial = \"on\"\ndelay = 0.3\n")
     program = compile_program(WAITING)
     traj = run_program(program, default_robot(), inputs=inputs).trajectory
     times = traj.plan.section_times()
     moves = [p.move for p in traj.pieces]
     first_end = times[moves.index(0), 1]
-    assert first_end < 4.5
+    assert 1.5 < first_end < 3.5        # (2.499 s): the wait begins within its TIMEOUT of 3.5 s
     # the second move starts when input 3 rises, the third 0.3 s after its wait began
-    assert times[moves.index(2), 0] == pytest.approx(4.5, abs=1e-9)
+    assert times[moves.index(2), 0] == pytest.approx(3.5, abs=1e-9)
     assert times[moves.index(4), 0] - times[moves.index(2), 1] == pytest.approx(0.3, abs=1e-9)
     c = sample_all(traj)
-    during = (c["t"] > first_end) & (c["t"] < 4.5)
+    during = (c["t"] > first_end) & (c["t"] < 3.5)
     assert during.sum() > 100
     assert np.ptp(c["x"][during]) == 0.0 and not np.any(c["v"][during])
     waited = [n.message for n in traj.notes if n.code == "input-waited"]
@@ -294,7 +295,7 @@ def test_cli_inputs_option_and_check_lists_the_events(tmp_path):
     program = tmp_path / "p.scr"
     program.write_text(WAITING.replace("V=80\nWAIT DIN 3", "V=80 DOUT(1, ON, 10 mm)\nWAIT DIN 3"))
     inputs = tmp_path / "in.toml"
-    inputs.write_text("[din.3]\non = [4.5]\n")
+    inputs.write_text("[din.3]\non = [3.5]\n")   # within the TIMEOUT of the wait (at 2.499 s)
     runner = CliRunner()
     result = runner.invoke(app, ["check", str(program), "--inputs", str(inputs)])
     assert result.exit_code == 0, result.output
@@ -409,17 +410,24 @@ def test_trigger_beyond_its_move_is_an_error_at_the_trigger(trigger, column, wor
 
 @pytest.mark.parametrize("zone", [0, 5, 100])
 def test_negative_distances_on_movj_count_back_from_its_programmed_length(zone):
-    """Blended on both sides (ZONE 100: its two corner paths take it whole) or not, a MOVJ's
-    length is the TCP's arc length of the whole joint move, as when it runs alone."""
+    """A MOVJ's length is the TCP's arc length of the joint motion it runs: at ZONE 0 its
+    joint line alone; blended in time with the MOVJs beside it (ZONE 5, 100: from where the
+    MOVJ before hands over to where it hands over to the next) that motion's, so a trigger
+    at -3 mm fires 3 mm of TCP travel before the move's last row."""
     alone = sample_all(build(compile_program("START (300, 50, 80, 0)\nMOVJ (310, 60, 80, 0)\n")))
     text = (f"START (300, -150, 50, 0)\nMOVJ (300, 50, 80, 0) ZONE={zone}\n"
             f"MOVJ (310, 60, 80, 0) ZONE={zone} DOUT(1, ON, -3 mm)\nMOVJ (250, 150, 50, 10)\n")
     traj, sampler, c = stream(text)
     (event,) = sampler.outputs.events
-    assert abs(event.distance + 3.0 - alone["s"][-1]) < 1e-6
+    mine = np.flatnonzero(c["segment"] == 1)
+    step = np.abs(np.diff(c["s"][mine])).max()         # the TCP's travel in a cycle [mm]
+    end = c["s"][mine[-1]]                              # the move's arc length at its last row
+    assert end - 1e-9 <= event.distance + 3.0 <= end + step + 1e-9
+    if zone == 0:                                       # exact stops: the joint line alone
+        assert abs(event.distance + 3.0 - alone["s"][-1]) < 1e-6
     row = switches(c["do1"])[0][0]
     assert c["segment"][row] == 1 and c["s"][row] >= event.distance > c["s"][row - 1]
-    assert (zone == 100) == all(p.corner for p in traj.pieces if p.move == 1)
+    assert (zone > 0) == all(p.kind == TIMED for p in traj.pieces if p.move == 1)
 
 
 def test_a_trigger_on_a_move_that_goes_nowhere_is_an_error_at_the_trigger():

@@ -94,8 +94,8 @@ def _check(tmp_path: Path, program: Path, fmt: str, *options: str) -> None:
 
 
 def test_svg_and_html_compare_and_the_errors(tmp_path):
-    out = tmp_path / "bead.html"
-    _plot(ROOT / "programs/glue_bead.scr", out, "--compare", "trapezoid,quintic")
+    out = tmp_path / "dispense.html"             # its corner at E is noted (TCP acceleration)
+    _plot(ROOT / "programs/glue_dispense.scr", out, "--compare", "trapezoid,quintic")
     text = out.read_text(encoding="utf-8")
     assert COLOURS["trapezoid"] in text and COLOURS["quintic"] in text
     assert "notes:" in text                       # the notes marked on the path, in the legend

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from scaractl.cli.main import app
 from scaractl.lang import compile_program, load_program
-from scaractl.motion.sampler import COLUMNS, UNITS, sample_all
+from scaractl.motion.sampler import COLUMNS, TCP_TIMED_STEP, UNITS, sample_all
 from scaractl.motion.planned import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,20 +43,25 @@ def interior(mask, seg):
 
 
 def test_joint_rows_carry_the_tcp_arc_length(stream):
-    _, c, kinds = stream
+    profile, c, kinds = stream
     xyz = np.column_stack([c["x"], c["y"], c["z"]])
     seg = c["segment"]
     same = (seg[1:] == seg[:-1]) & (kinds[1:] == "MOVJ")
     chord = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
     assert same.sum() > 1000
-    # arc minus chord over a step of at most 0.75 mm on these curves: well below 1e-6 mm
-    assert np.abs(np.diff(c["s"])[same] - chord[same]).max() < 1e-6
+    # arc minus chord over a step of at most 0.75 mm on these curves: well below 1e-6 mm. The
+    # MOVJs blended in time (ZONE 100) take their arc length from a table of the TCP's speed
+    # every 0.5 ms (cubic Hermite): exact to 1e-6 mm where the joints' acceleration is
+    # continuous; across a trapezoid's acceleration steps 0.38 um (measured)
+    bound = 1e-6 if profile == "quintic" else 5e-4
+    assert np.abs(np.diff(c["s"])[same] - chord[same]).max() < bound
     assert np.all(np.diff(c["s"])[same] >= 0.0)
     # counted from the move's start: the first move and the one after the line start at 0;
-    # those after a corner path at the arc length the corner took over (as on lines)
+    # those blended in time from where the one before hands over (within a cycle's travel)
     starts = np.flatnonzero(np.diff(seg, prepend=-1))
     first = c["s"][starts][kinds[starts] == "MOVJ"]
-    assert first[0] == 0.0 and abs(first[-1]) < 1e-3 and np.all(first[1:3] > 10.0)
+    travel = np.abs(c["v"]).max() * CYCLE
+    assert first[0] == 0.0 and abs(first[-1]) <= travel and np.all(first[1:3] <= travel)
 
 
 def test_joint_rows_carry_the_tcp_speed_and_acceleration(stream):
@@ -79,16 +84,29 @@ def test_joint_rows_carry_the_tcp_speed_and_acceleration(stream):
 
 def test_joint_rows_jerk_integrates_to_their_acceleration():
     """The trapezoid rule over each step, except the steps holding a break of the plan
-    (where the TCP's jerk jumps: a corner path's end)."""
+    (where the TCP's jerk jumps: a corner path's end) or of a joint's profile in a motion
+    blended in time (ruckig's phases: the joints' jerk jumps there)."""
     program = compile_program(JOINT_PROGRAM)
     traj = build(program, profile="quintic", cycle=CYCLE)
     c = sample_all(traj)
     kinds = np.array([m.kind for m in program.moves])[c["segment"]]
     t, a, j = c["t"], c["a"], c["jerk"]
-    breaks = traj.plan.profile.breaks
-    holds_break = np.searchsorted(breaks, t[:-1], side="right") != np.searchsorted(breaks, t[1:])
+    prof = traj.plan.profile
+    holds_break = np.searchsorted(prof.breaks, t[:-1], side="right") != np.searchsorted(
+        prof.breaks, t[1:])
+    # a timed motion's TCP speed is a cubic Hermite table every TCP_TIMED_STEP: a jerk jump
+    # there shows in the table's intervals beside it too
+    phases = []
+    for k, piece in enumerate(traj.pieces):
+        if piece.timed is not None:          # its time in the stream: from its section's start
+            begin = prof.breaks[np.flatnonzero(prof.section == k)[0]] - piece.window[0]
+            phases += [begin + st.start + st.breaks for st in piece.timed.strokes]
+    phases = np.sort(np.concatenate(phases))
+    near = np.searchsorted(phases, t[:-1] - 2 * TCP_TIMED_STEP, side="right") != np.searchsorted(
+        phases, t[1:] + 2 * TCP_TIMED_STEP)
+    holds_break |= near
     steps = (kinds[1:] == "MOVJ") & (kinds[:-1] == "MOVJ") & ~holds_break
-    assert steps.sum() > 3000
+    assert steps.sum() > 2500                   # of the joint moves' 2900 steps (time blends)
     change = np.diff(a)[steps]
     rule = ((j[1:] + j[:-1]) / 2 * np.diff(t))[steps]
     assert np.abs(change - rule).max() < 1e-5 * np.abs(a).max()
