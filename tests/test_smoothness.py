@@ -80,21 +80,132 @@ def test_square_at_zone_10_is_smooth_at_the_tool_and_the_motors(cycle):
     assert cols["v"][corner_rows].min() > 20                        # passed, not stopped
 
 
+def circumcircle(a, b, c):
+    """The circle through three points (a MOVC's start, via and end) by the circumcentre
+    formula: its centre, radius [mm] and unit normal (the test's own reference, not the
+    planner's Arc). With u = b - a, w = c - a, n = u x w:
+    centre = a + ((|u|^2 w - |w|^2 u) x n) / (2 |n|^2)."""
+    a, b, c = (np.asarray(p, float)[:3] for p in (a, b, c))
+    u, w = b - a, c - a
+    n = np.cross(u, w)
+    centre = a + np.cross(u @ u * w - w @ w * u, n) / (2.0 * (n @ n))
+    return centre, float(np.linalg.norm(a - centre)), n / np.linalg.norm(n)
+
+
+#: The stadium's junctions: (move before, move after); each joins a line and a half circle of
+#: radius 50 mm (its MOVC's points), so the curvature steps by 1 / 50 mm there.
+STADIUM_ARCS = [((330, -50, 50), (380, 0, 50), (330, 50, 50)),
+                ((250, 50, 50), (200, 0, 50), (250, -50, 50))]
+STADIUM_JUNCTIONS = [(0, 1), (1, 2), (2, 3)]
+
+
+def junction_rows(cols, before: int, after: int) -> tuple[int, int]:
+    """The last row of move ``before`` and the first of move ``after``: the two rows either
+    side of the junction, each within one cycle of it."""
+    seg = cols["segment"]
+    i = int(np.flatnonzero(seg == before)[-1])
+    assert seg[i + 1] == after
+    return i, i + 1
+
+
 @pytest.mark.parametrize("cycle", CYCLES)
 def test_stadium_line_arc_junctions_are_capped_without_a_transition(cycle):
     """Before: TCP jerk 132 438 mm/s^3 at 1 ms (2.6 JERK): v^2 / R switched on where each
     line meets its tangent half circle. With TOLERANCE 0 (no transition) the junction speed
-    keeps v^2 dk within JERK Ts / 2, and the note says so; by default a transition within
-    1 um keeps the feed (tests/test_transitions.py)."""
+    keeps v^2 dk within JERK Ts / 2: with dk = 1 / R the speed at the junction is
+    sqrt(JERK Ts R / 2), by hand 35.355 mm/s at 1 ms, 70.711 at 4 ms (R = 50 mm from the
+    MOVC's points, JERK 50 000 mm/s^3), below the feed of 100 mm/s, and the note says so.
+    By default a transition within 1 um keeps the feed (tests/test_transitions.py).
+
+    The sampling tolerance: the planned speed has its minimum, the cap, at the junction
+    (the quintic's acceleration is continuous, so 0 there) and its tangential jerk is at most
+    JERK, so within a cycle Ts of the junction it is above the cap by at most JERK Ts^2 / 2
+    (0.025 mm/s at 1 ms, 0.4 at 4 ms); measured: at most 0.0024 / 0.086 mm/s above it.
+    The chord speed of the two rows either side (what a drive sees) is their mean speed,
+    in the same band (less the chord's shortfall on the arc, under 1e-7 of it)."""
+    jerk, feed = 50000.0, 100.0
+    radii = [circumcircle(*arc)[1] for arc in STADIUM_ARCS]
+    assert radii == pytest.approx([50.0, 50.0], abs=1e-12)
+    cap = np.sqrt(jerk * cycle * radii[0] / 2)                      # mm/s, by hand
+    band = jerk * cycle ** 2 / 2                                    # mm/s
+    assert cap < feed
     traj, cols, ratios = run("TOLERANCE 0\n" + STADIUM, cycle)
     assert_within(ratios)
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    for before, after in STADIUM_JUNCTIONS:
+        i, j = junction_rows(cols, before, after)
+        chord = np.linalg.norm(xyz[j] - xyz[i]) / (cols["t"][j] - cols["t"][i])
+        for speed in (cols["v"][i], cols["v"][j], chord):
+            assert cap * (1 - 1e-6) <= speed <= cap + band, (before, speed, cap)
     capped = [n for n in traj.notes if n.code == "junction-capped"]
     assert len(capped) == 3 and all("TCP jerk" in n.message for n in capped)
-    assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() > 10
+    assert all(f"capped at {cap:.3f} mm/s" in n.message for n in capped)
+    assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() >= cap * (1 - 1e-9)
     traj, cols, ratios = run(STADIUM, cycle)
     assert_within(ratios)
     assert not traj.notes
+    for before, after in STADIUM_JUNCTIONS:                         # the feed, on the dot
+        assert np.abs(cols["v"][list(junction_rows(cols, before, after))] - feed).max() < 1e-9
     assert cols["v"][(cols["t"] > 0.5) & (cols["t"] < traj.duration - 0.5)].min() > 99.9
+
+
+def zone_of_speed_change(profile, v0: float, v1: float, t0: float, t1: float, step=1e-6):
+    """The time [s] the plan's speed takes from v0 to v1 between t0 and t1, measured on a grid
+    of ``step`` [s]: from the last instant at v0 to the first at v1 (within 1e-12 mm/s), so
+    to within two steps; and the plan's largest |jerk| [mm/s^3] and |acceleration| [mm/s^2]
+    on the grid."""
+    t = np.arange(t0, t1, step)
+    v = profile(t, 1)
+    inside = np.flatnonzero((np.abs(v - v0) > 1e-12) & (np.abs(v - v1) > 1e-12))
+    assert inside.size and np.all(np.diff(inside) == 1)             # one zone, no other change
+    lo, hi = t[inside[0]] - step, t[inside[-1]] + step
+    return hi - lo, float(np.abs(profile(t, 3)).max()), float(np.abs(profile(t, 2)).max())
+
+
+@pytest.mark.parametrize("jerk", [1000.0, 5000.0])
+def test_small_feed_step_is_a_jerk_limited_quintic_zone_of_sqrt_6_dv_over_jerk(jerk):
+    """A feed step dv = 0.005 mm/s (V=20 into V=19.995 at ACCEL 15 mm/s^2) is far below
+    1.5 (kA)^2 / J (0.34 mm/s at JERK 1000, 0.068 at 5000), so its zone is the jerk-limited
+    one: T = sqrt(6 |dv| / J), by hand 5.477 ms at JERK 1000 (2.449 ms at 5000), where the
+    paper's 2 |dv| / (kA) would be 0.667 ms; its jerk peaks at 6 |dv| / T^2 = J at the
+    zone's ends and its acceleration at 1.5 |dv| / T. Measured on the plan's speed on a
+    1 us grid (so T within 2 us), and on the rows at 1 ms: the rows between the two feeds
+    are the zone's, floor or ceil of T / Ts of them. (At JERK 50 000 the line's tangential
+    jerk is lowered by j2's jerk limit to 43 532 mm/s^3, so that case is no hand figure.)"""
+    dv, cycle = 0.005, 0.001
+    text = (f"JERK {jerk:.0f}\nACCEL 15\nDECEL 15\nSTART (250, 0, 50, 0)\n"
+            "MOVL (300, 0, 50, 0) V=20\nMOVL (350, 0, 50, 0) V=19.995\n")
+    traj, cols, ratios = run(text, cycle)
+    assert_within(ratios)
+    T = np.sqrt(6 * dv / jerk)                                      # s, by hand
+    assert T > 2 * dv / 15                                          # the jerk rule holds
+    junction = traj.plan.section_times()[1, 0]                      # x = 300: the change's end
+    took, peak_jerk, peak_accel = zone_of_speed_change(traj.plan.profile, 20, 19.995,
+                                                       junction - 0.5, junction + 0.5)
+    assert took == pytest.approx(T, abs=2e-6)
+    assert peak_jerk == pytest.approx(jerk, rel=1e-3)               # 6 dv / T^2 = J
+    assert peak_accel == pytest.approx(1.5 * dv / T, rel=1e-3)
+    near = np.abs(cols["t"] - junction) < 0.1                      # (not the start's tail)
+    between = near & (cols["v"] < 20 - 1e-12) & (cols["v"] > 19.995 + 1e-12)
+    assert np.floor(T / cycle) <= between.sum() <= np.ceil(T / cycle)
+
+
+def test_larger_feed_step_is_the_papers_acceleration_limited_zone():
+    """A feed step dv = 0.5 mm/s at ACCEL 15 mm/s^2, JERK 50 000 mm/s^3: above 1.5 (kA)^2 / J
+    (6.75e-3 mm/s; 7.8e-3 at the line's tangential jerk of 43 532), so the paper's zone,
+    T = 2 |dv| / (kA) = 66.7 ms by hand, whose jerk peaks at 1.5 (kA)^2 / |dv| = 675 mm/s^3
+    (k = 1: the robot file's k1 = k2 = 1) and whose acceleration peaks at 0.75 kA."""
+    dv, accel = 0.5, 15.0
+    text = ("JERK 50000\nACCEL 15\nDECEL 15\nSTART (250, 0, 50, 0)\nMOVL (300, 0, 50, 0) V=20\n"
+            "MOVL (350, 0, 50, 0) V=19.5\n")
+    traj, cols, ratios = run(text, 0.001)
+    assert_within(ratios)
+    junction = traj.plan.section_times()[1, 0]
+    took, peak_jerk, peak_accel = zone_of_speed_change(traj.plan.profile, 20, 19.5,
+                                                       junction - 0.5, junction + 0.5)
+    assert took == pytest.approx(2 * dv / accel, abs=2e-6)
+    assert peak_jerk == pytest.approx(1.5 * accel ** 2 / dv, rel=1e-3)
+    assert peak_accel == pytest.approx(0.75 * accel, rel=1e-3)
 
 
 def test_small_feed_step_keeps_the_quintic_within_jerk():
