@@ -381,6 +381,146 @@ def test_blend_phi_keeps_j4_smooth():
         assert cols["v"][np.hypot(cols["x"] - 330, cols["y"] + 60) < 8].min() > 5
 
 
+def off_circle(points, a, b, c) -> np.ndarray:
+    """How far points (N, 3) are [mm] from the circle through a, b, c (:func:`circumcircle`):
+    sqrt(height over its plane^2 + (distance from its axis - R)^2)."""
+    centre, radius, normal = circumcircle(a, b, c)
+    d = np.asarray(points, float) - centre
+    height = d @ normal
+    return np.hypot(height, np.linalg.norm(d - np.outer(height, normal), axis=1) - radius)
+
+
+def along_arc(points, a, b, c) -> np.ndarray:
+    """The angle [rad] of points about the centre of the circle through a, b, c, from a, in
+    the sense a -> b -> c (counterclockwise about (b - a) x (c - a)), in [0, 2 pi)."""
+    centre, _, normal = circumcircle(a, b, c)
+    e1 = np.asarray(a, float)[:3] - centre
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    d = np.asarray(points, float) - centre
+    return np.arctan2(d @ e2, d @ e1) % (2 * np.pi)
+
+
+def passes_through(rows, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each of ``points`` (programmed points of a curve): the index of the nearest of
+    ``rows`` (N, 3), its distance [mm], and the distance of the point from the polyline of the
+    rows [mm]."""
+    rows, out = np.asarray(rows, float), []
+    a, ab = rows[:-1], np.diff(rows, axis=0)
+    for q in np.asarray(points, float):
+        near = np.linalg.norm(rows - q, axis=1)
+        u = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
+                                                                  1e-300), 0.0, 1.0)
+        out.append((np.argmin(near), near.min(), np.linalg.norm(a + ab * u[:, None] - q, axis=1).min()))
+    k, d, line = (np.array(x) for x in zip(*out))
+    return k, d, line
+
+
+def chord_sag_bound(rows, k: int) -> float:
+    """How far the path may pass [mm] from the rows' polyline near row ``k``: a chord h long
+    of a curve of curvature kappa sags kappa h^2 / 8 from it; h the longer step beside row k,
+    kappa the largest Menger curvature (circle through three consecutive rows) of the rows
+    k - 2 .. k + 2, doubled for the curvature's change over a step."""
+    lo, hi = max(k - 2, 0), min(k + 3, len(rows))
+    r = np.asarray(rows, float)[lo:hi]
+    h = float(np.linalg.norm(np.diff(r, axis=0), axis=1).max())
+    kappa = 0.0
+    for p, q, w in zip(r, r[1:], r[2:]):
+        area2 = np.linalg.norm(np.cross(q - p, w - p))
+        sides = np.linalg.norm(q - p) * np.linalg.norm(w - q) * np.linalg.norm(w - p)
+        kappa = max(kappa, 2 * area2 / sides if sides > 0 else 0.0)
+    return 2 * kappa * h * h / 8 + 1e-9
+
+
+#: Arcs at ZONE 0 and TOLERANCE 0 (no corner path, no transition): a half circle, a major arc
+#: over 180 deg in a tilted plane (its via 30 mm above its ends), and after a line a minor
+#: arc whose z climbs: (segment, start, via, end) [mm].
+ARCS = """TOLERANCE 0
+ZONE 0
+SPEED 80
+ACCEL 1000
+DECEL 1000
+START (250, -80, 50, 0)
+MOVC (300, -30, 50, 10) (250, 20, 50, 0)
+MOVC (200, 70, 80, 0) (250, 120, 50, -20)
+MOVL (300, 120, 50, -20)
+MOVC (330, 90, 60, 0) (300, 60, 70, 0)
+"""
+ARCS_POINTS = [(0, (250, -80, 50), (300, -30, 50), (250, 20, 50)),
+               (1, (250, 20, 50), (200, 70, 80), (250, 120, 50)),
+               (3, (300, 120, 50), (330, 90, 60), (300, 60, 70))]
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_arc_rows_lie_on_the_circle_through_the_programmed_points(cycle):
+    """Every row of a MOVC (its x, y, z and the forward kinematics of its joints) lies on the
+    circle through the move's start, via and end point, computed here by the circumcentre
+    formula, within 1e-9 mm (measured: 5e-14 for x, y, z, 1.2e-13 through the FK), and on
+    the arc's side of it: from the start through the via to the end, its first and last rows
+    at its start and end within a cycle's travel from rest, JERK Ts^3 / 6 (ZONE 0: the arm
+    stops there, a = 0; 8.3e-6 mm at 1 ms, 5.3e-4 at 4 ms; measured 1.7e-6, 9.8e-5). Sweeps
+    180, 197.5 and 174.0 deg. A circle of the planner's own
+    that missed the programmed points (its centre off by 0.01 mm) passes the check of the
+    rows against the curve that made them (:func:`off_path`), not this one."""
+    traj, cols, ratios = run(ARCS, cycle)
+    assert_within(ratios)
+    assert not traj.notes
+    rest = 50000 * cycle ** 3 / 6          # mm: a cycle from rest at the default JERK [mm/s^3]
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    fk = forward(ROBOT, joints(cols))[:, :3]
+    for segment, a, b, c in ARCS_POINTS:
+        rows = cols["segment"] == segment
+        for points in (xyz[rows], fk[rows]):
+            assert off_circle(points, a, b, c).max() < 1e-9, segment
+            angle = along_arc(points, a, b, c)
+            end = float(along_arc([c], a, b, c)[0])
+            assert np.all(np.diff(angle) >= -1e-12) and angle[-1] <= end + 1e-9, segment
+            assert 0 < along_arc([b], a, b, c)[0] < end
+            assert np.linalg.norm(points[[0, -1]] - [a, c], axis=1).max() <= rest, segment
+
+
+#: Splines at ZONE 0 and TOLERANCE 0: four points after the start, then a line, then two.
+SPLINES = """TOLERANCE 0
+ZONE 0
+SPEED 80
+ACCEL 1000
+DECEL 1000
+START (250, -80, 50, 0)
+SPLINE (300, -40, 60, 0) (280, 10, 50, 0) (330, 60, 40, 10) (300, 100, 50, 0)
+MOVL (250, 100, 50, 0)
+SPLINE (230, 60, 70, 0) (260, 20, 50, 0)
+"""
+SPLINES_POINTS = [(0, [(250, -80, 50), (300, -40, 60), (280, 10, 50), (330, 60, 40),
+                       (300, 100, 50)]),
+                  (2, [(250, 100, 50), (230, 60, 70), (260, 20, 50)])]
+
+
+@pytest.mark.parametrize("cycle", CYCLES)
+def test_spline_rows_pass_through_the_programmed_points_in_order(cycle):
+    """A SPLINE interpolates its points (docs/language.md: "C2 cubic spline from here through
+    the points"): the rows of the move (x, y, z, and through the FK of the joints) come within
+    a cycle's travel (the longest step between two rows; with the row before the move and the
+    one after it, between which it starts and ends) of each programmed point, the
+    nearest rows in the points' order, and the point lies on the rows' polyline within the
+    chord's sag there (:func:`chord_sag_bound`; measured 4e-6..4e-5 mm at 1 ms, up to
+    6e-4 mm at 4 ms, the bounds some 2-6 times that)."""
+    traj, cols, ratios = run(SPLINES, cycle)
+    assert_within(ratios)
+    assert not traj.notes
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    fk = forward(ROBOT, joints(cols))[:, :3]
+    for segment, points in SPLINES_POINTS:
+        mine = np.flatnonzero(cols["segment"] == segment)
+        rows = slice(max(mine[0] - 1, 0), mine[-1] + 2)     # and the rows either side of it
+        for path in (xyz[rows], fk[rows]):
+            travel = np.linalg.norm(np.diff(path, axis=0), axis=1).max()
+            k, near, line = passes_through(path, points)
+            assert np.all(near <= travel), (segment, near, travel)
+            assert np.all(np.diff(k) > 0), (segment, k)
+            for n, q in enumerate(points):
+                assert line[n] <= chord_sag_bound(path, int(k[n])), (segment, q, line[n])
+
+
 def off_path(traj, cols) -> float:
     """The largest distance [mm] of a Cartesian row from its piece's curve at the row's path
     length (the stream's s is the length along the move; the piece is the one of that move
