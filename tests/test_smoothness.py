@@ -550,9 +550,17 @@ def exact_ends(path):
     return p0, t0, k0, p1, t1, k1
 
 
+def written(point) -> np.ndarray:
+    """A point's x, y, z [mm] as a program writes them (3 decimals)."""
+    return np.array([float(f"{x:.3f}") for x in point[:3]])
+
+
 def random_program(rng):
     """Lines, arcs, splines, joint moves, JUMPs and waits, zones 0..20 mm, feeds, feed
-    changes, sometimes a tool offset (the targets are its TCP's)."""
+    changes, sometimes a tool offset (the targets are its TCP's). Returns the text, the end
+    point, the profile, the corners (line -> (point, zone)), the tool, and the shapes: for
+    each MOVC and SPLINE (kind, line, its programmed points from its start to its end as
+    written, the zone at its start, the zone at its end)."""
     profile = str(rng.choice(["quintic", "trapezoid", "scurve"]))
     lines = [f"ACCEL {rng.uniform(100, 2000):.1f}", f"DECEL {rng.uniform(100, 2000):.1f}",
              f"SPEED {rng.uniform(10, 200):.3f}", f"JERK {rng.uniform(5000, 100000):.0f}",
@@ -563,6 +571,7 @@ def random_program(rng):
                                rng.uniform(0, 20)], 3))
         lines[:0] = ["TOOL 1 = ({:.3f}, {:.3f}, {:.3f}, {:.3f})".format(*tool), "TOOL 1"]
     here, phi, corners = np.array([280.0, 0.0, 50.0]), 0.0, {}
+    shapes, last_zone = [], 0.0
     for _ in range(int(rng.integers(2, 8))):
         r, th = rng.uniform(200, 385), np.radians(rng.uniform(-70, 70))
         end = np.round([r * np.cos(th), r * np.sin(th), rng.uniform(20, 120)], 3)
@@ -583,9 +592,11 @@ def random_program(rng):
         if kind == "MOVC":
             via = (here + end) / 2 + normal * rng.uniform(5, 40) * rng.choice([-1, 1])
             lines.append(f"MOVC {fmt(via)} {fmt(end)}{opts}")
+            shapes.append(("MOVC", len(lines), [here, written(via), end], last_zone, zone))
         elif kind == "SPLINE":
             mid = [here + (end - here) * f + normal * rng.uniform(-20, 20) for f in (1 / 3, 2 / 3)]
             lines.append("SPLINE " + " ".join(fmt(p) for p in (*mid, end)) + opts)
+            shapes.append(("SPLINE", len(lines), [here, *map(written, mid), end], last_zone, zone))
         elif kind in ("JUMP", "JUMP3"):   # to the top of the stroke: over 22 mm up and down
             arch = (f" ARCH {rng.uniform(0, 20):.2f}, {rng.uniform(0, 20):.2f}"   # (z <= 120,
                     if rng.random() < 0.5 else "")                # a tool's z >= -10 mm)
@@ -593,29 +604,91 @@ def random_program(rng):
         else:
             lines.append(f"{kind} {fmt(end)}{opts}")
         corners[len(lines)] = (end, zone)
-        here = end
+        here, last_zone = end, zone
     for _ in range(int(rng.integers(0, 3))):
         lines.append(f"SPEED {rng.uniform(5, 200):.3f} AT {rng.uniform(0, 3):.3f} s")
-    return "\n".join(lines) + "\n", here, profile, corners, tool
+    return "\n".join(lines) + "\n", here, profile, corners, tool, shapes
+
+
+#: The transitions at tangent junctions leave the programmed path by at most the TOLERANCE
+#: in force (the random programs: the default, 0.001 mm) [mm], or stay in their ZONE.
+TOLERANCE = 0.001
+
+
+def assert_on_programmed_shapes(traj, cols, shapes, tool, text) -> None:
+    """The rows of each MOVC and SPLINE of a random program against its programmed points
+    (the program's text, not the planner's curves): outside the balls of the move's ZONEs
+    about its start and end corner (the corner paths stay in them), a MOVC's rows (x, y, z and
+    the FK of the joints) within TOLERANCE of the circle through its start, via and end
+    (:func:`off_circle`; a transition may leave the path by that much), their angle about it
+    from the start non-decreasing and within the arc's sweep (5 mm of arc either side: the
+    reach of a transition); a SPLINE's programmed points outside those balls passed within a
+    cycle's travel of the nearest rows, in order, and on the rows' polyline within the sag of
+    a chord (:func:`chord_sag_bound`; no transitions beside splines)."""
+    xyz = np.column_stack([cols["x"], cols["y"], cols["z"]])
+    fk = forward(ROBOT, joints(cols), tool)[:, :3]
+    segment = {m.line: k for k, m in enumerate(traj.program.moves)}
+    for kind, line, points, zone_in, zone_out in shapes:
+        mine = np.flatnonzero(cols["segment"] == segment[line])
+        start, end = points[0], points[-1]
+        ball = lambda p, c, z: np.linalg.norm(np.atleast_2d(p) - c, axis=1) <= z * (1 + 1e-6) + 1e-9
+        if kind == "MOVC":
+            a, b, c = points
+            radius = circumcircle(a, b, c)[1]
+            sweep = float(along_arc([c], a, b, c)[0])
+            for path in (xyz[mine], fk[mine]):
+                keep = ~ball(path, start, zone_in) & ~ball(path, end, zone_out)
+                if not keep.any():
+                    continue
+                assert off_circle(path[keep], a, b, c).max() <= TOLERANCE * (1 + 1e-6) + 1e-9, text
+                angle = along_arc(path[keep], a, b, c)
+                angle = np.where(angle > (sweep + 2 * np.pi) / 2, angle - 2 * np.pi, angle)
+                slack = 5.0 / radius
+                assert angle.min() >= -slack and angle.max() <= sweep + slack, text
+                assert np.all(np.diff(angle) >= -1e-9), text
+        else:
+            outside = ~ball(points, start, zone_in) & ~ball(points, end, zone_out)
+            if not outside.any():
+                continue
+            points = np.asarray(points)[outside]
+            rows = slice(max(mine[0] - 1, 0), mine[-1] + 2)     # and the rows either side
+            for path in (xyz[rows], fk[rows]):
+                travel = np.linalg.norm(np.diff(path, axis=0), axis=1).max()
+                k, near, line_off = passes_through(path, points)
+                assert np.all(near <= travel * (1 + 1e-9)), (near, travel, text)
+                assert np.all(np.diff(k) >= 0), text
+                for n in range(len(points)):
+                    assert line_off[n] <= chord_sag_bound(path, int(k[n])), (line_off[n], text)
 
 
 def test_random_programs_hold_every_limit_on_every_row(sweep_count):
-    """Seeded programs: no refusal but for reach and joint position limits; every row within
+    """Seeded programs: no refusal but for reach and joint position limits, said with the
+    line; every row within
     every limit (x 1.05 for the sampled figures, the joint positions exactly); FK on the
     stream; the end exact; every
-    corner path within its zone, meeting its neighbours in position, tangent, curvature."""
+    corner path within its zone, meeting its neighbours in position, tangent, curvature; the
+    rows of every MOVC and SPLINE on the shape of its programmed points
+    (:func:`assert_on_programmed_shapes`).
+
+    At least 80 % of the programs build, at both cycles (was: half of the runs could be
+    refused). Measured with seed 2026: 1723 of the first 2000 programs (86.2 %; 88 % of the
+    first 100, 87 % of 200, 85.8 % of 1000); every refusal a reach one, nearly all a move
+    between two targets far apart about the base passing inside the inner radius that j2's
+    limits leave (163.4 mm): 111 MOVL, 87 MOVC, 72 SPLINE, 7 JUMP3 of the 277."""
     rng = np.random.default_rng(2026)
-    done = 0
+    built = 0
     for _ in range(sweep_count):
-        text, end, profile, corners, tool = random_program(rng)
+        text, end, profile, corners, tool, shapes = random_program(rng)
+        ran = 0
         for cycle in CYCLES:
             try:
                 traj, cols, ratios = run(text, cycle)
             except ProgramError as error:
-                message = error.diagnostics[0].message
-                assert "reach" in message or "beyond its limit" in message, (message, text)
+                for d in error.diagnostics:
+                    assert d.span is not None, (d.message, text)
+                    assert "reach" in d.message or "beyond its limit" in d.message, (d.message, text)
                 break
-            done += 1
+            ran += 1
             assert_within(ratios, jerk=profile != "trapezoid")
             q, p = joints(cols), poses(cols)
             assert np.all(np.isfinite(q)), text
@@ -624,6 +697,7 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
             assert np.abs(p[-1, :3] - end).max() < 1e-9, text
             assert cols["v"][-1] == 0.0
             assert off_path(traj, cols) < 1e-9, text
+            assert_on_programmed_shapes(traj, cols, shapes, tool, text)
             pieces = traj.pieces
             for k, piece in enumerate(pieces):
                 if (piece.kind != SPLINE or len(piece.curve.points) != 2 or k + 1 == len(pieces)
@@ -639,4 +713,5 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
                                        b.point([0.0]), b.tangent([0.0]),
                                        b.curvature_vector(np.array([0.0])))):
                     assert np.abs(np.asarray(x) - np.asarray(y)).max() < 1e-9, text
-    assert done >= sweep_count   # most programs run, at both cycle times
+        built += ran == len(CYCLES)
+    assert built >= 0.8 * sweep_count, (built, sweep_count)      # programs, at both cycles
