@@ -674,7 +674,8 @@ def test_random_programs_hold_every_limit_on_every_row(sweep_count):
     refused). Measured with seed 2026: 1723 of the first 2000 programs (86.2 %; 88 % of the
     first 100, 87 % of 200, 85.8 % of 1000); every refusal a reach one, nearly all a move
     between two targets far apart about the base passing inside the inner radius that j2's
-    limits leave (163.4 mm): 111 MOVL, 87 MOVC, 72 SPLINE, 7 JUMP3 of the 277."""
+    limits leave (163.4 mm): 111 MOVL, 87 MOVC, 72 SPLINE, 7 JUMP3 of the 277. (An outer
+    reach 30 mm short, 370 mm, built 132 of the first 200: the old count over runs passed it.)"""
     rng = np.random.default_rng(2026)
     built = 0
     for _ in range(sweep_count):
