@@ -186,6 +186,11 @@ def test_cli_bench_parse_case():
     result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse"])
     assert result.exit_code == 0, result.output
     assert "lines/s" in result.output and "grammar alone" in result.output
+    # beside a motion case, as the plain 'scaractl bench' runs it (the parse case has no
+    # write time: the motion table had failed on it, an internal error)
+    result = runner.invoke(app, ["bench", "--cycles", "20000", "--case", "parse", "--case", "spline"])
+    assert result.exit_code == 0, result.output
+    assert "lines/s" in result.output and "spline" in result.output
 
 
 def test_a_case_whose_process_dies_is_an_error_not_a_hang():

@@ -138,7 +138,7 @@ def bench_table(report: dict) -> Table:
                           f"ns per cycle = (plan + sample) / cycles, medians of {report['repeat']} "
                           "runs after a warm-up; parse not included",
                   caption_justify="left", box=box.SIMPLE_HEAD)
-    written = any(c["write_s"] is not None for c in report["cases"])
+    written = any(c.get("write_s") is not None for c in report["cases"])   # (parse: none)
     names = ["case", "moves", "cycle\n[ms]", "parse\n[s]", "plan\n[s]", "sample\n+ IK [s]",
              "ns per\ncycle", "vs\nruckig", "paper\n[ns]", "peak\nRSS [MB]"]
     if written:
