@@ -68,13 +68,12 @@ def test_every_shipped_program_plots(tmp_path, index):
     _check(tmp_path, SHIPPED[index], FORMATS[index % len(FORMATS)])
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("SCARACTL_PLOT_ALL"),
-                    reason="every program in every format, three profiles: SCARACTL_PLOT_ALL=1")
-@pytest.mark.parametrize("fmt", FORMATS)
-@pytest.mark.parametrize("program", SHIPPED, ids=[p.stem for p in SHIPPED])
-def test_every_shipped_program_plots_in_every_format(tmp_path, program, fmt):
-    _check(tmp_path, program, fmt, "--compare", "trapezoid,quintic,scurve")
+if os.environ.get("SCARACTL_PLOT_ALL"):   # on request, as the sweeps' larger counts: 42 pictures
+    @pytest.mark.slow
+    @pytest.mark.parametrize("fmt", FORMATS)
+    @pytest.mark.parametrize("program", SHIPPED, ids=[p.stem for p in SHIPPED])
+    def test_every_shipped_program_plots_in_every_format(tmp_path, program, fmt):
+        _check(tmp_path, program, fmt, "--compare", "trapezoid,quintic,scurve")
 
 
 def _check(tmp_path: Path, program: Path, fmt: str, *options: str) -> None:
