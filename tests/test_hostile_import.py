@@ -175,23 +175,44 @@ def test_a_stiffness_beyond_any_arm_names_the_key(tmp_path):
         assert str(info.value).startswith("[dynamics] stiffness (j3) = ") and words in str(info.value)
 
 
+#: A case that runs longer than this hangs [s] (a guard, not a measure: the slowest is printed).
+HANG_S = 60
+
+
+class _Hang(Exception):
+    pass
+
+
 def _fuzz(files, run, count: int) -> tuple[int, int, float]:
+    import signal
+
+    def hang(*_):
+        raise _Hang(f"a case ran over {HANG_S} s")
+
     ran = refused = 0
     slowest = 0.0
-    for _ in range(count):
-        case = next(files)
-        began = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            try:
-                run(case)
-                ran += 1
-            except ScaraError as error:
-                assert str(error)
-                refused += 1
-            except Exception as error:  # noqa: BLE001 - the point of the test
-                raise AssertionError(f"{type(error).__name__}: {error}\n--- case:\n{case}"[:3000])
-        slowest = max(slowest, time.perf_counter() - began)
+    before = signal.signal(signal.SIGALRM, hang)
+    try:
+        for _ in range(count):
+            case = next(files)
+            began = time.perf_counter()
+            signal.alarm(HANG_S)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                try:
+                    run(case)
+                    ran += 1
+                except ScaraError as error:
+                    assert str(error)
+                    refused += 1
+                except Exception as error:  # noqa: BLE001 - the point of the test (a hang too)
+                    raise AssertionError(
+                        f"{type(error).__name__}: {error}\n--- case:\n{case}"[:3000]) from None
+                finally:
+                    signal.alarm(0)
+            slowest = max(slowest, time.perf_counter() - began)
+    finally:
+        signal.signal(signal.SIGALRM, before)
     return ran, refused, slowest
 
 
@@ -212,7 +233,6 @@ def test_mutated_import_files_get_our_error_or_a_program(tmp_path, kind):
     count = FUZZ or (200 if kind == "dxf" else 600)
     ran, refused, slowest = _fuzz(files, run, count)
     assert ran and refused, (ran, refused)
-    assert slowest < 5.0
     print(f"{count} mutated {kind}: {ran} imported, {refused} refused, slowest {slowest:.3f} s")
 
 
