@@ -27,9 +27,16 @@ def test_version():
     assert result.exit_code == 0 and result.output.strip() == f"scaractl {__version__}"
 
 
-def test_shell_completion_script_and_option_values():
-    result = runner.invoke(app, ["--show-completion", "bash"], prog_name="scaractl")
-    assert result.exit_code == 0 and "complete" in result.output and "_SCARACTL_COMPLETE" in result.output
+def test_shell_completion_script_and_option_values(monkeypatch):
+    # typer detects the user's shell (shellingham, from the parent processes; the word after
+    # --show-completion is not read): pinned to bash here, as a bash user's terminal has it
+    # (run under a process that is no shell, the detection fails: "Shell  not supported")
+    import typer.completion
+
+    monkeypatch.setattr(typer.completion, "_get_shell_name", lambda: "bash")
+    result = runner.invoke(app, ["--show-completion"], prog_name="scaractl")
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert "complete" in result.output and "_SCARACTL_COMPLETE" in result.output
     words = f"scaractl run {GLUE} --profile q"
     result = runner.invoke(app, [], prog_name="scaractl",
                            env={"_SCARACTL_COMPLETE": "complete_bash", "COMP_WORDS": words,
