@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import signal
 import sys
 import threading
@@ -54,6 +55,8 @@ StampOpt = typer.Option(None, "--stamp", help="A bag's (-o FILE.mcap) time of t 
 
 #: ``--debug``: an unexpected exception shows its traceback.
 DEBUG = {"on": False}
+#: Set when a command was stopped by Ctrl-C or SIGTERM and has cleaned up (:func:`main`).
+INTERRUPTED = {"on": False}
 
 
 class Terminated(KeyboardInterrupt):
@@ -91,6 +94,7 @@ def reports_errors(command):
             raise typer.Exit(error.exit_code) from None
         except KeyboardInterrupt as error:
             err.print("terminated" if isinstance(error, Terminated) else "interrupted")
+            INTERRUPTED["on"] = True
             raise typer.Exit(EXIT_OTHER) from None
         except (typer.Exit, typer.Abort, typer.exceptions.TyperException):
             raise
@@ -863,7 +867,17 @@ def main() -> None:  # pragma: no cover - the console script
     from scaractl.allocator import keep_large_blocks_in_heap
 
     keep_large_blocks_in_heap()
-    app()
+    try:
+        app()
+    except SystemExit as done:
+        if not INTERRUPTED["on"]:
+            raise
+        # stopped and cleaned up (no partial file): exit now. The interrupt may have come
+        # inside a lock of the sampler's thread pool (a `with` is not safe from an
+        # asynchronous KeyboardInterrupt), which the interpreter's exit would wait on for ever
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(done.code if isinstance(done.code, int) else EXIT_OTHER)
 
 
 if __name__ == "__main__":  # pragma: no cover
