@@ -1,6 +1,7 @@
 """No input breaks it, round 2 (issue 31): each reproduction (exit code, message, no file
 left), and seeded fuzz of the import formats, robot files' [dynamics] tables and the server's
-requests: only our errors, no numpy warning. ``SCARACTL_FUZZ31=100000`` runs 100 000 of each."""
+requests: only our errors, no numpy warning. Every run: 2 000 mutated DXF and 2 000 G-code
+files, 1 000 tables, 500 server sessions; ``SCARACTL_FUZZ31=100000`` runs 100 000 of each."""
 
 import json
 import os
@@ -230,7 +231,7 @@ def test_mutated_import_files_get_our_error_or_a_program(tmp_path, kind):
         build(compile_program(result.text, robot, "imported.scr"), robot)
 
     files = dxf_files(31) if kind == "dxf" else gcode_files(31)
-    count = FUZZ or (200 if kind == "dxf" else 600)
+    count = FUZZ or 2000                    # the issue's counts in every run
     ran, refused, slowest = _fuzz(files, run, count)
     assert ran and refused, (ran, refused)
     print(f"{count} mutated {kind}: {ran} imported, {refused} refused, slowest {slowest:.3f} s")
@@ -286,7 +287,7 @@ def test_hostile_requests_get_an_answer_from_the_session():
         return answered
 
     requests = server_requests(31)
-    for _ in range(FUZZ // 100 or 5):
+    for _ in range(FUZZ or 500):            # sessions of 100 requests each
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             assert asyncio.run(session(requests, 100)) > 0
