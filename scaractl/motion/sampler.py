@@ -502,7 +502,7 @@ class Sampler:
         # a row within rounding of a break is the later piece's (as the last row is the end's,
         # below): a trapezoid's acceleration steps there, and a plan extended past it (an
         # append after a stop) must give the rows it gave
-        grace = 1e-9 * max(traj.cycle, prof.duration)
+        grace = 1e-12 * max(traj.cycle, prof.duration)
         p0 = min(int(np.searchsorted(breaks, t[0] + grace, side="right")) - 1, last)
         p1 = min(int(np.searchsorted(breaks, t[-1] + grace, side="right")) - 1, last)
         starts = np.searchsorted(t, breaks[p0 + 1:p1 + 1] - grace, side="left")
