@@ -78,6 +78,10 @@ class PlanningError(ScaraError):
         self.section = section
 
 
+#: The most characters of a source line a diagnostic shows [characters].
+SHOWN = 120
+
+
 @dataclass(frozen=True)
 class Diagnostic:
     """One message about one place of a program."""
@@ -90,7 +94,8 @@ class Diagnostic:
                                  # error ("target-unreachable", ...: motion.pieces.ERROR_CODES)
 
     def render(self, path: str | Path | None, source: str | None) -> str:
-        """``file:line:col: error: message``, the source line and a caret under the span."""
+        """``file:line:col: error: message``, the source line and a caret under the span (of a
+        line longer than SHOWN characters, the SHOWN around the span's start)."""
         if self.span is not None and self.span.source is not None:
             path, source = self.span.source.path, self.span.source.text
         where = str(path) if path is not None else "<program>"
@@ -105,6 +110,13 @@ class Diagnostic:
             start = self.span.column - 1
             end = self.span.end_column - 1 if self.span.end_line == self.span.line else len(text)
             width = max(1, min(end, max(len(text), start + 1)) - start)
+            if len(text) > SHOWN:        # a long line: the part around the span, marked "..."
+                lo = max(0, min(start - SHOWN // 4, len(text) - SHOWN))
+                hi = lo + SHOWN
+                head, tail = ("..." if lo else ""), ("..." if hi < len(text) else "")
+                text = head + text[lo:hi] + tail
+                width = max(1, min(width, hi - start))
+                start += len(head) - lo
             out.append("  " + text)
             out.append("  " + " " * start + "^" * width)
         if self.hint:

@@ -157,3 +157,17 @@ def test_values_are_never_clamped():
     assert move.feed == 0.001 and move.joint_speed == 1.0 and move.zone == 0.0
     with pytest.raises(ProgramError, match=r"V=1e-6 is too small: allowed \[0.001, 1e\+06\] mm/s"):
         compile_program("MOVL (300, 0, 50, 0) V=1e-6")
+
+
+def test_a_long_line_is_shown_around_its_error():
+    """A hostile 4 000-character line: the message shows SHOWN characters around the span,
+    marked '...', with the caret under it (was: the whole line)."""
+    from scaractl.errors import SHOWN
+
+    text = "x = " + "+".join(["1"] * 2000) + " + y9\nMOVL (300, 0, 50, 0)\n"
+    with pytest.raises(ProgramError) as caught:
+        compile_program(text, path="long.scr")
+    source, caret = caught.value.render().splitlines()[1:3]
+    assert source.startswith("  ...") and len(source) <= 2 + 3 + SHOWN + 3, source
+    column = caret.index("^")
+    assert source[column:column + 2] == "y9" and caret.strip("^ ") == "", (source, caret)
