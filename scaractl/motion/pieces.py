@@ -227,8 +227,9 @@ class _Builder:
                     and a3 - 1e-9 <= q3 <= b3 + 1e-9 and a4 - 1e-9 <= q4 <= b4 + 1e-9):
                 return
         lo, hi = self.robot.lower, self.robot.upper
-        bad = (q < lo - 1e-9) | (q > hi + 1e-9)
-        bad[:, np.setdiff1d(np.arange(4), np.arange(4)[joints])] = False
+        checked = np.zeros(4, dtype=bool)
+        checked[joints] = True
+        bad = ((q < lo - 1e-9) | (q > hi + 1e-9)) & checked
         if bad.any():
             row, col = np.argwhere(bad)[0]
             message = workspace.limit_message(
@@ -1020,8 +1021,7 @@ class _Builder:
         ``batch``, in one pass (:func:`~scaractl.motion.limits.pieces_limits`), by ``id`` of the
         piece. A piece through the stretched or folded arm, or so close that the joints allow
         next to no speed, is an error (the first in the run)."""
-        moves, changes = self.program.moves, self.program.feed_changes
-        top_change = max([c.feed for c in changes], default=0.0)
+        moves = self.program.moves
         singular = batch.singular()
         if singular is not None:
             p = pieces[singular[0]]
@@ -1031,7 +1031,7 @@ class _Builder:
         limits = pieces_limits(
             self.robot, batch, [m.accel for m in mv],
             [m.decel for m in mv], [m.jerk for m in mv],
-            [max(m.feed, top_change) if m.feed_is_modal else m.feed for m in mv],
+            [self.top_feed(m) for m in mv],
             [not p.corner for p in pieces], [p.transition for p in pieces],
             [p.length + p.smoothed for p in pieces])
         for p, m, lim in zip(pieces, mv, limits):
