@@ -135,15 +135,16 @@ def _digest(cols) -> str:
 #: since issue 26 those with JUMPs as their JUMPs run (lift, traverse, descent overlapped) and
 #: glue_bead's and glue_dispense's tangent line/arc junctions pass on transitions; since issue
 #: 30 glue_bead and pocket_outline run at the built-in arm's defaults (SPEED 100, ACCEL = DECEL
-#: 1000).
+#: 1000); since the speed ladders (issue 26) glue_bead's arcs that end at rest and
+#: sim_line200's line run on rungs (12.175 -> 12.153 s and 0.811 -> 0.700 s).
 DIGESTS = {
-    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "2e3cf68a6205a518",
+    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "6c13b8aeab0c4375",
     "glue_dispense.scr": "9b42e3b780f00cdf", "line_into_arc.scr": "9dbedd714f9dd237",
     "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f55c5d81488bb695",
     "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
     "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
     "pocket_outline.scr": "87271f749e146d98", "sim_jump.scr": "33a8b9443201fda8",
-    "sim_line200.scr": "ed45ebc2b521a52d", "sim_movj.scr": "bb3b954bcd79ea27",
+    "sim_line200.scr": "b70df26f6b599102", "sim_movj.scr": "bb3b954bcd79ea27",
 }
 
 

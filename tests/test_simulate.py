@@ -219,10 +219,15 @@ def test_at_the_same_limits_an_scurve_with_the_quintics_jerk_is_faster_and_vibra
 
 
 def test_the_trapezoids_torque_rate_is_a_step_that_scales_with_the_cycle():
-    rates = {(p, c): run(LINE, p, cycle=c, tail=0.1).metrics["torque_rate_peak"][0]
+    # at 200 mm/s: at LINE's 500 the trapezoid (whose joints' jerk is free with its own)
+    # cruises where the path's curvature alone (y_sss v^3) makes a torque rate above the
+    # step's at 2 ms
+    slow = LINE.replace("SPEED 500", "SPEED 200")
+    rates = {(p, c): run(slow, p, cycle=c, tail=0.1).metrics["torque_rate_peak"][0]
              for p in ("trapezoid", "quintic") for c in (0.001, 0.002)}
     # the step over one cycle (the central differences spread it over two rows in part)
-    assert 1.6 < rates[("trapezoid", 0.001)] / rates[("trapezoid", 0.002)] <= 2.0 + 1e-9
+    # (to 1e-5: the smooth part of the torque rate, under the step, differs a hair)
+    assert 1.6 < rates[("trapezoid", 0.001)] / rates[("trapezoid", 0.002)] <= 2.0 * (1 + 1e-5)
     assert rates[("quintic", 0.001)] == pytest.approx(rates[("quintic", 0.002)], rel=0.05)
 
 

@@ -296,8 +296,15 @@ def test_the_stadium_transitions_by_hand():
     traj = build(compile_program(STADIUM, path="t.scr"), cycle=0.004)
     d = TRANSITION_REACH * math.sqrt(0.001 * 20.0)
     assert abs(d - 1.3576) < 1e-4
-    lengths = [p.curve.length for p in traj.pieces]
-    kinds = ["transition" if p.transition else type(p.curve).__name__ for p in traj.pieces]
+    pieces = []          # the parts of a speed ladder (the last arc ends at rest) as one
+    for p in traj.pieces:
+        if pieces and not p.transition and not pieces[-1][0].transition and \
+                pieces[-1][0].move == p.move:
+            pieces[-1][1] += p.curve.length
+        else:
+            pieces.append([p, p.curve.length])
+    lengths = [length for _, length in pieces]
+    kinds = ["transition" if p.transition else type(p.curve).__name__ for p, _ in pieces]
     assert kinds == ["Line", "transition", "Arc", "transition", "Line", "transition", "Arc"]
     assert abs(lengths[0] - (80 - d)) < 1e-9 and abs(lengths[4] - (80 - 2 * d)) < 1e-9
     assert abs(lengths[2] - (20 * math.pi - 2 * d)) < 1e-9

@@ -455,8 +455,26 @@ class _Budget:
         n = m1.shape[1]
         self.a_lim = np.vstack([np.minimum(accel, decel)[own],
                                 np.repeat(np.asarray(robot.joint_accel, float)[:, None], n, 1)])
-        self.j_lim = np.vstack([jerk[own], np.repeat(np.asarray(robot.joint_jerk, float)[:, None], n, 1)])
+        # a piece without a jerk limit (JERK inf: the trapezoid's, whose acceleration steps by
+        # design) leaves its joints' jerk free too
+        joint_jerk = np.asarray(robot.joint_jerk, float)[:, None]
+        self.j_lim = np.vstack([jerk[own], np.where(np.isinf(jerk)[own], np.inf, joint_jerk)])
         self.v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+    def point_tangential(self, vc: float):
+        """A_t and D_t [mm/s^2] that each point leaves at speed ``vc`` [mm/s] (not reduced per
+        piece): the acceleration bounds of :meth:`tangential`, point by point."""
+        m1, m2, own = self.m1, self.m2, self.own
+        normal = m2[0] * vc * vc
+        accel, decel = self.accel[own], self.decel[own]
+        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc * vc) / m1[1:], np.inf).min(axis=0)
+        couple = np.where(m2 * vc > 0, self.f_couple * self.j_lim / (3.0 * m2 * vc), np.inf).min(axis=0)
+        a_t = np.minimum(np.minimum(np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)), joint),
+                         np.minimum(couple, accel))
+        d_t = np.minimum(np.minimum(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)), joint),
+                         np.minimum(couple, decel))
+        return a_t, d_t
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def tangential(self, vc: np.ndarray):
@@ -494,3 +512,206 @@ def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float
         caps = np.where(step > 1e-12, np.sqrt(0.5 * j_lim * cycle / step), np.inf)
     k = int(np.argmin(caps))
     return float(caps[k]), (f"{GROUPS[k]} jerk at the curvature step" if np.isfinite(caps[k]) else "")
+
+
+
+#: The most rungs of a speed ladder per profile (fewer where the estimate says faster): the
+#: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the S-curve's and
+#: the quintic's sections meet at zero acceleration, so each rung costs them a ramp's ends.
+RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 3}
+#: The trapezoid's rungs above the top c (where the speed limit curve lets it go faster):
+#: each this factor above the one before.
+RUNG_RATIO = 1.05
+#: No rung shorter than this [mm].
+RUNG_LENGTH = 0.5
+#: A ladder is used where its estimate is at least this share faster than one cap.
+LADDER_GAIN = 0.002
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """The parts of a piece that starts or ends slow: ``cuts`` [mm along it] between
+    parts whose speed caps are ``caps`` [mm/s] (one more than the cuts); ``top``: the cap
+    the piece cruises at (the others are rungs on the way up or down)."""
+
+    cuts: tuple[float, ...]
+    caps: tuple[float, ...]
+    top: float
+
+
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
+def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float, top: float,
+           profile: str, ends: tuple[float | None, float | None],
+           k: tuple[float, float] = (1.0, 1.0), length: float | None = None) -> Ladder | None:
+    """A speed ladder for a piece that starts at the speed ``ends[0]`` [mm/s] (0: at rest; a
+    corner path's cap) and ends at ``ends[1]`` (None: passed at the cruise speed of the pieces
+    beside it, no ladder there), or None where one cap for the whole piece is as fast.
+
+    What a joint's or the TCP's acceleration leaves to the tangential one falls with the speed
+    (A_t = (A - |y_ss| v^2) / |y_s|, the tool's curvature ...): one cap for the whole piece
+    takes A_t at the cruise speed all the way from rest. A ladder cuts the stretch from rest
+    into rungs of caps c sqrt(k / K), k = 1..K (those above the end's speed), each rung as long
+    as its speed change takes at
+    its own A_t (the least of its points over the whole piece), so the speed rises at what the
+    limits allow at each speed, as the time-optimal motion does, in steps. The top c (among
+    :data:`SHARES` of the highest cap) and the number of rungs K (up to :data:`RUNGS`) are
+    those of the shortest estimated rest-to-rest time: per rung dv / A_t for the trapezoid,
+    dv / A_t + A_t / J_t for the S-curve, max(2 dv / (k A_t), sqrt(6 dv / J_t)) for the quintic
+    zones (``k``: k1, k2), the cruise at c between. ``length``: the piece's [mm] (default: its
+    points' last s)."""
+    m1, m2, m3 = rates.magnitudes()
+    n = m1.shape[1]
+    L = float(rates.s[-1]) if length is None else length
+    own, starts = np.zeros(n, dtype=int), np.zeros(1, dtype=int)
+    budget = _Budget(robot, m1, m2, m3, own, starts, np.array([accel]), np.array([decel]),
+                     np.array([jerk]), np.array([F_COUPLE]))
+    point_caps = np.min(np.stack([
+        np.where(m1 > 0, budget.v_lim / m1, np.inf),
+        np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
+        np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]), axis=(0, 1))
+    highest = min(top, float(np.min(point_caps)))
+    if not math.isfinite(highest) or highest <= 0:
+        return None
+    most = RUNGS.get(profile, 1)
+    tops = highest * SHARES
+    # per side and number of rungs K: the time its rungs take and the path they run (tops,)
+    took = {side: [] for side in (0, 1) if ends[side] is not None}
+    for K in range(1, most + 1):
+        levels = tops[:, None] * np.sqrt(np.arange(1, K + 1) / K)[None, :]     # (tops, K)
+        a_t, d_t, j_t = (x[..., 0].reshape(levels.shape) for x in budget.tangential(
+            np.repeat(levels.reshape(-1, 1), n, axis=1)))
+        below = np.concatenate([np.zeros((len(tops), 1)), levels[:, :-1]], axis=1)
+        for side in took:
+            lim = a_t if side == 0 else d_t
+            lo, hi = np.maximum(below, ends[side]), np.maximum(levels, ends[side])
+            T = np.where(lim > 0, _rung_times(profile, hi - lo, lim, j_t, k[side]), np.inf)
+            took[side].append((T.sum(axis=1), (T * (hi + lo) / 2).sum(axis=1)))
+
+    def estimate(counts):
+        """The estimated time from end to end at each top with ``counts`` rungs a side."""
+        time, run = L / tops, np.zeros(len(tops))
+        for side, K in counts.items():
+            T, R = took[side][K - 1]
+            time, run = time + T - R / tops, run + R
+        return np.where((run <= L) & np.isfinite(time), time, np.inf)
+
+    single = float(np.min(estimate({side: 1 for side in took})))
+    # each side its own count: the one that saves most at each top (the sides add up)
+    counts = {side: np.argmin(np.stack([T - R / tops for T, R in took[side]]), axis=0) + 1
+              for side in took}
+    chosen = estimate({side: 1 for side in took})
+    for i in range(len(tops)):
+        chosen[i] = estimate({side: int(c[i]) for side, c in counts.items()})[i]
+    i = int(np.argmin(chosen))
+    rungs = {side: int(c[i]) for side, c in counts.items()}
+    if not chosen[i] < single * (1 - LADDER_GAIN) or all(K == 1 for K in rungs.values()):
+        return None
+    c = float(tops[i])
+    share = c / highest
+    # the speed each point allows at the top's share (the speed limit curve) ...
+    curve = np.minimum(top, share * point_caps)
+    free = profile == "trapezoid"            # parts cost it nothing: rungs above c too
+    s = rates.s
+    reach = np.full(len(s), np.inf)      # the rung each point is on, from the ends
+    rung_cuts = []
+    for side, K in rungs.items():
+        # the levels of the rungs: c sqrt(k / K), for the trapezoid on above c as far as the
+        # curve goes, each RUNG_RATIO above the one before
+        levels = c * np.sqrt(np.arange(1, K + 1) / K)
+        peak = float(np.max(curve))
+        if free and peak > c * RUNG_RATIO:
+            above = c * RUNG_RATIO ** np.arange(1, int(math.log(peak / c) / math.log(RUNG_RATIO)) + 1)
+            levels = np.concatenate([levels, above[above < peak * (1 - 1e-9)]])
+        if K > 1 or len(levels) > 1:
+            on, at = _rungs(budget, s, levels, profile, side, k[side], ends[side])
+            reach = np.minimum(reach, on)
+            rung_cuts += at
+    # between the rungs, parts where the curve varies: for the trapezoid finely; a part's
+    # ends cost the others a ramp's ends, so for them only where it varies much
+    found = sorted({*rung_cuts, *(part_cuts(s, curve, top) if free else
+                                  part_cuts(s, curve, top, CURVE_RATIO, PART_LENGTH))})
+    cuts = []
+    for x in found:
+        if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
+            cuts.append(x)
+    if not cuts:
+        return None
+    edges = [s[0], *cuts, s[-1]]
+    caps = []
+    for a, b in zip(edges, edges[1:]):
+        mine = (s >= a) & (s <= b)
+        inner = (s > a) & (s < b)         # a rung's cap from its own points (not its ends')
+        caps.append(min(float(np.max(reach[inner if inner.any() else mine])),
+                        float(np.min(curve[mine]))))
+    keep = [k for k in range(len(cuts)) if caps[k] != caps[k + 1]]   # no cut between equals
+    if not keep:
+        return None
+    return Ladder(tuple(cuts[k] for k in keep), tuple([caps[k] for k in keep] + [caps[-1]]), c)
+
+
+def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, side: int,
+           k: float, speed: float) -> tuple[np.ndarray, list[float]]:
+    """The cap of the rung each point at ``s`` [mm] is on, and where the rungs end [mm],
+    climbing ``levels`` [mm/s] (those above ``speed``) from ``speed`` at the start (``side``
+    0) or the end (1): each rung as long as its speed change takes
+    at the least tangential acceleration (deceleration) of the points it covers at its cap
+    (J_t: the piece's at that cap); past the last, inf."""
+    n = len(s)
+    order = np.arange(n) if side == 0 else np.arange(n)[::-1]
+    dist = np.abs(s[order] - s[order[0]])
+    j_t = budget.tangential(np.repeat(levels[:, None], n, axis=1))[2][:, 0]
+    out = np.full(n, np.inf)                 # past the rungs: the speed limit curve's
+    cuts = []
+    at, v0, start = 0, speed, 0.0
+    for v1, jerk in zip(levels[:-1].tolist(), j_t[:-1].tolist()):
+        if v1 <= v0:
+            continue
+        lim = budget.point_tangential(v1)[side][order][at:]
+        run = _rung_times(profile, v1 - v0, np.minimum.accumulate(lim), jerk, k) * (v0 + v1) / 2
+        fits = dist[at:] - start >= run - 1e-12
+        if not fits.any():
+            out[order[at:]] = v1
+            return out, cuts
+        need = at + int(np.argmax(fits))
+        start += float(run[need - at])      # where the rung ends: within its last step
+        cuts.append(float(s[order[0]] + start if side == 0 else s[order[0]] - start))
+        out[order[at:need + 1]] = v1
+        at, v0 = need, v1
+    return out, cuts
+
+
+def _rung_times(profile: str, dv, accel, jerk, k: float):
+    """The estimated time of speed changes ``dv`` [mm/s] at ``accel`` [mm/s^2] and ``jerk``
+    [mm/s^3] under each profile [s]."""
+    if profile == "trapezoid":
+        return dv / accel
+    if profile == "scurve":
+        return np.where(dv >= accel ** 2 / jerk, dv / accel + accel / jerk, 2 * np.sqrt(dv / jerk))
+    return np.maximum(2 * dv / (k * accel), np.sqrt(6 * dv / jerk))
+
+
+#: Between its rungs a ladder's piece is cut where the speed its points allow varies by more
+#: than this ratio within a part (the trapezoid's; the others' :data:`CURVE_RATIO`) ...
+PART_RATIO = 1.2
+CURVE_RATIO = 1.5
+#: ... into parts of at least this length [mm].
+PART_LENGTH = 5.0
+
+
+def part_cuts(s: np.ndarray, caps: np.ndarray, top: float, ratio: float = PART_RATIO,
+              least: float = PART_LENGTH) -> list[float]:
+    """Where to cut a stretch of path [mm along it] so that in each part the speed its points
+    allow (``caps`` [mm/s] at ``s``, none above ``top``) varies by at most ``ratio``, each part
+    at least ``least`` long (the last one too: it joins the one before if shorter)."""
+    if len(s) < 2:
+        return []
+    v = np.minimum(caps, top)
+    cuts, lo, hi, start = [], v[0], v[0], s[0]
+    for k in range(1, len(s)):
+        lo, hi = min(lo, v[k]), max(hi, v[k])
+        if hi > ratio * lo and s[k - 1] - start >= least:
+            cuts.append(float(s[k - 1]))
+            start, lo, hi = s[k - 1], min(v[k - 1], v[k]), max(v[k - 1], v[k])
+    while cuts and s[-1] - cuts[-1] < least:
+        cuts.pop()
+    return cuts

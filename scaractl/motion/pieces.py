@@ -26,9 +26,9 @@ from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, SPLINE, TIMED, _fmt,
                                    in_context, leaves_reach)
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
-from scaractl.motion.limits import (F_JERK_PASS, PathRates, PieceLimits, RatesBatch, batches,
-                                    joint_path_rates, junction_cap, piece_limits, pieces_limits,
-                                    pieces_rates)
+from scaractl.motion.limits import (F_JERK_PASS, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
+                                    batches, joint_path_rates, junction_cap, ladder,
+                                    piece_limits, pieces_limits, pieces_rates)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion
 from scaractl.motion.profiles.profile import horner
 from scaractl.motion.profiles.section import Limits, SpeedSection
@@ -175,6 +175,9 @@ class _Builder:
         self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives at its two ends
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
+        self.part_caps: dict[int, tuple[float, bool]] = {}  # id(part of a speed ladder) -> its
+                                                  # cap [mm/s], and whether it is a rung below
+                                                  # the piece's top
         self.capped: list[tuple[int, Diagnostic]] = []   # (junction, its note) of caps()
         self.top_change = max([c.feed for c in program.feed_changes], default=0.0)
         self.smooth_of: dict[int, tuple[int, bool]] = {}   # id(transition) -> (the move
@@ -252,7 +255,7 @@ class _Builder:
         if pieces is None:          # some move is wrong: again, checking one move at a time
             pieces = self.place(q)
         self.raw, self.end = pieces, self.placed_end
-        pieces = _jump_offsets(self.blend(pieces))
+        pieces = _jump_offsets(self.parts(self.blend(pieces)))
         self.rate(pieces)
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
@@ -293,6 +296,7 @@ class _Builder:
                               grown.last_entry)
         else:
             tail = self.blend(raw)
+        tail = self.parts(tail, old[cut - 1] if cut else None)
         if cut:                        # a JUMP's parts count on from the piece before them
             tail = _jump_offsets([old[cut - 1]] + tail)[1:]
         else:
@@ -604,6 +608,71 @@ class _Builder:
                 corners.append(corner)
         self.check_corners(corners)
         return result
+
+    def parts(self, pieces: list[PathPiece], before: PathPiece | None = None) -> list[PathPiece]:
+        """``pieces`` with each Cartesian one (not a corner path or a transition) that starts
+        or ends at rest cut into the rungs of its speed ladder
+        (:func:`~scaractl.motion.limits.ladder`), each part with its cap (``part_caps``);
+        ``before``: the piece before the first (None: the first starts at rest). ``starts``
+        (the first piece of each raw piece) follows."""
+        todo = [k for k, p in enumerate(pieces) if p.cartesian and not p.corner and not p.jump
+                and not p.joined and p.phi_coeffs is None and p.curve is not None
+                and p.length >= 2 * RUNG_LENGTH]
+        if not todo:
+            return pieces
+        moves, robot = self.program.moves, self.robot
+        beside = {id(c): c for c in [pieces[k + d] for k in todo for d in (-1, 1)
+                                     if 0 <= k + d < len(pieces)] + [before]
+                  if c is not None and c.corner}
+        slow = self.corner_speeds(list(beside.values()))
+
+        def end_speed(a, b, corner):
+            """The speed at the junction of a and b that a ladder climbs from: 0 at a stop,
+            a corner path's speed, or None (passed at speed)."""
+            if not _passes(a, b):
+                return 0.0
+            return slow.get(id(corner)) if corner.corner else None
+
+        rest_of = {}
+        for k in todo:
+            p = pieces[k]
+            a = pieces[k - 1] if k else before
+            b = pieces[k + 1] if k + 1 < len(pieces) else None
+            ends = (end_speed(a, p, a) if a is not None else 0.0,
+                    end_speed(p, b, b) if b is not None else 0.0)
+            if ends != (None, None):
+                rest_of[id(p)] = ends
+        todo = [k for k in todo if id(pieces[k]) in rest_of]
+        ladders = {}
+        for run in batches([pieces[k] for k in todo]):
+            batch = pieces_rates(robot, run)
+            if batch.singular() is not None:
+                return pieces          # the limits say where, on the whole pieces
+            ends = np.append(batch.starts[1:], len(batch.all.s)).tolist()
+            a = batch.all
+            for p, lo, hi in zip(run, batch.starts.tolist(), ends):
+                m = moves[p.move]
+                one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
+                found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m), m.profile,
+                               rest_of[id(p)], (robot.k1, robot.k2), p.length)
+                if found is not None:
+                    ladders[id(p)] = found
+        if not ladders:
+            return pieces
+        out, first = [], []
+        for p in pieces:
+            first.append(len(out))
+            found = ladders.get(id(p))
+            if found is None:
+                out.append(p)
+                continue
+            edges = [0.0, *found.cuts, p.length]
+            for (a, b), cap in zip(zip(edges, edges[1:]), found.caps):
+                part = self.trimmed(p, a, p.length - b)
+                self.part_caps[id(part)] = cap, cap < found.top
+                out.append(part)
+        self.starts = [first[k] for k in self.starts]
+        return out
 
     def time_blend(self, pieces: list[PathPiece], entry: TimedMotion | None = None
                    ) -> list[PathPiece]:
@@ -1008,12 +1077,13 @@ class _Builder:
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
         lim = self.limits[id(p)]
-        if lim.speed < move.feed * (1 - 1e-9) and not self.transition_limited(p) and not (
-                p.transition and move.kind == "MOVL"):   # a line's transition into an arc: held
-            self.lowered(move, lim.speed, lim.reason)     # by the arc's curvature, its note's
-        limits = Limits(lim.accel, lim.decel, lim.jerk, self.robot.k1, self.robot.k2,
+        speed = min(lim.speed, self.part_caps.get(id(p), (math.inf,))[0])
+        lowered = self.lowered_speed(p)
+        if lowered is not None:
+            self.lowered(move, *lowered)
+        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk), self.robot.k1, self.robot.k2,
                         self.robot.zone_jerk)
-        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, lim.speed,
+        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
                             limit=lim.reason)
 
     def cartesian_limits(self, pieces: list[PathPiece], batch: RatesBatch) -> dict[int, PieceLimits]:
@@ -1030,9 +1100,11 @@ class _Builder:
         mv = [moves[p.move] for p in pieces]
         limits = pieces_limits(
             self.robot, batch, [m.accel for m in mv],
-            [m.decel for m in mv], [m.jerk for m in mv],
-            [self.top_feed(m) for m in mv],
-            [not p.corner for p in pieces], [p.transition for p in pieces],
+            [m.decel for m in mv], [_jerk(m) for m in mv],
+            [min(self.top_feed(m), self.part_caps.get(id(p), (math.inf,))[0])
+             for p, m in zip(pieces, mv)],
+            [not p.corner and id(p) not in self.part_caps for p in pieces],
+            [p.transition for p in pieces],
             [p.length + p.smoothed for p in pieces])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
@@ -1081,6 +1153,32 @@ class _Builder:
         self.note(move, "junction-capped", message)
         return self.notes[-1]
 
+    def corner_speeds(self, corners: list[PathPiece]) -> dict[int, float]:
+        """The speed [mm/s] each Cartesian corner path is passed at most (its cap, its move's
+        highest feed), by ``id``."""
+        out = {}
+        for run in batches([c for c in corners if c.cartesian]):
+            batch = pieces_rates(self.robot, run)
+            if batch.singular() is not None:
+                continue                 # the limits say where, on the whole pieces
+            limits = self.cartesian_limits(run, batch)
+            for c in run:
+                out[id(c)] = min(limits[id(c)].speed, self.top_feed(self.program.moves[c.move]))
+        return out
+
+    def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
+        """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
+        to, and what holds it; None where nothing does, or where another note says so (a
+        transition capped by its own jerk, :meth:`transition_limited`, or a line's transition
+        into an arc, held by the arc's curvature) or ``p`` is a rung of a speed ladder."""
+        move, lim = self.program.moves[p.move], self.limits[id(p)]
+        cap, rung = self.part_caps.get(id(p), (math.inf, False))
+        speed = min(lim.speed, cap)
+        if (speed >= move.feed * (1 - 1e-9) or rung or self.transition_limited(p)
+                or (p.transition and move.kind == "MOVL")):
+            return None
+        return speed, lim.reason
+
     def lowered(self, move: Move, speed: float, reason: str) -> None:
         """Note the lowest speed a move's geometry allows, once per move."""
         old = self.caps_of.get(move.line)
@@ -1096,16 +1194,12 @@ class _Builder:
         moves = self.program.moves
         for k in range(max(first, 1), len(pieces)):
             a, b = pieces[k - 1], pieces[k]
-            if a.cartesian != b.cartesian or a.curve is None or b.curve is None:
-                continue    # a joint move meets a Cartesian one, or a WAIT: stop
-            if _angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE:
+            if not _passes(a, b):
                 continue
             cap = min(sections[k - 1].cruise(), sections[k].cruise())
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
                 caps[k] = cap
                 continue
-            if abs(a.phi_rate(a.length) - b.phi_rate(0.0)) > 1e-9:
-                continue   # the tool's yaw rate would jump: stop (docs/motion.md)
             move = moves[b.move]
             if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
                 caps[k] = cap
@@ -1125,6 +1219,23 @@ class _Builder:
                 self.capped.append((k, self.notes[-1]))
             caps[k] = cap
         return caps
+
+
+def _passes(a: PathPiece | None, b: PathPiece | None) -> bool:
+    """Whether the motion may pass the junction of ``a`` and ``b`` without stopping: both
+    paths or both joint moves, tangent, and (paths) the tool's yaw rate without a step
+    (docs/motion.md). A joint move that meets a Cartesian one, a WAIT, or no piece: a stop."""
+    if a is None or b is None or a.cartesian != b.cartesian or a.curve is None or b.curve is None:
+        return False
+    if _angle(_end_tangent(a), _start_tangent(b)) > TANGENT_TOLERANCE:
+        return False
+    return not a.cartesian or abs(a.phi_rate(a.length) - b.phi_rate(0.0)) <= 1e-9
+
+
+def _jerk(move: Move) -> float:
+    """The TCP jerk limit a move's path limits take [mm/s^3]: its JERK, none for the
+    trapezoid (whose acceleration steps by design; its joints' jerk goes free with it)."""
+    return math.inf if move.profile == "trapezoid" else move.jerk
 
 
 def _check_points(piece: PathPiece) -> int:

@@ -493,14 +493,13 @@ class _Run:
                 self.pending_caps[base + k] = note
         for k in [k for k in self.lowered_at if k >= base + cut]:
             del self.lowered_at[k]
-        moves = _Moves(self.first_move, self.window)
         for k in range(cut, len(grown.pieces)):
             p = grown.pieces[k]
             if not p.cartesian:
                 continue
-            lim = b.limits[id(p)]
-            if lim.speed < moves[p.move].feed * (1 - 1e-9) and not b.transition_limited(p):
-                self.lowered_at[base + k] = lim.speed, lim.reason
+            lowered = b.lowered_speed(p)
+            if lowered is not None:
+                self.lowered_at[base + k] = lowered
 
     # -- what is final ------------------------------------------------------------------------
 

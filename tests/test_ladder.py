@@ -1,0 +1,151 @@
+"""Speed ladders: a Cartesian piece that starts or ends slow (at rest, or into a corner path)
+runs on rungs whose caps rise with the speed, each with the tangential acceleration that its
+own speed and stretch of path leave (``scaractl/motion/limits.py``: ``ladder``), and the
+trapezoid, whose acceleration steps by design, takes its path limits without jerk terms.
+
+Judged by duration against TOPP-RA (the time optimum under the joints' speed and acceleration
+limits on the same path) and against the same programs with one cap a piece (the ladder
+switched off), and by the sampled limits on every row.
+"""
+
+import numpy as np
+import pytest
+
+from limits import stream_ratios
+from scaractl.kinematics.robot import default_robot
+from scaractl.lang import compile_program
+from scaractl.motion import limits
+from scaractl.motion.planned import build
+from scaractl.motion.sampler import sample_all
+
+ROBOT = default_robot()
+PROFILES = ("quintic", "scurve", "trapezoid")
+#: Cartesian limits so high that only the joints bind (as ``bench --toppra``).
+FAST = "SPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\n"
+#: The paths of ``bench --toppra`` and a long diagonal across the work area, and on main
+#: before the ladders (one cap a piece, the trapezoid with jerk terms) each profile's duration
+#: over TOPP-RA's (quintic, scurve, trapezoid).
+PATHS = {
+    "line": ("START (250, -150, 50, 0)\nMOVL (250, 150, 50, 0)\n", (2.55, 1.96, 1.86)),
+    "stretched": ("START (399, -15, 50, 0)\nMOVL (399, 15, 50, 0)\n", (4.53, 3.43, 3.29)),
+    "base": ("START (166, -60, 50, 0)\nMOVL (166, 60, 50, 0)\n", (2.08, 1.71, 1.51)),
+    "arc": ("START (360, 0, 50, 0)\nMOVC (280, 80, 50, 0) (200, 0, 50, 0)\n", (3.15, 2.47, 2.42)),
+    "square": ("ZONE 10\nSTART (250, -50, 50, 0)\nMOVL (350, -50, 50, 0)\nMOVL (350, 50, 50, 0)\n"
+               "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
+    "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
+}
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.11, 1.20, 1.03, 1.13, 1.37,
+#: 1.33): the rungs are steps under the time optimum's smooth rise.
+TRAPEZOID_WITHIN = {"line": 1.15, "stretched": 1.25, "base": 1.08, "arc": 1.18, "square": 1.42,
+                    "diagonal": 1.38}
+
+
+@pytest.fixture(scope="module")
+def against_toppra():
+    pytest.importorskip("toppra")
+    from scaractl.bench.topp import toppra_result
+
+    out = {}
+    for name, (text, _) in PATHS.items():
+        program = compile_program(FAST + text, path=f"{name}.scr")
+        ours = {p: build(program, profile=p) for p in PROFILES}
+        out[name] = {p: t.duration / toppra_result(ours["quintic"]).duration
+                     for p, t in ours.items()}
+    return out
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_toppra(
+        against_toppra, name):
+    ratios = against_toppra[name]
+    for profile, before in zip(PROFILES, PATHS[name][1]):
+        assert ratios[profile] <= before * 1.005, (profile, ratios[profile], before)
+        if profile == "trapezoid":
+            assert ratios[profile] <= 0.75 * before
+        elif name not in ("base", "square"):   # there one cap is already the jerk's best
+            assert ratios[profile] <= 0.95 * before, (profile, ratios[profile], before)
+    assert ratios["trapezoid"] <= TRAPEZOID_WITHIN[name]
+    assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
+
+
+def test_the_rungs_by_hand():
+    """The 300 mm line from rest: the first rungs' caps are c sqrt(k / K) (K = 8 for the
+    trapezoid), each rung is as long as its speed change takes at its own tangential
+    acceleration, so the plan reaches each cap where its rung ends (within 2 %: the rung's
+    length is taken on the ladder's points, its limits on the part's own), and that
+    acceleration falls with the speed, from far above the single cap's (2 061 mm/s^2 at
+    606 mm/s, the j2 acceleration's share)."""
+    traj = build(compile_program(FAST + PATHS["line"][0], path="line.scr"), profile="trapezoid")
+    sections, times = traj.plan.sections, traj.plan.section_times()
+    K = limits.RUNGS["trapezoid"]
+    caps = np.array([s.speed_cap for s in sections])
+    accel = np.array([s.limits.accel for s in sections])
+    rising = int(np.argmax(np.diff(caps) <= 0))             # the rungs up to the first top
+    assert rising >= K - 1
+    c = caps[K - 1]                         # the K-th level: the top c
+    assert np.allclose(caps[:K - 1], c * np.sqrt(np.arange(1, K) / K), rtol=1e-12)
+    v_end = traj.plan.profile(times[:rising, 1] - 1e-9, 1)
+    assert np.allclose(v_end, caps[:rising], rtol=0.02)
+    assert np.all(np.diff(accel[:rising]) < 0)
+    assert accel[0] > 3.5 * 2061.0
+    for s in sections[:rising]:              # each as long as its change takes
+        assert s.length > 0
+
+
+def _random_program(rng) -> str:
+    """1-4 lines and arcs at random places in the work area, at ZONE 0 or 5, fast limits or
+    the robot's defaults at a random feed."""
+    limits_text = FAST if rng.random() < 0.6 else f"SPEED {rng.choice([50, 200, 800])}\n"
+    text = limits_text + f"ZONE {rng.choice([0, 0, 5])}\n"
+    while True:
+        r, a = rng.uniform(180, 380), rng.uniform(-1.0, 1.0)
+        points = [(r * np.cos(a), r * np.sin(a))]
+        moves = []
+        for _ in range(int(rng.integers(1, 5))):
+            r, a = rng.uniform(180, 380), rng.uniform(-1.0, 1.0)
+            x, y = r * np.cos(a), r * np.sin(a)
+            if rng.random() < 0.3:
+                (px, py), mid = points[-1], rng.uniform(-25, 25, 2)
+                moves.append(f"MOVC ({(px + x) / 2 + mid[0]:.3f}, {(py + y) / 2 + mid[1]:.3f}, "
+                             f"50, 0) ({x:.3f}, {y:.3f}, 50, 0)")
+            else:
+                moves.append(f"MOVL ({x:.3f}, {y:.3f}, 50, 0)")
+            points.append((x, y))
+        body = f"START ({points[0][0]:.3f}, {points[0][1]:.3f}, 50, 0)\n" + "\n".join(moves) + "\n"
+        try:
+            compile_program(text + body, ROBOT)
+            build(compile_program(text + body, ROBOT), ROBOT)
+        except Exception:              # off the work area or through the stretched arm: again
+            continue
+        return text + body
+
+
+def test_a_ladder_is_never_slower_than_one_cap_and_keeps_every_limit_on_every_row(monkeypatch):
+    """Seeded sweep: 60 programs, each profile, with ladders against the same with one cap a
+    piece (``RUNGS`` empty): never more than 1 % slower (the ladder is chosen by an estimate:
+    over 780 programs x profiles the worst was 0.5 % slower, 1 case in 780; the median 3-18 %
+    faster), faster by more than 1 % on most; the first 15 also sampled at 1 ms, every TCP and
+    joint figure within 1.05 of its limit (jerk not for the trapezoid), the end exact."""
+    rng = np.random.default_rng(26)
+    programs = [_random_program(rng) for _ in range(60)]
+    laddered = {}
+    for k, text in enumerate(programs):
+        program = compile_program(text, ROBOT)
+        for profile in PROFILES:
+            traj = build(program, ROBOT, profile=profile)
+            laddered[k, profile] = traj.duration
+            if k < 15:
+                cols = sample_all(traj)
+                for name, value in stream_ratios(traj, cols, ROBOT).items():
+                    if profile != "trapezoid" or "jerk" not in name:
+                        assert value <= 1.05, (text, profile, name, value)
+                assert np.abs(cols["x"][-1] - traj.program.moves[-1].target.values[0]) < 1e-9
+    monkeypatch.setattr(limits, "RUNGS", {})
+    faster = 0
+    for k, text in enumerate(programs):
+        program = compile_program(text, ROBOT)
+        for profile in PROFILES:
+            single = build(program, ROBOT, profile=profile).duration
+            assert laddered[k, profile] <= single * 1.01, (text, profile)
+            faster += laddered[k, profile] < single * 0.99
+    assert faster >= 40          # and faster by more than 1 % on many
