@@ -524,6 +524,8 @@ RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 3}
 RUNG_RATIO = 1.05
 #: No rung shorter than this [mm].
 RUNG_LENGTH = 0.5
+#: The points of a piece its ladder's estimate is taken on, at most.
+ESTIMATE_POINTS = 65
 #: A ladder is used where its estimate is at least this share faster than one cap.
 LADDER_GAIN = 0.002
 
@@ -537,6 +539,41 @@ class Ladder:
     cuts: tuple[float, ...]
     caps: tuple[float, ...]
     top: float
+
+
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
+def _point_caps(budget: "_Budget") -> np.ndarray:
+    """The highest speed [mm/s] at each point with no tangential speed change: every group's
+    speed, acceleration and jerk at the shares F_ACCEL, F_JERK (the speed limit curve at
+    share 1)."""
+    m1, m2, m3 = budget.m1, budget.m2, budget.m3
+    return np.min(np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
+                            np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
+                            np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]),
+                  axis=(0, 1))
+
+
+def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> np.ndarray:
+    """For each piece of ``batch`` (with its TCP limits and highest feed, one each), whether a
+    ladder may save time: not where its tangential limits hardly fall between rest and its
+    highest cap and its speed limit curve is flat (a slow feed, whose ACCEL and DECEL hold
+    everywhere). All pieces at once, before :func:`ladder` looks at each."""
+    starts = batch.starts
+    if not len(starts):
+        return np.zeros(0, dtype=bool)
+    m1, m2, m3 = batch.all.magnitudes()
+    counts = np.diff(np.append(starts, m1.shape[1]))
+    own = np.repeat(np.arange(len(starts)), counts)
+    accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
+    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk,
+                     np.full(len(starts), F_COUPLE))
+    caps = _point_caps(budget)
+    highest = np.minimum(np.minimum.reduceat(caps, starts), top)
+    peak = np.minimum(np.maximum.reduceat(caps, starts), top)
+    rest = budget.tangential(np.zeros(len(caps)))
+    cruise = budget.tangential(np.where(np.isfinite(highest), highest, 0.0)[own])
+    falls = ((cruise[0] < rest[0] * (1 - LADDER_GAIN)) | (cruise[1] < rest[1] * (1 - LADDER_GAIN)))
+    return np.isfinite(highest) & (highest > 0) & (falls | (peak > PART_RATIO * highest))
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
@@ -565,21 +602,25 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     own, starts = np.zeros(n, dtype=int), np.zeros(1, dtype=int)
     budget = _Budget(robot, m1, m2, m3, own, starts, np.array([accel]), np.array([decel]),
                      np.array([jerk]), np.array([F_COUPLE]))
-    point_caps = np.min(np.stack([
-        np.where(m1 > 0, budget.v_lim / m1, np.inf),
-        np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
-        np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]), axis=(0, 1))
+    point_caps = _point_caps(budget)
     highest = min(top, float(np.min(point_caps)))
     if not math.isfinite(highest) or highest <= 0:
         return None
     most = RUNGS.get(profile, 1)
+    if most <= 1:
+        return None
     tops = highest * SHARES
+    # the estimate on at most ESTIMATE_POINTS of the points (it only chooses c and K; each
+    # part's limits are taken on all of its own)
+    pick = np.unique(np.linspace(0, n - 1, min(n, ESTIMATE_POINTS)).astype(int))
+    rough = _Budget(robot, m1[:, pick], m2[:, pick], m3[:, pick], own[pick], starts,
+                    np.array([accel]), np.array([decel]), np.array([jerk]), np.array([F_COUPLE]))
     # per side and number of rungs K: the time its rungs take and the path they run (tops,)
     took = {side: [] for side in (0, 1) if ends[side] is not None}
     for K in range(1, most + 1):
         levels = tops[:, None] * np.sqrt(np.arange(1, K + 1) / K)[None, :]     # (tops, K)
-        a_t, d_t, j_t = (x[..., 0].reshape(levels.shape) for x in budget.tangential(
-            np.repeat(levels.reshape(-1, 1), n, axis=1)))
+        a_t, d_t, j_t = (x[..., 0].reshape(levels.shape) for x in rough.tangential(
+            np.repeat(levels.reshape(-1, 1), len(pick), axis=1)))
         below = np.concatenate([np.zeros((len(tops), 1)), levels[:, :-1]], axis=1)
         for side in took:
             lim = a_t if side == 0 else d_t
@@ -588,20 +629,20 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
             took[side].append((T.sum(axis=1), (T * (hi + lo) / 2).sum(axis=1)))
 
     def estimate(counts):
-        """The estimated time from end to end at each top with ``counts`` rungs a side."""
+        """The estimated time from end to end at each top with ``counts`` rungs a side (an
+        int, or one per top)."""
         time, run = L / tops, np.zeros(len(tops))
         for side, K in counts.items():
-            T, R = took[side][K - 1]
+            T, R = (np.stack(x)[np.asarray(K) - 1, np.arange(len(tops))]
+                    for x in zip(*took[side]))
             time, run = time + T - R / tops, run + R
         return np.where((run <= L) & np.isfinite(time), time, np.inf)
 
-    single = float(np.min(estimate({side: 1 for side in took})))
+    single = float(np.min(estimate({side: np.ones(len(tops), dtype=int) for side in took})))
     # each side its own count: the one that saves most at each top (the sides add up)
     counts = {side: np.argmin(np.stack([T - R / tops for T, R in took[side]]), axis=0) + 1
               for side in took}
-    chosen = estimate({side: 1 for side in took})
-    for i in range(len(tops)):
-        chosen[i] = estimate({side: int(c[i]) for side, c in counts.items()})[i]
+    chosen = estimate(counts)
     i = int(np.argmin(chosen))
     rungs = {side: int(c[i]) for side, c in counts.items()}
     if not chosen[i] < single * (1 - LADDER_GAIN) or all(K == 1 for K in rungs.values()):

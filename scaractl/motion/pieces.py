@@ -27,8 +27,8 @@ from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, 
                                    in_context, leaves_reach)
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
 from scaractl.motion.limits import (F_JERK_PASS, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
-                                    batches, joint_path_rates, junction_cap, ladder,
-                                    piece_limits, pieces_limits, pieces_rates)
+                                    batches, joint_path_rates, junction_cap, Ladder, ladder,
+                                    piece_limits, pieces_limits, pieces_rates, worth_a_ladder)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion
 from scaractl.motion.profiles.profile import horner
 from scaractl.motion.profiles.section import Limits, SpeedSection
@@ -175,6 +175,7 @@ class _Builder:
         self.rates: dict[int, PathRates] = {}  # id(piece) -> its derivatives at its two ends
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
+        self.ladders: dict[int, Ladder] = {}      # id(piece) -> its speed ladder
         self.part_caps: dict[int, tuple[float, bool]] = {}  # id(part of a speed ladder) -> its
                                                   # cap [mm/s], and whether it is a rung below
                                                   # the piece's top
@@ -255,8 +256,7 @@ class _Builder:
         if pieces is None:          # some move is wrong: again, checking one move at a time
             pieces = self.place(q)
         self.raw, self.end = pieces, self.placed_end
-        pieces = _jump_offsets(self.parts(self.blend(pieces)))
-        self.rate(pieces)
+        pieces = self.rated(_jump_offsets(self.blend(pieces)))
         sections = [self.section(p) for p in pieces]
         for speed, reason, move in self.caps_of.values():
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
@@ -265,12 +265,26 @@ class _Builder:
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
 
-    def rate(self, pieces: list[PathPiece]) -> None:
-        """The rates at their ends and the limits of the Cartesian ``pieces``, in batches."""
+    def rated(self, pieces: list[PathPiece], before: PathPiece | None = None) -> list[PathPiece]:
+        """``pieces`` with the rates at their ends and the limits of the Cartesian ones, in
+        batches, and each that starts or ends slow cut into the parts of its speed ladder
+        (:meth:`ladders`, :meth:`parts`); ``before``: the piece before the first (None: the
+        first starts at rest). The corner paths first: a ladder climbs from their speed."""
+        self.rate([p for p in pieces if p.corner])
+        ends = self.slow_ends(pieces, before)
+        self.rate([p for p in pieces if not p.corner], ends)
+        return self.parts(pieces)
+
+    def rate(self, pieces: list[PathPiece], ends: dict | None = None) -> None:
+        """The rates at their ends and the limits of the Cartesian ``pieces``, in batches;
+        the ladders of those in ``ends`` (id -> the speeds at their ends, :meth:`slow_ends`),
+        from the same rates."""
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), batch.ends()))
             self.limits.update(self.cartesian_limits(run, batch))
+            if ends:
+                self.ladders_of(run, batch, ends)
 
     def extend(self, grown: "Growth") -> tuple["Growth", int]:
         """``grown`` (the trajectory of the program's first moves) with the pieces of the
@@ -296,12 +310,14 @@ class _Builder:
                               grown.last_entry)
         else:
             tail = self.blend(raw)
-        tail = self.parts(tail, old[cut - 1] if cut else None)
+        before = old[cut - 1] if cut else None
+        if before is not None and id(before) in grown.builder.limits:
+            self.limits[id(before)] = grown.builder.limits[id(before)]
         if cut:                        # a JUMP's parts count on from the piece before them
             tail = _jump_offsets([old[cut - 1]] + tail)[1:]
         else:
             tail = _jump_offsets(tail)
-        self.rate(tail)
+        tail = self.rated(tail, before)
         pieces = old[:cut] + tuple(tail)
         sections = grown.sections[:cut] + tuple(self.section(p) for p in tail)
         caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
@@ -609,57 +625,59 @@ class _Builder:
         self.check_corners(corners)
         return result
 
-    def parts(self, pieces: list[PathPiece], before: PathPiece | None = None) -> list[PathPiece]:
-        """``pieces`` with each Cartesian one (not a corner path or a transition) that starts
-        or ends at rest cut into the rungs of its speed ladder
-        (:func:`~scaractl.motion.limits.ladder`), each part with its cap (``part_caps``);
-        ``before``: the piece before the first (None: the first starts at rest). ``starts``
-        (the first piece of each raw piece) follows."""
-        todo = [k for k, p in enumerate(pieces) if p.cartesian and not p.corner and not p.jump
-                and not p.joined and p.phi_coeffs is None and p.curve is not None
-                and p.length >= 2 * RUNG_LENGTH]
-        if not todo:
-            return pieces
-        moves, robot = self.program.moves, self.robot
-        beside = {id(c): c for c in [pieces[k + d] for k in todo for d in (-1, 1)
-                                     if 0 <= k + d < len(pieces)] + [before]
-                  if c is not None and c.corner}
-        slow = self.corner_speeds(list(beside.values()))
+    def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
+        """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of
+        their ends that a ladder climbs from (0 at a stop, a corner path's speed; None where
+        the motion passes at the speed of the pieces beside). The corner paths' limits must
+        be known."""
+        moves = self.program.moves
 
-        def end_speed(a, b, corner):
-            """The speed at the junction of a and b that a ladder climbs from: 0 at a stop,
-            a corner path's speed, or None (passed at speed)."""
-            if not _passes(a, b):
+        def end_speed(a, b, other):
+            if other is None or not _passes(a, b):
                 return 0.0
-            return slow.get(id(corner)) if corner.corner else None
+            if not other.corner or id(other) not in self.limits:
+                return None
+            return min(self.limits[id(other)].speed, self.top_feed(moves[other.move]))
 
-        rest_of = {}
-        for k in todo:
-            p = pieces[k]
+        out = {}
+        for k, p in enumerate(pieces):
+            if not (p.cartesian and not p.corner and not p.jump and not p.joined
+                    and p.phi_coeffs is None and p.curve is not None
+                    and p.length >= 2 * RUNG_LENGTH):
+                continue
             a = pieces[k - 1] if k else before
             b = pieces[k + 1] if k + 1 < len(pieces) else None
-            ends = (end_speed(a, p, a) if a is not None else 0.0,
-                    end_speed(p, b, b) if b is not None else 0.0)
+            ends = (end_speed(a, p, a), end_speed(p, b, b))
             if ends != (None, None):
-                rest_of[id(p)] = ends
-        todo = [k for k in todo if id(pieces[k]) in rest_of]
-        ladders = {}
-        for run in batches([pieces[k] for k in todo]):
-            batch = pieces_rates(robot, run)
-            if batch.singular() is not None:
-                return pieces          # the limits say where, on the whole pieces
-            ends = np.append(batch.starts[1:], len(batch.all.s)).tolist()
-            a = batch.all
-            for p, lo, hi in zip(run, batch.starts.tolist(), ends):
-                m = moves[p.move]
-                one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
-                found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m), m.profile,
-                               rest_of[id(p)], (robot.k1, robot.k2), p.length)
-                if found is not None:
-                    ladders[id(p)] = found
+                out[id(p)] = ends
+        return out
+
+    def ladders_of(self, run: list[PathPiece], batch: RatesBatch, ends: dict) -> None:
+        """The speed ladders (:func:`~scaractl.motion.limits.ladder`) of the pieces of ``run``
+        in ``ends``, from their rates ``batch``, into ``ladders``."""
+        moves, robot, a = self.program.moves, self.robot, batch.all
+        mv = [moves[p.move] for p in run]
+        worth = worth_a_ladder(robot, batch, [m.accel for m in mv], [m.decel for m in mv],
+                               [_jerk(m) for m in mv], [self.top_feed(m) for m in mv])
+        stops = np.append(batch.starts[1:], len(a.s)).tolist()
+        for p, lo, hi, may in zip(run, batch.starts.tolist(), stops, worth.tolist()):
+            if not may or id(p) not in ends:
+                continue
+            m = moves[p.move]
+            one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
+            found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m), m.profile,
+                           ends[id(p)], (robot.k1, robot.k2), p.length)
+            if found is not None:
+                self.ladders[id(p)] = found
+
+    def parts(self, pieces: list[PathPiece]) -> list[PathPiece]:
+        """``pieces`` with each that has a speed ladder (``ladders``) cut into its parts, each
+        with its cap (``part_caps``), their rates and limits made; ``starts`` (the first piece
+        of each raw piece) follows."""
+        ladders = {id(p): self.ladders[id(p)] for p in pieces if id(p) in self.ladders}
         if not ladders:
             return pieces
-        out, first = [], []
+        out, first, made = [], [], []
         for p in pieces:
             first.append(len(out))
             found = ladders.get(id(p))
@@ -671,7 +689,9 @@ class _Builder:
                 part = self.trimmed(p, a, p.length - b)
                 self.part_caps[id(part)] = cap, cap < found.top
                 out.append(part)
+                made.append(part)
         self.starts = [first[k] for k in self.starts]
+        self.rate(made)
         return out
 
     def time_blend(self, pieces: list[PathPiece], entry: TimedMotion | None = None
@@ -1152,19 +1172,6 @@ class _Builder:
             message += "; " + _what_keeps(feed / lim.speed, move.tolerance, p.length / 2)
         self.note(move, "junction-capped", message)
         return self.notes[-1]
-
-    def corner_speeds(self, corners: list[PathPiece]) -> dict[int, float]:
-        """The speed [mm/s] each Cartesian corner path is passed at most (its cap, its move's
-        highest feed), by ``id``."""
-        out = {}
-        for run in batches([c for c in corners if c.cartesian]):
-            batch = pieces_rates(self.robot, run)
-            if batch.singular() is not None:
-                continue                 # the limits say where, on the whole pieces
-            limits = self.cartesian_limits(run, batch)
-            for c in run:
-                out[id(c)] = min(limits[id(c)].speed, self.top_feed(self.program.moves[c.move]))
-        return out
 
     def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
         """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
