@@ -142,7 +142,7 @@ def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references()
 
     report = joint_bench()
     cases = {c["name"]: c for c in report["cases"]}
-    assert set(cases) == {"movj", "jump", "movj zone 5", "movj zone 20", "movj zone 200"}
+    assert set(cases) == {"movj", "jump", "movj zone 5", "movj zone 20", "movj zone 200", "bead"}
     for zone in (5, 20, 200):          # a ZONE saves time over the exact stops, every profile
         assert all(r < 1.0 for r in cases[f"movj zone {zone}"]["ratio"].values())
     for profile in ("scurve", "trapezoid"):
@@ -154,6 +154,66 @@ def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references()
     console.print(joint_table(report))
     text = " ".join(console.export_text().split())
     assert "jump" in text and "decoupled axes" in text
+
+
+def test_rest_to_rest_reference_is_the_1d_time_optimum_by_hand():
+    """The bead's reference at hand values: S-curve that reaches ACCEL (t = v/a + a/j per
+    ramp, each ramp v t / 2 long), one that does not (a^2/j > v: t = 2 sqrt(v/j)), and the
+    trapezoid (no jerk limit) with DECEL below ACCEL (t = v/a and v/d)."""
+    from scaractl.bench.cases import rest_to_rest
+
+    length = 200 + 40 * math.pi                                    # the stadium bead
+    # the ramp to 100 mm/s at 1000 mm/s^2 and 50 000 mm/s^3: 0.1 + 0.02 s, 6 mm, each end
+    assert rest_to_rest(length, 100, 1000, 1000, 50_000).duration == pytest.approx(
+        0.12 + length / 100, abs=1e-9)
+    assert rest_to_rest(length, 100, 1000, 1000, 5_000).duration == pytest.approx(
+        2 * math.sqrt(100 / 5_000) + length / 100, abs=1e-9)
+    assert rest_to_rest(length, 100, 1000, 500, math.inf).duration == pytest.approx(
+        100 / 1000 / 2 + 100 / 500 / 2 + length / 100, abs=1e-9)
+
+
+def test_bead_row_against_its_1d_reference():
+    """The dispensing bead of `bench --toppra`: its references are the 1-D time optima over
+    its planned length (by hand), ours never beats them, and the speed figures are those of
+    the rows: the reference trapezoid's share at >= 97 % of the feed counted by hand from its
+    closed form, its middle at the feed."""
+    import io
+
+    from rich.console import Console
+
+    from scaractl.bench.cases import PROFILES, bead_case, joint_table
+    from scaractl.cli.render import show
+
+    case = bead_case()
+    assert case["name"] == "bead" and case["program"].count("MOVC") == 2
+    assert (case["feed_mm_s"], case["accel_mm_s2"], case["decel_mm_s2"], case["jerk_mm_s3"],
+            case["cycle_s"]) == (100, 1000, 1000, 50_000, 0.002)       # the robot's defaults
+    length = case["length_mm"]       # the tangent junctions' transitions (TOLERANCE 0.001 mm)
+    assert abs(length - (200 + 40 * math.pi)) < 1e-3                  # cut it a little
+    assert case["middle_mm"] == [50.0, pytest.approx(length - 50.0)]
+    ref = case["reference_s"]
+    assert ref["quintic"] == ref["scurve"] == pytest.approx(0.12 + length / 100, abs=1e-9)
+    assert ref["trapezoid"] == pytest.approx(0.1 + length / 100, abs=1e-9)
+    for p in PROFILES:
+        assert case["ratio"][p] == pytest.approx(case["ours_s"][p] / ref[p], rel=1e-12)
+        assert case["ratio"][p] >= 1 - 1e-9, p                   # a lower bound for ours
+        assert 0 < case["at_feed_share"][p] <= 1
+        assert 0 < case["middle_min_speed_mm_s"][p] <= 100 * (1 + 1e-9)
+        assert 50 <= case["middle_min_at_mm"][p] <= length - 50
+        assert case["reference_middle_min_speed_mm_s"][p] == pytest.approx(100, abs=1e-6)
+    # the reference trapezoid's rows: v = min(a t, v, a (T - t)) at t = k * 2 ms, the last
+    # row at or after the stop (as the stream's)
+    T = ref["trapezoid"]
+    t = np.minimum(np.arange(math.ceil(T / 0.002) + 1) * 0.002, T)
+    v = np.minimum(np.minimum(1000 * t, 100), 1000 * (T - t))
+    assert case["reference_at_feed_share"]["trapezoid"] == pytest.approx(np.mean(v >= 97),
+                                                                         abs=1e-12)
+    out = io.StringIO()
+    report = {"note": "n", "cases": [case]}
+    show(Console(file=out, width=60), joint_table(report))   # piped: as wide as it needs
+    text = out.getvalue()
+    assert "dispensing bead" in text and "at feed" in text and "…" not in text
+    assert f"{100 * case['at_feed_share']['scurve']:.1f}" in text
 
 
 def test_parse_case_reads_a_cam_program_beside_the_grammar_alone():

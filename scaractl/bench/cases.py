@@ -10,7 +10,9 @@ do not have). Each case runs in a fresh process, so its peak memory
 measured: ruckig's per-cycle ``update()`` for one axis, called from Python.
 
 With ``toppra`` (``scaractl bench --toppra``) the report also sets our durations beside the
-time-optimal ones of TOPP-RA on five paths (:func:`toppra_bench`, ``scaractl/bench/topp.py``).
+time-optimal ones of TOPP-RA on five paths (:func:`toppra_bench`, ``scaractl/bench/topp.py``),
+and beside ruckig's time-optimal references: MOVJ, the standard JUMP cycle, MOVJ zones and a
+dispensing bead (:func:`joint_bench`, :func:`bead_case`).
 """
 
 from __future__ import annotations
@@ -641,7 +643,22 @@ ZONE_CASES = (5, 20, 200)
 #: What the joint comparison is, for the table and the JSON.
 JOINT_NOTE = ("ours: the plan's duration; the reference: ruckig's time-optimal rest-to-rest "
               "motions under the same joint limits (with jerk for the quintic and the S-curve, "
-              "without for the trapezoid), or for a ZONE the same MOVJs with exact stops")
+              "without for the trapezoid), or for a ZONE the same MOVJs with exact stops, or for "
+              "the bead the 1-D motion over its path length under its feed, ACCEL, DECEL and "
+              "JERK")
+
+#: The dispensing bead: a closed stadium at the nozzle's height, two 100 mm lines joined by
+#: two half circles of radius 20 mm (tangent at every junction), started and stopped in the
+#: middle of the near line; feed SPEED 100, ZONE 0, the robot's default ACCEL, DECEL, JERK.
+BEAD_LINES = ("SPEED 100", "ZONE 0", "START (280, 0, 30, 0)", "MOVL (280, 50, 30, 0)",
+              "MOVC (300, 70, 30, 0) (320, 50, 30, 0)", "MOVL (320, -50, 30, 0)",
+              "MOVC (300, -70, 30, 0) (280, -50, 30, 0)", "MOVL (280, 0, 30, 0)")
+#: The bead's middle: its path from this far after the start to this far before the stop
+#: [mm] (the two half circles and the far line; the motion starts and stops on the near
+#: line's halves, 50 mm each).
+BEAD_MARGIN = 50.0
+#: A row is "at the feed" when its path speed is at least this share of the feed.
+AT_FEED = 0.97
 
 
 def _ruckig_ptp(robot, distance, joints, jerk: bool) -> float:
@@ -682,8 +699,86 @@ def joint_reference(traj, name: str, jerk: bool) -> float:
             + _ruckig_ptp(robot, [approach], [2], jerk))
 
 
-def joint_bench(names=tuple(JOINT_CASES)) -> dict:
-    """Our durations (three profiles) of the joint cases against their ruckig references."""
+def rest_to_rest(length: float, speed: float, accel: float, decel: float, jerk: float):
+    """ruckig's time-optimal 1-D rest-to-rest motion over ``length`` [mm] under ``speed``
+    [mm/s], ``accel`` and ``decel`` [mm/s^2] and ``jerk`` [mm/s^3] (``math.inf``: no jerk
+    limit, the trapezoid): a ``ruckig.Trajectory`` (``duration`` [s], ``at_time(t)``)."""
+    import ruckig
+
+    inp = ruckig.InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [float(length)]
+    inp.max_velocity, inp.max_acceleration = [float(speed)], [float(accel)]
+    inp.min_acceleration, inp.max_jerk = [-float(decel)], [float(jerk)]
+    trajectory = ruckig.Trajectory(1)
+    ruckig.Ruckig(1).calculate(inp, trajectory)
+    return trajectory
+
+
+def speed_figures(s: np.ndarray, v: np.ndarray, feed: float, middle: tuple[float, float]) -> dict:
+    """What a dispensing user reads off a bead's rows (path length ``s`` [mm] and path speed
+    ``v`` [mm/s] of every row from start to stop): the share of the rows at the feed
+    (``v >= AT_FEED * feed``), and the lowest speed on the ``middle`` (s from, to [mm]) and
+    where it is."""
+    mid = (s >= middle[0]) & (s <= middle[1])
+    low = int(np.argmin(np.where(mid, v, np.inf)))
+    return {"at_feed_share": float(np.mean(v >= AT_FEED * feed)),
+            "middle_min_speed_mm_s": float(v[low]), "middle_min_at_mm": float(s[low])}
+
+
+def bead_case() -> dict:
+    """The dispensing bead (:data:`BEAD_LINES`): our duration under each profile against
+    ruckig's 1-D time optimum over its path length (with its JERK for the quintic and the
+    S-curve, without for the trapezoid: a lower bound, the path's curvature only adds
+    limits), and for ours and the reference, sampled at the program's cycle, the share of
+    the rows at the feed and the lowest speed on the bead's middle; JSON-ready."""
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+    from scaractl.motion.sampler import sample_all
+
+    text = "\n".join(BEAD_LINES) + "\n"
+    program = compile_program(text, path="<bead>")
+    (feed, accel, decel, jerk), = {(m.feed, m.accel, m.decel, m.jerk) for m in program.moves}
+    ours = {p: build(program, profile=p) for p in PROFILES}
+    cycle = ours["quintic"].cycle
+    length = float(sum(sec.length for sec in ours["quintic"].plan.sections))   # as planned
+    middle = (BEAD_MARGIN, length - BEAD_MARGIN)
+    refs = {p: rest_to_rest(length, feed, accel, decel, jerk if p != "trapezoid" else math.inf)
+            for p in PROFILES}
+    figures, ref_figures = {}, {}
+    for p, traj in ours.items():
+        cols = sample_all(traj, check_limits=False)
+        t = np.minimum(cols["t"], traj.duration)    # (the last row may be after the stop)
+        profile = traj.plan.profile
+        lengths = np.array([sec.length for sec in traj.plan.sections])
+        starts = np.cumsum(lengths) - lengths       # the sections' positions are their own
+        s = starts[profile.section[profile.piece(t)]] + profile(t, 0)
+        figures[p] = speed_figures(s, cols["v"], feed, middle)
+        rows = math.ceil(refs[p].duration / cycle - 1e-9) + 1     # as the stream's rows
+        times = np.minimum(np.arange(rows) * cycle, refs[p].duration)
+        s_ref, v_ref = np.array([[x[0][0], x[1][0]] for x in map(refs[p].at_time, times)]).T
+        ref_figures[p] = speed_figures(s_ref, v_ref, feed, middle)
+    return {"name": "bead", "description": "a closed dispensing bead (stadium): two 100 mm lines "
+            "and two half circles of radius 20 mm, tangent, MOVL/MOVC at SPEED 100, ZONE 0",
+            "program": text,
+            "reference": "ruckig's 1-D time optimum over the bead's length, its feed, ACCEL, "
+                         "DECEL and JERK",
+            "ours_s": {p: t.duration for p, t in ours.items()},
+            "reference_s": {p: r.duration for p, r in refs.items()},
+            "ratio": {p: ours[p].duration / refs[p].duration for p in PROFILES},
+            "length_mm": length, "feed_mm_s": feed, "accel_mm_s2": accel, "decel_mm_s2": decel,
+            "jerk_mm_s3": jerk, "cycle_s": cycle, "middle_mm": list(middle), "at_feed": AT_FEED,
+            "at_feed_share": {p: f["at_feed_share"] for p, f in figures.items()},
+            "middle_min_speed_mm_s": {p: f["middle_min_speed_mm_s"] for p, f in figures.items()},
+            "middle_min_at_mm": {p: f["middle_min_at_mm"] for p, f in figures.items()},
+            "reference_at_feed_share": {p: f["at_feed_share"] for p, f in ref_figures.items()},
+            "reference_middle_min_speed_mm_s": {p: f["middle_min_speed_mm_s"]
+                                                for p, f in ref_figures.items()},
+            "notes": [n.message for n in ours["quintic"].notes]}
+
+
+def joint_bench(names=tuple(JOINT_CASES), bead: bool = True) -> dict:
+    """Our durations (three profiles) of the joint cases against their ruckig references;
+    with ``bead``, also the dispensing bead's (:func:`bead_case`)."""
     from scaractl.lang import compile_program
     from scaractl.motion.planned import build
 
@@ -711,16 +806,21 @@ def joint_bench(names=tuple(JOINT_CASES)) -> dict:
                       "ours_s": {p: t.duration for p, t in ours.items()},
                       "reference_s": {p: t.duration for p, t in stops.items()},
                       "ratio": {p: ours[p].duration / stops[p].duration for p in PROFILES}})
+    if bead:
+        cases.append(bead_case())
     return {"note": JOINT_NOTE, "cases": cases}
 
 
 def joint_table(report: dict):
-    """The joint comparison as a Rich table (``report``: :func:`joint_bench`'s)."""
+    """The joint comparison as a Rich table (``report``: :func:`joint_bench`'s), and below it,
+    when the report has the bead, :func:`bead_table` (the two as a Rich ``Group``)."""
     from rich import box
+    from rich.console import Group
     from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title="joint moves against ruckig's time-optimal references, same joint limits",
+    table = Table(title="joint moves and a dispensing bead against ruckig's time-optimal "
+                        "references, same limits",
                   title_justify="left", caption=report["note"] + ". ratio = ours / reference.",
                   caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
     names = ["case", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "ref.\nquintic\n[s]",
@@ -732,6 +832,39 @@ def joint_table(report: dict):
         table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
                       *(f"{c['reference_s'][p]:.3f}" for p in PROFILES),
                       *(f"{c['ratio'][p]:.2f}" for p in PROFILES), escape(c["reference"]))
+    beads = [c for c in report["cases"] if c["name"] == "bead"]
+    return Group(table, *map(bead_table, beads)) if beads else table
+
+
+def bead_table(case: dict):
+    """The dispensing bead's figures per profile as a Rich table (``case``: :func:`bead_case`'s)."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    share = f"{100 * case['at_feed']:.0f} %"
+    table = Table(title=f"dispensing bead: {case['length_mm']:.1f} mm at SPEED "
+                        f"{case['feed_mm_s']:g}, rows every {1e3 * case['cycle_s']:g} ms",
+                  title_justify="left",
+                  caption=f"ACCEL {case['accel_mm_s2']:g}, DECEL {case['decel_mm_s2']:g}, JERK "
+                          f"{case['jerk_mm_s3']:g}. "
+                          f"reference: ruckig's 1-D time optimum over the bead's length under its "
+                          f"feed, ACCEL, DECEL and JERK (no jerk limit for the trapezoid): a lower "
+                          f"bound, the path's curvature only adds limits. at feed: the share of "
+                          f"the rows from start to stop at >= {share} of the feed. middle: s "
+                          f"{case['middle_mm'][0]:g} to {case['middle_mm'][1]:.1f} mm (the half "
+                          f"circles and the far line), its lowest speed and where.",
+                  caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+    names = ["profile", "ours\n[s]", "ref.\n[s]", "ratio", "at feed\nours\n[%]",
+             "at feed\nref.\n[%]", "middle\nmin v\n[mm/s]", "at s\n[mm]"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "profile" else "right")
+    for p in PROFILES:
+        table.add_row(p, f"{case['ours_s'][p]:.3f}", f"{case['reference_s'][p]:.3f}",
+                      f"{case['ratio'][p]:.3f}", f"{100 * case['at_feed_share'][p]:.1f}",
+                      f"{100 * case['reference_at_feed_share'][p]:.1f}",
+                      f"{case['middle_min_speed_mm_s'][p]:.1f}",
+                      f"{case['middle_min_at_mm'][p]:.1f}")
     return table
 
 

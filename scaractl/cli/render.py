@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 
 from rich import box
-from rich.console import Console
+from rich.console import Console, Group
 from rich.markup import escape
 from rich.measure import Measurement
 from rich.table import Table
@@ -27,11 +27,13 @@ def show_json(console: Console, data) -> None:
 
 
 def show(console: Console, renderable) -> None:
-    """Print ``renderable`` (a table or text) on ``console`` without cutting a cell: piped,
-    as wide as it needs; on a terminal, cells fold (wrap) instead of ending in an ellipsis."""
-    if isinstance(renderable, Table):
-        for column in renderable.columns:
-            column.overflow = "fold"
+    """Print ``renderable`` (a table, text, or a ``Group`` of them) on ``console`` without
+    cutting a cell: piped, as wide as it needs; on a terminal, cells fold (wrap) instead of
+    ending in an ellipsis."""
+    for table in renderable.renderables if isinstance(renderable, Group) else (renderable,):
+        if isinstance(table, Table):
+            for column in table.columns:
+                column.overflow = "fold"
     if not console.is_terminal:
         needed = Measurement.get(console, console.options.update(width=100_000), renderable).maximum
         if needed > console.width:
