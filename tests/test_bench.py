@@ -105,8 +105,8 @@ def test_online_table_shows_the_append_cost_per_queue_length():
 
 
 #: Our duration over TOPP-RA's on the line, per profile, as docs/performance.md gives them
-#: ("After the cap search": 2.55, 1.96, 1.86); the planner may get faster, not slower than
-#: these by more than 10 %.
+#: ("Against the time optimum", the line row: 2.55, 1.96, 1.86); the planner may get faster,
+#: not slower than these by more than 10 %.
 TOPPRA_LINE_RATIO = {"quintic": 2.55, "scurve": 1.96, "trapezoid": 1.86}
 
 
