@@ -10,7 +10,7 @@ do not have). Each case runs in a fresh process, so its peak memory
 measured: ruckig's per-cycle ``update()`` for one axis, called from Python.
 
 With ``toppra`` (``scaractl bench --toppra``) the report also sets our durations beside the
-time-optimal ones of TOPP-RA on five paths (:func:`toppra_bench`, ``scaractl/bench/topp.py``),
+time-optimal ones of TOPP-RA on six paths (:func:`toppra_bench`, ``scaractl/bench/topp.py``),
 and beside ruckig's time-optimal references: MOVJ, the standard JUMP cycle, MOVJ zones and a
 dispensing bead (:func:`joint_bench`, :func:`bead_case`).
 """
@@ -558,14 +558,16 @@ TOPPRA_PATHS = {
     "square": ("100 mm square, four MOVL, ZONE 10 (three corner paths)",
                ("ZONE 10", "START (250, -50, 50, 0)", "MOVL (350, -50, 50, 0)",
                 "MOVL (350, 50, 50, 0)", "MOVL (250, 50, 50, 0)", "MOVL (250, -50, 50, 0)")),
+    "diagonal": ("570 mm diagonal across the work area, r 224 to 391 mm",
+                 ("START (150, -300, 50, 0)", "MOVL (300, 250, 50, 0)")),
 }
 PROFILES = ("quintic", "scurve", "trapezoid")
 #: What the comparison is, for the table and the JSON.
-TOPPRA_NOTE = ("ours: the planner's plan, which keeps every joint's speed, acceleration AND jerk "
-               "(robot joint_jerk) within limits through one speed cap and tangential limits per "
-               "path piece; TOPP-RA: the time-optimal motion on the same path under the joint "
-               "speed and acceleration limits only (no jerk limit), rest to rest, a lower bound "
-               "for ours")
+TOPPRA_NOTE = ("ours: the planner's plan, which keeps every joint's speed, acceleration and (but "
+               "for the trapezoid) jerk (robot joint_jerk) within limits through a speed cap and "
+               "tangential limits per part of a path piece (speed ladders); TOPP-RA: the "
+               "time-optimal motion on the same path under the joint speed and acceleration "
+               "limits only (no jerk limit), rest to rest, a lower bound for ours")
 
 
 def toppra_program_text(name: str) -> str:

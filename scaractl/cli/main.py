@@ -562,7 +562,7 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
           as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
           toppra: bool = typer.Option(False, "--toppra",
                                       help="Also our durations against TOPP-RA's time optimum "
-                                           "on five paths (pip install toppra).")) -> None:
+                                           "on six paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
     from scaractl.cli.render import (bench_table, long_bench_table, online_table, parse_bench_table,
                                      show, show_json)
