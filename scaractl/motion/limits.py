@@ -516,9 +516,11 @@ def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float
 
 
 #: The most rungs of a speed ladder per profile (fewer where the estimate says faster): the
-#: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the S-curve's and
-#: the quintic's sections meet at zero acceleration, so each rung costs them a ramp's ends.
-RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 3}
+#: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the S-curve's
+#: sections meet at zero acceleration, so each rung costs it a ramp's two ends (A / J); the
+#: quintic's zones take a time in proportion to their speed change where the acceleration
+#: bounds them, so its rungs cost little more than the jerk-bound ones' sqrt(6 dv / J).
+RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 8}
 #: The trapezoid's rungs above the top c (where the speed limit curve lets it go faster):
 #: each this factor above the one before.
 RUNG_RATIO = 1.05
