@@ -28,7 +28,7 @@ runner = CliRunner()
 ROBOT = default_robot()
 DYN = load_dynamics(None, ROBOT)
 
-#: A 100 mm line, fast enough to excite the arm (0.37 s trapezoid, 0.51 s quintic).
+#: A 100 mm line, fast enough to excite the arm (0.325 s trapezoid, 0.513 s quintic).
 LINE = """CYCLE 1 ms
 SPEED 500
 ACCEL 4000
