@@ -34,10 +34,10 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.11, 1.20, 1.03, 1.13, 1.37,
-#: 1.33): the rungs are steps under the time optimum's smooth rise.
-TRAPEZOID_WITHIN = {"line": 1.15, "stretched": 1.25, "base": 1.08, "arc": 1.18, "square": 1.42,
-                    "diagonal": 1.38}
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.05, 1.13, 1.03, 1.05, 1.28,
+#: 1.25): the rungs are steps under the time optimum's smooth rise.
+TRAPEZOID_WITHIN = {"line": 1.08, "stretched": 1.17, "base": 1.06, "arc": 1.08, "square": 1.32,
+                    "diagonal": 1.29}
 
 
 @pytest.fixture(scope="module")

@@ -34,6 +34,10 @@ from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, t
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
+#: The acceleration's share for a piece without a jerk limit (the trapezoid's): no jerk budget
+#: asks for room, and its speed ladders give the tangential changes their acceleration at
+#: lower speeds.
+F_ACCEL_FREE = 0.85
 #: The same on a transition at a tangent junction (passed at its neighbours' speed, with next
 #: to no tangential change): its curvature may use nearly all of the jerk limit.
 F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS = 0.8, 0.9, 0.05
@@ -399,7 +403,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     search = np.asarray(search, dtype=bool) & ~passing
     f_couple = np.where(passing, F_COUPLE_PASS, F_COUPLE)
     budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk, f_couple)
-    f_accel = np.where(passing, F_ACCEL_PASS, F_ACCEL)[own] if passing.any() else F_ACCEL
+    f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         caps = np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
@@ -451,6 +455,7 @@ class _Budget:
                  f_couple) -> None:
         self.m1, self.m2, self.m3, self.own, self.starts = m1, m2, m3, own, starts
         self.f_couple = f_couple[own]           # each point's piece's share (F_COUPLE...)
+        self.f_accel = np.where(np.isinf(jerk), F_ACCEL_FREE, F_ACCEL)[own]   # (F_ACCEL...)
         self.accel, self.decel, self.jerk = accel, decel, jerk
         n = m1.shape[1]
         self.a_lim = np.vstack([np.minimum(accel, decel)[own],
@@ -550,7 +555,8 @@ def _point_caps(budget: "_Budget") -> np.ndarray:
     share 1)."""
     m1, m2, m3 = budget.m1, budget.m2, budget.m3
     return np.min(np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
-                            np.where(m2 > 0, np.sqrt(F_ACCEL * budget.a_lim / m2), np.inf),
+                            np.where(m2 > 0, np.sqrt(budget.f_accel * budget.a_lim / m2),
+                                     np.inf),
                             np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]),
                   axis=(0, 1))
 
