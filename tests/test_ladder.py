@@ -73,8 +73,8 @@ def test_the_rungs_by_hand():
     trapezoid), each rung is as long as its speed change takes at its own tangential
     acceleration, so the plan reaches each cap where its rung ends (within 2 %: the rung's
     length is taken on the ladder's points, its limits on the part's own), and that
-    acceleration falls with the speed, from far above the single cap's (2 061 mm/s^2 at
-    606 mm/s, the j2 acceleration's share)."""
+    acceleration falls with the speed, from far above what one cap for the whole line leaves
+    the S-curve and the quintic (2 061 mm/s^2 at 606 mm/s: the j2 acceleration's share)."""
     traj = build(compile_program(FAST + PATHS["line"][0], path="line.scr"), profile="trapezoid")
     sections, times = traj.plan.sections, traj.plan.section_times()
     K = limits.RUNGS["trapezoid"]

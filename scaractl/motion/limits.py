@@ -472,14 +472,15 @@ class _Budget:
         piece): the acceleration bounds of :meth:`tangential`, point by point."""
         m1, m2, own = self.m1, self.m2, self.own
         normal = m2[0] * vc * vc
-        accel, decel = self.accel[own], self.decel[own]
-        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc * vc) / m1[1:], np.inf).min(axis=0)
-        couple = np.where(m2 * vc > 0, self.f_couple * self.j_lim / (3.0 * m2 * vc), np.inf).min(axis=0)
-        a_t = np.minimum(np.minimum(np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)), joint),
-                         np.minimum(couple, accel))
-        d_t = np.minimum(np.minimum(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)), joint),
-                         np.minimum(couple, decel))
-        return a_t, d_t
+        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc * vc) / m1[1:],
+                         np.inf).min(axis=0)
+        couple = np.where(m2 * vc > 0, self.f_couple * self.j_lim / (3.0 * m2 * vc),
+                          np.inf).min(axis=0)
+        out = []
+        for limit in (self.accel[own], self.decel[own]):
+            tcp = np.sqrt(np.maximum(limit * limit - normal * normal, 0.0))
+            out.append(np.minimum(np.minimum(tcp, joint), np.minimum(couple, limit)))
+        return tuple(out)
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def tangential(self, vc: np.ndarray):
@@ -519,7 +520,6 @@ def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float
     return float(caps[k]), (f"{GROUPS[k]} jerk at the curvature step" if np.isfinite(caps[k]) else "")
 
 
-
 #: The most rungs of a speed ladder per profile (fewer where the estimate says faster): the
 #: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the S-curve's
 #: sections meet at zero acceleration, so each rung costs it a ramp's two ends (A / J); the
@@ -535,6 +535,12 @@ RUNG_LENGTH = 0.5
 ESTIMATE_POINTS = 65
 #: A ladder is used where its estimate is at least this share faster than one cap.
 LADDER_GAIN = 0.002
+#: Between its rungs a ladder's piece is cut where the speed its points allow varies by more
+#: than this ratio within a part (the trapezoid's; the others' :data:`CURVE_RATIO`) ...
+PART_RATIO = 1.2
+CURVE_RATIO = 1.5
+#: ... into parts of at least this length [mm].
+PART_LENGTH = 5.0
 
 
 @dataclass(frozen=True)
@@ -594,16 +600,18 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
 
     What a joint's or the TCP's acceleration leaves to the tangential one falls with the speed
     (A_t = (A - |y_ss| v^2) / |y_s|, the tool's curvature ...): one cap for the whole piece
-    takes A_t at the cruise speed all the way from rest. A ladder cuts the stretch from rest
-    into rungs of caps c sqrt(k / K), k = 1..K (those above the end's speed), each rung as long
-    as its speed change takes at
-    its own A_t (the least of its points over the whole piece), so the speed rises at what the
-    limits allow at each speed, as the time-optimal motion does, in steps. The top c (among
-    :data:`SHARES` of the highest cap) and the number of rungs K (up to :data:`RUNGS`) are
-    those of the shortest estimated rest-to-rest time: per rung dv / A_t for the trapezoid,
-    dv / A_t + A_t / J_t for the S-curve, max(2 dv / (k A_t), sqrt(6 dv / J_t)) for the quintic
-    zones (``k``: k1, k2), the cruise at c between. ``length``: the piece's [mm] (default: its
-    points' last s)."""
+    takes A_t at the cruise speed all the way from rest. A ladder cuts the stretch from a slow
+    end into rungs of caps c sqrt(k / K), k = 1..K (those above the end's speed; the
+    trapezoid's on above c, :data:`RUNG_RATIO` apart, as far as the speed limit curve goes),
+    each as long as its speed change takes at the least A_t of the points it covers
+    (:func:`_rungs`), so the speed rises at what the limits allow at each speed, as the
+    time-optimal motion does, in steps. The top c (among :data:`SHARES` of the highest cap)
+    and K on each side (up to :data:`RUNGS`) are those of the shortest estimated time end to
+    end: per rung dv / A_t for the trapezoid, dv / A_t + A_t / J_t for the S-curve,
+    max(2 dv / (k A_t), sqrt(6 dv / J_t)) for the quintic zones (``k``: k1, k2), the cruise at
+    c between. Between the rungs the piece is cut where the speed limit curve (the highest
+    speed each point allows, at the top's share) varies (:func:`part_cuts`), each part capped
+    at the curve's lowest on it. ``length``: the piece's [mm] (default: its points' last s)."""
     m1, m2, m3 = rates.magnitudes()
     n = m1.shape[1]
     L = float(rates.s[-1]) if length is None else length
@@ -669,7 +677,8 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
         levels = c * np.sqrt(np.arange(1, K + 1) / K)
         peak = float(np.max(curve))
         if free and peak > c * RUNG_RATIO:
-            above = c * RUNG_RATIO ** np.arange(1, int(math.log(peak / c) / math.log(RUNG_RATIO)) + 1)
+            steps = int(math.log(peak / c) / math.log(RUNG_RATIO))
+            above = c * RUNG_RATIO ** np.arange(1, steps + 1)
             levels = np.concatenate([levels, above[above < peak * (1 - 1e-9)]])
         if K > 1 or len(levels) > 1:
             on, at = _rungs(budget, s, levels, profile, side, k[side], ends[side])
@@ -702,9 +711,9 @@ def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, s
            k: float, speed: float) -> tuple[np.ndarray, list[float]]:
     """The cap of the rung each point at ``s`` [mm] is on, and where the rungs end [mm],
     climbing ``levels`` [mm/s] (those above ``speed``) from ``speed`` at the start (``side``
-    0) or the end (1): each rung as long as its speed change takes
-    at the least tangential acceleration (deceleration) of the points it covers at its cap
-    (J_t: the piece's at that cap); past the last, inf."""
+    0) or the end (1): each rung as long as its speed change takes at the least tangential
+    acceleration (deceleration) of the points it covers at its cap (J_t: the piece's at that
+    cap); past the last, inf."""
     n = len(s)
     order = np.arange(n) if side == 0 else np.arange(n)[::-1]
     dist = np.abs(s[order] - s[order[0]])
@@ -737,14 +746,6 @@ def _rung_times(profile: str, dv, accel, jerk, k: float):
     if profile == "scurve":
         return np.where(dv >= accel ** 2 / jerk, dv / accel + accel / jerk, 2 * np.sqrt(dv / jerk))
     return np.maximum(2 * dv / (k * accel), np.sqrt(6 * dv / jerk))
-
-
-#: Between its rungs a ladder's piece is cut where the speed its points allow varies by more
-#: than this ratio within a part (the trapezoid's; the others' :data:`CURVE_RATIO`) ...
-PART_RATIO = 1.2
-CURVE_RATIO = 1.5
-#: ... into parts of at least this length [mm].
-PART_LENGTH = 5.0
 
 
 def part_cuts(s: np.ndarray, caps: np.ndarray, top: float, ratio: float = PART_RATIO,

@@ -268,7 +268,7 @@ class _Builder:
     def rated(self, pieces: list[PathPiece], before: PathPiece | None = None) -> list[PathPiece]:
         """``pieces`` with the rates at their ends and the limits of the Cartesian ones, in
         batches, and each that starts or ends slow cut into the parts of its speed ladder
-        (:meth:`ladders`, :meth:`parts`); ``before``: the piece before the first (None: the
+        (:meth:`ladders_of`, :meth:`parts`); ``before``: the piece before the first (None: the
         first starts at rest). The corner paths first: a ladder climbs from their speed."""
         self.rate([p for p in pieces if p.corner])
         ends = self.slow_ends(pieces, before)
@@ -1097,12 +1097,12 @@ class _Builder:
                                 Limits(lim.accel, lim.decel, lim.jerk, r.k1, r.k2, r.zone_jerk),
                                 move.profile, speed_cap=lim.speed)
         lim = self.limits[id(p)]
-        speed = min(lim.speed, self.part_caps.get(id(p), (math.inf,))[0])
+        speed = self.speed_cap(p)
         lowered = self.lowered_speed(p)
         if lowered is not None:
             self.lowered(move, *lowered)
-        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk), self.robot.k1, self.robot.k2,
-                        self.robot.zone_jerk)
+        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk), self.robot.k1,
+                        self.robot.k2, self.robot.zone_jerk)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
                             limit=lim.reason)
 
@@ -1173,14 +1173,18 @@ class _Builder:
         self.note(move, "junction-capped", message)
         return self.notes[-1]
 
+    def speed_cap(self, p: PathPiece) -> float:
+        """The speed cap [mm/s] of Cartesian piece ``p``: its limits', or its part's of a
+        speed ladder where that is lower."""
+        return min(self.limits[id(p)].speed, self.part_caps.get(id(p), (math.inf,))[0])
+
     def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
         """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
         to, and what holds it; None where nothing does, or where another note says so (a
         transition capped by its own jerk, :meth:`transition_limited`, or a line's transition
         into an arc, held by the arc's curvature) or ``p`` is a rung of a speed ladder."""
         move, lim = self.program.moves[p.move], self.limits[id(p)]
-        cap, rung = self.part_caps.get(id(p), (math.inf, False))
-        speed = min(lim.speed, cap)
+        speed, rung = self.speed_cap(p), self.part_caps.get(id(p), (math.inf, False))[1]
         if (speed >= move.feed * (1 - 1e-9) or rung or self.transition_limited(p)
                 or (p.transition and move.kind == "MOVL")):
             return None
