@@ -405,11 +405,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk, f_couple)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        caps = np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
-                         np.where(m2 > 0, np.sqrt(f_accel * budget.a_lim / m2), np.inf),
-                         np.where(m3 > 0, np.cbrt(f_jerk * budget.j_lim / m3), np.inf)]
-                        ).reshape(15, -1)                   # (kind x group, N)
+    caps = budget.caps(f_accel, f_jerk).reshape(15, -1)     # (kind x group, N)
     per = np.minimum.reduceat(caps, starts, axis=1)         # (15, P)
     which = np.argmin(per, axis=0)
     v = per[which, np.arange(len(starts))]
@@ -465,6 +461,16 @@ class _Budget:
         joint_jerk = np.asarray(robot.joint_jerk, float)[:, None]
         self.j_lim = np.vstack([jerk[own], np.where(np.isinf(jerk)[own], np.inf, joint_jerk)])
         self.v_lim = np.array([math.inf, *robot.joint_speed])[:, None]
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+    def caps(self, f_accel, f_jerk) -> np.ndarray:
+        """(3, 5, N): the speed [mm/s] each point allows each group (TCP, j1..j4) by its
+        speed, by its acceleration at the share ``f_accel`` and by its jerk at ``f_jerk`` of
+        the limit (shares: a number, or one per point), with no tangential speed change."""
+        m1, m2, m3 = self.m1, self.m2, self.m3
+        return np.stack([np.where(m1 > 0, self.v_lim / m1, np.inf),
+                         np.where(m2 > 0, np.sqrt(f_accel * self.a_lim / m2), np.inf),
+                         np.where(m3 > 0, np.cbrt(f_jerk * self.j_lim / m3), np.inf)])
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def point_tangential(self, vc: float):
@@ -554,17 +560,11 @@ class Ladder:
     top: float
 
 
-@np.errstate(divide="ignore", invalid="ignore", over="ignore")
 def _point_caps(budget: "_Budget") -> np.ndarray:
     """The highest speed [mm/s] at each point with no tangential speed change: every group's
-    speed, acceleration and jerk at the shares F_ACCEL, F_JERK (the speed limit curve at
-    share 1)."""
-    m1, m2, m3 = budget.m1, budget.m2, budget.m3
-    return np.min(np.stack([np.where(m1 > 0, budget.v_lim / m1, np.inf),
-                            np.where(m2 > 0, np.sqrt(budget.f_accel * budget.a_lim / m2),
-                                     np.inf),
-                            np.where(m3 > 0, np.cbrt(F_JERK * budget.j_lim / m3), np.inf)]),
-                  axis=(0, 1))
+    speed, acceleration and jerk at the shares F_ACCEL (F_ACCEL_FREE), F_JERK (the speed limit
+    curve at share 1)."""
+    return budget.caps(budget.f_accel, F_JERK).min(axis=(0, 1))
 
 
 def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> np.ndarray:
