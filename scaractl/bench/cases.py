@@ -666,21 +666,30 @@ AT_FEED = 0.97
 def _ruckig_ptp(robot, distance, joints, jerk: bool) -> float:
     """ruckig's time-optimal synchronized rest-to-rest duration of ``joints`` moving by
     ``distance`` under the robot's limits (``jerk``: with its jerk limits) [s]."""
-    import ruckig
-
     joints = [j for j, d in zip(joints, distance) if abs(d) > 1e-12]
     distance = [float(d) for d in distance if abs(d) > 1e-12]
     if not joints:
         return 0.0
-    n = len(joints)
+    accel = [robot.joint_accel[j] for j in joints]
+    return _ruckig(distance, [robot.joint_speed[j] for j in joints], accel, accel,
+                   [robot.joint_jerk[j] if jerk else math.inf for j in joints]).duration
+
+
+def _ruckig(distance, speed, accel, decel, jerk):
+    """ruckig's time-optimal synchronized rest-to-rest motion of axes moving by ``distance``
+    under ``speed``, ``accel``, ``decel`` and ``jerk`` (one each per axis; ``math.inf``: no
+    jerk limit): a ``ruckig.Trajectory``."""
+    import ruckig
+
+    n = len(distance)
     inp = ruckig.InputParameter(n)
-    inp.current_position, inp.target_position = [0.0] * n, distance
-    inp.max_velocity = [robot.joint_speed[j] for j in joints]
-    inp.max_acceleration = [robot.joint_accel[j] for j in joints]
-    inp.max_jerk = [robot.joint_jerk[j] if jerk else math.inf for j in joints]
+    inp.current_position, inp.target_position = [0.0] * n, [float(d) for d in distance]
+    inp.max_velocity, inp.max_acceleration = [float(v) for v in speed], [float(a) for a in accel]
+    inp.min_acceleration = [-float(d) for d in decel]
+    inp.max_jerk = [float(j) for j in jerk]
     trajectory = ruckig.Trajectory(n)
     ruckig.Ruckig(n).calculate(inp, trajectory)
-    return trajectory.duration
+    return trajectory
 
 
 def joint_reference(traj, name: str, jerk: bool) -> float:
@@ -705,15 +714,7 @@ def rest_to_rest(length: float, speed: float, accel: float, decel: float, jerk: 
     """ruckig's time-optimal 1-D rest-to-rest motion over ``length`` [mm] under ``speed``
     [mm/s], ``accel`` and ``decel`` [mm/s^2] and ``jerk`` [mm/s^3] (``math.inf``: no jerk
     limit, the trapezoid): a ``ruckig.Trajectory`` (``duration`` [s], ``at_time(t)``)."""
-    import ruckig
-
-    inp = ruckig.InputParameter(1)
-    inp.current_position, inp.target_position = [0.0], [float(length)]
-    inp.max_velocity, inp.max_acceleration = [float(speed)], [float(accel)]
-    inp.min_acceleration, inp.max_jerk = [-float(decel)], [float(jerk)]
-    trajectory = ruckig.Trajectory(1)
-    ruckig.Ruckig(1).calculate(inp, trajectory)
-    return trajectory
+    return _ruckig([length], [speed], [accel], [decel], [jerk])
 
 
 def speed_figures(s: np.ndarray, v: np.ndarray, feed: float, middle: tuple[float, float]) -> dict:
