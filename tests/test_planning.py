@@ -377,3 +377,44 @@ def test_random_sweep_with_feed_changes(profile, sweep_count):
 def test_profile_checks_its_shape():
     with pytest.raises(ValueError):
         Profile(np.zeros(3), np.zeros((1, 6)), np.zeros(1, int))
+
+
+#: Found by the seeded sweep of test_smoothness (seed 2026, program 1377) on a branch that
+#: made the quintic's zones shorter: after two timed feed changes within one capped cruise (a
+#: corner path passed at its 56.5 mm/s cap, the feed lowered to 78 and raised to 183 mm/s),
+#: the corner path's section ends 1.38e-6 mm short of its length, so the stream's position
+#: steps by that much at the junction and the sampled TCP jerk there reads 1.0-1.5 JERK
+#: depending on the cycle (0.99 at 1 ms, 1.06 at 0.995 ms, 1.54 at 0.5 ms). Either change
+#: alone lands to 6e-14 mm. Not fixed yet: this test says so until it is.
+LANDING_PROGRAM = """TOOL 1 = (5.697, 4.703, -2.427, 18.733)
+TOOL 1
+ACCEL 1451.3
+DECEL 1469.7
+SPEED 169.488
+JERK 19547
+PROFILE quintic
+START (280, 0, 50, 0)
+MOVL (198.684, 128.507, 111.610, 0.000) ZONE=10.38
+SPLINE (230.765, 106.031, 81.558, 0.000) (243.614, 69.599, 51.505, 0.000) (263.934, 38.588, 21.453, 0.000) ZONE=9.60
+MOVL (197.404, -250.745, 114.536, 0.000) ZONE=16.79
+SPEED 78.083 AT 2.178 s
+SPEED 183.454 AT 2.414 s
+"""
+
+
+@pytest.mark.xfail(strict=True, reason="two timed feed changes in one capped cruise: the "
+                   "section lands 1.4e-6 mm short (issue 26's notes)")
+def test_every_section_ends_at_its_length_after_two_feed_changes_in_one_cruise():
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+
+    traj = build(compile_program(LANDING_PROGRAM, path="<landing>"), profile="quintic")
+    profile = traj.plan.profile
+    for k, section in enumerate(traj.plan.sections):
+        mine = np.flatnonzero(profile.section == k)
+        if not mine.size:
+            continue
+        last = mine[-1]
+        T = profile.breaks[last + 1] - profile.breaks[last]
+        end = horner(profile.coeffs[last][None], np.array([T]))[0]
+        assert abs(end - section.length) <= 1e-9, (k, end - section.length)
