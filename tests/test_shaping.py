@@ -2,9 +2,11 @@
 the end pose, the stream's column, the language and the robot file, and no change without it."""
 
 import glob
-import hashlib
+import json
 import math
+import os
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -123,37 +125,45 @@ def test_limits_hold_on_every_row_with_shaping_on(profile):
         assert b["shaped"].any() and shaped.shaping.extra > 0
 
 
-def _digest(cols) -> str:
-    h = hashlib.sha256()
-    for name in cols:
-        h.update(name.encode())
-        h.update(np.ascontiguousarray(cols[name]).tobytes())
-    return h.hexdigest()[:16]
+#: The shipped programs' streams without a shaper, as fingerprints (tests/golden/streams.json:
+#: the row count, and per column its sum, its sum weighted by the row's place and its sum of
+#: magnitudes). They were bit-for-bit digests, but numpy's vectorized functions round in the
+#: last bit differently on different CPUs (the same commit gave other digests for all 14
+#: programs on another EPYC machine), so the fingerprints are compared within a relative 1e-9
+#: of each column's magnitude: far below any change of a plan (a row moved, a cap changed),
+#: far above rounding. Regenerate after a deliberate change with
+#: ``SCARACTL_UPDATE_GOLDEN=1 pytest tests/test_shaping.py``.
+STREAMS = Path(__file__).parent / "golden" / "streams.json"
+FINGERPRINT_RTOL = 1e-9
 
 
-#: The shipped programs' streams before shaping existed (sha-256 of the columns, in order);
-#: since issue 26 those with JUMPs as their JUMPs run (lift, traverse, descent overlapped) and
-#: glue_bead's and glue_dispense's tangent line/arc junctions pass on transitions; since issue
-#: 30 glue_bead and pocket_outline run at the built-in arm's defaults (SPEED 100, ACCEL = DECEL
-#: 1000); since the speed ladders (issue 26) glue_bead's arcs that end at rest and
-#: sim_line200's line run on rungs (12.175 -> 12.153 s and 0.811 -> 0.700 s).
-DIGESTS = {
-    "dispense_nozzle.scr": "5a7a6cf7eefaaeee", "glue_bead.scr": "6c13b8aeab0c4375",
-    "glue_dispense.scr": "9b42e3b780f00cdf", "line_into_arc.scr": "9dbedd714f9dd237",
-    "palletize_12.scr": "c9dcb7375572eb28", "paper_fig1.scr": "f55c5d81488bb695",
-    "paper_fig7.scr": "d3bbafcc797a6c7c", "paper_table2.scr": "b66a0d908be6629c",
-    "pick_12.scr": "ff3c695ae0f7a253", "pick_and_place.scr": "02f0d1198f9e6e83",
-    "pocket_outline.scr": "87271f749e146d98", "sim_jump.scr": "33a8b9443201fda8",
-    "sim_line200.scr": "b70df26f6b599102", "sim_movj.scr": "bb3b954bcd79ea27",
-}
+def _fingerprint(cols) -> dict:
+    out = {}
+    for name, column in cols.items():
+        x = np.asarray(column, dtype=float)
+        place = np.linspace(0.0, 1.0, len(x)) if len(x) > 1 else np.zeros(len(x))
+        out[name] = [float(x.sum()), float((x * place).sum()), float(np.abs(x).sum())]
+    return {"rows": int(len(next(iter(cols.values())))), "columns": out}
 
 
-def test_without_a_shaper_the_streams_are_todays_bit_for_bit():
+def test_without_a_shaper_the_streams_are_todays():
     programs = sorted(glob.glob("programs/*.scr"))
-    assert len(programs) == len(DIGESTS)
-    for path in programs:
-        cols = sample_all(build(load_program(path, ROBOT), ROBOT))
-        assert _digest(cols) == DIGESTS[path.split("/")[-1]], path
+    got = {path.split("/")[-1]: _fingerprint(sample_all(build(load_program(path, ROBOT), ROBOT)))
+           for path in programs}
+    if os.environ.get("SCARACTL_UPDATE_GOLDEN"):
+        STREAMS.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
+    want = json.loads(STREAMS.read_text())
+    assert sorted(got) == sorted(want)
+    for name, fp in got.items():
+        ref = want[name]
+        assert fp["rows"] == ref["rows"], name
+        assert sorted(fp["columns"]) == sorted(ref["columns"]), name
+        for column, values in fp["columns"].items():
+            total, weighted, size = ref["columns"][column]
+            scale = FINGERPRINT_RTOL * (size + 1.0)
+            assert abs(values[0] - total) <= scale, (name, column, values[0], total)
+            assert abs(values[1] - weighted) <= scale, (name, column, values[1], weighted)
+            assert abs(values[2] - size) <= scale, (name, column, values[2], size)
 
 
 def test_shaper_statements_and_the_robot_table():
