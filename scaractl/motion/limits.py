@@ -472,41 +472,41 @@ class _Budget:
                          np.where(m2 > 0, np.sqrt(f_accel * self.a_lim / m2), np.inf),
                          np.where(m3 > 0, np.cbrt(f_jerk * self.j_lim / m3), np.inf)])
 
-    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def point_tangential(self, vc: float):
         """A_t and D_t [mm/s^2] that each point leaves at speed ``vc`` [mm/s] (not reduced per
         piece): the acceleration bounds of :meth:`tangential`, point by point."""
+        a_t, d_t, _ = self._accelerations(np.full(self.m1.shape[1], float(vc)))
+        return a_t, d_t
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+    def _accelerations(self, vc: np.ndarray):
+        """A_t and D_t (each (..., N)) that each point leaves at its speed ``vc`` (..., N),
+        and the coupling 3 |y_ss| v (..., 5, N), the jerk per unit of tangential acceleration:
+        the TCP's acceleration parts are orthogonal, the joints' add up."""
         m1, m2, own = self.m1, self.m2, self.own
-        normal = m2[0] * vc * vc
-        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * vc * vc) / m1[1:],
-                         np.inf).min(axis=0)
-        couple = np.where(m2 * vc > 0, self.f_couple * self.j_lim / (3.0 * m2 * vc),
-                          np.inf).min(axis=0)
-        out = []
-        for limit in (self.accel[own], self.decel[own]):
-            tcp = np.sqrt(np.maximum(limit * limit - normal * normal, 0.0))
-            out.append(np.minimum(np.minimum(tcp, joint), np.minimum(couple, limit)))
-        return tuple(out)
+        v = vc[..., None, :]                                         # against the groups (5, N)
+        normal = m2[0] * vc ** 2
+        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
+                         np.inf).min(axis=-2)
+        coupling = 3.0 * m2 * v
+        couple = np.where(m2 * v > 0, self.f_couple * self.j_lim / coupling,
+                          np.inf).min(axis=-2)
+        bound = np.minimum(joint, couple)
+        a_t, d_t = (np.minimum(np.minimum(np.sqrt(np.maximum(lim * lim - normal * normal, 0.0)),
+                                          bound), lim)
+                    for lim in (self.accel[own], self.decel[own]))
+        return a_t, d_t, coupling
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def tangential(self, vc: np.ndarray):
         """A_t, D_t, J_t per piece (each (..., P)) that the points leave at the caps ``vc``
-        (..., N), each point its piece's: the TCP's acceleration parts are orthogonal, the
-        joints' add up. Leading axes of ``vc``: several sets of caps at once."""
-        m1, m2, m3, own, starts = self.m1, self.m2, self.m3, self.own, self.starts
+        (..., N), each point its piece's (:meth:`_accelerations`, then the least of each
+        piece's points). Leading axes of ``vc``: several sets of caps at once."""
+        m1, m3, own, starts = self.m1, self.m3, self.own, self.starts
         low = lambda x: np.minimum.reduceat(x, starts, axis=-1)     # noqa: E731 - per piece
-        v = vc[..., None, :]                                         # against the groups (5, N)
-        normal = m2[0] * vc ** 2
-        accel, decel = self.accel[own], self.decel[own]
-        tcp_acc = low(np.sqrt(np.maximum(accel * accel - normal * normal, 0.0)))
-        tcp_dec = low(np.sqrt(np.maximum(decel * decel - normal * normal, 0.0)))
-        joint = low(np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
-                             np.inf).min(axis=-2))
-        coupling = 3.0 * m2 * v                 # the jerk per unit of tangential acceleration
-        couple = low(np.where(m2 * v > 0, self.f_couple * self.j_lim / coupling,
-                              np.inf).min(axis=-2))
-        a_t = np.minimum(np.minimum(tcp_acc, joint), np.minimum(couple, self.accel))
-        d_t = np.minimum(np.minimum(tcp_dec, joint), np.minimum(couple, self.decel))
+        a_point, d_point, coupling = self._accelerations(vc)
+        a_t, d_t = low(a_point), low(d_point)
+        v = vc[..., None, :]
         left = self.j_lim - m3 * v ** 3 - coupling * np.maximum(a_t, d_t)[..., None, own]
         j_t = np.minimum(low(np.where(m1 > 0, left / m1, np.inf).min(axis=-2)), self.jerk)
         return a_t, d_t, j_t
@@ -671,11 +671,11 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     s = rates.s
     reach = np.full(len(s), np.inf)      # the rung each point is on, from the ends
     rung_cuts = []
+    peak = float(np.max(curve))
     for side, K in rungs.items():
         # the levels of the rungs: c sqrt(k / K), for the trapezoid on above c as far as the
         # curve goes, each RUNG_RATIO above the one before
         levels = c * np.sqrt(np.arange(1, K + 1) / K)
-        peak = float(np.max(curve))
         if free and peak > c * RUNG_RATIO:
             steps = int(math.log(peak / c) / math.log(RUNG_RATIO))
             above = c * RUNG_RATIO ** np.arange(1, steps + 1)
