@@ -1121,7 +1121,7 @@ class _Builder:
         limits = pieces_limits(
             self.robot, batch, [m.accel for m in mv],
             [m.decel for m in mv], [_jerk(m) for m in mv],
-            [min(self.top_feed(m), self.part_caps.get(id(p), (math.inf,))[0])
+            [min(self.top_feed(m), self.part(p)[0])
              for p, m in zip(pieces, mv)],
             [not p.corner and id(p) not in self.part_caps for p in pieces],
             [p.transition for p in pieces],
@@ -1173,10 +1173,15 @@ class _Builder:
         self.note(move, "junction-capped", message)
         return self.notes[-1]
 
+    def part(self, p: PathPiece) -> tuple[float, bool]:
+        """``p``'s cap [mm/s] as a part of a speed ladder and whether it is a rung below the
+        piece's top: (inf, False) for a piece that is no part."""
+        return self.part_caps.get(id(p), (math.inf, False))
+
     def speed_cap(self, p: PathPiece) -> float:
         """The speed cap [mm/s] of Cartesian piece ``p``: its limits', or its part's of a
         speed ladder where that is lower."""
-        return min(self.limits[id(p)].speed, self.part_caps.get(id(p), (math.inf,))[0])
+        return min(self.limits[id(p)].speed, self.part(p)[0])
 
     def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
         """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
@@ -1184,7 +1189,7 @@ class _Builder:
         transition capped by its own jerk, :meth:`transition_limited`, or a line's transition
         into an arc, held by the arc's curvature) or ``p`` is a rung of a speed ladder."""
         move, lim = self.program.moves[p.move], self.limits[id(p)]
-        speed, rung = self.speed_cap(p), self.part_caps.get(id(p), (math.inf, False))[1]
+        speed, rung = self.speed_cap(p), self.part(p)[1]
         if (speed >= move.feed * (1 - 1e-9) or rung or self.transition_limited(p)
                 or (p.transition and move.kind == "MOVL")):
             return None
