@@ -385,7 +385,9 @@ def test_profile_checks_its_shape():
 #: the corner path's section ends 1.38e-6 mm short of its length, so the stream's position
 #: steps by that much at the junction and the sampled TCP jerk there reads 1.0-1.5 JERK
 #: depending on the cycle (0.99 at 1 ms, 1.06 at 0.995 ms, 1.54 at 0.5 ms). Either change
-#: alone lands to 6e-14 mm. Not fixed yet: this test says so until it is.
+#: alone lands to 6e-14 mm. The cause: replanned from the second change at the cap, the
+#: quintic's peak equalled the exit speed up to rounding, so no final zone was planned, but
+#: the length of that (1e-12 mm/s, 1e-8 s, sqrt-of-jerk) zone was still taken off the cruise.
 LANDING_PROGRAM = """TOOL 1 = (5.697, 4.703, -2.427, 18.733)
 TOOL 1
 ACCEL 1451.3
@@ -402,8 +404,6 @@ SPEED 183.454 AT 2.414 s
 """
 
 
-@pytest.mark.xfail(strict=True, reason="two timed feed changes in one capped cruise: the "
-                   "section lands 1.4e-6 mm short (issue 26's notes)")
 def test_every_section_ends_at_its_length_after_two_feed_changes_in_one_cruise():
     from scaractl.lang import compile_program
     from scaractl.motion.planned import build

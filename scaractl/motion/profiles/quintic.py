@@ -267,7 +267,8 @@ class Quintic:
 
     def _assemble(self, length, first: Piece | None, vp, v1, lim, s0) -> list[Piece] | None:
         h1 = _advance(*first) if first else 0.0
-        h3 = float(zone_length(vp, v1, lim))
+        last = _snap(vp, v1) != v1      # speeds equal up to rounding need no zone
+        h3 = float(zone_length(vp, v1, lim)) if last else 0.0
         lc = length - h1 - h3
         if lc < -1e-12 * max(1.0, length):
             return None
@@ -277,7 +278,7 @@ class Quintic:
             if vp <= 0:
                 return None
             pieces.append(cruise(s0 + h1, vp, lc / vp))
-        if _snap(vp, v1) != v1:     # speeds equal up to rounding need no zone
+        if last:
             pieces.append(zone(s0 + h1 + lc, vp, v1, lim))
         return pieces
 
