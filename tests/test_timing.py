@@ -98,12 +98,18 @@ def test_each_moves_limit_is_the_one_its_notes_name(name, arm):
     result = run_program(read_program(PROGRAMS / name, arm), arm)
     named = _lowered(result.trajectory.notes)
     own = result.trajectory.program.path
-    for m, move in zip(result.timing().moves, result.trajectory.program.moves):
+    moves = result.timing().moves
+    for k, (m, move) in enumerate(zip(moves, result.trajectory.program.moves)):
         limit = named.get((None if m.file == own else m.file, m.line))
+        # a line's transition into an arc is held by the arc's curvature: the arc's note
+        own_limit, _, held = m.limit.partition("; transition: ")
+        if held:
+            after = moves[k + 1]
+            assert held == named.get((None if after.file == own else after.file, after.line)), m
         if limit is None:
-            assert PLAIN.match(m.limit), (m, "a limit no note names")
+            assert PLAIN.match(own_limit), (m, "a limit no note names")
         else:
-            assert limit in m.limit, (m, limit)
+            assert limit in own_limit, (m, limit)
         if move.kind == "WAIT":
             assert m.duration_s == pytest.approx(move.duration, abs=1e-9)
     if name == "glue_bead.scr":

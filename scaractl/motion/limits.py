@@ -30,6 +30,7 @@ import numpy as np
 from scaractl.geometry import Line, PolyCurve, Spline
 from scaractl.kinematics.robot import JOINTS, Robot
 from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, tool_offset
+from scaractl.motion.profiles.quintic import zone_factor
 
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
@@ -641,7 +642,8 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
         for side in took:
             lim = a_t if side == 0 else d_t
             lo, hi = np.maximum(below, ends[side]), np.maximum(levels, ends[side])
-            T = np.where(lim > 0, _rung_times(profile, hi - lo, lim, j_t, k[side]), np.inf)
+            T = np.where(lim > 0, _rung_times(profile, hi - lo, lim, j_t, k[side],
+                                              (accel, decel)[side]), np.inf)
             took[side].append((T.sum(axis=1), (T * (hi + lo) / 2).sum(axis=1)))
 
     def estimate(counts):
@@ -681,7 +683,8 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
             above = c * RUNG_RATIO ** np.arange(1, steps + 1)
             levels = np.concatenate([levels, above[above < peak * (1 - 1e-9)]])
         if K > 1 or len(levels) > 1:
-            on, at = _rungs(budget, s, levels, profile, side, k[side], ends[side])
+            on, at = _rungs(budget, s, levels, profile, side, k[side], (accel, decel)[side],
+                            ends[side])
             reach = np.minimum(reach, on)
             rung_cuts += at
     # between the rungs, parts where the curve varies: for the trapezoid finely; a part's
@@ -708,7 +711,7 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
 
 
 def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, side: int,
-           k: float, speed: float) -> tuple[np.ndarray, list[float]]:
+           k: float, written: float, speed: float) -> tuple[np.ndarray, list[float]]:
     """The cap of the rung each point at ``s`` [mm] is on, and where the rungs end [mm],
     climbing ``levels`` [mm/s] (those above ``speed``) from ``speed`` at the start (``side``
     0) or the end (1): each rung as long as its speed change takes at the least tangential
@@ -725,7 +728,8 @@ def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, s
         if v1 <= v0:
             continue
         lim = budget.point_tangential(v1)[side][order][at:]
-        run = _rung_times(profile, v1 - v0, np.minimum.accumulate(lim), jerk, k) * (v0 + v1) / 2
+        run = _rung_times(profile, v1 - v0, np.minimum.accumulate(lim), jerk, k,
+                          written) * (v0 + v1) / 2
         fits = dist[at:] - start >= run - 1e-12
         if not fits.any():
             out[order[at:]] = v1
@@ -738,14 +742,16 @@ def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, s
     return out, cuts
 
 
-def _rung_times(profile: str, dv, accel, jerk, k: float):
+@np.errstate(divide="ignore", invalid="ignore")
+def _rung_times(profile: str, dv, accel, jerk, k: float, written: float):
     """The estimated time of speed changes ``dv`` [mm/s] at ``accel`` [mm/s^2] and ``jerk``
-    [mm/s^3] under each profile [s]."""
+    [mm/s^3] under each profile [s]; the quintic's zones at the factor ``k`` of the
+    program's ``written`` ACCEL or DECEL (:func:`~scaractl.motion.profiles.quintic.zone_factor`)."""
     if profile == "trapezoid":
         return dv / accel
     if profile == "scurve":
         return np.where(dv >= accel ** 2 / jerk, dv / accel + accel / jerk, 2 * np.sqrt(dv / jerk))
-    return np.maximum(2 * dv / (k * accel), np.sqrt(6 * dv / jerk))
+    return np.maximum(2 * dv / (zone_factor(k, written, accel) * accel), np.sqrt(6 * dv / jerk))
 
 
 def part_cuts(s: np.ndarray, caps: np.ndarray, top: float, ratio: float = PART_RATIO,

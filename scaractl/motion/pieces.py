@@ -31,6 +31,7 @@ from scaractl.motion.limits import (F_JERK_PASS, RUNG_LENGTH, PathRates, PieceLi
                                     piece_limits, pieces_limits, pieces_rates, worth_a_ladder)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion
 from scaractl.motion.profiles.profile import horner
+from scaractl.motion.profiles.quintic import zone_factor
 from scaractl.motion.profiles.section import Limits, SpeedSection
 
 #: Tangent directions closer than this pass a junction without stopping [rad] (0.1 deg).
@@ -1101,8 +1102,9 @@ class _Builder:
         lowered = self.lowered_speed(p)
         if lowered is not None:
             self.lowered(move, *lowered)
-        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk), self.robot.k1,
-                        self.robot.k2, self.robot.zone_jerk)
+        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
+                        zone_factor(self.robot.k1, move.accel, lim.accel),
+                        zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
                             limit=lim.reason)
 

@@ -182,13 +182,16 @@ def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]
             limit = "junction cap"
         else:
             limit = "joint acceleration" if joint else "ACCEL/DECEL"
-        # a ZONE's corner path slower than the rest of the move, held by a cap of its own
-        corners = {sections[c].limit for c in mine if c != k and traj.pieces[c].corner
-                   and sections[c].limit and sections[c].speed_cap < sections[c].feed
-                   and sections[c].speed_cap < sec.cruise() * (1.0 - REACHED)
-                   and peaks[c] >= sections[c].cruise() * (1.0 - REACHED)}
-        if corners - {limit}:
-            limit += "; zone: " + ", ".join(sorted(corners - {limit}))
+        # a ZONE's corner path, or the transition at a tangent junction into an arc, slower
+        # than the rest of the move, held by a cap of its own
+        for transition, word in ((False, "zone"), (True, "transition")):
+            corners = {sections[c].limit for c in mine if c != k and traj.pieces[c].corner
+                       and traj.pieces[c].transition == transition
+                       and sections[c].limit and sections[c].speed_cap < sections[c].feed
+                       and sections[c].speed_cap < sec.cruise() * (1.0 - REACHED)
+                       and peaks[c] >= sections[c].cruise() * (1.0 - REACHED)}
+            if corners - {limit}:
+                limit += f"; {word}: " + ", ".join(sorted(corners - {limit}))
         out.append(limit)
     return out
 

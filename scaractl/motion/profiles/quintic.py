@@ -35,6 +35,21 @@ def coefficients(h: float, T: float, v0: float, v1: float, a0: float = 0.0, a1: 
     return s0, v0, a0 / 2.0, C, B, A
 
 
+#: The largest zone factor k: the zone's peak acceleration 0.75 k A is then A.
+K_MAX = 4.0 / 3.0
+
+
+def zone_factor(k, written, allowed):
+    """The factor k a section's zones take [1] when its tangential limit ``allowed``
+    [mm/s^2] (what the path's joints and curvature leave) is below the program's ``written``
+    ACCEL or DECEL: the zones keep the paper's rate k A = k ``written`` as far as the
+    section allows, and are never slower than a peak of ``allowed`` (k A_t = 4/3 A_t, whose
+    peak 0.75 k A_t is A_t itself). Where ``allowed`` is ``written`` (the program's own limit
+    binds), k itself. Floats or arrays."""
+    return np.minimum(K_MAX, np.maximum(k, k * written / allowed)) if np.ndim(allowed) else \
+        min(K_MAX, max(k, k * written / allowed))
+
+
 def _rate(v0, v1, lim):
     """k A of a change v0 -> v1: k1 ACCEL speeding up, k2 DECEL slowing down [mm/s^2]."""
     return np.where(v1 > v0, lim.k1 * lim.accel, lim.k2 * lim.decel)
