@@ -34,10 +34,10 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.05, 1.13, 1.03, 1.05, 1.28,
-#: 1.25): the rungs are steps under the time optimum's smooth rise.
-TRAPEZOID_WITHIN = {"line": 1.08, "stretched": 1.17, "base": 1.06, "arc": 1.08, "square": 1.32,
-                    "diagonal": 1.29}
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.26,
+#: 1.14): the rungs are steps under the time optimum's smooth rise.
+TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.29,
+                    "diagonal": 1.17}
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +68,29 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
     assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_joints_curvature_term_takes_from_the_side_it_works_with(sign):
+    """j1 at 2 deg/mm along the path and y_ss = 3 sign deg/mm^2 (with y_s's sign: speeding up
+    adds to the curvature's y_ss v^2; against it: slowing down does). Over every speed up to
+    v and every tangential acceleration in [-D_t, A_t], j1's acceleration 2 a + 3 sign v^2
+    stays within A exactly when A_t = (A - 3 v^2) / 2 on the side it works with and A / 2 on
+    the other."""
+    A = ROBOT.joint_accel[0]
+    one = lambda *x: np.array(x, dtype=float)[:, None]          # noqa: E731 - (5, 1)
+    budget = limits._Budget(ROBOT, one(1, 2, 0, 0, 0), one(0, 3, 0, 0, 0), one(0, 0, 0, 0, 0),
+                            one(3 * sign, 0, 0, 0), np.zeros(1, int), np.zeros(1, int),
+                            np.array([1e12]), np.array([1e12]), np.array([np.inf]),
+                            np.array([limits.F_COUPLE]))
+    v = 0.5 * np.sqrt(A / 3)
+    a_t, d_t = budget.point_tangential(v)
+    worked, free = (A - 3 * v * v) / 2, A / 2
+    assert (a_t[0], d_t[0]) == pytest.approx((worked, free) if sign > 0 else (free, worked),
+                                             rel=1e-12)
+    # the box's corners: the extremes of 2 a + 3 sign x over a in [-D_t, A_t], x in [0, v^2]
+    corners = [2 * a + 3 * sign * x for a in (-d_t[0], a_t[0]) for x in (0.0, v * v)]
+    assert max(abs(c) for c in corners) == pytest.approx(A, rel=1e-12)
+
+
 def test_the_rungs_by_hand():
     """The 300 mm line from rest: the first rungs' caps are c sqrt(k / K) (K = 8 for the
     trapezoid), each rung is as long as its speed change takes at its own tangential
@@ -86,8 +109,11 @@ def test_the_rungs_by_hand():
     assert np.allclose(caps[:K - 1], c * np.sqrt(np.arange(1, K) / K), rtol=1e-12)
     v_end = traj.plan.profile(times[:rising, 1] - 1e-9, 1)
     assert np.allclose(v_end, caps[:rising], rtol=0.02)
-    assert np.all(np.diff(accel[:rising]) < 0)
-    assert accel[0] > 3.5 * 2061.0
+    # j1's and j2's curvature terms work against speeding up on the first rungs, so there
+    # the bound is A / |y_s|, which follows the path (j1 needs more per mm at the start), not
+    # the speed; from the second rung on the curvature takes its share and the bound falls
+    assert np.all(np.diff(accel[1:rising]) < 0)
+    assert min(accel[:2]) > 4.0 * 2061.0
     for s in sections[:rising]:              # each as long as its change takes
         assert s.length > 0
 

@@ -89,12 +89,16 @@ class PathRates:
         return PathRates(self.s[pick], self.r1[:, pick], self.r2[:, pick], self.r3[:, pick],
                          self.q1[:, pick], self.q2[:, pick], self.q3[:, pick])
 
-    def magnitudes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """|y_s|, |y_ss|, |y_sss| per group (TCP, j1..j4): each (5, n)."""
+    def magnitudes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """|y_s|, |y_ss|, |y_sss| per group (TCP, j1..j4): each (5, n); and the joints'
+        y_ss along y_s, sign(y_s) y_ss (4, n): where it is positive, the path's curvature adds
+        to a joint's acceleration when the TCP speeds up and takes from it when it slows
+        down (:meth:`_Budget._accelerations`)."""
         norm = lambda r: np.linalg.norm(r, axis=0)[None]
         return (np.vstack([norm(self.r1), np.abs(self.q1)]),
                 np.vstack([norm(self.r2), np.abs(self.q2)]),
-                np.vstack([norm(self.r3), np.abs(self.q3)]))
+                np.vstack([norm(self.r3), np.abs(self.q3)]),
+                np.sign(self.q1) * self.q2)
 
 
 def batches(pieces, most: int = BATCH_POINTS):
@@ -398,12 +402,12 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     s = batch.all.s
     counts = np.diff(np.append(starts, len(s)))
     own = np.repeat(np.arange(len(starts)), counts)
-    m1, m2, m3 = batch.all.magnitudes()
+    m1, m2, m3, along = batch.all.magnitudes()
     accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
     passing = np.asarray(passing, dtype=bool)
     search = np.asarray(search, dtype=bool) & ~passing
     f_couple = np.where(passing, F_COUPLE_PASS, F_COUPLE)
-    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk, f_couple)
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk, f_couple)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
     caps = budget.caps(f_accel, f_jerk).reshape(15, -1)     # (kind x group, N)
@@ -419,7 +423,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     cap = v.copy()
     if shared.size:
         mine = np.isin(own, shared)
-        sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine],
+        sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
                       np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
                       accel[shared], decel[shared], jerk[shared], f_couple[shared])
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
@@ -445,12 +449,16 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
 
 
 class _Budget:
-    """The bounds of concatenated pieces' points: magnitudes (5, N), ``own`` (N,) the piece
-    of each point, ``starts`` the first point of each piece, the TCP's limits per piece."""
+    """The bounds of concatenated pieces' points: magnitudes (5, N) and the joints' y_ss
+    along y_s (4, N) (:meth:`PathRates.magnitudes`), ``own`` (N,) the piece of each point,
+    ``starts`` the first point of each piece, the TCP's limits per piece."""
 
-    def __init__(self, robot: Robot, m1, m2, m3, own, starts, accel, decel, jerk,
+    def __init__(self, robot: Robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
                  f_couple) -> None:
         self.m1, self.m2, self.m3, self.own, self.starts = m1, m2, m3, own, starts
+        # the curvature's part of each joint's acceleration that speeding up (slowing down)
+        # adds to: y_ss v^2 where it has the sign of y_s a, a > 0 (a < 0)
+        self.up, self.down = np.maximum(along, 0.0), np.maximum(-along, 0.0)
         self.f_couple = f_couple[own]           # each point's piece's share (F_COUPLE...)
         self.f_accel = np.where(np.isinf(jerk), F_ACCEL_FREE, F_ACCEL)[own]   # (F_ACCEL...)
         self.accel, self.decel, self.jerk = accel, decel, jerk
@@ -482,20 +490,26 @@ class _Budget:
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def _accelerations(self, vc: np.ndarray):
         """A_t and D_t (each (..., N)) that each point leaves at its speed ``vc`` (..., N),
-        and the coupling 3 |y_ss| v (..., 5, N), the jerk per unit of tangential acceleration:
-        the TCP's acceleration parts are orthogonal, the joints' add up."""
+        and the coupling 3 |y_ss| v (..., 5, N), the jerk per unit of tangential acceleration.
+
+        The TCP's acceleration parts are orthogonal: A_t^2 + (kappa v^2)^2 <= ACCEL^2. A
+        joint's add up, y_s a + y_ss v^2 with signs: over every speed up to ``vc`` and every
+        tangential acceleration a in [-D_t, A_t] its extremes are |y_s| A_t + up v^2 and
+        |y_s| D_t + down v^2 (``up``, ``down``: the curvature's part along y_s a for a > 0,
+        a < 0), each within the joint's limit; where the curvature works against speeding
+        up (or slowing down) it leaves that side the whole limit."""
         m1, m2, own = self.m1, self.m2, self.own
         v = vc[..., None, :]                                         # against the groups (5, N)
         normal = m2[0] * vc ** 2
-        joint = np.where(m1[1:] > 0, (self.a_lim[1:] - m2[1:] * v ** 2) / m1[1:],
-                         np.inf).min(axis=-2)
+        moves = m1[1:] > 0
+        joint = [np.where(moves, (self.a_lim[1:] - part * v ** 2) / m1[1:], np.inf).min(axis=-2)
+                 for part in (self.up, self.down)]
         coupling = 3.0 * m2 * v
         couple = np.where(m2 * v > 0, self.f_couple * self.j_lim / coupling,
                           np.inf).min(axis=-2)
-        bound = np.minimum(joint, couple)
         a_t, d_t = (np.minimum(np.minimum(np.sqrt(np.maximum(lim * lim - normal * normal, 0.0)),
-                                          bound), lim)
-                    for lim in (self.accel[own], self.decel[own]))
+                                          np.minimum(side, couple)), lim)
+                    for lim, side in zip((self.accel[own], self.decel[own]), joint))
         return a_t, d_t, coupling
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
@@ -576,11 +590,11 @@ def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> 
     starts = batch.starts
     if not len(starts):
         return np.zeros(0, dtype=bool)
-    m1, m2, m3 = batch.all.magnitudes()
+    m1, m2, m3, along = batch.all.magnitudes()
     counts = np.diff(np.append(starts, m1.shape[1]))
     own = np.repeat(np.arange(len(starts)), counts)
     accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
-    budget = _Budget(robot, m1, m2, m3, own, starts, accel, decel, jerk,
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
                      np.full(len(starts), F_COUPLE))
     caps = _point_caps(budget)
     highest = np.minimum(np.minimum.reduceat(caps, starts), top)
@@ -613,11 +627,11 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     c between. Between the rungs the piece is cut where the speed limit curve (the highest
     speed each point allows, at the top's share) varies (:func:`part_cuts`), each part capped
     at the curve's lowest on it. ``length``: the piece's [mm] (default: its points' last s)."""
-    m1, m2, m3 = rates.magnitudes()
+    m1, m2, m3, along = rates.magnitudes()
     n = m1.shape[1]
     L = float(rates.s[-1]) if length is None else length
     own, starts = np.zeros(n, dtype=int), np.zeros(1, dtype=int)
-    budget = _Budget(robot, m1, m2, m3, own, starts, np.array([accel]), np.array([decel]),
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, np.array([accel]), np.array([decel]),
                      np.array([jerk]), np.array([F_COUPLE]))
     point_caps = _point_caps(budget)
     highest = min(top, float(np.min(point_caps)))
@@ -630,7 +644,7 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     # the estimate on at most ESTIMATE_POINTS of the points (it only chooses c and K; each
     # part's limits are taken on all of its own)
     pick = np.unique(np.linspace(0, n - 1, min(n, ESTIMATE_POINTS)).astype(int))
-    rough = _Budget(robot, m1[:, pick], m2[:, pick], m3[:, pick], own[pick], starts,
+    rough = _Budget(robot, m1[:, pick], m2[:, pick], m3[:, pick], along[:, pick], own[pick], starts,
                     np.array([accel]), np.array([decel]), np.array([jerk]), np.array([F_COUPLE]))
     # per side and number of rungs K: the time its rungs take and the path they run (tops,)
     took = {side: [] for side in (0, 1) if ends[side] is not None}
