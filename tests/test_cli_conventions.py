@@ -77,8 +77,8 @@ def test_run_writes_the_stream_to_stdout_in_each_format(tmp_path):
             with np.load(io.BytesIO(data)) as z, np.load(io.BytesIO(files["npz"])) as ref:
                 assert all(np.array_equal(z[c], ref[c]) for c in COLUMNS)
             continue
-        assert table.column_names[:len(COLUMNS)] == list(COLUMNS) and table.num_rows == 7007
-        assert "wrote 7007 rows to standard output" in result.stderr
+        assert table.column_names[:len(COLUMNS)] == list(COLUMNS) and table.num_rows == 7006
+        assert "wrote 7006 rows to standard output" in result.stderr
 
 
 def test_stdout_stream_defaults_to_csv_and_a_failed_run_writes_nothing():

@@ -34,9 +34,9 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.26,
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.18,
 #: 1.14): the rungs are steps under the time optimum's smooth rise.
-TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.29,
+TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.21,
                     "diagonal": 1.17}
 
 

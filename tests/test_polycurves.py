@@ -86,3 +86,24 @@ def test_corners_and_tables_made_in_runs_are_those_of_one_pass(monkeypatch):
     whole = PolyCurves(c)
     for name in ("valid", "length", "arc_error", "_u", "_s", "_inv", "_seg", "_per_mm"):
         assert np.array_equal(getattr(batch, name), getattr(whole, name)), name
+
+
+def test_a_curve_split_is_the_curve_on_each_part_and_its_lengths_add_up():
+    batch = PolyCurves(corners(40, seed=11))
+    for k in (0, 13, 39):
+        curve = batch.curve(k)
+        edges = np.array([0.0, 0.17, 0.5, 0.81, 1.0]) * curve.length
+        parts = curve.split(edges)
+        assert abs(sum(p.length for p in parts) - curve.length) < 1e-12 * max(1.0, curve.length)
+        for p, a, b in zip(parts, edges, edges[1:]):
+            assert abs(p.length - (b - a)) < 1e-12 * max(1.0, curve.length)
+            s = np.linspace(0.0, p.length, 41)
+            scale = max(1.0, curve.length)
+            assert np.abs(p.point(s) - curve.point(s + a)).max() < 10 * POINT_TOL * scale
+            assert np.abs(p.tangent(s) - curve.tangent(s + a)).max() < 1e-7
+            kappa = np.abs(curve.curvature_vector(s + a)).max()
+            assert np.abs(p.curvature_vector(s) - curve.curvature_vector(s + a)).max() \
+                < 1e-6 * max(1.0, kappa)
+        # the parts meet end to start: one polynomial, cut
+        ends = np.array([p.curve(np.array([0.0, 1.0])) for p in parts])
+        assert np.abs(ends[1:, 0] - ends[:-1, 1]).max() < 1e-12 * scale

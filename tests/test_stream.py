@@ -129,11 +129,14 @@ def test_corner_stops_at_zone_0_and_is_rounded_at_zone_5():
     corner = np.argmin(np.hypot(sharp["x"] - 300, sharp["y"] - 50))
     assert sharp["v"][corner] < 1e-3
     traj, round_ = stream(text.format(z=5))
-    assert len(traj.pieces) == 3
+    # the corner path between the lines, in parts where its speed limit curve varies
+    corner = traj.pieces[1:-1]
+    assert corner and all(p.corner for p in corner) and not traj.pieces[0].corner
     assert not [n for n in traj.notes if "ZONE" in n.message]     # the zone fits as written
-    blend = traj.pieces[1].curve                 # starts 5 mm before the corner, ends 5 mm after
-    ends = blend.point(np.array([0.0, blend.length]))
-    assert np.allclose(ends, [[300, 45, 50], [295, 50, 50]], atol=1e-9)
+    # it starts 5 mm before the corner, ends 5 mm after; its parts meet end to start
+    ends = np.array([c.curve.point(np.array([0.0, c.curve.length])) for c in corner])
+    assert np.allclose([ends[0, 0], ends[-1, 1]], [[300, 45, 50], [295, 50, 50]], atol=1e-9)
+    assert np.allclose(ends[1:, 0], ends[:-1, 1], atol=1e-9)
     d = np.hypot(round_["x"] - 300, round_["y"] - 50)
     assert 0 < d.min() < 5 * np.sqrt(0.5)        # inside the corner's triangle
     near = d < 8

@@ -358,6 +358,26 @@ class PolyCurve:
     def d2(self, u) -> np.ndarray:
         return self._polynomial(u, 2)
 
+    def split(self, edges) -> list["PolyCurve"]:
+        """The curve cut at arc lengths ``edges`` (ascending, from 0 to its length [mm]) into
+        curves of their own, one batch: each the same polynomial on its stretch of u,
+        P(u_a + (u_b - u_a) w) for w in [0, 1], so its points, tangents and curvature are
+        the curve's there (to rounding) and its arc length counts from the cut."""
+        edges = np.asarray(edges, dtype=float)
+        u = self.batch.parameter(np.full(len(edges), self.k), edges)
+        u[0], u[-1] = 0.0, 1.0
+        c = self.batch.coeffs[self.k]                                   # (degree + 1, D)
+        n = len(c)
+        j, k = np.arange(n)[:, None], np.arange(n)[None, :]
+        binom = np.array([[math.comb(b, a) if b >= a else 0 for b in range(n)] for a in range(n)])
+        parts = []
+        for a, b in zip(u[:-1], u[1:]):
+            # Q_j = (b - a)^j sum_k C(k, j) c_k a^(k - j): the Taylor shift to a, then the scale
+            shift = binom * np.where(k >= j, a ** np.maximum(k - j, 0), 0.0) * (b - a) ** j
+            parts.append(shift @ c)
+        batch = PolyCurves(np.array(parts))
+        return [batch.curve(i) for i in range(len(parts))]
+
     def point(self, s) -> np.ndarray:
         return self.frame(s)[0]
 

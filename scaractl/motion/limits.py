@@ -724,6 +724,43 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     return Ladder(tuple(cuts[k] for k in keep), tuple([caps[k] for k in keep] + [caps[-1]]), c)
 
 
+#: A corner path (ZONE) is cut where its speed limit curve varies into parts of at least
+#: this length [mm] (:func:`corner_ladder`).
+CORNER_PART_LENGTH = 1.0
+
+
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
+def corner_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
+                  top: float, profile: str) -> Ladder | None:
+    """The parts of a corner path whose speed limit curve (the highest speed each point
+    allows, at most ``top`` [mm/s]) varies by more than the profile's part ratio
+    (:data:`PART_RATIO` for the trapezoid, :data:`CURVE_RATIO` for the others): cut where it
+    does (:func:`part_cuts`, parts of at least :data:`CORNER_PART_LENGTH`), each capped at the
+    curve's lowest on it, so the corner slows only where its curvature needs it and the
+    pieces beside it meet it at its ends' caps. A corner path has no rungs: the result's
+    ``top`` is its lowest cap, the corner's as one piece. None where one cap fits."""
+    m1, m2, m3, along = rates.magnitudes()
+    n = m1.shape[1]
+    budget = _Budget(robot, m1, m2, m3, along, np.zeros(n, dtype=int), np.zeros(1, dtype=int),
+                     np.array([accel]), np.array([decel]), np.array([jerk]),
+                     np.array([F_COUPLE]))
+    curve = np.minimum(top, _point_caps(budget))
+    if not (np.all(np.isfinite(curve)) and np.min(curve) > 0):
+        return None
+    s = rates.s
+    ratio = PART_RATIO if profile == "trapezoid" else CURVE_RATIO
+    cuts = part_cuts(s, curve, top, ratio, CORNER_PART_LENGTH)
+    if not cuts:
+        return None
+    edges = [s[0], *cuts, s[-1]]
+    caps = [float(np.min(curve[(s >= a) & (s <= b)])) for a, b in zip(edges, edges[1:])]
+    keep = [k for k in range(len(cuts)) if caps[k] != caps[k + 1]]   # no cut between equals
+    if not keep:
+        return None
+    caps = [caps[k] for k in keep] + [caps[-1]]
+    return Ladder(tuple(cuts[k] for k in keep), tuple(caps), min(caps))
+
+
 def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, side: int,
            k: float, written: float, speed: float) -> tuple[np.ndarray, list[float]]:
     """The cap of the rung each point at ``s`` [mm] is on, and where the rungs end [mm],

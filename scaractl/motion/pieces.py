@@ -26,10 +26,11 @@ from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, SPLINE, TIMED, _fmt,
                                    in_context, leaves_reach)
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
-from scaractl.motion.limits import (F_JERK_PASS, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
-                                    batches, joint_path_rates, junction_cap, Ladder, ladder,
-                                    piece_limits, pieces_limits, pieces_rates, worth_a_ladder)
-from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion
+from scaractl.motion.limits import (CORNER_PART_LENGTH, F_JERK_PASS, RUNG_LENGTH, PathRates,
+                                    PieceLimits, RatesBatch, batches, corner_ladder,
+                                    joint_path_rates, junction_cap, Ladder, ladder, piece_limits,
+                                    pieces_limits, pieces_rates, worth_a_ladder)
+from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion, shift
 from scaractl.motion.profiles.profile import horner
 from scaractl.motion.profiles.quintic import zone_factor
 from scaractl.motion.profiles.section import Limits, SpeedSection
@@ -270,22 +271,28 @@ class _Builder:
         """``pieces`` with the rates at their ends and the limits of the Cartesian ones, in
         batches, and each that starts or ends slow cut into the parts of its speed ladder
         (:meth:`ladders_of`, :meth:`parts`); ``before``: the piece before the first (None: the
-        first starts at rest). The corner paths first: a ladder climbs from their speed."""
-        self.rate([p for p in pieces if p.corner])
+        first starts at rest). The corner paths first, cut where their speed limit curve
+        varies (:func:`~scaractl.motion.limits.corner_ladder`): a ladder climbs from the speed
+        of the corner part beside it."""
+        self.rate([p for p in pieces if p.corner], corners=True)
+        pieces = self.parts(pieces)
         ends = self.slow_ends(pieces, before)
         self.rate([p for p in pieces if not p.corner], ends)
         return self.parts(pieces)
 
-    def rate(self, pieces: list[PathPiece], ends: dict | None = None) -> None:
+    def rate(self, pieces: list[PathPiece], ends: dict | None = None,
+             corners: bool = False) -> None:
         """The rates at their ends and the limits of the Cartesian ``pieces``, in batches;
         the ladders of those in ``ends`` (id -> the speeds at their ends, :meth:`slow_ends`),
-        from the same rates."""
+        or with ``corners`` of the corner paths among them, from the same rates."""
         for run in batches([p for p in pieces if p.cartesian]):
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), batch.ends()))
             self.limits.update(self.cartesian_limits(run, batch))
             if ends:
                 self.ladders_of(run, batch, ends)
+            if corners:
+                self.corner_ladders_of(run, batch)
 
     def extend(self, grown: "Growth") -> tuple["Growth", int]:
         """``grown`` (the trajectory of the program's first moves) with the pieces of the
@@ -671,6 +678,22 @@ class _Builder:
             if found is not None:
                 self.ladders[id(p)] = found
 
+    def corner_ladders_of(self, run: list[PathPiece], batch: RatesBatch) -> None:
+        """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
+        ``run`` (not the transitions at tangent junctions, passed at their neighbours'
+        speed), from their rates ``batch``, into ``ladders``."""
+        moves, a = self.program.moves, batch.all
+        stops = np.append(batch.starts[1:], len(a.s)).tolist()
+        for p, lo, hi in zip(run, batch.starts.tolist(), stops):
+            if not p.corner or p.transition or p.length < 2 * CORNER_PART_LENGTH:
+                continue
+            m = moves[p.move]
+            one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
+            found = corner_ladder(self.robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m),
+                                  m.profile)
+            if found is not None:
+                self.ladders[id(p)] = found
+
     def parts(self, pieces: list[PathPiece]) -> list[PathPiece]:
         """``pieces`` with each that has a speed ladder (``ladders``) cut into its parts, each
         with its cap (``part_caps``), their rates and limits made; ``starts`` (the first piece
@@ -686,11 +709,13 @@ class _Builder:
                 out.append(p)
                 continue
             edges = [0.0, *found.cuts, p.length]
-            for (a, b), cap in zip(zip(edges, edges[1:]), found.caps):
-                part = self.trimmed(p, a, p.length - b)
+            cut = (self.corner_parts(p, edges) if p.corner else
+                   [self.trimmed(p, a, p.length - b) for a, b in zip(edges, edges[1:])])
+            for part, cap in zip(cut, found.caps):
                 self.part_caps[id(part)] = cap, cap < found.top
                 out.append(part)
                 made.append(part)
+        first.append(len(out))       # a piece its corners took whole starts where they meet
         self.starts = [first[k] for k in self.starts]
         self.rate(made)
         return out
@@ -962,6 +987,19 @@ class _Builder:
         slope = (p.phi1 - p.phi0) / p.length
         return replace(p, curve=curve, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
                        s_offset=p.s_offset + head)
+
+    @staticmethod
+    def corner_parts(p: PathPiece, edges: list[float]) -> list[PathPiece]:
+        """Corner path ``p`` cut at ``edges`` [mm along it, from 0 to its length]: curves of
+        their own (:meth:`~scaractl.geometry.polycurves.PolyCurve.split`), the yaw's
+        polynomial shifted to each part's start."""
+        out = []
+        for curve, a in zip(p.curve.split(edges), edges):
+            c = tuple(shift(np.asarray(p.phi_coeffs, dtype=float), a).tolist())
+            out.append(replace(p, curve=curve, phi_coeffs=c, s_offset=p.s_offset + a,
+                               phi0=c[0], phi1=float(np.polynomial.polynomial.polyval(
+                                   curve.length, c)), smoothed=0.0))
+        return out
 
     def corner_piece(self, a: PathPiece, b: PathPiece, curve, d: float, offset: float,
                      trimmed_a: PathPiece) -> PathPiece:
