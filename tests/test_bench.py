@@ -138,7 +138,8 @@ def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references()
     within 1.15 of the decoupled-axes bound for every profile; the table shows the rows."""
     from rich.console import Console
 
-    from scaractl.bench.cases import joint_bench, joint_table
+    from scaractl.bench.cases import joint_bench
+    from scaractl.cli.render import joint_table
 
     report = joint_bench()
     cases = {c["name"]: c for c in report["cases"]}
@@ -181,7 +182,8 @@ def test_bead_row_against_its_1d_reference():
 
     from rich.console import Console
 
-    from scaractl.bench.cases import PROFILES, bead_case, joint_table
+    from scaractl.bench.cases import PROFILES, bead_case
+    from scaractl.cli.render import joint_table
     from scaractl.cli.render import show
 
     case = bead_case()

@@ -564,9 +564,9 @@ def bench(cycles: int = typer.Option(1_000_000, "--cycles", min=1000,
                                       help="Also our durations against TOPP-RA's time optimum "
                                            "on six paths (pip install toppra).")) -> None:
     """Cost per output cycle of the whole pipeline, the paper's Table 1 cases and more."""
-    from scaractl.cli.render import (bench_table, long_bench_table, online_table, parse_bench_table,
-                                     show, show_json)
-    from scaractl.bench.cases import ALL_CASES, OPT_IN, joint_table, run_bench, toppra_table
+    from scaractl.cli.render import (bench_table, joint_table, long_bench_table, online_table,
+                                     parse_bench_table, show, show_json, toppra_table)
+    from scaractl.bench.cases import ALL_CASES, OPT_IN, run_bench
 
     cases = [c.lower() for c in case] if case else list(ALL_CASES)
     unknown = [c for c in cases if c not in ALL_CASES + OPT_IN]

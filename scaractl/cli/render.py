@@ -388,3 +388,76 @@ def compare_timing_table(report) -> Table | None:
     table.add_row("total", "", "", *(c for r in runs for c in
                                      ("", f"{r['timing']['duration_s']:.3f}", "")))
     return table
+
+
+#: The profiles in the comparison tables' columns (``bench --toppra``), in their order.
+_COLUMNS = ("quintic", "scurve", "trapezoid")
+
+
+def toppra_table(report: dict):
+    """The comparison with TOPP-RA (``report``: :func:`~scaractl.bench.cases.toppra_bench`'s)."""
+    table = Table(title=f"ours against TOPP-RA {report['toppra_version']} on the same paths; "
+                        f"Cartesian limits {', '.join(report['limits'])}: only joint limits bind",
+                  title_justify="left", caption=report["note"] + ". ratio = ours / TOPP-RA; peak v: "
+                  "the highest path speed.", caption_justify="left", box=box.SIMPLE_HEAD,
+                  padding=0, show_edge=False)
+    names = ["path", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "TOPP-RA\n[s]",
+             "ratio\nquintic", "ratio\nscurve", "ratio\ntrapez.", "peak v\nquintic\n[mm/s]",
+             "peak v\nTOPP-RA\n[mm/s]"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "path" else "right")
+    for c in report["paths"]:
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in _COLUMNS),
+                      f"{c['toppra_s']:.3f}", *(f"{c['ratio'][p]:.2f}" for p in _COLUMNS),
+                      f"{c['peak_speed_mm_s']['quintic']:.0f}",
+                      f"{c['peak_speed_mm_s']['toppra']:.0f}")
+    return table
+
+
+def joint_table(report: dict):
+    """The joint comparison (``report``: :func:`~scaractl.bench.cases.joint_bench`'s), and
+    below it, when the report has the bead, :func:`bead_table` (the two as a Rich ``Group``)."""
+    table = Table(title="joint moves and a dispensing bead against ruckig's time-optimal "
+                        "references, same limits",
+                  title_justify="left", caption=report["note"] + ". ratio = ours / reference.",
+                  caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+    names = ["case", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "ref.\nquintic\n[s]",
+             "ref.\nscurve\n[s]", "ref.\ntrapez.\n[s]", "ratio\nquintic", "ratio\nscurve",
+             "ratio\ntrapez.", "reference"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name in ("case", "reference") else "right")
+    for c in report["cases"]:
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in _COLUMNS),
+                      *(f"{c['reference_s'][p]:.3f}" for p in _COLUMNS),
+                      *(f"{c['ratio'][p]:.2f}" for p in _COLUMNS), escape(c["reference"]))
+    beads = [c for c in report["cases"] if c["name"] == "bead"]
+    return Group(table, *map(bead_table, beads)) if beads else table
+
+
+def bead_table(case: dict):
+    """The dispensing bead's figures per profile (``case``:
+    :func:`~scaractl.bench.cases.bead_case`'s)."""
+    share = f"{100 * case['at_feed']:.0f} %"
+    table = Table(title=f"dispensing bead: {case['length_mm']:.1f} mm at SPEED "
+                        f"{case['feed_mm_s']:g}, rows every {1e3 * case['cycle_s']:g} ms",
+                  title_justify="left",
+                  caption=f"ACCEL {case['accel_mm_s2']:g}, DECEL {case['decel_mm_s2']:g}, JERK "
+                          f"{case['jerk_mm_s3']:g}. "
+                          f"reference: ruckig's 1-D time optimum over the bead's length under its "
+                          f"feed, ACCEL, DECEL and JERK (no jerk limit for the trapezoid): a lower "
+                          f"bound, the path's curvature only adds limits. at feed: the share of "
+                          f"the rows from start to stop at >= {share} of the feed. middle: s "
+                          f"{case['middle_mm'][0]:g} to {case['middle_mm'][1]:.1f} mm (the half "
+                          f"circles and the far line), its lowest speed and where.",
+                  caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+    names = ["profile", "ours\n[s]", "ref.\n[s]", "ratio", "at feed\nours\n[%]",
+             "at feed\nref.\n[%]", "middle\nmin v\n[mm/s]", "at s\n[mm]"]
+    for name in names:
+        table.add_column(escape(name), justify="left" if name == "profile" else "right")
+    for p in _COLUMNS:
+        table.add_row(p, f"{case['ours_s'][p]:.3f}", f"{case['reference_s'][p]:.3f}",
+                      f"{case['ratio'][p]:.3f}", f"{100 * case['at_feed_share'][p]:.1f}",
+                      f"{100 * case['reference_at_feed_share'][p]:.1f}",
+                      f"{case['middle_min_speed_mm_s'][p]:.1f}",
+                      f"{case['middle_min_at_mm'][p]:.1f}")
+    return table
