@@ -114,7 +114,7 @@ def test_toppra_bounds_our_duration_on_the_line():
     """TOPP-RA's time optimum under the joint speed and acceleration limits is a lower bound
     for our plan on the same path (ours also limits the joints' jerk), and ours is within 10 %
     of the ratio docs/performance.md states for each profile."""
-    from scaractl.bench.cases import toppra_program_text
+    from scaractl.bench.optimum import toppra_program_text
     from scaractl.bench.topp import ToppUnsupported, toppra_result
 
     program = compile_program(toppra_program_text("line"), path="<toppra line>")
@@ -138,7 +138,7 @@ def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references()
     within 1.15 of the decoupled-axes bound for every profile; the table shows the rows."""
     from rich.console import Console
 
-    from scaractl.bench.cases import joint_bench
+    from scaractl.bench.optimum import joint_bench
     from scaractl.cli.render import joint_table
 
     report = joint_bench()
@@ -161,7 +161,7 @@ def test_rest_to_rest_reference_is_the_1d_time_optimum_by_hand():
     """The bead's reference at hand values: S-curve that reaches ACCEL (t = v/a + a/j per
     ramp, each ramp v t / 2 long), one that does not (a^2/j > v: t = 2 sqrt(v/j)), and the
     trapezoid (no jerk limit) with DECEL below ACCEL (t = v/a and v/d)."""
-    from scaractl.bench.cases import rest_to_rest
+    from scaractl.bench.optimum import rest_to_rest
 
     length = 200 + 40 * math.pi                                    # the stadium bead
     # the ramp to 100 mm/s at 1000 mm/s^2 and 50 000 mm/s^3: 0.1 + 0.02 s, 6 mm, each end
@@ -182,7 +182,7 @@ def test_bead_row_against_its_1d_reference():
 
     from rich.console import Console
 
-    from scaractl.bench.cases import PROFILES, bead_case
+    from scaractl.bench.optimum import PROFILES, bead_case
     from scaractl.cli.render import joint_table
     from scaractl.cli.render import show
 

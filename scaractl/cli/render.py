@@ -395,7 +395,7 @@ _COLUMNS = ("quintic", "scurve", "trapezoid")
 
 
 def toppra_table(report: dict):
-    """The comparison with TOPP-RA (``report``: :func:`~scaractl.bench.cases.toppra_bench`'s)."""
+    """The comparison with TOPP-RA (``report``: :func:`~scaractl.bench.optimum.toppra_bench`'s)."""
     table = Table(title=f"ours against TOPP-RA {report['toppra_version']} on the same paths; "
                         f"Cartesian limits {', '.join(report['limits'])}: only joint limits bind",
                   title_justify="left", caption=report["note"] + ". ratio = ours / TOPP-RA; peak v: "
@@ -415,7 +415,7 @@ def toppra_table(report: dict):
 
 
 def joint_table(report: dict):
-    """The joint comparison (``report``: :func:`~scaractl.bench.cases.joint_bench`'s), and
+    """The joint comparison (``report``: :func:`~scaractl.bench.optimum.joint_bench`'s), and
     below it, when the report has the bead, :func:`bead_table` (the two as a Rich ``Group``)."""
     table = Table(title="joint moves and a dispensing bead against ruckig's time-optimal "
                         "references, same limits",
@@ -436,7 +436,7 @@ def joint_table(report: dict):
 
 def bead_table(case: dict):
     """The dispensing bead's figures per profile (``case``:
-    :func:`~scaractl.bench.cases.bead_case`'s)."""
+    :func:`~scaractl.bench.optimum.bead_case`'s)."""
     share = f"{100 * case['at_feed']:.0f} %"
     table = Table(title=f"dispensing bead: {case['length_mm']:.1f} mm at SPEED "
                         f"{case['feed_mm_s']:g}, rows every {1e3 * case['cycle_s']:g} ms",
