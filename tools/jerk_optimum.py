@@ -18,13 +18,15 @@ point), then from the plan, and the best kept; the summary takes the converged s
 
 Result. Each solution is a jerk-limited motion along the path: its duration is an upper bound
 that converges to the jerk-limited optimum from above as N grows, up to the small overshoot
-between the check points (about 0.5 % of jerk at N = 640); 2 T(N) - T(N_prev) (the grid's last
+between the check points (0.5-2 % of jerk at N = 640); 2 T(N) - T(N_prev) (the grid's last
 two converged) extrapolates it. The check resamples each motion at 0.5 ms and gives the peak
 joint speed, acceleration and jerk (exact inverse kinematics, finite differences) over the limits.
 
-Cost. Seconds a path at N = 80 and 160, 7-18 s at 320, 20-40 s at 640 (the square: 3 min); the
-default, six paths at N = 80, 160, 320, about 2 min. CasADi is no dependency of scaractl
-(``pip install casadi``). Run::
+Cost (two cores). A solve takes 2-10 s at N = 80, 4-15 s at 160, 5-50 s at 320, 20-120 s at 640;
+a warm start that does not converge costs up to 2 min more before the solve that does. The
+default (six paths at N = 80, 160, 320) takes about 8 min, 4.5 of them the square's; TOPP-RA
+and the check a few seconds a path. CasADi is no dependency of scaractl (``pip install
+casadi``). Run::
 
     python tools/jerk_optimum.py                          # every path, N = 80, 160, 320
     python tools/jerk_optimum.py line square --grid 80,160,320,640 --json
