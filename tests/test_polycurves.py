@@ -93,7 +93,7 @@ def test_a_curve_split_is_the_curve_on_each_part_and_its_lengths_add_up():
     for k in (0, 13, 39):
         curve = batch.curve(k)
         edges = np.array([0.0, 0.17, 0.5, 0.81, 1.0]) * curve.length
-        parts = curve.split(edges)
+        parts = polycurves.split([curve], [edges])[0]
         assert abs(sum(p.length for p in parts) - curve.length) < 1e-12 * max(1.0, curve.length)
         for p, a, b in zip(parts, edges, edges[1:]):
             assert abs(p.length - (b - a)) < 1e-12 * max(1.0, curve.length)

@@ -358,11 +358,11 @@ class PolyCurve:
     def d2(self, u) -> np.ndarray:
         return self._polynomial(u, 2)
 
-    def split(self, edges) -> list["PolyCurve"]:
-        """The curve cut at arc lengths ``edges`` (ascending, from 0 to its length [mm]) into
-        curves of their own, one batch: each the same polynomial on its stretch of u,
-        P(u_a + (u_b - u_a) w) for w in [0, 1], so its points, tangents and curvature are
-        the curve's there (to rounding) and its arc length counts from the cut."""
+    def stretches(self, edges) -> np.ndarray:
+        """The coefficients (len(edges) - 1, degree + 1, D) of the curve on its stretches
+        between arc lengths ``edges`` (ascending, from 0 to its length [mm]): the same
+        polynomial on each stretch of u, P(u_a + (u_b - u_a) w) for w in [0, 1]
+        (:func:`split`)."""
         edges = np.asarray(edges, dtype=float)
         u = self.batch.parameter(np.full(len(edges), self.k), edges)
         u[0], u[-1] = 0.0, 1.0
@@ -370,13 +370,9 @@ class PolyCurve:
         n = len(c)
         j, k = np.arange(n)[:, None], np.arange(n)[None, :]
         binom = np.array([[math.comb(b, a) if b >= a else 0 for b in range(n)] for a in range(n)])
-        parts = []
-        for a, b in zip(u[:-1], u[1:]):
-            # Q_j = (b - a)^j sum_k C(k, j) c_k a^(k - j): the Taylor shift to a, then the scale
-            shift = binom * np.where(k >= j, a ** np.maximum(k - j, 0), 0.0) * (b - a) ** j
-            parts.append(shift @ c)
-        batch = PolyCurves(np.array(parts))
-        return [batch.curve(i) for i in range(len(parts))]
+        # Q_j = (b - a)^j sum_k C(k, j) c_k a^(k - j): the Taylor shift to a, then the scale
+        return np.array([(binom * np.where(k >= j, a ** np.maximum(k - j, 0), 0.0)
+                          * (b - a) ** j) @ c for a, b in zip(u[:-1], u[1:])])
 
     def point(self, s) -> np.ndarray:
         return self.frame(s)[0]
@@ -393,3 +389,16 @@ class PolyCurve:
 
     def curvature(self, s) -> np.ndarray:
         return np.linalg.norm(self.curvature_vector(s), axis=1)
+
+
+def split(curves: list[PolyCurve], edges: list) -> list[list[PolyCurve]]:
+    """Each of ``curves`` cut at its arc lengths ``edges`` (per curve: ascending, from 0 to
+    its length [mm]) into curves of their own, all in one new batch
+    (:meth:`PolyCurve.stretches`): their points, tangents and curvature are the curve's there
+    (to rounding), and their arc lengths count from the cuts."""
+    parts = [c.stretches(e) for c, e in zip(curves, edges)]
+    if not parts:
+        return []
+    batch = PolyCurves(np.concatenate(parts))
+    first = np.concatenate([[0], np.cumsum([len(x) for x in parts])])
+    return [[batch.curve(i) for i in range(a, b)] for a, b in zip(first[:-1], first[1:])]

@@ -730,6 +730,28 @@ CORNER_PART_LENGTH = 1.0
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+def curves_vary(robot: Robot, batch: RatesBatch, accel, decel, jerk, top, ratio) -> np.ndarray:
+    """For each piece of ``batch`` (with its TCP limits, highest feed and part ratio, one
+    each), whether its speed limit curve varies by more than its ``ratio``: the corner paths
+    :func:`corner_ladder` may cut, all in one pass."""
+    starts = batch.starts
+    m1, m2, m3, along = batch.all.magnitudes()
+    own = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, m1.shape[1])))
+    accel, decel, jerk, top, ratio = (np.asarray(x, dtype=float)
+                                      for x in (accel, decel, jerk, top, ratio))
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
+                     np.full(len(starts), F_COUPLE))
+    curve = np.minimum(_point_caps(budget), top[own])
+    return np.maximum.reduceat(curve, starts) > ratio * np.minimum.reduceat(curve, starts)
+
+
+def part_ratio(profile: str) -> float:
+    """How much a part's speed limit curve may vary: :data:`PART_RATIO` for the trapezoid
+    (parts cost it nothing), :data:`CURVE_RATIO` for the others."""
+    return PART_RATIO if profile == "trapezoid" else CURVE_RATIO
+
+
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
 def corner_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
                   top: float, profile: str) -> Ladder | None:
     """The parts of a corner path whose speed limit curve (the highest speed each point
@@ -748,8 +770,7 @@ def corner_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, je
     if not (np.all(np.isfinite(curve)) and np.min(curve) > 0):
         return None
     s = rates.s
-    ratio = PART_RATIO if profile == "trapezoid" else CURVE_RATIO
-    cuts = part_cuts(s, curve, top, ratio, CORNER_PART_LENGTH)
+    cuts = part_cuts(s, curve, top, part_ratio(profile), CORNER_PART_LENGTH)
     if not cuts:
         return None
     edges = [s[0], *cuts, s[-1]]

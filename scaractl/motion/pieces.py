@@ -15,6 +15,7 @@ import numpy as np
 from scaractl.errors import Diagnostic, PlanningError, ProgramError, Span, folded
 from scaractl.geometry import (Arc, GeometryError, Line, PolyCurve, PolyCurves, Spline,
                                corner_paths)
+from scaractl.geometry.polycurves import split
 from scaractl.geometry.blend import (TRANSITION_RATE, TRANSITION_REACH, corner_yaw,
                                      transition_paths)
 from scaractl.kinematics import workspace
@@ -28,8 +29,9 @@ from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, 
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
 from scaractl.motion.limits import (CORNER_PART_LENGTH, F_JERK_PASS, RUNG_LENGTH, PathRates,
                                     PieceLimits, RatesBatch, batches, corner_ladder,
-                                    joint_path_rates, junction_cap, Ladder, ladder, piece_limits,
-                                    pieces_limits, pieces_rates, worth_a_ladder)
+                                    curves_vary, joint_path_rates, junction_cap, Ladder, ladder,
+                                    part_ratio, piece_limits, pieces_limits, pieces_rates,
+                                    worth_a_ladder)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion, shift
 from scaractl.motion.profiles.profile import horner
 from scaractl.motion.profiles.quintic import zone_factor
@@ -683,9 +685,16 @@ class _Builder:
         ``run`` (not the transitions at tangent junctions, passed at their neighbours'
         speed), from their rates ``batch``, into ``ladders``."""
         moves, a = self.program.moves, batch.all
+        may = [p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH for p in run]
+        if not any(may):
+            return
+        mv = [moves[p.move] for p in run]
+        vary = curves_vary(self.robot, batch, [m.accel for m in mv], [m.decel for m in mv],
+                           [_jerk(m) for m in mv], [self.top_feed(m) for m in mv],
+                           [part_ratio(m.profile) for m in mv])
         stops = np.append(batch.starts[1:], len(a.s)).tolist()
-        for p, lo, hi in zip(run, batch.starts.tolist(), stops):
-            if not p.corner or p.transition or p.length < 2 * CORNER_PART_LENGTH:
+        for p, lo, hi, cut in zip(run, batch.starts.tolist(), stops, (vary & may).tolist()):
+            if not cut:
                 continue
             m = moves[p.move]
             one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
@@ -701,17 +710,24 @@ class _Builder:
         ladders = {id(p): self.ladders[id(p)] for p in pieces if id(p) in self.ladders}
         if not ladders:
             return pieces
+        edges = {k: [0.0, *found.cuts, pieces[k].length] for k, found in
+                 ((k, ladders.get(id(p))) for k, p in enumerate(pieces)) if found is not None}
+        corners = [k for k in edges if pieces[k].corner]      # their curves cut in one batch
+        cut = dict(zip(corners, map(self.corner_parts, [pieces[k] for k in corners],
+                                    split([pieces[k].curve for k in corners],
+                                          [edges[k] for k in corners]),
+                                    [edges[k] for k in corners])))
         out, first, made = [], [], []
-        for p in pieces:
+        for k, p in enumerate(pieces):
             first.append(len(out))
             found = ladders.get(id(p))
             if found is None:
                 out.append(p)
                 continue
-            edges = [0.0, *found.cuts, p.length]
-            cut = (self.corner_parts(p, edges) if p.corner else
-                   [self.trimmed(p, a, p.length - b) for a, b in zip(edges, edges[1:])])
-            for part, cap in zip(cut, found.caps):
+            at = edges[k]
+            parts = cut[k] if k in cut else [self.trimmed(p, a, p.length - b)
+                                             for a, b in zip(at, at[1:])]
+            for part, cap in zip(parts, found.caps):
                 self.part_caps[id(part)] = cap, cap < found.top
                 out.append(part)
                 made.append(part)
@@ -989,12 +1005,12 @@ class _Builder:
                        s_offset=p.s_offset + head)
 
     @staticmethod
-    def corner_parts(p: PathPiece, edges: list[float]) -> list[PathPiece]:
-        """Corner path ``p`` cut at ``edges`` [mm along it, from 0 to its length]: curves of
-        their own (:meth:`~scaractl.geometry.polycurves.PolyCurve.split`), the yaw's
-        polynomial shifted to each part's start."""
+    def corner_parts(p: PathPiece, curves: list[PolyCurve], edges: list[float]) -> list[PathPiece]:
+        """Corner path ``p`` cut at ``edges`` [mm along it, from 0 to its length] into
+        ``curves`` (:func:`~scaractl.geometry.polycurves.split`), the yaw's polynomial shifted
+        to each part's start."""
         out = []
-        for curve, a in zip(p.curve.split(edges), edges):
+        for curve, a in zip(curves, edges):
             c = tuple(shift(np.asarray(p.phi_coeffs, dtype=float), a).tolist())
             out.append(replace(p, curve=curve, phi_coeffs=c, s_offset=p.s_offset + a,
                                phi0=c[0], phi1=float(np.polynomial.polynomial.polyval(
