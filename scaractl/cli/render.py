@@ -15,6 +15,7 @@ from rich.markup import escape
 from rich.measure import Measurement
 from rich.table import Table
 
+from scaractl.bench.optimum import PROFILES
 from scaractl.kinematics.robot import JOINT_UNITS, JOINTS
 from scaractl.lang import Program
 
@@ -390,10 +391,6 @@ def compare_timing_table(report) -> Table | None:
     return table
 
 
-#: The profiles in the comparison tables' columns (``bench --toppra``), in their order.
-_COLUMNS = ("quintic", "scurve", "trapezoid")
-
-
 def toppra_table(report: dict):
     """The comparison with TOPP-RA (``report``: :func:`~scaractl.bench.optimum.toppra_bench`'s)."""
     table = Table(title=f"ours against TOPP-RA {report['toppra_version']} on the same paths; "
@@ -407,8 +404,8 @@ def toppra_table(report: dict):
     for name in names:
         table.add_column(escape(name), justify="left" if name == "path" else "right")
     for c in report["paths"]:
-        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in _COLUMNS),
-                      f"{c['toppra_s']:.3f}", *(f"{c['ratio'][p]:.2f}" for p in _COLUMNS),
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
+                      f"{c['toppra_s']:.3f}", *(f"{c['ratio'][p]:.2f}" for p in PROFILES),
                       f"{c['peak_speed_mm_s']['quintic']:.0f}",
                       f"{c['peak_speed_mm_s']['toppra']:.0f}")
     return table
@@ -427,9 +424,9 @@ def joint_table(report: dict):
     for name in names:
         table.add_column(escape(name), justify="left" if name in ("case", "reference") else "right")
     for c in report["cases"]:
-        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in _COLUMNS),
-                      *(f"{c['reference_s'][p]:.3f}" for p in _COLUMNS),
-                      *(f"{c['ratio'][p]:.2f}" for p in _COLUMNS), escape(c["reference"]))
+        table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
+                      *(f"{c['reference_s'][p]:.3f}" for p in PROFILES),
+                      *(f"{c['ratio'][p]:.2f}" for p in PROFILES), escape(c["reference"]))
     beads = [c for c in report["cases"] if c["name"] == "bead"]
     return Group(table, *map(bead_table, beads)) if beads else table
 
@@ -454,7 +451,7 @@ def bead_table(case: dict):
              "at feed\nref.\n[%]", "middle\nmin v\n[mm/s]", "at s\n[mm]"]
     for name in names:
         table.add_column(escape(name), justify="left" if name == "profile" else "right")
-    for p in _COLUMNS:
+    for p in PROFILES:
         table.add_row(p, f"{case['ours_s'][p]:.3f}", f"{case['reference_s'][p]:.3f}",
                       f"{case['ratio'][p]:.3f}", f"{100 * case['at_feed_share'][p]:.1f}",
                       f"{100 * case['reference_at_feed_share'][p]:.1f}",

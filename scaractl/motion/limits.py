@@ -703,8 +703,7 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
             rung_cuts += at
     # between the rungs, parts where the curve varies: for the trapezoid finely; a part's
     # ends cost the others a ramp's ends, so for them only where it varies much
-    found = sorted({*rung_cuts, *(part_cuts(s, curve, top) if free else
-                                  part_cuts(s, curve, top, CURVE_RATIO, PART_LENGTH))})
+    found = sorted({*rung_cuts, *part_cuts(s, curve, top, part_ratio(profile), PART_LENGTH)})
     cuts = []
     for x in found:
         if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
@@ -718,10 +717,8 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
         inner = (s > a) & (s < b)         # a rung's cap from its own points (not its ends')
         caps.append(min(float(np.max(reach[inner if inner.any() else mine])),
                         float(np.min(curve[mine]))))
-    keep = [k for k in range(len(cuts)) if caps[k] != caps[k + 1]]   # no cut between equals
-    if not keep:
-        return None
-    return Ladder(tuple(cuts[k] for k in keep), tuple([caps[k] for k in keep] + [caps[-1]]), c)
+    parts = _merged(cuts, caps)
+    return None if parts is None else Ladder(*parts, c)
 
 
 #: A corner path (ZONE) is cut where its speed limit curve varies into parts of at least
@@ -730,19 +727,17 @@ CORNER_PART_LENGTH = 1.0
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-def curves_vary(robot: Robot, batch: RatesBatch, accel, decel, jerk, top, ratio) -> np.ndarray:
-    """For each piece of ``batch`` (with its TCP limits, highest feed and part ratio, one
-    each), whether its speed limit curve varies by more than its ``ratio``: the corner paths
-    :func:`corner_ladder` may cut, all in one pass."""
+def speed_limit_curves(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> np.ndarray:
+    """The speed limit curve of every point of ``batch`` (N,) [mm/s]: the highest speed it
+    allows with no tangential speed change (:func:`_point_caps`), at most its piece's ``top``
+    (TCP limits and highest feed: one each per piece), all pieces in one pass."""
     starts = batch.starts
     m1, m2, m3, along = batch.all.magnitudes()
     own = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, m1.shape[1])))
-    accel, decel, jerk, top, ratio = (np.asarray(x, dtype=float)
-                                      for x in (accel, decel, jerk, top, ratio))
+    accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
     budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
                      np.full(len(starts), F_COUPLE))
-    curve = np.minimum(_point_caps(budget), top[own])
-    return np.maximum.reduceat(curve, starts) > ratio * np.minimum.reduceat(curve, starts)
+    return np.minimum(_point_caps(budget), top[own])
 
 
 def part_ratio(profile: str) -> float:
@@ -751,35 +746,34 @@ def part_ratio(profile: str) -> float:
     return PART_RATIO if profile == "trapezoid" else CURVE_RATIO
 
 
-@np.errstate(divide="ignore", invalid="ignore", over="ignore")
-def corner_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
-                  top: float, profile: str) -> Ladder | None:
-    """The parts of a corner path whose speed limit curve (the highest speed each point
-    allows, at most ``top`` [mm/s]) varies by more than the profile's part ratio
-    (:data:`PART_RATIO` for the trapezoid, :data:`CURVE_RATIO` for the others): cut where it
-    does (:func:`part_cuts`, parts of at least :data:`CORNER_PART_LENGTH`), each capped at the
-    curve's lowest on it, so the corner slows only where its curvature needs it and the
-    pieces beside it meet it at its ends' caps. A corner path has no rungs: the result's
-    ``top`` is its lowest cap, the corner's as one piece. None where one cap fits."""
-    m1, m2, m3, along = rates.magnitudes()
-    n = m1.shape[1]
-    budget = _Budget(robot, m1, m2, m3, along, np.zeros(n, dtype=int), np.zeros(1, dtype=int),
-                     np.array([accel]), np.array([decel]), np.array([jerk]),
-                     np.array([F_COUPLE]))
-    curve = np.minimum(top, _point_caps(budget))
-    if not (np.all(np.isfinite(curve)) and np.min(curve) > 0):
+def corner_ladder(s: np.ndarray, curve: np.ndarray, profile: str) -> Ladder | None:
+    """The parts of a corner path whose speed limit curve ``curve`` [mm/s] at its points
+    ``s`` [mm] (:func:`speed_limit_curves`) varies by more than the profile's
+    :func:`part_ratio`: cut where it does (:func:`part_cuts`, parts of at least
+    :data:`CORNER_PART_LENGTH`), each capped at the curve's lowest on it, so the corner slows
+    only where its curvature needs it and the pieces beside it meet it at its ends' caps. A
+    corner path has no rungs: the result's ``top`` is its lowest cap, the corner's as one
+    piece. None where one cap fits."""
+    ratio = part_ratio(profile)
+    if not (np.all(np.isfinite(curve)) and 0 < np.min(curve) and
+            np.max(curve) > ratio * np.min(curve)):
         return None
-    s = rates.s
-    cuts = part_cuts(s, curve, top, part_ratio(profile), CORNER_PART_LENGTH)
+    cuts = part_cuts(s, curve, math.inf, ratio, CORNER_PART_LENGTH)
     if not cuts:
         return None
     edges = [s[0], *cuts, s[-1]]
-    caps = [float(np.min(curve[(s >= a) & (s <= b)])) for a, b in zip(edges, edges[1:])]
-    keep = [k for k in range(len(cuts)) if caps[k] != caps[k + 1]]   # no cut between equals
+    parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
+                           for a, b in zip(edges, edges[1:])])
+    return None if parts is None else Ladder(*parts, min(parts[1]))
+
+
+def _merged(cuts: list[float], caps: list[float]) -> tuple[tuple, tuple] | None:
+    """``cuts`` [mm] and the ``caps`` [mm/s] of the parts between them (one more), without
+    the cuts between parts of equal caps; None if no cut is left."""
+    keep = [k for k in range(len(cuts)) if caps[k] != caps[k + 1]]
     if not keep:
         return None
-    caps = [caps[k] for k in keep] + [caps[-1]]
-    return Ladder(tuple(cuts[k] for k in keep), tuple(caps), min(caps))
+    return tuple(cuts[k] for k in keep), tuple([caps[k] for k in keep] + [caps[-1]])
 
 
 def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, side: int,

@@ -29,8 +29,8 @@ from scaractl.motion.kinds import (ARC, JOINT, JOINT_CORNER, JOINT_KINDS, LINE, 
 from scaractl.motion.timed import TimedMotion, jump, stroke, transition, zone_entry
 from scaractl.motion.limits import (CORNER_PART_LENGTH, F_JERK_PASS, RUNG_LENGTH, PathRates,
                                     PieceLimits, RatesBatch, batches, corner_ladder,
-                                    curves_vary, joint_path_rates, junction_cap, Ladder, ladder,
-                                    part_ratio, piece_limits, pieces_limits, pieces_rates,
+                                    joint_path_rates, junction_cap, Ladder, ladder, piece_limits,
+                                    pieces_limits, pieces_rates, speed_limit_curves,
                                     worth_a_ladder)
 from scaractl.motion.profiles.plan import Plan, TimedFeed, plan_motion, shift
 from scaractl.motion.profiles.profile import horner
@@ -684,22 +684,17 @@ class _Builder:
         """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
         ``run`` (not the transitions at tangent junctions, passed at their neighbours'
         speed), from their rates ``batch``, into ``ladders``."""
-        moves, a = self.program.moves, batch.all
         may = [p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH for p in run]
         if not any(may):
             return
-        mv = [moves[p.move] for p in run]
-        vary = curves_vary(self.robot, batch, [m.accel for m in mv], [m.decel for m in mv],
-                           [_jerk(m) for m in mv], [self.top_feed(m) for m in mv],
-                           [part_ratio(m.profile) for m in mv])
-        stops = np.append(batch.starts[1:], len(a.s)).tolist()
-        for p, lo, hi, cut in zip(run, batch.starts.tolist(), stops, (vary & may).tolist()):
-            if not cut:
-                continue
-            m = moves[p.move]
-            one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
-            found = corner_ladder(self.robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m),
-                                  m.profile)
+        mv = [self.program.moves[p.move] for p in run]
+        curve = speed_limit_curves(self.robot, batch, [m.accel for m in mv],
+                                   [m.decel for m in mv], [_jerk(m) for m in mv],
+                                   [self.top_feed(m) for m in mv])
+        s = batch.all.s
+        stops = np.append(batch.starts[1:], len(s)).tolist()
+        for p, m, lo, hi, cut in zip(run, mv, batch.starts.tolist(), stops, may):
+            found = corner_ladder(s[lo:hi], curve[lo:hi], m.profile) if cut else None
             if found is not None:
                 self.ladders[id(p)] = found
 

@@ -46,8 +46,7 @@ def zone_factor(k, written, allowed):
     section allows, and are never slower than a peak of ``allowed`` (k A_t = 4/3 A_t, whose
     peak 0.75 k A_t is A_t itself). Where ``allowed`` is ``written`` (the program's own limit
     binds), k itself. Floats or arrays."""
-    return np.minimum(K_MAX, np.maximum(k, k * written / allowed)) if np.ndim(allowed) else \
-        min(K_MAX, max(k, k * written / allowed))
+    return np.minimum(K_MAX, np.maximum(k, k * written / allowed))
 
 
 def _rate(v0, v1, lim):
