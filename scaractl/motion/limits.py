@@ -143,6 +143,18 @@ class RatesBatch:
         rates = (x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3))
         return RatesBatch(PathRates(*rates), self.starts[first:stop] - lo)
 
+    def take(self, pieces: list[int]) -> "RatesBatch":
+        """The rates of pieces ``pieces`` (indices, ascending) alone, their points
+        concatenated."""
+        a = self.all
+        stops = np.append(self.starts[1:], len(a.s))
+        points = np.concatenate([np.arange(self.starts[k], stops[k]) for k in pieces]
+                                or [np.zeros(0, dtype=int)])
+        counts = (stops - self.starts)[pieces]
+        return RatesBatch(PathRates(*(x[..., points] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2,
+                                                                 a.q3))),
+                          np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int))
+
     def runs(self, most: int) -> list[tuple[int, int]]:
         """Consecutive runs of whole pieces, ``(first, stop)``, of about ``most`` points."""
         cuts, first = [0], 0

@@ -187,6 +187,7 @@ class _Builder:
         self.top_change = max([c.feed for c in program.feed_changes], default=0.0)
         self.smooth_of: dict[int, tuple[int, bool]] = {}   # id(transition) -> (the move
                                                             # after it, shortened by its moves)
+        self.passing: dict[tuple, bool] = {}    # (piece, next piece) -> :func:`_passes`
 
     def joints_of(self, pose: Pose, hand: str, j1_ref: float, move: Move | None,
                   tool=None) -> np.ndarray:
@@ -643,7 +644,7 @@ class _Builder:
         moves = self.program.moves
 
         def end_speed(a, b, other):
-            if other is None or not _passes(a, b):
+            if other is None or not self.passes(a, b):
                 return 0.0
             if not other.corner or id(other) not in self.limits:
                 return None
@@ -684,19 +685,21 @@ class _Builder:
         """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
         ``run`` (not the transitions at tangent junctions, passed at their neighbours'
         speed), from their rates ``batch``, into ``ladders``."""
-        may = [p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH for p in run]
-        if not any(may):
+        may = [k for k, p in enumerate(run)
+               if p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH]
+        if not may:
             return
-        mv = [self.program.moves[p.move] for p in run]
+        batch = batch.take(may)                 # (their points alone: most corners are short)
+        mv = [self.program.moves[run[k].move] for k in may]
         curve = speed_limit_curves(self.robot, batch, [m.accel for m in mv],
                                    [m.decel for m in mv], [_jerk(m) for m in mv],
                                    [self.top_feed(m) for m in mv])
         s = batch.all.s
         stops = np.append(batch.starts[1:], len(s)).tolist()
-        for p, m, lo, hi, cut in zip(run, mv, batch.starts.tolist(), stops, may):
-            found = corner_ladder(s[lo:hi], curve[lo:hi], m.profile) if cut else None
+        for k, m, lo, hi in zip(may, mv, batch.starts.tolist(), stops):
+            found = corner_ladder(s[lo:hi], curve[lo:hi], m.profile)
             if found is not None:
-                self.ladders[id(p)] = found
+                self.ladders[id(run[k])] = found
 
     def parts(self, pieces: list[PathPiece]) -> list[PathPiece]:
         """``pieces`` with each that has a speed ladder (``ladders``) cut into its parts, each
@@ -1252,6 +1255,14 @@ class _Builder:
         if old is None or speed < old[0]:
             self.caps_of[move.line] = speed, reason, move
 
+    def passes(self, a: PathPiece | None, b: PathPiece | None) -> bool:
+        """:func:`_passes`, once per junction (:meth:`slow_ends` and :meth:`caps` ask both)."""
+        key = a, b
+        known = self.passing.get(key)
+        if known is None:
+            known = self.passing[key] = _passes(a, b)
+        return known
+
     def caps(self, pieces, sections, first: int = 1) -> np.ndarray:
         """Junction speeds: 0 at corners and where the tool's yaw rate would jump; at tangent
         junctions the sections' cruise speeds, and where the curvature steps (a line into an
@@ -1261,7 +1272,7 @@ class _Builder:
         moves = self.program.moves
         for k in range(max(first, 1), len(pieces)):
             a, b = pieces[k - 1], pieces[k]
-            if not _passes(a, b):
+            if not self.passes(a, b):
                 continue
             cap = min(sections[k - 1].cruise(), sections[k].cruise())
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
