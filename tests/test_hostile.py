@@ -110,7 +110,7 @@ def test_every_row_within_the_joint_position_limits():
 
 
 def test_planning_errors_name_the_line(monkeypatch):
-    import scaractl.motion.pieces as trajectory
+    import scaractl.motion.pieces.builder as trajectory
     from scaractl.errors import PlanningError
 
     def refuse(*args, **kwargs):       # the planner refusing the second section

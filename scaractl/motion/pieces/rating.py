@@ -1,0 +1,211 @@
+"""The rates and limits of the Cartesian pieces: their derivatives along the path in batches,
+the speed caps and tangential limits these leave, and the speed ladders that cut a piece
+(or a corner path) where its speed limit curve varies.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from scaractl.errors import ProgramError
+from scaractl.geometry import PolyCurve
+from scaractl.geometry.polycurves import split
+from scaractl.lang.moves import Move
+from scaractl.lang.units import SPEED
+from scaractl.motion.kinds import _fmt
+from scaractl.motion.limits import (CORNER_PART_LENGTH, RUNG_LENGTH, PathRates, PieceLimits,
+                                    RatesBatch, batches, corner_ladder, ladder, pieces_limits,
+                                    pieces_rates, speed_limit_curves, worth_a_ladder)
+from scaractl.motion.profiles.plan import shift
+from scaractl.motion.pieces.piece import PathPiece, _error
+
+
+class Rating:
+    """The rates and limits of the Cartesian pieces, and their speed ladders' parts.
+    A part of :class:`~scaractl.motion.pieces.builder._Builder`."""
+
+    def rated(self, pieces: list[PathPiece], before: PathPiece | None = None) -> list[PathPiece]:
+        """``pieces`` with the rates at their ends and the limits of the Cartesian ones, in
+        batches, and each that starts or ends slow cut into the parts of its speed ladder
+        (:meth:`ladders_of`, :meth:`parts`); ``before``: the piece before the first (None: the
+        first starts at rest). The corner paths first, cut where their speed limit curve
+        varies (:func:`~scaractl.motion.limits.corner_ladder`): a ladder climbs from the speed
+        of the corner part beside it."""
+        self.rate([p for p in pieces if p.corner], corners=True)
+        pieces = self.parts(pieces)
+        ends = self.slow_ends(pieces, before)
+        self.rate([p for p in pieces if not p.corner], ends)
+        return self.parts(pieces)
+
+    def rate(self, pieces: list[PathPiece], ends: dict | None = None,
+             corners: bool = False) -> None:
+        """The rates at their ends and the limits of the Cartesian ``pieces``, in batches;
+        the ladders of those in ``ends`` (id -> the speeds at their ends, :meth:`slow_ends`),
+        or with ``corners`` of the corner paths among them, from the same rates."""
+        for run in batches([p for p in pieces if p.cartesian]):
+            batch = pieces_rates(self.robot, run)
+            self.rates.update(zip(map(id, run), batch.ends()))
+            self.limits.update(self.cartesian_limits(run, batch))
+            if ends:
+                self.ladders_of(run, batch, ends)
+            if corners:
+                self.corner_ladders_of(run, batch)
+
+    def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
+        """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of
+        their ends that a ladder climbs from (0 at a stop, a corner path's speed; None where
+        the motion passes at the speed of the pieces beside). The corner paths' limits must
+        be known."""
+        moves = self.program.moves
+
+        def end_speed(a, b, other):
+            if other is None or not self.passes(a, b):
+                return 0.0
+            if not other.corner or id(other) not in self.limits:
+                return None
+            return min(self.limits[id(other)].speed, self.top_feed(moves[other.move]))
+
+        out = {}
+        for k, p in enumerate(pieces):
+            if not (p.cartesian and not p.corner and not p.jump and not p.joined
+                    and p.phi_coeffs is None and p.curve is not None
+                    and p.length >= 2 * RUNG_LENGTH):
+                continue
+            a = pieces[k - 1] if k else before
+            b = pieces[k + 1] if k + 1 < len(pieces) else None
+            ends = (end_speed(a, p, a), end_speed(p, b, b))
+            if ends != (None, None):
+                out[id(p)] = ends
+        return out
+
+    def ladders_of(self, run: list[PathPiece], batch: RatesBatch, ends: dict) -> None:
+        """The speed ladders (:func:`~scaractl.motion.limits.ladder`) of the pieces of ``run``
+        in ``ends``, from their rates ``batch``, into ``ladders``."""
+        moves, robot, a = self.program.moves, self.robot, batch.all
+        mv = [moves[p.move] for p in run]
+        worth = worth_a_ladder(robot, batch, [m.accel for m in mv], [m.decel for m in mv],
+                               [_jerk(m) for m in mv], [self.top_feed(m) for m in mv])
+        stops = np.append(batch.starts[1:], len(a.s)).tolist()
+        for p, lo, hi, may in zip(run, batch.starts.tolist(), stops, worth.tolist()):
+            if not may or id(p) not in ends:
+                continue
+            m = moves[p.move]
+            one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
+            found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m), m.profile,
+                           ends[id(p)], (robot.k1, robot.k2), p.length)
+            if found is not None:
+                self.ladders[id(p)] = found
+
+    def corner_ladders_of(self, run: list[PathPiece], batch: RatesBatch) -> None:
+        """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
+        ``run`` (not the transitions at tangent junctions, passed at their neighbours'
+        speed), from their rates ``batch``, into ``ladders``."""
+        may = [k for k, p in enumerate(run)
+               if p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH]
+        if not may:
+            return
+        batch = batch.take(may)                 # (their points alone: most corners are short)
+        mv = [self.program.moves[run[k].move] for k in may]
+        curve = speed_limit_curves(self.robot, batch, [m.accel for m in mv],
+                                   [m.decel for m in mv], [_jerk(m) for m in mv],
+                                   [self.top_feed(m) for m in mv])
+        s = batch.all.s
+        stops = np.append(batch.starts[1:], len(s)).tolist()
+        for k, m, lo, hi in zip(may, mv, batch.starts.tolist(), stops):
+            found = corner_ladder(s[lo:hi], curve[lo:hi], m.profile)
+            if found is not None:
+                self.ladders[id(run[k])] = found
+
+    def parts(self, pieces: list[PathPiece]) -> list[PathPiece]:
+        """``pieces`` with each that has a speed ladder (``ladders``) cut into its parts, each
+        with its cap (``part_caps``), their rates and limits made; ``starts`` (the first piece
+        of each raw piece) follows."""
+        ladders = {id(p): self.ladders[id(p)] for p in pieces if id(p) in self.ladders}
+        if not ladders:
+            return pieces
+        edges = {k: [0.0, *found.cuts, pieces[k].length] for k, found in
+                 ((k, ladders.get(id(p))) for k, p in enumerate(pieces)) if found is not None}
+        corners = [k for k in edges if pieces[k].corner]      # their curves cut in one batch
+        cut = dict(zip(corners, map(self.corner_parts, [pieces[k] for k in corners],
+                                    split([pieces[k].curve for k in corners],
+                                          [edges[k] for k in corners]),
+                                    [edges[k] for k in corners])))
+        out, first, made = [], [], []
+        for k, p in enumerate(pieces):
+            first.append(len(out))
+            found = ladders.get(id(p))
+            if found is None:
+                out.append(p)
+                continue
+            at = edges[k]
+            parts = cut[k] if k in cut else [self.trimmed(p, a, p.length - b)
+                                             for a, b in zip(at, at[1:])]
+            for part, cap in zip(parts, found.caps):
+                self.part_caps[id(part)] = cap, cap < found.top
+                out.append(part)
+                made.append(part)
+        first.append(len(out))       # a piece its corners took whole starts where they meet
+        self.starts = [first[k] for k in self.starts]
+        self.rate(made)
+        return out
+
+    @staticmethod
+    def corner_parts(p: PathPiece, curves: list[PolyCurve], edges: list[float]) -> list[PathPiece]:
+        """Corner path ``p`` cut at ``edges`` [mm along it, from 0 to its length] into
+        ``curves`` (:func:`~scaractl.geometry.polycurves.split`), the yaw's polynomial shifted
+        to each part's start."""
+        out = []
+        for curve, a in zip(curves, edges):
+            c = tuple(shift(np.asarray(p.phi_coeffs, dtype=float), a).tolist())
+            out.append(replace(p, curve=curve, phi_coeffs=c, s_offset=p.s_offset + a,
+                               phi0=c[0], phi1=float(np.polynomial.polynomial.polyval(
+                                   curve.length, c)), smoothed=0.0))
+        return out
+
+    def cartesian_limits(self, pieces: list[PathPiece], batch: RatesBatch) -> dict[int, PieceLimits]:
+        """The speed caps and tangential limits of a run of Cartesian pieces whose rates are
+        ``batch``, in one pass (:func:`~scaractl.motion.limits.pieces_limits`), by ``id`` of the
+        piece. A piece through the stretched or folded arm, or so close that the joints allow
+        next to no speed, is an error (the first in the run)."""
+        moves = self.program.moves
+        singular = batch.singular()
+        if singular is not None:
+            p = pieces[singular[0]]
+            raise self.singular_error(p, moves[p.move], singular[1], "there the joints cannot "
+                                      "follow a Cartesian path at any speed")
+        mv = [moves[p.move] for p in pieces]
+        limits = pieces_limits(
+            self.robot, batch, [m.accel for m in mv],
+            [m.decel for m in mv], [_jerk(m) for m in mv],
+            [min(self.top_feed(m), self.part(p)[0])
+             for p, m in zip(pieces, mv)],
+            [not p.corner and id(p) not in self.part_caps for p in pieces],
+            [p.transition for p in pieces],
+            [p.length + p.smoothed for p in pieces])
+        for p, m, lim in zip(pieces, mv, limits):
+            if not lim.speed >= SPEED.smallest:
+                raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "
+                                          f"at most {lim.speed:.3g} mm/s")
+        return dict(zip(map(id, pieces), limits))
+
+    def singular_error(self, p: PathPiece, move: Move, s: float, why: str) -> ProgramError:
+        """A path that passes (next to) the stretched or folded arm, where joint speeds grow
+        without bound: an error at ``s`` [mm] along piece ``p``."""
+        point = p.curve.point(np.array([s]))[0]
+        hint = (f"get there with MOVJ instead (or keep the path off r = {self.robot.reach[0]:g}"
+                f" and {self.robot.reach[1]:g} mm)" if move.kind in ("MOVL", "MOVC", "SPLINE")
+                and not p.corner else
+                "ZONE=0 on this move: an exact stop at the corner, no corner path" if p.corner
+                else None)
+        return _error(move, f"{move.kind} passes the stretched or folded arm at {_fmt(point)} "
+                      f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}", hint,
+                      code="singular")
+
+
+def _jerk(move: Move) -> float:
+    """The TCP jerk limit a move's path limits take [mm/s^3]: its JERK, none for the
+    trapezoid (whose acceleration steps by design; its joints' jerk goes free with it)."""
+    return math.inf if move.profile == "trapezoid" else move.jerk
