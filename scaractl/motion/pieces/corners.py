@@ -162,7 +162,7 @@ class Corners:
                 taken = ((head if k - 1 in smooths and k - 1 in curves else 0.0)
                          + (tail if k in smooths and k in curves else 0.0))
                 if taken:
-                    p = replace(p, smoothed=taken)
+                    p = p.changed(smoothed=taken)
             if p.curve is not None or p.kind == TIMED or moves[p.move].kind == "WAIT":
                 result.append(p)      # a piece taken whole by its corners leaves them meeting
             if k in curves:
@@ -170,7 +170,7 @@ class Corners:
                 corner = self.corner_piece(pieces[k], pieces[k + 1], curves[k], zones[k][0],
                                            offset, p)
                 if k in smooths:
-                    corner = replace(corner, transition=True)
+                    corner = corner.changed(transition=True)
                     self.smooth_of[id(corner)] = pieces[k + 1].move, smooths[k][2]
                 result.append(corner)
                 corners.append(corner)
@@ -228,7 +228,7 @@ class Corners:
         out = list(pieces)
         for k, motion in enumerate(motions):
             if motion is not None:
-                out[k] = replace(pieces[k], kind=TIMED, curve=None, timed=motion,
+                out[k] = pieces[k].changed(kind=TIMED, curve=None, timed=motion,
                                  window=(0.0, motion.duration if ends[k] is None else ends[k]),
                                  flying=flying[k])
         return out
@@ -374,10 +374,10 @@ class Corners:
         rest = p.length - head - tail
         curve = p.curve.trimmed(head, tail) if rest > 1e-9 else None
         if not p.cartesian:
-            return replace(p, curve=curve, q0=p.q0 + p.dq * (head / p.length),
+            return p.changed(curve=curve, q0=p.q0 + p.dq * (head / p.length),
                            dq=p.dq * (max(rest, 0.0) / p.length), s_offset=p.s_offset + head)
         slope = (p.phi1 - p.phi0) / p.length
-        return replace(p, curve=curve, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
+        return p.changed(curve=curve, phi0=p.phi0 + slope * head, phi1=p.phi1 - slope * tail,
                        s_offset=p.s_offset + head)
 
     def corner_piece(self, a: PathPiece, b: PathPiece, curve, d: float, offset: float,
@@ -497,5 +497,5 @@ def _jump_offsets(pieces: list[PathPiece]) -> list[PathPiece]:
     for k in range(1, len(out)):
         p, before = out[k], out[k - 1]
         if p.joined and before.move == p.move and before.curve is not None:
-            out[k] = replace(p, s_offset=before.s_offset + before.length)
+            out[k] = p.changed(s_offset=before.s_offset + before.length)
     return out

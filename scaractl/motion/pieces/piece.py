@@ -6,7 +6,7 @@ share.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -91,9 +91,19 @@ class PathPiece:
         """d phi / ds at path lengths ``s`` (a float or an array) [deg/mm]."""
         if self.phi_coeffs is None:
             slope = (self.phi1 - self.phi0) / self.length
-            return slope if np.ndim(s) == 0 else np.full(np.shape(s), slope)
+            return slope if type(s) is float or np.ndim(s) == 0 else np.full(np.shape(s), slope)
         c = self.phi_coeffs
         return c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+
+    def changed(self, **values) -> "PathPiece":
+        """This piece with the fields ``values`` changed (``dataclasses.replace`` without its
+        call of ``__init__``: a fifth of its cost; pieces are changed once or twice a move)."""
+        if not values.keys() <= _FIELDS:
+            raise TypeError(f"PathPiece has no field {sorted(values.keys() - _FIELDS)[0]!r}")
+        piece = object.__new__(PathPiece)
+        piece.__dict__.update(self.__dict__)
+        piece.__dict__.update(values)
+        return piece
 
     @property
     def length(self) -> float:
@@ -107,6 +117,9 @@ class PathPiece:
     def duration(self) -> float:
         """A timed piece's duration [s] (0 for the others)."""
         return self.window[1] - self.window[0]
+
+
+_FIELDS = frozenset(f.name for f in fields(PathPiece))
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,7 +6,6 @@ the speed caps and tangential limits these leave, and the speed ladders that cut
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -160,7 +159,7 @@ class Rating:
         out = []
         for curve, a in zip(curves, edges):
             c = tuple(shift(np.asarray(p.phi_coeffs, dtype=float), a).tolist())
-            out.append(replace(p, curve=curve, phi_coeffs=c, s_offset=p.s_offset + a,
+            out.append(p.changed(curve=curve, phi_coeffs=c, s_offset=p.s_offset + a,
                                phi0=c[0], phi1=float(np.polynomial.polynomial.polyval(
                                    curve.length, c)), smoothed=0.0))
         return out

@@ -256,9 +256,10 @@ class Quintic:
         if v_entry - d[k] <= above:
             return float(v_entry - d[k])
         lo, hi = float(d[k]), float(d[k + 1])
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if duration(mid, kd, jerk) * (2.0 * v_entry - mid) / 2.0 <= length:
+        two_v, sqrt = 2.0 * v_entry, math.sqrt
+        for _ in range(60):        # (duration(mid, kd, jerk), mid >= 0, written out: its call
+            mid = 0.5 * (lo + hi)  # was half of min_exit's cost)
+            if max(2.0 * mid / kd, sqrt(6.0 * mid / jerk)) * (two_v - mid) / 2.0 <= length:
                 lo = mid
             else:
                 hi = mid
