@@ -308,6 +308,19 @@ def test_a_timed_feed_change_runs_whole(tmp_path):
     assert_same(whole, blocked, streams)
 
 
+@pytest.mark.parametrize("later", [False, True])
+def test_a_shaped_program_runs_whole(later, tmp_path):
+    """Input shaping is made on the whole plan: a program that shapes (from its start, or
+    from a later block on, its first blocks' rows made already) is shaped as its short twin
+    is, never run unshaped block by block."""
+    lines = line_program(40).splitlines()
+    lines.insert(30 if later else 0, "SHAPER ei 12, 0.05" if later else "SHAPER zvd 8")
+    text = "START (300, 0, 50, 0)\n" + "\n".join(lines) + "\nWAIT 0.1\n"
+    whole, blocked, streams = both(text, tmp_path, lines=5)
+    assert isinstance(blocked, RunResult) and blocked.summary()["shaped_stretches"] >= 1
+    assert_same(whole, blocked, streams)
+
+
 def test_the_window_does_not_grow_with_the_program():
     short = run_text(line_program(300), ROBOT, "p.scr", blocked=True, block_lines=30)
     long = run_text(line_program(1500), ROBOT, "p.scr", blocked=True, block_lines=30)

@@ -32,7 +32,8 @@ triggers when the plan of the move after it is (a distance counts on its path), 
 the window's plan, whose times are the whole run's; rows are made only up to the start of
 the move before the first one not final, so that no event can fall on a row made already.
 Every event is kept, for the summary (:class:`_Outputs`). What the blocks cannot do exactly
-is left to the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), an
+is left to the whole pipeline (:class:`Whole`): timed feed changes (``SPEED ... AT``), input
+shaping (its stretches are shaped on the whole plan, :mod:`scaractl.motion.shaping`), an
 output that the scan cannot tell (given by an expression, in a file that cannot be read) or
 that the text names but no DOUT sets (its column is not in the whole run's stream: found at
 the end, then the whole pipeline runs it), a program with no motion, and a block whose
@@ -437,6 +438,8 @@ class _Run:
     def supported(self, program: Program) -> None:
         if program.feed_changes:
             raise Whole("timed feed changes (SPEED ... AT)")
+        if any(m.shaper is not None for m in program.moves):
+            raise Whole("input shaping (SHAPER, or the robot file's [shaping])")
         if self.outputs is None and (program.outputs or any(m.triggers for m in program.moves)):
             raise Whole("digital outputs whose numbers a scan of the text cannot tell")
         if program.files and self.flushed:
