@@ -402,3 +402,16 @@ def test_two_feed_changes_at_one_time_the_later_one_holds_after_an_append():
     (120 mm/s) for the feed in force, ended the queue sooner than the rows sent, and every
     append after it was refused as the stream having moved on (storm sequence 780)."""
     Run("quintic").steps(["append", "feed", "append", "percent"]).finish()
+
+
+def test_a_shaper_is_refused_at_its_line_and_shaper_off_is_not():
+    """The online stream is not shaped: a SHAPER (not SHAPER off) is refused where it stands,
+    never accepted and left unapplied; nothing queued changes."""
+    s = OnlineSession(default_robot())
+    s.append(LINE)
+    with pytest.raises(ProgramError) as info:
+        s.append("SPEED 50\n  shaper zvd 8\nMOVL (300, 50, 50, 0)")
+    d = info.value.diagnostics[0]
+    assert (d.span.line, d.span.column) == (2, 3) and "SHAPER cannot be appended" in d.message
+    assert s.append("SHAPER OFF\nMOVL (300, 50, 50, 0)") == 1
+

@@ -613,6 +613,9 @@ def serve_cmd(host: str = typer.Option("127.0.0.1", "--host", help="Address to l
 
     arm = load_arm(robot)
     dt = parse_cycle(cycle)
+    if arm.shaping is not None:
+        err.print(f"note: the robot file's [shaping] ({arm.shaping.text}) is not applied here: "
+                  "the online stream is not shaped (scaractl run shapes a program)", soft_wrap=True)
 
     async def main() -> None:
         stop = asyncio.Event()

@@ -279,11 +279,18 @@ def _program(job: Job, out: Planned) -> tuple[str, np.ndarray, int, int]:
         raise OnlineError(f"the queue would hold {job.statements + statements} statements: "
                           f"at most {MAX_QUEUE} until an abort starts afresh")
     for k, line in enumerate(new, 1):
-        if _keyword(line) == "CYCLE":
-            column = len(line) - len(line.lstrip()) + 1
+        word, column = _keyword(line), len(line) - len(line.lstrip()) + 1
+        if word == "CYCLE":
             raise RefusedProgram([Diagnostic(
                 f"CYCLE cannot be appended: the stream's cycle is the server's "
                 f"({job.cycle * 1e3:g} ms, set by --cycle)", Span.point(k, column, 5))],
+                "<message>", job.new, count=1)
+        if word == "SHAPER" and [w.lower() for w in line.split()[1:2]] != ["off"]:
+            raise RefusedProgram([Diagnostic(
+                "SHAPER cannot be appended: the online stream is not shaped (a stretch is "
+                "shaped on its whole plan, which grows here as moves come)",
+                Span.point(k, column, 6),
+                "shape the program offline: scaractl run shapes every stretch")],
                 "<message>", job.new, count=1)
     out.new_lines = len(new)
     owners = np.concatenate([job.owners, np.zeros(len(server), np.int64),
