@@ -407,9 +407,8 @@ def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatc
     assert blocked["notes_omitted"] == len(whole["notes"]) - 20
     check = json.loads(run("check", str(prog), "--json"))
     assert check["diagnostics"] == check_whole["diagnostics"][:20]
-    # (the timing per move is a whole run's: docs/cli.md)
-    assert {k: v for k, v in check.items() if k not in ("diagnostics", "notes_omitted")} == \
-        {k: v for k, v in check_whole.items() if k not in ("diagnostics", "timing")}
+    assert close({k: v for k, v in check.items() if k not in ("diagnostics", "notes_omitted")},
+                 {k: v for k, v in check_whole.items() if k != "diagnostics"})
     text = " ".join(run("check", str(prog)).split())
     assert "ok: 80 moves (80 MOVL)" in text and "--json lists the first 20" in text
 
@@ -429,8 +428,8 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
 
     whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
     check_whole = run("check", str(prog), "--json")
-    for report in (whole, check_whole):       # (the timing per move is a whole run's)
-        assert len(report.pop("timing")["moves"]) == report["moves"]
+    for report in (whole, check_whole):
+        assert len(report["timing"]["moves"]) == report["moves"]
     monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
     monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 7)
     forbid_whole_plan(monkeypatch)
@@ -442,6 +441,43 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
     check = run("check", str(prog), "--json")
     assert check.keys() == check_whole.keys() and all(close(check_whole[k], check[k])
                                                        for k in check)
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_a_blocked_runs_timing_is_the_whole_runs(seed):
+    """Each move's start, duration and limit, each pass and each loop's figures, as the whole
+    run gives them (random programs of loops, calls, JUMPs, waits and DOUTs, blocks of 5
+    lines)."""
+    text = io_moves(seed, 60)
+    whole = run_text(text, ROBOT, "prog.scr", blocked=False)
+    blocked = run_text(text, ROBOT, "prog.scr", blocked=True, block_lines=5)
+    assert isinstance(blocked, BlockedRun)
+    timing = blocked.timing().as_json()
+    assert timing["loops"] and timing["passes"] and len(timing["moves"]) == blocked.moves
+    assert close(timing, whole.timing().as_json())
+
+
+def test_a_long_programs_timing_keeps_its_first_moves_and_passes_and_every_loop(monkeypatch):
+    """Beyond MOVES_KEPT moves and PASSES_KEPT passes the rest are counted, not kept; every
+    loop's figures are over all its passes; the table says how many more there are and how
+    many of them --json lists."""
+    import scaractl.pipeline.blocked
+    from scaractl.cli.render import timing_tables
+
+    monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_KEPT", 30)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "PASSES_KEPT", 7)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_AT_ONCE", 10)  # (many windows)
+    monkeypatch.setattr("scaractl.cli.render.TIMING_SHOWN", 5)
+    text = loop_program(40)
+    whole = run_text(text, ROBOT, "loop.scr", blocked=False).timing().as_json()
+    blocked = run_text(text, ROBOT, "loop.scr", blocked=True, block_lines=3).timing().as_json()
+    assert close(blocked["moves"], whole["moves"][:30]) and close(blocked["loops"], whole["loops"])
+    assert close(blocked["passes"], whole["passes"][:7])
+    assert blocked["moves_omitted"] == len(whole["moves"]) - 30
+    assert blocked["passes_omitted"] == len(whole["passes"]) - 7 > 0
+    lines = [x for x in timing_tables(blocked, "loop.scr") if isinstance(x, str)]
+    assert lines == [f"... and {len(whole['moves']) - 5} more moves (--json lists the first 30)",
+                     f"... and {len(whole['passes']) - 5} more passes (--json lists the first 7)"]
 
 
 def command_line(*args) -> str:
@@ -547,4 +583,4 @@ def test_a_short_program_whose_loop_makes_many_moves_runs_block_by_block(tmp_pat
         assert_same(whole, blocked, ({c: a[c] for c in a.files}, {c: b[c] for c in b.files}))
     assert isinstance(run_text(loop_program(100), ROBOT, "loop.scr"), RunResult)
     run = json.loads(command_line("run", str(prog), "-o", str(tmp_path / "cli.npz"), "--json"))
-    assert run == blocked.summary()
+    assert close(run.pop("timing"), whole.timing().as_json()) and run == blocked.summary()

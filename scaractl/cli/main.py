@@ -343,8 +343,7 @@ def run(program: Path = ProgramArg,
                                  progress=None if as_json else err, max_rows=max_rows,
                                  inputs=timing)
     summary = result.summary()
-    if hasattr(result, "timing"):           # (a long program's run block by block: none)
-        summary["timing"] = result.timing().as_json()
+    summary["timing"] = result.timing().as_json()
     if as_json:
         show_json(report, summary)
         return
@@ -783,14 +782,10 @@ def plot(program: Path = ProgramArg,
 
 
 def show_timing(result, timing: dict | None = None, console: Console | None = None) -> None:
-    """``check``'s and ``run``'s timing tables (a long program run block by block has
-    none: a line says so)."""
+    """``check``'s and ``run``'s timing tables."""
     from scaractl.cli.render import show, timing_tables
 
     console = console or out
-    if timing is None and not hasattr(result, "timing"):
-        console.print("(a long program runs block by block: no timing per move)")
-        return
     for item in timing_tables(timing or result.timing().as_json(), result.trajectory.program.path):
         show(console, item) if not isinstance(item, str) else console.print(item, markup=False)
 

@@ -318,7 +318,8 @@ def timing_tables(timing: dict, program: str | None) -> list[Table | str]:
     start, duration, TCP peak speed and limit; then each loop's and call's passes (the cycle
     time per part) and every pass (the first :data:`TIMING_SHOWN` moves and passes, and a
     line that says how many more)."""
-    moves = Table(title=f"timing: {len(timing['moves'])} moves, {timing['duration_s']:.3f} s",
+    count = len(timing["moves"]) + timing.get("moves_omitted", 0)
+    moves = Table(title=f"timing: {count} moves, {timing['duration_s']:.3f} s",
                   title_justify="left", box=box.SIMPLE_HEAD)
     for name in ("#", "line", "kind", "start\n[s]", "duration\n[s]", "TCP peak\nspeed [mm/s]",
                  "limited by"):
@@ -327,7 +328,7 @@ def timing_tables(timing: dict, program: str | None) -> list[Table | str]:
     for m in timing["moves"][:TIMING_SHOWN]:
         moves.add_row(str(m["index"]), _place(m, program), m["kind"], f"{m['start_s']:.3f}",
                       f"{m['duration_s']:.3f}", f"{m['peak_speed']:.1f}", escape(m["limit"]))
-    tables = [moves, *_more(timing["moves"], "moves")]
+    tables = [moves, *_more(timing, "moves")]
     if timing["loops"]:
         loops = Table(title="passes of each loop and call (a loop around one part: the cycle "
                             "time per part)", title_justify="left", box=box.SIMPLE_HEAD)
@@ -344,14 +345,20 @@ def timing_tables(timing: dict, program: str | None) -> list[Table | str]:
             passes.add_row(escape("  " * (p["depth"] - 1) + p["what"]), p["where"],
                            f"{p['first_move']}..{p['last_move']}", f"{p['start_s']:.3f}",
                            f"{p['duration_s']:.3f}")
-        tables += [loops, passes, *_more(timing["passes"], "passes")]
+        tables += [loops, passes, *_more(timing, "passes")]
     return tables
 
 
-def _more(rows: list, what: str) -> list[str]:
-    """The line under a table cut at :data:`TIMING_SHOWN` rows (none if it was not)."""
-    rest = len(rows) - TIMING_SHOWN
-    return [f"... and {rest} more {what} (--json lists them all)"] if rest > 0 else []
+def _more(timing: dict, what: str) -> list[str]:
+    """The line under the table of ``timing[what]`` cut at :data:`TIMING_SHOWN` rows (none if
+    it was not): how many more, and how many of them ``--json`` lists (a long program's run
+    lists the first ones, ``<what>_omitted``: the rest)."""
+    rows, omitted = timing[what], timing.get(f"{what}_omitted", 0)
+    rest = len(rows) + omitted - TIMING_SHOWN
+    if rest <= 0:
+        return []
+    listed = f"--json lists the first {len(rows)}" if omitted else "--json lists them all"
+    return [f"... and {rest} more {what} ({listed})"]
 
 
 def compare_timing_table(report) -> Table | None:

@@ -94,17 +94,26 @@ class LoopTime:
 
 @dataclass(frozen=True)
 class Timing:
-    """The timing table of a run: ``moves``, ``passes``, ``loops`` and the ``duration_s``."""
+    """The timing table of a run: ``moves``, ``passes``, ``loops`` and the ``duration_s``.
+    ``moves_total``, ``passes_total``: how many there are, where ``moves`` and ``passes``
+    are the first of them (a long program run block by block; None: all are listed)."""
 
     duration_s: float
     moves: tuple[MoveTime, ...]
     passes: tuple[PassTime, ...]
     loops: tuple[LoopTime, ...]
+    moves_total: int | None = None
+    passes_total: int | None = None
 
     def as_json(self) -> dict:
-        return {"duration_s": self.duration_s, "moves": [asdict(m) for m in self.moves],
-                "passes": [asdict(p) for p in self.passes],
-                "loops": [asdict(lp) for lp in self.loops]}
+        out = {"duration_s": self.duration_s, "moves": [asdict(m) for m in self.moves],
+               "passes": [asdict(p) for p in self.passes],
+               "loops": [asdict(lp) for lp in self.loops]}
+        for what, rows, total in (("moves", self.moves, self.moves_total),
+                                  ("passes", self.passes, self.passes_total)):
+            if total is not None and total > len(rows):
+                out[f"{what}_omitted"] = total - len(rows)
+        return out
 
 
 def move_timing(traj: Trajectory, move_speed: np.ndarray | None = None) -> Timing:
@@ -150,40 +159,73 @@ def _section_peaks(traj: Trajectory) -> np.ndarray:
 
 def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]:
     """What limited each move (the module's docstring)."""
+    junctions = junction_lines(traj.notes)
+    return [limit.of(junctions) for limit in move_limits(traj, range(len(traj.program.moves)),
+                                                          owner, times)]
+
+
+@dataclass(frozen=True)
+class Limit:
+    """What limited a move, but for the junctions' notes: ``base``, or where the move did not
+    reach its cruise speed and a ``junction-capped`` note names its line (``line``, as
+    :func:`junction_lines` keys them), "junction cap"; then ``suffix`` (its corner paths' or
+    transitions' own caps)."""
+
+    base: str
+    suffix: str = ""
+    line: tuple | None = None
+
+    def of(self, junctions: set) -> str:
+        """The limit, given the lines that junction-capped notes name."""
+        return ("junction cap" if self.line in junctions else self.base) + self.suffix
+
+
+def junction_lines(notes) -> set:
+    """The lines that ``junction-capped`` notes name, as :class:`Limit` keys them."""
+    return {(id(n.span.source), n.span.line) for n in notes
+            if n.code == "junction-capped" and n.span is not None}
+
+
+def move_limits(traj: Trajectory, indices, owner: np.ndarray, times: np.ndarray) -> list[Limit]:
+    """What limited moves ``indices`` of ``traj`` (whose pieces' moves are ``owner`` and
+    sections' start and end times ``times``), each move's sections all in ``traj``; the
+    junctions' notes are applied by :meth:`Limit.of` (a long program's plan, final a window
+    at a time, knows them only at its end)."""
     moves, sections = traj.program.moves, traj.plan.sections
-    junctions = {(id(n.span.source), n.span.line) for n in traj.notes
-                 if n.code == "junction-capped" and n.span is not None}
     peaks = _section_peaks(traj)
     took = np.nan_to_num(times[:, 1] - times[:, 0])
     sections_of: dict[int, list[int]] = {}
     for k, i in enumerate(owner.tolist()):
         sections_of.setdefault(i, []).append(k)
     out = []
-    for i, move in enumerate(moves):
+    for i in indices:
+        move = moves[i]
         wait = getattr(move, "wait_input", None)
         if move.kind == "WAIT":
-            out.append(f"input {wait.input}" if wait is not None else "wait")
+            out.append(Limit(f"input {wait.input}" if wait is not None else "wait"))
             continue
         mine = sections_of.get(i)
         if not mine:
-            out.append("none (already there)")
+            out.append(Limit("none (already there)"))
             continue
         k = max(mine, key=lambda k: took[k])           # the longest: what the move mostly does
         sec, joint = sections[k], not traj.pieces[k].cartesian
         if traj.pieces[k].timed is not None:           # a JUMP, MOVJs blended in time
-            out.append(_timed_limit(traj, traj.pieces[k], move))
+            out.append(Limit(_timed_limit(traj, traj.pieces[k], move)))
             continue
+        line = None
         if peaks[k] >= sec.cruise() * (1.0 - REACHED):
             if sec.speed_cap < sec.feed * (1.0 - 1e-9):
                 limit = sec.limit or "speed cap"
             else:
                 limit = f"JSPEED {move.joint_speed * 100:g} %" if joint else "feed"
-        elif move.span is not None and (id(move.span.source), move.line) in junctions:
-            limit = "junction cap"
         else:
             limit = "joint acceleration" if joint else "ACCEL/DECEL"
+            if move.span is not None:
+                line = id(move.span.source), move.line
         # a ZONE's corner path, or the transition at a tangent junction into an arc, slower
         # than the rest of the move, held by a cap of its own
+        suffix = ""
         for transition, word in ((False, "zone"), (True, "transition")):
             corners = {sections[c].limit for c in mine if c != k and traj.pieces[c].corner
                        and traj.pieces[c].transition == transition
@@ -191,8 +233,8 @@ def _limits(traj: Trajectory, owner: np.ndarray, times: np.ndarray) -> list[str]
                        and sections[c].speed_cap < sec.cruise() * (1.0 - REACHED)
                        and peaks[c] >= sections[c].cruise() * (1.0 - REACHED)}
             if corners - {limit}:
-                limit += f"; {word}: " + ", ".join(sorted(corners - {limit}))
-        out.append(limit)
+                suffix += f"; {word}: " + ", ".join(sorted(corners - {limit}))
+        out.append(Limit(limit, suffix, line))
     return out
 
 
@@ -225,30 +267,52 @@ def _entry(text: str) -> tuple[str, str, str]:
 
 def _passes(traj: Trajectory, start: np.ndarray, end: np.ndarray) -> tuple[PassTime, ...]:
     """The passes of every loop and call (not INCLUDEs), in the order they begin."""
-    out = []
-    open_: list[tuple[tuple, int]] = []       # per depth: (the context down to it, first move)
-    moves = traj.program.moves
+    out: list[PassTime] = []
+    passes = Passes(out.append)
+    for i, move in enumerate(traj.program.moves):
+        passes.add(tuple(move.context), float(start[i]))
+    passes.finish(float(end[-1]) if len(end) else 0.0)
+    out.sort(key=pass_order)
+    return tuple(out)
 
-    def close(depth: int, last: int) -> None:
-        while len(open_) > depth:
-            prefix, first = open_.pop()
+
+def pass_order(p: PassTime) -> tuple[int, int]:
+    """The order passes are listed in: as they begin, the outer first."""
+    return p.first_move, p.depth
+
+
+class Passes:
+    """The passes of every loop and call (not INCLUDEs) of moves given one at a time, in
+    order, with their contexts and start times: each pass handed to ``emit`` as it ends (the
+    inner before the outer, so not in :func:`pass_order`)."""
+
+    def __init__(self, emit) -> None:
+        self.emit = emit
+        self.open: list[tuple[tuple, int, float]] = []   # per depth: (the context down to
+        self.moves = 0                                   # it, first move, its start [s])
+
+    def add(self, context: tuple, start: float) -> None:
+        """The next move: its context and start [s] (which ends the move before it)."""
+        keep = 0
+        while (keep < len(self.open) and keep < len(context)
+               and self.open[keep][0] == context[:keep + 1]):
+            keep += 1
+        self._close(keep, start)
+        for d in range(keep, len(context)):
+            self.open.append((context[:d + 1], self.moves, start))
+        self.moves += 1
+
+    def finish(self, end: float) -> None:
+        """The last move ends at ``end`` [s]: every pass still open ends there."""
+        self._close(0, end)
+
+    def _close(self, depth: int, end: float) -> None:
+        while len(self.open) > depth:
+            prefix, first, start = self.open.pop()
             what, loop, where = _entry(prefix[-1])
             if not what.startswith("INCLUDE"):
-                out.append(PassTime(what, loop, where, len(prefix), first, last,
-                                    float(start[first]), float(end[last] - start[first])))
-
-    for i, move in enumerate(moves):
-        context = tuple(move.context)
-        keep = 0
-        while (keep < len(open_) and keep < len(context)
-               and open_[keep][0] == context[:keep + 1]):
-            keep += 1
-        close(keep, i - 1)
-        for d in range(keep, len(context)):
-            open_.append((context[:d + 1], i))
-    close(0, len(moves) - 1)
-    out.sort(key=lambda p: (p.first_move, p.depth))
-    return tuple(out)
+                self.emit(PassTime(what, loop, where, len(prefix), first, self.moves - 1, start,
+                                   float(end - start)))
 
 
 def _loops(passes: tuple[PassTime, ...]) -> tuple[LoopTime, ...]:

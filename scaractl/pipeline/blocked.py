@@ -72,6 +72,8 @@ from scaractl.motion.outputs import OutputTimeline, event_order, output_events
 from scaractl.motion.sampler import (CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers, pack,
                              sample_count, too_long)
 from scaractl.motion.pieces import NOTE_CODES, Trajectory, build_growing, extend, in_context, planned
+from scaractl.output.timing import (LoopTime, MoveTime, Passes, Timing, junction_lines,
+                                   move_limits, pass_order)
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
 BLOCK_LINES = 2000
@@ -83,6 +85,9 @@ THRESHOLD_MOVES = 20_000
 NOTES_KEPT = 1000
 #: Moves kept for ``check``'s table (the first ones).
 MOVES_KEPT = 1000
+#: Passes of loops and calls kept for the timing table (the first ones; every pass counts in
+#: its loop's figures).
+PASSES_KEPT = 1000
 #: Moves added to the window at a time: a block's moves in steps of this many, so that a loop
 #: that makes many moves (a FOR is one statement: one block) plans with a bounded window.
 MOVES_AT_ONCE = 2000
@@ -172,9 +177,11 @@ class _Notes:
     counts: dict = field(default_factory=lambda: dict.fromkeys(NOTE_CODES, 0))
     first: list = field(default_factory=list)     # heap of (-line, -group, -seq, note)
     seq: int = 0
+    junctions: set = field(default_factory=set)   # the lines junction-capped notes name (all)
 
     def add(self, group: int, note: Diagnostic) -> None:
         self.counts[note.code] = self.counts.get(note.code, 0) + 1
+        self.junctions |= junction_lines([note])
         self.seq += 1
         item = (-(note.span.line if note.span else 0), -group, -self.seq, note)
         if len(self.first) < self.kept:
@@ -308,6 +315,87 @@ class _Outputs:
         return OutputTimeline(tuple(e[2] for e in self.events), tuple(sorted(self.used)))
 
 
+class _Timing:
+    """A long program's timing (:mod:`scaractl.output.timing`) as its moves' plan becomes
+    final: each move's start, the rows of the first ``kept`` moves (what limited each, but
+    for the junctions' notes, which count at the end: a note on a later pass of a loop names
+    the line of the earlier ones too), every pass of every loop and call summed up into its
+    loop's figures, and the first ``kept_passes`` passes."""
+
+    def __init__(self, kept: int, kept_passes: int) -> None:
+        self.kept, self.kept_passes = kept, kept_passes
+        self.next = 0                 # the first move not yet timed
+        self.rows: list = []          # (move, start [s], end [s], Limit) of the first kept moves
+        self.passes: list = []        # heap of the first kept passes: (-first, -depth, pass)
+        self.count = 0                # every pass
+        self.loops: dict = {}         # (loop, where, depth) -> [order, passes, sum, min, max]
+        self.builder = Passes(self.passed)
+        self.before = None            # the last move timed and its start: its end is the next's
+
+    def passed(self, p) -> None:
+        self.count += 1
+        item = (-p.first_move, -p.depth, p)
+        if len(self.passes) < self.kept_passes:
+            heapq.heappush(self.passes, item)
+        elif self.kept_passes and item[:2] > self.passes[0][:2]:
+            heapq.heapreplace(self.passes, item)
+        sums = self.loops.setdefault((p.loop, p.where, p.depth),
+                                     [pass_order(p), 0, 0.0, math.inf, -math.inf])
+        sums[0] = min(sums[0], pass_order(p))
+        sums[1] += 1
+        sums[2] += p.duration_s
+        sums[3], sums[4] = min(sums[3], p.duration_s), max(sums[4], p.duration_s)
+
+    def add(self, traj: Trajectory, stop: int, later: float) -> None:
+        """The moves before ``stop`` (whole-program numbering) of the window ``traj``, each
+        with its sections in it and final, and the start of move ``stop`` (from its sections
+        there that are final; ``later``: where those that are not begin [s], the end of
+        motion at the last)."""
+        if stop <= self.next:
+            return
+        moves = traj.program.moves
+        owner = np.array([p.move for p in traj.pieces], dtype=np.int64)
+        times = traj.plan.section_times()
+        first = self.next
+        start = np.full(stop + 1 - first, np.nan)
+        mine = (owner >= first) & (owner <= stop)
+        if mine.any():
+            np.fmin.at(start, owner[mine] - first, times[mine, 0])
+        for i in range(len(start) - 1, -1, -1):  # a move already there starts as the next one
+            later = start[i] = later if np.isnan(start[i]) else min(start[i], later)
+        shown = range(first, min(stop, self.kept))
+        limits = move_limits(traj, shown, owner, times) if len(shown) else []
+        for i, limit in zip(shown, limits):
+            self.rows.append([moves[i], float(start[i - first]), None, limit])
+        for i in range(first, stop):
+            if self.before is not None and self.before[0] < self.kept:
+                self.rows[self.before[0]][2] = float(start[i - first])
+            self.builder.add(tuple(moves[i].context), float(start[i - first]))
+            self.before = i, float(start[i - first])
+        self.next = stop
+
+    def timing(self, path: str | None, duration: float, move_speed: np.ndarray,
+               junctions: set) -> Timing:
+        """The run's timing: every loop's figures, the first moves and passes (``junctions``:
+        the lines the whole run's junction-capped notes name,
+        :func:`~scaractl.output.timing.junction_lines`)."""
+        self.builder.finish(duration)
+        if self.before is not None and self.before[0] < self.kept:
+            self.rows[self.before[0]][2] = duration
+        self.before = None
+        peaks = np.zeros(len(self.rows))
+        m = min(len(peaks), len(move_speed))
+        peaks[:m] = move_speed[:m]
+        moves = tuple(MoveTime(i, m.line, m.span.source.path if m.span and m.span.source else path,
+                               m.kind, start, end - start, float(peaks[i]), limit.of(junctions))
+                      for i, (m, start, end, limit) in enumerate(self.rows))
+        passes = tuple(sorted((item[2] for item in self.passes), key=pass_order))
+        loops = tuple(LoopTime(loop, where, depth, n, total / n, low, high)
+                      for (loop, where, depth), (_, n, total, low, high)
+                      in sorted(self.loops.items(), key=lambda item: item[1][0]))
+        return Timing(duration, moves, passes, loops, self.next, self.count)
+
+
 @dataclass
 class BlockedRun:
     """A program run block by block: its summary, its stats and its notes (the first
@@ -327,10 +415,18 @@ class BlockedRun:
     widest: int = 0                    # the most pieces the window held
     first_moves: tuple = ()            # the first :data:`MOVES_KEPT` moves
     outputs: OutputTimeline = field(default_factory=lambda: OutputTimeline(()))
+    timed: Timing | None = None        # the first MOVES_KEPT moves' and PASSES_KEPT passes'
 
     @property
     def trajectory(self):
         return self
+
+    def timing(self) -> Timing:
+        """The run's timing table (:mod:`scaractl.output.timing`), as a whole run gives it
+        but for its length: every loop's and call's figures, the first :data:`MOVES_KEPT`
+        moves and :data:`PASSES_KEPT` passes (``Timing.moves_total``, ``passes_total``: all
+        of them)."""
+        return self.timed
 
     @property
     def profile(self) -> str:
@@ -375,6 +471,7 @@ class _Run:
         self.counted = 0             # the window's profile pieces the jerk bound has seen
         self.widest = 0              # the most pieces the window held
         self.first_moves: list = []  # the first MOVES_KEPT moves
+        self.timing = _Timing(MOVES_KEPT, PASSES_KEPT)   # the moves' and passes' times, as they are final
         self.output = None           # the file the stream is written to
         self.progress = None         # progress(phase, lines done, lines) after each block
         self.too_long = False        # the plan passed max_rows rows: no more rows are made
@@ -593,6 +690,10 @@ class _Run:
         if last and problems:           # the whole pipeline's error: every trigger beyond
             raise ProgramError(folded(problems), self.path, self.text)
         self.finish_notes(j, last)
+        if last:
+            self.timing.add(traj, self.moves, prof.duration)
+        else:               # the moves before the one of section j + 1, which starts there
+            self.timing.add(traj, g.pieces[j + 1].move, float(prof.breaks[end_piece]))
         if not last:
             if self.outputs is not None:    # (the first row not made: its section is kept)
                 at = prof.piece(np.array([float(rows) * cycle]))[0]
@@ -747,9 +848,10 @@ class _Run:
         summary["output_events"] = [e.as_json() for e in outputs.events]
         if self.notes.total > len(notes):
             summary["notes_omitted"] = self.notes.total - len(notes)
+        timed = self.timing.timing(path, self.plan.duration, st.move_speed, self.notes.junctions)
         return BlockedRun(summary, st, notes, dict(self.notes.counts), self.notes.total,
                           self.plan.duration, self.moves, self.program, dict(self.kinds),
-                          self.blocks, self.widest, tuple(self.first_moves), outputs)
+                          self.blocks, self.widest, tuple(self.first_moves), outputs, timed)
 
 
 def run_blocked(text: str, robot: Robot, path: str | None = None, base: Path | None = None,
