@@ -3,6 +3,7 @@ whole pipeline's, with small blocks forced on small programs; errors in a late b
 whole pipeline's and leave no file; what the blocks cannot do runs whole; the window the
 blocks keep does not grow with the program."""
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,17 @@ def dispensing(lines: int) -> str:
                 f"MOVL ({x:.3f}, {y + 1 - 0.2 * (i % 3):.3f}, 50, 0)", "DOUT 1 OFF"]
         i += 1
     return "\n".join(out) + "\n"
+
+
+@contextlib.contextmanager
+def whole_pipeline(monkeypatch):
+    """A context in which the command line runs the whole pipeline (as a program the blocks
+    cannot run exactly), for the results block by block to be compared with."""
+    import scaractl.pipeline.run
+
+    with monkeypatch.context() as patch:
+        patch.setattr(scaractl.pipeline.run, "run_long", lambda *args, **kwargs: None)
+        yield
 
 
 def forbid_whole_plan(monkeypatch) -> None:
@@ -377,9 +389,9 @@ def test_the_command_line_reports_a_late_plan_error_without_a_whole_plan(tmp_pat
     prog = tmp_path / "long.scr"
     prog.write_text(line_program(300, bad=280))
     runner = CliRunner()
-    whole = runner.invoke(app, ["check", str(prog)])
+    with whole_pipeline(monkeypatch):
+        whole = runner.invoke(app, ["check", str(prog)])
     assert whole.exit_code == 2 and ":284:" in whole.output
-    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
     monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 20)
     forbid_whole_plan(monkeypatch)
     for args in (["check", str(prog)], ["run", str(prog), "-o", str(tmp_path / "out.csv")]):
@@ -396,9 +408,9 @@ def test_the_command_line_runs_long_programs_block_by_block(tmp_path, monkeypatc
     prog = tmp_path / "long.scr"
     prog.write_text(line_program(80))
     run = command_line
-    whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
-    check_whole = json.loads(run("check", str(prog), "--json"))
-    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
+    with whole_pipeline(monkeypatch):
+        whole = json.loads(run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json"))
+        check_whole = json.loads(run("check", str(prog), "--json"))
     monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 7)
     monkeypatch.setattr(scaractl.pipeline.blocked, "NOTES_KEPT", 20)
     blocked = json.loads(run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json"))
@@ -426,11 +438,11 @@ def test_the_command_line_runs_a_long_dispensing_program_block_by_block(tmp_path
     def run(*args):
         return json.loads(command_line(*args))
 
-    whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
-    check_whole = run("check", str(prog), "--json")
+    with whole_pipeline(monkeypatch):
+        whole = run("run", str(prog), "-o", str(tmp_path / "whole.csv"), "--json")
+        check_whole = run("check", str(prog), "--json")
     for report in (whole, check_whole):
         assert len(report["timing"]["moves"]) == report["moves"]
-    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_LINES", 10)
     monkeypatch.setattr(scaractl.pipeline.blocked, "BLOCK_LINES", 7)
     forbid_whole_plan(monkeypatch)
     blocked = run("run", str(prog), "-o", str(tmp_path / "blocked.csv"), "--json")
@@ -564,14 +576,13 @@ def test_a_blocks_moves_join_the_window_a_few_at_a_time_as_whole(seed, tmp_path,
 
 def test_a_short_program_whose_loop_makes_many_moves_runs_block_by_block(tmp_path,
                                                                         monkeypatch):
-    """A FOR loop of 600 moves in 11 lines, with THRESHOLD_MOVES at 500: run_text and the
-    command line run it block by block (a window of a few steps' pieces, not the loop's),
-    as the whole run; below the threshold, whole."""
+    """A FOR loop of 600 moves in 11 lines (one top-level statement: one block): run_text and
+    the command line run it in a window of a few steps' pieces, not the loop's, as the whole
+    run."""
     import json
 
     import scaractl.pipeline.blocked
 
-    monkeypatch.setattr(scaractl.pipeline.blocked, "THRESHOLD_MOVES", 500)
     monkeypatch.setattr(scaractl.pipeline.blocked, "MOVES_AT_ONCE", 40)
     text, prog = loop_program(150), tmp_path / "loop.scr"
     prog.write_text(text)
@@ -581,6 +592,5 @@ def test_a_short_program_whose_loop_makes_many_moves_runs_block_by_block(tmp_pat
     assert blocked.widest < 400 < whole.summary()["segments"]
     with np.load(tmp_path / "whole.npz") as a, np.load(tmp_path / "blocked.npz") as b:
         assert_same(whole, blocked, ({c: a[c] for c in a.files}, {c: b[c] for c in b.files}))
-    assert isinstance(run_text(loop_program(100), ROBOT, "loop.scr"), RunResult)
     run = json.loads(command_line("run", str(prog), "-o", str(tmp_path / "cli.npz"), "--json"))
     assert close(run.pop("timing"), whole.timing().as_json()) and run == blocked.summary()

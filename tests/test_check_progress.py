@@ -61,5 +61,5 @@ def test_check_draws_the_bar_on_a_terminal_only_and_never_in_json(tmp_path, monk
         terminal.truncate()
         result = runner.invoke(app, args)
         assert result.exit_code == 0, result.output
-        assert "parsing" not in result.output
-        assert ("parsing" in terminal.getvalue()) is bar
+        assert "block by block" not in result.output
+        assert ("block by block" in terminal.getvalue()) is bar

@@ -352,12 +352,12 @@ def test_sigterm_stops_a_run_and_leaves_no_file(tmp_path):
 
 
 def test_an_unexpected_exception_is_one_line_naming_the_program(tmp_path, monkeypatch):
-    import scaractl.pipeline.run
+    import scaractl.pipeline.blocked
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(scaractl.pipeline.run, "run_program", broken)
+    monkeypatch.setattr(scaractl.pipeline.blocked, "run_blocked", broken)
     program = tmp_path / "p.scr"
     program.write_text("MOVL (300, 0, 50, 0)\n")
     result = runner.invoke(app, ["run", str(program)])

@@ -242,8 +242,8 @@ def check(program: Path = ProgramArg,
     listed = getattr(result, "first_moves", None)      # a long program's first moves
     show(out, moves_table(prog if listed is None else replace(prog, moves=listed)))
     if listed is not None and len(listed) < len(prog.moves):
-        out.print(f"... and {len(prog.moves) - len(listed)} more moves (a long program is "
-                  "checked block by block: its first ones are listed)")
+        out.print(f"... and {len(prog.moves) - len(listed)} more moves (a program is checked "
+                  f"block by block: its first {len(listed)} are listed)")
     if result.outputs.events:
         show(out, output_events_table(result.outputs))
     show_timing(result)

@@ -96,7 +96,7 @@ class LoopTime:
 class Timing:
     """The timing table of a run: ``moves``, ``passes``, ``loops`` and the ``duration_s``.
     ``moves_total``, ``passes_total``: how many there are, where ``moves`` and ``passes``
-    are the first of them (a long program run block by block; None: all are listed)."""
+    are the first of them (a long program's run block by block; None: all are listed)."""
 
     duration_s: float
     moves: tuple[MoveTime, ...]

@@ -1,6 +1,6 @@
-"""Long programs block by block: compiled, built, planned, sampled and written a block of
+"""Programs block by block: compiled, built, planned, sampled and written a block of
 lines at a time, with the memory of a block and of the look-ahead behind it, whatever the
-program's length (``docs/performance.md``, "Long programs").
+program's length (``docs/performance.md``, "Programs block by block").
 
 The program's text is cut at top-level statement boundaries (never inside FOR ... NEXT,
 WHILE ... WEND, IF ... ENDIF, PROC ... ENDPROC) into blocks of about :data:`BLOCK_LINES`
@@ -77,10 +77,6 @@ from scaractl.output.timing import (LoopTime, MoveTime, Passes, Timing, junction
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
 BLOCK_LINES = 2000
-#: Programs of at least this many lines run block by block (``scaractl run`` and ``check``),
-#: and so do shorter ones whose loops make at least this many moves.
-THRESHOLD_LINES = 20_000
-THRESHOLD_MOVES = 20_000
 #: Notes kept in full (the first of the whole run's order); the rest are counted.
 NOTES_KEPT = 1000
 #: Moves kept for ``check``'s table (the first ones).
@@ -96,18 +92,6 @@ _OPEN = frozenset(("FOR", "WHILE", "IF", "PROC"))
 _CLOSE = frozenset(("NEXT", "WEND", "ENDIF", "ENDPROC"))
 _WORD = re.compile(r"[ \t]*([A-Za-z_][A-Za-z0-9_]*)")
 _BLEND = ("zone-reduced", "exact-stop")      # the notes of :meth:`_Builder.blend`
-
-
-def is_long(text: str) -> bool:
-    """Whether ``text`` is a long program, run block by block: :data:`THRESHOLD_LINES`
-    lines or more (read at call time)."""
-    return text.count("\n") + 1 >= THRESHOLD_LINES
-
-
-def has_many_moves(program: Program) -> bool:
-    """Whether a program of fewer lines makes as many moves as a long one (its loops):
-    :data:`THRESHOLD_MOVES` or more (read at call time), run block by block too."""
-    return len(program.moves) >= THRESHOLD_MOVES
 
 
 class Whole(Exception):

@@ -143,11 +143,12 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     """The program ``text`` (named ``path``, its INCLUDE and POINTS files relative to
     ``base``) compiled, planned, sampled and written to ``output`` if given.
 
-    A long program (:func:`long_run`; ``blocked=True``: any program) runs block by block
-    (a :class:`~scaractl.pipeline.blocked.BlockedRun`), with bounded memory; the others, and what the
-    blocks cannot do exactly, run the whole pipeline (a :class:`RunResult`), for the same
-    result and messages. ``blocked=False``: the whole pipeline always. ``block_lines``: the
-    blocks' length (tests force small blocks on small programs)."""
+    Any program runs block by block (:func:`long_run`: a
+    :class:`~scaractl.pipeline.blocked.BlockedRun`), in the memory of a block and of the
+    look-ahead behind it; what the blocks cannot do exactly runs the whole pipeline (a
+    :class:`RunResult`), for the same result and messages. ``blocked=False``: the whole
+    pipeline always (what ``compare``, ``view`` and the tests compare with). ``block_lines``:
+    the blocks' length (tests force small blocks on small programs)."""
     from scaractl.lang import compile_program
     from scaractl.lang.files import is_file_path
 
@@ -158,7 +159,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
         program = compile_program(text, robot, path, base)
     else:
         program, result = long_run(text, robot, path, base, profile, cycle, output, max_rows,
-                                   inputs, always=bool(blocked), block_lines=block_lines)
+                                   inputs, block_lines=block_lines)
         if result is not None:
             return result
     return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)
@@ -167,26 +168,16 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
 def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
              profile: str | None, cycle: float | None, output: str | Path | None,
              max_rows: float | None, inputs: Inputs | None = None, progress=None,
-             compile_progress=None, always: bool = False, block_lines: int | None = None):
-    """A long program run block by block: ``(its program, its run)``; otherwise the program
-    compiled whole and None (the caller runs it whole). Long: at least
-    :data:`~scaractl.pipeline.blocked.THRESHOLD_LINES` lines, or, compiled, at least
-    :data:`~scaractl.pipeline.blocked.THRESHOLD_MOVES` moves (its loops': the whole compile is then
-    dropped, and the blocks compile the text again); ``always``: any program. Never with
-    ``inputs`` (``--inputs``), nor where the blocks cannot run it exactly
-    (:class:`~scaractl.pipeline.blocked.Whole`). ``progress``: a
-    :class:`~scaractl.cli.render.PhaseProgress` for the blocks, ``compile_progress`` for the whole
-    compile."""
-    from scaractl.pipeline.blocked import has_many_moves, is_long
+             compile_progress=None, block_lines: int | None = None):
+    """The program run block by block: ``(its program, its run)``; or, with ``inputs``
+    (``--inputs``) and where the blocks cannot run it exactly
+    (:class:`~scaractl.pipeline.blocked.Whole`), the program compiled whole and None (the
+    caller runs it whole). ``progress``: a :class:`~scaractl.cli.render.PhaseProgress` for the
+    blocks, ``compile_progress`` for the whole compile."""
     from scaractl.lang import compile_program
 
     if inputs is not None:
         return compile_program(text, robot, path, base, compile_progress), None
-    if not (always or is_long(text)):
-        program = compile_program(text, robot, path, base, compile_progress)
-        if not has_many_moves(program):
-            return program, None
-        del program                         # (its moves would stay beside the blocks')
     result = run_long(text, robot, path, base, profile, cycle, output, max_rows, block_lines,
                       progress)
     if result is not None:
@@ -197,7 +188,7 @@ def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
 def run_long(text: str, robot: Robot, path: str | None, base: Path | None,
              profile: str | None, cycle: float | None, output: str | Path | None,
              max_rows: float | None, block_lines: int | None = None, progress=None):
-    """A long program run block by block (:func:`~scaractl.pipeline.blocked.run_blocked`), or None
+    """A program run block by block (:func:`~scaractl.pipeline.blocked.run_blocked`), or None
     where the blocks cannot run it exactly (:class:`~scaractl.pipeline.blocked.Whole`: the caller runs
     it whole). An error of a block's plan (reach, joint limits) is raised after the whole
     text is compiled for its own errors (all of them, as a whole run reports them first): a
