@@ -300,28 +300,28 @@ class _Outputs:
 
 
 class _Timing:
-    """A long program's timing (:mod:`scaractl.output.timing`) as its moves' plan becomes
-    final: each move's start, the rows of the first ``kept`` moves (what limited each, but
-    for the junctions' notes, which count at the end: a note on a later pass of a loop names
-    the line of the earlier ones too), every pass of every loop and call summed up into its
-    loop's figures, and the first ``kept_passes`` passes."""
+    """A program's timing block by block (:mod:`scaractl.output.timing`), as its moves' plan
+    becomes final: each move's start, the rows of the first ``kept`` moves (what limited
+    each, but for the junctions' notes, which count at the end: a note on a later pass of a
+    loop names the line of the earlier ones too), every pass of every loop and call summed
+    up into its loop's figures, and the first ``kept_passes`` passes."""
 
     def __init__(self, kept: int, kept_passes: int) -> None:
         self.kept, self.kept_passes = kept, kept_passes
         self.next = 0                 # the first move not yet timed
-        self.rows: list = []          # (move, start [s], end [s], Limit) of the first kept moves
-        self.passes: list = []        # heap of the first kept passes: (-first, -depth, pass)
+        self.rows: list = []          # [move, start [s], end [s], Limit] of the first kept moves
+        self.passes: list = []        # heap of the first kept passes: (-first, -depth, -n, pass)
         self.count = 0                # every pass
         self.loops: dict = {}         # (loop, where, depth) -> [order, passes, sum, min, max]
         self.builder = Passes(self.passed)
-        self.before = None            # the last move timed and its start: its end is the next's
+        self.before = None            # the last move timed (its end is the next one's start)
 
     def passed(self, p) -> None:
         self.count += 1
-        item = (-p.first_move, -p.depth, p)
+        item = (-p.first_move, -p.depth, -self.count, p)
         if len(self.passes) < self.kept_passes:
             heapq.heappush(self.passes, item)
-        elif self.kept_passes and item[:2] > self.passes[0][:2]:
+        elif self.kept_passes and item[:3] > self.passes[0][:3]:
             heapq.heapreplace(self.passes, item)
         sums = self.loops.setdefault((p.loop, p.where, p.depth),
                                      [pass_order(p), 0, 0.0, math.inf, -math.inf])
@@ -352,10 +352,10 @@ class _Timing:
         for i, limit in zip(shown, limits):
             self.rows.append([moves[i], float(start[i - first]), None, limit])
         for i in range(first, stop):
-            if self.before is not None and self.before[0] < self.kept:
-                self.rows[self.before[0]][2] = float(start[i - first])
+            if self.before is not None and self.before < self.kept:
+                self.rows[self.before][2] = float(start[i - first])
             self.builder.add(tuple(moves[i].context), float(start[i - first]))
-            self.before = i, float(start[i - first])
+            self.before = i
         self.next = stop
 
     def timing(self, path: str | None, duration: float, move_speed: np.ndarray,
@@ -364,16 +364,16 @@ class _Timing:
         the lines the whole run's junction-capped notes name,
         :func:`~scaractl.output.timing.junction_lines`)."""
         self.builder.finish(duration)
-        if self.before is not None and self.before[0] < self.kept:
-            self.rows[self.before[0]][2] = duration
+        if self.before is not None and self.before < self.kept:
+            self.rows[self.before][2] = duration
         self.before = None
         peaks = np.zeros(len(self.rows))
-        m = min(len(peaks), len(move_speed))
-        peaks[:m] = move_speed[:m]
+        known = min(len(peaks), len(move_speed))
+        peaks[:known] = move_speed[:known]
         moves = tuple(MoveTime(i, m.line, m.span.source.path if m.span and m.span.source else path,
                                m.kind, start, end - start, float(peaks[i]), limit.of(junctions))
                       for i, (m, start, end, limit) in enumerate(self.rows))
-        passes = tuple(sorted((item[2] for item in self.passes), key=pass_order))
+        passes = tuple(sorted((item[3] for item in self.passes), key=pass_order))
         loops = tuple(LoopTime(loop, where, depth, n, total / n, low, high)
                       for (loop, where, depth), (_, n, total, low, high)
                       in sorted(self.loops.items(), key=lambda item: item[1][0]))
