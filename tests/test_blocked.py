@@ -1,7 +1,7 @@
-"""Long programs block by block (scaractl/pipeline/blocked.py): the stream, summary and notes are the
-whole pipeline's, with small blocks forced on small programs; errors in a late block are the
-whole pipeline's and leave no file; what the blocks cannot do runs whole; the window the
-blocks keep does not grow with the program."""
+"""Programs block by block (scaractl/pipeline/blocked.py): the stream, summary, notes and
+timing are the whole pipeline's, with small blocks forced on small programs; errors in a late
+block are the whole pipeline's and leave no file; what the blocks cannot do runs whole; the
+window the blocks keep does not grow with the program."""
 
 import contextlib
 from pathlib import Path

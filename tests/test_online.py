@@ -414,4 +414,3 @@ def test_a_shaper_is_refused_at_its_line_and_shaper_off_is_not():
     d = info.value.diagnostics[0]
     assert (d.span.line, d.span.column) == (2, 3) and "SHAPER cannot be appended" in d.message
     assert s.append("SHAPER OFF\nMOVL (300, 50, 50, 0)") == 1
-
