@@ -277,9 +277,10 @@ def long_bench(moves=None, write: str | None = "npz") -> dict:
 
 
 def _call(function, args, queue) -> None:
-    from scaractl.allocator import keep_large_blocks_in_heap
+    from scaractl.allocator import collect_cycles_less, keep_large_blocks_in_heap
 
     keep_large_blocks_in_heap()     # as the command line does
+    collect_cycles_less()
     try:
         queue.put(("ok", function(*args)))
     except BaseException as error:          # reported in the parent

@@ -862,9 +862,10 @@ def urdf(robot: Optional[Path] = RobotOpt,
 
 
 def main() -> None:  # pragma: no cover - the console script
-    from scaractl.allocator import keep_large_blocks_in_heap
+    from scaractl.allocator import collect_cycles_less, keep_large_blocks_in_heap
 
     keep_large_blocks_in_heap()
+    collect_cycles_less()
     try:
         app()
     except SystemExit as done:

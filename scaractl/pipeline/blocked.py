@@ -77,13 +77,17 @@ from scaractl.output.timing import (LoopTime, MoveTime, Passes, Timing, junction
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
 BLOCK_LINES = 2000
-#: Notes kept in full (the first of the whole run's order); the rest are counted.
-NOTES_KEPT = 1000
-#: Moves kept for ``check``'s table (the first ones).
-MOVES_KEPT = 1000
+#: Notes kept in full (the first of the whole run's order); the rest are counted. As many as
+#: a program of 20 000 moves makes (a whole run listed every note of such a program).
+NOTES_KEPT = 40_000
+#: Moves listed in ``check``'s table (the first ones: a terminal's table of more says little,
+#: and Rich takes about 0.6 ms a row to draw it).
+MOVES_LISTED = 1000
+#: Moves kept for the timing table (the first ones; ``--json`` carries them).
+MOVES_KEPT = 20_000
 #: Passes of loops and calls kept for the timing table (the first ones; every pass counts in
 #: its loop's figures).
-PASSES_KEPT = 1000
+PASSES_KEPT = 20_000
 #: Moves added to the window at a time: a block's moves in steps of this many, so that a loop
 #: that makes many moves (a FOR is one statement: one block) plans with a bounded window.
 MOVES_AT_ONCE = 2000
@@ -397,7 +401,7 @@ class BlockedRun:
     kinds: dict                        # move kind -> count
     blocks: int = 0
     widest: int = 0                    # the most pieces the window held
-    first_moves: tuple = ()            # the first :data:`MOVES_KEPT` moves
+    first_moves: tuple = ()            # the first :data:`MOVES_LISTED` moves
     outputs: OutputTimeline = field(default_factory=lambda: OutputTimeline(()))
     timed: Timing | None = None        # the first MOVES_KEPT moves' and PASSES_KEPT passes'
 
@@ -454,8 +458,8 @@ class _Run:
         self.blocks = 0
         self.counted = 0             # the window's profile pieces the jerk bound has seen
         self.widest = 0              # the most pieces the window held
-        self.first_moves: list = []  # the first MOVES_KEPT moves
-        self.timing = _Timing(MOVES_KEPT, PASSES_KEPT)   # the moves' and passes' times, as they are final
+        self.first_moves: list = []  # the first MOVES_LISTED moves
+        self.timing = _Timing(MOVES_KEPT, PASSES_KEPT)   # the moves' times, as they are final
         self.output = None           # the file the stream is written to
         self.progress = None         # progress(phase, lines done, lines) after each block
         self.too_long = False        # the plan passed max_rows rows: no more rows are made
@@ -497,8 +501,8 @@ class _Run:
                 if m.wait_input is not None:   # (run_text runs --inputs whole)
                     self.notes.add(3, at_once_note(m))
             self.moves += len(new)
-            if len(self.first_moves) < MOVES_KEPT:
-                self.first_moves += new[:MOVES_KEPT - len(self.first_moves)]
+            if len(self.first_moves) < MOVES_LISTED:
+                self.first_moves += new[:MOVES_LISTED - len(self.first_moves)]
             if self.grown is not None and (program.start != self.start_pose
                                            or cycle != self.cycle):
                 raise Whole("the start or the cycle changed after the first motion")
