@@ -34,11 +34,13 @@ def keep_large_blocks_in_heap() -> bool:
 
 
 #: The cycle collector's thresholds (Python's are 700, 10, 10): a generation-0 pass per
-#: 50 000 new container objects instead of 700. The planner makes a few dozen small objects a
+#: 20 000 new container objects instead of 700. The planner makes a few dozen small objects a
 #: move (pieces, sections, notes, their tuples) and few reference cycles; measured on a
 #: 30 000-move program run block by block, the default thresholds spend 12 % of its CPU in
-#: collections (7.0 s with the collector off against 7.9 s), these about a tenth of that,
-#: for a peak some 30 MB higher (the cycles freed later, a bounded number of objects).
+#: collections (7.0 s with the collector off against 7.9 s), these about a quarter of that
+#: (7.5 s), for a peak a few MB higher (the cycles are freed later: a bounded number of
+#: objects). Higher older-generation thresholds save a little more and cost far more memory
+#: (50 000, 20, 20: 120 MB more at a million moves).
 GC_THRESHOLDS = (20_000, 10, 10)
 
 
