@@ -125,9 +125,13 @@ def whole_pipeline(monkeypatch):
     """A context in which the command line runs the whole pipeline (as a program the blocks
     cannot run exactly), for the results block by block to be compared with."""
     import scaractl.pipeline.run
+    from scaractl.lang import compile_program
+
+    def whole(text, robot, path, base, *args, **kwargs):
+        return compile_program(text, robot, path, base), None
 
     with monkeypatch.context() as patch:
-        patch.setattr(scaractl.pipeline.run, "run_long", lambda *args, **kwargs: None)
+        patch.setattr(scaractl.pipeline.run, "run_by_blocks", whole)
         yield
 
 

@@ -239,7 +239,7 @@ def check(program: Path = ProgramArg,
         raise typer.Exit(code)
     with PhaseProgress(err) as progress:
         prog, result = _checked(program, robot, max_rows, inputs, progress)
-    listed = getattr(result, "first_moves", None)      # a long program's first moves
+    listed = getattr(result, "first_moves", None)      # (a run block by block's first)
     show(out, moves_table(prog if listed is None else replace(prog, moves=listed)))
     if listed is not None and len(listed) < len(prog.moves):
         out.print(f"... and {len(prog.moves) - len(listed)} more moves (a program is checked "
@@ -267,7 +267,8 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
 
     arm = load_arm(robot)
     timing = _inputs(inputs, arm)
-    prog, result = _long_run(program, arm, (None, None), None, max_rows, timing, progress)
+    prog, result = _run_by_blocks(program, arm, (None, None), None, max_rows, timing,
+                                  progress)
     if result is not None:
         return prog, result
     if progress is not None:
@@ -275,19 +276,19 @@ def _checked(program: Path, robot: Path | None, max_rows: float, inputs: Path | 
     return prog, run_program(prog, arm, max_rows=max_rows, inputs=timing)
 
 
-def _long_run(program: Path, arm, options, output, max_rows: float, timing, progress=None,
-              compiling: bool = True):
-    """A program read, and if it is long (:func:`~scaractl.pipeline.run.long_run`) run block by
-    block: (program, its run); else the program compiled whole and None (the caller runs it
-    whole); a program error as :func:`~scaractl.pipeline.run.run_long` raises it. ``progress``: a
-    :class:`~scaractl.cli.render.PhaseProgress` for the blocks and, with ``compiling``, for the
-    whole compile."""
+def _run_by_blocks(program: Path, arm, options, output, max_rows: float, timing,
+                   progress=None, compiling: bool = True):
+    """A program read and run block by block: (program, its run); or the program compiled
+    whole and None, where the blocks cannot run it (the caller runs it whole;
+    :func:`~scaractl.pipeline.run.run_by_blocks`, which raises a program's errors).
+    ``progress``: a :class:`~scaractl.cli.render.PhaseProgress` for the blocks and, with
+    ``compiling``, for the whole compile."""
     from scaractl.cli.stdio import read_source
-    from scaractl.pipeline.run import long_run
+    from scaractl.pipeline.run import run_by_blocks
 
     text, name, base = read_source(program)
-    return long_run(text, arm, name, base, *options, output, max_rows, timing, progress,
-                    progress if compiling else None)
+    return run_by_blocks(text, arm, name, base, *options, output, max_rows, timing, progress,
+                         progress if compiling else None)
 
 
 def _inputs(path: Path | None, arm):
@@ -334,8 +335,8 @@ def run(program: Path = ProgramArg,
                   if to_stdout or device else output)
         target = bag_target(target, stream_format, arm, stamp)
         progress = stack.enter_context(PhaseProgress(err)) if not as_json else None
-        prog, result = _long_run(program, arm, options, target, max_rows, timing, progress,
-                                 compiling=False)     # (run_program draws its own bar)
+        prog, result = _run_by_blocks(program, arm, options, target, max_rows, timing,
+                                      progress, compiling=False)     # (run_program draws its own bar)
         if result is None:
             if output is not None and not to_stdout and not device:
                 check_output(output, *prog.files)       # nor over a file the program INCLUDEs

@@ -680,13 +680,13 @@ class _Run:
         self.finish_notes(j, last)
         if last:
             self.timing.add(traj, self.moves, prof.duration)
-        else:               # the moves before the one of section j + 1, which starts there
-            self.timing.add(traj, g.pieces[j + 1].move, float(prof.breaks[end_piece]))
-        if not last:
-            if self.outputs is not None:    # (the first row not made: its section is kept)
-                at = prof.piece(np.array([float(rows) * cycle]))[0]
-                j = min(j, int(prof.section[at]))
-            self.drop(j, end_piece)
+            return
+        # the moves before the one of section j + 1, which starts there
+        self.timing.add(traj, g.pieces[j + 1].move, float(prof.breaks[end_piece]))
+        if self.outputs is not None:        # (the first row not made: its section is kept)
+            at = prof.piece(np.array([float(rows) * cycle]))[0]
+            j = min(j, int(prof.section[at]))
+        self.drop(j, end_piece)
 
     def trajectory(self) -> tuple[Trajectory, object]:
         """The window as a trajectory, and its pieces packed for the sampler (None for a

@@ -143,7 +143,7 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     """The program ``text`` (named ``path``, its INCLUDE and POINTS files relative to
     ``base``) compiled, planned, sampled and written to ``output`` if given.
 
-    Any program runs block by block (:func:`long_run`: a
+    Any program runs block by block (:func:`run_by_blocks`: a
     :class:`~scaractl.pipeline.blocked.BlockedRun`), in the memory of a block and of the
     look-ahead behind it; what the blocks cannot do exactly runs the whole pipeline (a
     :class:`RunResult`), for the same result and messages. ``blocked=False``: the whole
@@ -158,54 +158,42 @@ def run_text(text: str, robot: Robot, path: str | None = None, base: str | Path 
     if blocked is False:
         program = compile_program(text, robot, path, base)
     else:
-        program, result = long_run(text, robot, path, base, profile, cycle, output, max_rows,
-                                   inputs, block_lines=block_lines)
+        program, result = run_by_blocks(text, robot, path, base, profile, cycle, output,
+                                        max_rows, inputs, block_lines=block_lines)
         if result is not None:
             return result
     return run_program(program, robot, profile, cycle, output, progress, max_rows, inputs)
 
 
-def long_run(text: str, robot: Robot, path: str | None, base: Path | None,
-             profile: str | None, cycle: float | None, output: str | Path | None,
-             max_rows: float | None, inputs: Inputs | None = None, progress=None,
-             compile_progress=None, block_lines: int | None = None):
-    """The program run block by block: ``(its program, its run)``; or, with ``inputs``
-    (``--inputs``) and where the blocks cannot run it exactly
-    (:class:`~scaractl.pipeline.blocked.Whole`), the program compiled whole and None (the
-    caller runs it whole). ``progress``: a :class:`~scaractl.cli.render.PhaseProgress` for the
-    blocks, ``compile_progress`` for the whole compile."""
-    from scaractl.lang import compile_program
-
-    if inputs is not None:
-        return compile_program(text, robot, path, base, compile_progress), None
-    result = run_long(text, robot, path, base, profile, cycle, output, max_rows, block_lines,
-                      progress)
-    if result is not None:
-        return result.program, result
-    return compile_program(text, robot, path, base, compile_progress), None
-
-
-def run_long(text: str, robot: Robot, path: str | None, base: Path | None,
-             profile: str | None, cycle: float | None, output: str | Path | None,
-             max_rows: float | None, block_lines: int | None = None, progress=None):
-    """A program run block by block (:func:`~scaractl.pipeline.blocked.run_blocked`), or None
-    where the blocks cannot run it exactly (:class:`~scaractl.pipeline.blocked.Whole`: the caller runs
-    it whole). An error of a block's plan (reach, joint limits) is raised after the whole
-    text is compiled for its own errors (all of them, as a whole run reports them first): a
-    whole plan, to look for more errors after it, would hold every move in memory (8 GB at a
-    million)."""
+def run_by_blocks(text: str, robot: Robot, path: str | None, base: Path | None,
+                  profile: str | None, cycle: float | None, output: str | Path | None,
+                  max_rows: float | None, inputs: Inputs | None = None, progress=None,
+                  compile_progress=None, block_lines: int | None = None):
+    """The program run block by block (:func:`~scaractl.pipeline.blocked.run_blocked`):
+    ``(its program, its run)``; or, with ``inputs`` (``--inputs``) and where the blocks cannot
+    run it exactly (:class:`~scaractl.pipeline.blocked.Whole`), the program compiled whole and
+    None (the caller runs it whole). An error of a block's plan (reach, joint limits) is
+    raised after the whole text is compiled for its own errors (all of them, as a whole run
+    reports them first): a whole plan, to look for more errors after it, would hold every
+    move in memory (8 GB at a million). ``progress``: a
+    :class:`~scaractl.cli.render.PhaseProgress` for the blocks, ``compile_progress`` for the
+    whole compile."""
     from scaractl.pipeline.blocked import TooLong, Whole, run_blocked
     from scaractl.errors import ProgramError
     from scaractl.lang import compile_program
 
+    if inputs is not None:
+        return compile_program(text, robot, path, base, compile_progress), None
     try:
-        return run_blocked(text, robot, path, base, profile, cycle, output, max_rows,
-                           block_lines, progress=progress)
+        result = run_blocked(text, robot, path, base, profile, cycle, output, max_rows,
+                             block_lines, progress=progress)
     except TooLong:
         raise
     except ProgramError as error:         # (its traceback would keep the blocks' memory)
         planned = error.with_traceback(None)
     except Whole:
-        return None
+        return compile_program(text, robot, path, base, compile_progress), None
+    else:
+        return result.program, result
     compile_program(text, robot, path, base)
     raise planned
