@@ -29,6 +29,7 @@ first): a pass is a run of consecutive moves with the same context down to its d
 from __future__ import annotations
 
 import re
+from array import array
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -317,8 +318,26 @@ class Passes:
 
 def _loops(passes: tuple[PassTime, ...]) -> tuple[LoopTime, ...]:
     """Each loop's or call's passes summed up, in the order they first begin."""
-    groups: dict[tuple, list[float]] = {}
+    loops = Loops()
     for p in passes:
-        groups.setdefault((p.loop, p.where, p.depth), []).append(p.duration_s)
-    return tuple(LoopTime(loop, where, depth, len(d), float(np.mean(d)), min(d), max(d))
-                 for (loop, where, depth), d in groups.items())
+        loops.add(p)
+    return loops.times()
+
+
+class Loops:
+    """Each loop's or call's passes summed up (:class:`LoopTime`), the passes added in any
+    order; listed in the order of their first passes (:func:`pass_order`)."""
+
+    def __init__(self) -> None:
+        self.groups: dict[tuple, list] = {}   # (loop, where, depth) -> [its first pass's
+                                              # order, the passes' durations [s]]
+
+    def add(self, p: PassTime) -> None:
+        group = self.groups.setdefault((p.loop, p.where, p.depth), [pass_order(p), array("d")])
+        group[0] = min(group[0], pass_order(p))
+        group[1].append(p.duration_s)
+
+    def times(self) -> tuple[LoopTime, ...]:
+        return tuple(LoopTime(loop, where, depth, len(d), float(np.mean(d)), min(d), max(d))
+                     for (loop, where, depth), (_, d)
+                     in sorted(self.groups.items(), key=lambda item: item[1][0]))

@@ -72,8 +72,8 @@ from scaractl.motion.outputs import OutputTimeline, event_order, output_events
 from scaractl.motion.sampler import (CHUNK, MAX_ROWS, WORKERS, Sampler, _continue_j1, _workers, pack,
                              sample_count, too_long)
 from scaractl.motion.pieces import NOTE_CODES, Trajectory, build_growing, extend, in_context, planned
-from scaractl.output.timing import (LoopTime, MoveTime, Passes, Timing, junction_lines,
-                                   move_limits, pass_order)
+from scaractl.output.timing import (Loops, MoveTime, Passes, Timing, junction_lines, move_limits,
+                                   pass_order)
 
 #: Lines of program text per block (at least; a block ends at a top-level statement).
 BLOCK_LINES = 2000
@@ -163,26 +163,46 @@ class _Notes:
 
     kept: int
     counts: dict = field(default_factory=lambda: dict.fromkeys(NOTE_CODES, 0))
-    first: list = field(default_factory=list)     # heap of (-line, -group, -seq, note)
+    first: "_First" = field(init=False)           # by (line, group, seq)
     seq: int = 0
     junctions: set = field(default_factory=set)   # the lines junction-capped notes name (all)
+
+    def __post_init__(self) -> None:
+        self.first = _First(self.kept)
 
     def add(self, group: int, note: Diagnostic) -> None:
         self.counts[note.code] = self.counts.get(note.code, 0) + 1
         self.junctions |= junction_lines([note])
         self.seq += 1
-        item = (-(note.span.line if note.span else 0), -group, -self.seq, note)
-        if len(self.first) < self.kept:
-            heapq.heappush(self.first, item)
-        elif self.kept and item > self.first[0]:
-            heapq.heapreplace(self.first, item)
+        self.first.add((note.span.line if note.span else 0, group, self.seq), note)
 
     @property
     def total(self) -> int:
         return sum(self.counts.values())
 
     def listed(self) -> tuple[Diagnostic, ...]:
-        return tuple(item[3] for item in sorted(self.first, reverse=True))
+        return self.first.items()
+
+
+class _First:
+    """The first ``kept`` of items that come in about, not exactly, their order: each added
+    with its key (a tuple of numbers, never twice the same), the latest of those kept on top
+    of a heap."""
+
+    def __init__(self, kept: int) -> None:
+        self.kept = kept
+        self.heap: list = []          # (the key negated, item)
+
+    def add(self, key: tuple, item) -> None:
+        entry = (tuple(-k for k in key), item)
+        if len(self.heap) < self.kept:
+            heapq.heappush(self.heap, entry)
+        elif self.kept and entry[0] > self.heap[0][0]:
+            heapq.heapreplace(self.heap, entry)
+
+    def items(self) -> tuple:
+        """The items kept, in the order of their keys."""
+        return tuple(item for _, item in sorted(self.heap, key=lambda e: e[0], reverse=True))
 
 
 def _lowered_note(speed: float, reason: str, move) -> Diagnostic:
@@ -311,28 +331,19 @@ class _Timing:
     up into its loop's figures, and the first ``kept_passes`` passes."""
 
     def __init__(self, kept: int, kept_passes: int) -> None:
-        self.kept, self.kept_passes = kept, kept_passes
+        self.kept = kept
         self.next = 0                 # the first move not yet timed
         self.rows: list = []          # [move, start [s], end [s], Limit] of the first kept moves
-        self.passes: list = []        # heap of the first kept passes: (-first, -depth, -n, pass)
+        self.passes = _First(kept_passes)     # by (first move, depth, count)
         self.count = 0                # every pass
-        self.loops: dict = {}         # (loop, where, depth) -> [order, passes, sum, min, max]
+        self.loops = Loops()
         self.builder = Passes(self.passed)
         self.before = None            # the last move timed (its end is the next one's start)
 
     def passed(self, p) -> None:
         self.count += 1
-        item = (-p.first_move, -p.depth, -self.count, p)
-        if len(self.passes) < self.kept_passes:
-            heapq.heappush(self.passes, item)
-        elif self.kept_passes and item[:3] > self.passes[0][:3]:
-            heapq.heapreplace(self.passes, item)
-        sums = self.loops.setdefault((p.loop, p.where, p.depth),
-                                     [pass_order(p), 0, 0.0, math.inf, -math.inf])
-        sums[0] = min(sums[0], pass_order(p))
-        sums[1] += 1
-        sums[2] += p.duration_s
-        sums[3], sums[4] = min(sums[3], p.duration_s), max(sums[4], p.duration_s)
+        self.passes.add((*pass_order(p), self.count), p)
+        self.loops.add(p)
 
     def add(self, traj: Trajectory, stop: int, later: float) -> None:
         """The moves before ``stop`` (whole-program numbering) of the window ``traj``, each
@@ -377,11 +388,8 @@ class _Timing:
         moves = tuple(MoveTime(i, m.line, m.span.source.path if m.span and m.span.source else path,
                                m.kind, start, end - start, float(peaks[i]), limit.of(junctions))
                       for i, (m, start, end, limit) in enumerate(self.rows))
-        passes = tuple(sorted((item[3] for item in self.passes), key=pass_order))
-        loops = tuple(LoopTime(loop, where, depth, n, total / n, low, high)
-                      for (loop, where, depth), (_, n, total, low, high)
-                      in sorted(self.loops.items(), key=lambda item: item[1][0]))
-        return Timing(duration, moves, passes, loops, self.next, self.count)
+        return Timing(duration, moves, self.passes.items(), self.loops.times(), self.next,
+                      self.count)
 
 
 @dataclass
