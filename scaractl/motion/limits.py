@@ -602,12 +602,8 @@ def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> 
     starts = batch.starts
     if not len(starts):
         return np.zeros(0, dtype=bool)
-    m1, m2, m3, along = batch.all.magnitudes()
-    counts = np.diff(np.append(starts, m1.shape[1]))
-    own = np.repeat(np.arange(len(starts)), counts)
-    accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
-    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
-                     np.full(len(starts), F_COUPLE))
+    budget = _batch_budget(robot, batch, accel, decel, jerk)
+    own, top = budget.own, np.asarray(top, dtype=float)
     caps = _point_caps(budget)
     highest = np.minimum(np.minimum.reduceat(caps, starts), top)
     peak = np.minimum(np.maximum.reduceat(caps, starts), top)
@@ -743,13 +739,19 @@ def speed_limit_curves(robot: Robot, batch: RatesBatch, accel, decel, jerk, top)
     """The speed limit curve of every point of ``batch`` (N,) [mm/s]: the highest speed it
     allows with no tangential speed change (:func:`_point_caps`), at most its piece's ``top``
     (TCP limits and highest feed: one each per piece), all pieces in one pass."""
+    budget = _batch_budget(robot, batch, accel, decel, jerk)
+    return np.minimum(_point_caps(budget), np.asarray(top, dtype=float)[budget.own])
+
+
+def _batch_budget(robot: Robot, batch: RatesBatch, accel, decel, jerk) -> "_Budget":
+    """The :class:`_Budget` of every point of ``batch`` under its piece's TCP limits (one
+    each) and the coupling share F_COUPLE."""
     starts = batch.starts
     m1, m2, m3, along = batch.all.magnitudes()
     own = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, m1.shape[1])))
-    accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
-    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
-                     np.full(len(starts), F_COUPLE))
-    return np.minimum(_point_caps(budget), top[own])
+    accel, decel, jerk = (np.asarray(x, dtype=float) for x in (accel, decel, jerk))
+    return _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
+                   np.full(len(starts), F_COUPLE))
 
 
 def part_ratio(profile: str) -> float:
