@@ -34,9 +34,11 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.18,
-#: 1.14): the rungs are steps under the time optimum's smooth rise.
-TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.21,
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.098,
+#: 1.14): the rungs are steps under the time optimum's smooth rise. The square's 1.10 is
+#: the issue's target (its corners cut finely, the lines between them braking for their
+#: slowest part).
+TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.10,
                     "diagonal": 1.17}
 
 
@@ -66,6 +68,39 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
             assert ratios[profile] <= 0.95 * before, (profile, ratios[profile], before)
     assert ratios["trapezoid"] <= TRAPEZOID_WITHIN[name]
     assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
+
+
+def test_a_line_between_cut_corners_brakes_for_their_slowest_part(monkeypatch):
+    """The square's third side (at the trapezoid): its ends' speeds are what the corner paths'
+    parts let it be, each part's cap reached from there at the parts' A_t (before it) or D_t
+    (after it), min over the parts of sqrt(cap^2 + 2 sum(A_t L)) by hand from the plan's
+    sections; far below the cap of the corner's part next to it (its outer part is fast: the
+    corner slows towards its middle), which is what the line was given before, so that it
+    cruised at a single cap and braked for the corner at the D_t of that cap all along."""
+    from scaractl.motion.pieces.rating import Rating
+
+    seen = []
+    slow_ends = Rating.slow_ends
+    monkeypatch.setattr(Rating, "slow_ends",
+                        lambda self, pieces, before: seen.append(
+                            (pieces, out := slow_ends(self, pieces, before))) or out)
+    traj = build(compile_program(FAST + PATHS["square"][0], path="square.scr"),
+                 profile="trapezoid")
+    pieces, ends = seen[-1]
+    side = next(p for p in pieces if p.move == 2 and not p.corner)
+    k = pieces.index(side)
+    by_piece = dict(zip(map(id, traj.pieces), traj.plan.sections))
+    for step, speed in ((-1, ends[id(side)][0]), (1, ends[id(side)][1])):
+        parts, j = [], k + step
+        while pieces[j].corner:
+            parts.append(by_piece[id(pieces[j])])
+            j += step
+        assert len(parts) > 10                    # the corner cut finely
+        room = np.cumsum([0.0] + [2 * (s.limits.decel if step > 0 else s.limits.accel) * s.length
+                                  for s in parts[:-1]])
+        caps = np.array([s.speed_cap for s in parts])
+        assert speed == pytest.approx(np.min(np.sqrt(caps ** 2 + room)), rel=1e-12)
+        assert speed < 0.7 * caps[0]
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])

@@ -729,9 +729,20 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     return None if parts is None else Ladder(*parts, c)
 
 
-#: A corner path (ZONE) is cut where its speed limit curve varies into parts of at least
-#: this length [mm] (:func:`corner_ladder`).
+#: A corner path (ZONE) is cut where its speed limit curve varies by more than a ratio within
+#: a part, into parts of at least a length [mm] (:func:`corner_ladder`): profile -> (ratio,
+#: length). The trapezoid's finely (its parts meet at any acceleration, so they cost it
+#: nothing, and the curvature that binds a corner falls steeply from its middle: on the
+#: 100 mm square of ``bench --toppra`` these take 1.10x TOPP-RA's time, 1.2 and 1 mm 1.13x);
+#: the others' as their pieces' (:data:`CURVE_RATIO`), 1 mm.
+CORNER_PARTS = {"trapezoid": (1.05, 0.25)}
 CORNER_PART_LENGTH = 1.0
+
+
+def corner_parts(profile: str) -> tuple[float, float]:
+    """The ratio and the least length [mm] of a corner path's parts under ``profile``
+    (:data:`CORNER_PARTS`)."""
+    return CORNER_PARTS.get(profile, (CURVE_RATIO, CORNER_PART_LENGTH))
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
@@ -762,17 +773,17 @@ def part_ratio(profile: str) -> float:
 
 def corner_ladder(s: np.ndarray, curve: np.ndarray, profile: str) -> Ladder | None:
     """The parts of a corner path whose speed limit curve ``curve`` [mm/s] at its points
-    ``s`` [mm] (:func:`speed_limit_curves`) varies by more than the profile's
-    :func:`part_ratio`: cut where it does (:func:`part_cuts`, parts of at least
-    :data:`CORNER_PART_LENGTH`), each capped at the curve's lowest on it, so the corner slows
+    ``s`` [mm] (:func:`speed_limit_curves`) varies by more than the profile's ratio
+    (:func:`corner_parts`): cut where it does (:func:`part_cuts`, parts of at least the
+    profile's length), each capped at the curve's lowest on it, so the corner slows
     only where its curvature needs it and the pieces beside it meet it at its ends' caps. A
     corner path has no rungs: the result's ``top`` is its lowest cap, the corner's as one
     piece. None where one cap fits."""
-    ratio = part_ratio(profile)
+    ratio, length = corner_parts(profile)
     if not (np.all(np.isfinite(curve)) and 0 < np.min(curve) and
             np.max(curve) > ratio * np.min(curve)):
         return None
-    cuts = part_cuts(s, curve, math.inf, ratio, CORNER_PART_LENGTH)
+    cuts = part_cuts(s, curve, math.inf, ratio, length)
     if not cuts:
         return None
     edges = [s[0], *cuts, s[-1]]

@@ -15,8 +15,8 @@ from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
-from scaractl.motion.limits import (CORNER_PART_LENGTH, RUNG_LENGTH, PathRates, PieceLimits,
-                                    RatesBatch, batches, corner_ladder, ladder, pieces_limits,
+from scaractl.motion.limits import (RUNG_LENGTH, PathRates, PieceLimits,
+                                    RatesBatch, batches, corner_ladder, corner_parts, ladder, pieces_limits,
                                     pieces_rates, speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
@@ -60,12 +60,30 @@ class Rating:
         be known."""
         moves = self.program.moves
 
-        def end_speed(a, b, other):
+        def end_speed(a, b, k, step):
+            """The speed at the end of the piece next to ``pieces[k]`` (``step`` -1: the one
+            before, whose end is its start): 0 at a stop, None where it is no corner path,
+            else the fastest the corner's parts (:meth:`parts`) let it be: each part's cap,
+            reached from there at the parts' A_t (D_t when the corner comes after)."""
+            other = before if k < 0 else pieces[k] if k < len(pieces) else None
             if other is None or not self.passes(a, b):
                 return 0.0
             if not other.corner or id(other) not in self.limits:
                 return None
-            return min(self.limits[id(other)].speed, self.top_feed(moves[other.move]))
+            if k < 0:                           # the piece before the first, alone
+                lim = self.limits[id(other)]
+                return min(lim.speed, self.part(other)[0], self.top_feed(moves[other.move]))
+            speed, room = math.inf, 0.0
+            while 0 <= k < len(pieces) and pieces[k].corner and id(pieces[k]) in self.limits:
+                part = pieces[k]
+                lim = self.limits[id(part)]
+                cap = min(lim.speed, self.part(part)[0], self.top_feed(moves[part.move]))
+                speed = min(speed, math.sqrt(cap * cap + room) if room else cap)
+                room += 2.0 * (lim.decel if step > 0 else lim.accel) * part.length
+                if id(part) not in self.part_caps or speed * speed <= room:
+                    break
+                k += step
+            return speed
 
         out = {}
         for k, p in enumerate(pieces):
@@ -75,7 +93,7 @@ class Rating:
                 continue
             a = pieces[k - 1] if k else before
             b = pieces[k + 1] if k + 1 < len(pieces) else None
-            ends = (end_speed(a, p, a), end_speed(p, b, b))
+            ends = (end_speed(a, p, k - 1 if k else -1, -1), end_speed(p, b, k + 1, 1))
             if ends != (None, None):
                 out[id(p)] = ends
         return out
@@ -102,12 +120,13 @@ class Rating:
         """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
         ``run`` (not the transitions at tangent junctions, passed at their neighbours'
         speed), from their rates ``batch``, into ``ladders``."""
-        may = [k for k, p in enumerate(run)
-               if p.corner and not p.transition and p.length >= 2 * CORNER_PART_LENGTH]
+        moves = self.program.moves
+        may = [k for k, p in enumerate(run) if p.corner and not p.transition
+               and p.length >= 2 * corner_parts(moves[p.move].profile)[1]]
         if not may:
             return
         batch = batch.take(may)                 # (their points alone: most corners are short)
-        mv = [self.program.moves[run[k].move] for k in may]
+        mv = [moves[run[k].move] for k in may]
         curve = speed_limit_curves(self.robot, batch, [m.accel for m in mv],
                                    [m.decel for m in mv], [_jerk(m) for m in mv],
                                    [self.top_feed(m) for m in mv])
