@@ -15,8 +15,8 @@ from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
-from scaractl.motion.limits import (RUNG_LENGTH, PathRates, PieceLimits,
-                                    RatesBatch, batches, corner_ladder, corner_parts, ladder, pieces_limits,
+from scaractl.motion.limits import (RUNG_LENGTH, PathRates, PieceLimits, RatesBatch, batches,
+                                    corner_ladder, corner_parts, ladder, pieces_limits,
                                     pieces_rates, speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
@@ -93,7 +93,7 @@ class Rating:
                 continue
             a = pieces[k - 1] if k else before
             b = pieces[k + 1] if k + 1 < len(pieces) else None
-            ends = (end_speed(a, p, k - 1 if k else -1, -1), end_speed(p, b, k + 1, 1))
+            ends = (end_speed(a, p, k - 1, -1), end_speed(p, b, k + 1, 1))
             if ends != (None, None):
                 out[id(p)] = ends
         return out
