@@ -60,29 +60,34 @@ class Rating:
         be known."""
         moves = self.program.moves
 
-        def end_speed(a, b, k, step):
-            """The speed at the end of the piece next to ``pieces[k]`` (``step`` -1: the one
-            before, whose end is its start): 0 at a stop, None where it is no corner path,
-            else the fastest the corner's parts (:meth:`parts`) let it be: each part's cap,
-            reached from there at the parts' A_t (D_t when the corner comes after)."""
-            other = before if k < 0 else pieces[k] if k < len(pieces) else None
-            if other is None or not self.passes(a, b):
+        def outwards(k, step):
+            """The pieces from ``pieces[k]`` on, ``step`` at a time (at k = -1: ``before``)."""
+            if k < 0:
+                yield from () if before is None else (before,)
+                return
+            while 0 <= k < len(pieces):
+                yield pieces[k]
+                k += step
+
+        def end_speed(p, beside, braking):
+            """The speed at the end of ``p`` next to ``beside`` (the pieces outwards from it;
+            ``braking``: those after it): 0 at a stop, None where the one next to it is no
+            corner path, else the fastest the corner's parts (:meth:`parts`) let it be: each
+            part's cap, reached from there at the parts' D_t (braking) or A_t."""
+            other = next(beside, None)
+            if other is None or not (self.passes(p, other) if braking else self.passes(other, p)):
                 return 0.0
             if not other.corner or id(other) not in self.limits:
                 return None
-            if k < 0:                           # the piece before the first, alone
-                lim = self.limits[id(other)]
-                return min(lim.speed, self.part(other)[0], self.top_feed(moves[other.move]))
-            speed, room = math.inf, 0.0
-            while 0 <= k < len(pieces) and pieces[k].corner and id(pieces[k]) in self.limits:
-                part = pieces[k]
+            speed, room, part = math.inf, 0.0, other
+            while part is not None and part.corner and id(part) in self.limits:
                 lim = self.limits[id(part)]
                 cap = min(lim.speed, self.part(part)[0], self.top_feed(moves[part.move]))
                 speed = min(speed, math.sqrt(cap * cap + room) if room else cap)
-                room += 2.0 * (lim.decel if step > 0 else lim.accel) * part.length
+                room += 2.0 * (lim.decel if braking else lim.accel) * part.length
                 if id(part) not in self.part_caps or speed * speed <= room:
                     break
-                k += step
+                part = next(beside, None)
             return speed
 
         out = {}
@@ -91,9 +96,8 @@ class Rating:
                     and p.phi_coeffs is None and p.curve is not None
                     and p.length >= 2 * RUNG_LENGTH):
                 continue
-            a = pieces[k - 1] if k else before
-            b = pieces[k + 1] if k + 1 < len(pieces) else None
-            ends = (end_speed(a, p, k - 1, -1), end_speed(p, b, k + 1, 1))
+            ends = (end_speed(p, outwards(k - 1, -1), False),
+                    end_speed(p, outwards(k + 1, 1), True))
             if ends != (None, None):
                 out[id(p)] = ends
         return out
