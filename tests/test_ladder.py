@@ -40,6 +40,11 @@ PATHS = {
 #: slowest part).
 TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.10,
                     "diagonal": 1.17}
+#: What the S-curve keeps to (measured: 1.62, 2.84, 1.50, 2.01, 2.29, 2.02), 2 % above: its
+#: speed bands (higher limits at lower speeds within each part; without them 1.85, 3.17,
+#: 1.71, 2.12, 2.46, 2.57).
+SCURVE_WITHIN = {"line": 1.66, "stretched": 2.90, "base": 1.53, "arc": 2.05, "square": 2.34,
+                 "diagonal": 2.06}
 
 
 @pytest.fixture(scope="module")
@@ -67,6 +72,7 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
         elif name not in ("base", "square"):   # there one cap is already the jerk's best
             assert ratios[profile] <= 0.95 * before, (profile, ratios[profile], before)
     assert ratios["trapezoid"] <= TRAPEZOID_WITHIN[name]
+    assert ratios["scurve"] <= SCURVE_WITHIN[name]
     assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
 
 

@@ -57,6 +57,9 @@ BATCH_POINTS = 1 << 17
 POINTS_AT_ONCE = 1 << 14
 #: The caps a piece is tried at, as shares of the highest its path allows.
 SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
+#: The speeds of a piece's speed bands (:class:`PieceLimits`), as shares of its cap: below
+#: each the curvature leaves more of every limit to the tangential speed changes.
+BAND_SHARES = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
 
 
 @dataclass(frozen=True)
@@ -360,7 +363,9 @@ def joint_path_rates(robot: Robot, piece) -> PathRates:
 class PieceLimits:
     """``speed`` cap [mm/s], tangential ``accel`` / ``decel`` [mm/s^2] and ``jerk`` [mm/s^3];
     ``reason``: what set the cap ("" if nothing did), e.g. "j2 speed", "TCP acceleration";
-    ``at``: where along the piece the path allows least [mm]."""
+    ``at``: where along the piece the path allows least [mm]; ``bands``: the higher limits at
+    lower speeds, ``(speed, accel, decel, jerk)`` each valid up to its speed, ascending (those
+    that differ from the band above; :class:`~scaractl.motion.profiles.section.Limits`)."""
 
     speed: float
     accel: float
@@ -368,6 +373,7 @@ class PieceLimits:
     jerk: float
     reason: str = ""
     at: float = 0.0
+    bands: tuple = ()
 
 
 def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
@@ -378,7 +384,7 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
 
 
 def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                  search, passing=None, lengths=None) -> list[PieceLimits]:
+                  search, passing=None, lengths=None, banded=None) -> list[PieceLimits]:
     """The limits of pieces whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's, one per piece), their joints the robot's; ``top``: the highest
     feed each may be given [mm/s] (a cap above it costs nothing, so the budgets are taken at
@@ -394,19 +400,22 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     the shares F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS instead, the highest cap. ``lengths``:
     the L of each piece's time estimate [mm] (default: its own length; a piece shortened by the
     transitions at its ends, passed at speed, takes its length before them, so a transition
-    does not lower its neighbours' caps)."""
+    does not lower its neighbours' caps). ``banded`` True: the piece's speed bands too, at
+    :data:`BAND_SHARES` of the speed its limits are taken at (the S-curve's)."""
     passing = [False] * len(search) if passing is None else passing
     lengths = [math.nan] * len(search) if lengths is None else lengths
+    banded = [False] * len(search) if banded is None else banded
     runs = batch.runs(POINTS_AT_ONCE)
     if len(runs) > 1:
-        given = [list(x) for x in (accel, decel, jerk, top, search, passing, lengths)]
+        given = [list(x) for x in (accel, decel, jerk, top, search, passing, lengths, banded)]
         return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),
                                                                 *(x[i:j] for x in given))]
-    return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing, lengths)
+    return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing, lengths,
+                          banded)
 
 
 def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                   search, passing, lengths) -> list[PieceLimits]:
+                   search, passing, lengths, banded) -> list[PieceLimits]:
     """:func:`pieces_limits` of one run of pieces."""
     starts = batch.starts
     if not len(starts):
@@ -432,7 +441,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     a_t, d_t, j_t = budget.tangential(v_c[own])
     shared = np.flatnonzero(search & np.isfinite(v_c) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))      # the path takes a share
-    cap = v.copy()
+    cap, taken = v.copy(), v_c.copy()            # taken: the speed the limits hold up to
     if shared.size:
         mine = np.isin(own, shared)
         sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
@@ -452,12 +461,47 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         cols = np.arange(shared.size)
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
+        taken[shared] = tries[best, cols]
+    bands = _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken,
+                   (a_t, d_t, j_t), np.asarray(banded, dtype=bool) & ~passing)
     kinds = ("speed", "acceleration", "jerk")
     reasons = [f"{group} {kind}" for kind in kinds for group in GROUPS]   # as ``which`` counts
-    return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at)
-            for c, a, d, j, w, highest, at in zip(cap.tolist(), a_t.tolist(), d_t.tolist(),
-                                                   j_t.tolist(), which.tolist(), v.tolist(),
-                                                   s[first].tolist())]
+    return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at, b)
+            for c, a, d, j, w, highest, at, b in zip(cap.tolist(), a_t.tolist(), d_t.tolist(),
+                                                      j_t.tolist(), which.tolist(), v.tolist(),
+                                                      s[first].tolist(), bands)]
+
+
+def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, limits,
+           banded) -> list[tuple]:
+    """The speed bands of each piece (``()`` for those not ``banded``, or whose path leaves
+    every limit whole): the tangential limits its points leave at :data:`BAND_SHARES` of
+    ``taken`` (the speed its ``limits``, A_t, D_t, J_t, hold up to), ascending, each kept where
+    it allows more of a limit than the band above it."""
+    out = [()] * len(taken)
+    a_t, d_t, j_t = limits
+    pick = np.flatnonzero(banded & np.isfinite(taken) & (taken > 0) & (
+        (a_t < accel) | (d_t < decel) | (j_t < jerk)))
+    if not pick.size:
+        return out
+    mine = np.isin(own, pick)
+    sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
+                  np.searchsorted(pick, own[mine]), np.searchsorted(own[mine], pick),
+                  accel[pick], decel[pick], jerk[pick], f_couple[pick])
+    speeds = taken[pick] * BAND_SHARES[:, None]                     # (bands, pieces)
+    a_k, d_k, j_k = sub.tangential(speeds[:, sub.own])
+    for col, k in enumerate(pick.tolist()):
+        above, kept = (a_t[k], d_t[k], j_t[k]), []
+        for b in range(len(BAND_SHARES) - 1, -1, -1):
+            band = (float(speeds[b, col]), float(a_k[b, col]), float(d_k[b, col]),
+                    float(j_k[b, col]))
+            if not all(0 < x < math.inf for x in band):
+                break
+            if any(x > y for x, y in zip(band[1:], above)):
+                kept.append(band)
+                above = band[1:]
+        out[k] = tuple(reversed(kept))
+    return out
 
 
 class _Budget:
@@ -554,11 +598,17 @@ def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float
 
 
 #: The most rungs of a speed ladder per profile (fewer where the estimate says faster): the
-#: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the S-curve's
-#: sections meet at zero acceleration, so each rung costs it a ramp's two ends (A / J); the
-#: quintic's zones take a time in proportion to their speed change where the acceleration
-#: bounds them, so its rungs cost little more than the jerk-bound ones' sqrt(6 dv / J).
+#: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the quintic's
+#: zones take a time in proportion to their speed change where the acceleration bounds them,
+#: so its rungs cost little more than the jerk-bound ones' sqrt(6 dv / J). The S-curve's
+#: sections meet at zero acceleration (a rung would cost it a ramp's two ends, A / J):
+#: it takes none, its count only estimates how its bands climb.
 RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 8}
+#: The profiles whose sections carry speed bands (:func:`pieces_limits`, ``banded``): within
+#: each part the limits rise as the speed falls, so their ladders are parts without rungs
+#: (cut where the speed limit curve varies), and their pieces take the highest cap (the
+#: bands make the climb to it as fast as lower caps' limits would).
+BANDED = {"scurve"}
 #: The trapezoid's rungs above the top c (where the speed limit curve lets it go faster):
 #: each this factor above the one before.
 RUNG_RATIO = 1.05
@@ -648,6 +698,9 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     most = RUNGS.get(profile, 1)
     if most <= 1:
         return None
+    if profile in BANDED:
+        return _banded_ladder(robot, (m1, m2, m3, along), rates.s, np.minimum(top, point_caps),
+                              (accel, decel, jerk), ends, L)
     tops = highest * SHARES
     # the estimate on at most ESTIMATE_POINTS of the points (it only chooses c and K; each
     # part's limits are taken on all of its own)
@@ -679,6 +732,7 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
         return np.where((run <= L) & np.isfinite(time), time, np.inf)
 
     single = float(np.min(estimate({side: np.ones(len(tops), dtype=int) for side in took})))
+
     # each side its own count: the one that saves most at each top (the sides add up)
     counts = {side: np.argmin(np.stack([T - R / tops for T, R in took[side]]), axis=0) + 1
               for side in took}
@@ -727,6 +781,69 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
                         float(np.min(curve[mine]))))
     parts = _merged(cuts, caps)
     return None if parts is None else Ladder(*parts, c)
+
+
+def _banded_ladder(robot: Robot, magnitudes, s: np.ndarray, curve: np.ndarray, tcp, ends,
+                   length: float) -> Ladder | None:
+    """The ladder of a piece under a profile with speed bands (:data:`BANDED`): no rungs (its
+    bands raise the limits at low speeds within each part), the parts where its speed limit
+    ``curve`` [mm/s] at ``s`` [mm] varies by more than :data:`CURVE_RATIO`, each capped at the
+    curve's lowest on it; used where the parts, planned one after the other from the speed
+    ``ends[0]`` to ``ends[1]`` (None: passed at speed, at the end part's cap), take less time
+    than one cap for the piece (each part's own section planned, its limits and bands from its
+    points; a part's ends cost a ramp's two ends, which one cap does not pay)."""
+    found = part_cuts(s, curve, math.inf, CURVE_RATIO, PART_LENGTH)
+    cuts = []
+    for x in found:
+        if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
+            cuts.append(x)
+    edges = [s[0], *cuts, s[-1]]
+    parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
+                           for a, b in zip(edges, edges[1:])])
+    if parts is None:
+        return None
+    cuts, caps = parts
+    laddered = _chain_time(robot, magnitudes, s, [s[0], *cuts, length], caps, tcp, ends)
+    one = _chain_time(robot, magnitudes, s, [s[0], length], [min(caps)], tcp, ends)
+    return Ladder(cuts, caps, min(caps)) if laddered < one * (1 - LADDER_GAIN) else None
+
+
+def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
+                caps: list[float], tcp, ends) -> float:
+    """The time [s] of the parts of a piece between ``edges`` [mm], capped at ``caps``
+    [mm/s], planned one after the other by the S-curve's law (the look-ahead's passes in
+    small: the highest exit speed of each part, then each part's own plan), each part's limits
+    and speed bands those of its points ``s`` (rates ``magnitudes``) at its cap, the TCP's
+    ``tcp`` (ACCEL, DECEL, JERK)."""
+    from scaractl.motion.profiles.scurve import SCurve
+    from scaractl.motion.profiles.section import Limits
+
+    m1, m2, m3, along = magnitudes
+    n = len(caps)
+    own = np.clip(np.searchsorted(np.asarray(edges[1:-1]), s, side="right"), 0, n - 1)
+    starts = np.searchsorted(own, np.arange(n))
+    given = [np.full(n, float(x)) for x in tcp]
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, *given, np.full(n, F_COUPLE))
+    cap = np.asarray(caps, dtype=float)
+    tangential = budget.tangential(cap[own])
+    bands = _bands(robot, m1, m2, m3, along, own, *given, np.full(n, F_COUPLE), cap, tangential,
+                   np.ones(n, dtype=bool))
+    limits = [Limits(a, d, j, bands=b) for a, d, j, b in zip(*(x.tolist() for x in tangential),
+                                                               bands)]
+    lengths = np.diff(edges).tolist()
+    law, exits, nxt = SCurve(), [0.0] * n, caps[-1] if ends[1] is None else ends[1]
+    for k in range(n - 1, -1, -1):
+        exits[k] = min(nxt, caps[k])
+        nxt = min(caps[k], caps[k - 1] if k else math.inf,
+                  law.max_entry(exits[k], lengths[k], limits[k]))
+    v, time = min(nxt, caps[0] if ends[0] is None else ends[0]), 0.0
+    for k in range(n):
+        out = min(exits[k], law.max_exit(v, lengths[k], limits[k]))
+        planned = law.plan(lengths[k], v, 0.0, max(caps[k], out), out, limits[k])
+        if planned is None:
+            return math.inf
+        time, v = time + sum(T for T, _ in planned), out
+    return time
 
 
 #: A corner path (ZONE) is cut where its speed limit curve varies by more than a ratio within

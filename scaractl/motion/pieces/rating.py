@@ -15,8 +15,8 @@ from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
-from scaractl.motion.limits import (RUNG_LENGTH, PathRates, PieceLimits, RatesBatch, batches,
-                                    corner_ladder, corner_parts, ladder, pieces_limits,
+from scaractl.motion.limits import (BANDED, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
+                                    batches, corner_ladder, corner_parts, ladder, pieces_limits,
                                     pieces_rates, speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
@@ -204,9 +204,11 @@ class Rating:
             [m.decel for m in mv], [_jerk(m) for m in mv],
             [min(self.top_feed(m), self.part(p)[0])
              for p, m in zip(pieces, mv)],
-            [not p.corner and id(p) not in self.part_caps for p in pieces],
+            [not (p.corner or id(p) in self.part_caps or m.profile in BANDED)
+             for p, m in zip(pieces, mv)],
             [p.transition for p in pieces],
-            [p.length + p.smoothed for p in pieces])
+            [p.length + p.smoothed for p in pieces],
+            [m.profile in BANDED for m in mv])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
                 raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "

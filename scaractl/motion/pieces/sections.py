@@ -66,7 +66,8 @@ class Sections:
             self.lowered(move, *lowered)
         limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
                         zone_factor(self.robot.k1, move.accel, lim.accel),
-                        zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk)
+                        zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk,
+                        lim.bands)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
                             limit=lim.reason)
 

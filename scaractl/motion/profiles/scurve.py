@@ -3,6 +3,10 @@
 Ruckig (Berscheid & Kroeger, RSS 2021) gives the time-optimal motion under speed,
 acceleration and jerk limits from any state. Its seven phases (plus a brake pre-phase when
 the start violates the limits) are constant-jerk pieces, turned here into polynomials.
+A section with speed bands (higher limits at lower speeds) is planned by
+:mod:`~scaractl.motion.profiles.bands` instead (ruckig's profile where it has one band): its
+states need the bands' jerk, which the section's own limits may not allow, so a change of plan
+mid-way (a feed change, a stop) is planned under the bands too.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import math
 
 import ruckig
 
+from scaractl.motion.profiles import bands
 from scaractl.motion.profiles.section import Limits
 from scaractl.motion.profiles.trapezoid import Piece
 
@@ -21,6 +26,8 @@ class SCurve:
     @staticmethod
     def distance(v0: float, v1: float, lim: Limits) -> float:
         """Shortest length of a jerk-limited speed change v0 -> v1 with a = 0 at both ends."""
+        if lim.bands:
+            return bands.distance(v0, v1, lim)
         a = lim.accel if v1 > v0 else lim.decel
         j = lim.jerk
         dv = abs(v1 - v0)
@@ -30,11 +37,14 @@ class SCurve:
 
     def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
         """The higher speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
-        lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
+        most = max([lim.accel, lim.decel, *(max(b[1], b[2]) for b in lim.bands)])
+        lo, hi = v_known, v_known + math.sqrt(2 * most * length) + 1.0
         law = ((lambda v: self.distance(v_known, v, lim)) if upward
                else (lambda v: self.distance(v, v_known, lim)))
         if length <= 0:
             return v_known
+        if lim.bands:
+            return bands.highest(bands.rise_law(v_known, lim, upward), lo, hi, length)
         for _ in range(60):
             mid = 0.5 * (lo + hi)
             if law(mid) <= length:
@@ -51,9 +61,13 @@ class SCurve:
 
     def min_exit(self, v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
         """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
-        (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
+        (``above``: as :meth:`Quintic.min_exit` takes it: with speed bands, a speed the
+        caller only compares the result with, returned where braking to it fits)."""
         if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
             return 0.0
+        if lim.bands:
+            return _lowest_exit(bands.fall_law(v_entry, lim), v_entry, length * (1 - 1e-9),
+                                above)
         lo, hi = 0.0, v_entry
         for _ in range(60):
             mid = 0.5 * (lo + hi)
@@ -73,6 +87,11 @@ class SCurve:
         """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
         if length <= 0 and v0 == v1 and a0 == 0:
             return []
+        if lim.bands and v1 <= feed:
+            phases = bands.plan(length, v0, feed, v1, lim, a0)
+            if phases is None:
+                return None
+            return _pieces(_land_exactly(_placed(phases), length, lim), s0)
         inp = ruckig.InputParameter(1)
         inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
         inp.target_position, inp.target_velocity, inp.target_acceleration = [length], [v1], [0.0]
@@ -93,8 +112,28 @@ class SCurve:
         return _pieces(phases, s0)
 
 
+def _lowest_exit(fall, v_entry: float, length: float, above: float) -> float:
+    """The lowest speed v whose fall from ``v_entry`` (path ``fall(v)`` [mm]) fits ``length``
+    under speed bands, or ``above`` where that fits. A fall's path need not shrink as its end
+    speed rises (ending at a lower speed lets its last ramp start in a band of higher jerk,
+    and from rest acceleration a longer change may be shorter), so the fitting speeds are
+    searched on a grid first, then the lowest fitting one refined (:func:`bands.bracket`)."""
+    if 0.0 <= above < v_entry and fall(above) <= length:
+        return above
+    grid = [v_entry * k / 32 for k in range(33)]
+    k = next(i for i, v in enumerate(grid) if fall(v) <= length)
+    if k == 0:
+        return 0.0
+    # between grid[k - 1], which does not fit, and grid[k], which does
+    return bands.bracket(lambda v: -fall(v), grid[k - 1], grid[k], -length)[1]
+
+
 def brake(s0: float, v0: float, a0: float, lim: Limits) -> list[Piece]:
-    """The fastest jerk-limited stop from (s0, v0, a0): speed and acceleration 0 at the end."""
+    """The fastest jerk-limited stop from (s0, v0, a0): speed and acceleration 0 at the end
+    (under the section's speed bands where it has them, :func:`bands.stop`)."""
+    phases = bands.stop(v0, a0, lim) if lim.bands else None
+    if phases is not None:
+        return _pieces(_placed(phases), s0)
     inp = ruckig.InputParameter(1)
     inp.control_interface = ruckig.ControlInterface.Velocity
     inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [a0]
@@ -116,6 +155,15 @@ def _phases(trajectory) -> list[tuple]:
         phases += list(zip(prof.brake.t, prof.brake.j, prof.brake.a, prof.brake.v, prof.brake.p))
     phases += list(zip(prof.t, prof.j, prof.a, prof.v, prof.p))
     return [ph for ph in phases if ph[0] > 0]
+
+
+def _placed(phases: list[bands.Phase]) -> list[tuple]:
+    """Phases ``(T, j, a, v)`` of :mod:`bands` as ruckig's ``(T, j, a, v, p)``, p from 0."""
+    out, p = [], 0.0
+    for T, j, a, v in phases:
+        out.append((T, j, a, v, p))
+        p += v * T + a * T * T / 2.0 + j * T ** 3 / 6.0
+    return out
 
 
 def _pieces(phases, s0: float) -> list[Piece]:

@@ -14,7 +14,10 @@ class Limits:
     the S-curve and the quintic zones alike; ``k1`` / ``k2`` are the paper's tuning factors of
     the quintic zones (zone duration T = max(2 |dv| / (k A), sqrt(6 |dv| / J))).
     ``zone_jerk``: False keeps the paper's pure rule T = 2 |dv| / (k A), whose peak jerk
-    grows without bound as |dv| shrinks (for reproducing the paper).
+    grows without bound as |dv| shrinks (for reproducing the paper). ``bands``: higher limits
+    at lower speeds, ``(speed [mm/s], accel, decel, jerk)`` each valid up to its speed, in
+    ascending speed, below the section's own (which hold at any speed); the S-curve's
+    speed changes from rest acceleration use them (:mod:`~scaractl.motion.profiles.bands`).
     """
 
     accel: float
@@ -23,6 +26,7 @@ class Limits:
     k1: float = 1.0
     k2: float = 1.0
     zone_jerk: bool = True
+    bands: tuple[tuple[float, float, float, float], ...] = ()
 
     @property
     def quintic_jerk(self) -> float:
@@ -37,6 +41,10 @@ class Limits:
                 value = getattr(self, name)
                 if not 0 < value < math.inf:
                     raise ValueError(f"limit {name} must be a finite number > 0, got {value}")
+        for band in self.bands:
+            if not all(0 < x < math.inf for x in band):
+                raise ValueError(f"a speed band's speed and limits must be finite numbers > 0, "
+                                 f"got {band}")
 
 
 @dataclass(frozen=True)

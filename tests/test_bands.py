@@ -1,0 +1,201 @@
+"""The S-curve's speed bands: higher tangential limits at lower speeds
+(scaractl.motion.profiles.bands), by hand, against ruckig, and on random limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from scaractl.motion.profiles import bands
+from scaractl.motion.profiles.section import Limits
+from scaractl.motion.profiles.scurve import SCurve
+from scaractl.motion.profiles.scurve import brake as scurve_brake
+
+LAW = SCurve()
+
+
+def test_a_rise_through_two_bands_by_hand():
+    """0 -> 200 mm/s, J = 1e5 mm/s^3, A = 2000 mm/s^2 up to 100 mm/s and 1000 above: ramp to
+    2000 (0.02 s, to 20 mm/s), hold to 85 mm/s (0.0325 s), ramp down to 1000 by 100 mm/s
+    (0.01 s), hold to 195 mm/s (0.095 s), ramp to 0 at 200 (0.01 s): 0.1675 s, against the
+    one band's 200 / 1000 + 1000 / 1e5 = 0.21 s."""
+    lim = Limits(1000.0, 1000.0, 1e5, bands=((100.0, 2000.0, 2000.0, 1e5),))
+    phases = bands.climb(0.0, 200.0, bands.levels(lim, 0))
+    assert [T for T, *_ in phases] == pytest.approx([0.02, 0.0325, 0.01, 0.095, 0.01], abs=1e-12)
+    assert [j for _, j, *_ in phases] == [1e5, 0.0, -1e5, 0.0, -1e5]
+    T, j, a, v = phases[-1]
+    assert v + a * T + j * T * T / 2 == pytest.approx(200.0, abs=1e-9)
+    assert a + j * T == pytest.approx(0.0, abs=1e-9)
+    plain = Limits(1000.0, 1000.0, 1e5)
+    assert LAW.distance(0.0, 200.0, lim) == pytest.approx(bands.run(phases), rel=1e-12)
+    assert LAW.distance(0.0, 200.0, lim) < LAW.distance(0.0, 200.0, plain)
+
+
+def _duration(pieces) -> float:
+    return sum(T for T, _ in pieces)
+
+
+def test_one_band_is_ruckigs_time_optimal_profile():
+    """With a band equal to the section's own limits the plan is ruckig's, to 1e-9 of its
+    duration, and so is the distance law, on 300 random changes."""
+    rng = np.random.default_rng(17)
+    done = 0
+    for _ in range(300):
+        A, D = rng.uniform(100, 5000, 2)
+        J = rng.uniform(1e3, 1e6)
+        L, v0, v1 = rng.uniform(0.1, 500), rng.uniform(0, 300), rng.uniform(0, 300)
+        feed = max(v0, v1) + rng.uniform(0, 500)
+        box = Limits(A, D, J)
+        one = Limits(A, D, J, bands=((feed / 2, A, D, J),))
+        top = max(v0, v1)
+        if LAW.distance(v0, top, box) + LAW.distance(top, v1, box) > L:
+            continue
+        done += 1
+        assert _duration(LAW.plan(L, v0, 0.0, feed, v1, one)) == pytest.approx(
+            _duration(LAW.plan(L, v0, 0.0, feed, v1, box)), rel=1e-9)
+        assert LAW.distance(v0, v1, one) == pytest.approx(LAW.distance(v0, v1, box), rel=1e-9)
+    assert done > 100
+
+
+def _at(c, t):
+    return (c[0] + c[1] * t + c[2] * t * t + c[3] * t ** 3, c[1] + 2 * c[2] * t + 3 * c[3] * t * t,
+            2 * c[2] + 6 * c[3] * t)
+
+
+def test_random_banded_plans_are_continuous_exact_within_their_bands_and_never_slower():
+    """3000 random sections of 1-8 bands (limits falling with the speed): the plan starts and
+    ends at the speeds asked with zero acceleration, lands exactly on the length, keeps
+    position, speed and acceleration continuous, never exceeds the feed, keeps every sampled
+    acceleration within the band of its speed and every jerk within the band of its phase's
+    middle speed, and is never slower than the plan under the section's own limits alone."""
+    rng = np.random.default_rng(2412)
+    for trial in range(3000):
+        top = rng.uniform(50, 1000)
+        speeds = np.sort(rng.uniform(1, top, rng.integers(1, 9)))
+        A0, D0, J0 = rng.uniform(500, 8000), rng.uniform(500, 8000), rng.uniform(1e4, 1e6)
+        fall = 1 - speeds / top / 2
+        made = [(float(u), float(A0 * rng.uniform(0.3, 1) * f), float(D0 * rng.uniform(0.3, 1) * f),
+                 float(J0 * rng.uniform(0.3, 1))) for u, f in zip(speeds, fall)]
+        own = tuple(0.5 * min(b[k] for b in made) for k in (1, 2, 3))
+        lim, plain = Limits(*own, bands=tuple(made)), Limits(*own)
+        L = rng.uniform(0.01, 300)
+        v0, v1 = rng.uniform(0, top) * rng.integers(0, 2), rng.uniform(0, top) * rng.integers(0, 2)
+        feed = rng.uniform(max(v0, v1), top * 1.2)
+        if v1 > v0:
+            v1 = min(v1, LAW.max_exit(v0, L, lim))
+        elif LAW.distance(v0, v1, lim) > L:
+            v1 = LAW.min_exit(v0, L, lim)
+        pieces = LAW.plan(L, v0, 0.0, feed, v1, lim)
+        assert pieces is not None, trial
+        assert _at(pieces[0][1], 0.0)[1:] == pytest.approx((v0, 0.0), abs=1e-9)
+        for (T, c), (_, d) in zip(pieces, pieces[1:]):
+            assert _at(c, T) == pytest.approx(_at(d, 0.0), abs=1e-7), trial
+        s, v, a = _at(pieces[-1][1], pieces[-1][0])
+        assert s == pytest.approx(L, rel=1e-12, abs=1e-12) and v == pytest.approx(v1, abs=1e-6)
+        assert a == pytest.approx(0.0, abs=1e-6)
+        levels = made + [(math.inf, *own)]
+        for T, c in pieces:
+            _, vs, acc = _at(c, np.linspace(0.0, T, 7))
+            assert np.all(vs <= feed * (1 + 1e-9) + 1e-9)
+            for speed, accel in zip(vs.tolist(), acc.tolist()):
+                k = next(i for i, b in enumerate(levels) if speed <= b[0] * (1 + 1e-12))
+                side = 1 if accel > 0 else 2
+                assert abs(accel) <= min(b[side] for b in levels[:k + 1]) * (1 + 1e-7), trial
+            middle = _at(c, T / 2)[1]
+            k = next(i for i, b in enumerate(levels) if middle <= b[0] * (1 + 1e-12))
+            assert abs(6 * c[3]) <= levels[k][3] * (1 + 1e-7), trial
+        slow = LAW.plan(L, v0, 0.0, feed, v1, plain)
+        if slow is not None:
+            assert _duration(pieces) <= _duration(slow) * (1 + 1e-9), trial
+
+
+def _banded(rng):
+    """Random limits of 1-8 bands falling with the speed, and the section's own below them."""
+    top = rng.uniform(50, 1000)
+    speeds = np.sort(rng.uniform(1, top, rng.integers(1, 9)))
+    A0, D0, J0 = rng.uniform(500, 8000), rng.uniform(500, 8000), rng.uniform(1e4, 1e6)
+    fall = 1 - speeds / top / 2
+    made = tuple((float(u), float(A0 * rng.uniform(0.3, 1) * f), float(D0 * rng.uniform(0.3, 1) * f),
+                  float(J0 * rng.uniform(0.3, 1))) for u, f in zip(speeds, fall))
+    own = tuple(0.5 * min(b[k] for b in made) for k in (1, 2, 3))
+    return top, Limits(*own, bands=made)
+
+
+def _within_bands(pieces, lim, trial):
+    """Every sampled speed >= 0, every acceleration within the band of its speed, every jerk
+    within the band of its phase's middle speed."""
+    levels = [*lim.bands, (math.inf, lim.accel, lim.decel, lim.jerk)]
+    for T, c in pieces:
+        _, vs, acc = _at(c, np.linspace(0.0, T, 7))
+        assert np.all(vs >= -1e-9), trial
+        for speed, accel in zip(vs.tolist(), acc.tolist()):
+            k = next(i for i, b in enumerate(levels) if speed <= b[0] * (1 + 1e-12))
+            side = 1 if accel > 0 else 2
+            assert abs(accel) <= min(b[side] for b in levels[:k + 1]) * (1 + 1e-7) + 1e-9, trial
+        middle = _at(c, T / 2)[1]
+        k = next(i for i, b in enumerate(levels) if middle <= b[0] * (1 + 1e-12))
+        assert abs(6 * c[3]) <= levels[k][3] * (1 + 1e-7), trial
+
+
+def _state(pieces, t):
+    """(s, v, a) of ``pieces`` at time ``t``."""
+    for T, c in pieces:
+        if t <= T:
+            return _at(c, t)
+        t -= T
+    return _at(pieces[-1][1], pieces[-1][0])
+
+
+def test_a_banded_plan_left_mid_way_stops_and_replans_within_its_bands():
+    """From a state in the middle of 1500 random banded plans (a stop, a feed change: the
+    section's own limits alone may not let that state's acceleration fall to zero before the
+    speed does, so these are planned under the bands too): the fastest stop starts in that
+    state, never goes backwards and ends at rest, within the bands; a plan on to the end at a
+    new feed starts in that state, lands exactly, and keeps within the bands (or, where the
+    rest of the section is too short for it, is None: the plan before is kept)."""
+    rng = np.random.default_rng(1712)
+    replanned = 0
+    for trial in range(1500):
+        top, lim = _banded(rng)
+        L = rng.uniform(1, 300)
+        v0 = rng.uniform(0, top) * rng.integers(0, 2)
+        v1 = min(rng.uniform(0, top) * rng.integers(0, 2), LAW.max_exit(v0, L, lim))
+        if v1 < v0 and LAW.distance(v0, v1, lim) > L:
+            v1 = LAW.min_exit(v0, L, lim)
+        pieces = LAW.plan(L, v0, 0.0, rng.uniform(max(v0, v1), top), v1, lim)
+        s, v, a = _state(pieces, rng.uniform(0, _duration(pieces)))
+        stop = scurve_brake(s, v, a, lim)
+        assert _at(stop[0][1], 0.0) == pytest.approx((s, v, a), abs=1e-9), trial
+        for (T, c), (_, d) in zip(stop, stop[1:]):
+            assert _at(c, T) == pytest.approx(_at(d, 0.0), abs=1e-7), trial
+        assert _at(stop[-1][1], stop[-1][0])[1:] == pytest.approx((0.0, 0.0), abs=1e-6), trial
+        _within_bands(stop, lim, trial)
+        if s >= L - 1e-9:
+            continue
+        feed = rng.uniform(max(v1, 1.0), top)
+        again = LAW.plan(L - s, v, a, max(feed, v1), v1, lim, s0=s)
+        if again is None:
+            continue
+        replanned += 1
+        assert _at(again[0][1], 0.0) == pytest.approx((s, v, a), abs=1e-9), trial
+        end = _at(again[-1][1], again[-1][0])
+        assert end[0] == pytest.approx(L, rel=1e-12, abs=1e-9) and end[2] == pytest.approx(0, abs=1e-6)
+        _within_bands(again, lim, trial)
+    assert replanned > 700
+
+
+def test_the_laws_the_look_ahead_inverts_grow_with_the_higher_speed():
+    """The path of a rise (or a fall) grows with its higher speed, on 300 random banded
+    limits: the look-ahead's passes find the highest entry and exit speeds by inverting these
+    laws, which needs them monotone (a band of higher jerk above one of lower would break it:
+    the jerk is taken as the lowest of the bands at or below each speed)."""
+    rng = np.random.default_rng(23)
+    for trial in range(300):
+        top, lim = _banded(rng)
+        v_known = rng.uniform(0, top) * rng.integers(0, 2)
+        for upward in (True, False):
+            law = bands.rise_law(v_known, lim, upward)
+            path = np.array([law(v) for v in np.linspace(v_known, v_known + top, 300)])
+            assert np.all(np.diff(path) >= -1e-12 * path.max()), (trial, upward)
