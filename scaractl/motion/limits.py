@@ -609,6 +609,9 @@ RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 8}
 #: (cut where the speed limit curve varies), and their pieces take the highest cap (the
 #: bands make the climb to it as fast as lower caps' limits would).
 BANDED = {"scurve"}
+#: The ratios by which a banded ladder's parts may let the speed limit curve vary (each tried,
+#: the fastest taken).
+BANDED_RATIOS = (2.0, 1.5, 1.25)
 #: The trapezoid's rungs above the top c (where the speed limit curve lets it go faster):
 #: each this factor above the one before.
 RUNG_RATIO = 1.05
@@ -787,25 +790,32 @@ def _banded_ladder(robot: Robot, magnitudes, s: np.ndarray, curve: np.ndarray, t
                    length: float) -> Ladder | None:
     """The ladder of a piece under a profile with speed bands (:data:`BANDED`): no rungs (its
     bands raise the limits at low speeds within each part), the parts where its speed limit
-    ``curve`` [mm/s] at ``s`` [mm] varies by more than :data:`CURVE_RATIO`, each capped at the
-    curve's lowest on it; used where the parts, planned one after the other from the speed
-    ``ends[0]`` to ``ends[1]`` (None: passed at speed, at the end part's cap), take less time
-    than one cap for the piece (each part's own section planned, its limits and bands from its
-    points; a part's ends cost a ramp's two ends, which one cap does not pay)."""
-    found = part_cuts(s, curve, math.inf, CURVE_RATIO, PART_LENGTH)
-    cuts = []
-    for x in found:
-        if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
-            cuts.append(x)
-    edges = [s[0], *cuts, s[-1]]
-    parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
-                           for a, b in zip(edges, edges[1:])])
-    if parts is None:
+    ``curve`` [mm/s] at ``s`` [mm] varies by more than a ratio (each of :data:`BANDED_RATIOS`
+    tried), each capped at the curve's lowest on it: the cut whose parts, planned one after
+    the other from the speed ``ends[0]`` to ``ends[1]`` (None: passed at speed, at the end
+    part's cap), take least time, where that is less than one cap for the piece takes (each
+    part's own section planned, its limits and bands from its points; a part's ends cost a
+    ramp's two ends, which one cap does not pay)."""
+    one = None
+    best = (math.inf, None)
+    for ratio in BANDED_RATIOS:
+        cuts = []
+        for x in part_cuts(s, curve, math.inf, ratio, PART_LENGTH):
+            if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
+                cuts.append(x)
+        edges = [s[0], *cuts, s[-1]]
+        parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
+                               for a, b in zip(edges, edges[1:])])
+        if parts is None:
+            continue
+        if one is None:
+            one = _chain_time(robot, magnitudes, s, [s[0], length], [min(parts[1])], tcp, ends)
+        took = _chain_time(robot, magnitudes, s, [s[0], *parts[0], length], parts[1], tcp, ends)
+        best = min(best, (took, parts), key=lambda x: x[0])
+    if best[1] is None or not best[0] < one * (1 - LADDER_GAIN):
         return None
-    cuts, caps = parts
-    laddered = _chain_time(robot, magnitudes, s, [s[0], *cuts, length], caps, tcp, ends)
-    one = _chain_time(robot, magnitudes, s, [s[0], length], [min(caps)], tcp, ends)
-    return Ladder(cuts, caps, min(caps)) if laddered < one * (1 - LADDER_GAIN) else None
+    cuts, caps = best[1]
+    return Ladder(cuts, caps, min(caps))
 
 
 def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
