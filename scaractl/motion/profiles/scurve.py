@@ -60,22 +60,31 @@ class SCurve:
         return self._invert(v_entry, length * (1 - 1e-9), lim, upward=True)
 
     def min_exit(self, v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
-        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
-        (``above``: as :meth:`Quintic.min_exit` takes it: with speed bands, a speed the
-        caller only compares the result with, returned where braking to it fits)."""
-        if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
-            return 0.0
+        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``; with
+        ``above`` (>= 0: the speed the caller wants to reach, as :meth:`Quintic.min_exit`
+        takes it), ``above`` itself where braking to it fits, else the lowest reachable speed
+        above it. The path of a fall need not grow as its end speed falls (from rest
+        acceleration to rest acceleration a longer change can be shorter; with speed bands its
+        last ramp may end in a band of higher jerk): a stop that fits does not mean that
+        braking to ``above`` does."""
+        fall = (bands.fall_law(v_entry, lim) if lim.bands
+                else lambda v: self.distance(v_entry, v, lim))
         if lim.bands:
-            return _lowest_exit(bands.fall_law(v_entry, lim), v_entry, length * (1 - 1e-9),
-                                above)
-        lo, hi = 0.0, v_entry
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if self.distance(v_entry, mid, lim) <= length * (1 - 1e-9):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+            return _lowest_exit(fall, v_entry, length, above)
+        if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
+            lowest = 0.0
+        else:
+            lo, hi = 0.0, v_entry
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if self.distance(v_entry, mid, lim) <= length * (1 - 1e-9):
+                    hi = mid
+                else:
+                    lo = mid
+            lowest = hi
+        if 0.0 <= above < v_entry and lowest <= above and fall(above) > length * (1 + 1e-9):
+            return _lowest_exit(fall, v_entry, length, above)
+        return lowest
 
     @staticmethod
     def peak(length: float, v0: float, feed: float, v1: float, lim: Limits) -> float:
@@ -113,17 +122,16 @@ class SCurve:
 
 
 def _lowest_exit(fall, v_entry: float, length: float, above: float) -> float:
-    """The lowest speed v whose fall from ``v_entry`` (path ``fall(v)`` [mm]) fits ``length``
-    under speed bands, or ``above`` where that fits. A fall's path need not shrink as its end
-    speed rises (ending at a lower speed lets its last ramp start in a band of higher jerk,
-    and from rest acceleration a longer change may be shorter), so the fitting speeds are
-    searched on a grid first, then the lowest fitting one refined (:func:`bands.bracket`)."""
-    if 0.0 <= above < v_entry and fall(above) <= length:
-        return above
-    grid = [v_entry * k / 32 for k in range(33)]
+    """The lowest speed v, at least ``above`` (where that is >= 0), whose fall from
+    ``v_entry`` (path ``fall(v)`` [mm]) fits ``length``. The path need not shrink as v rises
+    (:meth:`SCurve.min_exit`), so the fitting speeds are searched on a grid first, then the
+    lowest fitting one refined (:func:`bands.bracket`)."""
+    low = min(max(above, 0.0), v_entry)
+    if fall(low) <= length * (1 + 1e-9):   # (the passes' highest entries leave 1e-9 of it)
+        return low
+    length *= 1 - 1e-9
+    grid = [low + (v_entry - low) * k / 32 for k in range(33)]
     k = next(i for i, v in enumerate(grid) if fall(v) <= length)
-    if k == 0:
-        return 0.0
     # between grid[k - 1], which does not fit, and grid[k], which does
     return bands.bracket(lambda v: -fall(v), grid[k - 1], grid[k], -length)[1]
 
