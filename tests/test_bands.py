@@ -199,3 +199,48 @@ def test_the_laws_the_look_ahead_inverts_grow_with_the_higher_speed():
             law = bands.rise_law(v_known, lim, upward)
             path = np.array([law(v) for v in np.linspace(v_known, v_known + top, 300)])
             assert np.all(np.diff(path) >= -1e-12 * path.max()), (trial, upward)
+
+
+def test_braking_to_a_cap_is_checked_itself_not_inferred_from_a_stop():
+    """A fall's path need not grow as its end speed falls (from rest acceleration to rest
+    acceleration a longer change can be shorter; with bands the last ramp may end in a band of
+    higher jerk), so ``min_exit`` with a speed to reach returns it or less only where braking
+    to it fits, else the lowest reachable speed above it; on 2000 random cases, with and
+    without bands."""
+    rng = np.random.default_rng(2412)
+    for trial in range(2000):
+        top, lim = _banded(rng)
+        if trial % 2:
+            lim = Limits(lim.accel, lim.decel, lim.jerk)
+        v = rng.uniform(1, top)
+        L = LAW.distance(v, 0.0, lim) * rng.uniform(0.5, 1.2)
+        above = rng.uniform(0, v)
+        got = LAW.min_exit(v, L, lim, above=above)
+        reached = above if got <= above else got
+        assert LAW.distance(v, reached, lim) <= L * (1 + 1e-9), trial
+
+
+def test_a_fast_arc_into_a_line_stops_at_its_corner_through_feed_changes():
+    """A MOVC into a MOVL at ZONE 0 under the joints' limits only, the feed dropped to 50 mm/s
+    while braking for the corner and raised again: the arm stands still at the corner and
+    every row is within every limit (the section before the corner was once entered at the
+    highest speed from which a stop fits but braked only to 63.5 mm/s: a stop that fits was
+    taken to mean that braking to the corner's zero cap does)."""
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+    from scaractl.motion.sampler import sample_all
+    from limits import stream_ratios
+
+    robot = default_robot()
+    text = ("SPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\nZONE 0\nPROFILE scurve\n"
+            "START (219.914, -36.549, 50, 0)\n"
+            "MOVC (249.133, 135.219, 50, 0) (267.197, 264.833, 50, 0)\n"
+            "MOVL (152.166, 130.283, 50, 0)\n")
+    for changes in ("", "SPEED 50 AT 0.553 s\nSPEED 5000 AT 1.072 s\n"):
+        traj = build(compile_program(text + changes, robot), robot, cycle=0.001)
+        cols = sample_all(traj)
+        corner = np.flatnonzero(np.diff(cols["segment"].astype(int)) > 0)[0] + 1
+        assert np.min(np.abs(cols["v"][corner - 2:corner + 3])) < 0.05, changes
+        for name, value in stream_ratios(traj, cols, robot).items():
+            assert value <= 1.05, (name, value, changes)

@@ -62,8 +62,8 @@ class SCurve:
     def min_exit(self, v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
         """Lowest exit speed reachable by braking from ``v_entry`` within ``length``; with
         ``above`` (>= 0: the speed the caller wants to reach, as :meth:`Quintic.min_exit`
-        takes it), ``above`` itself where braking to it fits, else the lowest reachable speed
-        above it. The path of a fall need not grow as its end speed falls (from rest
+        takes it), a speed at or below ``above`` only where braking to ``above`` fits
+        (``above`` itself under speed bands), else the lowest reachable speed above it. The path of a fall need not grow as its end speed falls (from rest
         acceleration to rest acceleration a longer change can be shorter; with speed bands its
         last ramp may end in a band of higher jerk): a stop that fits does not mean that
         braking to ``above`` does."""
