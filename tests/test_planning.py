@@ -404,6 +404,38 @@ SPEED 183.454 AT 2.414 s
 """
 
 
+@pytest.mark.parametrize("profile", PROFILES)
+def test_a_raised_feed_lifts_the_junctions_of_tangent_pieces(profile):
+    """A chain of lines through ZONE 5 corner paths at SPEED 30, the feed raised to 90 at
+    1 s: every junction after 1.5 s is passed above 33 mm/s (the corners' parts as fast as
+    their geometry lets them; each was held at the feed written before, 30 mm/s, when the
+    junction speeds included the feeds), and every row stays within every limit."""
+    import sys
+
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+    from scaractl.motion.sampler import sample_all
+
+    sys.path.insert(0, __file__.rsplit("/", 1)[0])
+    from limits import stream_ratios
+
+    robot = default_robot()
+    text = ("SPEED 30\nZONE 5\nSTART (250, -100, 50, 0)\nMOVL (300, -100, 50, 0)\n"
+            "MOVL (300, -50, 50, 0)\nMOVL (350, -50, 50, 0)\nMOVL (350, 0, 50, 0)\n"
+            "MOVL (300, 0, 50, 0)\nMOVL (300, 50, 50, 0)\nMOVL (250, 50, 50, 0)\n"
+            "SPEED 90 AT 1.0 s\n")
+    traj = build(compile_program(text, robot), robot, profile=profile, cycle=0.001)
+    starts = traj.plan.section_times()[:, 0]
+    after = starts[starts > 1.5]
+    speeds = traj.plan.profile(after, 1)
+    assert len(after) >= 10 and np.min(speeds) > 33.0, np.min(speeds)
+    trapezoid = profile == "trapezoid"
+    for name, value in stream_ratios(traj, sample_all(traj), robot).items():
+        if not (trapezoid and "jerk" in name):
+            assert value <= 1.05, (name, value)
+
+
 def test_every_section_ends_at_its_length_after_two_feed_changes_in_one_cruise():
     from scaractl.lang import compile_program
     from scaractl.motion.planned import build

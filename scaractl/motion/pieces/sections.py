@@ -137,22 +137,25 @@ class Sections:
 
     def caps(self, pieces, sections, first: int = 1) -> np.ndarray:
         """Junction speeds: 0 at corners and where the tool's yaw rate would jump; at tangent
-        junctions the sections' cruise speeds, and where the curvature steps (a line into an
-        arc) what keeps the sampled jerk of the TCP and the joints within their limits.
-        (Those before junction ``first`` are left 0.)"""
+        junctions what the sections' geometry allows (their speed caps: the feeds in force
+        are the planner's to add, so that a ``SPEED ... AT`` lifts a junction with its
+        sections), and where the curvature steps (a line into an arc) what keeps the sampled
+        jerk of the TCP and the joints within their limits. (Those before junction ``first``
+        are left 0.)"""
         caps = np.zeros(len(pieces) + 1)
         moves = self.program.moves
         for k in range(max(first, 1), len(pieces)):
             a, b = pieces[k - 1], pieces[k]
             if not self.passes(a, b):
                 continue
-            cap = min(sections[k - 1].cruise(), sections[k].cruise())
+            geometry = min(sections[k - 1].speed_cap, sections[k].speed_cap)
+            cap = min(sections[k - 1].cruise(), sections[k].cruise())    # (at the feeds written)
             if not a.cartesian:         # joint moves meet tangent in joint space (a corner path)
-                caps[k] = cap
+                caps[k] = geometry
                 continue
             move = moves[b.move]
             if a.corner or b.corner:     # a corner path meets its neighbours G2: no step
-                caps[k] = cap
+                caps[k] = geometry
                 if self.transition_limited(b):
                     self.capped.append((k, self.transition_capped(b)))
                 continue
@@ -164,10 +167,9 @@ class Sections:
                 if isinstance(a.curve, (Line, Arc)) and isinstance(b.curve, (Line, Arc)):
                     message += "; " + _what_keeps_step(self.rates[id(a)], self.rates[id(b)], cap,
                                                        min(move.jerk, moves[a.move].jerk))
-                cap = step
                 self.note(move, "junction-capped", message)
                 self.capped.append((k, self.notes[-1]))
-            caps[k] = cap
+            caps[k] = min(step, geometry)
         return caps
 
 
