@@ -60,6 +60,10 @@ SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
 #: The speeds of a piece's speed bands (:class:`PieceLimits`), as shares of its cap: below
 #: each the curvature leaves more of every limit to the tangential speed changes.
 BAND_SHARES = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
+#: A piece gets speed bands where its lowest allows more than this share above its own
+#: limits (at a slow feed, or where the joints hardly bind, they would cost the planner
+#: without saving time).
+BAND_GAIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -477,17 +481,27 @@ def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, l
     """The speed bands of each piece (``()`` for those not ``banded``, or whose path leaves
     every limit whole): the tangential limits its points leave at :data:`BAND_SHARES` of
     ``taken`` (the speed its ``limits``, A_t, D_t, J_t, hold up to), ascending, each kept where
-    it allows more of a limit than the band above it."""
+    it allows more of a limit than the band above it; none where the lowest band allows at
+    most :data:`BAND_GAIN` more than the piece's own limits."""
     out = [()] * len(taken)
     a_t, d_t, j_t = limits
     pick = np.flatnonzero(banded & np.isfinite(taken) & (taken > 0) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))
+
+    def budget(pick):
+        mine = np.isin(own, pick)
+        return _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
+                       np.searchsorted(pick, own[mine]), np.searchsorted(own[mine], pick),
+                       accel[pick], decel[pick], jerk[pick], f_couple[pick])
+
+    if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
+        sub = budget(pick)
+        low = sub.tangential((taken[pick] * BAND_SHARES[0])[sub.own])
+        gain = np.max([x / y[pick] for x, y in zip(low, limits)], axis=0)
+        pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
         return out
-    mine = np.isin(own, pick)
-    sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
-                  np.searchsorted(pick, own[mine]), np.searchsorted(own[mine], pick),
-                  accel[pick], decel[pick], jerk[pick], f_couple[pick])
+    sub = budget(pick)
     speeds = taken[pick] * BAND_SHARES[:, None]                     # (bands, pieces)
     a_k, d_k, j_k = sub.tangential(speeds[:, sub.own])
     for col, k in enumerate(pick.tolist()):

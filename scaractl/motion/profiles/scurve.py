@@ -26,25 +26,21 @@ class SCurve:
     @staticmethod
     def distance(v0: float, v1: float, lim: Limits) -> float:
         """Shortest length of a jerk-limited speed change v0 -> v1 with a = 0 at both ends."""
-        if lim.bands:
+        if _banded(lim, min(v0, v1)):
             return bands.distance(v0, v1, lim)
-        a = lim.accel if v1 > v0 else lim.decel
-        j = lim.jerk
-        dv = abs(v1 - v0)
-        if dv >= a * a / j:
-            return (v0 + v1) / 2.0 * (dv / a + a / j)
-        return (v0 + v1) * math.sqrt(dv / j)
+        return _distance(v0, v1, lim)
 
     def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
         """The higher speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
-        most = max([lim.accel, lim.decel, *(max(b[1], b[2]) for b in lim.bands)])
-        lo, hi = v_known, v_known + math.sqrt(2 * most * length) + 1.0
-        law = ((lambda v: self.distance(v_known, v, lim)) if upward
-               else (lambda v: self.distance(v, v_known, lim)))
         if length <= 0:
             return v_known
-        if lim.bands:
-            return bands.highest(bands.rise_law(v_known, lim, upward), lo, hi, length)
+        if _banded(lim, v_known):
+            most = max([lim.accel, lim.decel, *(max(b[1], b[2]) for b in lim.bands)])
+            return bands.highest(bands.rise_law(v_known, lim, upward), v_known,
+                                 v_known + math.sqrt(2 * most * length) + 1.0, length)
+        lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
+        law = ((lambda v: _distance(v_known, v, lim)) if upward
+               else (lambda v: _distance(v, v_known, lim)))
         for _ in range(60):
             mid = 0.5 * (lo + hi)
             if law(mid) <= length:
@@ -67,17 +63,18 @@ class SCurve:
         acceleration to rest acceleration a longer change can be shorter; with speed bands its
         last ramp may end in a band of higher jerk): a stop that fits does not mean that
         braking to ``above`` does."""
-        fall = (bands.fall_law(v_entry, lim) if lim.bands
-                else lambda v: self.distance(v_entry, v, lim))
-        if lim.bands:
+        banded = _banded(lim, above if above >= 0 else 0.0)
+        fall = (bands.fall_law(v_entry, lim) if banded
+                else lambda v: _distance(v_entry, v, lim))
+        if banded:
             return _lowest_exit(fall, v_entry, length, above)
-        if self.distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
+        if _distance(v_entry, 0.0, lim) <= length * (1 + 1e-9):
             lowest = 0.0
         else:
             lo, hi = 0.0, v_entry
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
-                if self.distance(v_entry, mid, lim) <= length * (1 - 1e-9):
+                if _distance(v_entry, mid, lim) <= length * (1 - 1e-9):
                     hi = mid
                 else:
                     lo = mid
@@ -96,7 +93,7 @@ class SCurve:
         """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
         if length <= 0 and v0 == v1 and a0 == 0:
             return []
-        if lim.bands and v1 <= feed:
+        if lim.bands and v1 <= feed and (a0 != 0 or _banded(lim, min(v0, v1))):
             phases = bands.plan(length, v0, feed, v1, lim, a0)
             if phases is None:
                 return None
@@ -119,6 +116,23 @@ class SCurve:
             return None
         phases = _land_exactly(_phases(trajectory), length, lim)
         return _pieces(phases, s0)
+
+
+def _distance(v0: float, v1: float, lim: Limits) -> float:
+    """:meth:`SCurve.distance` under the section's own limits alone (no bands) [mm]."""
+    a = lim.accel if v1 > v0 else lim.decel
+    j = lim.jerk
+    dv = abs(v1 - v0)
+    if dv >= a * a / j:
+        return (v0 + v1) / 2.0 * (dv / a + a / j)
+    return (v0 + v1) * math.sqrt(dv / j)
+
+
+def _banded(lim: Limits, low: float) -> bool:
+    """Whether a speed change whose lowest speed is ``low`` [mm/s] reaches into ``lim``'s
+    speed bands (above the highest, the section's own limits are all there is: the plain law,
+    as fast and to the same bits as a section without bands)."""
+    return bool(lim.bands) and low < lim.bands[-1][0]
 
 
 def _lowest_exit(fall, v_entry: float, length: float, above: float) -> float:
