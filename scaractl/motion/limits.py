@@ -615,8 +615,8 @@ def junction_cap(robot: Robot, before: PathRates, after: PathRates, cycle: float
 #: trapezoid's ramps meet at any acceleration, so a rung costs it nothing; the quintic's
 #: zones take a time in proportion to their speed change where the acceleration bounds them,
 #: so its rungs cost little more than the jerk-bound ones' sqrt(6 dv / J). The S-curve's
-#: sections meet at zero acceleration (a rung would cost it a ramp's two ends, A / J):
-#: it takes none, its count only estimates how its bands climb.
+#: sections meet at zero acceleration (a rung would cost it a ramp's two ends, A / J): its
+#: ladders are parts without rungs (:func:`_banded_ladder`), its entry only turns them on.
 RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 8}
 #: The profiles whose sections carry speed bands (:func:`pieces_limits`, ``banded``): within
 #: each part the limits rise as the speed falls, so their ladders are parts without rungs
@@ -749,7 +749,6 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
         return np.where((run <= L) & np.isfinite(time), time, np.inf)
 
     single = float(np.min(estimate({side: np.ones(len(tops), dtype=int) for side in took})))
-
     # each side its own count: the one that saves most at each top (the sides add up)
     counts = {side: np.argmin(np.stack([T - R / tops for T, R in took[side]]), axis=0) + 1
               for side in took}
@@ -839,7 +838,7 @@ def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
     small: the highest exit speed of each part, then each part's own plan), each part's limits
     and speed bands those of its points ``s`` (rates ``magnitudes``) at its cap, the TCP's
     ``tcp`` (ACCEL, DECEL, JERK)."""
-    from scaractl.motion.profiles.scurve import SCurve
+    from scaractl.motion.profiles.scurve import SCurve     # (ruckig: where a ladder is tried)
     from scaractl.motion.profiles.section import Limits
 
     m1, m2, m3, along = magnitudes

@@ -59,10 +59,11 @@ class SCurve:
         """Lowest exit speed reachable by braking from ``v_entry`` within ``length``; with
         ``above`` (>= 0: the speed the caller wants to reach, as :meth:`Quintic.min_exit`
         takes it), a speed at or below ``above`` only where braking to ``above`` fits
-        (``above`` itself under speed bands), else the lowest reachable speed above it. The path of a fall need not grow as its end speed falls (from rest
-        acceleration to rest acceleration a longer change can be shorter; with speed bands its
-        last ramp may end in a band of higher jerk): a stop that fits does not mean that
-        braking to ``above`` does."""
+        (``above`` itself under speed bands), else the lowest reachable speed above it. The
+        path of a fall need not grow as its end speed falls (from rest acceleration to rest
+        acceleration a longer change can be shorter; with speed bands its last ramp may end in
+        a band of higher jerk): a stop that fits does not mean that braking to ``above``
+        does."""
         banded = _banded(lim, above if above >= 0 else 0.0)
         fall = (bands.fall_law(v_entry, lim) if banded
                 else lambda v: _distance(v_entry, v, lim))

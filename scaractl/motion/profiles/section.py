@@ -16,8 +16,8 @@ class Limits:
     ``zone_jerk``: False keeps the paper's pure rule T = 2 |dv| / (k A), whose peak jerk
     grows without bound as |dv| shrinks (for reproducing the paper). ``bands``: higher limits
     at lower speeds, ``(speed [mm/s], accel, decel, jerk)`` each valid up to its speed, in
-    ascending speed, below the section's own (which hold at any speed); the S-curve's
-    speed changes from rest acceleration use them (:mod:`~scaractl.motion.profiles.bands`).
+    ascending speed, below the section's own (which hold at any speed); the S-curve plans
+    under them (:mod:`~scaractl.motion.profiles.bands`).
     """
 
     accel: float
