@@ -244,3 +244,34 @@ def test_a_fast_arc_into_a_line_stops_at_its_corner_through_feed_changes():
         assert np.min(np.abs(cols["v"][corner - 2:corner + 3])) < 0.05, changes
         for name, value in stream_ratios(traj, cols, robot).items():
             assert value <= 1.05, (name, value, changes)
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_pauses_and_aborts_on_banded_sections_keep_every_limit(fast):
+    """The 570 mm diagonal of ``bench --toppra`` under the joints' limits only (every section
+    banded), paused (or aborted) at 8 random times and resumed 1 s later: the stream never
+    runs backwards, reaches the end exactly, and every row at 1 ms is within every TCP and
+    joint limit (a stop from a banded state braked under the section's own jerk would let the
+    speed pass zero before the deceleration does)."""
+    from scaractl.bench.optimum import toppra_program_text
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+    from scaractl.motion.profiles.plan import Go, Stop
+    from scaractl.motion.sampler import sample_all
+    from limits import stream_ratios
+
+    robot = default_robot()
+    program = compile_program(toppra_program_text("diagonal"), robot)
+    whole = build(program, robot, profile="scurve", cycle=0.001)
+    assert all(s.limits.bands for s in whole.plan.sections)
+    rng = np.random.default_rng(8 + fast)
+    for t in rng.uniform(0.05, whole.duration - 0.05, 8).tolist():
+        traj = build(program, robot, profile="scurve", cycle=0.001,
+                     stops=[Stop(t, fast=fast), Go(t + 1.0)])
+        assert traj.duration >= whole.duration - 1e-9, t     # (a late stop: the plan's own)
+        cols = sample_all(traj)
+        assert np.all(cols["v"] >= -1e-9), t
+        assert cols["x"][-1] == pytest.approx(300.0, abs=1e-9)
+        for name, value in stream_ratios(traj, cols, robot).items():
+            assert value <= 1.05, (name, value, t)
