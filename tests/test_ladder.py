@@ -40,11 +40,11 @@ PATHS = {
 #: slowest part).
 TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.10,
                     "diagonal": 1.17}
-#: What the S-curve keeps to (measured: 1.62, 2.84, 1.50, 1.94, 2.29, 2.11), 2 % above: its
-#: speed bands (higher limits at lower speeds within each part; without them 1.85, 3.17,
-#: 1.71, 2.12, 2.46, 2.57).
-SCURVE_WITHIN = {"line": 1.66, "stretched": 2.90, "base": 1.53, "arc": 1.98, "square": 2.34,
-                 "diagonal": 2.15}
+#: What the S-curve keeps to (measured: 1.53, 2.68, 1.47, 1.83, 2.29, 2.12), 2 % above: its
+#: speed bands (higher limits at lower speeds within each part) and the coupling's 0.4 share
+#: (without either 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
+SCURVE_WITHIN = {"line": 1.56, "stretched": 2.73, "base": 1.50, "arc": 1.87, "square": 2.34,
+                 "diagonal": 2.16}
 
 
 @pytest.fixture(scope="module")

@@ -35,6 +35,11 @@ from scaractl.motion.profiles.quintic import zone_factor
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
 #: cap speed; the rest is left to the tangential speed changes.
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
+#: The coupling's share for a piece with speed bands (the S-curve's): each band takes its own
+#: at its speed, so more of the jerk may go to the acceleration the coupling allows (on
+#: ``bench --toppra``'s paths 0.4 against 0.3: the line 1.62 -> 1.53 of TOPP-RA, the arc
+#: 1.94 -> 1.83, the diagonal 2.110 -> 2.116; 0.45 and above slow the square and diagonal).
+F_COUPLE_BANDED = 0.4
 #: The acceleration's share for a piece without a jerk limit (the trapezoid's): no jerk budget
 #: asks for room, and its speed ladders give the tangential changes their acceleration at
 #: lower speeds.
@@ -431,7 +436,8 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
     passing = np.asarray(passing, dtype=bool)
     search = np.asarray(search, dtype=bool) & ~passing
-    f_couple = np.where(passing, F_COUPLE_PASS, F_COUPLE)
+    f_couple = np.where(passing, F_COUPLE_PASS,
+                        np.where(np.asarray(banded, dtype=bool), F_COUPLE_BANDED, F_COUPLE))
     budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk, f_couple)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
@@ -846,10 +852,11 @@ def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
     own = np.clip(np.searchsorted(np.asarray(edges[1:-1]), s, side="right"), 0, n - 1)
     starts = np.searchsorted(own, np.arange(n))
     given = [np.full(n, float(x)) for x in tcp]
-    budget = _Budget(robot, m1, m2, m3, along, own, starts, *given, np.full(n, F_COUPLE))
+    share = np.full(n, F_COUPLE_BANDED)
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, *given, share)
     cap = np.asarray(caps, dtype=float)
     tangential = budget.tangential(cap[own])
-    bands = _bands(robot, m1, m2, m3, along, own, *given, np.full(n, F_COUPLE), cap, tangential,
+    bands = _bands(robot, m1, m2, m3, along, own, *given, share, cap, tangential,
                    np.ones(n, dtype=bool))
     limits = [Limits(a, d, j, bands=b) for a, d, j, b in zip(*(x.tolist() for x in tangential),
                                                                bands)]
