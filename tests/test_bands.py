@@ -64,6 +64,30 @@ def _at(c, t):
             2 * c[2] + 6 * c[3] * t)
 
 
+def _banded(rng):
+    """Random limits of 1-8 bands falling with the speed, and the section's own below them."""
+    top = rng.uniform(50, 1000)
+    speeds = np.sort(rng.uniform(1, top, rng.integers(1, 9)))
+    A0, D0, J0 = rng.uniform(500, 8000), rng.uniform(500, 8000), rng.uniform(1e4, 1e6)
+    fall = 1 - speeds / top / 2
+    made = tuple((float(u), float(A0 * rng.uniform(0.3, 1) * f), float(D0 * rng.uniform(0.3, 1) * f),
+                  float(J0 * rng.uniform(0.3, 1))) for u, f in zip(speeds, fall))
+    own = tuple(0.5 * min(b[k] for b in made) for k in (1, 2, 3))
+    return top, Limits(*own, bands=made)
+
+
+def _random_change(rng, top: float, lim, law):
+    """A random speed change under ``lim`` that ``law`` can make: (length, v0, feed, v1)."""
+    L = rng.uniform(0.01, 300)
+    v0, v1 = rng.uniform(0, top) * rng.integers(0, 2), rng.uniform(0, top) * rng.integers(0, 2)
+    feed = rng.uniform(max(v0, v1), top * 1.2)
+    if v1 > v0:
+        v1 = min(v1, law.max_exit(v0, L, lim))
+    elif law.distance(v0, v1, lim) > L:
+        v1 = law.min_exit(v0, L, lim)
+    return L, v0, feed, v1
+
+
 def test_random_banded_plans_are_continuous_exact_within_their_bands_and_never_slower():
     """3000 random sections of 1-8 bands (limits falling with the speed): the plan starts and
     ends at the speeds asked with zero acceleration, lands exactly on the length, keeps
@@ -72,21 +96,9 @@ def test_random_banded_plans_are_continuous_exact_within_their_bands_and_never_s
     middle speed, and is never slower than the plan under the section's own limits alone."""
     rng = np.random.default_rng(2412)
     for trial in range(3000):
-        top = rng.uniform(50, 1000)
-        speeds = np.sort(rng.uniform(1, top, rng.integers(1, 9)))
-        A0, D0, J0 = rng.uniform(500, 8000), rng.uniform(500, 8000), rng.uniform(1e4, 1e6)
-        fall = 1 - speeds / top / 2
-        made = [(float(u), float(A0 * rng.uniform(0.3, 1) * f), float(D0 * rng.uniform(0.3, 1) * f),
-                 float(J0 * rng.uniform(0.3, 1))) for u, f in zip(speeds, fall)]
-        own = tuple(0.5 * min(b[k] for b in made) for k in (1, 2, 3))
-        lim, plain = Limits(*own, bands=tuple(made)), Limits(*own)
-        L = rng.uniform(0.01, 300)
-        v0, v1 = rng.uniform(0, top) * rng.integers(0, 2), rng.uniform(0, top) * rng.integers(0, 2)
-        feed = rng.uniform(max(v0, v1), top * 1.2)
-        if v1 > v0:
-            v1 = min(v1, LAW.max_exit(v0, L, lim))
-        elif LAW.distance(v0, v1, lim) > L:
-            v1 = LAW.min_exit(v0, L, lim)
+        top, lim = _banded(rng)
+        plain, own = Limits(lim.accel, lim.decel, lim.jerk), (lim.accel, lim.decel, lim.jerk)
+        L, v0, feed, v1 = _random_change(rng, top, lim, LAW)
         pieces = LAW.plan(L, v0, 0.0, feed, v1, lim)
         assert pieces is not None, trial
         assert _at(pieces[0][1], 0.0)[1:] == pytest.approx((v0, 0.0), abs=1e-9)
@@ -95,7 +107,7 @@ def test_random_banded_plans_are_continuous_exact_within_their_bands_and_never_s
         s, v, a = _at(pieces[-1][1], pieces[-1][0])
         assert s == pytest.approx(L, rel=1e-12, abs=1e-12) and v == pytest.approx(v1, abs=1e-6)
         assert a == pytest.approx(0.0, abs=1e-6)
-        levels = made + [(math.inf, *own)]
+        levels = [*lim.bands, (math.inf, *own)]
         for T, c in pieces:
             _, vs, acc = _at(c, np.linspace(0.0, T, 7))
             assert np.all(vs <= feed * (1 + 1e-9) + 1e-9)
@@ -109,18 +121,6 @@ def test_random_banded_plans_are_continuous_exact_within_their_bands_and_never_s
         slow = LAW.plan(L, v0, 0.0, feed, v1, plain)
         if slow is not None:
             assert _duration(pieces) <= _duration(slow) * (1 + 1e-9), trial
-
-
-def _banded(rng):
-    """Random limits of 1-8 bands falling with the speed, and the section's own below them."""
-    top = rng.uniform(50, 1000)
-    speeds = np.sort(rng.uniform(1, top, rng.integers(1, 9)))
-    A0, D0, J0 = rng.uniform(500, 8000), rng.uniform(500, 8000), rng.uniform(1e4, 1e6)
-    fall = 1 - speeds / top / 2
-    made = tuple((float(u), float(A0 * rng.uniform(0.3, 1) * f), float(D0 * rng.uniform(0.3, 1) * f),
-                  float(J0 * rng.uniform(0.3, 1))) for u, f in zip(speeds, fall))
-    own = tuple(0.5 * min(b[k] for b in made) for k in (1, 2, 3))
-    return top, Limits(*own, bands=made)
 
 
 def _within_bands(pieces, lim, trial):
@@ -275,3 +275,71 @@ def test_pauses_and_aborts_on_banded_sections_keep_every_limit(fast):
         assert cols["x"][-1] == pytest.approx(300.0, abs=1e-9)
         for name, value in stream_ratios(traj, cols, robot).items():
             assert value <= 1.05, (name, value, t)
+
+
+def test_a_trapezoid_through_bands_by_hand_and_on_random_bands():
+    """The trapezoid of a section with speed bands changes its speed at each band's
+    acceleration in turn: 0 -> 200 mm/s with 2000 mm/s^2 up to 100 mm/s and 1000 above takes
+    100 / 2000 + 100 / 1000 = 0.15 s over 2.5 + 15 = 17.5 mm. On 1000 random sections the plan
+    starts and ends at the speeds asked, lands exactly on the length, keeps position and speed
+    continuous, accelerates within the band of each speed it passes, never exceeds the feed,
+    and is never slower than under the section's own limits alone."""
+    from scaractl.motion.profiles.trapezoid import Trapezoid
+
+    trap = Trapezoid()
+    lim = Limits(1000.0, 1000.0, 1e5, bands=((100.0, 2000.0, 2000.0, 1e5),))
+    assert trap.distance(0.0, 200.0, lim) == pytest.approx(17.5, rel=1e-12)
+    assert trap.max_exit(0.0, 17.5, lim) == pytest.approx(200.0, rel=1e-12)
+    assert trap.max_entry(0.0, 17.5, lim) == pytest.approx(200.0, rel=1e-12)
+    assert trap.min_exit(200.0, 17.5, lim) == pytest.approx(0.0, abs=1e-9)
+    pieces = trap.plan(17.5, 0.0, 0.0, 200.0, 200.0, lim)
+    assert _duration(pieces) == pytest.approx(0.15, rel=1e-9)
+    rng = np.random.default_rng(77)
+    for trial in range(1000):
+        top, lim = _banded(rng)
+        L, v0, feed, v1 = _random_change(rng, top, lim, trap)
+        pieces = trap.plan(L, v0, 0.0, feed, v1, lim)
+        assert pieces is not None, trial
+        assert _at(pieces[0][1], 0.0)[1] == pytest.approx(v0, abs=1e-9)
+        for (T, c), (_, d) in zip(pieces, pieces[1:]):
+            assert _at(c, T)[:2] == pytest.approx(_at(d, 0.0)[:2], abs=1e-7), trial
+        s, v, _ = _at(pieces[-1][1], pieces[-1][0])
+        assert s == pytest.approx(L, rel=1e-9, abs=1e-9) and v == pytest.approx(v1, abs=1e-6)
+        levels = [*lim.bands, (math.inf, lim.accel, lim.decel, lim.jerk)]
+        for T, c in pieces:
+            lo, hi = sorted(_at(c, t)[1] for t in (0.0, T))
+            assert hi <= feed * (1 + 1e-9) + 1e-9, trial
+            acc = 2 * c[2]
+            if acc:                  # the band of its speeds (a ramp stays in one band)
+                k = next(i for i, b in enumerate(levels) if 0.5 * (lo + hi) <= b[0])
+                assert abs(acc) <= levels[k][1 if acc > 0 else 2] * (1 + 1e-12), trial
+        plain = trap.plan(L, v0, 0.0, feed, v1, Limits(lim.accel, lim.decel, lim.jerk))
+        if plain is not None:
+            assert _duration(pieces) <= _duration(plain) * (1 + 1e-9), trial
+
+
+@pytest.mark.parametrize("name", ["diagonal", "square", "stretched"])
+def test_the_trapezoids_bands_count_on_their_speed_floor_and_keep_every_limit(name):
+    """Under the trapezoid each band holds from the speed of the band below it to its own (its
+    acceleration may step there), so where the path's curvature helps a joint slow down (the
+    diagonal's end, towards the stretched arm) a band counts on the help at its floor: some
+    section's band just below its cap brakes over 10 % harder than its own limits (which hold
+    from rest); every row at 1 ms and 4 ms is within every joint and TCP speed and
+    acceleration limit (the trapezoid's jerk is free)."""
+    from scaractl.bench.optimum import toppra_program_text
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+    from scaractl.motion.planned import build
+    from scaractl.motion.sampler import sample_all
+    from limits import stream_ratios
+
+    robot = default_robot()
+    program = compile_program(toppra_program_text(name), robot)
+    for cycle in (0.001, 0.004):
+        traj = build(program, robot, profile="trapezoid", cycle=cycle)
+        if name == "diagonal":
+            assert max(s.limits.bands[-1][2] / s.limits.decel for s in traj.plan.sections
+                       if s.limits.bands) > 1.1
+        for key, value in stream_ratios(traj, sample_all(traj), robot).items():
+            if "jerk" not in key:
+                assert value <= 1.05, (key, value, cycle)

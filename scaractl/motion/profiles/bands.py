@@ -227,7 +227,9 @@ def plan(length: float, v0: float, feed: float, v1: float, lim,
         return None if rest is None else head + rest
     if v0 > feed:
         head = fall(v0, feed, levels(lim, 1))
-        rest = plan(length - run(head), feed, feed, v1, lim) if feed >= v1 else None
+        took = run(head)
+        rest = (plan(max(length - took, 0.0), feed, feed, v1, lim)        # (rounding: >= 0)
+                if feed >= v1 and took <= length * (1 + 1e-9) else None)
         return head + rest if rest is not None else plan(length, v0, v0, v1, lim)
     up, down = levels(lim, 0), levels(lim, 1)
 

@@ -225,9 +225,12 @@ class _Planner:
         cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
         runs = []
         for law in {id(laws[j]): laws[j] for j in later}.values():
-            mine = np.array([laws[j] is law for j in later], dtype=bool)
+            ours = np.array([laws[j] is law for j in later], dtype=bool)
+            # a batch planner plans the sections without speed bands; the others one by one
+            mine = ours & np.array([not secs[j].limits.bands for j in later], dtype=bool) \
+                if hasattr(law, "plan_batch") else np.zeros_like(ours)
             idx = index[mine]
-            if hasattr(law, "plan_batch"):
+            if mine.any():
                 try:
                     owner, T, c = law.plan_batch(self.lengths[idx], v_start[mine], cruise[mine],
                                                  v_end[mine], self.limits[idx])
@@ -235,9 +238,8 @@ class _Planner:
                     k = int(error.args[0])
                     raise self._cannot(int(idx[k]), v_start[mine][k], v_end[mine][k]) from None
                 runs.append(_Pieces(idx[owner], T, c))
-                continue
             pieces = []
-            for k in np.flatnonzero(mine):
+            for k in np.flatnonzero(ours & ~mine):
                 j = later[k]
                 planned = law.plan(secs[j].length, v_start[k], 0.0, cruise[k], v_end[k],
                                    secs[j].limits)
