@@ -34,12 +34,12 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.06, 1.03, 1.04, 1.075,
-#: 1.127): the rungs are steps under the time optimum's smooth rise. The square's 1.10 is
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.098,
+#: 1.14): the rungs are steps under the time optimum's smooth rise. The square's 1.10 is
 #: the issue's target (its corners cut finely, the lines between them braking for their
-#: slowest part, the speed bands counting on their floors).
-TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.09, "base": 1.06, "arc": 1.07, "square": 1.10,
-                    "diagonal": 1.15}
+#: slowest part).
+TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.10,
+                    "diagonal": 1.17}
 #: What the S-curve keeps to (measured: 1.53, 2.68, 1.47, 1.83, 2.29, 2.12), 2 % above: its
 #: speed bands (higher limits at lower speeds within each part) and the coupling's 0.4 share
 #: (without either 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).

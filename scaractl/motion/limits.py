@@ -472,9 +472,8 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
         taken[shared] = tries[best, cols]
-    profile_banded = np.asarray(banded, dtype=bool)
     bands = _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken,
-                   (a_t, d_t, j_t), profile_banded & ~passing, np.isinf(jerk) & profile_banded)
+                   (a_t, d_t, j_t), np.asarray(banded, dtype=bool) & ~passing)
     kinds = ("speed", "acceleration", "jerk")
     reasons = [f"{group} {kind}" for kind in kinds for group in GROUPS]   # as ``which`` counts
     return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at, b)
@@ -484,16 +483,12 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
 
 
 def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, limits,
-           banded, floored=None) -> list[tuple]:
+           banded) -> list[tuple]:
     """The speed bands of each piece (``()`` for those not ``banded``, or whose path leaves
     every limit whole): the tangential limits its points leave at :data:`BAND_SHARES` of
     ``taken`` (the speed its ``limits``, A_t, D_t, J_t, hold up to), ascending, each kept where
     it allows more of a limit than the band above it; none where the lowest band allows at
-    most :data:`BAND_GAIN` more than the piece's own limits. ``floored`` (a piece without a
-    jerk limit, the trapezoid's, whose acceleration may step from band to band): each band
-    holds only from the speed of the band below it, so it counts on what the curvature gives
-    back there (:meth:`_Budget._accelerations`), one more band reaches the cap, and all are
-    kept."""
+    most :data:`BAND_GAIN` more than the piece's own limits."""
     out = [()] * len(taken)
     a_t, d_t, j_t = limits
     pick = np.flatnonzero(banded & np.isfinite(taken) & (taken > 0) & (
@@ -508,30 +503,23 @@ def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, l
     if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
         sub = budget(pick)
         low = sub.tangential((taken[pick] * BAND_SHARES[0])[sub.own])
-        gain = np.max([np.divide(x, y[pick], out=np.ones_like(x), where=np.isfinite(y[pick]))
-                       for x, y in zip(low, limits)], axis=0)          # (a free jerk: inf)
+        gain = np.max([x / y[pick] for x, y in zip(low, limits)], axis=0)
         pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
         return out
     sub = budget(pick)
-    floored = np.zeros(len(taken), bool) if floored is None else np.asarray(floored, bool)
-    shares = np.append(BAND_SHARES, 1.0)       # floored: a band up to the cap too
-    speeds = taken[pick] * shares[:, None]                          # (bands, pieces)
-    below = np.vstack([np.zeros(len(pick)), speeds[:-1]]) * floored[pick]
-    a_k, d_k, j_k = sub.tangential(speeds[:, sub.own], below[:, sub.own])
+    speeds = taken[pick] * BAND_SHARES[:, None]                     # (bands, pieces)
+    a_k, d_k, j_k = sub.tangential(speeds[:, sub.own])
     for col, k in enumerate(pick.tolist()):
         above, kept = (a_t[k], d_t[k], j_t[k]), []
-        for b in range(len(shares) - (1 if floored[k] else 2), -1, -1):
+        for b in range(len(BAND_SHARES) - 1, -1, -1):
             band = (float(speeds[b, col]), float(a_k[b, col]), float(d_k[b, col]),
                     float(j_k[b, col]))
-            if not (all(0 < x < math.inf for x in band[:3]) and band[3] > 0):
+            if not all(0 < x < math.inf for x in band):
                 break
-            # a band with a floor holds only above the band below it: each is kept
-            if floored[k] or any(x > y for x, y in zip(band[1:], above)):
+            if any(x > y for x, y in zip(band[1:], above)):
                 kept.append(band)
                 above = band[1:]
-        if floored[k] and len(kept) < len(shares):
-            kept = []                 # (a band below one with a floor is missing: none)
         out[k] = tuple(reversed(kept))
     return out
 
@@ -576,7 +564,7 @@ class _Budget:
         return a_t, d_t
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-    def _accelerations(self, vc: np.ndarray, floor=0.0):
+    def _accelerations(self, vc: np.ndarray):
         """A_t and D_t (each (..., N)) that each point leaves at its speed ``vc`` (..., N),
         and the coupling 3 |y_ss| v (..., 5, N), the jerk per unit of tangential acceleration.
 
@@ -585,16 +573,13 @@ class _Budget:
         tangential acceleration a in [-D_t, A_t] its extremes are |y_s| A_t + up v^2 and
         |y_s| D_t + down v^2 (``up``, ``down``: the curvature's part along y_s a for a > 0,
         a < 0), each within the joint's limit; where the curvature works against speeding
-        up (or slowing down) it leaves that side the whole limit, and where the speed is
-        known to be at least ``floor`` (..., N) [mm/s], what it gives back at that speed."""
+        up (or slowing down) it leaves that side the whole limit."""
         m1, m2, own = self.m1, self.m2, self.own
         v = vc[..., None, :]                                         # against the groups (5, N)
         normal = m2[0] * vc ** 2
         moves = m1[1:] > 0
-        f = np.asarray(floor, dtype=float)[..., None, :] if np.ndim(floor) else floor
-        joint = [np.where(moves, (self.a_lim[1:] - part * v ** 2 + back * f ** 2) / m1[1:],
-                          np.inf).min(axis=-2)
-                 for part, back in ((self.up, self.down), (self.down, self.up))]
+        joint = [np.where(moves, (self.a_lim[1:] - part * v ** 2) / m1[1:], np.inf).min(axis=-2)
+                 for part in (self.up, self.down)]
         coupling = 3.0 * m2 * v
         couple = np.where(m2 * v > 0, self.f_couple * self.j_lim / coupling,
                           np.inf).min(axis=-2)
@@ -604,14 +589,13 @@ class _Budget:
         return a_t, d_t, coupling
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-    def tangential(self, vc: np.ndarray, floor=0.0):
+    def tangential(self, vc: np.ndarray):
         """A_t, D_t, J_t per piece (each (..., P)) that the points leave at the caps ``vc``
         (..., N), each point its piece's (:meth:`_accelerations`, then the least of each
-        piece's points), for speeds from ``floor`` up (like ``vc``, or 0). Leading axes of
-        ``vc``: several sets of caps at once."""
+        piece's points). Leading axes of ``vc``: several sets of caps at once."""
         m1, m3, own, starts = self.m1, self.m3, self.own, self.starts
         low = lambda x: np.minimum.reduceat(x, starts, axis=-1)     # noqa: E731 - per piece
-        a_point, d_point, coupling = self._accelerations(vc, floor)
+        a_point, d_point, coupling = self._accelerations(vc)
         a_t, d_t = low(a_point), low(d_point)
         v = vc[..., None, :]
         left = self.j_lim - m3 * v ** 3 - coupling * np.maximum(a_t, d_t)[..., None, own]
@@ -645,9 +629,6 @@ RUNGS = {"trapezoid": 8, "scurve": 3, "quintic": 8}
 #: (cut where the speed limit curve varies), and their pieces take the highest cap (the
 #: bands make the climb to it as fast as lower caps' limits would).
 BANDED = {"scurve"}
-#: The profiles whose sections carry speed bands (the S-curve's; the trapezoid's, whose free
-#: jerk lets each band hold from the band below it up: :func:`_bands`, ``floored``).
-BAND_PROFILES = {"scurve", "trapezoid"}
 #: The ratios by which a banded ladder's parts may let the speed limit curve vary (each tried,
 #: the fastest taken).
 BANDED_RATIOS = (2.0, 1.5, 1.25)

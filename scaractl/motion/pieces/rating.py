@@ -15,7 +15,7 @@ from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
-from scaractl.motion.limits import (BAND_PROFILES, BANDED, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
+from scaractl.motion.limits import (BANDED, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
                                     batches, corner_ladder, corner_parts, ladder, pieces_limits,
                                     pieces_rates, speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
@@ -208,7 +208,7 @@ class Rating:
              for p, m in zip(pieces, mv)],
             [p.transition for p in pieces],
             [p.length + p.smoothed for p in pieces],
-            [m.profile in BAND_PROFILES for m in mv])
+            [m.profile in BANDED for m in mv])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
                 raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "

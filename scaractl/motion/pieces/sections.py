@@ -67,7 +67,7 @@ class Sections:
         limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
                         zone_factor(self.robot.k1, move.accel, lim.accel),
                         zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk,
-                        tuple((v, a, d, min(j, move.jerk)) for v, a, d, j in lim.bands))
+                        lim.bands)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
                             limit=lim.reason)
 

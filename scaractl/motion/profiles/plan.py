@@ -225,12 +225,9 @@ class _Planner:
         cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
         runs = []
         for law in {id(laws[j]): laws[j] for j in later}.values():
-            ours = np.array([laws[j] is law for j in later], dtype=bool)
-            # a batch planner plans the sections without speed bands; the others one by one
-            mine = ours & np.array([not secs[j].limits.bands for j in later], dtype=bool) \
-                if hasattr(law, "plan_batch") else np.zeros_like(ours)
+            mine = np.array([laws[j] is law for j in later], dtype=bool)
             idx = index[mine]
-            if mine.any():
+            if hasattr(law, "plan_batch"):
                 try:
                     owner, T, c = law.plan_batch(self.lengths[idx], v_start[mine], cruise[mine],
                                                  v_end[mine], self.limits[idx])
@@ -238,8 +235,9 @@ class _Planner:
                     k = int(error.args[0])
                     raise self._cannot(int(idx[k]), v_start[mine][k], v_end[mine][k]) from None
                 runs.append(_Pieces(idx[owner], T, c))
+                continue
             pieces = []
-            for k in np.flatnonzero(ours & ~mine):
+            for k in np.flatnonzero(mine):
                 j = later[k]
                 planned = law.plan(secs[j].length, v_start[k], 0.0, cruise[k], v_end[k],
                                    secs[j].limits)

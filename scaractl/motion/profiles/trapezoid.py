@@ -38,38 +38,23 @@ class Trapezoid:
     @staticmethod
     def distance(v0: float, v1: float, lim: Limits) -> float:
         """Path length of a speed change v0 -> v1 [mm]."""
-        if lim.bands:
-            side = 0 if v1 > v0 else 1
-            return sum(_run(a, b, acc) for a, b, acc in _spans(min(v0, v1), max(v0, v1),
-                                                                 _table(lim, side)))
         a = lim.accel if v1 > v0 else lim.decel
         return abs(v1 * v1 - v0 * v0) / (2.0 * a)
 
     @staticmethod
     def max_entry(v_exit: float, length: float, lim: Limits) -> float:
         """Highest entry speed that can still brake to ``v_exit`` within ``length``."""
-        if lim.bands:
-            return _reach(v_exit, length, _table(lim, 1))
         return math.sqrt(v_exit * v_exit + 2.0 * lim.decel * length)
 
     @staticmethod
     def max_exit(v_entry: float, length: float, lim: Limits) -> float:
         """Highest exit speed reachable by accelerating from ``v_entry`` within ``length``."""
-        if lim.bands:
-            return _reach(v_entry, length, _table(lim, 0))
         return math.sqrt(v_entry * v_entry + 2.0 * lim.accel * length)
 
     @staticmethod
     def min_exit(v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
         """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
         (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
-        if lim.bands:
-            for lo, hi, acc in reversed(_spans(0.0, v_entry, _table(lim, 1))):
-                need = _run(lo, hi, acc)
-                if need >= length:
-                    return _root_of_rest(hi * hi, 2.0 * acc * length)
-                length -= need
-            return 0.0
         return _root_of_rest(v_entry * v_entry, 2.0 * lim.decel * length)
 
     @staticmethod
@@ -85,10 +70,8 @@ class Trapezoid:
         """Pieces from (s0, v0) to (s0 + length, v1); ``None`` if the length cannot honour it.
 
         ``a0`` is ignored: a trapezoid's acceleration may jump. One section of
-        :meth:`plan_batch`; with speed bands, :func:`_banded_plan`.
+        :meth:`plan_batch`.
         """
-        if lim.bands:
-            return _banded_plan(length, v0, feed, v1, lim, s0)
         try:
             _, T, c = self.plan_batch(np.array([length]), np.array([v0]), np.array([feed]),
                                       np.array([v1]), LimitArrays.of([lim]))
@@ -116,99 +99,6 @@ class Trapezoid:
         zero = np.zeros(len(length))
         return pack_phases(t1, lc, t3, vp, h1, np.stack([zero, v0, acc1 / 2.0, zero, zero, zero], 1),
                            np.stack([h1 + lc, vp, acc3 / 2.0, zero, zero, zero], 1))
-
-
-def _table(lim: Limits, side: int) -> list[tuple[float, float]]:
-    """``(speed, acceleration)`` of each speed band of ``lim``, ascending, the last the
-    section's own at any speed; ``side`` 0 speeding up, 1 slowing down. A band holds between
-    the speed of the one below and its own (the acceleration may step between them)."""
-    return [(b[0], b[2] if side else b[1]) for b in lim.bands] + [
-        (math.inf, lim.decel if side else lim.accel)]
-
-
-def _spans(lo: float, hi: float, table) -> list[tuple[float, float, float]]:
-    """The bands a speed change between ``lo`` and ``hi`` [mm/s] crosses: ``(v_lo, v_hi,
-    acceleration)`` each, ascending."""
-    out = []
-    for speed, accel in table:
-        if speed <= lo:
-            continue
-        top = min(speed, hi)
-        out.append((lo, top, accel))
-        lo = top
-        if top >= hi:
-            break
-    return out
-
-
-def _run(lo: float, hi: float, accel: float) -> float:
-    """The path of a speed change from ``lo`` to ``hi`` at ``accel`` [mm]."""
-    return (hi * hi - lo * lo) / (2.0 * accel)
-
-
-def _reach(v_known: float, length: float, table) -> float:
-    """The highest speed a rise from ``v_known`` [mm/s] reaches within ``length`` [mm] at the
-    acceleration of each band in turn."""
-    v = v_known
-    for speed, accel in table:
-        if speed <= v:
-            continue
-        need = _run(v, speed, accel)
-        if need >= length:
-            return math.sqrt(v * v + 2.0 * accel * length)
-        length -= need
-        v = speed
-    return v
-
-
-def _banded_plan(length: float, v0: float, feed: float, v1: float, lim: Limits,
-                 s0: float) -> list[Piece] | None:
-    """The trapezoid of a section with speed bands: up from ``v0`` at each band's
-    acceleration to the highest peak whose rise and fall fit (at most ``feed``, or ``v0``
-    where it enters faster: then down to the feed first where that fits), a cruise, down to
-    ``v1``; None where the speed change does not fit."""
-    up, down = _table(lim, 0), _table(lim, 1)
-
-    def path(lo, hi, table):
-        return sum(_run(a, b, acc) for a, b, acc in _spans(lo, hi, table))
-
-    def ramps(lo, hi, table, rising):
-        spans = _spans(lo, hi, table)
-        if rising:
-            return [((b - a) / acc, acc, a) for a, b, acc in spans]
-        return [((b - a) / acc, -acc, b) for a, b, acc in reversed(spans)]
-
-    head = []
-    if v0 > feed:                      # entered faster than the feed: down to it first
-        if feed >= v1 and path(feed, v0, down) + path(v1, feed, down) <= length * (1 + 1e-9):
-            head = ramps(feed, v0, down, rising=False)
-            length, v0 = max(length - path(feed, v0, down), 0.0), feed    # (rounding: >= 0)
-        else:
-            feed = v0
-    low = max(v0, v1)
-    if path(v0, low, up) + path(v1, low, down) > length * (1 + 1e-9) + 1e-12:
-        return None
-    if feed > low:
-        v2 = lambda v: path(v0, v, up) + path(v1, v, down)    # noqa: E731 - rises with v
-        lo, hi = low, feed
-        if v2(hi) <= length:
-            lo = hi
-        for _ in range(200):
-            if hi - lo <= 1e-12 * hi:
-                break
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if v2(mid) <= length else (lo, mid)
-        peak = lo
-    else:
-        peak = low
-    rest = length - path(v0, peak, up) - path(v1, peak, down)
-    cruise = [(rest / peak, 0.0, peak)] if rest > 0 and peak > 0 else []
-    out, s = [], s0
-    for T, acc, v in head + ramps(v0, peak, up, True) + cruise + ramps(v1, peak, down, False):
-        if T > 0:
-            out.append((T, (s, v, acc / 2.0, 0.0, 0.0, 0.0)))
-            s += v * T + acc * T * T / 2.0
-    return out
 
 
 #: How far the speed changes of a section planned in a batch may overrun its length, rounding
