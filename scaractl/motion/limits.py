@@ -453,10 +453,8 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))      # the path takes a share
     cap, taken = v.copy(), v_c.copy()            # taken: the speed the limits hold up to
     if shared.size:
-        mine = np.isin(own, shared)
-        sub = _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
-                      np.searchsorted(shared, own[mine]), np.searchsorted(own[mine], shared),
-                      accel[shared], decel[shared], jerk[shared], f_couple[shared])
+        sub = _some_pieces(robot, (m1, m2, m3, along), own, shared, accel, decel, jerk,
+                           f_couple)
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
         # the first share is the cap itself, whose budgets are those above
         lower = sub.tangential(tries[1:, sub.own])
@@ -493,21 +491,15 @@ def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, l
     a_t, d_t, j_t = limits
     pick = np.flatnonzero(banded & np.isfinite(taken) & (taken > 0) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))
-
-    def budget(pick):
-        mine = np.isin(own, pick)
-        return _Budget(robot, m1[:, mine], m2[:, mine], m3[:, mine], along[:, mine],
-                       np.searchsorted(pick, own[mine]), np.searchsorted(own[mine], pick),
-                       accel[pick], decel[pick], jerk[pick], f_couple[pick])
-
+    magnitudes = (m1, m2, m3, along)
     if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
-        sub = budget(pick)
+        sub = _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple)
         low = sub.tangential((taken[pick] * BAND_SHARES[0])[sub.own])
         gain = np.max([x / y[pick] for x, y in zip(low, limits)], axis=0)
         pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
         return out
-    sub = budget(pick)
+    sub = _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple)
     speeds = taken[pick] * BAND_SHARES[:, None]                     # (bands, pieces)
     a_k, d_k, j_k = sub.tangential(speeds[:, sub.own])
     for col, k in enumerate(pick.tolist()):
@@ -522,6 +514,17 @@ def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, l
                 above = band[1:]
         out[k] = tuple(reversed(kept))
     return out
+
+
+def _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple) -> "_Budget":
+    """The :class:`_Budget` of the pieces ``pick`` (indices, ascending) alone, from the
+    points' ``magnitudes`` (m1, m2, m3, along) and owners ``own`` of a run and its pieces'
+    TCP limits and coupling shares."""
+    mine = np.isin(own, pick)
+    m1, m2, m3, along = (m[:, mine] for m in magnitudes)
+    return _Budget(robot, m1, m2, m3, along, np.searchsorted(pick, own[mine]),
+                   np.searchsorted(own[mine], pick), accel[pick], decel[pick], jerk[pick],
+                   f_couple[pick])
 
 
 class _Budget:
@@ -787,11 +790,8 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
             rung_cuts += at
     # between the rungs, parts where the curve varies: for the trapezoid finely; a part's
     # ends cost the others a ramp's ends, so for them only where it varies much
-    found = sorted({*rung_cuts, *part_cuts(s, curve, top, part_ratio(profile), PART_LENGTH)})
-    cuts = []
-    for x in found:
-        if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
-            cuts.append(x)
+    cuts = _spaced(s, sorted({*rung_cuts, *part_cuts(s, curve, top, part_ratio(profile),
+                                                      PART_LENGTH)}))
     if not cuts:
         return None
     edges = [s[0], *cuts, s[-1]]
@@ -818,13 +818,8 @@ def _banded_ladder(robot: Robot, magnitudes, s: np.ndarray, curve: np.ndarray, t
     one = None
     best = (math.inf, None)
     for ratio in BANDED_RATIOS:
-        cuts = []
-        for x in part_cuts(s, curve, math.inf, ratio, PART_LENGTH):
-            if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
-                cuts.append(x)
-        edges = [s[0], *cuts, s[-1]]
-        parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
-                               for a, b in zip(edges, edges[1:])])
+        parts = _lowest_parts(s, curve, _spaced(s, part_cuts(s, curve, math.inf, ratio,
+                                                             PART_LENGTH)))
         if parts is None:
             continue
         if one is None:
@@ -930,13 +925,29 @@ def corner_ladder(s: np.ndarray, curve: np.ndarray, profile: str) -> Ladder | No
     if not (np.all(np.isfinite(curve)) and 0 < np.min(curve) and
             np.max(curve) > ratio * np.min(curve)):
         return None
-    cuts = part_cuts(s, curve, math.inf, ratio, length)
+    parts = _lowest_parts(s, curve, part_cuts(s, curve, math.inf, ratio, length))
+    return None if parts is None else Ladder(*parts, min(parts[1]))
+
+
+def _spaced(s: np.ndarray, found: list[float]) -> list[float]:
+    """The cuts of ``found`` [mm, ascending] at least :data:`RUNG_LENGTH` after the one before
+    (or the start ``s[0]``) and before the end ``s[-1]``."""
+    cuts = []
+    for x in found:
+        if x - (cuts[-1] if cuts else s[0]) >= RUNG_LENGTH and s[-1] - x >= RUNG_LENGTH:
+            cuts.append(x)
+    return cuts
+
+
+def _lowest_parts(s: np.ndarray, curve: np.ndarray, cuts: list[float]
+                  ) -> tuple[tuple, tuple] | None:
+    """The parts between ``cuts`` [mm], each capped at the lowest of ``curve`` [mm/s] at its
+    points ``s`` (:func:`_merged`); None without a cut."""
     if not cuts:
         return None
     edges = [s[0], *cuts, s[-1]]
-    parts = _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
-                           for a, b in zip(edges, edges[1:])])
-    return None if parts is None else Ladder(*parts, min(parts[1]))
+    return _merged(cuts, [float(np.min(curve[(s >= a) & (s <= b)]))
+                          for a, b in zip(edges, edges[1:])])
 
 
 def _merged(cuts: list[float], caps: list[float]) -> tuple[tuple, tuple] | None:

@@ -132,12 +132,10 @@ def stop(v0: float, a0: float, lim) -> list[Phase] | None:
     _, v, a = end_of(head, v0, a0)
     if v <= 0.0:
         return head
-    rise = climb(0.0, v, levels(lim, 1), w1=a * a)
-    fall = [(T, j_, -(a_ + j_ * T), v_ + a_ * T + j_ * T * T / 2.0)
-            for T, j_, a_, v_ in reversed(rise)]
-    if fall and abs(fall[0][2] - a) > 1e-9 * max(1.0, abs(a)):
+    braking = backwards(climb(0.0, v, levels(lim, 1), w1=a * a))
+    if braking and abs(braking[0][2] - a) > 1e-9 * max(1.0, abs(a)):
         return None                 # (v0, a0) is no state of a plan under these bands
-    return head + fall
+    return head + braking
 
 
 def run(phases: list[Phase]) -> float:
@@ -147,13 +145,14 @@ def run(phases: list[Phase]) -> float:
 
 def fall(v0: float, v1: float, bands) -> list[Phase]:
     """The phases of the fastest speed fall from ``v0`` to ``v1`` < ``v0`` [mm/s] under the
-    slowing-down ``bands``: the rise from v1 to v0 backwards in time (its jerk unchanged, its
-    acceleration negated)."""
-    out = []
-    for T, j, a, v in reversed(climb(v1, v0, bands)):
-        a_end, v_end = a + j * T, v + a * T + j * T * T / 2.0
-        out.append((T, j, -a_end, v_end))
-    return out
+    slowing-down ``bands``: the rise from v1 to v0 backwards in time."""
+    return backwards(climb(v1, v0, bands))
+
+
+def backwards(phases: list[Phase]) -> list[Phase]:
+    """A rise's ``phases`` run backwards in time, a fall: each phase from its end (speed
+    kept, acceleration negated), its jerk unchanged, in reverse order."""
+    return [(T, j, -(a + j * T), v + a * T + j * T * T / 2.0) for T, j, a, v in reversed(phases)]
 
 
 def distance(v0: float, v1: float, lim) -> float:

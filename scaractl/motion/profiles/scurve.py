@@ -31,7 +31,8 @@ class SCurve:
         return _distance(v0, v1, lim)
 
     def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
-        """The higher speed of a change that uses exactly ``length`` (bisection on a monotone law)."""
+        """The higher speed of a change that uses exactly ``length`` (bisection on a monotone
+        law; with speed bands, :func:`bands.highest`)."""
         if length <= 0:
             return v_known
         if _banded(lim, v_known):
