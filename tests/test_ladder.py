@@ -2,6 +2,10 @@
 runs on rungs whose caps rise with the speed, each with the tangential acceleration that its
 own speed and stretch of path leave (``scaractl/motion/limits.py``: ``ladder``), and the
 trapezoid, whose acceleration steps by design, takes its path limits without jerk terms.
+Where the joints bind, the trapezoid plans under its limits point by point instead
+(``scaractl/motion/profiles/pointwise.py``, ``tests/test_pointwise.py``); it keeps its
+ladders under a SHAPER (a shaped motion mixes the plan's states at several times: one box a
+part), which is how the trapezoid's ladder is tested here.
 
 Judged by duration against TOPP-RA (the time optimum under the joints' speed and acceleration
 limits on the same path) and against the same programs with one cap a piece (the ladder
@@ -34,12 +38,21 @@ PATHS = {
                "MOVL (250, 50, 50, 0)\nMOVL (250, -50, 50, 0)\n", (2.72, 2.50, 2.28)),
     "diagonal": ("START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)\n", (7.60, 7.29, 7.20)),
 }
-#: What the trapezoid keeps to against TOPP-RA now (measured: 1.03, 1.07, 1.03, 1.04, 1.098,
-#: 1.14): the rungs are steps under the time optimum's smooth rise. The square's 1.10 is
-#: the issue's target (its corners cut finely, the lines between them braking for their
-#: slowest part).
-TRAPEZOID_WITHIN = {"line": 1.06, "stretched": 1.10, "base": 1.06, "arc": 1.07, "square": 1.10,
-                    "diagonal": 1.17}
+#: What the trapezoid keeps to against TOPP-RA now (measured: 1.005, 1.016, 1.006, 1.006,
+#: 1.024, 1.021), 1 % above: planned point by point, it is the time optimum but for the 1 %
+#: of each joint's acceleration it keeps back (ACCEL_SHARE) and the corner paths' grid.
+TRAPEZOID_WITHIN = {"line": 1.015, "stretched": 1.03, "base": 1.015, "arc": 1.015,
+                    "square": 1.035, "diagonal": 1.03}
+#: A shaper that keeps the trapezoid on its ladders (its plan is taken before shaping).
+SHAPED = "SHAPER zv 50\n"
+
+
+def _laddered_trapezoid(text: str):
+    """The trapezoid's unshaped plan of ``text`` under :data:`SHAPED`: on its ladders."""
+    from scaractl.motion.pieces.builder import build_growing
+
+    return build_growing(compile_program(SHAPED + FAST + text, path="laddered.scr"),
+                         profile="trapezoid")[0]
 #: What the S-curve keeps to (measured: 1.53, 2.68, 1.47, 1.83, 2.29, 2.12), 2 % above: its
 #: speed bands (higher limits at lower speeds within each part) and the coupling's 0.4 share
 #: (without either 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
@@ -77,7 +90,7 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
 
 
 def test_a_line_between_cut_corners_brakes_for_their_slowest_part(monkeypatch):
-    """The square's third side (at the trapezoid): its ends' speeds are what the corner paths'
+    """The square's third side (at the trapezoid, on its ladders): its ends' speeds are what the corner paths'
     parts let it be, each part's cap reached from there at the parts' A_t (before it) or D_t
     (after it), min over the parts of sqrt(cap^2 + 2 sum(A_t L)) by hand from the plan's
     sections; far below the cap of the corner's part next to it (its outer part is fast: the
@@ -90,8 +103,7 @@ def test_a_line_between_cut_corners_brakes_for_their_slowest_part(monkeypatch):
     monkeypatch.setattr(Rating, "slow_ends",
                         lambda self, pieces, before: seen.append(
                             (pieces, out := slow_ends(self, pieces, before))) or out)
-    traj = build(compile_program(FAST + PATHS["square"][0], path="square.scr"),
-                 profile="trapezoid")
+    traj = _laddered_trapezoid(PATHS["square"][0])
     pieces, ends = seen[-1]
     side = next(p for p in pieces if p.move == 2 and not p.corner)
     k = pieces.index(side)
@@ -133,13 +145,13 @@ def test_a_joints_curvature_term_takes_from_the_side_it_works_with(sign):
 
 
 def test_the_rungs_by_hand():
-    """The 300 mm line from rest: the first rungs' caps are c sqrt(k / K) (K = 8 for the
+    """The 300 mm line from rest (the trapezoid on its ladders): the first rungs' caps are c sqrt(k / K) (K = 8 for the
     trapezoid), each rung is as long as its speed change takes at its own tangential
     acceleration, so the plan reaches each cap where its rung ends (within 2 %: the rung's
     length is taken on the ladder's points, its limits on the part's own), and that
     acceleration falls with the speed, from far above what one cap for the whole line leaves
     the S-curve and the quintic (2 061 mm/s^2 at 606 mm/s: the j2 acceleration's share)."""
-    traj = build(compile_program(FAST + PATHS["line"][0], path="line.scr"), profile="trapezoid")
+    traj = _laddered_trapezoid(PATHS["line"][0])
     sections, times = traj.plan.sections, traj.plan.section_times()
     K = limits.RUNGS["trapezoid"]
     caps = np.array([s.speed_cap for s in sections])

@@ -23,7 +23,7 @@ On a straight line the TCP terms vanish and the plan keeps the program's ACCEL a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -374,7 +374,9 @@ class PieceLimits:
     ``reason``: what set the cap ("" if nothing did), e.g. "j2 speed", "TCP acceleration";
     ``at``: where along the piece the path allows least [mm]; ``bands``: the higher limits at
     lower speeds, ``(speed, accel, decel, jerk)`` each valid up to its speed, ascending (those
-    that differ from the band above; :class:`~scaractl.motion.profiles.section.Limits`)."""
+    that differ from the band above; :class:`~scaractl.motion.profiles.section.Limits`);
+    ``points``: its limits at its points (:func:`point_limits`, the trapezoid's where the
+    joints bind), or None."""
 
     speed: float
     accel: float
@@ -383,6 +385,7 @@ class PieceLimits:
     reason: str = ""
     at: float = 0.0
     bands: tuple = ()
+    points: object = field(default=None, compare=False, repr=False)
 
 
 def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
@@ -1020,3 +1023,39 @@ def part_cuts(s: np.ndarray, caps: np.ndarray, top: float, ratio: float = PART_R
     while cuts and s[-1] - cuts[-1] < least:
         cuts.pop()
     return cuts
+
+
+@np.errstate(divide="ignore", invalid="ignore", over="ignore")
+def point_limits(robot: Robot, batch: RatesBatch, accel, decel) -> list:
+    """The limits at the points of each piece of ``batch`` whose TCP may use ``accel`` and
+    ``decel`` [mm/s^2] (one each per piece; no jerk limit: the trapezoid's):
+    :class:`~scaractl.motion.profiles.pointwise.PointLimits`, each joint held within
+    SPEED_SHARE and ACCEL_SHARE of its limits."""
+    from scaractl.motion.profiles.pointwise import ACCEL_SHARE, SPEED_SHARE, PointLimits
+
+    a = batch.all
+    starts = batch.starts
+    stops = np.append(starts[1:], len(a.s))
+    own = np.repeat(np.arange(len(starts)), stops - starts)
+    accel, decel = (np.asarray(x, dtype=float) for x in (accel, decel))
+    joint_accel = ACCEL_SHARE * np.asarray(robot.joint_accel, float)[:, None]
+    joint_speed = SPEED_SHARE * np.asarray(robot.joint_speed, float)[:, None]
+    m1, m2 = np.abs(a.q1), np.abs(a.q2)
+    moves = m1 > 0
+    c = np.where(moves, joint_accel / m1, np.inf)
+    b = np.where(moves, np.sign(a.q1) * a.q2 / m1, 0.0)
+    kappa = np.linalg.norm(a.r2, axis=0)
+    bounds = np.vstack([np.where(kappa > 0, np.minimum(accel, decel)[own] / kappa, np.inf),
+                        np.where(moves, (joint_speed / m1) ** 2, np.inf),
+                        np.where(m2 > 0, joint_accel / m2, np.inf)])       # (9, N): x_max
+    which = np.argmin(bounds, axis=0)
+    x_max = bounds[which, np.arange(len(which))]
+    reasons = ["TCP acceleration", *(f"{j} speed" for j in JOINTS),
+               *(f"{j} acceleration" for j in JOINTS)]
+    out = []
+    for k, (lo, hi) in enumerate(zip(starts.tolist(), stops.tolist())):
+        low = lo + int(np.argmin(x_max[lo:hi]))
+        out.append(PointLimits(a.s[lo:hi] - a.s[lo], x_max[lo:hi], c[:, lo:hi], b[:, lo:hi],
+                               kappa[lo:hi], float(accel[k]), float(decel[k]),
+                               reasons[which[low]] if np.isfinite(x_max[low]) else ""))
+    return out

@@ -6,6 +6,7 @@ the speed caps and tangential limits these leave, and the speed ladders that cut
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -17,7 +18,8 @@ from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
 from scaractl.motion.limits import (BANDED, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
                                     batches, corner_ladder, corner_parts, ladder, pieces_limits,
-                                    pieces_rates, speed_limit_curves, worth_a_ladder)
+                                    pieces_rates, point_limits, speed_limit_curves,
+                                    worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
 
@@ -48,10 +50,34 @@ class Rating:
             batch = pieces_rates(self.robot, run)
             self.rates.update(zip(map(id, run), batch.ends()))
             self.limits.update(self.cartesian_limits(run, batch))
+            self.pointwise(run, batch)
             if ends:
                 self.ladders_of(run, batch, ends)
             if corners:
                 self.corner_ladders_of(run, batch)
+
+    def pointwise(self, run: list[PathPiece], batch: RatesBatch) -> None:
+        """The limits at their points (:func:`~scaractl.motion.limits.point_limits`) of the
+        trapezoid's pieces of ``run`` where the joints or the curvature hold them below the
+        program's ACCEL, DECEL or feed (elsewhere the section's own limits are exact), into
+        their :class:`PieceLimits`: the trapezoid plans them point by point, with no ladder.
+        Not under a SHAPER: a shaped motion mixes the plan's states at several times, which
+        keeps the limits only where they are one box for the whole piece
+        (:mod:`~scaractl.motion.shaping`)."""
+        moves = self.program.moves
+        pick = []
+        for k, p in enumerate(run):
+            m, lim = moves[p.move], self.limits[id(p)]
+            if m.profile == "trapezoid" and m.shaper is None and (
+                    lim.accel < m.accel or lim.decel < m.decel or lim.speed < self.top_feed(m)):
+                pick.append(k)
+        if not pick:
+            return
+        found = point_limits(self.robot, batch.take(pick), [moves[run[k].move].accel for k in pick],
+                             [moves[run[k].move].decel for k in pick])
+        for k, points in zip(pick, found):
+            p = run[k]
+            self.limits[id(p)] = replace(self.limits[id(p)], points=points)
 
     def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
         """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of
@@ -111,7 +137,7 @@ class Rating:
                                [_jerk(m) for m in mv], [self.top_feed(m) for m in mv])
         stops = np.append(batch.starts[1:], len(a.s)).tolist()
         for p, lo, hi, may in zip(run, batch.starts.tolist(), stops, worth.tolist()):
-            if not may or id(p) not in ends:
+            if not may or id(p) not in ends or self.limits[id(p)].points is not None:
                 continue
             m = moves[p.move]
             one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
@@ -126,7 +152,8 @@ class Rating:
         speed), from their rates ``batch``, into ``ladders``."""
         moves = self.program.moves
         may = [k for k, p in enumerate(run) if p.corner and not p.transition
-               and p.length >= 2 * corner_parts(moves[p.move].profile)[1]]
+               and p.length >= 2 * corner_parts(moves[p.move].profile)[1]
+               and self.limits[id(p)].points is None]
         if not may:
             return
         batch = batch.take(may)                 # (their points alone: most corners are short)

@@ -67,9 +67,9 @@ class Sections:
         limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
                         zone_factor(self.robot.k1, move.accel, lim.accel),
                         zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk,
-                        lim.bands)
+                        lim.bands, lim.points)
         return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
-                            limit=lim.reason)
+                            limit=lim.reason if lim.points is None else lim.points.reason)
 
     def transition_limited(self, p: PathPiece) -> bool:
         """Whether ``p`` is a transition at a tangent junction whose own jerk keeps it below
@@ -106,8 +106,12 @@ class Sections:
 
     def speed_cap(self, p: PathPiece) -> float:
         """The speed cap [mm/s] of Cartesian piece ``p``: its limits', or its part's of a
-        speed ladder where that is lower."""
-        return min(self.limits[id(p)].speed, self.part(p)[0])
+        speed ladder where that is lower; with limits at its points, the highest they allow
+        (each point its own)."""
+        lim = self.limits[id(p)]
+        if lim.points is not None:
+            return lim.points.highest
+        return min(lim.speed, self.part(p)[0])
 
     def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
         """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
@@ -116,6 +120,8 @@ class Sections:
         into an arc, held by the arc's curvature) or ``p`` is a rung of a speed ladder."""
         move, lim = self.program.moves[p.move], self.limits[id(p)]
         speed, rung = self.speed_cap(p), self.part(p)[1]
+        if lim.points is not None:               # the lowest its points allow
+            speed, lim = lim.points.lowest, lim.points
         if (speed >= move.feed * (1 - 1e-9) or rung or self.transition_limited(p)
                 or (p.transition and move.kind == "MOVL")):
             return None

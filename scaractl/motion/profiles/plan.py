@@ -224,21 +224,33 @@ class _Planner:
         index = np.array(later, dtype=int)
         cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
         runs = []
+        pointwise = np.array([secs[j].limits.points is not None for j in later], dtype=bool)
         for law in {id(laws[j]): laws[j] for j in later}.values():
             mine = np.array([laws[j] is law for j in later], dtype=bool)
-            idx = index[mine]
-            if hasattr(law, "plan_batch"):
+            # (a section with limits at points is planned on its own)
+            batched = mine & ~pointwise if hasattr(law, "plan_batch") else np.zeros_like(mine)
+            mine &= ~batched
+            idx = index[batched]
+            if batched.any():
                 try:
-                    owner, T, c = law.plan_batch(self.lengths[idx], v_start[mine], cruise[mine],
-                                                 v_end[mine], self.limits[idx])
+                    owner, T, c = law.plan_batch(self.lengths[idx], v_start[batched],
+                                                 cruise[batched], v_end[batched],
+                                                 self.limits[idx])
                 except ValueError as error:
                     k = int(error.args[0])
-                    raise self._cannot(int(idx[k]), v_start[mine][k], v_end[mine][k]) from None
+                    raise self._cannot(int(idx[k]), v_start[batched][k],
+                                       v_end[batched][k]) from None
                 runs.append(_Pieces(idx[owner], T, c))
-                continue
             pieces = []
             for k in np.flatnonzero(mine):
                 j = later[k]
+                points = secs[j].limits.points
+                if points is not None and law is LAWS["trapezoid"]:     # (as arrays)
+                    planned = points.plan(v_start[k], cruise[k], v_end[k])
+                    if planned is None:
+                        raise self._cannot(j, v_start[k], v_end[k])
+                    runs.append(_Pieces(np.full(len(planned[0]), j), *planned))
+                    continue
                 planned = law.plan(secs[j].length, v_start[k], 0.0, cruise[k], v_end[k],
                                    secs[j].limits)
                 if planned is None:
@@ -265,7 +277,11 @@ class _Planner:
                 return out, j, s_loc                # inside one to its end)
             if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
                 return out, j, s_loc
-            if fast or sec.profile == "scurve":
+            if sec.profile == "trapezoid" and sec.limits.points is not None:
+                # (the hardest stop its points allow, fast or not: beyond its own limits'
+                # speed they are all there is)
+                pieces = sec.limits.points.tail(sec.length - s_loc).stop_pieces(v, s_loc)
+            elif fast or sec.profile == "scurve":
                 pieces = scurve.brake(s_loc, v, a, sec.limits)
             elif sec.profile == "trapezoid":
                 pieces = [ramp(s_loc, v, -sec.limits.decel, v / sec.limits.decel)]
@@ -274,10 +290,11 @@ class _Planner:
                 pieces = [zone_] if zone_ is not None else scurve.brake(s_loc, v, a, sec.limits)
             else:
                 pieces = [zone(s_loc, v, 0.0, sec.limits)]
-            T, c = pieces[-1]
-            end = float(horner(np.asarray(c, float)[None], np.array([T]))[0])
-            if end <= sec.length + 1e-9:
-                return out + [(j, T, c) for T, c in pieces], j, min(end, sec.length)
+            if pieces is not None:         # (None: it does not stop within the section)
+                T, c = pieces[-1] if pieces else (0.0, np.array([s_loc, 0, 0, 0, 0, 0]))
+                end = float(horner(np.asarray(c, float)[None], np.array([T]))[0])
+                if end <= sec.length + 1e-9:
+                    return out + [(j, T, c) for T, c in pieces], j, min(end, sec.length)
             # follow the plan to the end of section j, then brake in the next
             rest = tentative[cut:]
             stop = rest.leading(j)

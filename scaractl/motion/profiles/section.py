@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,9 @@ class Limits:
     grows without bound as |dv| shrinks (for reproducing the paper). ``bands``: higher limits
     at lower speeds, ``(speed [mm/s], accel, decel, jerk)`` each valid up to its speed, in
     ascending speed, below the section's own (which hold at any speed); the S-curve plans
-    under them (:mod:`~scaractl.motion.profiles.bands`).
+    under them (:mod:`~scaractl.motion.profiles.bands`). ``points``: the section's limits at
+    the points of its path (a :class:`~scaractl.motion.profiles.pointwise.PointLimits`), which
+    the trapezoid plans under instead of ``accel`` and ``decel`` where the joints bind.
     """
 
     accel: float
@@ -27,6 +29,7 @@ class Limits:
     k2: float = 1.0
     zone_jerk: bool = True
     bands: tuple[tuple[float, float, float, float], ...] = ()
+    points: object = field(default=None, compare=False, repr=False)
 
     @property
     def quintic_jerk(self) -> float:

@@ -43,18 +43,26 @@ class Trapezoid:
 
     @staticmethod
     def max_entry(v_exit: float, length: float, lim: Limits) -> float:
-        """Highest entry speed that can still brake to ``v_exit`` within ``length``."""
+        """Highest entry speed that can still brake to ``v_exit`` within the last ``length``
+        of the section (under its limits at points where it has them)."""
+        if lim.points is not None:
+            return math.sqrt(lim.points.tail(length).fall(v_exit * v_exit)[0])
         return math.sqrt(v_exit * v_exit + 2.0 * lim.decel * length)
 
     @staticmethod
     def max_exit(v_entry: float, length: float, lim: Limits) -> float:
-        """Highest exit speed reachable by accelerating from ``v_entry`` within ``length``."""
+        """Highest exit speed reachable by accelerating from ``v_entry`` within the last
+        ``length`` of the section."""
+        if lim.points is not None:
+            return math.sqrt(lim.points.tail(length).rise(v_entry * v_entry)[-1])
         return math.sqrt(v_entry * v_entry + 2.0 * lim.accel * length)
 
     @staticmethod
     def min_exit(v_entry: float, length: float, lim: Limits, above: float = -1.0) -> float:
-        """Lowest exit speed reachable by braking from ``v_entry`` within ``length``
-        (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
+        """Lowest exit speed reachable by braking from ``v_entry`` within the last ``length``
+        of the section (``above``: as :meth:`Quintic.min_exit` takes it; not needed here)."""
+        if lim.points is not None:
+            return math.sqrt(max(lim.points.tail(length).stop(v_entry * v_entry)[-1], 0.0))
         return _root_of_rest(v_entry * v_entry, 2.0 * lim.decel * length)
 
     @staticmethod
@@ -70,8 +78,12 @@ class Trapezoid:
         """Pieces from (s0, v0) to (s0 + length, v1); ``None`` if the length cannot honour it.
 
         ``a0`` is ignored: a trapezoid's acceleration may jump. One section of
-        :meth:`plan_batch`.
+        :meth:`plan_batch`, or under its limits at points where it has them
+        (:meth:`~scaractl.motion.profiles.pointwise.PointLimits.plan`, the last ``length``).
         """
+        if lim.points is not None:
+            planned = lim.points.tail(length).plan(v0, feed, v1, s0)
+            return None if planned is None else list(zip(planned[0].tolist(), planned[1]))
         try:
             _, T, c = self.plan_batch(np.array([length]), np.array([v0]), np.array([feed]),
                                       np.array([v1]), LimitArrays.of([lim]))
