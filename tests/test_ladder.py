@@ -200,11 +200,15 @@ def _random_program(rng) -> str:
 
 
 def test_a_ladder_is_never_slower_than_one_cap_and_keeps_every_limit_on_every_row(monkeypatch):
-    """Seeded sweep: 60 programs, each profile, with ladders against the same with one cap a
-    piece (``RUNGS`` empty): never more than 1 % slower (the ladder is chosen by an estimate:
-    over 780 programs x profiles the worst was 0.5 % slower, 1 case in 780; the median 3-18 %
-    faster), faster by more than 1 % on most; the first 15 also sampled at 1 ms, every TCP and
-    joint figure within 1.05 of its limit (jerk not for the trapezoid), the end exact."""
+    """Seeded sweep: 60 programs, each profile, with ladders (the trapezoid: its limits at
+    points) against the same with one cap a piece (``RUNGS`` empty, no limits at points):
+    never more than 1 % slower (the ladder is chosen by an estimate: over 780 programs x
+    profiles the worst was 0.5 % slower, 1 case in 780; the median 3-18 % faster; at points
+    the trapezoid keeps 1 % of each joint's acceleration back), faster by more than 1 % on
+    most; the first 15 also sampled at 1 ms, every TCP and joint figure within 1.05 of its
+    limit (jerk not for the trapezoid), the end exact."""
+    from scaractl.motion.pieces.rating import Rating
+
     rng = np.random.default_rng(26)
     programs = [_random_program(rng) for _ in range(60)]
     laddered = {}
@@ -220,6 +224,7 @@ def test_a_ladder_is_never_slower_than_one_cap_and_keeps_every_limit_on_every_ro
                         assert value <= 1.05, (text, profile, name, value)
                 assert np.abs(cols["x"][-1] - traj.program.moves[-1].target.values[0]) < 1e-9
     monkeypatch.setattr(limits, "RUNGS", {})
+    monkeypatch.setattr(Rating, "pointwise", lambda self, run, batch: None)
     faster = 0
     for k, text in enumerate(programs):
         program = compile_program(text, ROBOT)
