@@ -35,6 +35,9 @@ from numba import njit
 #: The shares of each joint's speed and acceleration limit the points hold (the motion
 #: between two points, whose y_s and y_ss vary, keeps the rest).
 SPEED_SHARE, ACCEL_SHARE = 0.999, 0.99
+#: How far [share of v^2, and (mm/s)^2] a plan's end speeds may lie beyond what its sweeps
+#: reach (rounding: a 1e-7 share of v^2 over a step of 0.5 mm is some 1e-4 mm/s^2 more).
+ROUNDING = 1e-7
 
 
 @njit(cache=True)
@@ -192,11 +195,12 @@ class PointLimits:
         """The trapezoid's pieces from ``v0`` to ``v1`` [mm/s] under ``feed``, as arrays
         ``(T (m,), coeffs (m, 6))``: constant acceleration between points, the lowest of the
         rise from v0, the fall to v1, the points' x_max and the feed (cruises at the feed
-        joined into one piece). None if v0 cannot brake to v1 or v1 cannot be reached (beyond
-        rounding)."""
+        joined into one piece). None if v0 cannot brake to v1 or v1 cannot be reached, beyond
+        :data:`ROUNDING` (the look-ahead's passes sweep the same points from other states:
+        where the points' x_max holds both, the sweeps they join agree to about 1e-8)."""
         x0, x1 = v0 * v0, v1 * v1
         up, down = self.rise(x0), self.fall(x1)
-        if up[-1] < x1 * (1 - 1e-9) - 1e-9 or down[0] < x0 * (1 - 1e-9) - 1e-9:
+        if up[-1] < x1 * (1 - ROUNDING) - ROUNDING or down[0] < x0 * (1 - ROUNDING) - ROUNDING:
             return None
         x = np.minimum(np.minimum(up, down), max(feed, v0, v1) ** 2)
         x[0], x[-1] = x0, x1
