@@ -200,7 +200,9 @@ def test_bead_row_against_its_1d_reference():
         assert case["ratio"][p] == pytest.approx(case["ours_s"][p] / ref[p], rel=1e-12)
         assert case["ratio"][p] >= 1 - 1e-9, p                   # a lower bound for ours
         assert 0 < case["at_feed_share"][p] <= 1
-        assert 0 < case["middle_min_speed_mm_s"][p] <= 100 * (1 + 1e-9)
+        # the feed kept through the tangent junctions, within 97 % (issue 26's bead): the
+        # S-curve's and the quintic's j2 jerk on the half circles' transitions leaves 97.4
+        assert 97.0 <= case["middle_min_speed_mm_s"][p] <= 100 * (1 + 1e-9), p
         assert 50 <= case["middle_min_at_mm"][p] <= length - 50
         assert case["reference_middle_min_speed_mm_s"][p] == pytest.approx(100, abs=1e-6)
     # the reference trapezoid's rows: v = min(a t, v, a (T - t)) at t = k * 2 ms, the last

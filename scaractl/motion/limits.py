@@ -45,8 +45,10 @@ F_COUPLE_BANDED = 0.4
 #: lower speeds.
 F_ACCEL_FREE = 0.85
 #: The same on a transition at a tangent junction (passed at its neighbours' speed, with next
-#: to no tangential change): its curvature may use nearly all of the jerk limit.
-F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS = 0.8, 0.9, 0.05
+#: to no tangential change): its curvature may use nearly all of the jerk limit (0.97: the
+#: 20 mm half circles of ``bench --toppra``'s bead pass at 97 % of its 100 mm/s, at 0.9 and
+#: a coupling of 0.05 at 95 %).
+F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS = 0.8, 0.97, 0.02
 #: Points along a piece at which its derivatives are taken: at most this spacing [mm] ...
 SPACING = 0.5
 #: ... and at least / at most this many; on curves, steps that turn the tangent by at most
