@@ -59,6 +59,11 @@ def test_constant_limits_are_the_closed_form_trapezoid():
     assert _time(planned) == pytest.approx(2 * 160 / 800 + (100 - 32) / 160, rel=1e-12)
     assert _end(planned) == pytest.approx((100.0, 0.0), abs=1e-9)
     assert len(planned) == 32 + 1 + 32      # a cruise of many steps is one piece
+    # entered above its feed (a late feed change): braking at once, 200 -> 120 mm/s in 16 mm,
+    # the cruise, the stop from 120 in 9 mm
+    above = _plan(lim, 200.0, 120.0, 0.0)
+    assert _time(above) == pytest.approx(80 / 800 + (100 - 16 - 9) / 120 + 120 / 800, rel=1e-12)
+    assert above[0][1][2] == pytest.approx(-400.0)         # the first piece brakes (a / 2)
     # a feed reached between two points: that step is the slower, by less than one step
     off = _plan(lim, 0.0, 150.0, 0.0)
     exact = 2 * 150 / 800 + (100 - 150 ** 2 / 800) / 150

@@ -195,14 +195,16 @@ class PointLimits:
         """The trapezoid's pieces from ``v0`` to ``v1`` [mm/s] under ``feed``, as arrays
         ``(T (m,), coeffs (m, 6))``: constant acceleration between points, the lowest of the
         rise from v0, the fall to v1, the points' x_max and the feed (cruises at the feed
-        joined into one piece). None if v0 cannot brake to v1 or v1 cannot be reached, beyond
+        joined into one piece; entered above the feed, the hardest braking to it). None if v0 cannot brake to v1 or v1 cannot be reached, beyond
         :data:`ROUNDING` (the look-ahead's passes sweep the same points from other states:
         where the points' x_max holds both, the sweeps they join agree to about 1e-8)."""
         x0, x1 = v0 * v0, v1 * v1
         up, down = self.rise(x0), self.fall(x1)
         if up[-1] < x1 * (1 - ROUNDING) - ROUNDING or down[0] < x0 * (1 - ROUNDING) - ROUNDING:
             return None
-        x = np.minimum(np.minimum(up, down), max(feed, v0, v1) ** 2)
+        # entered above the feed (a late feed change), it brakes to it as hard as it can
+        top = feed * feed if v0 <= feed else np.maximum(feed * feed, self.stop(x0))
+        x = np.minimum(np.minimum(up, down), np.maximum(top, x1))
         x[0], x[-1] = x0, x1
         return pieces(self.s, x, s0)
 
@@ -211,20 +213,32 @@ def pieces(s: np.ndarray, x: np.ndarray, s0: float = 0.0):
     """Constant-acceleration pieces ``(T (m,), coeffs (m, 6))`` through v^2 = ``x`` at the
     points ``s`` [mm] (from ``s0``), runs at one speed joined into one cruise; None where two
     points in a row stand still."""
-    v = np.sqrt(np.maximum(x, 0.0))
-    h = np.diff(s)
-    keep = h > 0
-    v_a, v_b, h, at = v[:-1][keep], v[1:][keep], h[keep], s[:-1][keep]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        T = 2.0 * h / (v_a + v_b)
-    if not np.all(np.isfinite(T)):
-        return None
-    acc = (v_b - v_a) / T
-    # a run of steps at one speed (a cruise) is one piece
-    start = np.ones(len(T), dtype=bool)
-    start[1:] = ~((acc[1:] == 0.0) & (acc[:-1] == 0.0) & (v_a[1:] == v_a[:-1]))
-    first = np.flatnonzero(start)
-    T = np.add.reduceat(T, first) if len(first) else T
-    coeffs = np.zeros((len(first), 6))
-    coeffs[:, 0], coeffs[:, 1], coeffs[:, 2] = s0 + at[first], v_a[first], acc[first] / 2.0
-    return T, coeffs
+    T, coeffs, m = _pieces(s, x, float(s0))
+    return None if m < 0 else (T[:m], coeffs[:m])
+
+
+@njit(cache=True)
+def _pieces(s, x, s0):
+    """:func:`pieces` as a kernel: (T, coeffs, m), the first m rows filled (m = -1: two
+    points in a row stand still)."""
+    n = s.shape[0]
+    T = np.empty(max(n - 1, 0))
+    coeffs = np.zeros((max(n - 1, 0), 6))
+    m = 0
+    for k in range(n - 1):
+        h = s[k + 1] - s[k]
+        if not h > 0.0:
+            continue
+        v_a, v_b = math.sqrt(max(x[k], 0.0)), math.sqrt(max(x[k + 1], 0.0))
+        if not v_a + v_b > 0.0:
+            return T, coeffs, -1
+        step = 2.0 * h / (v_a + v_b)
+        acc = (v_b - v_a) / step
+        # a run of steps at one speed (a cruise) is one piece
+        if m > 0 and acc == 0.0 and coeffs[m - 1, 2] == 0.0 and coeffs[m - 1, 1] == v_a:
+            T[m - 1] += step
+            continue
+        T[m] = step
+        coeffs[m, 0], coeffs[m, 1], coeffs[m, 2] = s0 + s[k], v_a, acc / 2.0
+        m += 1
+    return T, coeffs, m
