@@ -188,3 +188,24 @@ def test_a_slow_feed_keeps_the_closed_form():
                                  ROBOT), ROBOT, profile="trapezoid")
     assert all(s.limits.points is None for s in traj.plan.sections)
     assert len(traj.plan.profile.coeffs) == 3
+
+
+def test_the_kernels_compile_where_no_cache_can_be_written():
+    """Where numba finds no place to write its cache (a read-only install and no user cache
+    directory: no locator), the kernels compile in the process and the plan is the same."""
+    import subprocess
+    import sys
+
+    code = ("import numba.core.caching as c\n"
+            "impl = getattr(c, 'CacheImpl', None) or getattr(c, '_CacheImpl')\n"
+            "impl._locator_classes = []\n"
+            "from scaractl.bench.optimum import toppra_program_text\n"
+            "from scaractl.lang import compile_program\n"
+            "from scaractl.motion.planned import build\n"
+            "t = build(compile_program(toppra_program_text('diagonal')), profile='trapezoid')\n"
+            "print(repr(t.duration))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    here = build(compile_program(toppra_program_text("diagonal")), profile="trapezoid")
+    assert float(done.stdout) == here.duration

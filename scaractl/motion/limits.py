@@ -1056,7 +1056,7 @@ def point_limits(robot: Robot, batch: RatesBatch, accel, decel) -> list:
                *(f"{j} acceleration" for j in JOINTS)]
     out = []
     for k, (lo, hi) in enumerate(zip(starts.tolist(), stops.tolist())):
-        low = lo + int(np.argmin(x_max[lo:hi]))
+        low = lo + int(np.argmin(x_max[lo:hi]))       # what holds it where it allows least
         out.append(PointLimits(a.s[lo:hi] - a.s[lo], x_max[lo:hi], c[:, lo:hi], b[:, lo:hi],
                                kappa[lo:hi], float(accel[k]), float(decel[k]),
                                reasons[which[low]] if np.isfinite(x_max[low]) else ""))

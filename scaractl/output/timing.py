@@ -16,7 +16,9 @@ move mostly does): the section reached its cruise speed (the plan's speed within
   curve, ...);
 - not reached: ``junction cap`` where a ``junction-capped`` note names the move's line,
   else the move is too short for its feed: ``ACCEL/DECEL`` (Cartesian), ``joint
-  acceleration`` (joint moves);
+  acceleration`` (joint moves); a section planned under its limits at points (the
+  trapezoid where the joints bind) whose own box keeps less than ACCEL or DECEL names what
+  holds its top speed (``j2 acceleration``);
 - a ``WAIT``: ``wait``, or ``input 3`` for a ``WAIT DIN 3``;
 - a timed joint motion (a JUMP's overlapped axis motions, a MOVJ blended in time: its plan's
   position is its time): ``JSPEED 80 %`` where some joint reached that share of its speed
@@ -220,6 +222,9 @@ def move_limits(traj: Trajectory, indices, owner: np.ndarray, times: np.ndarray)
                 limit = sec.limit or "speed cap"
             else:
                 limit = f"JSPEED {move.joint_speed * 100:g} %" if joint else "feed"
+        elif sec.limits.points is not None and (sec.limits.accel < move.accel
+                                                 or sec.limits.decel < move.decel):
+            limit = sec.limit or "ACCEL/DECEL"     # (the joints' limits at points held it)
         else:
             limit = "joint acceleration" if joint else "ACCEL/DECEL"
             if move.span is not None:

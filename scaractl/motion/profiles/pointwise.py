@@ -40,7 +40,17 @@ SPEED_SHARE, ACCEL_SHARE = 0.999, 0.99
 ROUNDING = 1e-7
 
 
-@njit(cache=True)
+def _kernel(function):
+    """``function`` compiled by numba, its machine code cached (beside this file, else in the
+    user's cache directory, ``NUMBA_CACHE_DIR``); where neither can be written, compiled
+    again in each process."""
+    try:
+        return njit(cache=True)(function)
+    except RuntimeError:             # numba: "cannot cache function ...: no locator available"
+        return njit(function)
+
+
+@_kernel
 def _joint_rate(x, c, b, side, k, h2):
     """The highest rate [mm/s^2] that the joint bounds of point ``k`` allow a step from x:
     ``side`` 1 speeding up (a <= c - b x), -1 slowing down (d <= c + b x); at the step's
@@ -56,7 +66,7 @@ def _joint_rate(x, c, b, side, k, h2):
     return best
 
 
-@njit(cache=True)
+@_kernel
 def _tcp_rate(x, kappa, limit, h2):
     """The highest tangential rate [mm/s^2] within rate^2 + (kappa x)^2 <= limit^2, at the
     step's start (``h2`` 0) or at its end, where x has become x + h2 times the rate. Where no
@@ -71,7 +81,7 @@ def _tcp_rate(x, kappa, limit, h2):
     return (-h2 * kappa * kappa * x + math.sqrt(disc)) / q
 
 
-@njit(cache=True)
+@_kernel
 def _sweep(s, x_max, c, b, kappa, limit, x_first, side, forward, falling):
     """x = v^2 [(mm/s)^2] at every point of a sweep from ``x_first`` at the first point
     (``forward``) or at the last, each step at the highest rate its two points allow: ``side``
@@ -107,8 +117,8 @@ class PointLimits:
     highest v^2 [(mm/s)^2] each allows, the joints' bounds ``c`` (4, n) [mm/s^2] and ``b`` (4, n)
     [1/mm] (a <= c - b x speeding up, -a <= c + b x slowing down; c inf where a joint does not
     move), the TCP's curvature ``kappa`` (n,) [1/mm] and its ``accel``, ``decel`` [mm/s^2]
-    (tangential and normal parts together). ``reason``: what sets the lowest x_max
-    ("j2 acceleration")."""
+    (tangential and normal parts together). ``reason``: what sets the lowest x_max, where
+    the path allows least ("j2 acceleration")."""
 
     s: np.ndarray
     x_max: np.ndarray
@@ -125,7 +135,7 @@ class PointLimits:
 
     @property
     def lowest(self) -> float:
-        """The lowest speed the points allow [mm/s]."""
+        """The lowest speed the points allow [mm/s]: where the path allows least."""
         return math.sqrt(float(np.min(self.x_max)))
 
     @property
@@ -217,7 +227,7 @@ def pieces(s: np.ndarray, x: np.ndarray, s0: float = 0.0):
     return None if m < 0 else (T[:m], coeffs[:m])
 
 
-@njit(cache=True)
+@_kernel
 def _pieces(s, x, s0):
     """:func:`pieces` as a kernel: (T, coeffs, m), the first m rows filled (m = -1: two
     points in a row stand still)."""
