@@ -347,20 +347,22 @@ def test_the_window_does_not_grow_with_the_program():
 def test_a_long_dispensing_program_runs_block_by_block_in_bounded_memory():
     """20 000 lines (13 332 moves, 2.5 million rows, 13 332 output events) through
     ``run_text`` in a fresh process: block by block, the window about a block's pieces (not
-    the program's), the peak RSS about 370 MB (the whole pipeline's grows with the
-    program: 4.1 GB at 100 000 lines)."""
+    the program's), the peak RSS about 215 MB (the whole pipeline's grows with the
+    program: 4.1 GB at 100 000 lines). The peak is the process's own (VmHWM): its
+    ``ru_maxrss`` keeps the size of the test worker it was forked from (611 MB seen, once
+    the worker had loaded numba)."""
     import subprocess
     import sys
 
     script = "\n".join([
-        "import resource, sys",
+        "import sys",
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})",
         "from test_blocked import ROBOT, dispensing",
+        "from scaractl.bench.cases import peak_rss_mb",
         "from scaractl.pipeline.run import run_text",
         "run = run_text(dispensing(20_000), ROBOT, 'cam.scr')",
         "print(type(run).__name__, run.widest, run.summary()['segments'],",
-        "      len(run.summary()['output_events']),",
-        "      resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)"])
+        "      len(run.summary()['output_events']), int(peak_rss_mb()))"])
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          check=True).stdout.split()
     kind, widest, segments, events, peak_mb = out[0], *map(int, out[1:])

@@ -226,10 +226,25 @@ def run_case(case: str, cycles: int, write: str | None = None, repeat: int = 3,
             write_stream((c.columns for c in Sampler(traj, max_rows=None)), Path(tmp) / f"bench.{write}",
                          rows=sampler.count)
             write_s = time.perf_counter() - start - sample_s
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # kB on Linux
+    peak = peak_rss_mb()
     return CaseResult(case, rows, len(program.moves), traj.cycle, parse_s, plan_s, sample_s,
                       write_s, 1e9 * (plan_s + sample_s) / rows, peak,
                       PAPER[case][1] if case in PAPER else None)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory [MB]: Linux's VmHWM, which starts again at an exec;
+    elsewhere ``ru_maxrss`` (which on Linux a forked child keeps from its parent: a process
+    started from a large one would report the parent's size)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0                  # kB
+    except OSError:
+        pass
+    scale = 1024.0 if sys.platform.startswith("linux") else 1024.0 * 1024.0   # kB / bytes
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
 
 
 def long_program_text(moves: int) -> str:
@@ -264,7 +279,7 @@ def long_run(moves: int, write: str | None = "npz") -> dict:
             "BlockedRun", "write": write, "cpu_s": cpu, "wall_s": wall,
             "cpu_us_per_move": 1e6 * cpu / moves, "wall_us_per_move": 1e6 * wall / moves,
             "notes": sum(summary["note_counts"].values()),
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+            "peak_rss_mb": peak_rss_mb()}
 
 
 def long_bench(moves=None, write: str | None = "npz") -> dict:
