@@ -116,9 +116,9 @@ class Sections:
     def lowered_speed(self, p: PathPiece) -> tuple[float, str] | None:
         """The speed [mm/s] below its move's feed that the geometry holds Cartesian piece ``p``
         to (with limits at its points: where they allow least), and what holds it; None where
-        nothing does, or where another note says so (a
-        transition capped by its own jerk, :meth:`transition_limited`, or a line's transition
-        into an arc, held by the arc's curvature) or ``p`` is a rung of a speed ladder."""
+        nothing does, or where another note says so (a transition capped by its own jerk,
+        :meth:`transition_limited`, or a line's transition into an arc, held by the arc's
+        curvature) or ``p`` is a rung of a speed ladder."""
         move, lim = self.program.moves[p.move], self.limits[id(p)]
         speed, rung = self.speed_cap(p), self.part(p)[1]
         if lim.points is not None:       # where its points allow least, and what holds it
