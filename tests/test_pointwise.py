@@ -30,6 +30,13 @@ def _points(length, n, c=np.inf, b=0.0, kappa=0.0, accel=1e9, decel=1e9, x_max=n
     return PointLimits(s, full(x_max), full(c)[None], full(b)[None], full(kappa), accel, decel)
 
 
+def _box(lim: PointLimits):
+    """A section's limits with ``lim`` at its points (its own box unused)."""
+    from scaractl.motion.profiles.section import Limits
+
+    return Limits(1.0, 1.0, 1e9, points=lim)
+
+
 def _plan(lim: PointLimits, v0: float, feed: float, v1: float):
     """``lim.plan`` as ``[(T, coeffs)]``."""
     T, c = lim.plan(v0, feed, v1)
@@ -122,8 +129,7 @@ def test_a_plan_lands_exactly_and_its_law_is_the_look_aheads():
         x_max = np.minimum.reduce([rng.uniform(100, 1e6, n), np.min(c / np.abs(b), axis=0),
                                    min(accel, decel) / np.maximum(kappa, 1e-12)])
         lim = PointLimits(s, x_max, c, b, kappa, accel, decel)
-        from scaractl.motion.profiles.section import Limits
-        box = Limits(1.0, 1.0, 1e9, points=lim)
+        box = _box(lim)
         tail = rng.uniform(0.3, 1.0) * length
         # as the look-ahead does: the entry within what brakes to the exit's cap, the exit
         # the cap or what the entry reaches
@@ -209,3 +215,61 @@ def test_the_kernels_compile_where_no_cache_can_be_written():
     assert done.returncode == 0, done.stderr
     here = build(compile_program(toppra_program_text("diagonal")), profile="trapezoid")
     assert float(done.stdout) == here.duration
+
+
+def test_a_motion_from_rest_to_rest_within_one_step():
+    """Resumed from rest 1 um before a section's end (its last point 0.5 mm away) and stopping
+    there: the tail's one step takes a middle point, so the plan speeds up and slows down
+    within it (with only the step's two ends at rest no constant-acceleration piece could;
+    the online server refused such a resume)."""
+    lim = _points(100.0, 201, c=800.0)
+    tail = lim.tail(1e-3)
+    assert len(tail.s) == 3 and tail.s[-1] == pytest.approx(1e-3, rel=1e-9)
+    planned = LAW.plan(1e-3, 0.0, 0.0, 150.0, 0.0, _box(lim), s0=100.0 - 1e-3)
+    assert planned is not None
+    assert _end(planned) == pytest.approx((100.0, 0.0), abs=1e-12)
+    # the same as the closed form at 800 mm/s^2 (half the way up, half down), to the step's
+    # constant acceleration: 2 sqrt(L / A)
+    assert _time(planned) == pytest.approx(2 * math.sqrt(1e-3 / 800.0), rel=1e-9)
+
+
+def test_the_online_server_plans_sections_at_points_through_every_request():
+    """``serve``'s session on fast diagonals under the trapezoid (sections at points): seeded
+    appends, pauses, resumes, aborts and feeds between reads of rows; every session is
+    planned (no refusal: a resume from rest inside a section's last step was one) and every
+    row within every joint's speed and acceleration."""
+    from test_online import joined
+    from limits import limited_ratios
+    from scaractl.online.session import OnlineError, OnlineSession
+
+    rng = np.random.default_rng(2)
+    points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
+    for trial in range(10):
+        s = OnlineSession(ROBOT)
+        s.append("PROFILE trapezoid\nSPEED 5000\nACCEL 100000\nDECEL 100000\n"
+                 "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
+        rows = []
+        for _ in range(60):
+            r = rng.random()
+            try:
+                if r < 0.15:
+                    s.append(f"MOVL {points[rng.integers(0, 4)]}")
+                elif r < 0.25:
+                    s.pause()
+                elif r < 0.35:
+                    s.resume()
+                elif r < 0.4:
+                    s.abort()
+                elif r < 0.5:
+                    s.feed(float(rng.choice([100, 400, 2000, 5000])))
+            except OnlineError:
+                pass                    # (nothing to pause, already paused, ...)
+            chunk = s.take(int(rng.integers(5, 80)))
+            if chunk is not None:
+                rows.append(chunk.columns)
+        if s.phase in ("pausing", "paused"):
+            s.resume()
+        while (chunk := s.take(500)) is not None:
+            rows.append(chunk.columns)
+        ratios = limited_ratios(joined(rows), ROBOT, 1e5, 1e5, 1e7)
+        assert ratios["joint_speed"] <= 1.0 and ratios["joint_accel"] <= 1.0, (trial, ratios)

@@ -145,20 +145,33 @@ class PointLimits:
 
     def tail(self, length: float) -> "PointLimits":
         """The limits of the last ``length`` [mm] (from a point inside the section: each bound
-        there interpolated between its neighbours), its ``s`` from 0."""
+        there interpolated between its neighbours), its ``s`` from 0; at least three points
+        (a stop, or a motion from rest to rest, within what was one step takes two)."""
         start = self.length - length
         if start <= 1e-12 * max(1.0, self.length):
             return self
         k = int(np.searchsorted(self.s, start, side="right"))      # s[k - 1] <= start < s[k]
         k = min(max(k, 1), len(self.s) - 1)
         w = (start - self.s[k - 1]) / (self.s[k] - self.s[k - 1])
+        keep = np.arange(k, len(self.s))
+        if len(keep) < 2:                # the last step alone: its middle too
+            at = np.array([k - 1 + w, k - 0.5 * (1.0 - w), k])
+        else:
+            at = np.concatenate([[k - 1 + w], keep])
+        return self._at(at, start)
+
+    def _at(self, at: np.ndarray, start: float) -> "PointLimits":
+        """These limits at the fractional point indices ``at`` (ascending), each bound
+        interpolated between its neighbours (beside an inf, the lower), ``s`` from ``start``."""
+        lo = np.floor(at).astype(int)
+        hi = np.minimum(lo + 1, len(self.s) - 1)
+        w = at - lo
 
         def cut(a):
-            lo, hi = a[..., k - 1], a[..., k]
-            with np.errstate(invalid="ignore"):        # (inf beside a finite bound: the lower)
-                first = np.where(np.isfinite(lo) & np.isfinite(hi), lo + w * (hi - lo),
-                                 np.minimum(lo, hi))
-            return np.concatenate([first[..., None], a[..., k:]], axis=-1)
+            a_lo, a_hi = a[..., lo], a[..., hi]
+            with np.errstate(invalid="ignore"):
+                return np.where(np.isfinite(a_lo) & np.isfinite(a_hi), a_lo + w * (a_hi - a_lo),
+                                np.where(w == 0, a_lo, np.minimum(a_lo, a_hi)))
 
         return PointLimits(cut(self.s) - start, cut(self.x_max), cut(self.c), cut(self.b),
                            cut(self.kappa), self.accel, self.decel, self.reason)
