@@ -168,6 +168,20 @@ def test_random_programs_run_block_by_block_as_whole(seed, tmp_path):
     assert_same(whole, blocked, streams)
 
 
+@pytest.mark.parametrize("seed", range(2))
+def test_fast_trapezoid_programs_run_block_by_block_as_whole(seed, tmp_path):
+    """The same at the trapezoid with the joints binding (SPEED 3000, ACCEL 60 000): most of
+    its sections planned at their points (docs/motion.md, "The trapezoid at points"), whose
+    sweeps the blocks' finality and look-ahead ask as the whole plan does."""
+    text = "PROFILE trapezoid\n" + moves(seed, 40).replace("SPEED 150", "SPEED 3000").replace(
+        "ACCEL 1800", "ACCEL 60000\nDECEL 60000")
+    whole, blocked, streams = both(text, tmp_path, lines=4)
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    sections = whole.trajectory.plan.sections
+    assert sum(s.limits.points is not None for s in sections) > len(sections) / 2
+    assert_same(whole, blocked, streams)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_random_programs_with_io_run_block_by_block_as_whole(seed, tmp_path):
     """DOUTs, triggers and WAIT DINs: the do<n> columns, the output events and the notes
