@@ -1042,11 +1042,11 @@ def point_limits(robot: Robot, batch: RatesBatch, accel, decel) -> list:
     accel, decel = (np.asarray(x, dtype=float) for x in (accel, decel))
     joint_accel = ACCEL_SHARE * np.asarray(robot.joint_accel, float)[:, None]
     joint_speed = SPEED_SHARE * np.asarray(robot.joint_speed, float)[:, None]
-    m1, m2 = np.abs(a.q1), np.abs(a.q2)
+    m1, m2, _, along = a.magnitudes()
+    kappa, m1, m2 = m2[0], m1[1:], m2[1:]           # the TCP's curvature; the joints'
     moves = m1 > 0
     c = np.where(moves, joint_accel / m1, np.inf)
-    b = np.where(moves, np.sign(a.q1) * a.q2 / m1, 0.0)
-    kappa = np.linalg.norm(a.r2, axis=0)
+    b = np.where(moves, along / m1, 0.0)
     bounds = np.vstack([np.where(kappa > 0, np.minimum(accel, decel)[own] / kappa, np.inf),
                         np.where(moves, (joint_speed / m1) ** 2, np.inf),
                         np.where(m2 > 0, joint_accel / m2, np.inf)])       # (9, N): x_max
