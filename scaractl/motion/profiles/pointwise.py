@@ -30,7 +30,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from scaractl.motion.compiled import kernel
 
 #: The shares of each joint's speed and acceleration limit the points hold (the motion
 #: between two points, whose y_s and y_ss vary, keeps the rest).
@@ -40,17 +41,7 @@ SPEED_SHARE, ACCEL_SHARE = 0.999, 0.99
 ROUNDING = 1e-7
 
 
-def _kernel(function):
-    """``function`` compiled by numba, its machine code cached (beside this file, else in the
-    user's cache directory, ``NUMBA_CACHE_DIR``); where neither can be written, compiled
-    again in each process."""
-    try:
-        return njit(cache=True)(function)
-    except RuntimeError:             # numba: "cannot cache function ...: no locator available"
-        return njit(function)
-
-
-@_kernel
+@kernel
 def _joint_rate(x, c, b, side, k, h2):
     """The highest rate [mm/s^2] that the joint bounds of point ``k`` allow a step from x:
     ``side`` 1 speeding up (a <= c - b x), -1 slowing down (d <= c + b x); at the step's
@@ -66,7 +57,7 @@ def _joint_rate(x, c, b, side, k, h2):
     return best
 
 
-@_kernel
+@kernel
 def _tcp_rate(x, kappa, limit, h2):
     """The highest tangential rate [mm/s^2] within rate^2 + (kappa x)^2 <= limit^2, at the
     step's start (``h2`` 0) or at its end, where x has become x + h2 times the rate. Where no
@@ -81,7 +72,7 @@ def _tcp_rate(x, kappa, limit, h2):
     return (-h2 * kappa * kappa * x + math.sqrt(disc)) / q
 
 
-@_kernel
+@kernel
 def _sweep(s, x_max, c, b, kappa, limit, x_first, side, forward, falling):
     """x = v^2 [(mm/s)^2] at every point of a sweep from ``x_first`` at the first point
     (``forward``) or at the last, each step at the highest rate its two points allow: ``side``
@@ -240,7 +231,7 @@ def pieces(s: np.ndarray, x: np.ndarray, s0: float = 0.0):
     return None if m < 0 else (T[:m], coeffs[:m])
 
 
-@_kernel
+@kernel
 def _pieces(s, x, s0):
     """:func:`pieces` as a kernel: (T, coeffs, m), the first m rows filled (m = -1: two
     points in a row stand still)."""
