@@ -276,3 +276,55 @@ def test_pauses_and_aborts_on_banded_sections_keep_every_limit(fast):
         for name, value in stream_ratios(traj, cols, robot).items():
             assert value <= 1.05, (name, value, t)
 
+
+
+def test_the_compiled_path_of_a_climb_is_the_sum_of_its_phases():
+    """``climb_path`` (the look-ahead's distance queries, without the phases) is ``run`` of
+    ``climb``'s phases to the bit, and the phases join: each starts where the one before
+    ends, on 300 random band tables and end accelerations."""
+    rng = np.random.default_rng(40)
+    for _ in range(300):
+        n = int(rng.integers(1, 40))
+        speeds = np.sort(rng.uniform(1, 1000, n))
+        speeds[-1] = math.inf
+        table = np.column_stack([speeds, np.minimum.accumulate(rng.uniform(100, 5000, n)),
+                                 np.minimum.accumulate(rng.uniform(1e3, 1e6, n))])
+        v0, v1 = np.sort(rng.uniform(0, 1200, 2))
+        w1 = (rng.uniform(0, 1) * table[-1, 1]) ** 2        # (ending at an acceleration)
+        phases = bands.climb(v0, v1, table, 0.0, w1)
+        assert bands.climb_path(v0, v1, table, 0.0, w1) == bands.run(phases)
+        for (T, j, a, v), nxt in zip(phases, phases[1:]):
+            assert nxt[3] == pytest.approx(v + a * T + j * T * T / 2, rel=1e-9, abs=1e-9)
+            assert nxt[2] == pytest.approx(a + j * T, rel=1e-9, abs=1e-6)
+
+
+def test_the_bands_limits_by_the_kernel_are_numpys():
+    """The tangential limits that the speed bands take from the compiled kernel equal
+    numpy's (:meth:`_Budget.tangential`) on the points of the diagonal's pieces, at 39 random
+    speeds each, the TCP's limits and the coupling's share random too."""
+    from scaractl.bench.optimum import toppra_program_text
+    from scaractl.kinematics.robot import default_robot
+    from scaractl.lang import compile_program
+    from scaractl.motion import limits
+    from scaractl.motion.planned import build
+
+    robot = default_robot()
+    traj = build(compile_program(toppra_program_text("diagonal"), robot), robot,
+                 profile="scurve")
+    batch = limits.pieces_rates(robot, [p for p in traj.pieces if p.cartesian])
+    starts, n = batch.starts, len(batch.all.s)
+    own = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, n)))
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        tcp = [rng.uniform(1e3, 1e5, len(starts)) for _ in range(2)] + [
+            rng.uniform(1e5, 1e7, len(starts)), rng.uniform(0.1, 0.6, len(starts))]
+        budget = limits._Budget(robot, *batch.all.magnitudes(), own, starts, *tcp)
+        speeds = rng.uniform(1, 1000, (39, len(starts)))[:, own]
+        # J_t is what the joints' jerk leaves after the path's own terms: to the rounding of
+        # those (1e-12 of the largest jerk limit), the accelerations to 1e-12 of themselves
+        scale = 1e-12 * max(max(robot.joint_jerk), tcp[2].max())
+        for numpy_, compiled, atol in zip(budget.tangential(speeds),
+                                          budget.tangential(speeds, compiled=True),
+                                          (0.0, 0.0, scale)):
+            assert compiled.shape == numpy_.shape
+            np.testing.assert_allclose(compiled, numpy_, rtol=1e-12, atol=atol)

@@ -53,11 +53,13 @@ def _laddered_trapezoid(text: str):
 
     return build_growing(compile_program(SHAPED + FAST + text, path="laddered.scr"),
                          profile="trapezoid")[0]
-#: What the S-curve keeps to (measured: 1.53, 2.68, 1.47, 1.83, 2.29, 2.12), 2 % above: its
-#: speed bands (higher limits at lower speeds within each part) and the coupling's 0.4 share
-#: (without either 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
-SCURVE_WITHIN = {"line": 1.56, "stretched": 2.73, "base": 1.50, "arc": 1.87, "square": 2.34,
-                 "diagonal": 2.16}
+#: What the S-curve keeps to (measured: 1.43, 2.55, 1.46, 1.76, 2.24, 2.07), 2 % above: its
+#: speed bands (39: higher limits at lower speeds within each part) and the shares of the
+#: joints' jerk each piece takes for its cruise and coupling (the fastest of BANDED_SHARES;
+#: with 10 bands and one pair 1.53, 2.68, 1.47, 1.83, 2.29, 2.12; without bands 1.85, 3.17,
+#: 1.71, 2.12, 2.46, 2.57).
+SCURVE_WITHIN = {"line": 1.46, "stretched": 2.60, "base": 1.49, "arc": 1.80, "square": 2.28,
+                 "diagonal": 2.11}
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +89,25 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
     assert ratios["trapezoid"] <= TRAPEZOID_WITHIN[name]
     assert ratios["scurve"] <= SCURVE_WITHIN[name]
     assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_the_s_curves_pieces_take_the_fastest_shares_of_the_joints_jerk(monkeypatch, name):
+    """Where the joints bind, an S-curve piece tries each pair of shares of the joints' jerk
+    for its cruise and its coupling (BANDED_SHARES) and takes the fastest: never slower
+    than the first pair alone (each piece's choice is its rest-to-rest time; these paths
+    gain 1-6 %), and on the line the pair with the coupling's larger share."""
+    from scaractl.motion import limits
+
+    program = compile_program(FAST + PATHS[name][0], path=f"{name}.scr")
+    chosen = build(program, profile="scurve")
+    monkeypatch.setattr(limits, "BANDED_SHARES", limits.BANDED_SHARES[:1])
+    first = build(program, profile="scurve")
+    assert chosen.duration <= first.duration * (1 + 1e-9), (chosen.duration, first.duration)
+    if name == "line":
+        assert chosen.duration <= 0.96 * first.duration
+        (section,) = chosen.plan.sections
+        assert section.limits.accel > first.plan.sections[0].limits.accel
 
 
 def test_a_line_between_cut_corners_brakes_for_their_slowest_part(monkeypatch):

@@ -66,11 +66,22 @@ POINTS_AT_ONCE = 1 << 14
 SHARES = np.array([1.0, 0.85, 0.7, 0.55, 0.4, 0.3, 0.2])
 #: The speeds of a piece's speed bands (:class:`PieceLimits`), as shares of its cap: below
 #: each the curvature leaves more of every limit to the tangential speed changes.
-BAND_SHARES = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
+BAND_SHARES = np.arange(1, 20) / 20
 #: A piece gets speed bands where its lowest allows more than this share above its own
 #: limits (at a slow feed, or where the joints hardly bind, they would cost the planner
 #: without saving time).
 BAND_GAIN = 0.05
+#: The shares of each joint's jerk a piece with speed bands (the S-curve's) may give the
+#: path's own y_sss v^3 at its cap (F_JERK) and the coupling 3 |y_ss| v a (F_COUPLE_BANDED):
+#: where its joints bind, each pair is tried and the one whose limits plan the piece fastest
+#: from rest to rest by the S-curve's law taken (the first unless another is LADDER_GAIN
+#: faster). The bands leave the cruise and the climbs different needs: a long fast line
+#: gains from the coupling's larger share, a path whose joints bind in jerk from the
+#: cruise's.
+BANDED_SHARES = ((F_JERK, F_COUPLE_BANDED), (0.4, 0.3), (0.4, 0.5), (0.4, 0.55), (0.5, 0.4))
+#: The bands each pair of :data:`BANDED_SHARES` is tried with (the one taken gets all of
+#: :data:`BAND_SHARES`): enough to see the climbs' limits rise as the speed falls.
+TRIAL_BAND_SHARES = np.array([0.2, 0.5, 0.8])
 
 
 @dataclass(frozen=True)
@@ -409,7 +420,10 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     chosen among :data:`SHARES` of the highest one for the shortest time the piece would take
     from rest to rest, L / v + v / (2 A_t) + v / (2 D_t) + A_t / J_t, with v the cap or the
     highest speed its length allows. ``search`` False (a corner path, always passed through
-    at the speed of its neighbours): the highest cap. (In runs of about
+    at the speed of its neighbours): the highest cap. A piece with speed bands (``banded``)
+    takes its highest cap; where ``search`` and its path takes a share of a limit, the pair
+    of shares of the joints' jerk among :data:`BANDED_SHARES` that plans it fastest from
+    rest to rest (:func:`_banded_shares`). (In runs of about
     :data:`POINTS_AT_ONCE` points.) ``passing`` True (a transition at a tangent junction):
     the shares F_ACCEL_PASS, F_JERK_PASS, F_COUPLE_PASS instead, the highest cap. ``lengths``:
     the L of each piece's time estimate [mm] (default: its own length; a piece shortened by the
@@ -437,29 +451,24 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     s = batch.all.s
     counts = np.diff(np.append(starts, len(s)))
     own = np.repeat(np.arange(len(starts)), counts)
-    m1, m2, m3, along = batch.all.magnitudes()
+    magnitudes = batch.all.magnitudes()
     accel, decel, jerk, top = (np.asarray(x, dtype=float) for x in (accel, decel, jerk, top))
     passing = np.asarray(passing, dtype=bool)
-    search = np.asarray(search, dtype=bool) & ~passing
-    f_couple = np.where(passing, F_COUPLE_PASS,
-                        np.where(np.asarray(banded, dtype=bool), F_COUPLE_BANDED, F_COUPLE))
-    budget = _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk, f_couple)
+    banded = np.asarray(banded, dtype=bool) & ~passing
+    own_time = np.asarray(search, dtype=bool) & ~passing
+    search = own_time & ~banded
+    f_couple = np.where(passing, F_COUPLE_PASS, np.where(banded, F_COUPLE_BANDED, F_COUPLE))
+    budget = _Budget(robot, *magnitudes, own, starts, accel, decel, jerk, f_couple)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
-    caps = budget.caps(f_accel, f_jerk).reshape(15, -1)     # (kind x group, N)
-    per = np.minimum.reduceat(caps, starts, axis=1)         # (15, P)
-    which = np.argmin(per, axis=0)
-    v = per[which, np.arange(len(starts))]
-    lowest = caps[which[own], np.arange(len(s))]            # where along each piece it is lowest
-    first = np.minimum.reduceat(np.where(lowest == v[own], np.arange(len(s)), len(s)), starts)
+    v, which, first = _lowest_caps(budget, f_accel, f_jerk, len(s))
     v_c = np.minimum(v, top)
     a_t, d_t, j_t = budget.tangential(v_c[own])
-    shared = np.flatnonzero(search & np.isfinite(v_c) & (
-        (a_t < accel) | (d_t < decel) | (j_t < jerk)))      # the path takes a share
+    binds = np.isfinite(v_c) & ((a_t < accel) | (d_t < decel) | (j_t < jerk))  # a share taken
+    shared = np.flatnonzero(search & binds)
     cap, taken = v.copy(), v_c.copy()            # taken: the speed the limits hold up to
     if shared.size:
-        sub = _some_pieces(robot, (m1, m2, m3, along), own, shared, accel, decel, jerk,
-                           f_couple)
+        sub = _some_pieces(robot, magnitudes, own, shared, accel, decel, jerk, f_couple)
         tries = v_c[shared] * SHARES[:, None]                # (shares, pieces)
         # the first share is the cap itself, whose budgets are those above
         lower = sub.tangential(tries[1:, sub.own])
@@ -475,8 +484,17 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
         taken[shared] = tries[best, cols]
-    bands = _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken,
-                   (a_t, d_t, j_t), np.asarray(banded, dtype=bool) & ~passing)
+    bands = _bands(robot, magnitudes, own, accel, decel, jerk, f_couple, taken,
+                   (a_t, d_t, j_t), banded)
+    choose = np.flatnonzero(own_time & banded & binds & (v > 0))
+    if choose.size:
+        length = np.asarray(lengths, dtype=float)[choose]
+        length = np.where(np.isfinite(length), length, s[starts[choose] + counts[choose] - 1])
+        chosen = _banded_shares(robot, magnitudes, own, starts, choose, accel, decel, jerk, top,
+                                length, (v, which, first, a_t, d_t, j_t), bands)
+        for col, k in enumerate(choose.tolist()):
+            v[k], which[k], first[k], a_t[k], d_t[k], j_t[k], bands[k] = chosen[col]
+        cap[choose] = v[choose]
     kinds = ("speed", "acceleration", "jerk")
     reasons = [f"{group} {kind}" for kind in kinds for group in GROUPS]   # as ``which`` counts
     return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at, b)
@@ -485,7 +503,80 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
                                                       s[first].tolist(), bands)]
 
 
-def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, limits,
+def _lowest_caps(budget: "_Budget", f_accel, f_jerk, n: int):
+    """Each piece's cap [mm/s] (the lowest its points allow with no tangential speed change,
+    at the shares ``f_accel``, ``f_jerk``), which of the 15 kind x group bounds sets it, and
+    the index of the point where it is lowest."""
+    starts, own = budget.starts, budget.own
+    caps = budget.caps(f_accel, f_jerk).reshape(15, -1)     # (kind x group, N)
+    per = np.minimum.reduceat(caps, starts, axis=1)         # (15, P)
+    which = np.argmin(per, axis=0)
+    v = per[which, np.arange(len(starts))]
+    lowest = caps[which[own], np.arange(n)]                  # where along each piece it is lowest
+    first = np.minimum.reduceat(np.where(lowest == v[own], np.arange(n), n), starts)
+    return v, which, first
+
+
+def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, jerk, top,
+                   length, found, bands) -> list[tuple]:
+    """For the banded pieces ``pick`` (whose paths take a share of a limit; lengths ``length``
+    [mm]) the pair of :data:`BANDED_SHARES` whose limits plan the piece fastest from rest to
+    rest by the S-curve's law (:func:`~scaractl.motion.profiles.climbs.rest_to_rest`), as
+    ``(cap, which, first point, A_t, D_t, J_t, bands)`` each; ``found`` (v, which, first, a_t,
+    d_t, j_t over every piece) and ``bands``: the first pair's. Each pair is tried on
+    :data:`ESTIMATE_POINTS` of each piece's points with the bands at
+    :data:`TRIAL_BAND_SHARES`; the one taken is made again on all of them, with all bands."""
+    from scaractl.motion.profiles.bands import tables
+    from scaractl.motion.profiles.climbs import rest_to_rest
+
+    tcp = accel[pick], decel[pick], jerk[pick]
+    ends = np.append(starts[1:], len(own))
+    points = np.concatenate([np.unique(np.linspace(starts[k], ends[k] - 1, ESTIMATE_POINTS)
+                                       .round().astype(int)) for k in pick.tolist()])
+    few = tuple(m[:, points] for m in magnitudes), np.searchsorted(pick, own[points])
+    everywhere = np.arange(len(pick))
+
+    def limits_of(mags, owners, cols, shares):
+        """The cap, what sets it, where, and the tangential limits at it of the pieces
+        ``cols`` of points ``mags`` (their owners ``owners``) under ``shares``."""
+        f_jerk, f_couple = shares
+        sub = _some_pieces(robot, mags, owners, cols, *tcp, np.full(len(pick), f_couple))
+        v, which, first = _lowest_caps(sub, sub.f_accel, f_jerk, sub.m1.shape[1])
+        taken = np.minimum(v, top[pick][cols])
+        return sub, v, which, first, taken, sub.tangential(taken[sub.own])
+
+    def took(cap, a, d, j, b, L):
+        if not (0 < cap < math.inf and 0 < a < math.inf and 0 < d < math.inf
+                and 0 < j < math.inf):
+            return math.inf
+        return rest_to_rest(L, cap, *tables(np.array(b, dtype=float).reshape(-1, 4), a, d, j))
+
+    times = []
+    for shares in BANDED_SHARES:
+        sub, _, _, _, taken, limits = limits_of(*few, everywhere, shares)
+        trial = _bands_of(sub, taken, limits, *tcp, TRIAL_BAND_SHARES)
+        times.append([took(*(float(x[col]) for x in (taken, *limits)), trial[col], L)
+                      for col, L in enumerate(length.tolist())])
+    times = np.array(times)                                  # (pairs, pieces)
+    best = np.zeros(len(pick), dtype=int)
+    for i in range(1, len(times)):
+        best = np.where(times[i] < times[best, everywhere] * (1 - LADDER_GAIN), i, best)
+    out = [tuple(x[k] for x in found) + (bands[k],) for k in pick.tolist()]
+    for i in np.unique(best[best > 0]).tolist():       # each pair made again where taken
+        cols = np.flatnonzero(best == i)
+        mine = np.isin(own, pick[cols])
+        sub, v, which, first, taken, limits = limits_of(
+            tuple(m[:, mine] for m in magnitudes), np.searchsorted(pick, own[mine]), cols,
+            BANDED_SHARES[i])
+        made = _bands_of(sub, taken, limits, *(x[cols] for x in tcp))
+        at = np.flatnonzero(mine)[first]
+        for n, col in enumerate(cols.tolist()):
+            out[col] = (float(v[n]), int(which[n]), int(at[n]),
+                        *(float(x[n]) for x in limits), made[n])
+    return out
+
+
+def _bands(robot, magnitudes, own, accel, decel, jerk, f_couple, taken, limits,
            banded) -> list[tuple]:
     """The speed bands of each piece (``()`` for those not ``banded``, or whose path leaves
     every limit whole): the tangential limits its points leave at :data:`BAND_SHARES` of
@@ -496,28 +587,50 @@ def _bands(robot, m1, m2, m3, along, own, accel, decel, jerk, f_couple, taken, l
     a_t, d_t, j_t = limits
     pick = np.flatnonzero(banded & np.isfinite(taken) & (taken > 0) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))
-    magnitudes = (m1, m2, m3, along)
-    if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
+    if pick.size:
         sub = _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple)
-        low = sub.tangential((taken[pick] * BAND_SHARES[0])[sub.own])
-        gain = np.max([x / y[pick] for x, y in zip(low, limits)], axis=0)
+        for k, found in zip(pick.tolist(), _bands_of(sub, taken[pick], [x[pick] for x in limits],
+                                                     accel[pick], decel[pick], jerk[pick])):
+            out[k] = found
+    return out
+
+
+def _bands_of(sub: "_Budget", taken, limits, accel, decel, jerk,
+              shares: np.ndarray | None = None) -> list[tuple]:
+    """:func:`_bands` of the pieces of ``sub`` (a :class:`_Budget` of them alone), whose
+    limits ``limits`` (A_t, D_t, J_t) hold up to ``taken`` [mm/s], their TCP's ``accel``,
+    ``decel``, ``jerk``; the bands at ``shares`` of ``taken`` (default :data:`BAND_SHARES`)."""
+    shares = BAND_SHARES if shares is None else shares
+    out = [()] * len(taken)
+    if not len(shares):
+        return out
+    a_t, d_t, j_t = limits
+    pick = np.flatnonzero(np.isfinite(taken) & (taken > 0) & (
+        (a_t < accel) | (d_t < decel) | (j_t < jerk)))
+    if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
+        speeds = np.zeros(len(taken))
+        speeds[pick] = taken[pick] * shares[0]
+        low = sub.tangential(speeds[sub.own])
+        gain = np.max([x[pick] / y[pick] for x, y in zip(low, limits)], axis=0)
         pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
         return out
-    sub = _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple)
-    speeds = taken[pick] * BAND_SHARES[:, None]                     # (bands, pieces)
-    a_k, d_k, j_k = sub.tangential(speeds[:, sub.own])
+    speeds = np.zeros((len(shares), len(taken)))
+    speeds[:, pick] = taken[pick] * shares[:, None]                 # (bands, pieces)
+    found = np.stack([speeds, *sub.tangential(speeds[:, sub.own], compiled=True)])
+    # from the top band down: a band is kept where it allows more of a limit than the kept
+    # one above it (the section's own limits above the first); the first band that is not
+    # finite and > 0 ends the piece's bands
+    found = found[:, :, pick]
+    above = np.stack([a_t[pick], d_t[pick], j_t[pick]])
+    alive = np.ones(len(pick), dtype=bool)
+    kept = np.zeros(found.shape[1:], dtype=bool)
+    for b in range(len(shares) - 1, -1, -1):
+        alive &= np.all((found[:, b] > 0) & (found[:, b] < math.inf), axis=0)
+        kept[b] = alive & np.any(found[1:, b] > above, axis=0)
+        above = np.where(kept[b], found[1:, b], above)
     for col, k in enumerate(pick.tolist()):
-        above, kept = (a_t[k], d_t[k], j_t[k]), []
-        for b in range(len(BAND_SHARES) - 1, -1, -1):
-            band = (float(speeds[b, col]), float(a_k[b, col]), float(d_k[b, col]),
-                    float(j_k[b, col]))
-            if not all(0 < x < math.inf for x in band):
-                break
-            if any(x > y for x, y in zip(band[1:], above)):
-                kept.append(band)
-                above = band[1:]
-        out[k] = tuple(reversed(kept))
+        out[k] = tuple(map(tuple, found[:, kept[:, col], col].T.tolist()))
     return out
 
 
@@ -597,11 +710,20 @@ class _Budget:
         return a_t, d_t, coupling
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-    def tangential(self, vc: np.ndarray):
+    def tangential(self, vc: np.ndarray, compiled: bool = False):
         """A_t, D_t, J_t per piece (each (..., P)) that the points leave at the caps ``vc``
         (..., N), each point its piece's (:meth:`_accelerations`, then the least of each
-        piece's points). Leading axes of ``vc``: several sets of caps at once."""
+        piece's points). Leading axes of ``vc``: several sets of caps at once. ``compiled``
+        (``vc`` (B, N): many speeds at once, the speed bands): by the kernel
+        :func:`~scaractl.motion.tangential.tangential_limits` (numba), the same values."""
         m1, m3, own, starts = self.m1, self.m3, self.own, self.starts
+        if compiled:
+            from scaractl.motion.tangential import tangential_limits
+
+            return tangential_limits(np.ascontiguousarray(vc, dtype=float), m1, self.m2, m3,
+                                     self.up, self.down, self.a_lim, self.j_lim,
+                                     self.f_couple, self.accel[own], self.decel[own],
+                                     self.jerk, starts)
         low = lambda x: np.minimum.reduceat(x, starts, axis=-1)     # noqa: E731 - per piece
         a_point, d_point, coupling = self._accelerations(vc)
         a_t, d_t = low(a_point), low(d_point)
@@ -856,8 +978,7 @@ def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
     budget = _Budget(robot, m1, m2, m3, along, own, starts, *given, share)
     cap = np.asarray(caps, dtype=float)
     tangential = budget.tangential(cap[own])
-    bands = _bands(robot, m1, m2, m3, along, own, *given, share, cap, tangential,
-                   np.ones(n, dtype=bool))
+    bands = _bands_of(budget, cap, tangential, *given)
     limits = [Limits(a, d, j, bands=b) for a, d, j, b in zip(*(x.tolist() for x in tangential),
                                                                bands)]
     lengths = np.diff(edges).tolist()

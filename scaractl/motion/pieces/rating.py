@@ -231,7 +231,10 @@ class Rating:
             [m.decel for m in mv], [_jerk(m) for m in mv],
             [min(self.top_feed(m), self.part(p)[0])
              for p, m in zip(pieces, mv)],
-            [not (p.corner or id(p) in self.part_caps or m.profile in BANDED)
+            # limits chosen for the piece's own time: its cap (SHARES) where it is no corner
+            # path or ladder's part (passed at their neighbours' speed); under speed bands the
+            # shares of the joints' jerk (BANDED_SHARES) for every piece
+            [m.profile in BANDED or not (p.corner or id(p) in self.part_caps)
              for p, m in zip(pieces, mv)],
             [p.transition for p in pieces],
             [p.length + p.smoothed for p in pieces],

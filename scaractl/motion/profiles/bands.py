@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 #: A constant-jerk phase: (duration T [s], jerk j, acceleration a, speed v at its start).
 Phase = tuple[float, float, float, float]
 
@@ -40,51 +42,47 @@ def levels(lim, side: int) -> list[tuple[float, float, float]]:
     return out
 
 
-def climb(v0: float, v1: float, bands: list[tuple[float, float, float]], w0: float = 0.0,
-          w1: float = 0.0) -> list[Phase]:
+def climb(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) -> list[Phase]:
     """The phases of the fastest speed rise from ``v0`` to ``v1`` > ``v0`` [mm/s] under
-    ``bands`` (:func:`levels`), starting with the acceleration sqrt(``w0``) and ending with
-    sqrt(``w1``) (both 0: at rest acceleration; within the bands, as a state of a plan made
-    under them is)."""
-    spans = []                                  # (v_lo, v_hi, A, J) of the bands it crosses
-    lo = v0
-    for speed, accel, jerk in bands:
-        if speed <= lo:
-            continue
-        hi = min(speed, v1)
-        spans.append((lo, hi, accel, jerk))
-        lo = hi
-        if hi >= v1:
-            break
-    # g at each span's start, and the ramp-down bound W at each span's end
-    g_lo, g = [], 0.0
-    for lo, hi, _, jerk in spans:
-        g_lo.append(g)
-        g += jerk * (hi - lo)
-    ahead = [w1] * len(spans)
-    for k in range(len(spans) - 2, -1, -1):
-        lo, hi, accel, jerk = spans[k + 1]
-        ahead[k] = min(accel * accel, ahead[k + 1] + 2.0 * jerk * (hi - lo))
-    phases: list[Phase] = []
-    for (lo, hi, accel, jerk), ga, w_end in zip(spans, g_lo, ahead):
-        gb = ga + jerk * (hi - lo)
-        cap = accel * accel
-        meet_up = (cap - w0) / 2.0               # w0 + 2 g = A^2
-        meet_down = gb + (w_end - cap) / 2.0     # W + 2 (gb - g) = A^2
-        if meet_up <= meet_down:
-            turns = [(meet_up, jerk), (meet_down, 0.0), (gb, -jerk)]
-        else:
-            turns = [((w_end + 2.0 * gb - w0) / 4.0, jerk), (gb, -jerk)]
-        start, a_start = ga, math.sqrt(max(0.0, min(w0 + 2.0 * ga, cap, w_end + 2.0 * (gb - ga))))
-        for end, j in turns:
-            end = min(max(end, ga), gb)
-            if end > start:
-                # a^2 at ``end``: the lowest of the span's three bounds there
-                a_end = math.sqrt(max(0.0, min(w0 + 2.0 * end, cap, w_end + 2.0 * (gb - end))))
-                T = (a_end - a_start) / j if j else (end - start) / (jerk * accel)
-                phases.append((T, j, a_start, lo + (start - ga) / jerk))
-                start, a_start = end, a_end
-    return phases
+    ``bands`` (:func:`levels`, or its :func:`table`), starting with the acceleration
+    sqrt(``w0``) and ending with sqrt(``w1``) (both 0: at rest acceleration; within the bands,
+    as a state of a plan made under them is). In each band it crosses the lowest of the
+    three bounds (the ramp up from v0, A^2, the ramp down to what lies ahead) is the motion
+    (:func:`~scaractl.motion.profiles.climbs.climb_phases`, compiled)."""
+    from scaractl.motion.profiles.climbs import climb_phases
+
+    return list(map(tuple, climb_phases(v0, v1, _as_table(bands), w0, w1).tolist()))
+
+
+def climb_path(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) -> float:
+    """:func:`run` of :func:`climb` [mm], to the same bits, without making the phases."""
+    from scaractl.motion.profiles.climbs import climb_length
+
+    return climb_length(v0, v1, _as_table(bands), w0, w1)
+
+
+def table(lim, side: int) -> np.ndarray:
+    """:func:`levels` as an array (n, 3), as the compiled climb takes it (made once for each
+    ``lim`` and side)."""
+    found = lim.tables.get(side)
+    if found is None:
+        found = lim.tables[side] = tables(np.array(lim.bands, dtype=float).reshape(-1, 4),
+                                          lim.accel, lim.decel, lim.jerk)[side]
+    return found
+
+
+def tables(bands: np.ndarray, accel: float, decel: float, jerk: float):
+    """:func:`table` of both sides of the bands ``bands`` (n, 4: speed, accel, decel, jerk)
+    above which the limits ``accel``, ``decel``, ``jerk`` hold: (speeding up, slowing down),
+    each (n + 1, 3), the acceleration and jerk made non-increasing with the speed."""
+    rows = np.vstack([bands, [math.inf, accel, decel, jerk]])
+    jerks = np.minimum.accumulate(rows[:, 3])
+    return tuple(np.column_stack([rows[:, 0], np.minimum.accumulate(rows[:, c]), jerks])
+                 for c in (1, 2))
+
+
+def _as_table(bands) -> np.ndarray:
+    return bands if isinstance(bands, np.ndarray) else np.array(bands, dtype=float)
 
 
 def settle(v0: float, a0: float, lim) -> list[Phase]:
@@ -140,7 +138,7 @@ def stop(v0: float, a0: float, lim) -> list[Phase] | None:
 
 def run(phases: list[Phase]) -> float:
     """The path the ``phases`` take [mm]."""
-    return sum(v * T + a * T * T / 2.0 + j * T ** 3 / 6.0 for T, j, a, v in phases)
+    return sum(v * T + a * T * T / 2.0 + j * T * T * T / 6.0 for T, j, a, v in phases)
 
 
 def fall(v0: float, v1: float, bands) -> list[Phase]:
@@ -161,21 +159,21 @@ def distance(v0: float, v1: float, lim) -> float:
     if v1 == v0:
         return 0.0
     if v1 > v0:
-        return run(climb(v0, v1, levels(lim, 0)))
-    return run(climb(v1, v0, levels(lim, 1)))
+        return climb_path(v0, v1, table(lim, 0))
+    return climb_path(v1, v0, table(lim, 1))
 
 
 def rise_law(v_known: float, lim, upward: bool):
     """The path [mm] of the speed change from ``v_known`` up to v (``upward``), or from v
     down to it, as a function of v (the bands' table made once)."""
-    table = levels(lim, 0 if upward else 1)
-    return lambda v: run(climb(v_known, v, table)) if v > v_known else 0.0
+    bands = table(lim, 0 if upward else 1)
+    return lambda v: climb_path(v_known, v, bands) if v > v_known else 0.0
 
 
 def fall_law(v_high: float, lim):
     """The path [mm] of the speed fall from ``v_high`` down to v, as a function of v."""
-    table = levels(lim, 1)
-    return lambda v: run(climb(v, v_high, table)) if v < v_high else 0.0
+    bands = table(lim, 1)
+    return lambda v: climb_path(v, v_high, bands) if v < v_high else 0.0
 
 
 def highest(f, lo: float, hi: float, target: float) -> float:
@@ -230,7 +228,7 @@ def plan(length: float, v0: float, feed: float, v1: float, lim,
         rest = (plan(max(length - took, 0.0), feed, feed, v1, lim)        # (rounding: >= 0)
                 if feed >= v1 and took <= length * (1 + 1e-9) else None)
         return head + rest if rest is not None else plan(length, v0, v0, v1, lim)
-    up, down = levels(lim, 0), levels(lim, 1)
+    up, down = table(lim, 0), table(lim, 1)
 
     def rise(v):
         return climb(v0, v, up) if v > v0 else []
@@ -239,7 +237,8 @@ def plan(length: float, v0: float, feed: float, v1: float, lim,
         return fall(v, v1, down) if v > v1 else []
 
     def need(v):
-        return run(rise(v)) + run(drop(v))
+        return (climb_path(v0, v, up) if v > v0 else 0.0) + (climb_path(v1, v, down) if v > v1
+                                                                  else 0.0)
 
     low = max(v0, v1)
     if need(low) > length * (1 + 1e-9):

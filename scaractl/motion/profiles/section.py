@@ -30,6 +30,8 @@ class Limits:
     zone_jerk: bool = True
     bands: tuple[tuple[float, float, float, float], ...] = ()
     points: object = field(default=None, compare=False, repr=False)
+    #: the bands' tables as the S-curve's kernels take them, made once (by side)
+    tables: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     @property
     def quintic_jerk(self) -> float:
@@ -44,10 +46,13 @@ class Limits:
                 value = getattr(self, name)
                 if not 0 < value < math.inf:
                     raise ValueError(f"limit {name} must be a finite number > 0, got {value}")
-        for band in self.bands:
-            if not all(0 < x < math.inf for x in band):
-                raise ValueError(f"a speed band's speed and limits must be finite numbers > 0, "
-                                 f"got {band}")
+        # (a sum of numbers > 0 is finite only where each is: one test for all of them)
+        if self.bands and not (min(map(min, self.bands)) > 0
+                               and math.isfinite(sum(map(sum, self.bands)))):
+            for band in self.bands:
+                if not all(0 < x < math.inf for x in band):
+                    raise ValueError(f"a speed band's speed and limits must be finite numbers "
+                                     f"> 0, got {band}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,120 @@
+"""The speed bands' climb as compiled kernels (:func:`~scaractl.motion.profiles.bands.climb`):
+the look-ahead asks a banded section for the path of many speed changes (a bisection for
+each highest entry or exit speed), each a walk over its bands (up to :data:`BAND_SHARES
+<scaractl.motion.limits.BAND_SHARES>`' 39 and the section's own limits)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scaractl.motion.compiled import kernel
+
+
+@kernel
+def climb_phases(v0, v1, table, w0, w1):
+    """The phases ``(T, j, a, v)`` (m, 4) of the fastest rise from ``v0`` to ``v1`` > ``v0``
+    [mm/s] under ``table`` (n, 3): each band's speed, acceleration and jerk, ascending, the
+    last at any speed; starting with the acceleration sqrt(``w0``), ending with sqrt(``w1``)."""
+    n = table.shape[0]
+    spans = np.empty((n, 4))                 # (v_lo, v_hi, A, J) of the bands it crosses
+    count = 0
+    lo = v0
+    for i in range(n):
+        speed = table[i, 0]
+        if speed <= lo:
+            continue
+        hi = min(speed, v1)
+        spans[count, 0], spans[count, 1] = lo, hi
+        spans[count, 2], spans[count, 3] = table[i, 1], table[i, 2]
+        count += 1
+        lo = hi
+        if hi >= v1:
+            break
+    # g at each span's start, and the ramp-down bound W at each span's end
+    g_lo = np.empty(count)
+    g = 0.0
+    for k in range(count):
+        g_lo[k] = g
+        g += spans[k, 3] * (spans[k, 1] - spans[k, 0])
+    ahead = np.full(count, w1)
+    for k in range(count - 2, -1, -1):
+        lo, hi, accel, jerk = spans[k + 1, 0], spans[k + 1, 1], spans[k + 1, 2], spans[k + 1, 3]
+        ahead[k] = min(accel * accel, ahead[k + 1] + 2.0 * jerk * (hi - lo))
+    out = np.empty((3 * count, 4))
+    m = 0
+    ends = np.empty(3)
+    jerks = np.empty(3)
+    for k in range(count):
+        lo, hi, accel, jerk = spans[k, 0], spans[k, 1], spans[k, 2], spans[k, 3]
+        ga, w_end = g_lo[k], ahead[k]
+        gb = ga + jerk * (hi - lo)
+        cap = accel * accel
+        meet_up = (cap - w0) / 2.0               # w0 + 2 g = A^2
+        meet_down = gb + (w_end - cap) / 2.0     # W + 2 (gb - g) = A^2
+        if meet_up <= meet_down:
+            turns = 3
+            ends[0], jerks[0] = meet_up, jerk
+            ends[1], jerks[1] = meet_down, 0.0
+            ends[2], jerks[2] = gb, -jerk
+        else:
+            turns = 2
+            ends[0], jerks[0] = (w_end + 2.0 * gb - w0) / 4.0, jerk
+            ends[1], jerks[1] = gb, -jerk
+        start = ga
+        a_start = math.sqrt(max(0.0, min(w0 + 2.0 * ga, cap, w_end + 2.0 * (gb - ga))))
+        for t in range(turns):
+            end, j = min(max(ends[t], ga), gb), jerks[t]
+            if end > start:
+                # a^2 at ``end``: the lowest of the span's three bounds there
+                a_end = math.sqrt(max(0.0, min(w0 + 2.0 * end, cap, w_end + 2.0 * (gb - end))))
+                T = (a_end - a_start) / j if j != 0.0 else (end - start) / (jerk * accel)
+                out[m, 0], out[m, 1], out[m, 2] = T, j, a_start
+                out[m, 3] = lo + (start - ga) / jerk
+                m += 1
+                start, a_start = end, a_end
+    return out[:m]
+
+
+@kernel
+def climb_length(v0, v1, table, w0, w1):
+    """The path [mm] of :func:`climb_phases` (their sum in their order, as
+    :func:`~scaractl.motion.profiles.bands.run` takes it)."""
+    phases = climb_phases(v0, v1, table, w0, w1)
+    total = 0.0
+    for k in range(phases.shape[0]):
+        T, j, a, v = phases[k, 0], phases[k, 1], phases[k, 2], phases[k, 3]
+        total += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
+    return total
+
+
+@kernel
+def rest_to_rest(length, cap, up, down):
+    """The time [s] of the fastest motion over ``length`` [mm] from rest to rest no faster
+    than ``cap`` [mm/s] under the bands ``up`` (speeding up) and ``down`` (slowing down), as
+    :func:`~scaractl.motion.profiles.bands.plan` makes it: a rise to the highest peak whose
+    rise and fall fit, a cruise there, a fall (the peak by bisection to 1e-12 of the cap)."""
+    lo, hi = 0.0, cap
+    if climb_length(0.0, cap, up, 0.0, 0.0) + climb_length(0.0, cap, down, 0.0, 0.0) <= length:
+        lo = cap
+    else:
+        for _ in range(100):
+            if hi - lo <= 1e-12 * cap:
+                break
+            mid = 0.5 * (lo + hi)
+            if climb_length(0.0, mid, up, 0.0, 0.0) + climb_length(0.0, mid, down, 0.0,
+                                                                   0.0) <= length:
+                lo = mid
+            else:
+                hi = mid
+    if lo <= 0.0:
+        return math.inf
+    rise, fall = climb_phases(0.0, lo, up, 0.0, 0.0), climb_phases(0.0, lo, down, 0.0, 0.0)
+    took, path = 0.0, 0.0
+    for phases in (rise, fall):
+        for k in range(phases.shape[0]):
+            T, j, a, v = phases[k, 0], phases[k, 1], phases[k, 2], phases[k, 3]
+            took += T
+            path += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
+    return took + max(length - path, 0.0) / lo
