@@ -328,3 +328,24 @@ def test_the_bands_limits_by_the_kernel_are_numpys():
                                           (0.0, 0.0, scale)):
             assert compiled.shape == numpy_.shape
             np.testing.assert_allclose(compiled, numpy_, rtol=1e-12, atol=atol)
+
+
+def test_the_rest_to_rest_time_the_shares_are_chosen_by_is_the_laws():
+    """The compiled rest-to-rest time (``banded_rest_to_rest``, by which each S-curve piece
+    chooses its shares of the joints' jerk) is the duration of the S-curve's own plan from rest
+    to rest under the same bands, to 1e-9, on 300 random sections and band tables."""
+    from scaractl.motion.profiles.climbs import banded_rest_to_rest
+
+    rng = np.random.default_rng(41)
+    for _ in range(300):
+        n = int(rng.integers(1, 20))
+        speeds = np.sort(rng.uniform(1, 1000, n))
+        table = np.column_stack([speeds, rng.uniform(500, 5000, (n, 2)),
+                                 rng.uniform(1e4, 1e6, n)])
+        A, D = rng.uniform(100, 500, 2)
+        J = rng.uniform(1e3, 1e4)
+        lim = Limits(A, D, J, bands=tuple(map(tuple, table.tolist())))
+        L, cap = rng.uniform(0.5, 500), rng.uniform(10, 1500)
+        planned = LAW.plan(L, 0.0, 0.0, cap, 0.0, lim)
+        assert banded_rest_to_rest(L, cap, table, A, D, J) == pytest.approx(
+            _duration(planned), rel=1e-9)

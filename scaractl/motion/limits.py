@@ -526,8 +526,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
     d_t, j_t over every piece) and ``bands``: the first pair's. Each pair is tried on
     :data:`ESTIMATE_POINTS` of each piece's points with the bands at
     :data:`TRIAL_BAND_SHARES`; the one taken is made again on all of them, with all bands."""
-    from scaractl.motion.profiles.bands import tables
-    from scaractl.motion.profiles.climbs import rest_to_rest
+    from scaractl.motion.profiles.climbs import banded_rest_to_rest
 
     tcp = accel[pick], decel[pick], jerk[pick]
     ends = np.append(starts[1:], len(own))
@@ -549,7 +548,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
         if not (0 < cap < math.inf and 0 < a < math.inf and 0 < d < math.inf
                 and 0 < j < math.inf):
             return math.inf
-        return rest_to_rest(L, cap, *tables(np.array(b, dtype=float).reshape(-1, 4), a, d, j))
+        return banded_rest_to_rest(L, cap, np.array(b, dtype=float).reshape(-1, 4), a, d, j)
 
     times = []
     for shares in BANDED_SHARES:

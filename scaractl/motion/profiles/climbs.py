@@ -118,3 +118,23 @@ def rest_to_rest(length, cap, up, down):
             took += T
             path += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
     return took + max(length - path, 0.0) / lo
+
+
+@kernel
+def banded_rest_to_rest(length, cap, bands, accel, decel, jerk):
+    """:func:`rest_to_rest` under the bands ``bands`` (n, 4: speed, accel, decel, jerk,
+    ascending) below the limits ``accel``, ``decel``, ``jerk``: the tables of both sides made
+    here (each limit no higher than the bands' below it), as
+    :func:`~scaractl.motion.profiles.bands.tables` makes them."""
+    n = bands.shape[0]
+    up, down = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    lowest_a, lowest_d, least = math.inf, math.inf, math.inf
+    for i in range(n + 1):
+        if i < n:
+            speed, a, d, j = bands[i, 0], bands[i, 1], bands[i, 2], bands[i, 3]
+        else:
+            speed, a, d, j = math.inf, accel, decel, jerk
+        lowest_a, lowest_d, least = min(lowest_a, a), min(lowest_d, d), min(least, j)
+        up[i, 0], up[i, 1], up[i, 2] = speed, lowest_a, least
+        down[i, 0], down[i, 1], down[i, 2] = speed, lowest_d, least
+    return rest_to_rest(length, cap, up, down)
