@@ -182,6 +182,21 @@ def test_fast_trapezoid_programs_run_block_by_block_as_whole(seed, tmp_path):
     assert_same(whole, blocked, streams)
 
 
+@pytest.mark.parametrize("seed", range(2))
+def test_fast_s_curve_programs_run_block_by_block_as_whole(seed, tmp_path):
+    """The same at the S-curve with the joints binding (SPEED 3000, ACCEL 60 000, JERK
+    2e6): its sections carry speed bands and each piece's shares of the joints' jerk chosen
+    for its own time (docs/motion.md, "Limits along the path"), from its own points alone,
+    so a block's pieces take the whole plan's."""
+    text = "PROFILE scurve\nJERK 2000000\n" + moves(seed, 40).replace(
+        "SPEED 150", "SPEED 3000").replace("ACCEL 1800", "ACCEL 60000\nDECEL 60000")
+    whole, blocked, streams = both(text, tmp_path, lines=4)
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    sections = whole.trajectory.plan.sections
+    assert sum(bool(s.limits.bands) for s in sections) > len(sections) / 2
+    assert_same(whole, blocked, streams)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_random_programs_with_io_run_block_by_block_as_whole(seed, tmp_path):
     """DOUTs, triggers and WAIT DINs: the do<n> columns, the output events and the notes
