@@ -1,7 +1,8 @@
 """The speed bands' climb as compiled kernels (:func:`~scaractl.motion.profiles.bands.climb`):
 the look-ahead asks a banded section for the path of many speed changes (a bisection for
-each highest entry or exit speed), each a walk over its bands (up to :data:`BAND_SHARES
-<scaractl.motion.limits.BAND_SHARES>`' 39 and the section's own limits)."""
+each highest entry or exit speed), each a walk over its bands (up to the 19 of
+:data:`~scaractl.motion.limits.BAND_SHARES` and the section's own limits), and each S-curve
+piece whose joints bind chooses its shares of their jerk by the time from rest to rest."""
 
 from __future__ import annotations
 
