@@ -349,3 +349,27 @@ def test_the_rest_to_rest_time_the_shares_are_chosen_by_is_the_laws():
         planned = LAW.plan(L, 0.0, 0.0, cap, 0.0, lim)
         assert banded_rest_to_rest(L, cap, table, A, D, J) == pytest.approx(
             _duration(planned), rel=1e-9)
+
+
+def test_the_highest_speed_a_length_allows_is_the_distance_laws_root():
+    """The S-curve's inverse of its distance law (``_higher``: max_entry and max_exit without
+    bands) in closed form: the speed whose change takes the length, on 20 000 random changes
+    (ramps that reach the acceleration and ramps that do not, from rest and at speed, changes
+    down to a few ulps of the speed): within 4e-15 of the bisection's root, and never a speed
+    whose path, as the law computes it, is longer than the length."""
+    from scaractl.motion.profiles.scurve import _distance, _higher
+
+    rng = np.random.default_rng(43)
+    for _ in range(20_000):
+        a, j = 10 ** rng.uniform(1, 5), 10 ** rng.uniform(2, 8)
+        v = 0.0 if rng.uniform() < 0.2 else 10 ** rng.uniform(-3, 4)
+        length = 10 ** rng.uniform(-6, 3)
+        lim = Limits(a, a, j)
+        lo, hi = v, v + math.sqrt(2 * a * length) + 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _distance(v, mid, lim) <= length else (lo, mid)
+        found = _higher(v, length, a, j)
+        assert _distance(v, found, lim) <= length
+        assert _distance(found, v, lim) <= length                  # (the law braking, too)
+        assert found == pytest.approx(lo, rel=4e-15, abs=0.0), (a, j, v, length)

@@ -31,24 +31,15 @@ class SCurve:
         return _distance(v0, v1, lim)
 
     def _invert(self, v_known: float, length: float, lim: Limits, upward: bool) -> float:
-        """The higher speed of a change that uses exactly ``length`` (bisection on a monotone
-        law; with speed bands, :func:`bands.highest`)."""
+        """The higher speed of a change that uses exactly ``length`` (the distance law solved
+        in closed form, :func:`_higher`; with speed bands, :func:`bands.highest` on theirs)."""
         if length <= 0:
             return v_known
         if _banded(lim, v_known):
             most = max([lim.accel, lim.decel, *(max(b[1], b[2]) for b in lim.bands)])
             return bands.highest(bands.rise_law(v_known, lim, upward), v_known,
                                  v_known + math.sqrt(2 * most * length) + 1.0, length)
-        lo, hi = v_known, v_known + math.sqrt(2 * max(lim.accel, lim.decel) * length) + 1.0
-        law = ((lambda v: _distance(v_known, v, lim)) if upward
-               else (lambda v: _distance(v, v_known, lim)))
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if law(mid) <= length:
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return _higher(v_known, length, lim.accel if upward else lim.decel, lim.jerk)
 
     def max_entry(self, v_exit: float, length: float, lim: Limits) -> float:
         return self._invert(v_exit, length * (1 - 1e-9), lim, upward=False)
@@ -122,12 +113,49 @@ class SCurve:
 
 def _distance(v0: float, v1: float, lim: Limits) -> float:
     """:meth:`SCurve.distance` under the section's own limits alone (no bands) [mm]."""
-    a = lim.accel if v1 > v0 else lim.decel
-    j = lim.jerk
+    return _change(v0, v1, lim.accel if v1 > v0 else lim.decel, lim.jerk)
+
+
+def _change(v0: float, v1: float, a: float, j: float) -> float:
+    """The path [mm] of the speed change v0 -> v1 at the acceleration ``a``, jerk ``j``."""
     dv = abs(v1 - v0)
     if dv >= a * a / j:
         return (v0 + v1) / 2.0 * (dv / a + a / j)
     return (v0 + v1) * math.sqrt(dv / j)
+
+
+def _higher(v: float, length: float, a: float, j: float) -> float:
+    """The speed v + d [mm/s] whose change from ``v`` (either way) at the acceleration ``a``
+    and jerk ``j`` takes exactly ``length`` [mm] (:func:`_distance` inverted): where the ramps
+    reach ``a`` (d >= a^2 / j), the root of the quadratic (2 v + d) (d / a + a / j) = 2 L;
+    below, d = w^2 with w^3 + 2 v w = L sqrt(j), by Newton's method from an upper bound (the
+    cubic is increasing and convex for w > 0, so the iterates fall onto the root). Never a
+    speed whose path, as :func:`_distance` computes it, exceeds ``length``."""
+    knee = a * a / j                         # the change whose ramps just reach ``a``
+    if length >= (2.0 * v + knee) * a / j:
+        b, c = a / j + 2.0 * v / a, 2.0 * (v * a / j - length)      # d^2 / a + b d + c = 0
+        found = v + 2.0 * -c / (b + math.sqrt(b * b - 4.0 * c / a))
+    else:
+        q, p = length * math.sqrt(j), 2.0 * v
+        w = min(math.cbrt(q), q / p) if p > 0 else math.cbrt(q)
+        for _ in range(60):
+            step = (w * (w * w + p) - q) / (3.0 * w * w + p)
+            w -= step
+            if step <= 1e-15 * w:
+                break
+        found = v + w * w
+    if _change(v, found, a, j) <= length:
+        return found
+    # rounding (a change within a few ulps of ``v``): the highest speed whose path, as
+    # _distance computes it, is within ``length``, by bisection below the root
+    lo, hi = v, found
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if _change(v, mid, a, j) <= length:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def _banded(lim: Limits, low: float) -> bool:
