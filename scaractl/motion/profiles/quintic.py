@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from scaractl.motion.profiles.roots import cubic_root
 from scaractl.motion.profiles.section import Limits
 from scaractl.motion.profiles.trapezoid import Piece, _root_of_rest, cruise, cruise_lengths, pack_phases
 
@@ -92,13 +93,7 @@ def gain(v: float, length: float, ka: float, jerk: float) -> float:
     d = ka * length / (math.sqrt(v * v + ka * length) + v + 1e-300)
     if d >= 1.5 * ka * ka / jerk or length == 0.0:
         return d
-    q, p = 2.0 * length * math.sqrt(jerk / 6.0), 2.0 * v
-    w = min(math.cbrt(q), q / p) if p > 0 else math.cbrt(q)
-    for _ in range(60):
-        step = (w * (w * w + p) - q) / (3.0 * w * w + p)
-        w -= step
-        if step <= 1e-15 * w:
-            break
+    w = cubic_root(2.0 * v, 2.0 * length * math.sqrt(jerk / 6.0))
     return w * w
 
 

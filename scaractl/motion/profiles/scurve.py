@@ -16,6 +16,7 @@ import math
 import ruckig
 
 from scaractl.motion.profiles import bands
+from scaractl.motion.profiles.roots import cubic_root
 from scaractl.motion.profiles.section import Limits
 from scaractl.motion.profiles.trapezoid import Piece
 
@@ -136,13 +137,7 @@ def _higher(v: float, length: float, a: float, j: float) -> float:
         b, c = a / j + 2.0 * v / a, 2.0 * (v * a / j - length)      # d^2 / a + b d + c = 0
         found = v + 2.0 * -c / (b + math.sqrt(b * b - 4.0 * c / a))
     else:
-        q, p = length * math.sqrt(j), 2.0 * v
-        w = min(math.cbrt(q), q / p) if p > 0 else math.cbrt(q)
-        for _ in range(60):
-            step = (w * (w * w + p) - q) / (3.0 * w * w + p)
-            w -= step
-            if step <= 1e-15 * w:
-                break
+        w = cubic_root(2.0 * v, length * math.sqrt(j))
         found = v + w * w
     if _change(v, found, a, j) <= length:
         return found
