@@ -139,10 +139,12 @@ def _higher(v: float, length: float, a: float, j: float) -> float:
     else:
         w = cubic_root(2.0 * v, length * math.sqrt(j))
         found = v + w * w
-    if _change(v, found, a, j) <= length:
-        return found
-    # rounding (a change within a few ulps of ``v``): the highest speed whose path, as
-    # _distance computes it, is within ``length``, by bisection below the root
+    for _ in range(4):      # rounding: the root's path can come out an ulp or two over
+        if _change(v, found, a, j) <= length:
+            return found
+        found = math.nextafter(found, v)
+    # (a change within a few ulps of ``v``): the highest speed whose path, as _distance
+    # computes it, is within ``length``, by bisection below the root
     lo, hi = v, found
     for _ in range(60):
         mid = 0.5 * (lo + hi)
