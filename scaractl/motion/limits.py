@@ -719,10 +719,11 @@ class _Budget:
         if compiled:
             from scaractl.motion.tangential import tangential_limits
 
-            return tangential_limits(np.ascontiguousarray(vc, dtype=float), m1, self.m2, m3,
-                                     self.up, self.down, self.a_lim, self.j_lim,
-                                     self.f_couple, self.accel[own], self.decel[own],
-                                     self.jerk, starts)
+            # (C-ordered float arrays: one compiled signature, whatever views the budget holds)
+            given = (vc, m1, self.m2, m3, self.up, self.down, self.a_lim, self.j_lim,
+                     self.f_couple, self.accel[own], self.decel[own], self.jerk)
+            return tangential_limits(*(np.ascontiguousarray(x, dtype=float) for x in given),
+                                     np.ascontiguousarray(starts, dtype=np.int64))
         low = lambda x: np.minimum.reduceat(x, starts, axis=-1)     # noqa: E731 - per piece
         a_point, d_point, coupling = self._accelerations(vc)
         a_t, d_t = low(a_point), low(d_point)

@@ -51,14 +51,15 @@ def climb(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) -> list
     (:func:`~scaractl.motion.profiles.climbs.climb_phases`, compiled)."""
     from scaractl.motion.profiles.climbs import climb_phases
 
-    return list(map(tuple, climb_phases(v0, v1, _as_table(bands), w0, w1).tolist()))
+    phases = climb_phases(float(v0), float(v1), _as_table(bands), float(w0), float(w1))
+    return list(map(tuple, phases.tolist()))
 
 
 def climb_path(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) -> float:
     """:func:`run` of :func:`climb` [mm], to the same bits, without making the phases."""
     from scaractl.motion.profiles.climbs import climb_length
 
-    return climb_length(v0, v1, _as_table(bands), w0, w1)
+    return climb_length(float(v0), float(v1), _as_table(bands), float(w0), float(w1))
 
 
 def table(lim, side: int) -> np.ndarray:
@@ -82,7 +83,8 @@ def tables(bands: np.ndarray, accel: float, decel: float, jerk: float):
 
 
 def _as_table(bands) -> np.ndarray:
-    return bands if isinstance(bands, np.ndarray) else np.array(bands, dtype=float)
+    """``bands`` as the kernels take them: a C-ordered float array (one compiled signature)."""
+    return np.ascontiguousarray(bands, dtype=float)
 
 
 def settle(v0: float, a0: float, lim) -> list[Phase]:
