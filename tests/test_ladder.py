@@ -53,13 +53,13 @@ def _laddered_trapezoid(text: str):
 
     return build_growing(compile_program(SHAPED + FAST + text, path="laddered.scr"),
                          profile="trapezoid")[0]
-#: What the S-curve keeps to (measured: 1.43, 2.55, 1.46, 1.76, 2.24, 2.07), 2 % above: its
-#: speed bands (39: higher limits at lower speeds within each part) and the shares of the
-#: joints' jerk each piece takes for its cruise and coupling (the fastest of BANDED_SHARES;
-#: with 10 bands and one pair 1.53, 2.68, 1.47, 1.83, 2.29, 2.12; without bands 1.85, 3.17,
-#: 1.71, 2.12, 2.46, 2.57).
-SCURVE_WITHIN = {"line": 1.46, "stretched": 2.60, "base": 1.49, "arc": 1.80, "square": 2.28,
-                 "diagonal": 2.11}
+#: What the S-curve keeps to (measured: 1.44, 2.57, 1.46, 1.75, 2.25, 2.03), 2 % above: its
+#: speed bands (19: higher limits at lower speeds within each part), the shares of the
+#: joints' jerk each piece takes for its cruise and coupling (the fastest of BANDED_SHARES)
+#: and its cap's 0.9 of the acceleration (with 10 bands, one pair and 0.6: 1.53, 2.68, 1.47,
+#: 1.83, 2.29, 2.12; without bands 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
+SCURVE_WITHIN = {"line": 1.47, "stretched": 2.62, "base": 1.49, "arc": 1.79, "square": 2.30,
+                 "diagonal": 2.07}
 
 
 @pytest.fixture(scope="module")

@@ -40,6 +40,11 @@ F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
 #: ``bench --toppra``'s paths 0.4 against 0.3: the line 1.62 -> 1.53 of TOPP-RA, the arc
 #: 1.94 -> 1.83, the diagonal 2.110 -> 2.116; 0.45 and above slow the square and diagonal).
 F_COUPLE_BANDED = 0.4
+#: The acceleration's share for the path's own y_ss v^2 at the cap of a piece with speed bands:
+#: its climb takes each speed's own acceleration from the bands, so the cap may leave less to
+#: the tangential change than the quintic's 0.6 (on 322 fast S-curve programs 0.9 against 0.6:
+#: 1.0 % less motion; `bench --toppra`'s diagonal 2.08 -> 2.03 of TOPP-RA).
+F_ACCEL_BANDED = 0.9
 #: The acceleration's share for a piece without a jerk limit (the trapezoid's): no jerk budget
 #: asks for room, and its speed ladders give the tangential changes their acceleration at
 #: lower speeds.
@@ -458,7 +463,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     own_time = np.asarray(search, dtype=bool) & ~passing
     search = own_time & ~banded
     f_couple = np.where(passing, F_COUPLE_PASS, np.where(banded, F_COUPLE_BANDED, F_COUPLE))
-    budget = _Budget(robot, *magnitudes, own, starts, accel, decel, jerk, f_couple)
+    budget = _Budget(robot, *magnitudes, own, starts, accel, decel, jerk, f_couple, banded)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
     f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
     v, which, first = _lowest_caps(budget, f_accel, f_jerk, len(s))
@@ -540,7 +545,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
         ``cols`` of points ``mags`` (their owners ``owners``) under ``shares``."""
         f_jerk, f_couple = shares
         sub = _some_pieces(robot, mags, owners, cols, *tcp, np.full(len(pick), f_couple))
-        v, which, first = _lowest_caps(sub, sub.f_accel, f_jerk, sub.m1.shape[1])
+        v, which, first = _lowest_caps(sub, F_ACCEL_BANDED, f_jerk, sub.m1.shape[1])
         taken = np.minimum(v, top[pick][cols])
         return sub, v, which, first, taken, sub.tangential(taken[sub.own])
 
@@ -647,16 +652,19 @@ def _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple) -> 
 class _Budget:
     """The bounds of concatenated pieces' points: magnitudes (5, N) and the joints' y_ss
     along y_s (4, N) (:meth:`PathRates.magnitudes`), ``own`` (N,) the piece of each point,
-    ``starts`` the first point of each piece, the TCP's limits per piece."""
+    ``starts`` the first point of each piece, the TCP's limits per piece; ``banded`` (per
+    piece, None: none) the pieces with speed bands, whose caps give the curvature
+    :data:`F_ACCEL_BANDED` of the acceleration."""
 
     def __init__(self, robot: Robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
-                 f_couple) -> None:
+                 f_couple, banded=None) -> None:
         self.m1, self.m2, self.m3, self.own, self.starts = m1, m2, m3, own, starts
         # the curvature's part of each joint's acceleration that speeding up (slowing down)
         # adds to: y_ss v^2 where it has the sign of y_s a, a > 0 (a < 0)
         self.up, self.down = np.maximum(along, 0.0), np.maximum(-along, 0.0)
         self.f_couple = f_couple[own]           # each point's piece's share (F_COUPLE...)
-        self.f_accel = np.where(np.isinf(jerk), F_ACCEL_FREE, F_ACCEL)[own]   # (F_ACCEL...)
+        shares = F_ACCEL if banded is None else np.where(banded, F_ACCEL_BANDED, F_ACCEL)
+        self.f_accel = np.where(np.isinf(jerk), F_ACCEL_FREE, shares)[own]   # (F_ACCEL...)
         self.accel, self.decel, self.jerk = accel, decel, jerk
         n = m1.shape[1]
         self.a_lim = np.vstack([np.minimum(accel, decel)[own],
@@ -792,12 +800,13 @@ class Ladder:
 
 def _point_caps(budget: "_Budget") -> np.ndarray:
     """The highest speed [mm/s] at each point with no tangential speed change: every group's
-    speed, acceleration and jerk at the shares F_ACCEL (F_ACCEL_FREE), F_JERK (the speed limit
-    curve at share 1)."""
+    speed, acceleration and jerk at the shares F_ACCEL (F_ACCEL_FREE, F_ACCEL_BANDED), F_JERK
+    (the speed limit curve at share 1)."""
     return budget.caps(budget.f_accel, F_JERK).min(axis=(0, 1))
 
 
-def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> np.ndarray:
+def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
+                   banded=None) -> np.ndarray:
     """For each piece of ``batch`` (with its TCP limits and highest feed, one each), whether a
     ladder may save time: not where its tangential limits hardly fall between rest and its
     highest cap and its speed limit curve is flat (a slow feed, whose ACCEL and DECEL hold
@@ -805,7 +814,7 @@ def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> 
     starts = batch.starts
     if not len(starts):
         return np.zeros(0, dtype=bool)
-    budget = _batch_budget(robot, batch, accel, decel, jerk)
+    budget = _batch_budget(robot, batch, accel, decel, jerk, banded)
     own, top = budget.own, np.asarray(top, dtype=float)
     caps = _point_caps(budget)
     highest = np.minimum(np.minimum.reduceat(caps, starts), top)
@@ -843,7 +852,7 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     L = float(rates.s[-1]) if length is None else length
     own, starts = np.zeros(n, dtype=int), np.zeros(1, dtype=int)
     budget = _Budget(robot, m1, m2, m3, along, own, starts, np.array([accel]), np.array([decel]),
-                     np.array([jerk]), np.array([F_COUPLE]))
+                     np.array([jerk]), np.array([F_COUPLE]), np.array([profile in BANDED]))
     point_caps = _point_caps(budget)
     highest = min(top, float(np.min(point_caps)))
     if not math.isfinite(highest) or highest <= 0:
@@ -1014,23 +1023,28 @@ def corner_parts(profile: str) -> tuple[float, float]:
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-def speed_limit_curves(robot: Robot, batch: RatesBatch, accel, decel, jerk, top) -> np.ndarray:
+def speed_limit_curves(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
+                       banded=None) -> np.ndarray:
     """The speed limit curve of every point of ``batch`` (N,) [mm/s]: the highest speed it
     allows with no tangential speed change (:func:`_point_caps`), at most its piece's ``top``
-    (TCP limits and highest feed: one each per piece), all pieces in one pass."""
-    budget = _batch_budget(robot, batch, accel, decel, jerk)
+    (TCP limits and highest feed: one each per piece; ``banded``: which have speed bands), all
+    pieces in one pass."""
+    budget = _batch_budget(robot, batch, accel, decel, jerk, banded)
     return np.minimum(_point_caps(budget), np.asarray(top, dtype=float)[budget.own])
 
 
-def _batch_budget(robot: Robot, batch: RatesBatch, accel, decel, jerk) -> "_Budget":
+def _batch_budget(robot: Robot, batch: RatesBatch, accel, decel, jerk,
+                  banded=None) -> "_Budget":
     """The :class:`_Budget` of every point of ``batch`` under its piece's TCP limits (one
-    each) and the coupling share F_COUPLE."""
+    each) and the coupling share F_COUPLE (``banded``: which pieces have speed bands, their
+    cap's share of the acceleration F_ACCEL_BANDED)."""
     starts = batch.starts
     m1, m2, m3, along = batch.all.magnitudes()
     own = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, m1.shape[1])))
     accel, decel, jerk = (np.asarray(x, dtype=float) for x in (accel, decel, jerk))
     return _Budget(robot, m1, m2, m3, along, own, starts, accel, decel, jerk,
-                   np.full(len(starts), F_COUPLE))
+                   np.full(len(starts), F_COUPLE),
+                   None if banded is None else np.asarray(banded, dtype=bool))
 
 
 def part_ratio(profile: str) -> float:

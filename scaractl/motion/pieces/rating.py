@@ -134,7 +134,8 @@ class Rating:
         moves, robot, a = self.program.moves, self.robot, batch.all
         mv = [moves[p.move] for p in run]
         worth = worth_a_ladder(robot, batch, [m.accel for m in mv], [m.decel for m in mv],
-                               [_jerk(m) for m in mv], [self.top_feed(m) for m in mv])
+                               [_jerk(m) for m in mv], [self.top_feed(m) for m in mv],
+                               [m.profile in BANDED for m in mv])
         stops = np.append(batch.starts[1:], len(a.s)).tolist()
         for p, lo, hi, may in zip(run, batch.starts.tolist(), stops, worth.tolist()):
             if not may or id(p) not in ends or self.limits[id(p)].points is not None:
@@ -160,7 +161,8 @@ class Rating:
         mv = [moves[run[k].move] for k in may]
         curve = speed_limit_curves(self.robot, batch, [m.accel for m in mv],
                                    [m.decel for m in mv], [_jerk(m) for m in mv],
-                                   [self.top_feed(m) for m in mv])
+                                   [self.top_feed(m) for m in mv],
+                                   [m.profile in BANDED for m in mv])
         s = batch.all.s
         stops = np.append(batch.starts[1:], len(s)).tolist()
         for k, m, lo, hi in zip(may, mv, batch.starts.tolist(), stops):
