@@ -34,12 +34,8 @@ def levels(lim, side: int) -> list[tuple[float, float, float]]:
     more than one below it, the lower holds): so the lowest of the bounds above is the motion,
     and the path of a rise grows with its higher speed, as the look-ahead's passes need (with
     a band of higher jerk above one of lower, a rise that ends just inside the higher one
-    could take less path than one that ends just below it)."""
-    out, lowest, least = [], math.inf, math.inf
-    for speed, accel, decel, jerk in (*lim.bands, (math.inf, lim.accel, lim.decel, lim.jerk)):
-        lowest, least = min(lowest, decel if side else accel), min(least, jerk)
-        out.append((speed, lowest, least))
-    return out
+    could take less path than one that ends just below it). (:func:`table` as tuples.)"""
+    return list(map(tuple, table(lim, side).tolist()))
 
 
 def climb(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) -> list[Phase]:
@@ -63,23 +59,17 @@ def climb_path(v0: float, v1: float, bands, w0: float = 0.0, w1: float = 0.0) ->
 
 
 def table(lim, side: int) -> np.ndarray:
-    """:func:`levels` as an array (n, 3), as the compiled climb takes it (made once for each
-    ``lim`` and side)."""
-    found = lim.tables.get(side)
-    if found is None:
-        found = lim.tables[side] = tables(np.array(lim.bands, dtype=float).reshape(-1, 4),
-                                          lim.accel, lim.decel, lim.jerk)[side]
-    return found
-
-
-def tables(bands: np.ndarray, accel: float, decel: float, jerk: float):
-    """:func:`table` of both sides of the bands ``bands`` (n, 4: speed, accel, decel, jerk)
-    above which the limits ``accel``, ``decel``, ``jerk`` hold: (speeding up, slowing down),
-    each (n + 1, 3), the acceleration and jerk made non-increasing with the speed."""
-    rows = np.vstack([bands, [math.inf, accel, decel, jerk]])
-    jerks = np.minimum.accumulate(rows[:, 3])
-    return tuple(np.column_stack([rows[:, 0], np.minimum.accumulate(rows[:, c]), jerks])
-                 for c in (1, 2))
+    """:func:`levels` as an array (n, 3), as the compiled climb takes it (both sides made once
+    for each ``lim``)."""
+    made = lim.tables
+    if not made:
+        rows = np.vstack([np.array(lim.bands, dtype=float).reshape(-1, 4),
+                          [math.inf, lim.accel, lim.decel, lim.jerk]])
+        jerks = np.minimum.accumulate(rows[:, 3])
+        for k, column in ((0, 1), (1, 2)):
+            made[k] = np.column_stack([rows[:, 0], np.minimum.accumulate(rows[:, column]),
+                                       jerks])
+    return made[side]
 
 
 def _as_table(bands) -> np.ndarray:
@@ -132,7 +122,7 @@ def stop(v0: float, a0: float, lim) -> list[Phase] | None:
     _, v, a = end_of(head, v0, a0)
     if v <= 0.0:
         return head
-    braking = backwards(climb(0.0, v, levels(lim, 1), w1=a * a))
+    braking = backwards(climb(0.0, v, table(lim, 1), w1=a * a))
     if braking and abs(braking[0][2] - a) > 1e-9 * max(1.0, abs(a)):
         return None                 # (v0, a0) is no state of a plan under these bands
     return head + braking
@@ -225,7 +215,7 @@ def plan(length: float, v0: float, feed: float, v1: float, lim,
         rest = plan(length - took, v, feed, v1, lim) if took <= length else None
         return None if rest is None else head + rest
     if v0 > feed:
-        head = fall(v0, feed, levels(lim, 1))
+        head = fall(v0, feed, table(lim, 1))
         took = run(head)
         rest = (plan(max(length - took, 0.0), feed, feed, v1, lim)        # (rounding: >= 0)
                 if feed >= v1 and took <= length * (1 + 1e-9) else None)

@@ -126,7 +126,8 @@ def banded_rest_to_rest(length, cap, bands, accel, decel, jerk):
     """:func:`rest_to_rest` under the bands ``bands`` (n, 4: speed, accel, decel, jerk,
     ascending) below the limits ``accel``, ``decel``, ``jerk``: the tables of both sides made
     here (each limit no higher than the bands' below it), as
-    :func:`~scaractl.motion.profiles.bands.tables` makes them."""
+    :func:`~scaractl.motion.profiles.bands.table` makes them (numpy's few-row calls there cost
+    more than this climb)."""
     n = bands.shape[0]
     up, down = np.empty((n + 1, 3)), np.empty((n + 1, 3))
     lowest_a, lowest_d, least = math.inf, math.inf, math.inf

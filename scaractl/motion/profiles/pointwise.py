@@ -209,9 +209,10 @@ class PointLimits:
         """The trapezoid's pieces from ``v0`` to ``v1`` [mm/s] under ``feed``, as arrays
         ``(T (m,), coeffs (m, 6))``: constant acceleration between points, the lowest of the
         rise from v0, the fall to v1, the points' x_max and the feed (cruises at the feed
-        joined into one piece; entered above the feed, the hardest braking to it). None if v0 cannot brake to v1 or v1 cannot be reached, beyond
-        :data:`ROUNDING` (the look-ahead's passes sweep the same points from other states:
-        where the points' x_max holds both, the sweeps they join agree to about 1e-8)."""
+        joined into one piece; entered above the feed, the hardest braking to it). None if v0
+        cannot brake to v1 or v1 cannot be reached, beyond :data:`ROUNDING` (the look-ahead's
+        passes sweep the same points from other states: where the points' x_max holds both,
+        the sweeps they join agree to about 1e-8)."""
         x0, x1 = v0 * v0, v1 * v1
         up, down = self.rise(x0), self.fall(x1)
         if up[-1] < x1 * (1 - ROUNDING) - ROUNDING or down[0] < x0 * (1 - ROUNDING) - ROUNDING:
