@@ -489,17 +489,20 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
         taken[shared] = tries[best, cols]
-    bands = _bands(robot, magnitudes, own, accel, decel, jerk, f_couple, taken,
-                   (a_t, d_t, j_t), banded)
     choose = np.flatnonzero(own_time & banded & binds & (v > 0))
+    chosen = {}                  # the pieces that take another pair of shares than the first
     if choose.size:
         length = np.asarray(lengths, dtype=float)[choose]
         length = np.where(np.isfinite(length), length, s[starts[choose] + counts[choose] - 1])
         chosen = _banded_shares(robot, magnitudes, own, starts, choose, accel, decel, jerk, top,
-                                length, (v, which, first, a_t, d_t, j_t), bands)
-        for col, k in enumerate(choose.tolist()):
-            v[k], which[k], first[k], a_t[k], d_t[k], j_t[k], bands[k] = chosen[col]
-        cap[choose] = v[choose]
+                                length)
+    first_pair = banded.copy()
+    first_pair[list(chosen)] = False
+    bands = _bands(robot, magnitudes, own, accel, decel, jerk, f_couple, taken,
+                   (a_t, d_t, j_t), first_pair)
+    for k, made in chosen.items():
+        v[k], which[k], first[k], a_t[k], d_t[k], j_t[k], bands[k] = made
+        cap[k] = v[k]
     kinds = ("speed", "acceleration", "jerk")
     reasons = [f"{group} {kind}" for kind in kinds for group in GROUPS]   # as ``which`` counts
     return [PieceLimits(c, a, d, j, reasons[w] if math.isfinite(highest) else "", at, b)
@@ -523,14 +526,14 @@ def _lowest_caps(budget: "_Budget", f_accel, f_jerk, n: int):
 
 
 def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, jerk, top,
-                   length, found, bands) -> list[tuple]:
+                   length) -> dict[int, tuple]:
     """For the banded pieces ``pick`` (whose paths take a share of a limit; lengths ``length``
     [mm]) the pair of :data:`BANDED_SHARES` whose limits plan the piece fastest from rest to
-    rest by the S-curve's law (:func:`~scaractl.motion.profiles.climbs.rest_to_rest`), as
-    ``(cap, which, first point, A_t, D_t, J_t, bands)`` each; ``found`` (v, which, first, a_t,
-    d_t, j_t over every piece) and ``bands``: the first pair's. Each pair is tried on
-    :data:`ESTIMATE_POINTS` of each piece's points with the bands at
-    :data:`TRIAL_BAND_SHARES`; the one taken is made again on all of them, with all bands."""
+    rest by the S-curve's law (:func:`~scaractl.motion.profiles.climbs.rest_to_rest`): for
+    each piece that takes another than the first, by its index, ``(cap, which, first point,
+    A_t, D_t, J_t, bands)``. Each pair is tried on :data:`ESTIMATE_POINTS` of each piece's
+    points with the bands at :data:`TRIAL_BAND_SHARES`; the one taken is made again on all of
+    them, with all bands."""
     from scaractl.motion.profiles.climbs import banded_rest_to_rest
 
     tcp = accel[pick], decel[pick], jerk[pick]
@@ -565,7 +568,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
     best = np.zeros(len(pick), dtype=int)
     for i in range(1, len(times)):
         best = np.where(times[i] < times[best, everywhere] * (1 - LADDER_GAIN), i, best)
-    out = [tuple(x[k] for x in found) + (bands[k],) for k in pick.tolist()]
+    out = {}
     for i in np.unique(best[best > 0]).tolist():       # each pair made again where taken
         cols = np.flatnonzero(best == i)
         mine = np.isin(own, pick[cols])
@@ -575,8 +578,8 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
         made = _bands_of(sub, taken, limits, *(x[cols] for x in tcp))
         at = np.flatnonzero(mine)[first]
         for n, col in enumerate(cols.tolist()):
-            out[col] = (float(v[n]), int(which[n]), int(at[n]),
-                        *(float(x[n]) for x in limits), made[n])
+            out[int(pick[col])] = (float(v[n]), int(which[n]), int(at[n]),
+                                   *(float(x[n]) for x in limits), made[n])
     return out
 
 
