@@ -534,7 +534,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
     A_t, D_t, J_t, bands)``. Each pair is tried on :data:`ESTIMATE_POINTS` of each piece's
     points with the bands at :data:`TRIAL_BAND_SHARES`; the one taken is made again on all of
     them, with all bands."""
-    from scaractl.motion.profiles.climbs import banded_rest_to_rest
+    from scaractl.motion.profiles.climbs import pieces_rest_to_rest
 
     tcp = accel[pick], decel[pick], jerk[pick]
     ends = np.append(starts[1:], len(own))
@@ -552,18 +552,16 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
         taken = np.minimum(v, top[pick][cols])
         return sub, v, which, first, taken, sub.tangential(taken[sub.own])
 
-    def took(cap, a, d, j, b, L):
-        if not (0 < cap < math.inf and 0 < a < math.inf and 0 < d < math.inf
-                and 0 < j < math.inf):
-            return math.inf
-        return banded_rest_to_rest(L, cap, np.array(b, dtype=float).reshape(-1, 4), a, d, j)
-
     times = []
     for shares in BANDED_SHARES:
         sub, _, _, _, taken, limits = limits_of(*few, everywhere, shares)
-        trial = _bands_of(sub, taken, limits, *tcp, TRIAL_BAND_SHARES)
-        times.append([took(*(float(x[col]) for x in (taken, *limits)), trial[col], L)
-                      for col, L in enumerate(length.tolist())])
+        pieces, found, kept = _band_rows(sub, taken, limits, *tcp, TRIAL_BAND_SHARES)
+        col, band = np.nonzero(kept.T)                       # each piece's, ascending
+        counts = np.zeros(len(pick), dtype=np.int64)
+        counts[pieces] = kept.sum(axis=0)
+        times.append(pieces_rest_to_rest(
+            *(np.ascontiguousarray(x, dtype=float) for x in (length, taken, *limits)),
+            np.ascontiguousarray(found[:, band, col].T), np.append(0, np.cumsum(counts))))
     times = np.array(times)                                  # (pairs, pieces)
     best = np.zeros(len(pick), dtype=int)
     for i in range(1, len(times)):
@@ -607,10 +605,22 @@ def _bands_of(sub: "_Budget", taken, limits, accel, decel, jerk,
     """:func:`_bands` of the pieces of ``sub`` (a :class:`_Budget` of them alone), whose
     limits ``limits`` (A_t, D_t, J_t) hold up to ``taken`` [mm/s], their TCP's ``accel``,
     ``decel``, ``jerk``; the bands at ``shares`` of ``taken`` (default :data:`BAND_SHARES`)."""
-    shares = BAND_SHARES if shares is None else shares
     out = [()] * len(taken)
+    pick, found, kept = _band_rows(sub, taken, limits, accel, decel, jerk, shares)
+    for col, k in enumerate(pick.tolist()):
+        out[k] = tuple(map(tuple, found[:, kept[:, col], col].T.tolist()))
+    return out
+
+
+def _band_rows(sub: "_Budget", taken, limits, accel, decel, jerk,
+               shares: np.ndarray | None = None):
+    """:func:`_bands_of` as arrays: the pieces with bands (indices into ``taken``), their
+    candidate bands ``found`` (4, bands, pieces: speed, A_t, D_t, J_t) and which are kept
+    (bands, pieces)."""
+    shares = BAND_SHARES if shares is None else shares
+    none = np.zeros(0, dtype=int), np.zeros((4, len(shares), 0)), np.zeros((len(shares), 0), bool)
     if not len(shares):
-        return out
+        return none
     a_t, d_t, j_t = limits
     pick = np.flatnonzero(np.isfinite(taken) & (taken > 0) & (
         (a_t < accel) | (d_t < decel) | (j_t < jerk)))
@@ -621,7 +631,7 @@ def _bands_of(sub: "_Budget", taken, limits, accel, decel, jerk,
         gain = np.max([x[pick] / y[pick] for x, y in zip(low, limits)], axis=0)
         pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
-        return out
+        return none
     speeds = np.zeros((len(shares), len(taken)))
     speeds[:, pick] = taken[pick] * shares[:, None]                 # (bands, pieces)
     found = np.stack([speeds, *sub.tangential(speeds[:, sub.own], compiled=True)])
@@ -636,9 +646,7 @@ def _bands_of(sub: "_Budget", taken, limits, accel, decel, jerk,
         alive &= np.all((found[:, b] > 0) & (found[:, b] < math.inf), axis=0)
         kept[b] = alive & np.any(found[1:, b] > above, axis=0)
         above = np.where(kept[b], found[1:, b], above)
-    for col, k in enumerate(pick.tolist()):
-        out[k] = tuple(map(tuple, found[:, kept[:, col], col].T.tolist()))
-    return out
+    return pick, found, kept
 
 
 def _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple) -> "_Budget":

@@ -140,3 +140,21 @@ def banded_rest_to_rest(length, cap, bands, accel, decel, jerk):
         up[i, 0], up[i, 1], up[i, 2] = speed, lowest_a, least
         down[i, 0], down[i, 1], down[i, 2] = speed, lowest_d, least
     return rest_to_rest(length, cap, up, down)
+
+
+@kernel
+def pieces_rest_to_rest(length, cap, accel, decel, jerk, bands, first):
+    """:func:`banded_rest_to_rest` of many pieces at once [s]: piece k over ``length[k]``
+    [mm] under ``cap[k]`` [mm/s], its limits ``accel[k]``, ``decel[k]``, ``jerk[k]`` and its
+    bands ``bands[first[k]:first[k + 1]]`` (rows of speed, accel, decel, jerk); inf where a
+    cap or a limit is not finite and > 0."""
+    out = np.empty(length.shape[0])
+    for k in range(length.shape[0]):
+        c, a, d, j = cap[k], accel[k], decel[k], jerk[k]
+        if not (0.0 < c < math.inf and 0.0 < a < math.inf and 0.0 < d < math.inf
+                and 0.0 < j < math.inf):
+            out[k] = math.inf
+        else:
+            out[k] = banded_rest_to_rest(length[k], c, bands[first[k]:first[k + 1]], a, d, j)
+    return out
+
