@@ -550,7 +550,7 @@ def _banded_shares(robot: Robot, magnitudes, own, starts, pick, accel, decel, je
         sub = _some_pieces(robot, mags, owners, cols, *tcp, np.full(len(pick), f_couple))
         v, which, first = _lowest_caps(sub, F_ACCEL_BANDED, f_jerk, sub.m1.shape[1])
         taken = np.minimum(v, top[pick][cols])
-        return sub, v, which, first, taken, sub.tangential(taken[sub.own])
+        return sub, v, which, first, taken, _compiled_tangential(sub, taken[sub.own])
 
     times = []
     for shares in BANDED_SHARES:
@@ -627,7 +627,7 @@ def _band_rows(sub: "_Budget", taken, limits, accel, decel, jerk,
     if pick.size:       # the lowest band allows most: the pieces where it gains BAND_GAIN
         speeds = np.zeros(len(taken))
         speeds[pick] = taken[pick] * shares[0]
-        low = sub.tangential(speeds[sub.own])
+        low = _compiled_tangential(sub, speeds[sub.own])
         gain = np.max([x[pick] / y[pick] for x, y in zip(low, limits)], axis=0)
         pick = pick[gain > 1 + BAND_GAIN]
     if not pick.size:
@@ -647,6 +647,12 @@ def _band_rows(sub: "_Budget", taken, limits, accel, decel, jerk,
         kept[b] = alive & np.any(found[1:, b] > above, axis=0)
         above = np.where(kept[b], found[1:, b], above)
     return pick, found, kept
+
+
+def _compiled_tangential(budget: "_Budget", vc: np.ndarray):
+    """:meth:`_Budget.tangential` at one speed per point ``vc`` (N,) by its kernel (the
+    speed bands' computations, which load the kernels anyway): A_t, D_t, J_t per piece."""
+    return tuple(x[0] for x in budget.tangential(vc[None], compiled=True))
 
 
 def _some_pieces(robot, magnitudes, own, pick, accel, decel, jerk, f_couple) -> "_Budget":
