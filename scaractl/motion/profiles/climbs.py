@@ -91,24 +91,44 @@ def climb_length(v0, v1, table, w0, w1):
 
 
 @kernel
+def _rise_and_fall(peak, up, down):
+    """The path [mm] of a rise from rest to ``peak`` [mm/s] under ``up`` and a fall back to
+    rest under ``down``."""
+    return climb_length(0.0, peak, up, 0.0, 0.0) + climb_length(0.0, peak, down, 0.0, 0.0)
+
+
+@kernel
 def rest_to_rest(length, cap, up, down):
     """The time [s] of the fastest motion over ``length`` [mm] from rest to rest no faster
     than ``cap`` [mm/s] under the bands ``up`` (speeding up) and ``down`` (slowing down), as
     :func:`~scaractl.motion.profiles.bands.plan` makes it: a rise to the highest peak whose
-    rise and fall fit, a cruise there, a fall (the peak by bisection to 1e-12 of the cap)."""
+    rise and fall fit, a cruise there, a fall (the peak to 1e-12 of the cap)."""
     lo, hi = 0.0, cap
-    if climb_length(0.0, cap, up, 0.0, 0.0) + climb_length(0.0, cap, down, 0.0, 0.0) <= length:
+    over_hi = _rise_and_fall(cap, up, down) - length
+    if over_hi <= 0.0:
         lo = cap
     else:
+        # the highest peak whose path fits: regula falsi on the path's excess over the
+        # length (it grows with the peak), the Illinois way (the end kept twice in a row
+        # counts half), a bisection wherever a step falls outside the bracket
+        over_lo, kept = -length, 0
         for _ in range(100):
             if hi - lo <= 1e-12 * cap:
                 break
-            mid = 0.5 * (lo + hi)
-            if climb_length(0.0, mid, up, 0.0, 0.0) + climb_length(0.0, mid, down, 0.0,
-                                                                   0.0) <= length:
-                lo = mid
+            mid = hi - over_hi * (hi - lo) / (over_hi - over_lo)
+            if not lo < mid < hi:
+                mid = 0.5 * (lo + hi)
+            over = _rise_and_fall(mid, up, down) - length
+            if over <= 0.0:
+                lo, over_lo = mid, over
+                if kept == -1:
+                    over_hi *= 0.5
+                kept = -1
             else:
-                hi = mid
+                hi, over_hi = mid, over
+                if kept == 1:
+                    over_lo *= 0.5
+                kept = 1
     if lo <= 0.0:
         return math.inf
     rise, fall = climb_phases(0.0, lo, up, 0.0, 0.0), climb_phases(0.0, lo, down, 0.0, 0.0)
