@@ -332,8 +332,9 @@ def test_the_bands_limits_by_the_kernel_are_numpys():
 
 def test_the_rest_to_rest_time_the_shares_are_chosen_by_is_the_laws():
     """The compiled rest-to-rest time (``banded_rest_to_rest``, by which each S-curve piece
-    chooses its shares of the joints' jerk) is the duration of the S-curve's own plan from rest
-    to rest under the same bands, to 1e-9, on 300 random sections and band tables."""
+    chooses its shares of the joints' jerk; its peak by regula falsi) is the duration of the
+    S-curve's own plan from rest to rest under the same bands (its peak by bisection), to
+    1e-11, on 300 random sections and band tables."""
     from scaractl.motion.profiles.climbs import banded_rest_to_rest
 
     rng = np.random.default_rng(41)
@@ -348,7 +349,36 @@ def test_the_rest_to_rest_time_the_shares_are_chosen_by_is_the_laws():
         L, cap = rng.uniform(0.5, 500), rng.uniform(10, 1500)
         planned = LAW.plan(L, 0.0, 0.0, cap, 0.0, lim)
         assert banded_rest_to_rest(L, cap, table, A, D, J) == pytest.approx(
-            _duration(planned), rel=1e-9)
+            _duration(planned), rel=1e-11)
+
+
+def test_many_pieces_are_timed_from_rest_to_rest_as_each_alone():
+    """``pieces_rest_to_rest`` (the pair search's one call for all the pieces of a run) gives
+    each piece the time ``banded_rest_to_rest`` gives it alone, to the bit, and inf where its
+    cap or a limit is not finite and > 0 (such a pair is never taken)."""
+    from scaractl.motion.profiles.climbs import banded_rest_to_rest, pieces_rest_to_rest
+
+    rng = np.random.default_rng(47)
+    n = 200
+    counts = rng.integers(0, 5, n)
+    rows = []
+    for c in counts:
+        speeds = np.sort(rng.uniform(1, 1000, c))
+        rows.append(np.column_stack([speeds, rng.uniform(500, 5000, (c, 2)),
+                                     rng.uniform(1e4, 1e6, c)]))
+    length, cap = rng.uniform(0.5, 500, n), rng.uniform(10, 1500, n)
+    accel, decel = rng.uniform(100, 500, (2, n))
+    jerk = rng.uniform(1e3, 1e4, n)
+    cap[::17], accel[5::19], jerk[7::23] = np.inf, 0.0, np.inf        # never taken
+    first = np.append(0, np.cumsum(counts))
+    times = pieces_rest_to_rest(length, cap, accel, decel, jerk,
+                                np.ascontiguousarray(np.vstack(rows)), first)
+    for k in range(n):
+        if not (np.isfinite([cap[k], jerk[k]]).all() and accel[k] > 0):
+            assert times[k] == math.inf
+        else:
+            assert times[k] == banded_rest_to_rest(length[k], cap[k], rows[k], accel[k],
+                                                   decel[k], jerk[k])
 
 
 def test_the_highest_speed_a_length_allows_is_the_distance_laws_root():
