@@ -60,6 +60,11 @@ def _laddered_trapezoid(text: str):
 #: 1.83, 2.29, 2.12; without bands 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
 SCURVE_WITHIN = {"line": 1.47, "stretched": 2.62, "base": 1.49, "arc": 1.79, "square": 2.30,
                  "diagonal": 2.07}
+#: What the quintic keeps to (measured: 1.82, 3.20, 1.78, 2.02, 2.54, 2.67), 2 % above: each
+#: laddered piece whose joints bind takes the shares of their jerk (QUINTIC_SHARES) that plan
+#: it fastest (with one pair: 1.92, 3.43, 1.80, 2.29, 2.58, 2.79).
+QUINTIC_WITHIN = {"line": 1.85, "stretched": 3.26, "base": 1.82, "arc": 2.06, "square": 2.59,
+                  "diagonal": 2.72}
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +93,22 @@ def test_every_profile_is_faster_than_one_cap_a_piece_and_the_trapezoid_near_top
             assert ratios[profile] <= 0.95 * before, (profile, ratios[profile], before)
     assert ratios["trapezoid"] <= TRAPEZOID_WITHIN[name]
     assert ratios["scurve"] <= SCURVE_WITHIN[name]
+    assert ratios["quintic"] <= QUINTIC_WITHIN[name]
     assert min(ratios.values()) >= 1.0          # TOPP-RA is a lower bound for every profile
+
+
+def _with_the_first_pair(monkeypatch, name: str, profile: str, pairs: str):
+    """The plans of path ``name`` under ``profile``: as it chooses its shares of the joints'
+    jerk, and with the first pair of ``pairs`` (a constant of scaractl.motion.limits) alone;
+    the first never slower."""
+    from scaractl.motion import limits
+
+    program = compile_program(FAST + PATHS[name][0], path=f"{name}.scr")
+    chosen = build(program, profile=profile)
+    monkeypatch.setattr(limits, pairs, getattr(limits, pairs)[:1])
+    first = build(program, profile=profile)
+    assert chosen.duration <= first.duration * (1 + 1e-9), (chosen.duration, first.duration)
+    return chosen, first
 
 
 @pytest.mark.parametrize("name", PATHS)
@@ -97,17 +117,26 @@ def test_the_s_curves_pieces_take_the_fastest_shares_of_the_joints_jerk(monkeypa
     for its cruise and its coupling (BANDED_SHARES) and takes the fastest: never slower
     than the first pair alone (each piece's choice is its rest-to-rest time; these paths
     gain 1-6 %), and on the line the pair with the coupling's larger share."""
-    from scaractl.motion import limits
-
-    program = compile_program(FAST + PATHS[name][0], path=f"{name}.scr")
-    chosen = build(program, profile="scurve")
-    monkeypatch.setattr(limits, "BANDED_SHARES", limits.BANDED_SHARES[:1])
-    first = build(program, profile="scurve")
-    assert chosen.duration <= first.duration * (1 + 1e-9), (chosen.duration, first.duration)
+    chosen, first = _with_the_first_pair(monkeypatch, name, "scurve", "BANDED_SHARES")
     if name == "line":
         assert chosen.duration <= 0.96 * first.duration
         (section,) = chosen.plan.sections
         assert section.limits.accel > first.plan.sections[0].limits.accel
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_the_quintics_laddered_pieces_take_the_fastest_shares_of_the_joints_jerk(monkeypatch,
+                                                                                name):
+    """Where the joints bind, a quintic piece on a speed ladder tries each pair of shares of
+    the joints' jerk (QUINTIC_SHARES), each with its own ladder timed by the zones' law over
+    its parts, and takes the fastest: never slower than the first pair alone (these paths
+    gain 1-12 %), and the arc (its cap set by j1's jerk) at least 10 % faster, its zones
+    accelerating harder (the pair that gives the coupling 0.5)."""
+    chosen, first = _with_the_first_pair(monkeypatch, name, "quintic", "QUINTIC_SHARES")
+    if name == "arc":
+        assert chosen.duration <= 0.9 * first.duration, (chosen.duration, first.duration)
+        assert min(s.limits.accel for s in chosen.plan.sections) > min(
+            s.limits.accel for s in first.plan.sections)
 
 
 def test_a_line_between_cut_corners_brakes_for_their_slowest_part(monkeypatch):

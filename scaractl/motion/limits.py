@@ -84,6 +84,11 @@ BAND_GAIN = 0.05
 #: gains from the coupling's larger share, a path whose joints bind in jerk from the
 #: cruise's.
 BANDED_SHARES = ((F_JERK, F_COUPLE_BANDED), (0.4, 0.3), (0.4, 0.5), (0.4, 0.55), (0.5, 0.4))
+#: The pairs of shares (cruise F_JERK, coupling F_COUPLE) of each joint's jerk that a quintic
+#: piece on a speed ladder chooses among (:func:`quintic_ladder`), the first the default: the
+#: coupling's share lets the zones accelerate harder, the cruise's raises the caps.
+QUINTIC_SHARES = ((F_JERK, F_COUPLE), (0.25, 0.5), (0.4, 0.4), (0.35, 0.5), (0.25, 0.3),
+                  (0.35, 0.3), (0.5, 0.3))
 #: The bands each pair of :data:`BANDED_SHARES` is tried with (the one taken gets all of
 #: :data:`BAND_SHARES`): enough to see the climbs' limits rise as the speed falls.
 TRIAL_BAND_SHARES = np.array([0.2, 0.5, 0.8])
@@ -414,7 +419,8 @@ def piece_limits(robot: Robot, rates: PathRates, accel: float, decel: float, jer
 
 
 def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                  search, passing=None, lengths=None, banded=None) -> list[PieceLimits]:
+                  search, passing=None, lengths=None, banded=None,
+                  shares=None) -> list[PieceLimits]:
     """The limits of pieces whose TCP may use ``accel``, ``decel`` [mm/s^2] and ``jerk``
     [mm/s^3] (the program's, one per piece), their joints the robot's; ``top``: the highest
     feed each may be given [mm/s] (a cap above it costs nothing, so the budgets are taken at
@@ -434,21 +440,25 @@ def pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     the L of each piece's time estimate [mm] (default: its own length; a piece shortened by the
     transitions at its ends, passed at speed, takes its length before them, so a transition
     does not lower its neighbours' caps). ``banded`` True: the piece's speed bands too, at
-    :data:`BAND_SHARES` of the speed its limits are taken at (the S-curve's)."""
+    :data:`BAND_SHARES` of the speed its limits are taken at (the S-curve's). ``shares``: per
+    piece, None or the pair (F_JERK, F_COUPLE) of each joint's jerk its cap and coupling take
+    instead (a quintic piece on a speed ladder, :func:`quintic_ladder`)."""
     passing = [False] * len(search) if passing is None else passing
     lengths = [math.nan] * len(search) if lengths is None else lengths
     banded = [False] * len(search) if banded is None else banded
+    shares = [None] * len(search) if shares is None else shares
     runs = batch.runs(POINTS_AT_ONCE)
     if len(runs) > 1:
-        given = [list(x) for x in (accel, decel, jerk, top, search, passing, lengths, banded)]
+        given = [list(x) for x in (accel, decel, jerk, top, search, passing, lengths, banded,
+                                   shares)]
         return [lim for i, j in runs for lim in _pieces_limits(robot, batch.part(i, j),
                                                                 *(x[i:j] for x in given))]
     return _pieces_limits(robot, batch, accel, decel, jerk, top, search, passing, lengths,
-                          banded)
+                          banded, shares)
 
 
 def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
-                   search, passing, lengths, banded) -> list[PieceLimits]:
+                   search, passing, lengths, banded, shares) -> list[PieceLimits]:
     """:func:`pieces_limits` of one run of pieces."""
     starts = batch.starts
     if not len(starts):
@@ -462,10 +472,15 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
     banded = np.asarray(banded, dtype=bool) & ~passing
     own_time = np.asarray(search, dtype=bool) & ~passing
     search = own_time & ~banded
-    f_couple = np.where(passing, F_COUPLE_PASS, np.where(banded, F_COUPLE_BANDED, F_COUPLE))
+    chosen = [k for k, pair in enumerate(shares) if pair is not None]
+    own_jerk, own_couple = np.full(len(starts), F_JERK), np.full(len(starts), F_COUPLE)
+    if chosen:
+        own_jerk[chosen], own_couple[chosen] = np.array([shares[k] for k in chosen]).T
+    f_couple = np.where(passing, F_COUPLE_PASS, np.where(banded, F_COUPLE_BANDED, own_couple))
     budget = _Budget(robot, *magnitudes, own, starts, accel, decel, jerk, f_couple, banded)
     f_accel = np.where(passing[own], F_ACCEL_PASS, budget.f_accel)
-    f_jerk = np.where(passing, F_JERK_PASS, F_JERK)[own] if passing.any() else F_JERK
+    f_jerk = (np.where(passing, F_JERK_PASS, own_jerk)[own] if passing.any() or chosen
+              else F_JERK)
     v, which, first = _lowest_caps(budget, f_accel, f_jerk, len(s))
     v_c = np.minimum(v, top)
     a_t, d_t, j_t = budget.tangential(v_c[own])
@@ -815,11 +830,11 @@ class Ladder:
     top: float
 
 
-def _point_caps(budget: "_Budget") -> np.ndarray:
+def _point_caps(budget: "_Budget", f_jerk: float = F_JERK) -> np.ndarray:
     """The highest speed [mm/s] at each point with no tangential speed change: every group's
-    speed, acceleration and jerk at the shares F_ACCEL (F_ACCEL_FREE, F_ACCEL_BANDED), F_JERK
-    (the speed limit curve at share 1)."""
-    return budget.caps(budget.f_accel, F_JERK).min(axis=(0, 1))
+    speed, acceleration and jerk at the shares F_ACCEL (F_ACCEL_FREE, F_ACCEL_BANDED),
+    ``f_jerk`` (the speed limit curve at share 1)."""
+    return budget.caps(budget.f_accel, f_jerk).min(axis=(0, 1))
 
 
 def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
@@ -845,7 +860,8 @@ def worth_a_ladder(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")
 def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float, top: float,
            profile: str, ends: tuple[float | None, float | None],
-           k: tuple[float, float] = (1.0, 1.0), length: float | None = None) -> Ladder | None:
+           k: tuple[float, float] = (1.0, 1.0), length: float | None = None,
+           shares: tuple[float, float] = (F_JERK, F_COUPLE)) -> Ladder | None:
     """A speed ladder for a piece that starts at the speed ``ends[0]`` [mm/s] (0: at rest; a
     corner path's cap) and ends at ``ends[1]`` (None: passed at the cruise speed of the pieces
     beside it, no ladder there), or None where one cap for the whole piece is as fast.
@@ -863,14 +879,17 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     max(2 dv / (k A_t), sqrt(6 dv / J_t)) for the quintic zones (``k``: k1, k2), the cruise at
     c between. Between the rungs the piece is cut where the speed limit curve (the highest
     speed each point allows, at the top's share) varies (:func:`part_cuts`), each part capped
-    at the curve's lowest on it. ``length``: the piece's [mm] (default: its points' last s)."""
+    at the curve's lowest on it. ``length``: the piece's [mm] (default: its points' last s).
+    ``shares``: of each joint's jerk, the cruise's and the coupling's (not under speed bands,
+    :func:`_banded_ladder`)."""
     m1, m2, m3, along = rates.magnitudes()
     n = m1.shape[1]
     L = float(rates.s[-1]) if length is None else length
     own, starts = np.zeros(n, dtype=int), np.zeros(1, dtype=int)
+    f_jerk, f_couple = (F_JERK, F_COUPLE) if profile in BANDED else shares
     budget = _Budget(robot, m1, m2, m3, along, own, starts, np.array([accel]), np.array([decel]),
-                     np.array([jerk]), np.array([F_COUPLE]), np.array([profile in BANDED]))
-    point_caps = _point_caps(budget)
+                     np.array([jerk]), np.array([f_couple]), np.array([profile in BANDED]))
+    point_caps = _point_caps(budget, f_jerk)
     highest = min(top, float(np.min(point_caps)))
     if not math.isfinite(highest) or highest <= 0:
         return None
@@ -885,13 +904,17 @@ def ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: flo
     # part's limits are taken on all of its own)
     pick = np.unique(np.linspace(0, n - 1, min(n, ESTIMATE_POINTS)).astype(int))
     rough = _Budget(robot, m1[:, pick], m2[:, pick], m3[:, pick], along[:, pick], own[pick], starts,
-                    np.array([accel]), np.array([decel]), np.array([jerk]), np.array([F_COUPLE]))
+                    np.array([accel]), np.array([decel]), np.array([jerk]), np.array([f_couple]))
     # per side and number of rungs K: the time its rungs take and the path they run (tops,)
     took = {side: [] for side in (0, 1) if ends[side] is not None}
+    every = [tops[:, None] * np.sqrt(np.arange(1, K + 1) / K)[None, :]    # (tops, K) per K
+             for K in range(1, most + 1)]
+    flat = np.concatenate([x.reshape(-1) for x in every])                 # (all at once)
+    limits = [x[..., 0] for x in rough.tangential(np.repeat(flat[:, None], len(pick), axis=1))]
+    first = np.cumsum([0] + [x.size for x in every])
     for K in range(1, most + 1):
-        levels = tops[:, None] * np.sqrt(np.arange(1, K + 1) / K)[None, :]     # (tops, K)
-        a_t, d_t, j_t = (x[..., 0].reshape(levels.shape) for x in rough.tangential(
-            np.repeat(levels.reshape(-1, 1), len(pick), axis=1)))
+        levels = every[K - 1]
+        a_t, d_t, j_t = (x[first[K - 1]:first[K]].reshape(levels.shape) for x in limits)
         below = np.concatenate([np.zeros((len(tops), 1)), levels[:, :-1]], axis=1)
         for side in took:
             lim = a_t if side == 0 else d_t
@@ -1007,8 +1030,16 @@ def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
     bands = _bands_of(budget, cap, tangential, *given)
     limits = [Limits(a, d, j, bands=b) for a, d, j, b in zip(*(x.tolist() for x in tangential),
                                                                bands)]
-    lengths = np.diff(edges).tolist()
-    law, exits, nxt = SCurve(), [0.0] * n, caps[-1] if ends[1] is None else ends[1]
+    return _planned_time(SCurve(), np.diff(edges).tolist(), caps, limits, ends)
+
+
+def _planned_time(law, lengths: list[float], caps: list[float], limits: list, ends) -> float:
+    """The time [s] of parts of ``lengths`` [mm] and ``caps`` [mm/s] under their section
+    ``limits``, planned one after the other by ``law`` from the speed ``ends[0]`` to
+    ``ends[1]`` (None: passed at the end part's cap): the look-ahead's passes in small, the
+    highest exit speed of each part, then each part's own plan; inf where one does not fit."""
+    n = len(caps)
+    exits, nxt = [0.0] * n, caps[-1] if ends[1] is None else ends[1]
     for k in range(n - 1, -1, -1):
         exits[k] = min(nxt, caps[k])
         nxt = min(caps[k], caps[k - 1] if k else math.inf,
@@ -1021,6 +1052,65 @@ def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
             return math.inf
         time, v = time + sum(T for T, _ in planned), out
     return time
+
+
+def quintic_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, jerk: float,
+                   top: float, ends: tuple[float | None, float | None], k: tuple[float, float],
+                   length: float) -> tuple[tuple[float, float], Ladder | None]:
+    """The pair of :data:`QUINTIC_SHARES` and the :func:`ladder` under it that plan a quintic
+    piece fastest from the speed ``ends[0]`` to ``ends[1]`` by the zones' own law
+    (:func:`_quintic_time`): the first pair unless another is :data:`LADDER_GAIN` faster."""
+    first = best = None
+    for shares in QUINTIC_SHARES:
+        found = ladder(robot, rates, accel, decel, jerk, top, "quintic", ends, k, length, shares)
+        took = _quintic_time(robot, rates, found, accel, decel, jerk, top, ends, k, length,
+                             shares)
+        if first is None:
+            first = best = (took, shares, found)
+        elif took < min(best[0], first[0] * (1 - LADDER_GAIN)):
+            best = (took, shares, found)
+    return best[1], best[2]
+
+
+def _quintic_time(robot: Robot, rates: PathRates, found: Ladder | None, accel: float,
+                  decel: float, jerk: float, top: float, ends, k: tuple[float, float],
+                  length: float, shares: tuple[float, float]) -> float:
+    """The time [s] of a quintic piece on the ladder ``found`` (None: one cap, the best of
+    :data:`SHARES` of its highest, as :func:`pieces_limits` chooses it) under the jerk
+    ``shares``: its parts' limits at their caps from their points, their zones' factors from
+    the program's ``accel``, ``decel`` (``k``: k1, k2), planned one after the other."""
+    from scaractl.motion.profiles.quintic import Quintic
+    from scaractl.motion.profiles.section import Limits
+
+    m1, m2, m3, along = rates.magnitudes()
+    s = rates.s
+    if found is None:           # the cap :func:`pieces_limits` takes: the same estimate
+        one = _Budget(robot, m1, m2, m3, along, np.zeros(len(s), dtype=int),
+                      np.zeros(1, dtype=int), np.array([accel]), np.array([decel]),
+                      np.array([jerk]), np.array([shares[1]]))
+        highest = min(top, float(np.min(_point_caps(one, shares[0]))))
+        if not 0 < highest < math.inf:
+            return math.inf
+        tries = highest * SHARES
+        a, d, j = (x[:, 0] for x in one.tangential(np.repeat(tries[:, None], len(s), axis=1)))
+        speed = np.minimum(tries, np.sqrt(2.0 * length * a * d / (a + d)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            took = length / speed + speed / (2 * a) + speed / (2 * d) + a / j
+        cap = float(tries[int(np.argmin(np.where(np.isfinite(took), took, np.inf)))])
+        found = Ladder((), (cap,), cap)
+    edges = [0.0, *found.cuts, length]
+    n = len(found.caps)
+    own = np.clip(np.searchsorted(np.asarray(edges[1:-1]), s, side="right"), 0, n - 1)
+    starts = np.searchsorted(own, np.arange(n))
+    budget = _Budget(robot, m1, m2, m3, along, own, starts, np.full(n, float(accel)),
+                     np.full(n, float(decel)), np.full(n, float(jerk)), np.full(n, shares[1]))
+    cap = np.asarray(found.caps, dtype=float)
+    a_t, d_t, j_t = (x.tolist() for x in budget.tangential(cap[own]))
+    if not all(0 < x < math.inf for x in (*a_t, *d_t, *j_t)):
+        return math.inf
+    limits = [Limits(a, d, min(j, jerk), zone_factor(k[0], accel, a), zone_factor(k[1], decel, d),
+                     robot.zone_jerk) for a, d, j in zip(a_t, d_t, j_t)]
+    return _planned_time(Quintic(), np.diff(edges).tolist(), list(found.caps), limits, ends)
 
 
 #: A corner path (ZONE) is cut where its speed limit curve varies by more than a ratio within
@@ -1127,13 +1217,15 @@ def _rungs(budget: "_Budget", s: np.ndarray, levels: np.ndarray, profile: str, s
     order = np.arange(n) if side == 0 else np.arange(n)[::-1]
     dist = np.abs(s[order] - s[order[0]])
     j_t = budget.tangential(np.repeat(levels[:, None], n, axis=1))[2][:, 0]
+    # each point's A_t (D_t) at each level, all levels at once (:meth:`_Budget.point_tangential`)
+    points = budget._accelerations(np.repeat(levels[:-1, None], n, axis=1))[side]
     out = np.full(n, np.inf)                 # past the rungs: the speed limit curve's
     cuts = []
     at, v0, start = 0, speed, 0.0
-    for v1, jerk in zip(levels[:-1].tolist(), j_t[:-1].tolist()):
+    for i, (v1, jerk) in enumerate(zip(levels[:-1].tolist(), j_t[:-1].tolist())):
         if v1 <= v0:
             continue
-        lim = budget.point_tangential(v1)[side][order][at:]
+        lim = points[i][order][at:]
         run = _rung_times(profile, v1 - v0, np.minimum.accumulate(lim), jerk, k,
                           written) * (v0 + v1) / 2
         fits = dist[at:] - start >= run - 1e-12

@@ -35,6 +35,9 @@ class _Builder(Placement, Corners, Rating, Sections):
         self.caps_of: dict[int, tuple] = {}   # line -> (lowest speed cap, reason, move)
         self.limits: dict[int, PieceLimits] = {}  # id(Cartesian piece) -> its caps and limits
         self.ladders: dict[int, Ladder] = {}      # id(piece) -> its speed ladder
+        self.shares: dict[int, tuple[float, float]] = {}  # id(quintic piece or part of its
+                                                  # ladder) -> its jerk shares, if not the first
+                                                  # of QUINTIC_SHARES
         self.part_caps: dict[int, tuple[float, bool]] = {}  # id(part of a speed ladder) -> its
                                                   # cap [mm/s], and whether it is a rung below
                                                   # the piece's top

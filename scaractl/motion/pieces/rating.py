@@ -16,10 +16,11 @@ from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
-from scaractl.motion.limits import (BANDED, RUNG_LENGTH, PathRates, PieceLimits, RatesBatch,
-                                    batches, corner_ladder, corner_parts, ladder, pieces_limits,
-                                    pieces_rates, point_limits, speed_limit_curves,
-                                    worth_a_ladder)
+from scaractl.kinematics.robot import JOINTS
+from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PathRates, PieceLimits,
+                                    RatesBatch, batches, corner_ladder, corner_parts, ladder,
+                                    pieces_limits, pieces_rates, point_limits, quintic_ladder,
+                                    speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
 
@@ -130,22 +131,38 @@ class Rating:
 
     def ladders_of(self, run: list[PathPiece], batch: RatesBatch, ends: dict) -> None:
         """The speed ladders (:func:`~scaractl.motion.limits.ladder`) of the pieces of ``run``
-        in ``ends``, from their rates ``batch``, into ``ladders``."""
+        in ``ends``, from their rates ``batch``, into ``ladders``; a quintic piece whose cap a
+        joint sets takes the shares of the joints' jerk that plan it fastest
+        (:func:`~scaractl.motion.limits.quintic_ladder`, into ``shares`` where they are not
+        the first; its limits made again with them where it takes no ladder)."""
         moves, robot, a = self.program.moves, self.robot, batch.all
         mv = [moves[p.move] for p in run]
         worth = worth_a_ladder(robot, batch, [m.accel for m in mv], [m.decel for m in mv],
                                [_jerk(m) for m in mv], [self.top_feed(m) for m in mv],
                                [m.profile in BANDED for m in mv])
         stops = np.append(batch.starts[1:], len(a.s)).tolist()
-        for p, lo, hi, may in zip(run, batch.starts.tolist(), stops, worth.tolist()):
+        again = []                 # pieces without a ladder whose jerk shares changed
+        for k, (p, lo, hi, may) in enumerate(zip(run, batch.starts.tolist(), stops,
+                                                 worth.tolist())):
             if not may or id(p) not in ends or self.limits[id(p)].points is not None:
                 continue
             m = moves[p.move]
             one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
-            found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m), m.profile,
-                           ends[id(p)], (robot.k1, robot.k2), p.length)
+            if m.profile == "quintic" and self.limits[id(p)].reason.startswith(JOINTS):
+                shares, found = quintic_ladder(robot, one, m.accel, m.decel, _jerk(m),
+                                               self.top_feed(m), ends[id(p)],
+                                               (robot.k1, robot.k2), p.length)
+                if shares != QUINTIC_SHARES[0]:
+                    self.shares[id(p)] = shares
+                    if found is None:
+                        again.append(k)
+            else:
+                found = ladder(robot, one, m.accel, m.decel, _jerk(m), self.top_feed(m),
+                               m.profile, ends[id(p)], (robot.k1, robot.k2), p.length)
             if found is not None:
                 self.ladders[id(p)] = found
+        if again:
+            self.limits.update(self.cartesian_limits([run[k] for k in again], batch.take(again)))
 
     def corner_ladders_of(self, run: list[PathPiece], batch: RatesBatch) -> None:
         """The parts (:func:`~scaractl.motion.limits.corner_ladder`) of the corner paths of
@@ -196,6 +213,8 @@ class Rating:
                                              for a, b in zip(at, at[1:])]
             for part, cap in zip(parts, found.caps):
                 self.part_caps[id(part)] = cap, cap < found.top
+                if id(p) in self.shares:
+                    self.shares[id(part)] = self.shares[id(p)]
                 out.append(part)
                 made.append(part)
         first.append(len(out))       # a piece its corners took whole starts where they meet
@@ -240,7 +259,8 @@ class Rating:
              for p, m in zip(pieces, mv)],
             [p.transition for p in pieces],
             [p.length + p.smoothed for p in pieces],
-            [m.profile in BANDED for m in mv])
+            [m.profile in BANDED for m in mv],
+            [self.shares.get(id(p)) for p in pieces])
         for p, m, lim in zip(pieces, mv, limits):
             if not lim.speed >= SPEED.smallest:
                 raise self.singular_error(p, m, lim.at, f"there the {lim.reason} limit allows "
