@@ -197,6 +197,25 @@ def test_fast_s_curve_programs_run_block_by_block_as_whole(seed, tmp_path):
     assert_same(whole, blocked, streams)
 
 
+@pytest.mark.parametrize("seed", range(2))
+def test_fast_quintic_programs_run_block_by_block_as_whole(seed, tmp_path, monkeypatch):
+    """The same at the quintic with the joints binding: its laddered pieces choose their
+    shares of the joints' jerk from their own points and end speeds (docs/motion.md, "Speed
+    ladders"), so a block's pieces take the whole plan's."""
+    from scaractl.motion.pieces import rating
+
+    taken = []
+    choose = rating.quintic_ladder
+    monkeypatch.setattr(rating, "quintic_ladder", lambda *a: taken.append(
+        (found := choose(*a))[0] != rating.QUINTIC_SHARES[0]) or found)
+    text = "PROFILE quintic\nJERK 2000000\n" + moves(seed, 40).replace(
+        "SPEED 150", "SPEED 3000").replace("ACCEL 1800", "ACCEL 60000\nDECEL 60000")
+    whole, blocked, streams = both(text, tmp_path, lines=4)
+    assert isinstance(blocked, BlockedRun) and blocked.blocks > 10
+    assert any(taken)
+    assert_same(whole, blocked, streams)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_random_programs_with_io_run_block_by_block_as_whole(seed, tmp_path):
     """DOUTs, triggers and WAIT DINs: the do<n> columns, the output events and the notes
