@@ -60,10 +60,10 @@ def _laddered_trapezoid(text: str):
 #: 1.83, 2.29, 2.12; without bands 1.85, 3.17, 1.71, 2.12, 2.46, 2.57).
 SCURVE_WITHIN = {"line": 1.47, "stretched": 2.62, "base": 1.49, "arc": 1.79, "square": 2.30,
                  "diagonal": 2.07}
-#: What the quintic keeps to (measured: 1.82, 3.20, 1.78, 2.02, 2.54, 2.67), 2 % above: each
+#: What the quintic keeps to (measured: 1.82, 3.20, 1.80, 2.04, 2.54, 2.67), 2 % above: each
 #: laddered piece whose joints bind takes the shares of their jerk (QUINTIC_SHARES) that plan
 #: it fastest (with one pair: 1.92, 3.43, 1.80, 2.29, 2.58, 2.79).
-QUINTIC_WITHIN = {"line": 1.85, "stretched": 3.26, "base": 1.82, "arc": 2.06, "square": 2.59,
+QUINTIC_WITHIN = {"line": 1.85, "stretched": 3.26, "base": 1.83, "arc": 2.08, "square": 2.59,
                   "diagonal": 2.72}
 
 
@@ -130,7 +130,7 @@ def test_the_quintics_laddered_pieces_take_the_fastest_shares_of_the_joints_jerk
     """Where the joints bind, a quintic piece on a speed ladder tries each pair of shares of
     the joints' jerk (QUINTIC_SHARES), each with its own ladder timed by the zones' law over
     its parts, and takes the fastest: never slower than the first pair alone (these paths
-    gain 1-12 %), and the arc (its cap set by j1's jerk) at least 10 % faster, its zones
+    gain up to 11 %), and the arc (its cap set by j1's jerk) at least 10 % faster, its zones
     accelerating harder (the pair that gives the coupling 0.5)."""
     chosen, first = _with_the_first_pair(monkeypatch, name, "quintic", "QUINTIC_SHARES")
     if name == "arc":

@@ -86,9 +86,10 @@ BAND_GAIN = 0.05
 BANDED_SHARES = ((F_JERK, F_COUPLE_BANDED), (0.4, 0.3), (0.4, 0.5), (0.4, 0.55), (0.5, 0.4))
 #: The pairs of shares (cruise F_JERK, coupling F_COUPLE) of each joint's jerk that a quintic
 #: piece on a speed ladder chooses among (:func:`quintic_ladder`), the first the default: the
-#: coupling's share lets the zones accelerate harder, the cruise's raises the caps.
-QUINTIC_SHARES = ((F_JERK, F_COUPLE), (0.25, 0.5), (0.4, 0.4), (0.35, 0.5), (0.25, 0.3),
-                  (0.35, 0.3), (0.5, 0.3))
+#: coupling's share lets the zones accelerate harder, the cruise's raises the caps. (Each
+#: costs the piece a ladder: seven, with (0.35, 0.5), (0.35, 0.3) and (0.5, 0.3), planned 100
+#: fast moves in 6.6x the time of one pair for 0.4 % more of motion saved than these four.)
+QUINTIC_SHARES = ((F_JERK, F_COUPLE), (0.25, 0.5), (0.4, 0.4), (0.25, 0.3))
 #: The bands each pair of :data:`BANDED_SHARES` is tried with (the one taken gets all of
 #: :data:`BAND_SHARES`): enough to see the climbs' limits rise as the speed falls.
 TRIAL_BAND_SHARES = np.array([0.2, 0.5, 0.8])
