@@ -33,7 +33,8 @@ from scaractl.kinematics.scara import HAND_SIGN, planar_inverse, planar_rates, t
 from scaractl.motion.profiles.quintic import zone_factor
 
 #: Shares of a group's acceleration / jerk limit that the path's own curvature may use at the
-#: cap speed; the rest is left to the tangential speed changes.
+#: cap speed; the rest is left to the tangential speed changes (where the joints bind, a piece
+#: may take another pair of the jerk's shares: QUINTIC_SHARES, BANDED_SHARES).
 F_ACCEL, F_JERK, F_COUPLE = 0.6, 0.4, 0.3
 #: The coupling's share for a piece with speed bands (the S-curve's): each band takes its own
 #: at its speed, so more of the jerk may go to the acceleration the coupling allows (on
