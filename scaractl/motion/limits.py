@@ -1095,8 +1095,8 @@ def _quintic_time(robot: Robot, rates: PathRates, found: Ladder | None, accel: f
             return math.inf
         tries = highest * SHARES
         a, d, j = (x[:, 0] for x in one.tangential(np.repeat(tries[:, None], len(s), axis=1)))
-        speed = np.minimum(tries, np.sqrt(2.0 * length * a * d / (a + d)))
         with np.errstate(divide="ignore", invalid="ignore"):
+            speed = np.minimum(tries, np.sqrt(2.0 * length * a * d / (a + d)))
             took = length / speed + speed / (2 * a) + speed / (2 * d) + a / j
         cap = float(tries[int(np.argmin(np.where(np.isfinite(took), took, np.inf)))])
         found = Ladder((), (cap,), cap)
