@@ -5,6 +5,7 @@ import glob
 import json
 import math
 import os
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -148,6 +149,27 @@ def _fingerprint(cols) -> dict:
         place = np.linspace(0.0, 1.0, len(x)) if len(x) > 1 else np.zeros(len(x))
         out[name] = [float(x.sum()), float((x * place).sum()), float(np.abs(x).sum())]
     return {"rows": int(len(next(iter(cols.values())))), "columns": out}
+
+
+#: docs/physics.md's study quotes the plans of the programs it simulates: each program, the
+#: sentence that opens its table, and the profiles in the order the sentence gives them.
+STUDY_MOTIONS = (("sim_line200.scr", "The 200 mm line (motion: "),
+                 ("sim_jump.scr", "The JUMP cycle (motion: "))
+
+
+@pytest.mark.parametrize("name, opening", STUDY_MOTIONS)
+def test_the_physics_studys_motion_times_are_todays_plans(name, opening):
+    """The motion times docs/physics.md's study gives for its programs (trapezoid, quintic,
+    S-curve) are the plans' own, to the millisecond it prints: a change of a plan that
+    leaves them stale fails here (regenerate the study's figures with its commands)."""
+    text = (Path(__file__).parent.parent / "docs" / "physics.md").read_text()
+    start = text.index(opening) + len(opening)
+    quoted = re.match(r"trapezoid ([0-9.]+) s, quintic ([0-9.]+), S-curve ([0-9.]+)",
+                      text[start:])
+    program = load_program(f"programs/{name}", ROBOT)
+    for profile, written in zip(("trapezoid", "quintic", "scurve"), quoted.groups()):
+        assert round(build(program, ROBOT, profile).duration, 3) == float(written), (
+            name, profile, written)
 
 
 def test_without_a_shaper_the_streams_are_todays():
