@@ -498,10 +498,7 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
         length = s[starts[shared] + counts[shared] - 1]
         given = np.asarray(lengths, dtype=float)[shared]
         length = np.where(np.isfinite(given), given, length)
-        speed = np.minimum(tries, np.sqrt(2.0 * length * a_k * d_k / (a_k + d_k)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            took = length / speed + speed / (2 * a_k) + speed / (2 * d_k) + a_k / j_k
-        best = np.argmin(np.where(np.isfinite(took), took, np.inf), axis=0)
+        best = _best_cap(tries, length, a_k, d_k, j_k)
         cols = np.arange(shared.size)
         a_t[shared], d_t[shared], j_t[shared] = a_k[best, cols], d_k[best, cols], j_k[best, cols]
         cap[shared] = np.where(best == 0, v[shared], tries[best, cols])
@@ -526,6 +523,17 @@ def _pieces_limits(robot: Robot, batch: RatesBatch, accel, decel, jerk, top,
             for c, a, d, j, w, highest, at, b in zip(cap.tolist(), a_t.tolist(), d_t.tolist(),
                                                       j_t.tolist(), which.tolist(), v.tolist(),
                                                       s[first].tolist(), bands)]
+
+
+@np.errstate(divide="ignore", invalid="ignore")
+def _best_cap(tries, length, a, d, j):
+    """Which of the caps ``tries`` [mm/s] (along the first axis; pieces along the rest) plans a
+    piece of ``length`` [mm] fastest from rest to rest by the estimate L / v + v / (2 A_t) +
+    v / (2 D_t) + A_t / J_t, its tangential limits ``a``, ``d``, ``j`` at each cap and v the cap
+    or the highest speed the length allows."""
+    speed = np.minimum(tries, np.sqrt(2.0 * length * a * d / (a + d)))
+    took = length / speed + speed / (2 * a) + speed / (2 * d) + a / j
+    return np.argmin(np.where(np.isfinite(took), took, np.inf), axis=0)
 
 
 def _lowest_caps(budget: "_Budget", f_accel, f_jerk, n: int):
@@ -1095,10 +1103,7 @@ def _quintic_time(robot: Robot, rates: PathRates, found: Ladder | None, accel: f
             return math.inf
         tries = highest * SHARES
         a, d, j = (x[:, 0] for x in one.tangential(np.repeat(tries[:, None], len(s), axis=1)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            speed = np.minimum(tries, np.sqrt(2.0 * length * a * d / (a + d)))
-            took = length / speed + speed / (2 * a) + speed / (2 * d) + a / j
-        cap = float(tries[int(np.argmin(np.where(np.isfinite(took), took, np.inf)))])
+        cap = float(tries[int(_best_cap(tries, length, a, d, j))])
         found = Ladder((), (cap,), cap)
     edges = [0.0, *found.cuts, length]
     n = len(found.caps)

@@ -110,7 +110,9 @@ def rest_to_rest(length, cap, up, down):
     else:
         # the highest peak whose path fits: regula falsi on the path's excess over the
         # length (it grows with the peak), the Illinois way (the end kept twice in a row
-        # counts half), a bisection wherever a step falls outside the bracket
+        # counts half), a bisection wherever a step falls outside the bracket: the method of
+        # bands.bracket, which the law's own plan takes, written here for the compiled path
+        # (a kernel cannot call that one's Python function)
         over_lo, kept = -length, 0
         for _ in range(100):
             if hi - lo <= 1e-12 * cap:
