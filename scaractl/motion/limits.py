@@ -1018,6 +1018,14 @@ def _banded_ladder(robot: Robot, magnitudes, s: np.ndarray, curve: np.ndarray, t
     return Ladder(cuts, caps, min(caps))
 
 
+def ladder_time(robot: Robot, rates: PathRates, found: Ladder, accel: float, decel: float,
+                jerk: float, length: float) -> float:
+    """The time [s] of an S-curve piece of ``length`` [mm] from rest to rest on its speed
+    ladder ``found`` (:func:`_chain_time`, as :func:`_banded_ladder` judges it)."""
+    return _chain_time(robot, rates.magnitudes(), rates.s, [rates.s[0], *found.cuts, length],
+                       list(found.caps), (accel, decel, jerk), (0.0, 0.0))
+
+
 def _chain_time(robot: Robot, magnitudes, s: np.ndarray, edges: list[float],
                 caps: list[float], tcp, ends) -> float:
     """The time [s] of the parts of a piece between ``edges`` [mm], capped at ``caps``

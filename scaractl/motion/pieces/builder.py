@@ -46,6 +46,8 @@ class _Builder(Placement, Corners, Rating, Sections):
         self.smooth_of: dict[int, tuple[int, bool]] = {}   # id(transition) -> (the move
                                                             # after it, shortened by its moves)
         self.passing: dict[tuple, bool] = {}    # (piece, next piece) -> :func:`_passes`
+        self.at_rest: set[int] = set()          # id(piece) at rest at both ends (rated())
+        self.sweeps: dict[int, object] = {}     # id(S-curve piece) -> its JerkPoints, tried
 
     def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
         q = self.start = self.start_joints()

@@ -19,8 +19,8 @@ from scaractl.motion.kinds import _fmt
 from scaractl.kinematics.robot import JOINTS
 from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PathRates, PieceLimits,
                                     RatesBatch, batches, corner_ladder, corner_parts, ladder,
-                                    pieces_limits, pieces_rates, point_limits, quintic_ladder,
-                                    speed_limit_curves, worth_a_ladder)
+                                    ladder_time, pieces_limits, pieces_rates, point_limits,
+                                    quintic_ladder, speed_limit_curves, worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
 
@@ -39,6 +39,9 @@ class Rating:
         self.rate([p for p in pieces if p.corner], corners=True)
         pieces = self.parts(pieces)
         ends = self.slow_ends(pieces, before)
+        self.at_rest = {id(p) for k, p in enumerate(pieces)
+                        if not self.passes(pieces[k - 1] if k else before, p)
+                        and not self.passes(p, pieces[k + 1] if k + 1 < len(pieces) else None)}
         self.rate([p for p in pieces if not p.corner], ends)
         return self.parts(pieces)
 
@@ -54,31 +57,80 @@ class Rating:
             self.pointwise(run, batch)
             if ends:
                 self.ladders_of(run, batch, ends)
+            self.swept(run, batch)
             if corners:
                 self.corner_ladders_of(run, batch)
 
     def pointwise(self, run: list[PathPiece], batch: RatesBatch) -> None:
-        """The limits at their points (:func:`~scaractl.motion.limits.point_limits`) of the
-        trapezoid's pieces of ``run`` where the joints or the curvature hold them below the
-        program's ACCEL, DECEL or feed (elsewhere the section's own limits are exact), into
-        their :class:`PieceLimits`: the trapezoid plans them point by point, with no ladder.
-        Not under a SHAPER: a shaped motion mixes the plan's states at several times, which
-        keeps the limits only where they are one box for the whole piece
-        (:mod:`~scaractl.motion.shaping`)."""
+        """The limits at their points of the pieces of ``run`` where the joints or the
+        curvature hold them below the program's ACCEL, DECEL, JERK or feed (elsewhere the
+        section's own limits are exact), into their :class:`PieceLimits`: the trapezoid's
+        (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point, and
+        the S-curve's from rest to rest (:func:`~scaractl.motion.profiles.jerk_points.
+        jerk_points`, the jerk-limited sweep), in a program without timed feed changes;
+        neither takes a ladder. Not under a SHAPER: a shaped motion mixes the plan's states
+        at several times, which keeps the limits only where they are one box for the whole
+        piece (:mod:`~scaractl.motion.shaping`)."""
         moves = self.program.moves
-        pick = []
+        pick, sweep = [], []
         for k, p in enumerate(run):
             m, lim = moves[p.move], self.limits[id(p)]
-            if m.profile == "trapezoid" and m.shaper is None and (
-                    lim.accel < m.accel or lim.decel < m.decel or lim.speed < self.top_feed(m)):
+            if m.shaper is not None or p.curve is None:
+                continue
+            binds = lim.accel < m.accel or lim.decel < m.decel or lim.speed < self.top_feed(m)
+            if m.profile == "trapezoid" and binds:
                 pick.append(k)
-        if not pick:
-            return
-        found = point_limits(self.robot, batch.take(pick), [moves[run[k].move].accel for k in pick],
-                             [moves[run[k].move].decel for k in pick])
-        for k, points in zip(pick, found):
-            p = run[k]
-            self.limits[id(p)] = replace(self.limits[id(p)], points=points)
+            elif (m.profile == "scurve" and (binds or lim.jerk < m.jerk) and not p.corner
+                  and id(p) in self.at_rest and not self.program.feed_changes):
+                sweep.append(k)
+        if pick:
+            found = point_limits(self.robot, batch.take(pick),
+                                 [moves[run[k].move].accel for k in pick],
+                                 [moves[run[k].move].decel for k in pick])
+            for k, points in zip(pick, found):
+                self.limits[id(run[k])] = replace(self.limits[id(run[k])], points=points)
+        if sweep:
+            from scaractl.motion.profiles.jerk_points import jerk_points
+
+            mv = [moves[run[k].move] for k in sweep]
+            found = jerk_points(batch.take(sweep), self.robot, [m.accel for m in mv],
+                                [m.decel for m in mv], [m.jerk for m in mv],
+                                [self.top_feed(m) for m in mv],
+                                [self.limits[id(run[k])].speed for k in sweep])
+            self.sweeps.update(zip((id(run[k]) for k in sweep), found))
+
+    def swept(self, run: list[PathPiece], batch: RatesBatch) -> None:
+        """The S-curve's pieces of ``run`` with limits at their points for the sweep
+        (``sweeps``, :meth:`pointwise`) that it plans faster than their own limits do (their
+        speed ladder, :meth:`ladders_of`, or one section): those limits into their
+        :class:`PieceLimits`, and no ladder. (Where the path has a tight spot the sweep
+        crawls through it, stopping short of each state it could not stop from; one cap for
+        the piece, the lowest, may then be faster.)"""
+        from scaractl.motion.profiles.section import Limits
+        from scaractl.motion.profiles.scurve import SCurve
+
+        moves = self.program.moves
+        stops = np.append(batch.starts[1:], len(batch.all.s)).tolist()
+        for k, p in enumerate(run):
+            points = self.sweeps.get(id(p))
+            if points is None:
+                continue
+            m, lim = moves[p.move], self.limits[id(p)]
+            swept = points.duration(min(m.feed, points.highest))
+            if id(p) in self.ladders:
+                a, lo, hi = batch.all, batch.starts[k], stops[k]
+                own = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2,
+                                                           a.q3)))
+                boxed = ladder_time(self.robot, own, self.ladders[id(p)], m.accel, m.decel,
+                                    m.jerk, p.length)
+            else:
+                planned = SCurve().plan(p.length, 0.0, 0.0, min(m.feed, lim.speed), 0.0,
+                                        Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),
+                                               bands=lim.bands))
+                boxed = math.inf if planned is None else sum(T for T, _ in planned)
+            if swept < boxed * (1.0 - SWEEP_GAIN):
+                self.limits[id(p)] = replace(lim, points=points)
+                self.ladders.pop(id(p), None)
 
     def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
         """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of
@@ -279,6 +331,10 @@ class Rating:
         return _error(move, f"{move.kind} passes the stretched or folded arm at {_fmt(point)} "
                       f"(r = {math.hypot(point[0], point[1]):.6g} mm): {why}", hint,
                       code="singular")
+
+
+#: How much faster [share] the sweep must plan a piece than its own limits to be taken.
+SWEEP_GAIN = 1e-3
 
 
 def _jerk(move: Move) -> float:

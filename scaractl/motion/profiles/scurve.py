@@ -84,9 +84,17 @@ class SCurve:
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
              s0: float = 0.0, jerk_ref: float | None = None,
              ceiling: float = 0.0) -> list[Piece] | None:
-        """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0)."""
+        """Ruckig's time-optimal pieces from (s0, v0, a0) to (s0 + length, v1, 0); a section
+        with limits at its points (a piece from rest to rest whose joints bind) to rest by the
+        jerk-limited sweep under them (:mod:`~scaractl.motion.profiles.jerk_points`), where it
+        finds a motion from that state (else under its own limits, up to their cap)."""
         if length <= 0 and v0 == v1 and a0 == 0:
             return []
+        if lim.points is not None and v1 == 0.0:
+            planned = lim.points.plan(length, v0, a0, feed, s0)
+            if planned is not None:
+                return planned
+            feed = min(feed, lim.points.box)     # (the limits hold up to their own cap)
         if lim.bands and v1 <= feed and (a0 != 0 or _banded(lim, min(v0, v1))):
             phases = bands.plan(length, v0, feed, v1, lim, a0)
             if phases is None:

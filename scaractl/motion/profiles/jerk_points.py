@@ -1,0 +1,493 @@
+"""The S-curve under a section's limits point by point: a jerk-limited sweep along a path
+whose joints bind.
+
+Along a Cartesian section every joint moves as y_s v (speed), y_s a + y_ss v^2 (acceleration)
+and y_s j + 3 y_ss v a + y_sss v^3 (jerk), with v, a, j the path's speed, acceleration and jerk
+and y_s, y_ss, y_sss its derivatives by path length (:mod:`scaractl.motion.limits`, every
+0.5 mm, linear between the points). At a state (s, v, a) the joints' and the tool centre
+point's limits leave an interval of tangential accelerations and, for the next step, an
+interval of jerks; both depend on the state, with signs: braking may cancel the curvature's
+part of a joint's acceleration, and a tangential acceleration the coupling's part of its jerk.
+
+The motion is made in steps of :data:`STEP` seconds, each at one jerk (a cubic in time):
+
+- **the stop** from any state: the jerk as low as the limits allow until the acceleration
+  reaches the lowest they allow, then that acceleration followed, and the release (the jerk
+  a^2 / 2v that brings speed and acceleration to zero together) once it needs
+  :data:`RELEASE` of the highest jerk the limits allow; a state is *safe* when this stop
+  keeps every limit and stands still before the section's end;
+- **the motion**: each step at the highest jerk the limits allow (the acceleration held at
+  its own highest), where the state it leads to is safe; else at the highest safe jerk between
+  the stop's and that one (bisection, :data:`BISECTIONS`), so that the motion rides the
+  boundary of what the limits allow (a speed limit curve that rises and falls) without
+  chattering; once the stop from the state stands at the section's end, the stop itself.
+
+It is the discrete form of the time-optimal bang-bang control under a state constraint: the
+motion is never braked before it must be, and each step keeps every limit at its start. The
+joints are held within :data:`SPEED_SHARE`, :data:`ACCEL_SHARE` and :data:`JERK_SHARE` of their
+limits at the steps, so that what changes within a step (the state, the rates between two
+points) stays within them. The stop lands within a fraction of a micrometre of the section's
+end; the motion is scaled by the ratio (time kept), so the end is reached exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from scaractl.motion.compiled import kernel
+
+#: The shares of each joint's speed, acceleration and jerk limit (and of the TCP's) the
+#: steps hold.
+SPEED_SHARE, ACCEL_SHARE, JERK_SHARE = 0.999, 0.99, 0.97
+#: A step [s].
+STEP = 5e-4
+#: The share of the highest jerk at which the stop releases its deceleration.
+RELEASE = 0.9
+#: Bisection steps for the highest safe jerk of a step.
+BISECTIONS = 6
+#: Riding a boundary: the share of the way from the last step's jerk to the highest tried next.
+RIDE = 0.1
+#: The most steps at the highest jerk taken at once (before the stop from their end is tried).
+MOST_RUN = 64
+#: How far short of the end [share of the path to it] the stop may stand: the motion is then
+#: the stop, scaled to end there (its limits by as much, at most).
+LANDING = 1e-7
+#: The most steps of a section's motion and of a stop (bounds: each ends when it stands still;
+#: 1 000 s and 50 s).
+MOST_STEPS, STOP_STEPS = 2_000_000, 100_000
+
+
+@kernel
+def _cursor(grid, k, s):
+    """The index k of the grid's interval that holds ``s`` (from the guess ``k``)."""
+    n = grid.shape[0]
+    while k < n - 2 and grid[k + 1] <= s:
+        k += 1
+    while k > 0 and grid[k] > s:
+        k -= 1
+    return k
+
+
+@kernel
+def _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The limits at state (s, v, a) (the grid's interval ``k`` holding s): ``(ok, a_lo, a_hi,
+    u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the acceleration is beyond them or no jerk
+    keeps them. ``limits`` (3, 4): the joints' speed, acceleration and jerk (shares taken);
+    ``tcp``: feed, ACCEL, DECEL, JERK."""
+    h = grid[k + 1] - grid[k]
+    w = (s - grid[k]) / h if h > 0.0 else 0.0
+    w = min(max(w, 0.0), 1.0)
+    v2 = v * v
+    kap = kappa[k] + w * (kappa[k + 1] - kappa[k])
+    third = r3[k] + w * (r3[k + 1] - r3[k])
+    normal = kap * v2
+    if v > tcp[0] or normal > tcp[1] or normal > tcp[2]:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    a_hi = math.sqrt(tcp[1] * tcp[1] - normal * normal)
+    a_lo = -math.sqrt(tcp[2] * tcp[2] - normal * normal)
+    room = tcp[3] - 3.0 * kap * v * abs(a) - third * v2 * v
+    if room < 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    u_lo, u_hi = -room, room
+    rest = tcp[3]                              # the highest jerk at rest here
+    for j in range(4):
+        d1 = q1[j, k] + w * (q1[j, k + 1] - q1[j, k])
+        d2 = q2[j, k] + w * (q2[j, k + 1] - q2[j, k])
+        d3 = q3[j, k] + w * (q3[j, k + 1] - q3[j, k])
+        if abs(d1) * v > limits[0, j]:
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0
+        curve = d2 * v2
+        coupled = 3.0 * d2 * v * a + d3 * v2 * v
+        if abs(d1) > 1e-12:
+            lo, hi = (-limits[1, j] - curve) / d1, (limits[1, j] - curve) / d1
+            if d1 < 0.0:
+                lo, hi = hi, lo
+            a_lo, a_hi = max(a_lo, lo), min(a_hi, hi)
+            lo, hi = (-limits[2, j] - coupled) / d1, (limits[2, j] - coupled) / d1
+            if d1 < 0.0:
+                lo, hi = hi, lo
+            u_lo, u_hi = max(u_lo, lo), min(u_hi, hi)
+            rest = min(rest, limits[2, j] / abs(d1))
+        elif abs(curve) > limits[1, j] or abs(coupled) > limits[2, j]:
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    ok = a_lo <= a_hi and u_lo <= u_hi and a_lo <= a <= a_hi
+    return ok, a_lo, a_hi, u_lo, u_hi, rest
+
+
+@kernel
+def _advance(s, v, a, u, dt):
+    """The state after ``dt`` [s] at jerk ``u``."""
+    return (s + dt * (v + dt * (a / 2.0 + dt * u / 6.0)), v + dt * (a + dt * u / 2.0),
+            a + dt * u)
+
+
+@kernel
+def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt):
+    """The stop's jerk at state (v, a) and whether it releases (brings v and a to zero
+    together, at a^2 / 2v). Before that, the acceleration falls at the lowest jerk to the
+    deceleration the limits allow, or to the a_m from which the release at RELEASE of the
+    highest jerk ends at rest: from (v, a) down at j1, up at j2,
+    a_m^2 (1 / 2 j1 + 1 / 2 j2) = v + a^2 / 2 j1."""
+    up = RELEASE * min(u_hi, rest)        # (the release ends at rest: its jerk there too)
+    if a < 0.0 and v > 0.0:
+        release = a * a / (2.0 * v)
+        if release >= 0.9 * up:            # (the fall below aims at up itself)
+            return release, True
+    down = max(-u_lo, 1e-300)
+    floor = 0.8 * a_lo                       # (a_lo < 0: a little inside it)
+    if up > 0.0:
+        floor = max(floor, -math.sqrt((max(v, 0.0) + a * a / (2.0 * down))
+                                      / (0.5 / down + 0.5 / up)))
+    return min(max((floor - a) / dt, u_lo), u_hi), False
+
+
+@kernel
+def _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The stop from state (s, v, a): (safe, where it stands [mm]); safe where it keeps every
+    limit and stands at or before ``end``."""
+    for _ in range(STOP_STEPS):
+        if v <= 0.0 and a <= 0.0:
+            return s <= end, s
+        k = _cursor(grid, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3, limits,
+                                             tcp)
+        if not ok:
+            return False, s
+        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
+        if release and u > u_hi:
+            return False, s
+        if release and a + u * dt >= 0.0:      # it stands still within this step
+            t = -a / u
+            s, v, a = _advance(s, v, a, u, t)
+            return s <= end, s
+        s, v, a = _advance(s, v, a, u, dt)
+        if s > end:
+            return False, s
+        if v < 0.0:
+            return False, s
+    return False, s
+
+
+@kernel
+def _stop_steps(s, v, a, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The stop from state (s, v, a) (:func:`_stop`) as its steps: (T (m,), coeffs (m, 6), m),
+    m = -1 where it does not keep the limits or stand at or before ``end``."""
+    size = 256
+    T = np.empty(size)
+    coeffs = np.zeros((size, 6))
+    k = _cursor(grid, 0, s)
+    for m in range(MOST_STEPS):
+        if v <= 0.0 and a <= 0.0:
+            return T, coeffs, m
+        if m == size:
+            size *= 2
+            T2 = np.empty(size)
+            c2 = np.zeros((size, 6))
+            T2[:m] = T[:m]
+            c2[:m] = coeffs[:m]
+            T, coeffs = T2, c2
+        k = _cursor(grid, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
+                                                   limits, tcp)
+        if not ok:
+            return T, coeffs, -1
+        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
+        if release and u > u_hi:
+            return T, coeffs, -1
+        step = -a / u if release and a + u * dt >= 0.0 else dt
+        T[m] = step
+        coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
+        s, v, a = _advance(s, v, a, u, step)
+        if s > end or v < 0.0:
+            return T, coeffs, -1
+        if step < dt:
+            return T, coeffs, m + 1
+    return T, coeffs, -1
+
+
+@kernel
+def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp, out_u):
+    """``steps`` steps from (s, v, a), each at the highest jerk the limits allow there (the
+    acceleration held at its own highest), or all at the jerk ``steady`` (not NaN), their
+    jerks into ``out_u``: (ok, s, v, a, k) after them, ok False where a step starts beyond
+    the limits (or its steady jerk is)."""
+    for i in range(steps):
+        k = _cursor(grid, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
+                                                   limits, tcp)
+        if not ok:
+            return False, s, v, a, k
+        if steady == steady:
+            if not u_lo <= steady <= u_hi:
+                return False, s, v, a, k
+            u = steady
+        else:
+            u = min(u_hi, max((a_hi - a) / dt, u_lo))
+        out_u[i] = u
+        s, v, a = _advance(s, v, a, u, dt)
+    return True, s, v, a, k
+
+
+@kernel
+def _safest(s, v, a, k, lo, hi, guess, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The highest jerk of one step from (s, v, a) whose state is safe, between ``lo`` (safe)
+    and ``hi`` (not): ``guess`` (the last step's) and a little above it first, where the
+    motion rides a boundary of the limits, then :data:`BISECTIONS` halvings; where the stop
+    from ``hi`` stands beyond the end (the motion's own stop begins), on until the stop stands
+    within :data:`LANDING` of the end. (jerk, where its stop stands, found)."""
+    found, standing, beyond = False, s, False
+    tries = 0
+    if lo < guess < hi:
+        s1, v1, a1 = _advance(s, v, a, guess, dt)
+        good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+        tries += 1
+        if good:
+            lo, standing, found = guess, there, True
+            mid = lo + RIDE * (hi - lo)
+            s1, v1, a1 = _advance(s, v, a, mid, dt)
+            good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits,
+                                tcp)
+            if good:
+                return mid, there, True
+            if there <= end:
+                return lo, standing, True
+            hi, beyond = mid, True
+        else:
+            hi, beyond = guess, there > end
+    for i in range(4 * BISECTIONS):
+        if i >= BISECTIONS and not (beyond and found and end - standing > LANDING * end):
+            break
+        mid = 0.5 * (lo + hi)
+        s1, v1, a1 = _advance(s, v, a, mid, dt)
+        good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+        if good:
+            lo, standing, found = mid, there, True
+        else:
+            hi, beyond = mid, there > end
+    return lo, standing, found
+
+
+@kernel
+def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The motion from (s0, v0, a0) to rest at ``end``: (T (m,), coeffs (m, 6), m, where it
+    stands); m = -1 where no motion from that state keeps the limits.
+
+    Steps are taken in runs whose end state is safe (a run keeps every limit on its way and
+    leaves a safe stop): at the highest jerk, or, riding a boundary, at the last step's jerk;
+    a run that is safe is followed by one twice as long (:data:`MOST_RUN` at most), one that
+    is not by a single step. A single step takes the highest safe jerk (:func:`_safest`), else
+    the stop's; once the stop stands at the end, the stop itself."""
+    size = 1024
+    T = np.empty(size)
+    coeffs = np.zeros((size, 6))
+    run_u = np.empty(MOST_RUN)
+    m = 0
+    s, v, a = s0, v0, a0
+    k = _cursor(grid, 0, s)
+    safe, standing = _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+    if not safe:
+        return T, coeffs, -1, s
+    run, ride, u_last = 1, 0, 0.0      # ride: the steady run's length (0: not riding)
+    rested = -math.inf                 # where it last came to rest before the end
+    for _ in range(MOST_STEPS):
+        if v <= 0.0 and a <= 0.0 and m > 0:
+            if end - s <= LANDING * (end - s0):
+                return T, coeffs, m, s
+            if s <= rested:                    # at rest again, where it stood: stuck
+                return T, coeffs, -1, s
+            v, a, standing, rested = 0.0, 0.0, s, s     # at rest before the end: on
+        if m + MOST_RUN >= size:
+            size *= 2
+            T2 = np.empty(size)
+            c2 = np.zeros((size, 6))
+            T2[:m] = T[:m]
+            c2[:m] = coeffs[:m]
+            T, coeffs = T2, c2
+        k = _cursor(grid, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
+                                                   limits, tcp)
+        if not ok:
+            return T, coeffs, -1, s
+        u_stop, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
+        following = end - standing <= LANDING * (end - s0)    # the stop stands at the end
+        if not following:
+            steps = ride if ride > 1 else run
+            steady = u_last if ride > 1 else math.nan
+            ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa,
+                                      r3, limits, tcp, run_u)
+            if ok:
+                ok, there = _stop(s1, v1, a1, k1, end, dt, grid, q1, q2, q3, kappa, r3,
+                                  limits, tcp)
+            if ok:                                  # the whole run
+                for i in range(steps):
+                    T[m] = dt
+                    coeffs[m, 0], coeffs[m, 1] = s, v
+                    coeffs[m, 2], coeffs[m, 3] = a / 2.0, run_u[i] / 6.0
+                    m += 1
+                    s, v, a = _advance(s, v, a, run_u[i], dt)
+                standing, u_last = there, run_u[steps - 1]
+                if ride > 1:
+                    ride = min(2 * ride, MOST_RUN)
+                else:
+                    run, ride = min(2 * run, MOST_RUN), 0
+                continue
+            if steps > 1:                            # one step at a time from here
+                run, ride = 1, 0
+                continue
+            u, there, found = _safest(s, v, a, k, u_stop, min(u_hi, max((a_hi - a) / dt, u_lo)),
+                                      u_last, end, dt, grid, q1, q2, q3, kappa, r3, limits,
+                                      tcp)
+            if found:
+                T[m] = dt
+                coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
+                m += 1
+                s, v, a = _advance(s, v, a, u, dt)
+                standing, u_last, ride = there, u, 2
+                continue
+        # the stop's own step
+        step = dt
+        if release and a + u_stop * dt >= 0.0:
+            step = -a / u_stop                         # it stands still within this step
+        T[m] = step
+        coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u_stop / 6.0
+        m += 1
+        s, v, a = _advance(s, v, a, u_stop, step)
+        u_last, ride = u_stop, 0
+        if step < dt:
+            return T, coeffs, m, s
+    return T, coeffs, -1, s
+
+
+@dataclass(frozen=True, eq=False)
+class JerkPoints:
+    """A section's limits at its points for the jerk-limited sweep: ``s`` (n,) [mm from its
+    start], the joints' signed rates ``q1``, ``q2``, ``q3`` (4, n) [deg/mm, deg/mm^2, deg/mm^3;
+    j3 mm/mm...], the TCP's curvature ``kappa`` (n,) [1/mm] and |d(kappa n)/ds| ``r3`` (n,)
+    [1/mm^2], the joints' ``limits`` (3, 4) (speed, acceleration, jerk, shares taken) and the
+    TCP's ``accel``, ``decel`` [mm/s^2] and ``jerk`` [mm/s^3]. ``highest``, ``lowest``: the
+    highest and lowest speed [mm/s] the points allow at rest acceleration (the jerk's room
+    left: y_sss v^3 within the limit); ``reason``: what sets the lowest."""
+
+    s: np.ndarray
+    q1: np.ndarray
+    q2: np.ndarray
+    q3: np.ndarray
+    kappa: np.ndarray
+    r3: np.ndarray
+    limits: np.ndarray
+    accel: float
+    decel: float
+    jerk: float
+    highest: float
+    lowest: float
+    reason: str = ""
+    #: the section's own cap [mm/s] (its limits' box), for a motion the sweep does not find
+    box: float = math.inf
+    #: plans made: (length, v0, a0, feed) -> their pieces (a piece is tried, then planned)
+    made: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def _tcp(self, feed: float) -> np.ndarray:
+        return np.array([feed, self.accel, self.decel, JERK_SHARE * self.jerk])
+
+    def _run(self, s0: float, v0: float, a0: float, feed: float):
+        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits)
+        return _motion(float(s0), float(v0), float(a0), self.length, STEP, *given,
+                       self._tcp(feed))
+
+    def plan(self, length: float, v0: float, a0: float, feed: float, s0: float = 0.0):
+        """The pieces ``[(T, coeffs)]`` of the motion from (v0, a0) with ``length`` [mm] of the
+        section to go (``s0`` along it) to rest at its end under ``feed`` [mm/s], the end
+        reached exactly; None where no motion from that state keeps the limits."""
+        if length <= 0.0:
+            return [] if v0 == 0.0 and a0 == 0.0 else None
+        key = (length, v0, a0, feed)
+        if key not in self.made:
+            self.made.clear()                    # (only the last is asked for again)
+            self.made[key] = self._plan(length, v0, a0, feed)
+        planned = self.made[key]
+        if planned is None:
+            return None
+        T, coeffs = planned
+        coeffs = coeffs.copy()
+        coeffs[:, 0] += s0
+        return list(zip(T.tolist(), coeffs))
+
+    def duration(self, feed: float) -> float:
+        """The duration [s] of the motion from rest to rest under ``feed`` [mm/s] (inf where
+        the sweep finds none)."""
+        planned = self.plan(self.length, 0.0, 0.0, feed)
+        return math.inf if planned is None else sum(T for T, _ in planned)
+
+    def _plan(self, length: float, v0: float, a0: float, feed: float):
+        """:meth:`plan` from s0 = 0, as arrays (T, coeffs), or None."""
+        start = self.length - length
+        T, coeffs, m, stands = self._run(start, v0, a0, feed)
+        if m < 0 or stands < start:
+            return None
+        T, coeffs = T[:m], coeffs[:m].copy()
+        covered = stands - start
+        if length > 0.0 and covered < length * (1.0 - LANDING):
+            return None
+        f = length / covered if covered > 0.0 else 1.0
+        coeffs[:, 0] = (coeffs[:, 0] - start) * f
+        coeffs[:, 1:] *= f
+        return T, coeffs
+
+    def stop_pieces(self, length: float, v: float, a: float, s0: float = 0.0):
+        """The pieces of the stop from (v, a) with ``length`` [mm] of the section to go (``s0``
+        along it): the hardest the points allow (the one the motion keeps safe); None where
+        it does not stand within the section or keep the limits."""
+        start = self.length - length
+        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits)
+        T, coeffs, m = _stop_steps(float(start), float(v), float(a), self.length, STEP,
+                                   *given, self._tcp(max(v, self.highest)))
+        if m < 0:
+            return None
+        coeffs = coeffs[:m].copy()
+        coeffs[:, 0] += s0 - start
+        return list(zip(T[:m].tolist(), coeffs))
+
+
+def jerk_points(batch, robot, accel, decel, jerk, feeds, boxes) -> list[JerkPoints]:
+    """The :class:`JerkPoints` of each piece of the rates ``batch``
+    (:class:`~scaractl.motion.limits.RatesBatch`) whose TCP may use ``accel``, ``decel``
+    [mm/s^2], ``jerk`` [mm/s^3] and ``feeds`` [mm/s], their own limits' caps ``boxes``
+    [mm/s] (one each per piece)."""
+    from scaractl.kinematics.robot import JOINTS
+
+    a = batch.all
+    starts = batch.starts
+    stops = np.append(starts[1:], len(a.s))
+    limits = np.array([SPEED_SHARE * np.asarray(robot.joint_speed, float),
+                       ACCEL_SHARE * np.asarray(robot.joint_accel, float),
+                       JERK_SHARE * np.asarray(robot.joint_jerk, float)])
+    kappa = np.linalg.norm(a.r2, axis=0)
+    r3 = np.linalg.norm(a.r3, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        caps = np.vstack([np.where(np.abs(a.q1) > 0, limits[0][:, None] / np.abs(a.q1), np.inf),
+                          np.where(np.abs(a.q2) > 0,
+                                   np.sqrt(limits[1][:, None] / np.abs(a.q2)), np.inf),
+                          np.where(np.abs(a.q3) > 0,
+                                   np.cbrt(limits[2][:, None] / np.abs(a.q3)), np.inf)])
+    which = np.argmin(caps, axis=0)
+    cap = caps[which, np.arange(len(which))]
+    reasons = [f"{j} {kind}" for kind in ("speed", "acceleration", "jerk") for j in JOINTS]
+    out = []
+    for k, (lo, hi) in enumerate(zip(starts.tolist(), stops.tolist())):
+        low = lo + int(np.argmin(cap[lo:hi]))
+        top = min(float(feeds[k]), float(np.max(cap[lo:hi])))
+        out.append(JerkPoints(a.s[lo:hi] - a.s[lo], *(np.ascontiguousarray(x[:, lo:hi])
+                                                       for x in (a.q1, a.q2, a.q3)),
+                              kappa[lo:hi].copy(), r3[lo:hi].copy(), limits,
+                              float(accel[k]), float(decel[k]), float(jerk[k]), top,
+                              min(float(feeds[k]), float(cap[low])),
+                              reasons[which[low]] if np.isfinite(cap[low]) else "",
+                              float(boxes[k])))
+    return out
