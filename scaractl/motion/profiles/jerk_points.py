@@ -46,10 +46,18 @@ SPEED_SHARE, ACCEL_SHARE, JERK_SHARE = 0.999, 0.99, 0.97
 STEP = 5e-4
 #: The share of the highest jerk at which the stop releases its deceleration.
 RELEASE = 0.9
+#: The shares of the lowest acceleration the limits allow that the stop holds, tried in turn:
+#: the whole (the fastest stop) or, where following it as the state changes needs more jerk than
+#: the limits leave, less.
+SHARES_HELD = (0.995, 0.8)
 #: Bisection steps for the highest safe jerk of a step.
 BISECTIONS = 6
 #: Riding a boundary: the share of the way from the last step's jerk to the highest tried next.
 RIDE = 0.1
+#: The most steps at the last step's jerk taken at once, riding a boundary.
+MOST_RIDE = 32
+#: The most steps on the stop's jerk, where no higher one was safe, before one is sought again.
+MOST_WAIT = 8
 #: The most steps at the highest jerk taken at once (before the stop from their end is tried).
 MOST_RUN = 64
 #: How far short of the end [share of the path to it] the stop may stand: the motion is then
@@ -125,7 +133,7 @@ def _advance(s, v, a, u, dt):
 
 
 @kernel
-def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt):
+def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta):
     """The stop's jerk at state (v, a) and whether it releases (brings v and a to zero
     together, at a^2 / 2v). Before that, the acceleration falls at the lowest jerk to the
     deceleration the limits allow, or to the a_m from which the release at RELEASE of the
@@ -137,7 +145,7 @@ def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt):
         if release >= 0.9 * up:            # (the fall below aims at up itself)
             return release, True
     down = max(-u_lo, 1e-300)
-    floor = 0.8 * a_lo                       # (a_lo < 0: a little inside it)
+    floor = beta * a_lo                      # (a_lo < 0: inside it by the share beta)
     if up > 0.0:
         floor = max(floor, -math.sqrt((max(v, 0.0) + a * a / (2.0 * down))
                                       / (0.5 / down + 0.5 / up)))
@@ -145,7 +153,7 @@ def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt):
 
 
 @kernel
-def _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp):
     """The stop from state (s, v, a): (safe, where it stands [mm]); safe where it keeps every
     limit and stands at or before ``end``."""
     for _ in range(STOP_STEPS):
@@ -156,7 +164,7 @@ def _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                              tcp)
         if not ok:
             return False, s
-        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
+        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
         if release and u > u_hi:
             return False, s
         if release and a + u * dt >= 0.0:      # it stands still within this step
@@ -172,7 +180,25 @@ def _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
 
 
 @kernel
-def _stop_steps(s, v, a, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp):
+    """The stop from state (s, v, a) that is safe, at a share of the lowest acceleration in
+    :data:`SHARES_HELD` that keeps every limit (``first`` tried first: the last state's):
+    (safe, where it stands [mm], the share)."""
+    good, there = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits,
+                           tcp)
+    if good:
+        return True, there, first
+    for beta in SHARES_HELD:
+        if beta != first:
+            good, there = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3,
+                                   limits, tcp)
+            if good:
+                return True, there, beta
+    return False, there, first
+
+
+@kernel
+def _stop_steps(s, v, a, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp):
     """The stop from state (s, v, a) (:func:`_stop`) as its steps: (T (m,), coeffs (m, 6), m),
     m = -1 where it does not keep the limits or stand at or before ``end``."""
     size = 256
@@ -194,7 +220,7 @@ def _stop_steps(s, v, a, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                                    limits, tcp)
         if not ok:
             return T, coeffs, -1
-        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
+        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
         if release and u > u_hi:
             return T, coeffs, -1
         step = -a / u if release and a + u * dt >= 0.0 else dt
@@ -232,42 +258,43 @@ def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
-def _safest(s, v, a, k, lo, hi, guess, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
+def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, kappa, r3,
+            limits, tcp):
     """The highest jerk of one step from (s, v, a) whose state is safe, between ``lo`` (safe)
     and ``hi`` (not): ``guess`` (the last step's) and a little above it first, where the
     motion rides a boundary of the limits, then :data:`BISECTIONS` halvings; where the stop
     from ``hi`` stands beyond the end (the motion's own stop begins), on until the stop stands
-    within :data:`LANDING` of the end. (jerk, where its stop stands, found)."""
+    within ``close`` [mm] of the end. (jerk, where its stop stands, its share held, found)."""
     found, standing, beyond = False, s, False
-    tries = 0
     if lo < guess < hi:
         s1, v1, a1 = _advance(s, v, a, guess, dt)
-        good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
-        tries += 1
+        good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
+                                  limits, tcp)
         if good:
-            lo, standing, found = guess, there, True
+            lo, standing, held, found = guess, there, beta, True
             mid = lo + RIDE * (hi - lo)
             s1, v1, a1 = _advance(s, v, a, mid, dt)
-            good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits,
-                                tcp)
+            good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
+                                      limits, tcp)
             if good:
-                return mid, there, True
+                return mid, there, beta, True
             if there <= end:
-                return lo, standing, True
+                return lo, standing, held, True
             hi, beyond = mid, True
         else:
             hi, beyond = guess, there > end
     for i in range(4 * BISECTIONS):
-        if i >= BISECTIONS and not (beyond and found and end - standing > LANDING * end):
+        if i >= BISECTIONS and not (beyond and found and end - standing > close):
             break
         mid = 0.5 * (lo + hi)
         s1, v1, a1 = _advance(s, v, a, mid, dt)
-        good, there = _stop(s1, v1, a1, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+        good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
+                                  limits, tcp)
         if good:
-            lo, standing, found = mid, there, True
+            lo, standing, held, found = mid, there, beta, True
         else:
             hi, beyond = mid, there > end
-    return lo, standing, found
+    return lo, standing, held, found
 
 
 @kernel
@@ -287,18 +314,21 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
     m = 0
     s, v, a = s0, v0, a0
     k = _cursor(grid, 0, s)
-    safe, standing = _stop(s, v, a, k, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+    close = LANDING * (end - s0)       # the stop stands at the end
+    safe, standing, beta = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3, kappa,
+                                 r3, limits, tcp)
     if not safe:
         return T, coeffs, -1, s
     run, ride, u_last = 1, 0, 0.0      # ride: the steady run's length (0: not riding)
     rested = -math.inf                 # where it last came to rest before the end
+    wait = waiting = 0                 # steps on the stop before a higher jerk is sought again
     for _ in range(MOST_STEPS):
         if v <= 0.0 and a <= 0.0 and m > 0:
-            if end - s <= LANDING * (end - s0):
+            if end - s <= close:
                 return T, coeffs, m, s
             if s <= rested:                    # at rest again, where it stood: stuck
                 return T, coeffs, -1, s
-            v, a, standing, rested = 0.0, 0.0, s, s     # at rest before the end: on
+            v, a, standing, beta, rested = 0.0, 0.0, s, SHARES_HELD[0], s   # at rest: on
         if m + MOST_RUN >= size:
             size *= 2
             T2 = np.empty(size)
@@ -311,42 +341,52 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                                    limits, tcp)
         if not ok:
             return T, coeffs, -1, s
-        u_stop, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt)
-        following = end - standing <= LANDING * (end - s0)    # the stop stands at the end
-        if not following:
-            steps = ride if ride > 1 else run
-            steady = u_last if ride > 1 else math.nan
+        u_stop, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
+        following = end - standing <= close
+        if waiting > 0:                     # (no safe jerk above the stop's lately: on it)
+            waiting -= 1
+        elif not following:
+            # the highest jerk for ``run`` steps; riding a boundary, the last step's for ``ride``
+            steps, steady = run, math.nan
             ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa,
                                       r3, limits, tcp, run_u)
             if ok:
-                ok, there = _stop(s1, v1, a1, k1, end, dt, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp)
-            if ok:                                  # the whole run
+                ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3, kappa,
+                                        r3, limits, tcp)
+            if not ok and run > 1:                   # one step at a time from here
+                run = 1
+                continue
+            if not ok and ride > 1:
+                steps, steady = ride, u_last
+                ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3,
+                                          kappa, r3, limits, tcp, run_u)
+                if ok:
+                    ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3,
+                                            kappa, r3, limits, tcp)
+                ride = min(2 * ride, MOST_RIDE) if ok else 0
+            elif ok:
+                run = min(2 * run, MOST_RUN)
+            if ok:                                   # the whole run
                 for i in range(steps):
                     T[m] = dt
                     coeffs[m, 0], coeffs[m, 1] = s, v
                     coeffs[m, 2], coeffs[m, 3] = a / 2.0, run_u[i] / 6.0
                     m += 1
                     s, v, a = _advance(s, v, a, run_u[i], dt)
-                standing, u_last = there, run_u[steps - 1]
-                if ride > 1:
-                    ride = min(2 * ride, MOST_RUN)
-                else:
-                    run, ride = min(2 * run, MOST_RUN), 0
+                standing, beta, u_last = there, held, run_u[steps - 1]
                 continue
-            if steps > 1:                            # one step at a time from here
-                run, ride = 1, 0
-                continue
-            u, there, found = _safest(s, v, a, k, u_stop, min(u_hi, max((a_hi - a) / dt, u_lo)),
-                                      u_last, end, dt, grid, q1, q2, q3, kappa, r3, limits,
-                                      tcp)
+            u, there, held, found = _safest(s, v, a, k, u_stop,
+                                            min(u_hi, max((a_hi - a) / dt, u_lo)), u_last, beta,
+                                            end, close, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
             if found:
                 T[m] = dt
                 coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
                 m += 1
                 s, v, a = _advance(s, v, a, u, dt)
-                standing, u_last, ride = there, u, 2
+                standing, beta, u_last, ride, wait = there, held, u, 2, 0
                 continue
+            wait = min(2 * wait + 1, MOST_WAIT)
+            waiting = wait
         # the stop's own step
         step = dt
         if release and a + u_stop * dt >= 0.0:
@@ -446,8 +486,11 @@ class JerkPoints:
         it does not stand within the section or keep the limits."""
         start = self.length - length
         given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits)
-        T, coeffs, m = _stop_steps(float(start), float(v), float(a), self.length, STEP,
-                                   *given, self._tcp(max(v, self.highest)))
+        for beta in SHARES_HELD:
+            T, coeffs, m = _stop_steps(float(start), float(v), float(a), self.length, STEP,
+                                       beta, *given, self._tcp(max(v, self.highest)))
+            if m >= 0:
+                break
         if m < 0:
             return None
         coeffs = coeffs[:m].copy()
