@@ -12,6 +12,7 @@ limits on the same path) and against the same programs with one cap a piece (the
 switched off), and by the sampled limits on every row.
 """
 
+import math
 import numpy as np
 import pytest
 
@@ -116,7 +117,11 @@ def test_the_s_curves_pieces_take_the_fastest_shares_of_the_joints_jerk(monkeypa
     """Where the joints bind, an S-curve piece tries each pair of shares of the joints' jerk
     for its cruise and its coupling (BANDED_SHARES) and takes the fastest: never slower
     than the first pair alone (each piece's choice is its rest-to-rest time; these paths
-    gain 1-6 %), and on the line the pair with the coupling's larger share."""
+    gain 1-6 %), and on the line the pair with the coupling's larger share. (On their own
+    limits: the sweep, which plans these paths' pieces from rest to rest, is kept off.)"""
+    from scaractl.motion.pieces import rating
+
+    monkeypatch.setattr(rating, "SWEEP_GAIN", math.inf)
     chosen, first = _with_the_first_pair(monkeypatch, name, "scurve", "BANDED_SHARES")
     if name == "line":
         assert chosen.duration <= 0.96 * first.duration

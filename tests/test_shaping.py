@@ -122,7 +122,7 @@ def test_limits_hold_on_every_row_with_shaping_on(profile):
         for c in ("j1", "j2", "j3", "j4", "x", "y", "z"):
             assert abs(a[c][-1] - b[c][-1]) <= 1e-9
         assert not np.isnan(np.column_stack([b[c] for c in ("j1", "j2", "x", "y")])).any()
-        if profile == "trapezoid":     # shaped, it keeps one box a part (no limits at points)
+        if profile != "quintic":    # shaped, it keeps one box a part (no limits at points)
             assert shaped.duration >= plain.duration + shaped.shaping.extra - 1e-9
         else:
             assert shaped.duration == pytest.approx(plain.duration + shaped.shaping.extra,

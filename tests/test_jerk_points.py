@@ -1,0 +1,190 @@
+"""The S-curve under a section's limits point by point, the jerk-limited sweep
+(``scaractl/motion/profiles/jerk_points.py``): against ruckig's 1-D time optimum where the
+tool's limits alone bind, against the jerk-limited time optimum on the paths of ``bench
+--toppra``, and on sampled streams with pauses, aborts and the online server's requests.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from limits import limited_ratios, stream_ratios
+from scaractl.bench.optimum import rest_to_rest, toppra_program_text
+from scaractl.kinematics.robot import default_robot
+from scaractl.lang import compile_program
+from scaractl.motion.planned import build
+from scaractl.motion.profiles.jerk_points import JERK_SHARE, STEP, JerkPoints
+from scaractl.motion.profiles.plan import Go, Stop
+from scaractl.motion.sampler import sample_all
+
+ROBOT = default_robot()
+#: The jerk-limited time optimum of each path [s] (tools/jerk_optimum.py at N = 640,
+#: docs/performance.md: every joint's speed, acceleration and jerk, as the sweep keeps them).
+OPTIMUM = {"line": 0.550, "stretched": 0.231, "base": 0.441, "arc": 0.605, "diagonal": 0.881}
+
+
+def _tool_alone(length: float, accel: float, decel: float, jerk: float) -> JerkPoints:
+    """Limits at 201 points over ``length`` [mm] of a straight path whose joints never bind
+    (no joint moves): the TCP's ACCEL, DECEL and JERK alone."""
+    n = 201
+    s, zero = np.linspace(0.0, length, n), np.zeros((4, n))
+    free = np.full((3, 4), 1e12)
+    return JerkPoints(s, zero, zero, zero, np.zeros(n), np.zeros(n), free, accel, decel, jerk,
+                      math.inf, math.inf)
+
+
+def _time(planned) -> float:
+    return sum(T for T, _ in planned)
+
+
+def _ends(planned) -> np.ndarray:
+    """(s, v, a) at the end of each piece (m, 3)."""
+    T = np.array([T for T, _ in planned])
+    c = np.array([c for _, c in planned])
+    return np.stack([c[:, 0] + T * (c[:, 1] + T * (c[:, 2] + T * c[:, 3])),
+                     c[:, 1] + T * (2 * c[:, 2] + 3 * T * c[:, 3]), 2 * c[:, 2] + 6 * T * c[:, 3]],
+                    axis=1)
+
+
+def _assert_continuous(planned, length: float) -> None:
+    """Position, speed and acceleration continuous from piece to piece; at rest at both ends,
+    the end exactly ``length``."""
+    c = np.array([c for _, c in planned])
+    ends = _ends(planned)
+    assert np.abs(ends[:-1] - np.stack([c[1:, 0], c[1:, 1], 2 * c[1:, 2]], axis=1)).max() < 1e-9
+    assert (c[0, 0], c[0, 1], c[0, 2]) == (0.0, 0.0, 0.0)
+    assert ends[-1] == pytest.approx([length, 0.0, 0.0], abs=1e-9)
+
+
+@pytest.mark.parametrize("length, feed, accel, decel, jerk", [
+    (100.0, 200.0, 1000.0, 1000.0, 2e4),       # reaches the feed
+    (100.0, 2000.0, 1000.0, 3000.0, 2e4),      # reaches ACCEL, not the feed
+    (5.0, 200.0, 1000.0, 1000.0, 1e5),         # reaches neither
+    (300.0, 500.0, 5000.0, 2000.0, 1e6),
+    (0.05, 100.0, 1000.0, 1000.0, 5e4)])       # a few steps
+def test_with_the_tools_limits_alone_it_is_ruckigs_time_optimum(length, feed, accel, decel,
+                                                                   jerk):
+    """Where nothing varies along the path the sweep is the bang-bang control of the
+    time-optimal rest-to-rest motion: within 2 % (and a step) of ruckig's under the same
+    limits (the jerk at its share JERK_SHARE; the stop holds 0.995 of DECEL and releases at
+    0.9 of the jerk), never below it; within every limit, continuous, the end exact."""
+    planned = _tool_alone(length, accel, decel, jerk).plan(length, 0.0, 0.0, feed)
+    best = rest_to_rest(length, feed, accel, decel, JERK_SHARE * jerk).duration
+    assert best - 1e-9 <= _time(planned) <= best * 1.02 + STEP
+    _assert_continuous(planned, length)
+    ends, c = _ends(planned), np.array([c for _, c in planned])
+    assert ends[:, 1].max() <= feed * (1 + 1e-6)
+    assert -decel * (1 + 1e-6) <= ends[:, 2].min() and ends[:, 2].max() <= accel * (1 + 1e-6)
+    assert np.abs(6 * c[:, 3]).max() <= JERK_SHARE * jerk * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMUM))
+def test_the_paths_of_bench_toppra_come_within_4_percent_of_the_jerk_limited_optimum(name):
+    """The S-curve's pieces from rest to rest whose joints bind are swept point by point: on
+    the paths of ``bench --toppra`` the plan takes 1.00 to 1.04 of the jerk-limited time
+    optimum (it was 1.08 to 1.74 on one box or a ladder of them a piece), and every row at
+    1 ms and 4 ms within every joint's speed, acceleration and jerk."""
+    program = compile_program(toppra_program_text(name), ROBOT)
+    for cycle in (0.001, 0.004):
+        traj = build(program, ROBOT, profile="scurve", cycle=cycle)
+        assert all(type(s.limits.points) is JerkPoints for s in traj.plan.sections)
+        assert 0.99 * OPTIMUM[name] <= traj.duration <= 1.04 * OPTIMUM[name]
+        _assert_continuous([(T, c) for T, c in zip(np.diff(traj.plan.profile.breaks),
+                                                   traj.plan.profile.coeffs)],
+                           traj.plan.sections[0].length)
+        ratios = stream_ratios(traj, sample_all(traj), ROBOT)
+        for key in ("joint_speed", "joint_accel", "joint_jerk"):
+            assert ratios[key] <= 1.0, (name, cycle, ratios)
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_pauses_and_aborts_keep_every_limit(fast):
+    """The diagonal at the S-curve (one section swept at its points), paused (or aborted) at 8
+    random times and resumed 0.5 s later: the stop from each state is the sweep's own (the
+    one it kept safe), so the stream never runs backwards, ends exactly, and every row at 1 ms
+    stays within every joint's speed, acceleration and jerk."""
+    program = compile_program(toppra_program_text("diagonal"), ROBOT)
+    whole = build(program, ROBOT, profile="scurve", cycle=0.001)
+    rng = np.random.default_rng(21 + fast)
+    for t in rng.uniform(0.05, whole.duration - 0.05, 8).tolist():
+        traj = build(program, ROBOT, profile="scurve", cycle=0.001,
+                     stops=[Stop(t, fast=fast), Go(t + 0.5)])
+        assert traj.duration >= whole.duration - 1e-9, t
+        cols = sample_all(traj)
+        assert np.all(cols["v"] >= -1e-9), t
+        assert (cols["x"][-1], cols["y"][-1]) == pytest.approx((300.0, 250.0), abs=1e-9)
+        ratios = stream_ratios(traj, cols, ROBOT)
+        for key in ("joint_speed", "joint_accel", "joint_jerk"):
+            assert ratios[key] <= 1.0, (t, ratios)
+
+
+def test_a_tight_spot_keeps_the_pieces_own_limits(monkeypatch):
+    """A spline through a near-cusp at SPEED 200: the sweep stops short of every state it could
+    not stop from, so it crawls through the cusp (6.3 s); its speed ladder takes 1.2 s, so the
+    piece keeps its own limits (no limits at points)."""
+    from scaractl.motion.pieces import rating
+
+    text = ("PROFILE scurve\nJERK 2000000\nSPEED 200\nACCEL 60000\nDECEL 60000\n"
+            "START (282.819, 5.318, 48.797, 0)\n"
+            "SPLINE (242.601, -13.363, 46.985, 0) (248.601, -8.363, 46.985, 0)\n")
+    program = compile_program(text, ROBOT)
+    own = build(program, ROBOT)
+    assert all(s.limits.points is None for s in own.plan.sections)
+    monkeypatch.setattr(rating, "SWEEP_GAIN", -math.inf)          # the sweep, however slow
+    swept = build(program, ROBOT)
+    assert [type(s.limits.points) for s in swept.plan.sections] == [JerkPoints]
+    assert 2 * own.duration < swept.duration
+    ratios = stream_ratios(swept, sample_all(swept), ROBOT)
+    assert max(ratios[k] for k in ("joint_speed", "joint_accel", "joint_jerk")) <= 1.0
+
+
+@pytest.mark.parametrize("extra", ["SPEED 800 AT 0.3 s\n", "SHAPER zv 12\n",
+                                   "PROFILE quintic\n"])
+def test_feed_changes_shapers_and_the_other_profiles_keep_their_limits(extra):
+    """A program with a timed feed change, under a SHAPER or at another profile: no S-curve
+    section at points (a feed change or a shaped motion mixes states the sweep never checked:
+    their boxes hold for them)."""
+    text = toppra_program_text("diagonal").replace("START", extra + "START", 1)
+    traj = build(compile_program(text, ROBOT), ROBOT, profile=None if "PROFILE" in extra
+                 else "scurve")
+    assert not any(type(s.limits.points) is JerkPoints for s in traj.plan.sections)
+
+
+def test_the_online_server_plans_swept_sections_through_every_request():
+    """``serve``'s session on fast diagonals at the S-curve (each from rest to rest, swept):
+    seeded appends, pauses, resumes and aborts between reads of rows; every session is
+    planned and every row within every joint's speed, acceleration and jerk."""
+    from test_online import joined
+    from scaractl.online.session import OnlineError, OnlineSession
+
+    rng = np.random.default_rng(3)
+    points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
+    for trial in range(6):
+        s = OnlineSession(ROBOT)
+        s.append("PROFILE scurve\nSPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\n"
+                 "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
+        rows = []
+        for _ in range(50):
+            r = rng.random()
+            try:
+                if r < 0.15:
+                    s.append(f"MOVL {points[rng.integers(0, 4)]}")
+                elif r < 0.25:
+                    s.pause()
+                elif r < 0.35:
+                    s.resume()
+                elif r < 0.4:
+                    s.abort()
+            except OnlineError:
+                pass                    # (nothing to pause, already paused, ...)
+            chunk = s.take(int(rng.integers(5, 80)))
+            if chunk is not None:
+                rows.append(chunk.columns)
+        if s.phase in ("pausing", "paused"):
+            s.resume()
+        while (chunk := s.take(500)) is not None:
+            rows.append(chunk.columns)
+        ratios = limited_ratios(joined(rows), ROBOT, 1e5, 1e5, 1e7)
+        for key in ("joint_speed", "joint_accel", "joint_jerk"):
+            assert ratios[key] <= 1.0, (trial, ratios)
