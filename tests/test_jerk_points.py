@@ -119,22 +119,23 @@ def test_pauses_and_aborts_keep_every_limit(fast):
             assert ratios[key] <= 1.0, (t, ratios)
 
 
-def test_a_tight_spot_keeps_the_pieces_own_limits(monkeypatch):
-    """A spline through a near-cusp at SPEED 200: the sweep stops short of every state it could
-    not stop from, so it crawls through the cusp (6.3 s); its speed ladder takes 1.2 s, so the
-    piece keeps its own limits (no limits at points)."""
+def test_a_piece_the_sweep_does_not_plan_faster_keeps_its_own_limits(monkeypatch):
+    """A slow line (SPEED 34) that passes near the base: the joints bind on it (its box is
+    below the feed somewhere), but so little that its box, ruckig's exact profile, is faster
+    than the sweep, whose stop holds 0.995 of DECEL and releases at 0.9 of the jerk (8.081 s
+    against 8.086 for the move): the piece keeps its box. The sweep forced on it plans it
+    within every limit."""
     from scaractl.motion.pieces import rating
 
-    text = ("PROFILE scurve\nJERK 2000000\nSPEED 200\nACCEL 60000\nDECEL 60000\n"
-            "START (282.819, 5.318, 48.797, 0)\n"
-            "SPLINE (242.601, -13.363, 46.985, 0) (248.601, -8.363, 46.985, 0)\n")
+    text = ("ACCEL 1626.5\nDECEL 1650.7\nSPEED 34.087\nJERK 72010\nPROFILE scurve\n"
+            "START (280, 0, 50, 0)\nMOVL (125.383, -223.934, 80.599, 18.548)\n")
     program = compile_program(text, ROBOT)
     own = build(program, ROBOT)
-    assert all(s.limits.points is None for s in own.plan.sections)
+    assert [s.limits.points for s in own.plan.sections] == [None]
     monkeypatch.setattr(rating, "SWEEP_GAIN", -math.inf)          # the sweep, however slow
     swept = build(program, ROBOT)
     assert [type(s.limits.points) for s in swept.plan.sections] == [JerkPoints]
-    assert 2 * own.duration < swept.duration
+    assert own.duration < swept.duration < own.duration * 1.002
     ratios = stream_ratios(swept, sample_all(swept), ROBOT)
     assert max(ratios[k] for k in ("joint_speed", "joint_accel", "joint_jerk")) <= 1.0
 

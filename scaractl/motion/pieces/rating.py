@@ -103,9 +103,8 @@ class Rating:
         """The S-curve's pieces of ``run`` with limits at their points for the sweep
         (``sweeps``, :meth:`pointwise`) that it plans faster than their own limits do (their
         speed ladder, :meth:`ladders_of`, or one section): those limits into their
-        :class:`PieceLimits`, and no ladder. (Where the path has a tight spot the sweep
-        crawls through it, stopping short of each state it could not stop from; one cap for
-        the piece, the lowest, may then be faster.)"""
+        :class:`PieceLimits`, and no ladder. (Where the joints hardly bind, the box is
+        ruckig's exact profile and the sweep's margins make it the slower.)"""
         from scaractl.motion.profiles.section import Limits
         from scaractl.motion.profiles.scurve import SCurve
 

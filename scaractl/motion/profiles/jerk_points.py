@@ -153,30 +153,33 @@ def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta):
 
 
 @kernel
-def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp):
-    """The stop from state (s, v, a): (safe, where it stands [mm]); safe where it keeps every
-    limit and stands at or before ``end``."""
-    for _ in range(STOP_STEPS):
+def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp, out):
+    """The stop from state (s, v, a), holding the share ``beta`` of the lowest acceleration:
+    (safe, where it stands [mm], its steps); safe where it keeps every limit and stands at or
+    before ``end``. Its steps (T, s, v, a, jerk) go into the rows of ``out`` where it has any
+    (none: not kept; too few: not safe)."""
+    for m in range(STOP_STEPS):
         if v <= 0.0 and a <= 0.0:
-            return s <= end, s
+            return s <= end, s, m
         k = _cursor(grid, k, s)
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3, limits,
-                                             tcp)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
+                                                   limits, tcp)
         if not ok:
-            return False, s
+            return False, s, m
         u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
         if release and u > u_hi:
-            return False, s
-        if release and a + u * dt >= 0.0:      # it stands still within this step
-            t = -a / u
-            s, v, a = _advance(s, v, a, u, t)
-            return s <= end, s
-        s, v, a = _advance(s, v, a, u, dt)
-        if s > end:
-            return False, s
-        if v < 0.0:
-            return False, s
-    return False, s
+            return False, s, m
+        step = -a / u if release and a + u * dt >= 0.0 else dt    # the last: it stands still
+        if out.shape[0] > 0:
+            if m == out.shape[0]:
+                return False, s, m
+            out[m, 0], out[m, 1], out[m, 2], out[m, 3], out[m, 4] = step, s, v, a, u
+        s, v, a = _advance(s, v, a, u, step)
+        if step < dt:                          # (at rest: v within rounding of zero)
+            return s <= end, s, m + 1
+        if s > end or v < 0.0:
+            return False, s, m + 1
+    return False, s, STOP_STEPS
 
 
 @kernel
@@ -184,54 +187,18 @@ def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp):
     """The stop from state (s, v, a) that is safe, at a share of the lowest acceleration in
     :data:`SHARES_HELD` that keeps every limit (``first`` tried first: the last state's):
     (safe, where it stands [mm], the share)."""
-    good, there = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits,
-                           tcp)
+    none = np.empty((0, 5))
+    good, there, _ = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits,
+                              tcp, none)
     if good:
         return True, there, first
     for beta in SHARES_HELD:
         if beta != first:
-            good, there = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3,
-                                   limits, tcp)
+            good, there, _ = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3,
+                                      limits, tcp, none)
             if good:
                 return True, there, beta
     return False, there, first
-
-
-@kernel
-def _stop_steps(s, v, a, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp):
-    """The stop from state (s, v, a) (:func:`_stop`) as its steps: (T (m,), coeffs (m, 6), m),
-    m = -1 where it does not keep the limits or stand at or before ``end``."""
-    size = 256
-    T = np.empty(size)
-    coeffs = np.zeros((size, 6))
-    k = _cursor(grid, 0, s)
-    for m in range(MOST_STEPS):
-        if v <= 0.0 and a <= 0.0:
-            return T, coeffs, m
-        if m == size:
-            size *= 2
-            T2 = np.empty(size)
-            c2 = np.zeros((size, 6))
-            T2[:m] = T[:m]
-            c2[:m] = coeffs[:m]
-            T, coeffs = T2, c2
-        k = _cursor(grid, k, s)
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
-                                                   limits, tcp)
-        if not ok:
-            return T, coeffs, -1
-        u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
-        if release and u > u_hi:
-            return T, coeffs, -1
-        step = -a / u if release and a + u * dt >= 0.0 else dt
-        T[m] = step
-        coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
-        s, v, a = _advance(s, v, a, u, step)
-        if s > end or v < 0.0:
-            return T, coeffs, -1
-        if step < dt:
-            return T, coeffs, m + 1
-    return T, coeffs, -1
 
 
 @kernel
@@ -255,6 +222,19 @@ def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp
         out_u[i] = u
         s, v, a = _advance(s, v, a, u, dt)
     return True, s, v, a, k
+
+
+@kernel
+def _put(T, coeffs, m, step, s, v, a, u):
+    """Step ``m`` (``step`` [s] at jerk ``u`` from (s, v, a)) into the motion's arrays, grown
+    twice as long where full: (T, coeffs, m + 1)."""
+    if m == T.shape[0]:
+        T2, c2 = np.empty(2 * m), np.zeros((2 * m, 6))
+        T2[:m], c2[:m] = T, coeffs
+        T, coeffs = T2, c2
+    T[m] = step
+    coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
+    return T, coeffs, m + 1
 
 
 @kernel
@@ -307,19 +287,17 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
     a run that is safe is followed by one twice as long (:data:`MOST_RUN` at most), one that
     is not by a single step. A single step takes the highest safe jerk (:func:`_safest`), else
     the stop's; once the stop stands at the end, the stop itself."""
-    size = 1024
-    T = np.empty(size)
-    coeffs = np.zeros((size, 6))
+    T, coeffs = np.empty(1024), np.zeros((1024, 6))
     run_u = np.empty(MOST_RUN)
     m = 0
     s, v, a = s0, v0, a0
-    k = _cursor(grid, 0, s)
+    k = _cursor(grid, np.int64(0), s)     # (an int64, not a literal: one compiled signature)
     close = LANDING * (end - s0)       # the stop stands at the end
     safe, standing, beta = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3, kappa,
                                  r3, limits, tcp)
     if not safe:
         return T, coeffs, -1, s
-    run, ride, u_last = 1, 0, 0.0      # ride: the steady run's length (0: not riding)
+    run, ride, u_last = np.int64(1), np.int64(0), 0.0   # ride: the steady run's length
     rested = -math.inf                 # where it last came to rest before the end
     wait = waiting = 0                 # steps on the stop before a higher jerk is sought again
     for _ in range(MOST_STEPS):
@@ -329,13 +307,6 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
             if s <= rested:                    # at rest again, where it stood: stuck
                 return T, coeffs, -1, s
             v, a, standing, beta, rested = 0.0, 0.0, s, SHARES_HELD[0], s   # at rest: on
-        if m + MOST_RUN >= size:
-            size *= 2
-            T2 = np.empty(size)
-            c2 = np.zeros((size, 6))
-            T2[:m] = T[:m]
-            c2[:m] = coeffs[:m]
-            T, coeffs = T2, c2
         k = _cursor(grid, k, s)
         ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
                                                    limits, tcp)
@@ -368,10 +339,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                 run = min(2 * run, MOST_RUN)
             if ok:                                   # the whole run
                 for i in range(steps):
-                    T[m] = dt
-                    coeffs[m, 0], coeffs[m, 1] = s, v
-                    coeffs[m, 2], coeffs[m, 3] = a / 2.0, run_u[i] / 6.0
-                    m += 1
+                    T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, run_u[i])
                     s, v, a = _advance(s, v, a, run_u[i], dt)
                 standing, beta, u_last = there, held, run_u[steps - 1]
                 continue
@@ -379,9 +347,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                             min(u_hi, max((a_hi - a) / dt, u_lo)), u_last, beta,
                                             end, close, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
             if found:
-                T[m] = dt
-                coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
-                m += 1
+                T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, u)
                 s, v, a = _advance(s, v, a, u, dt)
                 standing, beta, u_last, ride, wait = there, held, u, 2, 0
                 continue
@@ -391,9 +357,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
         step = dt
         if release and a + u_stop * dt >= 0.0:
             step = -a / u_stop                         # it stands still within this step
-        T[m] = step
-        coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u_stop / 6.0
-        m += 1
+        T, coeffs, m = _put(T, coeffs, m, step, s, v, a, u_stop)
         s, v, a = _advance(s, v, a, u_stop, step)
         u_last, ride = u_stop, 0
         if step < dt:
@@ -485,17 +449,20 @@ class JerkPoints:
         along it): the hardest the points allow (the one the motion keeps safe); None where
         it does not stand within the section or keep the limits."""
         start = self.length - length
-        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits)
+        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits,
+                 self._tcp(max(v, self.highest)))
+        out = np.empty((STOP_STEPS, 5))
         for beta in SHARES_HELD:
-            T, coeffs, m = _stop_steps(float(start), float(v), float(a), self.length, STEP,
-                                       beta, *given, self._tcp(max(v, self.highest)))
-            if m >= 0:
-                break
-        if m < 0:
-            return None
-        coeffs = coeffs[:m].copy()
-        coeffs[:, 0] += s0 - start
-        return list(zip(T[:m].tolist(), coeffs))
+            k = int(np.clip(np.searchsorted(self.s, start, side="right") - 1, 0,
+                            len(self.s) - 2))
+            good, _, m = _stop_at(float(start), float(v), float(a), k, self.length, STEP,
+                                  beta, *given, out)
+            if good:
+                T, s, speed, acc, u = out[:m].T
+                coeffs = np.column_stack([s - start + s0, speed, acc / 2.0, u / 6.0,
+                                          np.zeros(m), np.zeros(m)])
+                return list(zip(T.tolist(), coeffs))
+        return None
 
 
 def jerk_points(batch, robot, accel, decel, jerk, feeds, boxes) -> list[JerkPoints]:
