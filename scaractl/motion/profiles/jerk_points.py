@@ -1,5 +1,5 @@
 """The S-curve under a section's limits point by point: a jerk-limited sweep along a path
-whose joints bind.
+whose joints bind (docs/motion.md, "The S-curve at points").
 
 Along a Cartesian section every joint moves as y_s v (speed), y_s a + y_ss v^2 (acceleration)
 and y_s j + 3 y_ss v a + y_sss v^3 (jerk), with v, a, j the path's speed, acceleration and jerk
@@ -12,22 +12,22 @@ part of a joint's acceleration, and a tangential acceleration the coupling's par
 The motion is made in steps of :data:`STEP` seconds, each at one jerk (a cubic in time):
 
 - **the stop** from any state: the jerk as low as the limits allow until the acceleration
-  reaches the lowest they allow, then that acceleration followed, and the release (the jerk
-  a^2 / 2v that brings speed and acceleration to zero together) once it needs
-  :data:`RELEASE` of the highest jerk the limits allow; a state is *safe* when this stop
-  keeps every limit and stands still before the section's end;
-- **the motion**: each step at the highest jerk the limits allow (the acceleration held at
-  its own highest), where the state it leads to is safe; else at the highest safe jerk between
-  the stop's and that one (bisection, :data:`BISECTIONS`), so that the motion rides the
-  boundary of what the limits allow (a speed limit curve that rises and falls) without
-  chattering; once the stop from the state stands at the section's end, the stop itself.
+  reaches a share of the lowest they allow (:data:`SHARES_HELD`), then that acceleration
+  followed, and the release (the jerk a^2 / 2v that brings speed and acceleration to zero
+  together) once it needs :data:`RELEASE` of the highest jerk the limits allow; a state is
+  *safe* where such a stop keeps every limit and stands still before the section's end;
+- **the motion**: runs of steps at the highest jerk the limits allow (the acceleration held
+  at its own highest), or, riding a boundary of the limits, at the last step's jerk, where
+  the state they lead to is safe (a run keeps every limit on its way and leaves a safe stop);
+  else one step at the highest safe jerk between the stop's and that one (:func:`_safest`),
+  else the stop's; once the stop from the state stands at the section's end, the stop itself.
 
 It is the discrete form of the time-optimal bang-bang control under a state constraint: the
 motion is never braked before it must be, and each step keeps every limit at its start. The
 joints are held within :data:`SPEED_SHARE`, :data:`ACCEL_SHARE` and :data:`JERK_SHARE` of their
 limits at the steps, so that what changes within a step (the state, the rates between two
-points) stays within them. The stop lands within a fraction of a micrometre of the section's
-end; the motion is scaled by the ratio (time kept), so the end is reached exactly.
+points) stays within them. The stop lands within :data:`LANDING` of the section's end; the
+motion is scaled by the ratio in space (time kept), so the end is reached exactly.
 """
 
 from __future__ import annotations
@@ -44,8 +44,10 @@ from scaractl.motion.compiled import kernel
 SPEED_SHARE, ACCEL_SHARE, JERK_SHARE = 0.999, 0.99, 0.97
 #: A step [s].
 STEP = 5e-4
-#: The share of the highest jerk at which the stop releases its deceleration.
-RELEASE = 0.9
+#: The share of the highest jerk at which the stop releases its deceleration, and the share of
+#: that at which the release begins (the fall aims at the first; a margin for the state's
+#: change within a step).
+RELEASE, RELEASE_FROM = 0.9, 0.9
 #: The shares of the lowest acceleration the limits allow that the stop holds, tried in turn:
 #: the whole (the fastest stop) or, where following it as the state changes needs more jerk than
 #: the limits leave, less.
@@ -55,7 +57,7 @@ BISECTIONS = 6
 #: Riding a boundary: the share of the way from the last step's jerk to the highest tried next.
 RIDE = 0.1
 #: The most steps at the last step's jerk taken at once, riding a boundary.
-MOST_RIDE = 32
+MOST_RIDE = 8
 #: The most steps on the stop's jerk, where no higher one was safe, before one is sought again.
 MOST_WAIT = 8
 #: The most steps at the highest jerk taken at once (before the stop from their end is tried).
@@ -82,9 +84,9 @@ def _cursor(grid, k, s):
 @kernel
 def _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3, limits, tcp):
     """The limits at state (s, v, a) (the grid's interval ``k`` holding s): ``(ok, a_lo, a_hi,
-    u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the acceleration is beyond them or no jerk
-    keeps them. ``limits`` (3, 4): the joints' speed, acceleration and jerk (shares taken);
-    ``tcp``: feed, ACCEL, DECEL, JERK."""
+    u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the
+    acceleration is beyond them or no jerk keeps them. ``limits`` (3, 4): the joints' speed,
+    acceleration and jerk (shares taken); ``tcp``: feed, ACCEL, DECEL, JERK."""
     h = grid[k + 1] - grid[k]
     w = (s - grid[k]) / h if h > 0.0 else 0.0
     w = min(max(w, 0.0), 1.0)
@@ -142,7 +144,7 @@ def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta):
     up = RELEASE * min(u_hi, rest)        # (the release ends at rest: its jerk there too)
     if a < 0.0 and v > 0.0:
         release = a * a / (2.0 * v)
-        if release >= 0.9 * up:            # (the fall below aims at up itself)
+        if release >= RELEASE_FROM * up:   # (the fall below aims at up itself)
             return release, True
     down = max(-u_lo, 1e-300)
     floor = beta * a_lo                      # (a_lo < 0: inside it by the share beta)
@@ -343,9 +345,9 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                     s, v, a = _advance(s, v, a, run_u[i], dt)
                 standing, beta, u_last = there, held, run_u[steps - 1]
                 continue
-            u, there, held, found = _safest(s, v, a, k, u_stop,
-                                            min(u_hi, max((a_hi - a) / dt, u_lo)), u_last, beta,
-                                            end, close, dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+            top = min(u_hi, max((a_hi - a) / dt, u_lo))
+            u, there, held, found = _safest(s, v, a, k, u_stop, top, u_last, beta, end, close,
+                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
             if found:
                 T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, u)
                 s, v, a = _advance(s, v, a, u, dt)
