@@ -92,3 +92,30 @@ def limited_ratios(cols, robot: Robot, accel: float, decel: float, jerk: float) 
     n = len(cols["t"])
     return row_ratios(cols["t"], xyz, q, robot, np.ones(n, bool), np.full(n, float(accel)),
                       np.full(n, float(decel)), np.full(n, float(jerk)))
+
+
+def paused_ratios(program, robot: Robot, profile: str, rng, fast: bool, resume_after: float,
+                  times: int = 8) -> list[tuple[float, dict]]:
+    """``program`` under ``profile`` at 1 ms, paused (``fast``: aborted) at ``times`` random
+    times and resumed ``resume_after`` [s] later: each run never slower than the whole, its
+    stream never running backwards and ending where the whole ends; (time, its
+    ``stream_ratios``) per run."""
+    import pytest
+
+    from scaractl.motion.planned import build
+    from scaractl.motion.profiles.plan import Go, Stop
+    from scaractl.motion.sampler import sample_all
+
+    whole = build(program, robot, profile=profile, cycle=0.001)
+    end = sample_all(whole)
+    out = []
+    for t in rng.uniform(0.05, whole.duration - 0.05, times).tolist():
+        traj = build(program, robot, profile=profile, cycle=0.001,
+                     stops=[Stop(t, fast=fast), Go(t + resume_after)])
+        assert traj.duration >= whole.duration - 1e-9, t
+        cols = sample_all(traj)
+        assert np.all(cols["v"] >= -1e-9), t
+        assert (cols["x"][-1], cols["y"][-1]) == pytest.approx((end["x"][-1], end["y"][-1]),
+                                                                abs=1e-9)
+        out.append((t, stream_ratios(traj, cols, robot)))
+    return out

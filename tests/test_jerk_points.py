@@ -9,13 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from limits import limited_ratios, stream_ratios
+from limits import limited_ratios, paused_ratios, stream_ratios
 from scaractl.bench.optimum import rest_to_rest, toppra_program_text
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.motion.planned import build
 from scaractl.motion.profiles.jerk_points import JERK_SHARE, STEP, JerkPoints
-from scaractl.motion.profiles.plan import Go, Stop
 from scaractl.motion.sampler import sample_all
 
 ROBOT = default_robot()
@@ -105,16 +104,8 @@ def test_pauses_and_aborts_keep_every_limit(fast):
     one it kept safe), so the stream never runs backwards, ends exactly, and every row at 1 ms
     stays within every joint's speed, acceleration and jerk."""
     program = compile_program(toppra_program_text("diagonal"), ROBOT)
-    whole = build(program, ROBOT, profile="scurve", cycle=0.001)
     rng = np.random.default_rng(21 + fast)
-    for t in rng.uniform(0.05, whole.duration - 0.05, 8).tolist():
-        traj = build(program, ROBOT, profile="scurve", cycle=0.001,
-                     stops=[Stop(t, fast=fast), Go(t + 0.5)])
-        assert traj.duration >= whole.duration - 1e-9, t
-        cols = sample_all(traj)
-        assert np.all(cols["v"] >= -1e-9), t
-        assert (cols["x"][-1], cols["y"][-1]) == pytest.approx((300.0, 250.0), abs=1e-9)
-        ratios = stream_ratios(traj, cols, ROBOT)
+    for t, ratios in paused_ratios(program, ROBOT, "scurve", rng, fast, 0.5):
         for key in ("joint_speed", "joint_accel", "joint_jerk"):
             assert ratios[key] <= 1.0, (t, ratios)
 
@@ -156,8 +147,8 @@ def test_the_online_server_plans_swept_sections_through_every_request():
     """``serve``'s session on fast diagonals at the S-curve (each from rest to rest, swept):
     seeded appends, pauses, resumes and aborts between reads of rows; every session is
     planned and every row within every joint's speed, acceleration and jerk."""
-    from test_online import joined
-    from scaractl.online.session import OnlineError, OnlineSession
+    from test_online import requested
+    from scaractl.online.session import OnlineSession
 
     rng = np.random.default_rng(3)
     points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
@@ -165,27 +156,6 @@ def test_the_online_server_plans_swept_sections_through_every_request():
         s = OnlineSession(ROBOT)
         s.append("PROFILE scurve\nSPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\n"
                  "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
-        rows = []
-        for _ in range(50):
-            r = rng.random()
-            try:
-                if r < 0.15:
-                    s.append(f"MOVL {points[rng.integers(0, 4)]}")
-                elif r < 0.25:
-                    s.pause()
-                elif r < 0.35:
-                    s.resume()
-                elif r < 0.4:
-                    s.abort()
-            except OnlineError:
-                pass                    # (nothing to pause, already paused, ...)
-            chunk = s.take(int(rng.integers(5, 80)))
-            if chunk is not None:
-                rows.append(chunk.columns)
-        if s.phase in ("pausing", "paused"):
-            s.resume()
-        while (chunk := s.take(500)) is not None:
-            rows.append(chunk.columns)
-        ratios = limited_ratios(joined(rows), ROBOT, 1e5, 1e5, 1e7)
+        ratios = limited_ratios(requested(s, rng, points, 50), ROBOT, 1e5, 1e5, 1e7)
         for key in ("joint_speed", "joint_accel", "joint_jerk"):
             assert ratios[key] <= 1.0, (trial, ratios)

@@ -29,6 +29,38 @@ def joined(rows):
     return {c: np.concatenate([r[c] for r in rows]) for c in COLUMNS}
 
 
+def requested(session, rng, targets, requests: int, feeds=()) -> dict:
+    """The rows of ``session`` driven by ``requests`` seeded requests between reads of 5 to 80
+    rows: MOVLs to one of ``targets`` appended, pauses, resumes, aborts and (with ``feeds``)
+    feed changes; resumed and drained at the end."""
+    from scaractl.online.session import OnlineError
+
+    rows = []
+    for _ in range(requests):
+        r = rng.random()
+        try:
+            if r < 0.15:
+                session.append(f"MOVL {targets[rng.integers(0, len(targets))]}")
+            elif r < 0.25:
+                session.pause()
+            elif r < 0.35:
+                session.resume()
+            elif r < 0.4:
+                session.abort()
+            elif r < 0.5 and feeds:
+                session.feed(float(rng.choice(feeds)))
+        except OnlineError:
+            pass                    # (nothing to pause, already paused, ...)
+        chunk = session.take(int(rng.integers(5, 80)))
+        if chunk is not None:
+            rows.append(chunk.columns)
+    if session.phase in ("pausing", "paused"):
+        session.resume()
+    while (chunk := session.take(500)) is not None:
+        rows.append(chunk.columns)
+    return joined(rows)
+
+
 def test_after_abort_new_moves_start_where_the_arm_stands():
     s, rows = moving(1000)
     s.abort()

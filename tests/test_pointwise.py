@@ -8,12 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from limits import stream_ratios
+from limits import paused_ratios, stream_ratios
 from scaractl.bench.optimum import toppra_program_text
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
 from scaractl.motion.planned import build
-from scaractl.motion.profiles.plan import Go, Stop
 from scaractl.motion.profiles.pointwise import PointLimits, pieces
 from scaractl.motion.profiles.trapezoid import Trapezoid
 from scaractl.motion.sampler import sample_all
@@ -158,14 +157,7 @@ def test_pauses_and_aborts_keep_every_limit(fast):
     whole = build(program, ROBOT, profile="trapezoid", cycle=0.001)
     assert all(s.limits.points is not None for s in whole.plan.sections)
     rng = np.random.default_rng(18 + fast)
-    for t in rng.uniform(0.05, whole.duration - 0.05, 8).tolist():
-        traj = build(program, ROBOT, profile="trapezoid", cycle=0.001,
-                     stops=[Stop(t, fast=fast), Go(t + 1.0)])
-        assert traj.duration >= whole.duration - 1e-9, t
-        cols = sample_all(traj)
-        assert np.all(cols["v"] >= -1e-9), t
-        assert cols["x"][-1] == pytest.approx(300.0, abs=1e-9)
-        ratios = stream_ratios(traj, cols, ROBOT)
+    for t, ratios in paused_ratios(program, ROBOT, "trapezoid", rng, fast, 1.0):
         assert ratios["joint_speed"] <= 1.0 and ratios["joint_accel"] <= 1.0, (ratios, t)
 
 
@@ -238,9 +230,9 @@ def test_the_online_server_plans_sections_at_points_through_every_request():
     appends, pauses, resumes, aborts and feeds between reads of rows; every session is
     planned (no refusal: a resume from rest inside a section's last step was one) and every
     row within every joint's speed and acceleration."""
-    from test_online import joined
+    from test_online import requested
     from limits import limited_ratios
-    from scaractl.online.session import OnlineError, OnlineSession
+    from scaractl.online.session import OnlineSession
 
     rng = np.random.default_rng(2)
     points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
@@ -248,28 +240,6 @@ def test_the_online_server_plans_sections_at_points_through_every_request():
         s = OnlineSession(ROBOT)
         s.append("PROFILE trapezoid\nSPEED 5000\nACCEL 100000\nDECEL 100000\n"
                  "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
-        rows = []
-        for _ in range(60):
-            r = rng.random()
-            try:
-                if r < 0.15:
-                    s.append(f"MOVL {points[rng.integers(0, 4)]}")
-                elif r < 0.25:
-                    s.pause()
-                elif r < 0.35:
-                    s.resume()
-                elif r < 0.4:
-                    s.abort()
-                elif r < 0.5:
-                    s.feed(float(rng.choice([100, 400, 2000, 5000])))
-            except OnlineError:
-                pass                    # (nothing to pause, already paused, ...)
-            chunk = s.take(int(rng.integers(5, 80)))
-            if chunk is not None:
-                rows.append(chunk.columns)
-        if s.phase in ("pausing", "paused"):
-            s.resume()
-        while (chunk := s.take(500)) is not None:
-            rows.append(chunk.columns)
-        ratios = limited_ratios(joined(rows), ROBOT, 1e5, 1e5, 1e7)
+        rows = requested(s, rng, points, 60, feeds=(100, 400, 2000, 5000))
+        ratios = limited_ratios(rows, ROBOT, 1e5, 1e5, 1e7)
         assert ratios["joint_speed"] <= 1.0 and ratios["joint_accel"] <= 1.0, (trial, ratios)
