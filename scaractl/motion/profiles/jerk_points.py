@@ -66,8 +66,9 @@ MOST_RUN = 64
 #: the stop, scaled to end there (its limits by as much, at most).
 LANDING = 1e-7
 #: The most steps of a section's motion and of a stop (bounds: each ends when it stands still;
-#: 1 000 s and 50 s).
-MOST_STEPS, STOP_STEPS = 2_000_000, 100_000
+#: 1 000 s and 50 s), and of all the stops a motion tries (some 1-2 s of CPU; the diagonal of
+#: ``bench --toppra`` tries 0.74 million).
+MOST_STEPS, STOP_STEPS, MOST_WORK = 2_000_000, 100_000, 30_000_000
 
 
 @kernel
@@ -185,19 +186,22 @@ def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
-def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp):
+def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp, work):
     """The stop from state (s, v, a) that is safe, at a share of the lowest acceleration in
     :data:`SHARES_HELD` that keeps every limit (``first`` tried first: the last state's):
-    (safe, where it stands [mm], the share)."""
+    (safe, where it stands [mm], the share); the steps it took to find out added to
+    ``work[0]``."""
     none = np.empty((0, 5))
-    good, there, _ = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits,
-                              tcp, none)
+    good, there, steps = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3,
+                                  limits, tcp, none)
+    work[0] += steps
     if good:
         return True, there, first
     for beta in SHARES_HELD:
         if beta != first:
-            good, there, _ = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3,
-                                      limits, tcp, none)
+            good, there, steps = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa,
+                                          r3, limits, tcp, none)
+            work[0] += steps
             if good:
                 return True, there, beta
     return False, there, first
@@ -241,7 +245,7 @@ def _put(T, coeffs, m, step, s, v, a, u):
 
 @kernel
 def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, kappa, r3,
-            limits, tcp):
+            limits, tcp, work):
     """The highest jerk of one step from (s, v, a) whose state is safe, between ``lo`` (safe)
     and ``hi`` (not): ``guess`` (the last step's) and a little above it first, where the
     motion rides a boundary of the limits, then :data:`BISECTIONS` halvings; where the stop
@@ -251,13 +255,13 @@ def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, k
     if lo < guess < hi:
         s1, v1, a1 = _advance(s, v, a, guess, dt)
         good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp)
+                                  limits, tcp, work)
         if good:
             lo, standing, held, found = guess, there, beta, True
             mid = lo + RIDE * (hi - lo)
             s1, v1, a1 = _advance(s, v, a, mid, dt)
             good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                      limits, tcp)
+                                      limits, tcp, work)
             if good:
                 return mid, there, beta, True
             if there <= end:
@@ -271,7 +275,7 @@ def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, k
         mid = 0.5 * (lo + hi)
         s1, v1, a1 = _advance(s, v, a, mid, dt)
         good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp)
+                                  limits, tcp, work)
         if good:
             lo, standing, held, found = mid, there, beta, True
         else:
@@ -295,14 +299,17 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
     s, v, a = s0, v0, a0
     k = _cursor(grid, np.int64(0), s)     # (an int64, not a literal: one compiled signature)
     close = LANDING * (end - s0)       # the stop stands at the end
+    work = np.zeros(1)                 # the steps of the stops tried
     safe, standing, beta = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3, kappa,
-                                 r3, limits, tcp)
+                                 r3, limits, tcp, work)
     if not safe:
         return T, coeffs, -1, s
     run, ride, u_last = np.int64(1), np.int64(0), 0.0   # ride: the steady run's length
     rested = -math.inf                 # where it last came to rest before the end
     wait = waiting = 0                 # steps on the stop before a higher jerk is sought again
     for _ in range(MOST_STEPS):
+        if work[0] > MOST_WORK:            # a piece this costly keeps its box
+            return T, coeffs, -1, s
         if v <= 0.0 and a <= 0.0 and m > 0:
             if end - s <= close:
                 return T, coeffs, m, s
@@ -325,7 +332,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                       r3, limits, tcp, run_u)
             if ok:
                 ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3, kappa,
-                                        r3, limits, tcp)
+                                        r3, limits, tcp, work)
             if not ok and run > 1:                   # one step at a time from here
                 run = 1
                 continue
@@ -335,7 +342,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                                           kappa, r3, limits, tcp, run_u)
                 if ok:
                     ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3,
-                                            kappa, r3, limits, tcp)
+                                            kappa, r3, limits, tcp, work)
                 ride = min(2 * ride, MOST_RIDE) if ok else 0
             elif ok:
                 run = min(2 * run, MOST_RUN)
@@ -347,7 +354,7 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                 continue
             top = min(u_hi, max((a_hi - a) / dt, u_lo))
             u, there, held, found = _safest(s, v, a, k, u_stop, top, u_last, beta, end, close,
-                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp)
+                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp, work)
             if found:
                 T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, u)
                 s, v, a = _advance(s, v, a, u, dt)
