@@ -112,10 +112,11 @@ def test_pauses_and_aborts_keep_every_limit(fast):
 
 def test_a_piece_the_sweep_does_not_plan_faster_keeps_its_own_limits(monkeypatch):
     """A slow line (SPEED 34) that passes near the base: the joints bind on it (its box is
-    below the feed somewhere), but so little that its box, ruckig's exact profile, is faster
-    than the sweep, whose stop holds 0.995 of DECEL and releases at 0.9 of the jerk (8.081 s
-    against 8.086 for the move): the piece keeps its box. The sweep forced on it plans it
-    within every limit."""
+    below the feed somewhere), but so little that its box, ruckig's exact profile, is within
+    2 % of the tool's own optimum (the sweep is not tried: SWEEP_TRY) and faster than the
+    sweep, whose stop holds 0.995 of DECEL and releases at 0.9 of the jerk (8.081 s against
+    8.086 for the move): the piece keeps its box. The sweep forced on it plans it within
+    every limit."""
     from scaractl.motion.pieces import rating
 
     text = ("ACCEL 1626.5\nDECEL 1650.7\nSPEED 34.087\nJERK 72010\nPROFILE scurve\n"
@@ -124,6 +125,7 @@ def test_a_piece_the_sweep_does_not_plan_faster_keeps_its_own_limits(monkeypatch
     own = build(program, ROBOT)
     assert [s.limits.points for s in own.plan.sections] == [None]
     monkeypatch.setattr(rating, "SWEEP_GAIN", -math.inf)          # the sweep, however slow
+    monkeypatch.setattr(rating, "SWEEP_TRY", -math.inf)
     swept = build(program, ROBOT)
     assert [type(s.limits.points) for s in swept.plan.sections] == [JerkPoints]
     assert own.duration < swept.duration < own.duration * 1.002

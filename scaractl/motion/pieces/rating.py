@@ -104,7 +104,11 @@ class Rating:
         (``sweeps``, :meth:`pointwise`) that it plans faster than their own limits do (their
         speed ladder, :meth:`ladders_of`, or one section): those limits into their
         :class:`PieceLimits`, and no ladder. (Where the joints hardly bind, the box is
-        ruckig's exact profile and the sweep's margins make it the slower.)"""
+        ruckig's exact profile and the sweep's margins make it the slower.) The sweep is not
+        tried where the box is within SWEEP_TRY of the tool's own optimum (ruckig's under the
+        move's ACCEL, DECEL, JERK and the points' highest speed), which it cannot beat: a
+        sweep costs milliseconds where a box costs microseconds, and up to a second on a
+        slow move whose stops are long."""
         from scaractl.motion.profiles.section import Limits
         from scaractl.motion.profiles.scurve import SCurve
 
@@ -115,7 +119,7 @@ class Rating:
             if points is None:
                 continue
             m, lim = moves[p.move], self.limits[id(p)]
-            swept = points.duration(min(m.feed, points.highest))
+            feed = min(m.feed, points.highest)
             if id(p) in self.ladders:
                 a, lo, hi = batch.all, batch.starts[k], stops[k]
                 own = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2,
@@ -127,7 +131,10 @@ class Rating:
                                         Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),
                                                bands=lim.bands))
                 boxed = math.inf if planned is None else sum(T for T, _ in planned)
-            if swept < boxed * (1.0 - SWEEP_GAIN):
+            tool = SCurve().plan(p.length, 0.0, 0.0, feed, 0.0, Limits(m.accel, m.decel, m.jerk))
+            if tool is not None and boxed * (1.0 - SWEEP_TRY) <= sum(T for T, _ in tool):
+                continue
+            if points.duration(feed) < boxed * (1.0 - SWEEP_GAIN):
                 self.limits[id(p)] = replace(lim, points=points)
                 self.ladders.pop(id(p), None)
 
@@ -332,8 +339,9 @@ class Rating:
                       code="singular")
 
 
-#: How much faster [share] the sweep must plan a piece than its own limits to be taken.
-SWEEP_GAIN = 1e-3
+#: How much faster [share] the sweep must plan a piece than its own limits to be taken, and
+#: how far the box must be from the tool's own optimum for the sweep to be tried.
+SWEEP_GAIN, SWEEP_TRY = 1e-3, 0.02
 
 
 def _jerk(move: Move) -> float:

@@ -57,7 +57,7 @@ BISECTIONS = 6
 #: Riding a boundary: the share of the way from the last step's jerk to the highest tried next.
 RIDE = 0.1
 #: The most steps at the last step's jerk taken at once, riding a boundary.
-MOST_RIDE = 8
+MOST_RIDE = 64
 #: The most steps on the stop's jerk, where no higher one was safe, before one is sought again.
 MOST_WAIT = 8
 #: The most steps at the highest jerk taken at once (before the stop from their end is tried).
@@ -66,9 +66,9 @@ MOST_RUN = 64
 #: the stop, scaled to end there (its limits by as much, at most).
 LANDING = 1e-7
 #: The most steps of a section's motion and of a stop (bounds: each ends when it stands still;
-#: 1 000 s and 50 s), and of all the stops a motion tries (some 1-2 s of CPU; the diagonal of
+#: 1 000 s and 50 s), and of all the stops a motion tries (some 0.5 s of CPU; the diagonal of
 #: ``bench --toppra`` tries 0.74 million).
-MOST_STEPS, STOP_STEPS, MOST_WORK = 2_000_000, 100_000, 30_000_000
+MOST_STEPS, STOP_STEPS, MOST_WORK = 2_000_000, 100_000, 10_000_000
 
 
 @kernel
