@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 
 from scaractl.errors import ProgramError
-from scaractl.geometry import PolyCurve
+from scaractl.geometry import Arc, Line, PolyCurve
 from scaractl.geometry.polycurves import split
 from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
@@ -66,8 +66,9 @@ class Rating:
         curvature hold them below the program's ACCEL, DECEL, JERK or feed (elsewhere the
         section's own limits are exact), into their :class:`PieceLimits`: the trapezoid's
         (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point, and
-        the S-curve's from rest to rest (:func:`~scaractl.motion.profiles.jerk_points.
-        jerk_points`, the jerk-limited sweep), in a program without timed feed changes;
+        the S-curve's lines and arcs from rest to rest (:func:`~scaractl.motion.profiles.
+        jerk_points.jerk_points`, the jerk-limited sweep; a spline's sweep cost 0.1-0.3 s),
+        in a program without timed feed changes;
         neither takes a ladder. Not under a SHAPER: a shaped motion mixes the plan's states
         at several times, which keeps the limits only where they are one box for the whole
         piece (:mod:`~scaractl.motion.shaping`)."""
@@ -81,7 +82,8 @@ class Rating:
             if m.profile == "trapezoid" and binds:
                 pick.append(k)
             elif (m.profile == "scurve" and (binds or lim.jerk < m.jerk) and not p.corner
-                  and id(p) in self.at_rest and not self.program.feed_changes):
+                  and isinstance(p.curve, (Line, Arc)) and id(p) in self.at_rest
+                  and not self.program.feed_changes):
                 sweep.append(k)
         if pick:
             found = point_limits(self.robot, batch.take(pick),
