@@ -66,12 +66,12 @@ class Rating:
         curvature hold them below the program's ACCEL, DECEL, JERK or feed (elsewhere the
         section's own limits are exact), into their :class:`PieceLimits`: the trapezoid's
         (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point, and
-        the S-curve's lines and arcs from rest to rest (:func:`~scaractl.motion.profiles.
-        jerk_points.jerk_points`, the jerk-limited sweep; a spline's sweep cost 0.1-0.3 s),
-        in a program without timed feed changes;
-        neither takes a ladder. Not under a SHAPER: a shaped motion mixes the plan's states
-        at several times, which keeps the limits only where they are one box for the whole
-        piece (:mod:`~scaractl.motion.shaping`)."""
+        the S-curve's lines and arcs from rest to rest in a program without timed feed
+        changes (:func:`~scaractl.motion.profiles.jerk_points.jerk_points`, the jerk-limited
+        sweep, tried by :meth:`swept`; a spline's sweep cost 0.1-0.3 s). Neither takes a
+        ladder. Not under a SHAPER: a shaped motion mixes the plan's states at several times,
+        which keeps the limits only where they are one box for the whole piece
+        (:mod:`~scaractl.motion.shaping`)."""
         moves = self.program.moves
         pick, sweep = [], []
         for k, p in enumerate(run):
