@@ -115,7 +115,6 @@ class Rating:
         from scaractl.motion.profiles.scurve import SCurve
 
         moves = self.program.moves
-        stops = np.append(batch.starts[1:], len(batch.all.s)).tolist()
         for k, p in enumerate(run):
             points = self.sweeps.get(id(p))
             if points is None:
@@ -123,11 +122,8 @@ class Rating:
             m, lim = moves[p.move], self.limits[id(p)]
             feed = min(m.feed, points.highest)
             if id(p) in self.ladders:
-                a, lo, hi = batch.all, batch.starts[k], stops[k]
-                own = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2,
-                                                           a.q3)))
-                boxed = ladder_time(self.robot, own, self.ladders[id(p)], m.accel, m.decel,
-                                    m.jerk, p.length)
+                boxed = ladder_time(self.robot, batch.part(k, k + 1).all, self.ladders[id(p)],
+                                    m.accel, m.decel, m.jerk, p.length)
             else:
                 planned = SCurve().plan(p.length, 0.0, 0.0, min(m.feed, lim.speed), 0.0,
                                         Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),

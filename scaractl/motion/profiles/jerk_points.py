@@ -186,25 +186,24 @@ def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
-def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp, work):
+def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp, work, out):
     """The stop from state (s, v, a) that is safe, at a share of the lowest acceleration in
     :data:`SHARES_HELD` that keeps every limit (``first`` tried first: the last state's):
-    (safe, where it stands [mm], the share); the steps it took to find out added to
-    ``work[0]``."""
-    none = np.empty((0, 5))
+    (safe, where it stands [mm], the share, its steps, into ``out`` as :func:`_stop_at` puts
+    them); the steps it took to find out added to ``work[0]``."""
     good, there, steps = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp, none)
+                                  limits, tcp, out)
     work[0] += steps
     if good:
-        return True, there, first
+        return True, there, first, steps
     for beta in SHARES_HELD:
         if beta != first:
             good, there, steps = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa,
-                                          r3, limits, tcp, none)
+                                          r3, limits, tcp, out)
             work[0] += steps
             if good:
-                return True, there, beta
-    return False, there, first
+                return True, there, beta, steps
+    return False, there, first, steps
 
 
 @kernel
@@ -231,6 +230,20 @@ def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
+def _safe_run(s, v, a, k, steps, steady, beta, end, dt, grid, q1, q2, q3, kappa, r3, limits,
+              tcp, work, out_u, none):
+    """A run of :func:`_run` and the stop from where it ends (tried at ``beta`` first; its
+    steps put ``none``: an empty array): (safe, where that stop stands, its share)."""
+    ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3,
+                              limits, tcp, out_u)
+    if not ok:
+        return False, s1, beta
+    ok, there, held, _ = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3, kappa, r3,
+                               limits, tcp, work, none)
+    return ok, there, held
+
+
+@kernel
 def _put(T, coeffs, m, step, s, v, a, u):
     """Step ``m`` (``step`` [s] at jerk ``u`` from (s, v, a)) into the motion's arrays, grown
     twice as long where full: (T, coeffs, m + 1)."""
@@ -245,7 +258,7 @@ def _put(T, coeffs, m, step, s, v, a, u):
 
 @kernel
 def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, kappa, r3,
-            limits, tcp, work):
+            limits, tcp, work, none):
     """The highest jerk of one step from (s, v, a) whose state is safe, between ``lo`` (safe)
     and ``hi`` (not): ``guess`` (the last step's) and a little above it first, where the
     motion rides a boundary of the limits, then :data:`BISECTIONS` halvings; where the stop
@@ -254,14 +267,14 @@ def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, k
     found, standing, beyond = False, s, False
     if lo < guess < hi:
         s1, v1, a1 = _advance(s, v, a, guess, dt)
-        good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp, work)
+        good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa,
+                                     r3, limits, tcp, work, none)
         if good:
             lo, standing, held, found = guess, there, beta, True
             mid = lo + RIDE * (hi - lo)
             s1, v1, a1 = _advance(s, v, a, mid, dt)
-            good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                      limits, tcp, work)
+            good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3,
+                                         kappa, r3, limits, tcp, work, none)
             if good:
                 return mid, there, beta, True
             if there <= end:
@@ -274,8 +287,8 @@ def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, k
             break
         mid = 0.5 * (lo + hi)
         s1, v1, a1 = _advance(s, v, a, mid, dt)
-        good, there, beta = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp, work)
+        good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa,
+                                     r3, limits, tcp, work, none)
         if good:
             lo, standing, held, found = mid, there, beta, True
         else:
@@ -300,8 +313,9 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
     k = _cursor(grid, np.int64(0), s)     # (an int64, not a literal: one compiled signature)
     close = LANDING * (end - s0)       # the stop stands at the end
     work = np.zeros(1)                 # the steps of the stops tried
-    safe, standing, beta = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3, kappa,
-                                 r3, limits, tcp, work)
+    none = np.empty((0, 5))            # where the stops tried put their steps: nowhere
+    safe, standing, beta, _ = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3,
+                                    kappa, r3, limits, tcp, work, none)
     if not safe:
         return T, coeffs, -1, s
     run, ride, u_last = np.int64(1), np.int64(0), 0.0   # ride: the steady run's length
@@ -327,22 +341,16 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
             waiting -= 1
         elif not following:
             # the highest jerk for ``run`` steps; riding a boundary, the last step's for ``ride``
-            steps, steady = run, math.nan
-            ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa,
-                                      r3, limits, tcp, run_u)
-            if ok:
-                ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3, kappa,
-                                        r3, limits, tcp, work)
+            steps = run
+            ok, there, held = _safe_run(s, v, a, k, steps, math.nan, beta, end, dt, grid, q1,
+                                        q2, q3, kappa, r3, limits, tcp, work, run_u, none)
             if not ok and run > 1:                   # one step at a time from here
                 run = 1
                 continue
             if not ok and ride > 1:
-                steps, steady = ride, u_last
-                ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3,
-                                          kappa, r3, limits, tcp, run_u)
-                if ok:
-                    ok, there, held = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3,
-                                            kappa, r3, limits, tcp, work)
+                steps = ride
+                ok, there, held = _safe_run(s, v, a, k, steps, u_last, beta, end, dt, grid, q1,
+                                            q2, q3, kappa, r3, limits, tcp, work, run_u, none)
                 ride = min(2 * ride, MOST_RIDE) if ok else 0
             elif ok:
                 run = min(2 * run, MOST_RUN)
@@ -354,7 +362,8 @@ def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
                 continue
             top = min(u_hi, max((a_hi - a) / dt, u_lo))
             u, there, held, found = _safest(s, v, a, k, u_stop, top, u_last, beta, end, close,
-                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp, work)
+                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp, work,
+                                            none)
             if found:
                 T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, u)
                 s, v, a = _advance(s, v, a, u, dt)
@@ -406,13 +415,11 @@ class JerkPoints:
     def length(self) -> float:
         return float(self.s[-1])
 
-    def _tcp(self, feed: float) -> np.ndarray:
-        return np.array([feed, self.accel, self.decel, JERK_SHARE * self.jerk])
-
-    def _run(self, s0: float, v0: float, a0: float, feed: float):
-        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits)
-        return _motion(float(s0), float(v0), float(a0), self.length, STEP, *given,
-                       self._tcp(feed))
+    def _given(self, feed: float) -> tuple:
+        """The kernels' arrays: the points' rates, the joints' limits and the TCP's (``feed``
+        [mm/s], ACCEL, DECEL, JERK at its share)."""
+        return (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits,
+                np.array([feed, self.accel, self.decel, JERK_SHARE * self.jerk]))
 
     def plan(self, length: float, v0: float, a0: float, feed: float, s0: float = 0.0):
         """The pieces ``[(T, coeffs)]`` of the motion from (v0, a0) with ``length`` [mm] of the
@@ -441,14 +448,13 @@ class JerkPoints:
     def _plan(self, length: float, v0: float, a0: float, feed: float):
         """:meth:`plan` from s0 = 0, as arrays (T, coeffs), or None."""
         start = self.length - length
-        T, coeffs, m, stands = self._run(start, v0, a0, feed)
-        if m < 0 or stands < start:
+        T, coeffs, m, stands = _motion(float(start), float(v0), float(a0), self.length, STEP,
+                                       *self._given(feed))
+        covered = stands - start
+        if m < 0 or covered < length * (1.0 - LANDING):
             return None
         T, coeffs = T[:m], coeffs[:m].copy()
-        covered = stands - start
-        if length > 0.0 and covered < length * (1.0 - LANDING):
-            return None
-        f = length / covered if covered > 0.0 else 1.0
+        f = length / covered
         coeffs[:, 0] = (coeffs[:, 0] - start) * f
         coeffs[:, 1:] *= f
         return T, coeffs
@@ -458,20 +464,16 @@ class JerkPoints:
         along it): the hardest the points allow (the one the motion keeps safe); None where
         it does not stand within the section or keep the limits."""
         start = self.length - length
-        given = (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits,
-                 self._tcp(max(v, self.highest)))
         out = np.empty((STOP_STEPS, 5))
-        for beta in SHARES_HELD:
-            k = int(np.clip(np.searchsorted(self.s, start, side="right") - 1, 0,
-                            len(self.s) - 2))
-            good, _, m = _stop_at(float(start), float(v), float(a), k, self.length, STEP,
-                                  beta, *given, out)
-            if good:
-                T, s, speed, acc, u = out[:m].T
-                coeffs = np.column_stack([s - start + s0, speed, acc / 2.0, u / 6.0,
-                                          np.zeros(m), np.zeros(m)])
-                return list(zip(T.tolist(), coeffs))
-        return None
+        good, _, _, m = _stop(float(start), float(v), float(a), 0, self.length, STEP,
+                              SHARES_HELD[0], *self._given(max(v, self.highest)), np.zeros(1),
+                              out)
+        if not good:
+            return None
+        T, s, speed, acc, u = out[:m].T
+        coeffs = np.column_stack([s - start + s0, speed, acc / 2.0, u / 6.0, np.zeros(m),
+                                  np.zeros(m)])
+        return list(zip(T.tolist(), coeffs))
 
 
 def jerk_points(batch, robot, accel, decel, jerk, feeds, boxes) -> list[JerkPoints]:
@@ -487,14 +489,12 @@ def jerk_points(batch, robot, accel, decel, jerk, feeds, boxes) -> list[JerkPoin
     limits = np.array([SPEED_SHARE * np.asarray(robot.joint_speed, float),
                        ACCEL_SHARE * np.asarray(robot.joint_accel, float),
                        JERK_SHARE * np.asarray(robot.joint_jerk, float)])
-    kappa = np.linalg.norm(a.r2, axis=0)
-    r3 = np.linalg.norm(a.r3, axis=0)
+    m1, m2, m3, _ = a.magnitudes()          # (TCP, j1..j4) x points
+    kappa, r3 = m2[0], m3[0]
     with np.errstate(divide="ignore", invalid="ignore"):
-        caps = np.vstack([np.where(np.abs(a.q1) > 0, limits[0][:, None] / np.abs(a.q1), np.inf),
-                          np.where(np.abs(a.q2) > 0,
-                                   np.sqrt(limits[1][:, None] / np.abs(a.q2)), np.inf),
-                          np.where(np.abs(a.q3) > 0,
-                                   np.cbrt(limits[2][:, None] / np.abs(a.q3)), np.inf)])
+        caps = np.vstack([np.where(m > 0, root(lim[:, None] / m), np.inf) for m, lim, root in
+                          ((m1[1:], limits[0], np.asarray), (m2[1:], limits[1], np.sqrt),
+                           (m3[1:], limits[2], np.cbrt))])
     which = np.argmin(caps, axis=0)
     cap = caps[which, np.arange(len(which))]
     reasons = [f"{j} {kind}" for kind in ("speed", "acceleration", "jerk") for j in JOINTS]
