@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from scaractl.motion.compiled import kernel
+from scaractl.motion.compiled import kernel, part
 
 
 @kernel
@@ -78,72 +78,75 @@ def climb_phases(v0, v1, table, w0, w1):
     return out[:m]
 
 
-@kernel
+@part
 def climb_length(v0, v1, table, w0, w1):
     """The path [mm] of :func:`climb_phases` (their sum in their order, as
     :func:`~scaractl.motion.profiles.bands.run` takes it)."""
-    phases = climb_phases(v0, v1, table, w0, w1)
-    total = 0.0
+    return _travel(climb_phases(v0, v1, table, w0, w1), 0.0, 0.0)[1]
+
+
+@part
+def _travel(phases, took, path):
+    """``took`` [s] and ``path`` [mm] with the time and the path of ``phases`` (m, 4: T, j, a,
+    v) added, one phase after the other."""
     for k in range(phases.shape[0]):
         T, j, a, v = phases[k, 0], phases[k, 1], phases[k, 2], phases[k, 3]
-        total += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
-    return total
+        took += T
+        path += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
+    return took, path
 
 
-@kernel
-def _rise_and_fall(peak, up, down):
-    """The path [mm] of a rise from rest to ``peak`` [mm/s] under ``up`` and a fall back to
-    rest under ``down``."""
-    return climb_length(0.0, peak, up, 0.0, 0.0) + climb_length(0.0, peak, down, 0.0, 0.0)
-
-
-@kernel
+@part
 def rest_to_rest(length, cap, up, down):
     """The time [s] of the fastest motion over ``length`` [mm] from rest to rest no faster
     than ``cap`` [mm/s] under the bands ``up`` (speeding up) and ``down`` (slowing down), as
     :func:`~scaractl.motion.profiles.bands.plan` makes it: a rise to the highest peak whose
-    rise and fall fit, a cruise there, a fall (the peak to 1e-12 of the cap)."""
+    rise and fall fit, a cruise there, a fall (the peak to 1e-12 of the cap).
+
+    The highest peak whose path fits: regula falsi on the path's excess over the length (it
+    grows with the peak), the Illinois way (the end kept twice in a row counts half), a
+    bisection wherever a step falls outside the bracket: the method of bands.bracket, which
+    the law's own plan takes, written here for the compiled path (a kernel cannot call that
+    one's Python function). The cap is tried first."""
     lo, hi = 0.0, cap
-    over_hi = _rise_and_fall(cap, up, down) - length
-    if over_hi <= 0.0:
-        lo = cap
-    else:
-        # the highest peak whose path fits: regula falsi on the path's excess over the
-        # length (it grows with the peak), the Illinois way (the end kept twice in a row
-        # counts half), a bisection wherever a step falls outside the bracket: the method of
-        # bands.bracket, which the law's own plan takes, written here for the compiled path
-        # (a kernel cannot call that one's Python function)
-        over_lo, kept = -length, 0
-        for _ in range(100):
+    over_lo, over_hi, kept = -length, 0.0, 0
+    for i in range(101):
+        if i == 0:
+            peak = cap
+        else:
             if hi - lo <= 1e-12 * cap:
                 break
-            mid = hi - over_hi * (hi - lo) / (over_hi - over_lo)
-            if not lo < mid < hi:
-                mid = 0.5 * (lo + hi)
-            over = _rise_and_fall(mid, up, down) - length
+            peak = hi - over_hi * (hi - lo) / (over_hi - over_lo)
+            if not lo < peak < hi:
+                peak = 0.5 * (lo + hi)
+        path = 0.0                           # the rise to the peak and the fall from it
+        for table in (up, down):
+            path += _travel(climb_phases(0.0, peak, table, 0.0, 0.0), 0.0, 0.0)[1]
+        over = path - length
+        if i == 0:
             if over <= 0.0:
-                lo, over_lo = mid, over
-                if kept == -1:
-                    over_hi *= 0.5
-                kept = -1
-            else:
-                hi, over_hi = mid, over
-                if kept == 1:
-                    over_lo *= 0.5
-                kept = 1
+                lo = cap
+                break
+            over_hi = over
+        elif over <= 0.0:
+            lo, over_lo = peak, over
+            if kept == -1:
+                over_hi *= 0.5
+            kept = -1
+        else:
+            hi, over_hi = peak, over
+            if kept == 1:
+                over_lo *= 0.5
+            kept = 1
     if lo <= 0.0:
         return math.inf
-    rise, fall = climb_phases(0.0, lo, up, 0.0, 0.0), climb_phases(0.0, lo, down, 0.0, 0.0)
-    took, path = 0.0, 0.0
-    for phases in (rise, fall):
-        for k in range(phases.shape[0]):
-            T, j, a, v = phases[k, 0], phases[k, 1], phases[k, 2], phases[k, 3]
-            took += T
-            path += v * T + a * T * T / 2.0 + j * T * T * T / 6.0
+    took = path = 0.0                        # the rise and the fall at the peak found
+    for table in (up, down):
+        took, path = _travel(climb_phases(0.0, lo, table, 0.0, 0.0), took, path)
     return took + max(length - path, 0.0) / lo
 
 
-@kernel
+@part
 def banded_rest_to_rest(length, cap, bands, accel, decel, jerk):
     """:func:`rest_to_rest` under the bands ``bands`` (n, 4: speed, accel, decel, jerk,
     ascending) below the limits ``accel``, ``decel``, ``jerk``: the tables of both sides made

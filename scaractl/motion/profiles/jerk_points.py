@@ -34,10 +34,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from scaractl.motion.compiled import kernel
+from scaractl.motion.compiled import kernel, part
 
 #: The shares of each joint's speed, acceleration and jerk limit (and of the TCP's) the
 #: steps hold.
@@ -71,71 +72,82 @@ LANDING = 1e-7
 MOST_STEPS, STOP_STEPS, MOST_WORK = 2_000_000, 100_000, 10_000_000
 
 
-@kernel
-def _cursor(grid, k, s):
-    """The index k of the grid's interval that holds ``s`` (from the guess ``k``)."""
-    n = grid.shape[0]
-    while k < n - 2 and grid[k + 1] <= s:
+#: The rows of the points' array the kernels take (:attr:`JerkPoints.points`): s, then each
+#: joint's dy/ds, d2y/ds2 and d3y/ds3, then kappa and |d(kappa n)/ds|.
+S, Q1, Q2, Q3, KAPPA, R3 = 0, 1, 5, 9, 13, 14
+#: The row of the limits' array (:meth:`JerkPoints.limits_at`) that holds the TCP's: feed,
+#: ACCEL, DECEL, JERK (rows 0 to 2: the joints' speed, acceleration and jerk).
+TCP = 3
+
+
+@part
+def _cursor(P, k, s):
+    """The index k of the points' interval that holds ``s`` (from the guess ``k``)."""
+    n = P.shape[1]
+    while k < n - 2 and P[S, k + 1] <= s:
         k += 1
-    while k > 0 and grid[k] > s:
+    while k > 0 and P[S, k] > s:
         k -= 1
     return k
 
 
 @kernel
-def _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3, limits, tcp):
-    """The limits at state (s, v, a) (the grid's interval ``k`` holding s): ``(ok, a_lo, a_hi,
+def _bounds(s, v, a, k, P, L):
+    """The limits at state (s, v, a) (the points' interval ``k`` holding s): ``(ok, a_lo, a_hi,
     u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the
-    acceleration is beyond them or no jerk keeps them. ``limits`` (3, 4): the joints' speed,
-    acceleration and jerk (shares taken); ``tcp``: feed, ACCEL, DECEL, JERK."""
-    h = grid[k + 1] - grid[k]
-    w = (s - grid[k]) / h if h > 0.0 else 0.0
+    acceleration is beyond them or no jerk keeps them. ``P``: the points' rates (rows
+    :data:`S` ... :data:`R3`); ``L`` (4, 4): the joints' speed, acceleration and jerk (shares
+    taken), then the TCP's feed, ACCEL, DECEL, JERK."""
+    h = P[S, k + 1] - P[S, k]
+    w = (s - P[S, k]) / h if h > 0.0 else 0.0
     w = min(max(w, 0.0), 1.0)
     v2 = v * v
-    kap = kappa[k] + w * (kappa[k + 1] - kappa[k])
-    third = r3[k] + w * (r3[k + 1] - r3[k])
+    kap = P[KAPPA, k] + w * (P[KAPPA, k + 1] - P[KAPPA, k])
+    third = P[R3, k] + w * (P[R3, k + 1] - P[R3, k])
     normal = kap * v2
-    if v > tcp[0] or normal > tcp[1] or normal > tcp[2]:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0
-    a_hi = math.sqrt(tcp[1] * tcp[1] - normal * normal)
-    a_lo = -math.sqrt(tcp[2] * tcp[2] - normal * normal)
-    room = tcp[3] - 3.0 * kap * v * abs(a) - third * v2 * v
-    if room < 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0
-    u_lo, u_hi = -room, room
-    rest = tcp[3]                              # the highest jerk at rest here
+    ok = not (v > L[TCP, 0] or normal > L[TCP, 1] or normal > L[TCP, 2])
+    a_lo = a_hi = u_lo = u_hi = rest = 0.0
+    if ok:
+        a_hi = math.sqrt(L[TCP, 1] * L[TCP, 1] - normal * normal)
+        a_lo = -math.sqrt(L[TCP, 2] * L[TCP, 2] - normal * normal)
+        room = L[TCP, 3] - 3.0 * kap * v * abs(a) - third * v2 * v
+        ok = room >= 0.0
+        u_lo, u_hi = -room, room
+        rest = L[TCP, 3]                           # the highest jerk at rest here
     for j in range(4):
-        d1 = q1[j, k] + w * (q1[j, k + 1] - q1[j, k])
-        d2 = q2[j, k] + w * (q2[j, k + 1] - q2[j, k])
-        d3 = q3[j, k] + w * (q3[j, k + 1] - q3[j, k])
-        if abs(d1) * v > limits[0, j]:
-            return False, 0.0, 0.0, 0.0, 0.0, 0.0
+        if not ok:
+            break
+        d1 = P[Q1 + j, k] + w * (P[Q1 + j, k + 1] - P[Q1 + j, k])
+        d2 = P[Q2 + j, k] + w * (P[Q2 + j, k + 1] - P[Q2 + j, k])
+        d3 = P[Q3 + j, k] + w * (P[Q3 + j, k + 1] - P[Q3 + j, k])
         curve = d2 * v2
         coupled = 3.0 * d2 * v * a + d3 * v2 * v
-        if abs(d1) > 1e-12:
-            lo, hi = (-limits[1, j] - curve) / d1, (limits[1, j] - curve) / d1
+        if abs(d1) * v > L[0, j]:
+            ok = False
+        elif abs(d1) > 1e-12:
+            lo, hi = (-L[1, j] - curve) / d1, (L[1, j] - curve) / d1
             if d1 < 0.0:
                 lo, hi = hi, lo
             a_lo, a_hi = max(a_lo, lo), min(a_hi, hi)
-            lo, hi = (-limits[2, j] - coupled) / d1, (limits[2, j] - coupled) / d1
+            lo, hi = (-L[2, j] - coupled) / d1, (L[2, j] - coupled) / d1
             if d1 < 0.0:
                 lo, hi = hi, lo
             u_lo, u_hi = max(u_lo, lo), min(u_hi, hi)
-            rest = min(rest, limits[2, j] / abs(d1))
-        elif abs(curve) > limits[1, j] or abs(coupled) > limits[2, j]:
-            return False, 0.0, 0.0, 0.0, 0.0, 0.0
-    ok = a_lo <= a_hi and u_lo <= u_hi and a_lo <= a <= a_hi
+            rest = min(rest, L[2, j] / abs(d1))
+        elif abs(curve) > L[1, j] or abs(coupled) > L[2, j]:
+            ok = False
+    ok = ok and a_lo <= a_hi and u_lo <= u_hi and a_lo <= a <= a_hi
     return ok, a_lo, a_hi, u_lo, u_hi, rest
 
 
-@kernel
+@part
 def _advance(s, v, a, u, dt):
     """The state after ``dt`` [s] at jerk ``u``."""
     return (s + dt * (v + dt * (a / 2.0 + dt * u / 6.0)), v + dt * (a + dt * u / 2.0),
             a + dt * u)
 
 
-@kernel
+@part
 def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta):
     """The stop's jerk at state (v, a) and whether it releases (brings v and a to zero
     together, at a^2 / 2v). Before that, the acceleration falls at the lowest jerk to the
@@ -155,8 +167,8 @@ def _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta):
     return min(max((floor - a) / dt, u_lo), u_hi), False
 
 
-@kernel
-def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp, out):
+@part
+def _stop_at(s, v, a, k, end, dt, beta, P, L, out):
     """The stop from state (s, v, a), holding the share ``beta`` of the lowest acceleration:
     (safe, where it stands [mm], its steps); safe where it keeps every limit and stands at or
     before ``end``. Its steps (T, s, v, a, jerk) go into the rows of ``out`` where it has any
@@ -164,9 +176,8 @@ def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp
     for m in range(STOP_STEPS):
         if v <= 0.0 and a <= 0.0:
             return s <= end, s, m
-        k = _cursor(grid, k, s)
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
-                                                   limits, tcp)
+        k = _cursor(P, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, P, L)
         if not ok:
             return False, s, m
         u, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
@@ -186,36 +197,32 @@ def _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
-def _stop(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3, limits, tcp, work, out):
+def _stop(s, v, a, k, end, dt, first, P, L, work, out):
     """The stop from state (s, v, a) that is safe, at a share of the lowest acceleration in
     :data:`SHARES_HELD` that keeps every limit (``first`` tried first: the last state's):
     (safe, where it stands [mm], the share, its steps, into ``out`` as :func:`_stop_at` puts
     them); the steps it took to find out added to ``work[0]``."""
-    good, there, steps = _stop_at(s, v, a, k, end, dt, first, grid, q1, q2, q3, kappa, r3,
-                                  limits, tcp, out)
-    work[0] += steps
-    if good:
-        return True, there, first, steps
-    for beta in SHARES_HELD:
-        if beta != first:
-            good, there, steps = _stop_at(s, v, a, k, end, dt, beta, grid, q1, q2, q3, kappa,
-                                          r3, limits, tcp, out)
-            work[0] += steps
-            if good:
-                return True, there, beta, steps
+    there, steps = s, 0
+    for i in range(len(SHARES_HELD) + 1):
+        beta = first if i == 0 else SHARES_HELD[i - 1]
+        if i > 0 and beta == first:
+            continue
+        good, there, steps = _stop_at(s, v, a, k, end, dt, beta, P, L, out)
+        work[0] += steps
+        if good:
+            return True, there, beta, steps
     return False, there, first, steps
 
 
-@kernel
-def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp, out_u):
+@part
+def _run(s, v, a, k, steps, steady, dt, P, L, out_u):
     """``steps`` steps from (s, v, a), each at the highest jerk the limits allow there (the
     acceleration held at its own highest), or all at the jerk ``steady`` (not NaN), their
     jerks into ``out_u``: (ok, s, v, a, k) after them, ok False where a step starts beyond
     the limits (or its steady jerk is)."""
     for i in range(steps):
-        k = _cursor(grid, k, s)
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
-                                                   limits, tcp)
+        k = _cursor(P, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, P, L)
         if not ok:
             return False, s, v, a, k
         if steady == steady:
@@ -230,157 +237,150 @@ def _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3, limits, tcp
 
 
 @kernel
-def _safe_run(s, v, a, k, steps, steady, beta, end, dt, grid, q1, q2, q3, kappa, r3, limits,
-              tcp, work, out_u, none):
+def _safe_run(s, v, a, k, steps, steady, beta, end, dt, P, L, work, out_u, none):
     """A run of :func:`_run` and the stop from where it ends (tried at ``beta`` first; its
     steps put ``none``: an empty array): (safe, where that stop stands, its share)."""
-    ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, grid, q1, q2, q3, kappa, r3,
-                              limits, tcp, out_u)
+    ok, s1, v1, a1, k1 = _run(s, v, a, k, steps, steady, dt, P, L, out_u)
     if not ok:
         return False, s1, beta
-    ok, there, held, _ = _stop(s1, v1, a1, k1, end, dt, beta, grid, q1, q2, q3, kappa, r3,
-                               limits, tcp, work, none)
+    ok, there, held, _ = _stop(s1, v1, a1, k1, end, dt, beta, P, L, work, none)
     return ok, there, held
 
 
-@kernel
-def _put(T, coeffs, m, step, s, v, a, u):
-    """Step ``m`` (``step`` [s] at jerk ``u`` from (s, v, a)) into the motion's arrays, grown
-    twice as long where full: (T, coeffs, m + 1)."""
-    if m == T.shape[0]:
-        T2, c2 = np.empty(2 * m), np.zeros((2 * m, 6))
-        T2[:m], c2[:m] = T, coeffs
-        T, coeffs = T2, c2
-    T[m] = step
-    coeffs[m, 0], coeffs[m, 1], coeffs[m, 2], coeffs[m, 3] = s, v, a / 2.0, u / 6.0
-    return T, coeffs, m + 1
+@part
+def _put(rows, m, step, s, v, a, u):
+    """Step ``m`` (``step`` [s] at jerk ``u`` from (s, v, a)) into the motion's ``rows``, grown
+    twice as long where full: (rows, m + 1)."""
+    if m == rows.shape[0]:
+        grown = np.empty((2 * m, 5))
+        for i in range(m):                 # (loops: slices compile some seconds longer)
+            for c in range(5):
+                grown[i, c] = rows[i, c]
+        rows = grown
+    rows[m, 0], rows[m, 1], rows[m, 2], rows[m, 3], rows[m, 4] = step, s, v, a, u
+    return rows, m + 1
 
 
-@kernel
-def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, grid, q1, q2, q3, kappa, r3,
-            limits, tcp, work, none):
+@part
+def _safest(s, v, a, k, lo, hi, guess, held, end, close, dt, P, L, work, none):
     """The highest jerk of one step from (s, v, a) whose state is safe, between ``lo`` (safe)
     and ``hi`` (not): ``guess`` (the last step's) and a little above it first, where the
     motion rides a boundary of the limits, then :data:`BISECTIONS` halvings; where the stop
     from ``hi`` stands beyond the end (the motion's own stop begins), on until the stop stands
     within ``close`` [mm] of the end. (jerk, where its stop stands, its share held, found)."""
     found, standing, beyond = False, s, False
-    if lo < guess < hi:
-        s1, v1, a1 = _advance(s, v, a, guess, dt)
-        good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa,
-                                     r3, limits, tcp, work, none)
-        if good:
-            lo, standing, held, found = guess, there, beta, True
-            mid = lo + RIDE * (hi - lo)
-            s1, v1, a1 = _advance(s, v, a, mid, dt)
-            good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3,
-                                         kappa, r3, limits, tcp, work, none)
+    phase = 0 if lo < guess < hi else 2      # 0: the guess, 1: a little above it, 2: halvings
+    halvings = 0
+    while True:
+        if phase == 0:
+            u = guess
+        elif phase == 1:
+            u = lo + RIDE * (hi - lo)
+        else:
+            if halvings >= 4 * BISECTIONS or (
+                    halvings >= BISECTIONS and not (beyond and found and end - standing > close)):
+                break
+            u = 0.5 * (lo + hi)
+            halvings += 1
+        s1, v1, a1 = _advance(s, v, a, u, dt)
+        good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, P, L, work, none)
+        if phase == 1:
             if good:
-                return mid, there, beta, True
+                return u, there, beta, True
             if there <= end:
                 return lo, standing, held, True
-            hi, beyond = mid, True
+            hi, beyond = u, True
+        elif good:
+            lo, standing, held, found = u, there, beta, True
         else:
-            hi, beyond = guess, there > end
-    for i in range(4 * BISECTIONS):
-        if i >= BISECTIONS and not (beyond and found and end - standing > close):
-            break
-        mid = 0.5 * (lo + hi)
-        s1, v1, a1 = _advance(s, v, a, mid, dt)
-        good, there, beta, _ = _stop(s1, v1, a1, k, end, dt, held, grid, q1, q2, q3, kappa,
-                                     r3, limits, tcp, work, none)
-        if good:
-            lo, standing, held, found = mid, there, beta, True
-        else:
-            hi, beyond = mid, there > end
+            hi, beyond = u, there > end
+        phase = 1 if phase == 0 and good else 2
     return lo, standing, held, found
 
 
 @kernel
-def _motion(s0, v0, a0, end, dt, grid, q1, q2, q3, kappa, r3, limits, tcp):
-    """The motion from (s0, v0, a0) to rest at ``end``: (T (m,), coeffs (m, 6), m, where it
-    stands); m = -1 where no motion from that state keeps the limits.
+def _motion(s0, v0, a0, end, dt, P, L):
+    """The motion from (s0, v0, a0) to rest at ``end``: (its steps (m, 5): T, s, v, a, jerk;
+    m; where it stands); m = -1 where no motion from that state keeps the limits.
 
     Steps are taken in runs whose end state is safe (a run keeps every limit on its way and
     leaves a safe stop): at the highest jerk, or, riding a boundary, at the last step's jerk;
     a run that is safe is followed by one twice as long (:data:`MOST_RUN` at most), one that
     is not by a single step. A single step takes the highest safe jerk (:func:`_safest`), else
     the stop's; once the stop stands at the end, the stop itself."""
-    T, coeffs = np.empty(1024), np.zeros((1024, 6))
+    rows = np.empty((1024, 5))
     run_u = np.empty(MOST_RUN)
     m = 0
     s, v, a = s0, v0, a0
-    k = _cursor(grid, np.int64(0), s)     # (an int64, not a literal: one compiled signature)
+    k = _cursor(P, np.int64(0), s)     # (an int64, not a literal: one compiled signature)
     close = LANDING * (end - s0)       # the stop stands at the end
     work = np.zeros(1)                 # the steps of the stops tried
     none = np.empty((0, 5))            # where the stops tried put their steps: nowhere
-    safe, standing, beta, _ = _stop(s, v, a, k, end, dt, SHARES_HELD[0], grid, q1, q2, q3,
-                                    kappa, r3, limits, tcp, work, none)
+    safe, standing, beta, _ = _stop(s, v, a, k, end, dt, SHARES_HELD[0], P, L, work, none)
     if not safe:
-        return T, coeffs, -1, s
+        return rows, -1, s
     run, ride, u_last = np.int64(1), np.int64(0), 0.0   # ride: the steady run's length
     rested = -math.inf                 # where it last came to rest before the end
     wait = waiting = 0                 # steps on the stop before a higher jerk is sought again
     for _ in range(MOST_STEPS):
         if work[0] > MOST_WORK:            # a piece this costly keeps its box
-            return T, coeffs, -1, s
+            return rows, -1, s
         if v <= 0.0 and a <= 0.0 and m > 0:
             if end - s <= close:
-                return T, coeffs, m, s
+                return rows, m, s
             if s <= rested:                    # at rest again, where it stood: stuck
-                return T, coeffs, -1, s
+                return rows, -1, s
             v, a, standing, beta, rested = 0.0, 0.0, s, SHARES_HELD[0], s   # at rest: on
-        k = _cursor(grid, k, s)
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, grid, q1, q2, q3, kappa, r3,
-                                                   limits, tcp)
+        k = _cursor(P, k, s)
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _bounds(s, v, a, k, P, L)
         if not ok:
-            return T, coeffs, -1, s
+            return rows, -1, s
         u_stop, release = _stop_jerk(v, a, a_lo, u_lo, u_hi, rest, dt, beta)
         following = end - standing <= close
+        count, step, stopping = 1, dt, True   # steps now (their jerks in run_u): the stop's
+        run_u[0] = u_stop
         if waiting > 0:                     # (no safe jerk above the stop's lately: on it)
             waiting -= 1
         elif not following:
             # the highest jerk for ``run`` steps; riding a boundary, the last step's for ``ride``
-            steps = run
-            ok, there, held = _safe_run(s, v, a, k, steps, math.nan, beta, end, dt, grid, q1,
-                                        q2, q3, kappa, r3, limits, tcp, work, run_u, none)
+            count = run
+            ok, there, held = _safe_run(s, v, a, k, count, math.nan, beta, end, dt, P, L, work,
+                                        run_u, none)
             if not ok and run > 1:                   # one step at a time from here
                 run = 1
                 continue
             if not ok and ride > 1:
-                steps = ride
-                ok, there, held = _safe_run(s, v, a, k, steps, u_last, beta, end, dt, grid, q1,
-                                            q2, q3, kappa, r3, limits, tcp, work, run_u, none)
+                count = ride
+                ok, there, held = _safe_run(s, v, a, k, count, u_last, beta, end, dt, P, L,
+                                            work, run_u, none)
                 ride = min(2 * ride, MOST_RIDE) if ok else 0
             elif ok:
                 run = min(2 * run, MOST_RUN)
-            if ok:                                   # the whole run
-                for i in range(steps):
-                    T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, run_u[i])
-                    s, v, a = _advance(s, v, a, run_u[i], dt)
-                standing, beta, u_last = there, held, run_u[steps - 1]
-                continue
-            top = min(u_hi, max((a_hi - a) / dt, u_lo))
-            u, there, held, found = _safest(s, v, a, k, u_stop, top, u_last, beta, end, close,
-                                            dt, grid, q1, q2, q3, kappa, r3, limits, tcp, work,
-                                            none)
-            if found:
-                T, coeffs, m = _put(T, coeffs, m, dt, s, v, a, u)
-                s, v, a = _advance(s, v, a, u, dt)
-                standing, beta, u_last, ride, wait = there, held, u, 2, 0
-                continue
-            wait = min(2 * wait + 1, MOST_WAIT)
-            waiting = wait
-        # the stop's own step
-        step = dt
-        if release and a + u_stop * dt >= 0.0:
+            if not ok:                               # one step at the highest safe jerk
+                count = 1
+                top = min(u_hi, max((a_hi - a) / dt, u_lo))
+                u, there, held, ok = _safest(s, v, a, k, u_stop, top, u_last, beta, end,
+                                             close, dt, P, L, work, none)
+                if ok:
+                    run_u[0], ride, wait = u, 2, 0
+                else:                                # else the stop's
+                    run_u[0] = u_stop
+                    wait = min(2 * wait + 1, MOST_WAIT)
+                    waiting = wait
+            if ok:
+                standing, beta, stopping = there, held, False
+        if stopping and release and a + u_stop * dt >= 0.0:
             step = -a / u_stop                         # it stands still within this step
-        T, coeffs, m = _put(T, coeffs, m, step, s, v, a, u_stop)
-        s, v, a = _advance(s, v, a, u_stop, step)
-        u_last, ride = u_stop, 0
+        for i in range(count):
+            last = step if i == count - 1 else dt
+            rows, m = _put(rows, m, last, s, v, a, run_u[i])
+            s, v, a = _advance(s, v, a, run_u[i], last)
+        u_last = run_u[count - 1]
+        if stopping:
+            ride = 0
         if step < dt:
-            return T, coeffs, m, s
-    return T, coeffs, -1, s
+            return rows, m, s
+    return rows, -1, s
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,11 +415,17 @@ class JerkPoints:
     def length(self) -> float:
         return float(self.s[-1])
 
+    @cached_property
+    def points(self) -> np.ndarray:
+        """The points' rates as the kernels take them (15, n): the rows :data:`S` ...
+        :data:`R3`."""
+        return np.vstack([self.s, self.q1, self.q2, self.q3, self.kappa, self.r3])
+
     def _given(self, feed: float) -> tuple:
-        """The kernels' arrays: the points' rates, the joints' limits and the TCP's (``feed``
-        [mm/s], ACCEL, DECEL, JERK at its share)."""
-        return (self.s, self.q1, self.q2, self.q3, self.kappa, self.r3, self.limits,
-                np.array([feed, self.accel, self.decel, JERK_SHARE * self.jerk]))
+        """The kernels' arrays: the points' rates, and the joints' limits with the TCP's
+        (``feed`` [mm/s], ACCEL, DECEL, JERK at its share)."""
+        return self.points, np.vstack([self.limits, [feed, self.accel, self.decel,
+                                                     JERK_SHARE * self.jerk]])
 
     def plan(self, length: float, v0: float, a0: float, feed: float, s0: float = 0.0):
         """The pieces ``[(T, coeffs)]`` of the motion from (v0, a0) with ``length`` [mm] of the
@@ -448,14 +454,14 @@ class JerkPoints:
     def _plan(self, length: float, v0: float, a0: float, feed: float):
         """:meth:`plan` from s0 = 0, as arrays (T, coeffs), or None."""
         start = self.length - length
-        T, coeffs, m, stands = _motion(float(start), float(v0), float(a0), self.length, STEP,
-                                       *self._given(feed))
+        rows, m, stands = _motion(float(start), float(v0), float(a0), self.length, STEP,
+                                  *self._given(feed))
         covered = stands - start
         if m < 0 or covered < length * (1.0 - LANDING):
             return None
-        T, coeffs = T[:m], coeffs[:m].copy()
+        T, coeffs = _pieces(rows[:m], start)
         f = length / covered
-        coeffs[:, 0] = (coeffs[:, 0] - start) * f
+        coeffs[:, 0] *= f
         coeffs[:, 1:] *= f
         return T, coeffs
 
@@ -470,10 +476,17 @@ class JerkPoints:
                               out)
         if not good:
             return None
-        T, s, speed, acc, u = out[:m].T
-        coeffs = np.column_stack([s - start + s0, speed, acc / 2.0, u / 6.0, np.zeros(m),
-                                  np.zeros(m)])
+        T, coeffs = _pieces(out[:m], start)
+        coeffs[:, 0] += s0
         return list(zip(T.tolist(), coeffs))
+
+
+def _pieces(rows: np.ndarray, start: float) -> tuple:
+    """The durations and coefficients (T (m,), coeffs (m, 6)) of the kernels' steps ``rows``
+    (m, 5: T, s, v, a, jerk), s from ``start``."""
+    T, s, v, a, u = rows.T
+    return T.copy(), np.column_stack([s - start, v, a / 2.0, u / 6.0, np.zeros(len(T)),
+                                      np.zeros(len(T))])
 
 
 def jerk_points(batch, robot, accel, decel, jerk, feeds, boxes) -> list[JerkPoints]:
