@@ -151,10 +151,13 @@ def test_joint_rows_set_movj_and_the_jump_cycle_beside_their_ruckig_references()
     assert cases["movj"]["ratio"]["quintic"] > 1.0                   # the paper's zones
     assert all(r <= 1.15 for r in cases["jump"]["ratio"].values())
     assert cases["jump"]["reference_s"]["trapezoid"] < cases["jump"]["reference_s"]["scurve"]
-    console = Console(width=160, record=True)
+    console = Console(width=100, record=True)
     console.print(joint_table(report))
-    text = " ".join(console.export_text().split())
-    assert "jump" in text and "decoupled axes" in text
+    lines = console.export_text().splitlines()
+    jump = next(line for line in lines if line.startswith("jump "))
+    assert jump.split()[-1] == "[2]"      # on one row of 100 columns, its reference by number...
+    text = " ".join(" ".join(lines).split())
+    assert "[2] decoupled axes" in text               # ...which the caption explains
 
 
 def test_rest_to_rest_reference_is_the_1d_time_optimum_by_hand():

@@ -420,20 +420,28 @@ def toppra_table(report: dict):
 
 def joint_table(report: dict):
     """The joint comparison (``report``: :func:`~scaractl.bench.optimum.joint_bench`'s), and
-    below it, when the report has the bead, :func:`bead_table` (the two as a Rich ``Group``)."""
+    below it, when the report has the bead, :func:`bead_table` (the two as a Rich ``Group``).
+    Each case names its reference by a number, the caption says what each number is (a
+    terminal's width for the table)."""
+    refs = list(dict.fromkeys(c["reference"] for c in report["cases"]))
     table = Table(title="joint moves and a dispensing bead against ruckig's time-optimal "
                         "references, same limits",
-                  title_justify="left", caption=report["note"] + ". ratio = ours / reference.",
+                  title_justify="left",
+                  caption="ours: the plan's duration. ratio = ours / reference. reference "
+                  "(ruckig's: with the jerk limits for the quintic and the S-curve, without for "
+                  "the trapezoid): " + "; ".join(f"[{k}] {r}" for k, r in enumerate(refs, 1))
+                  + ".",
                   caption_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
     names = ["case", "quintic\n[s]", "scurve\n[s]", "trapez.\n[s]", "ref.\nquintic\n[s]",
              "ref.\nscurve\n[s]", "ref.\ntrapez.\n[s]", "ratio\nquintic", "ratio\nscurve",
              "ratio\ntrapez.", "reference"]
     for name in names:
-        table.add_column(escape(name), justify="left" if name in ("case", "reference") else "right")
+        table.add_column(escape(name), justify="left" if name == "case" else "right")
     for c in report["cases"]:
         table.add_row(c["name"], *(f"{c['ours_s'][p]:.3f}" for p in PROFILES),
                       *(f"{c['reference_s'][p]:.3f}" for p in PROFILES),
-                      *(f"{c['ratio'][p]:.2f}" for p in PROFILES), escape(c["reference"]))
+                      *(f"{c['ratio'][p]:.2f}" for p in PROFILES),
+                      escape(f"[{refs.index(c['reference']) + 1}]"))
     beads = [c for c in report["cases"] if c["name"] == "bead"]
     return Group(table, *map(bead_table, beads)) if beads else table
 
