@@ -66,6 +66,20 @@ def test_check_shows_a_jumps_speed_limz_and_arch_in_their_own_columns():
     assert "%" not in row
 
 
+def test_check_lists_a_long_programs_first_moves_and_counts_the_rest(tmp_path):
+    """As many moves as its timing table lists (a screen of tables, not the whole program)."""
+    from scaractl.cli.main import MOVES_SHOWN
+
+    lines = [f"MOVJ ({250 + 20 * (k % 2)}, {k % 7 * 5}, 50, 0)" for k in range(MOVES_SHOWN + 37)]
+    program = tmp_path / "long.scr"
+    program.write_text("\n".join(lines) + "\n")
+    result = runner.invoke(app, ["check", str(program)], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if re.match(r"│\s+\d+ │ MOVJ", line)]
+    assert len(rows) == MOVES_SHOWN and rows[-1].split()[1] == str(MOVES_SHOWN)
+    assert "... and 37 more moves\n" in result.output
+
+
 SCRIPT = str(Path(sys.executable).parent / "scaractl")
 
 

@@ -239,11 +239,10 @@ def check(program: Path = ProgramArg,
         raise typer.Exit(code)
     with PhaseProgress(err) as progress:
         prog, result = _checked(program, robot, max_rows, inputs, progress)
-    listed = getattr(result, "first_moves", None)      # (a run block by block's first)
-    show(out, moves_table(prog if listed is None else replace(prog, moves=listed)))
-    if listed is not None and len(listed) < len(prog.moves):
-        out.print(f"... and {len(prog.moves) - len(listed)} more moves (a program is checked "
-                  f"block by block: its first {len(listed)} are listed)")
+    listed = getattr(result, "first_moves", None) or prog.moves   # (a long run's first)
+    show(out, moves_table(replace(prog, moves=listed[:MOVES_SHOWN])))
+    if len(prog.moves) > MOVES_SHOWN:
+        out.print(f"... and {len(prog.moves) - MOVES_SHOWN} more moves")
     if result.outputs.events:
         show(out, output_events_table(result.outputs))
     show_timing(result)
@@ -793,6 +792,9 @@ def show_timing(result, timing: dict | None = None, console: Console | None = No
 
 #: How many notes ``check`` and ``run`` show in full (``--json`` lists them all).
 NOTES_SHOWN = 10
+#: How many moves ``check`` lists, as many as its timing table (a table of 1 000 moves took a
+#: second to print).
+MOVES_SHOWN = 200
 
 
 def print_notes(traj) -> None:
