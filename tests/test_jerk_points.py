@@ -149,15 +149,11 @@ def test_the_online_server_plans_swept_sections_through_every_request():
     """``serve``'s session on fast diagonals at the S-curve (each from rest to rest, swept):
     seeded appends, pauses, resumes and aborts between reads of rows; every session is
     planned and every row within every joint's speed, acceleration and jerk."""
-    from test_online import requested
-    from scaractl.online.session import OnlineSession
+    from test_online import DIAGONALS, diagonal_session, requested
 
     rng = np.random.default_rng(3)
-    points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
     for trial in range(6):
-        s = OnlineSession(ROBOT)
-        s.append("PROFILE scurve\nSPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\n"
-                 "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
-        ratios = limited_ratios(requested(s, rng, points, 50), ROBOT, 1e5, 1e5, 1e7)
+        s = diagonal_session(ROBOT, "scurve")
+        ratios = limited_ratios(requested(s, rng, DIAGONALS, 50), ROBOT, 1e5, 1e5, 1e7)
         for key in ("joint_speed", "joint_accel", "joint_jerk"):
             assert ratios[key] <= 1.0, (trial, ratios)

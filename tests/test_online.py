@@ -29,6 +29,22 @@ def joined(rows):
     return {c: np.concatenate([r[c] for r in rows]) for c in COLUMNS}
 
 
+#: Targets across the work area for seeded sessions on fast diagonals, whose joints bind.
+DIAGONALS = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
+
+
+def diagonal_session(robot, profile: str, jerk: bool = True):
+    """An online session under ``profile`` that has begun a fast diagonal across the work area
+    (SPEED 5000, ACCEL and DECEL 1e5, with ``jerk`` JERK 1e7: only the joints bind)."""
+    from scaractl.online.session import OnlineSession
+
+    session = OnlineSession(robot)
+    session.append(f"PROFILE {profile}\nSPEED 5000\nACCEL 100000\nDECEL 100000\n"
+                   + ("JERK 10000000\n" if jerk else "")
+                   + "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
+    return session
+
+
 def requested(session, rng, targets, requests: int, feeds=()) -> dict:
     """The rows of ``session`` driven by ``requests`` seeded requests between reads of 5 to 80
     rows: MOVLs to one of ``targets`` appended, pauses, resumes, aborts and (with ``feeds``)

@@ -230,16 +230,12 @@ def test_the_online_server_plans_sections_at_points_through_every_request():
     appends, pauses, resumes, aborts and feeds between reads of rows; every session is
     planned (no refusal: a resume from rest inside a section's last step was one) and every
     row within every joint's speed and acceleration."""
-    from test_online import requested
+    from test_online import DIAGONALS, diagonal_session, requested
     from limits import limited_ratios
-    from scaractl.online.session import OnlineSession
 
     rng = np.random.default_rng(2)
-    points = ["(300, 250, 50, 0)", "(150, -300, 50, 0)", "(250, 150, 50, 0)", "(280, -200, 50, 0)"]
     for trial in range(10):
-        s = OnlineSession(ROBOT)
-        s.append("PROFILE trapezoid\nSPEED 5000\nACCEL 100000\nDECEL 100000\n"
-                 "START (150, -300, 50, 0)\nMOVL (300, 250, 50, 0)")
-        rows = requested(s, rng, points, 60, feeds=(100, 400, 2000, 5000))
+        s = diagonal_session(ROBOT, "trapezoid", jerk=False)
+        rows = requested(s, rng, DIAGONALS, 60, feeds=(100, 400, 2000, 5000))
         ratios = limited_ratios(rows, ROBOT, 1e5, 1e5, 1e7)
         assert ratios["joint_speed"] <= 1.0 and ratios["joint_accel"] <= 1.0, (trial, ratios)

@@ -17,7 +17,7 @@ from scaractl.lang.moves import Move
 from scaractl.lang.units import SPEED
 from scaractl.motion.kinds import _fmt
 from scaractl.kinematics.robot import JOINTS
-from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PathRates, PieceLimits,
+from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PieceLimits,
                                     RatesBatch, batches, corner_ladder, corner_parts, ladder,
                                     ladder_time, pieces_limits, pieces_rates, point_limits,
                                     quintic_ladder, speed_limit_curves, worth_a_ladder)
@@ -191,19 +191,17 @@ class Rating:
         joint sets takes the shares of the joints' jerk that plan it fastest
         (:func:`~scaractl.motion.limits.quintic_ladder`, into ``shares`` where they are not
         the first; its limits made again with them where it takes no ladder)."""
-        moves, robot, a = self.program.moves, self.robot, batch.all
+        moves, robot = self.program.moves, self.robot
         mv = [moves[p.move] for p in run]
         worth = worth_a_ladder(robot, batch, [m.accel for m in mv], [m.decel for m in mv],
                                [_jerk(m) for m in mv], [self.top_feed(m) for m in mv],
                                [m.profile in BANDED for m in mv])
-        stops = np.append(batch.starts[1:], len(a.s)).tolist()
         again = []                 # pieces without a ladder whose jerk shares changed
-        for k, (p, lo, hi, may) in enumerate(zip(run, batch.starts.tolist(), stops,
-                                                 worth.tolist())):
+        for k, (p, may) in enumerate(zip(run, worth.tolist())):
             if not may or id(p) not in ends or self.limits[id(p)].points is not None:
                 continue
             m = moves[p.move]
-            one = PathRates(*(x[..., lo:hi] for x in (a.s, a.r1, a.r2, a.r3, a.q1, a.q2, a.q3)))
+            one = batch.part(k, k + 1).all
             if m.profile == "quintic" and self.limits[id(p)].reason.startswith(JOINTS):
                 shares, found = quintic_ladder(robot, one, m.accel, m.decel, _jerk(m),
                                                self.top_feed(m), ends[id(p)],
