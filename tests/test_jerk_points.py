@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from limits import limited_ratios, paused_ratios, stream_ratios
+from limits import paused_ratios, stream_ratios
 from scaractl.bench.optimum import rest_to_rest, toppra_program_text
 from scaractl.kinematics.robot import default_robot
 from scaractl.lang import compile_program
@@ -149,11 +149,9 @@ def test_the_online_server_plans_swept_sections_through_every_request():
     """``serve``'s session on fast diagonals at the S-curve (each from rest to rest, swept):
     seeded appends, pauses, resumes and aborts between reads of rows; every session is
     planned and every row within every joint's speed, acceleration and jerk."""
-    from test_online import DIAGONALS, diagonal_session, requested
+    from test_online import diagonal_ratios
 
-    rng = np.random.default_rng(3)
-    for trial in range(6):
-        s = diagonal_session(ROBOT, "scurve")
-        ratios = limited_ratios(requested(s, rng, DIAGONALS, 50), ROBOT, 1e5, 1e5, 1e7)
+    for trial, ratios in enumerate(diagonal_ratios(ROBOT, "scurve", np.random.default_rng(3),
+                                                   6, 50)):
         for key in ("joint_speed", "joint_accel", "joint_jerk"):
             assert ratios[key] <= 1.0, (trial, ratios)

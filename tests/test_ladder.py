@@ -136,7 +136,11 @@ def test_the_quintics_laddered_pieces_take_the_fastest_shares_of_the_joints_jerk
     the joints' jerk (QUINTIC_SHARES), each with its own ladder timed by the zones' law over
     its parts, and takes the fastest: never slower than the first pair alone (these paths
     gain up to 11 %), and the arc (its cap set by j1's jerk) at least 10 % faster, its zones
-    accelerating harder (the pair that gives the coupling 0.5)."""
+    accelerating harder (the pair that gives the coupling 0.5). (On their own limits: the
+    zones at points, which plan these paths' pieces from rest to rest, are kept off.)"""
+    from scaractl.motion.pieces import rating
+
+    monkeypatch.setattr(rating, "SWEEP_GAIN", math.inf)
     chosen, first = _with_the_first_pair(monkeypatch, name, "quintic", "QUINTIC_SHARES")
     if name == "arc":
         assert chosen.duration <= 0.9 * first.duration, (chosen.duration, first.duration)

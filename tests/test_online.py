@@ -45,6 +45,18 @@ def diagonal_session(robot, profile: str, jerk: bool = True):
     return session
 
 
+def diagonal_ratios(robot, profile: str, rng, trials: int, requests: int, jerk: bool = True,
+                    feeds=()) -> list[dict]:
+    """The rows' ratios to the limits (:func:`limits.limited_ratios`, ACCEL and DECEL 1e5,
+    JERK 1e7) of ``trials`` seeded sessions on fast diagonals (:func:`diagonal_session`),
+    each driven by ``requests`` requests (:func:`requested`)."""
+    from limits import limited_ratios
+
+    return [limited_ratios(requested(diagonal_session(robot, profile, jerk), rng, DIAGONALS,
+                                     requests, feeds), robot, 1e5, 1e5, 1e7)
+            for _ in range(trials)]
+
+
 def requested(session, rng, targets, requests: int, feeds=()) -> dict:
     """The rows of ``session`` driven by ``requests`` seeded requests between reads of 5 to 80
     rows: MOVLs to one of ``targets`` appended, pauses, resumes, aborts and (with ``feeds``)

@@ -230,12 +230,9 @@ def test_the_online_server_plans_sections_at_points_through_every_request():
     appends, pauses, resumes, aborts and feeds between reads of rows; every session is
     planned (no refusal: a resume from rest inside a section's last step was one) and every
     row within every joint's speed and acceleration."""
-    from test_online import DIAGONALS, diagonal_session, requested
-    from limits import limited_ratios
+    from test_online import diagonal_ratios
 
     rng = np.random.default_rng(2)
-    for trial in range(10):
-        s = diagonal_session(ROBOT, "trapezoid", jerk=False)
-        rows = requested(s, rng, DIAGONALS, 60, feeds=(100, 400, 2000, 5000))
-        ratios = limited_ratios(rows, ROBOT, 1e5, 1e5, 1e7)
+    for trial, ratios in enumerate(diagonal_ratios(ROBOT, "trapezoid", rng, 10, 60, jerk=False,
+                                                   feeds=(100, 400, 2000, 5000))):
         assert ratios["joint_speed"] <= 1.0 and ratios["joint_accel"] <= 1.0, (trial, ratios)

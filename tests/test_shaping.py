@@ -122,11 +122,8 @@ def test_limits_hold_on_every_row_with_shaping_on(profile):
         for c in ("j1", "j2", "j3", "j4", "x", "y", "z"):
             assert abs(a[c][-1] - b[c][-1]) <= 1e-9
         assert not np.isnan(np.column_stack([b[c] for c in ("j1", "j2", "x", "y")])).any()
-        if profile != "quintic":    # shaped, it keeps one box a part (no limits at points)
-            assert shaped.duration >= plain.duration + shaped.shaping.extra - 1e-9
-        else:
-            assert shaped.duration == pytest.approx(plain.duration + shaped.shaping.extra,
-                                                    abs=1e-9)
+        # shaped, it keeps one box a part (no limits at points)
+        assert shaped.duration >= plain.duration + shaped.shaping.extra - 1e-9
         assert b["shaped"].any() and shaped.shaping.extra > 0
 
 

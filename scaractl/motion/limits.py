@@ -1090,6 +1090,16 @@ def quintic_ladder(robot: Robot, rates: PathRates, accel: float, decel: float, j
     return best[1], best[2]
 
 
+def quintic_ladder_time(robot: Robot, rates: PathRates, found: Ladder | None, accel: float,
+                        decel: float, jerk: float, top: float, k: tuple[float, float],
+                        length: float, shares: tuple[float, float]) -> float:
+    """The time [s] of a quintic piece of ``length`` [mm] from rest to rest on its speed
+    ladder ``found`` under the jerk ``shares`` (:func:`_quintic_time`, as
+    :func:`quintic_ladder` judges it)."""
+    return _quintic_time(robot, rates, found, accel, decel, jerk, top, (0.0, 0.0), k, length,
+                         shares)
+
+
 def _quintic_time(robot: Robot, rates: PathRates, found: Ladder | None, accel: float,
                   decel: float, jerk: float, top: float, ends, k: tuple[float, float],
                   length: float, shares: tuple[float, float]) -> float:

@@ -20,7 +20,8 @@ from scaractl.kinematics.robot import JOINTS
 from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PieceLimits,
                                     RatesBatch, batches, corner_ladder, corner_parts, ladder,
                                     ladder_time, pieces_limits, pieces_rates, point_limits,
-                                    quintic_ladder, speed_limit_curves, worth_a_ladder)
+                                    quintic_ladder, quintic_ladder_time, speed_limit_curves,
+                                    worth_a_ladder)
 from scaractl.motion.profiles.plan import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
 
@@ -81,9 +82,10 @@ class Rating:
             binds = lim.accel < m.accel or lim.decel < m.decel or lim.speed < self.top_feed(m)
             if m.profile == "trapezoid" and binds:
                 pick.append(k)
-            elif (m.profile == "scurve" and (binds or lim.jerk < m.jerk) and not p.corner
+            elif (m.profile in SWEPT and (binds or lim.jerk < m.jerk) and not p.corner
                   and isinstance(p.curve, (Line, Arc)) and id(p) in self.at_rest
-                  and not self.program.feed_changes):
+                  and not self.program.feed_changes
+                  and (m.profile == "scurve" or self.robot.zone_jerk)):
                 sweep.append(k)
         if pick:
             found = point_limits(self.robot, batch.take(pick),
@@ -93,27 +95,28 @@ class Rating:
                 self.limits[id(run[k])] = replace(self.limits[id(run[k])], points=points)
         if sweep:
             from scaractl.motion.profiles.jerk_points import jerk_points
+            from scaractl.motion.profiles.zone_points import ZonePoints
 
             mv = [moves[run[k].move] for k in sweep]
             found = jerk_points(batch.take(sweep), self.robot, [m.accel for m in mv],
                                 [m.decel for m in mv], [m.jerk for m in mv],
                                 [self.top_feed(m) for m in mv],
                                 [self.limits[id(run[k])].speed for k in sweep])
-            self.sweeps.update(zip((id(run[k]) for k in sweep), found))
+            for k, points in zip(sweep, found):
+                if moves[run[k].move].profile == "quintic":
+                    points = ZonePoints(points, self.robot.k1, self.robot.k2)
+                self.sweeps[id(run[k])] = points
 
     def swept(self, run: list[PathPiece], batch: RatesBatch) -> None:
-        """The S-curve's pieces of ``run`` with limits at their points for the sweep
-        (``sweeps``, :meth:`pointwise`) that it plans faster than their own limits do (their
+        """The S-curve's and the quintic's pieces of ``run`` with limits at their points
+        (``sweeps``, :meth:`pointwise`) that these plan faster than their own limits do (their
         speed ladder, :meth:`ladders_of`, or one section): those limits into their
-        :class:`PieceLimits`, and no ladder. (Where the joints hardly bind, the box is
-        ruckig's exact profile and the sweep's margins make it the slower.) The sweep is not
-        tried where the box is within SWEEP_TRY of the tool's own optimum (ruckig's under the
-        move's ACCEL, DECEL, JERK and the points' highest speed), which it cannot beat: a
-        sweep costs milliseconds where a box costs microseconds, and up to a second on a
-        slow move whose stops are long."""
-        from scaractl.motion.profiles.section import Limits
-        from scaractl.motion.profiles.scurve import SCurve
-
+        :class:`PieceLimits`, and no ladder. (Where the joints hardly bind, the box is exact
+        (the S-curve's: ruckig's profile) and the points' margins make them the slower.) They
+        are not tried where the box is within SWEEP_TRY of the tool's own optimum (its profile
+        under the move's ACCEL, DECEL, JERK and the points' highest speed), which they cannot
+        beat: a sweep costs milliseconds where a box costs microseconds, and up to a second on
+        a slow move whose stops are long."""
         moves = self.program.moves
         for k, p in enumerate(run):
             points = self.sweeps.get(id(p))
@@ -122,19 +125,39 @@ class Rating:
             m, lim = moves[p.move], self.limits[id(p)]
             feed = min(m.feed, points.highest)
             if id(p) in self.ladders:
-                boxed = ladder_time(self.robot, batch.part(k, k + 1).all, self.ladders[id(p)],
-                                    m.accel, m.decel, m.jerk, p.length)
+                boxed = self.ladder_time(p, m, batch.part(k, k + 1).all)
             else:
-                planned = SCurve().plan(p.length, 0.0, 0.0, min(m.feed, lim.speed), 0.0,
-                                        Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),
-                                               bands=lim.bands))
-                boxed = math.inf if planned is None else sum(T for T, _ in planned)
-            tool = SCurve().plan(p.length, 0.0, 0.0, feed, 0.0, Limits(m.accel, m.decel, m.jerk))
-            if tool is not None and boxed * (1.0 - SWEEP_TRY) <= sum(T for T, _ in tool):
+                boxed = _plan_time(m.profile, p.length, min(m.feed, lim.speed),
+                                   self.section_limits(m, lim))
+            tool = _plan_time(m.profile, p.length, feed, self.section_limits(m, None))
+            if boxed * (1.0 - SWEEP_TRY) <= tool:
                 continue
             if points.duration(feed) < boxed * (1.0 - SWEEP_GAIN):
                 self.limits[id(p)] = replace(lim, points=points)
                 self.ladders.pop(id(p), None)
+
+    def ladder_time(self, p: PathPiece, m: Move, rates) -> float:
+        """The time [s] of piece ``p`` (move ``m``) from rest to rest on its speed ladder, by
+        its profile's law (the quintic under its jerk shares, ``shares``)."""
+        found = self.ladders[id(p)]
+        if m.profile == "quintic":
+            return quintic_ladder_time(self.robot, rates, found, m.accel, m.decel, m.jerk,
+                                       self.top_feed(m), (self.robot.k1, self.robot.k2),
+                                       p.length, self.shares.get(id(p), QUINTIC_SHARES[0]))
+        return ladder_time(self.robot, rates, found, m.accel, m.decel, m.jerk, p.length)
+
+    def section_limits(self, m: Move, lim: PieceLimits | None):
+        """The section limits of a piece of move ``m`` under its limits ``lim`` (None: the
+        tool's own, the move's ACCEL, DECEL and JERK), as the sections take them."""
+        from scaractl.motion.profiles.quintic import zone_factor
+        from scaractl.motion.profiles.section import Limits
+
+        r = self.robot
+        if lim is None:
+            return Limits(m.accel, m.decel, m.jerk, r.k1, r.k2, r.zone_jerk)
+        return Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),
+                      zone_factor(r.k1, m.accel, lim.accel), zone_factor(r.k2, m.decel, lim.decel),
+                      r.zone_jerk, lim.bands)
 
     def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
         """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of
@@ -338,6 +361,18 @@ class Rating:
 #: How much faster [share] the sweep must plan a piece than its own limits to be taken, and
 #: how far the box must be from the tool's own optimum for the sweep to be tried.
 SWEEP_GAIN, SWEEP_TRY = 1e-3, 0.02
+#: The profiles planned at their points from rest to rest where the joints bind: the S-curve
+#: by the jerk-limited sweep, the quintic by zones checked along the path.
+SWEPT = ("scurve", "quintic")
+
+
+def _plan_time(profile: str, length: float, feed: float, limits) -> float:
+    """The time [s] of one section of ``length`` [mm] from rest to rest under ``feed`` [mm/s]
+    and its ``limits`` by ``profile``'s law (inf where it does not fit)."""
+    from scaractl.motion.profiles.plan import LAWS
+
+    planned = LAWS[profile].plan(length, 0.0, 0.0, feed, 0.0, limits)
+    return math.inf if planned is None else sum(T for T, _ in planned)
 
 
 def _jerk(move: Move) -> float:

@@ -433,17 +433,8 @@ class JerkPoints:
         reached exactly; None where no motion from that state keeps the limits."""
         if length <= 0.0:
             return [] if v0 == 0.0 and a0 == 0.0 else None
-        key = (length, v0, a0, feed)
-        if key not in self.made:
-            self.made.clear()                    # (only the last is asked for again)
-            self.made[key] = self._plan(length, v0, a0, feed)
-        planned = self.made[key]
-        if planned is None:
-            return None
-        T, coeffs = planned
-        coeffs = coeffs.copy()
-        coeffs[:, 0] += s0
-        return list(zip(T.tolist(), coeffs))
+        return made_once(self.made, (length, v0, a0, feed),
+                         lambda: self._plan(length, v0, a0, feed), s0)
 
     def duration(self, feed: float) -> float:
         """The duration [s] of the motion from rest to rest under ``feed`` [mm/s] (inf where
@@ -479,6 +470,22 @@ class JerkPoints:
         T, coeffs = _pieces(out[:m], start)
         coeffs[:, 0] += s0
         return list(zip(T.tolist(), coeffs))
+
+
+def made_once(made: dict, key, make, s0: float):
+    """The pieces ``[(T, coeffs)]`` of the plan ``make()`` gives as arrays (T, coeffs), or None,
+    made once for ``key`` (``made`` keeps the last: a piece is tried, then planned), ``s0``
+    [mm] added to their positions."""
+    if key not in made:
+        made.clear()
+        made[key] = make()
+    planned = made[key]
+    if planned is None:
+        return None
+    T, coeffs = planned
+    coeffs = coeffs.copy()
+    coeffs[:, 0] += s0
+    return list(zip(T.tolist(), coeffs))
 
 
 def _pieces(rows: np.ndarray, start: float) -> tuple:

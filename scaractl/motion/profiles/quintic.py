@@ -268,7 +268,16 @@ class Quintic:
 
     def plan(self, length: float, v0: float, a0: float, feed: float, v1: float, lim: Limits,
              s0: float = 0.0, jerk_ref: float | None = None, ceiling: float = 0.0) -> list[Piece] | None:
-        """Zone to the peak speed, cruise, zone to ``v1``; ``None`` if ``length`` is too short."""
+        """Zone to the peak speed, cruise, zone to ``v1``; ``None`` if ``length`` is too short.
+        A section with limits at its points (a piece from rest to rest whose joints bind) is
+        planned from rest to rest by zones checked along its path
+        (:mod:`~scaractl.motion.profiles.zone_points`), where they give a motion (else under
+        its own limits, up to their cap)."""
+        if lim.points is not None and v1 == 0.0:
+            planned = lim.points.plan(length, v0, a0, feed, s0)
+            if planned is not None:
+                return planned
+            feed = min(feed, lim.points.box)     # (the limits hold up to their own cap)
         if abs(a0) > 1e-9 * lim.accel:
             return self._plan_from_zone(length, v0, a0, feed, v1, lim, s0, jerk_ref or 0.0, ceiling)
         vp = _snap(self.peak(length, v0, feed, v1, lim), v0, v1)
