@@ -225,11 +225,12 @@ class ZonePoints:
     def _safe(self, s: float, v: float, feed: float) -> bool:
         return self._stop(s, v, feed) is not None
 
-    def _landing(self, s: float, v: float, feed: float) -> float | None:
+    def _landing(self, s: float, v: float, feed: float, every: int = COARSE) -> float | None:
         """The duration [s] of the zone from cruise (``s``, ``v``) to rest exactly at the end,
-        where it keeps every limit (at every step); else None."""
+        where it keeps every limit (its states every ``every`` steps); else None."""
         T = 2.0 * (self.length - s) / v
-        if T < self._paper(v, 0.0) * (1.0 - 1e-12) or not self._zone_fits(s, v, 0.0, T, feed, 1):
+        if (T < self._paper(v, 0.0) * (1.0 - 1e-12)
+                or not self._zone_fits(s, v, 0.0, T, feed, every)):
             return None
         return T
 
@@ -315,7 +316,9 @@ class ZonePoints:
                         lo = mid
                     else:
                         hi = mid
-            T3 = self._landing(lo, peak, feed)
+            T3 = self._landing(lo, peak, feed, 1)
+            if T3 is None:
+                continue
             total = T1 + (lo - s1) / peak + T3
             if best is None or total < best[0]:
                 best = total, [(T1, coefficients(s1, T1, 0.0, peak)),
@@ -380,6 +383,7 @@ class ZonePoints:
                 s = farther
                 continue
             T = self._landing(s, v, feed)
+            T = None if T is None else self._landing(s, v, feed, 1)
             if T is not None:
                 T_out.append(T)
                 c_out.append(coefficients(end - s, T, v, 0.0, s0=s))
