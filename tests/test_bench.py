@@ -107,7 +107,7 @@ def test_online_table_shows_the_append_cost_per_queue_length():
 #: Our duration over TOPP-RA's on the line, per profile, as docs/performance.md gives them
 #: (the line's row of "Against the time optimum"); the planner may get faster, not slower
 #: than these by more than 10 %.
-TOPPRA_LINE_RATIO = {"quintic": 1.82, "scurve": 1.33, "trapezoid": 1.01}
+TOPPRA_LINE_RATIO = {"quintic": 1.63, "scurve": 1.33, "trapezoid": 1.01}
 
 
 def test_toppra_bounds_our_duration_on_the_line():

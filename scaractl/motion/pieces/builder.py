@@ -47,7 +47,7 @@ class _Builder(Placement, Corners, Rating, Sections):
                                                             # after it, shortened by its moves)
         self.passing: dict[tuple, bool] = {}    # (piece, next piece) -> :func:`_passes`
         self.at_rest: set[int] = set()          # id(piece) at rest at both ends (rated())
-        self.sweeps: dict[int, object] = {}     # id(S-curve piece) -> its JerkPoints, tried
+        self.sweeps: dict[int, float] = {}      # id(piece to try at its points) -> its cap
 
     def build(self) -> tuple[list[PathPiece], list[SpeedSection], np.ndarray]:
         q = self.start = self.start_joints()

@@ -66,12 +66,12 @@ class Rating:
         """The limits at their points of the pieces of ``run`` where the joints or the
         curvature hold them below the program's ACCEL, DECEL, JERK or feed (elsewhere the
         section's own limits are exact), into their :class:`PieceLimits`: the trapezoid's
-        (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point, and
-        the S-curve's lines and arcs from rest to rest in a program without timed feed
-        changes (:func:`~scaractl.motion.profiles.jerk_points.jerk_points`, the jerk-limited
-        sweep, tried by :meth:`swept`; a spline's sweep cost 0.1-0.3 s). Neither takes a
-        ladder. Not under a SHAPER: a shaped motion mixes the plan's states at several times,
-        which keeps the limits only where they are one box for the whole piece
+        (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point; and
+        the S-curve's and the quintic's lines and arcs from rest to rest in a program without
+        timed feed changes (the quintic's under its jerk-limited zones), their own caps into
+        ``sweeps``: their points are made and tried by :meth:`swept` (a spline's sweep cost
+        0.1-0.3 s). Not under a SHAPER: a shaped motion mixes the plan's states at several
+        times, which keeps the limits only where they are one box for the whole piece
         (:mod:`~scaractl.motion.shaping`)."""
         moves = self.program.moves
         pick, sweep = [], []
@@ -93,47 +93,58 @@ class Rating:
                                  [moves[run[k].move].decel for k in pick])
             for k, points in zip(pick, found):
                 self.limits[id(run[k])] = replace(self.limits[id(run[k])], points=points)
-        if sweep:
-            from scaractl.motion.profiles.jerk_points import jerk_points
-            from scaractl.motion.profiles.zone_points import ZonePoints
-
-            mv = [moves[run[k].move] for k in sweep]
-            found = jerk_points(batch.take(sweep), self.robot, [m.accel for m in mv],
-                                [m.decel for m in mv], [m.jerk for m in mv],
-                                [self.top_feed(m) for m in mv],
-                                [self.limits[id(run[k])].speed for k in sweep])
-            for k, points in zip(sweep, found):
-                if moves[run[k].move].profile == "quintic":
-                    points = ZonePoints(points, self.robot.k1, self.robot.k2)
-                self.sweeps[id(run[k])] = points
+        for k in sweep:                  # (their own cap, as their points are to keep it)
+            self.sweeps[id(run[k])] = self.limits[id(run[k])].speed
 
     def swept(self, run: list[PathPiece], batch: RatesBatch) -> None:
-        """The S-curve's and the quintic's pieces of ``run`` with limits at their points
+        """The S-curve's and the quintic's pieces of ``run`` to be tried at their points
         (``sweeps``, :meth:`pointwise`) that these plan faster than their own limits do (their
-        speed ladder, :meth:`ladders_of`, or one section): those limits into their
+        speed ladder, :meth:`ladders_of`, or one section): their limits at their points
+        (:func:`~scaractl.motion.profiles.jerk_points.jerk_points`; the quintic's zones,
+        :class:`~scaractl.motion.profiles.zone_points.ZonePoints`) into their
         :class:`PieceLimits`, and no ladder. (Where the joints hardly bind, the box is exact
         (the S-curve's: ruckig's profile) and the points' margins make them the slower.) They
         are not tried where the box is within SWEEP_TRY of the tool's own optimum (its profile
         under the move's ACCEL, DECEL, JERK and the points' highest speed), which they cannot
         beat: a sweep costs milliseconds where a box costs microseconds, and up to a second on
-        a slow move whose stops are long."""
+        a slow move whose stops are long. (The points are made only for pieces whose box is
+        not within SWEEP_TRY of the tool's optimum at the feed itself: a program whose pieces
+        all are imports no numba.)"""
         moves = self.program.moves
+        tried = []
         for k, p in enumerate(run):
-            points = self.sweeps.get(id(p))
-            if points is None:
+            if id(p) not in self.sweeps:
                 continue
             m, lim = moves[p.move], self.limits[id(p)]
-            feed = min(m.feed, points.highest)
             if id(p) in self.ladders:
                 boxed = self.ladder_time(p, m, batch.part(k, k + 1).all)
             else:
                 boxed = _plan_time(m.profile, p.length, min(m.feed, lim.speed),
                                    self.section_limits(m, lim))
+            # (the tool's optimum at the feed itself is the fastest any plan could be)
+            if boxed * (1.0 - SWEEP_TRY) > _plan_time(m.profile, p.length, m.feed,
+                                                       self.section_limits(m, None)):
+                tried.append((k, boxed))
+        if not tried:
+            return
+        from scaractl.motion.profiles.jerk_points import jerk_points
+        from scaractl.motion.profiles.zone_points import ZonePoints
+
+        mv = [moves[run[k].move] for k, _ in tried]
+        found = jerk_points(batch.take([k for k, _ in tried]), self.robot,
+                            [m.accel for m in mv], [m.decel for m in mv], [m.jerk for m in mv],
+                            [self.top_feed(m) for m in mv],
+                            [self.sweeps[id(run[k])] for k, _ in tried])
+        for (k, boxed), m, points in zip(tried, mv, found):
+            p = run[k]
+            if m.profile == "quintic":
+                points = ZonePoints(points, self.robot.k1, self.robot.k2)
+            feed = min(m.feed, points.highest)
             tool = _plan_time(m.profile, p.length, feed, self.section_limits(m, None))
             if boxed * (1.0 - SWEEP_TRY) <= tool:
                 continue
             if points.duration(feed) < boxed * (1.0 - SWEEP_GAIN):
-                self.limits[id(p)] = replace(lim, points=points)
+                self.limits[id(p)] = replace(self.limits[id(p)], points=points)
                 self.ladders.pop(id(p), None)
 
     def ladder_time(self, p: PathPiece, m: Move, rates) -> float:
