@@ -12,9 +12,12 @@ passes (the rates and limits of
 limits). A zone is never faster than the paper's rate (T >= 2 |dv| / (k A): k1 ACCEL
 speeding up, k2 DECEL slowing down) nor its jerk rule (T >= sqrt(6 |dv| / J)).
 
-The motion is made forwards, and every state where a zone or a cruise ends is *safe*: a stop
-(one zone to rest) from there keeps every limit and stands at or before the section's end.
-From a state it takes, in turn:
+Two motions are made and the faster taken. The first is the box's shape at its points: one
+climb to a peak, a cruise and the *landing* (the zone to rest that ends exactly at the end),
+over :data:`PEAKS` peaks, the cruise as long as a landing from its end keeps the limits. The
+second is a ladder of levels, made forwards, every state where one of its zones or cruises
+ends *safe*: a stop (one zone to rest) from there keeps every limit and stands at or before
+the section's end. From a state it takes, in turn:
 
 - **a climb**: the zone to the highest speed (bisected) whose shortest duration keeps the
   limits and ends safe;
