@@ -121,9 +121,10 @@ class Rating:
             else:
                 boxed = _plan_time(m.profile, p.length, min(m.feed, lim.speed),
                                    self.section_limits(m, lim))
-            # (the tool's optimum at the feed itself is the fastest any plan could be)
-            if boxed * (1.0 - SWEEP_TRY) > _plan_time(m.profile, p.length, m.feed,
-                                                       self.section_limits(m, None)):
+            # (the tool's optimum at the feed itself is the fastest any plan could be; inf:
+            # none found, tried)
+            tool = _plan_time(m.profile, p.length, m.feed, self.section_limits(m, None))
+            if not boxed * (1.0 - SWEEP_TRY) <= tool < math.inf:
                 tried.append((k, boxed))
         if not tried:
             return
@@ -141,7 +142,7 @@ class Rating:
                 points = ZonePoints(points, self.robot.k1, self.robot.k2)
             feed = min(m.feed, points.highest)
             tool = _plan_time(m.profile, p.length, feed, self.section_limits(m, None))
-            if boxed * (1.0 - SWEEP_TRY) <= tool:
+            if boxed * (1.0 - SWEEP_TRY) <= tool < math.inf:
                 continue
             if points.duration(feed) < boxed * (1.0 - SWEEP_GAIN):
                 self.limits[id(p)] = replace(self.limits[id(p)], points=points)
