@@ -133,16 +133,27 @@ def test_a_piece_the_sweep_does_not_plan_faster_keeps_its_own_limits(monkeypatch
     assert max(ratios[k] for k in ("joint_speed", "joint_accel", "joint_jerk")) <= 1.0
 
 
-@pytest.mark.parametrize("extra", ["SPEED 800 AT 0.3 s\n", "SHAPER zv 12\n",
-                                   "PROFILE quintic\n"])
-def test_feed_changes_shapers_and_the_other_profiles_keep_their_limits(extra):
-    """A program with a timed feed change, under a SHAPER or at another profile: no S-curve
-    section at points (a feed change or a shaped motion mixes states the sweep never checked:
-    their boxes hold for them)."""
+@pytest.mark.parametrize("extra", ["SHAPER zv 12\n", "PROFILE quintic\n"])
+def test_shapers_and_the_other_profiles_keep_their_limits(extra):
+    """A program under a SHAPER or at another profile: no S-curve section at points (a shaped
+    motion mixes states the sweep never checked: its boxes hold for it)."""
     text = toppra_program_text("diagonal").replace("START", extra + "START", 1)
     traj = build(compile_program(text, ROBOT), ROBOT, profile=None if "PROFILE" in extra
                  else "scurve")
     assert not any(type(s.limits.points) is JerkPoints for s in traj.plan.sections)
+
+
+@pytest.mark.parametrize("profile", ["scurve", "quintic"])
+def test_a_feed_change_inside_a_piece_at_its_points_holds_after_it(profile):
+    """A timed feed change that falls inside a piece planned at its points takes effect at
+    its end: the piece runs its own plan (its states are safe for that plan, not for another
+    feed), so the plan is the one without the change."""
+    text = toppra_program_text("diagonal")
+    changed = text.replace("START", "SPEED 800 AT 0.3 s\nSTART", 1)
+    plain, late = (build(compile_program(t, ROBOT), ROBOT, profile=profile)
+                   for t in (text, changed))
+    assert all(s.limits.points is not None for s in late.plan.sections)
+    assert late.duration == pytest.approx(plain.duration, abs=1e-12)
 
 
 def test_the_online_server_plans_swept_sections_through_every_request():

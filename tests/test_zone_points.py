@@ -103,14 +103,17 @@ def test_pauses_and_aborts_keep_every_limit(fast):
             assert ratios[key] <= 1.0, (t, ratios)
 
 
-def test_the_online_server_plans_zones_at_points_through_every_request():
-    """``serve``'s session on fast diagonals at the quintic (each from rest to rest, at its
-    points): seeded appends, pauses, resumes and aborts between reads of rows; every row
-    within every joint's speed, acceleration and jerk."""
+@pytest.mark.parametrize("profile", ["quintic", "scurve"])
+def test_the_online_server_plans_sections_at_points_through_every_request(profile):
+    """``serve``'s session on fast diagonals (each from rest to rest, at its points): seeded
+    appends, pauses, resumes, aborts and feed changes between reads of rows; every row within
+    every joint's speed, acceleration and jerk. (A feed change inside such a piece holds after
+    it: replanned from the states of its own plan under another feed, its rows broke the
+    joints' limits, up to 100x.)"""
     from test_online import diagonal_ratios
 
-    for trial, ratios in enumerate(diagonal_ratios(ROBOT, "quintic", np.random.default_rng(4),
-                                                   6, 50)):
+    for trial, ratios in enumerate(diagonal_ratios(ROBOT, profile, np.random.default_rng(7), 6,
+                                                   60, feeds=(100, 400, 2000, 5000))):
         for key in ("joint_speed", "joint_accel", "joint_jerk"):
             assert ratios[key] <= 1.0, (trial, ratios)
 

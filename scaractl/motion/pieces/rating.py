@@ -84,7 +84,6 @@ class Rating:
                 pick.append(k)
             elif (m.profile in SWEPT and (binds or lim.jerk < m.jerk) and not p.corner
                   and isinstance(p.curve, (Line, Arc)) and id(p) in self.at_rest
-                  and not self.program.feed_changes
                   and (m.profile == "scurve" or self.robot.zone_jerk)):
                 sweep.append(k)
         if pick:

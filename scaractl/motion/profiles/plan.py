@@ -431,7 +431,10 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         fallback = [(T - tau, rest)] + list(zip(after.T[:stop].tolist(), after.coeffs[:stop]))
         sec = sections[j]
         i, t_now = j, te
-        head = None if (sec.follows_feed_changes and sec.dwell == 0) else fallback
+        # (a section at its points under the S-curve or the quintic goes on as planned: its
+        # states are safe for its own plan, not for another feed; the change holds after it)
+        swept = sec.limits.points is not None and sec.profile in ("scurve", "quintic")
+        head = None if (sec.follows_feed_changes and sec.dwell == 0 and not swept) else fallback
         ceiling = feeds_now()[j]          # the feed in force before the change
         override = event.feed
 

@@ -284,24 +284,25 @@ class ZonePoints:
                 hi = mid
         return lo
 
-    def _plan(self, feed: float):
+    def _plan(self, feed: float, start: float = 0.0):
         """The motion from rest to rest over the section under ``feed`` [mm/s] as arrays
         (T, coeffs), the end reached exactly: the faster of :meth:`_ladder` and
         :meth:`_single`; None where the points give neither."""
-        found = [x for x in (self._ladder(feed), self._single(feed)) if x is not None]
+        found = [x for x in (self._ladder(feed, start), self._single(feed, start))
+                 if x is not None]
         return min(found, key=lambda x: float(np.sum(x[0]))) if found else None
 
-    def _single(self, feed: float):
+    def _single(self, feed: float, start: float = 0.0):
         """The fastest motion of one climb, a cruise and the landing (as the box plans it),
         over :data:`PEAKS` peak speeds up to the highest: (T, coeffs), or None."""
         end, best = self.length, None
         top = min(feed, self.highest)
         for peak in np.linspace(top, top / PEAKS, PEAKS).tolist():
-            T1 = self._shortest(0.0, 0.0, peak, feed)
-            T1 = None if T1 is None else self._fine(0.0, 0.0, peak, T1, feed)
+            T1 = self._shortest(start, 0.0, peak, feed)
+            T1 = None if T1 is None else self._fine(start, 0.0, peak, T1, feed)
             if T1 is None:
                 continue
-            s1 = T1 * peak / 2.0
+            s1 = start + T1 * peak / 2.0
             if s1 >= end:
                 continue
             reach = self._reach(s1, peak, feed)
@@ -324,7 +325,7 @@ class ZonePoints:
                 continue
             total = T1 + (lo - s1) / peak + T3
             if best is None or total < best[0]:
-                best = total, [(T1, coefficients(s1, T1, 0.0, peak)),
+                best = total, [(T1, coefficients(s1 - start, T1, 0.0, peak, s0=start)),
                                ((lo - s1) / peak, (s1, peak, 0.0, 0.0, 0.0, 0.0)),
                                (T3, coefficients(end - lo, T3, peak, 0.0, s0=lo))]
         if best is None:
@@ -346,12 +347,12 @@ class ZonePoints:
                 hi = mid
         return lo
 
-    def _ladder(self, feed: float):
+    def _ladder(self, feed: float, start: float = 0.0):
         """The motion of climbs, cruises and descents (the module's), as arrays (T, coeffs),
         or None."""
         end = self.length
         top = min(feed, self.highest)
-        s, v, rested = 0.0, 0.0, -1.0
+        s, v, rested = start, 0.0, -1.0
         T_out, c_out = [], []
 
         def zone(v1, T):
@@ -406,12 +407,13 @@ class ZonePoints:
     # -- what the planner asks ----------------------------------------------------------------
 
     def plan(self, length: float, v0: float, a0: float, feed: float, s0: float = 0.0):
-        """The pieces ``[(T, coeffs)]`` of the motion from rest over the whole section (``s0``
-        along the path) to rest at its end under ``feed`` [mm/s]; None from any other state,
-        or where the points give none."""
-        if v0 != 0.0 or a0 != 0.0 or abs(length - self.length) > 1e-9 * max(1.0, length):
+        """The pieces ``[(T, coeffs)]`` of the motion from rest with ``length`` [mm] of the
+        section to go (``s0`` along the path there) to rest at its end under ``feed`` [mm/s];
+        None from a moving state, or where the points give none."""
+        start = self.length - length
+        if v0 != 0.0 or a0 != 0.0 or not 0.0 <= start < self.length:
             return None
-        return made_once(self.made, feed, lambda: self._plan(feed), s0)
+        return made_once(self.made, (start, feed), lambda: self._plan(feed, start), s0 - start)
 
     def duration(self, feed: float) -> float:
         """The duration [s] of the motion from rest to rest under ``feed`` [mm/s] (inf where
@@ -419,22 +421,12 @@ class ZonePoints:
         planned = self.plan(self.length, 0.0, 0.0, feed)
         return math.inf if planned is None else sum(T for T, _ in planned)
 
-    def stop_pieces(self, length: float, v: float, a: float, s0: float = 0.0):
-        """The pieces of a stop from (v, a) with ``length`` [mm] of the section to go (``s0``
-        along it): the shortest zone to rest from there (the general quintic from (v, a), its
-        speed the cubic from (v, a) to (0, 0)) that keeps every limit at every step, searched
-        up to the landing's duration; else the rest of the plan's zone or cruise it is in, then
-        the shortest zone to rest from where that ends (safe: one is there); None where
-        neither stands within the section."""
-        from scaractl.motion.profiles.plan import shift
-
-        s = self.length - length
-        feed = next(iter(self.made), self.highest)
-        if v <= 0.0 and a <= 0.0:
-            return []
+    def _zone_stop(self, s: float, v: float, a: float, feed: float, s0: float):
+        """The shortest zone to rest from (``s``, v, a) (the general quintic, its speed the
+        cubic from (v, a) to (0, 0)) that keeps every limit at every step and stands within the
+        section, searched up from the paper's duration: its pieces (positions from ``s0``), or
+        None."""
         def stop(T):
-            """The zone to rest in ``T`` from the state, where it keeps every limit and stands
-            within the section; else None."""
             h = T * (v / 2.0 + a * T / 12.0)
             if not 0.0 < h <= (self.length - s) * (1.0 + 1e-12):
                 return None
@@ -452,7 +444,27 @@ class ZonePoints:
                 c[0] += s0 - s
                 return [(T, c)]
             lo, T = T, T * GROW
-        planned = self.made.get(feed)
+        return None
+
+    def stop_pieces(self, length: float, v: float, a: float, s0: float = 0.0):
+        """The pieces of a stop from (v, a) with ``length`` [mm] of the section to go (``s0``
+        along it): the shorter of the shortest zone to rest from there (the general quintic
+        from (v, a), its speed the cubic from (v, a) to (0, 0)) and the jerk-limited sweep's
+        stop from there (a zone under way brakes sooner so: its acceleration falls at the
+        jerk's limit first), each where it keeps every limit at every step and stands within
+        the section; else the rest of the plan's zone or cruise it is in, then the shortest
+        zone to rest from where that ends (safe: one is there); None where none is found."""
+        from scaractl.motion.profiles.plan import shift
+
+        s = self.length - length
+        feed = next(iter(self.made), (0.0, self.highest))[1]
+        if v <= 0.0 and a <= 0.0:
+            return []
+        found = [x for x in (self._zone_stop(s, v, a, feed, s0),
+                             self.points.stop_pieces(length, v, a, s0)) if x]
+        if found:
+            return min(found, key=lambda pieces: sum(T for T, _ in pieces))
+        planned = next(iter(self.made.values()), None)
         if planned is None:
             return None
         times, coeffs = planned
