@@ -67,10 +67,10 @@ class Rating:
         curvature hold them below the program's ACCEL, DECEL, JERK or feed (elsewhere the
         section's own limits are exact), into their :class:`PieceLimits`: the trapezoid's
         (:func:`~scaractl.motion.limits.point_limits`), which it plans point by point; and
-        the S-curve's and the quintic's lines and arcs from rest to rest in a program without
-        timed feed changes (the quintic's under its jerk-limited zones), their own caps into
-        ``sweeps``: their points are made and tried by :meth:`swept` (a spline's sweep cost
-        0.1-0.3 s). Not under a SHAPER: a shaped motion mixes the plan's states at several
+        the S-curve's and the quintic's lines and arcs from rest to rest (the quintic's under
+        its jerk-limited zones; a feed change inside one holds after it, ``plan_motion``),
+        their own caps into ``sweeps``: their points are made and tried by :meth:`swept` (a
+        spline's sweep cost 0.1-0.3 s). Not under a SHAPER: a shaped motion mixes the plan's states at several
         times, which keeps the limits only where they are one box for the whole piece
         (:mod:`~scaractl.motion.shaping`)."""
         moves = self.program.moves
