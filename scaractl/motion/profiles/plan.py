@@ -282,8 +282,9 @@ class _Planner:
                 # speed they are all there is)
                 pieces = sec.limits.points.tail(sec.length - s_loc).stop_pieces(v, s_loc)
             elif sec.profile in ("scurve", "quintic") and sec.limits.points is not None:
-                # (the stop the sweep keeps safe from each of its states; the zones': a zone
-                # to rest from where it is, else from the end of its zone or cruise)
+                # (the stop the sweep keeps safe from each of its states; the zones': the
+                # shorter of a zone to rest and the sweep's stop from where it is, else from
+                # the end of its zone or cruise)
                 pieces = sec.limits.points.stop_pieces(sec.length - s_loc, v, a, s_loc)
             elif fast or sec.profile == "scurve":
                 pieces = scurve.brake(s_loc, v, a, sec.limits)
