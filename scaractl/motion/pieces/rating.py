@@ -70,9 +70,9 @@ class Rating:
         the S-curve's and the quintic's lines and arcs from rest to rest (the quintic's under
         its jerk-limited zones; a feed change inside one holds after it, ``plan_motion``),
         their own caps into ``sweeps``: their points are made and tried by :meth:`swept` (a
-        spline's sweep cost 0.1-0.3 s). Not under a SHAPER: a shaped motion mixes the plan's states at several
-        times, which keeps the limits only where they are one box for the whole piece
-        (:mod:`~scaractl.motion.shaping`)."""
+        spline's sweep cost 0.1-0.3 s). Not under a SHAPER: a shaped motion mixes the plan's
+        states at several times, which keeps the limits only where they are one box for the
+        whole piece (:mod:`~scaractl.motion.shaping`)."""
         moves = self.program.moves
         pick, sweep = [], []
         for k, p in enumerate(run):
