@@ -124,23 +124,24 @@ class Rating:
             # none found, tried)
             tool = _plan_time(m.profile, p.length, m.feed, self.section_limits(m, None))
             if not boxed * (1.0 - SWEEP_TRY) <= tool < math.inf:
-                tried.append((k, boxed))
+                tried.append((k, boxed, tool))
         if not tried:
             return
         from scaractl.motion.profiles.jerk_points import jerk_points
         from scaractl.motion.profiles.zone_points import ZonePoints
 
-        mv = [moves[run[k].move] for k, _ in tried]
-        found = jerk_points(batch.take([k for k, _ in tried]), self.robot,
+        mv = [moves[run[k].move] for k, _, _ in tried]
+        found = jerk_points(batch.take([k for k, _, _ in tried]), self.robot,
                             [m.accel for m in mv], [m.decel for m in mv], [m.jerk for m in mv],
                             [self.top_feed(m) for m in mv],
-                            [self.sweeps[id(run[k])] for k, _ in tried])
-        for (k, boxed), m, points in zip(tried, mv, found):
+                            [self.sweeps[id(run[k])] for k, _, _ in tried])
+        for (k, boxed, tool), m, points in zip(tried, mv, found):
             p = run[k]
             if m.profile == "quintic":
                 points = ZonePoints(points, self.robot.k1, self.robot.k2)
             feed = min(m.feed, points.highest)
-            tool = _plan_time(m.profile, p.length, feed, self.section_limits(m, None))
+            if feed != m.feed:              # (below the feed: the tool's optimum at the points')
+                tool = _plan_time(m.profile, p.length, feed, self.section_limits(m, None))
             if boxed * (1.0 - SWEEP_TRY) <= tool < math.inf:
                 continue
             if points.duration(feed) < boxed * (1.0 - SWEEP_GAIN):
@@ -156,19 +157,6 @@ class Rating:
                                        self.top_feed(m), (self.robot.k1, self.robot.k2),
                                        p.length, self.shares.get(id(p), QUINTIC_SHARES[0]))
         return ladder_time(self.robot, rates, found, m.accel, m.decel, m.jerk, p.length)
-
-    def section_limits(self, m: Move, lim: PieceLimits | None):
-        """The section limits of a piece of move ``m`` under its limits ``lim`` (None: the
-        tool's own, the move's ACCEL, DECEL and JERK), as the sections take them."""
-        from scaractl.motion.profiles.quintic import zone_factor
-        from scaractl.motion.profiles.section import Limits
-
-        r = self.robot
-        if lim is None:
-            return Limits(m.accel, m.decel, m.jerk, r.k1, r.k2, r.zone_jerk)
-        return Limits(lim.accel, lim.decel, min(lim.jerk, m.jerk),
-                      zone_factor(r.k1, m.accel, lim.accel), zone_factor(r.k2, m.decel, lim.decel),
-                      r.zone_jerk, lim.bands)
 
     def slow_ends(self, pieces: list[PathPiece], before: PathPiece | None) -> dict:
         """The pieces that may run on a speed ladder, by ``id``: the speed [mm/s] at each of

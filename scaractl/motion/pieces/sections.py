@@ -64,12 +64,21 @@ class Sections:
         lowered = self.lowered_speed(p)
         if lowered is not None:
             self.lowered(move, *lowered)
-        limits = Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
-                        zone_factor(self.robot.k1, move.accel, lim.accel),
-                        zone_factor(self.robot.k2, move.decel, lim.decel), self.robot.zone_jerk,
-                        lim.bands, lim.points)
-        return SpeedSection(p.length, move.feed, limits, move.profile, move.feed_is_modal, speed,
+        return SpeedSection(p.length, move.feed, self.section_limits(move, lim, lim.points),
+                            move.profile, move.feed_is_modal, speed,
                             limit=lim.reason if lim.points is None else lim.points.reason)
+
+    def section_limits(self, move: Move, lim, points=None) -> Limits:
+        """The section limits of a Cartesian piece of ``move`` under its piece limits ``lim``
+        (a :class:`~scaractl.motion.limits.PieceLimits`; None: the tool's own, the move's
+        ACCEL, DECEL and JERK), with its limits at its ``points`` where it has them: the
+        quintic's zone factors from the program's ACCEL and DECEL over the piece's."""
+        r = self.robot
+        if lim is None:
+            return Limits(move.accel, move.decel, move.jerk, r.k1, r.k2, r.zone_jerk)
+        return Limits(lim.accel, lim.decel, min(lim.jerk, move.jerk),
+                      zone_factor(r.k1, move.accel, lim.accel),
+                      zone_factor(r.k2, move.decel, lim.decel), r.zone_jerk, lim.bands, points)
 
     def transition_limited(self, p: PathPiece) -> bool:
         """Whether ``p`` is a transition at a tangent junction whose own jerk keeps it below

@@ -93,6 +93,18 @@ def _piece_fits(c, T, n, P, L):
     return True
 
 
+def _bisected(good: float, bad: float, holds, steps: int = BISECTIONS) -> float:
+    """The good end of a bracket after ``steps`` halvings: ``holds(good)``, not ``holds(bad)``
+    (either may be the larger)."""
+    for _ in range(steps):
+        mid = 0.5 * (good + bad)
+        if holds(mid):
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
 @dataclass(frozen=True, eq=False)
 class ZonePoints:
     """A section's limits at its points for the quintic's zones: ``points`` (the jerk-limited
@@ -190,13 +202,7 @@ class ZonePoints:
                     break
         if lo == 0.0 or not refine:
             return T
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + T)
-            if self._zone_fits(s0, v0, v1, mid, feed):
-                T = mid
-            else:
-                lo = mid
-        return T
+        return _bisected(T, lo, lambda x: self._zone_fits(s0, v0, v1, x, feed))
 
     def _fine(self, s0: float, v0: float, v1: float, T: float, feed: float) -> float | None:
         """The zone v0 -> v1 found in the searches (``T`` [s]) checked at every step: ``T``, or
@@ -275,14 +281,8 @@ class ZonePoints:
         end = min(self.length, s + CRUISE * self.length)
         if self._cruise_fits(s, end, v, feed) and self._safe(end, v, feed):
             return end
-        lo, hi = s, end
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if self._cruise_fits(s, mid, v, feed) and self._safe(mid, v, feed):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return _bisected(s, end, lambda x: self._cruise_fits(s, x, v, feed)
+                         and self._safe(x, v, feed))
 
     def _plan(self, feed: float, start: float = 0.0):
         """The motion from rest to rest over the section under ``feed`` [mm/s] as arrays
@@ -313,13 +313,8 @@ class ZonePoints:
             i = len(fits) - 1 - fits[::-1].index(True)
             lo = float(starts[i])
             if i + 1 < len(starts):                  # the latest start that lands
-                hi = float(starts[i + 1])
-                for _ in range(BISECTIONS):
-                    mid = 0.5 * (lo + hi)
-                    if self._landing(mid, peak, feed) is not None:
-                        lo = mid
-                    else:
-                        hi = mid
+                lo = _bisected(lo, float(starts[i + 1]),
+                               lambda x: self._landing(x, peak, feed) is not None)
             T3 = self._landing(lo, peak, feed, 1)
             if T3 is None:
                 continue
@@ -338,14 +333,8 @@ class ZonePoints:
         most)."""
         if self._cruise_fits(s, self.length, v, feed):
             return self.length
-        lo, hi = s, self.length
-        for _ in range(BISECTIONS + 4):
-            mid = 0.5 * (lo + hi)
-            if self._cruise_fits(s, mid, v, feed):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return _bisected(s, self.length, lambda x: self._cruise_fits(s, x, v, feed),
+                         BISECTIONS + 4)
 
     def _ladder(self, feed: float, start: float = 0.0):
         """The motion of climbs, cruises and descents (the module's), as arrays (T, coeffs),
@@ -437,9 +426,8 @@ class ZonePoints:
         longest = LONGEST * T
         while T <= longest and T * (v / 2.0 + a * T / 12.0) <= self.length - s:
             if stop(T) is not None:
-                for _ in range(BISECTIONS if lo else 0):      # the shortest, bisected
-                    mid = 0.5 * (lo + T)
-                    lo, T = (lo, mid) if stop(mid) is not None else (mid, T)
+                if lo:                                        # the shortest, bisected
+                    T = _bisected(T, lo, lambda x: stop(x) is not None)
                 c = stop(T)
                 c[0] += s0 - s
                 return [(T, c)]
@@ -472,13 +460,8 @@ class ZonePoints:
         if k < 0:
             return None
         c, T = coeffs[k], float(times[k])
-        lo, hi = 0.0, T                          # the time within that piece at s
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if np.polynomial.polynomial.polyval(mid, c) <= s:
-                lo = mid
-            else:
-                hi = mid
+        lo = _bisected(0.0, T, lambda x: np.polynomial.polynomial.polyval(x, c) <= s,
+                       50)                       # the time within that piece at s
         rest = shift(c, lo)
         pieces = [(T - lo, rest)]
         end = float(np.polynomial.polynomial.polyval(T - lo, rest))
