@@ -197,7 +197,8 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
                       tables=queue.tables, piece_moves=queue.piece_moves, windowed=True,
                       before=queue, din=queue.din)
     again = planned(program, grown.pieces, lambda: replan_end(
-        old_plan, queue.exits, grown.sections, grown.caps, cut, _override(program),
+        old_plan, queue.exits, grown.sections, grown.caps, min(cut, grown.replan),
+        _override(program),
         max(events, default=-np.inf), WINDOW))
     if again is None:
         return whole(full, queue.robot, stops, compiled, queue.din)

@@ -568,8 +568,10 @@ class _Run:
             return
         sections = grown.sections
         again = planned(window, grown.pieces, lambda: replan_end(
-            self.plan, self.exits, sections, grown.caps, cut, None, -np.inf, len(sections) + 1))
-        if again is None or again.bounded or (again.first == 0 and self.base_piece > 0):
+            self.plan, self.exits, sections, grown.caps, min(cut, grown.replan), None, -np.inf,
+            len(sections) + 1))
+        if again is None or again.bounded or (again.first == 0 and self.base_piece > 0
+                                              and sections[0].chain is None):
             raise Whole("the look-ahead did not settle within the window")   # (a bug)
         self.grown, self.plan, self.exits = grown, again.plan, again.exits
         self.noted(grown, cut)
@@ -613,8 +615,8 @@ class _Run:
             sec = sections[j]
             feed = sec.cruise()
             cap_low, cap_high = min(low, feed), min(high, feed)
-            if cap_low == cap_high:
-                return j
+            if cap_low == cap_high and (sec.chain is None or sec.link == len(sec.chain.offsets) - 2):
+                return j              # (a chain is final whole, at its last section, or not)
             law = LAWS[sec.profile]
             if j > 0:
                 before = sections[j - 1].cruise()

@@ -17,6 +17,7 @@ from scaractl.motion.timed import TimedMotion
 from scaractl.motion.limits import PathRates, PieceLimits, Ladder
 from scaractl.motion.profiles.plan import TimedFeed, plan_motion
 from scaractl.motion.profiles.section import SpeedSection
+from scaractl.motion.pieces.chains import Chains
 from scaractl.motion.pieces.corners import Corners, _jump_offsets
 from scaractl.motion.pieces.piece import PathPiece, Trajectory
 from scaractl.motion.pieces.placing import Placement
@@ -24,9 +25,9 @@ from scaractl.motion.pieces.rating import Rating
 from scaractl.motion.pieces.sections import Sections
 
 
-class _Builder(Placement, Corners, Rating, Sections):
+class _Builder(Placement, Corners, Rating, Sections, Chains):
     """Moves -> path pieces, their sections and junction caps: the parts in order (placing,
-    corners, rating, sections), sharing the state of one program's build."""
+    corners, rating, sections, chains), sharing the state of one program's build."""
 
     def __init__(self, program: Program, robot: Robot) -> None:
         self.program, self.robot = program, robot
@@ -61,6 +62,7 @@ class _Builder(Placement, Corners, Rating, Sections):
             self.note(move, "speed-lowered", f"speed lowered to {speed:.3f} mm/s (feed "
                                              f"{move.feed:g} mm/s) by the {reason} limit")
         caps = self.caps(pieces, sections)
+        sections = self.chained(pieces, sections, caps)
         self.notes.sort(key=lambda d: d.span.line if d.span else 0)
         return pieces, sections, caps
 
@@ -99,9 +101,17 @@ class _Builder(Placement, Corners, Rating, Sections):
         pieces = old[:cut] + tuple(tail)
         sections = grown.sections[:cut] + tuple(self.section(p) for p in tail)
         caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
+        # a chain that ran on into the piece made again is made again with the new ones
+        changed = cut
+        end = sections[cut - 1] if cut else None
+        if end is not None and end.chain is not None and end.link < len(end.chain.offsets) - 2:
+            changed = cut - 1 - end.link
+            sections = sections[:changed] + tuple(
+                replace(s, chain=None, link=0) for s in sections[changed:cut]) + sections[cut:]
+        sections = tuple(self.chained(pieces, sections, caps, first=changed))
         return Growth(pieces, sections, caps, grown.start, q, len(prog.moves), raw[-1],
                       self.trims[-1][0], cut + self.starts[-1], self, self.last_zone,
-                      self.last_entry), cut
+                      self.last_entry, changed), cut
 
 
 
@@ -128,6 +138,9 @@ class Growth:
     #: the timed motion ``last`` runs when it is entered moving, blended in time from the
     #: move before (None: at rest)
     last_entry: TimedMotion | None = None
+    #: the first section that :func:`extend` changed: its cut, or the first of a chain that
+    #: ran on into it (made again with the new pieces); the plan is made again from there
+    replan: int = 0
 
 
 def build_growing(program: Program, robot: Robot | None = None, profile: str | None = None,

@@ -45,6 +45,9 @@ from scaractl.motion.compiled import kernel, part
 SPEED_SHARE, ACCEL_SHARE, JERK_SHARE = 0.999, 0.99, 0.97
 #: A step [s].
 STEP = 5e-4
+#: How far ahead [s at the state's speed] the limits beyond a junction of pieces hold (a
+#: step's length at most).
+REACH = 5e-4
 #: The share of the highest jerk at which the stop releases its deceleration, and the share of
 #: that at which the release begins (the fall aims at the first; a margin for the state's
 #: change within a step).
@@ -91,39 +94,31 @@ def _cursor(P, k, s):
     return k
 
 
-@kernel
-def _bounds(s, v, a, k, P, L):
-    """The limits at state (s, v, a) (the points' interval ``k`` holding s): ``(ok, a_lo, a_hi,
-    u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the
-    acceleration is beyond them or no jerk keeps them. ``P``: the points' rates (rows
-    :data:`S` ... :data:`R3`); ``L`` (4, 4): the joints' speed, acceleration and jerk (shares
-    taken), then the TCP's feed, ACCEL, DECEL, JERK."""
-    h = P[S, k + 1] - P[S, k]
-    w = (s - P[S, k]) / h if h > 0.0 else 0.0
-    w = min(max(w, 0.0), 1.0)
+@part
+def _within(k, w, v, a, P, L, a_lo, a_hi, u_lo, u_hi, rest):
+    """The bounds ``(ok, a_lo, a_hi, u_lo, u_hi, rest)`` narrowed by the TCP's and the joints'
+    limits at speed ``v`` and acceleration ``a`` where the rates are those of the points'
+    interval ``k`` at the share ``w`` of it."""
     v2 = v * v
     kap = P[KAPPA, k] + w * (P[KAPPA, k + 1] - P[KAPPA, k])
     third = P[R3, k] + w * (P[R3, k + 1] - P[R3, k])
     normal = kap * v2
-    ok = not (v > L[TCP, 0] or normal > L[TCP, 1] or normal > L[TCP, 2])
-    a_lo = a_hi = u_lo = u_hi = rest = 0.0
-    if ok:
-        a_hi = math.sqrt(L[TCP, 1] * L[TCP, 1] - normal * normal)
-        a_lo = -math.sqrt(L[TCP, 2] * L[TCP, 2] - normal * normal)
-        room = L[TCP, 3] - 3.0 * kap * v * abs(a) - third * v2 * v
-        ok = room >= 0.0
-        u_lo, u_hi = -room, room
-        rest = L[TCP, 3]                           # the highest jerk at rest here
+    if v > L[TCP, 0] or normal > L[TCP, 1] or normal > L[TCP, 2]:
+        return False, a_lo, a_hi, u_lo, u_hi, rest
+    a_hi = min(a_hi, math.sqrt(L[TCP, 1] * L[TCP, 1] - normal * normal))
+    a_lo = max(a_lo, -math.sqrt(L[TCP, 2] * L[TCP, 2] - normal * normal))
+    room = L[TCP, 3] - 3.0 * kap * v * abs(a) - third * v2 * v
+    if room < 0.0:
+        return False, a_lo, a_hi, u_lo, u_hi, rest
+    u_lo, u_hi = max(u_lo, -room), min(u_hi, room)
     for j in range(4):
-        if not ok:
-            break
         d1 = P[Q1 + j, k] + w * (P[Q1 + j, k + 1] - P[Q1 + j, k])
         d2 = P[Q2 + j, k] + w * (P[Q2 + j, k + 1] - P[Q2 + j, k])
         d3 = P[Q3 + j, k] + w * (P[Q3 + j, k + 1] - P[Q3 + j, k])
         curve = d2 * v2
         coupled = 3.0 * d2 * v * a + d3 * v2 * v
         if abs(d1) * v > L[0, j]:
-            ok = False
+            return False, a_lo, a_hi, u_lo, u_hi, rest
         elif abs(d1) > 1e-12:
             lo, hi = (-L[1, j] - curve) / d1, (L[1, j] - curve) / d1
             if d1 < 0.0:
@@ -135,7 +130,29 @@ def _bounds(s, v, a, k, P, L):
             u_lo, u_hi = max(u_lo, lo), min(u_hi, hi)
             rest = min(rest, L[2, j] / abs(d1))
         elif abs(curve) > L[1, j] or abs(coupled) > L[2, j]:
-            ok = False
+            return False, a_lo, a_hi, u_lo, u_hi, rest
+    return True, a_lo, a_hi, u_lo, u_hi, rest
+
+
+@kernel
+def _bounds(s, v, a, k, P, L):
+    """The limits at state (s, v, a) (the points' interval ``k`` holding s): ``(ok, a_lo, a_hi,
+    u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the
+    acceleration is beyond them or no jerk keeps them. ``P``: the points' rates (rows
+    :data:`S` ... :data:`R3`); ``L`` (4, 4): the joints' speed, acceleration and jerk (shares
+    taken), then the TCP's feed, ACCEL, DECEL, JERK. Where the interval ends at a junction of
+    pieces (two points at one s: a chain's, whose rates of curvature may step there) that a
+    step from the state may reach, the limits at the junction's far side hold as well."""
+    h = P[S, k + 1] - P[S, k]
+    w = (s - P[S, k]) / h if h > 0.0 else 0.0
+    w = min(max(w, 0.0), 1.0)
+    ok, a_lo, a_hi, u_lo, u_hi, rest = _within(k, w, v, a, P, L, -math.inf, math.inf,
+                                               -math.inf, math.inf, L[TCP, 3])
+    n = P.shape[1]
+    if (ok and k + 2 < n and P[S, k + 2] == P[S, k + 1]
+            and s + v * REACH + abs(a) * REACH * REACH >= P[S, k + 1]):
+        ok, a_lo, a_hi, u_lo, u_hi, rest = _within(k + 2, 0.0, v, a, P, L, a_lo, a_hi, u_lo,
+                                                   u_hi, rest)
     ok = ok and a_lo <= a_hi and u_lo <= u_hi and a_lo <= a <= a_hi
     return ok, a_lo, a_hi, u_lo, u_hi, rest
 
@@ -408,6 +425,8 @@ class JerkPoints:
     reason: str = ""
     #: the section's own cap [mm/s] (its limits' box), for a motion the sweep does not find
     box: float = math.inf
+    #: the motion's step [s]
+    step: float = STEP
     #: plans made: (length, v0, a0, feed) -> their pieces (a piece is tried, then planned)
     made: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -445,7 +464,7 @@ class JerkPoints:
     def _plan(self, length: float, v0: float, a0: float, feed: float):
         """:meth:`plan` from s0 = 0, as arrays (T, coeffs), or None."""
         start = self.length - length
-        rows, m, stands = _motion(float(start), float(v0), float(a0), self.length, STEP,
+        rows, m, stands = _motion(float(start), float(v0), float(a0), self.length, self.step,
                                   *self._given(feed))
         covered = stands - start
         if m < 0 or covered < length * (1.0 - LANDING):
@@ -462,7 +481,7 @@ class JerkPoints:
         it does not stand within the section or keep the limits."""
         start = self.length - length
         out = np.empty((STOP_STEPS, 5))
-        good, _, _, m = _stop(float(start), float(v), float(a), 0, self.length, STEP,
+        good, _, _, m = _stop(float(start), float(v), float(a), 0, self.length, self.step,
                               SHARES_HELD[0], *self._given(max(v, self.highest)), np.zeros(1),
                               out)
         if not good:

@@ -141,6 +141,41 @@ class _Planner:
         self.laws = [LAWS[s.profile] for s in sections]
         self.moving = [s.dwell == 0 and s.length > 0 for s in sections]
         self.entry = np.zeros(self.n)
+        #: id(chain) -> the pieces of its plan in force (:meth:`chain_plan`)
+        self.chained: dict[int, _Pieces] = {}
+
+    def chain_plan(self, feeds, j: int, s_loc: float) -> "_Pieces | None":
+        """The motion of the chain that section ``j`` is in, from rest at ``s_loc`` along it
+        to rest at the chain's end, under the feed in force at the chain's first section
+        (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`): from now on its plan in
+        force; None where its points leave no motion from there."""
+        sec = self.sections[j]
+        first = j - sec.link
+        found = sec.chain.plan(sec.link, s_loc, feeds[first])
+        if found is None:
+            return None
+        links, T, c = found
+        run = self.chained[id(sec.chain)] = _Pieces(links + first, T, c)
+        return run
+
+    def chain_pieces(self, feeds, j: int) -> "_Pieces":
+        """Section ``j``'s pieces in the plan in force of its chain (made from rest at the
+        chain's start where it has none)."""
+        sec = self.sections[j]
+        run = self.chained.get(id(sec.chain))
+        if run is None:
+            run = self.chain_plan(feeds, j - sec.link, 0.0)
+            if run is None:
+                raise self._cannot(j, 0.0, 0.0)
+        return run[run.section == j]
+
+    def chain_exit(self, feeds, j: int) -> float:
+        """The speed [mm/s] at the end of chain section ``j`` in its chain's plan in force."""
+        sec = self.sections[j]
+        if sec.link == len(sec.chain.offsets) - 2:
+            return 0.0
+        after = self.chain_pieces(feeds, j + 1)
+        return float(after.coeffs[0, 1]) if len(after.T) else 0.0
 
     def speeds(self, feeds, i, length_i):
         """Backward pass: the highest exit speed of each section from ``i`` on."""
@@ -169,7 +204,10 @@ class _Planner:
         later = [j for j in range(i + 1, self.n) if self.moving[j]]
         v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
         for k, j in enumerate(later):
-            v_out = self._exit_speed(j, v_in, secs[j].length, exit_cap[j])
+            if secs[j].chain is not None:        # (its plan's speed where the next begins)
+                v_out = self.chain_exit(feeds, j)
+            else:
+                v_out = self._exit_speed(j, v_in, secs[j].length, exit_cap[j])
             v_start[k], v_end[k] = v_in, v_out
             v_in = v_out
         self.entry[later] = v_start
@@ -182,6 +220,17 @@ class _Planner:
         length = sec.length - s_loc
         if head is not None and sec.dwell > 0:      # a WAIT or a timed motion goes on as it was
             return _Pieces.of([(i, T, c) for T, c in head]), 0.0
+        if sec.chain is not None and self.moving[i] and (head is not None or v0 == a0 == 0.0):
+            # a chain's plan goes on as it was (a feed change inside it holds after it), or is
+            # made from rest where a resume finds the arm
+            if head is not None:
+                run = _Pieces.of([(i, T, c) for T, c in head])
+            else:
+                run = self.chain_plan(feeds, i, s_loc)
+                if run is None:
+                    return None, 0.0
+                run = run[run.section == i]
+            return run, self.chain_exit(feeds, i)
         if head is not None:
             # the section keeps its plan, unless that now runs too fast into what follows
             T, c = head[-1]
@@ -225,8 +274,10 @@ class _Planner:
         cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
         runs = []
         pointwise = np.array([secs[j].limits.points is not None for j in later], dtype=bool)
+        chained = np.array([secs[j].chain is not None for j in later], dtype=bool)
+        runs += [self.chain_pieces(feeds, later[k]) for k in np.flatnonzero(chained).tolist()]
         for law in {id(laws[j]): laws[j] for j in later}.values():
-            mine = np.array([laws[j] is law for j in later], dtype=bool)
+            mine = np.array([laws[j] is law for j in later], dtype=bool) & ~chained
             # (a section with limits at points is planned on its own)
             batched = mine & ~pointwise if hasattr(law, "plan_batch") else np.zeros_like(mine)
             mine &= ~batched
@@ -277,6 +328,8 @@ class _Planner:
                 return out, j, s_loc                # inside one to its end)
             if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
                 return out, j, s_loc
+            if sec.chain is not None:
+                return self.chain_stop(tentative[cut:], out, j, s_loc, v, a)
             if sec.profile == "trapezoid" and sec.limits.points is not None:
                 # (the hardest stop its points allow, fast or not: beyond its own limits'
                 # speed they are all there is)
@@ -310,6 +363,24 @@ class _Planner:
             j, s_loc, a = int(tentative.section[cut]), 0.0, 0.0
             v = float(tentative.coeffs[cut][1])
             jerk_ref = 0.0
+
+    def chain_stop(self, rest: "_Pieces", out: list, j: int, s_loc: float, v: float,
+                   a: float) -> tuple[list, int, float]:
+        """:meth:`brake` inside a chain (section ``j``; ``rest``: the plan from there on): the
+        stop its sweep keeps safe from the state, across its sections where it must, else
+        the plan to the chain's end (at rest there)."""
+        sec = self.sections[j]
+        first = j - sec.link
+        found = sec.chain.stop(sec.link, s_loc, v, a)
+        if found is not None:
+            links, T, c = found
+            run = _Pieces(links + first, T, c)
+            last = int(run.section[-1])
+            end = float(horner(run.coeffs[-1:], run.T[-1:])[0])
+            return out + run.tuples(), last, min(end, self.sections[last].length)
+        last = first + len(sec.chain.offsets) - 2
+        ahead = int(np.count_nonzero(rest.section <= last))
+        return out + rest[:ahead].tuples(), last, self.sections[last].length
 
     def _cannot(self, j, v_in, v_out) -> PlanningError:
         return PlanningError(f"cannot go from {v_in:.6g} to {v_out:.6g} mm/s within "
@@ -434,7 +505,8 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         i, t_now = j, te
         # (a section at its points under the S-curve or the quintic goes on as planned: its
         # states are safe for its own plan, not for another feed; the change holds after it)
-        swept = sec.limits.points is not None and sec.profile in ("scurve", "quintic")
+        swept = ((sec.limits.points is not None and sec.profile in ("scurve", "quintic"))
+                 or sec.chain is not None)
         head = None if (sec.follows_feed_changes and sec.dwell == 0 and not swept) else fallback
         ceiling = feeds_now()[j]          # the feed in force before the change
         override = event.feed
@@ -546,6 +618,14 @@ def replan_end(old: Plan, old_exits: np.ndarray, sections, caps, changed: int,
         if np.isfinite(not_before):      # first section by the law's own planner, not the
             return None                  # batch one: the same pieces to the last bit)
         return Replanned(plan_motion(sections, caps), 0, exits, False)
+    if first < n and sections[first].chain is not None and sections[first].link > 0:
+        # (a chain is planned whole: from its first section, entered at rest)
+        back = first - sections[first].link
+        exits[back:first] = old_exits[back:first]
+        first = back
+        v_in, at = entry_speed(first)
+        if at <= not_before:
+            return None
     tail = sections[first:]
     planner = _Planner(tail, caps[first:])
     tail_feeds = [feed(j) for j in range(first, n)]

@@ -67,7 +67,9 @@ class SpeedSection:
     (``length`` = ``dwell``): the plan only places it, at rest before and after, or
     ``flying``: entered moving from the timed section before it (MOVJs blended in time);
     ``limit``: what set ``speed_cap`` below the feed ("j2 speed", "TCP acceleration"; "" if
-    nothing did).
+    nothing did); ``chain``: the sections passed at speed between two stops that are planned
+    as one motion at their points (a :class:`~scaractl.motion.profiles.chain_points.ChainPoints`),
+    this one the ``link``-th of them.
     """
 
     length: float
@@ -80,10 +82,14 @@ class SpeedSection:
     timed: bool = False
     flying: bool = False
     limit: str = ""
+    chain: object = field(default=None, compare=False, repr=False)
+    link: int = 0
 
     def cruise(self, feed: float | None = None) -> float:
-        """The speed this section may cruise at under ``feed`` [mm/s]."""
-        return min(self.feed if feed is None else feed, self.speed_cap)
+        """The speed this section may cruise at under ``feed`` [mm/s] (in a chain: the highest
+        its points allow, above its own cap)."""
+        cap = self.speed_cap if self.chain is None else self.chain.points.highest
+        return min(self.feed if feed is None else feed, cap)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,159 @@
+"""The chains: Cartesian pieces passed at speed between two stops, where the joints bind,
+planned as one motion by the S-curve's sweep along all their points where that is faster
+than their sections one by one (docs/motion.md, "Chains at their points").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from scaractl.geometry import Arc, Line, PolyCurve
+from scaractl.motion.limits import PathRates, RatesBatch, pieces_rates
+from scaractl.motion.pieces.piece import PathPiece
+from scaractl.motion.profiles.section import SpeedSection
+
+#: The profiles whose chains are planned at their points.
+CHAINED = ("scurve",)
+#: How much faster [share] a chain's motion must be than its sections' to be taken.
+CHAIN_GAIN = 1e-3
+#: The steps [s] of a chain's sweep, tried in turn until its motion keeps the limits inside
+#: its steps too (:meth:`~scaractl.motion.profiles.chain_points.ChainPoints.holds`).
+CHAIN_STEPS = (2.5e-4, 1.25e-4)
+
+
+class Chains:
+    """The chains of a program's pieces. A part of
+    :class:`~scaractl.motion.pieces.builder._Builder`."""
+
+    def chained(self, pieces: list[PathPiece], sections: list[SpeedSection], caps: np.ndarray,
+                first: int = 0) -> list[SpeedSection]:
+        """``sections`` with those of each chain from piece ``first`` on that its points plan
+        faster (junction ``caps``: 0 at the stops) in it
+        (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`)."""
+        sections = list(sections)
+        for lo, hi in self.chain_runs(pieces, sections, caps, first):
+            made = self.chain(pieces[lo:hi], sections[lo:hi], caps[lo:hi + 1])
+            if made is not None:
+                sections[lo:hi] = made
+        return sections
+
+    def chain_runs(self, pieces, sections, caps, first: int) -> list[tuple[int, int]]:
+        """The runs ``(lo, hi)`` of two pieces or more from piece ``first`` on that start and
+        end at a stop and pass every junction between at speed, each piece a line, an arc or
+        a corner path of the same limits and a chained profile, curvature-continuous where
+        they meet, some of them held below those limits by the joints."""
+        runs, n, k = [], len(pieces), first
+        while k < n:
+            if caps[k] != 0.0 or not self.chainable(pieces[k], sections[k]):
+                k += 1
+                continue
+            key = self.chain_key(pieces[k])
+            h = k + 1
+            while (h < n and caps[h] > 0.0 and self.chainable(pieces[h], sections[h])
+                   and self.chain_key(pieces[h]) == key and _smooth(pieces[h - 1], pieces[h])):
+                h += 1
+            if h - k >= 2 and caps[h] == 0.0 and any(
+                    self.binds(pieces[j], sections[j]) for j in range(k, h)):
+                runs.append((k, h))
+            k = h
+        return runs
+
+    def chainable(self, p: PathPiece, sec: SpeedSection) -> bool:
+        m = self.program.moves[p.move]
+        return (p.cartesian and not p.jump and not p.joined and sec.dwell == 0
+                and m.profile in CHAINED and m.shaper is None and sec.limits.points is None
+                and isinstance(p.curve, (Line, Arc, PolyCurve)))
+
+    def chain_key(self, p: PathPiece) -> tuple:
+        """What the pieces of a chain share: their moves' feed, its modality, ACCEL, DECEL
+        and JERK."""
+        m = self.program.moves[p.move]
+        return m.feed, m.feed_is_modal, m.accel, m.decel, m.jerk
+
+    def binds(self, p: PathPiece, sec: SpeedSection) -> bool:
+        """Whether the joints (or the curvature) hold piece ``p``'s section below its move's
+        limits."""
+        m = self.program.moves[p.move]
+        lim = sec.limits
+        return (sec.speed_cap < self.top_feed(m) or lim.accel < m.accel or lim.decel < m.decel
+                or lim.jerk < m.jerk)
+
+    def chain(self, pieces, sections, caps):
+        """The sections of a chain's ``pieces`` (its ``sections`` and junction ``caps``, stops
+        at both ends) planned as one at their points, or None where that is not faster."""
+        from scaractl.motion.profiles.chain_points import ChainPoints
+        from scaractl.motion.profiles.jerk_points import jerk_points
+        from scaractl.motion.profiles.plan import plan_motion
+
+        boxed = plan_motion(sections, caps).duration
+        offsets = np.concatenate([[0.0], np.cumsum([p.length for p in pieces])])
+        whole = RatesBatch(_rates_along(pieces_rates(self.robot, pieces), pieces, offsets),
+                           np.zeros(1, dtype=int))
+        m = self.program.moves[pieces[0].move]
+        points = jerk_points(whole, self.robot, [m.accel], [m.decel], [m.jerk],
+                             [self.top_feed(m)], [math.inf])[0]
+        feed = min(m.feed, points.highest)
+        for step in CHAIN_STEPS:
+            chain = ChainPoints(replace(points, step=step, made={}), offsets)
+            if not chain.duration(feed) < boxed * (1.0 - CHAIN_GAIN):
+                return None
+            if chain.holds(feed):
+                return [replace(sec, chain=chain, link=k) for k, sec in enumerate(sections)]
+        return None
+
+
+def _rates_along(batch: RatesBatch, pieces, offsets: np.ndarray) -> PathRates:
+    """The rates of a chain's ``pieces`` (``batch``) along it (s from its start, the pieces'
+    at ``offsets``): the parts of one piece (a speed ladder's) joined into one run of points
+    whose derivatives are taken across their junctions (the tangent's and the joints' first
+    rates are exact, their derivatives differences: one-sided at a part's ends they would
+    be less exact where nothing steps); at the junctions of different pieces, where the rate
+    of curvature may step, each side's own (two points at one s)."""
+    a = batch.all
+    counts = np.diff(np.append(batch.starts, len(a.s)))
+    along = a.s + np.repeat(offsets[:-1], counts)
+    keep = np.ones(len(along), bool)
+    runs, lo = [], 0
+    for k in range(1, len(pieces) + 1):
+        if k < len(pieces) and _parts(pieces[k - 1], pieces[k]):
+            keep[batch.starts[k]] = False             # (the same point as the one before)
+            continue
+        runs.append((lo, batch.starts[k] if k < len(pieces) else len(along)))
+        lo = batch.starts[k] if k < len(pieces) else len(along)
+    q2, q3, r3 = np.empty_like(a.q2), np.empty_like(a.q3), np.empty_like(a.r3)
+    for lo, hi in runs:
+        i = np.flatnonzero(keep[lo:hi]) + lo
+        if len(i) == hi - lo:           # (a piece alone: its own rates)
+            q2[:, i], q3[:, i], r3[:, i] = a.q2[:, i], a.q3[:, i], a.r3[:, i]
+            continue
+        s = along[i]
+        q2[:, i] = np.gradient(a.q1[:, i], s, axis=1, edge_order=2)
+        q3[:, i] = np.gradient(q2[:, i], s, axis=1, edge_order=2)
+        r3[:, i] = np.gradient(a.r2[:, i], s, axis=1, edge_order=2)
+    return PathRates(along[keep], a.r1[:, keep], a.r2[:, keep], r3[:, keep], a.q1[:, keep],
+                     q2[:, keep], q3[:, keep])
+
+
+def _parts(a: PathPiece, b: PathPiece) -> bool:
+    """Whether ``a`` and ``b`` are parts of one piece, one after the other (a speed ladder's
+    cut)."""
+    return (a.move == b.move and type(a.curve) is type(b.curve) and a.corner == b.corner
+            and abs(a.s_offset + a.length - b.s_offset) <= 1e-9 * max(a.length, b.length, 1.0))
+
+
+def _smooth(a: PathPiece, b: PathPiece) -> bool:
+    """Whether pieces ``a`` and ``b`` meet curvature-continuous: a corner path (or a
+    transition) at either side, two lines, or two parts of one circle."""
+    if a.corner or b.corner:
+        return True
+    if isinstance(a.curve, Line) and isinstance(b.curve, Line):
+        return True
+    if isinstance(a.curve, Arc) and isinstance(b.curve, Arc):
+        ca, cb = a.curve, b.curve
+        return (abs(ca.radius - cb.radius) <= 1e-9 * ca.radius
+                and np.allclose(ca.center, cb.center, rtol=0.0, atol=1e-9 * ca.radius)
+                and np.allclose(np.cross(ca.e1, ca.e2), np.cross(cb.e1, cb.e2), atol=1e-12))
+    return False

@@ -1,0 +1,137 @@
+"""A chain of sections passed at speed between two stops, planned as one motion by the
+S-curve's jerk-limited sweep along all their points (docs/motion.md, "Chains at their
+points").
+
+A line into a corner path into a line, each piece planned on its own limits, meets the next at
+a junction speed and zero acceleration, and holds on every point the cap of its worst: the
+sweep (:mod:`~scaractl.motion.profiles.jerk_points`) along the points of all of them is one
+motion from rest to rest that brakes into a corner only as hard and as late as the joints
+there need, and speeds up out of it while still in it. Its steps are cut where the sections
+meet, so that each section's pieces move along its own length, as every plan's do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scaractl.motion.profiles.jerk_points import (ACCEL_SHARE, JERK_SHARE, LANDING,
+                                                  SPEED_SHARE, JerkPoints)
+
+#: Bisection steps for the time a step crosses a junction (of 0.5 ms: to 1e-19 s).
+CROSSING_BISECTIONS = 52
+#: Where inside each step :meth:`ChainPoints.holds` checks the limits [shares of it].
+INSIDE = (0.25, 0.5, 0.75, 1.0)
+#: The time [s] of the creep that covers what is left where the arm stands within the
+#: sweep's landing of the chain's end (the quintic smoothstep: its jerk 60 d / T^3, some mm/s^3
+#: over the landing's micrometres).
+CREEP = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class ChainPoints:
+    """The limits at the points of a chain of sections (``points``, s from the chain's start
+    [mm]), and where each section starts along it and where it ends (``offsets`` (n + 1,)
+    [mm])."""
+
+    points: JerkPoints
+    offsets: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(self.offsets[-1])
+
+    def duration(self, feed: float) -> float:
+        """The chain's time [s] from rest to rest under ``feed`` [mm/s] (inf where the sweep
+        finds no motion)."""
+        return self.points.duration(feed)
+
+    def plan(self, link: int, s_loc: float, feed: float):
+        """The motion from rest at ``s_loc`` [mm] along the chain's section ``link`` to rest
+        at the chain's end under ``feed`` [mm/s]: (links (m,), T (m,) [s], coeffs (m, 6), s
+        along each's section), or None."""
+        at = float(self.offsets[link]) + s_loc
+        left = self.length - at
+        if left <= LANDING * self.length:          # (from rest: as good as there)
+            d, T = max(left, 0.0), CREEP
+            c = np.array([[s_loc, 0.0, 0.0, 10.0 * d / T ** 3, -15.0 * d / T ** 4,
+                           6.0 * d / T ** 5]])
+            return np.array([link]), np.array([T]), c
+        planned = self.points.plan(left, 0.0, 0.0, feed, at)
+        return None if planned is None else self.split(planned)
+
+    def stop(self, link: int, s_loc: float, v: float, a: float):
+        """The stop from (``s_loc`` along section ``link``, ``v`` [mm/s], ``a`` [mm/s^2]) that
+        the sweep keeps safe from its states, as :meth:`plan` gives pieces; None where it does
+        not stand within the chain or keep the limits."""
+        at = float(self.offsets[link]) + s_loc
+        planned = self.points.stop_pieces(self.length - at, v, a, at)
+        return None if planned is None else self.split(planned)
+
+    def holds(self, feed: float) -> bool:
+        """Whether the motion from rest to rest under ``feed`` [mm/s] keeps every joint's
+        speed, acceleration and jerk within its whole limit inside each step as well (the
+        sweep takes them within their shares at the steps' starts; along a corner, whose
+        rates change fast, a step's jerk may take more of them by its end)."""
+        p = self.points
+        planned = p.plan(p.length, 0.0, 0.0, feed)
+        if planned is None:
+            return False
+        T = np.array([t for t, _ in planned], float)
+        c = np.array([x for _, x in planned], float).reshape(-1, 6)
+        whole = p.limits / np.array([[SPEED_SHARE], [ACCEL_SHARE], [JERK_SHARE]])
+        for share in INSIDE:
+            t = share * T
+            s = _position(c, t)
+            v = c[:, 1] + t * (2.0 * c[:, 2] + 3.0 * t * c[:, 3])
+            a = 2.0 * c[:, 2] + 6.0 * t * c[:, 3]
+            u = 6.0 * c[:, 3]
+            for j in range(4):
+                d1, d2, d3 = (np.interp(s, p.s, q[j]) for q in (p.q1, p.q2, p.q3))
+                if (np.max(np.abs(d1 * v)) > whole[0, j]
+                        or np.max(np.abs(d1 * a + d2 * v * v)) > whole[1, j]
+                        or np.max(np.abs(d1 * u + 3.0 * d2 * v * a + d3 * v ** 3)) > whole[2, j]):
+                    return False
+        return True
+
+    def split(self, planned):
+        """The pieces ``[(T, coeffs)]`` along the chain (cubics, s from its start) cut where
+        they cross a junction, each with its section (its link) and s along it."""
+        T = np.array([t for t, _ in planned], float)
+        c = np.array([x for _, x in planned], float).reshape(-1, 6)
+        for edge in self.offsets[1:-1].tolist():       # (s never falls: one step crosses it)
+            k = int(np.searchsorted(c[:, 0], edge, side="left")) - 1
+            if k < 0 or not _position(c[k:k + 1], T[k:k + 1])[0] > edge:
+                continue
+            lo, hi = 0.0, float(T[k])
+            for _ in range(CROSSING_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                if _position(c[k:k + 1], np.array([mid]))[0] < edge:
+                    lo = mid
+                else:
+                    hi = mid
+            T = np.insert(T, k + 1, T[k] - hi)
+            T[k] = hi
+            c = np.insert(c, k + 1, _shifted(c[k:k + 1], np.array([hi])), axis=0)
+        links = np.clip(np.searchsorted(self.offsets, c[:, 0], side="right") - 1, 0,
+                        len(self.offsets) - 2)
+        c = c.copy()
+        c[:, 0] -= self.offsets[links]
+        return links, T, c
+
+
+def _position(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The positions of cubic pieces ``c`` (m, 6) at times ``t`` (m,) into them [mm]."""
+    return c[:, 0] + t * (c[:, 1] + t * (c[:, 2] + t * c[:, 3]))
+
+
+def _shifted(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Cubic pieces ``c`` (m, 6) about a new origin ``tau`` (m,) into them."""
+    s0, v0, a2, u6 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+    out = np.zeros_like(c)
+    out[:, 0] = s0 + tau * (v0 + tau * (a2 + tau * u6))
+    out[:, 1] = v0 + tau * (2.0 * a2 + 3.0 * tau * u6)
+    out[:, 2] = a2 + 3.0 * tau * u6
+    out[:, 3] = u6
+    return out
