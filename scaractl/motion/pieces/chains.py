@@ -22,6 +22,9 @@ CHAIN_GAIN = 1e-3
 #: The steps [s] of a chain's sweep, tried in turn until its motion keeps the limits inside
 #: its steps too (:meth:`~scaractl.motion.profiles.chain_points.ChainPoints.holds`).
 CHAIN_STEPS = (2.5e-4, 1.25e-4)
+#: The most pieces of a chain and the most time [s] its sections take one by one: a sweep
+#: costs some 0.1 s of CPU a second of motion at these steps, so longer runs keep their boxes.
+CHAIN_MOST_PIECES, CHAIN_MOST_TIME = 24, 4.0
 
 
 class Chains:
@@ -55,7 +58,7 @@ class Chains:
             while (h < n and caps[h] > 0.0 and self.chainable(pieces[h], sections[h])
                    and self.chain_key(pieces[h]) == key and _smooth(pieces[h - 1], pieces[h])):
                 h += 1
-            if h - k >= 2 and caps[h] == 0.0 and any(
+            if 2 <= h - k <= CHAIN_MOST_PIECES and caps[h] == 0.0 and any(
                     self.binds(pieces[j], sections[j]) for j in range(k, h)):
                 runs.append((k, h))
             k = h
@@ -89,6 +92,8 @@ class Chains:
         from scaractl.motion.profiles.plan import plan_motion
 
         boxed = plan_motion(sections, caps).duration
+        if boxed > CHAIN_MOST_TIME:
+            return None
         offsets = np.concatenate([[0.0], np.cumsum([p.length for p in pieces])])
         whole = RatesBatch(_rates_along(pieces_rates(self.robot, pieces), pieces, offsets),
                            np.zeros(1, dtype=int))
