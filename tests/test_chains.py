@@ -29,7 +29,7 @@ def square(text=SQUARE, **options):
 
 def test_the_square_is_one_chain_faster_than_its_sections_within_every_limit(monkeypatch):
     """Its twelve pieces (lines, corner paths, their ladders' parts) are one chain from rest
-    to rest: 18 % faster than its sections planned one by one (2.151 s), within 1.17 of the
+    to rest: 16 % faster than its sections planned one by one (2.151 s), within 1.2 of the
     jerk-limited optimum; every row at 1 and 4 ms within every joint's limits, and the end
     reached exactly."""
     chained = square()
@@ -39,8 +39,8 @@ def test_the_square_is_one_chain_faster_than_its_sections_within_every_limit(mon
     monkeypatch.setattr(chains, "CHAIN_GAIN", math.inf)            # no chain is faster
     boxed = square()
     assert all(s.chain is None for s in boxed.plan.sections)
-    assert SQUARE_OPTIMUM < chained.duration < 0.83 * boxed.duration
-    assert chained.duration < 1.18 * SQUARE_OPTIMUM
+    assert SQUARE_OPTIMUM < chained.duration < 0.85 * boxed.duration
+    assert chained.duration < 1.2 * SQUARE_OPTIMUM
     for cycle in (0.001, 0.004):
         traj = square(cycle=cycle)
         cols = sample_all(traj)

@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 
 from scaractl.geometry import Arc, Line, PolyCurve
+from scaractl.kinematics.robot import JOINTS
 from scaractl.motion.limits import PathRates, RatesBatch, pieces_rates
 from scaractl.motion.pieces.piece import PathPiece
 from scaractl.motion.profiles.section import SpeedSection
@@ -19,12 +20,15 @@ from scaractl.motion.profiles.section import SpeedSection
 CHAINED = ("scurve",)
 #: How much faster [share] a chain's motion must be than its sections' to be taken.
 CHAIN_GAIN = 1e-3
-#: The steps [s] of a chain's sweep, tried in turn until its motion keeps the limits inside
-#: its steps too (:meth:`~scaractl.motion.profiles.chain_points.ChainPoints.holds`).
-CHAIN_STEPS = (2.5e-4, 1.25e-4)
-#: The most pieces of a chain and the most time [s] its sections take one by one: a sweep
-#: costs some 0.1 s of CPU a second of motion at these steps, so longer runs keep their boxes.
-CHAIN_MOST_PIECES, CHAIN_MOST_TIME = 24, 4.0
+#: The shares of the joints' jerk shares (:data:`~scaractl.motion.profiles.jerk_points.JERK_SHARE`)
+#: a chain's sweep takes, in turn, until its motion keeps the whole limits inside its steps
+#: too (:meth:`~scaractl.motion.profiles.chain_points.ChainPoints.holds`): along a corner
+#: path the rates change fast, and a step's jerk chosen within 0.97 of a joint's at its
+#: start took up to 1.04 of it by its end.
+CHAIN_JERK_SHARES = (1.0, 0.97, 0.94, 0.9)
+#: The most pieces of a chain and the most time [s] its sections take one by one (a sweep
+#: costs some 0.03-0.1 s of CPU a second of motion): longer runs keep their boxes.
+CHAIN_MOST_PIECES, CHAIN_MOST_TIME = 64, 8.0
 
 
 class Chains:
@@ -77,12 +81,11 @@ class Chains:
         return m.feed, m.feed_is_modal, m.accel, m.decel, m.jerk
 
     def binds(self, p: PathPiece, sec: SpeedSection) -> bool:
-        """Whether the joints (or the curvature) hold piece ``p``'s section below its move's
-        limits."""
-        m = self.program.moves[p.move]
-        lim = sec.limits
-        return (sec.speed_cap < self.top_feed(m) or lim.accel < m.accel or lim.decel < m.decel
-                or lim.jerk < m.jerk)
+        """Whether a joint holds piece ``p``'s speed below its move's feed (where the TCP's
+        own limits do, at a corner's curvature, the sections' plan is close to a chain's,
+        which costs a sweep)."""
+        return (sec.speed_cap < self.top_feed(self.program.moves[p.move])
+                and sec.limit.startswith(JOINTS))
 
     def chain(self, pieces, sections, caps):
         """The sections of a chain's ``pieces`` (its ``sections`` and junction ``caps``, stops
@@ -101,8 +104,11 @@ class Chains:
         points = jerk_points(whole, self.robot, [m.accel], [m.decel], [m.jerk],
                              [self.top_feed(m)], [math.inf])[0]
         feed = min(m.feed, points.highest)
-        for step in CHAIN_STEPS:
-            chain = ChainPoints(replace(points, step=step, made={}), offsets)
+        whole = np.array([self.robot.joint_speed, self.robot.joint_accel,
+                          self.robot.joint_jerk], float)
+        for share in CHAIN_JERK_SHARES:
+            limits = points.limits * np.array([[1.0], [1.0], [share]])
+            chain = ChainPoints(replace(points, limits=limits, made={}), offsets, whole)
             if not chain.duration(feed) < boxed * (1.0 - CHAIN_GAIN):
                 return None
             if chain.holds(feed):

@@ -16,27 +16,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scaractl.motion.profiles.jerk_points import (ACCEL_SHARE, JERK_SHARE, LANDING,
-                                                  SPEED_SHARE, JerkPoints)
+from scaractl.motion.profiles.jerk_points import LANDING, JerkPoints
 
 #: Bisection steps for the time a step crosses a junction (of 0.5 ms: to 1e-19 s).
 CROSSING_BISECTIONS = 52
 #: Where inside each step :meth:`ChainPoints.holds` checks the limits [shares of it].
 INSIDE = (0.25, 0.5, 0.75, 1.0)
-#: The time [s] of the creep that covers what is left where the arm stands within the
-#: sweep's landing of the chain's end (the quintic smoothstep: its jerk 60 d / T^3, some mm/s^3
-#: over the landing's micrometres).
-CREEP = 0.01
+#: The creep that covers what is left where the arm stands so close to the chain's end that
+#: the sweep's steps cannot land there (within :data:`CREEP_MOST` [mm] of it): the quintic
+#: smoothstep over d [mm] in T = max(CREEP_SHORTEST, cbrt(60 d / CREEP_JERK)) [s], its jerk
+#: at most CREEP_JERK [mm/s^3] (a thousandth of the TCP's and of the joints' usual limits).
+CREEP_MOST, CREEP_SHORTEST, CREEP_JERK = 0.01, 0.01, 100.0
 
 
 @dataclass(frozen=True, eq=False)
 class ChainPoints:
     """The limits at the points of a chain of sections (``points``, s from the chain's start
-    [mm]), and where each section starts along it and where it ends (``offsets`` (n + 1,)
-    [mm])."""
+    [mm]), where each section starts along it and where it ends (``offsets`` (n + 1,) [mm]),
+    and the joints' whole speed, acceleration and jerk limits (``whole`` (3, 4)), which its
+    motion keeps inside its steps too (:meth:`holds`)."""
 
     points: JerkPoints
     offsets: np.ndarray
+    whole: np.ndarray
 
     @property
     def length(self) -> float:
@@ -53,12 +55,14 @@ class ChainPoints:
         along each's section), or None."""
         at = float(self.offsets[link]) + s_loc
         left = self.length - at
-        if left <= LANDING * self.length:          # (from rest: as good as there)
-            d, T = max(left, 0.0), CREEP
+        planned = None if left <= LANDING * self.length else self.points.plan(left, 0.0, 0.0,
+                                                                             feed, at)
+        if planned is None and left <= CREEP_MOST and link == len(self.offsets) - 2:
+            d = max(left, 0.0)
+            T = max(CREEP_SHORTEST, (60.0 * d / CREEP_JERK) ** (1.0 / 3.0))
             c = np.array([[s_loc, 0.0, 0.0, 10.0 * d / T ** 3, -15.0 * d / T ** 4,
                            6.0 * d / T ** 5]])
             return np.array([link]), np.array([T]), c
-        planned = self.points.plan(left, 0.0, 0.0, feed, at)
         return None if planned is None else self.split(planned)
 
     def stop(self, link: int, s_loc: float, v: float, a: float):
@@ -80,7 +84,7 @@ class ChainPoints:
             return False
         T = np.array([t for t, _ in planned], float)
         c = np.array([x for _, x in planned], float).reshape(-1, 6)
-        whole = p.limits / np.array([[SPEED_SHARE], [ACCEL_SHARE], [JERK_SHARE]])
+        whole = self.whole
         for share in INSIDE:
             t = share * T
             s = _position(c, t)
