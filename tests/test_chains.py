@@ -84,8 +84,8 @@ def test_pauses_and_aborts_inside_a_chain_keep_every_limit(fast):
 
 
 def test_a_pause_that_stands_at_the_chains_end_resumes_to_it():
-    """Paused 50 ms before the end, the arm stands within a nanometre of it: the resume
-    creeps the rest (the sweep cannot start a motion that short) and ends exactly."""
+    """Paused 50 ms before the end, the arm stands within a micrometre of it: the resume
+    creeps the rest (the sweep cannot land a motion that short) and ends exactly."""
     whole = square(cycle=0.001)
     t = whole.duration - 0.05
     traj = square(cycle=0.001, stops=[Stop(t), Go(t + 1.0)])
@@ -94,12 +94,14 @@ def test_a_pause_that_stands_at_the_chains_end_resumes_to_it():
     assert max(stream_ratios(traj, cols, ROBOT)[k] for k in JOINTS) <= 1.0
 
 
-def test_a_feed_change_inside_a_chain_holds_until_the_chain_ends():
-    """``SPEED 50 AT 0.5 s`` comes inside the chain: its plan goes on as it was (its states
-    are safe for its own plan, not for another feed); the change holds after it: the move
-    after the stop that ends the chain runs at 50 mm/s."""
-    text = SQUARE.replace("START", "SPEED 50 AT 0.5 s\nSTART") + "MOVL (250, 0, 50, 0)\n"
-    changed, plain = square(text), square(text.replace("SPEED 50 AT 0.5 s\n", ""))
+def test_a_lower_feed_inside_a_chain_holds_until_the_chain_ends():
+    """``SPEED 50 AT 0.2 s`` comes inside the chain moving at 455 mm/s: no motion of its
+    points from that state keeps the new feed, so its plan goes on as it was (its states are
+    safe for its own plan, not for another feed); the change holds after it: the move after
+    the stop that ends the chain runs at 50 mm/s. (At 0.5 s, in a corner at 40 mm/s, the
+    chain is planned on from there at 50 mm/s.)"""
+    text = SQUARE.replace("START", "SPEED 50 AT 0.2 s\nSTART") + "MOVL (250, 0, 50, 0)\n"
+    changed, plain = square(text), square(text.replace("SPEED 50 AT 0.2 s\n", ""))
     n = len(plain.plan.sections) - 1                            # the chain's sections
     assert all(s.chain is not None for s in changed.plan.sections[:n])
     times, before = changed.plan.section_times(), plain.plan.section_times()
@@ -107,6 +109,19 @@ def test_a_feed_change_inside_a_chain_holds_until_the_chain_ends():
     last = changed.plan.profile.coeffs[changed.plan.profile.section == n]
     assert np.max(last[:, 1]) <= 50.0 * (1 + 1e-6) < np.max(plain.plan.profile.coeffs[
         plain.plan.profile.section == n][:, 1])
+
+
+def test_a_higher_feed_inside_a_chain_plans_it_on_from_the_state():
+    """The square at SPEED 150, raised to 5000 at 0.3 s: the chain's motion is made again
+    from the state it is in (as a section's is), faster than holding the old feed, every row
+    within the joints' limits."""
+    slow = SQUARE.replace("SPEED 5000", "SPEED 150")
+    raised = square(slow.replace("START", "SPEED 5000 AT 0.3 s\nSTART"), cycle=0.001)
+    held, fast = square(slow), square()
+    assert raised.plan.sections[0].chain is not None
+    assert fast.duration < raised.duration < held.duration - 0.5
+    ratios = stream_ratios(raised, sample_all(raised), ROBOT)
+    assert max(ratios[k] for k in JOINTS) <= 1.0, ratios
 
 
 def test_a_chain_appended_one_move_at_a_time_is_planned_as_whole():
@@ -138,3 +153,23 @@ def test_chains_run_block_by_block_as_whole(tmp_path):
     assert sum(s.link == 0 and s.chain is not None
                for s in whole.trajectory.plan.sections) == 3
     assert_same(whole, blocked, streams)
+
+
+def test_the_online_server_keeps_every_limit_through_requests_on_chains():
+    """Seeded `serve` sessions on the square's corners (SPEED 5000, ZONE 10: chains), each
+    driven by 30 requests (appends, pauses, resumes, aborts, feeds of 100, 300 and 5000 mm/s)
+    between reads: every row within the joints' limits."""
+    from limits import limited_ratios
+    from test_online import requested
+    from scaractl.online.session import OnlineSession
+
+    corners = ["(350, -50, 50, 0)", "(350, 50, 50, 0)", "(250, 50, 50, 0)", "(250, -50, 50, 0)"]
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        session = OnlineSession(ROBOT)
+        session.append("PROFILE scurve\nSPEED 5000\nACCEL 100000\nDECEL 100000\nJERK 10000000\n"
+                       "ZONE 10\nSTART (250, -50, 50, 0)\nMOVL (350, -50, 50, 0)\n"
+                       "MOVL (350, 50, 50, 0)\nMOVL (250, 50, 50, 0)")
+        cols = requested(session, rng, corners, 30, feeds=(100, 300, 5000))
+        ratios = limited_ratios(cols, ROBOT, 1e5, 1e5, 1e7)
+        assert max(ratios[k] for k in JOINTS) <= 1.0, ratios

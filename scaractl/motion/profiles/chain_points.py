@@ -49,15 +49,17 @@ class ChainPoints:
         finds no motion)."""
         return self.points.duration(feed)
 
-    def plan(self, link: int, s_loc: float, feed: float):
-        """The motion from rest at ``s_loc`` [mm] along the chain's section ``link`` to rest
-        at the chain's end under ``feed`` [mm/s]: (links (m,), T (m,) [s], coeffs (m, 6), s
-        along each's section), or None."""
+    def plan(self, link: int, s_loc: float, feed: float, v0: float = 0.0, a0: float = 0.0):
+        """The motion from (``s_loc`` [mm] along the chain's section ``link``, ``v0`` [mm/s],
+        ``a0`` [mm/s^2]) to rest at the chain's end under ``feed`` [mm/s]: (links (m,), T (m,)
+        [s], coeffs (m, 6), s along each's section), or None."""
         at = float(self.offsets[link]) + s_loc
         left = self.length - at
-        planned = None if left <= LANDING * self.length else self.points.plan(left, 0.0, 0.0,
-                                                                             feed, at)
-        if planned is None and left <= CREEP_MOST and link == len(self.offsets) - 2:
+        rest = v0 == 0.0 and a0 == 0.0
+        planned = None if rest and left <= LANDING * self.length else self.points.plan(
+            left, v0, a0, feed, at)
+        if (planned is None and rest and left <= CREEP_MOST
+                and link == len(self.offsets) - 2):
             d = max(left, 0.0)
             T = max(CREEP_SHORTEST, (60.0 * d / CREEP_JERK) ** (1.0 / 3.0))
             c = np.array([[s_loc, 0.0, 0.0, 10.0 * d / T ** 3, -15.0 * d / T ** 4,

@@ -144,14 +144,15 @@ class _Planner:
         #: id(chain) -> the pieces of its plan in force (:meth:`chain_plan`)
         self.chained: dict[int, _Pieces] = {}
 
-    def chain_plan(self, feeds, j: int, s_loc: float) -> "_Pieces | None":
-        """The motion of the chain that section ``j`` is in, from rest at ``s_loc`` along it
-        to rest at the chain's end, under the feed in force at the chain's first section
-        (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`): from now on its plan in
-        force; None where its points leave no motion from there."""
+    def chain_plan(self, feeds, j: int, s_loc: float, v0: float = 0.0,
+                   a0: float = 0.0) -> "_Pieces | None":
+        """The motion of the chain that section ``j`` is in, from (``s_loc`` along it, ``v0``,
+        ``a0``) to rest at the chain's end, under the feed in force at the chain's first
+        section (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`): from now on its
+        plan in force; None where its points leave no motion from there."""
         sec = self.sections[j]
         first = j - sec.link
-        found = sec.chain.plan(sec.link, s_loc, feeds[first])
+        found = sec.chain.plan(sec.link, s_loc, feeds[first], v0, a0)
         if found is None:
             return None
         links, T, c = found
@@ -220,13 +221,14 @@ class _Planner:
         length = sec.length - s_loc
         if head is not None and sec.dwell > 0:      # a WAIT or a timed motion goes on as it was
             return _Pieces.of([(i, T, c) for T, c in head]), 0.0
-        if sec.chain is not None and self.moving[i] and (head is not None or v0 == a0 == 0.0):
-            # a chain's plan goes on as it was (a feed change inside it holds after it), or is
-            # made from rest where a resume finds the arm
+        if sec.chain is not None and self.moving[i]:
+            # a chain's plan goes on as it was (``head``: a feed change its points leave no
+            # motion for holds to its end), or is made from the state: a resume's rest, a
+            # feed change's state
             if head is not None:
                 run = _Pieces.of([(i, T, c) for T, c in head])
             else:
-                run = self.chain_plan(feeds, i, s_loc)
+                run = self.chain_plan(feeds, i, s_loc, v0, a0)
                 if run is None:
                     return None, 0.0
                 run = run[run.section == i]
@@ -505,8 +507,7 @@ def plan_motion(sections, caps=None, feed_changes=(), stops=()) -> Plan:
         i, t_now = j, te
         # (a section at its points under the S-curve or the quintic goes on as planned: its
         # states are safe for its own plan, not for another feed; the change holds after it)
-        swept = ((sec.limits.points is not None and sec.profile in ("scurve", "quintic"))
-                 or sec.chain is not None)
+        swept = sec.limits.points is not None and sec.profile in ("scurve", "quintic")
         head = None if (sec.follows_feed_changes and sec.dwell == 0 and not swept) else fallback
         ceiling = feeds_now()[j]          # the feed in force before the change
         override = event.feed
