@@ -38,7 +38,8 @@ TOPPRA_NOTE = ("ours: the planner's plan, which keeps every joint's speed, accel
                "for the trapezoid) jerk (robot joint_jerk) within limits through a speed cap and "
                "tangential limits per part of a path piece (speed ladders), or under its limits "
                "at the path's points (the trapezoid; the S-curve and the quintic from rest to "
-               "rest); TOPP-RA: the "
+               "rest, the S-curve's chains of pieces passed at speed between two stops); "
+               "TOPP-RA: the "
                "time-optimal motion on the same path under the joint speed and acceleration "
                "limits only (no jerk limit), rest to rest, a lower bound for ours")
 
