@@ -173,3 +173,20 @@ def test_the_online_server_keeps_every_limit_through_requests_on_chains():
         cols = requested(session, rng, corners, 30, feeds=(100, 300, 5000))
         ratios = limited_ratios(cols, ROBOT, 1e5, 1e5, 1e7)
         assert max(ratios[k] for k in JOINTS) <= 1.0, ratios
+
+
+def test_a_resume_at_a_feed_the_sweep_cannot_plan_goes_on_the_sections_own_limits():
+    """Paused at 0.5 s, the feed set to 1 mm/s while the arm stands, resumed at 1.5 s: a
+    sweep of the 300 mm left at 1 mm/s would take more steps than it may, so the rest of the
+    chain is planned on its sections' own limits, from rest where the arm stands, within every
+    limit, to the end."""
+    from scaractl.motion.profiles.chain_points import ChainPoints
+
+    chain = square().plan.sections[0].chain
+    assert isinstance(chain, ChainPoints) and chain.plan(0, 0.0, 1.0) is None
+    traj = square(SQUARE.replace("START", "SPEED 1 AT 1.0 s\nSTART"), cycle=0.004,
+                  stops=[Stop(0.5), Go(1.5)])
+    cols = sample_all(traj)
+    assert 280 < traj.duration < 300
+    assert (cols["x"][-1], cols["y"][-1]) == pytest.approx((250.0, -50.0), abs=1e-9)
+    assert max(stream_ratios(traj, cols, ROBOT)[k] for k in JOINTS) <= 1.0

@@ -198,8 +198,7 @@ def appended(queue: Queue, text: str, stops=()) -> Queue:
                       before=queue, din=queue.din)
     again = planned(program, grown.pieces, lambda: replan_end(
         old_plan, queue.exits, grown.sections, grown.caps, min(cut, grown.replan),
-        _override(program),
-        max(events, default=-np.inf), WINDOW))
+        _override(program), max(events, default=-np.inf), WINDOW))
     if again is None:
         return whole(full, queue.robot, stops, compiled, queue.din)
     traj = Trajectory(program, queue.robot, grown.pieces, again.plan, grown.start, program.cycle)

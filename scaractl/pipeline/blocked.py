@@ -615,8 +615,8 @@ class _Run:
             sec = sections[j]
             feed = sec.cruise()
             cap_low, cap_high = min(low, feed), min(high, feed)
-            if cap_low == cap_high and (sec.chain is None or sec.link == len(sec.chain.offsets) - 2):
-                return j              # (a chain is final whole, at its last section, or not)
+            if cap_low == cap_high and sec.chain_end:    # (a chain is final whole, or not)
+                return j
             law = LAWS[sec.profile]
             if j > 0:
                 before = sections[j - 1].cruise()

@@ -103,9 +103,8 @@ class _Builder(Placement, Corners, Rating, Sections, Chains):
         caps = np.concatenate([grown.caps[:cut], self.caps(pieces, sections, first=cut)[cut:]])
         # a chain that ran on into the piece made again is made again with the new ones
         changed = cut
-        end = sections[cut - 1] if cut else None
-        if end is not None and end.chain is not None and end.link < len(end.chain.offsets) - 2:
-            changed = cut - 1 - end.link
+        if cut and not sections[cut - 1].chain_end:
+            changed = cut - 1 - sections[cut - 1].link
             sections = sections[:changed] + tuple(
                 replace(s, chain=None, link=0) for s in sections[changed:cut]) + sections[cut:]
         sections = tuple(self.chained(pieces, sections, caps, first=changed))

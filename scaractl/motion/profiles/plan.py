@@ -143,6 +143,15 @@ class _Planner:
         self.entry = np.zeros(self.n)
         #: id(chain) -> the pieces of its plan in force (:meth:`chain_plan`)
         self.chained: dict[int, _Pieces] = {}
+        #: id(chain) of the chains planned on their sections' own limits: their sweep found
+        #: no motion under the feed in force (a feed of a few mm/s, whose sweep would take
+        #: more steps than it may), from their start or from where a resume found the arm
+        self.unchained: set[int] = set()
+
+    def linked(self, j: int) -> bool:
+        """Whether section ``j`` moves in its chain's plan."""
+        chain = self.sections[j].chain
+        return chain is not None and id(chain) not in self.unchained
 
     def chain_plan(self, feeds, j: int, s_loc: float, v0: float = 0.0,
                    a0: float = 0.0) -> "_Pieces | None":
@@ -159,24 +168,53 @@ class _Planner:
         run = self.chained[id(sec.chain)] = _Pieces(links + first, T, c)
         return run
 
-    def chain_pieces(self, feeds, j: int) -> "_Pieces":
-        """Section ``j``'s pieces in the plan in force of its chain (made from rest at the
-        chain's start where it has none)."""
-        sec = self.sections[j]
-        run = self.chained.get(id(sec.chain))
-        if run is None:
-            run = self.chain_plan(feeds, j - sec.link, 0.0)
-            if run is None:
-                raise self._cannot(j, 0.0, 0.0)
+    def settle(self, feeds, i: int, s_loc: float, v0: float, a0: float, head) -> tuple:
+        """The chains' plans from section ``i`` (at ``s_loc``, ``v0``, ``a0``; ``i`` = -1:
+        none is under way) on: the one section ``i`` is in made from its state (unless it
+        goes on as it was: ``head``), the later ones from rest at their start where they have
+        none; a chain whose sweep finds no motion from rest planned on its sections' own
+        limits. Returns the feeds (those sections' at their own caps), and False where the
+        chain under way has no motion from its moving state (a feed change: it goes on)."""
+        under_way = i >= 0 and head is None and self.moving[i] and self.linked(i)
+        if under_way and self.chain_plan(feeds, i, s_loc, v0, a0) is None:
+            if v0 != 0.0 or a0 != 0.0:
+                return feeds, False
+            self.unchained.add(id(self.sections[i].chain))
+        for j in range(max(i + 1, 0), self.n):
+            sec = self.sections[j]
+            if sec.chain is not None and sec.link == 0 and id(sec.chain) not in self.chained \
+                    and id(sec.chain) not in self.unchained:
+                if self.chain_plan(feeds, j, 0.0) is None:
+                    self.unchained.add(id(sec.chain))
+        if self.unchained:
+            feeds = [min(f, s.speed_cap) if s.chain is not None and id(s.chain) in self.unchained
+                     else f for f, s in zip(feeds, self.sections)]
+        return feeds, True
+
+    def chain_pieces(self, j: int) -> "_Pieces":
+        """Section ``j``'s pieces in the plan in force of its chain (:meth:`settle`)."""
+        run = self.chained[id(self.sections[j].chain)]
         return run[run.section == j]
 
-    def chain_exit(self, feeds, j: int) -> float:
+    def chain_exit(self, j: int) -> float:
         """The speed [mm/s] at the end of chain section ``j`` in its chain's plan in force."""
-        sec = self.sections[j]
-        if sec.link == len(sec.chain.offsets) - 2:
+        if self.sections[j].chain_end:
             return 0.0
-        after = self.chain_pieces(feeds, j + 1)
+        after = self.chain_pieces(j + 1)
         return float(after.coeffs[0, 1]) if len(after.T) else 0.0
+
+    def forward(self, later, v_in: float, exit_cap) -> tuple[np.ndarray, np.ndarray]:
+        """The entry and exit speeds of the moving sections ``later`` (the first entered at
+        ``v_in``; ``exit_cap``: the backward pass's), in one forward pass."""
+        v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
+        for k, j in enumerate(later):
+            if self.linked(j):               # (its plan's speed where the next begins)
+                v_out = self.chain_exit(j)
+            else:
+                v_out = self._exit_speed(j, v_in, self.sections[j].length, exit_cap[j])
+            v_start[k], v_end[k] = v_in, v_out
+            v_in = v_out
+        return v_start, v_end
 
     def speeds(self, feeds, i, length_i):
         """Backward pass: the highest exit speed of each section from ``i`` on."""
@@ -194,8 +232,10 @@ class _Planner:
     def plan_from(self, feeds, i, s_loc, v0, a0, jerk_ref, head=None, ceiling=0.0):
         """The pieces (a :class:`_Pieces`) from a state inside section ``i`` to the end;
         ``None`` if section ``i`` cannot be planned from that state."""
-        secs = self.sections
-        length_i = secs[i].length - s_loc
+        feeds, moves = self.settle(feeds, i, s_loc, v0, a0, head)
+        if not moves:
+            return None
+        length_i = self.sections[i].length - s_loc
         exit_cap = self.speeds(feeds, i, length_i)
         first, v_in = self._first(feeds, i, s_loc, v0, a0, jerk_ref, head, ceiling, exit_cap)
         if first is None:
@@ -203,14 +243,7 @@ class _Planner:
         # the sections after i start from rest acceleration: their exit speeds in one forward
         # pass, then their pieces by each law's batch planner
         later = [j for j in range(i + 1, self.n) if self.moving[j]]
-        v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
-        for k, j in enumerate(later):
-            if secs[j].chain is not None:        # (its plan's speed where the next begins)
-                v_out = self.chain_exit(feeds, j)
-            else:
-                v_out = self._exit_speed(j, v_in, secs[j].length, exit_cap[j])
-            v_start[k], v_end[k] = v_in, v_out
-            v_in = v_out
+        v_start, v_end = self.forward(later, v_in, exit_cap)
         self.entry[later] = v_start
         runs = [first] + self._later(feeds, i, later, v_start, v_end)
         return _Pieces.join(runs)
@@ -221,18 +254,12 @@ class _Planner:
         length = sec.length - s_loc
         if head is not None and sec.dwell > 0:      # a WAIT or a timed motion goes on as it was
             return _Pieces.of([(i, T, c) for T, c in head]), 0.0
-        if sec.chain is not None and self.moving[i]:
+        if self.moving[i] and self.linked(i):
             # a chain's plan goes on as it was (``head``: a feed change its points leave no
-            # motion for holds to its end), or is made from the state: a resume's rest, a
-            # feed change's state
-            if head is not None:
-                run = _Pieces.of([(i, T, c) for T, c in head])
-            else:
-                run = self.chain_plan(feeds, i, s_loc, v0, a0)
-                if run is None:
-                    return None, 0.0
-                run = run[run.section == i]
-            return run, self.chain_exit(feeds, i)
+            # motion for holds to its end), or as :meth:`settle` made it from the state
+            run = (_Pieces.of([(i, T, c) for T, c in head]) if head is not None
+                   else self.chain_pieces(i))
+            return run, self.chain_exit(i)
         if head is not None:
             # the section keeps its plan, unless that now runs too fast into what follows
             T, c = head[-1]
@@ -276,8 +303,8 @@ class _Planner:
         cruise = np.array([max(feeds[j], v) for j, v in zip(later, v_end)]) if later else np.zeros(0)
         runs = []
         pointwise = np.array([secs[j].limits.points is not None for j in later], dtype=bool)
-        chained = np.array([secs[j].chain is not None for j in later], dtype=bool)
-        runs += [self.chain_pieces(feeds, later[k]) for k in np.flatnonzero(chained).tolist()]
+        chained = np.array([self.linked(j) for j in later], dtype=bool)
+        runs += [self.chain_pieces(later[k]) for k in np.flatnonzero(chained).tolist()]
         for law in {id(laws[j]): laws[j] for j in later}.values():
             mine = np.array([laws[j] is law for j in later], dtype=bool) & ~chained
             # (a section with limits at points is planned on its own)
@@ -330,7 +357,7 @@ class _Planner:
                 return out, j, s_loc                # inside one to its end)
             if abs(v) <= 1e-12 and abs(a) <= 1e-9 * sec.limits.accel:
                 return out, j, s_loc
-            if sec.chain is not None:
+            if self.linked(j):
                 return self.chain_stop(tentative[cut:], out, j, s_loc, v, a)
             if sec.profile == "trapezoid" and sec.limits.points is not None:
                 # (the hardest stop its points allow, fast or not: beyond its own limits'
@@ -629,13 +656,11 @@ def replan_end(old: Plan, old_exits: np.ndarray, sections, caps, changed: int,
             return None
     tail = sections[first:]
     planner = _Planner(tail, caps[first:])
-    tail_feeds = [feed(j) for j in range(first, n)]
+    tail_feeds, _ = planner.settle([feed(j) for j in range(first, n)], -1, 0.0, 0.0, 0.0, None)
+    if planner.unchained:        # (a chain on its sections' own limits: the whole plan)
+        return None
     later = [k for k in range(len(tail)) if planner.moving[k]]
-    v_start, v_end = np.zeros(len(later)), np.zeros(len(later))
-    for m, k in enumerate(later):
-        v_out = planner._exit_speed(k, v_in, tail[k].length, exits[first + k])
-        v_start[m], v_end[m] = v_in, v_out
-        v_in = v_out
+    v_start, v_end = planner.forward(later, v_in, exits[first:])
     planner.entry[later] = v_start
     try:
         (run,) = planner._later(tail_feeds, -1, later, v_start, v_end)

@@ -91,6 +91,11 @@ class SpeedSection:
         cap = self.speed_cap if self.chain is None else self.chain.points.highest
         return min(self.feed if feed is None else feed, cap)
 
+    @property
+    def chain_end(self) -> bool:
+        """Whether no section of its chain follows this one (it has none, or is its last)."""
+        return self.chain is None or self.link == len(self.chain.offsets) - 2
+
 
 @dataclass(frozen=True)
 class LimitArrays:
