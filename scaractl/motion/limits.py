@@ -212,10 +212,11 @@ class RatesBatch:
 
 
 @np.errstate(divide="ignore", invalid="ignore", over="ignore")   # singular poses: PathRates.singular
-def pieces_rates(robot: Robot, pieces) -> RatesBatch:
+def pieces_rates(robot: Robot, pieces, spacing: float = SPACING) -> RatesBatch:
     """The derivatives of Cartesian pieces' TCP and joints by path length, in one pass: their
     points concatenated, the inverse kinematics and the differences along s over all of them
-    at once (second-order differences, one-sided at each piece's ends, as ``np.gradient``).
+    at once (second-order differences, one-sided at each piece's ends, as ``np.gradient``),
+    at most ``spacing`` [mm] apart.
 
     Lines, arcs and corner paths (smooth quintics) are sampled every :data:`SPACING` mm.
     Splines through the program's points are sampled evenly in their parameter, at most
@@ -226,12 +227,13 @@ def pieces_rates(robot: Robot, pieces) -> RatesBatch:
         empty = np.zeros((0,))
         return RatesBatch(PathRates(empty, *(np.zeros((k, 0)) for k in (3, 3, 3, 4, 4, 4))),
                           np.zeros(0, dtype=int))
-    corners = _corner_geometry([p for p in pieces if isinstance(p.curve, PolyCurve)])
+    corners = _corner_geometry([p for p in pieces if isinstance(p.curve, PolyCurve)], spacing)
     line = np.array([isinstance(p.curve, Line) for p in pieces])
     length = np.array([p.length for p in pieces])
-    grids = [None if line[k] else corners[id(p)][0] if id(p) in corners else _grid(p)
+    grids = [None if line[k] else corners[id(p)][0] if id(p) in corners else _grid(p, spacing)
              for k, p in enumerate(pieces)]
-    counts = np.array([_points(length[k]) if line[k] else len(g) for k, g in enumerate(grids)])
+    counts = np.array([_points(length[k], spacing) if line[k] else len(g)
+                       for k, g in enumerate(grids)])
     bounds = np.concatenate([[0], np.cumsum(counts)])
     total = int(bounds[-1])
     owner = np.repeat(np.arange(len(pieces)), counts)
@@ -313,11 +315,11 @@ def _points(length: float, spacing: float = SPACING) -> int:
     return int(min(MAX_POINTS, max(MIN_POINTS, math.ceil(length / spacing) + 1)))
 
 
-def _grid(piece) -> np.ndarray:
-    """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`):
-    on curves, refined (twice at most) until no step turns the tangent by more than
-    :data:`TURN` rad, so a curvature peak narrower than the spacing is not stepped over."""
-    spacing = SPACING
+def _grid(piece, spacing: float = SPACING) -> np.ndarray:
+    """The path lengths [mm] at which a piece's derivatives are taken (see :func:`pieces_rates`),
+    ``spacing`` [mm] apart: on curves, refined (twice at most) until no step turns the tangent
+    by more than :data:`TURN` rad, so a curvature peak narrower than the spacing is not stepped
+    over."""
     for _ in range(3):
         if isinstance(piece.curve, Spline):
             s = piece.curve.even_in_parameter(spacing, MIN_POINTS, MAX_POINTS)
@@ -333,7 +335,7 @@ def _grid(piece) -> np.ndarray:
     return s
 
 
-def _corner_geometry(pieces) -> dict:
+def _corner_geometry(pieces, spacing: float = SPACING) -> dict:
     """The grids of :func:`_grid` on corner paths (curves of
     :class:`~scaractl.geometry.PolyCurves` batches) and the curves' points, unit tangents
     and curvature vectors there (each (3, n)), all corners at once and refined as
@@ -341,7 +343,7 @@ def _corner_geometry(pieces) -> dict:
     id(piece) -> (s, xyz, r1, r2)."""
     out = {}
     todo = list(pieces)
-    spacing = np.full(len(todo), SPACING)
+    spacing = np.full(len(todo), spacing)
     for attempt in range(3):
         if not todo:
             break

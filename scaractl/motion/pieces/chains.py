@@ -13,19 +13,29 @@ import numpy as np
 from scaractl.geometry import Arc, Line, PolyCurve
 from scaractl.kinematics.robot import JOINTS
 from scaractl.motion.limits import PathRates, RatesBatch, pieces_rates
+from scaractl.motion.pieces.rating import _plan_time
 from scaractl.motion.pieces.piece import PathPiece
 from scaractl.motion.profiles.section import SpeedSection
 
 #: The profiles whose chains are planned at their points.
 CHAINED = ("scurve",)
-#: How much faster [share] a chain's motion must be than its sections' to be taken.
-CHAIN_GAIN = 1e-3
+#: How much faster [share] a chain's motion must be than its sections' to be taken, and how
+#: much slower than the tool's own optimum over its length (ruckig's under its ACCEL, DECEL,
+#: JERK and feed, which no motion along the path beats) its sections' plan must be for the
+#: sweep to be tried: a chain's sweep costs 0.05-0.5 s where its sections' plan costs
+#: milliseconds, and where that plan is within 10 % (on the random sweep's programs, feeds
+#: of 10-200 mm/s, the TCP's curvature holding their corners) chains gained 0.4-3 %.
+CHAIN_GAIN, CHAIN_TRY = 1e-3, 0.1
 #: The shares of the joints' jerk shares (:data:`~scaractl.motion.profiles.jerk_points.JERK_SHARE`)
 #: a chain's sweep takes, in turn, until its motion keeps the whole limits inside its steps
 #: too (:meth:`~scaractl.motion.profiles.chain_points.ChainPoints.holds`): along a corner
 #: path the rates change fast, and a step's jerk chosen within 0.97 of a joint's at its
 #: start took up to 1.04 of it by its end.
 CHAIN_JERK_SHARES = (1.0, 0.97, 0.94, 0.9)
+#: The spacing [mm] of a chain's points: a corner path's third rates, taken one-sided at its
+#: ends by differences of differences, were 9 % short there at 0.5 mm (where they step to
+#: the line's); at 0.1 mm within 0.2 %.
+CHAIN_SPACING = 0.1
 #: The most pieces of a chain and the most time [s] its sections take one by one (a sweep
 #: costs some 0.03-0.1 s of CPU a second of motion): longer runs keep their boxes.
 CHAIN_MOST_PIECES, CHAIN_MOST_TIME = 64, 8.0
@@ -95,12 +105,14 @@ class Chains:
         from scaractl.motion.profiles.plan import plan_motion
 
         boxed = plan_motion(sections, caps).duration
-        if boxed > CHAIN_MOST_TIME:
+        m = self.program.moves[pieces[0].move]
+        tool = _plan_time("scurve", float(sum(p.length for p in pieces)), m.feed,
+                          self.section_limits(m, None))
+        if boxed > CHAIN_MOST_TIME or boxed <= tool * (1.0 + CHAIN_TRY):
             return None
         offsets = np.concatenate([[0.0], np.cumsum([p.length for p in pieces])])
-        whole = RatesBatch(_rates_along(pieces_rates(self.robot, pieces), pieces, offsets),
-                           np.zeros(1, dtype=int))
-        m = self.program.moves[pieces[0].move]
+        whole = RatesBatch(_rates_along(pieces_rates(self.robot, pieces, CHAIN_SPACING), pieces,
+                                        offsets), np.zeros(1, dtype=int))
         points = jerk_points(whole, self.robot, [m.accel], [m.decel], [m.jerk],
                              [self.top_feed(m)], [math.inf])[0]
         feed = min(m.feed, points.highest)

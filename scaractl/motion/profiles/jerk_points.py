@@ -140,19 +140,22 @@ def _bounds(s, v, a, k, P, L):
     u_lo, u_hi, rest)`` (rest: the highest jerk at rest there), ok False where the speed or the
     acceleration is beyond them or no jerk keeps them. ``P``: the points' rates (rows
     :data:`S` ... :data:`R3`); ``L`` (4, 4): the joints' speed, acceleration and jerk (shares
-    taken), then the TCP's feed, ACCEL, DECEL, JERK. Where the interval ends at a junction of
-    pieces (two points at one s: a chain's, whose rates of curvature may step there) that a
-    step from the state may reach, the limits at the junction's far side hold as well."""
+    taken), then the TCP's feed, ACCEL, DECEL, JERK. Where a step from the state may reach a
+    junction of pieces (two points at one s: a chain's, whose rates of curvature may step
+    there), the limits at the junction's far side hold as well."""
     h = P[S, k + 1] - P[S, k]
     w = (s - P[S, k]) / h if h > 0.0 else 0.0
     w = min(max(w, 0.0), 1.0)
     ok, a_lo, a_hi, u_lo, u_hi, rest = _within(k, w, v, a, P, L, -math.inf, math.inf,
                                                -math.inf, math.inf, L[TCP, 3])
     n = P.shape[1]
-    if (ok and k + 2 < n and P[S, k + 2] == P[S, k + 1]
-            and s + v * REACH + abs(a) * REACH * REACH >= P[S, k + 1]):
-        ok, a_lo, a_hi, u_lo, u_hi, rest = _within(k + 2, 0.0, v, a, P, L, a_lo, a_hi, u_lo,
-                                                   u_hi, rest)
+    reach = s + v * REACH + abs(a) * REACH * REACH
+    m = k + 1
+    while ok and m + 1 < n and P[S, m] <= reach:
+        if P[S, m + 1] == P[S, m]:             # (a junction: its far side's rates)
+            ok, a_lo, a_hi, u_lo, u_hi, rest = _within(m + 1, 0.0, v, a, P, L, a_lo, a_hi,
+                                                       u_lo, u_hi, rest)
+        m += 1
     ok = ok and a_lo <= a_hi and u_lo <= u_hi and a_lo <= a <= a_hi
     return ok, a_lo, a_hi, u_lo, u_hi, rest
 
