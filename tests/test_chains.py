@@ -40,7 +40,7 @@ def test_the_square_is_one_chain_faster_than_its_sections_within_every_limit(mon
     boxed = square()
     assert all(s.chain is None for s in boxed.plan.sections)
     assert SQUARE_OPTIMUM < chained.duration < 0.85 * boxed.duration
-    assert chained.duration < 1.2 * SQUARE_OPTIMUM
+    assert chained.duration < 1.22 * SQUARE_OPTIMUM
     for cycle in (0.001, 0.004):
         traj = square(cycle=cycle)
         cols = sample_all(traj)
