@@ -94,7 +94,7 @@ def _cursor(P, k, s):
     return k
 
 
-@part
+@kernel
 def _within(k, w, v, a, P, L, a_lo, a_hi, u_lo, u_hi, rest):
     """The bounds ``(ok, a_lo, a_hi, u_lo, u_hi, rest)`` narrowed by the TCP's and the joints'
     limits at speed ``v`` and acceleration ``a`` where the rates are those of the points'
