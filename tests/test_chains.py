@@ -190,3 +190,13 @@ def test_a_resume_at_a_feed_the_sweep_cannot_plan_goes_on_the_sections_own_limit
     assert 280 < traj.duration < 300
     assert (cols["x"][-1], cols["y"][-1]) == pytest.approx((250.0, -50.0), abs=1e-9)
     assert max(stream_ratios(traj, cols, ROBOT)[k] for k in JOINTS) <= 1.0
+
+
+def test_a_feed_change_before_a_chain_begins_is_its_feed():
+    """``SPEED 300 AT 0.1 s`` during a WAIT before the square: its chain is planned under
+    300 mm/s (as its sections would be), not under the feed it was built at."""
+    text = SQUARE.replace("MOVL (350, -50, 50, 0)", "WAIT 0.2\nMOVL (350, -50, 50, 0)", 1)
+    changed = square(text.replace("START", "SPEED 300 AT 0.1 s\nSTART"))
+    assert changed.plan.sections[1].chain is not None
+    assert np.max(changed.plan.profile.coeffs[:, 1]) <= 300.0 * (1 + 1e-6)
+    assert changed.duration > square(text).duration + 0.2

@@ -36,8 +36,8 @@ CHAIN_JERK_SHARES = (1.0, 0.97, 0.94, 0.9)
 #: ends by differences of differences, were 9 % short there at 0.5 mm (where they step to
 #: the line's); at 0.1 mm within 0.2 %.
 CHAIN_SPACING = 0.1
-#: The most pieces of a chain and the most time [s] its sections take one by one (a sweep
-#: costs some 0.03-0.1 s of CPU a second of motion): longer runs keep their boxes.
+#: The most pieces of a chain and the most time [s] its sections take one by one (a try of
+#: its sweep costs some 0.05-0.15 s of CPU a second of motion): longer runs keep their boxes.
 CHAIN_MOST_PIECES, CHAIN_MOST_TIME = 64, 8.0
 
 
@@ -47,9 +47,9 @@ class Chains:
 
     def chained(self, pieces: list[PathPiece], sections: list[SpeedSection], caps: np.ndarray,
                 first: int = 0) -> list[SpeedSection]:
-        """``sections`` with those of each chain from piece ``first`` on that its points plan
-        faster (junction ``caps``: 0 at the stops) in it
-        (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`)."""
+        """``sections`` with those of each chain from piece ``first`` on (:meth:`chain_runs`;
+        ``caps``: the junction caps, 0 at the stops) made its links where its points plan it
+        faster (:class:`~scaractl.motion.profiles.chain_points.ChainPoints`)."""
         sections = list(sections)
         for lo, hi in self.chain_runs(pieces, sections, caps, first):
             made = self.chain(pieces[lo:hi], sections[lo:hi], caps[lo:hi + 1])
@@ -111,9 +111,9 @@ class Chains:
         if boxed > CHAIN_MOST_TIME or boxed <= tool * (1.0 + CHAIN_TRY):
             return None
         offsets = np.concatenate([[0.0], np.cumsum([p.length for p in pieces])])
-        whole = RatesBatch(_rates_along(pieces_rates(self.robot, pieces, CHAIN_SPACING), pieces,
+        rates = RatesBatch(_rates_along(pieces_rates(self.robot, pieces, CHAIN_SPACING), pieces,
                                         offsets), np.zeros(1, dtype=int))
-        points = jerk_points(whole, self.robot, [m.accel], [m.decel], [m.jerk],
+        points = jerk_points(rates, self.robot, [m.accel], [m.decel], [m.jerk],
                              [self.top_feed(m)], [math.inf])[0]
         feed = min(m.feed, points.highest)
         whole = np.array([self.robot.joint_speed, self.robot.joint_accel,

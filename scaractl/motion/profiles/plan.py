@@ -171,9 +171,9 @@ class _Planner:
     def settle(self, feeds, i: int, s_loc: float, v0: float, a0: float, head) -> tuple:
         """The chains' plans from section ``i`` (at ``s_loc``, ``v0``, ``a0``; ``i`` = -1:
         none is under way) on: the one section ``i`` is in made from its state (unless it
-        goes on as it was: ``head``), the later ones from rest at their start where they have
-        none; a chain whose sweep finds no motion from rest planned on its sections' own
-        limits. Returns the feeds (those sections' at their own caps), and False where the
+        goes on as it was: ``head``), the later ones from rest at their start under the feed
+        now in force (a feed change before a chain begins is its feed); a chain whose sweep
+        finds no motion from rest planned on its sections' own limits. Returns the feeds (those sections' at their own caps), and False where the
         chain under way has no motion from its moving state (a feed change: it goes on)."""
         under_way = i >= 0 and head is None and self.moving[i] and self.linked(i)
         if under_way and self.chain_plan(feeds, i, s_loc, v0, a0) is None:
@@ -182,8 +182,7 @@ class _Planner:
             self.unchained.add(id(self.sections[i].chain))
         for j in range(max(i + 1, 0), self.n):
             sec = self.sections[j]
-            if sec.chain is not None and sec.link == 0 and id(sec.chain) not in self.chained \
-                    and id(sec.chain) not in self.unchained:
+            if sec.chain is not None and sec.link == 0 and id(sec.chain) not in self.unchained:
                 if self.chain_plan(feeds, j, 0.0) is None:
                     self.unchained.add(id(sec.chain))
         if self.unchained:
