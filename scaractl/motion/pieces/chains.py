@@ -32,6 +32,10 @@ CHAIN_GAIN, CHAIN_TRY = 1e-3, 0.1
 #: path the rates change fast, and a step's jerk chosen within 0.97 of a joint's at its
 #: start took up to 1.04 of it by its end.
 CHAIN_JERK_SHARES = (1.0, 0.97, 0.94, 0.9)
+#: The share of ACCEL and DECEL a chain's sweep takes: its steps meet them at their starts,
+#: and along a corner path the normal acceleration v^2 kappa grows within a step (a random
+#: program's row took 1.0006 of ACCEL at 1 ms with the whole).
+CHAIN_TCP_SHARE = 0.995
 #: The spacing [mm] of a chain's points: a corner path's third rates, taken one-sided at its
 #: ends by differences of differences, were 9 % short there at 0.5 mm (where they step to
 #: the line's); at 0.1 mm within 0.2 %.
@@ -113,8 +117,9 @@ class Chains:
         offsets = np.concatenate([[0.0], np.cumsum([p.length for p in pieces])])
         rates = RatesBatch(_rates_along(pieces_rates(self.robot, pieces, CHAIN_SPACING), pieces,
                                         offsets), np.zeros(1, dtype=int))
-        points = jerk_points(rates, self.robot, [m.accel], [m.decel], [m.jerk],
-                             [self.top_feed(m)], [math.inf])[0]
+        points = jerk_points(rates, self.robot, [CHAIN_TCP_SHARE * m.accel],
+                             [CHAIN_TCP_SHARE * m.decel], [m.jerk], [self.top_feed(m)],
+                             [math.inf])[0]
         feed = min(m.feed, points.highest)
         whole = np.array([self.robot.joint_speed, self.robot.joint_accel,
                           self.robot.joint_jerk], float)
