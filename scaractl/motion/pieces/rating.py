@@ -22,7 +22,7 @@ from scaractl.motion.limits import (BANDED, QUINTIC_SHARES, RUNG_LENGTH, PieceLi
                                     ladder_time, pieces_limits, pieces_rates, point_limits,
                                     quintic_ladder, quintic_ladder_time, speed_limit_curves,
                                     worth_a_ladder)
-from scaractl.motion.profiles.plan import shift
+from scaractl.motion.profiles.profile import shift
 from scaractl.motion.pieces.piece import PathPiece, _error
 
 

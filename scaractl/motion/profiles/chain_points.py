@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scaractl.motion.profiles.jerk_points import LANDING, JerkPoints
+from scaractl.motion.profiles.profile import derivative_coefficients, horner, shift
 
 #: Bisection steps for the time a step crosses a junction (of 0.5 ms: to 1e-19 s).
 CROSSING_BISECTIONS = 52
@@ -88,11 +89,8 @@ class ChainPoints:
         c = np.array([x for _, x in planned], float).reshape(-1, 6)
         whole = self.whole
         for share in INSIDE:
-            t = share * T
-            s = _position(c, t)
-            v = c[:, 1] + t * (2.0 * c[:, 2] + 3.0 * t * c[:, 3])
-            a = 2.0 * c[:, 2] + 6.0 * t * c[:, 3]
-            u = 6.0 * c[:, 3]
+            s, v, a, u = (horner(derivative_coefficients(c, order), share * T)
+                          for order in range(4))
             for j in range(4):
                 d1, d2, d3 = (np.interp(s, p.s, q[j]) for q in (p.q1, p.q2, p.q3))
                 if (np.max(np.abs(d1 * v)) > whole[0, j]
@@ -102,42 +100,29 @@ class ChainPoints:
         return True
 
     def split(self, planned):
-        """The pieces ``[(T, coeffs)]`` along the chain (cubics, s from its start) cut where
-        they cross a junction, each with its section (its link) and s along it."""
+        """The pieces ``[(T, coeffs)]`` along the chain (s from its start) cut where they cross
+        a junction, each with its section (its link) and s along it."""
         T = np.array([t for t, _ in planned], float)
         c = np.array([x for _, x in planned], float).reshape(-1, 6)
         for edge in self.offsets[1:-1].tolist():       # (s never falls: one step crosses it)
             k = int(np.searchsorted(c[:, 0], edge, side="left")) - 1
-            if k < 0 or not _position(c[k:k + 1], T[k:k + 1])[0] > edge:
+            if k < 0 or not horner(c[k], T[k]) > edge:
                 continue
             lo, hi = 0.0, float(T[k])
             for _ in range(CROSSING_BISECTIONS):
                 mid = 0.5 * (lo + hi)
-                if _position(c[k:k + 1], np.array([mid]))[0] < edge:
+                if horner(c[k], mid) < edge:
                     lo = mid
                 else:
                     hi = mid
+            later = shift(c[k], hi)
+            later[0] = horner(c[k], hi)      # (where the first part ends, at or past the edge)
             T = np.insert(T, k + 1, T[k] - hi)
             T[k] = hi
-            c = np.insert(c, k + 1, _shifted(c[k:k + 1], np.array([hi])), axis=0)
+            c = np.insert(c, k + 1, later, axis=0)
         links = np.clip(np.searchsorted(self.offsets, c[:, 0], side="right") - 1, 0,
                         len(self.offsets) - 2)
         c = c.copy()
         c[:, 0] -= self.offsets[links]
         return links, T, c
 
-
-def _position(c: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """The positions of cubic pieces ``c`` (m, 6) at times ``t`` (m,) into them [mm]."""
-    return c[:, 0] + t * (c[:, 1] + t * (c[:, 2] + t * c[:, 3]))
-
-
-def _shifted(c: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Cubic pieces ``c`` (m, 6) about a new origin ``tau`` (m,) into them."""
-    s0, v0, a2, u6 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
-    out = np.zeros_like(c)
-    out[:, 0] = s0 + tau * (v0 + tau * (a2 + tau * u6))
-    out[:, 1] = v0 + tau * (2.0 * a2 + 3.0 * tau * u6)
-    out[:, 2] = a2 + 3.0 * tau * u6
-    out[:, 3] = u6
-    return out

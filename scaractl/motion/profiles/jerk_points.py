@@ -428,8 +428,6 @@ class JerkPoints:
     reason: str = ""
     #: the section's own cap [mm/s] (its limits' box), for a motion the sweep does not find
     box: float = math.inf
-    #: the motion's step [s]
-    step: float = STEP
     #: plans made: (length, v0, a0, feed) -> their pieces (a piece is tried, then planned)
     made: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -467,7 +465,7 @@ class JerkPoints:
     def _plan(self, length: float, v0: float, a0: float, feed: float):
         """:meth:`plan` from s0 = 0, as arrays (T, coeffs), or None."""
         start = self.length - length
-        rows, m, stands = _motion(float(start), float(v0), float(a0), self.length, self.step,
+        rows, m, stands = _motion(float(start), float(v0), float(a0), self.length, STEP,
                                   *self._given(feed))
         covered = stands - start
         if m < 0 or covered < length * (1.0 - LANDING):
@@ -484,7 +482,7 @@ class JerkPoints:
         it does not stand within the section or keep the limits."""
         start = self.length - length
         out = np.empty((STOP_STEPS, 5))
-        good, _, _, m = _stop(float(start), float(v), float(a), 0, self.length, self.step,
+        good, _, _, m = _stop(float(start), float(v), float(a), 0, self.length, STEP,
                               SHARES_HELD[0], *self._given(max(v, self.highest)), np.zeros(1),
                               out)
         if not good:

@@ -9,12 +9,10 @@ changes of ``SPEED v AT t`` at exactly their time, from whatever state the motio
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import comb
-
 import numpy as np
 
 from scaractl.errors import PlanningError
-from scaractl.motion.profiles.profile import Profile, derivative_coefficients, horner
+from scaractl.motion.profiles.profile import Profile, derivative_coefficients, horner, shift
 from scaractl.motion.profiles import scurve
 from scaractl.motion.profiles.quintic import Quintic, start_zone, zone
 from scaractl.motion.profiles.scurve import SCurve
@@ -78,15 +76,6 @@ class Plan:
         start[has] = p.breaks[first[has]]
         end[has] = p.breaks[last[has]]
         return np.stack([start, end], axis=1)
-
-
-def shift(c: np.ndarray, tau: float) -> np.ndarray:
-    """Coefficients of the same polynomial about a new origin ``tau`` (Taylor shift)."""
-    n = len(c)
-    out = np.zeros(n)
-    for k in range(n):
-        out[k] = sum(comb(m, k) * c[m] * tau ** (m - k) for m in range(k, n))
-    return out
 
 
 def _piece_jerk(c: np.ndarray, T: float) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 
@@ -25,6 +26,15 @@ def horner(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
     for i in range(coeffs.shape[-1] - 2, -1, -1):
         out *= tau
         out += coeffs[..., i]
+    return out
+
+
+def shift(c: np.ndarray, tau: float) -> np.ndarray:
+    """Coefficients of the same polynomial about a new origin ``tau`` (Taylor shift)."""
+    n = len(c)
+    out = np.zeros(n)
+    for k in range(n):
+        out[k] = sum(comb(m, k) * c[m] * tau ** (m - k) for m in range(k, n))
     return out
 
 

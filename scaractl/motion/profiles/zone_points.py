@@ -442,7 +442,7 @@ class ZonePoints:
         jerk's limit first), each where it keeps every limit at every step and stands within
         the section; else the rest of the plan's zone or cruise it is in, then the shortest
         zone to rest from where that ends (safe: one is there); None where none is found."""
-        from scaractl.motion.profiles.plan import shift
+        from scaractl.motion.profiles.profile import shift
 
         s = self.length - length
         feed = next(iter(self.made), (0.0, self.highest))[1]
