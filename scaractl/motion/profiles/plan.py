@@ -162,8 +162,9 @@ class _Planner:
         none is under way) on: the one section ``i`` is in made from its state (unless it
         goes on as it was: ``head``), the later ones from rest at their start under the feed
         now in force (a feed change before a chain begins is its feed); a chain whose sweep
-        finds no motion from rest planned on its sections' own limits. Returns the feeds (those sections' at their own caps), and False where the
-        chain under way has no motion from its moving state (a feed change: it goes on)."""
+        finds no motion from rest planned on its sections' own limits. Returns the feeds
+        (those sections' at their own caps), and False where the chain under way has no
+        motion from its moving state (a feed change: it goes on)."""
         under_way = i >= 0 and head is None and self.moving[i] and self.linked(i)
         if under_way and self.chain_plan(feeds, i, s_loc, v0, a0) is None:
             if v0 != 0.0 or a0 != 0.0:
